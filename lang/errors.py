@@ -1,0 +1,62 @@
+"""Errors the language reports to people: syntax errors with a location, and
+Prolog exceptions (ISO error terms) raised by the engine."""
+from __future__ import annotations
+
+from typing import Any
+
+
+class RecallError(Exception):
+    """Base class for every error meant to be shown to a user without a traceback."""
+
+
+class PrologSyntaxError(RecallError):
+    def __init__(self, message: str, source: str, line: int, column: int,
+                 text_line: str = "", expected: list[str] | None = None) -> None:
+        self.message = message
+        self.source = source
+        self.line = line
+        self.column = column
+        self.text_line = text_line
+        self.expected = expected or []
+        super().__init__(self.format())
+
+    def format(self) -> str:
+        out = [f"{self.source}:{self.line}:{self.column}: syntax error: {self.message}"]
+        if self.text_line:
+            out.append("    " + self.text_line.rstrip("\n").expandtabs(1))
+            out.append("    " + " " * max(0, self.column - 1) + "^")
+        if self.expected:
+            out.append("    expected: " + ", ".join(self.expected))
+        return "\n".join(out)
+
+
+class PrologError(RecallError):
+    """A Prolog exception term thrown by throw/1 or by a builtin (ISO error(_, _))."""
+
+    def __init__(self, term: Any) -> None:
+        self.term = term
+        super().__init__("uncaught exception")
+
+    def __str__(self) -> str:
+        from .errors_text import describe  # late: the writer imports terms only
+        return describe(self.term)
+
+
+class InferenceLimitExceeded(RecallError):
+    def __init__(self, limit: int) -> None:
+        self.limit = limit
+        super().__init__(f"inference limit of {limit:,} exceeded; "
+                         f"raise it with --limit N (or set_inference_limit/1)")
+
+
+class Interrupted(RecallError):
+    def __init__(self) -> None:
+        super().__init__("interrupted (Ctrl-C); the query was stopped")
+
+
+class Halt(Exception):
+    """halt/0,1: carries the exit code; not an error."""
+
+    def __init__(self, code: int = 0) -> None:
+        self.code = code
+        super().__init__(code)

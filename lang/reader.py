@@ -1,0 +1,514 @@
+"""Text to terms: the Lark LALR parser plus the operator-precedence resolver.
+
+`read_items` turns a whole source text into clauses and frames, or raises one
+`PrologSyntaxError` -- nothing is returned for a text with an error, which is
+how a file with an error loads nothing.
+"""
+from __future__ import annotations
+
+import functools
+import re
+from dataclasses import dataclass, field
+from importlib import resources
+from typing import Any, Iterator
+
+from lark import Lark, Token, Tree
+from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken
+
+from .errors import PrologSyntaxError
+from .operators import STANDARD, OpTable
+from .terms import NIL, Atom, PString, Struct, Var, mklist
+
+
+@dataclass
+class Clause:
+    term: Any
+    varnames: dict[str, Var]
+    line: int
+
+
+@dataclass
+class FrameText:
+    name: str
+    slots: list[tuple[Any, Any, dict[str, Var]]]   # (key, value, varnames of that value)
+    line: int
+
+
+@dataclass
+class ReadContext:
+    source: str
+    text: str
+    ops: OpTable
+    flags: dict[str, Any] = field(default_factory=dict)
+
+
+# ---------------------------------------------------------------------------
+# The post-lexer: newlines end a slot inside a frame body, nowhere else.
+
+class _FramePostLexer:
+    always_accept = ("_NL",)
+
+    def process(self, stream: Iterator[Token]) -> Iterator[Token]:
+        in_body = False
+        header = False
+        depth = 0
+        line_start = True
+        for tok in stream:
+            kind = tok.type
+            if kind == "FRAME_START":
+                header = True
+                yield tok
+                continue
+            if header:
+                if kind == "LBRACE":
+                    header, in_body, depth, line_start = False, True, 0, True
+                if kind != "_NL":
+                    yield tok
+                continue
+            if not in_body:
+                if kind != "_NL":
+                    yield tok
+                continue
+            if kind == "_NL":
+                if depth == 0:
+                    line_start = True
+                    yield tok
+                continue
+            if depth == 0 and kind == "RBRACE":
+                in_body = False
+                yield tok
+                continue
+            if depth == 0 and line_start and kind == "SYMATOM" and tok.value == ":":
+                line_start = False
+                yield Token.new_borrow_pos("SLOT_COLON", ":", tok)
+                continue
+            if kind in ("LPAR", "LSQB", "LBRACE", "EMPTY_LIST_F", "NAME_F", "QATOM_F",
+                        "SYMATOM_F", "SEMI_F", "EMPTY_CURLY_F"):
+                if kind in ("LPAR", "LSQB", "LBRACE"):
+                    depth += 1
+            elif kind in ("RPAR", "RSQB", "RBRACE"):
+                depth -= 1
+            yield tok
+
+
+@functools.lru_cache(maxsize=1)
+def _parser() -> Lark:
+    grammar = resources.files("lang").joinpath("grammar.lark").read_text(encoding="utf-8")
+    return Lark(grammar, parser="lalr", lexer="contextual", postlex=_FramePostLexer(),
+                maybe_placeholders=False)
+
+
+# ---------------------------------------------------------------------------
+# Token text to values.
+
+_ESCAPES = {"n": "\n", "t": "\t", "r": "\r", "a": "\a", "b": "\b", "f": "\f", "v": "\v",
+            "0": "\0", "\\": "\\", "'": "'", '"': '"', "`": "`", "e": "\x1b", "s": " ",
+            "z": ""}
+
+
+def unescape(body: str, quote: str) -> str:
+    out: list[str] = []
+    i, n = 0, len(body)
+    while i < n:
+        c = body[i]
+        if c == quote and i + 1 < n and body[i + 1] == quote:
+            out.append(quote)
+            i += 2
+            continue
+        if c != "\\":
+            out.append(c)
+            i += 1
+            continue
+        i += 1
+        if i >= n:
+            raise ValueError("unfinished escape")
+        c = body[i]
+        if c == "\n":
+            i += 1
+        elif c == "x":
+            m = re.match(r"[0-9a-fA-F]+\\?", body[i + 1:])
+            if not m:
+                raise ValueError("bad \\x escape")
+            out.append(chr(int(m.group(0).rstrip("\\"), 16)))
+            i += 1 + len(m.group(0))
+        elif c.isdigit():
+            m = re.match(r"[0-7]+\\?", body[i:])
+            if not m:
+                raise ValueError("bad octal escape")
+            out.append(chr(int(m.group(0).rstrip("\\"), 8)))
+            i += len(m.group(0))
+        elif c in _ESCAPES:
+            out.append(_ESCAPES[c])
+            i += 1
+        else:
+            raise ValueError(f"undefined escape sequence \\{c}")
+    return "".join(out)
+
+
+def _int_value(text: str) -> int:
+    if text.startswith("0'"):
+        body = text[2:]
+        if body == "''":
+            return ord("'")
+        return ord(unescape(body, "'")) if body.startswith("\\") else ord(body)
+    if text.startswith(("0x", "0o", "0b")):
+        return int(text[2:], {"x": 16, "o": 8, "b": 2}[text[1]])
+    return int(text.replace("_", ""))
+
+
+def _float_value(text: str) -> float:
+    if text.endswith("Inf"):
+        return float("inf")
+    if text.endswith("NaN"):
+        return float("nan")
+    return float(text)
+
+
+# ---------------------------------------------------------------------------
+# The tree walk: builds operands and collects flat operator sequences.
+
+_NAME_KINDS = {"NAME", "QATOM", "SYMATOM", "SEMI", "COMMA", "BAR"}
+
+
+@dataclass
+class _Item:
+    kind: str          # "term" or "name"
+    value: Any         # a term, or the operator/atom name
+    tok: Token
+    quoted: bool = False
+    number: bool = False
+    functor_args: tuple | None = None   # a compound `op(...)` that may be `X op (...)`
+
+
+class _Builder:
+    def __init__(self, ctx: ReadContext) -> None:
+        self.ctx = ctx
+        self.varnames: dict[str, Var] = {}
+
+    def error(self, tok: Token, message: str, expected: list[str] | None = None) -> PrologSyntaxError:
+        lines = self.ctx.text.splitlines()
+        line = getattr(tok, "line", 1) or 1
+        col = getattr(tok, "column", 1) or 1
+        text_line = lines[line - 1] if 0 < line <= len(lines) else ""
+        return PrologSyntaxError(message, self.ctx.source, line, col, text_line, expected)
+
+    # -- operands -------------------------------------------------------------
+    def var(self, tok: Token) -> Var:
+        name = str(tok)
+        if name == "_":
+            return Var("_")
+        v = self.varnames.get(name)
+        if v is None:
+            v = self.varnames[name] = Var(name)
+        return v
+
+    def atom_text(self, tok: Token) -> str:
+        text = str(tok)
+        kind = tok.type
+        if kind.endswith("_F"):
+            kind = kind[:-2]
+        if kind == "QATOM":
+            try:
+                return unescape(text[1:-1], "'")
+            except ValueError as exc:
+                raise self.error(tok, str(exc)) from None
+        if kind == "EMPTY_LIST":
+            return "[]"
+        if kind == "EMPTY_CURLY":
+            return "{}"
+        return text
+
+    def item(self, node: Any) -> _Item:
+        if isinstance(node, Token):
+            kind = node.type
+            if kind == "VAR":
+                return _Item("term", self.var(node), node)
+            if kind == "INT":
+                return _Item("term", _int_value(str(node)), node, number=True)
+            if kind == "FLOAT":
+                return _Item("term", _float_value(str(node)), node, number=True)
+            if kind == "STRING":
+                try:
+                    return _Item("term", self._string(unescape(str(node)[1:-1], '"')), node)
+                except ValueError as exc:
+                    raise self.error(node, str(exc)) from None
+            if kind == "BACKQ":
+                text = unescape(str(node)[1:-1], "`")
+                return _Item("term", mklist([ord(c) for c in text]), node)
+            if kind == "CUT":
+                return _Item("term", Atom("!"), node)
+            if kind in ("EMPTY_LIST", "EMPTY_CURLY"):
+                return _Item("term", Atom(self.atom_text(node)), node)
+            if kind in _NAME_KINDS:
+                name = self.atom_text(node)
+                if kind == "QATOM" and name in (",", "|"):
+                    return _Item("term", Atom(name), node)
+                return _Item("name", name, node, quoted=kind == "QATOM")
+            raise self.error(node, f"unexpected token {node!s}")
+        data = node.data
+        first = self._first_token(node)
+        if data == "compound":
+            functor = node.children[0]
+            args = tuple(self.resolve(child, 1200) for child in node.children[1:])
+            return _Item("term", Struct(self.atom_text(functor), args), functor, functor_args=args)
+        if data == "group":
+            return _Item("term", self.resolve(node.children[0], 1200), first)
+        if data == "curly":
+            return _Item("term", Struct("{}", (self.resolve(node.children[0], 1200),)), first)
+        if data == "list":
+            children = node.children
+            tail: Any = NIL
+            if len(children) >= 2 and isinstance(children[-2], Token) and children[-2].type == "BAR":
+                tail = self.resolve(children[-1], 999)
+                children = children[:-2]
+            return _Item("term", mklist([self.resolve(c, 1200) for c in children], tail), first)
+        raise self.error(first, f"unexpected {data}")
+
+    def _string(self, text: str) -> Any:
+        mode = self.ctx.flags.get("double_quotes", "string")
+        if mode == "codes":
+            return mklist([ord(c) for c in text])
+        if mode == "chars":
+            return mklist([Atom(c) for c in text])
+        if mode == "atom":
+            return Atom(text)
+        return PString(text)
+
+    @staticmethod
+    def _first_token(node: Any) -> Token:
+        while isinstance(node, Tree):
+            if not node.children:
+                return Token("X", "", line=1, column=1)
+            node = node.children[0]
+        return node
+
+    # -- operator resolution ----------------------------------------------------
+    def resolve(self, seq: Tree, max_priority: int) -> Any:
+        items = [self.item(child) for child in seq.children]
+        return _Resolver(self, items, self.ctx.ops).parse_all(max_priority)
+
+
+class _Resolver:
+    """Pratt parsing of a flat operand/operator run, following SWI-Prolog's
+    leniency where ISO would reject (a prefix operator whose priority is too
+    high for its context is still accepted)."""
+
+    def __init__(self, builder: _Builder, items: list[_Item], ops: OpTable) -> None:
+        self.b = builder
+        self.ops = ops
+        self.items = self._split_infix_calls(items)
+        self.pos = 0
+
+    def _split_infix_calls(self, items: list[_Item]) -> list[_Item]:
+        """`1-(2-3)` lexes as `1` followed by the compound `-(2-3)`; after an
+        operand, such a compound is an infix operator and a bracketed term."""
+        out: list[_Item] = []
+        for item in items:
+            prev = out[-1] if out else None
+            if item.functor_args is not None and prev is not None and \
+                    item.value.name in self.ops.infix and \
+                    (prev.kind == "term" or not self.ops.is_op(prev.value)):
+                args = item.functor_args
+                group = args[-1]
+                for arg in reversed(args[:-1]):
+                    group = Struct(",", (arg, group))
+                out.append(_Item("name", item.value.name, item.tok))
+                out.append(_Item("term", group, item.tok))
+            else:
+                out.append(item)
+        return out
+
+    def peek(self, offset: int = 0) -> _Item | None:
+        i = self.pos + offset
+        return self.items[i] if i < len(self.items) else None
+
+    def parse_all(self, max_priority: int) -> Any:
+        term, _ = self.parse(max_priority)
+        if self.pos < len(self.items):
+            bad = self.items[self.pos]
+            raise self.b.error(bad.tok, "operator expected", ["an infix operator", "'.'"])
+        return term
+
+    def _is_term_start(self, item: _Item | None) -> bool:
+        if item is None:
+            return False
+        if item.kind == "term":
+            return True
+        name = item.value
+        if name in (",", "|"):
+            return False
+        if name in self.ops.infix and name not in self.ops.prefix:
+            # An infix operator right after a prefix operator: the prefix one is an atom,
+            # unless what follows the infix one cannot continue an expression.
+            return False
+        return True
+
+    def primary(self, max_priority: int) -> tuple[Any, int]:
+        item = self.peek()
+        if item is None:
+            last = self.items[-1].tok if self.items else None
+            raise self.b.error(last, "unexpected end of term", ["a term"]) if last else \
+                PrologSyntaxError("unexpected end of term", self.b.ctx.source, 1, 1)
+        self.pos += 1
+        if item.kind == "term":
+            return item.value, 0
+        name = item.value
+        nxt = self.peek()
+        if name == "-" and not item.quoted and nxt is not None and nxt.number \
+                and nxt.tok.start_pos == item.tok.end_pos:
+            self.pos += 1
+            return -nxt.value, 0
+        if name in self.ops.prefix and not (name in (",", "|")):
+            priority, kind = self.ops.prefix[name]
+            if self._is_term_start(nxt):
+                if priority > max_priority:
+                    priority = max_priority
+                arg_max = priority if kind == "fy" else priority - 1
+                arg, _ = self.parse(arg_max)
+                return Struct(name, (arg,)), priority
+            return Atom(name), 0
+        if name in (",",):
+            raise self.b.error(item.tok, "unexpected comma", ["a term"])
+        if name == "|":
+            raise self.b.error(item.tok, "unexpected '|'", ["a term"])
+        return Atom(name), 0
+
+    def parse(self, max_priority: int) -> tuple[Any, int]:
+        left, left_priority = self.primary(max_priority)
+        while True:
+            item = self.peek()
+            if item is None or item.kind != "name":
+                break
+            name = item.value
+            if name in self.ops.infix:
+                priority, kind = self.ops.infix[name]
+                left_max = priority if kind == "yfx" else priority - 1
+                right_max = priority if kind == "xfy" else priority - 1
+                if priority > max_priority or left_priority > left_max:
+                    break
+                self.pos += 1
+                right, _ = self.parse(right_max)
+                left, left_priority = Struct(name, (left, right)), priority
+                continue
+            if name in self.ops.postfix:
+                priority, kind = self.ops.postfix[name]
+                left_max = priority if kind == "yf" else priority - 1
+                if priority > max_priority or left_priority > left_max:
+                    break
+                self.pos += 1
+                left, left_priority = Struct(name, (left,)), priority
+                continue
+            break
+        return left, left_priority
+
+
+# ---------------------------------------------------------------------------
+# Public entry points.
+
+_FRIENDLY = {
+    "END": "'.' (end of clause)", "RPAR": "')'", "LPAR": "'('", "RSQB": "']'", "LSQB": "'['",
+    "RBRACE": "'}'", "LBRACE": "'{'", "COMMA": "','", "BAR": "'|'", "VAR": "a variable",
+    "NAME": "an atom", "QATOM": "a quoted atom", "SYMATOM": "a symbol atom", "INT": "a number",
+    "FLOAT": "a number", "STRING": "a string", "SLOT_COLON": "':' after a slot name",
+    "_NL": "a new line", "NAME_F": "a compound term", "CUT": "'!'", "SEMI": "';'",
+}
+
+
+_TERM_START = {"VAR", "NAME", "QATOM", "SYMATOM", "SEMI", "CUT", "INT", "FLOAT", "STRING",
+               "BACKQ", "LPAR", "LSQB", "LBRACE", "EMPTY_LIST", "EMPTY_CURLY", "NAME_F",
+               "QATOM_F", "SYMATOM_F", "SEMI_F", "EMPTY_LIST_F", "EMPTY_CURLY_F"}
+
+
+def _friendly(expected: set[str]) -> list[str]:
+    """Lark's terminal names, said the way a Prolog programmer would."""
+    names = [_FRIENDLY[e] for e in ("RPAR", "RSQB", "RBRACE", "COMMA", "BAR", "END")
+             if e in expected]
+    if expected & _TERM_START:
+        names.append("a term")
+    if not names:
+        names = sorted(_FRIENDLY.get(e, e) for e in expected if not e.startswith("__"))
+    return names
+
+
+def _syntax_error_from_lark(exc: UnexpectedInput, ctx: ReadContext) -> PrologSyntaxError:
+    lines = ctx.text.splitlines()
+    line = getattr(exc, "line", None) or (len(lines) or 1)
+    col = getattr(exc, "column", None) or 1
+    if line == -1 or col == -1:
+        line, col = max(1, len(lines)), (len(lines[-1]) + 1 if lines else 1)
+    text_line = lines[line - 1] if 0 < line <= len(lines) else ""
+    if isinstance(exc, UnexpectedCharacters):
+        ch = ctx.text[exc.pos_in_stream] if exc.pos_in_stream < len(ctx.text) else "end of file"
+        if ch in "'\"`":
+            msg = "unterminated quoted text"
+        else:
+            msg = f"illegal character {ch!r}"
+        return PrologSyntaxError(msg, ctx.source, line, col, text_line)
+    if isinstance(exc, UnexpectedEOF) or (isinstance(exc, UnexpectedToken) and exc.token.type == "$END"):
+        expected = set(getattr(exc, "expected", ()) or ())
+        msg = "unexpected end of file" + (" (missing '.' at the end of a clause?)" if "END" in expected else "")
+        stripped = ctx.text.rstrip()
+        line = stripped.count("\n") + 1
+        last = stripped.splitlines()[-1] if stripped else ""
+        return PrologSyntaxError(msg, ctx.source, line, len(last) + 1, last, _friendly(expected))
+    assert isinstance(exc, UnexpectedToken)
+    tok = exc.token
+    shown = str(tok).replace("\n", "\\n")
+    msg = f"unexpected {shown!r}"
+    if tok.type == "END":
+        msg = "unexpected end of clause"
+    return PrologSyntaxError(msg, ctx.source, line, col, text_line, _friendly(set(exc.expected)))
+
+
+def read_items(text: str, source: str = "<string>", ops: OpTable | None = None,
+               flags: dict[str, Any] | None = None,
+               on_clause: Any = None) -> list[Clause | FrameText]:
+    """Parse a whole text. `on_clause(clause)` is called as each clause is
+    resolved so that `:- op/3` directives can change how later clauses read."""
+    ctx = ReadContext(source, text, ops if ops is not None else STANDARD.copy(), flags or {})
+    try:
+        tree = _parser().parse(text)
+    except UnexpectedInput as exc:
+        raise _syntax_error_from_lark(exc, ctx) from None
+    items: list[Clause | FrameText] = []
+    for node in tree.children:
+        builder = _Builder(ctx)
+        if node.data == "clause":
+            seq = node.children[0]
+            term = builder.resolve(seq, 1200)
+            clause = Clause(term, builder.varnames, builder._first_token(seq).line)
+            if on_clause is not None:
+                on_clause(clause, ctx)
+            items.append(clause)
+        else:
+            items.append(_frame(node, ctx))
+    return items
+
+
+def _frame(node: Tree, ctx: ReadContext) -> FrameText:
+    start, name_tok, *slots = node.children
+    name = _Builder(ctx).atom_text(name_tok)
+    out = []
+    for slot in slots:
+        builder = _Builder(ctx)
+        key_seq, _colon, value_seq = slot.children
+        key = builder.resolve(key_seq, 1200)
+        key_vars = dict(builder.varnames)
+        builder.varnames = {}
+        value = builder.resolve(value_seq, 1200)
+        builder.varnames.update({k: v for k, v in key_vars.items() if k not in builder.varnames})
+        out.append((key, value, builder.varnames))
+    return FrameText(name, out, start.line)
+
+
+def read_term(text: str, source: str = "<query>", ops: OpTable | None = None,
+              flags: dict[str, Any] | None = None) -> tuple[Any, dict[str, Var]]:
+    """One term from text, with or without its final '.'."""
+    stripped = text.rstrip()
+    if not stripped.endswith(".") or stripped.endswith(("..", "=..")) and not stripped.endswith(" ."):
+        text = stripped + " ."
+    items = read_items(text, source, ops, flags)
+    clauses = [i for i in items if isinstance(i, Clause)]
+    if len(clauses) != 1 or len(items) != 1:
+        raise PrologSyntaxError("expected exactly one term", source, 1, 1, text.splitlines()[0] if text else "")
+    return clauses[0].term, clauses[0].varnames

@@ -1,0 +1,49 @@
+"""The `recall` command line: one subcommand per module, wired here.
+
+Each command module exposes `register(subparsers)` which adds its parser and
+sets `func` to a callable taking the parsed namespace and returning an exit
+code. Keeping commands in their own modules keeps this file a table.
+"""
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+
+# (module, summary) -- modules are imported lazily so `recall --help` is fast
+# and a broken optional command cannot take the others down.
+COMMANDS: list[str] = [
+    "repl.cmd_run",
+    "repl.cmd_query",
+]
+
+
+def build_parser() -> argparse.ArgumentParser:
+    parser = argparse.ArgumentParser(
+        prog="recall",
+        description="Plan, simulate and supervise the Cranfield assembly cell, "
+        "and learn failure-recovery episodes.",
+    )
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    for name in COMMANDS:
+        importlib.import_module(name).register(sub)
+    return parser
+
+
+def main(argv: list[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "func", None):
+        parser.print_help()
+        return 0
+    try:
+        return int(args.func(args) or 0)
+    except KeyboardInterrupt:
+        print("recall: interrupted", file=sys.stderr)
+        return 130
+    except BrokenPipeError:
+        return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
