@@ -1,0 +1,1001 @@
+"""The Cranfield cell in Pymunk: bodies, elementary operations, sensors, faults.
+
+Top view. The table plane is Pymunk's plane; heights are kept per object
+(bottom z and height), so the cell is 2.5-D:
+
+* The quill's vertical axis has discrete levels: ``up`` (transfer height),
+  ``down`` (at a pick/place height) and ``pressing`` (inserting). Levels map
+  to collision categories: a raised gripper and its load only collide with
+  tall foreign objects; parts and low obstacles matter only when descending,
+  where the cell checks the load's footprint against what lies beneath.
+* The gripper, the mounted tool and a held part are kinematic bodies driven
+  along the arm's forward-kinematics path, so contacts with dynamic bodies
+  (an obstacle, a loose part) produce the impulses the F/T sensor reports.
+* Parts resting in feeders, pallets and the fixture are kinematic (they do not
+  drift); a part that slips falls to the table as a dynamic body and slides.
+
+Faults are ground truth inside the cell; the sensors are all that leave it.
+"""
+from __future__ import annotations
+
+import math
+import random
+from dataclasses import dataclass, field
+from typing import Any, Callable, Iterable, Sequence
+
+import pymunk
+
+from .faults import Fault, FaultSpecError, parse_fault, validate
+from .kinematics import ScaraKinematics, Unreachable
+from .layout import CellLayout, MateSpec, PartType, Pose
+from .readings import G, SENSOR_HEIGHT, Z_STIFFNESS, FTRecorder, Reading, op_text
+
+DT = 1.0 / 200.0
+CAT_LOAD_UP = 0b0001    # gripper, tool and load at the transfer level
+CAT_LOAD_DOWN = 0b0010  # the same, lowered
+CAT_PART = 0b0100       # parts lying on the table, in pallets, feeders, fixture
+CAT_TALL = 0b1000       # foreign objects taller than the transfer clearance
+XY_STOP_FORCE = 25.0    # N: protective stop on planar contact force
+Z_STOP_FORCE = 30.0     # N: the quill stops pressing beyond this
+SEAT_FORCE = 12.0       # N: press force that confirms a part is home
+PRESS_SPEED = 0.02      # m/s
+GRIP_TIME = 0.3
+SETTLE_TIME = 0.06
+CONVEYOR_SPEED = 0.25   # m/s
+FEED_TIME = 1.0
+POS_TOL = 0.002         # m: presence sensors' position tolerance
+ANG_TOL = 0.05          # rad
+GRASP_FRACTION = 0.6    # fingertips close this far up a part's height
+TOOL_SEAT_Z = 0.02      # fingertip height when a tool sits in its place
+
+
+class UnknownOperation(ValueError):
+    """An elementary operation the cell does not implement (a kb bug)."""
+
+
+@dataclass
+class Obj:
+    """A part in the cell; `z` is its bottom height."""
+
+    name: str
+    part: PartType
+    body: pymunk.Body
+    shapes: list[pymunk.Shape]
+    z: float
+    flaws: frozenset[str] = frozenset()   # ground truth: seats that are flawed ("*" = all)
+    in_chute: str | None = None           # feeder whose chute holds it (jam)
+
+    @property
+    def pose(self) -> Pose:
+        return Pose(self.body.position.x, self.body.position.y, self.body.angle)
+
+    @property
+    def top(self) -> float:
+        return self.z + self.part.shape.height
+
+
+@dataclass
+class Tool:
+    name: str
+    body: pymunk.Body
+    shape: pymunk.Shape
+    size: tuple[float, float]
+    grasps: frozenset[str]
+
+
+@dataclass
+class Obstacle:
+    body: pymunk.Body
+    shape: pymunk.Shape
+    size: float
+    height: float
+
+
+@dataclass
+class Pallet:
+    name: str
+    body: pymunk.Body
+    size: tuple[float, float]
+    at: str | None = None   # pallet system presenting it, or None when parked
+
+
+@dataclass
+class Target:
+    kind: str
+    args: tuple
+    pose: Pose                        # where the load (or the fingers) goes
+    mate: MateSpec | None = None
+    fixture_pose: Pose | None = None
+    product: str | None = None
+
+
+@dataclass
+class _Stop:
+    """Why a motion ended early."""
+
+    note: str
+
+
+def _filter(cat: int) -> pymunk.ShapeFilter:
+    masks = {CAT_LOAD_UP: CAT_TALL, CAT_LOAD_DOWN: CAT_TALL | CAT_PART,
+             CAT_PART: CAT_LOAD_DOWN | CAT_TALL, CAT_TALL: CAT_LOAD_UP | CAT_LOAD_DOWN | CAT_PART | CAT_TALL}
+    return pymunk.ShapeFilter(categories=cat, mask=masks[cat])
+
+
+QUERY_FILTER = pymunk.ShapeFilter(categories=CAT_LOAD_DOWN, mask=CAT_PART | CAT_TALL)
+NO_COLLIDE = pymunk.ShapeFilter(categories=0, mask=0)
+
+
+def _angle_diff(a: float, b: float) -> float:
+    return abs(math.remainder(a - b, 2 * math.pi))
+
+
+class Cell:
+    """The simulated cell; implements `sim.protocol.CellProtocol`."""
+
+    def __init__(self, layout: CellLayout, faults: Iterable[Fault | str] = (), seed: int = 0,
+                 frame_every: float | None = None):
+        self.layout = layout
+        self.kin = ScaraKinematics(layout.arm)
+        self.faults = [f if isinstance(f, Fault) else parse_fault(f) for f in faults]
+        validate(self.faults, layout.tools, layout.feeders)
+        self.rng = random.Random(seed)
+        self.space = pymunk.Space()
+        self.space.damping = 0.05
+        self.t = 0.0
+        self.steps = 0
+        self.task_index = 0
+        self.task_label = ""
+        self.frames: list[dict[str, Any]] = []
+        self.frame_every = frame_every
+        self._next_frame = 0.0
+        self._recorder: FTRecorder | None = None
+        self._vertical: list[tuple[tuple[float, float, float], tuple[float, float, float]]] = []
+
+        self.q: tuple[float, float, float] = self.kin.ik(Pose(layout.arm.l1 * 0.6, layout.arm.l2, 0.0),
+                                                         near=(0.0, 0.0, 0.0))
+        self.z = layout.arm.z_up
+        self.level = "up"
+        self.flange = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+        self.flange.position = self.tip_pose[:2]
+        self.flange.angle = self.tip_pose.th
+        fl_shape = pymunk.Circle(self.flange, 0.01)
+        fl_shape.filter = _filter(CAT_LOAD_UP)
+        self.space.add(self.flange, fl_shape)
+        self.tool: Tool | None = None
+        self.held: Obj | None = None
+        self.grasp_rel = Pose(0.0, 0.0, 0.0)
+        self.grasp_drop = 0.0
+        self.target: Target | None = None
+        self.fixture_product: dict[str, str | None] = {f: None for f in layout.fixtures}
+
+        self.objects: dict[str, Obj] = {}
+        self.tools: dict[str, Tool] = {}
+        for name, spec in layout.tools.items():
+            body = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+            p = layout.tool_places[spec.home]
+            body.position, body.angle = (p.x, p.y), p.th
+            shape = pymunk.Poly.create_box(body, spec.size)
+            shape.filter = NO_COLLIDE
+            self.space.add(body, shape)
+            self.tools[name] = Tool(name, body, shape, spec.size, spec.grasps)
+        self.pallets: dict[str, Pallet] = {}
+        for name, spec in layout.pallets.items():
+            body = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+            body.position, body.angle = (spec.park.x, spec.park.y), spec.park.th
+            self.space.add(body)
+            self.pallets[name] = Pallet(name, body, spec.size)
+            for slot in spec.slots:
+                self._spawn(slot.name, slot.part, spec.park.compose(slot.rel), 0.0)
+        self.feeder_stock = {f: (0 if any(x.kind == "empty" and x.target == f for x in self.faults) else s.stock)
+                             for f, s in layout.feeders.items()}
+        self.obstacles: list[Obstacle] = []
+        tall_from = layout.arm.z_up - max(GRASP_FRACTION * p.shape.height for p in layout.parts.values())
+        self._tall_from = tall_from
+        for f in self.faults:
+            if f.kind == "obstacle":
+                self._add_obstacle(f.x, f.y, f.size, f.height)
+        self._slip_done: set[int] = set()
+        self._collision_done: set[int] = set()
+
+    # --- construction helpers ------------------------------------------------
+    def _spawn(self, name: str, part: str, pose: Pose, z: float) -> Obj:
+        ptype = self.layout.parts[part]
+        body = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
+        body.position, body.angle = (pose.x, pose.y), pose.th
+        sh = ptype.shape
+        shape: pymunk.Shape
+        if sh.kind == "circle":
+            shape = pymunk.Circle(body, sh.dims[0])
+        else:
+            shape = pymunk.Poly.create_box(body, sh.dims[:2])
+        shape.filter = _filter(CAT_PART)
+        shape.friction = 0.6
+        self.space.add(body, shape)
+        flaws: set[str] = set()
+        for f in self.faults:
+            if f.kind == "defective" and f.target == name:
+                flaws.add(f.seat or "*")
+        obj = Obj(name, ptype, body, [shape], z, frozenset(flaws))
+        self.objects[name] = obj
+        return obj
+
+    def _add_obstacle(self, x: float, y: float, size: float, height: float) -> Obstacle:
+        tall = height > self._tall_from
+        mass = 5.0
+        body = pymunk.Body(mass, pymunk.moment_for_box(mass, (size, size)))
+        body.position = (x, y)
+        shape = pymunk.Poly.create_box(body, (size, size))
+        shape.filter = _filter(CAT_TALL) if tall else _filter(CAT_PART)
+        shape.friction = 0.6
+        self.space.add(body, shape)
+        ob = Obstacle(body, shape, size, height)
+        self.obstacles.append(ob)
+        return ob
+
+    # --- geometry of the arm -------------------------------------------------
+    @property
+    def tip_pose(self) -> Pose:
+        return self.kin.fk(self.q)
+
+    def _load_bodies(self) -> list[pymunk.Body]:
+        bodies = [self.flange]
+        if self.tool:
+            bodies.append(self.tool.body)
+        if self.held:
+            bodies.append(self.held.body)
+        return bodies
+
+    def _set_level(self, level: str) -> None:
+        self.level = level
+        f = _filter(CAT_LOAD_UP if level == "up" else CAT_LOAD_DOWN)
+        for b in self._load_bodies():
+            for s in b.shapes:
+                s.filter = f
+
+    @staticmethod
+    def _drive(body: pymunk.Body, pose: Pose) -> None:
+        """Velocities that bring a kinematic body to `pose` in one step."""
+        body.velocity = ((pose.x - body.position.x) / DT, (pose.y - body.position.y) / DT)
+        body.angular_velocity = math.remainder(pose.th - body.angle, 2 * math.pi) / DT
+
+    def _drive_arm(self, tip: Pose) -> None:
+        self._drive(self.flange, tip)
+        if self.tool:
+            self._drive(self.tool.body, tip)
+        if self.held:
+            self._drive(self.held.body, tip.compose(self.grasp_rel))
+
+    # --- the clock -------------------------------------------------------------
+    def _step(self, tip: Pose | None = None, extra: Callable[[], None] | None = None) -> tuple[float, float]:
+        """Advance one step; returns the planar contact force on the gripper."""
+        self._drive_arm(tip if tip is not None else self.tip_pose)
+        if extra:
+            extra()
+        self.space.step(DT)
+        self.t += DT
+        self.steps += 1
+        fx = fy = 0.0
+        forces: list[tuple[tuple[float, float, float], tuple[float, float, float]]] = []
+        zc = self.z - self.grasp_drop / 2 if self.held else self.z
+        for b in self._load_bodies():
+            for arb in self._arbiters(b):
+                j, p = arb
+                f = (j[0] / DT, j[1] / DT, 0.0)
+                fx += f[0]
+                fy += f[1]
+                forces.append(((p[0], p[1], zc), f))
+        tp = self.tip_pose
+        if self.held:
+            c = self.held.pose
+            m = self.held.part.mass
+            forces.append(((c.x, c.y, self.z - self.grasp_drop + self.held.part.shape.height / 2),
+                           (0.0, 0.0, -m * G)))
+        forces.extend(self._vertical)
+        if self._recorder is not None:
+            self._recorder.add((tp.x, tp.y, self.z + SENSOR_HEIGHT), tp.th, forces)
+        if self.frame_every is not None and self.t >= self._next_frame:
+            self.frames.append(self.snapshot())
+            self._next_frame = self.t + self.frame_every
+        for b in self._load_bodies():
+            b.velocity = (0.0, 0.0)
+            b.angular_velocity = 0.0
+        return fx, fy
+
+    @staticmethod
+    def _arbiters(body: pymunk.Body) -> list[tuple[tuple[float, float], tuple[float, float]]]:
+        """(impulse on `body`, contact point) of each of its contacts this step."""
+        out: list[tuple[tuple[float, float], tuple[float, float]]] = []
+
+        def visit(arb: pymunk.Arbiter) -> None:
+            j = arb.total_impulse
+            pts = arb.contact_point_set.points
+            if pts:
+                px = sum(p.point_a.x for p in pts) / len(pts)
+                py = sum(p.point_a.y for p in pts) / len(pts)
+            else:
+                px, py = body.position
+            # total_impulse is the impulse on the arbiter's first shape's body;
+            # each_arbiter presents `body` first, so this is the force on it.
+            out.append(((j.x, j.y), (px, py)))
+
+        body.each_arbiter(visit)
+        return out
+
+    def _wait(self, seconds: float) -> None:
+        for _ in range(max(1, round(seconds / DT))):
+            self._step()
+
+    # --- task scoping (faults tied to a task operation) ----------------------
+    def begin_task(self, index: int, label: str) -> None:
+        """Tell the cell which task operation (1-based) runs next."""
+        self.task_index = index
+        self.task_label = label
+
+    def _armed(self, kind: str, done: set[int]) -> bool:
+        return any(f.kind == kind and f.op == self.task_index for f in self.faults) and self.task_index not in done
+
+    # --- the protocol ------------------------------------------------------------
+    def execute(self, op: Any) -> Reading:
+        """Run one elementary operation and report what the sensors saw."""
+        op = normalize_op(op)
+        handler = self._handlers().get(op[0])
+        if handler is None:
+            raise UnknownOperation(f"unknown elementary operation {op_text(op)!r}; "
+                                   f"known: {', '.join(sorted(self._handlers()))}")
+        t0 = self.t
+        self._recorder = FTRecorder(self.rng)
+        try:
+            result = handler(*op[1:])
+        except TypeError as e:
+            raise UnknownOperation(f"bad arguments for {op_text(op)!r}: {e}") from None
+        note = result.note if isinstance(result, _Stop) else (result or "")
+        completed = not isinstance(result, _Stop)
+        if self.steps == 0 or self.t == t0:
+            self._step()
+        trace = self._recorder.trace()
+        self._recorder = None
+        self._vertical = []
+        return Reading(op, completed, self.t, self.t - t0, trace, self.presence(), note)
+
+    def _handlers(self) -> dict[str, Callable[..., Any]]:
+        return {"move_above": self.op_move_above, "move_to": self.op_move_to, "descend": self.op_descend,
+                "ascend": self.op_ascend, "press": self.op_press, "grip": self.op_grip,
+                "release": self.op_release, "attach_tool": self.op_attach_tool,
+                "detach_tool": self.op_detach_tool, "feed": self.op_feed, "pallet_in": self.op_pallet_in,
+                "pallet_out": self.op_pallet_out, "set_fixture": self.op_set_fixture}
+
+    # --- targets -------------------------------------------------------------------
+    def _resolve(self, spec: tuple) -> Target | _Stop:
+        kind, args = spec[0], tuple(spec[1:])
+        L = self.layout
+        if kind == "mate":
+            prod, comp = args
+            mates = L.products.get(prod)
+            if not mates or comp not in mates:
+                return _Stop(f"no mate pose {comp} for product {prod}")
+            fix = next((f for f, p in self.fixture_product.items() if p == prod), None)
+            if fix is None:
+                return _Stop(f"no fixture is set for {prod}")
+            fpose = L.fixtures[fix].pose
+            m = mates[comp]
+            return Target(kind, args, fpose.compose(m.rel), m, fpose, prod)
+        if kind == "tool_place":
+            (tp,) = args
+            if tp not in L.tool_places:
+                return _Stop(f"no tool place {tp}")
+            return Target(kind, args, L.tool_places[tp])
+        if kind == "feeder":
+            (fd,) = args
+            if fd not in L.feeders:
+                return _Stop(f"no feeder {fd}")
+            return Target(kind, args, L.feeders[fd].pose)
+        if kind in ("pallet_stock", "pallet_place"):
+            pal, obj = args
+            if pal not in self.pallets:
+                return _Stop(f"no pallet {pal}")
+            p = self.pallets[pal]
+            if p.at is None:
+                return _Stop(f"pallet {pal} is not presented")
+            ppose = Pose(p.body.position.x, p.body.position.y, p.body.angle)
+            slots = [(s, ppose.compose(s.rel)) for s in L.pallets[pal].slots]
+            if kind == "pallet_stock":
+                o = self.objects.get(obj)
+                if o is not None and o is not self.held:
+                    for s, sp in slots:
+                        if self._at(o.pose, sp):
+                            return Target(kind, args, sp)
+                for s, sp in slots:
+                    if s.name == obj:
+                        return Target(kind, args, sp)
+                return _Stop(f"{obj} has no place in pallet {pal}")
+            part = self.held.part.name if self.held else (self.objects[obj].part.name if obj in self.objects else "")
+            free = [(s, sp) for s, sp in slots if s.part == part and self._occupant(sp) is None]
+            free.sort(key=lambda x: x[0].name != obj)
+            if not free:
+                return _Stop(f"no free {part} slot in pallet {pal}")
+            return Target(kind, args, free[0][1])
+        if kind == "table_spot":
+            (obj,) = args
+            if self.held is None and obj in self.objects:
+                return Target(kind, args, self.objects[obj].pose)
+            for name, (x, y) in sorted(L.table_spots.items()):
+                pose = Pose(x, y, 0.0)
+                if self._footprint_clear(pose):
+                    return Target(kind, args, pose)
+            return _Stop("no free table spot")
+        if kind == "object":
+            (obj,) = args
+            o = self.objects.get(obj)
+            if o is None or o is self.held:
+                return _Stop(f"no object {obj} to go to")
+            return Target(kind, args, o.pose)
+        if kind == "pose":
+            x, y, th = (float(a) for a in args)
+            return Target(kind, args, Pose(x, y, th))
+        raise UnknownOperation(f"unknown move target {op_text(spec)!r}")
+
+    def _at(self, a: Pose, b: Pose, tol: float = POS_TOL) -> bool:
+        return math.hypot(a.x - b.x, a.y - b.y) <= tol and self._ang_ok(a, b)
+
+    def _ang_ok(self, a: Pose, b: Pose) -> bool:
+        # symmetric shapes: boxes look the same turned by pi, circles always
+        d = _angle_diff(a.th, b.th)
+        return d <= ANG_TOL or abs(d - math.pi) <= ANG_TOL
+
+    def _occupant(self, pose: Pose, tol: float = 0.005) -> Obj | None:
+        for o in self.objects.values():
+            if o is not self.held and math.hypot(o.pose.x - pose.x, o.pose.y - pose.y) <= tol:
+                return o
+        return None
+
+    def _footprint_clear(self, pose: Pose) -> bool:
+        """Would the held load fit at `pose` on the table?"""
+        r = self.held.part.shape.half_extent() if self.held else 0.01
+        for o in self.objects.values():
+            if o is self.held:
+                continue
+            if math.hypot(o.pose.x - pose.x, o.pose.y - pose.y) < r + o.part.shape.half_extent():
+                return False
+        return True
+
+    # --- motions -------------------------------------------------------------
+    def op_move_above(self, spec: Any) -> str | _Stop:
+        spec = normalize_op(spec)
+        tgt = self._resolve(spec)
+        if isinstance(tgt, _Stop):
+            self.target = None
+            return tgt
+        tip = tgt.pose.compose(self.grasp_rel.inverse()) if self.held else tgt.pose
+        res = self._move(tip)
+        self.target = tgt if not isinstance(res, _Stop) else None
+        return res
+
+    def op_move_to(self, x: float, y: float, th: float = 0.0) -> str | _Stop:
+        self.target = None
+        return self._move(Pose(float(x), float(y), float(th)))
+
+    def _move(self, tip: Pose) -> str | _Stop:
+        if self.level != "up":
+            return _Stop(f"interlock: transfer requested at level {self.level}")
+        try:
+            q1 = self.kin.ik(tip, near=self.q)
+        except Unreachable as e:
+            return _Stop(f"unreachable: {e}")
+        q0 = self.q
+        dq = [b - a for a, b in zip(q0, q1)]
+        T = max(0.2, 1.5 * max(abs(d) / v for d, v in zip(dq, self.layout.arm.speeds)))
+        n = max(1, math.ceil(T / DT))
+        holding = self.held is not None
+        slip_at = collide_at = None
+        if holding and self._armed("slip", self._slip_done):
+            self._slip_done.add(self.task_index)
+            slip_at = self.rng.uniform(0.3, 0.7)
+        if holding and self._armed("collision", self._collision_done):
+            self._collision_done.add(self.task_index)
+            collide_at = self.rng.uniform(0.4, 0.7)
+            s = collide_at
+            qs = [a + d * (s * s * (3 - 2 * s)) for a, d in zip(q0, dq)]
+            p = self.kin.fk(qs).compose(self.grasp_rel)
+            self._add_obstacle(p.x, p.y, 0.03, 0.15)
+        stop: _Stop | None = None
+        for k in range(1, n + 1):
+            s = k / n
+            e = s * s * (3 - 2 * s)
+            q = tuple(a + d * e for a, d in zip(q0, dq))
+            tip_k = self.kin.fk(q)
+            if slip_at is not None and s >= slip_at and self.held:
+                self._slip()
+                slip_at = None
+            self.q = q  # type: ignore[assignment]
+            fx, fy = self._step(tip_k)
+            if math.hypot(fx, fy) > XY_STOP_FORCE:
+                stop = _Stop(f"protective stop: contact force {math.hypot(fx, fy):.0f} N")
+                break
+        self._wait(SETTLE_TIME)
+        if stop:
+            return stop
+        if holding and self.held is None:
+            return _Stop("grasp lost during transfer")
+        return ""
+
+    def _slip(self) -> None:
+        """The held part leaves the gripper with the gripper's velocity."""
+        o = self.held
+        assert o is not None
+        v = self.flange.velocity
+        self.held = None
+        self.grasp_rel = Pose(0.0, 0.0, 0.0)
+        self.grasp_drop = 0.0
+        o.body.body_type = pymunk.Body.DYNAMIC
+        o.body.mass = o.part.mass
+        sh = o.part.shape
+        o.body.moment = (pymunk.moment_for_circle(o.part.mass, 0, sh.dims[0]) if sh.kind == "circle"
+                         else pymunk.moment_for_box(o.part.mass, sh.dims[:2]))
+        o.body.velocity = v
+        for s in o.shapes:
+            s.filter = _filter(CAT_PART)
+        o.z = self._support_under(o)
+
+    def _support_under(self, o: Obj) -> float:
+        """Height of the highest thing beneath `o`'s footprint (0 = table)."""
+        z = 0.0
+        for other in self._overlapping(o.shapes, exclude={o.name}):
+            if isinstance(other, Obj) and other.top <= o.z + 1e-6:
+                z = max(z, other.top)
+        return z
+
+    def _overlapping(self, shapes: Sequence[pymunk.Shape], exclude: set[str]) -> list[Obj | Obstacle]:
+        owners: dict[int, Obj | Obstacle] = {}
+        for o in self.objects.values():
+            for s in o.shapes:
+                owners[id(s)] = o
+        for ob in self.obstacles:
+            owners[id(ob.shape)] = ob
+        found: list[Obj | Obstacle] = []
+        for s in shapes:
+            old = s.filter
+            s.filter = QUERY_FILTER
+            try:
+                hits = self.space.shape_query(s)
+            finally:
+                s.filter = old
+            for h in hits:
+                own = owners.get(id(h.shape))
+                if own is None or (isinstance(own, Obj) and own.name in exclude):
+                    continue
+                if h.contact_point_set.points and all(p.distance > -2e-4 for p in h.contact_point_set.points):
+                    continue   # merely touching edges
+                if own not in found:
+                    found.append(own)
+        return found
+
+    def _vertical_motion(self, z_goal: float, speed: float,
+                         obstacle_z: float | None, contact_xy: tuple[float, float] | None,
+                         resist: Callable[[float], float] | None = None,
+                         seat_z: float | None = None) -> tuple[float, bool]:
+        """Move the quill to z_goal; returns (max reaction, reached).
+
+        Reaction model: a stiff spring below `obstacle_z` (the height where the
+        load or fingers meet something), a friction force `resist(z)` while
+        inserting, and at `seat_z` the bottom of the seat, pressed to
+        SEAT_FORCE. The motion stops at Z_STOP_FORCE.
+        """
+        step = speed * DT
+        peak = 0.0
+        direction = -1 if z_goal < self.z else 1
+        cx, cy = contact_xy if contact_xy else self.tip_pose[:2]
+        while True:
+            if direction < 0 and self.z <= z_goal + 1e-9:
+                break
+            if direction > 0 and self.z >= z_goal - 1e-9:
+                break
+            nz = self.z + direction * step
+            nz = max(nz, z_goal) if direction < 0 else min(nz, z_goal)
+            # load bottom height after this step
+            bottom = nz - (self.grasp_drop if self.held else 0.0)
+            f = 0.0
+            if direction < 0 and obstacle_z is not None and bottom < obstacle_z:
+                f = Z_STIFFNESS * (obstacle_z - bottom)
+            elif resist is not None:
+                f = resist(bottom)
+            self._vertical = [((cx, cy, bottom), (0.0, 0.0, f))]
+            if f > Z_STOP_FORCE:
+                peak = max(peak, f)
+                self._step()
+                return peak, False
+            self.z = nz
+            if self.held:
+                self.held.z = bottom
+            peak = max(peak, f)
+            self._step()
+        if seat_z is not None:
+            # press home: the force ramps against the seat's bottom
+            for k in range(1, 6):
+                f = SEAT_FORCE * k / 5
+                self._vertical = [((cx, cy, self.z - self.grasp_drop), (0.0, 0.0, f))]
+                peak = max(peak, f)
+                self._step()
+        self._vertical = []
+        return peak, True
+
+    def op_descend(self) -> str | _Stop:
+        if self.level != "up":
+            return _Stop(f"already at level {self.level}")
+        tgt = self.target
+        self._set_level("down")
+        exclude: set[str] = set()
+        if self.held:
+            exclude.add(self.held.name)
+            if tgt and tgt.mate:
+                bottom_goal = tgt.mate.z + tgt.mate.depth
+                exclude |= self._seat_objects(tgt)
+            else:
+                bottom_goal = 0.0
+            z_goal = bottom_goal + self.grasp_drop
+            probe = self.held.shapes
+        else:
+            under = self._grasp_candidate()
+            if tgt and tgt.kind == "tool_place":
+                z_goal = TOOL_SEAT_Z
+            elif under is not None:
+                z_goal = under.z + GRASP_FRACTION * under.part.shape.height
+                exclude.add(under.name)
+            else:
+                z_goal = 0.01
+            probe = [pymunk.Circle(self.flange, 0.004)]
+        blockers = [b for b in self._overlapping(probe, exclude)
+                    if (b.top if isinstance(b, Obj) else b.height) > z_goal - (self.grasp_drop if self.held else 0.0) + 1e-6]
+        obstacle_z = None
+        contact = None
+        if blockers:
+            top = max(b.top if isinstance(b, Obj) else b.height for b in blockers)
+            obstacle_z = top
+            b0 = blockers[0]
+            contact = (b0.pose.x, b0.pose.y) if isinstance(b0, Obj) else tuple(b0.body.position)
+        if self.held and not (tgt and tgt.mate) and obstacle_z is None:
+            obstacle_z = bottom_goal + 0.0005   # touch down on the support
+        peak, reached = self._vertical_motion(z_goal, self.layout.arm.vertical_speed, obstacle_z, contact)
+        if not reached:
+            return _Stop(f"descent stopped at z={self.z:.3f} m: reaction {peak:.0f} N")
+        return ""
+
+    def _seat_objects(self, tgt: Target) -> set[str]:
+        names = set()
+        assert tgt.mate is not None and tgt.product is not None
+        mates = self.layout.products[tgt.product]
+        for base in tgt.mate.seats:
+            o = self._seated_at(tgt, mates[base])
+            if o:
+                names.add(o.name)
+        return names
+
+    def _seated_at(self, tgt: Target, m: MateSpec) -> Obj | None:
+        assert tgt.fixture_pose is not None
+        want = tgt.fixture_pose.compose(m.rel)
+        for o in self.objects.values():
+            if o is not self.held and o.part.name == m.part and self._at(o.pose, want) and abs(o.z - m.z) < 5e-4:
+                return o
+        return None
+
+    def _flaws(self, o: Obj, comp: str) -> frozenset[str]:
+        """Seats of `o` that are flawed: a fault may name the object or the
+        component it has come to represent."""
+        return o.flaws | frozenset(f.seat or "*" for f in self.faults
+                                   if f.kind == "defective" and f.target == comp)
+
+    def _grasp_candidate(self) -> Obj | None:
+        """The topmost part whose footprint contains the fingertip axis."""
+        tip = self.tip_pose
+        best = None
+        for o in self.objects.values():
+            if o is self.held or o.in_chute:
+                continue
+            if any(s.point_query((tip.x, tip.y)).distance < 0 for s in o.shapes):
+                if best is None or o.top > best.top:
+                    best = o
+        return best
+
+    def op_press(self) -> str | _Stop:
+        tgt = self.target
+        if self.level != "down" or not self.held or not tgt or not tgt.mate:
+            return _Stop("press needs a held part lowered onto a mate pose")
+        m = tgt.mate
+        assert tgt.product is not None
+        self._set_level("pressing")
+        aligned = self._at(self.held.pose, tgt.pose, POS_TOL) and self.held.part.name == m.part
+        stop_z: float | None = None
+        offset = (tgt.pose.x, tgt.pose.y)
+        if not aligned:
+            stop_z = m.z + m.depth - 0.0005
+        else:
+            mates = self.layout.products[tgt.product]
+            for base in m.seats:
+                o = self._seated_at(tgt, mates[base])
+                flaws = self._flaws(o, base) if o else frozenset()
+                if "*" in flaws or m.comp in flaws:
+                    stop_z = m.z + m.depth * 0.5
+                    # the flaw sits somewhere on the seat: an off-centre reaction
+                    r = self.held.part.shape.half_extent() * 0.8
+                    a = self.rng.uniform(0, 2 * math.pi)
+                    offset = (tgt.pose.x + r * math.cos(a), tgt.pose.y + r * math.sin(a))
+                    break
+        f_ins = self.held.part.insertion_force
+
+        def resist(bottom: float) -> float:
+            if stop_z is not None and bottom < stop_z:
+                return Z_STIFFNESS * (stop_z - bottom) + f_ins
+            return f_ins
+
+        peak, reached = self._vertical_motion(m.z + self.grasp_drop, PRESS_SPEED, None, offset, resist,
+                                              seat_z=m.z)
+        if not reached:
+            return _Stop(f"insertion stopped {1000 * (self.z - self.grasp_drop - m.z):.1f} mm short "
+                         f"of depth: reaction {peak:.0f} N")
+        return ""
+
+    def op_ascend(self) -> str | _Stop:
+        if self.level == "up":
+            return ""
+        self._vertical = []
+        self._set_level("up")
+        self._vertical_motion(self.layout.arm.z_up, self.layout.arm.vertical_speed, None, None)
+        return ""
+
+    # --- gripper and tools ---------------------------------------------------
+    def op_grip(self, expected: str | None = None) -> str | _Stop:
+        if self.tool is None:
+            self._wait(GRIP_TIME)
+            return _Stop("no tool attached")
+        if self.held:
+            self._wait(GRIP_TIME)
+            return _Stop("gripper already closed on a part")
+        broken = any(f.kind == "toolbreak" and f.target == self.tool.name for f in self.faults)
+        cand = self._grasp_candidate() if self.level != "up" else None
+        if cand is not None and abs(self.z - (cand.z + GRASP_FRACTION * cand.part.shape.height)) > 0.003:
+            cand = None
+        self._wait(GRIP_TIME)
+        if broken:
+            return _Stop("jaws did not close")
+        if cand is None or cand.part.name not in self.tool.grasps:
+            return _Stop("jaws closed on nothing")
+        self.held = cand
+        self.grasp_rel = self.tip_pose.inverse().compose(cand.pose)
+        self.grasp_drop = self.z - cand.z
+        cand.body.body_type = pymunk.Body.KINEMATIC
+        self._set_level(self.level)
+        self._wait(0.02)
+        note = f"holding a {cand.part.name}"
+        return note if expected in (None, cand.name) else note + f" (expected {expected})"
+
+    def op_release(self) -> str | _Stop:
+        if not self.held:
+            self._wait(GRIP_TIME)
+            return _Stop("nothing to release")
+        o = self.held
+        self.held = None
+        self.grasp_rel = Pose(0.0, 0.0, 0.0)
+        self.grasp_drop = 0.0
+        for s in o.shapes:
+            s.filter = _filter(CAT_PART)
+        o.body.velocity = (0.0, 0.0)
+        o.body.angular_velocity = 0.0
+        tgt = self.target
+        if not (tgt and tgt.mate and self.level == "pressing"):
+            o.z = self._support_under(o)
+        self._wait(GRIP_TIME)
+        return ""
+
+    def op_attach_tool(self, expected: str | None = None) -> str | _Stop:
+        self._wait(0.4)
+        if self.tool:
+            return _Stop(f"tool changer already locked")
+        if self.level == "up":
+            return _Stop("tool changer not engaged: quill is up")
+        tip = self.tip_pose
+        for t in self.tools.values():
+            p = t.body.position
+            if math.hypot(p.x - tip.x, p.y - tip.y) <= POS_TOL and self._ang_ok(Pose(p.x, p.y, t.body.angle), tip):
+                self.tool = t
+                self._set_level(self.level)
+                return "" if expected in (None, t.name) else f"attached {t.name} (expected {expected})"
+        return _Stop("tool changer found no tool")
+
+    def op_detach_tool(self) -> str | _Stop:
+        self._wait(0.4)
+        if not self.tool:
+            return _Stop("no tool attached")
+        tgt = self.target
+        if self.level == "up" or not tgt or tgt.kind != "tool_place":
+            return _Stop("tool can only be detached in a tool place")
+        place = self.layout.tool_places[tgt.args[0]]
+        for t in self.tools.values():
+            if t is not self.tool and math.hypot(t.body.position.x - place.x, t.body.position.y - place.y) < 0.01:
+                return _Stop("tool place is occupied")
+        t = self.tool
+        self.tool = None
+        t.shape.filter = NO_COLLIDE
+        t.body.velocity = (0.0, 0.0)
+        t.body.angular_velocity = 0.0
+        return ""
+
+    # --- cell devices ---------------------------------------------------------------
+    def op_feed(self, feeder: str, obj: str, part: str | None = None) -> str | _Stop:
+        spec = self.layout.feeders.get(feeder)
+        if spec is None:
+            return _Stop(f"no feeder {feeder}")
+        if obj in self.objects:
+            return _Stop(f"object name {obj} already in use")
+        self._wait(FEED_TIME)
+        if self.feeder_stock[feeder] <= 0:
+            return _Stop("no part reached the feeder slot")
+        jammed = any(f.kind == "jam" and f.target == feeder for f in self.faults)
+        slot_busy = self._occupant(spec.pose) is not None
+        self.feeder_stock[feeder] -= 1
+        if jammed or slot_busy:
+            o = self._spawn(obj, spec.part, spec.pose.compose(Pose(-0.09, 0.0, 0.0)), 0.0)
+            o.in_chute = feeder
+            return _Stop("no part reached the feeder slot")
+        self._spawn(obj, spec.part, spec.pose, 0.0)
+        return ""
+
+    def _convey(self, pal: Pallet, goal: Pose) -> None:
+        start = Pose(pal.body.position.x, pal.body.position.y, pal.body.angle)
+        riders = [o for o in self.objects.values()
+                  if o is not self.held and o.body.body_type == pymunk.Body.KINEMATIC and
+                  self._on_pallet(o, start, pal.size)]
+        rels = [(o, start.inverse().compose(o.pose)) for o in riders]
+        dist = math.hypot(goal.x - start.x, goal.y - start.y)
+        n = max(1, math.ceil(dist / CONVEYOR_SPEED / DT))
+        for k in range(1, n + 1):
+            s = k / n
+            p = Pose(start.x + (goal.x - start.x) * s, start.y + (goal.y - start.y) * s,
+                     start.th + (goal.th - start.th) * s)
+
+            def move() -> None:
+                self._drive(pal.body, p)
+                for o, rel in rels:
+                    self._drive(o.body, p.compose(rel))
+            self._step(extra=move)
+        for b in [pal.body] + [o.body for o, _ in rels]:
+            b.velocity = (0.0, 0.0)
+            b.angular_velocity = 0.0
+
+    @staticmethod
+    def _on_pallet(o: Obj, pp: Pose, size: tuple[float, float]) -> bool:
+        rel = pp.inverse().compose(o.pose)
+        return abs(rel.x) <= size[0] / 2 and abs(rel.y) <= size[1] / 2 and o.z < 0.02
+
+    def op_pallet_in(self, pal: str, system: str) -> str | _Stop:
+        p = self.pallets.get(pal)
+        if p is None or system not in self.layout.pallet_systems:
+            return _Stop(f"no pallet {pal} or pallet system {system}")
+        if p.at is not None:
+            return _Stop(f"{pal} is already presented")
+        if any(q.at == system for q in self.pallets.values()):
+            self._wait(0.5)
+            return _Stop(f"{system} slot is occupied")
+        self._convey(p, self.layout.pallet_systems[system])
+        p.at = system
+        return ""
+
+    def op_pallet_out(self, pal: str, system: str) -> str | _Stop:
+        p = self.pallets.get(pal)
+        if p is None or p.at != system:
+            self._wait(0.5)
+            return _Stop(f"{pal} is not in {system}")
+        self._convey(p, self.layout.pallets[pal].park)
+        p.at = None
+        return ""
+
+    def op_set_fixture(self, fixture: str, product: str) -> str | _Stop:
+        if fixture not in self.fixture_product or product not in self.layout.products:
+            return _Stop(f"no fixture {fixture} or product {product}")
+        self._wait(1.0)
+        self.fixture_product[fixture] = product
+        return ""
+
+    # --- sensors ------------------------------------------------------------------
+    def presence(self) -> dict[str, Any]:
+        """Presence sensors: what a supervisor can see without ground truth."""
+        L = self.layout
+        feeders = {}
+        for f, spec in L.feeders.items():
+            feeders[f] = {"slot": self._occupant(spec.pose) is not None,
+                          "chute": any(o.in_chute == f for o in self.objects.values())}
+        tool_places = {}
+        for tp, pose in L.tool_places.items():
+            tool_places[tp] = any(t is not self.tool and
+                                  math.hypot(t.body.position.x - pose.x, t.body.position.y - pose.y) < 0.005
+                                  for t in self.tools.values())
+        systems = {ps: next((p.name for p in self.pallets.values() if p.at == ps), None)
+                   for ps in L.pallet_systems}
+        stock: dict[str, bool] = {}
+        for p in self.pallets.values():
+            if p.at is None:
+                continue
+            pp = Pose(p.body.position.x, p.body.position.y, p.body.angle)
+            for s in L.pallets[p.name].slots:
+                stock[s.name] = self._occupant(pp.compose(s.rel)) is not None
+        return {"gripper_holding": self.held is not None,
+                "tool": self.tool.name if self.tool else None,
+                "level": self.level,
+                "tool_places": tool_places,
+                "feeders": feeders,
+                "pallet_systems": systems,
+                "pallet_slots": stock,
+                "fixtures": dict(self.fixture_product),
+                "mates": self.mates_occupied()}
+
+    def mates_occupied(self) -> dict[str, bool]:
+        out: dict[str, bool] = {}
+        for fix, prod in self.fixture_product.items():
+            if prod is None:
+                continue
+            fpose = self.layout.fixtures[fix].pose
+            for comp, m in self.layout.products[prod].items():
+                tgt = Target("mate", (prod, comp), fpose.compose(m.rel), m, fpose, prod)
+                out[comp] = self._seated_at(tgt, m) is not None
+        return out
+
+    def assembled(self) -> list[str]:
+        return [c for c, ok in self.mates_occupied().items() if ok]
+
+    # --- rendering data -------------------------------------------------------------
+    def snapshot(self) -> dict[str, Any]:
+        """Plain-data picture of the cell, for rendering."""
+        L = self.layout
+
+        def shape_desc(name: str, part: PartType, pose: Pose, z: float, **extra: Any) -> dict[str, Any]:
+            return {"name": name, "part": part.name, "kind": part.shape.kind, "dims": part.shape.dims,
+                    "x": pose.x, "y": pose.y, "th": pose.th, "z": z, "h": part.shape.height, **extra}
+
+        fixtures = []
+        for f, spec in L.fixtures.items():
+            prod = self.fixture_product[f]
+            mates = []
+            if prod:
+                for comp, m in L.products[prod].items():
+                    p = spec.pose.compose(m.rel)
+                    mates.append({"comp": comp, "x": p.x, "y": p.y, "th": p.th,
+                                  "kind": L.parts[m.part].shape.kind, "dims": L.parts[m.part].shape.dims})
+            fixtures.append({"name": f, "x": spec.pose.x, "y": spec.pose.y, "th": spec.pose.th,
+                             "size": spec.size, "product": prod, "mates": mates})
+        return {
+            "t": self.t, "label": self.task_label, "index": self.task_index,
+            "table": L.table,
+            "arm": {"base": L.arm.base, "elbow": self.kin.elbow_point(self.q), "tip": tuple(self.tip_pose),
+                    "z": self.z, "level": self.level, "z_up": L.arm.z_up},
+            "tool_places": [{"name": n, "x": p.x, "y": p.y, "th": p.th} for n, p in L.tool_places.items()],
+            "tools": [{"name": t.name, "x": t.body.position.x, "y": t.body.position.y, "th": t.body.angle,
+                       "size": t.size, "mounted": t is self.tool} for t in self.tools.values()],
+            "feeders": [{"name": n, "x": s.pose.x, "y": s.pose.y, "th": s.pose.th} for n, s in L.feeders.items()],
+            "pallets": [{"name": p.name, "x": p.body.position.x, "y": p.body.position.y, "th": p.body.angle,
+                         "size": p.size} for p in self.pallets.values()],
+            "pallet_systems": [{"name": n, "x": p.x, "y": p.y, "th": p.th} for n, p in L.pallet_systems.items()],
+            "fixtures": fixtures,
+            "parts": sorted((shape_desc(o.name, o.part, o.pose, o.z, held=o is self.held)
+                             for o in self.objects.values()), key=lambda d: d["z"]),
+            "obstacles": [{"x": ob.body.position.x, "y": ob.body.position.y, "th": ob.body.angle,
+                           "size": ob.size, "h": ob.height} for ob in self.obstacles],
+        }
+
+
+def normalize_op(op: Any) -> tuple:
+    """Elementary ops arrive as tuples ('name', arg, ...), a bare name, or a
+    (name, [args]) pair as produced by term conversion; nested targets alike."""
+    if isinstance(op, str):
+        return (op,)
+    if isinstance(op, list):
+        op = tuple(op)
+    if isinstance(op, tuple) and len(op) == 2 and isinstance(op[0], str) and isinstance(op[1], list):
+        return (op[0], *(normalize_arg(a) for a in op[1]))
+    if isinstance(op, tuple) and op and isinstance(op[0], str):
+        return (op[0], *(normalize_arg(a) for a in op[1:]))
+    raise UnknownOperation(f"not an elementary operation: {op!r}")
+
+
+def normalize_arg(a: Any) -> Any:
+    if isinstance(a, (tuple, list)):
+        return normalize_op(a)
+    return a
