@@ -670,11 +670,11 @@ class Cell:
                 names.add(o.name)
         return names
 
-    def _seated_at(self, tgt: Target, m: MateSpec) -> Obj | None:
+    def _seated_at(self, tgt: Target, m: MateSpec, include_held: bool = False) -> Obj | None:
         assert tgt.fixture_pose is not None
         want = tgt.fixture_pose.compose(m.rel)
         for o in self.objects.values():
-            if o is not self.held and o.part.name == m.part and self._at(o.pose, want) and abs(o.z - m.z) < 5e-4:
+            if (include_held or o is not self.held) and o.part.name == m.part and self._at(o.pose, want) and abs(o.z - m.z) < 5e-4:
                 return o
         return None
 
@@ -935,7 +935,7 @@ class Cell:
             fpose = self.layout.fixtures[fix].pose
             for comp, m in self.layout.products[prod].items():
                 tgt = Target("mate", (prod, comp), fpose.compose(m.rel), m, fpose, prod)
-                out[comp] = self._seated_at(tgt, m) is not None
+                out[comp] = self._seated_at(tgt, m, include_held=True) is not None
         return out
 
     def assembled(self) -> list[str]:
