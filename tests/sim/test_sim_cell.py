@@ -2,7 +2,7 @@ import math
 
 import pytest
 
-from conftest import items_for, nominal_plan
+from simtest_support import items_for, nominal_plan
 from sim.cell import Cell, UnknownOperation
 from sim.executor import run_task_ops
 from sim.layout import Pose

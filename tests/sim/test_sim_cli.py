@@ -3,7 +3,7 @@ import json
 
 import pytest
 
-from conftest import NOMINAL_PLAN
+from simtest_support import NOMINAL_PLAN
 from repl import cmd_sim
 
 

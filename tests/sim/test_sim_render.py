@@ -1,6 +1,6 @@
 from PIL import Image
 
-from conftest import items_for, nominal_plan
+from simtest_support import items_for, nominal_plan
 from sim.cell import Cell
 from sim.executor import run_task_ops
 from sim.render import render_frame, save_gif, save_png
