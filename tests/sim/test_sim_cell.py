@@ -159,3 +159,34 @@ def test_unknown_elementary_op_is_an_error(layout):
 def test_press_without_a_part_does_not_complete(layout):
     r = Cell(layout).execute("press")
     assert not r.completed
+
+
+def test_recovery_style_operations_after_a_failed_insertion(layout):
+    """After the Fig. 4 failure the cell accepts putdown, disassemble, pickup,
+    pallet placement: the operations a recovery plan is made of."""
+    cell, rep = run(layout, ["defective:sp1@cb1"])
+    assert not rep.completed
+    rec = ["putdown_object(scara,gp_2,obj_2)", "store_tool(scara,gp_2,tp_2)", "get_tool(scara,gp_3,tp_3)",
+           "disassemble(scara,gp_3,peg_o1,peg1,spacer_peg,cranfield,fix_1)", "putdown_object(scara,gp_3,peg_o1)",
+           "pickup_object(scara,gp_3,peg_o1)", "assemble(scara,gp_3,peg_o1,peg1,spacer_peg,cranfield,fix_1)",
+           "feed_pallet(pal_2,pal_sys)", "disassemble(scara,gp_3,p_o2,p2,lock_pin,cranfield,fix_1)",
+           "place_part_in_pallet(scara,gp_3,p_o2,lock_pin,pal_2,pal_sys)"]
+    r2 = run_task_ops(cell, items_for(rec), start_index=len(rep.ops) + 1)
+    assert [r.completed for r in r2.ops] == [True] * len(rec)
+    s = cell.presence()
+    assert not s["mates"]["p2"] and s["mates"]["peg1"] and not s["gripper_holding"]
+    assert s["pallet_slots"]["p_o2"]
+    # the cross bar lies on a table spot, off the product
+    bar = cell.objects["obj_2"].pose
+    assert any(abs(bar.x - x) < 1e-6 and abs(bar.y - y) < 1e-6 for x, y in layout.table_spots.values())
+
+
+def test_disassembly_is_blocked_by_a_part_on_top(layout):
+    cell, rep = run(layout, plan=nominal_plan()[:41])   # sp2 is on
+    assert rep.completed
+    r = run_task_ops(cell, items_for(["store_tool(scara,gp_1,tp_1)", "get_tool(scara,gp_3,tp_3)",
+                                      "disassemble(scara,gp_3,peg_o1,peg1,spacer_peg,cranfield,fix_1)"]),
+                     start_index=42)
+    last = r.ops[-1]
+    assert not last.completed and last.readings[-1].op[0] in ("descend", "grip")
+    assert not last.readings[-1].presence["gripper_holding"] and last.readings[-1].presence["mates"]["peg1"]
