@@ -48,9 +48,16 @@ class TaskRecord:
     def to_json(self) -> dict[str, Any]:
         return {"op": self.op, "elementary": [op_text(r.op) for r in self.readings],
                 "completed": self.completed,
-                "sensors": self.readings[-1].presence if self.readings else {},
-                "ft": [[round(v, 4) for v in s] for s in self.ft],
-                "notes": [r.note for r in self.readings if r.note]}
+                "sensors": self.sensors,
+                "ft": [[round(v, 4) for v in s] for s in self.ft]}
+
+    @property
+    def sensors(self) -> dict[str, Any]:
+        """Presence sensors after the op, plus the controller's status line
+        of the last elementary op (why it stopped, if it did)."""
+        if not self.readings:
+            return {}
+        return {**self.readings[-1].presence, "status": self.readings[-1].note}
 
 
 @dataclass
