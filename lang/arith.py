@@ -1,0 +1,290 @@
+"""Arithmetic evaluation with SWI-Prolog 9's default flags: unbounded
+integers, `/` giving an integer when the division is exact, `//` and `rem`
+truncating toward zero, `**` on integers staying integer for non-negative
+exponents, and float overflow or division by zero as evaluation errors."""
+from __future__ import annotations
+
+import math
+import random as _random
+import time
+from typing import Any, Callable
+
+from .engine import evaluation_error, instantiation_error, type_error
+from .terms import Atom, PString, Struct, Var, deref
+
+
+def _need_int(x: Any, op: str) -> int:
+    if type(x) is not int:
+        raise type_error("integer", x)
+    return x
+
+
+def _check_float(x: float) -> float:
+    if math.isinf(x):
+        raise evaluation_error("float_overflow")
+    if math.isnan(x):
+        raise evaluation_error("undefined")
+    return x
+
+
+def _div(a: Any, b: Any) -> Any:
+    if type(a) is int and type(b) is int:
+        if b == 0:
+            raise evaluation_error("zero_divisor")
+        if a % b == 0:
+            return a // b
+        return _check_float(a / b)
+    if b == 0:
+        raise evaluation_error("zero_divisor")
+    return _check_float(a / b)
+
+
+def _intdiv(a: Any, b: Any) -> int:
+    a, b = _need_int(a, "//"), _need_int(b, "//")
+    if b == 0:
+        raise evaluation_error("zero_divisor")
+    q = abs(a) // abs(b)
+    return q if (a >= 0) == (b >= 0) else -q
+
+
+def _rem(a: Any, b: Any) -> int:
+    a, b = _need_int(a, "rem"), _need_int(b, "rem")
+    if b == 0:
+        raise evaluation_error("zero_divisor")
+    return a - b * _intdiv(a, b)
+
+
+def _mod(a: Any, b: Any) -> int:
+    a, b = _need_int(a, "mod"), _need_int(b, "mod")
+    if b == 0:
+        raise evaluation_error("zero_divisor")
+    return a % b
+
+
+def _floordiv(a: Any, b: Any) -> int:
+    a, b = _need_int(a, "div"), _need_int(b, "div")
+    if b == 0:
+        raise evaluation_error("zero_divisor")
+    return a // b
+
+
+def _power(a: Any, b: Any) -> Any:
+    """`**`: integer for integer arguments with a non-negative exponent."""
+    if type(a) is int and type(b) is int:
+        if b >= 0:
+            return a ** b
+        if a in (1, -1):
+            return 1 if a == 1 or b % 2 == 0 else -1
+        if a == 0:
+            raise evaluation_error("zero_divisor")
+        return _check_float(float(a) ** b)
+    return _fpow(a, b)
+
+
+def _caret(a: Any, b: Any) -> Any:
+    """`^`: integer power; a negative exponent is an error unless the base is ±1."""
+    if type(a) is int and type(b) is int:
+        if b >= 0:
+            return a ** b
+        if a == 1:
+            return 1
+        if a == -1:
+            return 1 if b % 2 == 0 else -1
+        if a == 0:
+            raise evaluation_error("zero_divisor")
+        raise type_error("float", a)
+    return _fpow(a, b)
+
+
+def _fpow(a: Any, b: Any) -> float:
+    try:
+        r = float(a) ** float(b)
+    except OverflowError:
+        raise evaluation_error("float_overflow") from None
+    except ZeroDivisionError:
+        raise evaluation_error("zero_divisor") from None
+    if isinstance(r, complex):
+        raise evaluation_error("undefined")
+    return _check_float(r)
+
+
+def _round(x: Any) -> int:
+    if type(x) is int:
+        return x
+    _finite(x)
+    return int(math.floor(x + 0.5)) if x >= 0 else -int(math.floor(-x + 0.5))
+
+
+def _finite(x: float) -> None:
+    if math.isinf(x) or math.isnan(x):
+        raise evaluation_error("undefined")
+
+
+def _to_int(fn: Callable[[float], Any]) -> Callable[[Any], int]:
+    def op(x: Any) -> int:
+        if type(x) is int:
+            return x
+        _finite(x)
+        return int(fn(x))
+    return op
+
+
+def _float_fn(fn: Callable[..., float], check_domain: Callable[..., bool] | None = None) -> Callable[..., float]:
+    def op(*xs: Any) -> float:
+        if check_domain is not None and not check_domain(*xs):
+            raise evaluation_error("undefined")
+        try:
+            return _check_float(fn(*map(float, xs)))
+        except OverflowError:
+            raise evaluation_error("float_overflow") from None
+        except ValueError:
+            raise evaluation_error("undefined") from None
+    return op
+
+
+def _sign(x: Any) -> Any:
+    if type(x) is int:
+        return (x > 0) - (x < 0)
+    return math.copysign(1.0, x) if x != 0 else 0.0
+
+
+def _minmax(pick: Callable[[Any, Any], bool]) -> Callable[[Any, Any], Any]:
+    def op(a: Any, b: Any) -> Any:
+        return a if pick(a, b) else b
+    return op
+
+
+def _shift(a: Any, b: Any, left: bool) -> int:
+    a, b = _need_int(a, "<<"), _need_int(b, "<<")
+    return a << b if left else a >> b
+
+
+def _log2(x: Any) -> float:
+    if x <= 0:
+        raise evaluation_error("undefined")
+    return math.log2(x)
+
+
+def _log(x: Any, base: Any = None) -> float:
+    if base is None:
+        if x <= 0:
+            raise evaluation_error("undefined")
+        return math.log(x)
+    if x <= 0 or base <= 0:
+        raise evaluation_error("undefined")
+    return math.log(x) / math.log(base)
+
+
+def _integer(x: Any) -> int:
+    return _round(x)
+
+
+def _float(x: Any) -> float:
+    try:
+        return float(x)
+    except OverflowError:
+        raise evaluation_error("float_overflow") from None
+
+
+def _random_int(n: Any) -> int:
+    return _random.randrange(_need_int(n, "random"))
+
+
+def _msb(x: Any) -> int:
+    return _need_int(x, "msb").bit_length() - 1
+
+
+def _gcd(a: Any, b: Any) -> int:
+    return math.gcd(_need_int(a, "gcd"), _need_int(b, "gcd"))
+
+
+def _cot(x: float) -> float:
+    return 1.0 / math.tan(x)
+
+
+BINARY: dict[str, Callable[[Any, Any], Any]] = {
+    "+": lambda a, b: _check_float(a + b) if type(a) is float or type(b) is float else a + b,
+    "-": lambda a, b: _check_float(a - b) if type(a) is float or type(b) is float else a - b,
+    "*": lambda a, b: _check_float(a * b) if type(a) is float or type(b) is float else a * b,
+    "/": _div, "//": _intdiv, "rem": _rem, "mod": _mod, "div": _floordiv,
+    "**": _power, "^": _caret,
+    "min": _minmax(lambda a, b: a <= b), "max": _minmax(lambda a, b: a >= b),
+    ">>": lambda a, b: _shift(a, b, False), "<<": lambda a, b: _shift(a, b, True),
+    "/\\": lambda a, b: _need_int(a, "/\\") & _need_int(b, "/\\"),
+    "\\/": lambda a, b: _need_int(a, "\\/") | _need_int(b, "\\/"),
+    "xor": lambda a, b: _need_int(a, "xor") ^ _need_int(b, "xor"),
+    "atan2": _float_fn(math.atan2), "atan": _float_fn(math.atan2),
+    "copysign": _float_fn(math.copysign),
+    "log": lambda base, x: _check_float(_log(x, base)),
+    "gcd": _gcd,
+}
+
+UNARY: dict[str, Callable[[Any], Any]] = {
+    "-": lambda a: -a, "+": lambda a: a,
+    "abs": abs, "sign": _sign,
+    "sqrt": _float_fn(math.sqrt, lambda x: x >= 0),
+    "sin": _float_fn(math.sin), "cos": _float_fn(math.cos), "tan": _float_fn(math.tan),
+    "asin": _float_fn(math.asin), "acos": _float_fn(math.acos), "atan": _float_fn(math.atan),
+    "sinh": _float_fn(math.sinh), "cosh": _float_fn(math.cosh), "tanh": _float_fn(math.tanh),
+    "asinh": _float_fn(math.asinh), "acosh": _float_fn(math.acosh), "atanh": _float_fn(math.atanh),
+    "cot": _float_fn(_cot),
+    "exp": _float_fn(math.exp), "log": _log, "log2": _log2,
+    "float": _float, "integer": _integer,
+    "float_integer_part": lambda x: float(math.trunc(x)) if type(x) is float else float(x),
+    "float_fractional_part": lambda x: x - math.trunc(x) if type(x) is float else 0,
+    "truncate": _to_int(math.trunc), "round": _round,
+    "ceiling": _to_int(math.ceil), "floor": _to_int(math.floor),
+    "\\": lambda a: ~_need_int(a, "\\"),
+    "msb": _msb, "succ": lambda a: _need_int(a, "succ") + 1,
+    "random": _random_int,
+}
+
+CONSTANTS: dict[str, Callable[[], Any]] = {
+    "pi": lambda: math.pi, "e": lambda: math.e, "inf": lambda: math.inf,
+    "infinite": lambda: math.inf, "nan": lambda: math.nan, "epsilon": lambda: 2.220446049250313e-16,
+    "max_tagged_integer": lambda: (1 << 60) - 1, "min_tagged_integer": lambda: -(1 << 60),
+    "random": lambda: _random.random(), "random_float": lambda: _random.random(),
+    "cputime": lambda: time.process_time(), "realtime": lambda: int(time.time()),
+    "max_integer": lambda: 9223372036854775807, "min_integer": lambda: -9223372036854775808,
+}
+
+
+def evaluate(term: Any) -> Any:
+    """Evaluate an arithmetic expression. Recursion is on the expression's
+    depth, which for real programs is small; very deep ones use a stack."""
+    term = deref(term)
+    t = type(term)
+    if t is int or t is float:
+        return term
+    if t is Var:
+        raise instantiation_error()
+    if t is Struct:
+        args = term.args
+        if len(args) == 2:
+            fn = BINARY.get(term.name)
+            if fn is not None:
+                return fn(evaluate(args[0]), evaluate(args[1]))
+        elif len(args) == 1:
+            fn = UNARY.get(term.name)
+            if fn is not None:
+                return fn(evaluate(args[0]))
+        if term.name == "." and len(args) == 2 and deref(args[1]) is Atom("[]"):
+            return evaluate(args[0])      # "a" style [X] evaluates X
+        raise type_error("evaluable", Struct("/", (Atom(term.name), len(args))))
+    if t is Atom:
+        fn = CONSTANTS.get(term.name)
+        if fn is not None:
+            return fn()
+        if term.name == "[]":
+            raise type_error("evaluable", term)
+        if len(term.name) == 1:
+            return ord(term.name)
+        raise type_error("evaluable", Struct("/", (term, 0)))
+    if t is PString and len(term.value) == 1:
+        return ord(term.value)
+    raise type_error("evaluable", term)
+
+
+def compare_numbers(a: Any, b: Any) -> int:
+    x, y = evaluate(a), evaluate(b)
+    return (x > y) - (x < y)

@@ -1,0 +1,157 @@
+"""Clauses compiled to Python functions.
+
+For each consulted clause we generate a straight-line function that unifies
+the head with a call's arguments and returns the continuation holding the
+body goals -- the same work `_unify_head` and `build` do by walking the
+compiled term, without the walk. This is what gets naive reverse from about
+250K to well over 500K LIPS in CPython.
+
+  fn(args, trail, unify, nxt, height) -> continuation, or False
+
+On False the caller undoes the trail. Clauses with very large terms keep the
+generic path (see `eligible`).
+"""
+from __future__ import annotations
+
+from typing import Any, Callable
+
+from .compile import Clause, CStruct, Local
+from .terms import Atom, PString, Struct, Var
+
+MAX_NODES = 120
+
+
+def _size(p: Any) -> int:
+    if type(p) is CStruct:
+        return 1 + sum(_size(a) for a in p.args)
+    return 1
+
+
+def eligible(clause: Clause) -> bool:
+    head = clause.head
+    total = _size(head) if type(head) is CStruct else 1
+    if type(head) is Struct:
+        total += len(head.args)
+    for g in clause.body:
+        total += _size(g)
+    return total <= MAX_NODES
+
+
+class _Gen:
+    def __init__(self) -> None:
+        self.lines: list[str] = []
+        self.consts: dict[str, Any] = {"Var": Var, "Struct": Struct}
+        self.seen: set[int] = set()
+        self.tmp = 0
+
+    def const(self, value: Any) -> str:
+        name = f"K{len(self.consts)}"
+        self.consts[name] = value
+        return name
+
+    def fresh(self) -> str:
+        self.tmp += 1
+        return f"t{self.tmp}"
+
+    def emit(self, indent: int, line: str) -> None:
+        self.lines.append("    " * indent + line)
+
+    def deref(self, indent: int, x: str) -> None:
+        self.emit(indent, f"while type({x}) is Var:")
+        self.emit(indent + 1, f"r = {x}.ref")
+        self.emit(indent + 1, "if r is None: break")
+        self.emit(indent + 1, f"{x} = r")
+
+    # Build expressions: first occurrences of locals become fresh variables,
+    # declared before the expression by `declare_fresh`.
+    def declare_fresh(self, indent: int, p: Any) -> None:
+        if type(p) is Local:
+            if p.i not in self.seen:
+                self.seen.add(p.i)
+                self.emit(indent, f"v{p.i} = Var()")
+        elif type(p) is CStruct:
+            for a in p.args:
+                self.declare_fresh(indent, a)
+
+    def build_expr(self, p: Any) -> str:
+        if type(p) is Local:
+            return f"v{p.i}"
+        if type(p) is CStruct:
+            args = ", ".join(self.build_expr(a) for a in p.args)
+            if len(p.args) == 1:
+                args += ","
+            return f"Struct({p.name!r}, ({args}))"
+        return self.const(p)
+
+    def unify_code(self, indent: int, p: Any, x: str) -> None:
+        """Code that unifies pattern `p` with the dereferenced value in `x`."""
+        tp = type(p)
+        if tp is Local:
+            if p.i in self.seen:
+                self.emit(indent, f"if not unify(v{p.i}, {x}): return False")
+            else:
+                self.seen.add(p.i)
+                self.emit(indent, f"v{p.i} = {x}")
+            return
+        if tp is CStruct:
+            saved = set(self.seen)
+            self.emit(indent, f"if type({x}) is Var:")
+            self.declare_fresh(indent + 1, p)
+            self.emit(indent + 1, f"{x}.ref = {self.build_expr(p)}")
+            self.emit(indent + 1, f"trail.append({x})")
+            after_build = self.seen
+            self.seen = saved
+            n = len(p.args)
+            self.emit(indent, f"elif type({x}) is Struct and {x}.name == {p.name!r} and len({x}.args) == {n}:")
+            xa = self.fresh()
+            self.emit(indent + 1, f"{xa} = {x}.args")
+            for k, arg in enumerate(p.args):
+                y = self.fresh()
+                self.emit(indent + 1, f"{y} = {xa}[{k}]")
+                if type(arg) is not Local or arg.i in self.seen:
+                    self.deref(indent + 1, y)
+                self.unify_code(indent + 1, arg, y)
+            self.emit(indent, "else: return False")
+            assert self.seen == after_build
+            return
+        c = self.const(p)
+        if tp is Atom:
+            self.emit(indent, f"if {x} is not {c}:")
+            self.emit(indent + 1, f"if type({x}) is Var:")
+            self.emit(indent + 2, f"{x}.ref = {c}; trail.append({x})")
+            self.emit(indent + 1, "else: return False")
+            return
+        if tp is int or tp is float:
+            self.emit(indent, f"if type({x}) is Var:")
+            self.emit(indent + 1, f"{x}.ref = {c}; trail.append({x})")
+            self.emit(indent, f"elif type({x}) is not {tp.__name__} or {x} != {c}: return False")
+            return
+        # Ground compound terms, strings: general unification.
+        self.emit(indent, f"if not unify({c}, {x}): return False")
+
+
+def generate(clause: Clause) -> Callable | None:
+    if not eligible(clause):
+        return None
+    g = _Gen()
+    g.emit(0, "def clause_fn(args, trail, unify, nxt, height):")
+    head = clause.head
+    if type(head) in (CStruct, Struct):
+        for k, p in enumerate(head.args):
+            x = f"a{k}"
+            g.emit(1, f"{x} = args[{k}]")
+            if type(p) is not Local or p.i in g.seen:
+                g.deref(1, x)
+            g.unify_code(1, p, x)
+    cont = "nxt"
+    for goal in clause.body:
+        g.declare_fresh(1, goal)
+    for goal in reversed(clause.body):
+        cont = f"({g.build_expr(goal)}, height, {cont})"
+    g.emit(1, f"return {cont}")
+    source = "\n".join(g.lines)
+    namespace = dict(g.consts)
+    exec(compile(source, f"<clause {clause.source}:{clause.line}>", "exec"), namespace)
+    fn = namespace["clause_fn"]
+    fn.source = source
+    return fn

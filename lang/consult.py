@@ -1,0 +1,182 @@
+"""Loading source text into an engine: clauses, directives and frames.
+
+A text is parsed whole before anything is added, so a syntax error anywhere
+leaves the engine exactly as it was. Reconsulting a file replaces the
+predicates it defined before.
+"""
+from __future__ import annotations
+
+import os
+from typing import Any
+
+from .engine import Engine, PrologThrow
+from .errors import Halt, InferenceLimitExceeded, Interrupted, PrologError, RecallError
+from .errors_text import describe
+from .reader import Clause, FrameText, ReadContext, read_items
+from .terms import Atom, Struct, deref, to_list
+
+
+class LoadError(RecallError):
+    """A file that could not be read (missing, unreadable)."""
+
+
+def _apply_op_directive(engine_ops: Any) -> Any:
+    """Parse-time hook: `:- op(P, T, N).` changes how the rest of the text reads."""
+    def on_clause(clause: Clause, ctx: ReadContext) -> None:
+        term = deref(clause.term)
+        if type(term) is Struct and term.name == ":-" and len(term.args) == 1:
+            goal = deref(term.args[0])
+            if type(goal) is Struct and goal.name == "op" and len(goal.args) == 3:
+                p, t, names = (deref(a) for a in goal.args)
+                if type(p) is int and type(t) is Atom:
+                    lst = to_list(names)
+                    for n in (lst if lst is not None else [names]):
+                        n = deref(n)
+                        if type(n) is Atom:
+                            try:
+                                ctx.ops.add(p, t.name, n.name)
+                            except ValueError:
+                                pass
+            if type(goal) is Struct and goal.name == "set_prolog_flag" and len(goal.args) == 2:
+                flag, value = (deref(a) for a in goal.args)
+                if type(flag) is Atom and type(value) is Atom:
+                    ctx.flags[flag.name] = value.name
+    return on_clause
+
+
+def consult_text(engine: Engine, text: str, source: str = "user", library: bool = False) -> None:
+    ops = engine.ops.copy()
+    flags = dict(engine.flags)
+    items = read_items(text, source, ops, flags, on_clause=_apply_op_directive(ops))
+    # Parsed without error: from here on the text is loaded.
+    engine.ops = ops
+    engine.flags.update(flags)
+    previous = engine.loaded_files.get(source, [])
+    for key in previous:
+        p = engine.preds.get(key)
+        if p is not None and p.source == source:
+            p.clear()
+            p.source = None
+    defined: list[tuple[str, int]] = []
+    seen: set[tuple[str, int]] = set()
+    for item in items:
+        if isinstance(item, FrameText):
+            from .frames import frame_store
+            frame_store(engine).load_text_frame(item, source)
+            continue
+        term = deref(item.term)
+        if type(term) is Struct and term.name in (":-", "?-") and len(term.args) == 1:
+            _directive(engine, term.args[0], source, item.line)
+            continue
+        key = _clause_key(term)
+        if key is None:
+            raise _load_error(engine, source, item.line, f"not a valid clause head: {term!r}")
+        if key not in seen:
+            seen.add(key)
+            p = engine.preds.get(key)
+            if not library and key in engine.library_keys:
+                # A user definition replaces the library's, as in SWI-Prolog.
+                engine.library_keys.discard(key)
+                if p is not None:
+                    p.clear()
+            elif p is not None and p.source not in (None, source) and not p.dynamic:
+                engine.warn(f"Warning: {source}:{item.line}:\nWarning:    Redefined {key[0]}/{key[1]} "
+                            f"(was defined in {p.source})")
+                p.clear()
+            defined.append(key)
+        try:
+            engine.add_clause(term, True, source, item.line, generate=True)
+        except PrologThrow as exc:
+            engine.warn(f"ERROR: {source}:{item.line}:\nERROR:    {describe(exc.term)}")
+        if library:
+            engine.library_keys.add(key)
+    engine.loaded_files[source] = defined
+
+
+def _clause_key(term: Any) -> tuple[str, int] | None:
+    head = deref(term.args[0]) if type(term) is Struct and term.name == ":-" and len(term.args) == 2 else term
+    if type(head) is Struct:
+        return (head.name, len(head.args))
+    if type(head) is Atom:
+        return (head.name, 0)
+    return None
+
+
+def _load_error(engine: Engine, source: str, line: int, message: str) -> RecallError:
+    return LoadError(f"{source}:{line}: {message}")
+
+
+def _directive(engine: Engine, goal: Any, source: str, line: int) -> None:
+    goal = deref(goal)
+    if type(goal) is Struct and goal.name == "initialization":
+        when = deref(goal.args[1]).name if len(goal.args) == 2 and type(deref(goal.args[1])) is Atom else "now"
+        engine.initialization_goals.append((goal.args[0], source, line, when))
+        return
+    try:
+        ok = engine.once(goal)
+    except Halt:
+        raise
+    except (PrologError, PrologThrow) as exc:
+        engine.warn(f"Warning: {source}:{line}:\nWarning:    Goal (directive) failed: "
+                    f"{describe(exc.term)}")
+        return
+    except (InferenceLimitExceeded, Interrupted) as exc:
+        engine.warn(f"Warning: {source}:{line}:\nWarning:    Goal (directive): {exc}")
+        return
+    if not ok:
+        from .writer import writeq
+        engine.warn(f"Warning: {source}:{line}:\nWarning:    Goal (directive) failed: user:{writeq(goal)}")
+
+
+def consult_file(engine: Engine, path: str) -> str:
+    """Consult a file; returns the path used. `foo` finds `foo.pl` or `foo.kb`."""
+    resolved = resolve_path(path)
+    try:
+        with open(resolved, encoding="utf-8") as fh:
+            text = fh.read()
+    except OSError as exc:
+        raise LoadError(f"{path}: cannot read: {exc.strerror}") from None
+    consult_text(engine, text, resolved)
+    return resolved
+
+
+def resolve_path(path: str) -> str:
+    if os.path.exists(path):
+        return path
+    for ext in (".pl", ".kb", ".pro"):
+        if os.path.exists(path + ext):
+            return path + ext
+    raise LoadError(f"{path}: no such file")
+
+
+def run_initialization(engine: Engine) -> list[tuple[Any, str, int, str]]:
+    """The queued initialization/1 goals (to be run by the caller, in order)."""
+    goals = engine.initialization_goals
+    engine.initialization_goals = []
+    return goals
+
+
+def install(engine: Engine) -> None:
+    def consult(e: Engine, a: tuple) -> bool:
+        spec = deref(a[0])
+        files = to_list(spec)
+        for f in (files if files is not None else [spec]):
+            f = deref(f)
+            from .textutil import text_of
+            name = text_of(f)
+            try:
+                consult_file(e, name)
+            except LoadError as exc:
+                raise PrologThrow(Struct("error", (Struct("existence_error", (Atom("source_sink"), f)),
+                                                   Atom(str(exc))))) from None
+            except RecallError as exc:
+                e.warn(str(exc))
+                return False
+            for g, src, line, when in run_initialization(e):
+                _directive(e, g, src, line)
+        return True
+
+    engine.det("consult", 1)(consult)
+    engine.det("ensure_loaded", 1)(consult)
+    engine.det("load_files", 2)(lambda e, a: consult(e, a[:1]))
+    engine.det(".", 2)(lambda e, a: consult(e, (Struct(".", a),)))

@@ -1,0 +1,95 @@
+"""Predicates and their clauses, with first-argument indexing.
+
+Each predicate keeps its clauses in order plus, per first-argument key, the
+ordered list of clauses that can match that key (those with that key and those
+with a variable first argument). A call with a bound first argument therefore
+looks at only the clauses that may match, and a call whose last candidate is
+tried leaves no choicepoint behind -- what makes deep recursion run in
+constant choicepoint space.
+
+assertz appends in place (a running call iterates a length fixed at call
+time, so it does not see the new clause: the logical update view); asserta
+and retract replace the lists instead of mutating them.
+"""
+from __future__ import annotations
+
+from typing import Any
+
+from .compile import Clause, clause_first_key, index_key
+
+
+class Pred:
+    __slots__ = ("name", "arity", "clauses", "index", "var_clauses", "dynamic",
+                 "defined", "source", "discontiguous")
+
+    def __init__(self, name: str, arity: int) -> None:
+        self.name = name
+        self.arity = arity
+        self.clauses: list[Clause] = []
+        self.index: dict[Any, list[Clause]] = {}
+        self.var_clauses: list[Clause] = []
+        self.dynamic = False
+        self.defined = False
+        self.source: str | None = None
+        self.discontiguous = False
+
+    @property
+    def indicator(self) -> str:
+        return f"{self.name}/{self.arity}"
+
+    def candidates(self, first_arg: Any) -> list[Clause]:
+        """Clauses that may match a call whose first argument is `first_arg`
+        (already dereferenced); all clauses when it is unbound."""
+        if self.arity == 0:
+            return self.clauses
+        key = index_key(first_arg)
+        if key is None:
+            return self.clauses
+        bucket = self.index.get(key)
+        if bucket is None:
+            return self.var_clauses
+        return bucket
+
+    def add(self, clause: Clause, at_end: bool = True) -> None:
+        self.defined = True
+        key = clause_first_key(clause) if self.arity else None
+        if at_end:
+            self.clauses.append(clause)
+            if key is None:
+                self.var_clauses.append(clause)
+                for bucket in self.index.values():
+                    bucket.append(clause)
+            else:
+                bucket = self.index.get(key)
+                if bucket is None:
+                    bucket = self.index[key] = list(self.var_clauses)
+                    # var_clauses already ends with every variable clause so far,
+                    # and they all precede this one.
+                bucket.append(clause)
+            return
+        self.clauses = [clause] + self.clauses
+        if key is None:
+            self.var_clauses = [clause] + self.var_clauses
+            self.index = {k: [clause] + b for k, b in self.index.items()}
+        else:
+            bucket = self.index.get(key)
+            self.index[key] = [clause] + (bucket if bucket is not None else self.var_clauses)
+
+    def remove(self, clause: Clause) -> None:
+        clause.erased = True
+        self.clauses = [c for c in self.clauses if c is not clause]
+        key = clause_first_key(clause) if self.arity else None
+        if key is None:
+            self.var_clauses = [c for c in self.var_clauses if c is not clause]
+            self.index = {k: [c for c in b if c is not clause] for k, b in self.index.items()}
+        else:
+            bucket = self.index.get(key)
+            if bucket is not None:
+                self.index[key] = [c for c in bucket if c is not clause]
+
+    def clear(self) -> None:
+        for c in self.clauses:
+            c.erased = True
+        self.clauses = []
+        self.index = {}
+        self.var_clauses = []

@@ -1,0 +1,724 @@
+"""The resolution engine: SLD resolution with a trail, choicepoints and cut.
+
+The machine is iterative. The continuation is a linked list of
+`(goal, cut_barrier, next)` tuples, and choicepoints live on a Python list,
+so recursion depth in Prolog is bounded by memory, never by Python's
+recursion limit. A cut barrier is the height of the choicepoint stack when
+the clause that contains the cut was called; `!` truncates the stack to it.
+
+Special continuation goals are Python tuples (never Prolog terms):
+  ("$cut", height)             cut back to height (if-then-else, once/1)
+  ("$collect", cp)             findall/3: record a solution and fail
+  ("$catch_exit", cp)          leave the scope of a catch/3
+  ("$pop", cp)                 drop a barrier choicepoint on success
+  ("$call_gen", gen)           resume a nondeterministic builtin (internal)
+"""
+from __future__ import annotations
+
+import gc
+import sys
+from typing import Any, Callable, Iterator
+
+from . import codegen
+from .compile import Clause, Local, CStruct, build, compile_clause, decompile
+from .database import Pred
+from .errors import Halt, InferenceLimitExceeded, Interrupted, PrologError
+from .operators import STANDARD, OpTable
+from .terms import NIL, TRUE, Atom, PString, Struct, Var, deref, resolve, variables_of
+
+# Choicepoint kinds.
+CP_CLAUSES = 0   # (kind, trail_len, goal_args, clauses, index, n, next, cut_parent, pred)
+CP_GEN = 1       # (kind, trail_len, generator, next)
+CP_ALT = 2       # (kind, trail_len, alternative_continuation)
+CP_CATCH = 3     # (kind, trail_len, catcher, recovery, next, cutb, state)
+CP_FINDALL = 4   # (kind, trail_len, results, result_var, next, mode)
+CP_DEAD = 5      # a disabled choicepoint (soft cut, if-then without else)
+
+EXHAUSTED = object()   # what _backtrack returns when no choicepoint is left
+DEFAULT_LIMIT = 0   # 0: no inference limit (the CLI sets one)
+
+
+class PrologThrow(Exception):
+    """A Prolog exception in flight inside the machine."""
+
+    def __init__(self, term: Any) -> None:
+        self.term = term
+
+
+def type_error(kind: str, culprit: Any) -> PrologThrow:
+    return PrologThrow(Struct("error", (Struct("type_error", (Atom(kind), culprit)), Var())))
+
+
+def instantiation_error() -> PrologThrow:
+    return PrologThrow(Struct("error", (Atom("instantiation_error"), Var())))
+
+
+def domain_error(kind: str, culprit: Any) -> PrologThrow:
+    return PrologThrow(Struct("error", (Struct("domain_error", (Atom(kind), culprit)), Var())))
+
+
+def existence_error(kind: str, culprit: Any) -> PrologThrow:
+    return PrologThrow(Struct("error", (Struct("existence_error", (Atom(kind), culprit)), Var())))
+
+
+def evaluation_error(kind: str) -> PrologThrow:
+    return PrologThrow(Struct("error", (Struct("evaluation_error", (Atom(kind),)), Var())))
+
+
+def representation_error(kind: str) -> PrologThrow:
+    return PrologThrow(Struct("error", (Struct("representation_error", (Atom(kind),)), Var())))
+
+
+def permission_error(action: str, kind: str, culprit: Any) -> PrologThrow:
+    return PrologThrow(Struct("error", (Struct("permission_error", (Atom(action), Atom(kind), culprit)), Var())))
+
+
+def indicator(name: str, arity: int) -> Struct:
+    return Struct("/", (Atom(name), arity))
+
+
+# Control constructs, dispatched inline by code.
+C_TRUE, C_FAIL, C_CONJ, C_CUT, C_OR, C_ITE, C_SOFT, C_NOT, C_CALL, C_FINDALL, \
+    C_CATCH, C_THROW, C_FORALL, C_ONCE, C_IGNORE, C_FINDALL4 = range(16)
+
+CONTROL: dict[tuple[str, int], int] = {
+    ("true", 0): C_TRUE, ("otherwise", 0): C_TRUE,
+    ("fail", 0): C_FAIL, ("false", 0): C_FAIL,
+    (",", 2): C_CONJ, ("!", 0): C_CUT, (";", 2): C_OR, ("|", 2): C_OR,
+    ("->", 2): C_ITE, ("*->", 2): C_SOFT,
+    ("\\+", 1): C_NOT, ("not", 1): C_NOT,
+    ("findall", 3): C_FINDALL, ("findall", 4): C_FINDALL4,
+    ("catch", 3): C_CATCH, ("throw", 1): C_THROW,
+    ("forall", 2): C_FORALL, ("once", 1): C_ONCE, ("ignore", 1): C_IGNORE,
+}
+for _n in range(1, 9):
+    CONTROL[("call", _n)] = C_CALL
+
+K_USER, K_DET, K_NONDET, K_CONTROL, K_FLUENT = range(5)
+
+
+class Engine:
+    """A Prolog machine with its database, flags and output stream."""
+
+    def __init__(self, load_library: bool = True) -> None:
+        self.table: dict[tuple[str, int], tuple[int, Any]] = {}
+        self.preds: dict[tuple[str, int], Pred] = {}
+        self.trail: list[Any] = []
+        self.ops: OpTable = STANDARD.copy()
+        self.flags: dict[str, Any] = {"double_quotes": "string", "unknown": "error"}
+        self.globals: dict[str, Any] = {}
+        self.out = sys.stdout
+        self.inference_limit = DEFAULT_LIMIT
+        self.inferences = 0
+        self.state: Any = None          # fluent overlay, see declare_fluent
+        self.frames: Any = None         # lang.frames.FrameStore, attached by frames.install
+        self.loaded_files: dict[str, list[tuple[str, int]]] = {}
+        self.initialization_goals: list[tuple[Any, str, int]] = []
+        self.library_keys: set[tuple[str, int]] = set()
+        self.warnings: list[str] = []
+        self.warn: Callable[[str], None] = lambda msg: print(msg, file=sys.stderr)
+        for key, code in CONTROL.items():
+            self.table[key] = (K_CONTROL, code)
+        from . import builtins
+        builtins.install(self)
+        if load_library:
+            from . import library
+            library.load(self)
+
+    # -- registration ---------------------------------------------------------
+    def det(self, name: str, arity: int) -> Callable:
+        def register(fn: Callable) -> Callable:
+            self.table[(name, arity)] = (K_DET, fn)
+            return fn
+        return register
+
+    def nondet(self, name: str, arity: int) -> Callable:
+        def register(fn: Callable) -> Callable:
+            self.table[(name, arity)] = (K_NONDET, fn)
+            return fn
+        return register
+
+    def declare_fluent(self, name: str, arity: int) -> None:
+        """Calls to name/arity are answered from `self.state` (a lookup object
+        with `.match(goal) -> iterable of ground facts`), not the database."""
+        self.table[(name, arity)] = (K_FLUENT, None)
+
+    def pred(self, key: tuple[str, int], create: bool = True) -> Pred | None:
+        p = self.preds.get(key)
+        if p is None and create:
+            kind = self.table.get(key)
+            if kind is not None and kind[0] != K_USER:
+                raise permission_error("modify", "static_procedure", indicator(*key))
+            p = self.preds[key] = Pred(*key)
+            self.table[key] = (K_USER, p)
+        return p
+
+    def add_clause(self, term: Any, at_end: bool = True, source: str | None = None,
+                   line: int | None = None, generate: bool = False) -> None:
+        """Add a clause; `generate` compiles it to Python (consulted code, not
+        asserted facts, where compiling would cost more than it saves)."""
+        try:
+            key, clause = compile_clause(term, source, line)
+        except TypeError:
+            raise instantiation_error() from None
+        except ValueError:
+            raise type_error("callable", term) from None
+        if generate:
+            clause.fn = codegen.generate(clause)
+        p = self.pred(key)
+        if source is not None and p.source is None:
+            p.source = source
+        p.add(clause, at_end)
+
+    def consult_file(self, path: str) -> str:
+        from .consult import consult_file
+        return consult_file(self, path)
+
+    def consult_text(self, text: str, source: str = "user") -> None:
+        from .consult import consult_text
+        consult_text(self, text, source)
+
+    # -- unification ----------------------------------------------------------
+    def bind(self, v: Var, value: Any) -> None:
+        v.ref = value
+        self.trail.append(v)
+
+    def unify(self, a: Any, b: Any) -> bool:
+        trail = self.trail
+        stack: list[Any] | None = None
+        while True:
+            while type(a) is Var:
+                r = a.ref
+                if r is None:
+                    break
+                a = r
+            while type(b) is Var:
+                r = b.ref
+                if r is None:
+                    break
+                b = r
+            if a is not b:
+                ta = type(a)
+                tb = type(b)
+                if ta is Var:
+                    a.ref = b
+                    trail.append(a)
+                elif tb is Var:
+                    b.ref = a
+                    trail.append(b)
+                elif ta is Struct:
+                    if tb is not Struct or a.name != b.name:
+                        return False
+                    aa = a.args
+                    ba = b.args
+                    n = len(aa)
+                    if n != len(ba):
+                        return False
+                    if stack is None:
+                        stack = []
+                    for i in range(n - 1, 0, -1):
+                        stack.append((aa[i], ba[i]))
+                    a = aa[0]
+                    b = ba[0]
+                    continue
+                elif ta is not tb or ta is Atom or a != b:
+                    return False
+            if not stack:
+                return True
+            a, b = stack.pop()
+
+    def undo_to(self, mark: int) -> None:
+        trail = self.trail
+        while len(trail) > mark:
+            v = trail.pop()
+            if type(v) is Var:
+                v.ref = None
+            else:
+                v()   # an undo action (catch/3 scope re-entry, b_setval)
+
+    # -- running queries ------------------------------------------------------
+    def solve(self, goal: Any, varnames: dict[str, Var] | None = None) -> Iterator[dict[str, Any]]:
+        """Solutions of `goal` as {name: resolved term}; bindings are undone when
+        the iterator is exhausted or closed."""
+        names = varnames or {}
+        for _ in self.run(goal):
+            yield {name: resolve(v) for name, v in names.items()}
+
+    def solve_text(self, text: str) -> Iterator[dict[str, Any]]:
+        from .reader import read_term
+        goal, names = read_term(text, ops=self.ops, flags=self.flags)
+        visible = {k: v for k, v in names.items() if not k.startswith("_")}
+        return self.solve(goal, visible)
+
+    def once(self, goal: Any) -> bool:
+        for _ in self.run(goal):
+            return True
+        return False
+
+    def once_text(self, text: str) -> dict[str, Any] | None:
+        for sol in self.solve_text(text):
+            return sol
+        return None
+
+    def run(self, goal: Any, depth_limit: int | None = None) -> Iterator[None]:
+        """The machine. Yields once per solution with the bindings in place."""
+        mark = len(self.trail)
+        old_gc = gc.get_threshold()
+        gc.set_threshold(200_000, 50, 50)
+        try:
+            yield from self._machine(goal)
+        except KeyboardInterrupt:
+            raise Interrupted() from None
+        except RecursionError:
+            raise PrologError(Struct("error", (Struct("resource_error", (Atom("python_stack"),)),
+                                                Var()))) from None
+        finally:
+            self.undo_to(mark)
+            gc.set_threshold(*old_gc)
+
+    def _machine(self, goal: Any) -> Iterator[None]:
+        trail = self.trail
+        cps: list[tuple] = []
+        table = self.table
+        unify = self.unify
+        limit = self.inference_limit
+        cont: Any = (goal, 0, None)
+        base = len(trail)
+
+        while True:
+            try:
+                while True:
+                    if cont is None:
+                        yield None
+                        cont = self._backtrack(cps)
+                        if cont is EXHAUSTED:
+                            return
+                        continue
+                    goal, cutb, nxt = cont
+                    if type(goal) is tuple:
+                        cont = self._special(goal, cutb, nxt, cps)
+                        if cont is False:
+                            cont = self._backtrack(cps)
+                            if cont is EXHAUSTED:
+                                return
+                        continue
+                    while type(goal) is Var:
+                        r = goal.ref
+                        if r is None:
+                            raise instantiation_error()
+                        goal = r
+                    tg = type(goal)
+                    if tg is Struct:
+                        args = goal.args
+                        key = (goal.name, len(args))
+                    elif tg is Atom:
+                        args = ()
+                        key = (goal.name, 0)
+                    else:
+                        raise type_error("callable", goal)
+                    self.inferences += 1
+                    if limit and self.inferences > limit:
+                        raise InferenceLimitExceeded(limit)
+                    entry = table.get(key)
+                    if entry is None:
+                        entry = self._unknown(key, goal)
+                        if entry is None:
+                            cont = self._backtrack(cps)
+                            if cont is EXHAUSTED:
+                                return
+                            continue
+                    kind, obj = entry
+                    if kind == K_USER:
+                        # -- user predicate: try candidate clauses in order
+                        index = obj.index
+                        if index:
+                            first = args[0]
+                            while type(first) is Var:
+                                r = first.ref
+                                if r is None:
+                                    break
+                                first = r
+                            tf = type(first)
+                            if tf is Atom:
+                                clauses = index.get(first, obj.var_clauses)
+                            elif tf is Struct:
+                                clauses = index.get((first.name, len(first.args)), obj.var_clauses)
+                            elif tf is Var:
+                                clauses = obj.clauses
+                            else:
+                                clauses = obj.candidates(first)
+                        else:
+                            clauses = obj.clauses
+                        n = len(clauses)
+                        height = len(cps)
+                        i = 0
+                        tl = len(trail)
+                        found = False
+                        while i < n:
+                            clause = clauses[i]
+                            i += 1
+                            if clause.erased:
+                                continue
+                            fn = clause.fn
+                            if fn is not None:
+                                found = fn(args, trail, unify, nxt, height)
+                                if found is not False:
+                                    break
+                            else:
+                                frame = [None] * clause.nvars if clause.nvars else None
+                                if _unify_head(clause.head, args, frame, unify, trail):
+                                    found = nxt
+                                    for g in reversed(clause.body):
+                                        found = (build(g, frame), height, found)
+                                    break
+                            found = False
+                            while len(trail) > tl:
+                                trail.pop().ref = None
+                        if found is False:
+                            cont = self._backtrack(cps)
+                            if cont is EXHAUSTED:
+                                return
+                            continue
+                        if i < n:
+                            cps.append((CP_CLAUSES, tl, args, clauses, i, n, nxt, obj))
+                        cont = found
+                        continue
+                    if kind == K_DET:
+                        if obj(self, args):
+                            cont = nxt
+                        else:
+                            cont = self._backtrack(cps)
+                            if cont is EXHAUSTED:
+                                return
+                        continue
+                    if kind == K_CONTROL:
+                        cont = self._control(obj, goal, args, cutb, nxt, cps)
+                        if cont is False:
+                            cont = self._backtrack(cps)
+                            if cont is EXHAUSTED:
+                                return
+                        continue
+                    if kind == K_NONDET:
+                        gen = obj(self, args)
+                        cont = self._resume_gen(gen, len(trail), nxt, cps)
+                        if cont is False:
+                            cont = self._backtrack(cps)
+                            if cont is EXHAUSTED:
+                                return
+                        continue
+                    if kind == K_FLUENT:
+                        gen = self._fluent_gen(goal)
+                        cont = self._resume_gen(gen, len(trail), nxt, cps)
+                        if cont is False:
+                            cont = self._backtrack(cps)
+                            if cont is EXHAUSTED:
+                                return
+                        continue
+                    raise RuntimeError(f"bad table entry for {key}")
+            except PrologThrow as exc:
+                cont = self._handle_throw(exc.term, cps, base)
+            except PrologError as exc:
+                # A nested run (or a Python-level caller) raised a Prolog error: catchable here.
+                cont = self._handle_throw(exc.term, cps, base)
+
+    # -- the pieces of the machine that are not on the hottest path ----------
+    def _backtrack(self, cps: list) -> Any:
+        trail = self.trail
+        while cps:
+            cp = cps[-1]
+            kind = cp[0]
+            self.undo_to(cp[1])
+            if kind == CP_CLAUSES:
+                _, tl, args, clauses, i, n, nxt, pred = cp
+                unify = self.unify
+                height = len(cps) - 1
+                while i < n:
+                    clause = clauses[i]
+                    i += 1
+                    if clause.erased:
+                        continue
+                    fn = clause.fn
+                    if fn is not None:
+                        c = fn(args, trail, unify, nxt, height)
+                    else:
+                        frame = [None] * clause.nvars if clause.nvars else None
+                        if _unify_head(clause.head, args, frame, unify, trail):
+                            c = nxt
+                            for g in reversed(clause.body):
+                                c = (build(g, frame), height, c)
+                        else:
+                            c = False
+                    if c is not False:
+                        if i < n:
+                            cps[-1] = (CP_CLAUSES, tl, args, clauses, i, n, nxt, pred)
+                        else:
+                            cps.pop()
+                        return c
+                    self.undo_to(tl)
+                cps.pop()
+                continue
+            if kind == CP_GEN:
+                cps.pop()
+                cont = self._resume_gen(cp[2], cp[1], cp[3], cps)
+                if cont is not False:
+                    return cont
+                continue
+            if kind == CP_ALT:
+                cps.pop()
+                return cp[2]
+            if kind == CP_FINDALL:
+                cps.pop()
+                _, tl, results, target, nxt, mode = cp
+                if mode == "findall":
+                    from .terms import mklist
+                    tail = NIL
+                    if type(target) is tuple:
+                        target, tail = target
+                    if self.unify(target, mklist(results, tail)):
+                        return nxt
+                    continue
+                if mode == "not":
+                    # \+ G: G failed, so \+ succeeds.
+                    return nxt
+                continue
+            cps.pop()   # CP_CATCH, CP_DEAD: nothing to retry
+        return EXHAUSTED
+
+    def _resume_gen(self, gen: Iterator, tl: int, nxt: Any, cps: list) -> Any:
+        try:
+            if next(gen, False) is False:
+                return False
+        except StopIteration:
+            return False
+        cps.append((CP_GEN, tl, gen, nxt))
+        return nxt
+
+    def _fluent_gen(self, goal: Any) -> Iterator[bool]:
+        state = self.state
+        if state is None:
+            return
+        trail = self.trail
+        tl = len(trail)
+        for fact in state.match(goal):
+            if self.unify(goal, fact):
+                yield True
+            self.undo_to(tl)
+
+    def _unknown(self, key: tuple[str, int], goal: Any) -> tuple[int, Any] | None:
+        p = self.preds.get(key)
+        if p is not None:
+            return (K_USER, p)
+        if self.flags.get("unknown") == "fail":
+            return None
+        raise existence_error("procedure", indicator(*key))
+
+    def _special(self, goal: tuple, cutb: int, nxt: Any, cps: list) -> Any:
+        tag = goal[0]
+        if tag == "$cut":
+            del cps[goal[1]:]
+            return nxt
+        if tag == "$collect":
+            cp_ref = goal[1]
+            cp_ref[0].append(copy_term(cp_ref[1]))
+            return False
+        if tag == "$catch_exit":
+            cp = goal[1]
+            if cps and cps[-1] is cp:
+                cps.pop()
+            else:
+                cp[6][0] = False
+                self.trail.append(lambda s=cp[6]: s.__setitem__(0, True))
+            return nxt
+        if tag == "$not_exit":
+            # \+ G: G succeeded, so cut G's choicepoints and the marker, then fail.
+            del cps[goal[1]:]
+            return False
+        if tag == "$pop_to":
+            del cps[goal[1]:]
+            return nxt
+        if tag == "$soft":
+            i = goal[1]
+            if i < len(cps):
+                cps[i] = (CP_DEAD, cps[i][1])
+            return nxt
+        raise RuntimeError(f"unknown special goal {tag}")
+
+    def _control(self, code: int, goal: Any, args: tuple, cutb: int, nxt: Any, cps: list) -> Any:
+        if code == C_TRUE:
+            return nxt
+        if code == C_FAIL:
+            return False
+        if code == C_CONJ:
+            return (args[0], cutb, (args[1], cutb, nxt))
+        if code == C_CUT:
+            del cps[cutb:]
+            return nxt
+        if code == C_OR:
+            left = deref(args[0])
+            if type(left) is Struct and left.name == "->" and len(left.args) == 2:
+                height = len(cps)
+                cps.append((CP_ALT, len(self.trail), (args[1], cutb, nxt)))
+                return (left.args[0], height + 1, (("$cut", height), cutb, (left.args[1], cutb, nxt)))
+            if type(left) is Struct and left.name == "*->" and len(left.args) == 2:
+                height = len(cps)
+                cps.append((CP_ALT, len(self.trail), (args[1], cutb, nxt)))
+                return (left.args[0], height + 1, (("$soft", height), cutb, (left.args[1], cutb, nxt)))
+            cps.append((CP_ALT, len(self.trail), (args[1], cutb, nxt)))
+            return (left, cutb, nxt)
+        if code == C_ITE:
+            height = len(cps)
+            cps.append((CP_DEAD, len(self.trail)))
+            return (args[0], height + 1, (("$cut", height), cutb, (args[1], cutb, nxt)))
+        if code == C_SOFT:
+            return (args[0], len(cps), (args[1], cutb, nxt))
+        if code == C_NOT:
+            height = len(cps)
+            cps.append((CP_FINDALL, len(self.trail), None, None, nxt, "not"))
+            return (args[0], height + 1, (("$not_exit", height), cutb, None))
+        if code == C_CALL:
+            g = deref(args[0])
+            if len(args) > 1:
+                g = add_args(g, args[1:])
+            elif type(g) is Var:
+                raise instantiation_error()
+            elif type(g) not in (Atom, Struct):
+                raise type_error("callable", g)
+            return (g, len(cps), nxt)
+        if code == C_ONCE:
+            height = len(cps)
+            return (args[0], height, (("$cut", height), cutb, nxt))
+        if code == C_IGNORE:
+            height = len(cps)
+            cps.append((CP_ALT, len(self.trail), nxt))
+            return (args[0], height + 1, (("$cut", height), cutb, nxt))
+        if code == C_FINDALL or code == C_FINDALL4:
+            results: list[Any] = []
+            height = len(cps)
+            target = args[2] if code == C_FINDALL else (args[2], args[3])
+            cps.append((CP_FINDALL, len(self.trail), results, target, nxt, "findall"))
+            return (args[1], height + 1, (("$collect", (results, args[0])), cutb, None))
+        if code == C_FORALL:
+            # forall(C, A) :- \+ (C, \+ A).
+            inner = Struct("\\+", (args[1],))
+            return (Struct("\\+", (Struct(",", (args[0], inner)),)), cutb, nxt)
+        if code == C_CATCH:
+            height = len(cps)
+            cp = (CP_CATCH, len(self.trail), args[1], args[2], nxt, cutb, [True])
+            cps.append(cp)
+            return (args[0], height + 1, (("$catch_exit", cp), cutb, nxt))
+        if code == C_THROW:
+            ball = deref(args[0])
+            if type(ball) is Var:
+                raise instantiation_error()
+            raise PrologThrow(copy_term(ball))
+        raise RuntimeError(f"unknown control {code}")
+
+    def _handle_throw(self, ball: Any, cps: list, base: int) -> Any:
+        ball = resolve(ball)
+        while cps:
+            cp = cps.pop()
+            if cp[0] == CP_CATCH and cp[6][0]:
+                self.undo_to(cp[1])
+                mark = len(self.trail)
+                if self.unify(cp[2], ball):
+                    return (cp[3], cp[5], cp[4])
+                self.undo_to(mark)
+        self.undo_to(base)
+        raise PrologError(ball)
+
+    # -- sub-runs for builtins that need all solutions of a goal --------------
+    def solutions(self, goal: Any) -> Iterator[None]:
+        """Run `goal` inside a builtin; bindings stay in place at each yield
+        and are undone afterwards. Nested machines share the trail."""
+        mark = len(self.trail)
+        yield from self._machine(goal)
+        # Only on exhaustion: a generator dropped by a cut must not undo
+        # bindings that the continuing computation now owns.
+        self.undo_to(mark)
+
+
+
+
+def _unify_head(head: Any, args: tuple, frame: list | None, unify: Callable, trail: list) -> bool:
+    th = type(head)
+    if th is Atom:
+        return True
+    for p, t in zip(head.args, args):
+        while type(t) is Var:
+            r = t.ref
+            if r is None:
+                break
+            t = r
+        tp = type(p)
+        if tp is Local:
+            v = frame[p.i]
+            if v is None:
+                frame[p.i] = t
+            elif not unify(v, t):
+                return False
+        elif tp is CStruct:
+            if type(t) is Var:
+                t.ref = build(p, frame)
+                trail.append(t)
+            elif type(t) is not Struct or t.name != p.name or len(t.args) != len(p.args):
+                return False
+            elif not _unify_head(p, t.args, frame, unify, trail):
+                return False
+        elif p is t:
+            continue
+        elif type(t) is Var:
+            t.ref = p
+            trail.append(t)
+        elif tp is Atom or type(t) is Atom:
+            return False
+        elif not unify(p, t):
+            return False
+    return True
+
+
+def add_args(goal: Any, extra: tuple) -> Any:
+    goal = deref(goal)
+    if type(goal) is Atom:
+        return Struct(goal.name, tuple(extra))
+    if type(goal) is Struct:
+        return Struct(goal.name, goal.args + tuple(extra))
+    if type(goal) is Var:
+        raise instantiation_error()
+    raise type_error("callable", goal)
+
+
+def copy_term(term: Any, mapping: dict[int, Var] | None = None) -> Any:
+    """A copy with fresh variables, iterative for long lists."""
+    term = deref(term)
+    if type(term) is Var:
+        m = mapping if mapping is not None else {}
+        v = m.get(id(term))
+        if v is None:
+            v = m[id(term)] = Var()
+        return v
+    if type(term) is not Struct:
+        return term
+    m = mapping if mapping is not None else {}
+    work: list[Any] = [(term, False)]
+    results: list[Any] = []
+    while work:
+        node, done = work.pop()
+        if done:
+            n = len(node.args)
+            args = tuple(results[-n:])
+            del results[-n:]
+            results.append(Struct(node.name, args))
+            continue
+        node = deref(node)
+        if type(node) is Struct:
+            work.append((node, True))
+            for arg in reversed(node.args):
+                work.append((arg, False))
+        elif type(node) is Var:
+            v = m.get(id(node))
+            if v is None:
+                v = m[id(node)] = Var()
+            results.append(v)
+        else:
+            results.append(node)
+    return results[0]

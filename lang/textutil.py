@@ -1,0 +1,80 @@
+"""Conversions between terms and text shared by the builtins."""
+from __future__ import annotations
+
+from typing import Any
+
+from .engine import instantiation_error, type_error, PrologThrow
+from .terms import NIL, Atom, PString, Struct, Var, deref, list_items, mklist
+from .writer import format_float
+
+
+def text_of(t: Any, what: str = "atom") -> str:
+    """The text of an atom, string, number, code list or char list."""
+    t = deref(t)
+    tt = type(t)
+    if tt is Atom:
+        return t.name
+    if tt is PString:
+        return t.value
+    if tt is int:
+        return str(t)
+    if tt is float:
+        return format_float(t)
+    if tt is Var:
+        raise instantiation_error()
+    if tt is Struct:
+        items, tail = list_items(t)
+        if tail is NIL:
+            out = []
+            for x in items:
+                x = deref(x)
+                if type(x) is int:
+                    out.append(chr(x))
+                elif type(x) is Atom and len(x.name) == 1:
+                    out.append(x.name)
+                elif type(x) is Var:
+                    raise instantiation_error()
+                else:
+                    raise type_error(what, t)
+            return "".join(out)
+    raise type_error(what, t)
+
+
+def is_text(t: Any) -> bool:
+    return type(deref(t)) in (Atom, PString, int, float)
+
+
+def parse_number(text: str) -> int | float | None:
+    """A number from text with Prolog syntax (used by atom_number/2 and friends)."""
+    from .reader import read_term
+    from .errors import PrologSyntaxError
+    stripped = text.strip()
+    if not stripped:
+        return None
+    try:
+        term, _ = read_term(stripped)
+    except PrologSyntaxError:
+        return None
+    term = deref(term)
+    if type(term) in (int, float):
+        return term
+    if type(term) is Struct and term.name in ("-", "+") and len(term.args) == 1 \
+            and type(deref(term.args[0])) in (int, float):
+        v = deref(term.args[0])
+        return -v if term.name == "-" else v
+    return None
+
+
+def number_from_text(text: str, culprit: Any) -> int | float:
+    value = parse_number(text)
+    if value is None:
+        raise PrologThrow(Struct("error", (Struct("syntax_error", (Atom("illegal_number"),)), Var())))
+    return value
+
+
+def codes(text: str) -> Any:
+    return mklist([ord(c) for c in text])
+
+
+def chars(text: str) -> Any:
+    return mklist([Atom(c) for c in text])
