@@ -1,12 +1,24 @@
 """The simulated Cranfield cell (Pymunk, top view). Knows nothing of lang/ or kb/:
-the layout and the elementary ops arrive as plain Python data."""
-from .cell import Cell, UnknownOperation
-from .executor import RunReport, TaskRecord, run_task_ops
-from .faults import FAULT_HELP, Fault, FaultSpecError, parse_fault, parse_faults
-from .layout import CellLayout, LayoutError, Pose
-from .protocol import CellProtocol
-from .readings import Reading
+the layout and the elementary ops arrive as plain Python data.
 
-__all__ = ["Cell", "UnknownOperation", "RunReport", "TaskRecord", "run_task_ops", "FAULT_HELP", "Fault",
-           "FaultSpecError", "parse_fault", "parse_faults", "CellLayout", "LayoutError", "Pose",
-           "CellProtocol", "Reading"]
+Names are imported lazily so that `recall --help` (which reads sim.faults for
+the fault syntax) does not load Pymunk.
+"""
+from __future__ import annotations
+
+import importlib
+from typing import Any
+
+_EXPORTS = {
+    "Cell": "cell", "UnknownOperation": "cell", "RunReport": "executor", "TaskRecord": "executor",
+    "run_task_ops": "executor", "FAULT_HELP": "faults", "Fault": "faults", "FaultSpecError": "faults",
+    "parse_fault": "faults", "parse_faults": "faults", "CellLayout": "layout", "LayoutError": "layout",
+    "Pose": "layout", "CellProtocol": "protocol", "Reading": "readings",
+}
+__all__ = sorted(_EXPORTS)
+
+
+def __getattr__(name: str) -> Any:
+    if name in _EXPORTS:
+        return getattr(importlib.import_module(f".{_EXPORTS[name]}", __name__), name)
+    raise AttributeError(f"module 'sim' has no attribute {name!r}")
