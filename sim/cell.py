@@ -117,8 +117,10 @@ class _Stop:
 
 
 def _filter(cat: int) -> pymunk.ShapeFilter:
+    # Tall foreign objects do not collide with parts: one dropped onto a
+    # pallet must stay where it was put, not be ejected by the stock beneath.
     masks = {CAT_LOAD_UP: CAT_TALL, CAT_LOAD_DOWN: CAT_TALL | CAT_PART,
-             CAT_PART: CAT_LOAD_DOWN | CAT_TALL, CAT_TALL: CAT_LOAD_UP | CAT_LOAD_DOWN | CAT_PART | CAT_TALL}
+             CAT_PART: CAT_LOAD_DOWN, CAT_TALL: CAT_LOAD_UP | CAT_LOAD_DOWN | CAT_TALL}
     return pymunk.ShapeFilter(categories=cat, mask=masks[cat])
 
 

@@ -190,3 +190,14 @@ def test_disassembly_is_blocked_by_a_part_on_top(layout):
     last = r.ops[-1]
     assert not last.completed and last.readings[-1].op[0] in ("descend", "grip")
     assert not last.readings[-1].presence["gripper_holding"] and last.readings[-1].presence["mates"]["peg1"]
+
+
+def test_obstacle_on_pallet_stock_blocks_the_pick(layout):
+    # a foreign box sitting on peg_o1 in pal_2 once the pallet comes in
+    ppose = layout.pallet_systems["pal_sys"].compose(
+        next(s for s in layout.pallets["pal_2"].slots if s.name == "peg_o1").rel)
+    cell, rep = run(layout, [f"obstacle:{ppose.x},{ppose.y},h=0.08"], plan=nominal_plan()[:9])
+    last = rep.ops[-1]
+    assert last.op.startswith("pick_part_from_pallet(scara,gp_3,peg_o1") and not last.completed
+    assert last.readings[-1].op == ("descend",) and peak(last.ft, 2) > 25
+    assert not last.readings[-1].presence["gripper_holding"]
