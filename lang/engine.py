@@ -119,8 +119,9 @@ class Engine:
         self.warn: Callable[[str], None] = lambda msg: print(msg, file=sys.stderr)
         for key, code in CONTROL.items():
             self.table[key] = (K_CONTROL, code)
-        from . import builtins
+        from . import builtins, frames
         builtins.install(self)
+        frames.install(self)
         if load_library:
             from . import library
             library.load(self)

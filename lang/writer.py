@@ -83,8 +83,11 @@ def format_number(value: int | float) -> str:
 class Writer:
     def __init__(self, quoted: bool = True, ops: OpTable | None = None,
                  ignore_ops: bool = False, var_names: dict[int, str] | None = None,
-                 max_depth: int = 0) -> None:
+                 max_depth: int = 0, bare_args: bool = False) -> None:
         self.quoted = quoted
+        # bare_args: arguments need brackets only for `,` and `|` (what the
+        # paper's Fig. 2 writes: all(C,L,[..]->[..])); both readers accept it.
+        self.bare_args = bare_args
         self.ops = ops or STANDARD
         self.ignore_ops = ignore_ops
         self.var_names = var_names or {}
@@ -120,6 +123,9 @@ class Writer:
         """An argument of a compound or a list element: operator atoms stay bare."""
         term = deref(term)
         if type(term) is Atom:
+            self.write(term, 1200, depth)
+        elif self.bare_args and not (type(term) is Struct and term.name in (",", "|")
+                                     and len(term.args) == 2):
             self.write(term, 1200, depth)
         else:
             self.write(term, 999, depth)
