@@ -10,11 +10,11 @@ import argparse
 import importlib
 import sys
 
-# (module, summary) -- modules are imported lazily so `recall --help` is fast
-# and a broken optional command cannot take the others down.
+# Command modules, in the order `recall --help` lists them.
 COMMANDS: list[str] = [
     "repl.cmd_run",
     "repl.cmd_query",
+    "repl.cmd_sim",
 ]
 
 

@@ -1,0 +1,86 @@
+"""`recall query GOAL`: print the solutions of a goal, for scripts.
+
+Bindings print as SWI-Prolog's top level prints them (`X = a, Y = f(b)`), one
+solution per line, then `true.`/`false.` when the goal has no variables to
+show; `--json` prints a JSON list of {variable: term} objects with the terms
+in writeq syntax. Exit status: 0 with at least one solution, 1 with none, 2
+on an error.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+from lang import InferenceLimitExceeded, Interrupted, PrologError, RecallError, read_term
+from lang.terms import Var, deref
+from lang.writer import Writer
+
+from .loading import DEFAULT_INFERENCE_LIMIT, load_engine
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("query", help="print the solutions of a goal (SWI-style or --json)",
+                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("goal", metavar="GOAL", help="the goal, e.g. 'member(X, [a,b])' (final '.' optional)")
+    p.add_argument("--kb", action="append", default=[], metavar="FILE",
+                   help="consult FILE first (repeatable)")
+    p.add_argument("--no-kb", action="store_true", help="do not load the shipped Cranfield kb")
+    p.add_argument("--json", action="store_true", help="print a JSON list of {var: term}")
+    p.add_argument("--limit", type=int, default=0, metavar="N",
+                   help="stop after N solutions (0 = all, the default)")
+    p.add_argument("--inferences", type=int, default=DEFAULT_INFERENCE_LIMIT, metavar="N",
+                   help=f"inference limit (default {DEFAULT_INFERENCE_LIMIT:,}; 0 = none)")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    try:
+        engine = load_engine(args.kb, shipped_kb=not args.no_kb, inference_limit=args.inferences)
+        goal, names = read_term(args.goal, source="query", ops=engine.ops, flags=engine.flags)
+    except RecallError as exc:
+        print(str(exc), file=sys.stderr)
+        return 2
+    shown = {k: v for k, v in names.items() if not k.startswith("_")}
+    solutions: list[dict[str, str]] = []
+    try:
+        for _ in engine.run(goal):
+            solutions.append(_bindings(engine, shown))
+            if not args.json:
+                _print_solution(solutions[-1])
+            if args.limit and len(solutions) >= args.limit:
+                break
+    except (PrologError, InferenceLimitExceeded, Interrupted) as exc:
+        sys.stdout.flush()
+        print(f"ERROR: {exc}", file=sys.stderr)
+        return 2
+    if args.json:
+        print(json.dumps(solutions, indent=None))
+    elif not solutions:
+        print("false.")
+    return 0 if solutions else 1
+
+
+def _bindings(engine, names: dict[str, Var]) -> dict[str, str]:
+    """Each variable's value as text; variables bound to each other or to
+    themselves print with the query's own names, as SWI does."""
+    var_names = {}
+    for name, v in names.items():
+        d = deref(v)
+        if type(d) is Var and id(d) not in var_names:
+            var_names[id(d)] = name
+    writer = Writer(True, engine.ops, var_names=var_names)
+    out = {}
+    for name, v in names.items():
+        d = deref(v)
+        if type(d) is Var and var_names.get(id(d)) == name:
+            continue
+        out[name] = writer.text(v)
+    return out
+
+
+def _print_solution(bindings: dict[str, str]) -> None:
+    if not bindings:
+        print("true.")
+    else:
+        print(", ".join(f"{k} = {v}" for k, v in bindings.items()) + ".")

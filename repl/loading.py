@@ -1,0 +1,29 @@
+"""Building an engine for a command: the shipped kb (when wanted) and the
+user's files, with load errors turned into one clear message."""
+from __future__ import annotations
+
+from typing import Iterable
+
+from lang import Engine
+
+DEFAULT_INFERENCE_LIMIT = 10_000_000
+
+
+def shipped_kb_files() -> list[str]:
+    """The Cranfield kb in load order, or nothing while kb/ does not ship one."""
+    try:
+        from kb import default_kb_files
+    except ImportError:
+        return []
+    return list(default_kb_files())
+
+
+def load_engine(files: Iterable[str], shipped_kb: bool = False,
+                inference_limit: int = DEFAULT_INFERENCE_LIMIT) -> Engine:
+    """Consult `files` (after the shipped kb if asked). Raises a RecallError
+    (syntax error with file:line:col, missing file) on the first bad file."""
+    engine = Engine()
+    for path in (shipped_kb_files() if shipped_kb else []) + list(files):
+        engine.consult_file(path)
+    engine.inference_limit = inference_limit
+    return engine
