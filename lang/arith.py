@@ -10,7 +10,7 @@ import time
 from typing import Any, Callable
 
 from .engine import evaluation_error, instantiation_error, type_error
-from .terms import Atom, PString, Struct, Var, deref
+from .terms import NIL, Atom, PString, Struct, Var, deref
 
 
 def _need_int(x: Any, op: str) -> int:
@@ -268,17 +268,13 @@ def evaluate(term: Any) -> Any:
             fn = UNARY.get(term.name)
             if fn is not None:
                 return fn(evaluate(args[0]))
-        if term.name == "." and len(args) == 2 and deref(args[1]) is Atom("[]"):
+        if term.name == "." and len(args) == 2 and deref(args[1]) is NIL:
             return evaluate(args[0])      # "a" style [X] evaluates X
         raise type_error("evaluable", Struct("/", (Atom(term.name), len(args))))
     if t is Atom:
         fn = CONSTANTS.get(term.name)
         if fn is not None:
             return fn()
-        if term.name == "[]":
-            raise type_error("evaluable", term)
-        if len(term.name) == 1:
-            return ord(term.name)
         raise type_error("evaluable", Struct("/", (term, 0)))
     if t is PString and len(term.value) == 1:
         return ord(term.value)

@@ -26,7 +26,7 @@ from .writer import Writer, format_float, write_canonical
 # ---------------------------------------------------------------------------
 # Standard order of terms.
 
-_ORDER = {Var: 0, float: 1, int: 1, Atom: 3, PString: 4, Struct: 5}
+_ORDER = {Var: 0, float: 1, int: 1, PString: 2, Atom: 3, Struct: 5}   # as SWI-Prolog 9 orders them
 
 
 def compare_terms(a: Any, b: Any) -> int:
@@ -334,7 +334,7 @@ def install(e: Engine) -> None:
     def _number_pair(to_list_fn: Any) -> Any:
         def impl(e: Engine, a: tuple) -> bool:
             t = deref(a[1])
-            if type(t) is not Var and to_list(t) is not None and is_ground(t):
+            if type(t) is PString or (type(t) is not Var and to_list(t) is not None and is_ground(t)):
                 return e.unify(a[0], number_from_text(text_of(t, "list"), t))
             n = deref(a[0])
             if type(n) is Var:

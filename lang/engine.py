@@ -385,7 +385,12 @@ class Engine:
                         cont = found
                         continue
                     if kind == K_DET:
-                        if obj(self, args):
+                        try:
+                            ok = obj(self, args)
+                        except PrologThrow as exc:
+                            _add_context(exc.term, key)
+                            raise
+                        if ok:
                             cont = nxt
                         else:
                             cont = self._backtrack(cps)
@@ -401,7 +406,11 @@ class Engine:
                         continue
                     if kind == K_NONDET:
                         gen = obj(self, args)
-                        cont = self._resume_gen(gen, len(trail), nxt, cps)
+                        try:
+                            cont = self._resume_gen(gen, len(trail), nxt, cps)
+                        except PrologThrow as exc:
+                            _add_context(exc.term, key)
+                            raise
                         if cont is False:
                             cont = self._backtrack(cps)
                             if cont is EXHAUSTED:
@@ -675,6 +684,14 @@ def _unify_head(head: Any, args: tuple, frame: list | None, unify: Callable, tra
         elif not unify(p, t):
             return False
     return True
+
+
+def _add_context(ball: Any, key: tuple[str, int]) -> None:
+    """error(Formal, _) from a builtin gets context(Name/Arity, _), as in SWI."""
+    if type(ball) is Struct and ball.name == "error" and len(ball.args) == 2:
+        ctx = deref(ball.args[1])
+        if type(ctx) is Var:
+            ctx.ref = Struct("context", (indicator(*key), Var()))
 
 
 def add_args(goal: Any, extra: tuple) -> Any:

@@ -233,3 +233,22 @@ phrase(G, L) :- phrase(G, L, []).
 phrase(G, L, R) :- call(G, L, R).
 
 apply(G, Args) :- G =.. L0, append(L0, Args, L1), G1 =.. L1, call(G1).
+
+%   Lambda expressions (library(yall)): [X1,...]>>Body and Free/[X1,...]>>Body.
+%   The lambda is copied before each call, except for the Free variables.
+'>>'(Ps, B) :- '$yall'(Ps>>B, []).
+'>>'(Ps, B, A1) :- '$yall'(Ps>>B, [A1]).
+'>>'(Ps, B, A1, A2) :- '$yall'(Ps>>B, [A1,A2]).
+'>>'(Ps, B, A1, A2, A3) :- '$yall'(Ps>>B, [A1,A2,A3]).
+'>>'(Ps, B, A1, A2, A3, A4) :- '$yall'(Ps>>B, [A1,A2,A3,A4]).
+'>>'(Ps, B, A1, A2, A3, A4, A5) :- '$yall'(Ps>>B, [A1,A2,A3,A4,A5]).
+'>>'(Ps, B, A1, A2, A3, A4, A5, A6) :- '$yall'(Ps>>B, [A1,A2,A3,A4,A5,A6]).
+'$yall'(Free/Ps>>B, Args) :- !,
+    copy_term(Free/Ps>>B, Free1/Ps1>>B1), Free1 = Free,
+    '$yall_call'(Ps1, B1, Args).
+'$yall'(Ps>>B, Args) :-
+    copy_term(Ps>>B, Ps1>>B1),
+    '$yall_call'(Ps1, B1, Args).
+'$yall_call'([], B, Args) :- !, ( Args == [] -> call(B) ; G =.. [call, B|Args], call(G) ).
+'$yall_call'([P|Ps], B, [A|As]) :- !, P = A, '$yall_call'(Ps, B, As).
+'$yall_call'([_|_], B, []) :- call(B).

@@ -237,8 +237,10 @@ class _Builder:
                 return _Item("term", mklist([ord(c) for c in text]), node)
             if kind == "CUT":
                 return _Item("term", Atom("!"), node)
-            if kind in ("EMPTY_LIST", "EMPTY_CURLY"):
-                return _Item("term", Atom(self.atom_text(node)), node)
+            if kind == "EMPTY_LIST":
+                return _Item("term", NIL, node)
+            if kind == "EMPTY_CURLY":
+                return _Item("term", Atom("{}"), node)
             if kind in _NAME_KINDS:
                 name = self.atom_text(node)
                 if kind == "QATOM" and name in (",", "|"):

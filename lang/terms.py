@@ -27,7 +27,7 @@ class Atom:
         return f"Atom({self.name!r})"
 
     def __reduce__(self):
-        return (Atom, (self.name,))
+        return (_nil, ()) if self is NIL else (Atom, (self.name,))
 
 
 class Var:
@@ -97,7 +97,14 @@ class PString:
 
 Term = Union[Atom, Var, Struct, PString, int, float]
 
-NIL = Atom("[]")
+# The empty list is a reserved symbol distinct from the quoted atom '[]', as in
+# SWI-Prolog 7 and later: it is an Atom named "[]" that is not in the table.
+NIL = object.__new__(Atom)
+NIL.name = "[]"
+
+
+def _nil() -> Atom:
+    return NIL
 TRUE = Atom("true")
 FALSE = Atom("false")
 FAIL = Atom("fail")

@@ -48,8 +48,8 @@ def parse_number(text: str) -> int | float | None:
     """A number from text with Prolog syntax (used by atom_number/2 and friends)."""
     from .reader import read_term
     from .errors import PrologSyntaxError
-    stripped = text.strip()
-    if not stripped:
+    stripped = text.lstrip()    # leading layout is allowed, trailing is not (as SWI)
+    if not stripped or stripped != stripped.rstrip():
         return None
     try:
         term, _ = read_term(stripped)

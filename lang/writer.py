@@ -12,7 +12,7 @@ from decimal import Decimal
 from typing import Any
 
 from .operators import STANDARD, OpTable
-from .terms import Atom, PString, Struct, Var, deref
+from .terms import NIL, Atom, PString, Struct, Var, deref
 
 _SOLO = {"!", ";", "[]", "{}", ","}
 _LETTER_ATOM = re.compile(r"[a-z][A-Za-z0-9_]*\Z")
@@ -113,7 +113,7 @@ class Writer:
         name = self.var_names.get(id(v))
         if name is not None:
             return name
-        return f"_G{id(v) >> 4}"
+        return f"_{id(v) >> 4}"
 
     def atom(self, name: str, as_operand: bool = False) -> None:
         text = format_atom(name, self.quoted)
@@ -152,6 +152,9 @@ class Writer:
                 return
             if name == "," and self.quoted:
                 self.emit("','")
+                return
+            if name == "[]" and term is not NIL and self.quoted:
+                self.emit("'[]'")
                 return
             self.atom(name)
         elif kind is PString:
@@ -217,7 +220,9 @@ class Writer:
             else:
                 mark = len(self.out)
                 self.write_operand(arg, arg_max, depth + 1)
-                if mark < len(self.out) and self.out[mark].startswith("("):
+                if mark < len(self.out) and name in ("-", "+") and self.out[mark][:1].isdigit():
+                    self.out.insert(mark, " ")      # - (1^2) is not (-1)^2
+                elif mark < len(self.out) and self.out[mark].startswith("("):
                     # `- (a,b)` differs from `-(a,b)`: functional notation needs no space.
                     self.out.insert(mark, " ")
             if open_paren:
@@ -265,7 +270,7 @@ class Writer:
             if type(tail) is Struct and tail.name == "." and len(tail.args) == 2:
                 term = tail
                 continue
-            if type(tail) is Atom and tail.name == "[]":
+            if tail is NIL:
                 break
             self.out.append("|")
             self.write_arg(tail, depth + 1)
@@ -292,4 +297,28 @@ def write(term: Any, ops: OpTable | None = None) -> str:
 
 
 def write_canonical(term: Any) -> str:
-    return Writer(True, ignore_ops=True).text(term)
+    """Canonical form; variables as SWI writes them: `_` once, `A`, `B`... shared."""
+    counts: dict[int, int] = {}
+    order: list[Var] = []
+    stack = [term]
+    while stack:
+        x = deref(stack.pop())
+        if type(x) is Var:
+            if id(x) not in counts:
+                order.append(x)
+            counts[id(x)] = counts.get(id(x), 0) + 1
+        elif type(x) is Struct:
+            stack.extend(reversed(x.args))
+    names: dict[int, str] = {}
+    k = 0
+    for v in order:
+        if counts[id(v)] == 1:
+            names[id(v)] = "_"
+        else:
+            names[id(v)] = _letter_name(k)
+            k += 1
+    return Writer(True, ignore_ops=True, var_names=names).text(term)
+
+
+def _letter_name(k: int) -> str:
+    return chr(ord("A") + k % 26) + (str(k // 26) if k >= 26 else "")
