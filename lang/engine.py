@@ -283,6 +283,7 @@ class Engine:
         table = self.table
         unify = self.unify
         limit = self.inference_limit
+        stop = self.inferences + limit      # the limit is per query; the count is cumulative
         cont: Any = (goal, 0, None)
         base = len(trail)
 
@@ -318,7 +319,7 @@ class Engine:
                     else:
                         raise type_error("callable", goal)
                     self.inferences += 1
-                    if limit and self.inferences > limit:
+                    if limit and self.inferences > stop:
                         raise InferenceLimitExceeded(limit)
                     entry = table.get(key)
                     if entry is None:

@@ -94,7 +94,7 @@ class _FramePostLexer:
 @functools.lru_cache(maxsize=1)
 def _parser() -> Lark:
     grammar = resources.files("lang").joinpath("grammar.lark").read_text(encoding="utf-8")
-    return Lark(grammar, parser="lalr", lexer="contextual", postlex=_FramePostLexer(),
+    return Lark(grammar, parser="lalr", lexer="basic", postlex=_FramePostLexer(),
                 maybe_placeholders=False)
 
 
