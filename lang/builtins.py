@@ -941,6 +941,22 @@ def install(e: Engine) -> None:
         return e.unify(a[1], values[what])
 
     det("get_time", 1)(lambda e, a: e.unify(a[0], time.time()))
+
+    @det("$print_message", 2)
+    def _(e: Engine, a: tuple) -> bool:
+        kind = deref(a[0])
+        if type(kind) is Atom and kind.name in ("silent", "informational"):
+            return True
+        from .errors_text import describe
+        label = {"error": "ERROR: ", "warning": "Warning: "}.get(getattr(kind, "name", ""), "")
+        e.warn(label + describe(a[1]).replace("Unhandled exception: Unknown message: ", ""))
+        return True
+
+    @det("read_term", 2)
+    def _(e: Engine, a: tuple) -> bool:
+        return e.unify(a[0], read_from_input(e))
+
+    e.table[("read", 1)] = e.table[("read_term", 2)]
     det("garbage_collect", 0)(lambda e, a: True)
 
     @det("set_inference_limit", 1)
@@ -964,6 +980,30 @@ def install(e: Engine) -> None:
 
 # ---------------------------------------------------------------------------
 # Helpers used above.
+
+def read_from_input(e: Engine) -> Any:
+    """The next clause from the engine's input stream (stdin by default):
+    lines are read until they hold a complete term; `end_of_file` at the end."""
+    from .errors import PrologSyntaxError
+    from .reader import read_items
+    import sys
+    stream = getattr(e, "input", None) or sys.stdin
+    buf = ""
+    while True:
+        line = stream.readline()
+        if not line:
+            if buf.strip():
+                raise PrologThrow(Struct("error", (Struct("syntax_error", (Atom("end_of_file"),)), Var())))
+            return Atom("end_of_file")
+        buf += line
+        try:
+            items = read_items(buf, "user_input", e.ops, e.flags)
+        except PrologSyntaxError as exc:
+            if "end of file" in exc.message:
+                continue
+            raise PrologThrow(Struct("error", (Struct("syntax_error", (Atom(exc.message),)), Var()))) from None
+        if items:
+            return items[0].term
 
 def _vars_in(t: Any) -> list[Var]:
     return variables_of(t)

@@ -16,7 +16,7 @@ from __future__ import annotations
 from typing import Any, Callable
 
 from .compile import Clause, CStruct, Local
-from .terms import Atom, PString, Struct, Var
+from .terms import Atom, Goal, PString, Struct, Var
 
 MAX_NODES = 120
 
@@ -38,9 +38,10 @@ def eligible(clause: Clause) -> bool:
 
 
 class _Gen:
-    def __init__(self) -> None:
+    def __init__(self, engine: Any = None) -> None:
+        self.engine = engine
         self.lines: list[str] = []
-        self.consts: dict[str, Any] = {"Var": Var, "Struct": Struct}
+        self.consts: dict[str, Any] = {"Var": Var, "Struct": Struct, "Goal": Goal}
         self.seen: set[int] = set()
         self.tmp = 0
 
@@ -82,6 +83,16 @@ class _Gen:
                 args += ","
             return f"Struct({p.name!r}, ({args}))"
         return self.const(p)
+
+    def goal_expr(self, p: Any) -> str:
+        """A body goal: a Goal carrying its predicate's table entry."""
+        if type(p) is CStruct and self.engine is not None:
+            entry = self.engine.entry_for((p.name, len(p.args)))
+            args = ", ".join(self.build_expr(a) for a in p.args)
+            if len(p.args) == 1:
+                args += ","
+            return f"Goal({p.name!r}, ({args}), {self.const(entry)})"
+        return self.build_expr(p)
 
     def unify_code(self, indent: int, p: Any, x: str) -> None:
         """Code that unifies pattern `p` with the dereferenced value in `x`."""
@@ -130,10 +141,10 @@ class _Gen:
         self.emit(indent, f"if not unify({c}, {x}): return False")
 
 
-def generate(clause: Clause) -> Callable | None:
+def generate(clause: Clause, engine: Any = None) -> Callable | None:
     if not eligible(clause):
         return None
-    g = _Gen()
+    g = _Gen(engine)
     g.emit(0, "def clause_fn(args, trail, unify, nxt, height):")
     head = clause.head
     if type(head) in (CStruct, Struct):
@@ -147,7 +158,7 @@ def generate(clause: Clause) -> Callable | None:
     for goal in clause.body:
         g.declare_fresh(1, goal)
     for goal in reversed(clause.body):
-        cont = f"({g.build_expr(goal)}, height, {cont})"
+        cont = f"({g.goal_expr(goal)}, height, {cont})"
     g.emit(1, f"return {cont}")
     source = "\n".join(g.lines)
     namespace = dict(g.consts)

@@ -24,7 +24,7 @@ from .compile import Clause, Local, CStruct, build, compile_clause, decompile
 from .database import Pred
 from .errors import Halt, InferenceLimitExceeded, Interrupted, PrologError
 from .operators import STANDARD, OpTable
-from .terms import NIL, TRUE, Atom, PString, Struct, Var, deref, resolve, variables_of
+from .terms import NIL, TRUE, Atom, Goal, PString, Struct, Var, deref, resolve, variables_of
 
 # Choicepoint kinds.
 CP_CLAUSES = 0   # (kind, trail_len, goal_args, clauses, index, n, next, cut_parent, pred)
@@ -154,6 +154,15 @@ class Engine:
             self.table[key] = (K_USER, p)
         return p
 
+    def entry_for(self, key: tuple[str, int]) -> tuple[int, Any]:
+        """The table entry a call to `key` dispatches on; an undefined user
+        predicate gets its (empty) Pred now so compiled calls can hold it."""
+        entry = self.table.get(key)
+        if entry is None:
+            self.pred(key)
+            entry = self.table[key]
+        return entry
+
     def add_clause(self, term: Any, at_end: bool = True, source: str | None = None,
                    line: int | None = None, generate: bool = False) -> None:
         """Add a clause; `generate` compiles it to Python (consulted code, not
@@ -165,7 +174,7 @@ class Engine:
         except ValueError:
             raise type_error("callable", term) from None
         if generate:
-            clause.fn = codegen.generate(clause)
+            clause.fn = codegen.generate(clause, self)
         p = self.pred(key)
         if source is not None and p.source is None:
             p.source = source
@@ -310,20 +319,26 @@ class Engine:
                             raise instantiation_error()
                         goal = r
                     tg = type(goal)
-                    if tg is Struct:
-                        args = goal.args
-                        key = (goal.name, len(args))
-                    elif tg is Atom:
-                        args = ()
-                        key = (goal.name, 0)
-                    else:
-                        raise type_error("callable", goal)
                     self.inferences += 1
                     if limit and self.inferences > stop:
                         raise InferenceLimitExceeded(limit)
-                    entry = table.get(key)
+                    if tg is Goal:
+                        # A body goal of generated code: its table entry was resolved
+                        # when the clause was compiled.
+                        args = goal.args
+                        entry = goal.entry
+                    else:
+                        if tg is Struct:
+                            args = goal.args
+                            key = (goal.name, len(args))
+                        elif tg is Atom:
+                            args = ()
+                            key = (goal.name, 0)
+                        else:
+                            raise type_error("callable", goal)
+                        entry = table.get(key)
                     if entry is None:
-                        entry = self._unknown(key, goal)
+                        entry = self._unknown((goal.name, len(args)), goal)
                         if entry is None:
                             cont = self._backtrack(cps)
                             if cont is EXHAUSTED:
@@ -377,6 +392,8 @@ class Engine:
                             while len(trail) > tl:
                                 trail.pop().ref = None
                         if found is False:
+                            if not n and not obj.defined and not obj.dynamic:
+                                self._unknown_user(obj)
                             cont = self._backtrack(cps)
                             if cont is EXHAUSTED:
                                 return
@@ -389,7 +406,7 @@ class Engine:
                         try:
                             ok = obj(self, args)
                         except PrologThrow as exc:
-                            _add_context(exc.term, key)
+                            _add_context(exc.term, (goal.name, len(args)))
                             raise
                         if ok:
                             cont = nxt
@@ -410,7 +427,7 @@ class Engine:
                         try:
                             cont = self._resume_gen(gen, len(trail), nxt, cps)
                         except PrologThrow as exc:
-                            _add_context(exc.term, key)
+                            _add_context(exc.term, (goal.name, len(args)))
                             raise
                         if cont is False:
                             cont = self._backtrack(cps)
@@ -418,7 +435,7 @@ class Engine:
                                 return
                         continue
                     if kind == K_FLUENT:
-                        gen = self._fluent_gen(goal)
+                        gen = self._fluent_gen(Struct(goal.name, args) if tg is Goal else goal)
                         cont = self._resume_gen(gen, len(trail), nxt, cps)
                         if cont is False:
                             cont = self._backtrack(cps)
@@ -514,6 +531,11 @@ class Engine:
             if self.unify(goal, fact):
                 yield True
             self.undo_to(tl)
+
+    def _unknown_user(self, pred: Pred) -> None:
+        """A call to a predicate that exists only because something refers to it."""
+        if self.flags.get("unknown") != "fail":
+            raise existence_error("procedure", indicator(pred.name, pred.arity))
 
     def _unknown(self, key: tuple[str, int], goal: Any) -> tuple[int, Any] | None:
         p = self.preds.get(key)

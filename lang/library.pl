@@ -252,3 +252,8 @@ apply(G, Args) :- G =.. L0, append(L0, Args, L1), G1 =.. L1, call(G1).
 '$yall_call'([], B, Args) :- !, ( Args == [] -> call(B) ; G =.. [call, B|Args], call(G) ).
 '$yall_call'([P|Ps], B, [A|As]) :- !, P = A, '$yall_call'(Ps, B, As).
 '$yall_call'([_|_], B, []) :- call(B).
+
+repeat.
+repeat :- repeat.
+
+print_message(Kind, Msg) :- '$print_message'(Kind, Msg).

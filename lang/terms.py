@@ -48,12 +48,11 @@ class Struct:
     """A compound term. Equality and hashing are structural (after deref) so
     ground terms can live in sets and dicts, which the planner's states need."""
 
-    __slots__ = ("name", "args", "_hash")
+    __slots__ = ("name", "args")
 
     def __init__(self, name: str, args: tuple) -> None:
         self.name = name
         self.args = args
-        self._hash = None
 
     @property
     def arity(self) -> int:
@@ -70,11 +69,21 @@ class Struct:
         return isinstance(other, Struct) and term_equal(self, other)
 
     def __hash__(self) -> int:
-        h = self._hash
-        if h is None:
-            h = hash((self.name, tuple(_hashable(a) for a in self.args)))
-            self._hash = h
-        return h
+        # Not cached: creating terms is the engine's hot path, hashing is not.
+        return hash((self.name, tuple(_hashable(a) for a in self.args)))
+
+
+class Goal(Struct):
+    """A body goal built by generated clause code, carrying the engine table
+    entry of its predicate so the call needs no lookup. Only ever the goal of
+    a continuation; everywhere else it is an ordinary compound term."""
+
+    __slots__ = ("entry",)
+
+    def __init__(self, name: str, args: tuple, entry: Any) -> None:
+        self.name = name
+        self.args = args
+        self.entry = entry
 
 
 class PString:
