@@ -1,0 +1,72 @@
+"""Unification laws, checked on random terms."""
+from hypothesis import given, settings, strategies as st
+
+from lang import Engine
+from lang.builtins import compare_terms
+from lang.terms import Atom, Struct, Var, resolve, term_equal
+
+from .support import variant
+
+names = st.sampled_from(["a", "b", "f", "g"])
+
+
+def terms_with(vars_: list[Var]):
+    leaves = st.one_of(names.map(Atom), st.integers(-3, 3), st.sampled_from(vars_))
+    return st.recursive(leaves, lambda c: st.tuples(names, st.lists(c, min_size=1, max_size=3))
+                        .map(lambda t: Struct(t[0], tuple(t[1]))), max_leaves=8)
+
+
+@st.composite
+def pairs(draw):
+    vs = [Var(f"V{i}") for i in range(3)]
+    return draw(terms_with(vs)), draw(terms_with(vs))
+
+
+
+def _acyclic(t, budget: int = 10_000) -> bool:
+    """False for the cyclic terms unification without occurs check can build."""
+    from lang.terms import deref
+    stack = [t]
+    while stack:
+        budget -= 1
+        if budget < 0:
+            return False
+        x = deref(stack.pop())
+        if type(x) is Struct:
+            stack.extend(x.args)
+    return True
+
+
+@settings(max_examples=400, deadline=None)
+@given(pairs())
+def test_unifier_makes_terms_identical_and_undo_restores(pair):
+    a, b = pair
+    e = Engine(load_library=False)
+    before_a, before_b = resolve(a), resolve(b)
+    mark = len(e.trail)
+    if e.unify(a, b) and _acyclic(a) and _acyclic(b):
+        assert term_equal(a, b)
+    e.undo_to(mark)
+    assert variant(resolve(a), before_a) and variant(resolve(b), before_b)
+
+
+@settings(max_examples=400, deadline=None)
+@given(pairs())
+def test_unification_is_symmetric(pair):
+    a, b = pair
+    e = Engine(load_library=False)
+    mark = len(e.trail)
+    ab = e.unify(a, b)
+    e.undo_to(mark)
+    ba = e.unify(b, a)
+    e.undo_to(mark)
+    assert ab == ba
+
+
+@settings(max_examples=300, deadline=None)
+@given(pairs())
+def test_standard_order_is_a_total_order(pair):
+    a, b = pair
+    c_ab, c_ba = compare_terms(a, b), compare_terms(b, a)
+    assert c_ab == -c_ba
+    assert (c_ab == 0) == term_equal(a, b)
