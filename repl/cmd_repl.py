@@ -1,0 +1,107 @@
+"""`recall repl [FILE...]` (and plain `recall`): the Prolog-like top level.
+
+The shipped Cranfield kb is loaded first (the files `kb.default_kb_files()`
+lists, if the kb package provides it), then each FILE is consulted. With
+`--no-kb` the engine starts with the language's library only.
+
+On a terminal this is the interactive top level (repl.toplevel). When
+standard input is not a terminal (`recall < queries.pl`), queries are read
+from it and the first answer of each is printed without prompts, as
+SWI-Prolog does; `halt.` sets the exit code.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Any, TextIO
+
+from .toplevel import DEFAULT_INFERENCE_LIMIT, TopLevel
+
+DESCRIPTION = ("Open the top level: ?- queries against the Cranfield kb (loaded unless --no-kb) "
+               "and the FILEs given. Reads queries from standard input when it is not a terminal "
+               "and prints the first answer of each.")
+
+
+def add_arguments(p: argparse.ArgumentParser) -> None:
+    p.add_argument("files", nargs="*", metavar="FILE", help="files to consult (.kb or .pl)")
+    p.add_argument("--no-kb", action="store_true", help="do not load the shipped Cranfield kb")
+    p.add_argument("--limit", type=int, default=DEFAULT_INFERENCE_LIMIT, metavar="N",
+                   help=f"inference limit per query (default {DEFAULT_INFERENCE_LIMIT:,}; 0 = none)")
+    p.add_argument("-q", "--quiet", action="store_true", help="no banner")
+
+
+def register(subparsers: Any) -> None:
+    p = subparsers.add_parser("repl", help="the Prolog-like top level (also: recall with no command)",
+                              description=DESCRIPTION)
+    add_arguments(p)
+    p.set_defaults(func=run)
+
+
+def load_kb(top: TopLevel) -> bool:
+    """Consult the shipped kb; False (with one message) when there is none."""
+    try:
+        import kb
+        files = kb.default_kb_files()
+    except (ImportError, AttributeError):
+        top.warn("% no shipped kb to load (kb.default_kb_files is missing); starting with the library only")
+        return False
+    install = getattr(kb, "install", None)
+    if install is not None:
+        install(top.e)
+    ok = True
+    for path in files:
+        ok = top.consult(path) and ok
+    return ok
+
+
+def make_toplevel(args: argparse.Namespace, *, stdin: TextIO | None = None, stdout: TextIO | None = None,
+                  stderr: TextIO | None = None, interactive: bool | None = None, **kwargs: Any) -> TopLevel:
+    from lang import Engine
+    stdin = stdin if stdin is not None else sys.stdin
+    if interactive is None:
+        try:
+            interactive = stdin.isatty()
+        except (AttributeError, ValueError):
+            interactive = False
+    engine = Engine()
+    top = TopLevel(engine, out=stdout, err=stderr, interactive=interactive,
+                   inference_limit=args.limit, banner=not getattr(args, "quiet", False), **kwargs)
+    if not args.no_kb:
+        load_kb(top)
+    for path in args.files:
+        top.consult(path)
+    return top
+
+
+def run(args: argparse.Namespace, *, stdin: TextIO | None = None, stdout: TextIO | None = None,
+        stderr: TextIO | None = None, interactive: bool | None = None, **kwargs: Any) -> int:
+    from lang import Halt
+    stdin = stdin if stdin is not None else sys.stdin
+    try:
+        top = make_toplevel(args, stdin=stdin, stdout=stdout, stderr=stderr,
+                            interactive=interactive, **kwargs)
+    except Halt as h:          # halt/0 in a consulted file
+        return h.code
+    return top.run(stdin)
+
+
+def run_default() -> int:
+    """`recall` with no command: the top level with the kb loaded."""
+    return run(parse_args([]))
+
+
+def parse_args(argv: list[str] | None) -> argparse.Namespace:
+    p = argparse.ArgumentParser(prog="recall repl", description=DESCRIPTION)
+    add_arguments(p)
+    return p.parse_args(argv)
+
+
+def main(argv: list[str] | None = None) -> int:
+    try:
+        return run(parse_args(argv))
+    except KeyboardInterrupt:
+        return 130
+
+
+if __name__ == "__main__":
+    sys.exit(main())

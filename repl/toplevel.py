@@ -1,0 +1,402 @@
+"""The interactive top level: a Prolog-like REPL on prompt-toolkit.
+
+It behaves like SWI-Prolog 9's top level:
+
+- the prompt is `?- `; a query may span lines (continuation prompt `|    `)
+  and ends at a terminating `.`;
+- an answer prints as bindings (`X = a,\\nY = b`) or `true`; when the query
+  may have more answers the top level waits: `;` (or space, `n`, `r`) asks for
+  the next one, Enter (or `.`, `c`, `a`) stops; `false.` when there are no
+  (more) answers;
+- errors print as `ERROR: ...` on standard error, without a traceback, and
+  the session goes on; warnings go to standard error too;
+- Ctrl-C stops a running query and returns to the prompt; Ctrl-D leaves.
+
+When standard input is not a terminal (`recall < queries.pl`) it reads
+queries from it and prints each query's *first* answer with no prompt, as
+SWI-Prolog does: `X = 1.` when that answer was the only one, `X = 1 .` when
+more may follow (what SWI shows when you press Enter), `false.` when there
+is none, each followed by an empty line. `halt.` ends the script with its
+exit code; the end of the input ends it with 0.
+"""
+from __future__ import annotations
+
+import os
+import select
+import sys
+import traceback
+from pathlib import Path
+from typing import Any, Iterable, TextIO
+
+from lang import Halt, InferenceLimitExceeded, Interrupted, PrologError, PrologSyntaxError, RecallError
+from lang.reader import FrameText, read_items
+from lang.terms import Struct, deref
+
+from .answers import format_answer
+from .commands import install_providers
+from .completion import RecallCompleter, blank, clause_complete, prolog_lexer
+
+DEFAULT_INFERENCE_LIMIT = 10_000_000      # per query; 0 = no limit
+
+ACTION_HELP = """\
+Actions:
+; (n, r, space): redo (next answer)    . (c, a, Enter): stop
+h (?):           this help
+"""
+
+REDO_KEYS = {";", " ", "n", "r"}
+STOP_KEYS = {".", "c", "a", "c-m", "c-j", "enter", "c-c", "c-d"}
+
+
+class TrackedOutput:
+    """A text stream that remembers whether the last thing written ended a
+    line, so an answer after `write(foo)` starts on a fresh line (as SWI)."""
+
+    def __init__(self, stream: TextIO) -> None:
+        self.stream = stream
+        self.at_line_start = True
+
+    def write(self, text: str) -> int:
+        if text:
+            self.at_line_start = text.endswith("\n")
+            self.stream.write(text)
+        return len(text)
+
+    def flush(self) -> None:
+        try:
+            self.stream.flush()
+        except (OSError, ValueError):
+            pass
+
+    def isatty(self) -> bool:
+        try:
+            return self.stream.isatty()
+        except (AttributeError, ValueError):
+            return False
+
+    def fresh_line(self) -> None:
+        if not self.at_line_start:
+            self.write("\n")
+
+    def __getattr__(self, name: str) -> Any:
+        return getattr(self.stream, name)
+
+
+def history_path() -> Path:
+    """`$XDG_DATA_HOME/recall/history` (default `~/.local/share/recall/history`)."""
+    base = os.environ.get("XDG_DATA_HOME") or os.path.join(os.path.expanduser("~"), ".local", "share")
+    return Path(base) / "recall" / "history"
+
+
+def _default_history() -> Any:
+    from prompt_toolkit.history import FileHistory, InMemoryHistory
+    path = history_path()
+    try:
+        path.parent.mkdir(parents=True, exist_ok=True)
+        path.touch(exist_ok=True)
+        return FileHistory(str(path))
+    except OSError:
+        return InMemoryHistory()
+
+
+def deterministic(run: Any) -> bool:
+    """Whether a suspended `engine.run(...)` generator has no choicepoint left
+    (SWI prints `X = 1.` then, and does not wait for `;`). Looks at the
+    machine's choicepoint stack; when it cannot tell, says False (the user is
+    asked, and `;` may answer `false.`)."""
+    try:
+        from lang.engine import CP_CATCH, CP_DEAD
+        gen = run
+        for _ in range(8):
+            frame = gen.gi_frame
+            if frame is not None and "cps" in frame.f_locals:
+                cps = frame.f_locals["cps"]
+                return all(cp[0] in (CP_CATCH, CP_DEAD) for cp in cps)
+            gen = gen.gi_yieldfrom
+            if gen is None:
+                return False
+    except Exception:
+        return False
+    return False
+
+
+class TopLevel:
+    """One top-level session over an engine.
+
+    `out` gets answers and what the program writes (engine.out); `err` gets
+    errors and warnings. `pt_input`/`pt_output` are prompt-toolkit's input
+    and output (a pipe input and DummyOutput in tests)."""
+
+    def __init__(self, engine: Any, *, out: TextIO | None = None, err: TextIO | None = None,
+                 interactive: bool = True, pt_input: Any = None, pt_output: Any = None,
+                 history: Any = None, inference_limit: int = DEFAULT_INFERENCE_LIMIT,
+                 rich_output: bool | None = None, providers: list[Any] | None = None,
+                 banner: bool = True) -> None:
+        self.e = engine
+        self.out = out if isinstance(out, TrackedOutput) else TrackedOutput(out or sys.stdout)
+        self.err = err or sys.stderr
+        self.interactive = interactive
+        self.pt_input = pt_input
+        self.pt_output = pt_output
+        self.history = history
+        self.limit = inference_limit
+        self.rich_output = (interactive and self.out.isatty()) if rich_output is None else rich_output
+        self.banner = banner
+        self.help_lines: list[str] = []
+        self._session: Any = None
+        engine.out = self.out
+        engine.warn = self.warn
+        for w in install_providers(engine, self, providers):
+            self.warn(w)
+
+    # -- messages -------------------------------------------------------------
+    def add_help(self, line: str) -> None:
+        """A line for the `help.` text (command providers use it)."""
+        self.help_lines.append(line)
+
+    def warn(self, message: str) -> None:
+        self.out.flush()
+        self.err.write(message.rstrip("\n") + "\n")
+        self.err.flush()
+
+    def error(self, message: str) -> None:
+        self.out.flush()
+        text = "".join(f"ERROR: {line}\n" for line in message.rstrip("\n").split("\n"))
+        self.err.write(text)
+        self.err.flush()
+
+    def report(self, exc: BaseException) -> None:
+        """An error that ended a query (or a consult), said without a traceback."""
+        self.out.fresh_line()
+        if isinstance(exc, PrologSyntaxError):
+            self.error(exc.format())
+        elif isinstance(exc, InferenceLimitExceeded):
+            limit = self.limit or exc.limit
+            self.error(f"inference limit of {limit:,} exceeded; the query was stopped "
+                       f"(raise it with --limit N, 0 = none, or set_inference_limit/1)")
+        elif isinstance(exc, (Interrupted, KeyboardInterrupt)):
+            self.warn("% Execution Aborted (interrupted by Ctrl-C)")
+        elif isinstance(exc, (PrologError, RecallError)):
+            self.error(str(exc))
+        else:
+            detail = "".join(traceback.format_exception_only(type(exc), exc)).strip()
+            self.error(f"internal error: {detail}")
+            if os.environ.get("RECALL_DEBUG"):
+                traceback.print_exception(exc, file=self.err)
+
+    # -- consulting -------------------------------------------------------------
+    def consult(self, path: str) -> bool:
+        """Consult a file at start-up; errors are reported, not raised."""
+        try:
+            self.e.consult_file(path)
+            try:
+                from lang.consult import _directive, run_initialization
+                for g, src, line, _when in run_initialization(self.e):
+                    _directive(self.e, g, src, line)
+            except ImportError:
+                pass
+            return True
+        except Halt:
+            raise
+        except (RecallError, KeyboardInterrupt) as exc:
+            self.report(exc)
+            return False
+
+    # -- one query --------------------------------------------------------------
+    def execute(self, text: str, source: str = "<query>", line_offset: int = 0) -> None:
+        """Read and run the queries in `text` (usually one). Raises Halt."""
+        if blank(text):
+            return
+        try:
+            items = read_items(text, source, self.e.ops, self.e.flags)
+        except PrologSyntaxError as exc:
+            if line_offset:
+                exc = PrologSyntaxError(exc.message, exc.source, exc.line + line_offset, exc.column,
+                                        exc.text_line, exc.expected)
+            self.report(exc)
+            return
+        for item in items:
+            if isinstance(item, FrameText):
+                self.error(f"{source}:{item.line + line_offset}: a frame is not a query; "
+                           f"put it in a file and consult it, or use new_frame/1 and new_slot/3")
+                continue
+            goal = deref(item.term)
+            if type(goal) is Struct and goal.name in ("?-", ":-") and len(goal.args) == 1:
+                goal = goal.args[0]
+            self.run_query(goal, item.varnames)
+
+    def run_query(self, goal: Any, varnames: dict[str, Any]) -> None:
+        e = self.e
+        e.inferences = 0
+        if self.limit is not None:
+            e.inference_limit = self.limit
+        armed = e.inference_limit
+        run = e.run(goal)
+        show_anon = str(e.flags.get("toplevel_print_anon", "false")) == "true"
+        try:
+            while True:
+                try:
+                    next(run)
+                except StopIteration:
+                    self.out.fresh_line()
+                    self.out.write("false.\n\n")
+                    return
+                det = deterministic(run)
+                text = format_answer(varnames, e.ops, show_anon)
+                self.out.fresh_line()
+                if det:
+                    self.out.write(text + ".\n\n")
+                    return
+                if not self.interactive:
+                    self.out.write(text + " .\n\n")
+                    return
+                self.out.write(text + " ")
+                self.out.flush()
+                if self.read_action(text) == "redo":
+                    self.out.write(";\n")
+                    continue
+                self.out.write(".\n\n")
+                return
+        except Halt:
+            raise
+        except (RecallError, KeyboardInterrupt) as exc:
+            self.report(exc)
+        except Exception as exc:          # a bug in a builtin: say it, keep the session
+            self.report(exc)
+        finally:
+            try:
+                run.close()
+            except Exception:
+                pass
+            if e.inference_limit != armed:      # set_inference_limit/1 in the query
+                self.limit = e.inference_limit
+            self.out.flush()
+
+    # -- the answer prompt ------------------------------------------------------
+    def read_action(self, answer: str) -> str:
+        """One key after an answer: "redo" or "stop"."""
+        while True:
+            key = self._read_key()
+            if key in REDO_KEYS:
+                return "redo"
+            if key is None or key in STOP_KEYS:
+                return "stop"
+            if key in ("h", "?"):
+                self.out.write("\n" + ACTION_HELP + "\n" + answer + " ")
+            else:
+                shown = key if len(key) == 1 else f"<{key}>"
+                self.out.write(f"Unknown action: {shown} (h for help)\nAction? ")
+            self.out.flush()
+
+    def _read_key(self) -> str | None:
+        """The next key press from prompt-toolkit's input (None at end of input);
+        keys read past it are kept as type-ahead for the next prompt."""
+        from prompt_toolkit.input.typeahead import get_typeahead, store_typeahead
+        from prompt_toolkit.keys import Keys
+        inp = self._input()
+        keys = list(get_typeahead(inp))
+        with inp.raw_mode():
+            while not keys:
+                if inp.closed:
+                    return None
+                try:
+                    select.select([inp.fileno()], [], [])
+                except (OSError, ValueError):
+                    return None
+                keys = list(inp.read_keys()) + list(inp.flush_keys())
+                if not keys and inp.closed:
+                    return None
+        first, rest = keys[0], keys[1:]
+        if rest:
+            store_typeahead(inp, rest)
+        key = first.key
+        return key.value if isinstance(key, Keys) else str(key)
+
+    # -- the loops --------------------------------------------------------------
+    def _input(self) -> Any:
+        if self.pt_input is None:
+            from prompt_toolkit.input import create_input
+            self.pt_input = create_input()
+        return self.pt_input
+
+    def session(self) -> Any:
+        if self._session is not None:
+            return self._session
+        from prompt_toolkit import PromptSession
+        from prompt_toolkit.key_binding import KeyBindings
+
+        bindings = KeyBindings()
+
+        def accept_or_newline(event: Any) -> None:
+            buf = event.current_buffer
+            state = buf.complete_state
+            if state is not None and state.current_completion is not None:
+                buf.apply_completion(state.current_completion)
+                return
+            if clause_complete(buf.text) or blank(buf.text):
+                buf.validate_and_handle()
+            else:
+                buf.insert_text("\n")
+
+        bindings.add("enter")(accept_or_newline)
+        bindings.add("c-j")(accept_or_newline)
+
+        self._session = PromptSession(
+            "?- ", multiline=True, prompt_continuation="|    ", key_bindings=bindings,
+            lexer=prolog_lexer(), completer=RecallCompleter(self.e), complete_while_typing=False,
+            history=self.history if self.history is not None else _default_history(),
+            input=self._input(), output=self.pt_output, enable_history_search=False)
+        return self._session
+
+    def run_interactive(self) -> int:
+        if self.banner:
+            self.out.write("recall top level -- queries end with '.'; help. for help, "
+                           "Ctrl-D to leave.\n\n")
+            self.out.flush()
+        session = self.session()
+        while True:
+            try:
+                text = session.prompt()
+            except KeyboardInterrupt:
+                continue
+            except EOFError:
+                self.out.fresh_line()
+                self.out.flush()
+                return 0
+            try:
+                self.execute(text)
+            except Halt as h:
+                return h.code
+            except KeyboardInterrupt as exc:     # between the engine and the prompt
+                self.report(exc)
+
+    def run_script(self, lines: Iterable[str], source: str = "stdin") -> int:
+        """Queries from a non-terminal input; first answer of each, no prompts."""
+        buf: list[str] = []
+        start = 1
+        line_no = 0
+        try:
+            for line in lines:
+                line_no += 1
+                if not buf and blank(line):
+                    start = line_no + 1
+                    continue
+                buf.append(line)
+                text = "".join(buf)
+                if clause_complete(text):
+                    buf = []
+                    self.execute(text, source, start - 1)
+                    start = line_no + 1
+            text = "".join(buf)
+            if buf and not blank(text):
+                self.execute(text, source, start - 1)
+        except Halt as h:
+            return h.code
+        finally:
+            self.out.flush()
+        return 0
+
+    def run(self, stdin: TextIO | None = None) -> int:
+        if self.interactive:
+            return self.run_interactive()
+        return self.run_script(stdin if stdin is not None else sys.stdin)
