@@ -199,21 +199,18 @@ TRUE_ATOM = Atom("true")
 
 def index_key(t: Any) -> Any:
     """The first-argument index key of a dereferenced term (None for a variable).
-    Numbers are tagged by type because 1 and 1.0 must not share a bucket."""
+
+    Keys only narrow the candidates; head unification still decides. So a
+    compound is keyed by its name alone (f/1 and f/2 may share a bucket) and
+    1 and 1.0 share one -- cheaper to compute on every call than exact keys."""
     tt = type(t)
     if tt is Atom:
         return t
-    if tt is Struct:
-        return (t.name, len(t.args))
-    if tt is CStruct:
-        return (t.name, len(t.args))
-    if tt is int:
-        return ("$i", t)
-    if tt is float:
-        return ("$f", t)
+    if tt is Struct or tt is CStruct:
+        return t.name
     if tt is Var or tt is Local:
         return None
-    return ("$s", getattr(t, "value", t))
+    return t
 
 
 def clause_first_key(clause: Clause) -> Any:

@@ -292,162 +292,175 @@ class Engine:
         table = self.table
         unify = self.unify
         limit = self.inference_limit
-        stop = self.inferences + limit      # the limit is per query; the count is cumulative
+        # The limit is per query; the count is cumulative and kept in a local,
+        # written back to self.inferences around builtins, yields and errors.
+        inferences = self.inferences
+        stop = inferences + limit if limit else float("inf")
         cont: Any = (goal, 0, None)
         base = len(trail)
 
-        while True:
-            try:
-                while True:
-                    if cont is None:
-                        yield None
-                        cont = self._backtrack(cps)
-                        if cont is EXHAUSTED:
-                            return
-                        continue
-                    goal, cutb, nxt = cont
-                    if type(goal) is tuple:
-                        cont = self._special(goal, cutb, nxt, cps)
-                        if cont is False:
+        try:
+            while True:
+                try:
+                    while True:
+                        if cont is None:
+                            self.inferences = inferences
+                            yield None
+                            inferences = self.inferences
                             cont = self._backtrack(cps)
                             if cont is EXHAUSTED:
                                 return
-                        continue
-                    while type(goal) is Var:
-                        r = goal.ref
-                        if r is None:
-                            raise instantiation_error()
-                        goal = r
-                    tg = type(goal)
-                    self.inferences += 1
-                    if limit and self.inferences > stop:
-                        raise InferenceLimitExceeded(limit)
-                    if tg is Goal:
-                        # A body goal of generated code: its table entry was resolved
-                        # when the clause was compiled.
-                        args = goal.args
-                        entry = goal.entry
-                    else:
-                        if tg is Struct:
+                            continue
+                        goal, cutb, nxt = cont
+                        tg = type(goal)
+                        if tg is Goal:
+                            # A body goal of generated code: its table entry was resolved
+                            # when the clause was compiled.
                             args = goal.args
-                            key = (goal.name, len(args))
-                        elif tg is Atom:
-                            args = ()
-                            key = (goal.name, 0)
+                            entry = goal.entry
                         else:
-                            raise type_error("callable", goal)
-                        entry = table.get(key)
-                    if entry is None:
-                        entry = self._unknown((goal.name, len(args)), goal)
-                        if entry is None:
-                            cont = self._backtrack(cps)
-                            if cont is EXHAUSTED:
-                                return
-                            continue
-                    kind, obj = entry
-                    if kind == K_USER:
-                        # -- user predicate: try candidate clauses in order
-                        index = obj.index
-                        if index:
-                            first = args[0]
-                            while type(first) is Var:
-                                r = first.ref
-                                if r is None:
-                                    break
-                                first = r
-                            tf = type(first)
-                            if tf is Atom:
-                                clauses = index.get(first, obj.var_clauses)
-                            elif tf is Struct:
-                                clauses = index.get((first.name, len(first.args)), obj.var_clauses)
-                            elif tf is Var:
-                                clauses = obj.clauses
-                            else:
-                                clauses = obj.candidates(first)
-                        else:
-                            clauses = obj.clauses
-                        n = len(clauses)
-                        height = len(cps)
-                        i = 0
-                        tl = len(trail)
-                        found = False
-                        while i < n:
-                            clause = clauses[i]
-                            i += 1
-                            if clause.erased:
+                            if tg is tuple:
+                                cont = self._special(goal, cutb, nxt, cps)
+                                if cont is False:
+                                    cont = self._backtrack(cps)
+                                    if cont is EXHAUSTED:
+                                        return
                                 continue
-                            fn = clause.fn
-                            if fn is not None:
-                                found = fn(args, trail, unify, nxt, height)
-                                if found is not False:
-                                    break
+                            while tg is Var:
+                                goal = goal.ref
+                                if goal is None:
+                                    raise instantiation_error()
+                                tg = type(goal)
+                            if tg is Struct:
+                                args = goal.args
+                                key = (goal.name, len(args))
+                            elif tg is Atom:
+                                args = ()
+                                key = (goal.name, 0)
                             else:
-                                frame = [None] * clause.nvars if clause.nvars else None
-                                if _unify_head(clause.head, args, frame, unify, trail):
-                                    found = nxt
-                                    for g in reversed(clause.body):
-                                        found = (build(g, frame), height, found)
-                                    break
+                                raise type_error("callable", goal)
+                            entry = table.get(key)
+                        inferences += 1
+                        if inferences > stop:
+                            self.inferences = inferences
+                            raise InferenceLimitExceeded(limit)
+                        if entry is None:
+                            entry = self._unknown((goal.name, len(args)), goal)
+                            if entry is None:
+                                cont = self._backtrack(cps)
+                                if cont is EXHAUSTED:
+                                    return
+                                continue
+                        kind, obj = entry
+                        if kind == K_USER:
+                            # -- user predicate: try candidate clauses in order
+                            index = obj.index
+                            if index:
+                                first = args[0]
+                                while type(first) is Var:
+                                    r = first.ref
+                                    if r is None:
+                                        break
+                                    first = r
+                                tf = type(first)
+                                if tf is Atom:
+                                    clauses = index.get(first, obj.var_clauses)
+                                elif tf is Struct:
+                                    clauses = index.get(first.name, obj.var_clauses)
+                                elif tf is Var:
+                                    clauses = obj.clauses
+                                else:
+                                    clauses = obj.candidates(first)
+                            else:
+                                clauses = obj.clauses
+                            n = len(clauses)
+                            height = len(cps)
+                            i = 0
+                            tl = len(trail)
                             found = False
-                            while len(trail) > tl:
-                                trail.pop().ref = None
-                        if found is False:
-                            if not n and not obj.defined and not obj.dynamic:
-                                self._unknown_user(obj)
-                            cont = self._backtrack(cps)
-                            if cont is EXHAUSTED:
-                                return
+                            while i < n:
+                                clause = clauses[i]
+                                i += 1
+                                if clause.erased:
+                                    continue
+                                fn = clause.fn
+                                if fn is not None:
+                                    found = fn(args, trail, unify, nxt, height)
+                                    if found is not False:
+                                        break
+                                else:
+                                    frame = [None] * clause.nvars if clause.nvars else None
+                                    if _unify_head(clause.head, args, frame, unify, trail):
+                                        found = nxt
+                                        for g in reversed(clause.body):
+                                            found = (build(g, frame), height, found)
+                                        break
+                                found = False
+                                while len(trail) > tl:
+                                    trail.pop().ref = None
+                            if found is False:
+                                if not n and not obj.defined and not obj.dynamic:
+                                    self._unknown_user(obj)
+                                cont = self._backtrack(cps)
+                                if cont is EXHAUSTED:
+                                    return
+                                continue
+                            if i < n:
+                                cps.append((CP_CLAUSES, tl, args, clauses, i, n, nxt, obj))
+                            cont = found
                             continue
-                        if i < n:
-                            cps.append((CP_CLAUSES, tl, args, clauses, i, n, nxt, obj))
-                        cont = found
-                        continue
-                    if kind == K_DET:
-                        try:
-                            ok = obj(self, args)
-                        except PrologThrow as exc:
-                            _add_context(exc.term, (goal.name, len(args)))
-                            raise
-                        if ok:
-                            cont = nxt
-                        else:
-                            cont = self._backtrack(cps)
-                            if cont is EXHAUSTED:
-                                return
-                        continue
-                    if kind == K_CONTROL:
-                        cont = self._control(obj, goal, args, cutb, nxt, cps)
-                        if cont is False:
-                            cont = self._backtrack(cps)
-                            if cont is EXHAUSTED:
-                                return
-                        continue
-                    if kind == K_NONDET:
-                        gen = obj(self, args)
-                        try:
+                        if kind == K_DET:
+                            self.inferences = inferences
+                            try:
+                                ok = obj(self, args)
+                            except PrologThrow as exc:
+                                _add_context(exc.term, (goal.name, len(args)))
+                                raise
+                            inferences = self.inferences
+                            if ok:
+                                cont = nxt
+                            else:
+                                cont = self._backtrack(cps)
+                                if cont is EXHAUSTED:
+                                    return
+                            continue
+                        if kind == K_CONTROL:
+                            cont = self._control(obj, goal, args, cutb, nxt, cps)
+                            if cont is False:
+                                cont = self._backtrack(cps)
+                                if cont is EXHAUSTED:
+                                    return
+                            continue
+                        if kind == K_NONDET:
+                            self.inferences = inferences
+                            gen = obj(self, args)
+                            try:
+                                cont = self._resume_gen(gen, len(trail), nxt, cps)
+                            except PrologThrow as exc:
+                                _add_context(exc.term, (goal.name, len(args)))
+                                raise
+                            if cont is False:
+                                cont = self._backtrack(cps)
+                                if cont is EXHAUSTED:
+                                    return
+                            continue
+                        if kind == K_FLUENT:
+                            gen = self._fluent_gen(Struct(goal.name, args) if tg is Goal else goal)
                             cont = self._resume_gen(gen, len(trail), nxt, cps)
-                        except PrologThrow as exc:
-                            _add_context(exc.term, (goal.name, len(args)))
-                            raise
-                        if cont is False:
-                            cont = self._backtrack(cps)
-                            if cont is EXHAUSTED:
-                                return
-                        continue
-                    if kind == K_FLUENT:
-                        gen = self._fluent_gen(Struct(goal.name, args) if tg is Goal else goal)
-                        cont = self._resume_gen(gen, len(trail), nxt, cps)
-                        if cont is False:
-                            cont = self._backtrack(cps)
-                            if cont is EXHAUSTED:
-                                return
-                        continue
-                    raise RuntimeError(f"bad table entry for {key}")
-            except PrologThrow as exc:
-                cont = self._handle_throw(exc.term, cps, base)
-            except PrologError as exc:
-                # A nested run (or a Python-level caller) raised a Prolog error: catchable here.
-                cont = self._handle_throw(exc.term, cps, base)
+                            if cont is False:
+                                cont = self._backtrack(cps)
+                                if cont is EXHAUSTED:
+                                    return
+                            continue
+                        raise RuntimeError(f"bad table entry for {key}")
+                except PrologThrow as exc:
+                    self.inferences = max(self.inferences, inferences)
+                    cont = self._handle_throw(exc.term, cps, base)
+                except PrologError as exc:
+                    # A nested run (or a Python-level caller) raised a Prolog error: catchable here.
+                    cont = self._handle_throw(exc.term, cps, base)
+        finally:
+            self.inferences = max(self.inferences, inferences)
 
     # -- the pieces of the machine that are not on the hottest path ----------
     def _backtrack(self, cps: list) -> Any:

@@ -31,17 +31,16 @@ class Atom:
 
 
 class Var:
-    """A logic variable; `ref` is None while unbound."""
+    """A logic variable; `ref` is None while unbound. Source names live in the
+    reader's variable maps, not here: creating variables is on the hot path."""
 
-    __slots__ = ("ref", "name")
-    _counter = 0
+    __slots__ = ("ref",)
 
     def __init__(self, name: str | None = None) -> None:
         self.ref: Term | None = None
-        self.name = name
 
     def __repr__(self) -> str:
-        return f"Var({self.name or hex(id(self))})"
+        return f"Var({hex(id(self))})"
 
 
 class Struct:
