@@ -175,7 +175,9 @@ class TopLevel:
             self.error(f"inference limit of {limit:,} exceeded; the query was stopped "
                        f"(raise it with --limit N, 0 = none, or set_inference_limit/1)")
         elif isinstance(exc, (Interrupted, KeyboardInterrupt)):
-            self.warn("% Execution Aborted (interrupted by Ctrl-C)")
+            # On a terminal the ^C echo leaves the cursor mid-line.
+            self.warn(("\n" if self.interactive and self.out.isatty() else "")
+                      + "% Execution Aborted (interrupted by Ctrl-C)")
         elif isinstance(exc, (PrologError, RecallError)):
             self.error(str(exc))
         else:
@@ -227,7 +229,6 @@ class TopLevel:
 
     def run_query(self, goal: Any, varnames: dict[str, Any]) -> None:
         e = self.e
-        e.inferences = 0
         if self.limit is not None:
             e.inference_limit = self.limit
         armed = e.inference_limit
