@@ -581,7 +581,7 @@ def install(e: Engine) -> None:
         for x in proper_list(a[0]):
             total = arith.BINARY["+"](total, arith.evaluate(x))
         return e.unify(a[1], total)
-    e.table[("sumlist", 2)] = e.table[("sum_list", 2)]
+    e.alias(("sumlist", 2), ("sum_list", 2))
 
     def _extreme(pick_max: bool) -> Any:
         def impl(e: Engine, a: tuple) -> bool:
@@ -926,7 +926,7 @@ def install(e: Engine) -> None:
         if key not in e.globals:
             raise existence_error("variable", Atom(key))
         return e.unify(a[1], e.globals[key])
-    e.table[("b_getval", 2)] = e.table[("nb_getval", 2)]
+    e.alias(("b_getval", 2), ("nb_getval", 2))
 
     @det("statistics", 2)
     def _(e: Engine, a: tuple) -> bool:
@@ -956,7 +956,20 @@ def install(e: Engine) -> None:
     def _(e: Engine, a: tuple) -> bool:
         return e.unify(a[0], read_from_input(e))
 
-    e.table[("read", 1)] = e.table[("read_term", 2)]
+    @det("declare_fluent", 1)
+    def _(e: Engine, a: tuple) -> bool:
+        """declare_fluent(Name/Arity) or a list: calls are answered from the
+        engine's state overlay (Engine.state), not the database."""
+        specs = to_list(a[0])
+        for spec in (specs if specs is not None else [a[0]]):
+            name, arity = pred_key(spec)
+            p = e.preds.get((name, arity))
+            if p is not None and p.clauses:
+                raise permission_error("modify", "static_procedure", indicator(name, arity))
+            e.declare_fluent(name, arity)
+        return True
+
+    e.alias(("read", 1), ("read_term", 2))
     det("garbage_collect", 0)(lambda e, a: True)
 
     @det("set_inference_limit", 1)

@@ -118,7 +118,7 @@ class Engine:
         self.warnings: list[str] = []
         self.warn: Callable[[str], None] = lambda msg: print(msg, file=sys.stderr)
         for key, code in CONTROL.items():
-            self.table[key] = (K_CONTROL, code)
+            self.set_entry(key, K_CONTROL, code)
         from . import builtins, frames
         builtins.install(self)
         frames.install(self)
@@ -129,20 +129,34 @@ class Engine:
     # -- registration ---------------------------------------------------------
     def det(self, name: str, arity: int) -> Callable:
         def register(fn: Callable) -> Callable:
-            self.table[(name, arity)] = (K_DET, fn)
+            self.set_entry((name, arity), K_DET, fn)
             return fn
         return register
 
     def nondet(self, name: str, arity: int) -> Callable:
         def register(fn: Callable) -> Callable:
-            self.table[(name, arity)] = (K_NONDET, fn)
+            self.set_entry((name, arity), K_NONDET, fn)
             return fn
         return register
+
+    def set_entry(self, key: tuple[str, int], kind: int, obj: Any) -> None:
+        """Bind `key` in the dispatch table. Entries are mutable cells that
+        compiled clauses hold on to, so rebinding (a fluent declared after the
+        rules that call it were consulted) reaches them too."""
+        cell = self.table.get(key)
+        if type(cell) is list:
+            cell[0] = kind
+            cell[1] = obj
+        else:
+            self.table[key] = [kind, obj]
+
+    def alias(self, key: tuple[str, int], target: tuple[str, int]) -> None:
+        self.set_entry(key, *self.table[target])
 
     def declare_fluent(self, name: str, arity: int) -> None:
         """Calls to name/arity are answered from `self.state` (a lookup object
         with `.match(goal) -> iterable of ground facts`), not the database."""
-        self.table[(name, arity)] = (K_FLUENT, None)
+        self.set_entry((name, arity), K_FLUENT, None)
 
     def pred(self, key: tuple[str, int], create: bool = True) -> Pred | None:
         p = self.preds.get(key)
@@ -151,7 +165,7 @@ class Engine:
             if kind is not None and kind[0] != K_USER:
                 raise permission_error("modify", "static_procedure", indicator(*key))
             p = self.preds[key] = Pred(*key)
-            self.table[key] = (K_USER, p)
+            self.set_entry(key, K_USER, p)
         return p
 
     def entry_for(self, key: tuple[str, int]) -> tuple[int, Any]:
