@@ -196,3 +196,20 @@ def test_engine_output_goes_to_the_toplevel_stream():
     e = Engine()
     s = script("format(\"~w-~w~n\", [a, b]).\n", engine=e)
     assert s.out == "a-b\ntrue.\n\n"
+
+
+def test_toplevel_print_anon_flag_shows_underscore_variables():
+    s = script("_X = 1, Y = 2.\nset_prolog_flag(toplevel_print_anon, true).\n_X = 1, Y = 2.\n")
+    assert s.out == "Y = 2.\n\ntrue.\n\n_X = 1,\nY = 2.\n\n"
+
+
+def test_run_default_is_the_top_level_with_the_kb(monkeypatch):
+    import kb
+    loaded = []
+    monkeypatch.setattr(kb, "default_kb_files", lambda: loaded.append(1) or [], raising=False)
+    monkeypatch.setattr(sys, "stdin", io.StringIO("X = 1.\nhalt(5).\n"))
+    out = io.StringIO()
+    monkeypatch.setattr(sys, "stdout", out)
+    assert cmd_repl.run_default() == 5
+    assert loaded == [1]
+    assert out.getvalue() == "X = 1.\n\n"
