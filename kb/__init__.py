@@ -1,0 +1,54 @@
+"""The knowledge of the Cranfield cell and the reasoning over it.
+
+`default_kb_files()` lists the shipped .kb files in load order (the REPL and
+`recall plan` load them); `kb.planner` is the nominal planner.
+"""
+from __future__ import annotations
+
+from pathlib import Path
+
+KB_DIR = Path(__file__).resolve().parent
+
+DEFAULT_KB = (
+    "vocabulary.kb",    # fluent/1 and static/1 (declares the fluents: load first)
+    "taxonomy.kb",      # entity classes (frames)
+    "cell.kb",          # the cell's resources and static facts
+    "cell_layout.kb",   # poses and shapes for the simulator
+    "expansions.kb",    # task operation -> elementary operations
+    "operators.kb",     # the 14 task-level operators, fluent/1, static/1
+    "op_taxonomy.kb",   # Fig. 6
+    "planning.kb",      # cost_estimate/3, equivalent_states/2
+    "problems.kb",      # initial_state/2, goal_state/2
+    "cranfield.kb",     # the product and problem cranfield
+)
+
+
+def default_kb_files() -> list[str]:
+    """The shipped kb, absolute paths, in load order."""
+    return [str(KB_DIR / name) for name in DEFAULT_KB]
+
+
+def install(engine) -> None:
+    """Builtins the kb files need, for an engine that lacks them:
+    declare_fluent(Name/Arity) (or a list of them) -- calls to Name/Arity are
+    answered from engine.state. Call before consulting default_kb_files()."""
+    from lang.terms import Atom, Struct, deref, to_list
+
+    if ("declare_fluent", 1) in engine.table:
+        return
+
+    @engine.det("declare_fluent", 1)
+    def _declare(e, a):
+        t = deref(a[0])
+        items = to_list(t)
+        for spec in (items if items is not None else [t]):
+            spec = deref(spec)
+            if not (type(spec) is Struct and spec.name == "/" and len(spec.args) == 2):
+                from lang.engine import type_error
+                raise type_error("predicate_indicator", spec)
+            name, arity = deref(spec.args[0]), deref(spec.args[1])
+            if type(name) is not Atom or not isinstance(arity, int):
+                from lang.engine import type_error
+                raise type_error("predicate_indicator", spec)
+            e.declare_fluent(name.name, arity)
+        return True

@@ -1,0 +1,540 @@
+"""The nominal planner: best-first (A*) forward search over task-level operators.
+
+Everything domain-specific comes from the kb through the engine:
+  * operators -- tasklevel_operator frames (kb/operators.py compiles their
+    preconditions into one clause each);
+  * applicability -- proved against the state as the engine's fluent overlay
+    (`fluent/1` declarations say which predicates are state);
+  * the estimate -- `cost_estimate(State, Goal, Cost)` rules (planning.kb);
+  * equivalence -- `interchangeable/1` types: objects with the same
+    description are renamed to it in a canonical signature, computed once per
+    state (kb/state.py); duplicates are detected by signature.
+
+Search (A*): f = g + h with h from cost_estimate/3; ties go to the deeper node
+(larger g), then to the older one. A state whose estimate fails is a dead end.
+With an admissible estimate (planning.kb states the argument for the shipped
+one) the first goal state popped is optimal; nodes are reopened when a
+cheaper path to a known signature turns up, so consistency is not needed.
+The paper's original strategy, depth-first with the best-scored successor
+first, is `strategy="dfs"`.
+
+The reusable pieces (issue 4 builds on them): `Domain.applicable`,
+`Domain.apply`, `Domain.successors`, `Domain.goal_holds`, `Domain.estimate`,
+`Domain.signature`, `Domain.check_step` and `validate`.
+"""
+from __future__ import annotations
+
+import heapq
+import itertools
+import re
+import time
+from dataclasses import dataclass, field
+from typing import Any, Callable, Iterable, Sequence
+
+from lang import Engine, PrologError, read_term, writeq
+from lang.terms import NIL, Atom, Struct, Var, deref, mklist, resolve, to_list, variables_of
+
+from .operators import OP_PRED, Operator, OperatorError, compile_operators, fluent_keys, load_operators, translate
+from .state import Canonicalizer, State
+
+FRESH_PREFIX = "obj_"
+_FRESH_RE = re.compile(r"^obj_(\d+)$")
+
+
+class PlanningError(Exception):
+    """A problem the planner cannot work on (unknown problem, bad kb)."""
+
+
+# ---------------------------------------------------------------------------
+# terms
+def substitute(t: Any, mapping: dict[int, Any]) -> Any:
+    t = deref(t)
+    if type(t) is Var:
+        return mapping.get(id(t), t)
+    if type(t) is Struct:
+        return Struct(t.name, tuple(substitute(a, mapping) for a in t.args))
+    return t
+
+
+def is_ground(t: Any) -> bool:
+    return not variables_of(t)
+
+
+def parse_op(text: str, engine: Engine | None = None) -> Any:
+    kw = {"ops": engine.ops, "flags": engine.flags} if engine is not None else {}
+    t, _ = read_term(text, **kw)
+    return t
+
+
+# ---------------------------------------------------------------------------
+@dataclass
+class Step:
+    op: Any            # ground operation term
+    operator: Operator
+    delete: list[Any]
+    add: list[Any]
+
+    def text(self) -> str:
+        return writeq(self.op)
+
+
+@dataclass
+class StepCheck:
+    ok: bool
+    condition: Any = None       # the first unmet condition (with the step's bindings)
+    section: str = ""           # Info, Keep, Del or "" (unknown operator, freshness)
+    message: str = ""
+
+
+class Domain:
+    """The planning domain of an engine loaded with the kb."""
+
+    def __init__(self, engine: Engine) -> None:
+        self.engine = engine
+        self.fluents = fluent_keys(engine)
+        if not self.fluents:
+            raise PlanningError("the kb declares no fluents (fluent/1)")
+        for name, arity in self.fluents:
+            engine.declare_fluent(name, arity)
+        self.operators = load_operators(engine)
+        if not self.operators:
+            raise PlanningError("the kb defines no task-level operators")
+        self.by_name = {op.name: op for op in self.operators}
+        self.by_key = {op.key: op for op in self.operators}
+        compile_operators(engine, self.operators)
+        types = set()
+        if ("interchangeable", 1) in engine.preds:
+            types = {writeq(s["T"]) for s in engine.solve_text("interchangeable(T)")}
+        positions = {k: tuple(i for i, t in enumerate(ts) if t in types)
+                     for k, ts in self.fluents.items()}
+        self.canon = Canonicalizer({k: v for k, v in positions.items() if v})
+        self.has_estimate = ("cost_estimate", 3) in engine.preds
+
+    # -- states -----------------------------------------------------------------
+    def state(self, facts: Iterable[Any]) -> State:
+        out = []
+        for f in facts:
+            f = resolve(f)
+            key = (f.name, len(f.args)) if type(f) is Struct else (getattr(f, "name", None), 0)
+            if key not in self.fluents:
+                raise PlanningError(f"not a fluent: {writeq(f)} (declare it with fluent/1)")
+            if not is_ground(f):
+                raise PlanningError(f"state facts must be ground: {writeq(f)}")
+            out.append(f)
+        return State(out)
+
+    def signature(self, state: State) -> Any:
+        return self.canon.signature(state)
+
+    # -- operators --------------------------------------------------------------
+    def applicable(self, state: State) -> list[Step]:
+        """Every applicable ground operation (fresh objects named), once each."""
+        e = self.engine
+        name, tmpl, dl, al = Var(), Var(), Var(), Var()
+        goal = Struct(OP_PRED, (name, tmpl, dl, al))
+        old = e.state
+        e.state = state
+        raw = []
+        try:
+            for _ in e.run(goal):
+                raw.append((deref(name).name, resolve(tmpl), resolve(dl), resolve(al)))
+        finally:
+            e.state = old
+        out: list[Step] = []
+        seen: set[Any] = set()
+        fresh_n = None
+        for opname, t, d, a in raw:
+            vs = variables_of(t)
+            if vs:
+                if fresh_n is None:
+                    fresh_n = self.next_fresh(state)
+                mapping = {id(v): Atom(f"{FRESH_PREFIX}{fresh_n + i}") for i, v in enumerate(vs)}
+                t, d, a = substitute(t, mapping), substitute(d, mapping), substitute(a, mapping)
+            if t in seen:
+                continue
+            seen.add(t)
+            out.append(Step(t, self.by_name[opname], to_list(d), to_list(a)))
+        # deterministic: the engine sees facts in set order, which varies by run
+        out.sort(key=Step.text)
+        return out
+
+    @staticmethod
+    def next_fresh(state: State) -> int:
+        top = 0
+        for f in state.facts:
+            if type(f) is Struct:
+                for a in f.args:
+                    if type(a) is Atom:
+                        m = _FRESH_RE.match(a.name)
+                        if m:
+                            top = max(top, int(m.group(1)))
+        return top + 1
+
+    def apply(self, state: State, step: Step) -> State:
+        return state.apply(step.delete, step.add)
+
+    def successors(self, state: State) -> list[tuple[Step, State]]:
+        return [(s, state.apply(s.delete, s.add)) for s in self.applicable(state)]
+
+    # -- goal and estimate --------------------------------------------------------
+    def holds(self, state: State, condition: Any) -> bool:
+        e = self.engine
+        old = e.state
+        e.state = state
+        try:
+            return e.once(translate(condition))
+        finally:
+            e.state = old
+
+    def goal_holds(self, state: State, goal: Any) -> bool:
+        items = to_list(goal) if goal is NIL or (type(goal) is Struct and goal.name == ".") else None
+        if items is not None and all(is_ground(g) and _key(g) in self.fluents for g in items):
+            facts = state.facts
+            return all(g in facts for g in items)
+        return self.holds(state, goal)
+
+    def estimate(self, state: State, goal: Any) -> float | None:
+        """cost_estimate/3 for the state, None for a dead end (the rule fails)."""
+        if not self.has_estimate:
+            return 0
+        e = self.engine
+        c = Var()
+        old = e.state
+        e.state = state
+        try:
+            for _ in e.run(Struct("cost_estimate", (Atom("current"), goal, c))):
+                v = deref(c)
+                return v
+            return None
+        finally:
+            e.state = old
+
+    # -- checking a given operation ---------------------------------------------
+    def check_step(self, state: State, op: Any) -> tuple[StepCheck, Step | None]:
+        """Is the ground operation `op` applicable in `state`? The unmet
+        condition is the first, in Info, Keep, Del order, whose proof fails
+        after the ones before it."""
+        op = deref(op)
+        operator = self.by_key.get(_key(op))
+        if operator is None:
+            return StepCheck(False, op, "", f"no operator {_key(op)[0]}/{_key(op)[1]}"), None
+        term = operator.functionality()
+        parts = to_list(term)
+        e = self.engine
+        mark = len(e.trail)
+        if not e.unify(parts[0], op):
+            e.undo_to(mark)
+            return StepCheck(False, op, "", "does not match the operator template"), None
+        fresh = [v for v in variables_of(parts[0])
+                 if not any(id(v) == id(w) for c in to_list(parts[1]) + to_list(parts[2]) + to_list(parts[3])
+                            for w in variables_of(c))]
+        try:
+            seq = [("Info", c) for c in to_list(parts[1])] + [("Keep", c) for c in to_list(parts[2])] \
+                + [("Del", c) for c in to_list(parts[3])]
+            old = e.state
+            e.state = state
+            try:
+                ok = e.once(translate(mklist([c for _, c in seq])))
+                if not ok:
+                    for i in range(len(seq)):
+                        if not e.once(translate(mklist([c for _, c in seq[: i + 1]]))):
+                            sec, cond = seq[i]
+                            # show the condition with the bindings of the conditions before it
+                            shown = cond
+                            for _ in e.run(translate(mklist([c for _, c in seq[:i]]))):
+                                shown = resolve(cond)
+                                break
+                            return StepCheck(False, shown, sec, f"{sec} condition not satisfied: {writeq(shown)}"), None
+                    return StepCheck(False, op, "", "preconditions not satisfied"), None
+                # bindings of the proof, for Del/Add
+                result = None
+                for _ in e.run(translate(mklist([c for _, c in seq]))):
+                    result = (resolve(parts[3]), resolve(parts[4]))
+                    break
+            finally:
+                e.state = old
+            for v in fresh:
+                name = resolve(v)
+                if any(name in f.args for f in state.facts if type(f) is Struct):
+                    return StepCheck(False, name, "", f"{writeq(name)} must be a new object name"), None
+            d, a = result
+            if not (is_ground(d) and is_ground(a)):
+                return StepCheck(False, op, "", "the operation leaves effects unbound"), None
+            return StepCheck(True), Step(op, operator, to_list(d), to_list(a))
+        finally:
+            e.undo_to(mark)
+
+
+def _key(t: Any) -> tuple[str, int]:
+    t = deref(t)
+    if type(t) is Struct:
+        return (t.name, len(t.args))
+    return (getattr(t, "name", repr(t)), 0)
+
+
+# ---------------------------------------------------------------------------
+# search
+@dataclass
+class PlanResult:
+    problem: str | None
+    plan: list[str]
+    steps: list[Step]
+    cost: float | None
+    expanded: int
+    generated: int
+    seconds: float
+    optimal: bool
+    strategy: str = "astar"
+    initial_estimate: float | None = None
+    solved: bool = True
+
+    @property
+    def length(self) -> int:
+        return len(self.plan)
+
+    def to_json(self) -> dict[str, Any]:
+        return {"problem": self.problem, "plan": self.plan, "length": self.length, "cost": self.cost,
+                "optimal": self.optimal, "expanded": self.expanded, "generated": self.generated,
+                "seconds": round(self.seconds, 4)}
+
+
+@dataclass
+class _Node:
+    state: State
+    g: float
+    parent: "_Node | None"
+    step: Step | None
+    depth: int
+
+
+def _path(node: _Node) -> list[Step]:
+    out = []
+    while node.parent is not None:
+        out.append(node.step)
+        node = node.parent
+    out.reverse()
+    return out
+
+
+Progress = Callable[[dict[str, Any]], None]
+
+
+def astar(domain: Domain, initial: State, goal: Any, *, problem: str | None = None,
+          progress: Progress | None = None, progress_every: int = 200,
+          max_expansions: int | None = None, use_estimate: bool = True) -> PlanResult:
+    t0 = time.perf_counter()
+    counter = itertools.count()
+    h0 = domain.estimate(initial, goal) if use_estimate else 0
+    if h0 is None:
+        return PlanResult(problem, [], [], None, 0, 1, time.perf_counter() - t0, False, "astar", None, False)
+    root = _Node(initial, 0, None, None, 0)
+    best_g: dict[Any, float] = {domain.signature(initial): 0}
+    h_cache: dict[Any, float | None] = {}
+    heap: list = [(h0, 0, next(counter), root)]
+    expanded = 0
+    generated = 1
+    while heap:
+        f, negg, _, node = heapq.heappop(heap)
+        sig = domain.signature(node.state)
+        if best_g.get(sig, float("inf")) < node.g:
+            continue
+        if domain.goal_holds(node.state, goal):
+            steps = _path(node)
+            return PlanResult(problem, [s.text() for s in steps], steps, node.g, expanded, generated,
+                              time.perf_counter() - t0, use_estimate and domain.has_estimate or not use_estimate,
+                              "astar", h0)
+        expanded += 1
+        if max_expansions is not None and expanded > max_expansions:
+            break
+        if progress is not None and expanded % progress_every == 0:
+            progress({"expanded": expanded, "generated": generated, "f": f, "g": node.g,
+                      "open": len(heap), "seconds": time.perf_counter() - t0})
+        for step, child in domain.successors(node.state):
+            generated += 1
+            g2 = node.g + step.operator.cost
+            csig = domain.signature(child)
+            if best_g.get(csig, float("inf")) <= g2:
+                continue
+            if csig in h_cache:
+                h = h_cache[csig]
+            else:
+                h = domain.estimate(child, goal) if use_estimate else 0
+                h_cache[csig] = h
+            if h is None:
+                continue
+            best_g[csig] = g2
+            heapq.heappush(heap, (g2 + h, -g2, next(counter), _Node(child, g2, node, step, node.depth + 1)))
+    return PlanResult(problem, [], [], None, expanded, generated, time.perf_counter() - t0, False,
+                      "astar", h0, False)
+
+
+def depth_first(domain: Domain, initial: State, goal: Any, *, problem: str | None = None,
+                progress: Progress | None = None, progress_every: int = 200,
+                max_expansions: int | None = None) -> PlanResult:
+    """The paper's strategy: depth-first, the successor with the best estimate
+    first; backtracks from dead ends; never revisits a signature."""
+    t0 = time.perf_counter()
+    h0 = domain.estimate(initial, goal)
+    visited = {domain.signature(initial)}
+    root = _Node(initial, 0, None, None, 0)
+    stack: list[tuple[_Node, list]] = []
+    expanded = 0
+    generated = 1
+    node: _Node | None = root
+    while node is not None:
+        if domain.goal_holds(node.state, goal):
+            steps = _path(node)
+            return PlanResult(problem, [s.text() for s in steps], steps, node.g, expanded, generated,
+                              time.perf_counter() - t0, False, "dfs", h0)
+        expanded += 1
+        if max_expansions is not None and expanded > max_expansions:
+            break
+        if progress is not None and expanded % progress_every == 0:
+            progress({"expanded": expanded, "generated": generated, "g": node.g,
+                      "open": len(stack), "seconds": time.perf_counter() - t0})
+        scored = []
+        for i, (step, child) in enumerate(domain.successors(node.state)):
+            generated += 1
+            sig = domain.signature(child)
+            if sig in visited:
+                continue
+            h = domain.estimate(child, goal)
+            if h is None:
+                continue
+            visited.add(sig)
+            scored.append((h, i, _Node(child, node.g + step.operator.cost, node, step, node.depth + 1)))
+        scored.sort(key=lambda x: (x[0], x[1]), reverse=True)
+        stack.append((node, [n for _, _, n in scored]))
+        node = None
+        while stack:
+            _, children = stack[-1]
+            if children:
+                node = children.pop()
+                break
+            stack.pop()
+    return PlanResult(problem, [], [], None, expanded, generated, time.perf_counter() - t0, False, "dfs", h0, False)
+
+
+def search(domain: Domain, initial: State, goal: Any, strategy: str = "astar", **kw: Any) -> PlanResult:
+    if strategy == "astar":
+        return astar(domain, initial, goal, **kw)
+    if strategy == "dfs":
+        return depth_first(domain, initial, goal, **kw)
+    if strategy == "bfs":
+        return astar(domain, initial, goal, use_estimate=False, **kw)
+    raise PlanningError(f"unknown strategy {strategy!r} (astar, dfs, bfs)")
+
+
+# ---------------------------------------------------------------------------
+# problems
+def problem_names(engine: Engine) -> list[str]:
+    if ("problem", 2) not in engine.preds:
+        return []
+    return sorted({writeq(s["P"]) for s in engine.solve_text("problem(P, _)")})
+
+
+def problem_of(engine: Engine, domain: Domain, name: str) -> tuple[State, Any]:
+    names = problem_names(engine)
+    if name not in names:
+        known = ", ".join(names) or "none"
+        raise PlanningError(f"unknown problem {name!r} (known: {known})")
+    p = Atom(name)
+    s, g = Var(), Var()
+    init = goal = None
+    for _ in engine.run(Struct("initial_state", (p, s))):
+        init = resolve(s)
+        break
+    for _ in engine.run(Struct("goal_state", (p, g))):
+        goal = resolve(g)
+        break
+    if init is None or goal is None:
+        raise PlanningError(f"problem {name}: no initial_state/2 or goal_state/2 for it")
+    return domain.state(to_list(init)), goal
+
+
+# ---------------------------------------------------------------------------
+# validation
+@dataclass
+class Validation:
+    ok: bool
+    steps: int                      # steps that applied
+    failed_step: int | None = None  # 1-based index of the failing step
+    op: str | None = None
+    condition: str | None = None
+    section: str = ""
+    message: str = ""
+    final_state: State | None = None
+    goal_met: bool = False
+
+    def __bool__(self) -> bool:
+        return self.ok
+
+
+def validate(engine_or_domain: Engine | Domain, problem_or_initial_state: Any, plan: Sequence[Any],
+             goal: Any = None) -> Validation:
+    """Replay `plan` (op strings or terms): every step's preconditions must hold
+    in the state it is applied to, and the goal at the end. Reports the first
+    failing step and its unmet condition."""
+    domain = engine_or_domain if isinstance(engine_or_domain, Domain) else domain_for(engine_or_domain)
+    engine = domain.engine
+    if isinstance(problem_or_initial_state, str):
+        state, pgoal = problem_of(engine, domain, problem_or_initial_state)
+        goal = pgoal if goal is None else goal
+    elif isinstance(problem_or_initial_state, State):
+        state = problem_or_initial_state
+    else:
+        state = domain.state(problem_or_initial_state)
+    for i, op in enumerate(plan, 1):
+        term = parse_op(op, engine) if isinstance(op, str) else op
+        check, step = domain.check_step(state, term)
+        if not check.ok:
+            cond = writeq(check.condition) if check.condition is not None else None
+            return Validation(False, i - 1, i, writeq(term), cond, check.section,
+                              f"step {i} {writeq(term)}: {check.message}", state)
+        state = domain.apply(state, step)
+    if goal is not None and not domain.goal_holds(state, goal):
+        unmet = [writeq(g) for g in (to_list(goal) or [goal]) if not domain.holds(state, g)]
+        return Validation(False, len(plan), None, None, ", ".join(unmet), "Goal",
+                          "goal not reached: " + ", ".join(unmet), state)
+    return Validation(True, len(plan), final_state=state, goal_met=goal is not None)
+
+
+# ---------------------------------------------------------------------------
+# engines
+_DOMAINS: dict[int, Domain] = {}
+
+
+def domain_for(engine: Engine) -> Domain:
+    d = _DOMAINS.get(id(engine))
+    if d is None or d.engine is not engine:
+        d = _DOMAINS[id(engine)] = Domain(engine)
+    return d
+
+
+def load_engine(extra: Sequence[str] = (), base: Sequence[str] | None = None) -> Engine:
+    from . import default_kb_files, install
+    e = Engine()
+    install(e)
+    files = list(default_kb_files() if base is None else base) + list(extra)
+    for f in files:
+        e.consult_file(f)
+    return e
+
+
+_DEFAULT: Engine | None = None
+
+
+def plan_problem(problem: str = "cranfield", kb_files: Sequence[str] = (), strategy: str = "astar",
+                 engine: Engine | None = None, **kw: Any) -> PlanResult:
+    """Plan a named problem with the shipped kb (plus `kb_files`)."""
+    global _DEFAULT
+    if engine is None:
+        if kb_files:
+            engine = load_engine(kb_files)
+        else:
+            if _DEFAULT is None:
+                _DEFAULT = load_engine()
+            engine = _DEFAULT
+    domain = domain_for(engine)
+    init, goal = problem_of(engine, domain, problem)
+    return search(domain, init, goal, strategy, problem=problem, **kw)
