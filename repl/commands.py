@@ -82,6 +82,7 @@ Commands:
     listing(Name).           the clauses of Name or Name/Arity (listing. for all yours)
     portray_clause(Term).    print a clause as listing/1 does
     show_frame(Frame).       a frame in the Fig. 2 form
+    get_value(Frame, Slot, Value).   a slot value, inherited (get_local_value/3: local only)
 """
 
 
@@ -196,7 +197,8 @@ def install_rich_show_frame(e: Any, toplevel: Any) -> None:
         original = entry[1]
 
         def wrapper(e: Any, a: tuple, original: Any = original) -> bool:
-            if not getattr(toplevel, "rich_output", False):
+            # Rich only when the text goes to the terminal itself (not with_output_to/2 etc.).
+            if not getattr(toplevel, "rich_output", False) or e.out is not toplevel.out:
                 return original(e, a)
             buf = io.StringIO()
             old = e.out

@@ -189,6 +189,17 @@ def test_show_frame_on_a_terminal_is_rendered_with_rich():
     assert text.rstrip().endswith("true.")
 
 
+def test_show_frame_captured_by_with_output_to_stays_plain_text():
+    e = Engine()
+    e.consult_file(FIG2)
+    top, out, err = make_top(e, None, rich_output=True)
+    top.interactive = False
+    top.run_script(io.StringIO("with_output_to(string(S), show_frame(assemble_component)), "
+                               "sub_string(S, 0, 27, _, Head).\n"))
+    assert 'Head = "Frame: assemble_component {"' in out.getvalue(), err.getvalue()
+    assert "╭" not in out.getvalue()
+
+
 # -- command providers ---------------------------------------------------------
 
 
