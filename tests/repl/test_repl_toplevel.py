@@ -277,3 +277,13 @@ def test_completer_offers_predicates_frames_and_slots(tmp_path):
     assert "op_functionality" in names("get_value(assemble_component, op_f")
     assert names("X = 'memb") == {}        # not inside quotes
     assert names("X = Memb") == {}         # not variables
+
+
+def test_the_prompt_highlights_with_pygments_prolog_lexer():
+    from prompt_toolkit.lexers import PygmentsLexer
+    from pygments.lexers import PrologLexer
+
+    s = drive("")
+    lexer = s.top.session().lexer
+    assert isinstance(lexer, PygmentsLexer)
+    assert lexer.pygments_lexer_cls is PrologLexer
