@@ -41,7 +41,7 @@ class _Gen:
     def __init__(self, engine: Any = None) -> None:
         self.engine = engine
         self.lines: list[str] = []
-        self.consts: dict[str, Any] = {"Var": Var, "Struct": Struct, "Goal": Goal}
+        self.consts: dict[str, Any] = {"Var": Var, "Struct": Struct, "Goal": Goal, "new": object.__new__}
         self.seen: set[int] = set()
         self.tmp = 0
 
@@ -69,30 +69,34 @@ class _Gen:
         if type(p) is Local:
             if p.i not in self.seen:
                 self.seen.add(p.i)
-                self.emit(indent, f"v{p.i} = Var()")
+                self.emit(indent, f"v{p.i} = new(Var); v{p.i}.ref = None")
         elif type(p) is CStruct:
             for a in p.args:
                 self.declare_fresh(indent, a)
 
-    def build_expr(self, p: Any) -> str:
+    # Terms are built by statements into temporaries: object.__new__ plus slot
+    # stores is cheaper in CPython than calling a Python-level __init__.
+    def build(self, indent: int, p: Any) -> str:
+        """Emit code building `p`; returns the expression that holds it."""
         if type(p) is Local:
             return f"v{p.i}"
         if type(p) is CStruct:
-            args = ", ".join(self.build_expr(a) for a in p.args)
-            if len(p.args) == 1:
-                args += ","
-            return f"Struct({p.name!r}, ({args}))"
+            args = [self.build(indent, a) for a in p.args]
+            t = self.fresh()
+            self.emit(indent, f"{t} = new(Struct); {t}.name = {p.name!r}; {t}.args = ({', '.join(args)},)")
+            return t
         return self.const(p)
 
-    def goal_expr(self, p: Any) -> str:
+    def build_goal(self, indent: int, p: Any) -> str:
         """A body goal: a Goal carrying its predicate's table entry."""
         if type(p) is CStruct and self.engine is not None:
-            entry = self.engine.entry_for((p.name, len(p.args)))
-            args = ", ".join(self.build_expr(a) for a in p.args)
-            if len(p.args) == 1:
-                args += ","
-            return f"Goal({p.name!r}, ({args}), {self.const(entry)})"
-        return self.build_expr(p)
+            entry = self.const(self.engine.entry_for((p.name, len(p.args))))
+            args = [self.build(indent, a) for a in p.args]
+            t = self.fresh()
+            self.emit(indent, f"{t} = new(Goal); {t}.name = {p.name!r}; {t}.args = ({', '.join(args)},); "
+                              f"{t}.entry = {entry}")
+            return t
+        return self.build(indent, p)
 
     def unify_code(self, indent: int, p: Any, x: str) -> None:
         """Code that unifies pattern `p` with the dereferenced value in `x`."""
@@ -108,7 +112,7 @@ class _Gen:
             saved = set(self.seen)
             self.emit(indent, f"if type({x}) is Var:")
             self.declare_fresh(indent + 1, p)
-            self.emit(indent + 1, f"{x}.ref = {self.build_expr(p)}")
+            self.emit(indent + 1, f"{x}.ref = {self.build(indent + 1, p)}")
             self.emit(indent + 1, f"trail.append({x})")
             after_build = self.seen
             self.seen = saved
@@ -157,8 +161,9 @@ def generate(clause: Clause, engine: Any = None) -> Callable | None:
     cont = "nxt"
     for goal in clause.body:
         g.declare_fresh(1, goal)
-    for goal in reversed(clause.body):
-        cont = f"({g.goal_expr(goal)}, height, {cont})"
+    goals = [g.build_goal(1, goal) for goal in clause.body]
+    for goal in reversed(goals):
+        cont = f"({goal}, height, {cont})"
     g.emit(1, f"return {cont}")
     source = "\n".join(g.lines)
     namespace = dict(g.consts)

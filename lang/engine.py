@@ -388,6 +388,20 @@ class Engine:
                             else:
                                 clauses = obj.clauses
                             n = len(clauses)
+                            if n == 1:
+                                # One candidate (the usual case once indexed): no loop,
+                                # no choicepoint.
+                                fn = clauses[0].fn
+                                if fn is not None and not clauses[0].erased:
+                                    tl = len(trail)
+                                    cont = fn(args, trail, unify, nxt, len(cps))
+                                    if cont is False:
+                                        while len(trail) > tl:
+                                            trail.pop().ref = None
+                                        cont = self._backtrack(cps)
+                                        if cont is EXHAUSTED:
+                                            return
+                                    continue
                             height = len(cps)
                             i = 0
                             tl = len(trail)
