@@ -65,24 +65,112 @@ class SpacedWriter(Writer):
         super().struct(term, max_priority, depth)
 
 
+class CycleSafeWriter(SpacedWriter):
+    """A SpacedWriter for cyclic terms (unification has no occurs check, so
+    `X = f(X)` makes one): a subterm that is its own ancestor is written as
+    the name of a query variable bound to it (`X = f(X)`), else as `...`."""
+
+    def __init__(self, *args: Any, struct_names: dict[int, str] | None = None, **kwargs: Any) -> None:
+        super().__init__(*args, **kwargs)
+        self.struct_names = struct_names or {}
+        self.path: set[int] = set()
+
+    def write(self, term: Any, max_priority: int, depth: int = 0) -> None:
+        term = deref(term)
+        if type(term) is not Struct:
+            super().write(term, max_priority, depth)
+            return
+        key = id(term)
+        if key in self.path:
+            self.emit(self.struct_names.get(key, "..."))
+            return
+        self.path.add(key)
+        try:
+            super().write(term, max_priority, depth)
+        finally:
+            self.path.discard(key)
+
+    def list(self, term: Any, depth: int) -> None:
+        _write_list_cut(self, term, depth)
+
+
+def _write_list_cut(w: CycleSafeWriter, term: Any, depth: int) -> None:
+    w.emit("[")
+    first = True
+    visited = {id(term)}
+    while True:
+        head, tail = term.args
+        if not first:
+            w.out.append(", ")
+        w.write_arg(head, depth + 1)
+        first = False
+        tail = deref(tail)
+        if type(tail) is Struct and tail.name == "." and len(tail.args) == 2:
+            if id(tail) in visited:
+                w.out.append("|")
+                w.emit(w.struct_names.get(id(tail), "..."))
+                break
+            visited.add(id(tail))
+            term = tail
+            continue
+        if type(tail) is Atom and tail.name == "[]":
+            break
+        w.out.append("|")
+        w.write_arg(tail, depth + 1)
+        break
+    w.out.append("]")
+
+
+def is_cyclic(t: Any) -> bool:
+    """Whether `t` contains itself (iterative; shared subterms are visited once)."""
+    path: set[int] = set()
+    done: set[int] = set()
+    stack: list[tuple[bool, Any]] = [(False, t)]
+    while stack:
+        leaving, x = stack.pop()
+        if leaving:
+            path.discard(id(x))
+            done.add(id(x))
+            continue
+        x = deref(x)
+        if type(x) is not Struct or id(x) in done:
+            continue
+        if id(x) in path:
+            return True
+        path.add(id(x))
+        stack.append((True, x))
+        for arg in x.args:
+            stack.append((False, arg))
+    return False
+
+
 def term_text(term: Any, ops: OpTable | None = None, var_names: dict[int, str] | None = None,
-              priority: int = 1200) -> str:
-    w = SpacedWriter(True, ops, var_names=var_names)
+              priority: int = 1200, struct_names: dict[int, str] | None = None) -> str:
+    if struct_names is not None:
+        w: SpacedWriter = CycleSafeWriter(True, ops, var_names=var_names, struct_names=struct_names)
+    else:
+        w = SpacedWriter(True, ops, var_names=var_names)
     w.out = []
     w.write(term, priority)
     return "".join(w.out)
 
 
-def _walk_vars(terms: Iterable[Any]) -> list[Var]:
-    """Unbound variables of `terms`, one entry per occurrence, depth-first."""
+def _walk_vars(terms: Iterable[Any], cyclic: bool = False) -> list[Var]:
+    """Unbound variables of `terms`, one entry per occurrence, depth-first
+    (for cyclic terms each compound is visited once)."""
     out: list[Var] = []
     for t in terms:
         stack = [t]
+        seen: set[int] = set()
         while stack:
             x = deref(stack.pop())
             if type(x) is Var:
                 out.append(x)
             elif type(x) is Struct:
+                if cyclic:
+                    if id(x) in seen:
+                        continue
+                    seen.add(id(x))
                 stack.extend(reversed(x.args))
     return out
 
@@ -108,7 +196,9 @@ def format_answer(varnames: dict[str, Var], ops: OpTable | None = None,
     def visible(name: str) -> bool:
         return show_anon or not name.startswith("_")
 
-    # Group the names by value: variables by identity, other terms by ==.
+    cyclic = any(is_cyclic(v) for _n, v in names)
+    # Group the names by value: variables by identity, other terms by ==
+    # (by identity only when some value is cyclic: == would not terminate).
     var_groups: dict[int, list[str]] = {}
     groups: list[tuple[str, Any, list[str]]] = []     # (kind, value, member names)
     for name, v in names:
@@ -123,7 +213,7 @@ def format_answer(varnames: dict[str, Var], ops: OpTable | None = None,
         if not visible(name):
             continue
         for kind, value, members in groups:
-            if kind == "term" and term_equal(value, val):
+            if kind == "term" and (value is val if cyclic else term_equal(value, val)):
                 members.append(name)
                 break
         else:
@@ -137,7 +227,13 @@ def format_answer(varnames: dict[str, Var], ops: OpTable | None = None,
     # A variable group of one name is a variable left unbound: not shown.
     shown = [(k, val, m) for k, val, m in groups
              if any(visible(n) for n in m) and (k == "term" or len(m) > 1)]
-    occurrences = _walk_vars(val for k, val, _m in shown if k == "term")
+    occurrences = _walk_vars((val for k, val, _m in shown if k == "term"), cyclic)
+    struct_names: dict[int, str] | None = None
+    if cyclic:
+        struct_names = {}
+        for _k, val, members in shown:
+            if type(val) is Struct:
+                struct_names.setdefault(id(val), members[0])
     counts: dict[int, int] = {}
     for x in occurrences:
         counts[id(x)] = counts.get(id(x), 0) + 1
@@ -155,7 +251,7 @@ def format_answer(varnames: dict[str, Var], ops: OpTable | None = None,
             lines.append(", ".join(f"{a} = {b}" for a, b in zip(chain, chain[1:])))
             continue
         parts = [f"{a} = {b}" for a, b in zip(vis, vis[1:])]
-        parts.append(f"{vis[-1]} = {term_text(value, ops, var_names, 699)}")
+        parts.append(f"{vis[-1]} = {term_text(value, ops, var_names, 699, struct_names)}")
         lines.append(", ".join(parts))
     return ",\n".join(lines) if lines else "true"
 

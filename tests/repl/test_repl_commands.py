@@ -53,6 +53,16 @@ def test_answer_text(query, text):
     assert first_answer(query) == text
 
 
+@pytest.mark.parametrize("query, text", [
+    ("X = f(X).", "X = f(X)"),
+    ("X = [a, b|X].", "X = [a, b|X]"),
+    ("X = f(Y), Y = g(X).", "X = f(g(X)),\nY = g(f(Y))"),
+])
+def test_cyclic_answers_terminate(query, text):
+    # No occurs check: these bindings are cyclic terms; the answer must still print.
+    assert first_answer(query) == text
+
+
 @pytest.mark.skipif(shutil.which("swipl") is None, reason="swipl not installed")
 def test_answer_text_matches_swipl():
     queries = "\n".join(q for q, _ in ANSWERS) + "\n"
