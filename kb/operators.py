@@ -47,7 +47,8 @@ class Operator:
     add: list[Any]
     cost: float = 1
     expansion: str | None = None
-    fresh: frozenset = field(default_factory=frozenset)   # names of creation variables
+    fresh: frozenset = field(default_factory=frozenset)   # ids of creation variables
+    varnames: dict = field(default_factory=dict)          # id(var) -> source name
 
     @property
     def key(self) -> tuple[str, int]:
@@ -145,7 +146,9 @@ def load_operators(engine: Engine) -> list[Operator]:
         if len(vals) > 1:
             raise OperatorError(f"{frame_location(engine, name, 'op_functionality')}: operator {name}: "
                                 f"more than one op_functionality value")
-        term = copy_term(vals[0][0].term, {})
+        mapping: dict = {}
+        term = copy_term(vals[0][0].term, mapping)
+        varnames = {id(mapping[k]): n for k, n in vals[0][0].names.items() if k in mapping}
         parts = to_list(deref(term))
         if parts is None or len(parts) != 5:
             raise OperatorError(
@@ -183,7 +186,7 @@ def load_operators(engine: Engine) -> list[Operator]:
             raise OperatorError(f"{frame_location(engine, name, 'op_functionality')}: operator {name}: Add "
                                 f"list has a variable bound by no condition and not in the template")
         op = Operator(name, tmpl, info, keep, dele, add, cost, expansion,
-                      frozenset(id(v) for v in fresh))
+                      frozenset(id(v) for v in fresh), varnames)
         if op.key in seen:
             raise OperatorError(f"{frame_location(engine, name)}: operator {name}: template "
                                 f"{op.key[0]}/{op.key[1]} already defined by {seen[op.key]}")

@@ -321,7 +321,12 @@ Progress = Callable[[dict[str, Any]], None]
 
 def astar(domain: Domain, initial: State, goal: Any, *, problem: str | None = None,
           progress: Progress | None = None, progress_every: int = 200,
-          max_expansions: int | None = None, use_estimate: bool = True) -> PlanResult:
+          max_expansions: int | None = None, use_estimate: bool = True, lazy: bool = True) -> PlanResult:
+    """A* on f = g + h. With `lazy` (the default) a child is queued under the
+    bound g + max(h(parent) - cost, 0) -- admissible too, since h(parent) <=
+    cost + h*(child) -- and its own estimate is computed only when it comes
+    to the front; if that raises its f it goes back into the queue. The
+    search expands the same nodes as eager A* but estimates far fewer."""
     t0 = time.perf_counter()
     counter = itertools.count()
     h0 = domain.estimate(initial, goal) if use_estimate else 0
@@ -329,19 +334,30 @@ def astar(domain: Domain, initial: State, goal: Any, *, problem: str | None = No
         return PlanResult(problem, [], [], None, 0, 1, time.perf_counter() - t0, False, "astar", None, False)
     root = _Node(initial, 0, None, None, 0)
     best_g: dict[Any, float] = {domain.signature(initial): 0}
-    h_cache: dict[Any, float | None] = {}
-    heap: list = [(h0, 0, next(counter), root)]
+    h_cache: dict[Any, float | None] = {domain.signature(initial): h0}
+    # heap entries: (f, -g, tie, node, h or None when not yet estimated)
+    heap: list = [(h0, 0, next(counter), root, h0)]
     expanded = 0
     generated = 1
     while heap:
-        f, negg, _, node = heapq.heappop(heap)
+        f, negg, _, node, h = heapq.heappop(heap)
         sig = domain.signature(node.state)
         if best_g.get(sig, float("inf")) < node.g:
             continue
+        if h is None:
+            if sig in h_cache:
+                h = h_cache[sig]
+            else:
+                h = h_cache[sig] = domain.estimate(node.state, goal) if use_estimate else 0
+            if h is None:
+                continue
+            if node.g + h > f:
+                heapq.heappush(heap, (node.g + h, negg, next(counter), node, h))
+                continue
         if domain.goal_holds(node.state, goal):
             steps = _path(node)
             return PlanResult(problem, [s.text() for s in steps], steps, node.g, expanded, generated,
-                              time.perf_counter() - t0, use_estimate and domain.has_estimate or not use_estimate,
+                              time.perf_counter() - t0, domain.has_estimate or not use_estimate,
                               "astar", h0)
         expanded += 1
         if max_expansions is not None and expanded > max_expansions:
@@ -355,15 +371,20 @@ def astar(domain: Domain, initial: State, goal: Any, *, problem: str | None = No
             csig = domain.signature(child)
             if best_g.get(csig, float("inf")) <= g2:
                 continue
-            if csig in h_cache:
-                h = h_cache[csig]
-            else:
-                h = domain.estimate(child, goal) if use_estimate else 0
-                h_cache[csig] = h
-            if h is None:
-                continue
+            ch = h_cache.get(csig, None) if csig in h_cache else None
+            if csig in h_cache and ch is None:
+                continue            # a known dead end
             best_g[csig] = g2
-            heapq.heappush(heap, (g2 + h, -g2, next(counter), _Node(child, g2, node, step, node.depth + 1)))
+            child_node = _Node(child, g2, node, step, node.depth + 1)
+            if ch is not None or not lazy:
+                if ch is None:
+                    ch = h_cache[csig] = domain.estimate(child, goal) if use_estimate else 0
+                    if ch is None:
+                        continue
+                heapq.heappush(heap, (g2 + ch, -g2, next(counter), child_node, ch))
+            else:
+                bound = g2 + max(h - step.operator.cost, 0)
+                heapq.heappush(heap, (bound, -g2, next(counter), child_node, None))
     return PlanResult(problem, [], [], None, expanded, generated, time.perf_counter() - t0, False,
                       "astar", h0, False)
 

@@ -1,0 +1,573 @@
+"""PDDL export of the kb's operators and a problem, for other planners.
+
+The domain is typed ADL: one action per task-level operator, its Info, Keep
+and Del as the precondition (static Info literals become static predicates,
+all/3 becomes forall over a list-membership predicate, implications become
+imply, non-template variables exists), Del and Add as the effect. Types come
+from the fluent/1 and static/1 signatures (vocabulary.kb). A static argument
+of type list(T) becomes a membership predicate NAME_lK (the scalar arguments
+plus one element); `term` arguments (poses) are left out. The kb type
+`object` (a physical part) is written `item`, since `object` is PDDL's root.
+
+A template variable that no condition binds (feed_part's Obj) becomes a
+parameter that must be an unused name: `(fresh ?obj)` in the precondition,
+`(not (fresh ?obj))` in the effect, and the problem provides obj_1..obj_K.
+
+`strips=True` grounds what STRIPS planners (pyperplan) cannot read:
+  * negative conditions on fluents no operator adds and that are false at
+    the start (breakdowns, defective) are always true and are dropped, and so
+    are implications whose consequent is always true;
+  * other negative conditions use a complement predicate not_F, kept in step
+    by every effect on F and listed in the initial state;
+  * an action whose quantified conditions range over a static list is split
+    per ground static fact (per component): `assemble__peg1` pins its
+    variables with is__C predicates and spells the quantifier out; the plan
+    maps back by dropping the suffix after "__";
+  * exists over static literals becomes extra parameters.
+"""
+from __future__ import annotations
+
+import itertools
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Any
+
+from lang import Engine, writeq
+from lang.terms import NIL, Atom, Struct, Var, deref, resolve, to_list, variables_of
+
+from .operators import NOT, Operator
+from .planner import Domain, PlanningError, domain_for, problem_of
+
+PDDL_RENAME = {"object": "item"}
+
+
+def _pname(s: str) -> str:
+    s = s.replace("'", "")
+    return PDDL_RENAME.get(s, s)
+
+
+def _atom(t: Any) -> str:
+    t = deref(t)
+    if type(t) is Atom:
+        return t.name
+    return writeq(t)
+
+
+def _signatures(engine: Engine, pred: str) -> dict[tuple[str, int], tuple[str, ...]]:
+    out: dict[tuple[str, int], tuple[str, ...]] = {}
+    if (pred, 1) not in engine.preds:
+        return out
+    for sol in engine.solve_text(f"{pred}(S)"):
+        t = sol["S"]
+        if type(t) is Struct:
+            out[(t.name, len(t.args))] = tuple(writeq(a) for a in t.args)
+    return out
+
+
+def _list_elem(ty: str) -> str | None:
+    if ty.startswith("list(") and ty.endswith(")"):
+        return ty[5:-1]
+    return None
+
+
+@dataclass
+class _Ctx:
+    names: dict[int, str]
+    types: dict[int, str]
+    lists: dict[int, tuple[str, list[Any], str]] = field(default_factory=dict)  # list var -> (pred, scalar args, elem type)
+    counter: itertools.count = field(default_factory=lambda: itertools.count(1))
+
+    def var(self, v: Var) -> str:
+        n = self.names.get(id(v))
+        if n is None or n == "_":
+            n = f"v{next(self.counter)}"
+            self.names[id(v)] = n
+        return "?" + n.lower()
+
+
+class Exporter:
+    def __init__(self, engine: Engine, strips: bool = False) -> None:
+        self.engine = engine
+        self.domain: Domain = domain_for(engine)
+        self.strips = strips
+        self.fluents = _signatures(engine, "fluent")
+        self.statics = _signatures(engine, "static")
+        added = set()
+        for op in self.domain.operators:
+            for a in op.add:
+                a = deref(a)
+                added.add((a.name, len(a.args)) if type(a) is Struct else (a.name, 0))
+        self.added = added
+
+    # -- types -----------------------------------------------------------------
+    def _types_of(self, op: Operator) -> dict[int, str]:
+        types: dict[int, str] = {}
+
+        def walk(c: Any) -> None:
+            c = deref(c)
+            if type(c) is not Struct:
+                return
+            key = (c.name, len(c.args))
+            sig = self.fluents.get(key) or self.statics.get(key)
+            if sig is not None:
+                for a, ty in zip(c.args, sig):
+                    a = deref(a)
+                    if type(a) is Var and id(a) not in types and _list_elem(ty) is None and ty != "term":
+                        types[id(a)] = ty
+                return
+            for a in c.args:
+                walk(a)
+
+        for c in op.info + op.keep + op.delete + op.add:
+            walk(c)
+        # quantified variables over lists get the list's element type
+        for c in op.info:
+            c = deref(c)
+            sig = self.statics.get((c.name, len(c.args))) if type(c) is Struct else None
+            if sig:
+                for a, ty in zip(c.args, sig):
+                    a = deref(a)
+                    el = _list_elem(ty)
+                    if el and type(a) is Var:
+                        types[("list", id(a))] = el  # type: ignore[index]
+        return types
+
+    # -- conditions --------------------------------------------------------------
+    def _lit(self, c: Any, ctx: _Ctx) -> str:
+        c = deref(c)
+        if type(c) is Atom:
+            return f"({c.name})"
+        key = (c.name, len(c.args))
+        sig = self.statics.get(key)
+        args = []
+        for i, a in enumerate(c.args):
+            if sig is not None and (sig[i] == "term" or _list_elem(sig[i])):
+                continue
+            a = deref(a)
+            args.append(ctx.var(a) if type(a) is Var else _atom(a))
+        return "(" + " ".join([c.name] + args) + ")"
+
+    def _always_true_negation(self, g: Any) -> bool:
+        g = deref(g)
+        key = (g.name, len(g.args)) if type(g) is Struct else (g.name, 0)
+        return key in self.fluents and key not in self.added and not any(
+            (f.name, len(f.args)) == key for f in self._init_facts if type(f) is Struct)
+
+    def _cond(self, c: Any, ctx: _Ctx, bound: set[int]) -> str | None:
+        """PDDL for a condition; None when it is always true (strips)."""
+        c = deref(c)
+        items = to_list(c) if (type(c) is Struct and c.name == ".") or c is NIL else None
+        if items is not None:
+            parts = [p for p in (self._cond(x, ctx, bound) for x in items) if p is not None]
+            if not parts:
+                return None
+            return parts[0] if len(parts) == 1 else "(and " + " ".join(parts) + ")"
+        if type(c) is Struct and c.name in ("not", NOT) and len(c.args) == 1:
+            g = deref(c.args[0])
+            if self.strips and self._always_true_negation(g):
+                return None
+            if self.strips and type(g) is Struct and (g.name, len(g.args)) in self.fluents:
+                return self._lit(Struct("not_" + g.name, g.args), ctx)
+            inner = self._cond(g, ctx, bound)
+            return f"(not {inner})" if inner is not None else "(not (and))"
+        if type(c) is Struct and c.name == "all" and len(c.args) == 3:
+            x, lst, body = (deref(a) for a in c.args)
+            info = ctx.lists.get(id(lst))
+            if info is None:
+                raise PlanningError(f"all/3 over {writeq(lst)}: the list is not bound by a static Info literal")
+            pred, scalars, elem = info
+            if self.strips and isinstance(scalars, list) and scalars and scalars[0] == "$ground":
+                # grounded: spell out the members
+                parts = []
+                for m in scalars[1]:
+                    sub = _subst(body, {id(x): m})
+                    p = self._cond(sub, ctx, bound)
+                    if p is not None:
+                        parts.append(p)
+                if not parts:
+                    return None
+                return parts[0] if len(parts) == 1 else "(and " + " ".join(parts) + ")"
+            ctx.types[id(x)] = elem
+            xv = ctx.var(x)
+            inner = self._cond(body, ctx, bound | {id(x)})
+            if inner is None:
+                return None
+            member = "(" + " ".join([pred] + scalars + [xv]) + ")"
+            return f"(forall ({xv} - {_pname(elem)}) (imply {member} {inner}))"
+        if type(c) is Struct and c.name == "->" and len(c.args) == 2:
+            ante, cons = c.args
+            free = [v for v in variables_of(ante) if id(v) not in bound]
+            b2 = bound | {id(v) for v in variables_of(ante)}
+            rhs = self._cond(cons, ctx, b2)
+            if rhs is None:
+                return None
+            lhs = self._cond(ante, ctx, b2)
+            body = f"(imply {lhs} {rhs})" if lhs is not None else rhs
+            if free:
+                decl = " ".join(f"{ctx.var(v)} - {_pname(ctx.types.get(id(v), 'object'))}" for v in free)
+                return f"(forall ({decl}) {body})"
+            return body
+        return self._lit(c, ctx)
+
+    # -- actions ------------------------------------------------------------------
+    def _action(self, op: Operator, pins: dict[int, Any] | None = None, suffix: str = "",
+                ground_lists: dict[int, list[Any]] | None = None) -> str:
+        ctx = _Ctx(dict(op.varnames), {})
+        types = self._types_of(op)
+        ctx.types.update({k: v for k, v in types.items() if isinstance(k, int)})
+        tmpl = deref(op.template)
+        params = []
+        for v in variables_of(tmpl):
+            if any(p == ctx.var(v) for p, _ in params):
+                continue
+            params.append((ctx.var(v), _pname(ctx.types.get(id(v), "object"))))
+        tmpl_ids = {id(v) for v in variables_of(tmpl)}
+        bound = set(tmpl_ids)
+        pre: list[str] = []
+        for v in variables_of(tmpl):
+            if id(v) in op.fresh:
+                pre.append(f"(fresh {ctx.var(v)})")
+        if pins:
+            for vid, const in pins.items():
+                pre.append(f"(is__{_atom(const)} ?{ctx.names[vid].lower()})")
+        exist: list[tuple[str, str]] = []
+        # Info: static literals (with list arguments recorded), fluents as is
+        for c in op.info:
+            c = deref(c)
+            key = (c.name, len(c.args)) if type(c) is Struct else None
+            sig = self.statics.get(key) if key else None
+            if sig:
+                scalars = []
+                for a, ty in zip(c.args, sig):
+                    a = deref(a)
+                    if ty == "term" or _list_elem(ty):
+                        continue
+                    scalars.append(ctx.var(a) if type(a) is Var else _atom(a))
+                for i, (a, ty) in enumerate(zip(c.args, sig)):
+                    a = deref(a)
+                    el = _list_elem(ty)
+                    if el and type(a) is Var:
+                        if ground_lists and id(a) in ground_lists:
+                            ctx.lists[id(a)] = (f"{c.name}_l{i + 1}", ["$ground", ground_lists[id(a)]], el)
+                        else:
+                            ctx.lists[id(a)] = (f"{c.name}_l{i + 1}", scalars, el)
+            for v in variables_of(c):
+                if id(v) not in bound and not (sig and _is_list_or_term_var(c, v, sig)):
+                    exist.append((ctx.var(v), _pname(ctx.types.get(id(v), "object"))))
+                    bound.add(id(v))
+            p = self._cond(c, ctx, bound)
+            if p is not None:
+                pre.append(p)
+        for c in op.keep + op.delete:
+            for v in variables_of(deref(c)) if _positive(c) else []:
+                if id(v) not in bound:
+                    exist.append((ctx.var(v), _pname(ctx.types.get(id(v), "object"))))
+                    bound.add(id(v))
+            p = self._cond(c, ctx, bound)
+            if p is not None:
+                pre.append(p)
+        eff: list[str] = []
+        for c in op.delete:
+            eff.append(f"(not {self._lit(c, ctx)})")
+            if self.strips and self._needs_complement(c):
+                eff.append(self._lit(Struct("not_" + deref(c).name, deref(c).args), ctx))
+        for c in op.add:
+            eff.append(self._lit(c, ctx))
+            if self.strips and self._needs_complement(c):
+                eff.append(f"(not {self._lit(Struct('not_' + deref(c).name, deref(c).args), ctx)})")
+        for v in variables_of(tmpl):
+            if id(v) in op.fresh:
+                eff.append(f"(not (fresh {ctx.var(v)}))")
+        if exist and self.strips:
+            params += exist
+            exist = []
+        body = " ".join(pre) if len(pre) != 1 else pre[0]
+        precond = f"(and {body})" if len(pre) != 1 else body
+        if exist:
+            decl = " ".join(f"{n} - {t}" for n, t in exist)
+            precond = f"(exists ({decl}) {precond})"
+        name = tmpl.name + suffix
+        lines = [f"  (:action {name}",
+                 f"    :parameters ({' '.join(f'{n} - {t}' for n, t in params)})",
+                 f"    :precondition {precond}",
+                 f"    :effect (and {' '.join(eff)}))"]
+        return "\n".join(lines)
+
+    def _needs_complement(self, c: Any) -> bool:
+        c = deref(c)
+        key = (c.name, len(c.args)) if type(c) is Struct else (c.name, 0)
+        return key in self._negated
+
+    # -- the files -----------------------------------------------------------------
+    def export(self, problem: str) -> tuple[str, str]:
+        init_state, goal = problem_of(self.engine, self.domain, problem)
+        self._init_facts = list(init_state.facts)
+        static_facts = self._static_facts()
+        # fluents used negatively (complements needed in strips mode)
+        self._negated: set[tuple[str, int]] = set()
+        if self.strips:
+            for op in self.domain.operators:
+                for c in op.keep + op.delete + op.info:
+                    for g in _negations(c):
+                        g = deref(g)
+                        k = (g.name, len(g.args)) if type(g) is Struct else (g.name, 0)
+                        if k in self.fluents and not self._always_true_negation(g):
+                            self._negated.add(k)
+        actions = []
+        for op in self.domain.operators:
+            if self.strips and self._has_list_quantifier(op):
+                actions.extend(self._split(op, static_facts))
+            else:
+                actions.append(self._action(op))
+        n_fresh = self._fresh_count(init_state, goal)
+        fresh_objs = [f"obj_{i}" for i in range(1, n_fresh + 1)]
+        objects: dict[str, str] = {}
+        facts_pddl: list[str] = []
+
+        def note(name: str, ty: str) -> None:
+            if ty == "term" or _list_elem(ty):
+                return
+            objects.setdefault(name, _pname(ty))
+
+        for f in sorted(init_state.facts, key=writeq):
+            facts_pddl.append(self._fact(f, self.fluents, note))
+        for f in static_facts:
+            facts_pddl.extend(self._static_fact_lines(f, note))
+        for o in fresh_objs:
+            objects.setdefault(o, "item")
+            facts_pddl.append(f"(fresh {o})")
+        goal_items = to_list(goal)
+        goal_pddl = [self._fact(g, self.fluents, note) for g in goal_items]
+        if self.strips:
+            for key in sorted(self._negated):
+                sig = self.fluents[key]
+                pools = [[o for o, t in objects.items() if t == _pname(ty)] for ty in sig]
+                for combo in itertools.product(*pools):
+                    fact = Struct(key[0], tuple(Atom(x) for x in combo))
+                    if fact not in init_state.facts:
+                        facts_pddl.append("(" + " ".join(["not_" + key[0], *combo]) + ")")
+            for c in sorted(self._pinned_consts):
+                facts_pddl.append(f"(is__{c} {c})")
+        types = sorted(set(objects.values()) | {_pname(t) for s in list(self.fluents.values()) +
+                                                 list(self.statics.values()) for t in s
+                                                 if t != "term" and not _list_elem(t)}
+                       | {_pname(_list_elem(t)) for s in self.statics.values() for t in s if _list_elem(t)})
+        preds = self._predicates()
+        reqs = ":strips :typing" if self.strips else ":adl :typing"
+        dom = [f"(define (domain recall_{problem})", f"  (:requirements {reqs})",
+               f"  (:types {' '.join(types)} - object)", "  (:predicates", *preds, "  )", *actions, ")"]
+        by_type: dict[str, list[str]] = {}
+        for o, t in objects.items():
+            by_type.setdefault(t, []).append(o)
+        objs = [f"    {' '.join(sorted(os))} - {t}" for t, os in sorted(by_type.items())]
+        prob = [f"(define (problem {problem})", f"  (:domain recall_{problem})", "  (:objects", *objs, "  )",
+                "  (:init", *[f"    {x}" for x in facts_pddl], "  )",
+                f"  (:goal (and {' '.join(goal_pddl)}))", ")"]
+        return "\n".join(dom) + "\n", "\n".join(prob) + "\n"
+
+    def _predicates(self) -> list[str]:
+        out = []
+        for (name, _), sig in sorted(self.fluents.items()):
+            out.append(_pred_decl(name, sig))
+            if self.strips and (name, len(sig)) in self._negated:
+                out.append(_pred_decl("not_" + name, sig))
+        for (name, _), sig in sorted(self.statics.items()):
+            scal = [t for t in sig if t != "term" and not _list_elem(t)]
+            out.append(_pred_decl(name, scal))
+            for i, t in enumerate(sig):
+                el = _list_elem(t)
+                if el:
+                    out.append(_pred_decl(f"{name}_l{i + 1}", scal + [el]))
+        out.append("    (fresh ?o - item)")
+        if self.strips:
+            for c in sorted(self._pinned_consts_types):
+                out.append(f"    (is__{c} ?x - {self._pinned_consts_types[c]})")
+        return out
+
+    def _fact(self, f: Any, sigs: dict, note: Any) -> str:
+        f = deref(f)
+        if type(f) is Atom:
+            return f"({f.name})"
+        sig = sigs.get((f.name, len(f.args)), ())
+        args = []
+        for a, ty in zip(f.args, sig):
+            note(_atom(a), ty)
+            args.append(_atom(a))
+        return "(" + " ".join([f.name] + args) + ")"
+
+    def _static_facts(self) -> list[Any]:
+        out = []
+        for (name, arity) in sorted(self.statics):
+            vs = tuple(Var() for _ in range(arity))
+            goal = Struct(name, vs)
+            if (name, arity) not in self.engine.preds:
+                continue
+            for _ in self.engine.run(goal):
+                out.append(resolve(goal))
+        return out
+
+    def _static_fact_lines(self, f: Any, note: Any) -> list[str]:
+        sig = self.statics[(f.name, len(f.args))]
+        scal = []
+        for a, ty in zip(f.args, sig):
+            if ty == "term" or _list_elem(ty):
+                continue
+            note(_atom(a), ty)
+            scal.append(_atom(a))
+        lines = ["(" + " ".join([f.name] + scal) + ")"]
+        for i, (a, ty) in enumerate(zip(f.args, sig)):
+            el = _list_elem(ty)
+            if el:
+                for m in to_list(a) or []:
+                    note(_atom(m), el)
+                    lines.append("(" + " ".join([f"{f.name}_l{i + 1}"] + scal + [_atom(m)]) + ")")
+        return lines
+
+    def _fresh_count(self, init_state: Any, goal: Any) -> int:
+        """Objects the plan must create: a part type's goal components beyond the
+        objects of that type at the start (kb: mate/6 and object_type/2)."""
+        need: dict[str, int] = {}
+        for g in to_list(goal):
+            g = deref(g)
+            if type(g) is Struct and g.name == "assembled" and len(g.args) == 3:
+                for sol in self.engine.solve(Struct("mate", (g.args[1], g.args[0], (p := Var()), Var(), Var(), Var())),
+                                             {"P": p}):
+                    need[_atom(sol["P"])] = need.get(_atom(sol["P"]), 0) + 1
+                    break
+        have: dict[str, int] = {}
+        for f in init_state.facts:
+            if type(f) is Struct and f.name == "object_type":
+                have[_atom(f.args[1])] = have.get(_atom(f.args[1]), 0) + 1
+        return sum(max(0, n - have.get(p, 0)) for p, n in need.items())
+
+    # -- strips splitting ---------------------------------------------------------
+    _pinned_consts: set = set()
+    _pinned_consts_types: dict = {}
+
+    def _has_list_quantifier(self, op: Operator) -> bool:
+        return any(_list_vars_of(c, self.statics) for c in op.info)
+
+    def _split(self, op: Operator, static_facts: list[Any]) -> list[str]:
+        """One action per ground instance of the static Info literals that bind lists."""
+        if not hasattr(self, "_pc"):
+            self._pinned_consts, self._pinned_consts_types, self._pc = set(), {}, True
+        lits = [deref(c) for c in op.info if _list_vars_of(c, self.statics)]
+        types = self._types_of(op)
+        groundings: list[dict[int, Any]] = [{}]
+        for lit in lits:
+            facts = [f for f in static_facts if f.name == lit.name and len(f.args) == len(lit.args)]
+            new = []
+            for g in groundings:
+                for f in facts:
+                    m = dict(g)
+                    ok = True
+                    for a, b in zip(lit.args, f.args):
+                        a = deref(a)
+                        if type(a) is Var:
+                            if id(a) in m and m[id(a)] != b:
+                                ok = False
+                                break
+                            m[id(a)] = b
+                        elif a != b:
+                            ok = False
+                            break
+                    if ok:
+                        new.append(m)
+            groundings = new
+        out = []
+        lits_vars = {id(v) for c in lits for v in variables_of(c)}
+        seen = set()
+        for m in groundings:
+            sig_lists = {}
+            pins = {}
+            for lit in lits:
+                sig = self.statics[(lit.name, len(lit.args))]
+                for a, ty in zip(lit.args, sig):
+                    a = deref(a)
+                    if type(a) is not Var:
+                        continue
+                    if _list_elem(ty):
+                        sig_lists[id(a)] = to_list(m[id(a)])
+                    elif ty != "term" and id(a) in {id(v) for v in variables_of(op.template)}:
+                        pins[id(a)] = m[id(a)]
+                        self._pinned_consts.add(_atom(m[id(a)]))
+                        self._pinned_consts_types[_atom(m[id(a)])] = _pname(types.get(id(a), "object"))
+            key = tuple(sorted((k, _atom(v)) for k, v in pins.items()))
+            if key in seen:
+                continue
+            seen.add(key)
+            order = [v for v in variables_of(op.template) if id(v) in pins]
+            suffix = "__" + "__".join(_atom(pins[id(v)]) for v in order)
+            out.append(self._action(op, pins, suffix, sig_lists))
+        _ = lits_vars
+        return out
+
+
+def _subst(t: Any, m: dict[int, Any]) -> Any:
+    t = deref(t)
+    if type(t) is Var:
+        return m.get(id(t), t)
+    if type(t) is Struct:
+        return Struct(t.name, tuple(_subst(a, m) for a in t.args))
+    return t
+
+
+def _positive(c: Any) -> bool:
+    c = deref(c)
+    return not (type(c) is Struct and c.name in ("not", NOT, "all", "->", "."))
+
+
+def _negations(c: Any) -> list[Any]:
+    c = deref(c)
+    out = []
+    if type(c) is Struct:
+        if c.name in ("not", NOT) and len(c.args) == 1:
+            out.append(c.args[0])
+        for a in c.args:
+            out.extend(_negations(a))
+    return out
+
+
+def _list_vars_of(c: Any, statics: dict) -> list[Any]:
+    c = deref(c)
+    if type(c) is not Struct:
+        return []
+    sig = statics.get((c.name, len(c.args)))
+    if not sig:
+        return []
+    return [deref(a) for a, ty in zip(c.args, sig) if _list_elem(ty) and type(deref(a)) is Var]
+
+
+def _is_list_or_term_var(c: Any, v: Var, sig: tuple) -> bool:
+    for a, ty in zip(deref(c).args, sig):
+        if deref(a) is v:
+            return ty == "term" or _list_elem(ty) is not None
+    return False
+
+
+def _pred_decl(name: str, sig: Any) -> str:
+    args = " ".join(f"?a{i} - {_pname(t)}" for i, t in enumerate(sig))
+    return f"    ({name}{' ' + args if args else ''})"
+
+
+def write_pddl(engine: Engine, problem: str, outdir: str, strips: bool = False) -> tuple[Path, Path]:
+    dom, prob = Exporter(engine, strips).export(problem)
+    out = Path(outdir)
+    out.mkdir(parents=True, exist_ok=True)
+    dp, pp = out / "domain.pddl", out / "problem.pddl"
+    dp.write_text(dom)
+    pp.write_text(prob)
+    return dp, pp
+
+
+def plan_from_pddl(lines: list[str]) -> list[str]:
+    """A PDDL plan ("(assemble__peg1 scara gp_3 ...)" lines) as op strings."""
+    out = []
+    for line in lines:
+        line = line.strip()
+        if not line.startswith("(") or line.startswith(";"):
+            continue
+        parts = line.strip("()").split()
+        name = parts[0].split("__")[0]
+        out.append(f"{name}({','.join(parts[1:])})" if len(parts) > 1 else name)
+    return out
