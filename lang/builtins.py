@@ -13,7 +13,7 @@ from typing import Any, Iterator
 
 from . import arith
 from .compile import decompile, _Frame
-from .engine import (Engine, PrologThrow, add_args, copy_term, domain_error, existence_error,
+from .engine import (LAST, Engine, PrologThrow, add_args, copy_term, domain_error, existence_error,
                      indicator, instantiation_error, permission_error, representation_error,
                      type_error)
 from .errors import Halt, PrologError
@@ -243,7 +243,7 @@ def install(e: Engine) -> None:
             raise type_error("compound", t)
         if type(n) is int:
             if 1 <= n <= len(t.args) and e.unify(a[2], t.args[n - 1]):
-                yield True
+                yield LAST
             return
         if type(n) is not Var:
             raise type_error("integer", n)
@@ -414,7 +414,7 @@ def install(e: Engine) -> None:
         x, y = deref(a[0]), deref(a[1])
         if type(x) is not Var and type(y) is not Var:
             if e.unify(a[2], Atom(text_of(x) + text_of(y))):
-                yield True
+                yield LAST
             return
         whole = deref(a[2])
         if type(whole) is Var:
@@ -516,7 +516,7 @@ def install(e: Engine) -> None:
             raise type_error("integer", n)
         if tail is NIL:
             if e.unify(n, len(items)):
-                yield True
+                yield LAST
             return
         if type(tail) is not Var:
             raise type_error("list", a[0])
@@ -524,7 +524,7 @@ def install(e: Engine) -> None:
             if n < 0:
                 raise domain_error("not_less_than_zero", n)
             if n >= len(items) and e.unify(tail, mklist([Var() for _ in range(n - len(items))])):
-                yield True
+                yield LAST
             return
         k = len(items)
         while True:
@@ -638,7 +638,7 @@ def install(e: Engine) -> None:
         x = deref(a[2])
         if type(x) is int:
             if lo <= x <= hi:
-                yield True
+                yield LAST
             return
         if type(x) is not Var:
             raise type_error("integer", x)
@@ -646,7 +646,7 @@ def install(e: Engine) -> None:
         while i <= hi:
             x.ref = i
             e.trail.append(x)
-            yield True
+            yield LAST if i == hi else True
             i += 1
 
     # -- the database --------------------------------------------------------

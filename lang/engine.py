@@ -35,6 +35,7 @@ CP_FINDALL = 4   # (kind, trail_len, results, result_var, next, mode)
 CP_DEAD = 5      # a disabled choicepoint (soft cut, if-then without else)
 
 EXHAUSTED = object()   # what _backtrack returns when no choicepoint is left
+LAST = "last"          # a nondeterministic builtin yields this for its last solution
 DEFAULT_LIMIT = 0   # 0: no inference limit (the CLI sets one)
 
 
@@ -110,6 +111,7 @@ class Engine:
         self.out = sys.stdout
         self.inference_limit = DEFAULT_LIMIT
         self.inferences = 0
+        self.deterministic = True   # set at each answer: no alternatives are left
         self.state: Any = None          # fluent overlay, see declare_fluent
         self.frames: Any = None         # lang.frames.FrameStore, attached by frames.install
         self.loaded_files: dict[str, list[tuple[str, int]]] = {}
@@ -319,6 +321,8 @@ class Engine:
                     while True:
                         if cont is None:
                             self.inferences = inferences
+                            # Whether this answer is the last (SWI prints `X = 1.` then).
+                            self.deterministic = all(cp[0] in (CP_CATCH, CP_DEAD) for cp in cps)
                             yield None
                             inferences = self.inferences
                             cont = self._backtrack(cps)
@@ -555,11 +559,13 @@ class Engine:
 
     def _resume_gen(self, gen: Iterator, tl: int, nxt: Any, cps: list) -> Any:
         try:
-            if next(gen, False) is False:
-                return False
+            r = next(gen, False)
         except StopIteration:
             return False
-        cps.append((CP_GEN, tl, gen, nxt))
+        if r is False:
+            return False
+        if r is not LAST:
+            cps.append((CP_GEN, tl, gen, nxt))
         return nxt
 
     def _fluent_gen(self, goal: Any) -> Iterator[bool]:

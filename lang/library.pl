@@ -9,8 +9,9 @@ append(ListOfLists, List) :- '$append_all'(ListOfLists, List).
 '$append_all'([], []).
 '$append_all'([L|Ls], As) :- append(L, Ws, As), '$append_all'(Ls, Ws).
 
-member(X, [X|_]).
-member(X, [_|T]) :- member(X, T).
+member(X, [Y|Ys]) :- '$member'(Ys, X, Y).    % as SWI: no choicepoint after the last element
+'$member'(_, X, X).
+'$member'([Y|Ys], X, _) :- '$member'(Ys, X, Y).
 
 reverse(L, R) :- '$reverse'(L, [], R).
 '$reverse'([], A, A).

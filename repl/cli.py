@@ -15,6 +15,7 @@ COMMANDS: list[str] = [
     "repl.cmd_run",
     "repl.cmd_query",
     "repl.cmd_sim",
+    "repl.cmd_repl",
 ]
 
 
@@ -34,8 +35,9 @@ def main(argv: list[str] | None = None) -> int:
     parser = build_parser()
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
-        parser.print_help()
-        return 0
+        # `recall` alone opens the top level, as `swipl` does.
+        from repl.cmd_repl import run_default
+        return run_default()
     try:
         return int(args.func(args) or 0)
     except KeyboardInterrupt:

@@ -99,25 +99,10 @@ def _default_history() -> Any:
         return InMemoryHistory()
 
 
-def deterministic(run: Any) -> bool:
-    """Whether a suspended `engine.run(...)` generator has no choicepoint left
-    (SWI prints `X = 1.` then, and does not wait for `;`). Looks at the
-    machine's choicepoint stack; when it cannot tell, says False (the user is
-    asked, and `;` may answer `false.`)."""
-    try:
-        from lang.engine import CP_CATCH, CP_DEAD
-        gen = run
-        for _ in range(8):
-            frame = gen.gi_frame
-            if frame is not None and "cps" in frame.f_locals:
-                cps = frame.f_locals["cps"]
-                return all(cp[0] in (CP_CATCH, CP_DEAD) for cp in cps)
-            gen = gen.gi_yieldfrom
-            if gen is None:
-                return False
-    except Exception:
-        return False
-    return False
+def deterministic(engine: Any) -> bool:
+    """Whether the answer just produced left no alternative behind (SWI prints
+    `X = 1.` then, and does not wait for `;`); the engine records it at each answer."""
+    return bool(getattr(engine, "deterministic", False))
 
 
 class TopLevel:
@@ -242,7 +227,7 @@ class TopLevel:
                     self.out.fresh_line()
                     self.out.write("false.\n\n")
                     return
-                det = deterministic(run)
+                det = deterministic(self.e)
                 text = format_answer(varnames, e.ops, show_anon)
                 self.out.fresh_line()
                 if det:

@@ -51,8 +51,16 @@ def test_empty_lines_just_prompt_again():
 
 
 def test_semicolon_asks_for_more_answers_until_false():
-    s = drive("member(X, [a,b,c]).\r;;;")
-    assert s.out == "X = a ;\nX = b ;\nX = c ;\nfalse.\n\n"
+    s = drive("member(X, [a,b,c]).\r;;")
+    assert s.out == "X = a ;\nX = b ;\nX = c.\n\n"        # as SWI: member/2 leaves no choicepoint at the end
+    s = drive("(X = a ; X = b ; X = c).\r;;;")
+    assert s.out == "X = a ;\nX = b ;\nX = c.\n\n"
+    s = drive("between(1, 2, X), true ; X = z.\r;;")
+    assert s.out == "X = 1 ;\nX = 2 ;\nX = z.\n\n"
+    s = drive("(X = a ; X = b), Y = X.\r;;")
+    assert s.out.startswith("X = Y, Y = a ;\nX = Y, Y = b.")
+    s = drive("append(X, _, [1]).\r;;")
+    assert s.out == "X = [] ;\nX = [1] ;\nfalse.\n\n"
 
 
 def test_space_is_like_semicolon_and_enter_stops():
@@ -92,8 +100,8 @@ def test_unbound_answer_variables_print_like_swi():
 
 
 def test_unknown_action_key_asks_again():
-    s = drive("member(X, [a,b]).\rx;;")
-    assert s.out == "X = a Unknown action: x (h for help)\nAction? ;\nX = b ;\nfalse.\n\n"
+    s = drive("member(X, [a,b]).\rx;")
+    assert s.out == "X = a Unknown action: x (h for help)\nAction? ;\nX = b.\n\n"
 
 
 def test_help_key_shows_the_actions_then_the_answer_again():

@@ -1,0 +1,44 @@
+"""`recall pddl OUTDIR`: the kb's operators and a problem as PDDL files.
+
+Typed ADL by default (quantified and negative preconditions, as the kb has
+them); `--strips` grounds those so that STRIPS planners (pyperplan) run it.
+Exit code 2 on bad input (unknown problem, bad kb file or operator).
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+from typing import Any
+
+
+def register(subparsers: Any) -> None:
+    p = subparsers.add_parser(
+        "pddl", help="export the operators and a problem as PDDL",
+        description="Write OUTDIR/domain.pddl and OUTDIR/problem.pddl for a problem, so that "
+                    "other planners (Fast Downward, pyperplan) can run it.")
+    p.add_argument("outdir", help="directory for domain.pddl and problem.pddl")
+    p.add_argument("--problem", default="cranfield", help="problem name (default cranfield)")
+    p.add_argument("--kb", metavar="FILE", action="append", default=[],
+                   help="consult FILE after the shipped kb (repeatable)")
+    p.add_argument("--strips", action="store_true",
+                   help="ground quantified and negative preconditions (STRIPS + typing)")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from lang import RecallError
+    from kb.operators import OperatorError
+    from kb.pddl import write_pddl
+    from kb.planner import PlanningError, load_engine
+
+    try:
+        engine = load_engine(args.kb)
+        dom, prob = write_pddl(engine, args.problem, args.outdir, strips=args.strips)
+    except (RecallError, OperatorError, PlanningError) as e:
+        print(f"recall pddl: {e}", file=sys.stderr)
+        return 2
+    except OSError as e:
+        print(f"recall pddl: cannot write {args.outdir}: {e.strerror}", file=sys.stderr)
+        return 2
+    print(f"wrote {dom} and {prob}")
+    return 0

@@ -1,0 +1,105 @@
+"""`recall plan`: the nominal plan of a problem, by A* over the kb's operators.
+
+Exit codes: 0 a plan was found, 1 no plan (the problem is unsolvable or the
+search gave up), 2 bad input (unknown problem, bad kb file, bad operator).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from typing import Any
+
+
+def register(subparsers: Any) -> None:
+    p = subparsers.add_parser(
+        "plan", help="plan a problem with the kb's operators (A*, optimal)",
+        description="Best-first (A*) forward search over the task-level operators of the kb, "
+                    "with its cost_estimate/3 and equivalent-state knowledge. Prints the plan, "
+                    "its cost and the search figures.")
+    p.add_argument("--problem", default="cranfield", help="problem name (default cranfield)")
+    p.add_argument("--kb", metavar="FILE", action="append", default=[],
+                   help="consult FILE after the shipped kb (repeatable)")
+    p.add_argument("--strategy", choices=("astar", "dfs", "bfs"), default="astar",
+                   help="astar (optimal, default), dfs (the paper's depth-first heuristic "
+                        "strategy) or bfs (no estimate)")
+    p.add_argument("--max-expansions", type=int, default=None, metavar="N",
+                   help="give up after N expanded nodes")
+    p.add_argument("--json", action="store_true", help="print the result as JSON")
+    p.set_defaults(func=run)
+
+
+def _load(args: argparse.Namespace) -> Any:
+    from lang import RecallError
+    from kb.operators import OperatorError
+    from kb.planner import PlanningError, domain_for, load_engine
+
+    try:
+        engine = load_engine(args.kb)
+        domain = domain_for(engine)
+    except (RecallError, OperatorError, PlanningError, OSError) as e:
+        raise _Usage(str(e)) from None
+    return engine, domain
+
+
+class _Usage(Exception):
+    pass
+
+
+def run(args: argparse.Namespace) -> int:
+    from lang import RecallError
+    from kb.planner import PlanningError, problem_of, search
+
+    try:
+        engine, domain = _load(args)
+        init, goal = problem_of(engine, domain, args.problem)
+    except (_Usage, PlanningError, RecallError) as e:
+        print(f"recall plan: {e}", file=sys.stderr)
+        return 2
+    progress = None
+    status = None
+    if sys.stderr.isatty() and not args.json:
+        from rich.console import Console
+        status = Console(stderr=True).status(f"planning {args.problem} ...")
+        status.start()
+
+        def progress(info: dict[str, Any]) -> None:
+            f = f" f={info['f']:g}" if "f" in info else ""
+            status.update(f"planning {args.problem}: {info['expanded']} expanded, "
+                          f"{info['generated']} generated,{f} g={info['g']:g}, {info['seconds']:.1f} s")
+    try:
+        result = search(domain, init, goal, args.strategy, problem=args.problem, progress=progress,
+                        progress_every=25, max_expansions=args.max_expansions)
+    except (PlanningError, RecallError) as e:
+        print(f"recall plan: {e}", file=sys.stderr)
+        return 2
+    finally:
+        if status is not None:
+            status.stop()
+    if args.json:
+        print(json.dumps(result.to_json()))
+    else:
+        _print(result)
+    return 0 if result.solved else 1
+
+
+def _print(result: Any) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    c = Console()
+    if not result.solved:
+        c.print(f"[red]no plan[/red] for {result.problem} "
+                f"({result.expanded} expanded, {result.generated} generated, {result.seconds:.2f} s)")
+        return
+    t = Table(title=f"recall plan {result.problem}: {result.length} operations")
+    t.add_column("#", justify="right")
+    t.add_column("operation")
+    t.add_column("operator", style="dim")
+    for i, step in enumerate(result.steps, 1):
+        t.add_row(str(i), step.text(), step.operator.name)
+    c.print(t)
+    opt = "optimal (admissible cost_estimate)" if result.optimal else "not proven optimal"
+    c.print(f"cost {result.cost:g}, {opt}; initial estimate {result.initial_estimate}; "
+            f"{result.expanded} expanded, {result.generated} generated, {result.seconds:.3f} s "
+            f"[{result.strategy}]")
