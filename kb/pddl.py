@@ -281,6 +281,7 @@ class Exporter:
         if exist and self.strips:
             params += exist
             exist = []
+        pre = [x for p in pre for x in _flatten_and(p)]
         body = " ".join(pre) if len(pre) != 1 else pre[0]
         precond = f"(and {body})" if len(pre) != 1 else body
         if exist:
@@ -501,6 +502,24 @@ class Exporter:
             out.append(self._action(op, pins, suffix, sig_lists))
         _ = lits_vars
         return out
+
+
+def _flatten_and(p: str) -> list[str]:
+    """The conjuncts of '(and A B ...)' (recursively), or [p]."""
+    if not p.startswith("(and "):
+        return [p]
+    inner = p[5:-1]
+    parts, depth, start = [], 0, None
+    for i, ch in enumerate(inner):
+        if ch == "(":
+            if depth == 0:
+                start = i
+            depth += 1
+        elif ch == ")":
+            depth -= 1
+            if depth == 0 and start is not None:
+                parts.append(inner[start:i + 1])
+    return [x for q in parts for x in _flatten_and(q)]
 
 
 def _subst(t: Any, m: dict[int, Any]) -> Any:

@@ -25,6 +25,7 @@ The reusable pieces (issue 4 builds on them): `Domain.applicable`,
 from __future__ import annotations
 
 import heapq
+from pathlib import Path
 import itertools
 import re
 import time
@@ -94,8 +95,17 @@ class Domain:
         self.fluents = fluent_keys(engine)
         if not self.fluents:
             raise PlanningError("the kb declares no fluents (fluent/1)")
+        from lang.engine import K_FLUENT
+        stale = [k for k in self.fluents if k in engine.table and engine.table[k][0] != K_FLUENT]
         for name, arity in self.fluents:
             engine.declare_fluent(name, arity)
+        if stale:
+            # Rules were compiled before the fluents were declared (an engine
+            # without declare_fluent/1): their calls are bound to the database,
+            # so load the files again.
+            for source in list(engine.loaded_files):
+                if not source.startswith("<") and Path(source).exists():
+                    engine.consult_file(source)
         self.operators = load_operators(engine)
         if not self.operators:
             raise PlanningError("the kb defines no task-level operators")
