@@ -95,7 +95,7 @@ def check_demonstration(domain: Domain, situation: Situation, plan: list[Any]) -
         if not check.ok:
             raise DemonstrationError(i, resolve(op), check.message)
         state = domain.apply(state, step)
-    if not RecoveryGoal(domain, situation.expected).reached(state):
+    if not RecoveryGoal.of(domain, situation).reached(state):
         raise DemonstrationError(len(plan), resolve(plan[-1]) if plan else Atom("[]"),
                                  "the plan does not reach the state the nominal plan expected "
                                  "after the failed operation")

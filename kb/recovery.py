@@ -302,7 +302,7 @@ def _item_term(item: Item) -> Any:
 def recover(domain: Domain, episode: Episode, situation: Situation,
             budget: int = DEFAULT_BUDGET) -> RecoveryResult:
     bound = instantiate(domain.engine, episode, situation)
-    goal = RecoveryGoal(domain, situation.expected)
+    goal = RecoveryGoal.of(domain, situation)
     return SkeletonSearch(domain, bound, situation.failure, goal, budget).run()
 
 
@@ -323,7 +323,7 @@ class _GoalDomain:
 def unguided(domain: Domain, situation: Situation, budget: int = DEFAULT_BUDGET) -> RecoveryResult:
     """A* with the nominal estimate toward the components the expected state
     has assembled (with the fixture set), no skeleton, at most `budget` nodes."""
-    goal = RecoveryGoal(domain, situation.expected)
+    goal = RecoveryGoal.of(domain, situation)
     wanted = [f for f in situation.expected.facts
               if type(f) is Struct and f.name in ("assembled", "fixture_with_product")]
     result = astar(_GoalDomain(domain, goal), situation.failure, mklist(sorted(wanted, key=writeq)),

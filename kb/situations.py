@@ -153,15 +153,35 @@ def without(state: State, objects: set[Any]) -> State:
     return State(f for f in state.facts if not (type(f) is Struct and any(a in objects for a in f.args)))
 
 
+def stock(state: State, types: set[Any]) -> set[Any]:
+    """Objects of the given part types waiting in a pallet or a feeder."""
+    typed = {f.args[0] for f in state.facts
+             if type(f) is Struct and f.name == "object_type" and f.args[1] in types}
+    return {f.args[0] for f in state.facts
+            if type(f) is Struct and f.name in ("part_in_pallet", "part_available_in_feeder")
+            and f.args[0] in typed}
+
+
 class RecoveryGoal:
     """Equivalence to the expected state by canonical signatures: objects of a
     type in the same place are interchangeable (a new side plate may stand for
-    sp1), and the leftovers on the table are not looked at."""
+    sp1); the leftovers on the table are not looked at; and the stock of the
+    part types being replaced may have given the replacements."""
 
-    def __init__(self, domain: Domain, expected: State) -> None:
+    def __init__(self, domain: Domain, expected: State, replaced_types: set[Any] | None = None) -> None:
         self.domain = domain
         self.expected = expected
-        self.target = domain.signature(expected)
+        self.types = replaced_types or set()
+        self.target = domain.signature(without(expected, stock(expected, self.types)))
+
+    @classmethod
+    def of(cls, domain: Domain, situation: "Situation") -> "RecoveryGoal":
+        defective = {f.args[0] for f in situation.failure.facts
+                     if type(f) is Struct and f.name == "defective"}
+        types = {f.args[1] for f in situation.failure.facts
+                 if type(f) is Struct and f.name == "object_type" and f.args[0] in defective}
+        return cls(domain, situation.expected, types)
 
     def reached(self, state: State) -> bool:
-        return self.domain.signature(without(state, leftovers(state, self.expected))) == self.target
+        gone = leftovers(state, self.expected) | stock(state, self.types)
+        return self.domain.signature(without(state, gone)) == self.target

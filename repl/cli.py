@@ -14,6 +14,8 @@ import sys
 COMMANDS: list[str] = [
     "repl.cmd_run",
     "repl.cmd_query",
+    "repl.cmd_plan",
+    "repl.cmd_pddl",
     "repl.cmd_sim",
     "repl.cmd_repl",
 ]
