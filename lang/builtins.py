@@ -746,6 +746,7 @@ def install(e: Engine) -> None:
 
     det("dynamic", 1)(_declare("dynamic"))
     det("discontiguous", 1)(_declare("discontiguous"))
+    det("multifile", 1)(_declare("multifile"))
 
     @nondet("current_predicate", 1)
     def _(e: Engine, a: tuple) -> Iterator[bool]:

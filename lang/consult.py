@@ -79,7 +79,7 @@ def consult_text(engine: Engine, text: str, source: str = "user", library: bool 
                 engine.library_keys.discard(key)
                 if p is not None:
                     p.clear()
-            elif p is not None and p.source not in (None, source) and not p.dynamic:
+            elif p is not None and p.source not in (None, source) and not p.dynamic and not p.multifile:
                 engine.warn(f"Warning: {source}:{item.line}:\nWarning:    Redefined {key[0]}/{key[1]} "
                             f"(was defined in {p.source})")
                 p.clear()

@@ -20,7 +20,7 @@ from .compile import Clause, clause_first_key, index_key
 
 class Pred:
     __slots__ = ("name", "arity", "clauses", "index", "var_clauses", "dynamic",
-                 "defined", "source", "discontiguous")
+                 "defined", "source", "discontiguous", "multifile")
 
     def __init__(self, name: str, arity: int) -> None:
         self.name = name
@@ -32,6 +32,7 @@ class Pred:
         self.defined = False
         self.source: str | None = None
         self.discontiguous = False
+        self.multifile = False      # other files may add clauses (not a redefinition)
 
     @property
     def indicator(self) -> str:

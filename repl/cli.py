@@ -16,6 +16,8 @@ COMMANDS: list[str] = [
     "repl.cmd_query",
     "repl.cmd_plan",
     "repl.cmd_pddl",
+    "repl.cmd_learn",
+    "repl.cmd_recover",
     "repl.cmd_sim",
     "repl.cmd_repl",
 ]

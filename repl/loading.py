@@ -18,11 +18,25 @@ def shipped_kb_files() -> list[str]:
     return list(default_kb_files())
 
 
+def _kb_builtins(engine: Engine) -> None:
+    """What the shipped kb adds to the engine (fluent declarations, the episode store)."""
+    try:
+        import kb
+        from kb.repl_commands import install
+    except ImportError:
+        return
+    if hasattr(kb, "install"):
+        kb.install(engine)
+    install(engine)
+
+
 def load_engine(files: Iterable[str], shipped_kb: bool = False,
                 inference_limit: int = DEFAULT_INFERENCE_LIMIT) -> Engine:
     """Consult `files` (after the shipped kb if asked). Raises a RecallError
     (syntax error with file:line:col, missing file) on the first bad file."""
     engine = Engine()
+    if shipped_kb:
+        _kb_builtins(engine)
     for path in (shipped_kb_files() if shipped_kb else []) + list(files):
         engine.consult_file(path)
     engine.inference_limit = inference_limit

@@ -1,0 +1,85 @@
+"""The learning and recovery services the CLI and the REPL share: an engine
+with the episode knowledge, a situation from a file, and the store."""
+from __future__ import annotations
+
+import os
+from pathlib import Path
+from typing import Any, Iterator
+
+from lang import Engine, RecallError, writeq
+from lang.terms import Struct, Var, deref, resolve
+
+from .episodes import EPISODE_KB, Episode, episode_from_stored, learn
+from .memory import EpisodeStore, default_store_path
+from .planner import Domain, domain_for, load_engine
+from .recovery import RecoveryResult, recover, unguided
+from .situations import Situation, build_situation
+
+KB_DIR = Path(__file__).resolve().parent
+
+
+class NoEpisode(RecallError):
+    """No stored episode matches the failure: a demonstration is needed."""
+
+
+def store_path(arg: str | None) -> Path:
+    """--store, else $RECALL_STORE, else the per-user data directory."""
+    if arg:
+        return Path(arg)
+    env = os.environ.get("RECALL_STORE")
+    return Path(env) if env else default_store_path()
+
+
+def episode_engine(extra: list[str] = ()) -> Engine:
+    """The shipped kb plus diagnoses and feature definitions, then `extra`."""
+    return load_engine([str(KB_DIR / f) for f in EPISODE_KB] + list(extra))
+
+
+def situation_from_file(path: str, sid: str | None = None) -> tuple[Engine, Domain, Situation]:
+    engine = episode_engine([path])
+    domain = domain_for(engine)
+    return engine, domain, build_situation(engine, sid, source=path)
+
+
+def learn_and_store(domain: Domain, situation: Situation, store: EpisodeStore) -> tuple[Episode, int]:
+    episode = learn(domain, situation)
+    eid = store.add(episode.fop, episode.fdg, episode.term().args[2], episode.details(),
+                    source=situation.source or situation.id)
+    return episode, eid
+
+
+def retrieve(engine: Engine, store: EpisodeStore, situation: Situation) -> tuple[Episode, int]:
+    found = store.retrieve(engine, situation.failed_op, situation.diagnosis)
+    if found is None:
+        raise NoEpisode(f"no stored episode for {writeq(situation.failed_op)} with "
+                        f"{writeq(situation.diagnosis)}: a demonstration is needed -- add "
+                        f"recovery_demonstration/2 to the situation and run `recall learn`")
+    engine.undo_to(0)
+    return episode_from_stored(found.fop, found.fdg, found.skeleton, found.details), found.id
+
+
+def recover_situation(engine: Engine, domain: Domain, situation: Situation, store: EpisodeStore,
+                      guided: bool = True, budget: int = 20_000) -> tuple[RecoveryResult, int | None]:
+    if not guided:
+        return unguided(domain, situation, budget), None
+    episode, eid = retrieve(engine, store, situation)
+    return recover(domain, episode, situation, budget), eid
+
+
+def install_predicates(engine: Engine, path: str | Path | None = None) -> None:
+    """failure_recovery_episode(FOp, FDg, Skeleton): the stored episodes, by unification."""
+
+    def episodes(e: Engine, a: tuple) -> Iterator[bool]:
+        where = store_path(str(path) if path else None)
+        if not where.exists():
+            return
+        with EpisodeStore(where) as store:
+            stored = list(store.candidates(deref(a[0]), deref(a[1]))) \
+                if type(deref(a[0])) is Struct and type(deref(a[1])) is Struct else list(store.all())
+        for ep in stored:
+            mark = len(e.trail)
+            if e.unify(a[0], ep.fop) and e.unify(a[1], ep.fdg) and e.unify(a[2], ep.skeleton):
+                yield True
+            e.undo_to(mark)
+
+    engine.nondet("failure_recovery_episode", 3)(episodes)

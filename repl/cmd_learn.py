@@ -1,0 +1,63 @@
+"""`recall learn SITUATION.kb`: learn a recovery episode from a demonstration.
+
+The situation file holds failure_situation/4, plan_before_failure/3 and
+recovery_demonstration/2 (DESIGN.md §5). The demonstration is validated
+first -- an invalid one is rejected with its first failing step and unmet
+condition, and nothing is stored -- then generalized, abstracted, given
+features and clustered, stored, and printed in the layout of the paper's
+Fig. 7. Exit: 0 stored, 1 the demonstration is invalid, 2 bad input.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("learn", help="learn a recovery episode from a demonstration",
+                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("situation", metavar="SITUATION.kb", help="a situation file with a demonstration")
+    p.add_argument("--id", help="the situation's id, when the file holds several")
+    p.add_argument("--store", metavar="PATH", help="episode store (default: $RECALL_STORE or "
+                   "~/.local/share/recall/episodes.sqlite)")
+    p.add_argument("--json", action="store_true", help="print key, skeleton and episode id as JSON")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from lang import RecallError, writeq
+    from kb.episode_service import learn_and_store, situation_from_file, store_path
+    from kb.episodes import show_episode, skeleton_json
+    from kb.generalize import DemonstrationError
+    from kb.memory import EpisodeStore, StoreError
+    from kb.operators import OperatorError
+    from kb.planner import PlanningError
+
+    try:
+        engine, domain, situation = situation_from_file(args.situation, args.id)
+    except (RecallError, OperatorError, PlanningError, OSError) as exc:
+        print(f"recall learn: {exc}", file=sys.stderr)
+        return 2
+    if not situation.demonstration:
+        print(f"recall learn: {args.situation}: situation {situation.id} has no "
+              f"recovery_demonstration/2 to learn from", file=sys.stderr)
+        return 2
+    try:
+        with EpisodeStore(store_path(args.store)) as store:
+            episode, eid = learn_and_store(domain, situation, store)
+    except DemonstrationError as exc:
+        print(f"recall learn: {args.situation}: rejected, nothing stored: {exc}", file=sys.stderr)
+        return 1
+    except (StoreError, RecallError) as exc:
+        print(f"recall learn: {exc}", file=sys.stderr)
+        return 2
+    if args.json:
+        from lang.writer import Writer
+        w = Writer(True, var_names=episode.names)
+        print(json.dumps({"key": {"failed_op": w.text(episode.fop), "diagnosis": w.text(episode.fdg)},
+                          "skeleton": skeleton_json(episode), "episode": eid}, indent=2))
+    else:
+        print(show_episode(episode))
+        print(f"\nstored as episode {eid} in {store_path(args.store)}", file=sys.stderr)
+    return 0

@@ -1,0 +1,69 @@
+"""`recall learn` and `recall recover`: outputs, exit codes, nothing stored on rejection."""
+import json
+import subprocess
+import sys
+from pathlib import Path
+
+ROOT = Path(__file__).parents[2]
+TRAINING = ROOT / "kb" / "situations" / "fig4_defective_sp1.kb"
+SITUATIONS = Path(__file__).parent / "situations"
+
+
+def recall(*args):
+    return subprocess.run([sys.executable, "-m", "repl.cli", *args], capture_output=True, text=True,
+                          timeout=600, cwd=ROOT)
+
+
+def test_learn_then_recover(tmp_path):
+    store = str(tmp_path / "e.sqlite")
+    learned = recall("learn", str(TRAINING), "--store", store, "--json")
+    assert learned.returncode == 0, learned.stderr
+    data = json.loads(learned.stdout)
+    assert set(data) == {"key", "skeleton", "episode"}
+    assert data["key"]["diagnosis"].startswith("defective_assembly(")
+    assert len(data["skeleton"]) == 9
+    assert [s["cluster"] for s in data["skeleton"]] == [False, True, False, False, False, False, True, False, False]
+    assert all(set(s) == {"ops", "features", "cluster"} for s in data["skeleton"])
+    rec = recall("recover", str(SITUATIONS / "shaft_lever.kb"), "--store", store, "--json")
+    assert rec.returncode == 0, rec.stderr
+    out = json.loads(rec.stdout)
+    assert set(out) == {"episode", "plan", "length", "expanded", "seconds", "valid"}
+    assert out["valid"] is True and out["length"] == len(out["plan"]) and out["episode"] == data["episode"]
+    text = recall("learn", str(TRAINING), "--store", store)
+    assert text.stdout.startswith("?- failure_recovery_episode(") and "Plan_skeleton = [" in text.stdout
+
+
+def test_no_episode_exits_3(tmp_path):
+    r = recall("recover", str(SITUATIONS / "fewer_pegs.kb"), "--store", str(tmp_path / "none.sqlite"))
+    assert r.returncode == 3 and "demonstration is needed" in r.stderr
+
+
+def test_invalid_demonstration_is_rejected_and_nothing_stored(tmp_path):
+    bad = tmp_path / "bad.kb"
+    text = TRAINING.read_text().replace("    store_tool(scara, gp_2, tp_2),\n    get_tool(scara, gp_3, tp_3),\n"
+                                        "    disassemble(scara, gp_3, peg_o1",
+                                        "    disassemble(scara, gp_3, peg_o1", 1)
+    bad.write_text(text)
+    store = tmp_path / "e.sqlite"
+    r = recall("learn", str(bad), "--store", str(store))
+    assert r.returncode == 1
+    assert "step 2 disassemble(scara,gp_3,peg_o1,peg2" in r.stderr and "nothing stored" in r.stderr
+    assert "Traceback" not in r.stderr
+    from kb.memory import EpisodeStore
+    with EpisodeStore(store) as s:
+        assert s.count() == 0
+
+
+def test_bad_situation_files(tmp_path):
+    broken = tmp_path / "broken.kb"
+    broken.write_text("failure_situation(x, cranfield, defective_assembly(o, sp1, cranfield, fix_1),\n")
+    r = recall("learn", str(broken), "--store", str(tmp_path / "e.sqlite"))
+    assert r.returncode == 2 and f"{broken}:" in r.stderr and "Traceback" not in r.stderr
+    wrong = tmp_path / "wrong.kb"
+    wrong.write_text("failure_situation(w, cranfield, defective_assembly(o, sp1, cranfield, fix_1),"
+                     " assemble(scara, gp_2, o2, cb1, cross_bar, cranfield, fix_1)).\n"
+                     "plan_before_failure(w, cranfield, [get_tool(scara, gp_9, tp_1)]).\n")
+    r = recall("recover", str(wrong), "--store", str(tmp_path / "e.sqlite"))
+    assert r.returncode == 2 and "step 1" in r.stderr and "Traceback" not in r.stderr
+    for cmd in ("learn", "recover"):
+        assert recall(cmd, "--help").returncode == 0

@@ -1,0 +1,105 @@
+"""Recovery from other failures with only the training episode stored (§4)."""
+from pathlib import Path
+
+import pytest
+
+from kb.episode_service import NoEpisode, learn_and_store, recover_situation, situation_from_file
+from kb.memory import EpisodeStore
+from kb.planner import validate
+from kb.situations import RecoveryGoal
+
+HERE = Path(__file__).parent
+TRAINING = HERE.parents[1] / "kb" / "situations" / "fig4_defective_sp1.kb"
+
+
+@pytest.fixture(scope="module")
+def store(tmp_path_factory):
+    path = tmp_path_factory.mktemp("store") / "episodes.sqlite"
+    _, domain, situation = situation_from_file(str(TRAINING))
+    with EpisodeStore(path) as s:
+        learn_and_store(domain, situation, s)
+        assert s.count() == 1
+        yield s
+
+
+def recover(store, name, **kw):
+    engine, domain, situation = situation_from_file(str(HERE / "situations" / f"{name}.kb"))
+    result, _ = recover_situation(engine, domain, situation, store, **kw)
+    return domain, situation, result
+
+
+def check_valid(domain, situation, result):
+    """Every step applicable from the failure state; the end state equivalent to the goal."""
+    assert result.solved, "no recovery plan"
+    check = validate(domain, situation.failure, result.plan)
+    assert check, check
+    assert RecoveryGoal.of(domain, situation).reached(check.final_state)
+    return [str(p) for p in result.plan]
+
+
+def ops(plan, name, arg=None):
+    return [p for p in plan if p.startswith(name + "(") and (arg is None or f",{arg}," in p)]
+
+
+def test_the_training_case_itself(store):
+    domain, s, r = recover(store, "../../../kb/situations/fig4_defective_sp1")
+    plan = check_valid(domain, s, r)
+    assert len(plan) == 24
+
+
+def test_fewer_parts_to_remove(store):
+    domain, s, r = recover(store, "fewer_pegs")
+    plan = check_valid(domain, s, r)
+    assert len(ops(plan, "disassemble", "spacer_peg")) == 1
+    assert ops(plan, "disassemble", "sp1") and plan[-1].startswith("assemble(scara,gp_3,peg_o2,peg2")
+
+
+def test_more_parts_to_remove(store):
+    domain, s, r = recover(store, "four_pegs")
+    plan = check_valid(domain, s, r)
+    assert len(ops(plan, "disassemble", "spacer_peg")) == 4
+    assert len(ops(plan, "assemble", "spacer_peg")) == 4
+    assert plan[-1].startswith("assemble(scara,gp_2,'obj_#2',cb1")
+
+
+def test_another_defective_component_and_a_part_on_top(store):
+    domain, s, r = recover(store, "defective_peg")
+    plan = check_valid(domain, s, r)
+    assert ops(plan, "disassemble", "cb1") and ops(plan, "disassemble", "peg1")
+    new_peg = [p for p in ops(plan, "assemble", "peg1")]
+    assert new_peg and "peg_o1" not in new_peg[0]               # a new peg stands for peg1
+    assert plan.index(ops(plan, "disassemble", "cb1")[0]) < plan.index(ops(plan, "disassemble", "peg1")[0])
+
+
+def test_no_part_to_remove_clusters_skipped(store):
+    domain, s, r = recover(store, "defective_cross_bar")
+    plan = check_valid(domain, s, r)
+    assert ops(plan, "disassemble") == [p for p in plan if p.startswith("disassemble(") and ",cb1," in p]
+    assert ops(plan, "feed_part") and "feeder_cb" in ops(plan, "feed_part")[0]
+
+
+def test_other_tool_and_pallet(store):
+    domain, s, r = recover(store, "shaft_lever")
+    plan = check_valid(domain, s, r)
+    assert ops(plan, "disassemble", "sft1") and plan[-1].startswith("assemble(scara,gp_2,lv_o1,lv1")
+
+
+def test_a_part_blocks_the_parts_that_block_the_replacement(store):
+    domain, s, r = recover(store, "blocking_cross_bar")
+    plan = check_valid(domain, s, r)
+    order = [p.split(",")[3] for p in ops(plan, "disassemble")]
+    assert order.index("cb1") < order.index("peg1") and order.index("cb1") < order.index("peg2")
+    assert order[-1] == "sp1"
+
+
+def test_unguided_baseline_runs_out_of_budget_where_the_skeleton_guides(store):
+    domain, s, guided = recover(store, "fewer_pegs")
+    _, _, blind = recover(store, "fewer_pegs", guided=False, budget=guided.expanded)
+    assert guided.solved and not blind.solved
+
+
+def test_no_matching_episode_asks_for_a_demonstration(tmp_path):
+    with EpisodeStore(tmp_path / "empty.sqlite") as empty:
+        with pytest.raises(NoEpisode) as info:
+            recover(empty, "fewer_pegs")
+    assert "demonstration" in str(info.value)
