@@ -10,6 +10,14 @@ task-level operations of its class (Fig. 6) whose abstraction matches it;
 logistics (the nil class) may be interleaved anywhere. The first operation
 that reaches a state equivalent to the goal ends the search.
 
+Logistics are filtered by relevance, a standard backward analysis over the
+operator schemas: a nil-class operator is offered while the skeleton has
+steps left only if what it adds is a precondition of an operator of a class
+the next step may take, or of another relevant logistics operator (a tool
+change for a disassembly, a pallet feed for a placing into a pallet). Once
+the skeleton is traversed every logistics operator is offered, to reach the
+goal's tools and pallets.
+
 Skipping a cluster applies no operation, so it is taken as a free move: a
 node offers the operations of every skeleton position its leading clusters
 let it reach (the paper's skip node has no other successors), and
@@ -150,6 +158,7 @@ class SkeletonSearch:
         self.start = tuple(entries)
         self._abstract: dict[str, Any] = {}
         self._successors: dict[Any, list] = {}
+        self._relevant: dict[frozenset, set[str]] = {}
 
     def abstract(self, step: Step) -> Any:
         text = step.text()
@@ -183,6 +192,29 @@ class SkeletonSearch:
             out.append((entry, rest[k + 1:]))
             break
         return out
+
+    def relevant_nil(self, classes: set[str]) -> set[str]:
+        """Names of the nil-class operators relevant to operators of `classes`."""
+        key = frozenset(classes)
+        hit = self._relevant.get(key)
+        if hit is not None:
+            return hit
+        ops = self.domain.operators
+        klass = {op.name: class_of(abstraction(self.engine, op.template)) for op in ops}
+        needed = {p for op in ops if klass[op.name] in classes for p in _preconditions(op)}
+        relevant: set[str] = set()
+        changed = True
+        while changed:
+            changed = False
+            for op in ops:
+                if klass[op.name] != "nil" or op.name in relevant:
+                    continue
+                if any(_functor(a) in needed for a in op.add):
+                    relevant.add(op.name)
+                    needed |= _preconditions(op)
+                    changed = True
+        self._relevant[key] = relevant
+        return relevant
 
     def length(self, rest: tuple) -> int:
         return sum(entry.weight(self.clusters) for entry in rest)
@@ -241,8 +273,10 @@ class SkeletonSearch:
                 # The features choose the best instantiations of the step (§3.4).
                 best = max((v for v, _ in candidates), default=None)
                 children.extend(n for v, n in candidates if v == best)
+            relevant = self.relevant_nil({class_of(first.op) for first, _ in self.heads(rest)}) \
+                if rest else None
             for step, child in successors:
-                if class_of(self.abstract(step)) == "nil":
+                if class_of(self.abstract(step)) == "nil" and (relevant is None or step.operator.name in relevant):
                     children.append(_Node(child, node.plan + (step,), rest, node.subst,
                                           node.verified, node.total))
             for child in children:
@@ -258,6 +292,34 @@ class SkeletonSearch:
                 heapq.heappush(heap, (self.length(child.rest), len(child.plan), -child.similarity,
                                       next(counter), child))
         return RecoveryResult([], [], expanded, generated, time.perf_counter() - t0, False, True)
+
+
+def _functor(t: Any) -> tuple[str, int]:
+    t = deref(t)
+    return (t.name, len(t.args)) if type(t) is Struct else (getattr(t, "name", ""), 0)
+
+
+def _preconditions(op: Any) -> set[tuple[str, int]]:
+    """The fluent predicates an operator needs to hold (positive conditions)."""
+    out: set[tuple[str, int]] = set()
+    stack = list(op.keep) + list(op.delete)
+    while stack:
+        c = deref(stack.pop())
+        if type(c) is not Struct:
+            continue
+        if c.name in ("not", "\\+") and len(c.args) == 1:
+            continue
+        if c.name == "all" and len(c.args) == 3:
+            stack.append(c.args[2])
+            continue
+        if c.name in (",", "->") and len(c.args) == 2:
+            stack.extend(c.args)
+            continue
+        if c.name == ".":
+            stack.extend(to_list(c) or [])
+            continue
+        out.add((c.name, len(c.args)))
+    return out
 
 
 def _shape(t: Any) -> str:
