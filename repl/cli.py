@@ -12,6 +12,7 @@ import sys
 
 # Command modules, in the order `recall --help` lists them.
 COMMANDS: list[str] = [
+    "repl.cmd_demo",
     "repl.cmd_run",
     "repl.cmd_query",
     "repl.cmd_plan",
