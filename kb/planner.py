@@ -231,13 +231,13 @@ class Domain:
         term = operator.functionality()
         parts = to_list(term)
         e = self.engine
+        cond_vars = {id(w) for c in to_list(parts[1]) + to_list(parts[2]) + to_list(parts[3])
+                     for w in variables_of(c)}
+        fresh = [v for v in variables_of(parts[0]) if id(v) not in cond_vars]
         mark = len(e.trail)
         if not e.unify(parts[0], op):
             e.undo_to(mark)
             return StepCheck(False, op, "", "does not match the operator template"), None
-        fresh = [v for v in variables_of(parts[0])
-                 if not any(id(v) == id(w) for c in to_list(parts[1]) + to_list(parts[2]) + to_list(parts[3])
-                            for w in variables_of(c))]
         try:
             seq = [("Info", c) for c in to_list(parts[1])] + [("Keep", c) for c in to_list(parts[2])] \
                 + [("Del", c) for c in to_list(parts[3])]
@@ -433,7 +433,9 @@ def depth_first(domain: Domain, initial: State, goal: Any, *, problem: str | Non
             if h is None:
                 continue
             visited.add(sig)
-            scored.append((h, i, _Node(child, node.g + step.operator.cost, node, step, node.depth + 1)))
+            g2 = node.g + step.operator.cost
+            scored.append(((g2 + h, h), i, _Node(child, g2, node, step, node.depth + 1)))
+        # score: the successor's f = g + h (then h); the best is tried first
         scored.sort(key=lambda x: (x[0], x[1]), reverse=True)
         stack.append((node, [n for _, _, n in scored]))
         node = None
