@@ -300,8 +300,15 @@ class Exporter:
         return key in self._negated
 
     # -- the files -----------------------------------------------------------------
-    def export(self, problem: str) -> tuple[str, str]:
-        init_state, goal = problem_of(self.engine, self.domain, problem)
+    def export(self, problem: str, initial: Any = None, goal: Any = None,
+               extra_goal: list[str] | None = None, fresh: int = 0) -> tuple[str, str]:
+        """The domain and problem texts; `initial`/`goal` replace the named
+        problem's (a recovery problem), `extra_goal` adds PDDL goal conditions
+        and `fresh` more new-object names."""
+        if initial is None:
+            init_state, goal = problem_of(self.engine, self.domain, problem)
+        else:
+            init_state = initial
         self._init_facts = list(init_state.facts)
         static_facts = self._static_facts()
         # fluents used negatively (complements needed in strips mode)
@@ -320,7 +327,7 @@ class Exporter:
                 actions.extend(self._split(op, static_facts))
             else:
                 actions.append(self._action(op))
-        n_fresh = self._fresh_count(init_state, goal)
+        n_fresh = self._fresh_count(init_state, goal) + fresh
         fresh_objs = [f"obj_{i}" for i in range(1, n_fresh + 1)]
         objects: dict[str, str] = {}
         facts_pddl: list[str] = []
@@ -338,7 +345,7 @@ class Exporter:
             objects.setdefault(o, "item")
             facts_pddl.append(f"(fresh {o})")
         goal_items = to_list(goal)
-        goal_pddl = [self._fact(g, self.fluents, note) for g in goal_items]
+        goal_pddl = [self._fact(g, self.fluents, note) for g in goal_items] + list(extra_goal or [])
         if self.strips:
             for key in sorted(self._negated):
                 sig = self.fluents[key]
@@ -570,13 +577,32 @@ def _pred_decl(name: str, sig: Any) -> str:
 
 
 def write_pddl(engine: Engine, problem: str, outdir: str, strips: bool = False) -> tuple[Path, Path]:
-    dom, prob = Exporter(engine, strips).export(problem)
+    return _write(*Exporter(engine, strips).export(problem), outdir)
+
+
+def _write(dom: str, prob: str, outdir: str) -> tuple[Path, Path]:
     out = Path(outdir)
     out.mkdir(parents=True, exist_ok=True)
     dp, pp = out / "domain.pddl", out / "problem.pddl"
     dp.write_text(dom)
     pp.write_text(prob)
     return dp, pp
+
+
+def write_recovery_pddl(engine: Engine, situation: Any, outdir: str) -> tuple[Path, Path]:
+    """The recovery problem of a failure situation: from the failure state to
+    the components the nominal plan expected assembled, with the fixture and
+    the tool as it expected them, and no component left represented by a
+    defective object (ADL: a quantified goal)."""
+    from lang.terms import mklist
+    keep = ("assembled", "fixture_with_product", "current_tool", "no_tool_attached")
+    goal = [f for f in sorted(situation.expected.facts, key=writeq)
+            if type(f) is Struct and f.name in keep]
+    no_defect = ("(forall (?c - component ?o - item) "
+                 "(not (and (represented_by ?c ?o) (defective ?o))))")
+    replaced = sum(1 for f in situation.failure.facts if type(f) is Struct and f.name == "defective")
+    return _write(*Exporter(engine).export(str(situation.id), situation.failure, mklist(goal),
+                                           [no_defect], fresh=replaced), outdir)
 
 
 def plan_from_pddl(lines: list[str]) -> list[str]:

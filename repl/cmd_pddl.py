@@ -22,6 +22,9 @@ def register(subparsers: Any) -> None:
                    help="consult FILE after the shipped kb (repeatable)")
     p.add_argument("--strips", action="store_true",
                    help="ground quantified and negative preconditions (STRIPS + typing)")
+    p.add_argument("--situation", metavar="SITUATION.kb",
+                   help="export the recovery problem of a failure situation instead (failure state "
+                        "-> the state the nominal plan expected; ADL)")
     p.set_defaults(func=run)
 
 
@@ -32,8 +35,18 @@ def run(args: argparse.Namespace) -> int:
     from kb.planner import PlanningError, load_engine
 
     try:
-        engine = load_engine(args.kb)
-        dom, prob = write_pddl(engine, args.problem, args.outdir, strips=args.strips)
+        if args.situation:
+            from kb.episode_service import situation_from_file
+            from kb.pddl import write_recovery_pddl
+            if args.strips:
+                print("recall pddl: --situation exports ADL only (the recovery goal is quantified)",
+                      file=sys.stderr)
+                return 2
+            engine, _domain, situation = situation_from_file(args.situation)
+            dom, prob = write_recovery_pddl(engine, situation, args.outdir)
+        else:
+            engine = load_engine(args.kb)
+            dom, prob = write_pddl(engine, args.problem, args.outdir, strips=args.strips)
     except (RecallError, OperatorError, PlanningError) as e:
         print(f"recall pddl: {e}", file=sys.stderr)
         return 2
