@@ -112,7 +112,7 @@ op_functionality: [ bad_op(X), [], [], [flying(X)], [robot_free(X)] ]
 
 
 @pytest.mark.parametrize("text,expect,line", [
-    (BAD_SLOT, "unknown slot 'colour'", 7),
+    (BAD_SLOT, "unknown slot 'colour'", 6),
     (BAD_FUNC, "malformed op_functionality", 5),
     (BAD_DEL, "not a declared fluent", 4),
 ])

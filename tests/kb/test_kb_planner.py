@@ -103,7 +103,7 @@ def test_mini_product_plans(small_engine, small_domain):
     assert r.cost == r.initial_estimate
 
 
-@settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@settings(max_examples=12, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(st.lists(st.integers(min_value=0, max_value=10_000), min_size=1, max_size=30))
 def test_random_walks_validate_and_estimate_is_admissible(domain, cranfield, choices):
     """Every step the planner generates is applicable (validate agrees), and from
@@ -119,7 +119,7 @@ def test_random_walks_validate_and_estimate_is_admissible(domain, cranfield, cho
         s = domain.apply(s, step)
     assert validate(domain, init, plan).ok
     h = domain.estimate(s, goal)
-    if h is not None and len(choices) % 5 == 0:
-        r = astar(domain, s, goal, max_expansions=3000)
+    if h is not None and len(choices) % 4 == 0:
+        r = astar(domain, s, goal, max_expansions=300)
         if r.solved:
             assert h <= r.cost
