@@ -367,6 +367,14 @@ class Exporter:
         by_type: dict[str, list[str]] = {}
         for o, t in objects.items():
             by_type.setdefault(t, []).append(o)
+        consts: dict[str, list[str]] = {}
+        if self.strips:
+            for c, t in self._pinned_consts_types.items():
+                consts.setdefault(t, []).append(c)
+            by_type = {t: [o for o in os if o not in self._pinned_consts_types] for t, os in by_type.items()}
+            by_type = {t: os for t, os in by_type.items() if os}
+            cl = [f"    {' '.join(sorted(cs))} - {t}" for t, cs in sorted(consts.items())]
+            dom[3:3] = ["  (:constants", *cl, "  )"]
         objs = [f"    {' '.join(sorted(os))} - {t}" for t, os in sorted(by_type.items())]
         prob = [f"(define (problem {problem})", f"  (:domain recall_{problem})", "  (:objects", *objs, "  )",
                 "  (:init", *[f"    {x}" for x in facts_pddl], "  )",
@@ -496,6 +504,8 @@ class Exporter:
                         continue
                     if _list_elem(ty):
                         sig_lists[id(a)] = to_list(m[id(a)])
+                        for x in sig_lists[id(a)]:
+                            self._pinned_consts_types.setdefault(_atom(x), _pname(_list_elem(ty)))
                     elif ty != "term" and id(a) in {id(v) for v in variables_of(op.template)}:
                         pins[id(a)] = m[id(a)]
                         self._pinned_consts.add(_atom(m[id(a)]))
