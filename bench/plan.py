@@ -62,7 +62,9 @@ def run_fd(name: str, args: list[str], dom: Path, prob: Path, cap: float, proble
     work = Path(tempfile.mkdtemp(prefix="fd_"))
     t = time.perf_counter()
     try:
-        out = subprocess.run([sys.executable, script, *args, str(dom), str(prob)], cwd=work,
+        cmd = [sys.executable, script, *args, str(dom), str(prob)] if args[0] == "--alias" else \
+            [sys.executable, script, str(dom), str(prob), *args]      # --search goes after the files
+        out = subprocess.run(cmd, cwd=work,
                              capture_output=True, text=True, timeout=cap)
     except subprocess.TimeoutExpired:
         return {"planner": name, "error": f"no plan within the {cap:.0f} s cap"}
