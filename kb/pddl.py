@@ -328,7 +328,8 @@ class Exporter:
             else:
                 actions.append(self._action(op))
         n_fresh = self._fresh_count(init_state, goal) + fresh
-        fresh_objs = [f"obj_{i}" for i in range(1, n_fresh + 1)]
+        first = self.domain.next_fresh(init_state)     # after the obj_N the state already has
+        fresh_objs = [f"obj_{i}" for i in range(first, first + n_fresh)]
         objects: dict[str, str] = {}
         facts_pddl: list[str] = []
 
@@ -602,17 +603,19 @@ def _write(dom: str, prob: str, outdir: str) -> tuple[Path, Path]:
 def write_recovery_pddl(engine: Engine, situation: Any, outdir: str) -> tuple[Path, Path]:
     """The recovery problem of a failure situation: from the failure state to
     the components the nominal plan expected assembled, with the fixture and
-    the tool as it expected them, and no component left represented by a
-    defective object (ADL: a quantified goal)."""
+    the tool as it expected them, and each component a defective object
+    represents in the failure state represented by another one (a ground
+    negative goal, which planners handle better than a quantified one)."""
     from lang.terms import mklist
     keep = ("assembled", "fixture_with_product", "current_tool", "no_tool_attached")
     goal = [f for f in sorted(situation.expected.facts, key=writeq)
             if type(f) is Struct and f.name in keep]
-    no_defect = ("(forall (?c - component ?o - item) "
-                 "(not (and (represented_by ?c ?o) (defective ?o))))")
-    replaced = sum(1 for f in situation.failure.facts if type(f) is Struct and f.name == "defective")
+    defective = {f.args[0] for f in situation.failure.facts if type(f) is Struct and f.name == "defective"}
+    replace = [f"(not (represented_by {_atom(f.args[0])} {_atom(f.args[1])}))"
+               for f in sorted(situation.failure.facts, key=writeq)
+               if type(f) is Struct and f.name == "represented_by" and f.args[1] in defective]
     return _write(*Exporter(engine).export(str(situation.id), situation.failure, mklist(goal),
-                                           [no_defect], fresh=replaced), outdir)
+                                           replace, fresh=len(defective)), outdir)
 
 
 def plan_from_pddl(lines: list[str]) -> list[str]:
