@@ -194,6 +194,13 @@ def _msb(x: Any) -> int:
     return _need_int(x, "msb").bit_length() - 1
 
 
+def _popcount(a: Any) -> int:
+    a = _need_int(a, "popcount")
+    if a < 0:
+        raise type_error("not_less_than_zero", a)
+    return bin(a).count("1")
+
+
 def _gcd(a: Any, b: Any) -> int:
     return math.gcd(_need_int(a, "gcd"), _need_int(b, "gcd"))
 
@@ -236,6 +243,7 @@ UNARY: dict[str, Callable[[Any], Any]] = {
     "ceiling": _to_int(math.ceil), "floor": _to_int(math.floor),
     "\\": lambda a: ~_need_int(a, "\\"),
     "msb": _msb, "succ": lambda a: _need_int(a, "succ") + 1,
+    "popcount": _popcount,
     "random": _random_int,
 }
 

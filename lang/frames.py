@@ -276,6 +276,8 @@ class FrameStore:
                 for j, elem in enumerate(sub):
                     tail = "," if j < len(sub) - 1 else " ]"
                     out.append(f"    {writer.text(elem)}{tail}")
+                if not sub:
+                    out.append("    ]")          # the comment ends the line: close on the next
                 out[-1] += sep if sep != " ]" else " ]"
             else:
                 out.append(f"  {writer.text(item)}{sep}")

@@ -257,6 +257,10 @@ class _Builder:
             return _Item("term", self.resolve(node.children[0], 1200), first)
         if data == "curly":
             return _Item("term", Struct("{}", (self.resolve(node.children[0], 1200),)), first)
+        if data == "empty_list":
+            return _Item("term", NIL, first)
+        if data == "empty_curly":
+            return _Item("term", Atom("{}"), first)
         if data == "list":
             children = node.children
             tail: Any = NIL

@@ -136,3 +136,13 @@ def test_errors_are_clear(zoo):
 def test_show_frame_can_say_where_values_came_from(zoo):
     text = shown(zoo, "show_frame(gp_2, inherited)")
     assert "colour: black   % inherited from gripper" in text
+
+
+def test_empty_labelled_list_prints_and_reparses():
+    e = Engine()
+    e.consult_text(LAYOUT + "Frame: f {\nop_functionality: [ f(X), [], [a(X)], [b(X)], [c(X)] ]\n}\n", "f.kb")
+    text = shown(e, "show_frame(f)")
+    assert "  [% Info:\n    ]," in text
+    again = Engine()
+    again.consult_text(LAYOUT + text, "again.kb")
+    assert shown(again, "show_frame(f)") == text

@@ -66,3 +66,9 @@ def test_fig2_parses_verbatim():
     (frame,) = read_items(text, "fig2")
     assert frame.name == "assemble_component"
     assert [str(k.name) for k, _, _ in frame.slots] == ["isa", "op_cost", "op_functionality", "get_op_expansion"]
+
+
+def test_empty_list_and_braces_may_hold_layout_and_comments():
+    (a, b) = read_items("x([% Info:\n ]).\ny({ /* none */ }).\n")
+    from lang.terms import NIL, Atom
+    assert a.term.args[0] is NIL and b.term.args[0] is Atom("{}")
