@@ -290,6 +290,7 @@ class _Builder:
 
     # -- operator resolution ----------------------------------------------------
     def resolve(self, seq: Tree, max_priority: int) -> Any:
+        """Resolve an expr, argexpr or cargexpr (all flat runs of items)."""
         items = [self.item(child) for child in seq.children]
         return _Resolver(self, items, self.ctx.ops).parse_all(max_priority)
 
