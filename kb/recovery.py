@@ -159,12 +159,12 @@ class SkeletonSearch:
         self._abstract: dict[str, Any] = {}
         self._successors: dict[Any, list] = {}
         self._relevant: dict[frozenset, set[str]] = {}
+        self._features: dict[Any, bool] = {}
 
     def abstract(self, step: Step) -> Any:
-        text = step.text()
-        a = self._abstract.get(text)
+        a = self._abstract.get(step.op)
         if a is None:
-            a = self._abstract[text] = abstraction(self.engine, step.op)
+            a = self._abstract[step.op] = abstraction(self.engine, step.op)
         return a
 
     def expand_cluster(self, index: int, repeat: bool = False) -> tuple:
@@ -238,11 +238,17 @@ class SkeletonSearch:
     def score(self, node: _Node, entry: _Entry, subst: dict, before: State) -> tuple[int, int]:
         verified = 0
         for f in entry.features:
-            inst = apply_subst(f, subst)
-            if feature_holds(self.domain, self.definitions, self.failure, inst) or \
-                    feature_holds(self.domain, self.definitions, before, inst):
+            inst = resolve(apply_subst(f, subst))
+            if self.holds(inst, self.failure) or self.holds(inst, before):
                 verified += 1
         return node.verified + verified, node.total + len(entry.features)
+
+    def holds(self, feature: Any, state: State) -> bool:
+        key = (feature, state.facts)
+        hit = self._features.get(key)
+        if hit is None:
+            hit = self._features[key] = feature_holds(self.domain, self.definitions, state, feature)
+        return hit
 
     def run(self) -> RecoveryResult:
         t0 = time.perf_counter()
@@ -322,14 +328,14 @@ def _preconditions(op: Any) -> set[tuple[str, int]]:
     return out
 
 
-def _shape(t: Any) -> str:
-    """Text of a term with every unbound variable written `_`."""
+def _shape(t: Any) -> Any:
+    """A hashable key for a term, every unbound variable the same `_`."""
     t = deref(t)
     if type(t) is Var:
         return "_"
     if type(t) is Struct:
-        return f"{t.name}({','.join(_shape(a) for a in t.args)})"
-    return writeq(t)
+        return (t.name,) + tuple(_shape(a) for a in t.args)
+    return t
 
 
 def instantiate(engine: Engine, episode: Episode, situation: Situation) -> Episode:

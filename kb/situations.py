@@ -173,6 +173,11 @@ class RecoveryGoal:
         self.expected = expected
         self.types = replaced_types or set()
         self.target = domain.signature(without(expected, stock(expected, self.types)))
+        # Facts that name no object must be there as they are: a cheap test
+        # that rules out most states before any signature is computed.
+        objects = {f.args[0] for f in expected.facts if type(f) is Struct and f.name == "object_type"}
+        self.required = frozenset(f for f in expected.facts
+                                  if type(f) is not Struct or not any(a in objects for a in f.args))
 
     @classmethod
     def of(cls, domain: Domain, situation: "Situation") -> "RecoveryGoal":
@@ -183,5 +188,7 @@ class RecoveryGoal:
         return cls(domain, situation.expected, types)
 
     def reached(self, state: State) -> bool:
+        if not self.required <= state.facts:
+            return False
         gone = leftovers(state, self.expected) | stock(state, self.types)
         return self.domain.signature(without(state, gone)) == self.target

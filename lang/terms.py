@@ -68,8 +68,11 @@ class Struct:
         return isinstance(other, Struct) and term_equal(self, other)
 
     def __hash__(self) -> int:
-        # Not cached: creating terms is the engine's hot path, hashing is not.
-        return hash((self.name, tuple(_hashable(a) for a in self.args)))
+        # For ground terms (what sets and dicts of terms hold: planning states)
+        # this agrees with __eq__; a term with bound variables must be
+        # resolve()d before it is used as a key. Not cached: creating terms is
+        # the engine's hot path, hashing is not.
+        return hash((self.name, self.args))
 
 
 class Goal(Struct):
@@ -118,16 +121,6 @@ FALSE = Atom("false")
 FAIL = Atom("fail")
 EMPTY_BLOCK = Atom("{}")
 DOT = "."
-
-
-def _hashable(t: Any) -> Any:
-    t = deref(t)
-    if isinstance(t, Var):
-        # Unbound variables hash by identity; ground terms are the use case.
-        return ("$var", id(t))
-    if isinstance(t, float):
-        return ("$float", t)
-    return t
 
 
 def deref(t: Any) -> Any:
