@@ -457,6 +457,17 @@ class Engine:
                                     return
                             continue
                         if kind == K_CONTROL:
+                            # The commonest constructs inline; the rest in _control.
+                            if obj == C_CONJ:
+                                cont = (args[0], cutb, (args[1], cutb, nxt))
+                                continue
+                            if obj == C_TRUE:
+                                cont = nxt
+                                continue
+                            if obj == C_CUT:
+                                del cps[cutb:]
+                                cont = nxt
+                                continue
                             cont = self._control(obj, goal, args, cutb, nxt, cps)
                             if cont is False:
                                 cont = self._backtrack(cps)
