@@ -144,7 +144,7 @@ class Writer:
             self.emit(format_float(term))
         elif kind is Atom:
             name = term.name
-            if max_priority < 1200 and self.ops.is_op(name) and name not in ("[]", "{}", "!", ";", ","):
+            if max_priority < 1200 and self.ops.is_op(name) and name not in ("[]", "{}", "!", ","):
                 # An operator atom as an operand is bracketed, as SWI does: (-)=a.
                 self.emit("(")
                 self.atom(name)
