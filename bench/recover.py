@@ -21,7 +21,6 @@ import argparse
 import os
 import subprocess
 import sys
-import sysconfig
 import tempfile
 import time
 from pathlib import Path
@@ -34,14 +33,10 @@ from kb.memory import EpisodeStore  # noqa: E402
 from kb.pddl import plan_from_pddl, write_recovery_pddl  # noqa: E402
 from kb.planner import validate  # noqa: E402
 from kb.situations import RecoveryGoal  # noqa: E402
+from bench.plan import fd_script  # noqa: E402
 
 TRAINING = ROOT / "kb" / "situations" / "fig4_defective_sp1.kb"
 SITUATIONS = ROOT / "tests" / "kb" / "situations"
-
-
-def fast_downward() -> Path | None:
-    path = Path(sysconfig.get_paths()["purelib"]) / "up_fast_downward" / "downward" / "fast-downward.py"
-    return path if path.exists() else None
 
 
 def run_lama(engine, situation, fd: Path, timeout: float) -> tuple[float, list[str] | None]:
@@ -80,7 +75,8 @@ def main() -> int:
     ap.add_argument("--fd-timeout", type=float, default=120.0, help="seconds for each Fast Downward run")
     ap.add_argument("--only", help="run one situation (file stem)")
     args = ap.parse_args()
-    fd = fast_downward()
+    found = fd_script()
+    fd = Path(found) if found else None
     store_path = Path(tempfile.mkdtemp()) / "episodes.sqlite"
     _, domain, training = situation_from_file(str(TRAINING))
     with EpisodeStore(store_path) as store:
