@@ -25,7 +25,8 @@ from typing import Any, Iterator
 from lang import Engine, writeq
 from lang.engine import copy_term
 from lang.frames import frame_store
-from lang.terms import NIL, TRUE, Atom, Struct, Var, deref, mklist, resolve, to_list, variables_of
+from lang.terms import (NIL, TRUE, Atom, Struct, Var, count_variables, deref, mklist, resolve, to_list,
+                        variables_of)
 
 OPERATOR_CLASS = "tasklevel_operator"
 KNOWN_SLOTS = {"isa", "instance_of", "op_cost", "op_functionality", "get_op_expansion",
@@ -258,12 +259,12 @@ def order_conditions(op: Operator, term: Any) -> list[Any]:
             occurs[id(v)] = occurs.get(id(v), 0) + 1
     occurs_all: dict[int, int] = {}
     for c in [parts[0]] + conds + to_list(parts[4]):
-        _count(c, occurs_all)
+        count_variables(c, occurs_all)
     var_sets = [{id(v) for v in variables_of(c)} for c in conds]
     inner: list[dict[int, int]] = []
     for c in conds:
         cnt: dict[int, int] = {}
-        _count(c, cnt)
+        count_variables(c, cnt)
         inner.append(cnt)
     positives = [i for i, c in enumerate(conds) if _positive(c)]
     others = [i for i, c in enumerate(conds) if not _positive(c)]
@@ -294,16 +295,6 @@ def order_conditions(op: Operator, term: Any) -> list[Any]:
         place_ready_others()
     out.extend(conds[i] for i in others)
     return out
-
-
-def _count(t: Any, counts: dict[int, int]) -> None:
-    stack = [t]
-    while stack:
-        x = deref(stack.pop())
-        if type(x) is Var:
-            counts[id(x)] = counts.get(id(x), 0) + 1
-        elif type(x) is Struct:
-            stack.extend(x.args)
 
 
 def compile_operators(engine: Engine, ops: list[Operator]) -> None:

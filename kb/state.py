@@ -20,15 +20,6 @@ def fact_key(t: Any) -> tuple[str, int]:
     return (t.name, 0)
 
 
-def _deref(t: Any) -> Any:
-    while type(t) is Var:
-        r = t.ref
-        if r is None:
-            return t
-        t = r
-    return t
-
-
 class State:
     __slots__ = ("facts", "_index", "_sig", "_hash")
 

@@ -24,7 +24,7 @@ from .compile import Clause, Local, CStruct, build, compile_clause, decompile
 from .database import Pred
 from .errors import Halt, InferenceLimitExceeded, Interrupted, PrologError
 from .operators import STANDARD, OpTable
-from .terms import NIL, TRUE, Atom, Goal, PString, Struct, Var, deref, resolve, variables_of
+from .terms import NIL, TRUE, Atom, Goal, PString, Struct, Var, deref, rebuild, resolve, variables_of
 
 # Choicepoint kinds.
 CP_CLAUSES = 0   # (kind, trail_len, goal_args, clauses, index, n, next, cut_parent, pred)
@@ -787,37 +787,12 @@ def add_args(goal: Any, extra: tuple) -> Any:
 
 
 def copy_term(term: Any, mapping: dict[int, Var] | None = None) -> Any:
-    """A copy with fresh variables, iterative for long lists."""
-    term = deref(term)
-    if type(term) is Var:
-        m = mapping if mapping is not None else {}
-        v = m.get(id(term))
-        if v is None:
-            v = m[id(term)] = Var()
-        return v
-    if type(term) is not Struct:
-        return term
+    """A copy with fresh variables (`mapping` may preset some: id -> term)."""
     m = mapping if mapping is not None else {}
-    work: list[Any] = [(term, False)]
-    results: list[Any] = []
-    while work:
-        node, done = work.pop()
-        if done:
-            n = len(node.args)
-            args = tuple(results[-n:])
-            del results[-n:]
-            results.append(Struct(node.name, args))
-            continue
-        node = deref(node)
-        if type(node) is Struct:
-            work.append((node, True))
-            for arg in reversed(node.args):
-                work.append((arg, False))
-        elif type(node) is Var:
-            v = m.get(id(node))
-            if v is None:
-                v = m[id(node)] = Var()
-            results.append(v)
-        else:
-            results.append(node)
-    return results[0]
+
+    def fresh(v: Var) -> Any:
+        new = m.get(id(v))
+        if new is None:
+            new = m[id(v)] = Var()
+        return new
+    return rebuild(term, fresh)

@@ -26,7 +26,8 @@ from typing import Any, Iterator
 
 from .engine import Engine, PrologThrow, copy_term, existence_error, instantiation_error, type_error
 from .reader import FrameText
-from .terms import NIL, Atom, PString, Struct, Var, deref, list_items, resolve, to_list, variables_of
+from .terms import (NIL, Atom, PString, Struct, Var, count_variables, deref, list_items, resolve, to_list,
+                    variables_of)
 from .writer import Writer
 
 DEMON_KINDS = ("if_needed", "if_added", "if_removed", "if_changed")
@@ -286,8 +287,7 @@ class FrameStore:
 
 def _print_names(value: Value) -> dict[int, str]:
     names = dict(value.names)
-    counts: dict[int, int] = {}
-    _count_vars(value.term, counts)
+    counts = count_variables(value.term)
     used = set(names.values())
     k = 0
     for v in variables_of(value.term):
@@ -303,16 +303,6 @@ def _print_names(value: Value) -> dict[int, str]:
                 break
         names[id(v)] = candidate
     return names
-
-
-def _count_vars(t: Any, counts: dict[int, int]) -> None:
-    stack = [t]
-    while stack:
-        x = deref(stack.pop())
-        if type(x) is Var:
-            counts[id(x)] = counts.get(id(x), 0) + 1
-        elif type(x) is Struct:
-            stack.extend(x.args)
 
 
 def _variant(a: Any, b: Any) -> bool:

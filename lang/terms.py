@@ -202,6 +202,19 @@ def variables_of(t: Any) -> list[Var]:
     return out
 
 
+def count_variables(t: Any, counts: dict[int, int] | None = None) -> dict[int, int]:
+    """How often each unbound variable occurs in `t` (by id)."""
+    counts = {} if counts is None else counts
+    stack = [t]
+    while stack:
+        x = deref(stack.pop())
+        if type(x) is Var:
+            counts[id(x)] = counts.get(id(x), 0) + 1
+        elif type(x) is Struct:
+            stack.extend(x.args)
+    return counts
+
+
 def is_ground(t: Any) -> bool:
     stack = [t]
     while stack:
@@ -213,13 +226,14 @@ def is_ground(t: Any) -> bool:
     return True
 
 
-def resolve(t: Any) -> Any:
-    """A copy of `t` with every bound variable replaced by its value, so the
-    result no longer depends on the trail (used for answers and stored facts)."""
+def rebuild(t: Any, on_var: Any) -> Any:
+    """A copy of `t` with bound variables replaced by their values and each
+    unbound one by `on_var(var)`. Iterative: lists can be millions long."""
     t = deref(t)
+    if type(t) is Var:
+        return on_var(t)
     if type(t) is not Struct:
         return t
-    # Iterative post-order rebuild; lists are long, so they are the common deep case.
     work: list[Any] = [(t, False)]
     results: list[Any] = []
     while work:
@@ -235,9 +249,17 @@ def resolve(t: Any) -> Any:
             work.append((node, True))
             for arg in reversed(node.args):
                 work.append((arg, False))
+        elif type(node) is Var:
+            results.append(on_var(node))
         else:
             results.append(node)
     return results[0]
+
+
+def resolve(t: Any) -> Any:
+    """A copy of `t` with every bound variable replaced by its value, so the
+    result no longer depends on the trail (used for answers and stored facts)."""
+    return rebuild(t, lambda v: v)
 
 
 def to_python(t: Any) -> Any:

@@ -83,8 +83,10 @@ def format_number(value: int | float) -> str:
 class Writer:
     def __init__(self, quoted: bool = True, ops: OpTable | None = None,
                  ignore_ops: bool = False, var_names: dict[int, str] | None = None,
-                 max_depth: int = 0, bare_args: bool = False) -> None:
+                 max_depth: int = 0, bare_args: bool = False, spacing: bool = False) -> None:
         self.quoted = quoted
+        # spacing: SWI's spacing(next_argument), a space after argument commas.
+        self.sep = ", " if spacing else ","
         # bare_args: arguments need brackets only for `,` and `|` (what the
         # paper's Fig. 2 writes: all(C,L,[..]->[..])); both readers accept it.
         self.bare_args = bare_args
@@ -253,7 +255,7 @@ class Writer:
         self.out.append("(")
         for i, arg in enumerate(term.args):
             if i:
-                self.out.append(",")
+                self.out.append(self.sep)
             self.write_arg(arg, depth + 1)
         self.out.append(")")
 
@@ -263,7 +265,7 @@ class Writer:
         while True:
             head, tail = term.args
             if not first:
-                self.out.append(",")
+                self.out.append(self.sep)
             self.write_arg(head, depth + 1)
             first = False
             tail = deref(tail)

@@ -20,34 +20,8 @@ from lang.writer import Writer, format_atom
 class SpacedWriter(Writer):
     """writeq with SWI's `spacing(next_argument)`: `f(a, b)`, `[1, 2|T]`, `(a, b)`."""
 
-    def canonical(self, term: Struct, depth: int) -> None:
-        self.emit(format_atom(term.name, self.quoted))
-        self.out.append("(")
-        for i, arg in enumerate(term.args):
-            if i:
-                self.out.append(", ")
-            self.write_arg(arg, depth + 1)
-        self.out.append(")")
-
-    def list(self, term: Any, depth: int) -> None:
-        self.emit("[")
-        first = True
-        while True:
-            head, tail = term.args
-            if not first:
-                self.out.append(", ")
-            self.write_arg(head, depth + 1)
-            first = False
-            tail = deref(tail)
-            if type(tail) is Struct and tail.name == "." and len(tail.args) == 2:
-                term = tail
-                continue
-            if type(tail) is Atom and tail.name == "[]":
-                break
-            self.out.append("|")
-            self.write_arg(tail, depth + 1)
-            break
-        self.out.append("]")
+    def __init__(self, *args: Any, **kw: Any) -> None:
+        super().__init__(*args, spacing=True, **kw)
 
     def struct(self, term: Struct, max_priority: int, depth: int) -> None:
         if (term.name == "," and len(term.args) == 2 and not self.ignore_ops

@@ -17,12 +17,17 @@ import sys
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("learn", help="learn a recovery episode from a demonstration",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("situation", metavar="SITUATION.kb", help="a situation file with a demonstration")
+    add_situation_args(p, "a situation file with a demonstration")
+    p.add_argument("--json", action="store_true", help="print key, skeleton and episode id as JSON")
+    p.set_defaults(func=run)
+
+
+def add_situation_args(p: argparse.ArgumentParser, what: str) -> None:
+    """The arguments `learn` and `recover` share."""
+    p.add_argument("situation", metavar="SITUATION.kb", help=what)
     p.add_argument("--id", help="the situation's id, when the file holds several")
     p.add_argument("--store", metavar="PATH", help="episode store (default: $RECALL_STORE or "
                    "~/.local/share/recall/episodes.sqlite)")
-    p.add_argument("--json", action="store_true", help="print key, skeleton and episode id as JSON")
-    p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:

@@ -13,14 +13,13 @@ import argparse
 import json
 import sys
 
+from .cmd_learn import add_situation_args
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("recover", help="plan a recovery from a stored episode",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("situation", metavar="SITUATION.kb", help="a situation file")
-    p.add_argument("--id", help="the situation's id, when the file holds several")
-    p.add_argument("--store", metavar="PATH", help="episode store (default: $RECALL_STORE or "
-                   "~/.local/share/recall/episodes.sqlite)")
+    add_situation_args(p, "a situation file")
     p.add_argument("--unguided", action="store_true", help="the baseline: no skeleton, nominal estimate")
     p.add_argument("--budget", type=int, default=20_000, metavar="N", help="node budget (default 20000)")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
