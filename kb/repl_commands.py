@@ -1,12 +1,114 @@
-"""Predicates the kb adds to the top level (repl.commands.COMMAND_PROVIDERS)."""
+"""Predicates the kb adds to the top level (repl.commands.COMMAND_PROVIDERS)
+and to `recall query`: the episode store, planning and recovery.
+
+  failure_recovery_episode(FOp, FDg, Skeleton)   stored episodes, by unification
+  plan(Problem)            print the nominal plan of a problem (A*)
+  show_episode(Id)         print a stored episode in the layout of Fig. 7
+  recover(SituationFile)   plan a recovery with the stored episodes and print it
+"""
 from __future__ import annotations
 
 from typing import Any
 
+HELP = [
+    "failure_recovery_episode(FOp, FDg, Skel)  stored recovery episodes (recall learn stores them)",
+    "plan(Problem)              print the nominal plan of a problem, e.g. plan(cranfield)",
+    "show_episode(Id)           print stored episode Id in the layout of Fig. 7",
+    "recover(File)              plan a recovery for the failure situation in File",
+]
+
 
 def install(engine: Any, toplevel: Any = None) -> None:
-    from .episode_service import install_predicates
+    from lang.engine import PrologThrow
+    from lang.terms import Atom, PString, Struct, Var, deref
+
+    from .episode_service import install_predicates, store_path
+
     install_predicates(engine)
+
+    def text_arg(t: Any) -> str:
+        from lang.textutil import text_of
+        return text_of(t)
+
+    def fail_with(message: str) -> None:
+        raise PrologThrow(Struct("error", (Struct("recall_error", (PString(message),)), Var())))
+
+    @engine.det("plan", 1)
+    def _plan(e: Any, a: tuple) -> bool:
+        from .planner import PlanningError, domain_for, problem_of, search
+        problem = text_arg(a[0])
+        try:
+            domain = domain_for(e)
+            init, goal = problem_of(e, domain, problem)
+        except PlanningError as exc:
+            fail_with(str(exc))
+        result = search(domain, init, goal)
+        for i, op in enumerate(result.plan, 1):
+            e.out.write(f"{i:3d}  {op}\n")
+        e.out.write(f"% {result.length} operations, cost {result.cost}, optimal: {result.optimal}; "
+                    f"{result.expanded} expanded, {result.seconds:.2f} s\n")
+        return result.solved
+
+    @engine.det("show_episode", 1)
+    def _show(e: Any, a: tuple) -> bool:
+        from .episodes import episode_from_stored, show_episode
+        from .memory import EpisodeStore
+        wanted = deref(a[0])
+        if type(wanted) is not int:
+            fail_with("show_episode/1 takes the id that recall learn printed")
+        path = store_path(None)
+        if not path.exists():
+            return False
+        with EpisodeStore(path) as store:
+            for stored in store.all():
+                if stored.id == wanted:
+                    episode = episode_from_stored(stored.fop, stored.fdg, stored.skeleton, stored.details)
+                    e.out.write(show_episode(episode, _names(e, episode)) + "\n")
+                    return True
+        return False
+
+    @engine.det("recover", 1)
+    def _recover(e: Any, a: tuple) -> bool:
+        from lang import RecallError
+        from .episode_service import NoEpisode, recover_situation, situation_from_file
+        from .memory import EpisodeStore
+        try:
+            engine2, domain, situation = situation_from_file(text_arg(a[0]))
+            with EpisodeStore(store_path(None)) as store:
+                result, eid = recover_situation(engine2, domain, situation, store)
+        except (NoEpisode, RecallError, OSError) as exc:
+            fail_with(str(exc))
+        for i, op in enumerate(result.plan, 1):
+            e.out.write(f"{i:3d}  {op}\n")
+        e.out.write(f"% {'plan of ' + str(result.length) + ' steps' if result.solved else 'no plan'} "
+                    f"from episode {eid}; {result.expanded} nodes, {result.seconds:.2f} s\n")
+        return result.solved
+
     if toplevel is not None and hasattr(toplevel, "add_help"):
-        toplevel.add_help("failure_recovery_episode(FOp, FDg, Skeleton)  stored recovery episodes "
-                          "(recall learn stores them)")
+        for line in HELP:
+            toplevel.add_help(line)
+
+
+def _names(engine: Any, episode: Any) -> dict[int, str]:
+    """Key variables named after the failed operator's template (R, T, Obj...);
+    the rest as Fig. 7 writes them (_10, _20, ...)."""
+    from lang.terms import Struct, deref, variables_of
+    from .episodes import variable_names
+    from .planner import domain_for
+    names = variable_names(episode, None)
+    fop = deref(episode.fop)
+    operator = domain_for(engine).by_key.get((fop.name, len(fop.args))) if type(fop) is Struct else None
+    if operator is not None:
+        tmpl = deref(operator.template)
+        for arg, targ in zip(fop.args, tmpl.args):
+            arg = deref(arg)
+            if type(arg).__name__ == "Var" and id(deref(targ)) in operator.varnames:
+                names[id(arg)] = operator.varnames[id(deref(targ))]
+    used = set(names.values())
+    for k, v in enumerate(variables_of(episode.fdg), 1):
+        if id(v) not in names or names[id(v)].startswith("_"):
+            name = f"Dg{k}"
+            while name in used:
+                name += "_"
+            names[id(v)] = name
+    return names

@@ -67,3 +67,20 @@ def test_bad_situation_files(tmp_path):
     assert r.returncode == 2 and "step 1" in r.stderr and "Traceback" not in r.stderr
     for cmd in ("learn", "recover"):
         assert recall(cmd, "--help").returncode == 0
+
+
+def test_top_level_commands_for_episodes(tmp_path):
+    import os
+    store = tmp_path / "e.sqlite"
+    assert recall("learn", str(TRAINING), "--store", str(store)).returncode == 0
+    env = dict(os.environ, RECALL_STORE=str(store))
+    script = ("failure_recovery_episode(assemble(_,_,_,cb1,_,_,_), D, [First|_]).\n"
+              "show_episode(1).\n"
+              f"recover('{SITUATIONS / 'fewer_pegs.kb'}').\n"
+              "plan(no_such_problem).\n")
+    r = subprocess.run([sys.executable, "-m", "repl.cli"], input=script, capture_output=True, text=True,
+                       timeout=600, cwd=ROOT, env=env)
+    assert "D = defective_assembly(" in r.stdout and "First = [place(" in r.stdout
+    assert "Plan_skeleton = [" in r.stdout and "[ [ disassemble(" in r.stdout
+    assert "plan of 16 steps from episode 1" in r.stdout
+    assert "no_such_problem" in r.stderr and "Traceback" not in r.stderr
