@@ -121,10 +121,13 @@ class _Gen:
             xa = self.fresh()
             self.emit(indent + 1, f"{xa} = {x}.args")
             for k, arg in enumerate(p.args):
+                if type(arg) is Local and arg.i not in self.seen:
+                    self.seen.add(arg.i)                 # first occurrence: just name it
+                    self.emit(indent + 1, f"v{arg.i} = {xa}[{k}]")
+                    continue
                 y = self.fresh()
                 self.emit(indent + 1, f"{y} = {xa}[{k}]")
-                if type(arg) is not Local or arg.i in self.seen:
-                    self.deref(indent + 1, y)
+                self.deref(indent + 1, y)
                 self.unify_code(indent + 1, arg, y)
             self.emit(indent, "else: return False")
             assert self.seen == after_build
@@ -153,10 +156,13 @@ def generate(clause: Clause, engine: Any = None) -> Callable | None:
     head = clause.head
     if type(head) in (CStruct, Struct):
         for k, p in enumerate(head.args):
+            if type(p) is Local and p.i not in g.seen:
+                g.seen.add(p.i)
+                g.emit(1, f"v{p.i} = args[{k}]")
+                continue
             x = f"a{k}"
             g.emit(1, f"{x} = args[{k}]")
-            if type(p) is not Local or p.i in g.seen:
-                g.deref(1, x)
+            g.deref(1, x)
             g.unify_code(1, p, x)
     cont = "nxt"
     for goal in clause.body:
