@@ -40,7 +40,7 @@ from lang import Engine, writeq
 from lang.engine import copy_term
 from lang.terms import NIL, Atom, PString, Struct, Var, deref, mklist, resolve, to_list, variables_of
 
-from .clustering import Cluster, Item, Step as SkStep
+from .clustering import Cluster, Item
 from .episodes import Episode, abstraction, class_of, feature_definitions, feature_holds
 from .planner import Domain, Step, astar
 from .situations import RecoveryGoal, Situation

@@ -51,10 +51,6 @@ class Situation:
         return self.failed_op, self.diagnosis
 
 
-def load_situation_file(engine: Engine, path: str | Path) -> None:
-    engine.consult_file(str(path))
-
-
 def situation_ids(engine: Engine) -> list[str]:
     if ("failure_situation", 4) not in engine.preds:
         return []

@@ -14,7 +14,7 @@ from typing import Any, Iterator
 from . import arith
 from .compile import decompile, _Frame
 from .engine import (LAST, Engine, PrologThrow, add_args, copy_term, domain_error, existence_error,
-                     indicator, instantiation_error, permission_error, representation_error,
+                     indicator, instantiation_error, permission_error,
                      type_error)
 from .errors import Halt, PrologError
 from .terms import (NIL, TRUE, Atom, PString, Struct, Var, deref, is_ground, list_items,

@@ -20,7 +20,7 @@ class LoadError(RecallError):
     """A file that could not be read (missing, unreadable)."""
 
 
-def _apply_op_directive(engine_ops: Any) -> Any:
+def _apply_op_directive() -> Any:
     """Parse-time hook: `:- op(P, T, N).` changes how the rest of the text reads."""
     def on_clause(clause: Clause, ctx: ReadContext) -> None:
         term = deref(clause.term)
@@ -47,7 +47,7 @@ def _apply_op_directive(engine_ops: Any) -> Any:
 def consult_text(engine: Engine, text: str, source: str = "user", library: bool = False) -> None:
     ops = engine.ops.copy()
     flags = dict(engine.flags)
-    items = read_items(text, source, ops, flags, on_clause=_apply_op_directive(ops))
+    items = read_items(text, source, ops, flags, on_clause=_apply_op_directive())
     # Parsed without error: from here on the text is loaded.
     engine.ops = ops
     engine.flags.update(flags)

@@ -286,7 +286,7 @@ class Engine:
             return sol
         return None
 
-    def run(self, goal: Any, depth_limit: int | None = None) -> Iterator[None]:
+    def run(self, goal: Any) -> Iterator[None]:
         """The machine. Yields once per solution with the bindings in place."""
         mark = len(self.trail)
         old_gc = gc.get_threshold()

@@ -117,7 +117,7 @@ class Writer:
             return name
         return f"_{id(v) >> 4}"
 
-    def atom(self, name: str, as_operand: bool = False) -> None:
+    def atom(self, name: str) -> None:
         text = format_atom(name, self.quoted)
         self.emit(text)
 
@@ -165,9 +165,6 @@ class Writer:
             self.struct(term, max_priority, depth)
         else:
             self.emit(str(term))
-
-    def _op_defs(self, name: str) -> list[tuple[int, str]]:
-        return [t[name] for t in (self.ops.prefix, self.ops.infix, self.ops.postfix) if name in t]
 
     def struct(self, term: Struct, max_priority: int, depth: int) -> None:
         name, args = term.name, term.args
@@ -283,11 +280,7 @@ class Writer:
 def _glues(a: str, b: str) -> bool:
     if _ALNUM.match(a) and _ALNUM.match(b):
         return True
-    if a in _SYMBOL_CHARS and b in _SYMBOL_CHARS:
-        return True
-    if a == "," and False:
-        return True
-    return False
+    return a in _SYMBOL_CHARS and b in _SYMBOL_CHARS
 
 
 def writeq(term: Any, ops: OpTable | None = None, var_names: dict[int, str] | None = None) -> str:
