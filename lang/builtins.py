@@ -74,31 +74,27 @@ def proper_list(t: Any) -> list[Any]:
     raise type_error("list", t)
 
 
-def int_arg(t: Any) -> int:
+def typed_arg(t: Any, kind: str, types: tuple) -> Any:
+    """A builtin's argument, dereferenced and checked: instantiation_error
+    when unbound, type_error(kind, t) when not of one of `types`."""
     t = deref(t)
     if type(t) is Var:
         raise instantiation_error()
-    if type(t) is not int:
-        raise type_error("integer", t)
+    if type(t) not in types:
+        raise type_error(kind, t)
     return t
+
+
+def int_arg(t: Any) -> int:
+    return typed_arg(t, "integer", (int,))
 
 
 def atom_arg(t: Any) -> Atom:
-    t = deref(t)
-    if type(t) is Var:
-        raise instantiation_error()
-    if type(t) is not Atom:
-        raise type_error("atom", t)
-    return t
+    return typed_arg(t, "atom", (Atom,))
 
 
 def callable_arg(t: Any) -> Any:
-    t = deref(t)
-    if type(t) is Var:
-        raise instantiation_error()
-    if type(t) not in (Atom, Struct):
-        raise type_error("callable", t)
-    return t
+    return typed_arg(t, "callable", (Atom, Struct))
 
 
 def pred_key(t: Any) -> tuple[str, int]:

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from .terms import NIL, Atom, Struct, Var, deref
+from .terms import NIL, Atom, Struct, Var, deref, rebuild
 
 
 class Local:
@@ -40,38 +40,18 @@ DEEP = 400   # compiled terms deeper than this are built without Python recursio
 
 def compile_term(term: Any, slots: dict[int, int]) -> Any:
     """Replace variables by `Local` slots (numbered in `slots`, keyed by id).
-    Iterative, because asserted facts can hold million-element lists."""
-    term = deref(term)
-    if type(term) is Var:
-        return _slot(term, slots)
-    if type(term) is not Struct:
-        return term
-    work: list[Any] = [(term, False)]
-    results: list[Any] = []
-    while work:
-        node, done = work.pop()
-        if done:
-            n = len(node.args)
-            args = tuple(results[-n:])
-            del results[-n:]
-            if any(type(a) in (Local, CStruct) for a in args):
-                depth = 1 + max((a.depth for a in args if type(a) is CStruct), default=0)
-                results.append(CStruct(node.name, args, depth))
-            elif all(a is b for a, b in zip(args, node.args)):
-                results.append(node)
-            else:
-                results.append(Struct(node.name, args))
-            continue
-        node = deref(node)
-        if type(node) is Struct:
-            work.append((node, True))
-            for arg in reversed(node.args):
-                work.append((arg, False))
-        elif type(node) is Var:
-            results.append(_slot(node, slots))
-        else:
-            results.append(node)
-    return results[0]
+    Ground subterms are kept as they are, so calls share them instead of
+    copying. Iterative, because asserted facts can hold million-element lists."""
+    return rebuild(term, lambda v: _slot(v, slots), _compiled)
+
+
+def _compiled(node: Struct, args: tuple) -> Any:
+    if any(type(a) in (Local, CStruct) for a in args):
+        depth = 1 + max((a.depth for a in args if type(a) is CStruct), default=0)
+        return CStruct(node.name, args, depth)
+    if all(a is b for a, b in zip(args, node.args)):
+        return node
+    return Struct(node.name, args)
 
 
 def _slot(v: Var, slots: dict[int, int]) -> Local:

@@ -406,30 +406,8 @@ class Engine:
                                         if cont is EXHAUSTED:
                                             return
                                     continue
-                            height = len(cps)
-                            i = 0
                             tl = len(trail)
-                            found = False
-                            while i < n:
-                                clause = clauses[i]
-                                i += 1
-                                if clause.erased:
-                                    continue
-                                fn = clause.fn
-                                if fn is not None:
-                                    found = fn(args, trail, unify, nxt, height)
-                                    if found is not False:
-                                        break
-                                else:
-                                    frame = [None] * clause.nvars if clause.nvars else None
-                                    if _unify_head(clause.head, args, frame, unify, trail):
-                                        found = nxt
-                                        for g in reversed(clause.body):
-                                            found = (build(g, frame), height, found)
-                                        break
-                                found = False
-                                while len(trail) > tl:
-                                    trail.pop().ref = None
+                            found, i = _try_clauses(clauses, 0, n, args, nxt, len(cps), tl, trail, unify)
                             if found is False:
                                 if not n and not obj.defined and not obj.dynamic:
                                     self._unknown_user(obj)
@@ -514,31 +492,13 @@ class Engine:
             self.undo_to(cp[1])
             if kind == CP_CLAUSES:
                 _, tl, args, clauses, i, n, nxt, pred = cp
-                unify = self.unify
-                height = len(cps) - 1
-                while i < n:
-                    clause = clauses[i]
-                    i += 1
-                    if clause.erased:
-                        continue
-                    fn = clause.fn
-                    if fn is not None:
-                        c = fn(args, trail, unify, nxt, height)
+                c, i = _try_clauses(clauses, i, n, args, nxt, len(cps) - 1, tl, trail, self.unify)
+                if c is not False:
+                    if i < n:
+                        cps[-1] = (CP_CLAUSES, tl, args, clauses, i, n, nxt, pred)
                     else:
-                        frame = [None] * clause.nvars if clause.nvars else None
-                        if _unify_head(clause.head, args, frame, unify, trail):
-                            c = nxt
-                            for g in reversed(clause.body):
-                                c = (build(g, frame), height, c)
-                        else:
-                            c = False
-                    if c is not False:
-                        if i < n:
-                            cps[-1] = (CP_CLAUSES, tl, args, clauses, i, n, nxt, pred)
-                        else:
-                            cps.pop()
-                        return c
-                    self.undo_to(tl)
+                        cps.pop()
+                    return c
                 cps.pop()
                 continue
             if kind == CP_GEN:
@@ -728,6 +688,33 @@ class Engine:
         self.undo_to(mark)
 
 
+
+
+def _try_clauses(clauses: list, i: int, n: int, args: tuple, nxt: Any, height: int, tl: int,
+                 trail: list, unify: Callable) -> tuple[Any, int]:
+    """Try clauses[i:n] against a call's arguments: the continuation of the
+    first whose head matches (its body goals before `nxt`, cut barrier
+    `height`) and the index after it, or False with the trail back at `tl`."""
+    while i < n:
+        clause = clauses[i]
+        i += 1
+        if clause.erased:
+            continue
+        fn = clause.fn
+        if fn is not None:
+            c = fn(args, trail, unify, nxt, height)
+            if c is not False:
+                return c, i
+        else:
+            frame = [None] * clause.nvars if clause.nvars else None
+            if _unify_head(clause.head, args, frame, unify, trail):
+                c = nxt
+                for g in reversed(clause.body):
+                    c = (build(g, frame), height, c)
+                return c, i
+        while len(trail) > tl:
+            trail.pop().ref = None
+    return False, i
 
 
 def _unify_head(head: Any, args: tuple, frame: list | None, unify: Callable, trail: list) -> bool:

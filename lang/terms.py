@@ -226,9 +226,11 @@ def is_ground(t: Any) -> bool:
     return True
 
 
-def rebuild(t: Any, on_var: Any) -> Any:
+def rebuild(t: Any, on_var: Any, combine: Any = None) -> Any:
     """A copy of `t` with bound variables replaced by their values and each
-    unbound one by `on_var(var)`. Iterative: lists can be millions long."""
+    unbound one by `on_var(var)`; `combine(node, args)` builds each compound
+    from its rebuilt arguments (default: a new Struct). Iterative: lists can
+    be millions long."""
     t = deref(t)
     if type(t) is Var:
         return on_var(t)
@@ -242,7 +244,7 @@ def rebuild(t: Any, on_var: Any) -> Any:
             n = len(node.args)
             args = tuple(results[-n:])
             del results[-n:]
-            results.append(Struct(node.name, args))
+            results.append(Struct(node.name, args) if combine is None else combine(node, args))
             continue
         node = deref(node)
         if type(node) is Struct:
