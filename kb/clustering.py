@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 from typing import Any, Sequence
 
 from lang.engine import copy_term
-from lang.terms import Struct, Var, deref, mklist, to_list, variables_of
+from lang.terms import Struct, Var, deref, mklist, substitute, to_list, variables_of
 
 
 @dataclass
@@ -136,13 +136,6 @@ def _rename_map(rep: Sequence[Step], base: Sequence[Step], key_vars: set[int]) -
     return mapping
 
 
-def _rename(t: Any, mapping: dict[int, Var]) -> Any:
-    t = deref(t)
-    if type(t) is Var:
-        return mapping.get(id(t), t)
-    if type(t) is Struct:
-        return Struct(t.name, tuple(_rename(a, mapping) for a in t.args))
-    return t
 
 
 def _feature_keys(features: list[Any]) -> list[str]:
@@ -210,7 +203,7 @@ def cluster(steps: Sequence[Step], key_vars: set[int]) -> list[Item]:
         renamed = []
         for block in blocks:
             mapping = _rename_map(block, base, key_vars)
-            feats = [_rename(f, mapping) for step in block for f in step.features]
+            feats = [substitute(f, mapping) for step in block for f in step.features]
             renamed.append(feats)
         texts = [_feature_keys(f) for f in renamed]
         for s, e in log_clusters(texts, math.log2(reps)):

@@ -19,7 +19,8 @@ from typing import Any
 
 from lang import Engine, writeq
 from lang.engine import copy_term
-from lang.terms import NIL, Atom, PString, Struct, Var, deref, mklist, resolve, to_list, variables_of
+from lang.terms import (Atom, NIL, PString, Struct, Var, deref, mklist, resolve, substitute, to_list,
+                        variables_of)
 from lang.writer import Writer
 
 from .clustering import Cluster, Item, Step, cluster, skeleton_from_term, skeleton_term
@@ -60,7 +61,7 @@ def abstraction(engine: Engine, op: Any) -> Any:
         pair = resolve(Struct("p", (op, a)))
         back: dict[int, Any] = {}
         _align(pair.args[0], op, back)
-        return _subst_vars(pair.args[1], back)
+        return substitute(pair.args[1], back)
     raise ValueError(f"no abstraction of {writeq(op)} in the operator taxonomy")
 
 
@@ -73,13 +74,6 @@ def _align(resolved: Any, original: Any, back: dict[int, Any]) -> None:
             _align(x, y, back)
 
 
-def _subst_vars(t: Any, back: dict[int, Any]) -> Any:
-    t = deref(t)
-    if type(t) is Var:
-        return back.get(id(t), t)
-    if type(t) is Struct:
-        return Struct(t.name, tuple(_subst_vars(a, back) for a in t.args))
-    return t
 
 
 def class_of(abstract: Any) -> str:

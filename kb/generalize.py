@@ -27,7 +27,8 @@ from typing import Any, Iterator
 
 from lang import Engine, writeq
 from lang.engine import copy_term
-from lang.terms import NIL, Atom, PString, Struct, Var, deref, mklist, resolve, to_list, variables_of
+from lang.terms import (Atom, NIL, PString, Struct, Var, deref, mklist, resolve, substitute, to_list,
+                        variables_of)
 
 from .operators import Operator, translate
 from .planner import Domain
@@ -195,7 +196,7 @@ def _instantiate(t: Any, mapping: dict[int, Any], outer: set[int]) -> Any:
     kept = set(outer)
     for value in mapping.values():
         kept.update(id(v) for v in variables_of(value))
-    t = _subst(t, mapping)
+    t = substitute(t, mapping)
     keep: dict[int, Any] = {}
     for v in variables_of(t):
         if id(v) in kept:
@@ -203,13 +204,6 @@ def _instantiate(t: Any, mapping: dict[int, Any], outer: set[int]) -> Any:
     return copy_term(t, keep)
 
 
-def _subst(t: Any, mapping: dict[int, Any]) -> Any:
-    t = deref(t)
-    if type(t) is Var:
-        return mapping.get(id(t), t)
-    if type(t) is Struct:
-        return Struct(t.name, tuple(_subst(a, mapping) for a in t.args))
-    return t
 
 
 def _prove_step(domain: Domain, state: State, op: Any, operator: Operator) -> tuple[list, list] | None:

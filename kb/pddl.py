@@ -33,7 +33,7 @@ from pathlib import Path
 from typing import Any
 
 from lang import Engine, writeq
-from lang.terms import NIL, Atom, Struct, Var, deref, resolve, to_list, variables_of
+from lang.terms import Atom, NIL, Struct, Var, deref, resolve, substitute, to_list, variables_of
 
 from .operators import NOT, Operator
 from .planner import Domain, PlanningError, domain_for, problem_of
@@ -180,7 +180,7 @@ class Exporter:
                 # grounded: spell out the members
                 parts = []
                 for m in scalars[1]:
-                    sub = _subst(body, {id(x): m})
+                    sub = substitute(body, {id(x): m})
                     p = self._cond(sub, ctx, bound)
                     if p is not None:
                         parts.append(p)
@@ -540,13 +540,6 @@ def _flatten_and(p: str) -> list[str]:
     return [x for q in parts for x in _flatten_and(q)]
 
 
-def _subst(t: Any, m: dict[int, Any]) -> Any:
-    t = deref(t)
-    if type(t) is Var:
-        return m.get(id(t), t)
-    if type(t) is Struct:
-        return Struct(t.name, tuple(_subst(a, m) for a in t.args))
-    return t
 
 
 def _positive(c: Any) -> bool:

@@ -33,7 +33,7 @@ from dataclasses import dataclass, field
 from typing import Any, Callable, Iterable, Sequence
 
 from lang import Engine, PrologError, read_term, writeq
-from lang.terms import NIL, Atom, Struct, Var, deref, mklist, resolve, to_list, variables_of
+from lang.terms import Atom, NIL, Struct, Var, deref, mklist, resolve, substitute, to_list, variables_of
 
 from .operators import OP_PRED, Operator, OperatorError, compile_operators, fluent_keys, load_operators, translate
 from .state import Canonicalizer, State
@@ -48,13 +48,6 @@ class PlanningError(Exception):
 
 # ---------------------------------------------------------------------------
 # terms
-def substitute(t: Any, mapping: dict[int, Any]) -> Any:
-    t = deref(t)
-    if type(t) is Var:
-        return mapping.get(id(t), t)
-    if type(t) is Struct:
-        return Struct(t.name, tuple(substitute(a, mapping) for a in t.args))
-    return t
 
 
 def is_ground(t: Any) -> bool:

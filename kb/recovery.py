@@ -38,7 +38,8 @@ from typing import Any
 
 from lang import Engine, writeq
 from lang.engine import copy_term
-from lang.terms import NIL, Atom, PString, Struct, Var, deref, mklist, resolve, to_list, variables_of
+from lang.terms import (Atom, NIL, PString, Struct, Var, deref, mklist, resolve, substitute, to_list,
+                        variables_of)
 
 from .clustering import Cluster, Item
 from .episodes import Episode, abstraction, class_of, feature_definitions, feature_holds
@@ -95,13 +96,6 @@ def _same(a: Any, b: Any) -> bool:
     return term_equal(a, b)
 
 
-def apply_subst(t: Any, subst: dict[int, Any]) -> Any:
-    t = deref(t)
-    if type(t) is Var:
-        return subst.get(id(t), t)
-    if type(t) is Struct:
-        return Struct(t.name, tuple(apply_subst(a, subst) for a in t.args))
-    return t
 
 
 # ---------------------------------------------------------------------------
@@ -232,13 +226,13 @@ class SkeletonSearch:
             if entry.kind == "cluster":
                 out.append(("c", entry.cluster, entry.repeat))
             else:
-                out.append(("s", _shape(apply_subst(entry.op, subst))))
+                out.append(("s", _shape(substitute(entry.op, subst))))
         return tuple(out)
 
     def score(self, node: _Node, entry: _Entry, subst: dict, before: State) -> tuple[int, int]:
         verified = 0
         for f in entry.features:
-            inst = resolve(apply_subst(f, subst))
+            inst = resolve(substitute(f, subst))
             if self.holds(inst, self.failure) or self.holds(inst, before):
                 verified += 1
         return node.verified + verified, node.total + len(entry.features)

@@ -258,6 +258,11 @@ def rebuild(t: Any, on_var: Any, combine: Any = None) -> Any:
     return results[0]
 
 
+def substitute(t: Any, mapping: dict[int, Any]) -> Any:
+    """`t` with each unbound variable replaced by mapping[id(var)] where it has one."""
+    return rebuild(t, lambda v: mapping.get(id(v), v))
+
+
 def resolve(t: Any) -> Any:
     """A copy of `t` with every bound variable replaced by its value, so the
     result no longer depends on the trail (used for answers and stored facts)."""

@@ -12,7 +12,7 @@ from decimal import Decimal
 from typing import Any
 
 from .operators import STANDARD, OpTable
-from .terms import NIL, Atom, PString, Struct, Var, deref
+from .terms import NIL, Atom, PString, Struct, Var, count_variables, deref, variables_of
 
 _SOLO = {"!", ";", "[]", "{}", ","}
 _LETTER_ATOM = re.compile(r"[a-z][A-Za-z0-9_]*\Z")
@@ -293,17 +293,8 @@ def write(term: Any, ops: OpTable | None = None) -> str:
 
 def write_canonical(term: Any) -> str:
     """Canonical form; variables as SWI writes them: `_` once, `A`, `B`... shared."""
-    counts: dict[int, int] = {}
-    order: list[Var] = []
-    stack = [term]
-    while stack:
-        x = deref(stack.pop())
-        if type(x) is Var:
-            if id(x) not in counts:
-                order.append(x)
-            counts[id(x)] = counts.get(id(x), 0) + 1
-        elif type(x) is Struct:
-            stack.extend(reversed(x.args))
+    counts = count_variables(term)
+    order = variables_of(term)
     names: dict[int, str] = {}
     k = 0
     for v in order:
