@@ -19,7 +19,7 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from lang import Engine  # noqa: E402
+from recall.lang import Engine  # noqa: E402
 
 PROGRAM = ROOT / "bench" / "programs" / "engine_bench.pl"
 NREV_INFERENCES = 496

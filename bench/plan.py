@@ -41,7 +41,7 @@ def fd_script() -> str | None:
 
 
 def run_recall(problem: str, kb_files: list[str]) -> dict:
-    code = ("import json,sys,time;t=time.perf_counter();from kb.planner import plan_problem, validate, domain_for, load_engine;"
+    code = ("import json,sys,time;t=time.perf_counter();from recall.kb.planner import plan_problem, validate, domain_for, load_engine;"
             f"e=load_engine({kb_files!r});t1=time.perf_counter();r=plan_problem({problem!r}, engine=e);"
             "d=domain_for(e);v=validate(d,%r,r.plan).ok;" % problem +
             "print(json.dumps(dict(r.to_json(), load=t1-t, total=time.perf_counter()-t, valid=v)))")
@@ -102,8 +102,8 @@ _ENGINES: dict = {}
 
 
 def _validate(lines: list[str], problem: str, kb_files: list[str]) -> bool:
-    from kb.pddl import plan_from_pddl
-    from kb.planner import domain_for, load_engine, validate
+    from recall.kb.pddl import plan_from_pddl
+    from recall.kb.planner import domain_for, load_engine, validate
     key = tuple(kb_files)
     if key not in _ENGINES:
         _ENGINES[key] = domain_for(load_engine(kb_files))
@@ -111,8 +111,8 @@ def _validate(lines: list[str], problem: str, kb_files: list[str]) -> bool:
 
 
 def export(problem: str, kb_files: list[str], outdir: Path, strips: bool) -> tuple[Path, Path]:
-    from kb.pddl import write_pddl
-    from kb.planner import load_engine
+    from recall.kb.pddl import write_pddl
+    from recall.kb.planner import load_engine
     return write_pddl(load_engine(kb_files), problem, str(outdir), strips=strips)
 
 
@@ -158,7 +158,7 @@ def main() -> int:
     print("Scaling: kb-generated Cranfield-like products (same operators)")
     print(f"{'product':16} {'components':>10} {'length':>6} {'expanded':>9} {'search s':>9} {'wall s':>8}"
           + ("  lama-first len / wall s" if args.peers_on_scaled else ""))
-    from kb.product_gen import components, cranfield_spec, kb_text
+    from recall.kb.product_gen import components, cranfield_spec, kb_text
     for f in [int(x) for x in args.factors.split(",") if x]:
         spec = cranfield_spec(f)
         files = []

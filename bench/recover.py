@@ -3,7 +3,7 @@
 Run: python bench/recover.py [--budget N] [--only NAME]
 
 One episode is learned from the paper's training case (Figs. 4-5); then for
-the training case and each situation of tests/kb/situations, in this run:
+the training case and each situation of kb/situations, in this run:
   * guided   -- recall's skeleton-guided search with that episode;
   * unguided -- the same domain, A* with the nominal cost_estimate and no
                 skeleton, stopped after --budget expanded nodes;
@@ -18,7 +18,6 @@ at least 100x fewer nodes than unguided, plans no longer than lama-first's.
 from __future__ import annotations
 
 import argparse
-import os
 import subprocess
 import sys
 import tempfile
@@ -28,15 +27,15 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from kb.episode_service import learn_and_store, recover_situation, situation_from_file  # noqa: E402
-from kb.memory import EpisodeStore  # noqa: E402
-from kb.pddl import plan_from_pddl, write_recovery_pddl  # noqa: E402
-from kb.planner import validate  # noqa: E402
-from kb.situations import RecoveryGoal  # noqa: E402
 from bench.plan import fd_script  # noqa: E402
+from recall.kb.episode_service import learn_and_store, recover_situation, situation_from_file  # noqa: E402
+from recall.kb.memory import EpisodeStore  # noqa: E402
+from recall.kb.pddl import plan_from_pddl, write_recovery_pddl  # noqa: E402
+from recall.kb.planner import validate  # noqa: E402
+from recall.kb.situations import RecoveryGoal  # noqa: E402
 
 TRAINING = ROOT / "kb" / "situations" / "fig4_defective_sp1.kb"
-SITUATIONS = ROOT / "tests" / "kb" / "situations"
+SITUATIONS = ROOT / "kb" / "situations"
 
 
 def run_lama(engine, situation, fd: Path, timeout: float) -> tuple[float, list[str] | None]:
@@ -83,7 +82,7 @@ def main() -> int:
         t0 = time.perf_counter()
         learn_and_store(domain, training, store)
         print(f"learned the training episode in {time.perf_counter() - t0:.2f} s\n")
-        paths = [TRAINING] + sorted(SITUATIONS.glob("*.kb"))
+        paths = [TRAINING] + sorted(p for p in SITUATIONS.glob("*.kb") if p != TRAINING)
         if args.only:
             paths = [p for p in paths if p.stem == args.only]
         header = (f"{'situation':<22}{'guided':>8}{'nodes':>7}{'s':>7}   {'unguided':>9}{'nodes':>7}{'s':>7}"

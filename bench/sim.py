@@ -9,7 +9,6 @@ from __future__ import annotations
 
 import argparse
 import json
-import re
 import statistics
 import sys
 import time
@@ -18,9 +17,9 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from sim.cell import Cell  # noqa: E402
-from sim.executor import run_task_ops  # noqa: E402
-from sim.layout import CellLayout  # noqa: E402
+from recall.sim.cell import Cell  # noqa: E402
+from recall.sim.executor import run_task_ops  # noqa: E402
+from recall.sim.layout import CellLayout  # noqa: E402
 
 DEFAULT_PLAN = ROOT / "tests" / "sim" / "nominal_plan.json"
 
@@ -29,12 +28,12 @@ def load(plan_path: Path) -> tuple[CellLayout, list[tuple[str, list[tuple]]], st
     """Layout + expanded plan: via the kb engine if it works, else the test reader."""
     plan = json.loads(plan_path.read_text())["plan"]
     try:
-        from kb.cell_data import expand, layout_facts, make_engine
+        from recall.kb.cell_data import expand, layout_facts, make_engine
         e = make_engine()
         return CellLayout.from_facts(layout_facts(e)), [(op, expand(e, op)) for op in plan], "kb engine"
     except Exception:
         sys.path.insert(0, str(ROOT / "tests" / "sim"))
-        from simtest_support import _read_ground_facts, LAYOUT_KB, py_expand
+        from simtest_support import LAYOUT_KB, _read_ground_facts, py_expand
         return (CellLayout.from_facts(_read_ground_facts(LAYOUT_KB)), [(op, py_expand(op)) for op in plan],
                 "test reader")
 

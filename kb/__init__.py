@@ -32,7 +32,7 @@ def install(engine) -> None:
     """Builtins the kb files need, for an engine that lacks them:
     declare_fluent(Name/Arity) (or a list of them) -- calls to Name/Arity are
     answered from engine.state. Call before consulting default_kb_files()."""
-    from lang.terms import Atom, Struct, deref, to_list
+    from recall.lang.terms import Atom, Struct, deref, to_list
 
     if ("declare_fluent", 1) in engine.table:
         return
@@ -44,11 +44,11 @@ def install(engine) -> None:
         for spec in (items if items is not None else [t]):
             spec = deref(spec)
             if not (type(spec) is Struct and spec.name == "/" and len(spec.args) == 2):
-                from lang.engine import type_error
+                from recall.lang.engine import type_error
                 raise type_error("predicate_indicator", spec)
             name, arity = deref(spec.args[0]), deref(spec.args[1])
             if type(name) is not Atom or not isinstance(arity, int):
-                from lang.engine import type_error
+                from recall.lang.engine import type_error
                 raise type_error("predicate_indicator", spec)
             e.declare_fluent(name.name, arity)
         return True

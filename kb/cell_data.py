@@ -6,11 +6,12 @@ terms: atoms -> str, numbers as they are, compound terms -> flat tuples
 """
 from __future__ import annotations
 
+from collections.abc import Iterable
 from pathlib import Path
-from typing import Any, Iterable
+from typing import Any
 
-from lang import Engine
-from lang.terms import to_python
+from recall.lang import Engine
+from recall.lang.terms import to_python
 
 KB_DIR = Path(__file__).resolve().parent
 CELL_FILES = ("cell_layout.kb", "expansions.kb")

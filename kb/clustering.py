@@ -18,11 +18,12 @@ A skeleton is a list of `Step`s and `Cluster`s; as a term (Fig. 7) a step is
 from __future__ import annotations
 
 import math
+from collections.abc import Sequence
 from dataclasses import dataclass, field
-from typing import Any, Sequence
+from typing import Any
 
-from lang.engine import copy_term
-from lang.terms import Struct, Var, deref, mklist, substitute, to_list, variables_of
+from recall.lang.engine import copy_term
+from recall.lang.terms import Struct, Var, deref, mklist, substitute, to_list, variables_of
 
 
 @dataclass
@@ -139,7 +140,7 @@ def _rename_map(rep: Sequence[Step], base: Sequence[Step], key_vars: set[int]) -
 
 
 def _feature_keys(features: list[Any]) -> list[str]:
-    from lang.writer import writeq
+    from recall.lang.writer import writeq
     return [writeq(f) for f in features]
 
 

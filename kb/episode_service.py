@@ -3,11 +3,11 @@ with the episode knowledge, a situation from a file, and the store."""
 from __future__ import annotations
 
 import os
+from collections.abc import Iterator
 from pathlib import Path
-from typing import Any, Iterator
 
-from lang import Engine, RecallError, writeq
-from lang.terms import Struct, Var, deref, resolve
+from recall.lang import Engine, RecallError, writeq
+from recall.lang.terms import Struct, deref
 
 from .episodes import EPISODE_KB, Episode, episode_from_stored, learn
 from .memory import EpisodeStore, default_store_path

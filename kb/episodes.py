@@ -14,14 +14,12 @@ component, say).
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from pathlib import Path
 from typing import Any
 
-from lang import Engine, writeq
-from lang.engine import copy_term
-from lang.terms import (Atom, NIL, PString, Struct, Var, deref, mklist, resolve, substitute, to_list,
-                        variables_of)
-from lang.writer import Writer
+from recall.lang import Engine, writeq
+from recall.lang.engine import copy_term
+from recall.lang.terms import NIL, Atom, Struct, Var, deref, mklist, resolve, substitute, to_list, variables_of
+from recall.lang.writer import Writer
 
 from .clustering import Cluster, Item, Step, cluster, skeleton_from_term, skeleton_term
 from .generalize import DemonstrationError, Generalized, generalize

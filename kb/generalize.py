@@ -22,13 +22,13 @@ plan needs, as the general proof has them.
 """
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass, field
-from typing import Any, Iterator
+from typing import Any
 
-from lang import Engine, writeq
-from lang.engine import copy_term
-from lang.terms import (Atom, NIL, PString, Struct, Var, deref, mklist, resolve, substitute, to_list,
-                        variables_of)
+from recall.lang import writeq
+from recall.lang.engine import copy_term
+from recall.lang.terms import NIL, Atom, PString, Struct, Var, deref, mklist, resolve, substitute, to_list, variables_of
 
 from .operators import Operator, translate
 from .planner import Domain
@@ -151,7 +151,6 @@ class _Linker:
         gelems = to_list(deref(g.args[1])) if type(g) is Struct else None
         if gelems is None or len(gelems) != len(elems):
             return
-        e = self.engine
         for elem, gelem in zip(elems, gelems):
             cc = _instantiate(c.args[2], {id(deref(c.args[0])): elem}, set())
             gc = _instantiate(g.args[2], {id(deref(g.args[0])): gelem}, self.outer)

@@ -16,13 +16,14 @@ from __future__ import annotations
 import os
 import sqlite3
 import time
+from collections.abc import Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any
 
-from lang import Engine, read_term
-from lang.terms import Struct, Var, deref
-from lang.writer import Writer
+from recall.lang import Engine, read_term
+from recall.lang.terms import Struct, Var, deref
+from recall.lang.writer import Writer
 
 SCHEMA = """
 CREATE TABLE IF NOT EXISTS episodes (
@@ -101,7 +102,7 @@ class EpisodeStore:
     def close(self) -> None:
         self.conn.close()
 
-    def __enter__(self) -> "EpisodeStore":
+    def __enter__(self) -> EpisodeStore:
         return self
 
     def __exit__(self, *exc: Any) -> None:

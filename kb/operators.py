@@ -20,13 +20,24 @@ from __future__ import annotations
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Any, Iterator
+from typing import Any
 
-from lang import Engine, writeq
-from lang.engine import copy_term
-from lang.frames import frame_store
-from lang.terms import (NIL, TRUE, Atom, Struct, Var, count_variables, deref, mklist, resolve, to_list,
-                        variables_of)
+from recall.lang import Engine, writeq
+from recall.lang.engine import copy_term
+from recall.lang.frames import frame_store
+from recall.lang.terms import (
+    NIL,
+    TRUE,
+    Atom,
+    Struct,
+    Var,
+    count_variables,
+    deref,
+    mklist,
+    resolve,
+    to_list,
+    variables_of,
+)
 
 OPERATOR_CLASS = "tasklevel_operator"
 KNOWN_SLOTS = {"isa", "instance_of", "op_cost", "op_functionality", "get_op_expansion",

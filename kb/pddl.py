@@ -32,8 +32,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from lang import Engine, writeq
-from lang.terms import Atom, NIL, Struct, Var, deref, resolve, substitute, to_list, variables_of
+from recall.lang import Engine, writeq
+from recall.lang.terms import NIL, Atom, Struct, Var, deref, resolve, substitute, to_list, variables_of
 
 from .operators import NOT, Operator
 from .planner import Domain, PlanningError, domain_for, problem_of
@@ -599,7 +599,7 @@ def write_recovery_pddl(engine: Engine, situation: Any, outdir: str) -> tuple[Pa
     the tool as it expected them, and each component a defective object
     represents in the failure state represented by another one (a ground
     negative goal, which planners handle better than a quantified one)."""
-    from lang.terms import mklist
+    from recall.lang.terms import mklist
     keep = ("assembled", "fixture_with_product", "current_tool", "no_tool_attached")
     goal = [f for f in sorted(situation.expected.facts, key=writeq)
             if type(f) is Struct and f.name in keep]

@@ -25,17 +25,18 @@ The reusable pieces (issue 4 builds on them): `Domain.applicable`,
 from __future__ import annotations
 
 import heapq
-from pathlib import Path
 import itertools
 import re
 import time
-from dataclasses import dataclass, field
-from typing import Any, Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
 
-from lang import Engine, PrologError, read_term, writeq
-from lang.terms import Atom, NIL, Struct, Var, deref, mklist, resolve, substitute, to_list, variables_of
+from recall.lang import Engine, read_term, writeq
+from recall.lang.terms import NIL, Atom, Struct, Var, deref, mklist, resolve, substitute, to_list, variables_of
 
-from .operators import OP_PRED, Operator, OperatorError, compile_operators, fluent_keys, load_operators, translate
+from .operators import OP_PRED, Operator, compile_operators, fluent_keys, load_operators, translate
 from .state import Canonicalizer, State
 
 FRESH_PREFIX = "obj_"
@@ -88,7 +89,7 @@ class Domain:
         self.fluents = fluent_keys(engine)
         if not self.fluents:
             raise PlanningError("the kb declares no fluents (fluent/1)")
-        from lang.engine import K_FLUENT
+        from recall.lang.engine import K_FLUENT
         stale = [k for k in self.fluents if k in engine.table and engine.table[k][0] != K_FLUENT]
         for name, arity in self.fluents:
             engine.declare_fluent(name, arity)
@@ -305,7 +306,7 @@ class PlanResult:
 class _Node:
     state: State
     g: float
-    parent: "_Node | None"
+    parent: _Node | None
     step: Step | None
     depth: int
 

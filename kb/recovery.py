@@ -33,13 +33,12 @@ from __future__ import annotations
 import heapq
 import itertools
 import time
-from dataclasses import dataclass, field
+from dataclasses import dataclass
 from typing import Any
 
-from lang import Engine, writeq
-from lang.engine import copy_term
-from lang.terms import (Atom, NIL, PString, Struct, Var, deref, mklist, resolve, substitute, to_list,
-                        variables_of)
+from recall.lang import Engine, writeq
+from recall.lang.engine import copy_term
+from recall.lang.terms import Struct, Var, deref, mklist, resolve, substitute, to_list, variables_of
 
 from .clustering import Cluster, Item
 from .episodes import Episode, abstraction, class_of, feature_definitions, feature_holds
@@ -92,7 +91,7 @@ def match(pattern: Any, ground: Any, subst: dict[int, Any]) -> dict[int, Any] | 
 
 
 def _same(a: Any, b: Any) -> bool:
-    from lang.terms import term_equal
+    from recall.lang.terms import term_equal
     return term_equal(a, b)
 
 

@@ -19,15 +19,15 @@ HELP = [
 
 
 def install(engine: Any, toplevel: Any = None) -> None:
-    from lang.engine import PrologThrow
-    from lang.terms import Atom, PString, Struct, Var, deref
+    from recall.lang.engine import PrologThrow
+    from recall.lang.terms import PString, Struct, Var, deref
 
     from .episode_service import install_predicates, store_path
 
     install_predicates(engine)
 
     def text_arg(t: Any) -> str:
-        from lang.textutil import text_of
+        from recall.lang.textutil import text_of
         return text_of(t)
 
     def fail_with(message: str) -> None:
@@ -69,7 +69,8 @@ def install(engine: Any, toplevel: Any = None) -> None:
 
     @engine.det("recover", 1)
     def _recover(e: Any, a: tuple) -> bool:
-        from lang import RecallError
+        from recall.lang import RecallError
+
         from .episode_service import NoEpisode, recover_situation, situation_from_file
         from .memory import EpisodeStore
         try:
@@ -92,7 +93,8 @@ def install(engine: Any, toplevel: Any = None) -> None:
 def _names(engine: Any, episode: Any) -> dict[int, str]:
     """Key variables named after the failed operator's template (R, T, Obj...);
     the rest as Fig. 7 writes them (_10, _20, ...)."""
-    from lang.terms import Struct, deref, variables_of
+    from recall.lang.terms import Struct, deref, variables_of
+
     from .episodes import variable_names
     from .planner import domain_for
     names = variable_names(episode, None)

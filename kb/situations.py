@@ -16,14 +16,12 @@ represents a component and up to replaced parts left on the table.
 from __future__ import annotations
 
 from dataclasses import dataclass
-from pathlib import Path
 from typing import Any
 
-from lang import Engine, RecallError, writeq
-from lang.engine import copy_term
-from lang.terms import Atom, Struct, Var, deref, resolve, to_list
+from recall.lang import Engine, RecallError, writeq
+from recall.lang.terms import Atom, Struct, Var, resolve, to_list
 
-from .planner import Domain, Step, domain_for, problem_of
+from .planner import Domain, domain_for, problem_of
 from .state import State
 
 
@@ -117,7 +115,7 @@ def diagnosis_updates(engine: Engine, diagnosis: Any, failed: Any, source: str =
 
 
 def _has_vars(t: Any) -> bool:
-    from lang.terms import variables_of
+    from recall.lang.terms import variables_of
     return bool(variables_of(t))
 
 
@@ -176,7 +174,7 @@ class RecoveryGoal:
                                   if type(f) is not Struct or not any(a in objects for a in f.args))
 
     @classmethod
-    def of(cls, domain: Domain, situation: "Situation") -> "RecoveryGoal":
+    def of(cls, domain: Domain, situation: Situation) -> RecoveryGoal:
         defective = {f.args[0] for f in situation.failure.facts
                      if type(f) is Struct and f.name == "defective"}
         types = {f.args[1] for f in situation.failure.facts

@@ -7,9 +7,10 @@ first-argument index built on demand, which is what `Engine` calls through
 """
 from __future__ import annotations
 
-from typing import Any, Iterable, Iterator
+from collections.abc import Iterable, Iterator
+from typing import Any
 
-from lang.terms import Atom, Struct, Var
+from recall.lang.terms import Atom, Struct, Var
 
 _EMPTY: tuple = ()
 
@@ -72,7 +73,7 @@ class State:
         return entry[0] if entry else _EMPTY
 
     # -- set operations ---------------------------------------------------------
-    def apply(self, delete: Iterable[Any], add: Iterable[Any]) -> "State":
+    def apply(self, delete: Iterable[Any], add: Iterable[Any]) -> State:
         return State((self.facts - frozenset(delete)) | frozenset(add))
 
     def __contains__(self, fact: Any) -> bool:
@@ -85,11 +86,11 @@ class State:
         return len(self.facts)
 
     def sorted_facts(self) -> list[Any]:
-        from lang import writeq
+        from recall.lang import writeq
         return sorted(self.facts, key=writeq)
 
     def __repr__(self) -> str:
-        from lang import writeq
+        from recall.lang import writeq
         return "State([" + ", ".join(writeq(f) for f in self.sorted_facts()) + "])"
 
 
@@ -167,6 +168,6 @@ def _name(x: Any) -> Any:
     if type(x) is Atom:
         return x.name
     if type(x) is Struct:
-        from lang import writeq
+        from recall.lang import writeq
         return writeq(x)
     return x

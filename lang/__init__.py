@@ -1,8 +1,7 @@
 """The recall knowledge language: Edinburgh-syntax clauses and Golog frames,
 a resolution engine to run them, and the reader/writer between text and terms."""
 from .engine import Engine
-from .errors import (Halt, InferenceLimitExceeded, Interrupted, PrologError, PrologSyntaxError,
-                     RecallError)
+from .errors import Halt, InferenceLimitExceeded, Interrupted, PrologError, PrologSyntaxError, RecallError
 from .reader import read_items, read_term
 from .terms import Atom, PString, Struct, Var, from_python, to_python
 from .writer import write, writeq

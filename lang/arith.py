@@ -7,7 +7,8 @@ from __future__ import annotations
 import math
 import random as _random
 import time
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 from .engine import evaluation_error, instantiation_error, type_error
 from .terms import NIL, Atom, PString, Struct, Var, deref

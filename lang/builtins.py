@@ -9,19 +9,42 @@ from __future__ import annotations
 import functools
 import math
 import time
-from typing import Any, Iterator
+from collections.abc import Iterator
+from typing import Any
 
 from . import arith
-from .compile import decompile, _Frame
-from .engine import (LAST, Engine, PrologThrow, add_args, copy_term, domain_error, existence_error,
-                     indicator, instantiation_error, permission_error,
-                     type_error)
-from .errors import Halt, PrologError
-from .terms import (NIL, TRUE, Atom, PString, Struct, Var, deref, is_ground, list_items,
-                    mklist, resolve, term_equal, to_list, variables_of)
+from .compile import _Frame, decompile
+from .engine import (
+    LAST,
+    Engine,
+    PrologThrow,
+    copy_term,
+    domain_error,
+    existence_error,
+    indicator,
+    instantiation_error,
+    permission_error,
+    type_error,
+)
+from .errors import Halt
+from .terms import (
+    NIL,
+    TRUE,
+    Atom,
+    PString,
+    Struct,
+    Var,
+    deref,
+    is_ground,
+    list_items,
+    mklist,
+    resolve,
+    term_equal,
+    to_list,
+    variables_of,
+)
 from .textutil import chars, codes, number_from_text, parse_number, text_of
-from .writer import Writer, format_float, write_canonical
-
+from .writer import Writer, write_canonical
 
 # ---------------------------------------------------------------------------
 # Standard order of terms.
@@ -994,9 +1017,10 @@ def install(e: Engine) -> None:
 def read_from_input(e: Engine) -> Any:
     """The next clause from the engine's input stream (stdin by default):
     lines are read until they hold a complete term; `end_of_file` at the end."""
+    import sys
+
     from .errors import PrologSyntaxError
     from .reader import read_items
-    import sys
     stream = getattr(e, "input", None) or sys.stdin
     buf = ""
     while True:

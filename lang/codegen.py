@@ -13,10 +13,11 @@ generic path (see `eligible`).
 """
 from __future__ import annotations
 
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
 from .compile import Clause, CStruct, Local
-from .terms import Atom, Goal, PString, Struct, Var
+from .terms import Atom, Goal, Struct, Var
 
 MAX_NODES = 120
 

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from .terms import NIL, Atom, Struct, Var, deref, rebuild
+from .terms import Atom, Struct, Var, deref, rebuild
 
 
 class Local:

@@ -17,14 +17,15 @@ from __future__ import annotations
 
 import gc
 import sys
-from typing import Any, Callable, Iterator
+from collections.abc import Callable, Iterator
+from typing import Any
 
 from . import codegen
-from .compile import Clause, Local, CStruct, build, compile_clause, decompile
+from .compile import CStruct, Local, build, compile_clause
 from .database import Pred
-from .errors import Halt, InferenceLimitExceeded, Interrupted, PrologError
+from .errors import InferenceLimitExceeded, Interrupted, PrologError
 from .operators import STANDARD, OpTable
-from .terms import NIL, TRUE, Atom, Goal, PString, Struct, Var, deref, rebuild, resolve, variables_of
+from .terms import NIL, Atom, Goal, Struct, Var, deref, rebuild, resolve
 
 # Choicepoint kinds.
 CP_CLAUSES = 0   # (kind, trail_len, goal_args, clauses, index, n, next, cut_parent, pred)

@@ -6,9 +6,9 @@ from typing import Any
 
 from . import arith
 from .engine import PrologThrow, type_error
-from .terms import Atom, PString, Struct, Var, deref, to_list
+from .terms import PString, Struct, Var, to_list
 from .textutil import text_of
-from .writer import Writer, format_float
+from .writer import Writer
 
 
 def _format_error(message: str) -> PrologThrow:
@@ -19,7 +19,6 @@ def format_text(engine: Any, fmt: str, args: Any) -> str:
     items = to_list(args)
     queue = list(items) if items is not None else [args]
     out: list[str] = []          # text of the current line segment
-    line_start = 0               # index in `out` where the current column segment starts
     fills: list[tuple[int, str]] = []   # fill points in the current segment: (index into out, char)
     last_stop = 0                # column of the last column stop
     done: list[str] = []

@@ -21,13 +21,13 @@ their variables for printing) and handed out as fresh copies.
 """
 from __future__ import annotations
 
+from collections.abc import Iterator
 from dataclasses import dataclass, field
-from typing import Any, Iterator
+from typing import Any
 
 from .engine import Engine, PrologThrow, copy_term, existence_error, instantiation_error, type_error
 from .reader import FrameText
-from .terms import (NIL, Atom, PString, Struct, Var, count_variables, deref, list_items, resolve, to_list,
-                    variables_of)
+from .terms import Atom, PString, Struct, Var, count_variables, deref, resolve, to_list, variables_of
 from .writer import Writer
 
 DEMON_KINDS = ("if_needed", "if_added", "if_removed", "if_changed")

@@ -9,7 +9,7 @@ from .engine import Engine
 
 @functools.lru_cache(maxsize=1)
 def _library_text() -> str:
-    return resources.files("lang").joinpath("library.pl").read_text(encoding="utf-8")
+    return resources.files("recall.lang").joinpath("library.pl").read_text(encoding="utf-8")
 
 
 def load(engine: Engine) -> None:

@@ -38,14 +38,14 @@ class OpTable:
     postfix: dict[str, tuple[int, str]] = field(default_factory=dict)
 
     @classmethod
-    def standard(cls) -> "OpTable":
+    def standard(cls) -> OpTable:
         table = cls()
         for priority, kind, names in _DEFAULTS:
             for name in names:
                 table.add(priority, kind, name)
         return table
 
-    def copy(self) -> "OpTable":
+    def copy(self) -> OpTable:
         return OpTable(dict(self.prefix), dict(self.infix), dict(self.postfix))
 
     def add(self, priority: int, kind: str, name: str) -> None:

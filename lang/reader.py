@@ -8,9 +8,10 @@ from __future__ import annotations
 
 import functools
 import re
+from collections.abc import Iterator
 from dataclasses import dataclass, field
 from importlib import resources
-from typing import Any, Iterator
+from typing import Any
 
 from lark import Lark, Token, Tree
 from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken
@@ -93,7 +94,7 @@ class _FramePostLexer:
 
 @functools.lru_cache(maxsize=1)
 def _parser() -> Lark:
-    grammar = resources.files("lang").joinpath("grammar.lark").read_text(encoding="utf-8")
+    grammar = resources.files("recall.lang").joinpath("grammar.lark").read_text(encoding="utf-8")
     return Lark(grammar, parser="lalr", lexer="basic", postlex=_FramePostLexer(),
                 maybe_placeholders=False)
 
@@ -365,7 +366,7 @@ class _Resolver:
                 and nxt.tok.start_pos == item.tok.end_pos:
             self.pos += 1
             return -nxt.value, 0
-        if name in self.ops.prefix and not (name in (",", "|")):
+        if name in self.ops.prefix and name not in (",", "|"):
             priority, kind = self.ops.prefix[name]
             if self._is_term_start(nxt):
                 if priority > max_priority:

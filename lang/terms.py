@@ -8,14 +8,15 @@ cheap.
 """
 from __future__ import annotations
 
-from typing import Any, Iterable, Iterator, Union
+from collections.abc import Iterable, Iterator
+from typing import Any
 
 
 class Atom:
     __slots__ = ("name", "__weakref__")
-    _table: dict[str, "Atom"] = {}
+    _table: dict[str, Atom] = {}
 
-    def __new__(cls, name: str) -> "Atom":
+    def __new__(cls, name: str) -> Atom:
         atom = cls._table.get(name)
         if atom is None:
             atom = object.__new__(cls)
@@ -106,7 +107,7 @@ class PString:
         return f"PString({self.value!r})"
 
 
-Term = Union[Atom, Var, Struct, PString, int, float]
+Term = Atom | Var | Struct | PString | int | float
 
 # The empty list is a reserved symbol distinct from the quoted atom '[]', as in
 # SWI-Prolog 7 and later: it is an Atom named "[]" that is not in the table.

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from .engine import instantiation_error, type_error, PrologThrow
+from .engine import PrologThrow, instantiation_error, type_error
 from .terms import NIL, Atom, PString, Struct, Var, deref, list_items, mklist
 from .writer import format_float
 
@@ -46,8 +46,8 @@ def is_text(t: Any) -> bool:
 
 def parse_number(text: str) -> int | float | None:
     """A number from text with Prolog syntax (used by atom_number/2 and friends)."""
-    from .reader import read_term
     from .errors import PrologSyntaxError
+    from .reader import read_term
     stripped = text.lstrip()    # leading layout is allowed, trailing is not (as SWI)
     if not stripped or stripped != stripped.rstrip():
         return None

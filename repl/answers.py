@@ -10,11 +10,12 @@ once in the answer and as `_A`, `_B`, ... when they occur more than once.
 """
 from __future__ import annotations
 
-from typing import Any, Iterable
+from collections.abc import Iterable
+from typing import Any
 
-from lang.operators import OpTable
-from lang.terms import Atom, PString, Struct, Var, deref, term_equal
-from lang.writer import Writer, format_atom
+from recall.lang.operators import OpTable
+from recall.lang.terms import Atom, PString, Struct, Var, deref, term_equal
+from recall.lang.writer import Writer, format_atom
 
 
 class SpacedWriter(Writer):

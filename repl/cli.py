@@ -12,15 +12,15 @@ import sys
 
 # Command modules, in the order `recall --help` lists them.
 COMMANDS: list[str] = [
-    "repl.cmd_demo",
-    "repl.cmd_run",
-    "repl.cmd_query",
-    "repl.cmd_plan",
-    "repl.cmd_pddl",
-    "repl.cmd_learn",
-    "repl.cmd_recover",
-    "repl.cmd_sim",
-    "repl.cmd_repl",
+    "recall.repl.cmd_demo",
+    "recall.repl.cmd_run",
+    "recall.repl.cmd_query",
+    "recall.repl.cmd_plan",
+    "recall.repl.cmd_pddl",
+    "recall.repl.cmd_learn",
+    "recall.repl.cmd_recover",
+    "recall.repl.cmd_sim",
+    "recall.repl.cmd_repl",
 ]
 
 
@@ -30,6 +30,8 @@ def build_parser() -> argparse.ArgumentParser:
         description="Plan, simulate and supervise the Cranfield assembly cell, "
         "and learn failure-recovery episodes.",
     )
+    from recall import __version__
+    parser.add_argument("--version", action="version", version=f"recall {__version__}")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
     for name in COMMANDS:
         importlib.import_module(name).register(sub)
@@ -41,7 +43,7 @@ def main(argv: list[str] | None = None) -> int:
     args = parser.parse_args(argv)
     if not getattr(args, "func", None):
         # `recall` alone opens the top level, as `swipl` does.
-        from repl.cmd_repl import run_default
+        from recall.repl.cmd_repl import run_default
         return run_default()
     try:
         return int(args.func(args) or 0)

@@ -7,21 +7,21 @@
 3. Learn the recovery episode from the operator's Fig. 5 demonstration and
    print its skeleton (Fig. 7).
 4. Recover, guided by that one episode, from other failures that share its
-   key (tests/kb/situations/), each plan checked step by step.
+   key (kb/situations/), each plan checked step by step.
 
 The episode store is a temporary file unless --store is given.
 """
 from __future__ import annotations
 
 import argparse
-import sys
 import tempfile
 import time
 from pathlib import Path
 
-ROOT = Path(__file__).resolve().parents[1]
-TRAINING = ROOT / "kb" / "situations" / "fig4_defective_sp1.kb"
-EXAMPLES = ROOT / "tests" / "kb" / "situations"
+from recall.kb import KB_DIR
+
+TRAINING = KB_DIR / "situations" / "fig4_defective_sp1.kb"
+EXAMPLES = KB_DIR / "situations"
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -40,7 +40,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         return _demo(args, console)
     except Exception as exc:       # a demo must explain, not dump a traceback
-        from lang import RecallError
+        from recall.lang import RecallError
         if isinstance(exc, (RecallError, OSError, ValueError)):
             err.print(f"recall demo: {exc}")
             return 2
@@ -48,11 +48,11 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _demo(args: argparse.Namespace, console) -> int:
-    from kb.episode_service import learn_and_store, recover_situation, situation_from_file
-    from kb.episodes import show_episode
-    from kb.memory import EpisodeStore
-    from kb.planner import plan_problem, validate
-    from kb.situations import RecoveryGoal
+    from recall.kb.episode_service import learn_and_store, recover_situation, situation_from_file
+    from recall.kb.episodes import show_episode
+    from recall.kb.memory import EpisodeStore
+    from recall.kb.planner import plan_problem, validate
+    from recall.kb.situations import RecoveryGoal
 
     console.rule("[bold]1. Nominal plan")
     result = plan_problem("cranfield")
@@ -89,9 +89,7 @@ def _demo(args: argparse.Namespace, console) -> int:
         console.print(show_episode(episode), highlight=False)
 
         console.rule("[bold]4. Recovering from other failures with that one episode")
-        examples = sorted(EXAMPLES.glob("*.kb")) if EXAMPLES.is_dir() else []
-        if not examples:
-            console.print("(the example situations live in tests/kb/situations of the source tree)")
+        examples = sorted(p for p in EXAMPLES.glob("*.kb") if p != TRAINING)
         ok = True
         for path in examples:
             engine, domain, s = situation_from_file(str(path))
@@ -105,11 +103,11 @@ def _demo(args: argparse.Namespace, console) -> int:
 
 
 def _simulate(plan: list[str], faults: list[str], render: str | None = None):
-    from kb.cell_data import expand, layout_facts, make_engine
-    from sim.cell import Cell
-    from sim.executor import run_task_ops
-    from sim.faults import parse_faults
-    from sim.layout import CellLayout
+    from recall.kb.cell_data import expand, layout_facts, make_engine
+    from recall.sim.cell import Cell
+    from recall.sim.executor import run_task_ops
+    from recall.sim.faults import parse_faults
+    from recall.sim.layout import CellLayout
 
     engine = make_engine()
     layout = CellLayout.from_facts(layout_facts(engine))
@@ -118,7 +116,7 @@ def _simulate(plan: list[str], faults: list[str], render: str | None = None):
     report = run_task_ops(cell, [(op, expand(engine, op)) for op in plan])
     wall = time.perf_counter() - t0
     if render:
-        from sim.render import save_png
+        from recall.sim.render import save_png
         save_png(cell.snapshot(), render)
     data = report.to_json()
     return _Report(report, data), data.get("sim_seconds", 0) / max(wall, 1e-9)

@@ -31,13 +31,13 @@ def add_situation_args(p: argparse.ArgumentParser, what: str) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from lang import RecallError, writeq
-    from kb.episode_service import learn_and_store, situation_from_file, store_path
-    from kb.episodes import show_episode, skeleton_json
-    from kb.generalize import DemonstrationError
-    from kb.memory import EpisodeStore, StoreError
-    from kb.operators import OperatorError
-    from kb.planner import PlanningError
+    from recall.kb.episode_service import learn_and_store, situation_from_file, store_path
+    from recall.kb.episodes import show_episode, skeleton_json
+    from recall.kb.generalize import DemonstrationError
+    from recall.kb.memory import EpisodeStore, StoreError
+    from recall.kb.operators import OperatorError
+    from recall.kb.planner import PlanningError
+    from recall.lang import RecallError
 
     try:
         engine, domain, situation = situation_from_file(args.situation, args.id)
@@ -58,7 +58,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"recall learn: {exc}", file=sys.stderr)
         return 2
     if args.json:
-        from lang.writer import Writer
+        from recall.lang.writer import Writer
         w = Writer(True, var_names=episode.names)
         print(json.dumps({"key": {"failed_op": w.text(episode.fop), "diagnosis": w.text(episode.fdg)},
                           "skeleton": skeleton_json(episode), "episode": eid}, indent=2))

@@ -29,15 +29,15 @@ def register(subparsers: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from lang import RecallError
-    from kb.operators import OperatorError
-    from kb.pddl import write_pddl
-    from kb.planner import PlanningError, load_engine
+    from recall.kb.operators import OperatorError
+    from recall.kb.pddl import write_pddl
+    from recall.kb.planner import PlanningError, load_engine
+    from recall.lang import RecallError
 
     try:
         if args.situation:
-            from kb.episode_service import situation_from_file
-            from kb.pddl import write_recovery_pddl
+            from recall.kb.episode_service import situation_from_file
+            from recall.kb.pddl import write_recovery_pddl
             if args.strips:
                 print("recall pddl: --situation exports ADL only (the recovery goal is quantified)",
                       file=sys.stderr)

@@ -30,9 +30,9 @@ def register(subparsers: Any) -> None:
 
 
 def _load(args: argparse.Namespace) -> Any:
-    from lang import RecallError
-    from kb.operators import OperatorError
-    from kb.planner import PlanningError, domain_for, load_engine
+    from recall.kb.operators import OperatorError
+    from recall.kb.planner import PlanningError, domain_for, load_engine
+    from recall.lang import RecallError
 
     try:
         engine = load_engine(args.kb)
@@ -47,8 +47,8 @@ class _Usage(Exception):
 
 
 def run(args: argparse.Namespace) -> int:
-    from lang import RecallError
-    from kb.planner import PlanningError, problem_of, search
+    from recall.kb.planner import PlanningError, problem_of, search
+    from recall.lang import RecallError
 
     try:
         engine, domain = _load(args)

@@ -12,9 +12,9 @@ import argparse
 import json
 import sys
 
-from lang import InferenceLimitExceeded, Interrupted, PrologError, RecallError, read_term
-from lang.terms import Var, deref
-from lang.writer import Writer
+from recall.lang import InferenceLimitExceeded, Interrupted, PrologError, RecallError, read_term
+from recall.lang.terms import Var, deref
+from recall.lang.writer import Writer
 
 from .loading import DEFAULT_INFERENCE_LIMIT, load_engine
 

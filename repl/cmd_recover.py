@@ -27,12 +27,11 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from lang import RecallError
-    from kb.episode_service import NoEpisode, recover_situation, situation_from_file, store_path
-    from kb.memory import EpisodeStore, StoreError
-    from kb.operators import OperatorError
-    from kb.planner import PlanningError
-    from kb.situations import RecoveryGoal
+    from recall.kb.episode_service import NoEpisode, recover_situation, situation_from_file, store_path
+    from recall.kb.memory import EpisodeStore, StoreError
+    from recall.kb.operators import OperatorError
+    from recall.kb.planner import PlanningError
+    from recall.lang import RecallError
 
     try:
         engine, domain, situation = situation_from_file(args.situation, args.id)
@@ -66,7 +65,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _valid(domain, situation, result) -> bool:
-    from kb.situations import RecoveryGoal
+    from recall.kb.situations import RecoveryGoal
     state = situation.failure
     for step in result.steps:
         check, applied = domain.check_step(state, step.op)

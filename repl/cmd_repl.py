@@ -40,7 +40,7 @@ def register(subparsers: Any) -> None:
 def load_kb(top: TopLevel) -> bool:
     """Consult the shipped kb; False (with one message) when there is none."""
     try:
-        import kb
+        from recall import kb
         files = kb.default_kb_files()
     except (ImportError, AttributeError):
         top.warn("% no shipped kb to load (kb.default_kb_files is missing); starting with the library only")
@@ -56,7 +56,7 @@ def load_kb(top: TopLevel) -> bool:
 
 def make_toplevel(args: argparse.Namespace, *, stdin: TextIO | None = None, stdout: TextIO | None = None,
                   stderr: TextIO | None = None, interactive: bool | None = None, **kwargs: Any) -> TopLevel:
-    from lang import Engine
+    from recall.lang import Engine
     stdin = stdin if stdin is not None else sys.stdin
     if interactive is None:
         try:
@@ -75,7 +75,7 @@ def make_toplevel(args: argparse.Namespace, *, stdin: TextIO | None = None, stdo
 
 def run(args: argparse.Namespace, *, stdin: TextIO | None = None, stdout: TextIO | None = None,
         stderr: TextIO | None = None, interactive: bool | None = None, **kwargs: Any) -> int:
-    from lang import Halt
+    from recall.lang import Halt
     stdin = stdin if stdin is not None else sys.stdin
     try:
         top = make_toplevel(args, stdin=stdin, stdout=stdout, stderr=stderr,

@@ -9,11 +9,11 @@ from __future__ import annotations
 import argparse
 import sys
 
-from lang import Halt, InferenceLimitExceeded, Interrupted, PrologError, RecallError, read_term
-from lang.consult import run_initialization
-from lang.writer import writeq
+from recall.lang import Halt, InferenceLimitExceeded, Interrupted, PrologError, RecallError, read_term
+from recall.lang.consult import run_initialization
+from recall.lang.writer import writeq
 
-from .loading import DEFAULT_INFERENCE_LIMIT, load_engine
+from .loading import load_engine
 
 
 def register(sub: argparse._SubParsersAction) -> None:

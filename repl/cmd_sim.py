@@ -12,7 +12,7 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from sim.faults import FAULT_HELP, FaultSpecError, parse_faults
+from recall.sim.faults import FAULT_HELP, FaultSpecError, parse_faults
 
 EPILOG = "fault specs (--fault, repeatable):\n" + FAULT_HELP + """
 plan files: a `recall plan --json` file ({"plan": [op, ...]}) or text with one
@@ -63,7 +63,7 @@ def read_plan(path: str) -> list[str]:
 
 def planner_plan(problem: str) -> list[str]:
     try:
-        from kb.planner import plan_problem  # type: ignore[import-not-found]
+        from recall.kb.planner import plan_problem  # type: ignore[import-not-found]
     except ImportError:
         raise UsageError("no --plan given and no planner available") from None
     result = plan_problem(problem)
@@ -88,12 +88,12 @@ def _run(args: argparse.Namespace) -> int:
         raise UsageError(f"--render {args.render}: expected a .png or .gif file")
     plan = read_plan(args.plan) if args.plan else planner_plan(args.problem)
     try:
-        from kb.cell_data import ExpansionError, expand, layout_facts, make_engine
+        from recall.kb.cell_data import ExpansionError, expand, layout_facts, make_engine
     except ImportError as e:
         raise UsageError(f"the knowledge engine is not available ({e})") from None
-    from sim.cell import Cell, UnknownOperation
-    from sim.executor import run_task_ops
-    from sim.layout import CellLayout, LayoutError
+    from recall.sim.cell import Cell, UnknownOperation
+    from recall.sim.executor import run_task_ops
+    from recall.sim.layout import CellLayout, LayoutError
 
     engine = make_engine()
     try:
@@ -114,7 +114,7 @@ def _run(args: argparse.Namespace) -> int:
     except UnknownOperation as e:
         raise UsageError(str(e)) from None
     if args.render:
-        from sim.render import save_gif, save_png
+        from recall.sim.render import save_gif, save_png
         if gif:
             save_gif(cell.frames + [cell.snapshot()], args.render)
         else:

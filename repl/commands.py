@@ -8,7 +8,7 @@ order. Entries are "module:function" names, imported when the REPL starts;
 a module that does not exist (yet) is skipped, so later issues can list
 theirs here before they land:
 
-    COMMAND_PROVIDERS.append("kb.repl_commands:install")   # plan/1, recover/1, ...
+    COMMAND_PROVIDERS.append("recall.kb.repl_commands:install")   # plan/1, recover/1, ...
 
 `register_provider()` adds one at run time (a callable or a name).
 """
@@ -16,19 +16,20 @@ from __future__ import annotations
 
 import importlib
 import io
-from typing import Any, Callable
+from collections.abc import Callable
+from typing import Any
 
-from lang.compile import _Frame, decompile
-from lang.engine import K_DET, K_FLUENT, K_NONDET, K_USER, existence_error, type_error
-from lang.terms import Atom, Struct, deref
+from recall.lang.compile import _Frame, decompile
+from recall.lang.engine import K_DET, K_FLUENT, K_USER, existence_error, type_error
+from recall.lang.terms import Atom, Struct, deref
 
 from .answers import portray_clause, term_text
 
 COMMAND_PROVIDERS: list[Any] = [
-    "repl.commands:install_core",
-    "repl.commands:install_rich_show_frame",
+    "recall.repl.commands:install_core",
+    "recall.repl.commands:install_rich_show_frame",
     # Later issues: plan/1, show_episode/1, recover/1 -- add their providers here.
-    "kb.repl_commands:install",
+    "recall.kb.repl_commands:install",
 ]
 
 
@@ -135,7 +136,7 @@ def listing_text(e: Any, key: tuple[str, int]) -> str:
 
 def _body(clause: Any, frame: Any) -> Any:
     try:
-        from lang.builtins import _body_term
+        from recall.lang.builtins import _body_term
         return _body_term(clause, frame)
     except ImportError:
         goals = [decompile(g, frame) for g in clause.body]

@@ -9,7 +9,8 @@ the lang reader, whose syntax errors are reported, not waited on.
 from __future__ import annotations
 
 import re
-from typing import Any, Iterable
+from collections.abc import Iterable
+from typing import Any
 
 from prompt_toolkit.completion import Completer, Completion
 from prompt_toolkit.document import Document
@@ -178,7 +179,7 @@ class RecallCompleter(Completer):
 
 def _frame_store(e: Any) -> Any:
     try:
-        from lang.frames import frame_store
+        from recall.lang.frames import frame_store
     except ImportError:
         return None
     try:

@@ -2,9 +2,9 @@
 user's files, with load errors turned into one clear message."""
 from __future__ import annotations
 
-from typing import Iterable
+from collections.abc import Iterable
 
-from lang import Engine
+from recall.lang import Engine
 
 DEFAULT_INFERENCE_LIMIT = 10_000_000
 
@@ -12,7 +12,7 @@ DEFAULT_INFERENCE_LIMIT = 10_000_000
 def shipped_kb_files() -> list[str]:
     """The Cranfield kb in load order, or nothing while kb/ does not ship one."""
     try:
-        from kb import default_kb_files
+        from recall.kb import default_kb_files
     except ImportError:
         return []
     return list(default_kb_files())
@@ -21,8 +21,8 @@ def shipped_kb_files() -> list[str]:
 def _kb_builtins(engine: Engine) -> None:
     """What the shipped kb adds to the engine (fluent declarations, the episode store)."""
     try:
-        import kb
-        from kb.repl_commands import install
+        from recall import kb
+        from recall.kb.repl_commands import install
     except ImportError:
         return
     if hasattr(kb, "install"):

@@ -25,12 +25,13 @@ import os
 import select
 import sys
 import traceback
+from collections.abc import Iterable
 from pathlib import Path
-from typing import Any, Iterable, TextIO
+from typing import Any, TextIO
 
-from lang import Halt, InferenceLimitExceeded, Interrupted, PrologError, PrologSyntaxError, RecallError
-from lang.reader import FrameText, read_items
-from lang.terms import Struct, deref
+from recall.lang import Halt, InferenceLimitExceeded, Interrupted, PrologError, PrologSyntaxError, RecallError
+from recall.lang.reader import FrameText, read_items
+from recall.lang.terms import Struct, deref
 
 from .answers import format_answer
 from .commands import install_providers
@@ -177,7 +178,7 @@ class TopLevel:
         try:
             self.e.consult_file(path)
             try:
-                from lang.consult import _directive, run_initialization
+                from recall.lang.consult import _directive, run_initialization
                 for g, src, line, _when in run_initialization(self.e):
                     _directive(self.e, g, src, line)
             except ImportError:

@@ -20,15 +20,16 @@ from __future__ import annotations
 
 import math
 import random
-from dataclasses import dataclass, field
-from typing import Any, Callable, Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass
+from typing import Any
 
 import pymunk
 
-from .faults import Fault, FaultSpecError, parse_fault, validate
+from .faults import Fault, parse_fault, validate
 from .kinematics import ScaraKinematics, Unreachable
 from .layout import CellLayout, MateSpec, PartType, Pose
-from .readings import G, SENSOR_HEIGHT, Z_STIFFNESS, FTRecorder, Reading, op_text
+from .readings import SENSOR_HEIGHT, Z_STIFFNESS, FTRecorder, G, Reading, op_text
 
 DT = 1.0 / 200.0
 CAT_LOAD_UP = 0b0001    # gripper, tool and load at the transfer level
@@ -791,7 +792,7 @@ class Cell:
     def op_attach_tool(self, expected: str | None = None) -> str | _Stop:
         self._wait(0.4)
         if self.tool:
-            return _Stop(f"tool changer already locked")
+            return _Stop("tool changer already locked")
         if self.level == "up":
             return _Stop("tool changer not engaged: quill is up")
         tip = self.tip_pose

@@ -9,8 +9,9 @@ for diagnosis and recovery.
 from __future__ import annotations
 
 import time
+from collections.abc import Iterable, Sequence
 from dataclasses import dataclass, field
-from typing import Any, Iterable, Sequence
+from typing import Any
 
 from .protocol import CellProtocol
 from .readings import Reading, op_text

@@ -21,8 +21,8 @@ Syntax (one spec per --fault):
 from __future__ import annotations
 
 import re
+from collections.abc import Iterable
 from dataclasses import dataclass
-from typing import Iterable
 
 FAULT_HELP = __doc__.split("Syntax (one spec per --fault):\n", 1)[1]
 

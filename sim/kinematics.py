@@ -7,7 +7,8 @@ the planar 3R chain that matters for the top view.
 from __future__ import annotations
 
 import math
-from typing import Literal, Sequence
+from collections.abc import Sequence
+from typing import Literal
 
 from .layout import ArmSpec, Pose
 

@@ -9,8 +9,9 @@ ignored (the kb may carry more than sim needs); missing essentials raise
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable
 from dataclasses import dataclass, field
-from typing import Iterable, NamedTuple
+from typing import NamedTuple
 
 
 class LayoutError(ValueError):
@@ -24,14 +25,14 @@ class Pose(NamedTuple):
     y: float
     th: float = 0.0
 
-    def compose(self, other: "Pose") -> "Pose":
+    def compose(self, other: Pose) -> Pose:
         """self ∘ other: `other` expressed in self's frame, mapped to the world."""
         c, s = math.cos(self.th), math.sin(self.th)
         return Pose(self.x + c * other.x - s * other.y,
                     self.y + s * other.x + c * other.y,
                     self.th + other.th)
 
-    def inverse(self) -> "Pose":
+    def inverse(self) -> Pose:
         c, s = math.cos(self.th), math.sin(self.th)
         return Pose(-(c * self.x + s * self.y), s * self.x - c * self.y, -self.th)
 
@@ -131,7 +132,7 @@ class CellLayout:
     table_spots: dict[str, tuple[float, float]] = field(default_factory=dict)
 
     @classmethod
-    def from_facts(cls, facts: Iterable[tuple]) -> "CellLayout":
+    def from_facts(cls, facts: Iterable[tuple]) -> CellLayout:
         """Build the layout from ``(functor, *args)`` tuples."""
         by: dict[str, list[tuple]] = {}
         for f in facts:

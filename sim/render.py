@@ -6,8 +6,9 @@ snapshot says and can render recorded frames after the run.
 from __future__ import annotations
 
 import math
+from collections.abc import Iterable, Sequence
 from pathlib import Path
-from typing import Any, Iterable, Sequence
+from typing import Any
 
 from PIL import Image, ImageDraw, ImageFont
 

@@ -1,7 +1,7 @@
 import pytest
 
-from kb.product_gen import Spec, kb_text
-from kb.planner import domain_for, load_engine, problem_of
+from recall.kb.planner import domain_for, load_engine, problem_of
+from recall.kb.product_gen import Spec, kb_text
 
 TINY = Spec(product="tiny1", problem="tiny1", pegs=1, lower_pins=False, upper_pins=False,
             cross_bar=False, shaft_lever=False, top_plate=False)
@@ -51,6 +51,6 @@ def cranfield(engine, domain):
 
 @pytest.fixture(scope="session")
 def cranfield_plan(domain, cranfield):
-    from kb.planner import astar
+    from recall.kb.planner import astar
     init, goal = cranfield
     return astar(domain, init, goal, problem="cranfield")

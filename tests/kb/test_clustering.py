@@ -3,9 +3,9 @@ import math
 
 import pytest
 
-from kb.clustering import Cluster, Step, cluster, find_runs, same_pattern, skeleton_from_term, skeleton_term
-from lang.terms import Atom, Struct, Var
-from lang.writer import writeq
+from recall.kb.clustering import Cluster, Step, cluster, same_pattern, skeleton_from_term, skeleton_term
+from recall.lang.terms import Atom, Struct, Var
+from recall.lang.writer import writeq
 
 
 def op(name, *args):

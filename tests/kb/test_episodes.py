@@ -3,12 +3,12 @@ from pathlib import Path
 
 import pytest
 
-from kb.clustering import Cluster, Step
-from kb.episode_service import situation_from_file
-from kb.episodes import abstraction, class_of, learn, show_episode
-from kb.generalize import DemonstrationError, generalize
-from lang.terms import variables_of
-from lang.writer import Writer, writeq
+from recall.kb.clustering import Cluster
+from recall.kb.episode_service import situation_from_file
+from recall.kb.episodes import abstraction, class_of, learn, show_episode
+from recall.kb.generalize import DemonstrationError, generalize
+from recall.lang.terms import variables_of
+from recall.lang.writer import Writer, writeq
 
 KB = Path(__file__).parents[2] / "kb"
 TRAINING = KB / "situations" / "fig4_defective_sp1.kb"

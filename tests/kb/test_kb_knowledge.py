@@ -1,9 +1,8 @@
 """The shipped knowledge: names, product structure, frames, agreement with the sim's layout."""
-from lang import writeq
-from lang.frames import frame_store
-
-from kb import default_kb_files
-from kb.cell_data import layout_facts
+from recall.kb import default_kb_files
+from recall.kb.cell_data import layout_facts
+from recall.lang import writeq
+from recall.lang.frames import frame_store
 
 
 def q(engine, text):
@@ -42,7 +41,7 @@ def test_next_is_inverse_of_prev(engine):
 
 
 def _items(t):
-    from lang.terms import to_list
+    from recall.lang.terms import to_list
     return to_list(t)
 
 

@@ -1,9 +1,8 @@
 """Operator semantics: each operator applicable / not applicable in hand-made states."""
 import pytest
 
-from lang import read_term, writeq
-
-from kb.planner import Domain
+from recall.kb.planner import Domain
+from recall.lang import read_term, writeq
 
 BASE = ["no_tool_attached(scara)", "robot_free(scara)", "tool_in_magazine(gp_1,tp_1)",
         "tool_in_magazine(gp_2,tp_2)", "tool_in_magazine(gp_3,tp_3)", "fixture_available(fix_1)",

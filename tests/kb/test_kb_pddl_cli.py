@@ -9,8 +9,8 @@ import sys
 
 import pytest
 
-from kb.pddl import plan_from_pddl, write_pddl
-from kb.planner import validate
+from recall.kb.pddl import plan_from_pddl, write_pddl
+from recall.kb.planner import validate
 
 
 def _fd():
@@ -21,12 +21,11 @@ def _fd():
 
 
 def cli(*argv):
-    import repl.cmd_pddl
-    import repl.cmd_plan
+    from recall.repl import cmd_pddl, cmd_plan
     ap = argparse.ArgumentParser()
     sub = ap.add_subparsers()
-    repl.cmd_plan.register(sub)
-    repl.cmd_pddl.register(sub)
+    cmd_plan.register(sub)
+    cmd_pddl.register(sub)
     args = ap.parse_args(list(argv))
     return args.func(args)
 
@@ -55,7 +54,7 @@ def test_fast_downward_plan_validates(engine, domain, tmp_path):
 
 @pytest.mark.skipif(shutil.which("pyperplan") is None, reason="pyperplan not installed")
 def test_pyperplan_on_strips_export(small_engine, small_domain, tmp_path):
-    from kb.planner import problem_of
+    from recall.kb.planner import problem_of
     write_pddl(small_engine, "tiny1", str(tmp_path), strips=True)
     out = subprocess.run(["pyperplan", "-H", "hff", "-s", "gbf", "domain.pddl", "problem.pddl"],
                          cwd=tmp_path, capture_output=True, text=True, timeout=300)

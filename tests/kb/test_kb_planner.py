@@ -1,12 +1,9 @@
 """The planner: the optimal Cranfield plan, validation, admissibility, equivalence, BFS optimality."""
-import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from lang import writeq
-from lang.terms import mklist
-
-from kb.planner import astar, plan_problem, problem_of, search, validate
+from recall.kb.planner import astar, plan_problem, problem_of, search, validate
+from recall.lang.terms import mklist
 
 
 def test_cranfield_optimal_53(cranfield_plan):
@@ -58,7 +55,7 @@ def test_signature_matches_kb_equivalence(engine, domain, cranfield, cranfield_p
     a = domain.apply(init, cranfield_plan.steps[0])
     picks = [s for s in domain.applicable(init)]
     # two states differing by which peg was picked are equivalent
-    from lang import read_term
+    from recall.lang import read_term
     s = init
     for op in ("feed_pallet(pal_2,pal_sys)", "get_tool(scara,gp_3,tp_3)"):
         _, step = domain.check_step(s, read_term(op)[0])
@@ -67,7 +64,7 @@ def test_signature_matches_kb_equivalence(engine, domain, cranfield, cranfield_p
     assert len(picked) == 5
     assert len({domain.signature(p) for p in picked}) == 1
     f1, f2 = (mklist(p.sorted_facts()) for p in picked[:2])
-    from lang.terms import Struct
+    from recall.lang.terms import Struct
     assert engine.once(Struct("equivalent_states", (f1, f2)))
     f3 = mklist(a.sorted_facts())
     assert not engine.once(Struct("equivalent_states", (f1, f3)))

@@ -6,11 +6,11 @@ from pathlib import Path
 
 ROOT = Path(__file__).parents[2]
 TRAINING = ROOT / "kb" / "situations" / "fig4_defective_sp1.kb"
-SITUATIONS = Path(__file__).parent / "situations"
+SITUATIONS = ROOT / "kb" / "situations"
 
 
 def recall(*args):
-    return subprocess.run([sys.executable, "-m", "repl.cli", *args], capture_output=True, text=True,
+    return subprocess.run([sys.executable, "-m", "recall.repl.cli", *args], capture_output=True, text=True,
                           timeout=600, cwd=ROOT)
 
 
@@ -49,7 +49,7 @@ def test_invalid_demonstration_is_rejected_and_nothing_stored(tmp_path):
     assert r.returncode == 1
     assert "step 2 disassemble(scara,gp_3,peg_o1,peg2" in r.stderr and "nothing stored" in r.stderr
     assert "Traceback" not in r.stderr
-    from kb.memory import EpisodeStore
+    from recall.kb.memory import EpisodeStore
     with EpisodeStore(store) as s:
         assert s.count() == 0
 
@@ -78,7 +78,7 @@ def test_top_level_commands_for_episodes(tmp_path):
               "show_episode(1).\n"
               f"recover('{SITUATIONS / 'fewer_pegs.kb'}').\n"
               "plan(no_such_problem).\n")
-    r = subprocess.run([sys.executable, "-m", "repl.cli"], input=script, capture_output=True, text=True,
+    r = subprocess.run([sys.executable, "-m", "recall.repl.cli"], input=script, capture_output=True, text=True,
                        timeout=600, cwd=ROOT, env=env)
     assert "D = defective_assembly(" in r.stdout and "First = [place(" in r.stdout
     assert "Plan_skeleton = [" in r.stdout and "[ [ disassemble(" in r.stdout

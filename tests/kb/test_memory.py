@@ -4,13 +4,12 @@ import signal
 import subprocess
 import sys
 import textwrap
-import time
 
 import pytest
 
-from kb.memory import EpisodeStore, StoreError
-from lang import Engine, read_term
-from lang.writer import writeq
+from recall.kb.memory import EpisodeStore, StoreError
+from recall.lang import Engine, read_term
+from recall.lang.writer import writeq
 
 
 def term(text):
@@ -78,8 +77,8 @@ def test_a_killed_writer_leaves_the_store_intact(tmp_path):
     writer = textwrap.dedent(f"""
         import sys, time
         sys.path.insert(0, {os.getcwd()!r})
-        from kb.memory import EpisodeStore
-        from lang import read_term
+        from recall.kb.memory import EpisodeStore
+        from recall.lang import read_term
         s = EpisodeStore({str(path)!r})
         cur = s.conn.cursor()
         cur.execute("BEGIN IMMEDIATE")

@@ -3,10 +3,10 @@ from pathlib import Path
 
 import pytest
 
-from kb.episode_service import NoEpisode, learn_and_store, recover_situation, situation_from_file
-from kb.memory import EpisodeStore
-from kb.planner import validate
-from kb.situations import RecoveryGoal
+from recall.kb.episode_service import NoEpisode, learn_and_store, recover_situation, situation_from_file
+from recall.kb.memory import EpisodeStore
+from recall.kb.planner import validate
+from recall.kb.situations import RecoveryGoal
 
 HERE = Path(__file__).parent
 TRAINING = HERE.parents[1] / "kb" / "situations" / "fig4_defective_sp1.kb"
@@ -23,7 +23,7 @@ def store(tmp_path_factory):
 
 
 def recover(store, name, **kw):
-    engine, domain, situation = situation_from_file(str(HERE / "situations" / f"{name}.kb"))
+    engine, domain, situation = situation_from_file(str(TRAINING.parent / f"{name}.kb"))
     result, _ = recover_situation(engine, domain, situation, store, **kw)
     return domain, situation, result
 
@@ -42,7 +42,7 @@ def ops(plan, name, arg=None):
 
 
 def test_the_training_case_itself(store):
-    domain, s, r = recover(store, "../../../kb/situations/fig4_defective_sp1")
+    domain, s, r = recover(store, "fig4_defective_sp1")
     plan = check_valid(domain, s, r)
     assert len(plan) == 24
 

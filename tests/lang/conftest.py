@@ -2,7 +2,7 @@ import io
 
 import pytest
 
-from lang import Engine
+from recall.lang import Engine
 
 
 class Prolog:
@@ -16,7 +16,7 @@ class Prolog:
         self.engine.consult_text(text, source)
 
     def all(self, query: str) -> list[dict[str, str]]:
-        from lang.writer import writeq
+        from recall.lang.writer import writeq
         return [{k: writeq(v) for k, v in sol.items()} for sol in self.engine.solve_text(query)]
 
     def one(self, query: str, var: str = "X") -> str:

@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from lang.terms import Struct, Var, deref
+from recall.lang.terms import Struct, Var, deref
 
 
 def variant(a: Any, b: Any) -> bool:

@@ -5,7 +5,7 @@ import sys
 
 
 def recall(*args: str, stdin: str | None = None) -> subprocess.CompletedProcess:
-    return subprocess.run([sys.executable, "-m", "repl.cli", *args], capture_output=True, text=True,
+    return subprocess.run([sys.executable, "-m", "recall.repl.cli", *args], capture_output=True, text=True,
                           input=stdin, timeout=300)
 
 

@@ -1,7 +1,7 @@
 """Resolution, backtracking, cut, control constructs and exceptions."""
 import pytest
 
-from lang.errors import PrologError
+from recall.lang.errors import PrologError
 
 
 def test_backtracking_order(pl):

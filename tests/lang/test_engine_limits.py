@@ -5,7 +5,7 @@ import threading
 
 import pytest
 
-from lang import Engine, InferenceLimitExceeded, Interrupted
+from recall.lang import Engine, InferenceLimitExceeded, Interrupted
 
 
 @pytest.fixture(scope="module")
@@ -38,7 +38,7 @@ def test_first_argument_index_does_not_scan():
     e = Engine()
     e.consult_text("\n".join(f"f(k{i}, {i})." for i in range(100_000)))
     pred = e.preds[("f", 2)]
-    from lang.terms import Atom
+    from recall.lang.terms import Atom
     assert len(pred.candidates(Atom("k77777"))) == 1
     e.inferences = 0
     assert e.once_text("f(k77777, X)")["X"] == 77777

@@ -5,7 +5,7 @@ from pathlib import Path
 
 import pytest
 
-from lang import Engine, PrologError
+from recall.lang import Engine, PrologError
 
 FIG2 = (Path(__file__).parents[1] / "data" / "fig2_assemble_component.kb").read_text()
 LAYOUT = ":- slot_layout(op_functionality, ['', 'Info:', 'Keep-PC:', 'Del-PC:', 'Add-C:']).\n"
@@ -18,7 +18,7 @@ def shown(e: Engine, goal: str) -> str:
 
 
 def values(e: Engine, query: str, var: str = "V") -> list:
-    from lang.writer import writeq
+    from recall.lang.writer import writeq
     return [writeq(s[var]) for s in e.solve_text(query)]
 
 

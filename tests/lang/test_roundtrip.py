@@ -1,9 +1,10 @@
 """print -> parse is the identity: writeq's text reads back as the same term."""
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
-from lang.reader import read_term
-from lang.terms import Atom, PString, Struct, Var, mklist
-from lang.writer import writeq
+from recall.lang.reader import read_term
+from recall.lang.terms import Atom, PString, Struct, Var, mklist
+from recall.lang.writer import writeq
 
 from .support import variant
 

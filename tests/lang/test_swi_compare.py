@@ -24,7 +24,7 @@ def _run(cmd: list[str]) -> tuple[int, str]:
 @pytest.mark.skipif(SWIPL is None, reason="swipl not installed (apt-get install swi-prolog-nox)")
 @pytest.mark.parametrize("program", PROGRAMS, ids=lambda p: p.stem)
 def test_same_output_as_swipl(program):
-    rc_recall, out_recall = _run([sys.executable, "-m", "repl.cli", "run", str(program), "-g", "main"])
+    rc_recall, out_recall = _run([sys.executable, "-m", "recall.repl.cli", "run", str(program), "-g", "main"])
     rc_swi, out_swi = _run([SWIPL, "-g", "main", "-t", "halt", str(program)])
     assert out_recall == out_swi
     assert rc_recall == rc_swi

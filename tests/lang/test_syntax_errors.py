@@ -1,8 +1,8 @@
 """Syntax errors: location, the line, a caret, what was expected; nothing half-loaded."""
 import pytest
 
-from lang import Engine, PrologSyntaxError
-from lang.reader import read_items
+from recall.lang import Engine, PrologSyntaxError
+from recall.lang.reader import read_items
 
 
 def error_for(text: str, source: str = "bad.kb") -> PrologSyntaxError:
@@ -70,5 +70,5 @@ def test_fig2_parses_verbatim():
 
 def test_empty_list_and_braces_may_hold_layout_and_comments():
     (a, b) = read_items("x([% Info:\n ]).\ny({ /* none */ }).\n")
-    from lang.terms import NIL, Atom
+    from recall.lang.terms import NIL, Atom
     assert a.term.args[0] is NIL and b.term.args[0] is Atom("{}")

@@ -1,9 +1,10 @@
 """Unification laws, checked on random terms."""
-from hypothesis import given, settings, strategies as st
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
-from lang import Engine
-from lang.builtins import compare_terms
-from lang.terms import Atom, Struct, Var, resolve, term_equal
+from recall.lang import Engine
+from recall.lang.builtins import compare_terms
+from recall.lang.terms import Atom, Struct, Var, resolve, term_equal
 
 from .support import variant
 
@@ -25,7 +26,7 @@ def pairs(draw):
 
 def _acyclic(t, budget: int = 10_000) -> bool:
     """False for the cyclic terms unification without occurs check can build."""
-    from lang.terms import deref
+    from recall.lang.terms import deref
     stack = [t]
     while stack:
         budget -= 1

@@ -9,8 +9,8 @@ from prompt_toolkit.history import InMemoryHistory
 from prompt_toolkit.input import create_pipe_input
 from prompt_toolkit.output import DummyOutput
 
-from lang import Engine
-from repl.toplevel import TopLevel
+from recall.lang import Engine
+from recall.repl.toplevel import TopLevel
 
 ENTER = "\r"
 CTRL_D = "\x04"

@@ -8,10 +8,10 @@ from pathlib import Path
 
 import pytest
 
-from lang import Engine
-from lang.reader import read_items
-from repl import commands
-from repl.answers import format_answer, portray_clause
+from recall.lang import Engine
+from recall.lang.reader import read_items
+from recall.repl import commands
+from recall.repl.answers import format_answer, portray_clause
 from tests.repl.repl_support import drive, make_top, script
 
 FIG2 = str(Path(__file__).resolve().parents[1] / "data" / "fig2_assemble_component.kb")

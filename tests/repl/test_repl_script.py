@@ -9,8 +9,8 @@ from pathlib import Path
 
 import pytest
 
-from lang import Engine
-from repl import cmd_repl
+from recall.lang import Engine
+from recall.repl import cmd_repl
 from tests.repl.repl_support import drive, script
 
 ROOT = Path(__file__).resolve().parents[2]
@@ -124,17 +124,17 @@ def _run_subprocess(args: list[str], stdin: str, env_extra: dict | None = None) 
 
 
 def test_recall_repl_reads_queries_from_a_pipe():
-    p = _run_subprocess(["-m", "repl.cmd_repl", "--no-kb"], "X = 1 ; X = 2.\natom_length(abc, N).\nnope.\n")
+    p = _run_subprocess(["-m", "recall.repl.cmd_repl", "--no-kb"], "X = 1 ; X = 2.\natom_length(abc, N).\nnope.\n")
     assert p.returncode == 0, p.stderr
     assert p.stdout == "X = 1 .\n\nN = 3.\n\n"
     assert "ERROR: Unknown procedure: nope/0" in p.stderr
 
 
 def test_recall_cli_repl_subcommand_when_wired():
-    from repl import cli
-    if "repl.cmd_repl" not in cli.COMMANDS:
-        pytest.skip("repl.cmd_repl is not in repl.cli.COMMANDS yet")
-    p = _run_subprocess(["-m", "repl.cli", "repl", "--no-kb"], "X = 1.\nhalt(2).\n")
+    from recall.repl import cli
+    if "recall.repl.cmd_repl" not in cli.COMMANDS:
+        pytest.skip("recall.repl.cmd_repl is not in recall.repl.cli.COMMANDS")
+    p = _run_subprocess(["-m", "recall.repl.cli", "repl", "--no-kb"], "X = 1.\nhalt(2).\n")
     assert p.returncode == 2, p.stderr
     assert p.stdout == "X = 1.\n\n"
 
@@ -142,7 +142,7 @@ def test_recall_cli_repl_subcommand_when_wired():
 def test_limit_option(tmp_path):
     loop = tmp_path / "loop.pl"
     loop.write_text("loop :- loop.\n")
-    p = _run_subprocess(["-m", "repl.cmd_repl", "--no-kb", "--limit", "1000", str(loop)], "loop.\nX = 1.\n")
+    p = _run_subprocess(["-m", "recall.repl.cmd_repl", "--no-kb", "--limit", "1000", str(loop)], "loop.\nX = 1.\n")
     assert "inference limit of 1,000 exceeded" in p.stderr
     assert p.stdout == "X = 1.\n\n"
 
@@ -157,7 +157,7 @@ def test_default_limit_is_sane():
 
 
 def test_repl_loads_the_shipped_kb_unless_no_kb(monkeypatch):
-    import kb
+    from recall import kb
     calls = []
     monkeypatch.setattr(kb, "default_kb_files", lambda: calls.append(1) or [], raising=False)
     out, err = io.StringIO(), io.StringIO()
@@ -172,7 +172,7 @@ def test_repl_loads_the_shipped_kb_unless_no_kb(monkeypatch):
 
 
 def test_missing_kb_is_said_once(monkeypatch):
-    import kb
+    from recall import kb
     monkeypatch.delattr(kb, "default_kb_files", raising=False)
     out, err = io.StringIO(), io.StringIO()
     cmd_repl.make_toplevel(cmd_repl.parse_args([]), stdin=io.StringIO(""), stdout=out, stderr=err,
@@ -181,7 +181,7 @@ def test_missing_kb_is_said_once(monkeypatch):
 
 
 def test_history_lives_under_xdg_data_home(tmp_path, monkeypatch):
-    from repl import toplevel
+    from recall.repl import toplevel
     monkeypatch.setenv("XDG_DATA_HOME", str(tmp_path))
     assert toplevel.history_path() == tmp_path / "recall" / "history"
     s = drive("X = 1.\r", history=None)
@@ -204,7 +204,7 @@ def test_toplevel_print_anon_flag_shows_underscore_variables():
 
 
 def test_run_default_is_the_top_level_with_the_kb(monkeypatch):
-    import kb
+    from recall import kb
     loaded = []
     monkeypatch.setattr(kb, "default_kb_files", lambda: loaded.append(1) or [], raising=False)
     monkeypatch.setattr(sys, "stdin", io.StringIO("X = 1.\nhalt(5).\n"))

@@ -6,8 +6,8 @@ import threading
 
 import pytest
 
-from lang import Engine
-from tests.repl.repl_support import CTRL_D, ENTER, drive
+from recall.lang import Engine
+from tests.repl.repl_support import CTRL_D, drive
 
 # -- reading queries -----------------------------------------------------------
 
@@ -269,7 +269,7 @@ def test_completer_offers_predicates_frames_and_slots(tmp_path):
     from prompt_toolkit.completion import CompleteEvent
     from prompt_toolkit.document import Document
 
-    from repl.completion import RecallCompleter
+    from recall.repl.completion import RecallCompleter
 
     e = Engine()
     e.consult_file("tests/data/fig2_assemble_component.kb")

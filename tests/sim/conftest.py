@@ -7,7 +7,7 @@ from pathlib import Path
 import pytest
 
 sys.path.insert(0, str(Path(__file__).resolve().parent))
-from simtest_support import items_for, load_layout, nominal_plan  # noqa: E402
+from simtest_support import items_for, load_layout, nominal_plan
 
 
 @pytest.fixture(scope="session")

@@ -5,16 +5,11 @@ product path); before that a tiny reader of ground facts stands in.
 """
 from __future__ import annotations
 
+import json
 import re
 from pathlib import Path
 
-import sys
-
-ROOT_DIR = Path(__file__).resolve().parents[2]
-if str(ROOT_DIR) not in sys.path:   # runnable as `pytest tests/sim` without installing
-    sys.path.insert(0, str(ROOT_DIR))
-
-from sim.layout import CellLayout  # noqa: E402
+from recall.sim.layout import CellLayout
 
 ROOT = Path(__file__).resolve().parents[2]
 LAYOUT_KB = ROOT / "kb" / "cell_layout.kb"
@@ -42,7 +37,7 @@ def _read_ground_facts(path: Path) -> list[tuple]:
 def engine_or_none():
     """The kb engine with the cell files, or None while lang is unavailable."""
     try:
-        from kb.cell_data import make_engine
+        from recall.kb.cell_data import make_engine
         return make_engine()
     except Exception:   # lang missing or mid-development: fall back, see test_sim_kb_glue
         return None
@@ -52,7 +47,7 @@ def layout_facts() -> list[tuple]:
     engine = engine_or_none()
     if engine is None:
         return _read_ground_facts(LAYOUT_KB)
-    from kb.cell_data import layout_facts as kb_layout_facts
+    from recall.kb.cell_data import layout_facts as kb_layout_facts
     return kb_layout_facts(engine)
 
 
@@ -61,7 +56,6 @@ def load_layout() -> CellLayout:
 
 
 # --- a test-side expansion of task ops (mirrors kb/expansions.kb) ----------
-import json
 
 NOMINAL_PLAN = Path(__file__).with_name("nominal_plan.json")
 _OP = re.compile(r"^([a-z_]+)\((.*)\)$")

@@ -1,12 +1,11 @@
 import math
 
 import pytest
-
 from simtest_support import items_for, nominal_plan
-from sim.cell import Cell, UnknownOperation
-from sim.executor import run_task_ops
-from sim.layout import Pose
-from sim.protocol import CellProtocol
+
+from recall.sim.cell import Cell, UnknownOperation
+from recall.sim.executor import run_task_ops
+from recall.sim.protocol import CellProtocol
 
 G = 9.81
 

@@ -2,9 +2,9 @@ import argparse
 import json
 
 import pytest
-
 from simtest_support import NOMINAL_PLAN
-from repl import cmd_sim
+
+from recall.repl import cmd_sim
 
 
 def parse(argv):
@@ -43,7 +43,7 @@ def test_text_plan_file(tmp_path):
 
 def _engine_ready():
     try:
-        from kb.cell_data import make_engine
+        from recall.kb.cell_data import make_engine
         make_engine()
         return True
     except Exception:

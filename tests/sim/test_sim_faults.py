@@ -1,7 +1,7 @@
 import pytest
 
-from sim.cell import Cell
-from sim.faults import FAULT_HELP, FaultSpecError, parse_fault
+from recall.sim.cell import Cell
+from recall.sim.faults import FAULT_HELP, FaultSpecError, parse_fault
 
 
 def test_parse_specs():

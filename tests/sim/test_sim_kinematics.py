@@ -4,8 +4,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from sim.kinematics import ScaraKinematics, Unreachable
-from sim.layout import Pose
+from recall.sim.kinematics import ScaraKinematics, Unreachable
+from recall.sim.layout import Pose
 
 
 @pytest.fixture(scope="module")

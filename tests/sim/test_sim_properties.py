@@ -5,8 +5,8 @@ from pathlib import Path
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from sim.cell import Cell
-from sim.kinematics import ScaraKinematics
+from recall.sim.cell import Cell
+from recall.sim.kinematics import ScaraKinematics
 
 
 def test_sim_imports_neither_lang_nor_kb():

@@ -1,9 +1,9 @@
 from PIL import Image
-
 from simtest_support import items_for, nominal_plan
-from sim.cell import Cell
-from sim.executor import run_task_ops
-from sim.render import render_frame, save_gif, save_png
+
+from recall.sim.cell import Cell
+from recall.sim.executor import run_task_ops
+from recall.sim.render import render_frame, save_gif, save_png
 
 
 def test_png_snapshot_is_not_blank(layout, tmp_path):
