@@ -1,0 +1,28 @@
+"""The exit codes every `recall` command uses, listed once so that `recall
+--help`, docs/cli.md and the commands agree and a script can tell an answer
+from a crash."""
+from __future__ import annotations
+
+OK = 0               # done: the goal held, the plan was found, the product completed
+FAILED = 1           # a clean negative answer: goal false, no plan, run stopped on a failure
+USAGE = 2            # bad usage or bad input (file, syntax, kb, option values)
+NEED_DEMONSTRATION = 3   # recovery needs an operator's demonstration and none was given
+UNRECOVERABLE = 4    # a failure could not be recovered (no episode, no operator)
+NO_RECOVERY = 5      # provably no recovery exists (a resource is missing)
+INTERNAL = 70        # an internal error (EX_SOFTWARE): a bug in recall, please report it
+INTERRUPTED = 130    # Ctrl-C
+
+TABLE = [
+    (OK, "success"),
+    (FAILED, "false / failed / no plan"),
+    (USAGE, "usage or input error"),
+    (NEED_DEMONSTRATION, "a demonstration is needed"),
+    (UNRECOVERABLE, "unrecoverable failure"),
+    (NO_RECOVERY, "no recovery exists"),
+    (INTERNAL, "internal error (a bug; the traceback is shown with --debug)"),
+    (INTERRUPTED, "interrupted (Ctrl-C)"),
+]
+
+
+def help_text() -> str:
+    return "exit codes:\n" + "\n".join(f"  {code:<4}{what}" for code, what in TABLE)
