@@ -10,7 +10,7 @@ import os
 from typing import Any
 
 from .engine import Engine, PrologThrow
-from .errors import Halt, InferenceLimitExceeded, Interrupted, PrologError, RecallError
+from .errors import Halt, InferenceLimitExceeded, Interrupted, PrologError, RecallError, SourceReadError, read_source
 from .errors_text import describe
 from .reader import Clause, FrameText, ReadContext, read_items
 from .terms import Atom, Struct, deref, to_list
@@ -132,10 +132,9 @@ def consult_file(engine: Engine, path: str) -> str:
     """Consult a file; returns the path used. `foo` finds `foo.pl` or `foo.kb`."""
     resolved = resolve_path(path)
     try:
-        with open(resolved, encoding="utf-8") as fh:
-            text = fh.read()
-    except OSError as exc:
-        raise LoadError(f"{path}: cannot read: {exc.strerror}") from None
+        text = read_source(resolved)
+    except SourceReadError as exc:
+        raise LoadError(str(exc)) from None
     consult_text(engine, text, resolved)
     return resolved
 

@@ -60,3 +60,26 @@ class Halt(Exception):
     def __init__(self, code: int = 0) -> None:
         self.code = code
         super().__init__(code)
+
+
+class SourceReadError(RecallError):
+    """A source file that cannot be read or is not UTF-8 text."""
+
+
+def read_source(path: str, what: str = "file") -> str:
+    """The text of a UTF-8 file (a leading BOM is dropped, as SWI does); an
+    unreadable or undecodable file is a SourceReadError naming the file and,
+    for bad bytes, the offset of the first one."""
+    try:
+        data = open(path, "rb").read()
+    except IsADirectoryError:
+        raise SourceReadError(f"{path}: is a directory, not a {what}") from None
+    except OSError as e:
+        raise SourceReadError(f"cannot read {what} {path}: {e.strerror or e}") from None
+    try:
+        text = data.decode("utf-8")
+    except UnicodeDecodeError as e:
+        line = data.count(b"\n", 0, e.start) + 1
+        raise SourceReadError(f"{path}: not UTF-8 text: byte 0x{data[e.start]:02x} at offset {e.start} "
+                              f"(line {line}) cannot be decoded") from None
+    return text[1:] if text.startswith("\ufeff") else text

@@ -62,3 +62,18 @@ def test_help_on_every_command():
     for cmd in ("run", "query"):
         r = recall(cmd, "--help")
         assert r.returncode == 0 and "usage:" in r.stdout
+
+
+def test_a_leading_bom_is_accepted(tmp_path):
+    f = tmp_path / "bom.pl"
+    f.write_bytes(b"\xef\xbb\xbfp(1).\n")
+    r = recall("run", str(f), "-g", "p(X), write(X), nl")
+    assert r.returncode == 0 and r.stdout == "1\n", r.stderr
+
+
+def test_text_that_is_not_utf8_names_the_file_and_byte(tmp_path):
+    f = tmp_path / "latin1.pl"
+    f.write_bytes(b"p(a).\np(\xe9).\n")
+    r = recall("run", str(f), "-g", "true")
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert f"{f}: not UTF-8 text: byte 0xe9 at offset 8 (line 2)" in r.stderr
