@@ -211,12 +211,10 @@ def entity_features(domain: Domain, definitions: list[tuple[Any, Any]], state: S
         if not e.unify(feature.args[0], const):
             e.undo_to(mark)
             continue
-        old = e.state
-        e.state = state
         try:
-            values = [resolve(feature.args[1]) for _ in e.run(translate(cond))]
+            with e.overlay(state):
+                values = [resolve(feature.args[1]) for _ in e.run(translate(cond))]
         finally:
-            e.state = old
             e.undo_to(mark)
         for k in values:
             for kv in g.var_of.get(k, []):
@@ -236,13 +234,11 @@ def feature_holds(domain: Domain, definitions: list[tuple[Any, Any]], state: Sta
         fdef, cond = copy_term(Struct("p", (fdef, cond))).args
         mark = len(e.trail)
         if e.unify(fdef, feature):
-            old = e.state
-            e.state = state
-            try:
-                if e.once(translate(cond)):
-                    return True
-            finally:
-                e.state = old
+            with e.overlay(state):
+                found = e.once(translate(cond))
+            if found:
+                e.undo_to(mark)
+                return True
         e.undo_to(mark)
     return False
 

@@ -30,12 +30,11 @@ from recall.lang import writeq
 from recall.lang.engine import copy_term
 from recall.lang.terms import NIL, Atom, PString, Struct, Var, deref, mklist, resolve, substitute, to_list, variables_of
 
+from .conditions import All, And, Cond, Implies, Lit, Not, parse, to_goal
 from .operators import Operator, translate
 from .planner import Domain
 from .situations import Situation, SituationError
 from .state import State
-
-NEG = ("not", "\\+")
 
 
 class DemonstrationError(SituationError):
@@ -125,40 +124,36 @@ class _Linker:
 
     def link(self, conc: Any, gen: Any, state: State) -> None:
         """Walk a proved condition and its general twin together."""
-        c, g = deref(conc), deref(gen)
-        items = to_list(c) if (type(c) is Struct and c.name == ".") or c is NIL else None
-        if items is not None:
-            gitems = to_list(g) or []
-            for ci, gi in zip(items, gitems):
-                self.link(ci, gi, state)
+        self.link_node(parse(conc), parse(gen), state)
+
+    def link_node(self, c: Cond, g: Cond, state: State) -> None:
+        if type(c) is And and type(g) is And:
+            for ci, gi in zip(c.items, g.items):
+                self.link_node(ci, gi, state)
             return
-        if type(c) is Struct and c.name in NEG and len(c.args) == 1:
-            self.constraints.append(g)
+        if type(c) in (Not, Implies):
+            self.constraints.append(g.term)
             return
-        if type(c) is Struct and c.name == "all" and len(c.args) == 3:
+        if type(c) is All and type(g) is All:
             self.link_all(c, g, state)
             return
-        if type(c) is Struct and c.name == "," and len(c.args) == 2:
-            self.link(c.args[0], g.args[0], state)
-            self.link(c.args[1], g.args[1], state)
-            return
-        self.link_literal(c, g)
+        if type(c) is Lit:
+            self.link_literal(c.term, g.term)
 
-    def link_all(self, c: Struct, g: Any, state: State) -> None:
+    def link_all(self, c: All, g: All, state: State) -> None:
         """all(X, List, Cond): link each element's proof of Cond."""
-        self.constraints.append(g)
-        elems = to_list(resolve(c.args[1])) or []
-        gelems = to_list(deref(g.args[1])) if type(g) is Struct else None
+        self.constraints.append(g.term)
+        elems = to_list(resolve(c.items)) or []
+        gelems = to_list(deref(g.items))
         if gelems is None or len(gelems) != len(elems):
             return
         for elem, gelem in zip(elems, gelems):
-            cc = _instantiate(c.args[2], {id(deref(c.args[0])): elem}, set())
-            gc = _instantiate(g.args[2], {id(deref(g.args[0])): gelem}, self.outer)
-            ccd = deref(cc)
-            if type(ccd) is Struct and ccd.name == "->" and len(ccd.args) == 2:
-                gcd = deref(gc)
-                for _ in self.solutions(ccd.args[0], state):
-                    self.link(ccd.args[0], _instantiate(gcd.args[0], {}, self.outer), state)
+            cc = _instantiate(c.body.term, {id(deref(c.var)): elem}, set())
+            gc = _instantiate(g.body.term, {id(deref(g.var)): gelem}, self.outer)
+            ccn, gcn = parse(cc), parse(gc)
+            if type(ccn) is Implies and type(gcn) is Implies:
+                for _ in self.solutions(ccn.ante.term, state):
+                    self.link(ccn.ante.term, _instantiate(gcn.ante.term, {}, self.outer), state)
                 continue
             for _ in self.solutions(cc, state):
                 self.link(cc, gc, state)
@@ -167,25 +162,13 @@ class _Linker:
     def prove_keep(self, cond: Any, state: State) -> bool:
         """Prove `cond` once and keep its bindings (they are undone with the
         whole generalization's trail mark)."""
-        e = self.engine
-        old = e.state
-        e.state = state
-        try:
-            for _ in e._machine(translate(cond)):
-                return True
-            return False
-        finally:
-            e.state = old
+        with self.engine.overlay(state):
+            return self.engine.prove(to_goal(parse(cond)))
 
     def solutions(self, cond: Any, state: State) -> Iterator[None]:
-        e = self.engine
-        old = e.state
-        e.state = state
-        try:
-            for _ in e.run(translate(cond)):
+        with self.engine.overlay(state):
+            for _ in self.engine.run(to_goal(parse(cond))):
                 yield None
-        finally:
-            e.state = old
 
 
 def _instantiate(t: Any, mapping: dict[int, Any], outer: set[int]) -> Any:
@@ -214,14 +197,9 @@ def _prove_step(domain: Domain, state: State, op: Any, operator: Operator) -> tu
     if not e.unify(conc[0], op):
         return None
     conds = mklist(to_list(conc[1]) + to_list(conc[2]) + to_list(conc[3]))
-    old = e.state
-    e.state = state
-    try:
-        gen_run = e._machine(translate(conds))      # keep the bindings of the first proof
-        for _ in gen_run:
+    with e.overlay(state):
+        if e.prove(translate(conds)):          # keep the bindings of the first proof
             return conc, to_list(operator.functionality())
-    finally:
-        e.state = old
     return None
 
 

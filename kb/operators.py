@@ -12,8 +12,9 @@ in which the positive literals come first, ordered greedily so that each
 next literal has as few unbound variables as possible (and a bound first
 argument where the first-argument index helps), and each negation or
 quantified condition follows as soon as the variables it shares with the
-rest are bound. The condition language is the one of holds/1: not/1,
-all(X, List, Cond) and [A..] -> [B..] become negations as failure.
+rest are bound. The conditions are read by kb.conditions (the language of
+holds/1): not/1, all(X, List, Cond) and [A..] -> [B..] become negations as
+failure.
 """
 from __future__ import annotations
 
@@ -22,12 +23,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from recall.lang import Engine, writeq
+from recall.lang import Engine, RecallError, writeq
 from recall.lang.engine import copy_term
 from recall.lang.frames import frame_store
 from recall.lang.terms import (
     NIL,
-    TRUE,
     Atom,
     Struct,
     Var,
@@ -39,13 +39,15 @@ from recall.lang.terms import (
     variables_of,
 )
 
+from .conditions import conj, is_literal, parse, to_goal
+
 OPERATOR_CLASS = "tasklevel_operator"
 KNOWN_SLOTS = {"isa", "instance_of", "op_cost", "op_functionality", "get_op_expansion",
                "description"}
 OP_PRED = "$recall_op"
 
 
-class OperatorError(Exception):
+class OperatorError(RecallError):
     """A bad operator definition in the kb (message has file:line)."""
 
 
@@ -216,47 +218,10 @@ def _isa_chain(store: Any, name: str) -> list[str]:
 
 
 # ---------------------------------------------------------------------------
-# the condition language, compiled
-NOT = "\\+"
-
-
+# the compiled precondition clause
 def translate(c: Any) -> Any:
-    """A condition of holds/1 as a Prolog goal."""
-    c = deref(c)
-    items = to_list(c) if type(c) is Struct and c.name == "." or c is NIL else None
-    if items is not None:
-        return conj([translate(x) for x in items])
-    if type(c) is Struct:
-        n, a = c.name, c.args
-        if (n == "not" or n == NOT) and len(a) == 1:
-            return Struct(NOT, (translate(a[0]),))
-        if n == "all" and len(a) == 3:
-            return Struct(NOT, (Struct(",", (Struct("member", (a[0], a[1])),
-                                             Struct(NOT, (translate(a[2]),)))),))
-        if n == "->" and len(a) == 2:
-            return Struct(NOT, (Struct(",", (translate(a[0]), Struct(NOT, (translate(a[1]),)))),))
-        if n == "," and len(a) == 2:
-            return Struct(",", (translate(a[0]), translate(a[1])))
-        if n == ";" and len(a) == 2:
-            return Struct(";", (translate(a[0]), translate(a[1])))
-    return c
-
-
-def conj(goals: list[Any]) -> Any:
-    goals = [g for g in goals if g is not TRUE]
-    if not goals:
-        return TRUE
-    out = goals[-1]
-    for g in reversed(goals[:-1]):
-        out = Struct(",", (g, out))
-    return out
-
-
-def _positive(c: Any) -> bool:
-    c = deref(c)
-    if type(c) is Struct and c.name in ("not", NOT, "all", "->", ";", ",", "."):
-        return False
-    return True
+    """A condition as a Prolog goal (kb.conditions)."""
+    return to_goal(parse(c))
 
 
 def order_conditions(op: Operator, term: Any) -> list[Any]:
@@ -277,8 +242,8 @@ def order_conditions(op: Operator, term: Any) -> list[Any]:
         cnt: dict[int, int] = {}
         count_variables(c, cnt)
         inner.append(cnt)
-    positives = [i for i, c in enumerate(conds) if _positive(c)]
-    others = [i for i, c in enumerate(conds) if not _positive(c)]
+    positives = [i for i, c in enumerate(conds) if is_literal(c)]
+    others = [i for i, c in enumerate(conds) if not is_literal(c)]
     bound: set[int] = set()
     out: list[Any] = []
 

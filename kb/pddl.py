@@ -33,9 +33,10 @@ from pathlib import Path
 from typing import Any
 
 from recall.lang import Engine, writeq
-from recall.lang.terms import NIL, Atom, Struct, Var, deref, resolve, substitute, to_list, variables_of
+from recall.lang.terms import Atom, Struct, Var, deref, resolve, substitute, to_list, variables_of
 
-from .operators import NOT, Operator
+from .conditions import All, And, Cond, Implies, Lit, Not, Or, is_literal, negated, parse
+from .operators import Operator
 from .planner import Domain, PlanningError, domain_for, problem_of
 
 PDDL_RENAME = {"object": "item"}
@@ -155,23 +156,31 @@ class Exporter:
 
     def _cond(self, c: Any, ctx: _Ctx, bound: set[int]) -> str | None:
         """PDDL for a condition; None when it is always true (strips)."""
-        c = deref(c)
-        items = to_list(c) if (type(c) is Struct and c.name == ".") or c is NIL else None
-        if items is not None:
-            parts = [p for p in (self._cond(x, ctx, bound) for x in items) if p is not None]
+        return self._node(c if isinstance(c, Cond) else parse(c), ctx, bound)
+
+    def _node(self, c: Cond, ctx: _Ctx, bound: set[int]) -> str | None:
+        if type(c) is And:
+            parts = [p for p in (self._node(x, ctx, bound) for x in c.items) if p is not None]
             if not parts:
                 return None
             return parts[0] if len(parts) == 1 else "(and " + " ".join(parts) + ")"
-        if type(c) is Struct and c.name in ("not", NOT) and len(c.args) == 1:
-            g = deref(c.args[0])
-            if self.strips and self._always_true_negation(g):
+        if type(c) is Or:
+            left, right = self._node(c.left, ctx, bound), self._node(c.right, ctx, bound)
+            if left is None or right is None:
                 return None
-            if self.strips and type(g) is Struct and (g.name, len(g.args)) in self.fluents:
-                return self._lit(Struct("not_" + g.name, g.args), ctx)
-            inner = self._cond(g, ctx, bound)
+            return f"(or {left} {right})"
+        if type(c) is Not:
+            g = c.body
+            if type(g) is Lit:
+                if self.strips and self._always_true_negation(g.term):
+                    return None
+                t = deref(g.term)
+                if self.strips and type(t) is Struct and (t.name, len(t.args)) in self.fluents:
+                    return self._lit(Struct("not_" + t.name, t.args), ctx)
+            inner = self._node(g, ctx, bound)
             return f"(not {inner})" if inner is not None else "(not (and))"
-        if type(c) is Struct and c.name == "all" and len(c.args) == 3:
-            x, lst, body = (deref(a) for a in c.args)
+        if type(c) is All:
+            x, lst = deref(c.var), deref(c.items)
             info = ctx.lists.get(id(lst))
             if info is None:
                 raise PlanningError(f"all/3 over {writeq(lst)}: the list is not bound by a static Info literal")
@@ -180,8 +189,7 @@ class Exporter:
                 # grounded: spell out the members
                 parts = []
                 for m in scalars[1]:
-                    sub = substitute(body, {id(x): m})
-                    p = self._cond(sub, ctx, bound)
+                    p = self._cond(substitute(c.body.term, {id(x): m}), ctx, bound)
                     if p is not None:
                         parts.append(p)
                 if not parts:
@@ -189,25 +197,25 @@ class Exporter:
                 return parts[0] if len(parts) == 1 else "(and " + " ".join(parts) + ")"
             ctx.types[id(x)] = elem
             xv = ctx.var(x)
-            inner = self._cond(body, ctx, bound | {id(x)})
+            inner = self._node(c.body, ctx, bound | {id(x)})
             if inner is None:
                 return None
             member = "(" + " ".join([pred] + scalars + [xv]) + ")"
             return f"(forall ({xv} - {_pname(elem)}) (imply {member} {inner}))"
-        if type(c) is Struct and c.name == "->" and len(c.args) == 2:
-            ante, cons = c.args
+        if type(c) is Implies:
+            ante = c.ante.term
             free = [v for v in variables_of(ante) if id(v) not in bound]
             b2 = bound | {id(v) for v in variables_of(ante)}
-            rhs = self._cond(cons, ctx, b2)
+            rhs = self._node(c.cons, ctx, b2)
             if rhs is None:
                 return None
-            lhs = self._cond(ante, ctx, b2)
+            lhs = self._node(c.ante, ctx, b2)
             body = f"(imply {lhs} {rhs})" if lhs is not None else rhs
             if free:
                 decl = " ".join(f"{ctx.var(v)} - {_pname(ctx.types.get(id(v), 'object'))}" for v in free)
                 return f"(forall ({decl}) {body})"
             return body
-        return self._lit(c, ctx)
+        return self._lit(c.term, ctx)
 
     # -- actions ------------------------------------------------------------------
     def _action(self, op: Operator, pins: dict[int, Any] | None = None, suffix: str = "",
@@ -259,7 +267,7 @@ class Exporter:
             if p is not None:
                 pre.append(p)
         for c in op.keep + op.delete:
-            for v in variables_of(deref(c)) if _positive(c) else []:
+            for v in variables_of(deref(c)) if is_literal(c) else []:
                 if id(v) not in bound:
                     exist.append((ctx.var(v), _pname(ctx.types.get(id(v), "object"))))
                     bound.add(id(v))
@@ -316,7 +324,7 @@ class Exporter:
         if self.strips:
             for op in self.domain.operators:
                 for c in op.keep + op.delete + op.info:
-                    for g in _negations(c):
+                    for g in negated(parse(c)):
                         g = deref(g)
                         k = (g.name, len(g.args)) if type(g) is Struct else (g.name, 0)
                         if k in self.fluents and not self._always_true_negation(g):
@@ -540,22 +548,6 @@ def _flatten_and(p: str) -> list[str]:
     return [x for q in parts for x in _flatten_and(q)]
 
 
-
-
-def _positive(c: Any) -> bool:
-    c = deref(c)
-    return not (type(c) is Struct and c.name in ("not", NOT, "all", "->", "."))
-
-
-def _negations(c: Any) -> list[Any]:
-    c = deref(c)
-    out = []
-    if type(c) is Struct:
-        if c.name in ("not", NOT) and len(c.args) == 1:
-            out.append(c.args[0])
-        for a in c.args:
-            out.extend(_negations(a))
-    return out
 
 
 def _list_vars_of(c: Any, statics: dict) -> list[Any]:

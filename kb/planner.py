@@ -33,7 +33,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from recall.lang import Engine, read_term, writeq
+from recall.lang import Engine, RecallError, read_term, writeq
 from recall.lang.terms import NIL, Atom, Struct, Var, deref, mklist, resolve, substitute, to_list, variables_of
 
 from .operators import OP_PRED, Operator, compile_operators, fluent_keys, load_operators, translate
@@ -43,7 +43,7 @@ FRESH_PREFIX = "obj_"
 _FRESH_RE = re.compile(r"^obj_(\d+)$")
 
 
-class PlanningError(Exception):
+class PlanningError(RecallError):
     """A problem the planner cannot work on (unknown problem, bad kb)."""
 
 
@@ -136,14 +136,10 @@ class Domain:
         e = self.engine
         name, tmpl, dl, al = Var(), Var(), Var(), Var()
         goal = Struct(OP_PRED, (name, tmpl, dl, al))
-        old = e.state
-        e.state = state
         raw = []
-        try:
+        with e.overlay(state):
             for _ in e.run(goal):
                 raw.append((deref(name).name, resolve(tmpl), resolve(dl), resolve(al)))
-        finally:
-            e.state = old
         out: list[Step] = []
         seen: set[Any] = set()
         fresh_n = None
@@ -182,13 +178,8 @@ class Domain:
 
     # -- goal and estimate --------------------------------------------------------
     def holds(self, state: State, condition: Any) -> bool:
-        e = self.engine
-        old = e.state
-        e.state = state
-        try:
+        with self.engine.overlay(state) as e:
             return e.once(translate(condition))
-        finally:
-            e.state = old
 
     def goal_holds(self, state: State, goal: Any) -> bool:
         items = to_list(goal) if goal is NIL or (type(goal) is Struct and goal.name == ".") else None
@@ -201,17 +192,11 @@ class Domain:
         """cost_estimate/3 for the state, None for a dead end (the rule fails)."""
         if not self.has_estimate:
             return 0
-        e = self.engine
         c = Var()
-        old = e.state
-        e.state = state
-        try:
+        with self.engine.overlay(state) as e:
             for _ in e.run(Struct("cost_estimate", (Atom("current"), goal, c))):
-                v = deref(c)
-                return v
+                return deref(c)
             return None
-        finally:
-            e.state = old
 
     # -- checking a given operation ---------------------------------------------
     def check_step(self, state: State, op: Any) -> tuple[StepCheck, Step | None]:
@@ -235,9 +220,7 @@ class Domain:
         try:
             seq = [("Info", c) for c in to_list(parts[1])] + [("Keep", c) for c in to_list(parts[2])] \
                 + [("Del", c) for c in to_list(parts[3])]
-            old = e.state
-            e.state = state
-            try:
+            with e.overlay(state):
                 ok = e.once(translate(mklist([c for _, c in seq])))
                 if not ok:
                     for i in range(len(seq)):
@@ -255,8 +238,6 @@ class Domain:
                 for _ in e.run(translate(mklist([c for _, c in seq]))):
                     result = (resolve(parts[3]), resolve(parts[4]))
                     break
-            finally:
-                e.state = old
             for v in fresh:
                 name = resolve(v)
                 if any(name in f.args for f in state.facts if type(f) is Struct):

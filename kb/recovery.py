@@ -41,6 +41,7 @@ from recall.lang.engine import copy_term
 from recall.lang.terms import Struct, Var, deref, mklist, resolve, substitute, to_list, variables_of
 
 from .clustering import Cluster, Item
+from .conditions import parse, positive_keys
 from .episodes import Episode, abstraction, class_of, feature_definitions, feature_holds
 from .planner import Domain, Step, astar
 from .situations import RecoveryGoal, Situation
@@ -300,25 +301,7 @@ def _functor(t: Any) -> tuple[str, int]:
 
 def _preconditions(op: Any) -> set[tuple[str, int]]:
     """The fluent predicates an operator needs to hold (positive conditions)."""
-    out: set[tuple[str, int]] = set()
-    stack = list(op.keep) + list(op.delete)
-    while stack:
-        c = deref(stack.pop())
-        if type(c) is not Struct:
-            continue
-        if c.name in ("not", "\\+") and len(c.args) == 1:
-            continue
-        if c.name == "all" and len(c.args) == 3:
-            stack.append(c.args[2])
-            continue
-        if c.name in (",", "->") and len(c.args) == 2:
-            stack.extend(c.args)
-            continue
-        if c.name == ".":
-            stack.extend(to_list(c) or [])
-            continue
-        out.add((c.name, len(c.args)))
-    return out
+    return positive_keys([parse(c) for c in list(op.keep) + list(op.delete)])
 
 
 def _shape(t: Any) -> Any:
@@ -340,8 +323,7 @@ def instantiate(engine: Engine, episode: Episode, situation: Situation) -> Episo
         if not (engine.unify(episode.fop, situation.failed_op) and engine.unify(episode.fdg, situation.diagnosis)):
             raise ValueError("the episode's key does not match this failure")
         for fact in episode.info:
-            for _ in engine._machine(fact):
-                break
+            engine.prove(fact)
         term = resolve(Struct("e", (episode.fop, episode.fdg,
                                     mklist([_item_term(i) for i in episode.skeleton]))))
     finally:

@@ -18,6 +18,7 @@ from __future__ import annotations
 import gc
 import sys
 from collections.abc import Callable, Iterator
+from contextlib import contextmanager
 from typing import Any
 
 from . import codegen
@@ -286,6 +287,29 @@ class Engine:
         for sol in self.solve_text(text):
             return sol
         return None
+
+    # -- the seam the planners use ----------------------------------------------
+    @contextmanager
+    def overlay(self, state: Any) -> Iterator[Engine]:
+        """Answer fluent calls from `state` (see declare_fluent) inside the
+        block, and restore the previous state after it."""
+        old = self.state
+        self.state = state
+        try:
+            yield self
+        finally:
+            self.state = old
+
+    def prove(self, goal: Any) -> bool:
+        """Prove `goal` once and keep the bindings of that proof on the trail
+        (the caller undoes them with undo_to(mark)); False if it has none.
+        Explanation-based generalization needs the first proof's bindings."""
+        try:
+            for _ in self._machine(goal):
+                return True
+        except KeyboardInterrupt:
+            raise Interrupted() from None
+        return False
 
     def run(self, goal: Any) -> Iterator[None]:
         """The machine. Yields once per solution with the bindings in place."""
