@@ -65,6 +65,11 @@ class Operator:
     varnames: dict = field(default_factory=dict)          # id(var) -> source name
 
     @property
+    def fresh_vars(self) -> list[Var]:
+        """The template variables that name a new object (no condition binds them)."""
+        return [v for v in variables_of(self.template) if id(v) in self.fresh]
+
+    @property
     def key(self) -> tuple[str, int]:
         t = self.template
         return (t.name, len(t.args)) if type(t) is Struct else (t.name, 0)

@@ -24,8 +24,6 @@ The reusable pieces (issue 4 builds on them): `Domain.applicable`,
 """
 from __future__ import annotations
 
-import heapq
-import itertools
 import re
 import time
 from collections.abc import Callable, Iterable, Sequence
@@ -36,7 +34,11 @@ from typing import Any
 from recall.lang import Engine, RecallError, read_term, writeq
 from recall.lang.terms import NIL, Atom, Struct, Var, deref, mklist, resolve, substitute, to_list, variables_of
 
+from .estimates import AssemblyEstimate, Target
+from .grounding import Grounder, GroundOp, GroundTask
 from .operators import OP_PRED, Operator, compile_operators, fluent_keys, load_operators, translate
+from .search import SearchResult, best_first
+from .search import depth_first as dfs_search
 from .state import Canonicalizer, State
 
 FRESH_PREFIX = "obj_"
@@ -113,6 +115,7 @@ class Domain:
                      for k, ts in self.fluents.items()}
         self.canon = Canonicalizer({k: v for k, v in positions.items() if v})
         self.has_estimate = ("cost_estimate", 3) in engine.preds
+        self._tasks: dict[Any, GroundTask] = {}
 
     # -- states -----------------------------------------------------------------
     def state(self, facts: Iterable[Any]) -> State:
@@ -129,6 +132,27 @@ class Domain:
 
     def signature(self, state: State) -> Any:
         return self.canon.signature(state)
+
+    def new_objects(self, goal: Any) -> int:
+        """How many new objects a plan toward `goal` (a fact list) may create
+        (planning.kb's new_objects_bound/2; none when the kb does not say)."""
+        if ("new_objects_bound", 2) not in self.engine.preds:
+            return 0
+        n = Var()
+        for _ in self.engine.run(Struct("new_objects_bound", (goal, n))):
+            v = deref(n)
+            return v if isinstance(v, int) else 0
+        return 0
+
+    def task(self, initial: State, goal: Any) -> GroundTask:
+        """The ground task from `initial` (kb.grounding), cached per state and pool size."""
+        n = self.new_objects(goal)
+        key = (initial.facts, n)
+        hit = self._tasks.get(key)
+        if hit is None:
+            grounder = Grounder(self.engine, self.operators, self.fluents, self.canon.positions)
+            hit = self._tasks[key] = grounder.ground(initial.facts, n)
+        return hit
 
     # -- operators --------------------------------------------------------------
     def applicable(self, state: State) -> list[Step]:
@@ -187,6 +211,16 @@ class Domain:
             facts = state.facts
             return all(g in facts for g in items)
         return self.holds(state, goal)
+
+    def estimator(self, task: GroundTask, goal: Any) -> Callable[[int], float | None]:
+        """The estimate as a function of compact states."""
+        if not self.has_estimate:
+            return lambda bits: 0
+        if ("compiled_estimate", 1) in self.engine.preds:
+            target = Target.from_facts(to_list(goal) or [], exact=False)
+            if target is not None:
+                return AssemblyEstimate(self.engine, task, target)
+        return lambda bits: self.estimate(task.state(bits), goal)
 
     def estimate(self, state: State, goal: Any) -> float | None:
         """cost_estimate/3 for the state, None for a dead end (the rule fails)."""
@@ -283,95 +317,46 @@ class PlanResult:
                 "seconds": round(self.seconds, 4)}
 
 
-@dataclass
-class _Node:
-    state: State
-    g: float
-    parent: _Node | None
-    step: Step | None
-    depth: int
-
-
-def _path(node: _Node) -> list[Step]:
-    out = []
-    while node.parent is not None:
-        out.append(node.step)
-        node = node.parent
-    out.reverse()
-    return out
-
-
 Progress = Callable[[dict[str, Any]], None]
+
+
+def goal_test(domain: Domain, task: GroundTask, goal: Any) -> Callable[[int], bool]:
+    """The goal as a test on compact states: a mask when it is a list of
+    ground fluents, the engine's proof otherwise."""
+    items = to_list(goal) if goal is NIL or (type(goal) is Struct and goal.name == ".") else None
+    if items is not None and all(is_ground(g) and _key(g) in domain.fluents for g in items):
+        mask = 0
+        for g in items:
+            bit = task.fact_bit(resolve(g))
+            if not bit:
+                return lambda bits: False           # a goal fact no state can reach
+            mask |= bit
+        return lambda bits: bits & mask == mask
+    return lambda bits: domain.holds(task.state(bits), goal)
+
+
+def step_of(op: GroundOp) -> Step:
+    return Step(op.op, op.operator, op.delete_facts, op.add_facts)
+
+
+def _plan_result(problem: str | None, task: GroundTask, r: SearchResult, strategy: str, optimal: bool) -> PlanResult:
+    steps = [step_of(task.ops[k]) for k in r.path]
+    return PlanResult(problem, [s.text() for s in steps], steps, r.cost if r.solved else None, r.expanded,
+                      r.generated, r.seconds, optimal and r.solved, strategy, r.initial_estimate, r.solved)
 
 
 def astar(domain: Domain, initial: State, goal: Any, *, problem: str | None = None,
           progress: Progress | None = None, progress_every: int = 200,
           max_expansions: int | None = None, use_estimate: bool = True, lazy: bool = True) -> PlanResult:
-    """A* on f = g + h. With `lazy` (the default) a child is queued under the
-    bound g + max(h(parent) - cost, 0) -- admissible too, since h(parent) <=
-    cost + h*(child) -- and its own estimate is computed only when it comes
-    to the front; if that raises its f it goes back into the queue. The
-    search expands the same nodes as eager A* but estimates far fewer."""
+    """A* on f = g + h over the ground task (kb.search.best_first), h from
+    cost_estimate/3 (kb.estimates); optimal when the estimate is admissible."""
     t0 = time.perf_counter()
-    counter = itertools.count()
-    h0 = domain.estimate(initial, goal) if use_estimate else 0
-    if h0 is None:
-        return PlanResult(problem, [], [], None, 0, 1, time.perf_counter() - t0, False, "astar", None, False)
-    root = _Node(initial, 0, None, None, 0)
-    best_g: dict[Any, float] = {domain.signature(initial): 0}
-    h_cache: dict[Any, float | None] = {domain.signature(initial): h0}
-    # heap entries: (f, -g, tie, node, h or None when not yet estimated)
-    heap: list = [(h0, 0, next(counter), root, h0)]
-    expanded = 0
-    generated = 1
-    while heap:
-        f, negg, _, node, h = heapq.heappop(heap)
-        sig = domain.signature(node.state)
-        if best_g.get(sig, float("inf")) < node.g:
-            continue
-        if h is None:
-            if sig in h_cache:
-                h = h_cache[sig]
-            else:
-                h = h_cache[sig] = domain.estimate(node.state, goal) if use_estimate else 0
-            if h is None:
-                continue
-            if node.g + h > f:
-                heapq.heappush(heap, (node.g + h, negg, next(counter), node, h))
-                continue
-        if domain.goal_holds(node.state, goal):
-            steps = _path(node)
-            return PlanResult(problem, [s.text() for s in steps], steps, node.g, expanded, generated,
-                              time.perf_counter() - t0, domain.has_estimate or not use_estimate,
-                              "astar", h0)
-        expanded += 1
-        if max_expansions is not None and expanded > max_expansions:
-            break
-        if progress is not None and expanded % progress_every == 0:
-            progress({"expanded": expanded, "generated": generated, "f": f, "g": node.g,
-                      "open": len(heap), "seconds": time.perf_counter() - t0})
-        for step, child in domain.successors(node.state):
-            generated += 1
-            g2 = node.g + step.operator.cost
-            csig = domain.signature(child)
-            if best_g.get(csig, float("inf")) <= g2:
-                continue
-            ch = h_cache.get(csig, None) if csig in h_cache else None
-            if csig in h_cache and ch is None:
-                continue            # a known dead end
-            best_g[csig] = g2
-            child_node = _Node(child, g2, node, step, node.depth + 1)
-            if ch is not None or not lazy:
-                if ch is None:
-                    ch = h_cache[csig] = domain.estimate(child, goal) if use_estimate else 0
-                    if ch is None:
-                        continue
-                heapq.heappush(heap, (g2 + ch, -g2, next(counter), child_node, ch))
-            else:
-                bound = g2 + max(h - step.operator.cost, 0)
-                heapq.heappush(heap, (bound, -g2, next(counter), child_node, None))
-    return PlanResult(problem, [], [], None, expanded, generated, time.perf_counter() - t0, False,
-                      "astar", h0, False)
+    task = domain.task(initial, goal)
+    estimate = domain.estimator(task, goal) if use_estimate else (lambda bits: 0)
+    r = best_first(task, task.bits(initial), goal_test(domain, task, goal), estimate,
+                   max_expansions=max_expansions, progress=progress, progress_every=progress_every, lazy=lazy)
+    r.seconds = time.perf_counter() - t0
+    return _plan_result(problem, task, r, "astar", domain.has_estimate or not use_estimate)
 
 
 def depth_first(domain: Domain, initial: State, goal: Any, *, problem: str | None = None,
@@ -380,47 +365,11 @@ def depth_first(domain: Domain, initial: State, goal: Any, *, problem: str | Non
     """The paper's strategy: depth-first, the successor with the best estimate
     first; backtracks from dead ends; never revisits a signature."""
     t0 = time.perf_counter()
-    h0 = domain.estimate(initial, goal)
-    visited = {domain.signature(initial)}
-    root = _Node(initial, 0, None, None, 0)
-    stack: list[tuple[_Node, list]] = []
-    expanded = 0
-    generated = 1
-    node: _Node | None = root
-    while node is not None:
-        if domain.goal_holds(node.state, goal):
-            steps = _path(node)
-            return PlanResult(problem, [s.text() for s in steps], steps, node.g, expanded, generated,
-                              time.perf_counter() - t0, False, "dfs", h0)
-        expanded += 1
-        if max_expansions is not None and expanded > max_expansions:
-            break
-        if progress is not None and expanded % progress_every == 0:
-            progress({"expanded": expanded, "generated": generated, "g": node.g,
-                      "open": len(stack), "seconds": time.perf_counter() - t0})
-        scored = []
-        for i, (step, child) in enumerate(domain.successors(node.state)):
-            generated += 1
-            sig = domain.signature(child)
-            if sig in visited:
-                continue
-            h = domain.estimate(child, goal)
-            if h is None:
-                continue
-            visited.add(sig)
-            g2 = node.g + step.operator.cost
-            scored.append(((g2 + h, h), i, _Node(child, g2, node, step, node.depth + 1)))
-        # score: the successor's f = g + h (then h); the best is tried first
-        scored.sort(key=lambda x: (x[0], x[1]), reverse=True)
-        stack.append((node, [n for _, _, n in scored]))
-        node = None
-        while stack:
-            _, children = stack[-1]
-            if children:
-                node = children.pop()
-                break
-            stack.pop()
-    return PlanResult(problem, [], [], None, expanded, generated, time.perf_counter() - t0, False, "dfs", h0, False)
+    task = domain.task(initial, goal)
+    r = dfs_search(task, task.bits(initial), goal_test(domain, task, goal), domain.estimator(task, goal),
+                   max_expansions=max_expansions, progress=progress, progress_every=progress_every)
+    r.seconds = time.perf_counter() - t0
+    return _plan_result(problem, task, r, "dfs", False)
 
 
 def search(domain: Domain, initial: State, goal: Any, strategy: str = "astar", **kw: Any) -> PlanResult:

@@ -1,0 +1,436 @@
+"""Admissible estimates of the work left, computed on compact states.
+
+The nominal estimate is planning.kb's cost_estimate/3 (the argument for its
+admissibility is written there), compiled: the same counts and the same
+memoized search over configurations, on the facts of a compact state
+instead of a proof over the engine's overlay; tests check the two agree.
+The recovery estimate extends it from "assemble what is missing" to "undo
+what must come off, then assemble":
+
+  * R, the components to remove: every assembled component whose object is
+    defective or that the target does not want, and, closed under the
+    precedences, every assembled component above one of them (a component
+    comes off only when nothing after it is assembled);
+  * M, the components to (re)assemble: the target's components not
+    assembled, and those of R the target wants;
+  * handling: every disassembly and every pick loads the robot, every
+    assembly and every release (putdown, place in a pallet) unloads it, so
+    #dis + #picks + held_before = #assemble + #releases + held_after. With
+    #assemble >= |M| and F releases that are forced -- a defective object,
+    an object whose every possible component needs one of R back first, an
+    object held while something must come off -- the handling operations
+    are at least 2|M| + 2F + held_after - held_before, and at least
+    2|R| + held_before - held_after;
+  * the feeds each part type still needs beyond its usable objects (a part
+    type short with no feeder is a dead end: no recovery exists, and
+    `reason` says which part);
+  * the fixture, if not set;
+  * tool changes: the least number of configuration changes over all orders
+    of the removals and assemblies that respect the precedences (a removal
+    after the ones above it; an assembly after the ones it needs and after
+    its own removal), by the same memoized search as cost_estimate's, on
+    tools alone -- valid for every plan, since a (dis)assembly needs its
+    part's tool -- and the pallet feeds and putaways the stock needs.
+
+Everything comes from the kb's facts: the product (mate/6,
+component_contacts/2), part_tool/2, part_feeder/2, and the fluents of
+DESIGN.md's state vocabulary.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import Any
+
+from recall.lang import Engine, writeq
+from recall.lang.terms import Atom, Struct, Var, deref, resolve, to_list
+
+from .grounding import GroundTask, ones
+
+NONE = Atom("none")
+ANY = None          # a goal that does not care (the pallet of the nominal goal)
+
+_ROLES = {("assembled", 3): "assembled", ("represented_by", 2): "rep", ("object_type", 2): "type",
+          ("defective", 1): "defective", ("part_in_pallet", 2): "pallet", ("part_available_in_feeder", 2): "feeder",
+          ("object_in_robot", 2): "robot", ("object_on_table", 1): "table", ("current_tool", 2): "tool",
+          ("pallet_available", 2): "pallet_now", ("fixture_with_product", 2): "fixture_with",
+          ("fixture_available", 1): "fixture_free"}
+
+
+@dataclass
+class Target:
+    """What the estimate drives toward: components assembled (with sound
+    objects) in a fixture, the tool and pallet at the end, and whether the
+    robot ends holding an object."""
+    product: Any
+    fixture: Any
+    components: frozenset
+    tool: Any = NONE            # the gripper attached at the end, NONE for none
+    pallet: Any = ANY           # the pallet in the system at the end, NONE, or ANY
+    holding: bool = False
+
+    @classmethod
+    def from_facts(cls, facts: list[Any], exact: bool) -> Target | None:
+        """The target of a goal list (exact=False: a nominal goal) or of an
+        expected state (exact=True: tool and pallet as it has them)."""
+        prod = fix = None
+        comps = set()
+        tool: Any = NONE if exact else ANY
+        pallet: Any = NONE if exact else ANY
+        holding = False
+        for f in facts:
+            if type(f) is not Struct:
+                continue
+            if f.name == "fixture_with_product" and len(f.args) == 2:
+                fix, prod = f.args
+            elif f.name == "assembled" and len(f.args) == 3:
+                comps.add(f.args[0])
+                prod, fix = f.args[1], f.args[2]
+            elif f.name == "current_tool" and len(f.args) == 2:
+                tool = f.args[1]
+            elif f.name == "no_tool_attached":
+                tool = NONE
+            elif f.name == "pallet_available" and len(f.args) == 2:
+                pallet = f.args[0]
+            elif f.name == "object_in_robot":
+                holding = True
+        if prod is None:
+            return None
+        return cls(prod, fix, frozenset(comps), tool, pallet, holding)
+
+
+@dataclass
+class _Product:
+    components: list[Any]                     # in mate/6 order
+    part: dict[Any, Any]
+    prev: dict[Any, tuple]
+    ancestors: dict[Any, frozenset]            # transitive prev
+    contacts: dict[Any, frozenset] = field(default_factory=dict)
+
+
+class AssemblyEstimate:
+    """The estimate for one ground task and one target."""
+
+    def __init__(self, engine: Engine, task: GroundTask, target: Target) -> None:
+        self.task = task
+        self.target = target
+        self.product = _product(engine, target.product)
+        self.tool_of: dict[Any, Any] = _pairs(engine, "part_tool")
+        self.feeder_parts = set(_pairs(engine, "part_feeder"))
+        self.roles: list[tuple[str, tuple] | None] = []
+        for f in task.facts:
+            key = (f.name, len(f.args)) if type(f) is Struct else None
+            role = _ROLES.get(key)
+            self.roles.append((role, f.args) if role else None)
+        self._memo: dict[Any, float] = {}
+        self.reason: str | None = None
+
+    # -- reading a state --------------------------------------------------------
+    def _read(self, bits: int) -> dict[str, Any]:
+        s: dict[str, Any] = {"assembled": set(), "rep": {}, "type": {}, "defective": set(), "where": {},
+                             "tool": NONE, "pallet_now": NONE, "fixture_with": None, "fixture_free": False,
+                             "held": None}
+        roles = self.roles
+        prod, fix = self.target.product, self.target.fixture
+        for i in ones(bits):
+            r = roles[i]
+            if r is None:
+                continue
+            role, a = r
+            if role == "assembled":
+                if a[1] is prod and a[2] is fix:
+                    s["assembled"].add(a[0])
+            elif role == "rep":
+                s["rep"][a[0]] = a[1]
+            elif role == "type":
+                s["type"][a[0]] = a[1]
+            elif role == "defective":
+                s["defective"].add(a[0])
+            elif role == "pallet":
+                s["where"][a[0]] = ("pallet", a[1])
+            elif role == "feeder":
+                s["where"][a[0]] = ("feeder", a[1])
+            elif role == "robot":
+                s["where"][a[0]] = ("robot", a[1])
+                s["held"] = a[0]
+            elif role == "table":
+                s["where"][a[0]] = ("table", None)
+            elif role == "tool":
+                s["tool"] = a[1]
+            elif role == "pallet_now":
+                s["pallet_now"] = a[0]
+            elif role == "fixture_with":
+                if a[0] is fix:
+                    s["fixture_with"] = a[1]
+            elif role == "fixture_free":
+                if a[0] is fix:
+                    s["fixture_free"] = True
+        return s
+
+    # -- the estimate -------------------------------------------------------------
+    def __call__(self, bits: int) -> float | None:
+        self.reason = None
+        t = self.target
+        p = self.product
+        s = self._read(bits)
+        # the fixture
+        if s["fixture_with"] is t.product:
+            fixture = 0
+        elif s["fixture_with"] is not None:
+            self.reason = f"the fixture {writeq(t.fixture)} holds another product"
+            return None
+        elif s["fixture_free"]:
+            fixture = 1
+        else:
+            self.reason = f"the fixture {writeq(t.fixture)} is not available"
+            return None
+        assembled = s["assembled"]
+        rep, types, defective = s["rep"], s["type"], s["defective"]
+        # what must come off, and what must go on
+        remove = {c for c in assembled if rep.get(c) in defective or c not in t.components}
+        if remove:
+            for c in assembled:
+                if c not in remove and p.ancestors.get(c, frozenset()) & remove:
+                    remove.add(c)
+        missing = {c for c in t.components if c not in assembled or c in remove}
+        # objects: usable (not defective, not held by a component that stays)
+        kept_objects = {rep.get(c) for c in assembled if c not in remove}
+        need: dict[Any, int] = {}
+        for c in missing:
+            need[p.part[c]] = need.get(p.part[c], 0) + 1
+        avail: dict[Any, int] = {}
+        outside: dict[Any, int] = {}
+        pallets_of: dict[Any, set] = {}
+        for o, (kind, place) in s["where"].items():
+            if o in defective:
+                continue
+            part = types.get(o)
+            avail[part] = avail.get(part, 0) + 1
+            if kind == "pallet":
+                pallets_of.setdefault(part, set()).add(place)
+            else:
+                outside[part] = outside.get(part, 0) + 1
+        for c in remove:
+            o = rep.get(c)
+            if o is not None and o not in defective and o not in kept_objects:
+                part = p.part[c]
+                avail[part] = avail.get(part, 0) + 1
+                outside[part] = outside.get(part, 0) + 1
+        feeds = 0
+        for part, n in need.items():
+            short = n - avail.get(part, 0)
+            if short > 0:
+                if part in self.feeder_parts:
+                    feeds += short
+                else:
+                    self.reason = (f"no usable {writeq(part)} for {_names(c for c in missing if p.part[c] is part)}: "
+                                   f"{_stock_text(part, types, defective, s['where'])} and no feeder supplies one")
+                    return None
+        # handling: loads and unloads of the robot
+        blocked = {c for c in missing if p.ancestors.get(c, frozenset()) & remove}
+        defective_contact = {c for c in missing
+                             if any(x in assembled and rep.get(x) in defective for x in p.contacts.get(c, ()))}
+        held = s["held"]
+        forced = 0
+        for c in remove:
+            o = rep.get(c)
+            part = p.part[c]
+            if o in defective or all(x in blocked or x in defective_contact
+                                     for x in missing if p.part[x] is part and x != c):
+                forced += 1
+        hs = 1 if held is not None else 0
+        if held is not None:
+            part = types.get(held)
+            usable = held not in defective and any(p.part[x] is part and x not in blocked
+                                                   and x not in defective_contact for x in missing)
+            if held in defective or not need.get(part) or (remove and not usable):
+                forced += 1
+        he = 1 if t.holding else 0
+        m, r = len(missing), len(remove)
+        handling = max(2 * m + 2 * forced + he - hs,
+                       2 * r + hs - he if r >= m - hs else 2 * m - hs - he)
+        # tools and pallets
+        t0 = s["tool"]
+        tasks = [(("off", c), self.tool_of.get(p.part[c])) for c in sorted(remove, key=_order(p))]
+        tasks += [(("on", c), self.tool_of.get(p.part[c])) for c in sorted(missing, key=_order(p))]
+        tool_cost = self._config_cost(tasks, remove, missing, defective_contact, assembled, rep, defective,
+                                      t0, None, direct=None)
+        relaxed = {part for part in need if part in self.feeder_parts or outside.get(part, 0) > 0}
+        needs = set()
+        pallet_map = {}
+        for part in need:
+            if part in relaxed:
+                continue
+            pals = pallets_of.get(part, set())
+            if len(pals) == 1:
+                (pal,) = pals
+                needs.add(pal)
+                pallet_map[part] = pal
+        pallet_cost = _pallet_cost(needs, s["pallet_now"], t.pallet)
+        resource = tool_cost + pallet_cost
+        if not remove and forced == 0:
+            direct = self._config_cost(tasks, remove, missing, defective_contact, assembled, rep, defective,
+                                       t0, s["pallet_now"], direct=pallet_map)
+            resource = min(direct, tool_cost + pallet_cost + 2)
+            handling = max(handling, 2 * m - hs - he)
+        return fixture + handling + feeds + resource
+
+    # -- the configuration search (dp/7 of planning.kb) ------------------------------------
+    def _config_cost(self, tasks: list, remove: set, missing: set, defective_contact: set, assembled: set,
+                     rep: dict, defective: set, t0: Any, p0: Any, direct: dict | None) -> float:
+        """Least cost of tool (and, with `direct`, pallet) changes that do the
+        tasks in an order the precedences allow, ending as the target wants."""
+        p = self.product
+        pos = {name: i for i, (name, _) in enumerate(tasks)}
+        items = []
+        for (kind, c), tool in tasks:
+            pre = 0
+            if kind == "off":
+                for d in remove:
+                    if d != c and c in p.ancestors.get(d, ()):
+                        pre |= 1 << pos[("off", d)]
+            else:
+                for a in p.prev.get(c, ()):
+                    if ("on", a) in pos:
+                        pre |= 1 << pos[("on", a)]
+                if ("off", c) in pos:
+                    pre |= 1 << pos[("off", c)]
+                for x in p.contacts.get(c, ()):
+                    if ("off", x) in pos and rep.get(x) in defective:
+                        pre |= 1 << pos[("off", x)]
+            pallet = direct.get(p.part[c], NONE) if direct is not None and kind == "on" else NONE
+            items.append((tool, pallet, pre))
+        key = (tuple(tasks), tuple(items), direct is not None)
+        full = (1 << len(items)) - 1
+        end_tool = self.target.tool
+        end_pallet = self.target.pallet if direct is not None else ANY
+        return self._dp(key, items, full, t0, p0 if direct is not None else NONE, end_tool, end_pallet)
+
+    def _dp(self, key: Any, items: list, rem: int, tool: Any, pallet: Any, end_tool: Any, end_pallet: Any) -> float:
+        rem = _close(items, rem, tool, pallet)
+        if not rem:
+            return _change(tool, end_tool) + (0 if end_pallet is ANY else _change(pallet, end_pallet))
+        memo_key = (key, rem, tool, pallet)
+        hit = self._memo.get(memo_key)
+        if hit is not None:
+            return hit
+        moves = set()
+        for i in ones(rem):
+            t, pal, pre = items[i]
+            if pre & rem == 0:
+                moves.add((t, pallet if pal is NONE else pal))
+        best = float("inf")
+        for t, pal in moves:
+            step = _change(tool, t) + _change(pallet, pal)
+            if step >= best:
+                continue
+            best = min(best, step + self._dp(key, items, rem, t, pal, end_tool, end_pallet))
+        self._memo[memo_key] = best
+        return best
+
+
+def _close(items: list, rem: int, tool: Any, pallet: Any) -> int:
+    """Do every ready task that fits the configuration, to a fixpoint (free)."""
+    while True:
+        before = rem
+        for i in ones(rem):
+            t, pal, pre = items[i]
+            if t is tool and pre & rem == 0 and (pal is NONE or pal is pallet):
+                rem &= ~(1 << i)
+        if rem == before:
+            return rem
+
+
+def _change(a: Any, b: Any) -> int:
+    if a is b or b is ANY:
+        return 0
+    if a is NONE or b is NONE:
+        return 1
+    return 2
+
+
+def _pallet_cost(needs: set, p0: Any, pg: Any) -> int:
+    """Feeds and putaways: every needed pallet brought in, one at a time, and the
+    system left as the target wants."""
+    feeds = len(needs - {p0})
+    if pg is not ANY and pg is not NONE:
+        if pg not in needs and pg is not p0:
+            feeds += 1
+        elif pg is p0 and needs - {p0}:
+            feeds += 1
+    present_at_end = (pg is not NONE) if pg is not ANY else (feeds > 0 or p0 is not NONE)
+    puts = feeds + (1 if p0 is not NONE else 0) - (1 if present_at_end else 0)
+    return feeds + max(0, puts)
+
+
+def _order(p: _Product) -> Any:
+    index = {c: i for i, c in enumerate(p.components)}
+    return lambda c: index.get(c, len(index))
+
+
+def _names(items: Any) -> str:
+    return ", ".join(sorted(writeq(x) for x in items))
+
+
+def _stock_text(part: Any, types: dict, defective: set, where: dict) -> str:
+    objs = sorted(writeq(o) for o, t in types.items() if t is part)
+    if not objs:
+        return f"there is no {writeq(part)} in the cell"
+    bad = [o for o in objs if Atom(o.strip("'")) in defective or o in {writeq(d) for d in defective}]
+    if bad:
+        return f"the {writeq(part)} objects there are ({', '.join(objs)}) are defective or in use"
+    return f"every {writeq(part)} in the cell ({', '.join(objs)}) is in use"
+
+
+_PRODUCTS: dict[tuple[int, Any], _Product] = {}
+
+
+def _product(engine: Engine, prod: Any) -> _Product:
+    key = (id(engine), prod)
+    hit = _PRODUCTS.get(key)
+    if hit is not None:
+        return hit
+    comps: list[Any] = []
+    part: dict[Any, Any] = {}
+    prev: dict[Any, tuple] = {}
+    if ("mate", 6) in engine.preds:
+        c, pt, pv = Var(), Var(), Var()
+        for _ in engine.run(Struct("mate", (prod, c, pt, Var(), pv, Var()))):
+            name = deref(c)
+            comps.append(name)
+            part[name] = resolve(pt)
+            prev[name] = tuple(to_list(resolve(pv)) or ())
+    ancestors: dict[Any, frozenset] = {}
+
+    def anc(x: Any, seen: tuple = ()) -> frozenset:
+        if x in ancestors:
+            return ancestors[x]
+        out: set = set()
+        for a in prev.get(x, ()):
+            if a in seen:
+                continue
+            out.add(a)
+            out |= anc(a, seen + (x,))
+        ancestors[x] = frozenset(out)
+        return ancestors[x]
+
+    for x in comps:
+        anc(x)
+    contacts = {}
+    if ("component_contacts", 2) in engine.preds:
+        c, lst = Var(), Var()
+        for _ in engine.run(Struct("component_contacts", (c, lst))):
+            name = deref(c)
+            if name in part:
+                contacts[name] = frozenset(to_list(resolve(lst)) or ())
+    hit = _PRODUCTS[key] = _Product(comps, part, prev, ancestors, contacts)
+    return hit
+
+
+def _pairs(engine: Engine, name: str) -> dict[Any, Any]:
+    out: dict[Any, Any] = {}
+    if (name, 2) not in engine.preds:
+        return out
+    a, b = Var(), Var()
+    for _ in engine.run(Struct(name, (a, b))):
+        out.setdefault(resolve(a), resolve(b))
+    return out

@@ -1,0 +1,777 @@
+"""Ground operators, computed by the engine once per problem, and compact states.
+
+The operator frames stay the single source of truth; this module derives
+from them, for one initial state, the ground task the searches run on.
+
+Grounding (as a planner's translator does with Datalog). A relaxed
+reachability fixpoint, semi-naive: starting from the initial facts, every
+operator's positive literals are joined -- fluents against the facts
+reached so far (at least one of them new in this round), static literals
+proved by the resolution engine with the bindings so far (memoized: they are
+static) -- and each instance adds its Add list to the reached facts. Facts
+of predicates that no operator adds or deletes (defective/1, the breakdowns)
+are constants: a condition on them is decided here, so an operation on a
+defective part, or on a broken tool, is never grounded at all. When no new
+fact appears, the remaining conditions of every instance (negations, all/3,
+implications, disjunctions) are compiled against the reached facts, the
+only ones a reachable state can hold:
+
+  * all(X, List, C) over a ground list becomes the conjunction of its members;
+  * a negation not(C) whose C has free variables is grounded over the facts
+    that can match them: (assembled(C), represented_by(C, X)) -> not(defective(X))
+    becomes one "nogood" per object X that can represent C;
+  * what is left is a positive mask, a negative mask, nogood masks (sets of
+    facts that must not hold together) and, rarely, a general formula.
+
+A static literal whose proof reads the state cannot be grounded: that is an
+error naming the frame and the condition (`GroundingError`).
+
+Objects created by an operation (a template variable no condition binds,
+feed_part's Obj) come from a bounded pool, named as the lifted planner names
+them (obj_N after the highest obj_N of the initial state), used in order: a
+hidden fact '$new'(obj_N) says which name is next, so a feed is one ground
+operation per feeder and pool name, and states that differ only in which new
+name a part got are the same state. The pool holds `new_objects_bound/2` names
+(planning.kb: one per goal component whose part type a feeder supplies --
+each object ends up representing at most one component, so a plan needing
+more feeds than that wastes them); past it, no feed is offered.
+
+States are Python ints, one bit per reached ground fact (interned ids).
+Successors are indexed by precondition: each operation is filed under the
+one positive fact of its precondition that the fewest operations share, so
+a state offers only the operations filed under its own facts, each checked
+with a few mask tests.
+"""
+from __future__ import annotations
+
+import re
+from collections.abc import Iterable, Iterator
+from dataclasses import dataclass, field
+from typing import Any
+
+from recall.lang import RecallError, writeq
+from recall.lang.terms import Atom, Struct, Var, deref, resolve, substitute, to_list, variables_of
+
+from .conditions import All, And, Cond, Implies, Lit, Not, parse
+from .operators import Operator, frame_location, order_conditions
+from .state import State
+
+NEW = "$new"
+FRESH_PREFIX = "obj_"
+_FRESH_RE = re.compile(r"^obj_(\d+)$")
+
+
+class GroundingError(RecallError):
+    """An operator frame whose conditions cannot be grounded (message names the frame)."""
+
+
+class _StateRead(Exception):
+    """A static literal's proof asked for a fluent."""
+
+
+class _NoState:
+    """The overlay while static literals are proved: reading a fluent is an error."""
+
+    def match(self, goal: Any) -> Iterable[Any]:
+        raise _StateRead(goal)
+
+
+def next_fresh(facts: Iterable[Any]) -> int:
+    """1 + the highest N of the obj_N names in the facts."""
+    top = 0
+    for f in facts:
+        if type(f) is Struct:
+            for a in f.args:
+                if type(a) is Atom:
+                    m = _FRESH_RE.match(a.name)
+                    if m:
+                        top = max(top, int(m.group(1)))
+    return top + 1
+
+
+# ---------------------------------------------------------------------------
+# ground formulas: True, False, an int (fact id), ("and", parts), ("or", parts), ("not", f)
+
+def _and(parts: list[Any]) -> Any:
+    out = []
+    for p in parts:
+        if p is False:
+            return False
+        if p is True:
+            continue
+        if type(p) is tuple and p[0] == "and":
+            out.extend(p[1])
+        else:
+            out.append(p)
+    if not out:
+        return True
+    return out[0] if len(out) == 1 else ("and", tuple(out))
+
+
+def _or(parts: list[Any]) -> Any:
+    out = []
+    for p in parts:
+        if p is True:
+            return True
+        if p is False:
+            continue
+        if type(p) is tuple and p[0] == "or":
+            out.extend(p[1])
+        else:
+            out.append(p)
+    if not out:
+        return False
+    return out[0] if len(out) == 1 else ("or", tuple(out))
+
+
+def _not(p: Any) -> Any:
+    if p is True:
+        return False
+    if p is False:
+        return True
+    if type(p) is tuple and p[0] == "not":
+        return p[1]
+    return ("not", p)
+
+
+def evaluate(f: Any, bits: int) -> bool:
+    """A ground formula in a state."""
+    if f is True or f is False:
+        return f
+    if type(f) is int:
+        return bool(bits >> f & 1)
+    tag, body = f
+    if tag == "not":
+        return not evaluate(body, bits)
+    if tag == "and":
+        return all(evaluate(p, bits) for p in body)
+    return any(evaluate(p, bits) for p in body)
+
+
+# ---------------------------------------------------------------------------
+@dataclass
+class GroundOp:
+    op: Any                     # the ground operation term
+    operator: Operator
+    pre: int                    # facts that must hold
+    neg: int                    # facts that must not hold
+    nogoods: tuple[int, ...]    # fact sets that must not all hold
+    other: tuple[Any, ...]      # general ground formulas that must hold
+    delete: int
+    add: int
+    cost: float
+    delete_facts: list[Any] = field(default_factory=list)
+    add_facts: list[Any] = field(default_factory=list)
+    _text: str | None = None
+
+    def text(self) -> str:
+        if self._text is None:
+            self._text = writeq(self.op)
+        return self._text
+
+    def applicable(self, bits: int) -> bool:
+        if bits & self.pre != self.pre or bits & self.neg:
+            return False
+        for ng in self.nogoods:
+            if bits & ng == ng:
+                return False
+        for f in self.other:
+            if not evaluate(f, bits):
+                return False
+        return True
+
+
+class GroundTask:
+    """The ground operations of a problem and its compact states."""
+
+    def __init__(self, facts: list[Any], ops: list[GroundOp], init: int, hidden: int,
+                 pool: list[Any], interchangeable: dict[tuple[str, int], tuple[int, ...]]) -> None:
+        self.facts = facts
+        self.index = {f: i for i, f in enumerate(facts)}
+        self.ops = ops
+        self.init = init
+        self.hidden = hidden              # the '$new' facts: not part of a State
+        self.pool = pool
+        self.by_text: dict[str, int] = {}
+        self._trigger: list[list[int]] = [[] for _ in facts]
+        self._always: list[int] = []
+        share = [0] * len(facts)
+        for op in ops:
+            for i in _ones(op.pre):
+                share[i] += 1
+        for k, op in enumerate(ops):
+            ids = _ones(op.pre)
+            if ids:
+                self._trigger[min(ids, key=share.__getitem__)].append(k)
+            else:
+                self._always.append(k)
+        self._signatures(interchangeable)
+
+    # -- states ---------------------------------------------------------------
+    def bits(self, state: State | Iterable[Any]) -> int:
+        """The compact form of a state (its facts must all be reachable ones)."""
+        facts = state.facts if isinstance(state, State) else list(state)
+        out = 0
+        index = self.index
+        for f in facts:
+            i = index.get(f)
+            if i is None:
+                raise GroundingError(f"{writeq(f)} is not reachable from the problem's initial state")
+            out |= 1 << i
+        n = next_fresh(facts)
+        nxt = index.get(Struct(NEW, (Atom(f"{FRESH_PREFIX}{n}"),)))
+        if nxt is not None:
+            out |= 1 << nxt
+        return out
+
+    def state(self, bits: int) -> State:
+        facts = self.facts
+        return State(frozenset(facts[i] for i in _ones(bits & ~self.hidden)))
+
+    def fact_bit(self, fact: Any) -> int:
+        i = self.index.get(fact)
+        return 0 if i is None else 1 << i
+
+    # -- successors -------------------------------------------------------------
+    def applicable(self, bits: int) -> list[int]:
+        """Indices of the operations applicable in the state."""
+        ops = self.ops
+        trigger = self._trigger
+        out = [k for k in self._always if ops[k].applicable(bits)]
+        for i in _ones(bits):
+            for k in trigger[i]:
+                op = ops[k]
+                if bits & op.pre == op.pre and not bits & op.neg:
+                    if (not op.nogoods and not op.other) or op.applicable(bits):
+                        out.append(k)
+        return out
+
+    def successors(self, bits: int) -> list[tuple[int, int]]:
+        ops = self.ops
+        return [(k, (bits & ~ops[k].delete) | ops[k].add) for k in self.applicable(bits)]
+
+    def apply(self, bits: int, k: int) -> int:
+        op = self.ops[k]
+        return (bits & ~op.delete) | op.add
+
+    # -- equivalence --------------------------------------------------------------
+    def _signatures(self, positions: dict[tuple[str, int], tuple[int, ...]]) -> None:
+        """Per fact: the (entity, description bit) pairs it contributes (kb/state.py's
+        Canonicalizer, precomputed): entities of interchangeable types are
+        described by the facts that mention them, with themselves replaced."""
+        abstract: dict[tuple, int] = {}
+        self._mentions: list[tuple[tuple[Any, int], ...]] = []
+        plain = 0
+        for i, f in enumerate(self.facts):
+            ps = positions.get((f.name, len(f.args))) if type(f) is Struct else None
+            ents = {f.args[p] for p in ps} if ps else set()
+            if not ents:
+                plain |= 1 << i
+                self._mentions.append(())
+                continue
+            out = []
+            for e in ents:
+                key = (f.name,) + tuple("$self" if a is e else a for a in f.args)
+                b = abstract.get(key)
+                if b is None:
+                    b = abstract[key] = len(abstract)
+                out.append((e, 1 << b))
+            self._mentions.append(tuple(out))
+        self._plain = plain
+
+    def signature(self, bits: int) -> Any:
+        desc: dict[Any, int] = {}
+        mentions = self._mentions
+        for i in _ones(bits & ~self._plain):
+            for e, b in mentions[i]:
+                desc[e] = desc.get(e, 0) | b
+        return (bits & self._plain, tuple(sorted(desc.values())))
+
+
+def _ones(x: int) -> list[int]:
+    """The positions of the set bits of x."""
+    out = []
+    while x:
+        low = x & -x
+        out.append(low.bit_length() - 1)
+        x ^= low
+    return out
+
+
+ones = _ones
+
+
+# ---------------------------------------------------------------------------
+# grounding
+
+class Grounder:
+    def __init__(self, engine: Any, operators: list[Operator], fluents: dict[tuple[str, int], tuple[str, ...]],
+                 interchangeable: dict[tuple[str, int], tuple[int, ...]]) -> None:
+        self.engine = engine
+        self.operators = operators
+        self.fluents = fluents
+        self.interchangeable = interchangeable
+        changed = {(NEW, 1)}
+        for op in operators:
+            for c in op.add + op.delete:
+                changed.add(_key(c))
+        self.changed = changed                  # fluents some operation adds or deletes
+        self._static: dict[Any, list[dict[int, Any]]] = {}
+        self._frame = ""
+        self._cond: Any = None
+
+    # -- literals -----------------------------------------------------------------
+    def is_fluent(self, t: Any) -> bool:
+        k = _key(t)
+        return k in self.fluents or k == (NEW, 1)
+
+    def static_solutions(self, term: Any, b: dict[int, Any]) -> list[dict[int, Any]]:
+        """Bindings of the term's free variables that the engine proves (memoized)."""
+        inst = substitute(term, b)
+        free = variables_of(inst)
+        key = _shape(inst)
+        hit = self._static.get(key)
+        if hit is None:
+            e = self.engine
+            sols: list[tuple] = []
+            try:
+                with e.overlay(_NoState()):
+                    for _ in e.run(inst):
+                        sols.append(tuple(resolve(v) for v in free))
+            except _StateRead as exc:
+                raise GroundingError(
+                    f"{frame_location(e, self._frame, 'op_functionality')}: operator {self._frame}: the "
+                    f"condition {writeq(resolve(self._cond))} cannot be grounded: proving it reads the "
+                    f"planning state ({writeq(resolve(exc.args[0]))}); write the fluent in the operator's "
+                    f"conditions instead") from None
+            hit = self._static[key] = [s for s in sols]
+            for s in hit:
+                if any(variables_of(x) for x in s):
+                    raise GroundingError(
+                        f"{frame_location(e, self._frame, 'op_functionality')}: operator {self._frame}: the "
+                        f"condition {writeq(resolve(self._cond))} leaves a variable unbound")
+        out = []
+        for values in hit:
+            nb = dict(b)
+            for v, x in zip(free, values):
+                nb[id(v)] = x
+            out.append(nb)
+        return out
+
+    def matches(self, term: Any, b: dict[int, Any], facts: _FactIndex) -> Iterator[tuple[dict[int, Any], Any]]:
+        """(binding, fact) for each fact of `facts` the fluent literal matches."""
+        t = deref(term)
+        first = _walk(t.args[0], b) if type(t) is Struct and t.args else None
+        for f in facts.candidates(_key(t), first):
+            nb = _match(t, f, b)
+            if nb is not None:
+                yield nb, f
+
+    # -- the fixpoint -----------------------------------------------------------------
+    def ground(self, init: Iterable[Any], pool_size: int) -> GroundTask:
+        init = [resolve(f) for f in init]
+        start = next_fresh(init)
+        pool = [Atom(f"{FRESH_PREFIX}{start + i}") for i in range(pool_size)]
+        constants = {f for f in init if _key(f) not in self.changed}
+        self.constants = _FactIndex(constants)
+        reached = _FactIndex(init)
+        if pool:
+            reached.add(Struct(NEW, (pool[0],)))
+        plans = [self._plan(op) for op in self.operators]
+        instances: dict[Any, tuple[int, dict[int, Any]]] = {}
+        order: list[Any] = []
+        delta = _FactIndex(reached.all())
+        first_round = True
+        while True:
+            new_facts: list[Any] = []
+            for k, (op, lits, complex_) in enumerate(plans):
+                self._frame = op.name
+                fluent_pos = [i for i, c in enumerate(lits) if self.is_fluent(c)]
+                if not fluent_pos:
+                    if not first_round:
+                        continue
+                    sources = [None]
+                else:
+                    sources = [i for i in fluent_pos if delta.has(_key(lits[i]))]
+                for src in sources:
+                    for b in self._join(lits, 0, {}, reached, delta, src):
+                        inst = resolve(substitute(op.template, b))
+                        if inst in instances:
+                            continue
+                        if any(self._tri(c, b) is False for c in complex_):
+                            continue
+                        instances[inst] = (k, b)
+                        order.append(inst)
+                        for a in op.add:
+                            fact = resolve(substitute(a, b))
+                            if not reached.contains(fact):
+                                new_facts.append(fact)
+                        for v in op.fresh_vars:
+                            nxt = self._next_pool(b[id(v)], pool)
+                            if nxt is not None:
+                                f = Struct(NEW, (nxt,))
+                                if not reached.contains(f):
+                                    new_facts.append(f)
+            first_round = False
+            delta = _FactIndex([])
+            for f in new_facts:
+                if not reached.contains(f):
+                    reached.add(f)
+                    delta.add(f)
+            if not delta.size:
+                break
+        return self._compile(plans, instances, order, reached, init, pool)
+
+    def _plan(self, op: Operator) -> tuple[Operator, list[Any], list[Cond]]:
+        term = resolve(_functionality(op))
+        ordered = order_conditions(op, term)
+        lits, complex_ = [], []
+        for c in ordered:
+            node = parse(c)
+            (lits if type(node) is Lit else complex_).append(c if type(node) is Lit else node)
+        # a new-object variable takes the pool name that is next ('$new'(Name))
+        lits = [Struct(NEW, (v,)) for v in op.fresh_vars] + lits
+        return op, lits, complex_
+
+    def _next_pool(self, name: Any, pool: list[Any]) -> Any:
+        try:
+            i = pool.index(name)
+        except ValueError:
+            return None
+        return pool[i + 1] if i + 1 < len(pool) else None
+
+    def _join(self, lits: list[Any], i: int, b: dict[int, Any], reached: _FactIndex, delta: _FactIndex,
+              src: int | None) -> Iterator[dict[int, Any]]:
+        if i == len(lits):
+            yield b
+            return
+        c = lits[i]
+        self._cond = c
+        if self.is_fluent(c):
+            if _key(c) not in self.changed:
+                facts = self.constants
+            else:
+                facts = delta if i == src else reached
+            for nb, _ in self.matches(c, b, facts):
+                yield from self._join(lits, i + 1, nb, reached, delta, src)
+        else:
+            for nb in self.static_solutions(c, b):
+                yield from self._join(lits, i + 1, nb, reached, delta, src)
+
+    # -- three-valued check during the fixpoint: False only when constants decide it
+    def _tri(self, c: Cond, b: dict[int, Any]) -> bool | None:
+        t = type(c)
+        if t is Lit:
+            term = c.term
+            if self.is_fluent(term):
+                if _key(term) in self.changed:
+                    return None
+                found = any(True for _ in self.matches(term, b, self.constants))
+                return found
+            self._cond = term
+            return bool(self.static_solutions(term, b))
+        if t is Not:
+            v = self._tri(c.body, b)
+            return None if v is None else not v
+        if t is And:
+            out: bool | None = True
+            for x in c.items:
+                if type(x) is Lit and not self.is_fluent(x.term):
+                    sols = self.static_solutions(x.term, b)
+                    if not sols:
+                        return False
+                    if len(sols) == 1:
+                        b = sols[0]
+                        continue
+                    return None
+                v = self._tri(x, b)
+                if v is False:
+                    return False
+                if v is None:
+                    out = None
+            return out
+        if t is All:
+            items = to_list(resolve(substitute(c.items, b)))
+            if items is None:
+                return None
+            out = True
+            for x in items:
+                nb = dict(b)
+                nb[id(deref(c.var))] = x
+                v = self._tri(c.body, nb)
+                if v is False:
+                    return False
+                if v is None:
+                    out = None
+            return out
+        if t is Implies:
+            ante = self._tri(c.ante, b)
+            if ante is False:
+                return True
+            cons = self._tri(c.cons, b)
+            if cons is True:
+                return True
+            if ante is True and cons is False:
+                return False
+            return None
+        left, right = self._tri(c.left, b), self._tri(c.right, b)
+        if left is True or right is True:
+            return True
+        if left is False and right is False:
+            return False
+        return None
+
+    # -- compiling the ground task ----------------------------------------------------------
+    def _compile(self, plans: list, instances: dict, order: list, reached: _FactIndex,
+                 init: list[Any], pool: list[Any]) -> GroundTask:
+        facts = sorted(reached.all(), key=writeq)
+        index = {f: i for i, f in enumerate(facts)}
+        self._index = index
+        self._reached = reached
+        hidden = 0
+        for f in facts:
+            if f.name == NEW:
+                hidden |= 1 << index[f]
+        ops: list[GroundOp] = []
+        for inst in sorted(order, key=writeq):
+            k, b = instances[inst]
+            op, lits, complex_ = plans[k]
+            self._frame = op.name
+            pre = 0
+            for c in lits:
+                if self.is_fluent(c) and _key(c) in self.changed:
+                    pre |= 1 << index[resolve(substitute(c, b))]   # '$new'(Name) included
+            formula = _and([self._formula(c, b) for c in complex_])
+            if formula is False:
+                continue
+            delete = add = 0
+            dl = [resolve(substitute(d, b)) for d in op.delete]
+            al = [resolve(substitute(a, b)) for a in op.add]
+            for d in dl:
+                delete |= 1 << index[d]
+            for a in al:
+                add |= 1 << index[a]
+            for v in op.fresh_vars:
+                name = b[id(v)]
+                delete |= 1 << index[Struct(NEW, (name,))]
+                nxt = self._next_pool(name, pool)
+                if nxt is not None:
+                    add |= 1 << index[Struct(NEW, (nxt,))]
+            neg, nogoods, other = _classify(formula)
+            pre |= _classify_pos(formula)
+            if pre & neg:
+                continue
+            ops.append(GroundOp(inst, op, pre, neg, tuple(nogoods), tuple(other), delete, add, op.cost, dl, al))
+        init_bits = 0
+        for f in init:
+            init_bits |= 1 << index[f]
+        if pool:
+            init_bits |= 1 << index[Struct(NEW, (pool[0],))]
+        return GroundTask(facts, ops, init_bits, hidden, pool, self.interchangeable)
+
+    def _formula(self, c: Cond, b: dict[int, Any]) -> Any:
+        """The ground formula of a condition under a binding; its free variables
+        are existential (negation as failure), grounded over the reached facts."""
+        t = type(c)
+        if t is Lit:
+            term = c.term
+            if self.is_fluent(term):
+                facts = self.constants if _key(term) not in self.changed else self._reached
+                if _key(term) not in self.changed:
+                    return any(True for _ in self.matches(term, b, facts))
+                return _or([self._index[f] for _, f in self.matches(term, b, facts)])
+            self._cond = term
+            return bool(self.static_solutions(term, b))
+        if t is Not:
+            return _not(self._formula(c.body, b))
+        if t is And:
+            return _or([_and(parts) for parts in self._conj(list(c.items), b)])
+        if t is All:
+            items = to_list(resolve(substitute(c.items, b)))
+            if items is None:
+                raise GroundingError(
+                    f"{frame_location(self.engine, self._frame, 'op_functionality')}: operator {self._frame}: "
+                    f"the list of {writeq(resolve(c.term))} is not bound by the conditions before it")
+            parts = []
+            for x in items:
+                nb = dict(b)
+                nb[id(deref(c.var))] = x
+                parts.append(self._formula(c.body, nb))
+            return _and(parts)
+        if t is Implies:
+            ante = list(c.ante.items) if type(c.ante) is And else [c.ante]
+            return _not(_or([_and(parts) for parts in self._conj(ante + [Not(c.cons, None)], b)]))
+        return _or([self._formula(c.left, b), self._formula(c.right, b)])
+
+    def _conj(self, items: list[Cond], b: dict[int, Any]) -> Iterator[list[Any]]:
+        """The ground conjunctions a written-order conjunction stands for, one
+        per way its positive literals bind their variables."""
+        if not items:
+            yield []
+            return
+        c, rest = items[0], items[1:]
+        if type(c) is Lit:
+            term = c.term
+            if self.is_fluent(term):
+                changed = _key(term) in self.changed
+                facts = self._reached if changed else self.constants
+                for nb, f in self.matches(term, b, facts):
+                    for tail in self._conj(rest, nb):
+                        yield ([self._index[f]] if changed else []) + tail
+                return
+            self._cond = term
+            for nb in self.static_solutions(term, b):
+                for tail in self._conj(rest, nb):
+                    yield tail
+            return
+        head = self._formula(c, b)
+        if head is False:
+            return
+        for tail in self._conj(rest, b):
+            yield [head] + tail
+
+
+def _classify_pos(f: Any) -> int:
+    out = 0
+    for p in (f[1] if type(f) is tuple and f[0] == "and" else (f,)):
+        if type(p) is int:
+            out |= 1 << p
+    return out
+
+
+def _classify(f: Any) -> tuple[int, list[int], list[Any]]:
+    """A formula as (negative mask, nogood masks, other formulas); its positive
+    facts are read by _classify_pos."""
+    neg = 0
+    nogoods: list[int] = []
+    other: list[Any] = []
+    if f is True:
+        return 0, [], []
+    for p in (f[1] if type(f) is tuple and f[0] == "and" else (f,)):
+        if type(p) is int:
+            continue
+        if type(p) is tuple and p[0] == "not":
+            body = p[1]
+            if type(body) is int:
+                neg |= 1 << body
+                continue
+            if type(body) is tuple and body[0] == "and" and all(type(x) is int for x in body[1]):
+                m = 0
+                for x in body[1]:
+                    m |= 1 << x
+                nogoods.append(m)
+                continue
+            if type(body) is tuple and body[0] == "or":
+                # not(A or B or ...) = not A and not B ...
+                for x in body[1]:
+                    if type(x) is int:
+                        neg |= 1 << x
+                    elif type(x) is tuple and x[0] == "and" and all(type(y) is int for y in x[1]):
+                        m = 0
+                        for y in x[1]:
+                            m |= 1 << y
+                        nogoods.append(m)
+                    else:
+                        other.append(_not(x))
+                continue
+        other.append(p)
+    return neg, nogoods, other
+
+
+class _FactIndex:
+    """Ground facts by predicate and first argument."""
+
+    def __init__(self, facts: Iterable[Any]) -> None:
+        self._all: set[Any] = set()
+        self._by: dict[tuple[str, int], tuple[list, dict]] = {}
+        for f in facts:
+            self.add(f)
+
+    @property
+    def size(self) -> int:
+        return len(self._all)
+
+    def add(self, f: Any) -> None:
+        if f in self._all:
+            return
+        self._all.add(f)
+        key = _key(f)
+        entry = self._by.get(key)
+        if entry is None:
+            entry = self._by[key] = ([], {})
+        entry[0].append(f)
+        if type(f) is Struct and f.args:
+            entry[1].setdefault(f.args[0], []).append(f)
+
+    def contains(self, f: Any) -> bool:
+        return f in self._all
+
+    def has(self, key: tuple[str, int]) -> bool:
+        return key in self._by
+
+    def all(self) -> list[Any]:
+        return list(self._all)
+
+    def candidates(self, key: tuple[str, int], first: Any) -> list[Any]:
+        entry = self._by.get(key)
+        if entry is None:
+            return []
+        if first is None or type(first) is Var:
+            return entry[0]
+        return entry[1].get(first, [])
+
+
+def _key(t: Any) -> tuple[str, int]:
+    t = deref(t)
+    return (t.name, len(t.args)) if type(t) is Struct else (getattr(t, "name", ""), 0)
+
+
+def _walk(t: Any, b: dict[int, Any]) -> Any:
+    t = deref(t)
+    if type(t) is Var:
+        return b.get(id(t), t)
+    return t
+
+
+def _match(pattern: Any, fact: Any, b: dict[int, Any]) -> dict[int, Any] | None:
+    """Extend binding b so that pattern (with b applied) equals the ground fact."""
+    out = b
+    stack = [(pattern, fact)]
+    while stack:
+        p, g = stack.pop()
+        p = deref(p)
+        if type(p) is Var:
+            bound = out.get(id(p))
+            if bound is None:
+                if out is b:
+                    out = dict(b)
+                out[id(p)] = g
+            elif bound != g:
+                return None
+        elif type(p) is Struct:
+            if type(g) is not Struct or g.name != p.name or len(g.args) != len(p.args):
+                return None
+            stack.extend(zip(p.args, g.args))
+        elif p is not g and p != g:
+            return None
+    return out
+
+
+def _shape(t: Any) -> Any:
+    """A hashable key of a term up to variable renaming."""
+    names: dict[int, int] = {}
+
+    def walk(x: Any) -> Any:
+        x = deref(x)
+        if type(x) is Var:
+            return ("$v", names.setdefault(id(x), len(names)))
+        if type(x) is Struct:
+            return (x.name,) + tuple(walk(a) for a in x.args)
+        return x
+    return walk(t)
+
+
+def _functionality(op: Operator) -> Any:
+    """The operator's own (detached) terms, shared variables: template and conditions."""
+    from recall.lang.terms import mklist
+    return mklist([op.template, mklist(op.info), mklist(op.keep), mklist(op.delete), mklist(op.add)])
