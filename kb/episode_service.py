@@ -5,6 +5,7 @@ from __future__ import annotations
 import os
 from collections.abc import Iterator
 from pathlib import Path
+from typing import Any
 
 from recall.lang import Engine, RecallError, writeq
 from recall.lang.terms import Struct, deref
@@ -12,7 +13,7 @@ from recall.lang.terms import Struct, deref
 from .episodes import EPISODE_KB, Episode, episode_from_stored, learn
 from .memory import EpisodeStore, default_store_path
 from .planner import Domain, domain_for, load_engine
-from .recovery import RecoveryResult, recover, unguided
+from .recovery import DEFAULT_BUDGET, RecoveryResult, recover, unguided
 from .situations import Situation, build_situation
 
 KB_DIR = Path(__file__).resolve().parent
@@ -59,11 +60,16 @@ def retrieve(engine: Engine, store: EpisodeStore, situation: Situation) -> tuple
 
 
 def recover_situation(engine: Engine, domain: Domain, situation: Situation, store: EpisodeStore,
-                      guided: bool = True, budget: int = 20_000) -> tuple[RecoveryResult, int | None]:
+                      guided: bool = True, budget: int = DEFAULT_BUDGET,
+                      progress: Any = None) -> tuple[RecoveryResult, int | None]:
+    """Recover with the stored episode of the failure (NoEpisode if there is
+    none), or with the complete search alone (`guided=False`)."""
     if not guided:
-        return unguided(domain, situation, budget), None
+        return unguided(domain, situation, budget, progress), None
     episode, eid = retrieve(engine, store, situation)
-    return recover(domain, episode, situation, budget), eid
+    result = recover(domain, episode, situation, budget, progress)
+    result.episode = eid
+    return result, eid
 
 
 def install_predicates(engine: Engine, path: str | Path | None = None) -> None:

@@ -122,7 +122,8 @@ class AssemblyEstimate:
             role = _ROLES.get(key)
             self.roles.append((role, f.args) if role else None)
         self._memo: dict[Any, float] = {}
-        self.reason: str | None = None
+        self.reason: str | None = None          # why the last call found a dead end
+        self.removals = self.assemblies = 0     # the last call's |R| and |M|
 
     # -- reading a state --------------------------------------------------------
     def _read(self, bits: int) -> dict[str, Any]:
@@ -246,6 +247,7 @@ class AssemblyEstimate:
                 forced += 1
         he = 1 if t.holding else 0
         m, r = len(missing), len(remove)
+        self.removals, self.assemblies = r, m
         handling = max(2 * m + 2 * forced + he - hs,
                        2 * r + hs - he if r >= m - hs else 2 * m - hs - he)
         # tools and pallets

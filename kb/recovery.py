@@ -1,38 +1,44 @@
-"""Recovery planning guided by a retrieved plan skeleton (§4).
+"""Recovery planning: guided by a retrieved plan skeleton (§4), completed by a
+search that never gives up, and a quick answer when no recovery exists.
 
-Search nodes are <state, plan, skeleton rest>, chosen by (a) the shortest
-rest of the skeleton, (b) the shortest plan, (c) the highest similarity: the
-share of the features of the consumed skeleton steps that the plan's
-entities satisfy. A cluster at the front of the rest may be skipped, or
-expanded into its abstract operations with the cluster kept after them (so
-it repeats as often as the situation needs). An abstract step admits only
-task-level operations of its class (Fig. 6) whose abstraction matches it;
-logistics (the nil class) may be interleaved anywhere. The first operation
-that reaches a state equivalent to the goal ends the search.
+`plan_recovery` is the entry point (the supervisor calls it directly):
 
-Logistics are filtered by relevance, a standard backward analysis over the
-operator schemas: a nil-class operator is offered while the skeleton has
-steps left only if what it adds is a precondition of an operator of a class
-the next step may take, or of another relevant logistics operator (a tool
-change for a disassembly, a pallet feed for a placing into a pallet). Once
-the skeleton is traversed every logistics operator is offered, to reach the
-goal's tools and pallets.
+  1. The ground task from the failure state (kb.grounding) and the recovery
+     estimate toward the expected state (kb.estimates). If the estimate finds
+     a dead end at the start -- a part type short with no feeder, say a
+     defective lever and no other lever -- or a fact the expected state needs
+     is unreachable even with every delete ignored, no recovery exists: the
+     result says so, and why, in well under a second.
+  2. The skeleton-guided search (when an episode is given). Nodes are
+     <state, plan, skeleton rest>. An abstract step admits only operations of
+     its class (Fig. 6) whose abstraction matches it; logistics (the nil
+     class) may be interleaved anywhere, filtered by relevance while the
+     skeleton has steps left (a backward analysis over the operator schemas:
+     a nil-class operator is offered only if what it adds is a precondition
+     of an operator of a class the next step may take, or of another relevant
+     logistics operator). A cluster may be skipped, or expanded with the
+     cluster kept after its operations, so it repeats as often as the
+     situation needs. Goal-aware: a node whose estimate says the expected
+     state is unreachable is never made; a node whose rest cannot do the work
+     the estimate counts (fewer disassembly or assembly steps left than
+     components to take off or put on) is pruned; nodes are ordered by plan
+     length + estimate, then the shortest skeleton rest, then the deeper
+     node, then the higher similarity (the share of the features of the
+     consumed steps that hold), so the skeleton chooses among the nodes the
+     estimate finds equally good. Redundant nodes (same signature, same
+     rest) are pruned.
+  3. When the guided search fails or the skeleton does not fit, the complete
+     fallback: A* with the recovery estimate (weighted A* if A* runs out of
+     its budget). `solved_by` says which of the two found the plan.
 
-Skipping a cluster applies no operation, so it is taken as a free move: a
-node offers the operations of every skeleton position its leading clusters
-let it reach (the paper's skip node has no other successors), and
-logistics leave the rest as it was, clusters unexpanded. The nodes are the
-paper's; what this saves is the same logistics explored once per skipped
-cluster. Redundant nodes -- same state signature, same rest -- are pruned.
-
-`unguided` is the baseline: A* with the nominal cost_estimate and no skeleton,
-under a node budget.
+`unguided` is the fallback alone, for comparison.
 """
 from __future__ import annotations
 
 import heapq
 import itertools
 import time
+from collections.abc import Callable, Iterable
 from dataclasses import dataclass
 from typing import Any
 
@@ -40,14 +46,20 @@ from recall.lang import Engine, writeq
 from recall.lang.engine import copy_term
 from recall.lang.terms import Struct, Var, deref, mklist, resolve, substitute, to_list, variables_of
 
-from .clustering import Cluster, Item
+from .clustering import Cluster, skeleton_from_term
 from .conditions import parse, positive_keys
 from .episodes import Episode, abstraction, class_of, feature_definitions, feature_holds
-from .planner import Domain, Step, astar
-from .situations import RecoveryGoal, Situation
+from .estimates import AssemblyEstimate, Target
+from .grounding import GroundTask
+from .planner import Domain, Step, step_of
+from .search import best_first, gc_paused
+from .situations import GoalVocabulary, RecoveryGoal, Situation, goal_of
 from .state import State
 
 DEFAULT_BUDGET = 20_000
+GUIDED_SHARE = 0.25         # of the budget, for the guided search before the fallback
+
+Progress = Callable[[dict[str, Any]], None]
 
 
 @dataclass
@@ -59,10 +71,21 @@ class RecoveryResult:
     seconds: float
     solved: bool
     guided: bool
+    solved_by: str | None = None          # "skeleton", "fallback", or None
+    unsolvable: bool = False              # proved: no recovery exists
+    reason: str | None = None             # why not (unsolvable, or the budget ran out)
+    episode: int | None = None            # the stored episode that guided it
+    initial_estimate: float | None = None
 
     @property
     def length(self) -> int:
         return len(self.plan)
+
+    def to_json(self) -> dict[str, Any]:
+        return {"plan": self.plan, "length": self.length, "solved": self.solved, "solved_by": self.solved_by,
+                "unsolvable": self.unsolvable, "reason": self.reason, "expanded": self.expanded,
+                "generated": self.generated, "seconds": round(self.seconds, 4), "episode": self.episode,
+                "estimate": self.initial_estimate}
 
 
 # ---------------------------------------------------------------------------
@@ -80,22 +103,15 @@ def match(pattern: Any, ground: Any, subst: dict[int, Any]) -> dict[int, Any] | 
                 if out is subst:
                     out = dict(subst)
                 out[id(p)] = g
-            elif not _same(bound, g):
+            elif bound != g:
                 return None
         elif type(p) is Struct:
             if type(g) is not Struct or g.name != p.name or len(g.args) != len(p.args):
                 return None
             stack.extend(zip(p.args, g.args))
-        elif not _same(p, g):
+        elif p is not g and p != g:
             return None
     return out
-
-
-def _same(a: Any, b: Any) -> bool:
-    from recall.lang.terms import term_equal
-    return term_equal(a, b)
-
-
 
 
 # ---------------------------------------------------------------------------
@@ -118,26 +134,54 @@ class _Entry:
         return len(clusters[self.cluster].ops) if self.kind == "cluster" else 1
 
 
-@dataclass
-class _Node:
-    state: State
-    plan: tuple
-    rest: tuple
-    subst: dict
-    verified: int = 0
-    total: int = 0
+class RecoveryProblem:
+    """A failure as the searches see it: the ground task, the start, the goal
+    test and the estimate."""
 
-    @property
-    def similarity(self) -> float:
-        return self.verified / self.total if self.total else 1.0
+    def __init__(self, domain: Domain, failure: State, expected: State, replaced_types: set[Any]) -> None:
+        self.domain = domain
+        goal_facts = sorted(expected.facts, key=writeq)
+        self.task: GroundTask = domain.task(failure, mklist(goal_facts))
+        self.start = self.task.bits(failure)
+        self.goal = RecoveryGoal(domain, expected, replaced_types)
+        self.required = 0
+        self.unreachable = [f for f in self.goal.required if not self.task.fact_bit(f)]
+        for f in self.goal.required:
+            self.required |= self.task.fact_bit(f)
+        target = Target.from_facts(goal_facts, exact=True)
+        self.estimate: Any = (AssemblyEstimate(domain.engine, self.task, target) if target is not None
+                              and ("compiled_estimate", 1) in domain.engine.preds else (lambda bits: 0))
+        self._reached: dict[int, bool] = {}
+
+    def reached(self, bits: int) -> bool:
+        if bits & self.required != self.required:
+            return False
+        hit = self._reached.get(bits)
+        if hit is None:
+            hit = self._reached[bits] = self.goal.reached(self.task.state(bits))
+        return hit
+
+    def no_recovery(self) -> str | None:
+        """Why no recovery exists, or None when one may."""
+        if self.unreachable:
+            return (f"{', '.join(writeq(f) for f in self.unreachable)} cannot be reached from the failure state "
+                    f"by any sequence of operations")
+        if self.estimate(self.start) is None:
+            return getattr(self.estimate, "reason", None) or "the expected state is unreachable"
+        return None
+
+    def work(self, bits: int) -> tuple[int, int]:
+        """(components to take off, components to put on) by the estimate's count."""
+        est = self.estimate
+        return (getattr(est, "removals", 0), getattr(est, "assemblies", 0)) if est(bits) is not None else (0, 0)
 
 
 class SkeletonSearch:
-    def __init__(self, domain: Domain, episode: Episode, failure: State, goal: RecoveryGoal,
-                 budget: int = DEFAULT_BUDGET) -> None:
-        self.domain = domain
-        self.engine = domain.engine
-        self.goal = goal
+    def __init__(self, problem: RecoveryProblem, episode: Episode, failure: State, budget: int) -> None:
+        self.problem = problem
+        self.domain = problem.domain
+        self.engine = self.domain.engine
+        self.task = problem.task
         self.failure = failure
         self.budget = budget
         self.definitions = feature_definitions(self.engine)
@@ -150,18 +194,21 @@ class SkeletonSearch:
             else:
                 entries.append(_Entry("step", resolve(item.op), tuple(resolve(f) for f in item.features)))
         self.start = tuple(entries)
-        self._abstract: dict[str, Any] = {}
-        self._successors: dict[Any, list] = {}
+        self._abstract: dict[int, Any] = {}
+        self._successors: dict[int, list] = {}
         self._relevant: dict[frozenset, set[str]] = {}
         self._features: dict[Any, bool] = {}
+        self._capacity: dict[tuple, tuple] = {}
 
-    def abstract(self, step: Step) -> Any:
-        a = self._abstract.get(step.op)
+    def abstract(self, k: int) -> Any:
+        a = self._abstract.get(k)
         if a is None:
-            a = self._abstract[step.op] = abstraction(self.engine, step.op)
+            a = self._abstract[k] = abstraction_of(self.domain, self.task.ops[k].op)
         return a
 
     def expand_cluster(self, index: int, repeat: bool = False) -> tuple:
+        """The cluster's operations with variables of their own (each
+        repetition binds other entities)."""
         c = self.clusters[index]
         fresh = copy_term(Struct("c", (mklist(c.ops), mklist(c.features))))
         ops, feats = to_list(fresh.args[0]), to_list(fresh.args[1])
@@ -194,7 +241,7 @@ class SkeletonSearch:
         if hit is not None:
             return hit
         ops = self.domain.operators
-        klass = {op.name: class_of(abstraction(self.engine, op.template)) for op in ops}
+        klass = operator_classes(self.domain)
         needed = {p for op in ops if klass[op.name] in classes for p in _preconditions(op)}
         relevant: set[str] = set()
         changed = True
@@ -213,11 +260,29 @@ class SkeletonSearch:
     def length(self, rest: tuple) -> int:
         return sum(entry.weight(self.clusters) for entry in rest)
 
-    def successors(self, state: State) -> list[tuple[Step, State]]:
-        """The applicable operations of a state, once per state."""
-        hit = self._successors.get(state.facts)
+    def capacity(self, rest: tuple) -> tuple[float, float]:
+        """How many disassembly and assembly steps the rest can still take
+        (a cluster that holds one: any number)."""
+        key = tuple((e.kind, e.cluster, class_of(e.op) if e.kind == "step" else "") for e in rest)
+        hit = self._capacity.get(key)
+        if hit is not None:
+            return hit
+        off = on = 0.0
+        for e in rest:
+            classes = [class_of(o) for o in self.clusters[e.cluster].ops] if e.kind == "cluster" \
+                else [class_of(e.op)]
+            many = float("inf") if e.kind == "cluster" else 1
+            if "disassemble" in classes:
+                off += many
+            if "assemble" in classes:
+                on += many
+        hit = self._capacity[key] = (off, on)
+        return hit
+
+    def successors(self, bits: int) -> list[tuple[int, int]]:
+        hit = self._successors.get(bits)
         if hit is None:
-            hit = self._successors[state.facts] = self.domain.successors(state)
+            hit = self._successors[bits] = self.task.successors(bits)
         return hit
 
     def rest_key(self, rest: tuple, subst: dict) -> tuple:
@@ -229,69 +294,122 @@ class SkeletonSearch:
                 out.append(("s", _shape(substitute(entry.op, subst))))
         return tuple(out)
 
-    def score(self, node: _Node, entry: _Entry, subst: dict, before: State) -> tuple[int, int]:
+    def score(self, verified0: int, total0: int, entry: _Entry, subst: dict, before: int) -> tuple[int, int]:
         verified = 0
         for f in entry.features:
             inst = resolve(substitute(f, subst))
-            if self.holds(inst, self.failure) or self.holds(inst, before):
+            if self.holds(inst, self.problem.start) or self.holds(inst, before):
                 verified += 1
-        return node.verified + verified, node.total + len(entry.features)
+        return verified0 + verified, total0 + len(entry.features)
 
-    def holds(self, feature: Any, state: State) -> bool:
-        key = (feature, state.facts)
+    def holds(self, feature: Any, bits: int) -> bool:
+        key = (feature, bits)
         hit = self._features.get(key)
         if hit is None:
-            hit = self._features[key] = feature_holds(self.domain, self.definitions, state, feature)
+            if variables_of(feature):
+                hit = False
+            else:
+                hit = feature_holds(self.domain, self.definitions, self.task.state(bits), feature)
+            self._features[key] = hit
         return hit
 
-    def run(self) -> RecoveryResult:
-        t0 = time.perf_counter()
-        domain = self.domain
+    def run(self, progress: Progress | None = None) -> tuple[list[int] | None, int, int]:
+        """The plan (operation indices) or None, with the nodes expanded and generated."""
+        problem = self.problem
+        task = self.task
+        est = problem.estimate
         counter = itertools.count()
-        root = _Node(self.failure, (), self.start, {})
-        heap = [(self.length(root.rest), 0, 0.0, next(counter), root)]
-        seen = {(domain.signature(root.state), self.rest_key(root.rest, {}))}
+        h0 = est(problem.start)
+        if h0 is None:
+            return None, 0, 0
+        # nodes: (bits, parent node, operation, rest, subst, g, verified, total)
+        nodes: list[tuple] = [(problem.start, -1, -1, self.start, {}, 0, 0, 0)]
+        heap = [(h0, self.length(self.start), 0, 0.0, next(counter), 0)]
+        seen = {(task.signature(problem.start), self.rest_key(self.start, {}))}
+        h_of: dict[Any, float | None] = {}
         expanded = generated = 0
+        t0 = time.perf_counter()
         while heap and expanded < self.budget:
-            _, _, _, _, node = heapq.heappop(heap)
+            *_, ni = heapq.heappop(heap)
+            bits, _, _, rest, subst, g, verified, total = nodes[ni]
             expanded += 1
-            children: list[_Node] = []
-            rest = node.rest
-            successors = self.successors(node.state)
-            for first, after in self.heads(rest):
+            if progress is not None and expanded % 200 == 0:
+                secs = time.perf_counter() - t0
+                progress({"expanded": expanded, "generated": generated, "open": len(heap), "seconds": secs,
+                          "nodes_per_s": expanded / secs if secs else 0.0, "f": heap[0][0] if heap else None,
+                          "search": "skeleton"})
+            successors = self.successors(bits)
+            children: list[tuple] = []
+            heads = self.heads(rest)
+            for first, after in heads:
                 wanted = class_of(first.op)
-                candidates = []
-                for step, child in successors:
-                    abs_c = self.abstract(step)
+                for k, child in successors:
+                    abs_c = self.abstract(k)
                     if class_of(abs_c) != wanted:
                         continue
-                    s2 = match(first.op, abs_c, node.subst)
+                    s2 = match(first.op, abs_c, subst)
                     if s2 is None:
                         continue
-                    verified, total = self.score(node, first, s2, node.state)
-                    candidates.append((verified, _Node(child, node.plan + (step,), after, s2, verified, total)))
-                # The features choose the best instantiations of the step (§3.4).
-                best = max((v for v, _ in candidates), default=None)
-                children.extend(n for v, n in candidates if v == best)
-            relevant = self.relevant_nil({class_of(first.op) for first, _ in self.heads(rest)}) \
-                if rest else None
-            for step, child in successors:
-                if class_of(self.abstract(step)) == "nil" and (relevant is None or step.operator.name in relevant):
-                    children.append(_Node(child, node.plan + (step,), rest, node.subst,
-                                          node.verified, node.total))
-            for child in children:
+                    v, t = self.score(verified, total, first, s2, bits)
+                    children.append((child, k, after, s2, v, t))
+            relevant = self.relevant_nil({class_of(first.op) for first, _ in heads}) if rest else None
+            for k, child in successors:
+                if class_of(self.abstract(k)) == "nil" and (relevant is None or task.ops[k].operator.name in relevant):
+                    children.append((child, k, rest, subst, verified, total))
+            for child, k, crest, csubst, v, t in children:
                 generated += 1
-                if self.goal.reached(child.state):
-                    steps = list(child.plan)
-                    return RecoveryResult([s.text() for s in steps], steps, expanded, generated,
-                                          time.perf_counter() - t0, True, True)
-                key = (domain.signature(child.state), self.rest_key(child.rest, child.subst))
+                g2 = g + task.ops[k].cost
+                if problem.reached(child):
+                    path = [k]
+                    while ni > 0:
+                        path.append(nodes[ni][2])
+                        ni = nodes[ni][1]
+                    path.reverse()
+                    return path, expanded, generated
+                sig = task.signature(child)
+                key = (sig, self.rest_key(crest, csubst))
                 if key in seen:
                     continue
                 seen.add(key)
-                heapq.heappush(heap, (self.length(child.rest), len(child.plan), -child.similarity,
-                                      next(counter), child))
-        return RecoveryResult([], [], expanded, generated, time.perf_counter() - t0, False, True)
+                h = h_of.get(sig, False)
+                if h is False:
+                    h = h_of[sig] = est(child)
+                    work = (getattr(est, "removals", 0), getattr(est, "assemblies", 0))
+                    h_of[("work", sig)] = work
+                if h is None:
+                    continue                           # the expected state is unreachable from it
+                off, on = self.capacity(crest)
+                need_off, need_on = h_of[("work", sig)]
+                if off < need_off or on < need_on:
+                    continue                           # the rest cannot do the work left
+                nodes.append((child, ni, k, crest, csubst, g2, v, t))
+                heapq.heappush(heap, (g2 + h, self.length(crest), -g2, -(v / t if t else 1.0), next(counter),
+                                      len(nodes) - 1))
+        return None, expanded, generated
+
+
+_ABSTRACTIONS: dict[tuple[int, Any], Any] = {}
+_CLASSES: dict[int, dict[str, str]] = {}
+
+
+def operator_classes(domain: Domain) -> dict[str, str]:
+    """Operator name -> its class in the operator taxonomy (Fig. 6)."""
+    hit = _CLASSES.get(id(domain))
+    if hit is None:
+        hit = _CLASSES[id(domain)] = {op.name: class_of(abstraction(domain.engine, op.template))
+                                      for op in domain.operators}
+    return hit
+
+
+def abstraction_of(domain: Domain, op: Any) -> Any:
+    """The abstraction of a ground operation (or an operator's template), once per domain."""
+    if variables_of(op):
+        return abstraction(domain.engine, op)
+    key = (id(domain), op)
+    hit = _ABSTRACTIONS.get(key)
+    if hit is None:
+        hit = _ABSTRACTIONS[key] = abstraction(domain.engine, op)
+    return hit
 
 
 def _functor(t: Any) -> tuple[str, int]:
@@ -314,22 +432,21 @@ def _shape(t: Any) -> Any:
     return t
 
 
-def instantiate(engine: Engine, episode: Episode, situation: Situation) -> Episode:
+def instantiate(engine: Engine, episode: Episode, failed_op: Any, diagnosis: Any) -> Episode | None:
     """The retrieved episode with its key bound to this failure: the key's
     variables are bound by unification; info facts tie further values (the
-    part type of the defective component) and are proved to bind them."""
+    part type of the defective component) and are proved to bind them.
+    None when the key does not match."""
     mark = len(engine.trail)
     try:
-        if not (engine.unify(episode.fop, situation.failed_op) and engine.unify(episode.fdg, situation.diagnosis)):
-            raise ValueError("the episode's key does not match this failure")
+        if not (engine.unify(episode.fop, failed_op) and engine.unify(episode.fdg, diagnosis)):
+            return None
         for fact in episode.info:
             engine.prove(fact)
-        term = resolve(Struct("e", (episode.fop, episode.fdg,
-                                    mklist([_item_term(i) for i in episode.skeleton]))))
+        term = resolve(Struct("e", (episode.fop, episode.fdg, mklist([i.to_term() for i in episode.skeleton]))))
     finally:
         engine.undo_to(mark)
     fop, fdg, items = term.args
-    from .clustering import skeleton_from_term
     reps = [i.repetitions if isinstance(i, Cluster) else 1 for i in episode.skeleton]
     skeleton = skeleton_from_term(items)
     for item, r in zip(skeleton, reps):
@@ -338,38 +455,97 @@ def instantiate(engine: Engine, episode: Episode, situation: Situation) -> Episo
     return Episode(fop, fdg, skeleton, None, [], {})
 
 
-def _item_term(item: Item) -> Any:
-    return item.to_term()
+def _facts(state: State | Iterable[Any], domain: Domain) -> State:
+    return state if isinstance(state, State) else domain.state(state)
 
 
-def recover(domain: Domain, episode: Episode, situation: Situation,
-            budget: int = DEFAULT_BUDGET) -> RecoveryResult:
-    bound = instantiate(domain.engine, episode, situation)
-    goal = RecoveryGoal.of(domain, situation)
-    return SkeletonSearch(domain, bound, situation.failure, goal, budget).run()
+def plan_recovery(domain: Domain, failure: State | Iterable[Any], failed_op: Any, diagnosis: Any,
+                  expected: State | Iterable[Any], store: Any = None, *, episode: Episode | None = None,
+                  budget: int = DEFAULT_BUDGET, guided: bool = True, progress: Progress | None = None,
+                  replaced_types: set[Any] | None = None) -> RecoveryResult:
+    """Plan the recovery from a failure, for the supervisor and the commands.
+
+    `failure` is the failure state (a State or ground fluent facts), `failed_op`
+    and `diagnosis` the ground failed operation and diagnosis, `expected` the
+    state the nominal plan expected right after the failed operation, `store`
+    an EpisodeStore (or None) from which the episode is retrieved by
+    (failed_op, diagnosis) unless `episode` is given. Returns a RecoveryResult:
+    the plan (operation texts and Steps), `solved_by` ("skeleton" when the
+    retrieved episode guided it, "fallback" when the complete search found
+    it), the nodes and seconds, and `unsolvable` with a `reason` when no
+    recovery exists. Never raises for an unsolvable failure."""
+    t0 = time.perf_counter()
+    failure_state = _facts(failure, domain)
+    expected_state = _facts(expected, domain)
+    if replaced_types is None:
+        replaced_types = RecoveryGoal.replaced_types(failure_state, GoalVocabulary.of(domain.engine))
+    eid = None
+    if guided and episode is None and store is not None:
+        found = store.retrieve(domain.engine, failed_op, diagnosis)
+        if found is not None:
+            from .episodes import episode_from_stored
+            episode = episode_from_stored(found.fop, found.fdg, found.skeleton, found.details)
+            eid = found.id
+        domain.engine.undo_to(0)
+    with gc_paused():
+        problem = RecoveryProblem(domain, failure_state, expected_state, replaced_types)
+        h0 = problem.estimate(problem.start)
+        why = problem.no_recovery()
+        if why is not None:
+            return RecoveryResult([], [], 0, 0, time.perf_counter() - t0, False, episode is not None,
+                                  None, True, why, eid, None)
+        if problem.reached(problem.start):
+            return RecoveryResult([], [], 0, 0, time.perf_counter() - t0, True, episode is not None,
+                                  "fallback", episode=eid, initial_estimate=h0)
+        expanded = generated = 0
+        path = None
+        solved_by = None
+        if guided and episode is not None:
+            bound = instantiate(domain.engine, episode, failed_op, diagnosis)
+            if bound is not None:
+                search = SkeletonSearch(problem, bound, failure_state, max(1, int(budget * GUIDED_SHARE)))
+                path, expanded, generated = search.run(progress)
+                solved_by = "skeleton" if path is not None else None
+        if path is None:
+            left = max(1, budget - expanded)
+            r = best_first(problem.task, problem.start, problem.reached, problem.estimate,
+                           max_expansions=left, progress=_tagged(progress, "fallback"))
+            expanded += r.expanded
+            generated += r.generated
+            if not r.solved:
+                r2 = best_first(problem.task, problem.start, problem.reached, problem.estimate, weight=3.0,
+                                max_expansions=max(1, budget), progress=_tagged(progress, "fallback"))
+                expanded += r2.expanded
+                generated += r2.generated
+                r = r2
+            if r.solved:
+                path, solved_by = r.path, "fallback"
+    seconds = time.perf_counter() - t0
+    if path is None:
+        return RecoveryResult([], [], expanded, generated, seconds, False, episode is not None, None, False,
+                              f"no plan within the budget of {budget} nodes", eid, h0)
+    steps = [step_of(problem.task.ops[k]) for k in path]
+    return RecoveryResult([s.text() for s in steps], steps, expanded, generated, seconds, True,
+                          episode is not None, solved_by, episode=eid, initial_estimate=h0)
 
 
-class _GoalDomain:
-    """The domain with the recovery goal test, for the unguided baseline."""
-
-    def __init__(self, domain: Domain, goal: RecoveryGoal) -> None:
-        self._d = domain
-        self._goal = goal
-
-    def __getattr__(self, name: str) -> Any:
-        return getattr(self._d, name)
-
-    def goal_holds(self, state: State, goal: Any) -> bool:
-        return self._goal.reached(state)
+def _tagged(progress: Progress | None, what: str) -> Progress | None:
+    if progress is None:
+        return None
+    return lambda info: progress(dict(info, search=what))
 
 
-def unguided(domain: Domain, situation: Situation, budget: int = DEFAULT_BUDGET) -> RecoveryResult:
-    """A* with the nominal estimate toward the components the expected state
-    has assembled (with the fixture set), no skeleton, at most `budget` nodes."""
-    goal = RecoveryGoal.of(domain, situation)
-    wanted = [f for f in situation.expected.facts
-              if type(f) is Struct and f.name in ("assembled", "fixture_with_product")]
-    result = astar(_GoalDomain(domain, goal), situation.failure, mklist(sorted(wanted, key=writeq)),
-                   max_expansions=budget)
-    return RecoveryResult(result.plan, result.steps, result.expanded, result.generated, result.seconds,
-                          result.solved and bool(result.plan), False)
+def recover(domain: Domain, episode: Episode, situation: Situation, budget: int = DEFAULT_BUDGET,
+            progress: Progress | None = None) -> RecoveryResult:
+    """The guided recovery of a situation with this episode (fallback if it fails)."""
+    return plan_recovery(domain, situation.failure, situation.failed_op, situation.diagnosis, situation.expected,
+                         episode=episode, budget=budget, progress=progress,
+                         replaced_types=goal_of(situation, domain))
+
+
+def unguided(domain: Domain, situation: Situation, budget: int = DEFAULT_BUDGET,
+             progress: Progress | None = None) -> RecoveryResult:
+    """The complete search alone: A* with the recovery estimate, no skeleton."""
+    return plan_recovery(domain, situation.failure, situation.failed_op, situation.diagnosis, situation.expected,
+                         guided=False, budget=budget, progress=progress,
+                         replaced_types=goal_of(situation, domain))

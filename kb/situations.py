@@ -56,8 +56,7 @@ def situation_ids(engine: Engine) -> list[str]:
 
 
 def build_situation(engine: Engine, sid: str | None = None, source: str = "") -> Situation:
-    """The situation `sid` (the only one loaded when None)."""
-    domain = domain_for(engine)
+    """The situation `sid` of the loaded facts (the only one loaded when None)."""
     ids = situation_ids(engine)
     if not ids:
         raise SituationError(f"{source or 'kb'}: no failure_situation/4 fact")
@@ -82,21 +81,40 @@ def build_situation(engine: Engine, sid: str | None = None, source: str = "") ->
             demo = to_list(d["Demo"])
             if demo is None:
                 raise SituationError(f"{source}: recovery_demonstration of {sid} is not a list")
+    return make_situation(engine, problem, plan, failed, diagnosis, demo, sid, source)
+
+
+def make_situation(engine: Engine, problem: str, plan: list[Any], failed: Any, diagnosis: Any,
+                   demonstration: list[Any] | None = None, sid: str = "situation", source: str = "") -> Situation:
+    """A situation built in memory: replay `plan` (terms or texts) from the
+    problem's initial state, apply the diagnosis of the failed operation.
+    Raises SituationError naming the step or fact that does not fit the kb."""
+    from .planner import parse_op
+    domain = domain_for(engine)
+    failed = parse_op(failed, engine) if isinstance(failed, str) else resolve(failed)
+    diagnosis = parse_op(diagnosis, engine) if isinstance(diagnosis, str) else resolve(diagnosis)
+    plan = [parse_op(op, engine) if isinstance(op, str) else op for op in plan]
+    where = f"{source}: " if source else ""
     state, _goal = problem_of(engine, domain, problem)
     for i, op in enumerate(plan, 1):
         check, step = domain.check_step(state, op)
         if not check.ok:
-            raise SituationError(f"{source}: plan before failure, step {i} {writeq(op)}: {check.message}")
+            raise SituationError(f"{where}plan before failure, step {i} {writeq(op)}: {check.message}")
         state = domain.apply(state, step)
     before = state
     check, step = domain.check_step(before, failed)
     if not check.ok:
-        raise SituationError(f"{source}: the failed operation {writeq(failed)} is not applicable in the "
+        raise SituationError(f"{where}the failed operation {writeq(failed)} is not applicable in the "
                              f"state before the failure: {check.message}")
     expected = domain.apply(before, step)
     delete, add = diagnosis_updates(engine, diagnosis, failed, source)
+    for f in add:
+        k = (f.name, len(f.args)) if type(f) is Struct else (getattr(f, "name", ""), 0)
+        if k not in domain.fluents:
+            raise SituationError(f"{where}the diagnosis {writeq(diagnosis)} adds {writeq(f)}, "
+                                 f"which is not a fluent of the kb (fluent/1)")
     failure = before.apply([f for f in delete if f in before.facts], add)
-    return Situation(sid, problem, diagnosis, failed, plan, demo, before, failure, expected,
+    return Situation(sid, problem, diagnosis, failed, plan, demonstration, before, failure, expected,
                      delete, add, source)
 
 
@@ -120,23 +138,46 @@ def _has_vars(t: Any) -> bool:
 
 
 # ---------------------------------------------------------------------------
-# The recovery goal: the expected state, up to equivalence.
+# The recovery goal: the expected state, up to equivalence. Which fluents
+# place an object where the recovery may leave a replaced part, which hold
+# the stock a replacement may come from, which mark an object unusable and
+# which give its type is kb data (recovery_leftover_place/1,
+# recovery_stock_place/1, unusable_object/1, object_type_fluent/1 in
+# planning.kb).
 
-def leftovers(state: State, expected: State) -> set[Any]:
-    """Objects the recovery may leave on the table: on the table now, not in the
-    expected state's table, and either defective or not part of the expected
-    state at all (parts that were replaced, or fetched and not used)."""
-    expected_table = {f.args[0] for f in expected.facts if type(f) is Struct and f.name == "object_on_table"}
+@dataclass
+class GoalVocabulary:
+    leftover: frozenset           # fluent names of the places replaced parts may be left in
+    stock: frozenset              # fluent names of the places stock waits in
+    unusable: frozenset           # fluent names that mark an object unusable (defective)
+    typed: str                    # the fluent giving an object's part type
+
+    @classmethod
+    def of(cls, engine: Engine) -> GoalVocabulary:
+        def names(pred: str) -> frozenset:
+            if (pred, 1) not in engine.preds:
+                return frozenset()
+            return frozenset(writeq(s["X"]) for s in engine.solve_text(f"{pred}(X)"))
+        typed = names("object_type_fluent")
+        return cls(names("recovery_leftover_place"), names("recovery_stock_place"), names("unusable_object"),
+                   next(iter(typed)) if typed else "object_type")
+
+
+def leftovers(state: State, expected: State, vocab: GoalVocabulary) -> set[Any]:
+    """Objects the recovery may leave behind: in a leftover place now, not in
+    that place in the expected state, and either unusable or not part of the
+    expected state at all (parts that were replaced, or fetched and not used)."""
+    expected_left = {f.args[0] for f in expected.facts if type(f) is Struct and f.name in vocab.leftover}
     mentioned = set()
     for f in expected.facts:
         if type(f) is Struct:
             mentioned.update(a for a in f.args if type(a) is Atom)
-    defective = {f.args[0] for f in state.facts if type(f) is Struct and f.name == "defective"}
+    unusable = {f.args[0] for f in state.facts if type(f) is Struct and f.name in vocab.unusable}
     out = set()
     for f in state.facts:
-        if type(f) is Struct and f.name == "object_on_table":
+        if type(f) is Struct and f.name in vocab.leftover:
             o = f.args[0]
-            if o not in expected_table and (o in defective or o not in mentioned):
+            if o not in expected_left and (o in unusable or o not in mentioned):
                 out.add(o)
     return out
 
@@ -147,42 +188,52 @@ def without(state: State, objects: set[Any]) -> State:
     return State(f for f in state.facts if not (type(f) is Struct and any(a in objects for a in f.args)))
 
 
-def stock(state: State, types: set[Any]) -> set[Any]:
-    """Objects of the given part types waiting in a pallet or a feeder."""
+def stock(state: State, types: set[Any], vocab: GoalVocabulary) -> set[Any]:
+    """Objects of the given part types waiting in a stock place."""
     typed = {f.args[0] for f in state.facts
-             if type(f) is Struct and f.name == "object_type" and f.args[1] in types}
+             if type(f) is Struct and f.name == vocab.typed and f.args[1] in types}
     return {f.args[0] for f in state.facts
-            if type(f) is Struct and f.name in ("part_in_pallet", "part_available_in_feeder")
-            and f.args[0] in typed}
+            if type(f) is Struct and f.name in vocab.stock and f.args[0] in typed}
 
 
 class RecoveryGoal:
     """Equivalence to the expected state by canonical signatures: objects of a
     type in the same place are interchangeable (a new side plate may stand for
-    sp1); the leftovers on the table are not looked at; and the stock of the
-    part types being replaced may have given the replacements."""
+    sp1); the leftovers are not looked at; and the stock of the part types
+    being replaced may have given the replacements."""
 
     def __init__(self, domain: Domain, expected: State, replaced_types: set[Any] | None = None) -> None:
         self.domain = domain
+        self.vocab = GoalVocabulary.of(domain.engine)
         self.expected = expected
         self.types = replaced_types or set()
-        self.target = domain.signature(without(expected, stock(expected, self.types)))
+        self.target = domain.signature(without(expected, stock(expected, self.types, self.vocab)))
         # Facts that name no object must be there as they are: a cheap test
         # that rules out most states before any signature is computed.
-        objects = {f.args[0] for f in expected.facts if type(f) is Struct and f.name == "object_type"}
+        objects = {f.args[0] for f in expected.facts if type(f) is Struct and f.name == self.vocab.typed}
         self.required = frozenset(f for f in expected.facts
                                   if type(f) is not Struct or not any(a in objects for a in f.args))
 
+    @staticmethod
+    def replaced_types(failure: State, vocab: GoalVocabulary | None = None) -> set[Any]:
+        """The part types of the unusable objects of a failure state."""
+        unusable = vocab.unusable if vocab is not None else frozenset({"defective"})
+        typed = vocab.typed if vocab is not None else "object_type"
+        bad = {f.args[0] for f in failure.facts if type(f) is Struct and f.name in unusable}
+        return {f.args[1] for f in failure.facts if type(f) is Struct and f.name == typed and f.args[0] in bad}
+
     @classmethod
     def of(cls, domain: Domain, situation: Situation) -> RecoveryGoal:
-        defective = {f.args[0] for f in situation.failure.facts
-                     if type(f) is Struct and f.name == "defective"}
-        types = {f.args[1] for f in situation.failure.facts
-                 if type(f) is Struct and f.name == "object_type" and f.args[0] in defective}
-        return cls(domain, situation.expected, types)
+        return cls(domain, situation.expected, goal_of(situation, domain))
 
     def reached(self, state: State) -> bool:
         if not self.required <= state.facts:
             return False
-        gone = leftovers(state, self.expected) | stock(state, self.types)
+        gone = leftovers(state, self.expected, self.vocab) | stock(state, self.types, self.vocab)
         return self.domain.signature(without(state, gone)) == self.target
+
+
+def goal_of(situation: Situation, domain: Domain | None = None) -> set[Any]:
+    """The part types a situation's recovery replaces."""
+    vocab = GoalVocabulary.of(domain.engine) if domain is not None else None
+    return RecoveryGoal.replaced_types(situation.failure, vocab)

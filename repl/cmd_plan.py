@@ -56,26 +56,20 @@ def run(args: argparse.Namespace) -> int:
     except (_Usage, PlanningError, RecallError) as e:
         print(f"recall plan: {e}", file=sys.stderr)
         return 2
-    progress = None
-    status = None
-    if sys.stderr.isatty() and not args.json:
-        from rich.console import Console
-        status = Console(stderr=True).status(f"planning {args.problem} ...")
-        status.start()
+    from .progress import status, wanted
 
-        def progress(info: dict[str, Any]) -> None:
-            f = f" f={info['f']:g}" if "f" in info else ""
-            status.update(f"planning {args.problem}: {info['expanded']} expanded, "
-                          f"{info['generated']} generated,{f} g={info['g']:g}, {info['seconds']:.1f} s")
+    def render(info: dict[str, Any]) -> str:
+        f = f" best f {info['f']:g}," if "f" in info else ""
+        return (f"{info['expanded']} expanded, {info['generated']} generated,{f} "
+                f"{info.get('nodes_per_s', 0):,.0f} nodes/s")
     try:
-        result = search(domain, init, goal, args.strategy, problem=args.problem, progress=progress,
-                        progress_every=25, max_expansions=args.max_expansions)
+        with status(f"planning {args.problem}", render,
+                    enabled=wanted(args.json, getattr(args, "quiet", False))) as progress:
+            result = search(domain, init, goal, args.strategy, problem=args.problem, progress=progress,
+                            progress_every=25, max_expansions=args.max_expansions)
     except (PlanningError, RecallError) as e:
         print(f"recall plan: {e}", file=sys.stderr)
         return 2
-    finally:
-        if status is not None:
-            status.stop()
     if args.json:
         print(json.dumps(result.to_json()))
     else:

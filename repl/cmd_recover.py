@@ -1,11 +1,18 @@
 """`recall recover SITUATION.kb`: plan a recovery from a stored episode.
 
 The episode is retrieved by the failed operation and the diagnosis, its
-skeleton adapted to the situation by the skeleton-guided search (§4), and
-the plan checked step by step against the failure state. `--unguided` runs
-the baseline instead: A* with the nominal estimate, no skeleton, under a node
-budget. Exit: 0 a valid plan, 1 no plan found, 2 bad input, 3 no stored
-episode matches (a demonstration is needed).
+skeleton adapted to the situation by the skeleton-guided search (§4), and,
+when the skeleton does not lead there, the complete search (A* with the
+recovery estimate) finds the plan; `solved_by` says which. The plan is
+checked step by step against the failure state. `--unguided` runs the
+complete search alone. When no recovery can exist (a part the recovery
+needs is missing, say) the answer comes at once, with the reason.
+
+Exit: 0 a valid plan, 1 no plan found within the budget, 2 bad input, 3 no
+stored episode matches (a demonstration is needed), 5 no recovery exists.
+
+JSON keys: episode, plan, length, solved_by ("skeleton" | "fallback" | null),
+unsolvable, reason, expanded, generated, seconds, valid.
 """
 from __future__ import annotations
 
@@ -13,6 +20,7 @@ import argparse
 import json
 import sys
 
+from . import exitcodes
 from .cmd_learn import add_situation_args
 
 
@@ -20,48 +28,66 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("recover", help="plan a recovery from a stored episode",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     add_situation_args(p, "a situation file")
-    p.add_argument("--unguided", action="store_true", help="the baseline: no skeleton, nominal estimate")
+    p.add_argument("--unguided", action="store_true", help="the complete search alone: no skeleton")
     p.add_argument("--budget", type=int, default=20_000, metavar="N", help="node budget (default 20000)")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.set_defaults(func=run)
 
 
+def _render(info: dict) -> str:
+    f = info.get("f")
+    best = f" best f {f:g}," if isinstance(f, (int, float)) else ""
+    return (f"{info.get('search', 'search')}: {info['expanded']} nodes,{best} "
+            f"{info.get('nodes_per_s', 0):,.0f} nodes/s")
+
+
 def run(args: argparse.Namespace) -> int:
     from recall.kb.episode_service import NoEpisode, recover_situation, situation_from_file, store_path
     from recall.kb.memory import EpisodeStore, StoreError
-    from recall.kb.operators import OperatorError
-    from recall.kb.planner import PlanningError
     from recall.lang import RecallError
 
+    from .progress import status, wanted
+
+    if args.budget < 1:
+        print("recall recover: --budget must be at least 1", file=sys.stderr)
+        return exitcodes.USAGE
     try:
         engine, domain, situation = situation_from_file(args.situation, args.id)
-    except (RecallError, OperatorError, PlanningError, OSError) as exc:
+    except (RecallError, OSError) as exc:
         print(f"recall recover: {exc}", file=sys.stderr)
-        return 2
+        return exitcodes.USAGE
     try:
-        with EpisodeStore(store_path(args.store)) as store:
-            result, eid = recover_situation(engine, domain, situation, store,
-                                            guided=not args.unguided, budget=args.budget)
+        with EpisodeStore(store_path(args.store)) as store, \
+                status("recovering", _render, enabled=wanted(args.json, getattr(args, "quiet", False))) as cb:
+            result, eid = recover_situation(engine, domain, situation, store, guided=not args.unguided,
+                                            budget=args.budget, progress=cb)
     except NoEpisode as exc:
         print(f"recall recover: {exc}", file=sys.stderr)
-        return 3
+        return exitcodes.NEED_DEMONSTRATION
     except (StoreError, RecallError) as exc:
         print(f"recall recover: {exc}", file=sys.stderr)
-        return 2
+        return exitcodes.USAGE
     valid = result.solved and _valid(domain, situation, result)
     if args.json:
         print(json.dumps({"episode": eid, "plan": result.plan, "length": result.length,
-                          "expanded": result.expanded, "seconds": round(result.seconds, 4),
-                          "valid": valid}, indent=2))
+                          "solved_by": result.solved_by, "unsolvable": result.unsolvable, "reason": result.reason,
+                          "expanded": result.expanded, "generated": result.generated,
+                          "seconds": round(result.seconds, 4), "valid": valid}, indent=2))
     else:
         if result.solved:
             for i, op in enumerate(result.plan, 1):
                 print(f"{i:3d}  {op}")
-        how = "skeleton-guided" if not args.unguided else "unguided"
-        print(f"{how}: {'valid plan of ' + str(result.length) + ' steps' if valid else 'no plan'}; "
-              f"{result.expanded} nodes expanded in {result.seconds:.3f} s"
-              + (f" (episode {eid})" if eid is not None else ""), file=sys.stderr)
-    return 0 if valid else 1
+        if result.unsolvable:
+            print(f"no recovery exists: {result.reason}", file=sys.stderr)
+        else:
+            how = {"skeleton": "skeleton-guided", "fallback": "complete search"}.get(result.solved_by, "search")
+            print(f"{how}: {'valid plan of ' + str(result.length) + ' steps' if valid else 'no plan'}; "
+                  f"{result.expanded} nodes expanded in {result.seconds:.3f} s"
+                  + (f" (episode {eid})" if eid is not None else "")
+                  + (f"; {result.reason}" if result.reason and not valid else ""), file=sys.stderr)
+    if result.unsolvable:
+        return exitcodes.NO_RECOVERY
+    return exitcodes.OK if valid else exitcodes.FAILED
 
 
 def _valid(domain, situation, result) -> bool:

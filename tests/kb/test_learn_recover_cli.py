@@ -27,8 +27,10 @@ def test_learn_then_recover(tmp_path):
     rec = recall("recover", str(SITUATIONS / "shaft_lever.kb"), "--store", store, "--json")
     assert rec.returncode == 0, rec.stderr
     out = json.loads(rec.stdout)
-    assert set(out) == {"episode", "plan", "length", "expanded", "seconds", "valid"}
+    assert set(out) == {"episode", "plan", "length", "solved_by", "unsolvable", "reason", "expanded", "generated",
+                        "seconds", "valid"}
     assert out["valid"] is True and out["length"] == len(out["plan"]) and out["episode"] == data["episode"]
+    assert out["solved_by"] in ("skeleton", "fallback") and out["unsolvable"] is False
     text = recall("learn", str(TRAINING), "--store", store)
     assert text.stdout.startswith("?- failure_recovery_episode(") and "Plan_skeleton = [" in text.stdout
 

@@ -92,10 +92,15 @@ def test_a_part_blocks_the_parts_that_block_the_replacement(store):
     assert order[-1] == "sp1"
 
 
-def test_unguided_baseline_runs_out_of_budget_where_the_skeleton_guides(store):
-    domain, s, guided = recover(store, "fewer_pegs")
-    _, _, blind = recover(store, "fewer_pegs", guided=False, budget=guided.expanded)
-    assert guided.solved and not blind.solved
+def test_the_skeleton_guides_and_the_fallback_agrees(store):
+    """The retrieved episode solves the situation itself (§4); the complete
+    search without it finds a plan of the same length."""
+    domain, s, guided = recover(store, "four_pegs")
+    _, _, blind = recover(store, "four_pegs", guided=False)
+    assert guided.solved and guided.solved_by == "skeleton"
+    assert blind.solved and blind.solved_by == "fallback" and not blind.guided
+    assert guided.length == blind.length
+    check_valid(domain, s, blind)
 
 
 def test_no_matching_episode_asks_for_a_demonstration(tmp_path):
