@@ -1,23 +1,44 @@
-"""Recovery planning: skeleton-guided vs unguided vs Fast Downward lama-first.
+"""Recovery planning beside Fast Downward lama-first, in the same run.
 
-Run: python bench/recover.py [--budget N] [--only NAME]
+    python bench/recover.py                 # the situations of kb/situations
+    python bench/recover.py --campaign      # the generated campaign
+    python bench/recover.py --campaign --limit 20 --fd-timeout 60
 
-One episode is learned from the paper's training case (Figs. 4-5); then for
-the training case and each situation of kb/situations, in this run:
-  * guided   -- recall's skeleton-guided search with that episode;
-  * unguided -- the same domain, A* with the nominal cost_estimate and no
-                skeleton, stopped after --budget expanded nodes;
+One episode is learned from the paper's training case (Figs. 4-5). Every
+situation then runs three ways, each as a whole process (start-up, kb load,
+grounding, search), one after the other on this machine:
+  * guided   -- `recall recover SITUATION --json` with that episode
+                (skeleton-guided, complete fallback when it does not fit);
+  * fallback -- `recall recover SITUATION --json --unguided` (the complete
+                search alone);
   * lama     -- Fast Downward --alias lama-first on `recall pddl --situation`
-                (the whole run: translate + search), if up-fast-downward is
-                installed. Its plan is checked against recall's recovery goal
-                too ("accepted"), which is stricter than the PDDL goal: it wants
-                the parts that were taken off put back, not fresh ones.
-Targets (issue 4): guided well under a second, faster than lama-first's run,
-at least 100x fewer nodes than unguided, plans no longer than lama-first's.
+                (translate + search), if up-fast-downward is installed; its
+                plan is checked against recall's recovery goal too.
+
+The campaign (--campaign) generates the situations systematically, along
+recall's nominal plan and along lama-first's nominal plan (a different valid
+plan of another length): every assemble operation x every already-assembled
+component in contact with the component being assembled, diagnosed
+defective_assembly; then, per assemble operation, two contacting components
+defective at once (the second one found at the same inspection:
+failure_observation/3); the part being assembled itself defective
+(defective_part), which needs a spare -- where none is left (a single lever,
+say), no recovery exists and recall must say so at once; and two defective
+pegs, which leaves fewer usable pegs than the product needs.
+
+The table has one row per situation; the summary gives solved / solvable,
+the median and worst whole-process wall ratio recall / lama-first, the
+plans longer than lama-first's, nodes per second of recall's search, and the
+peak memory of any recall process. The machine may be shared: the ratios
+are what to read.
 """
 from __future__ import annotations
 
 import argparse
+import json
+import os
+import resource
+import statistics
 import subprocess
 import sys
 import tempfile
@@ -28,17 +49,39 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from bench.plan import fd_script  # noqa: E402
-from recall.kb.episode_service import learn_and_store, recover_situation, situation_from_file  # noqa: E402
+from recall.kb.episode_service import episode_engine, learn_and_store, situation_from_file  # noqa: E402
 from recall.kb.memory import EpisodeStore  # noqa: E402
-from recall.kb.pddl import plan_from_pddl, write_recovery_pddl  # noqa: E402
-from recall.kb.planner import validate  # noqa: E402
+from recall.kb.pddl import plan_from_pddl, write_pddl, write_recovery_pddl  # noqa: E402
+from recall.kb.planner import domain_for, plan_problem, validate  # noqa: E402
 from recall.kb.situations import RecoveryGoal  # noqa: E402
+from recall.lang import read_term, writeq  # noqa: E402
+from recall.lang.terms import Struct, to_list  # noqa: E402
 
 TRAINING = ROOT / "kb" / "situations" / "fig4_defective_sp1.kb"
 SITUATIONS = ROOT / "kb" / "situations"
 
 
-def run_lama(engine, situation, fd: Path, timeout: float) -> tuple[float, list[str] | None]:
+# ---------------------------------------------------------------------------
+# running the three
+def run_recall(path: Path, store: Path, guided: bool, budget: int, timeout: float) -> dict:
+    cmd = [sys.executable, "-m", "recall", "recover", str(path), "--json", "--store", str(store),
+           "--budget", str(budget)] + ([] if guided else ["--unguided"])
+    t0 = time.perf_counter()
+    try:
+        out = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, cwd=tempfile.gettempdir())
+    except subprocess.TimeoutExpired:
+        return {"wall": timeout, "error": "timeout"}
+    wall = time.perf_counter() - t0
+    try:
+        data = json.loads(out.stdout)
+    except json.JSONDecodeError:
+        return {"wall": wall, "error": (out.stderr.strip().splitlines() or ["?"])[-1][:120], "code": out.returncode}
+    data["wall"] = wall
+    data["code"] = out.returncode
+    return data
+
+
+def run_lama(engine, situation, fd: Path, timeout: float) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         dom, prob = write_recovery_pddl(engine, situation, tmp)
         t0 = time.perf_counter()
@@ -46,12 +89,12 @@ def run_lama(engine, situation, fd: Path, timeout: float) -> tuple[float, list[s
             subprocess.run([sys.executable, str(fd), "--alias", "lama-first", str(dom), str(prob)],
                            cwd=tmp, capture_output=True, text=True, timeout=timeout)
         except subprocess.TimeoutExpired:
-            return timeout, None
+            return {"wall": timeout, "plan": None}
         wall = time.perf_counter() - t0
         plan_file = Path(tmp) / "sas_plan"
         if not plan_file.exists():
-            return wall, None
-        return wall, plan_from_pddl(plan_file.read_text().splitlines())
+            return {"wall": wall, "plan": None}
+        return {"wall": wall, "plan": plan_from_pddl(plan_file.read_text().splitlines())}
 
 
 def accepted(domain, situation, plan: list[str]) -> bool:
@@ -68,51 +111,189 @@ def _quote(op: str) -> str:
     return f"{name}({','.join(args)})" if args else name
 
 
+# ---------------------------------------------------------------------------
+# the campaign
+def nominal_plans(engine, fd: Path | None, timeout: float) -> list[tuple[str, list[str]]]:
+    """recall's optimal plan and lama-first's plan of the nominal problem."""
+    plans = [("recall", plan_problem("cranfield", engine=engine).plan)]
+    if fd is not None:
+        with tempfile.TemporaryDirectory() as tmp:
+            dom, prob = write_pddl(engine, "cranfield", tmp)
+            subprocess.run([sys.executable, str(fd), "--alias", "lama-first", str(dom), str(prob)], cwd=tmp,
+                           capture_output=True, text=True, timeout=timeout)
+            plan_file = Path(tmp) / "sas_plan"
+            if plan_file.exists():
+                plan = plan_from_pddl(plan_file.read_text().splitlines())
+                if validate(domain_for(engine), "cranfield", plan).ok:
+                    plans.append(("lama", plan))
+    if len(plans) == 1:
+        plans.append(("dfs", plan_problem("cranfield", engine=engine, strategy="dfs").plan))
+    return plans
+
+
+def _term(engine, text: str):
+    return read_term(text, ops=engine.ops, flags=engine.flags)[0]
+
+
+def generate(engine, outdir: Path, plans: list[tuple[str, list[str]]]) -> list[tuple[str, Path]]:
+    """Situation files for every failure the campaign covers."""
+    domain = domain_for(engine)
+    contacts = {writeq(s["C"]): [writeq(x) for x in to_list(s["L"])]
+                for s in engine.solve_text("component_contacts(C, L)")}
+    out: list[tuple[str, Path]] = []
+
+    def write(kind: str, sid: str, diag: str, op: str, before: list[str], observed: list[str] = ()) -> None:
+        lines = [f"failure_situation({sid}, cranfield, {diag}, {op}).",
+                 f"plan_before_failure({sid}, cranfield, [{', '.join(before)}])."]
+        if observed:
+            lines.append(f"failure_observation({sid}, [], [{', '.join(observed)}]).")
+        path = outdir / f"{sid}.kb"
+        path.write_text("\n".join(lines) + "\n")
+        out.append((kind, path))
+
+    for plan_name, plan in plans:
+        state, _ = domain.state([]), None
+        from recall.kb.planner import problem_of
+        state, _goal = problem_of(engine, domain, "cranfield")
+        for i, text in enumerate(plan):
+            op = _term(engine, text)
+            check, step = domain.check_step(state, op)
+            if op.name == "assemble":
+                comp, prod, fix = writeq(op.args[3]), writeq(op.args[5]), writeq(op.args[6])
+                rep = {writeq(f.args[0]): writeq(f.args[1]) for f in state.facts
+                       if type(f) is Struct and f.name == "represented_by"}
+                done = [c for c in contacts.get(comp, []) if c in rep]
+                for x in done:
+                    write("defective", f"{plan_name}_{i:02d}_{comp}_{x}",
+                          f"defective_assembly({rep[x]}, {x}, {prod}, {fix})", text, plan[:i])
+                if len(done) >= 2:
+                    x, y = done[-1], done[-2]
+                    write("two defective", f"{plan_name}_{i:02d}_{comp}_{x}_{y}",
+                          f"defective_assembly({rep[x]}, {x}, {prod}, {fix})", text, plan[:i],
+                          [f"defective({rep[y]})"])
+                write("defective part", f"{plan_name}_{i:02d}_{comp}_part",
+                      f"defective_part({writeq(op.args[2])})", text, plan[:i])
+                pegs = [c for c in rep if writeq(_part(engine, c)) == "spacer_peg"]
+                if len(pegs) >= 2 and comp not in pegs and plan_name == plans[0][0]:
+                    write("two pegs", f"{plan_name}_{i:02d}_{comp}_pegs",
+                          f"defective_assembly({rep[pegs[0]]}, {pegs[0]}, {prod}, {fix})", text, plan[:i],
+                          [f"defective({rep[pegs[1]]})"] + [f"defective({o})" for o in _spares(state, "spacer_peg")])
+            state = domain.apply(state, step)
+    return out
+
+
+def _part(engine, comp: str):
+    sol = engine.once_text(f"mate(_, {comp}, P, _, _, _)")
+    return sol["P"] if sol else None
+
+
+def _spares(state, part: str) -> list[str]:
+    typed = {writeq(f.args[0]) for f in state.facts if type(f) is Struct and f.name == "object_type"
+             and writeq(f.args[1]) == part}
+    return sorted(writeq(f.args[0]) for f in state.facts if type(f) is Struct and f.name == "part_in_pallet"
+                  and writeq(f.args[0]) in typed)[:1]
+
+
+# ---------------------------------------------------------------------------
+def fmt(x, nd=2) -> str:
+    return "-" if x is None else (f"{x:.{nd}f}" if isinstance(x, float) else str(x))
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    ap.add_argument("--budget", type=int, default=10_000, help="unguided node budget (default 10000)")
+    ap.add_argument("--campaign", action="store_true", help="the generated campaign (else kb/situations)")
+    ap.add_argument("--limit", type=int, default=0, help="at most N situations (0: all)")
+    ap.add_argument("--budget", type=int, default=20_000, help="recall's node budget")
+    ap.add_argument("--timeout", type=float, default=120.0, help="seconds for each recall run")
     ap.add_argument("--fd-timeout", type=float, default=120.0, help="seconds for each Fast Downward run")
-    ap.add_argument("--only", help="run one situation (file stem)")
+    ap.add_argument("--keep", metavar="DIR", help="write the generated situations to DIR")
     args = ap.parse_args()
     found = fd_script()
     fd = Path(found) if found else None
-    store_path = Path(tempfile.mkdtemp()) / "episodes.sqlite"
+    work = Path(args.keep) if args.keep else Path(tempfile.mkdtemp(prefix="recall_campaign_"))
+    work.mkdir(parents=True, exist_ok=True)
+    store_path = work / "episodes.sqlite"
+    if store_path.exists():
+        store_path.unlink()
     _, domain, training = situation_from_file(str(TRAINING))
     with EpisodeStore(store_path) as store:
-        t0 = time.perf_counter()
         learn_and_store(domain, training, store)
-        print(f"learned the training episode in {time.perf_counter() - t0:.2f} s\n")
-        paths = [TRAINING] + sorted(p for p in SITUATIONS.glob("*.kb") if p != TRAINING)
-        if args.only:
-            paths = [p for p in paths if p.stem == args.only]
-        header = (f"{'situation':<22}{'guided':>8}{'nodes':>7}{'s':>7}   {'unguided':>9}{'nodes':>7}{'s':>7}"
-                  f"   {'lama':>5}{'s':>7}{'ok':>4}   {'nodes ratio':>11}{'time vs lama':>13}")
-        print(header)
-        print("-" * len(header))
-        for path in paths:
+    if args.campaign:
+        engine = episode_engine()
+        plans = nominal_plans(engine, fd, args.fd_timeout)
+        print("nominal plans: " + ", ".join(f"{n} ({len(p)} operations)" for n, p in plans))
+        cases = generate(engine, work, plans)
+    else:
+        cases = [("given", p) for p in sorted(SITUATIONS.glob("*.kb"))]
+    if args.limit:
+        cases = cases[:args.limit]
+    print(f"{len(cases)} situations; recall budget {args.budget} nodes; FD "
+          f"{'lama-first' if fd else 'not installed (pip install up-fast-downward)'}\n")
+    header = (f"{'situation':<34}{'kind':<15}{'guided':>7}{'by':>9}{'s':>6}   {'fallbk':>6}{'s':>6}"
+              f"   {'lama':>5}{'s':>6}{'ok':>4}   {'ratio':>6}")
+    print(header)
+    print("-" * len(header))
+    rows = []
+    for kind, path in cases:
+        g = run_recall(path, store_path, True, args.budget, args.timeout)
+        u = run_recall(path, store_path, False, args.budget, args.timeout)
+        lama = {"wall": None, "plan": None}
+        lama_ok = None
+        if fd is not None:
             engine, dom, s = situation_from_file(str(path))
-            g, _ = recover_situation(engine, dom, s, store)
-            g_ok = g.solved and bool(validate(dom, s.failure, g.plan))
-            engine2, dom2, s2 = situation_from_file(str(path))
-            u, _ = recover_situation(engine2, dom2, s2, store, guided=False, budget=args.budget)
-            if fd is not None:
-                lama_s, lama_plan = run_lama(engine, s, fd, args.fd_timeout)
-                lama_len = str(len(lama_plan)) if lama_plan is not None else "-"
-                lama_ok = "yes" if lama_plan and accepted(dom, s, lama_plan) else "no"
-                vs = f"{lama_s / g.seconds:.1f}x" if g.seconds else "-"
-            else:
-                lama_s, lama_len, lama_ok, vs = float("nan"), "n/a", "", "-"
-            g_len = str(g.length) if g_ok else "fail"
-            u_len = str(u.length) if u.solved else "none"
-            ratio = (f"{u.expanded / g.expanded:.0f}x" if u.solved else f">{u.expanded / g.expanded:.0f}x") \
-                if g.expanded else "-"
-            print(f"{path.stem:<22}{g_len:>8}{g.expanded:>7}{g.seconds:>7.2f}   {u_len:>9}{u.expanded:>7}"
-                  f"{u.seconds:>7.1f}   {lama_len:>5}{lama_s:>7.2f}{lama_ok:>4}   {ratio:>11}{vs:>13}")
-    if fd is None:
-        print("\nFast Downward not found: pip install up-fast-downward to compare with lama-first")
-    print("\nunguided: 'none' = no plan within the budget; nodes ratio = unguided / guided expanded nodes"
-          "\ntime vs lama = lama-first's whole run / guided search time (above 1x: guided is faster)")
+            lama = run_lama(engine, s, fd, args.fd_timeout)
+            lama_ok = bool(lama["plan"]) and accepted(dom, s, lama["plan"])
+        row = {"name": path.stem, "kind": kind, "g": g, "u": u, "lama": lama, "lama_ok": lama_ok}
+        rows.append(row)
+        ratio = g["wall"] / lama["wall"] if lama.get("wall") else None
+        row["ratio"] = ratio
+
+        def cell(r):
+            if r.get("unsolvable"):
+                return "none"
+            return str(r["length"]) if r.get("valid") else ("fail" if "error" not in r else "err")
+        lama_len = str(len(lama["plan"])) if lama.get("plan") is not None else "-"
+        print(f"{path.stem[:33]:<34}{kind:<15}{cell(g):>7}{(g.get('solved_by') or '-'):>9}{g['wall']:>6.2f}   "
+              f"{cell(u):>6}{u['wall']:>6.2f}   {lama_len:>5}{fmt(lama.get('wall')):>6}"
+              f"{('yes' if lama_ok else 'no') if lama_ok is not None else '':>4}   {fmt(ratio):>6}", flush=True)
+    summary(rows)
+    print(f"\nsituations in {work}")
     return 0
+
+
+def summary(rows: list[dict]) -> None:
+    solvable = [r for r in rows if r["lama"].get("plan") or r["g"].get("valid") or r["u"].get("valid")]
+    unsolvable = [r for r in rows if r not in solvable]
+    solved = [r for r in solvable if r["g"].get("valid")]
+    solved_u = [r for r in solvable if r["u"].get("valid")]
+    said_none = [r for r in unsolvable if r["g"].get("unsolvable")]
+    wrong_none = [r for r in solvable if r["g"].get("unsolvable")]
+    ratios = [r["ratio"] for r in rows if r["ratio"] is not None]
+    ratios_u = [r["u"]["wall"] / r["lama"]["wall"] for r in rows if r["lama"].get("wall")]
+    longer = [r for r in solved if r["lama"].get("plan") and r["g"]["length"] > len(r["lama"]["plan"])]
+    shorter = [r for r in solved if r["lama"].get("plan") and r["g"]["length"] < len(r["lama"]["plan"])]
+    by = {k: sum(1 for r in solved if r["g"].get("solved_by") == k) for k in ("skeleton", "fallback")}
+    nodes = sum(r["g"].get("expanded", 0) for r in rows)
+    secs = sum(r["g"].get("seconds", 0) for r in rows)
+    none_walls = [r["g"]["wall"] for r in said_none]
+    peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
+    print("\nsummary")
+    print(f"  solved (guided)        {len(solved)} / {len(solvable)} solvable  "
+          f"(skeleton {by['skeleton']}, fallback {by['fallback']})")
+    print(f"  solved (fallback only) {len(solved_u)} / {len(solvable)}")
+    print(f"  no recovery exists     {len(said_none)} / {len(unsolvable)} reported as such"
+          + (f", slowest {max(none_walls):.2f} s whole process" if none_walls else "")
+          + (f"; WRONGLY for {len(wrong_none)} solvable" if wrong_none else ""))
+    if ratios:
+        print(f"  wall / lama-first      guided median {statistics.median(ratios):.2f}x, worst {max(ratios):.2f}x; "
+              f"fallback median {statistics.median(ratios_u):.2f}x, worst {max(ratios_u):.2f}x")
+        print(f"  plans vs lama-first    {len(longer)} longer, {len(shorter)} shorter, "
+              f"{len(solved) - len(longer) - len(shorter)} as long; lama-first's plans accepted by recall's goal: "
+              f"{sum(1 for r in rows if r['lama_ok'])} / {sum(1 for r in rows if r['lama'].get('plan'))}")
+    print(f"  recall search          {nodes} nodes in {secs:.2f} s: {nodes / secs if secs else 0:,.0f} nodes/s "
+          f"(guided, search only)")
+    print(f"  peak memory            {peak:.0f} MB (largest process this run started)")
+    print(f"  machine                {os.cpu_count()} cores, shared: read the ratios")
 
 
 if __name__ == "__main__":

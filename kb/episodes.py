@@ -23,7 +23,7 @@ from recall.lang.writer import Writer
 
 from .clustering import Cluster, Item, Step, cluster, skeleton_from_term, skeleton_term
 from .generalize import DemonstrationError, Generalized, generalize
-from .operators import translate
+from .operators import facts_of, translate
 from .planner import Domain
 from .situations import RecoveryGoal, Situation
 from .state import State
@@ -142,7 +142,7 @@ def learn(domain: Domain, situation: Situation, plan: list[Any] | None = None) -
 def _feature_value_types(engine: Engine) -> set[str]:
     if ("feature_value_type", 1) not in engine.preds:
         return set()
-    return {writeq(s["T"]) for s in engine.solve_text("feature_value_type(T)")}
+    return {writeq(t) for (t,) in facts_of(engine, "feature_value_type", None)}
 
 
 def _typed_vars(engine: Engine, fact: Any, types: set[str]) -> list[Var]:

@@ -395,7 +395,7 @@ class Grounder:
                     sources = [i for i in fluent_pos if delta.has(_key(lits[i]))]
                 for src in sources:
                     for b in self._join(lits, 0, {}, reached, delta, src):
-                        inst = resolve(substitute(op.template, b))
+                        inst = _inst(op.template, b)
                         if inst in instances:
                             continue
                         if any(self._tri(c, b) is False for c in complex_):
@@ -403,7 +403,7 @@ class Grounder:
                         instances[inst] = (k, b)
                         order.append(inst)
                         for a in op.add:
-                            fact = resolve(substitute(a, b))
+                            fact = _inst(a, b)
                             if not reached.contains(fact):
                                 new_facts.append(fact)
                         for v in op.fresh_vars:
@@ -524,7 +524,7 @@ class Grounder:
     # -- compiling the ground task ----------------------------------------------------------
     def _compile(self, plans: list, instances: dict, order: list, reached: _FactIndex,
                  init: list[Any], pool: list[Any]) -> GroundTask:
-        facts = sorted(reached.all(), key=writeq)
+        facts = sorted(reached.all(), key=_text)
         index = {f: i for i, f in enumerate(facts)}
         self._index = index
         self._reached = reached
@@ -533,20 +533,20 @@ class Grounder:
             if f.name == NEW:
                 hidden |= 1 << index[f]
         ops: list[GroundOp] = []
-        for inst in sorted(order, key=writeq):
+        for inst in sorted(order, key=_text):
             k, b = instances[inst]
             op, lits, complex_ = plans[k]
             self._frame = op.name
             pre = 0
             for c in lits:
                 if self.is_fluent(c) and _key(c) in self.changed:
-                    pre |= 1 << index[resolve(substitute(c, b))]   # '$new'(Name) included
+                    pre |= 1 << index[_inst(c, b)]   # '$new'(Name) included
             formula = _and([self._formula(c, b) for c in complex_])
             if formula is False:
                 continue
             delete = add = 0
-            dl = [resolve(substitute(d, b)) for d in op.delete]
-            al = [resolve(substitute(a, b)) for a in op.add]
+            dl = [_inst(d, b) for d in op.delete]
+            al = [_inst(a, b) for a in op.add]
             for d in dl:
                 delete |= 1 << index[d]
             for a in al:
@@ -755,6 +755,34 @@ def _match(pattern: Any, fact: Any, b: dict[int, Any]) -> dict[int, Any] | None:
         elif p is not g and p != g:
             return None
     return out
+
+
+def _text(t: Any) -> str:
+    """A deterministic sort key for ground terms (cheaper than writeq)."""
+    if type(t) is Struct:
+        return t.name + "(" + ",".join(_text(a) for a in t.args) + ")"
+    if type(t) is Atom:
+        return t.name
+    return repr(t)
+
+
+def _inst(t: Any, b: dict[int, Any]) -> Any:
+    """`t` with the binding applied and resolved (flat literals without a walk)."""
+    t = deref(t)
+    if type(t) is Struct:
+        out = []
+        for a in t.args:
+            a = deref(a)
+            ta = type(a)
+            if ta is Var:
+                a = b.get(id(a), a)
+                if type(a) is Var or type(a) is Struct:
+                    return resolve(substitute(t, b))
+            elif ta is Struct:
+                return resolve(substitute(t, b))
+            out.append(a)
+        return Struct(t.name, tuple(out))
+    return t
 
 
 def _shape(t: Any) -> Any:

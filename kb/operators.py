@@ -130,6 +130,16 @@ def _cond_list(engine: Engine, frame: str, what: str, t: Any) -> list[Any]:
     return items
 
 
+def facts_of(engine: Engine, name: str, *args: Any) -> list[tuple]:
+    """The resolved arguments of every proof of name(Args...), where an
+    argument given as None is a fresh variable (no text to parse)."""
+    if (name, len(args)) not in engine.preds:
+        return []
+    vs = tuple(Var() if a is None else a for a in args)
+    goal = Struct(name, vs) if vs else Atom(name)
+    return [tuple(resolve(v) for v in vs) for _ in engine.run(goal)]
+
+
 def fluent_keys(engine: Engine) -> dict[tuple[str, int], tuple[str, ...]]:
     """fluent(Sig) declarations: (name, arity) -> argument types."""
     out: dict[tuple[str, int], tuple[str, ...]] = {}

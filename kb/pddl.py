@@ -309,10 +309,11 @@ class Exporter:
 
     # -- the files -----------------------------------------------------------------
     def export(self, problem: str, initial: Any = None, goal: Any = None,
-               extra_goal: list[str] | None = None, fresh: int = 0) -> tuple[str, str]:
+               extra_goal: list[str] | None = None, new_objects_goal: Any = None) -> tuple[str, str]:
         """The domain and problem texts; `initial`/`goal` replace the named
-        problem's (a recovery problem), `extra_goal` adds PDDL goal conditions
-        and `fresh` more new-object names."""
+        problem's (a recovery problem), `extra_goal` adds PDDL goal conditions;
+        the new-object names are as many as the planner's pool for
+        `new_objects_goal` (default: the goal)."""
         if initial is None:
             init_state, goal = problem_of(self.engine, self.domain, problem)
         else:
@@ -335,7 +336,7 @@ class Exporter:
                 actions.extend(self._split(op, static_facts))
             else:
                 actions.append(self._action(op))
-        n_fresh = self._fresh_count(init_state, goal) + fresh
+        n_fresh = self.domain.new_objects(goal if new_objects_goal is None else new_objects_goal)
         first = self.domain.next_fresh(init_state)     # after the obj_N the state already has
         fresh_objs = [f"obj_{i}" for i in range(first, first + n_fresh)]
         objects: dict[str, str] = {}
@@ -447,23 +448,6 @@ class Exporter:
                     note(_atom(m), el)
                     lines.append("(" + " ".join([f"{f.name}_l{i + 1}"] + scal + [_atom(m)]) + ")")
         return lines
-
-    def _fresh_count(self, init_state: Any, goal: Any) -> int:
-        """Objects the plan must create: a part type's goal components beyond the
-        objects of that type at the start (kb: mate/6 and object_type/2)."""
-        need: dict[str, int] = {}
-        for g in to_list(goal):
-            g = deref(g)
-            if type(g) is Struct and g.name == "assembled" and len(g.args) == 3:
-                for sol in self.engine.solve(Struct("mate", (g.args[1], g.args[0], (p := Var()), Var(), Var(), Var())),
-                                             {"P": p}):
-                    need[_atom(sol["P"])] = need.get(_atom(sol["P"]), 0) + 1
-                    break
-        have: dict[str, int] = {}
-        for f in init_state.facts:
-            if type(f) is Struct and f.name == "object_type":
-                have[_atom(f.args[1])] = have.get(_atom(f.args[1]), 0) + 1
-        return sum(max(0, n - have.get(p, 0)) for p, n in need.items())
 
     # -- strips splitting ---------------------------------------------------------
     _pinned_consts: set = set()
@@ -586,21 +570,35 @@ def _write(dom: str, prob: str, outdir: str) -> tuple[Path, Path]:
 
 
 def write_recovery_pddl(engine: Engine, situation: Any, outdir: str) -> tuple[Path, Path]:
-    """The recovery problem of a failure situation: from the failure state to
-    the components the nominal plan expected assembled, with the fixture and
-    the tool as it expected them, and each component a defective object
-    represents in the failure state represented by another one (a ground
-    negative goal, which planners handle better than a quantified one)."""
+    """The recovery problem of a failure situation, with recall's recovery
+    goal written out: the expected state's facts that name no object, the
+    facts of the objects whose part type is not being replaced (where they
+    were expected), every component the expected state has assembled, and
+    no component represented by an unusable object (a ground negative goal,
+    which planners handle better than a quantified one). Leftovers and the
+    stock of the replaced part types are free, as in recall."""
     from recall.lang.terms import mklist
-    keep = ("assembled", "fixture_with_product", "current_tool", "no_tool_attached")
-    goal = [f for f in sorted(situation.expected.facts, key=writeq)
-            if type(f) is Struct and f.name in keep]
-    defective = {f.args[0] for f in situation.failure.facts if type(f) is Struct and f.name == "defective"}
+
+    from .situations import RecoveryGoal
+    domain = domain_for(engine)
+    goal = RecoveryGoal.of(domain, situation)
+    vocab = goal.vocab
+    typed = {f.args[0]: f.args[1] for f in situation.expected.facts if type(f) is Struct and f.name == vocab.typed}
+    unusable = {f.args[0] for f in situation.failure.facts if type(f) is Struct and f.name in vocab.unusable}
+    keep = []
+    for f in sorted(situation.expected.facts, key=writeq):
+        objs = [a for a in f.args if a in typed] if type(f) is Struct else []
+        if any(typed[o] in goal.types for o in objs):
+            continue
+        keep.append(f)
     replace = [f"(not (represented_by {_atom(f.args[0])} {_atom(f.args[1])}))"
                for f in sorted(situation.failure.facts, key=writeq)
-               if type(f) is Struct and f.name == "represented_by" and f.args[1] in defective]
-    return _write(*Exporter(engine).export(str(situation.id), situation.failure, mklist(goal),
-                                           replace, fresh=len(defective)), outdir)
+               if type(f) is Struct and f.name == "represented_by" and f.args[1] in unusable]
+    extra = [f"(assembled {' '.join(_atom(a) for a in f.args)})" for f in sorted(situation.expected.facts, key=writeq)
+             if type(f) is Struct and f.name == "assembled" and f not in keep]
+    return _write(*Exporter(engine).export(str(situation.id), situation.failure, mklist(keep),
+                                           replace + extra, new_objects_goal=mklist(sorted(situation.expected.facts,
+                                                                                           key=writeq))), outdir)
 
 
 def plan_from_pddl(lines: list[str]) -> list[str]:

@@ -24,7 +24,6 @@ The reusable pieces (issue 4 builds on them): `Domain.applicable`,
 """
 from __future__ import annotations
 
-import re
 import time
 from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass
@@ -35,14 +34,11 @@ from recall.lang import Engine, RecallError, read_term, writeq
 from recall.lang.terms import NIL, Atom, Struct, Var, deref, mklist, resolve, substitute, to_list, variables_of
 
 from .estimates import AssemblyEstimate, Target
-from .grounding import Grounder, GroundOp, GroundTask
-from .operators import OP_PRED, Operator, compile_operators, fluent_keys, load_operators, translate
+from .grounding import FRESH_PREFIX, Grounder, GroundOp, GroundTask, next_fresh
+from .operators import OP_PRED, Operator, compile_operators, facts_of, fluent_keys, load_operators, translate
 from .search import SearchResult, best_first
 from .search import depth_first as dfs_search
 from .state import Canonicalizer, State
-
-FRESH_PREFIX = "obj_"
-_FRESH_RE = re.compile(r"^obj_(\d+)$")
 
 
 class PlanningError(RecallError):
@@ -110,7 +106,7 @@ class Domain:
         compile_operators(engine, self.operators)
         types = set()
         if ("interchangeable", 1) in engine.preds:
-            types = {writeq(s["T"]) for s in engine.solve_text("interchangeable(T)")}
+            types = {writeq(t) for (t,) in facts_of(engine, "interchangeable", None)}
         positions = {k: tuple(i for i, t in enumerate(ts) if t in types)
                      for k, ts in self.fluents.items()}
         self.canon = Canonicalizer({k: v for k, v in positions.items() if v})
@@ -184,15 +180,7 @@ class Domain:
 
     @staticmethod
     def next_fresh(state: State) -> int:
-        top = 0
-        for f in state.facts:
-            if type(f) is Struct:
-                for a in f.args:
-                    if type(a) is Atom:
-                        m = _FRESH_RE.match(a.name)
-                        if m:
-                            top = max(top, int(m.group(1)))
-        return top + 1
+        return next_fresh(state.facts)
 
     def apply(self, state: State, step: Step) -> State:
         return state.apply(step.delete, step.add)
@@ -387,7 +375,7 @@ def search(domain: Domain, initial: State, goal: Any, strategy: str = "astar", *
 def problem_names(engine: Engine) -> list[str]:
     if ("problem", 2) not in engine.preds:
         return []
-    return sorted({writeq(s["P"]) for s in engine.solve_text("problem(P, _)")})
+    return sorted({writeq(p) for p, _ in facts_of(engine, "problem", None, None)})
 
 
 def problem_of(engine: Engine, domain: Domain, name: str) -> tuple[State, Any]:

@@ -5,6 +5,7 @@ A situation file holds, as facts,
     failure_situation(Id, Problem, Diagnosis, FailedOp).
     plan_before_failure(Id, Problem, [Op, ...]).
     recovery_demonstration(Id, [Op, ...]).        % optional
+    failure_observation(Id, Del, Add).            % optional: more than the diagnosis says
 
 Replaying the plan from the problem's initial state gives the state before
 the failure; the diagnosis (failure_diagnosis/4 in diagnoses.kb) updates it
@@ -19,8 +20,9 @@ from dataclasses import dataclass
 from typing import Any
 
 from recall.lang import Engine, RecallError, writeq
-from recall.lang.terms import Atom, Struct, Var, resolve, to_list
+from recall.lang.terms import Atom, Struct, Var, resolve, to_list, variables_of
 
+from .operators import facts_of
 from .planner import Domain, domain_for, problem_of
 from .state import State
 
@@ -52,7 +54,7 @@ class Situation:
 def situation_ids(engine: Engine) -> list[str]:
     if ("failure_situation", 4) not in engine.preds:
         return []
-    return [writeq(s["I"]) for s in engine.solve_text("failure_situation(I, _, _, _)")]
+    return [writeq(i) for i, *_ in facts_of(engine, "failure_situation", None, None, None, None)]
 
 
 def build_situation(engine: Engine, sid: str | None = None, source: str = "") -> Situation:
@@ -66,29 +68,38 @@ def build_situation(engine: Engine, sid: str | None = None, source: str = "") ->
         sid = ids[0]
     if sid not in ids:
         raise SituationError(f"{source}: no situation {sid} (have {', '.join(ids)})")
-    sol = engine.once_text(f"failure_situation({sid}, P, D, F)")
-    problem, diagnosis, failed = writeq(sol["P"]), sol["D"], sol["F"]
-    plan_sol = engine.once_text(f"plan_before_failure({sid}, _, Plan)")
-    if plan_sol is None:
+    key = next(i for i, *_ in facts_of(engine, "failure_situation", None, None, None, None) if writeq(i) == sid)
+    _, problem, diagnosis, failed = facts_of(engine, "failure_situation", key, None, None, None)[0]
+    problem = writeq(problem)
+    plans = facts_of(engine, "plan_before_failure", key, None, None)
+    if not plans:
         raise SituationError(f"{source}: situation {sid} has no plan_before_failure/3")
-    plan = to_list(plan_sol["Plan"])
+    plan = to_list(plans[0][2])
     if plan is None:
         raise SituationError(f"{source}: plan_before_failure of {sid} is not a list")
     demo = None
-    if ("recovery_demonstration", 2) in engine.preds:
-        d = engine.once_text(f"recovery_demonstration({sid}, Demo)")
-        if d is not None:
-            demo = to_list(d["Demo"])
-            if demo is None:
-                raise SituationError(f"{source}: recovery_demonstration of {sid} is not a list")
-    return make_situation(engine, problem, plan, failed, diagnosis, demo, sid, source)
+    demos = facts_of(engine, "recovery_demonstration", key, None)
+    if demos:
+        demo = to_list(demos[0][1])
+        if demo is None:
+            raise SituationError(f"{source}: recovery_demonstration of {sid} is not a list")
+    extra: tuple[list, list] = ([], [])
+    observed = facts_of(engine, "failure_observation", key, None, None)
+    if observed:
+        extra = (to_list(observed[0][1]), to_list(observed[0][2]))
+        if extra[0] is None or extra[1] is None:
+            raise SituationError(f"{source}: failure_observation of {sid} needs two lists")
+    return make_situation(engine, problem, plan, failed, diagnosis, demo, sid, source, extra)
 
 
 def make_situation(engine: Engine, problem: str, plan: list[Any], failed: Any, diagnosis: Any,
-                   demonstration: list[Any] | None = None, sid: str = "situation", source: str = "") -> Situation:
+                   demonstration: list[Any] | None = None, sid: str = "situation", source: str = "",
+                   observed: tuple[list[Any], list[Any]] = ([], [])) -> Situation:
     """A situation built in memory: replay `plan` (terms or texts) from the
-    problem's initial state, apply the diagnosis of the failed operation.
-    Raises SituationError naming the step or fact that does not fit the kb."""
+    problem's initial state, apply the diagnosis of the failed operation and
+    the `observed` (delete, add) updates beyond it (another part found
+    defective at the same inspection, say). Raises SituationError naming the
+    step or fact that does not fit the kb."""
     from .planner import parse_op
     domain = domain_for(engine)
     failed = parse_op(failed, engine) if isinstance(failed, str) else resolve(failed)
@@ -108,11 +119,15 @@ def make_situation(engine: Engine, problem: str, plan: list[Any], failed: Any, d
                              f"state before the failure: {check.message}")
     expected = domain.apply(before, step)
     delete, add = diagnosis_updates(engine, diagnosis, failed, source)
+    delete = delete + [resolve(f) for f in observed[0]]
+    add = add + [resolve(f) for f in observed[1]]
     for f in add:
         k = (f.name, len(f.args)) if type(f) is Struct else (getattr(f, "name", ""), 0)
         if k not in domain.fluents:
-            raise SituationError(f"{where}the diagnosis {writeq(diagnosis)} adds {writeq(f)}, "
+            raise SituationError(f"{where}the failure state would hold {writeq(f)}, "
                                  f"which is not a fluent of the kb (fluent/1)")
+        if variables_of(f):
+            raise SituationError(f"{where}the failure state would hold {writeq(f)}, which is not ground")
     failure = before.apply([f for f in delete if f in before.facts], add)
     return Situation(sid, problem, diagnosis, failed, plan, demonstration, before, failure, expected,
                      delete, add, source)
@@ -157,7 +172,7 @@ class GoalVocabulary:
         def names(pred: str) -> frozenset:
             if (pred, 1) not in engine.preds:
                 return frozenset()
-            return frozenset(writeq(s["X"]) for s in engine.solve_text(f"{pred}(X)"))
+            return frozenset(writeq(x) for (x,) in facts_of(engine, pred, None))
         typed = names("object_type_fluent")
         return cls(names("recovery_leftover_place"), names("recovery_stock_place"), names("unusable_object"),
                    next(iter(typed)) if typed else "object_type")

@@ -17,6 +17,7 @@ from collections.abc import Callable
 from typing import Any
 
 from .compile import Clause, CStruct, Local
+from .parse_cache import compile_source
 from .terms import Atom, Goal, Struct, Var
 
 MAX_NODES = 120
@@ -174,7 +175,7 @@ def generate(clause: Clause, engine: Any = None) -> Callable | None:
     g.emit(1, f"return {cont}")
     source = "\n".join(g.lines)
     namespace = dict(g.consts)
-    exec(compile(source, f"<clause {clause.source}:{clause.line}>", "exec"), namespace)
+    exec(compile_source(source, f"<clause {clause.source}:{clause.line}>"), namespace)
     fn = namespace["clause_fn"]
     fn.source = source
     return fn

@@ -12,6 +12,7 @@ from typing import Any
 from .engine import Engine, PrologThrow
 from .errors import Halt, InferenceLimitExceeded, Interrupted, PrologError, RecallError, SourceReadError, read_source
 from .errors_text import describe
+from .parse_cache import cached_read, save_codes
 from .reader import Clause, FrameText, ReadContext, read_items
 from .terms import Atom, Struct, deref, to_list
 
@@ -47,7 +48,7 @@ def _apply_op_directive() -> Any:
 def consult_text(engine: Engine, text: str, source: str = "user", library: bool = False) -> None:
     ops = engine.ops.copy()
     flags = dict(engine.flags)
-    items = read_items(text, source, ops, flags, on_clause=_apply_op_directive())
+    items = cached_read(read_items, text, source, ops, flags, _apply_op_directive())
     # Parsed without error: from here on the text is loaded.
     engine.ops = ops
     engine.flags.update(flags)
@@ -91,6 +92,7 @@ def consult_text(engine: Engine, text: str, source: str = "user", library: bool 
         if library:
             engine.library_keys.add(key)
     engine.loaded_files[source] = defined
+    save_codes()
 
 
 def _clause_key(term: Any) -> tuple[str, int] | None:
