@@ -237,6 +237,10 @@ def main() -> int:
     for kind, path in cases:
         g = run_recall(path, store_path, True, args.budget, args.timeout)
         u = run_recall(path, store_path, False, args.budget, args.timeout)
+        if g.get("code") == 3:
+            # no stored episode for this failure (the paper would ask for a
+            # demonstration): the complete search is what recall runs
+            g = dict(u, no_episode=True)
         lama = {"wall": None, "plan": None}
         lama_ok = None
         if fd is not None:

@@ -122,6 +122,8 @@ class AssemblyEstimate:
             role = _ROLES.get(key)
             self.roles.append((role, f.args) if role else None)
         self._memo: dict[Any, float] = {}
+        self._item_cache: dict[Any, Any] = {}
+        self._tasks()
         self.reason: str | None = None          # why the last call found a dead end
         self.removals = self.assemblies = 0     # the last call's |R| and |M|
 
@@ -252,10 +254,14 @@ class AssemblyEstimate:
                        2 * r + hs - he if r >= m - hs else 2 * m - hs - he)
         # tools and pallets
         t0 = s["tool"]
-        tasks = [(("off", c), self.tool_of.get(p.part[c])) for c in sorted(remove, key=_order(p))]
-        tasks += [(("on", c), self.tool_of.get(p.part[c])) for c in sorted(missing, key=_order(p))]
-        tool_cost = self._config_cost(tasks, remove, missing, defective_contact, assembled, rep, defective,
-                                      t0, None, direct=None)
+        rem = 0
+        bit = self._bit
+        for c in remove:
+            rem |= 1 << bit[("off", c)]
+        for c in missing:
+            rem |= 1 << bit[("on", c)]
+        bad = frozenset(x for x in assembled if rep.get(x) in defective)
+        tool_cost = self._config_cost(rem, bad, t0, None, None)
         relaxed = {part for part in need if part in self.feeder_parts or outside.get(part, 0) > 0}
         needs = set()
         pallet_map = {}
@@ -270,42 +276,66 @@ class AssemblyEstimate:
         pallet_cost = _pallet_cost(needs, s["pallet_now"], t.pallet)
         resource = tool_cost + pallet_cost
         if not remove and forced == 0:
-            direct = self._config_cost(tasks, remove, missing, defective_contact, assembled, rep, defective,
-                                       t0, s["pallet_now"], direct=pallet_map)
+            direct = self._config_cost(rem, bad, t0, s["pallet_now"], pallet_map)
             resource = min(direct, tool_cost + pallet_cost + 2)
             handling = max(handling, 2 * m - hs - he)
         return fixture + handling + feeds + resource
 
     # -- the configuration search (dp/7 of planning.kb) ------------------------------------
-    def _config_cost(self, tasks: list, remove: set, missing: set, defective_contact: set, assembled: set,
-                     rep: dict, defective: set, t0: Any, p0: Any, direct: dict | None) -> float:
-        """Least cost of tool (and, with `direct`, pallet) changes that do the
-        tasks in an order the precedences allow, ending as the target wants."""
+    # Tasks are "off" (remove) and "on" (assemble) per component, one bit each;
+    # a task waits for the ones before it: a removal for the removals above
+    # it, an assembly for the assemblies it needs, its own removal, and the
+    # removal of a defective contact. The memo is kept across states: the
+    # same remaining tasks and configuration cost the same.
+    def _tasks(self) -> None:
         p = self.product
-        pos = {name: i for i, (name, _) in enumerate(tasks)}
-        items = []
-        for (kind, c), tool in tasks:
-            pre = 0
+        self._bit = {}
+        names = [("off", c) for c in p.components] + [("on", c) for c in p.components]
+        for i, name in enumerate(names):
+            self._bit[name] = i
+        self._names = names
+        self._tool = [self.tool_of.get(p.part[c]) for _, c in names]
+        pre = []
+        for kind, c in names:
+            m = 0
             if kind == "off":
-                for d in remove:
+                for d in p.components:
                     if d != c and c in p.ancestors.get(d, ()):
-                        pre |= 1 << pos[("off", d)]
+                        m |= 1 << self._bit[("off", d)]
             else:
                 for a in p.prev.get(c, ()):
-                    if ("on", a) in pos:
-                        pre |= 1 << pos[("on", a)]
-                if ("off", c) in pos:
-                    pre |= 1 << pos[("off", c)]
+                    if ("on", a) in self._bit:
+                        m |= 1 << self._bit[("on", a)]
+                m |= 1 << self._bit[("off", c)]
+            pre.append(m)
+        self._pre = pre
+
+    def _items(self, bad: frozenset, pallet_map: dict | None) -> list:
+        key = (bad, tuple(sorted(pallet_map.items(), key=lambda kv: kv[0].name)) if pallet_map is not None else None)
+        hit = self._item_cache.get(key)
+        if hit is not None:
+            return hit
+        p = self.product
+        items = []
+        for i, (kind, c) in enumerate(self._names):
+            m = self._pre[i]
+            if kind == "on":
                 for x in p.contacts.get(c, ()):
-                    if ("off", x) in pos and rep.get(x) in defective:
-                        pre |= 1 << pos[("off", x)]
-            pallet = direct.get(p.part[c], NONE) if direct is not None and kind == "on" else NONE
-            items.append((tool, pallet, pre))
-        key = (tuple(tasks), tuple(items), direct is not None)
-        full = (1 << len(items)) - 1
-        end_tool = self.target.tool
-        end_pallet = self.target.pallet if direct is not None else ANY
-        return self._dp(key, items, full, t0, p0 if direct is not None else NONE, end_tool, end_pallet)
+                    if x in bad:
+                        m |= 1 << self._bit[("off", x)]
+            pallet = pallet_map.get(p.part[c], NONE) if pallet_map is not None and kind == "on" else NONE
+            items.append((self._tool[i], pallet, m))
+        hit = self._item_cache[key] = (items, key)
+        return hit
+
+    def _config_cost(self, rem: int, bad: frozenset, t0: Any, p0: Any, pallet_map: dict | None) -> float:
+        """Least cost of tool (and, with a pallet map, pallet) changes that do
+        the tasks in `rem` in an order the precedences allow, ending as the
+        target wants."""
+        items, key = self._items(bad, pallet_map)
+        direct = pallet_map is not None
+        end_pallet = self.target.pallet if direct else ANY
+        return self._dp(key, items, rem, t0, p0 if direct else NONE, self.target.tool, end_pallet)
 
     def _dp(self, key: Any, items: list, rem: int, tool: Any, pallet: Any, end_tool: Any, end_pallet: Any) -> float:
         rem = _close(items, rem, tool, pallet)
@@ -328,7 +358,6 @@ class AssemblyEstimate:
             best = min(best, step + self._dp(key, items, rem, t, pal, end_tool, end_pallet))
         self._memo[memo_key] = best
         return best
-
 
 def _close(items: list, rem: int, tool: Any, pallet: Any) -> int:
     """Do every ready task that fits the configuration, to a fixpoint (free)."""

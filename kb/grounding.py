@@ -288,13 +288,21 @@ class GroundTask:
         return (bits & self._plain, tuple(sorted(desc.values())))
 
 
+_BYTE_BITS = [tuple(j for j in range(8) if b >> j & 1) for b in range(256)]
+
+
 def _ones(x: int) -> list[int]:
-    """The positions of the set bits of x."""
-    out = []
-    while x:
-        low = x & -x
-        out.append(low.bit_length() - 1)
-        x ^= low
+    """The positions of the set bits of x (a byte at a time: states are sparse)."""
+    out: list[int] = []
+    if not x:
+        return out
+    base = 0
+    table = _BYTE_BITS
+    for byte in x.to_bytes((x.bit_length() + 7) >> 3, "little"):
+        if byte:
+            for j in table[byte]:
+                out.append(base + j)
+        base += 8
     return out
 
 

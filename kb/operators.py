@@ -26,6 +26,7 @@ from typing import Any
 from recall.lang import Engine, RecallError, writeq
 from recall.lang.engine import copy_term
 from recall.lang.frames import frame_store
+from recall.lang.parse_cache import save_codes
 from recall.lang.terms import (
     NIL,
     Atom,
@@ -302,3 +303,4 @@ def compile_operators(engine: Engine, ops: list[Operator]) -> None:
         engine.add_clause(Struct(":-", (head, body)), generate=True)
     if p is None and engine.preds.get(key) is None:
         engine.add_clause(Struct(":-", (Struct(OP_PRED, (Var(), Var(), Var(), Var())), Atom("fail"))))
+    save_codes()

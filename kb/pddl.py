@@ -596,9 +596,24 @@ def write_recovery_pddl(engine: Engine, situation: Any, outdir: str) -> tuple[Pa
                if type(f) is Struct and f.name == "represented_by" and f.args[1] in unusable]
     extra = [f"(assembled {' '.join(_atom(a) for a in f.args)})" for f in sorted(situation.expected.facts, key=writeq)
              if type(f) is Struct and f.name == "assembled" and f not in keep]
+    # recall compares the facts that name no object exactly: none may hold that the expected state lacks
+    task = domain.task(situation.failure, mklist(sorted(situation.expected.facts, key=writeq)))
+    objects = set(typed) | {f.args[0] for f in situation.failure.facts if type(f) is Struct and f.name == vocab.typed}
+    objects |= set(task.pool)
+    for f in task.facts:
+        if type(f) is Struct and f.name in domain.fluents_by_name and f not in goal.required \
+                and not any(a in objects for a in f.args) and (f.name, len(f.args)) in domain.fluents:
+            extra.append(f"(not {_lit_text(f)})")
     return _write(*Exporter(engine).export(str(situation.id), situation.failure, mklist(keep),
                                            replace + extra, new_objects_goal=mklist(sorted(situation.expected.facts,
                                                                                            key=writeq))), outdir)
+
+
+def _lit_text(f: Any) -> str:
+    f = deref(f)
+    if type(f) is Atom:
+        return f"({f.name})"
+    return "(" + " ".join([f.name] + [_atom(a) for a in f.args]) + ")"
 
 
 def plan_from_pddl(lines: list[str]) -> list[str]:

@@ -85,6 +85,7 @@ class Domain:
     def __init__(self, engine: Engine) -> None:
         self.engine = engine
         self.fluents = fluent_keys(engine)
+        self.fluents_by_name = {name for name, _ in self.fluents}
         if not self.fluents:
             raise PlanningError("the kb declares no fluents (fluent/1)")
         from recall.lang.engine import K_FLUENT

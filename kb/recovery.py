@@ -27,9 +27,12 @@ search that never gives up, and a quick answer when no recovery exists.
      consumed steps that hold), so the skeleton chooses among the nodes the
      estimate finds equally good. Redundant nodes (same signature, same
      rest) are pruned.
-  3. When the guided search fails or the skeleton does not fit, the complete
-     fallback: A* with the recovery estimate (weighted A* if A* runs out of
-     its budget). `solved_by` says which of the two found the plan.
+  3. When the guided search fails or the skeleton does not fit (it is given
+     100 + 20 x the initial estimate nodes), the complete fallback: A* with
+     the recovery estimate, optimal; if a wide plateau of equal estimates
+     holds it past 500 + 20 x the initial estimate nodes, weighted A*
+     (weight 1.5, then 3) with the rest of the budget.
+     `solved_by` says which of the two found the plan.
 
 `unguided` is the fallback alone, for comparison.
 """
@@ -57,7 +60,13 @@ from .situations import GoalVocabulary, RecoveryGoal, Situation, goal_of
 from .state import State
 
 DEFAULT_BUDGET = 20_000
-GUIDED_SHARE = 0.25         # of the budget, for the guided search before the fallback
+# The guided search's share before the fallback takes over: where the skeleton
+# fits, it expands about as many nodes as the plan is long (the estimate is
+# close), so a small multiple of the estimate is plenty.
+GUIDED_NODES = (100, 20)    # 100 + 20 x the initial estimate, at most a quarter of the budget
+# The fallback's rounds: (weight on the estimate, nodes: a share of the budget,
+# or for A* 500 + 20 x the initial estimate).
+FALLBACK = ((1.0, None), (1.5, 0.4), (3.0, 1.0))
 
 Progress = Callable[[dict[str, Any]], None]
 
@@ -163,17 +172,14 @@ class RecoveryProblem:
 
     def no_recovery(self) -> str | None:
         """Why no recovery exists, or None when one may."""
-        if self.unreachable:
-            return (f"{', '.join(writeq(f) for f in self.unreachable)} cannot be reached from the failure state "
-                    f"by any sequence of operations")
+        why = None
         if self.estimate(self.start) is None:
-            return getattr(self.estimate, "reason", None) or "the expected state is unreachable"
-        return None
-
-    def work(self, bits: int) -> tuple[int, int]:
-        """(components to take off, components to put on) by the estimate's count."""
-        est = self.estimate
-        return (getattr(est, "removals", 0), getattr(est, "assemblies", 0)) if est(bits) is not None else (0, 0)
+            why = getattr(self.estimate, "reason", None) or "the expected state is unreachable"
+        if self.unreachable:
+            facts = ", ".join(writeq(f) for f in self.unreachable)
+            return f"{facts} cannot be reached from the failure state" + (f": {why}" if why else
+                                                                          " by any sequence of operations")
+        return why
 
 
 class SkeletonSearch:
@@ -503,23 +509,27 @@ def plan_recovery(domain: Domain, failure: State | Iterable[Any], failed_op: Any
         if guided and episode is not None:
             bound = instantiate(domain.engine, episode, failed_op, diagnosis)
             if bound is not None:
-                search = SkeletonSearch(problem, bound, failure_state, max(1, int(budget * GUIDED_SHARE)))
+                share = min(GUIDED_NODES[0] + GUIDED_NODES[1] * int(h0 or 0), max(1, budget // 4))
+                search = SkeletonSearch(problem, bound, failure_state, share)
                 path, expanded, generated = search.run(progress)
                 solved_by = "skeleton" if path is not None else None
         if path is None:
+            # A* first (optimal with the admissible estimate); on a wide plateau
+            # of equal estimates, weighted A* with growing weights
             left = max(1, budget - expanded)
-            r = best_first(problem.task, problem.start, problem.reached, problem.estimate,
-                           max_expansions=left, progress=_tagged(progress, "fallback"))
-            expanded += r.expanded
-            generated += r.generated
-            if not r.solved:
-                r2 = best_first(problem.task, problem.start, problem.reached, problem.estimate, weight=3.0,
-                                max_expansions=max(1, budget), progress=_tagged(progress, "fallback"))
-                expanded += r2.expanded
-                generated += r2.generated
-                r = r2
-            if r.solved:
-                path, solved_by = r.path, "fallback"
+            for weight, share in FALLBACK:
+                r = best_first(problem.task, problem.start, problem.reached, problem.estimate, weight=weight,
+                               max_expansions=max(1, min(left, int(share * budget) if share is not None
+                                                         else 500 + 20 * int(h0 or 0))),
+                               progress=_tagged(progress, "fallback"))
+                expanded += r.expanded
+                generated += r.generated
+                left -= r.expanded
+                if r.solved:
+                    path, solved_by = r.path, "fallback"
+                    break
+                if left <= 0:
+                    break
     seconds = time.perf_counter() - t0
     if path is None:
         return RecoveryResult([], [], expanded, generated, seconds, False, episode is not None, None, False,

@@ -7,6 +7,7 @@ how a file with an error loads nothing.
 from __future__ import annotations
 
 import functools
+import hashlib
 import re
 from collections.abc import Iterator
 from dataclasses import dataclass, field
@@ -95,8 +96,13 @@ class _FramePostLexer:
 @functools.lru_cache(maxsize=1)
 def _parser() -> Lark:
     grammar = resources.files("recall.lang").joinpath("grammar.lark").read_text(encoding="utf-8")
+    from .parse_cache import cache_dir
+    where = cache_dir()
+    cache = str(where / f"grammar-{hashlib.sha256(grammar.encode()).hexdigest()[:16]}.lark") if where else False
+    if where:
+        where.mkdir(parents=True, exist_ok=True)
     return Lark(grammar, parser="lalr", lexer="basic", postlex=_FramePostLexer(),
-                maybe_placeholders=False)
+                maybe_placeholders=False, cache=cache)
 
 
 # ---------------------------------------------------------------------------

@@ -1,0 +1,200 @@
+"""Recovery without situation files: deep removals, no recovery, the estimate's admissibility."""
+import json
+import subprocess
+import sys
+
+import pytest
+from hypothesis import HealthCheck, given, settings
+from hypothesis import strategies as st
+
+from recall.kb.episode_service import episode_engine
+from recall.kb.planner import astar, domain_for, load_engine, problem_of, validate
+from recall.kb.recovery import RecoveryProblem, plan_recovery
+from recall.kb.search import best_first
+from recall.kb.situations import GoalVocabulary, RecoveryGoal, SituationError, make_situation
+from recall.lang import writeq
+from recall.lang.terms import Struct
+
+
+@pytest.fixture(scope="module")
+def kb():
+    engine = episode_engine()
+    domain = domain_for(engine)
+    init, goal = problem_of(engine, domain, "cranfield")
+    plan = astar(domain, init, goal).plan
+    return engine, domain, plan
+
+
+def failure_at(kb, component, defective=None, diagnosis=None, observed=([], [])):
+    """The situation of the nominal plan's assembly of `component` failing."""
+    engine, domain, plan = kb
+    i = next(k for k, op in enumerate(plan) if op.startswith("assemble(") and op.split(",")[3] == component)
+    before = plan[:i]
+    if diagnosis is None:
+        state = validate(domain, "cranfield", before).final_state
+        obj = next(f.args[1] for f in state.facts if type(f) is Struct and f.name == "represented_by"
+                   and f.args[0].name == defective)
+        diagnosis = f"defective_assembly({writeq(obj)}, {defective}, cranfield, fix_1)"
+    return make_situation(engine, "cranfield", before, plan[i], diagnosis, observed=observed)
+
+
+def solve(domain, s, **kw):
+    r = plan_recovery(domain, s.failure, s.failed_op, s.diagnosis, s.expected, **kw)
+    if r.solved:
+        check = validate(domain, s.failure, r.plan)
+        assert check, check.message
+        assert RecoveryGoal.of(domain, s).reached(check.final_state)
+    return r
+
+
+def test_deep_removal_is_solved(kb):
+    """sp1 found defective when the top plate goes on: everything above it comes off."""
+    _, domain, _ = kb
+    s = failure_at(kb, "sp2", defective="sp1")
+    r = solve(domain, s)
+    assert r.solved and r.solved_by == "fallback"        # no episode given
+    removed = [op for op in r.plan if op.startswith("disassemble(")]
+    assert len(removed) >= 8 and removed[-1].split(",")[3] == "sp1"
+    assert r.initial_estimate <= r.length                 # admissible
+
+
+def test_two_defective_components_at_once(kb):
+    _, domain, _ = kb
+    base = failure_at(kb, "cb1", defective="sp1")
+    peg = next(f.args[1] for f in base.failure.facts if type(f) is Struct and f.name == "represented_by"
+               and f.args[0].name == "peg1")
+    s = failure_at(kb, "cb1", defective="sp1", observed=([], [Struct("defective", (peg,))]))
+    r = solve(domain, s)
+    assert r.solved
+    new_peg1 = [op for op in r.plan if op.startswith("assemble(") and op.split(",")[3] == "peg1"]
+    assert new_peg1 and writeq(peg) not in new_peg1[-1]
+
+
+def test_no_spare_means_no_recovery_at_once(kb):
+    _, domain, _ = kb
+    s = failure_at(kb, "lv1", diagnosis="defective_part(lv_o1)")
+    r = solve(domain, s)
+    assert not r.solved and r.unsolvable and r.expanded == 0
+    assert "lever" in r.reason and "lv_o1" in r.reason
+    assert r.to_json()["unsolvable"] is True
+
+
+def test_missing_pegs_mean_no_recovery(kb):
+    """Five pegs for four places: two defective ones leave too few."""
+    _, domain, _ = kb
+    base = failure_at(kb, "cb1", defective="peg1")
+    peg2 = next(f.args[1] for f in base.failure.facts if type(f) is Struct and f.name == "represented_by"
+                and f.args[0].name == "peg2")
+    s = failure_at(kb, "cb1", defective="peg1", observed=([], [Struct("defective", (peg2,))]))
+    r = solve(domain, s)
+    assert r.unsolvable and "spacer_peg" in r.reason
+
+
+def test_the_api_takes_plain_facts_and_a_store(kb, tmp_path):
+    from recall.kb.memory import EpisodeStore
+    _, domain, _ = kb
+    s = failure_at(kb, "cb1", defective="sp1")
+    with EpisodeStore(tmp_path / "empty.sqlite") as store:
+        r = plan_recovery(domain, sorted(s.failure.facts, key=writeq), s.failed_op, s.diagnosis,
+                          list(s.expected.facts), store)
+    assert r.solved and r.solved_by == "fallback" and r.episode is None
+    assert [st.text() for st in r.steps] == r.plan
+
+
+def test_a_situation_that_contradicts_the_kb_is_refused(kb):
+    with pytest.raises(SituationError) as info:
+        failure_at(kb, "cb1", defective="sp1", observed=([], [Struct("levitating", (Struct("x", ()),))]))
+    assert "not a fluent" in str(info.value)
+    engine, _, plan = kb
+    with pytest.raises(SituationError) as info:
+        make_situation(engine, "cranfield", plan[:3], "fly(scara)", "defective_part(x)")
+    assert "fly(scara)" in str(info.value)
+
+
+def test_recover_cli_says_no_recovery_with_exit_5(kb, tmp_path):
+    _, _, plan = kb
+    i = next(k for k, op in enumerate(plan) if op.startswith("assemble(") and op.split(",")[3] == "lv1")
+    f = tmp_path / "no_lever.kb"
+    f.write_text(f"failure_situation(nolever, cranfield, defective_part(lv_o1), {plan[i]}).\n"
+                 f"plan_before_failure(nolever, cranfield, [{', '.join(plan[:i])}]).\n")
+    out = subprocess.run([sys.executable, "-m", "recall", "recover", str(f), "--json", "--unguided"],
+                         capture_output=True, text=True, timeout=300)
+    assert out.returncode == 5, out.stderr
+    data = json.loads(out.stdout)
+    assert data["unsolvable"] is True and "lever" in data["reason"] and data["solved_by"] is None
+
+
+# ---------------------------------------------------------------------------
+# admissibility of the recovery estimate, exhaustively on a small product
+
+@pytest.fixture(scope="module")
+def mini(product_files):
+    engine = load_engine(product_files + [str(p) for p in _episode_files()])
+    domain = domain_for(engine)
+    init, goal = problem_of(engine, domain, "mini1")
+    plan = astar(domain, init, goal).plan
+    return engine, domain, plan
+
+
+def _episode_files():
+    from recall.kb import KB_DIR
+    from recall.kb.episodes import EPISODE_KB
+    return [KB_DIR / f for f in EPISODE_KB]
+
+
+def _mini_situations(mini):
+    engine, domain, plan = mini
+    out = []
+    for i, op in enumerate(plan):
+        if not op.startswith("assemble("):
+            continue
+        state = validate(domain, "mini1", plan[:i]).final_state
+        for f in sorted(state.facts, key=writeq):
+            if type(f) is Struct and f.name == "represented_by":
+                out.append(make_situation(engine, "mini1", plan[:i], op,
+                                          f"defective_assembly({writeq(f.args[1])}, {writeq(f.args[0])}, mini1, fix_1)"))
+        out.append(make_situation(engine, "mini1", plan[:i], op, f"defective_part({op.split(',')[2]})"))
+    return out
+
+
+def test_recovery_estimate_is_admissible_on_exhaustively_solved_cases(mini):
+    engine, domain, _ = mini
+    vocab = GoalVocabulary.of(engine)
+    checked = 0
+    for s in _mini_situations(mini):
+        p = RecoveryProblem(domain, s.failure, s.expected, RecoveryGoal.replaced_types(s.failure, vocab))
+        if p.no_recovery():
+            continue
+        exact = best_first(p.task, p.start, p.reached, lambda bits: 0, max_expansions=200_000)  # uniform cost
+        assert exact.solved
+        # along an optimal plan, the estimate never exceeds the cost left
+        bits, left = p.start, exact.cost
+        for k in exact.path:
+            h = p.estimate(bits)
+            assert h is not None and h <= left, (s.diagnosis, writeq(p.task.ops[k].op), h, left)
+            bits, left = p.task.apply(bits, k), left - p.task.ops[k].cost
+        checked += 1
+    assert checked >= 3
+
+
+@settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(st.lists(st.integers(min_value=0, max_value=10_000), min_size=1, max_size=60))
+def test_compiled_estimate_is_at_least_the_kb_rule_and_admissible(domain, cranfield, choices):
+    """The compiled cost_estimate never falls below planning.kb's rules (its tool
+    bound is exact over every order) and never exceeds the cost A* finds."""
+    init, goal = cranfield
+    task = domain.task(init, goal)
+    estimate = domain.estimator(task, goal)
+    bits = task.bits(init)
+    for c in choices:
+        succ = task.successors(bits)
+        if not succ:
+            break
+        bits = succ[c % len(succ)][1]
+    compiled, rules = estimate(bits), domain.estimate(task.state(bits), goal)
+    assert (compiled is None) == (rules is None)
+    if compiled is not None:
+        assert compiled >= rules
+        r = astar(domain, task.state(bits), goal, max_expansions=400)
+        if r.solved:
+            assert compiled <= r.cost
