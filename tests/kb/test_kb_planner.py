@@ -120,3 +120,21 @@ def test_random_walks_validate_and_estimate_is_admissible(domain, cranfield, cho
         r = astar(domain, s, goal, max_expansions=300)
         if r.solved:
             assert h <= r.cost
+
+
+def test_search_reports_progress(domain, cranfield):
+    init, goal = cranfield
+    seen = []
+    r = astar(domain, init, goal, progress=seen.append, progress_every=5)
+    assert r.solved and seen
+    assert {"expanded", "generated", "f", "g", "open", "seconds", "nodes_per_s"} <= set(seen[-1])
+    assert seen[-1]["expanded"] >= seen[0]["expanded"]
+
+
+def test_plan_json_has_no_progress_output(tmp_path):
+    import json
+    import subprocess
+    import sys
+    out = subprocess.run([sys.executable, "-m", "recall", "plan", "--json"], capture_output=True, text=True,
+                         timeout=300)
+    assert out.returncode == 0 and json.loads(out.stdout)["length"] == 53 and out.stderr == ""
