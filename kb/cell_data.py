@@ -3,22 +3,29 @@
 sim/ takes plain Python data only; this module asks the engine and converts
 terms: atoms -> str, numbers as they are, compound terms -> flat tuples
 ``(functor, arg, ...)`` (nested for move targets).
+
+A plan is data, never code: a task operation is read as a ground term and
+matched, as a term, against the templates of the `expansion/2` table (read
+once from the kb by a fixed query). It is never pasted into a query nor
+called as a goal, so an op written `halt(7)` or `repeat, fail` is only an
+operation the table does not know.
 """
 from __future__ import annotations
 
+import weakref
 from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
-from recall.lang import Engine
-from recall.lang.terms import to_python
+from recall.lang import Engine, PrologSyntaxError, RecallError, read_term, writeq
+from recall.lang.terms import Atom, Struct, Var, deref, resolve, substitute, to_python, variables_of
 
 KB_DIR = Path(__file__).resolve().parent
 CELL_FILES = ("cell_layout.kb", "expansions.kb")
 
 
-class ExpansionError(LookupError):
-    """A task operation the kb has no expansion for."""
+class ExpansionError(RecallError, LookupError):
+    """A task operation the kb has no expansion for, or one that is not a ground term."""
 
 
 def make_engine(files: Iterable[str] = CELL_FILES) -> Engine:
@@ -48,9 +55,80 @@ def layout_facts(engine: Engine) -> list[tuple]:
     return facts
 
 
-def expand(engine: Engine, op_text: str) -> list[tuple]:
-    """Elementary operations of one task operation (first expansion found)."""
-    for sol in engine.solve_text(f"expansion({op_text}, L)"):
-        ops = as_tuple(to_python(sol["L"]))
-        return [op if isinstance(op, tuple) else (op,) for op in ops]
-    raise ExpansionError(f"no expansion for {op_text}")
+def parse_op(text: str, where: str = "<op>") -> Any:
+    """A task operation written as text -> its ground term. `where` names the
+    place (file:line) for the error message."""
+    try:
+        term, _ = read_term(text, source=where)
+    except PrologSyntaxError as e:
+        raise ExpansionError(f"{where}: not a task operation: {e.message} in {text.strip()!r}") from None
+    if variables_of(term):
+        raise ExpansionError(f"{where}: {text.strip()!r} is not ground: a plan names every argument")
+    if type(term) not in (Atom, Struct):
+        raise ExpansionError(f"{where}: {text.strip()!r} is not an operation")
+    return term
+
+
+def _match(pattern: Any, ground: Any, b: dict[int, Any]) -> bool:
+    """One-way matching of a template against a ground term, binding into `b`."""
+    stack = [(pattern, ground)]
+    while stack:
+        p, g = stack.pop()
+        p = deref(p)
+        if type(p) is Var:
+            bound = b.get(id(p))
+            if bound is None:
+                b[id(p)] = g
+            elif bound != g:
+                return False
+            continue
+        if type(p) is Struct:
+            if type(g) is not Struct or g.name != p.name or len(g.args) != len(p.args):
+                return False
+            stack.extend(zip(p.args, g.args))
+            continue
+        if type(p) is not type(g) or p != g:
+            return False
+    return True
+
+
+class ExpansionTable:
+    """The `expansion(TaskOp, ElementaryOps)` table of an engine, as data."""
+
+    def __init__(self, engine: Engine) -> None:
+        self.rows: list[tuple[Any, Any]] = []
+        if ("expansion", 2) not in engine.preds:
+            return
+        t, ops = Var(), Var()
+        for _ in engine.run(Struct("expansion", (t, ops))):
+            self.rows.append((resolve(t), resolve(ops)))
+
+    def expand(self, op: Any, where: str = "") -> list[tuple]:
+        """Elementary operations of one ground task operation (text or term):
+        those of the first template that matches it."""
+        term = parse_op(op, where or "<op>") if isinstance(op, str) else deref(op)
+        if variables_of(term):
+            raise ExpansionError(f"{where + ': ' if where else ''}{writeq(term)} is not ground")
+        for template, ops in self.rows:
+            b: dict[int, Any] = {}
+            if _match(template, term, b):
+                out = as_tuple(to_python(substitute(ops, b)))
+                return [o if isinstance(o, tuple) else (o,) for o in out]
+        raise ExpansionError(f"{where + ': ' if where else ''}no expansion for {writeq(term)} "
+                             "(not a task operation of kb/expansions.kb)")
+
+
+_TABLES: weakref.WeakKeyDictionary[Engine, ExpansionTable] = weakref.WeakKeyDictionary()
+
+
+def expansion_table(engine: Engine) -> ExpansionTable:
+    """The engine's table, read once."""
+    table = _TABLES.get(engine)
+    if table is None:
+        table = _TABLES[engine] = ExpansionTable(engine)
+    return table
+
+
+def expand(engine: Engine, op: Any, where: str = "") -> list[tuple]:
+    """Elementary operations of one task operation (text or ground term)."""
+    return expansion_table(engine).expand(op, where)

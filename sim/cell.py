@@ -26,7 +26,7 @@ from typing import Any
 
 import pymunk
 
-from .faults import Fault, parse_fault, validate
+from .faults import SELF, Fault, parse_fault, validate
 from .kinematics import ScaraKinematics, Unreachable
 from .layout import CellLayout, MateSpec, PartType, Pose
 from .readings import SENSOR_HEIGHT, Z_STIFFNESS, FTRecorder, G, Reading, op_text
@@ -48,6 +48,8 @@ POS_TOL = 0.002         # m: presence sensors' position tolerance
 ANG_TOL = 0.05          # rad
 GRASP_FRACTION = 0.6    # fingertips close this far up a part's height
 TOOL_SEAT_Z = 0.02      # fingertip height when a tool sits in its place
+FLAW_SPREAD = 0.0015    # m: a flaw lies within this radius of its seat's contact point
+TABLE_FRICTION = 4.0    # m/s^2: deceleration of a part sliding on the table (mu g)
 
 
 class UnknownOperation(ValueError):
@@ -63,7 +65,7 @@ class Obj:
     body: pymunk.Body
     shapes: list[pymunk.Shape]
     z: float
-    flaws: frozenset[str] = frozenset()   # ground truth: seats that are flawed ("*" = all)
+    flaws: frozenset[str] = frozenset()   # ground truth: seats that are flawed ("*" = all, SELF = itself)
     in_chute: str | None = None           # feeder whose chute holds it (jam)
 
     @property
@@ -90,6 +92,7 @@ class Obstacle:
     shape: pymunk.Shape
     size: float
     height: float
+    transient: bool = False   # an intruder that withdraws after the arm stops
 
 
 @dataclass
@@ -129,6 +132,16 @@ QUERY_FILTER = pymunk.ShapeFilter(categories=CAT_LOAD_DOWN, mask=CAT_PART | CAT_
 NO_COLLIDE = pymunk.ShapeFilter(categories=0, mask=0)
 
 
+def _table_friction(body: pymunk.Body, gravity: tuple[float, float], damping: float, dt: float) -> None:
+    """Coulomb friction of a body sliding on the table."""
+    pymunk.Body.update_velocity(body, gravity, damping, dt)
+    v = body.velocity
+    speed = v.length
+    if speed > 0:
+        body.velocity = v * max(0.0, 1.0 - TABLE_FRICTION * dt / speed)
+    body.angular_velocity *= max(0.0, 1.0 - 20.0 * dt)
+
+
 def _angle_diff(a: float, b: float) -> float:
     return abs(math.remainder(a - b, 2 * math.pi))
 
@@ -141,7 +154,7 @@ class Cell:
         self.layout = layout
         self.kin = ScaraKinematics(layout.arm)
         self.faults = [f if isinstance(f, Fault) else parse_fault(f) for f in faults]
-        validate(self.faults, layout.tools, layout.feeders)
+        validate(self.faults, layout.tools, layout.feeders, layout.table)
         self.rng = random.Random(seed)
         self.space = pymunk.Space()
         self.space.damping = 0.05
@@ -159,6 +172,7 @@ class Cell:
                                                          near=(0.0, 0.0, 0.0))
         self.z = layout.arm.z_up
         self.level = "up"
+        self.in_position = True      # the last motion reached its goal (the controller's signal)
         self.flange = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
         self.flange.position = self.tip_pose[:2]
         self.flange.angle = self.tip_pose.th
@@ -172,6 +186,8 @@ class Cell:
         self.target: Target | None = None
         self.fixture_product: dict[str, str | None] = {f: None for f in layout.fixtures}
 
+        # defective faults naming a component bind to the first object seated there
+        self._unbound = [f for f in self.faults if f.kind == "defective" and f.target in self._components()]
         self.objects: dict[str, Obj] = {}
         self.tools: dict[str, Tool] = {}
         for name, spec in layout.tools.items():
@@ -202,6 +218,15 @@ class Cell:
         self._collision_done: set[int] = set()
 
     # --- construction helpers ------------------------------------------------
+    def _components(self) -> set[str]:
+        return {c for mates in self.layout.products.values() for c in mates}
+
+    def _bind_flaws(self, o: Obj, comp: str) -> None:
+        """`o` becomes `comp`: faults written against the component are its own now."""
+        for f in [f for f in self._unbound if f.target == comp]:
+            o.flaws = o.flaws | {f.seat or "*"}
+            self._unbound.remove(f)
+
     def _spawn(self, name: str, part: str, pose: Pose, z: float) -> Obj:
         ptype = self.layout.parts[part]
         body = pymunk.Body(body_type=pymunk.Body.KINEMATIC)
@@ -217,22 +242,24 @@ class Cell:
         self.space.add(body, shape)
         flaws: set[str] = set()
         for f in self.faults:
-            if f.kind == "defective" and f.target == name:
+            if f.kind == "defective" and f.target == name and f not in self._unbound:
                 flaws.add(f.seat or "*")
         obj = Obj(name, ptype, body, [shape], z, frozenset(flaws))
         self.objects[name] = obj
         return obj
 
-    def _add_obstacle(self, x: float, y: float, size: float, height: float) -> Obstacle:
+    def _add_obstacle(self, x: float, y: float, size: float, height: float,
+                      transient: bool = False) -> Obstacle:
         tall = height > self._tall_from
         mass = 5.0
         body = pymunk.Body(mass, pymunk.moment_for_box(mass, (size, size)))
         body.position = (x, y)
+        body.velocity_func = _table_friction
         shape = pymunk.Poly.create_box(body, (size, size))
         shape.filter = _filter(CAT_TALL) if tall else _filter(CAT_PART)
         shape.friction = 0.6
         self.space.add(body, shape)
-        ob = Obstacle(body, shape, size, height)
+        ob = Obstacle(body, shape, size, height, transient)
         self.obstacles.append(ob)
         return ob
 
@@ -335,8 +362,11 @@ class Cell:
         self.task_index = index
         self.task_label = label
 
-    def _armed(self, kind: str, done: set[int]) -> bool:
-        return any(f.kind == kind and f.op == self.task_index for f in self.faults) and self.task_index not in done
+    def _armed(self, kind: str, done: set[int]) -> Fault | None:
+        """The fault of this kind tied to the running task operation, once."""
+        if self.task_index in done:
+            return None
+        return next((f for f in self.faults if f.kind == kind and f.op == self.task_index), None)
 
     # --- the protocol ------------------------------------------------------------
     def execute(self, op: Any) -> Reading:
@@ -346,6 +376,7 @@ class Cell:
         if handler is None:
             raise UnknownOperation(f"unknown elementary operation {op_text(op)!r}; "
                                    f"known: {', '.join(sorted(self._handlers()))}")
+        self._withdraw_intruders()
         t0 = self.t
         self._recorder = FTRecorder(self.rng)
         try:
@@ -480,27 +511,31 @@ class Cell:
 
     def _move(self, tip: Pose) -> str | _Stop:
         if self.level != "up":
+            self.in_position = False
             return _Stop(f"interlock: transfer requested at level {self.level}")
         try:
             q1 = self.kin.ik(tip, near=self.q)
         except Unreachable as e:
+            self.in_position = False
             return _Stop(f"unreachable: {e}")
         q0 = self.q
         dq = [b - a for a, b in zip(q0, q1)]
         T = max(0.2, 1.5 * max(abs(d) / v for d, v in zip(dq, self.layout.arm.speeds)))
         n = max(1, math.ceil(T / DT))
         holding = self.held is not None
-        slip_at = collide_at = None
-        if holding and self._armed("slip", self._slip_done):
+        slip_at = None
+        slipped: Obj | None = None
+        fault = self._armed("slip", self._slip_done) if holding else None
+        if fault is not None:
             self._slip_done.add(self.task_index)
-            slip_at = self.rng.uniform(0.3, 0.7)
-        if holding and self._armed("collision", self._collision_done):
+            slip_at = fault.at if fault.at is not None else self.rng.uniform(0.3, 0.7)
+        fault = self._armed("collision", self._collision_done)
+        if fault is not None:
             self._collision_done.add(self.task_index)
-            collide_at = self.rng.uniform(0.4, 0.7)
-            s = collide_at
+            s = fault.at if fault.at is not None else self.rng.uniform(0.4, 0.7)
             qs = [a + d * (s * s * (3 - 2 * s)) for a, d in zip(q0, dq)]
             p = self.kin.fk(qs).compose(self.grasp_rel)
-            self._add_obstacle(p.x, p.y, 0.03, 0.15)
+            self._add_obstacle(p.x, p.y, 0.03, 0.15, transient=True)
         stop: _Stop | None = None
         for k in range(1, n + 1):
             s = k / n
@@ -508,6 +543,7 @@ class Cell:
             q = tuple(a + d * e for a, d in zip(q0, dq))
             tip_k = self.kin.fk(q)
             if slip_at is not None and s >= slip_at and self.held:
+                slipped = self.held
                 self._slip()
                 slip_at = None
             self.q = q  # type: ignore[assignment]
@@ -516,11 +552,31 @@ class Cell:
                 stop = _Stop(f"protective stop: contact force {math.hypot(fx, fy):.0f} N")
                 break
         self._wait(SETTLE_TIME)
+        self.in_position = stop is None
         if stop:
             return stop
+        if slipped is not None:
+            self._come_to_rest(slipped)
         if holding and self.held is None:
             return _Stop("grasp lost during transfer")
         return ""
+
+    def _withdraw_intruders(self) -> None:
+        """Whatever entered the arm's path has left by the next operation."""
+        for ob in [ob for ob in self.obstacles if ob.transient]:
+            self.space.remove(ob.body, ob.shape)
+            self.obstacles.remove(ob)
+
+    def _come_to_rest(self, o: Obj, limit: float = 1.0) -> None:
+        """Let a dropped part slide to rest, then keep it there."""
+        for _ in range(round(limit / DT)):
+            if o.body.velocity.length < 1e-3:
+                break
+            self._step()
+        o.body.velocity = (0.0, 0.0)
+        o.body.angular_velocity = 0.0
+        o.body.body_type = pymunk.Body.KINEMATIC
+        o.z = self._support_under(o)
 
     def _slip(self) -> None:
         """The held part leaves the gripper with the gripper's velocity."""
@@ -536,6 +592,7 @@ class Cell:
         o.body.moment = (pymunk.moment_for_circle(o.part.mass, 0, sh.dims[0]) if sh.kind == "circle"
                          else pymunk.moment_for_box(o.part.mass, sh.dims[:2]))
         o.body.velocity = v
+        o.body.velocity_func = _table_friction
         for s in o.shapes:
             s.filter = _filter(CAT_PART)
         o.z = self._support_under(o)
@@ -659,6 +716,7 @@ class Cell:
         if self.held and not (tgt and tgt.mate) and obstacle_z is None:
             obstacle_z = bottom_goal + 0.0005   # touch down on the support
         peak, reached = self._vertical_motion(z_goal, self.layout.arm.vertical_speed, obstacle_z, contact)
+        self.in_position = reached
         if not reached:
             return _Stop(f"descent stopped at z={self.z:.3f} m: reaction {peak:.0f} N")
         return ""
@@ -681,11 +739,12 @@ class Cell:
                 return o
         return None
 
-    def _flaws(self, o: Obj, comp: str) -> frozenset[str]:
-        """Seats of `o` that are flawed: a fault may name the object or the
-        component it has come to represent."""
-        return o.flaws | frozenset(f.seat or "*" for f in self.faults
-                                   if f.kind == "defective" and f.target == comp)
+    def _flaw_point(self, pose: Pose, rel: tuple[float, float], spread: float) -> tuple[float, float]:
+        """A point within `spread` of `rel` (in the frame of `pose`), in the world."""
+        r = spread * math.sqrt(self.rng.random())
+        a = self.rng.uniform(0, 2 * math.pi)
+        p = pose.compose(Pose(rel[0] + r * math.cos(a), rel[1] + r * math.sin(a), 0.0))
+        return (p.x, p.y)
 
     def _grasp_candidate(self) -> Obj | None:
         """The topmost part whose footprint contains the fingertip axis."""
@@ -712,17 +771,21 @@ class Cell:
         if not aligned:
             stop_z = m.z + m.depth - 0.0005
         else:
-            mates = self.layout.products[tgt.product]
-            for base in m.seats:
-                o = self._seated_at(tgt, mates[base])
-                flaws = self._flaws(o, base) if o else frozenset()
-                if "*" in flaws or m.comp in flaws:
-                    stop_z = m.z + m.depth * 0.5
-                    # the flaw sits somewhere on the seat: an off-centre reaction
-                    r = self.held.part.shape.half_extent() * 0.8
-                    a = self.rng.uniform(0, 2 * math.pi)
-                    offset = (tgt.pose.x + r * math.cos(a), tgt.pose.y + r * math.sin(a))
-                    break
+            self._bind_flaws(self.held, m.comp)
+            if SELF in self.held.flaws:
+                # out of tolerance: it jams at the entry of its seat, all round
+                stop_z = m.z + m.depth * self.rng.uniform(0.8, 0.92)
+                offset = self._flaw_point(tgt.pose, (0.0, 0.0), FLAW_SPREAD / 3)
+            else:
+                mates = self.layout.products[tgt.product]
+                for base in m.seats:
+                    o = self._seated_at(tgt, mates[base])
+                    if o is not None and ("*" in o.flaws or m.comp in o.flaws):
+                        # the flaw sits where the part bears on that seat: an
+                        # off-centre reaction at a height of the flaw's
+                        stop_z = m.z + m.depth * self.rng.uniform(0.35, 0.65)
+                        offset = self._flaw_point(tgt.pose, m.contact(base), FLAW_SPREAD)
+                        break
         f_ins = self.held.part.insertion_force
 
         def resist(bottom: float) -> float:
@@ -732,6 +795,7 @@ class Cell:
 
         peak, reached = self._vertical_motion(m.z + self.grasp_drop, PRESS_SPEED, None, offset, resist,
                                               seat_z=m.z)
+        self.in_position = reached
         if not reached:
             return _Stop(f"insertion stopped {1000 * (self.z - self.grasp_drop - m.z):.1f} mm short "
                          f"of depth: reaction {peak:.0f} N")
@@ -742,7 +806,7 @@ class Cell:
             return ""
         self._vertical = []
         self._set_level("up")
-        self._vertical_motion(self.layout.arm.z_up, self.layout.arm.vertical_speed, None, None)
+        _, self.in_position = self._vertical_motion(self.layout.arm.z_up, self.layout.arm.vertical_speed, None, None)
         return ""
 
     # --- gripper and tools ---------------------------------------------------
@@ -923,6 +987,8 @@ class Cell:
         return {"gripper_holding": self.held is not None,
                 "tool": self.tool.name if self.tool else None,
                 "level": self.level,
+                "quill_z": round(self.z, 4),
+                "in_position": self.in_position,
                 "tool_places": tool_places,
                 "feeders": feeders,
                 "pallet_systems": systems,

@@ -107,6 +107,11 @@ class MateSpec:
     z: float           # seated bottom height
     depth: float       # insertion travel
     seats: tuple[str, ...]
+    contacts: dict[str, tuple[float, float]] = field(default_factory=dict)
+    # where the part bears on each seat, in the part's frame (default: its centre)
+
+    def contact(self, base: str) -> tuple[float, float]:
+        return self.contacts.get(base, (0.0, 0.0))
 
 
 @dataclass(frozen=True)
@@ -224,11 +229,17 @@ class CellLayout:
         seats: dict[tuple[str, str], list[str]] = {}
         for prod, comp, base in rows("mate_seat", 3, False):
             seats.setdefault((prod, comp), []).append(base)
+        contacts: dict[tuple[str, str], dict[str, tuple[float, float]]] = {}
+        for prod, comp, base, dx, dy in rows("seat_contact", 5, False):
+            if base not in seats.get((prod, comp), ()):
+                raise LayoutError(f"seat_contact({prod}, {comp}, {base}, ...): no mate_seat({prod}, {comp}, {base})")
+            contacts.setdefault((prod, comp), {})[base] = (num(dx, "seat_contact"), num(dy, "seat_contact"))
         products: dict[str, dict[str, MateSpec]] = {}
         for prod, comp, part, dx, dy, th, z, depth in rows("mate_pose", 8):
             products.setdefault(prod, {})[comp] = MateSpec(
                 comp, known_part(part, f"mate {comp}"), pose((dx, dy, th), "mate_pose"),
-                num(z, "mate_pose"), num(depth, "mate_pose"), tuple(seats.get((prod, comp), ())))
+                num(z, "mate_pose"), num(depth, "mate_pose"), tuple(seats.get((prod, comp), ())),
+                contacts.get((prod, comp), {}))
 
         tb = rows("table", 4)[0]
         spots = {s: (num(x, "table_spot"), num(y, "table_spot")) for s, x, y in rows("table_spot", 3, False)}
