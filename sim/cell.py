@@ -477,11 +477,21 @@ class Cell:
         d = _angle_diff(a.th, b.th)
         return d <= ANG_TOL or abs(d - math.pi) <= ANG_TOL
 
-    def _occupant(self, pose: Pose, tol: float = 0.005) -> Obj | None:
-        for o in self.objects.values():
-            if o is not self.held and math.hypot(o.pose.x - pose.x, o.pose.y - pose.y) <= tol:
+    def _occupant(self, pose: Pose, tol: float = 0.005,
+                  where: list[tuple[Obj, float, float]] | None = None) -> Obj | None:
+        for o, x, y in where if where is not None else self._positions():
+            if abs(x - pose.x) <= tol and abs(y - pose.y) <= tol and math.hypot(x - pose.x, y - pose.y) <= tol:
                 return o
         return None
+
+    def _positions(self) -> list[tuple[Obj, float, float]]:
+        """(object, x, y) of every object not held, read once."""
+        out = []
+        for o in self.objects.values():
+            if o is not self.held:
+                p = o.body.position
+                out.append((o, p.x, p.y))
+        return out
 
     def _footprint_clear(self, pose: Pose) -> bool:
         """Would the held load fit at `pose` on the table?"""
@@ -735,7 +745,8 @@ class Cell:
         assert tgt.fixture_pose is not None
         want = tgt.fixture_pose.compose(m.rel)
         for o in self.objects.values():
-            if (include_held or o is not self.held) and o.part.name == m.part and self._at(o.pose, want) and abs(o.z - m.z) < 5e-4:
+            if (o.part.name == m.part and abs(o.z - m.z) < 5e-4 and (include_held or o is not self.held)
+                    and self._at(o.pose, want)):
                 return o
         return None
 
@@ -966,9 +977,10 @@ class Cell:
     def presence(self) -> dict[str, Any]:
         """Presence sensors: what a supervisor can see without ground truth."""
         L = self.layout
+        where = self._positions()
         feeders = {}
         for f, spec in L.feeders.items():
-            feeders[f] = {"slot": self._occupant(spec.pose) is not None,
+            feeders[f] = {"slot": self._occupant(spec.pose, where=where) is not None,
                           "chute": any(o.in_chute == f for o in self.objects.values())}
         tool_places = {}
         for tp, pose in L.tool_places.items():
@@ -983,7 +995,7 @@ class Cell:
                 continue
             pp = Pose(p.body.position.x, p.body.position.y, p.body.angle)
             for s in L.pallets[p.name].slots:
-                stock[s.name] = self._occupant(pp.compose(s.rel)) is not None
+                stock[s.name] = self._occupant(pp.compose(s.rel), where=where) is not None
         return {"gripper_holding": self.held is not None,
                 "tool": self.tool.name if self.tool else None,
                 "level": self.level,

@@ -1,0 +1,307 @@
+"""Fault-injection campaigns on a cell: the labelled examples the diagnosis
+model is induced from, the nominal runs its force/torque envelope is learned
+from, and the held-out campaigns that score it.
+
+The cell is passed in as a factory (`make_cell(fault_specs, seed)` returning
+anything with the `sim.protocol.CellProtocol` methods): kb does not import
+sim. A fault spec is text in the simulator's syntax (`recall sim --help`).
+
+A campaign draws plans (the optimal nominal plan with random excursions from
+kb/diagnosis_campaign.kb inserted, each step checked against the operators),
+seeds and fault placements (every fault kind at many operations, components,
+seats and positions). Placements are split between training and held-out by a
+stable hash of their spec, and seeds are drawn from disjoint ranges, so a
+held-out campaign shares neither with training. The injected fault only
+labels the example (fault_class/3 of kb/fault_diagnosis.kb) and names the
+locus the diagnosis should find; the diagnoser sees the readings.
+"""
+from __future__ import annotations
+
+import random
+import zlib
+from collections.abc import Callable, Iterable, Sequence
+from dataclasses import dataclass
+from typing import Any
+
+import numpy as np
+
+from recall.lang import Engine, writeq
+from recall.lang.terms import Atom, Struct, Var, deref, resolve, to_list
+
+from . import KB_DIR
+from .cell_data import expand, layout_facts, parse_op
+from .monitoring import CHANNELS, ANY, Envelope, FailureEvent, Monitor, knowledge_engine
+from .state import State
+
+CellFactory = Callable[[list[str], int], Any]
+Progress = Callable[[dict], None]
+
+HELDOUT_SEED_BASE = 1_000_000
+ENVELOPE_REL_MARGIN = 0.25            # of the nominal band's width
+ENVELOPE_ABS_MARGIN = (0.4, 0.4, 0.4, 0.016, 0.016, 0.016)   # 8 sigma of the sensor noise
+KINDS = ("defective_seat", "defective_self", "slip", "collision", "obstacle_low", "obstacle_tall",
+         "toolbreak", "jam", "empty")
+
+
+@dataclass
+class Plan:
+    ops: list[Any]          # ground task-op terms
+    states: list[State]     # states[i]: believed before ops[i]; states[-1]: after the last
+
+
+@dataclass
+class Example:
+    faults: list[str]
+    seed: int
+    event: FailureEvent | None
+    index: int                       # failed task op (0-based), or len(plan)
+    state: State | None              # believed state before the failed op
+    label: str | None                # diagnosis class the fault stands for
+    locus: str | None                # what the diagnosis should name
+
+
+def campaign_engine(engine: Engine | None = None) -> Engine:
+    e = knowledge_engine(engine)
+    if ("excursion", 2) not in e.preds:
+        e.consult_file(str(KB_DIR / "diagnosis_campaign.kb"))
+    return e
+
+
+class Campaign:
+    """Plans, placements and runs over one knowledge engine."""
+
+    def __init__(self, make_cell: CellFactory, engine: Engine | None = None, problem: str = "cranfield") -> None:
+        from .planner import domain_for, plan_problem, problem_of
+        self.engine = campaign_engine(engine)
+        self.domain = domain_for(self.engine)
+        self.make_cell = make_cell
+        self.problem = problem
+        result = plan_problem(problem, engine=self.engine)
+        self.base_plan = [parse_op(str(op)) if isinstance(op, str) else op for op in result.plan]
+        self.init, _ = problem_of(self.engine, self.domain, problem)
+        self.layout = layout_facts(self.engine)
+
+    # -- plans --------------------------------------------------------------------
+    def states_of(self, ops: Sequence[Any]) -> Plan | None:
+        state = self.init
+        states = [state]
+        for op in ops:
+            check, step = self.domain.check_step(state, op)
+            if not check.ok or step is None:
+                return None
+            state = self.domain.apply(state, step)
+            states.append(state)
+        return Plan(list(ops), states)
+
+    def excursions(self, op: Any) -> list[list[Any]]:
+        steps = Var()
+        out = []
+        for _ in self.engine.run(Struct("excursion", (op, steps))):
+            out.append(to_list(resolve(steps)) or [])
+        return out
+
+    def plan(self, rng: random.Random, rate: float) -> Plan:
+        """The nominal plan with excursions inserted after some of its ops."""
+        ops: list[Any] = []
+        state = self.init
+        for op in self.base_plan:
+            ops.append(op)
+            check, step = self.domain.check_step(state, op)
+            state = self.domain.apply(state, step)
+            if rng.random() < rate:
+                choices = self.excursions(op)
+                if choices:
+                    extra = rng.choice(choices)
+                    trial = self.states_of_from(state, extra)
+                    if trial is not None:
+                        ops.extend(extra)
+                        state = trial
+        plan = self.states_of(ops)
+        assert plan is not None
+        return plan
+
+    def states_of_from(self, state: State, ops: Sequence[Any]) -> State | None:
+        for op in ops:
+            check, step = self.domain.check_step(state, op)
+            if not check.ok or step is None:
+                return None
+            state = self.domain.apply(state, step)
+        return state
+
+    # -- placements ------------------------------------------------------------
+    def facts(self, name: str) -> list[tuple]:
+        return [f[1:] for f in self.layout if f[0] == name]
+
+    def placements(self, plan: Plan, kind: str, rng: random.Random) -> list[tuple[str, str | None]]:
+        """(fault spec, locus) pairs of `kind` that concern this plan."""
+        out: list[tuple[str, str | None]] = []
+        seats = {}
+        for prod, comp, base in self.facts("mate_seat"):
+            seats.setdefault(comp, []).append(base)
+        for i, op in enumerate(plan.ops):
+            name = op.name
+            args = [writeq(a) for a in op.args]
+            st = plan.states[i]
+            if name == "assemble" and kind == "defective_seat":
+                comp = args[3]
+                for base in seats.get(comp, []):
+                    obj = represented(st, base)
+                    if obj is None:
+                        continue
+                    target = rng.choice([base, obj])
+                    out.append((f"defective:{target}@{comp}", base))
+            if name == "assemble" and kind == "defective_self":
+                out.append((f"defective:{rng.choice([args[3], args[2]])}@self", args[2]))
+            if kind == "slip" and name in ("assemble", "place_part_in_pallet", "putdown_object"):
+                obj = args[2]
+                out.append((f"slip:op={i + 1},at={rng.uniform(0.15, 0.85):.2f}", obj))
+            if kind == "collision" and any(e[0] == "move_above" for e in expand(self.engine, op)):
+                out.append((f"collision:op={i + 1},at={rng.uniform(0.15, 0.85):.2f}", "none"))
+        if kind in ("obstacle_low", "obstacle_tall"):
+            h = "0.02" if kind == "obstacle_low" else "0.15"
+            for x, y in self.device_points():
+                dx, dy = rng.uniform(-0.004, 0.004), rng.uniform(-0.004, 0.004)
+                out.append((f"obstacle:{x + dx:.4f},{y + dy:.4f},h={h}", "none"))
+        if kind == "toolbreak":
+            out += [(f"toolbreak:{t}", t) for t, _ in self.facts("tool_home")]
+        if kind in ("jam", "empty"):
+            out += [(f"{kind}:{fd}", fd) for fd, *_ in self.facts("feeder_pose")]
+        return out
+
+    def device_points(self) -> list[tuple[float, float]]:
+        """Where the arm descends: tool places, feeder slots, the mate poses,
+        the stock slots of a presented pallet."""
+        pts = [(x, y) for _, x, y, _ in self.facts("tool_place_pose")]
+        pts += [(x, y) for _, x, y, _ in self.facts("feeder_pose")]
+        for fix, fx, fy, _ in self.facts("fixture_pose"):
+            for _prod, _comp, _part, dx, dy, *_ in self.facts("mate_pose"):
+                pts.append((fx + dx, fy + dy))
+        for _ps, px, py, _ in self.facts("pallet_slot_pose"):
+            for _pal, _slot, _part, dx, dy, _ in self.facts("pallet_stock_slot"):
+                pts.append((px + dx, py + dy))
+        return pts
+
+    # -- runs ---------------------------------------------------------------------
+    def run(self, plan: Plan, faults: list[str], seed: int, monitor: Monitor,
+            record: Callable[[Any, tuple, str, Any], None] | None = None,
+            belief: bool = True) -> tuple[FailureEvent | None, int]:
+        """Run the plan on a fresh cell, monitored; the first failure event."""
+        cell = self.make_cell(faults, seed)
+        prev = cell.presence()
+        for i, op in enumerate(plan.ops):
+            cell.begin_task(i + 1, writeq(op))
+            readings = []
+            load = monitor.load(op, plan.states[i])
+            elementary = expand(self.engine, op)
+            for k, e in enumerate(elementary):
+                r = cell.execute(e)
+                readings.append(r)
+                if record is not None:
+                    record(op, tuple(r.op), load, r)
+                ev = monitor.check(op, r, prev, plan.states[i], readings, load, last=k == len(elementary) - 1)
+                prev = r.presence
+                if ev is not None:
+                    return ev, i
+            if belief:
+                devs = monitor.check_belief(plan.states[i + 1], prev)
+                if devs:
+                    return FailureEvent(op, ("belief",), readings[-1], prev, devs, readings), i
+        return None, len(plan.ops)
+
+    def label(self, spec: str) -> str | None:
+        kind, _, rest = spec.partition(":")
+        seat = rest.split("@", 1)[1] if kind == "defective" and "@" in rest else "none"
+        c = Var()
+        for _ in self.engine.run(Struct("fault_class", (Atom(kind), Atom(seat), c))):
+            return writeq(deref(c))
+        return None
+
+    def examples(self, n: int, seed: int, split: str, monitor: Monitor, kinds: Iterable[str] = KINDS,
+                 excursion_rate: float = 0.15, progress: Progress | None = None) -> list[Example]:
+        """`n` runs, each with one fault drawn from the placements of `split`
+        ('train' or 'heldout'), kinds in turn."""
+        rng = random.Random(seed * 7919 + (1 if split == "heldout" else 0))
+        kinds = list(kinds)
+        seed_base = (HELDOUT_SEED_BASE if split == "heldout" else 0) + seed * 10_000
+        out: list[Example] = []
+        tries = 0
+        while len(out) < n and tries < 4 * n:
+            kind = kinds[tries % len(kinds)]
+            tries += 1
+            plan = self.plan(rng, excursion_rate)
+            places = [p for p in self.placements(plan, kind, rng) if split_of(p[0], kind) in (split, "any")]
+            if not places:
+                continue
+            spec, locus = rng.choice(places)
+            run_seed = seed_base + tries
+            ev, i = self.run(plan, [spec], run_seed, monitor)
+            if ev is None:
+                continue       # the fault never came into play
+            out.append(Example([spec], run_seed, ev, i, plan.states[i], self.label(spec), locus))
+            if progress:
+                progress({"examples": len(out), "of": n, "fault": spec})
+        return out
+
+    # -- the envelope -------------------------------------------------------------
+    def learn_envelope(self, runs: int, seed: int, excursion_rate: float = 0.3,
+                       progress: Progress | None = None) -> dict[tuple[str, str, str], tuple[list, list]]:
+        """Per-key min/max bands of nominal runs over `runs` seeds, with the margins."""
+        monitor = Monitor(self.engine, Envelope({}))
+        lo: dict[tuple[str, str, str], np.ndarray] = {}
+        hi: dict[tuple[str, str, str], np.ndarray] = {}
+        rng = random.Random(seed)
+
+        def record(op: Any, elem: tuple, load: str, r: Any) -> None:
+            a = np.asarray(r.ft, dtype=float)
+            for key in ((op.name, elem[0], load), (op.name, elem[0], ANY), (ANY, elem[0], ANY)):
+                if key in lo:
+                    lo[key] = np.minimum(lo[key], a.min(axis=0))
+                    hi[key] = np.maximum(hi[key], a.max(axis=0))
+                else:
+                    lo[key], hi[key] = a.min(axis=0), a.max(axis=0)
+
+        for k in range(runs):
+            plan = self.plan(rng, excursion_rate) if k else self.states_of(self.base_plan)
+            assert plan is not None
+            ev, i = self.run(plan, [], seed * 10_000 + k, monitor, record)
+            if ev is not None:
+                raise RuntimeError(f"a nominal run deviates at {writeq(ev.task_op)}: {ev.expectation}")
+            if progress:
+                progress({"runs": k + 1, "of": runs})
+        out = {}
+        for key in lo:
+            w = hi[key] - lo[key]
+            m = ENVELOPE_REL_MARGIN * w + np.asarray(ENVELOPE_ABS_MARGIN)
+            out[key] = ([float(v) for v in lo[key] - m], [float(v) for v in hi[key] + m])
+        return out
+
+
+def represented(state: State, comp: str) -> str | None:
+    for f in state.facts:
+        if type(f) is Struct and f.name == "represented_by" and writeq(f.args[0]) == comp:
+            return writeq(f.args[1])
+    return None
+
+
+def split_of(spec: str, kind: str) -> str:
+    """'heldout' for about a quarter of the placements, by a stable hash; the
+    few placements of tool and feeder faults are split by seed only."""
+    if kind in ("toolbreak", "jam", "empty"):
+        return "any"
+    return "heldout" if zlib.crc32(spec.split(",at=")[0].encode()) % 4 == 0 else "train"
+
+
+def envelope_kb(bands: dict[tuple[str, str, str], tuple[list, list]], command: str) -> str:
+    """The envelope as kb text."""
+    out = ["% diagnosis_envelope.kb -- the nominal force/torque envelope (generated: do not edit).",
+           "%", f"% Made by: {command}",
+           "% Learned from nominal runs of the optimal plan with random excursions, over",
+           f"% many seeds; margin {ENVELOPE_REL_MARGIN:g} of the band plus {list(ENVELOPE_ABS_MARGIN)}.",
+           "%   ft_envelope(TaskOp, ElementaryOp, Load, [Lo x 6], [Hi x 6])   channels "
+           + " ".join(CHANNELS), ""]
+    for key in sorted(bands):
+        lo, hi = bands[key]
+        t, e, ld = key
+        out.append(f"ft_envelope({t}, {e}, {ld}, [{', '.join(f'{v:.4f}' for v in lo)}], "
+                   f"[{', '.join(f'{v:.4f}' for v in hi)}]).")
+    return "\n".join(out) + "\n"
