@@ -206,7 +206,6 @@ class TreeModel:
     @classmethod
     def from_sklearn(cls, clf: Any, names: list[str], info: dict[str, Any]) -> TreeModel:
         t = clf.tree_
-        k = len(clf.classes_)
         nodes = []
         for i in range(t.node_count):
             if t.children_left[i] < 0:

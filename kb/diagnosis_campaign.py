@@ -30,7 +30,7 @@ from recall.lang.terms import Atom, Struct, Var, deref, resolve, to_list
 
 from . import KB_DIR
 from .cell_data import expand, layout_facts, parse_op
-from .monitoring import CHANNELS, ANY, Envelope, FailureEvent, Monitor, knowledge_engine
+from .monitoring import ANY, CHANNELS, Envelope, FailureEvent, Monitor, knowledge_engine
 from .state import State
 
 CellFactory = Callable[[list[str], int], Any]

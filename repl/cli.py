@@ -17,6 +17,7 @@ from . import exitcodes
 # Command modules, in the order `recall --help` lists them.
 COMMANDS: list[str] = [
     "recall.repl.cmd_demo",
+    "recall.repl.cmd_diagnose",
     "recall.repl.cmd_run",
     "recall.repl.cmd_query",
     "recall.repl.cmd_plan",

@@ -2,12 +2,22 @@
 
 The kb expands each task operation into elementary operations; the cell runs
 them and reports sensor readings. The run stops after the first task
-operation that does not complete (exit code 1); exit code 2 is a usage error.
+operation that does not complete (exit code 1); exit code 2 is a usage or
+input error, found before the run starts: a plan op that is not a ground
+term or that no expansion knows (file:line), a fault naming what the cell
+does not have or with numbers out of range, an output path that cannot be
+written.
+
+With --diagnose the readings are monitored (kb/monitoring.kb and the learned
+envelope) and the first failure is diagnosed from them (kb/diagnosis.py);
+--plot-ft draws the failed operation's force/torque trace beside the nominal
+envelope.
 """
 from __future__ import annotations
 
 import argparse
 import json
+import os
 import sys
 from pathlib import Path
 from typing import Any
@@ -16,7 +26,12 @@ from recall.sim.faults import FAULT_HELP, FaultSpecError, parse_faults
 
 EPILOG = "fault specs (--fault, repeatable):\n" + FAULT_HELP + """
 plan files: a `recall plan --json` file ({"plan": [op, ...]}) or text with one
-task operation per line (blank lines and %-comments ignored).
+task operation per line (blank lines and %-comments ignored). Ops are data:
+ground terms matched against kb/expansions.kb, never run as goals.
+
+--json keys: ops, sim_seconds, wall_seconds, rtf, final; with --diagnose also
+failure ({op, elementary, expectation, deviations, sim_time} or null) and
+diagnosis (the ground term as text, or null) with diagnosis_detail.
 """
 
 
@@ -31,6 +46,10 @@ def register(subparsers: Any) -> None:
     p.add_argument("--fault", metavar="SPEC", action="append", default=[], help="inject a fault (see below)")
     p.add_argument("--seed", type=int, default=0, help="seed for sensor noise and fault timing")
     p.add_argument("--render", metavar="FILE", help="write a PNG of the end state or a GIF of the run")
+    p.add_argument("--diagnose", action="store_true",
+                   help="monitor the readings and diagnose the first failure from them")
+    p.add_argument("--plot-ft", metavar="FILE.png",
+                   help="draw the failed operation's force/torque trace beside the nominal envelope")
     p.add_argument("--json", action="store_true", help="print the run report as JSON")
     p.set_defaults(func=run)
 
@@ -40,10 +59,17 @@ class UsageError(Exception):
 
 
 def read_plan(path: str) -> list[str]:
+    return [op for op, _ in read_plan_lines(path)]
+
+
+def read_plan_lines(path: str) -> list[tuple[str, str]]:
+    """(op text, "file:line") of every op of a plan file."""
+    from recall.lang import RecallError
+    from recall.lang.errors import read_source
     try:
-        text = Path(path).read_text()
-    except OSError as e:
-        raise UsageError(f"cannot read plan {path}: {e.strerror}") from None
+        text = read_source(path, "plan")
+    except RecallError as e:
+        raise UsageError(str(e)) from None
     if text.lstrip().startswith("{") or text.lstrip().startswith("["):
         try:
             data = json.loads(text)
@@ -52,13 +78,18 @@ def read_plan(path: str) -> list[str]:
         ops = data.get("plan") if isinstance(data, dict) else data
         if not isinstance(ops, list) or not all(isinstance(o, str) for o in ops):
             raise UsageError(f"{path}: expected {{\"plan\": [\"op\", ...]}}")
-        return ops
-    ops = []
-    for line in text.splitlines():
+        out, pos = [], 0
+        for op in ops:
+            at = text.find(json.dumps(op), pos)
+            pos = at + 1 if at >= 0 else pos
+            out.append((op, f"{path}:{text.count(chr(10), 0, max(at, 0)) + 1}"))
+        return out
+    out = []
+    for n, line in enumerate(text.splitlines(), 1):
         line = line.split("%", 1)[0].strip()
         if line:
-            ops.append(line.rstrip("."))
-    return ops
+            out.append((line.rstrip("."), f"{path}:{n}"))
+    return out
 
 
 def planner_plan(problem: str) -> list[str]:
@@ -75,24 +106,43 @@ def planner_plan(problem: str) -> list[str]:
 
 
 def run(args: argparse.Namespace) -> int:
+    from recall.lang import RecallError
     try:
         return _run(args)
-    except (UsageError, FaultSpecError) as e:
+    except (UsageError, FaultSpecError, RecallError) as e:
         print(f"recall sim: {e}", file=sys.stderr)
         return 2
 
 
+def writable(path: str, what: str, suffixes: tuple[str, ...]) -> None:
+    """An output path that can be written, checked before the run."""
+    p = Path(path)
+    if p.suffix.lower() not in suffixes:
+        raise UsageError(f"{what} {path}: expected a {' or '.join(suffixes)} file")
+    parent = p.parent if str(p.parent) else Path(".")
+    if p.is_dir():
+        raise UsageError(f"{what} {path}: is a directory")
+    if not parent.is_dir():
+        raise UsageError(f"{what} {path}: no such directory {parent}")
+    if not os.access(parent, os.W_OK) or (p.exists() and not os.access(p, os.W_OK)):
+        raise UsageError(f"{what} {path}: permission denied")
+
+
 def _run(args: argparse.Namespace) -> int:
     faults = parse_faults(args.fault)
-    if args.render and Path(args.render).suffix.lower() not in (".png", ".gif"):
-        raise UsageError(f"--render {args.render}: expected a .png or .gif file")
-    plan = read_plan(args.plan) if args.plan else planner_plan(args.problem)
+    if args.render:
+        writable(args.render, "--render", (".png", ".gif"))
+    if args.plot_ft:
+        writable(args.plot_ft, "--plot-ft", (".png",))
+    lines = read_plan_lines(args.plan) if args.plan else [(op, f"plan op {i}")
+                                                         for i, op in enumerate(planner_plan(args.problem), 1)]
     try:
-        from recall.kb.cell_data import ExpansionError, expand, layout_facts, make_engine
+        from recall.kb.cell_data import expand, layout_facts, make_engine, parse_op
     except ImportError as e:
         raise UsageError(f"the knowledge engine is not available ({e})") from None
     from recall.sim.cell import Cell, UnknownOperation
     from recall.sim.executor import run_task_ops
+    from recall.sim.faults import validate
     from recall.sim.layout import CellLayout, LayoutError
 
     engine = make_engine()
@@ -103,27 +153,126 @@ def _run(args: argparse.Namespace) -> int:
     if args.problem not in layout.products:
         raise UsageError(f"no product {args.problem!r} in the cell layout "
                          f"(known: {', '.join(sorted(layout.products))})")
-    try:
-        items = [(op, expand(engine, op)) for op in plan]
-    except ExpansionError as e:
-        raise UsageError(str(e)) from None
+    terms = [parse_op(op, where) for op, where in lines]
+    items = [(op, expand(engine, t, where)) for (op, where), t in zip(lines, terms)]
+    objects = {slot.name for pal in layout.pallets.values() for slot in pal.slots}
+    objects |= {str(e[2]) for _, ops in items for e in ops if e[0] == "feed" and len(e) > 2}
+    validate(faults, layout.tools, layout.feeders, layout.table, objects, set(layout.products[args.problem]))
+    for f in faults:
+        if f.kind in ("collision", "slip") and f.op > len(items):
+            raise UsageError(f"fault {f.spec()!r}: the plan has {len(items)} task operations")
+    monitoring = _Monitoring(terms, args.problem) if args.diagnose or args.plot_ft else None
     gif = bool(args.render) and args.render.lower().endswith(".gif")
     cell = Cell(layout, faults, seed=args.seed, frame_every=0.25 if gif else None)
+    start = cell.presence()
     try:
         report = run_task_ops(cell, items)
     except UnknownOperation as e:
         raise UsageError(str(e)) from None
+    result = monitoring.analyse(report, start) if monitoring else None
     if args.render:
         from recall.sim.render import save_gif, save_png
         if gif:
             save_gif(cell.frames + [cell.snapshot()], args.render)
         else:
             save_png(cell.snapshot(), args.render)
+    if args.plot_ft and monitoring is not None:
+        monitoring.plot(report, result, args.plot_ft)
     if args.json:
-        print(json.dumps(report.to_json()))
+        data = report.to_json()
+        if args.diagnose and monitoring is not None:
+            event, diagnosis = result if result else (None, None)
+            data["failure"] = event.to_json() if event else None
+            data["diagnosis"] = diagnosis.text if diagnosis else None
+            data["diagnosis_detail"] = diagnosis.to_json() if diagnosis else None
+        print(json.dumps(data))
     else:
-        _print_table(report, plan)
-    return 0 if report.completed else 1
+        _print_table(report, [op for op, _ in lines])
+        if args.diagnose:
+            _print_diagnosis(result)
+        if args.plot_ft:
+            print(f"force/torque plot saved to {args.plot_ft}")
+    failed = not report.completed or bool(result and result[0] is not None)
+    return 1 if failed else 0
+
+
+class _Monitoring:
+    """The believed states along the plan, the monitor and the diagnoser."""
+
+    def __init__(self, terms: list[Any], problem: str) -> None:
+        from recall.kb.diagnosis import Diagnoser
+        from recall.kb.monitoring import Monitor, knowledge_engine
+        from recall.kb.planner import domain_for, load_engine, problem_of
+        from recall.lang import writeq
+
+        self.engine = knowledge_engine(load_engine())
+        domain = domain_for(self.engine)
+        state, _ = problem_of(self.engine, domain, problem)
+        self.terms = terms
+        self.states = [state]
+        for i, op in enumerate(terms, 1):
+            check, step = domain.check_step(state, op)
+            if not check.ok or step is None:
+                raise UsageError(f"--diagnose needs a valid plan: step {i} {writeq(op)}: {check.message}")
+            state = domain.apply(state, step)
+            self.states.append(state)
+        self.monitor = Monitor(self.engine)
+        self.diagnoser = Diagnoser(self.engine, monitor=self.monitor)
+
+    def analyse(self, report: Any, start: dict[str, Any]) -> tuple[Any, Any]:
+        """The first failure event of the run and its diagnosis."""
+        before = start
+        for i, rec in enumerate(report.ops):
+            ev = self.monitor.check_task(self.terms[i], rec.readings, before, self.states[i])
+            if ev is None and rec.completed:
+                devs = self.monitor.check_belief(self.states[i + 1], rec.readings[-1].presence)
+                if devs:
+                    from recall.kb.monitoring import FailureEvent
+                    ev = FailureEvent(self.terms[i], ("belief",), rec.readings[-1], before, devs, rec.readings)
+            if ev is not None:
+                return ev, self.diagnoser.diagnose(ev, self.terms[i], self.states[i])
+            before = rec.readings[-1].presence if rec.readings else before
+        return None, None
+
+    def plot(self, report: Any, result: Any, path: str) -> None:
+        from recall.lang import writeq
+        from recall.sim.ftplot import save_ft_plot
+
+        event = result[0] if result else None
+        if event is not None:
+            reading, op = event.reading, event.task_op
+            i = self.terms.index(op) if op in self.terms else 0
+        else:
+            rec = report.ops[-1]
+            i = len(report.ops) - 1
+            reading = next((r for r in reversed(rec.readings) if r.op[0] in ("press", "descend")), rec.readings[-1])
+            op = self.terms[i]
+        load = self.monitor.load(op, self.states[i])
+        band = self.monitor.envelope.band(op.name, reading.op[0], load)
+        from recall.kb.monitoring import op_text
+        title = f"{writeq(op)}: {op_text(tuple(reading.op))}"
+        sub = (f"failure: {event.expectation}" if event is not None else "no failure") + \
+            (f"; diagnosis {result[1].text}" if result and result[1] is not None else "")
+        save_ft_plot(reading.ft, path, title, band, sub)
+
+
+def _print_diagnosis(result: Any) -> None:
+    event, diagnosis = result if result else (None, None)
+    if event is None:
+        print("monitoring: no failure detected")
+        return
+    from recall.lang import writeq
+    print(f"failure: {writeq(event.task_op)}, elementary {event.to_json()['elementary']}: {event.expectation}")
+    for d in event.deviations[1:]:
+        print(f"         also {d.text()}")
+    print(f"diagnosis: {diagnosis.text} (confidence {diagnosis.confidence:.2f})")
+    if diagnosis.unknown:
+        print(f"           {diagnosis.message}")
+    else:
+        print(f"           failure state: delete {[writeq(f) for f in diagnosis.delete]}, "
+              f"add {[writeq(f) for f in diagnosis.add]}")
+    for d in diagnosis.disagreements:
+        print(f"           belief and sensors disagree: {d.text()}")
 
 
 def _print_table(report: Any, plan: list[str]) -> None:

@@ -1,0 +1,162 @@
+"""`recall diagnose`: learn and score the failure diagnosis model on the cell.
+
+  train  learns the nominal force/torque envelope from nominal runs over many
+         seeds, runs a labelled fault-injection campaign on the simulated cell
+         and induces the decision tree; writes both as kb files (by default
+         the shipped kb/diagnosis_envelope.kb and kb/diagnosis_model.kb).
+  eval   runs a fresh held-out campaign (seeds and fault placements disjoint
+         from training) and prints the confusion matrix, the localization
+         accuracy and the time per diagnosis.
+
+Exit codes: 0 done, 2 usage or input error (a model file that does not parse
+or names unknown diagnoses, an unwritable output).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from pathlib import Path
+from typing import Any
+
+from recall.repl import exitcodes
+
+
+def register(subparsers: Any) -> None:
+    p = subparsers.add_parser("diagnose", help="train or evaluate the failure diagnosis model on the cell",
+                              description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    sub = p.add_subparsers(dest="action", metavar="train|eval", required=True)
+    t = sub.add_parser("train", help="learn the envelope and the diagnosis tree from a campaign")
+    t.add_argument("--examples", type=int, default=600, help="labelled failures to induce from (default 600)")
+    t.add_argument("--nominal", type=int, default=50, help="nominal runs for the envelope (default 50)")
+    t.add_argument("--seed", type=int, default=1, help="campaign seed (default 1)")
+    t.add_argument("--out", metavar="FILE.kb", help="model file (default: the shipped kb/diagnosis_model.kb)")
+    t.add_argument("--envelope", metavar="FILE.kb",
+                   help="envelope file (default: the shipped kb/diagnosis_envelope.kb)")
+    t.add_argument("--json", action="store_true", help="print a summary as JSON")
+    t.set_defaults(func=run)
+    e = sub.add_parser("eval", help="score the model on a fresh held-out campaign")
+    e.add_argument("--examples", type=int, default=200, help="held-out failures (default 200)")
+    e.add_argument("--seed", type=int, default=2, help="campaign seed (default 2)")
+    e.add_argument("--model", metavar="FILE.kb", help="model file (default: the shipped one)")
+    e.add_argument("--envelope", metavar="FILE.kb", help="envelope file (default: the shipped one)")
+    e.add_argument("--json", action="store_true", help="print the scores as JSON")
+    e.set_defaults(func=run)
+
+
+def cell_campaign(envelope: str | None = None):
+    """A Campaign on the simulated cell, with a Monitor on the given envelope."""
+    from recall.kb.diagnosis_campaign import Campaign
+    from recall.kb.monitoring import ENVELOPE_FILE, Envelope, Monitor
+    from recall.sim.cell import Cell
+    from recall.sim.layout import CellLayout
+
+    holder: dict[str, CellLayout] = {}
+    campaign = Campaign(lambda faults, seed: Cell(holder["layout"], faults, seed=seed))
+    holder["layout"] = CellLayout.from_facts(campaign.layout)
+    path = Path(envelope) if envelope else ENVELOPE_FILE
+    if path.exists():
+        from recall.kb.monitoring import load_envelope
+        env = load_envelope(campaign.engine, path)
+    else:
+        env = Envelope({})
+    return campaign, Monitor(campaign.engine, env)
+
+
+def _writable(path: Path, what: str) -> None:
+    if path.is_dir() or not path.parent.is_dir():
+        raise UsageError(f"cannot write the {what} {path}: no such directory or a directory")
+    import os
+    if not os.access(path.parent, os.W_OK) or (path.exists() and not os.access(path, os.W_OK)):
+        raise UsageError(f"cannot write the {what} {path}: permission denied")
+
+
+class UsageError(Exception):
+    pass
+
+
+def run(args: argparse.Namespace) -> int:
+    from recall.kb.diagnosis import DiagnosisError
+    from recall.kb.monitoring import MonitorError
+    from recall.lang import RecallError
+    try:
+        return train(args) if args.action == "train" else evaluate(args)
+    except (UsageError, DiagnosisError, MonitorError, RecallError) as e:
+        print(f"recall diagnose: {e}", file=sys.stderr)
+        return exitcodes.USAGE
+
+
+def _progress(args: argparse.Namespace, label: str):
+    from recall.repl.progress import status, wanted
+    return status(label, lambda i: f"{i.get('runs', i.get('examples'))}/{i['of']} {i.get('fault', '')}",
+                  enabled=wanted(args.json, getattr(args, "quiet", False)))
+
+
+def train(args: argparse.Namespace) -> int:
+    from recall.kb.diagnosis import MODEL_FILE, Features, induce
+    from recall.kb.diagnosis_campaign import envelope_kb
+    from recall.kb.monitoring import ENVELOPE_FILE, Envelope, Monitor
+
+    if args.examples < 10 or args.nominal < 1:
+        raise UsageError("--examples must be at least 10 and --nominal at least 1")
+    out = Path(args.out) if args.out else MODEL_FILE
+    env_out = Path(args.envelope) if args.envelope else ENVELOPE_FILE
+    _writable(out, "model file")
+    _writable(env_out, "envelope file")
+    command = (f"recall diagnose train --examples {args.examples} --nominal {args.nominal} "
+               f"--seed {args.seed}")
+    campaign, _ = cell_campaign(None)
+    with _progress(args, "nominal runs") as p:
+        bands = campaign.learn_envelope(args.nominal, args.seed, progress=p)
+    env_text = envelope_kb(bands, command)
+    monitor = Monitor(campaign.engine, Envelope({k: (tuple(v[0]), tuple(v[1])) for k, v in bands.items()}))
+    with _progress(args, "training campaign") as p:
+        examples = campaign.examples(args.examples, args.seed, "train", monitor, progress=p)
+    model = induce(Features(campaign.engine), examples, args.seed,
+                   {"command": command, "seed": args.seed})
+    env_out.write_text(env_text)
+    out.write_text(model.to_kb())
+    summary = {"model": str(out), "envelope": str(env_out), "examples": len(examples),
+               "envelope_keys": len(bands), "nodes": len(model.nodes), "classes": model.classes}
+    if args.json:
+        print(json.dumps(summary))
+    else:
+        print(f"learned the envelope ({len(bands)} keys) from {args.nominal} nominal runs -> {env_out}")
+        print(f"induced a tree of {len(model.nodes)} nodes over {len(model.classes)} classes "
+              f"from {len(examples)} failures -> {out}")
+    return exitcodes.OK
+
+
+def evaluate(args: argparse.Namespace) -> int:
+    from recall.kb.diagnosis import Diagnoser, load_model
+    from recall.kb.diagnosis import evaluate as score
+
+    if args.examples < 1:
+        raise UsageError("--examples must be at least 1")
+    campaign, monitor = cell_campaign(args.envelope)
+    model = load_model(args.model) if args.model else None
+    diagnoser = Diagnoser(campaign.engine, model, monitor)
+    with _progress(args, "held-out campaign") as p:
+        examples = campaign.examples(args.examples, args.seed, "heldout", monitor, progress=p)
+    s = score(diagnoser, examples).to_json()
+    if args.json:
+        print(json.dumps(s))
+        return exitcodes.OK
+    print_scores(s)
+    return exitcodes.OK
+
+
+def print_scores(s: dict[str, Any]) -> None:
+    from rich.console import Console
+    from rich.table import Table
+
+    t = Table(title=f"diagnosis on {s['examples']} held-out failures (rows: truth, columns: diagnosis)")
+    t.add_column("truth")
+    for k in range(1, len(s["classes"]) + 1):
+        t.add_column(str(k), justify="right")
+    for k, (name, row) in enumerate(zip(s["classes"], s["confusion"]), 1):
+        t.add_row(f"{k} {name}", *(str(v) if v else "." for v in row))
+    c = Console()
+    c.print(t)
+    c.print(f"accuracy {100 * s['accuracy']:.1f} %, localization {100 * s['localization']:.1f} %, "
+            f"unknown {s['unknown']}, {s['ms_per_diagnosis']:.2f} ms per diagnosis (max {s['ms_max']:.2f})")
