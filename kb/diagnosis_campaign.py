@@ -80,6 +80,14 @@ class Campaign:
         self.base_plan = [parse_op(str(op)) if isinstance(op, str) else op for op in result.plan]
         self.init, _ = problem_of(self.engine, self.domain, problem)
         self.layout = layout_facts(self.engine)
+        self.other_plans = [ops for ops in situation_plans(problem) if self.states_of(ops) is not None]
+
+    def base(self, rng: random.Random) -> list[Any]:
+        """The optimal plan half of the time, else a plan of a situation file
+        (another order of the same assembly, with the operator's recovery)."""
+        if self.other_plans and rng.random() < 0.5:
+            return rng.choice(self.other_plans)
+        return self.base_plan
 
     # -- plans --------------------------------------------------------------------
     def states_of(self, ops: Sequence[Any]) -> Plan | None:
@@ -104,7 +112,7 @@ class Campaign:
         """The nominal plan with excursions inserted after some of its ops."""
         ops: list[Any] = []
         state = self.init
-        for op in self.base_plan:
+        for op in self.base(rng):
             ops.append(op)
             check, step = self.domain.check_step(state, op)
             state = self.domain.apply(state, step)
@@ -140,7 +148,7 @@ class Campaign:
             seats.setdefault(comp, []).append(base)
         for i, op in enumerate(plan.ops):
             name = op.name
-            args = [writeq(a) for a in op.args]
+            args = [raw(a) for a in op.args]
             st = plan.states[i]
             if name == "assemble" and kind == "defective_seat":
                 comp = args[3]
@@ -151,10 +159,9 @@ class Campaign:
                     target = rng.choice([base, obj])
                     out.append((f"defective:{target}@{comp}", base))
             if name == "assemble" and kind == "defective_self":
-                out.append((f"defective:{rng.choice([args[3], args[2]])}@self", args[2]))
+                out.append((f"defective:{rng.choice([args[3], args[2]])}@self", writeq(op.args[2])))
             if kind == "slip" and name in ("assemble", "place_part_in_pallet", "putdown_object"):
-                obj = args[2]
-                out.append((f"slip:op={i + 1},at={rng.uniform(0.15, 0.85):.2f}", obj))
+                out.append((f"slip:op={i + 1},at={rng.uniform(0.15, 0.85):.2f}", writeq(op.args[2])))
             if kind == "collision" and any(e[0] == "move_above" for e in expand(self.engine, op)):
                 out.append((f"collision:op={i + 1},at={rng.uniform(0.15, 0.85):.2f}", "none"))
         if kind in ("obstacle_low", "obstacle_tall"):
@@ -262,6 +269,8 @@ class Campaign:
 
         for k in range(runs):
             plan = self.plan(rng, excursion_rate) if k else self.states_of(self.base_plan)
+            if k <= len(self.other_plans) and k:
+                plan = self.states_of(self.other_plans[k - 1])
             assert plan is not None
             ev, i = self.run(plan, [], seed * 10_000 + k, monitor, record)
             if ev is not None:
@@ -276,10 +285,38 @@ class Campaign:
         return out
 
 
+def situation_plans(problem: str) -> list[list[Any]]:
+    """Plans of the shipped situation files for `problem`: the plan before the
+    failure followed by the operator's recovery, or by the failed operation."""
+    out = []
+    for path in sorted((KB_DIR / "situations").glob("*.kb")):
+        e = Engine()
+        e.consult_file(str(path))
+        i, p, plan, f, demo = Var(), Var(), Var(), Var(), Var()
+        for _ in e.run(Struct("plan_before_failure", (i, Atom(problem), plan))):
+            before = to_list(resolve(plan)) or []
+            sid = deref(i)
+            rest: list[Any] = []
+            if ("recovery_demonstration", 2) in e.preds:
+                for _ in e.run(Struct("recovery_demonstration", (sid, demo))):
+                    rest = to_list(resolve(demo)) or []
+            if not rest:
+                for _ in e.run(Struct("failure_situation", (sid, p, Var(), f))):
+                    rest = [resolve(f)]
+            out.append(before + rest)
+    return out
+
+
+def raw(t: Any) -> str:
+    """The name of an atom as the fault syntax writes it (unquoted)."""
+    t = deref(t)
+    return t.name if type(t) is Atom else writeq(t)
+
+
 def represented(state: State, comp: str) -> str | None:
     for f in state.facts:
-        if type(f) is Struct and f.name == "represented_by" and writeq(f.args[0]) == comp:
-            return writeq(f.args[1])
+        if type(f) is Struct and f.name == "represented_by" and raw(f.args[0]) == comp:
+            return raw(f.args[1])
     return None
 
 

@@ -226,14 +226,14 @@ class Monitor:
         return sensor_value(v)
 
     def load(self, task_op: Any, state: Any = None) -> str:
-        """The part type the task op handles (op_load/2); `none` if it handles
-        none, `any` when that takes a believed state and none is given."""
+        """The part type held or picked up during the task op (task_load/2);
+        `none` if it handles none, `any` when no believed state is given."""
         e = self.engine
         p = Var()
         old = e.state
         e.state = state if state is not None else State(())
         try:
-            for _ in e.run(Struct("op_load", (task_op, p))):
+            for _ in e.run(Struct("task_load", (task_op, p))):
                 v = deref(p)
                 return writeq(v) if type(v) is Atom else ANY
         finally:

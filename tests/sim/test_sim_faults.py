@@ -37,3 +37,18 @@ def test_unknown_tool_or_feeder_rejected(layout):
 def test_help_documents_every_kind():
     for kind in ("defective", "obstacle", "collision", "slip", "toolbreak", "jam", "empty"):
         assert kind + ":" in FAULT_HELP
+
+
+def test_defective_self_and_transfer_fraction():
+    f = parse_fault("defective:obj_#76@self")
+    assert (f.target, f.seat) == ("obj_#76", "self")
+    c = parse_fault("collision:op=7,at=0.3")
+    assert (c.op, c.at) == (7, 0.3) and c.spec() == "collision:op=7,at=0.3"
+
+
+@pytest.mark.parametrize("spec", ["obstacle:nan,0", "obstacle:0,inf", "obstacle:0,0,size=nan",
+                                  "obstacle:0,0,size=-1", "obstacle:0,0,h=2", "slip:op=3,at=nan",
+                                  "slip:op=3,at=1.5"])
+def test_fault_numbers_finite_and_in_range(spec):
+    with pytest.raises(FaultSpecError):
+        parse_fault(spec)
