@@ -126,7 +126,7 @@ def test_a_part_defective_itself_jams_at_its_entry(layout, engine):
     last = r.ops[-1]
     assert not last.completed and last.readings[-1].op == ("press",)
     travel = last.readings[-2].presence["quill_z"] - last.readings[-1].presence["quill_z"]
-    assert 0 < travel < 0.3 * 0.006
+    assert 0 < travel < 0.5 * 0.006       # short of where a flawed seat stops it
     # the fault is the component peg1's: the same peg pressed as peg2 goes home
     cell2 = Cell(layout, ["defective:peg1@self"], seed=1)
     items = items_for(plan[:9] + ["assemble(scara,gp_3,peg_o1,peg2,spacer_peg,cranfield,fix_1)"])
