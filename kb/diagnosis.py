@@ -55,7 +55,7 @@ from typing import Any
 import numpy as np
 
 from recall.lang import Engine, RecallError, writeq
-from recall.lang.terms import Atom, Struct, Var, deref, resolve, to_list
+from recall.lang.terms import Atom, Struct, Var, deref, resolve, to_list, to_python
 
 from . import KB_DIR
 from .monitoring import CHANNELS, Deviation, FailureEvent, Monitor, check_trace, knowledge_engine
@@ -313,7 +313,7 @@ class TreeModel:
         info = {}
         if ("diagnosis_model_info", 2) in engine.preds:
             for _ in engine.run(Struct("diagnosis_model_info", (i, n))):
-                info[writeq(deref(i))] = writeq(resolve(n))
+                info[writeq(deref(i))] = to_python(resolve(n))
         return cls(names, nodes, info)
 
 
