@@ -28,7 +28,7 @@ import pymunk
 
 from .faults import SELF, Fault, parse_fault, validate
 from .kinematics import ScaraKinematics, Unreachable
-from .layout import CellLayout, MateSpec, PartType, Pose
+from .layout import CellLayout, MateSpec, PartShape, PartType, Pose
 from .readings import SENSOR_HEIGHT, Z_STIFFNESS, FTRecorder, G, Reading, op_text
 
 DT = 1.0 / 200.0
@@ -439,6 +439,8 @@ class Cell:
                     for s, sp in slots:
                         if self._at(o.pose, sp):
                             return Target(kind, args, sp)
+                    if self._on_pallet(o, ppose, p.size):
+                        return Target(kind, args, o.pose)      # put there off its stock slots
                 for s, sp in slots:
                     if s.name == obj:
                         return Target(kind, args, sp)
@@ -446,9 +448,12 @@ class Cell:
             part = self.held.part.name if self.held else (self.objects[obj].part.name if obj in self.objects else "")
             free = [(s, sp) for s, sp in slots if s.part == part and self._occupant(sp) is None]
             free.sort(key=lambda x: x[0].name != obj)
-            if not free:
-                return _Stop(f"no free {part} slot in pallet {pal}")
-            return Target(kind, args, free[0][1])
+            if free:
+                return Target(kind, args, free[0][1])
+            spot = self._free_area(ppose, p.size)
+            if spot is None:
+                return _Stop(f"no free {part} slot nor room in pallet {pal}")
+            return Target(kind, args, spot)
         if kind == "table_spot":
             (obj,) = args
             if self.held is None and obj in self.objects:
@@ -492,6 +497,33 @@ class Cell:
                 p = o.body.position
                 out.append((o, p.x, p.y))
         return out
+
+    def _free_area(self, pallet: Pose, size: tuple[float, float], step: float = 0.005) -> Pose | None:
+        """A pose on the pallet, off its stock slots, where the held part fits
+        wholly on the pallet and touches nothing: the first of a grid, both
+        orientations, nearest the pallet's centre first."""
+        if self.held is None:
+            return None
+        sh = self.held.part.shape
+        w, h = (sh.dims[0] * 2, sh.dims[0] * 2) if sh.kind == "circle" else (sh.dims[0], sh.dims[1])
+        cands = []
+        for th, (ex, ey) in ((0.0, (w, h)), (math.pi / 2, (h, w))):
+            nx = int((size[0] - ex) / 2 / step)
+            ny = int((size[1] - ey) / 2 / step)
+            if nx < 0 or ny < 0:
+                continue
+            for i in range(-nx, nx + 1):
+                for j in range(-ny, ny + 1):
+                    cands.append((math.hypot(i, j), i * step, j * step, th))
+        cands.sort()
+        others = [(o.pose, o.part.shape) for o in self.objects.values() if o is not self.held and not o.in_chute]
+        for _, dx, dy, th in cands:
+            pose = pallet.compose(Pose(dx, dy, th))
+            if not any(footprints_overlap(pose, sh, p, s) for p, s in others) and \
+                    not any(footprints_overlap(pose, sh, Pose(*ob.body.position, ob.body.angle), _box(ob.size))
+                            for ob in self.obstacles):
+                return pose
+        return None
 
     def _footprint_clear(self, pose: Pose) -> bool:
         """Would the held load fit at `pose` on the table?"""
@@ -634,8 +666,8 @@ class Cell:
                 own = owners.get(id(h.shape))
                 if own is None or (isinstance(own, Obj) and own.name in exclude):
                     continue
-                if h.contact_point_set.points and all(p.distance > -2e-4 for p in h.contact_point_set.points):
-                    continue   # merely touching edges
+                if h.contact_point_set.points and all(abs(p.distance) < 2e-4 for p in h.contact_point_set.points):
+                    continue   # merely touching edges (a shape wholly inside another reports a positive depth)
                 if own not in found:
                     found.append(own)
         return found
@@ -1060,6 +1092,37 @@ class Cell:
             "obstacles": [{"x": ob.body.position.x, "y": ob.body.position.y, "th": ob.body.angle,
                            "size": ob.size, "h": ob.height} for ob in self.obstacles],
         }
+
+
+def _box(side: float) -> Any:
+    return PartShape("box", (side, side), 0.0)
+
+
+def footprints_overlap(pa: Pose, a: Any, pb: Pose, b: Any, margin: float = 0.001) -> bool:
+    """Do two footprints (circle or box shapes at poses) overlap, with a
+    clearance `margin`? Separating axes for boxes, nearest points for circles."""
+    if a.kind == "circle" and b.kind == "circle":
+        return math.hypot(pa.x - pb.x, pa.y - pb.y) < a.dims[0] + b.dims[0] + margin
+    if a.kind == "circle":
+        pa, a, pb, b = pb, b, pa, a
+    if b.kind == "circle":
+        rel = pa.inverse().compose(pb)
+        hx, hy = a.dims[0] / 2, a.dims[1] / 2
+        dx = max(abs(rel.x) - hx, 0.0)
+        dy = max(abs(rel.y) - hy, 0.0)
+        return math.hypot(dx, dy) < b.dims[0] + margin
+    corners = []
+    for p, sh in ((pa, a), (pb, b)):
+        hx, hy = sh.dims[0] / 2, sh.dims[1] / 2
+        c, s = math.cos(p.th), math.sin(p.th)
+        corners.append([(p.x + c * x - s * y, p.y + s * x + c * y) for x, y in
+                        ((hx, hy), (-hx, hy), (-hx, -hy), (hx, -hy))])
+    for p in (pa, pb):
+        for ax in ((math.cos(p.th), math.sin(p.th)), (-math.sin(p.th), math.cos(p.th))):
+            pr = [[x * ax[0] + y * ax[1] for x, y in cs] for cs in corners]
+            if max(pr[0]) + margin <= min(pr[1]) or max(pr[1]) + margin <= min(pr[0]):
+                return False
+    return True
 
 
 def normalize_op(op: Any) -> tuple:

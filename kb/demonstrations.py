@@ -1,0 +1,148 @@
+"""Scripted recovery demonstrations: what an operator would show, as kb data.
+
+A demonstration file (kb/demonstrations/*.kb, or any file given to
+`--operator FILE`) holds facts
+
+    demonstration(Name, FailedOp, Diagnosis, Conditions, Steps).
+
+FailedOp and Diagnosis are templates matched (by unification) against the
+failure; Conditions are proved in the believed failure state, in order, and
+bind the rest of the variables (the objects on top of the defective part,
+say); a condition `fresh(X)` binds X to a new object name. Steps are the
+task operations of the recovery, ground once the conditions are proved. The
+first demonstration whose steps all apply to the failure state and reach the
+state the nominal plan expected is the one shown.
+"""
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from typing import Any
+
+from recall.lang import Engine, RecallError, writeq
+from recall.lang.errors import read_source
+from recall.lang.terms import Atom, Struct, Var, deref, resolve, to_list, variables_of
+
+from . import KB_DIR
+from .grounding import FRESH_PREFIX, next_fresh
+from .planner import Domain
+from .situations import RecoveryGoal
+from .state import State
+
+DEMONSTRATIONS_DIR = KB_DIR / "demonstrations"
+
+
+class DemonstrationFileError(RecallError):
+    """A demonstration file that cannot be read or has a malformed fact."""
+
+
+@dataclass
+class Demonstration:
+    name: str
+    template: Any      # demonstration(Name, FailedOp, Diagnosis, Conditions, Steps), as read
+    source: str
+
+
+@dataclass
+class Shown:
+    """A demonstration instantiated for one failure."""
+
+    name: str
+    steps: list[Any]
+    source: str
+
+
+def shipped_files() -> list[Path]:
+    return sorted(DEMONSTRATIONS_DIR.glob("*.kb"))
+
+
+class DemonstrationBook:
+    """The demonstrations of some files, read into an engine of their own."""
+
+    def __init__(self, paths: list[str | Path]) -> None:
+        self.items: list[Demonstration] = []
+        for path in paths:
+            self.items.extend(read_file(path))
+
+    def __len__(self) -> int:
+        return len(self.items)
+
+    def show(self, domain: Domain, failure: State, failed_op: Any, diagnosis: Any,
+             expected: State, replaced_types: set[Any] | None = None) -> Shown | None:
+        """The first demonstration that recovers from this failure, ground."""
+        goal = RecoveryGoal(domain, expected, replaced_types)
+        for d in self.items:
+            for steps in instances(domain, d, failure, failed_op, diagnosis):
+                if fits(domain, failure, steps, goal):
+                    return Shown(d.name, steps, d.source)
+        return None
+
+
+def read_file(path: str | Path) -> list[Demonstration]:
+    """The demonstration/5 facts of a file; DemonstrationFileError names what is wrong."""
+    text = read_source(str(path), "demonstration file")
+    e = Engine()
+    try:
+        e.consult_text(text, source=str(path))
+    except RecallError as exc:
+        raise DemonstrationFileError(str(exc)) from None
+    if ("demonstration", 5) not in e.preds:
+        raise DemonstrationFileError(f"{path}: no demonstration/5 facts "
+                                     "(demonstration(Name, FailedOp, Diagnosis, Conditions, Steps))")
+    out = []
+    args = [Var() for _ in range(5)]
+    for _ in e.run(Struct("demonstration", tuple(args))):
+        t = resolve(Struct("demonstration", tuple(args)))
+        name, _fop, _fdg, conds, steps = t.args
+        if type(name) is not Atom:
+            raise DemonstrationFileError(f"{path}: demonstration name {writeq(name)} is not an atom")
+        if to_list(conds) is None or to_list(steps) is None:
+            raise DemonstrationFileError(f"{path}: demonstration {name.name}: conditions and steps must be lists")
+        out.append(Demonstration(name.name, t, str(path)))
+    return out
+
+
+def instances(domain: Domain, d: Demonstration, failure: State, failed_op: Any, diagnosis: Any) -> list[list[Any]]:
+    """Ground step lists of `d` for this failure (one per proof of its conditions)."""
+    from recall.lang.engine import copy_term
+
+    e = domain.engine
+    t = copy_term(d.template)
+    _, fop, fdg, conds, steps = t.args
+    mark = len(e.trail)
+    out: list[list[Any]] = []
+    try:
+        if not (e.unify(fop, failed_op) and e.unify(fdg, diagnosis)):
+            return []
+        fresh = next_fresh(failure.facts)
+        goals = []
+        for c in to_list(conds) or []:
+            c = deref(c)
+            if type(c) is Struct and c.name == "fresh" and len(c.args) == 1:
+                e.unify(c.args[0], Atom(f"{FRESH_PREFIX}{fresh}"))
+                fresh += 1
+            else:
+                goals.append(c)
+        conj: Any = Atom("true")
+        for g in reversed(goals):
+            conj = g if conj == Atom("true") else Struct(",", (g, conj))
+        with e.overlay(failure):
+            for _ in e.run(conj):
+                ground = [resolve(s) for s in to_list(steps) or []]
+                if not any(variables_of(s) for s in ground):
+                    out.append(ground)
+                if len(out) >= 8:
+                    break
+    finally:
+        e.undo_to(mark)
+    return out
+
+
+def fits(domain: Domain, state: State, steps: list[Any], goal: RecoveryGoal) -> bool:
+    """Every step applies in turn and the last state is the expected one."""
+    for op in steps:
+        check, step = domain.check_step(state, op)
+        if not check.ok or step is None:
+            return False
+        state = domain.apply(state, step)
+    return goal.reached(state)

@@ -1,0 +1,110 @@
+"""Who shows the supervisor a recovery it cannot find itself (§3, §5:
+programming by demonstration).
+
+Every mode answers `demonstrate(request)` with a `Demonstration` -- the task
+operations of a recovery -- or None:
+
+* `ScriptedOperator`: demonstrations read from .kb files (kb/demonstrations.py);
+* `PlannerOperator`: recall's complete unguided recovery search plays the
+  expert (speed-up learning: its plan is learned like a demonstration);
+* `NoOperator`: nobody; the failure is unrecoverable.
+
+An interactive operator (the `ask` mode of `recall supervise`, in repl/)
+dispatches each step itself through `request.try_step` as the person types
+it, and answers with `executed=True`.
+"""
+from __future__ import annotations
+
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any, Protocol
+
+from .demonstrations import DemonstrationBook
+from .planner import Domain
+from .recovery import DEFAULT_BUDGET, plan_recovery
+from .state import State
+
+
+@dataclass
+class StepOutcome:
+    """What became of one step an operator typed."""
+
+    ok: bool               # it applied and ran on the cell without a failure left unrecovered
+    message: str           # the first failing condition, or what the cell did
+    moved: bool = False    # the cell was dispatched
+
+
+@dataclass
+class DemonstrationRequest:
+    """A failure the operator is asked to recover from."""
+
+    domain: Domain
+    failed_op: Any
+    diagnosis: Any                  # kb.diagnosis.Diagnosis
+    failure: State
+    expected: State
+    replaced_types: set[Any]
+    depth: int
+    try_step: Callable[[str], StepOutcome] | None = None     # dispatch one typed step (interactive modes)
+    goal_reached: Callable[[], tuple[bool, str]] | None = None
+    snapshot: Callable[[], dict[str, Any]] | None = None
+    belief: Callable[[], State] | None = None
+    notes: list[str] = field(default_factory=list)
+
+
+@dataclass
+class Demonstration:
+    steps: list[Any]               # ground task operations (terms or texts)
+    by: str                        # "operator" or "planner"
+    executed: bool = False         # already dispatched through request.try_step
+    source: str = ""
+    seconds: float = 0.0
+
+
+class Operator(Protocol):
+    name: str
+
+    def demonstrate(self, request: DemonstrationRequest) -> Demonstration | None: ...
+
+
+class NoOperator:
+    """Nobody to ask: an unrecoverable failure stops the run."""
+
+    name = "none"
+
+    def demonstrate(self, request: DemonstrationRequest) -> Demonstration | None:
+        return None
+
+
+class ScriptedOperator:
+    """Demonstrations from files, keyed by failed-op and diagnosis templates."""
+
+    name = "file"
+
+    def __init__(self, book: DemonstrationBook) -> None:
+        self.book = book
+
+    def demonstrate(self, request: DemonstrationRequest) -> Demonstration | None:
+        shown = self.book.show(request.domain, request.failure, request.failed_op, request.diagnosis.term,
+                               request.expected, request.replaced_types)
+        if shown is None:
+            return None
+        return Demonstration(shown.steps, "operator", source=f"{shown.source}:{shown.name}")
+
+
+class PlannerOperator:
+    """The complete unguided recovery search as the expert."""
+
+    name = "planner"
+
+    def __init__(self, budget: int = DEFAULT_BUDGET) -> None:
+        self.budget = budget
+
+    def demonstrate(self, request: DemonstrationRequest) -> Demonstration | None:
+        r = plan_recovery(request.domain, request.failure, request.failed_op, request.diagnosis.term,
+                          request.expected, guided=False, budget=self.budget,
+                          replaced_types=request.replaced_types)
+        if not r.solved:
+            request.notes.append(r.reason or "the planner found no recovery")
+            return None
+        return Demonstration([s.op for s in r.steps], "planner", source="planner", seconds=r.seconds)

@@ -1,0 +1,403 @@
+"""The execution supervisor: dispatch, monitor, diagnose, recover, learn (§1.1,
+§2.2, §5; DESIGN.md §7).
+
+    plan -> dispatch each task op (its frame's get_op_expansion) -> the cell
+         -> monitor every elementary op; belief vs presence sensors after each task op
+         -> on a deviation: diagnose from the readings -> failure state
+         -> retrieve an episode by (failed op, diagnosis) -> guided recovery search
+         -> none, or no plan: ask the operator (a demonstration, or the planner as expert)
+         -> execute the recovery on the cell, monitored (a failure during it is
+            handled the same way, nested up to `max_depth`)
+         -> learn the demonstrated recovery as an episode
+         -> continue the nominal plan where it still applies, else replan to the goal
+
+The supervisor decides from readings only: the monitor's expectations, the
+learned diagnosis and the belief-vs-sensors check. The cell is passed in
+(duck-typed on `sim.protocol.CellProtocol`); faults it injects never reach
+this module. A failure record keeps the dispatch number of its operation
+(`task_index`) so that a caller holding the cell's own log can score it.
+"""
+from __future__ import annotations
+
+import time
+from collections.abc import Callable
+from dataclasses import dataclass, field
+from typing import Any
+
+from recall.lang import Engine, RecallError, writeq
+from recall.lang.terms import Struct
+
+from .diagnosis import Diagnoser, Diagnosis
+from .monitoring import FailureEvent, Monitor, knowledge_engine, op_text
+from .operator_modes import (Demonstration, DemonstrationRequest, NoOperator, Operator, StepOutcome)
+from .planner import Domain, Step, domain_for, parse_op, problem_of, search
+from .recovery import DEFAULT_BUDGET, plan_recovery
+from .situations import GoalVocabulary, RecoveryGoal
+from .state import State
+from .supervisor_dispatch import Dispatcher
+from .supervisor_learning import learn_recovery, situation_of
+
+Progress = Callable[[dict[str, Any]], None]
+MAX_DEPTH = 3            # nested failures: a failure during the recovery of a failure during ...
+MAX_FAILURES = 25        # per product: beyond this the run is stopped as unrecoverable
+MAX_REPLANS = 3          # per recovery: the rest replanned after a nested failure changed the state
+RECOVERED_BY = ("episode", "operator", "planner", "none")
+
+
+class SupervisorError(RecallError):
+    """A plan or a problem the supervisor cannot start from."""
+
+
+@dataclass
+class FailureRecord:
+    """One failure seen by the supervisor and what became of it."""
+
+    op: str                          # the failed task operation
+    task_index: int                  # its dispatch number on the cell
+    elementary: str                  # the elementary op whose reading deviated ('belief': the sensors after it)
+    expectation: str                 # the first deviation
+    diagnosis: str
+    diagnosis_class: str
+    confidence: float
+    depth: int                       # 0: a nominal operation; 1: during a recovery; ...
+    recovered_by: str = "none"
+    episode: int | None = None       # the stored episode that guided the recovery
+    recovery_plan: list[str] = field(default_factory=list)
+    recovery_seconds: float = 0.0
+    learned_episode: int | None = None
+    belief_matches_sensors: bool | None = None     # after the recovery
+    demonstrated: bool = False       # an operator (or the planner as expert) was asked and answered
+    message: str = ""
+    truth: list[str] = field(default_factory=list)  # the injected faults, for scoring (set by the caller)
+
+    def to_json(self) -> dict[str, Any]:
+        return {"op": self.op, "elementary": self.elementary, "expectation": self.expectation,
+                "diagnosis": self.diagnosis, "diagnosis_class": self.diagnosis_class,
+                "confidence": round(self.confidence, 3), "truth": self.truth, "depth": self.depth,
+                "recovered_by": self.recovered_by, "episode": self.episode, "recovery_plan": self.recovery_plan,
+                "recovery_seconds": round(self.recovery_seconds, 4), "learned_episode": self.learned_episode,
+                "belief_matches_sensors": self.belief_matches_sensors, "message": self.message,
+                "task_index": self.task_index, "demonstrated": self.demonstrated}
+
+
+@dataclass
+class SupervisionResult:
+    problem: str
+    completed: bool                  # every mate sensor on at the end
+    ops_executed: int
+    failures: list[FailureRecord]
+    belief_matches_sensors: bool     # at the end and after every recovery
+    wall_seconds: float
+    physics_seconds: float           # wall time inside the cell's elementary operations
+    sim_seconds: float
+    stopped: str | None = None       # why the run stopped short, if it did
+    no_recovery: bool = False        # stopped because no recovery exists
+    replans: int = 0
+
+    @property
+    def overhead(self) -> float:
+        """The share of the wall time not spent in the cell's physics."""
+        return 1.0 - self.physics_seconds / self.wall_seconds if self.wall_seconds > 0 else 0.0
+
+    @property
+    def interventions(self) -> int:
+        """Failures for which an operator (or the planner as expert) was asked."""
+        return sum(f.demonstrated for f in self.failures)
+
+    def to_json(self) -> dict[str, Any]:
+        return {"problem": self.problem, "completed": self.completed, "ops_executed": self.ops_executed,
+                "failures": [f.to_json() for f in self.failures],
+                "belief_matches_sensors": self.belief_matches_sensors,
+                "wall_seconds": round(self.wall_seconds, 4), "physics_seconds": round(self.physics_seconds, 4),
+                "sim_seconds": round(self.sim_seconds, 4), "stopped": self.stopped, "replans": self.replans}
+
+
+def supervisor_engine(engine: Engine | None = None) -> Engine:
+    """The shipped kb with the episode, monitoring and diagnosis knowledge."""
+    if engine is None:
+        from .episode_service import episode_engine
+        engine = episode_engine()
+    return knowledge_engine(engine)
+
+
+class Supervisor:
+    """Runs one product on a cell to completion, recovering from failures."""
+
+    def __init__(self, cell: Any, *, engine: Engine | None = None, store: Any = None,
+                 operator: Operator | None = None, problem: str = "cranfield", max_depth: int = MAX_DEPTH,
+                 budget: int = DEFAULT_BUDGET, progress: Progress | None = None,
+                 monitor: Monitor | None = None, diagnoser: Diagnoser | None = None) -> None:
+        self.engine = supervisor_engine(engine)
+        self.domain: Domain = domain_for(self.engine)
+        self.monitor = monitor or Monitor(self.engine)
+        self.diagnoser = diagnoser or Diagnoser(self.engine, monitor=self.monitor)
+        self.cell = cell
+        self.store = store
+        self.operator: Operator = operator or NoOperator()
+        self.problem = problem
+        self.max_depth = max_depth
+        self.budget = budget
+        self.progress = progress
+        self.vocab = GoalVocabulary.of(self.engine)
+        self.init, self.goal = problem_of(self.engine, self.domain, problem)
+        self.dispatch = Dispatcher(self.domain, self.monitor, cell, self.init)
+        self.failures: list[FailureRecord] = []
+        self.belief_ok = True
+        self.replans = 0
+        self.stopped: str | None = None
+        self.no_recovery = False
+
+    # -- the nominal plan -------------------------------------------------------------
+    def nominal_plan(self, plan: list[Any] | None = None) -> list[Any]:
+        """The plan to run: the given one (terms or texts, checked step by
+        step from the initial state; a prefix is completed to the goal by the
+        nominal planner) or the nominal planner's."""
+        if plan is None:
+            r = search(self.domain, self.init, self.goal, "astar")
+            if not r.steps:
+                raise SupervisorError(f"the nominal planner found no plan for {self.problem}")
+            return [s.op for s in r.steps]
+        ops = [parse_op(op, self.engine) if isinstance(op, str) else op for op in plan]
+        state = self.init
+        for i, op in enumerate(ops, 1):
+            check, step = self.domain.check_step(state, op)
+            if not check.ok or step is None:
+                raise SupervisorError(f"plan step {i} {writeq(op)}: {check.message}")
+            state = self.domain.apply(state, step)
+        if not self.domain.goal_holds(state, self.goal):
+            r = search(self.domain, state, self.goal, "astar")
+            if not r.steps:
+                raise SupervisorError(f"no plan completes the given {len(ops)} operations to the goal of {self.problem}")
+            ops += [s.op for s in r.steps]
+        return ops
+
+    def replan(self) -> list[Any] | None:
+        """A plan from the believed state to the problem's goal."""
+        self.replans += 1
+        self._emit("replan", state_facts=len(self.dispatch.state))
+        r = search(self.domain, self.dispatch.state, self.goal, "astar")
+        if not r.steps and not self.domain.goal_holds(self.dispatch.state, self.goal):
+            return None
+        return [s.op for s in r.steps]
+
+    def run(self, plan: list[Any] | None = None) -> SupervisionResult:
+        t0 = time.perf_counter()
+        sim0 = self.cell.t
+        ops = self.nominal_plan(plan)
+        self._emit("plan", ops=[writeq(o) for o in ops])
+        i = 0
+        while i < len(ops):
+            op = ops[i]
+            check, step = self.domain.check_step(self.dispatch.state, op)
+            if not check.ok or step is None:
+                if self.replans >= MAX_REPLANS + len(self.failures):
+                    self.stopped = f"the plan does not apply at {writeq(op)}: {check.message}"
+                    break
+                rest = self.replan()
+                if rest is None:
+                    self.stopped = "no plan from the believed state to the goal"
+                    break
+                ops = ops[:i] + rest
+                self._emit("plan", ops=[writeq(o) for o in ops], replanned_at=i)
+                continue
+            self._emit("op", index=i + 1, of=len(ops), op=writeq(op), depth=0)
+            before = self.dispatch.state
+            done = self.dispatch.run(step)
+            if done.event is not None:
+                expected = self.domain.apply(before, step)
+                if not self.recover(done.event, op, done.index, before, expected, 0):
+                    break
+            i += 1
+        mates = self.cell.presence().get("mates", {})
+        completed = bool(mates) and all(mates.values()) and self.stopped is None
+        self.belief_ok = self.belief_ok and self.dispatch.belief_matches()
+        wall = time.perf_counter() - t0
+        result = SupervisionResult(self.problem, completed, self.dispatch.ops_executed, self.failures,
+                                   self.belief_ok, wall, self.dispatch.cell_seconds, self.cell.t - sim0,
+                                   self.stopped, self.no_recovery, self.replans)
+        self._emit("end", completed=completed)
+        return result
+
+    # -- failures ---------------------------------------------------------------------
+    def recover(self, event: FailureEvent, op: Any, index: int, before: State, expected: State,
+                depth: int) -> bool:
+        """Diagnose the failure of `op`, recover from it on the cell and learn;
+        True when the believed state is the expected one again."""
+        t0 = time.perf_counter()
+        d = self.diagnoser.diagnose(event, op, before)
+        rec = FailureRecord(writeq(op), index, op_text(event.elementary), event.expectation, d.text,
+                            "unknown_failure" if d.unknown else d.cls, d.confidence, depth)
+        self.failures.append(rec)
+        self._emit("failure", record=rec, diagnosis=d)
+        if depth > self.max_depth or len(self.failures) > MAX_FAILURES:
+            rec.message = "too many failures in a row: the cell needs a person"
+            return self._unrecovered(rec, t0)
+        failure = before if d.unknown else d.failure_state
+        replaced = RecoveryGoal.replaced_types(failure, self.vocab)
+        goal = RecoveryGoal(self.domain, expected, replaced)
+        self.dispatch.state = failure
+        demo: Demonstration | None = None
+        steps: list[Any] | None = None
+        if goal.reached(failure):
+            steps, rec.recovered_by = [], "planner"
+        elif not d.unknown and self.store is not None:
+            steps = self._from_episode(rec, op, d, failure, expected, replaced)
+            if steps is None and self.no_recovery:
+                return self._unrecovered(rec, t0)
+        if steps is None:
+            request = self._request(op, d, failure, expected, replaced, depth, goal)
+            demo = self.operator.demonstrate(request)
+            if demo is None:
+                rec.message = "; ".join(request.notes) or (
+                    "no episode fits and no operator to ask" if isinstance(self.operator, NoOperator)
+                    else "the operator gave no recovery")
+                return self._unrecovered(rec, t0)
+            rec.recovered_by, rec.demonstrated = demo.by, True
+            steps = [parse_op(s, self.engine) if isinstance(s, str) else s for s in demo.steps]
+        if demo is not None and demo.executed:
+            ok = goal.reached(self.dispatch.state)
+            executed = steps
+        else:
+            ok, executed = self.execute_recovery(steps, op, d, expected, goal, depth)
+        rec.recovery_plan = [writeq(s) for s in executed]
+        rec.recovery_seconds = time.perf_counter() - t0
+        if not ok:
+            rec.message = rec.message or "the recovery did not bring the cell to the state the plan expected"
+            return self._unrecovered(rec, t0)
+        rec.belief_matches_sensors = self.dispatch.belief_matches()
+        self.belief_ok &= rec.belief_matches_sensors
+        if demo is not None and not d.unknown and steps:
+            self._learn(rec, op, d, before, failure, expected, steps, demo)
+        rec.recovery_seconds = time.perf_counter() - t0
+        self._emit("recovered", record=rec)
+        return True
+
+    def _unrecovered(self, rec: FailureRecord, t0: float) -> bool:
+        rec.recovered_by = "none"
+        rec.recovery_seconds = time.perf_counter() - t0
+        self.stopped = self.stopped or f"unrecovered failure of {rec.op}: {rec.message}"
+        self._emit("unrecovered", record=rec)
+        return False
+
+    def _from_episode(self, rec: FailureRecord, op: Any, d: Diagnosis, failure: State, expected: State,
+                      replaced: set[Any]) -> list[Any] | None:
+        """The recovery planned with the stored episode of (op, diagnosis), or None."""
+        from .episodes import episode_from_stored
+        found = self.store.retrieve(self.engine, op, d.term)
+        self.engine.undo_to(0)
+        if found is None:
+            return None
+        episode = episode_from_stored(found.fop, found.fdg, found.skeleton, found.details)
+        r = plan_recovery(self.domain, failure, op, d.term, expected, episode=episode, budget=self.budget,
+                          replaced_types=replaced)
+        if r.unsolvable:
+            rec.message = f"no recovery exists: {r.reason}"
+            self.no_recovery = True
+            return None
+        if not r.solved:
+            return None
+        rec.episode = found.id
+        rec.recovered_by = "episode" if r.solved_by == "skeleton" else "planner"
+        return [s.op for s in r.steps]
+
+    def execute_recovery(self, steps: list[Any], failed_op: Any, d: Diagnosis, expected: State,
+                         goal: RecoveryGoal, depth: int) -> tuple[bool, list[Any]]:
+        """Run a recovery plan on the cell, monitored; a step that no longer
+        applies after a nested failure gets the rest replanned."""
+        plan = list(steps)
+        executed: list[Any] = []
+        replans = 0
+        i = 0
+        while True:
+            while i < len(plan):
+                op = plan[i]
+                check, step = self.domain.check_step(self.dispatch.state, op)
+                if not check.ok or step is None:
+                    break
+                self._emit("op", index=i + 1, of=len(plan), op=writeq(op), depth=depth + 1)
+                before = self.dispatch.state
+                done = self.dispatch.run(step)
+                executed.append(op)
+                if done.event is not None:
+                    if not self.recover(done.event, op, done.index, before, self.domain.apply(before, step),
+                                        depth + 1):
+                        return False, executed
+                i += 1
+            if goal.reached(self.dispatch.state):
+                return True, executed
+            if replans >= MAX_REPLANS:
+                return False, executed
+            replans += 1
+            r = plan_recovery(self.domain, self.dispatch.state, failed_op, d.term, expected, guided=False,
+                              budget=self.budget, replaced_types=goal.types)
+            if not r.solved:
+                return False, executed
+            plan, i = [s.op for s in r.steps], 0
+
+    def _request(self, op: Any, d: Diagnosis, failure: State, expected: State, replaced: set[Any], depth: int,
+                 goal: RecoveryGoal) -> DemonstrationRequest:
+        executed: list[Any] = []
+
+        def try_step(text: str) -> StepOutcome:
+            try:
+                term = parse_op(text, self.engine)
+            except RecallError as e:
+                return StepOutcome(False, str(e))
+            check, step = self.domain.check_step(self.dispatch.state, term)
+            if not check.ok or step is None:
+                return StepOutcome(False, check.message)
+            before = self.dispatch.state
+            done = self.dispatch.run(step)
+            executed.append(term)
+            if done.event is None:
+                return StepOutcome(True, "done", moved=True)
+            ok = self.recover(done.event, term, done.index, before, self.domain.apply(before, step), depth + 1)
+            last = self.failures[-1]
+            return StepOutcome(ok, f"it failed ({last.diagnosis}) and was "
+                                   + ("recovered" if ok else "not recovered"), moved=True)
+
+        def goal_reached() -> tuple[bool, str]:
+            if goal.reached(self.dispatch.state):
+                return True, "the cell is where the plan expected it"
+            missing = [f for f in expected.sorted_facts() if f not in self.dispatch.state.facts]
+            return False, "still to reach: " + ", ".join(writeq(f) for f in missing[:6]) + \
+                (" ..." if len(missing) > 6 else "")
+
+        req = DemonstrationRequest(self.domain, op, d, failure, expected, replaced, depth, try_step, goal_reached,
+                                   self.cell.snapshot, lambda: self.dispatch.state)
+        req.executed = executed   # type: ignore[attr-defined]
+        return req
+
+    def _learn(self, rec: FailureRecord, op: Any, d: Diagnosis, before: State, failure: State, expected: State,
+               steps: list[Any], demo: Demonstration) -> None:
+        if self.store is None:
+            return
+        situation = situation_of(self.problem, op, d.term, before, failure, expected, steps, d.delete, d.add,
+                                 demo.source or demo.by)
+        try:
+            episode, eid = learn_recovery(self.domain, self.store, situation)
+        except RecallError as e:
+            rec.message = f"not learned: {e}"
+            return
+        rec.learned_episode = eid
+        self._emit("learned", record=rec, episode=episode, id=eid)
+
+    def _emit(self, event: str, **info: Any) -> None:
+        if self.progress is not None:
+            self.progress({"event": event, **info})
+
+
+def relevant_facts(state: State, op: Any, diagnosis: Any) -> list[str]:
+    """The believed facts that name an object or component of the failed
+    operation or the diagnosis (what an operator looks at first)."""
+    names = set()
+    for t in (op, diagnosis):
+        if type(t) is Struct:
+            names |= {a for a in t.args if not isinstance(a, Struct)}
+    out = [writeq(f) for f in state.sorted_facts()
+           if type(f) is Struct and any(a in names for a in f.args)]
+    return out
+
+
+def step_texts(steps: list[Step]) -> list[str]:
+    return [s.text() for s in steps]

@@ -1,0 +1,126 @@
+"""Dispatching task operations to the cell, monitored.
+
+A task operation is expanded by the method its operator frame names in
+`get_op_expansion` (kb/expansions.kb), called with the ground operation; each
+elementary operation goes to the cell, and its reading to the monitor. After
+the last one the believed state is advanced by the operation's effects and
+compared with the presence sensors (belief_sensor/2 of monitoring.kb): a
+disagreement is a failure too.
+
+The cell is anything with the methods of `sim.protocol.CellProtocol`
+(`begin_task`, `execute`, `presence`, `assembled`); kb never imports sim.
+Wall time spent inside `cell.execute` is counted apart (`cell_seconds`), so
+the supervisor's own cost can be told from the physics.
+"""
+from __future__ import annotations
+
+import time
+from dataclasses import dataclass, field
+from typing import Any
+
+from recall.lang import RecallError, writeq
+from recall.lang.terms import Struct, Var, deref, resolve, to_list, to_python
+
+from .cell_data import as_tuple
+from .monitoring import FailureEvent, Monitor
+from .planner import Domain, Step
+from .state import State
+
+
+class DispatchError(RecallError):
+    """A task operation the kb cannot expand into elementary operations."""
+
+
+@dataclass
+class Dispatched:
+    """What one task operation did on the cell."""
+
+    op: Any                          # ground task operation
+    index: int                       # its dispatch number on the cell (1-based)
+    readings: list[Any]
+    event: FailureEvent | None       # the failure the monitor saw, or None
+    state: State                     # the believed state after it (before it, on a failure)
+    sim_seconds: float
+    physics_seconds: float
+
+
+@dataclass
+class Dispatcher:
+    """Runs task operations on a cell and keeps the believed state."""
+
+    domain: Domain
+    monitor: Monitor
+    cell: Any
+    state: State
+    index: int = 0
+    ops_executed: int = 0
+    cell_seconds: float = 0.0                      # wall time inside cell.execute
+    presence: dict[str, Any] = field(default_factory=dict)
+    _expansions: dict[Any, list[tuple]] = field(default_factory=dict)
+
+    def __post_init__(self) -> None:
+        if not self.presence:
+            self.presence = self.cell.presence()
+
+    def expansion(self, op: Any) -> list[tuple]:
+        """The elementary operations of `op`, from its operator frame's
+        get_op_expansion method."""
+        op = deref(op)
+        hit = self._expansions.get(op)
+        if hit is not None:
+            return hit
+        key = (op.name, len(op.args)) if type(op) is Struct else (getattr(op, "name", ""), 0)
+        operator = self.domain.by_key.get(key)
+        if operator is None or not operator.expansion:
+            raise DispatchError(f"{writeq(op)}: no operator frame with a get_op_expansion method")
+        ops = Var()
+        found = None
+        for _ in self.domain.engine.run(Struct(operator.expansion, (op, ops))):
+            found = to_list(resolve(ops))
+            break
+        if found is None:
+            raise DispatchError(f"{writeq(op)}: the method {operator.expansion}/2 of frame "
+                                f"{operator.name} gives no expansion")
+        out = [as_tuple(to_python(e)) for e in found]
+        hit = self._expansions[op] = [e if isinstance(e, tuple) else (e,) for e in out]
+        return hit
+
+    def run(self, step: Step) -> Dispatched:
+        """Dispatch one applicable task operation (a Step checked against the
+        believed state) and monitor it."""
+        op = step.op
+        elementary = self.expansion(op)
+        self.index += 1
+        self.ops_executed += 1
+        label = writeq(op)
+        self.cell.begin_task(self.index, label)
+        before = self.state
+        prev = self.presence
+        t_sim = self.cell.t
+        load = self.monitor.load(op, before)
+        readings: list[Any] = []
+        physics = 0.0
+        event = None
+        for k, e in enumerate(elementary):
+            t0 = time.perf_counter()
+            r = self.cell.execute(e)
+            physics += time.perf_counter() - t0
+            readings.append(r)
+            event = self.monitor.check(op, r, prev, before, readings, load, last=k == len(elementary) - 1)
+            prev = r.presence
+            if event is not None:
+                break
+        self.presence = prev
+        self.cell_seconds += physics
+        if event is None:
+            after = self.domain.apply(before, step)
+            devs = self.monitor.check_belief(after, prev)
+            if devs:
+                event = FailureEvent(op, ("belief",), readings[-1], self.presence, devs, readings)
+            else:
+                self.state = after
+        return Dispatched(op, self.index, readings, event, self.state, self.cell.t - t_sim, physics)
+
+    def belief_matches(self) -> bool:
+        """The believed state agrees with the presence sensors now."""
+        return not self.monitor.check_belief(self.state, self.cell.presence())
