@@ -150,7 +150,10 @@ class Envelope:
     bands: dict[tuple[str, str, str], tuple[tuple[float, ...], tuple[float, ...]]]
 
     def band(self, task: str, elem: str, load: str) -> tuple[tuple[float, ...], tuple[float, ...]] | None:
-        for key in ((task, elem, load), (task, elem, ANY), (ANY, elem, ANY)):
+        """The band learned for this key; for a task not seen with this load,
+        the band of the load over every task (the weight on the wrist is the
+        load's), then of the task over every load, then of the elementary op."""
+        for key in ((task, elem, load), (ANY, elem, load), (task, elem, ANY), (ANY, elem, ANY)):
             b = self.bands.get(key)
             if b is not None:
                 return b
@@ -167,6 +170,17 @@ class Envelope:
                 if los is None or his is None or len(los) != N_CHANNELS or len(his) != N_CHANNELS:
                     raise MonitorError(f"ft_envelope{key}: expected two lists of {N_CHANNELS} numbers")
                 bands[key] = (tuple(float(v) for v in los), tuple(float(v) for v in his))
+        by_load: dict[tuple[str, str, str], tuple[tuple[float, ...], tuple[float, ...]]] = {}
+        for (task, elem, load), (lo, hi) in bands.items():
+            if task == ANY or load == ANY:
+                continue
+            key = (ANY, elem, load)
+            if key in by_load:
+                lo0, hi0 = by_load[key]
+                lo, hi = tuple(map(min, lo0, lo)), tuple(map(max, hi0, hi))
+            by_load[key] = (lo, hi)
+        for key, b in by_load.items():
+            bands.setdefault(key, b)
         return cls(bands)
 
 
@@ -240,6 +254,18 @@ class Monitor:
             e.state = old
         return "none" if state is not None else ANY
 
+    def unchecked(self, elem: str, level: Any) -> bool:
+        """ft_unchecked/2: the F/T envelope does not apply to this elementary
+        op started at this quill level (a withdrawal from a jammed insertion
+        is no nominal motion)."""
+        if level is None or ("ft_unchecked", 2) not in self.engine.preds:
+            return False
+        key = ("unchecked", elem, level)
+        hit = self._paths.get(key)
+        if hit is None:
+            hit = self._paths[key] = self.engine.once(Struct("ft_unchecked", (Atom(elem), sensor_value(level))))
+        return bool(hit)
+
     # -- the checks -----------------------------------------------------------
     def check(self, task_op: Any, reading: Any, before: dict[str, Any] | None = None,
               state: Any = None, readings: Sequence[Any] = (), load: str | None = None,
@@ -276,7 +302,7 @@ class Monitor:
         if load is None:
             load = self.load(task_op, state)
         task = task_op.name if type(task_op) in (Struct, Atom) else str(task_op)
-        band = self.envelope.band(task, elem[0], load)
+        band = None if self.unchecked(elem[0], (before or {}).get("level")) else self.envelope.band(task, elem[0], load)
         if band is not None:
             lo, hi = band
             for c in range(N_CHANNELS):

@@ -50,6 +50,7 @@ class DemonstrationRequest:
     snapshot: Callable[[], dict[str, Any]] | None = None
     belief: Callable[[], State] | None = None
     notes: list[str] = field(default_factory=list)
+    executed: list[Any] = field(default_factory=list)         # the steps dispatched through try_step
 
 
 @dataclass

@@ -29,7 +29,7 @@ from recall.lang.terms import Struct
 
 from .diagnosis import Diagnoser, Diagnosis
 from .monitoring import FailureEvent, Monitor, knowledge_engine, op_text
-from .operator_modes import (Demonstration, DemonstrationRequest, NoOperator, Operator, StepOutcome)
+from .operator_modes import Demonstration, DemonstrationRequest, NoOperator, Operator, StepOutcome
 from .planner import Domain, Step, domain_for, parse_op, problem_of, search
 from .recovery import DEFAULT_BUDGET, plan_recovery
 from .situations import GoalVocabulary, RecoveryGoal
@@ -336,8 +336,6 @@ class Supervisor:
 
     def _request(self, op: Any, d: Diagnosis, failure: State, expected: State, replaced: set[Any], depth: int,
                  goal: RecoveryGoal) -> DemonstrationRequest:
-        executed: list[Any] = []
-
         def try_step(text: str) -> StepOutcome:
             try:
                 term = parse_op(text, self.engine)
@@ -348,7 +346,7 @@ class Supervisor:
                 return StepOutcome(False, check.message)
             before = self.dispatch.state
             done = self.dispatch.run(step)
-            executed.append(term)
+            req.executed.append(term)
             if done.event is None:
                 return StepOutcome(True, "done", moved=True)
             ok = self.recover(done.event, term, done.index, before, self.domain.apply(before, step), depth + 1)
@@ -365,7 +363,6 @@ class Supervisor:
 
         req = DemonstrationRequest(self.domain, op, d, failure, expected, replaced, depth, try_step, goal_reached,
                                    self.cell.snapshot, lambda: self.dispatch.state)
-        req.executed = executed   # type: ignore[attr-defined]
         return req
 
     def _learn(self, rec: FailureRecord, op: Any, d: Diagnosis, before: State, failure: State, expected: State,

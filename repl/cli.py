@@ -25,6 +25,8 @@ COMMANDS: list[str] = [
     "recall.repl.cmd_learn",
     "recall.repl.cmd_recover",
     "recall.repl.cmd_sim",
+    "recall.repl.cmd_supervise",
+    "recall.repl.cmd_campaign",
     "recall.repl.cmd_repl",
 ]
 

@@ -216,6 +216,7 @@ class Cell:
                 self._add_obstacle(f.x, f.y, f.size, f.height)
         self._slip_done: set[int] = set()
         self._collision_done: set[int] = set()
+        self.fault_log: list[tuple[int, str]] = []   # (task index, fault spec): a fault acted (ground truth)
 
     # --- construction helpers ------------------------------------------------
     def _components(self) -> set[str]:
@@ -361,6 +362,16 @@ class Cell:
         """Tell the cell which task operation (1-based) runs next."""
         self.task_index = index
         self.task_label = label
+
+    def _fired(self, faults: Iterable[Fault]) -> None:
+        """Note, as ground truth for scoring, that these faults acted in the running task operation."""
+        for f in faults:
+            entry = (self.task_index, f.spec())
+            if entry not in self.fault_log:
+                self.fault_log.append(entry)
+
+    def _obstacle_faults(self, x: float, y: float, within: float = 0.06) -> list[Fault]:
+        return [f for f in self.faults if f.kind == "obstacle" and math.hypot(f.x - x, f.y - y) <= within]
 
     def _armed(self, kind: str, done: set[int]) -> Fault | None:
         """The fault of this kind tied to the running task operation, once."""
@@ -571,9 +582,11 @@ class Cell:
         if fault is not None:
             self._slip_done.add(self.task_index)
             slip_at = fault.at if fault.at is not None else self.rng.uniform(0.3, 0.7)
+            slip_fault = fault
         fault = self._armed("collision", self._collision_done)
         if fault is not None:
             self._collision_done.add(self.task_index)
+            self._fired([fault])
             s = fault.at if fault.at is not None else self.rng.uniform(0.4, 0.7)
             qs = [a + d * (s * s * (3 - 2 * s)) for a, d in zip(q0, dq)]
             p = self.kin.fk(qs).compose(self.grasp_rel)
@@ -586,12 +599,14 @@ class Cell:
             tip_k = self.kin.fk(q)
             if slip_at is not None and s >= slip_at and self.held:
                 slipped = self.held
+                self._fired([slip_fault])
                 self._slip()
                 slip_at = None
             self.q = q  # type: ignore[assignment]
             fx, fy = self._step(tip_k)
             if math.hypot(fx, fy) > XY_STOP_FORCE:
                 stop = _Stop(f"protective stop: contact force {math.hypot(fx, fy):.0f} N")
+                self._fired(self._obstacle_faults(tip_k.x, tip_k.y, 0.1))
                 break
         self._wait(SETTLE_TIME)
         self.in_position = stop is None
@@ -755,6 +770,9 @@ class Cell:
             obstacle_z = top
             b0 = blockers[0]
             contact = (b0.pose.x, b0.pose.y) if isinstance(b0, Obj) else tuple(b0.body.position)
+            for b in blockers:
+                if isinstance(b, Obstacle) and not b.transient:
+                    self._fired(self._obstacle_faults(*b.body.position))
         if self.held and not (tgt and tgt.mate) and obstacle_z is None:
             obstacle_z = bottom_goal + 0.0005   # touch down on the support
         peak, reached = self._vertical_motion(z_goal, self.layout.arm.vertical_speed, obstacle_z, contact)
@@ -818,6 +836,8 @@ class Cell:
             if SELF in self.held.flaws:
                 # out of tolerance: it jams at the entry of its seat, all round
                 stop_z = m.z + m.depth * self.rng.uniform(0.8, 0.92)
+                self._fired(f for f in self.faults if f.kind == "defective" and f.seat == SELF
+                            and f.target in (self.held.name, m.comp))
                 offset = self._flaw_point(tgt.pose, (0.0, 0.0), FLAW_SPREAD / 3)
             else:
                 mates = self.layout.products[tgt.product]
@@ -827,6 +847,8 @@ class Cell:
                         # the flaw sits where the part bears on that seat: an
                         # off-centre reaction at a height of the flaw's
                         stop_z = m.z + m.depth * self.rng.uniform(0.35, 0.65)
+                        self._fired(f for f in self.faults if f.kind == "defective" and f.target in (o.name, base)
+                                    and f.seat in (None, m.comp))
                         offset = self._flaw_point(tgt.pose, m.contact(base), FLAW_SPREAD)
                         break
         f_ins = self.held.part.insertion_force
@@ -866,6 +888,7 @@ class Cell:
             cand = None
         self._wait(GRIP_TIME)
         if broken:
+            self._fired(f for f in self.faults if f.kind == "toolbreak" and f.target == self.tool.name)
             return _Stop("jaws did not close")
         if cand is None or cand.part.name not in self.tool.grasps:
             return _Stop("jaws closed on nothing")
@@ -938,11 +961,13 @@ class Cell:
             return _Stop(f"object name {obj} already in use")
         self._wait(FEED_TIME)
         if self.feeder_stock[feeder] <= 0:
+            self._fired(f for f in self.faults if f.kind == "empty" and f.target == feeder)
             return _Stop("no part reached the feeder slot")
         jammed = any(f.kind == "jam" and f.target == feeder for f in self.faults)
         slot_busy = self._occupant(spec.pose) is not None
         self.feeder_stock[feeder] -= 1
         if jammed or slot_busy:
+            self._fired(f for f in self.faults if f.kind == "jam" and f.target == feeder)
             o = self._spawn(obj, spec.part, spec.pose.compose(Pose(-0.09, 0.0, 0.0)), 0.0)
             o.in_chute = feeder
             return _Stop("no part reached the feeder slot")

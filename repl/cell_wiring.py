@@ -1,0 +1,135 @@
+"""Wiring the supervisor (kb) to the simulated cell (sim) for the commands
+`recall supervise`, `recall campaign` and `recall demo`.
+
+Everything a run needs is checked here before the run starts -- fault specs,
+the store and output paths, the demonstration file -- so that bad input is
+exit 2 with a clear message and the episode store is left as it was.
+"""
+from __future__ import annotations
+
+import os
+import re
+from pathlib import Path
+from typing import Any
+
+from recall.lang import RecallError
+
+OPERATOR_MODES = ("ask", "planner", "none", "scripted")
+OPERATOR_HELP = ("who demonstrates a recovery when no episode fits: ask (type task operations; the "
+                 "default on a terminal), planner (recall's complete planner plays the expert), none "
+                 "(an unrecoverable failure stops the run, exit 4; the default elsewhere), scripted (the "
+                 "shipped demonstrations, kb/demonstrations/), or FILE.kb (demonstration/5 facts)")
+
+
+class UsageError(RecallError):
+    """Bad arguments, found before anything runs."""
+
+
+def writable(path: str, what: str, suffixes: tuple[str, ...]) -> Path:
+    """An output path that can be written, checked before the run."""
+    p = Path(path)
+    if suffixes and p.suffix.lower() not in suffixes:
+        raise UsageError(f"{what} {path}: expected a {' or '.join(suffixes)} file")
+    parent = p.parent if str(p.parent) else Path(".")
+    if p.is_dir():
+        raise UsageError(f"{what} {path}: is a directory")
+    if not parent.is_dir():
+        raise UsageError(f"{what} {path}: no such directory {parent}")
+    if not os.access(parent, os.W_OK) or (p.exists() and not os.access(p, os.W_OK)):
+        raise UsageError(f"{what} {path}: permission denied")
+    return p
+
+
+def store_location(arg: str | None) -> Path:
+    """The episode store's path (--store, $RECALL_STORE, the per-user one),
+    checked: an existing file must be a store, a new one must be creatable."""
+    from recall.kb.episode_service import store_path
+    p = store_path(arg)
+    if p.is_dir():
+        raise UsageError(f"--store {p}: is a directory")
+    if p.exists():
+        if not os.access(p, os.R_OK | os.W_OK):
+            raise UsageError(f"--store {p}: permission denied")
+        with open(p, "rb") as fh:
+            head = fh.read(16)
+        if head and not head.startswith(b"SQLite format 3"):
+            raise UsageError(f"--store {p}: not an episode store (not an SQLite database)")
+        return p
+    parent = p.parent
+    while not parent.exists() and parent != parent.parent:
+        parent = parent.parent
+    if not parent.is_dir() or not os.access(parent, os.W_OK):
+        raise UsageError(f"--store {p}: cannot create it (directory {parent} is not writable)")
+    return p
+
+
+class CellWiring:
+    """The supervisor's engine, the cell layout from kb data, and cells."""
+
+    def __init__(self) -> None:
+        from recall.kb.cell_data import layout_facts
+        from recall.kb.supervisor import supervisor_engine
+        from recall.sim.layout import CellLayout, LayoutError
+
+        self.engine = supervisor_engine()
+        try:
+            self.layout = CellLayout.from_facts(layout_facts(self.engine))
+        except LayoutError as e:
+            raise UsageError(f"cell layout: {e}") from None
+
+    def faults(self, specs: list[str], problem: str) -> list[Any]:
+        """Parsed and validated fault specs (UsageError names the bad one)."""
+        from recall.sim.faults import FaultSpecError, parse_faults, validate
+        try:
+            faults = parse_faults(specs)
+        except FaultSpecError as e:
+            raise UsageError(str(e)) from None
+        L = self.layout
+        if problem not in L.products:
+            raise UsageError(f"no product {problem!r} in the cell layout (known: {', '.join(sorted(L.products))})")
+        objects = {slot.name for pal in L.pallets.values() for slot in pal.slots}
+        from recall.kb.grounding import FRESH_PREFIX
+        objects |= {f.target for f in faults if f.kind == "defective" and
+                    re.fullmatch(rf"{FRESH_PREFIX}\d+", f.target)}
+        try:
+            validate(faults, L.tools, L.feeders, L.table, objects, set(L.products[problem]))
+        except FaultSpecError as e:
+            raise UsageError(str(e)) from None
+        return faults
+
+    def cell(self, faults: list[Any], seed: int, frames: bool = False) -> Any:
+        from recall.sim.cell import Cell
+        return Cell(self.layout, faults, seed=seed, frame_every=0.25 if frames else None)
+
+
+def operator_for(mode: str | None, interactive: bool, budget: int = 20_000) -> Any:
+    """The operator of a --operator value (UsageError for a bad one)."""
+    from recall.kb.demonstrations import DemonstrationBook, DemonstrationFileError, shipped_files
+    from recall.kb.operator_modes import NoOperator, PlannerOperator, ScriptedOperator
+
+    mode = mode or ("ask" if interactive else "none")
+    if mode == "ask":
+        from .ask_operator import AskOperator
+        return AskOperator()
+    if mode == "planner":
+        return PlannerOperator(budget)
+    if mode == "none":
+        return NoOperator()
+    paths = shipped_files() if mode == "scripted" else [Path(mode)]
+    if mode != "scripted" and not Path(mode).is_file():
+        raise UsageError(f"--operator {mode}: not a mode ({', '.join(OPERATOR_MODES)}) nor a demonstration file")
+    try:
+        return ScriptedOperator(DemonstrationBook(paths))
+    except (DemonstrationFileError, RecallError) as e:
+        raise UsageError(f"--operator {mode}: {e}") from None
+
+
+def fired(cell: Any, task_index: int) -> list[str]:
+    """The injected faults that acted during a task operation (the cell's ground truth)."""
+    return [spec for i, spec in getattr(cell, "fault_log", []) if i == task_index]
+
+
+def score_truth(cell: Any, result: Any) -> None:
+    """Give each failure record the faults that caused it, for scoring only."""
+    for f in result.failures:
+        f.truth = fired(cell, f.task_index)

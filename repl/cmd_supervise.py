@@ -1,0 +1,143 @@
+"""`recall supervise`: run one product on the simulated cell to completion.
+
+The supervisor plans the product (or takes --plan, a prefix completed by the
+planner), dispatches each task operation through its frame's expansion,
+monitors every elementary operation and checks the believed state against
+the presence sensors after each task operation. A deviation is diagnosed
+from the readings; the recovery is planned from the stored episode of
+(failed operation, diagnosis), or demonstrated by the --operator when no
+episode fits; it is executed on the cell, monitored (failures during it are
+handled the same way), and a demonstrated recovery that worked is learned as
+an episode. Then the nominal plan goes on, replanned where it no longer
+applies. The injected faults are the cell's secret: they appear only as
+`truth` in the report, for scoring.
+
+Exit: 0 the product completed (every mate sensor on), 2 bad input (nothing
+run, the store unchanged), 4 an unrecoverable failure stopped the run, 5 no
+recovery exists (a resource is missing), 1 stopped otherwise.
+
+--json keys: problem, completed, ops_executed, failures (op, elementary,
+expectation, diagnosis, diagnosis_class, confidence, truth, depth,
+recovered_by (episode | operator | planner | none), episode, recovery_plan,
+recovery_seconds, learned_episode, belief_matches_sensors, message,
+task_index, demonstrated), belief_matches_sensors, wall_seconds,
+physics_seconds, sim_seconds, stopped, replans.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+from typing import Any
+
+from . import exitcodes
+from .cell_wiring import OPERATOR_HELP, UsageError
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    from recall.sim.faults import FAULT_HELP
+    p = sub.add_parser("supervise", help="run one product on the cell, recovering from failures",
+                       description=__doc__, epilog="fault specs (--fault, repeatable):\n" + FAULT_HELP,
+                       formatter_class=argparse.RawDescriptionHelpFormatter)
+    add_run_args(p)
+    p.add_argument("--fault", metavar="SPEC", action="append", default=[], help="inject a fault (see below)")
+    p.add_argument("--plan", metavar="FILE", help="the plan to run (JSON or one op per line; a prefix is "
+                                                  "completed by the planner); default: the planner's")
+    p.add_argument("--render", metavar="FILE.gif", help="save an animated GIF of the run (or a PNG of its end)")
+    p.add_argument("--json", action="store_true", help="print the report as one JSON object")
+    p.set_defaults(func=run)
+
+
+def add_run_args(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--problem", default="cranfield", help="the product to assemble (default cranfield)")
+    p.add_argument("--seed", type=int, default=0, help="seed of the sensor noise and fault timing")
+    p.add_argument("--store", metavar="PATH", help="episode store (default $RECALL_STORE or the per-user store)")
+    p.add_argument("--operator", metavar="MODE", help=OPERATOR_HELP)
+
+
+def read_plan(path: str) -> list[str]:
+    from . import cmd_sim
+    try:
+        return [op for op, _ in cmd_sim.read_plan_lines(path)]
+    except cmd_sim.UsageError as e:
+        raise UsageError(str(e)) from None
+
+
+def run(args: argparse.Namespace) -> int:
+    from recall.kb.memory import EpisodeStore, StoreError
+    from recall.kb.supervisor import Supervisor, SupervisorError
+    from recall.lang import RecallError
+
+    from .cell_wiring import CellWiring, operator_for, score_truth, store_location, writable
+    from .supervise_view import SuperviseView
+
+    quiet = getattr(args, "quiet", False)
+    try:
+        if args.render:
+            writable(args.render, "--render", (".gif", ".png"))
+        store_path = store_location(args.store)
+        wiring = CellWiring()
+        faults = wiring.faults(args.fault, args.problem)
+        interactive = sys.stdin.isatty() and sys.stdout.isatty()
+        operator = operator_for(args.operator, interactive)
+        if getattr(operator, "name", "") == "ask" and args.json:
+            raise UsageError("--operator ask needs the terminal: not with --json")
+        plan = read_plan(args.plan) if args.plan else None
+        gif = bool(args.render) and args.render.lower().endswith(".gif")
+        cell = wiring.cell(faults, args.seed, frames=gif)
+        view = SuperviseView(live=getattr(operator, "name", "") != "ask", quiet=quiet or args.json)
+        sup = Supervisor(cell, engine=wiring.engine, operator=operator, problem=args.problem, progress=view)
+        ops = sup.nominal_plan(plan)
+    except (UsageError, SupervisorError, RecallError, OSError) as e:
+        print(f"recall supervise: {e}", file=sys.stderr)
+        return exitcodes.USAGE
+    try:
+        with EpisodeStore(store_path) as store:
+            sup.store = store
+            view.start()
+            try:
+                result = sup.run(ops)
+            finally:
+                view.stop()
+    except StoreError as e:
+        print(f"recall supervise: {e}", file=sys.stderr)
+        return exitcodes.USAGE
+    score_truth(cell, result)
+    if args.render:
+        from recall.sim.render import save_gif, save_png
+        if gif:
+            save_gif(cell.frames + [cell.snapshot()], args.render)
+        else:
+            save_png(cell.snapshot(), args.render)
+    if args.json:
+        print(json.dumps(result.to_json()))
+    elif not quiet:
+        summary(view, result, args.render)
+    return exit_code(result)
+
+
+def exit_code(result: Any) -> int:
+    if result.completed:
+        return exitcodes.OK
+    if result.no_recovery:
+        return exitcodes.NO_RECOVERY
+    if result.stopped:
+        return exitcodes.UNRECOVERABLE
+    return exitcodes.FAILED
+
+
+def summary(view: Any, result: Any, render: str | None) -> None:
+    n = len(result.failures)
+    by: dict[str, int] = {}
+    for f in result.failures:
+        by[f.recovered_by] = by.get(f.recovered_by, 0) + 1
+    view.print(f"{result.problem}: {'completed' if result.completed else 'NOT completed'}; "
+               f"{result.ops_executed} task operations, {n} failure{'s' * (n != 1)}"
+               + (f" ({', '.join(f'{v} by {k}' for k, v in sorted(by.items()))})" if by else "")
+               + f"; belief matches the sensors: {result.belief_matches_sensors}")
+    view.print(f"wall {result.wall_seconds:.2f} s, of which the cell's physics {result.physics_seconds:.2f} s; "
+               f"cell clock {result.sim_seconds:.1f} s")
+    if result.stopped:
+        view.print(f"stopped: {result.stopped}")
+    if render:
+        view.print(f"run rendered to {render}")
