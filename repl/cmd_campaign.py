@@ -1,3 +1,158 @@
-"""placeholder"""
-def register(sub):
-    pass
+"""`recall campaign`: N products in a row under the supervisor, on one episode
+store, each with one random fault (kind, place, seat, operation) drawn from
+the simulator's fault kinds, in plans of several assembly orders with random
+excursions. It reports completion, detection and diagnosis accuracy against
+the injected truth, recoveries by episode / operator / planner, the operator
+interventions per product (the learning curve) and recovery times.
+
+The store is a fresh temporary one unless --store is given (the learning
+curve then starts from what it holds). --operator defaults to planner: recall's
+complete planner plays the expert the first time a failure family is met.
+
+Exit: 0 every product completed, 1 some were not, 2 bad input.
+
+--json keys: products, completed, failures, faults_acted, detected,
+diagnosis_correct, recovered_by ({episode, operator, planner, none}),
+interventions_by_product, families, later_failures_from_episodes ([from
+episodes, all]), belief_matches_after_recoveries ([matching, all]), crashes,
+recovery_seconds, supervisor_overhead, wall_seconds, runs (one per product).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+from pathlib import Path
+from typing import Any
+
+from . import exitcodes
+from .cell_wiring import OPERATOR_HELP, UsageError
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("campaign", help="many faulted products in a row: the learning curve",
+                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--products", type=int, required=True, metavar="N", help="how many products")
+    p.add_argument("--seed", type=int, default=0, help="seed of the fault draws and the cell")
+    p.add_argument("--faults", metavar="KINDS", default="defective,slip,collision",
+                   help="comma-separated fault kinds to draw from (defective, slip, collision, obstacle, "
+                        "toolbreak, jam, empty, or all; default defective,slip,collision)")
+    p.add_argument("--operator", metavar="MODE", default="planner", help=OPERATOR_HELP + "; default planner")
+    p.add_argument("--store", metavar="PATH", help="episode store (default: a fresh temporary one)")
+    p.add_argument("--plot", metavar="FILE.png", help="draw the learning curve")
+    p.add_argument("--json", action="store_true", help="print the report as one JSON object")
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from recall.kb.memory import EpisodeStore, StoreError
+    from recall.kb.supervisor_campaign import CampaignError, SupervisedCampaign, parse_kinds
+    from recall.lang import RecallError
+
+    from .cell_wiring import CellWiring, fired, operator_for, store_location, writable
+
+    quiet = getattr(args, "quiet", False)
+    try:
+        if args.products < 1:
+            raise UsageError("--products must be at least 1")
+        kinds = parse_kinds(args.faults)
+        if args.plot:
+            writable(args.plot, "--plot", (".png",))
+        if args.operator == "ask":
+            raise UsageError("--operator ask is for one product (recall supervise); a campaign needs "
+                             "planner, none, scripted or a demonstration file")
+        store_path = store_location(args.store) if args.store else \
+            Path(tempfile.mkdtemp(prefix="recall-campaign-")) / "episodes.sqlite"
+        operator = operator_for(args.operator, False)
+        wiring = CellWiring()
+    except (UsageError, CampaignError, RecallError, OSError) as e:
+        print(f"recall campaign: {e}", file=sys.stderr)
+        return exitcodes.USAGE
+
+    def make_cell(specs: list[str], seed: int) -> Any:
+        return wiring.cell(wiring.faults(specs, "cranfield"), seed)
+
+    try:
+        with EpisodeStore(store_path) as store:
+            camp = SupervisedCampaign(make_cell, fired, wiring.engine, store, operator, kinds)
+            report = _run(camp, args, quiet)
+    except StoreError as e:
+        print(f"recall campaign: {e}", file=sys.stderr)
+        return exitcodes.USAGE
+    data = report.to_json()
+    if args.plot:
+        plot_learning_curve(report, args.plot)
+    if args.json:
+        print(json.dumps(data))
+    elif not quiet:
+        print_report(data, args.plot, store_path)
+    return exitcodes.OK if data["completed"] == data["products"] else exitcodes.FAILED
+
+
+def _run(camp: Any, args: argparse.Namespace, quiet: bool) -> Any:
+    from .progress import wanted
+    if not wanted(args.json, quiet):
+        return camp.run(args.products, args.seed)
+    from rich.console import Console
+    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+    with Progress(TextColumn("campaign"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
+                  TextColumn("{task.description}"), console=Console(stderr=True), transient=True) as bar:
+        task = bar.add_task("", total=args.products)
+
+        def progress(info: dict) -> None:
+            bar.update(task, completed=info["product"],
+                       description=f"{info['fault']} {'ok' if info['completed'] else 'NOT completed'}")
+
+        return camp.run(args.products, args.seed, progress)
+
+
+def learning_curve(report: Any) -> tuple[list[int], list[int], list[int]]:
+    """(product index, cumulative interventions, cumulative recoveries from episodes)."""
+    xs, inter, epi = [], [], []
+    a = b = 0
+    for p in report.products:
+        a += p.interventions
+        b += sum(f.recovered_by == "episode" for f in (p.result.failures if p.result else []))
+        xs.append(p.index)
+        inter.append(a)
+        epi.append(b)
+    return xs, inter, epi
+
+
+def plot_learning_curve(report: Any, path: str) -> None:
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    xs, inter, epi = learning_curve(report)
+    fig, ax = plt.subplots(figsize=(7, 4))
+    ax.step(xs, inter, where="post", label="operator / planner-as-expert interventions (cumulative)")
+    ax.step(xs, epi, where="post", label="failures recovered from episodes (cumulative)")
+    ax.set_xlabel("product")
+    ax.set_ylabel("count")
+    ax.set_title(f"learning curve: {len(xs)} products, {len(report.families())} failure families")
+    ax.legend(loc="upper left", fontsize=8)
+    ax.grid(alpha=0.3)
+    fig.tight_layout()
+    fig.savefig(path, dpi=100)
+    plt.close(fig)
+
+
+def print_report(data: dict, plot: str | None, store: Path) -> None:
+    n = data["products"]
+    print(f"products completed: {data['completed']}/{n}; crashes: {data['crashes']}")
+    print(f"failures: {data['failures']}; faults that acted: {data['faults_acted']}, detected "
+          f"{data['detected']}, diagnosed correctly {data['diagnosis_correct']}")
+    rb = data["recovered_by"]
+    print(f"recovered by episode {rb['episode']}, operator {rb['operator']}, planner {rb['planner']}; "
+          f"not recovered {rb['none']}")
+    later, later_n = data["later_failures_from_episodes"]
+    print(f"failure families met: {data['families']}; interventions: {sum(data['interventions_by_product'])}; "
+          f"later failures of a demonstrated family recovered from episodes: {later}/{later_n}")
+    ok, m = data["belief_matches_after_recoveries"]
+    print(f"belief matches the sensors after {ok}/{m} recoveries; supervisor overhead "
+          f"{100 * data['supervisor_overhead']:.1f} % of the supervised wall time")
+    print("interventions by product: " + " ".join(str(x) for x in data["interventions_by_product"]))
+    print(f"wall {data['wall_seconds']:.1f} s; store {store}" + (f"; learning curve plotted to {plot}" if plot else ""))

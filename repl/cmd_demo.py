@@ -1,137 +1,176 @@
-"""`recall demo`: the whole story of the paper in one run.
+"""`recall demo`: the paper's story on the simulated cell, under the supervisor.
 
-1. Plan the Cranfield assembly (A*, 53 operations, optimal).
-2. Run the plan on the simulated cell, then again with the Fig. 4 fault
-   (a flaw at the cross bar's seat on sp1): the insertion of cb1 stops short,
-   and the sensors show it.
-3. Learn the recovery episode from the operator's Fig. 5 demonstration and
-   print its skeleton (Fig. 7).
-4. Recover, guided by that one episode, from other failures that share its
-   key (kb/situations/), each plan checked step by step.
+1. Product 1, nominal: the Cranfield assembly planned (A*, optimal) and run
+   on the cell, every operation monitored.
+2. Product 2, the Fig. 4 fault (a flaw in the side plate at the cross bar's
+   seat): the supervisor detects it from the sensors, diagnoses it from the
+   readings, finds no episode, and asks the operator; the scripted operator
+   shows the Fig. 5 demonstration, which runs on the cell and is learned as
+   an episode (its Fig. 7 skeleton is printed); the product is completed.
+3. Products 3 and on: other faults of that family -- other defective
+   components, other failed operations (the failure situations shipped in
+   kb/situations/) -- recovered from that one episode with no operator, each
+   product completed on the cell.
 
-The episode store is a temporary file unless --store is given.
+Everything printed is computed by the run. The episode store is a temporary
+file unless --store is given.
 """
 from __future__ import annotations
 
 import argparse
+import sys
 import tempfile
 import time
 from pathlib import Path
+from typing import Any
 
-from recall.kb import KB_DIR
+from . import exitcodes
 
-TRAINING = KB_DIR / "situations" / "fig4_defective_sp1.kb"
-EXAMPLES = KB_DIR / "situations"
+TRAINING = "fig4_defective_sp1"
 
 
 def register(sub: argparse._SubParsersAction) -> None:
-    p = sub.add_parser("demo", help="plan, simulate, learn from a demonstration, recover",
+    p = sub.add_parser("demo", help="the paper's story: supervise, fail, learn from a demonstration, recover",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--store", metavar="PATH", help="episode store to use (default: a temporary one)")
-    p.add_argument("--render", metavar="FILE.png", help="save a picture of the cell at the failure")
+    p.add_argument("--render", metavar="FILE.png", help="save a picture of the cell at the Fig. 4 failure")
+    p.add_argument("--seed", type=int, default=1, help="seed of the sensor noise (default 1)")
     p.set_defaults(func=run)
+
+
+def situation_runs() -> list[tuple[str, list[Any], str]]:
+    """(name, plan up to and including the failed operation, the fault that
+    makes it fail) of each shipped situation whose failure is a defective
+    assembly, the Fig. 4 one first. The fault is the diagnosis' ground truth:
+    the component it names is flawed at the seat of the failed operation's."""
+    from recall.kb import KB_DIR
+    from recall.lang import Engine, writeq
+    from recall.lang.terms import Struct, Var, resolve, to_list
+
+    out = []
+    for path in sorted((KB_DIR / "situations").glob("*.kb"), key=lambda p: (p.stem != TRAINING, p.stem)):
+        e = Engine()
+        e.consult_file(str(path))
+        i, d, f, plan = Var(), Var(), Var(), Var()
+        for _ in e.run(Struct("failure_situation", (i, Var(), d, f))):
+            diag, failed = resolve(d), resolve(f)
+            if getattr(diag, "name", "") != "defective_assembly" or getattr(failed, "name", "") != "assemble":
+                continue
+            for _ in e.run(Struct("plan_before_failure", (resolve(i), Var(), plan))):
+                before = to_list(resolve(plan)) or []
+                fault = f"defective:{writeq(diag.args[1])}@{writeq(failed.args[3])}"
+                out.append((path.stem, before + [failed], fault))
+                break
+    return out
+
+
+class _Recorder:
+    """Keeps the supervisor's events that the demo prints."""
+
+    def __init__(self) -> None:
+        self.learned: list[tuple[Any, int]] = []
+
+    def __call__(self, info: dict[str, Any]) -> None:
+        if info["event"] == "learned":
+            self.learned.append((info["episode"], info["id"]))
 
 
 def run(args: argparse.Namespace) -> int:
     from rich.console import Console
 
-    console = Console()
-    err = Console(stderr=True)
+    from recall.lang import RecallError
+
+    from .cell_wiring import UsageError, store_location, writable
+
+    console = Console(highlight=False)
     try:
-        return _demo(args, console)
-    except Exception as exc:       # a demo must explain, not dump a traceback
-        from recall.lang import RecallError
-        if isinstance(exc, (RecallError, OSError, ValueError)):
-            err.print(f"recall demo: {exc}")
-            return 2
-        raise
+        if args.render:
+            writable(args.render, "--render", (".png",))
+        store_path = store_location(args.store) if args.store else \
+            Path(tempfile.mkdtemp(prefix="recall-demo-")) / "episodes.sqlite"
+        return _demo(args, console, store_path)
+    except (UsageError, RecallError, OSError) as exc:
+        print(f"recall demo: {exc}", file=sys.stderr)
+        return exitcodes.USAGE
 
 
-def _demo(args: argparse.Namespace, console) -> int:
-    from recall.kb.episode_service import learn_and_store, recover_situation, situation_from_file
+def _demo(args: argparse.Namespace, console: Any, store_path: Path) -> int:
+    from recall.kb.demonstrations import DemonstrationBook, shipped_files
     from recall.kb.episodes import show_episode
     from recall.kb.memory import EpisodeStore
-    from recall.kb.planner import plan_problem, validate
-    from recall.kb.situations import RecoveryGoal
+    from recall.kb.operator_modes import NoOperator, ScriptedOperator
+    from recall.kb.supervisor import Supervisor
 
-    console.rule("[bold]1. Nominal plan")
-    result = plan_problem("cranfield")
-    console.print(f"A* found a plan of {result.length} operations (cost {result.cost}, optimal: "
-                  f"{result.optimal}) in {result.seconds:.2f} s, {result.expanded} nodes expanded.")
-    for op in result.plan[:6]:
-        console.print(f"   {op}")
-    console.print(f"   ... {result.length - 6} more")
+    from .cell_wiring import CellWiring, score_truth
 
-    console.rule("[bold]2. The simulated cell")
-    report, rtf = _simulate(result.plan, [])
-    console.print(f"Nominal run: {len(report.ops)} task operations, all completed: {report.completed}; "
-                  f"{len(report.final_assembled)} components at their mate poses; {rtf:.0f}x real time.")
-    report, _ = _simulate(result.plan, ["defective:sp1@cb1"], args.render)
-    last = report.ops[-1]
-    console.print(f"With the fault defective:sp1@cb1 the run stops at operation {len(report.ops)}, "
-                  f"[bold]{last.op}[/bold]:")
-    status = last.sensors.get("status") if isinstance(last.sensors, dict) else None
-    peak = max(abs(row[2]) for row in last.ft) if last.ft else 0.0
-    console.print(f"   {status or 'the operation did not complete'}; peak |Fz| {peak:.1f} N")
-    if args.render:
-        console.print(f"   picture of the cell saved to {args.render}")
-    console.print("   Diagnosis: defective_assembly(Obj, sp1, cranfield, fix_1) -- the paper's Fig. 4.")
-
-    console.rule("[bold]3. Learning from the operator's recovery (Figs. 5 and 7)")
-    store_path = Path(args.store) if args.store else Path(tempfile.mkdtemp()) / "episodes.sqlite"
-    engine, domain, situation = situation_from_file(str(TRAINING))
+    t_start = time.perf_counter()
+    wiring = CellWiring()
+    runs = situation_runs()
+    all_done = True
     with EpisodeStore(store_path) as store:
+        console.rule("[bold]Product 1: nominal")
+        cell = wiring.cell([], args.seed)
+        sup = Supervisor(cell, engine=wiring.engine, store=store, operator=NoOperator())
         t0 = time.perf_counter()
-        episode, eid = learn_and_store(domain, situation, store)
-        console.print(f"The {len(situation.demonstration)}-step demonstration was validated, generalized, "
-                      f"abstracted and clustered in {time.perf_counter() - t0:.2f} s; stored as episode "
-                      f"{eid} in {store_path}.")
-        console.print(show_episode(episode), highlight=False)
+        plan = sup.nominal_plan()
+        t_plan = time.perf_counter() - t0
+        r = sup.run(plan)
+        all_done &= r.completed
+        console.print(f"A* planned {len(plan)} task operations in {t_plan:.2f} s; the supervisor dispatched "
+                      f"{r.ops_executed}, every elementary operation monitored: {len(r.failures)} failures, "
+                      f"completed: {r.completed} ({sum(cell.presence()['mates'].values())} mate sensors on); "
+                      f"cell clock {r.sim_seconds:.0f} s in {r.wall_seconds:.1f} s of wall time.")
 
-        console.rule("[bold]4. Recovering from other failures with that one episode")
-        examples = sorted(p for p in EXAMPLES.glob("*.kb") if p != TRAINING)
-        ok = True
-        for path in examples:
-            engine, domain, s = situation_from_file(str(path))
-            r, _ = recover_situation(engine, domain, s, store)
-            check = validate(domain, s.failure, r.plan) if r.solved else None
-            valid = bool(check) and RecoveryGoal.of(domain, s).reached(check.final_state)
-            ok &= valid
-            console.print(f"   {path.stem:<22} {'valid' if valid else 'FAILED':<6} plan of {r.length:2d} steps, "
-                          f"{r.expanded:5d} nodes, {r.seconds:.2f} s")
-    return 0 if ok else 1
+        name, prefix, fault = runs[0]
+        console.rule(f"[bold]Product 2: the Fig. 4 fault ({fault})")
+        rec = _Recorder()
+        cell = wiring.cell(wiring.faults([fault], "cranfield"), args.seed)
+        operator = ScriptedOperator(DemonstrationBook(shipped_files()))
+        sup = Supervisor(cell, engine=wiring.engine, store=store, operator=operator, progress=rec)
+        before = store.count()
+        r = sup.run(prefix)
+        score_truth(cell, r)
+        all_done &= r.completed
+        if args.render:
+            from recall.sim.render import save_png
+            save_png(cell.snapshot(), args.render)
+        console.print(f"The plan of {name} ({len(prefix) - 1} operations before {prefix[-1]}) runs on the cell.")
+        for f in r.failures:
+            _print_failure(console, f, episodes_before=before)
+        for episode, eid in rec.learned:
+            console.print(f"Learned from the demonstration: episode {eid}, generalized, abstracted and clustered "
+                          "(Fig. 7):")
+            console.print(show_episode(episode))
+        console.print(f"Product completed: {r.completed}; {r.ops_executed} task operations; belief matches the "
+                      f"sensors: {r.belief_matches_sensors}.")
+        if args.render:
+            console.print(f"Picture of the cell at the end of product 2: {args.render}")
+
+        console.rule("[bold]Products 3 and on: other faults of the family, no operator")
+        for k, (name, prefix, fault) in enumerate(runs[1:], start=3):
+            cell = wiring.cell(wiring.faults([fault], "cranfield"), args.seed + k)
+            sup = Supervisor(cell, engine=wiring.engine, store=store, operator=NoOperator())
+            r = sup.run(prefix)
+            all_done &= r.completed
+            f = r.failures[0] if r.failures else None
+            how = (f"{f.op} failed; diagnosed {f.diagnosis} (confidence {f.confidence:.2f}); recovered by "
+                   f"{f.recovered_by}" + (f" {f.episode}" if f.episode else "") +
+                   f" in {len(f.recovery_plan)} steps ({f.recovery_seconds:.2f} s)") if f else "no failure"
+            console.print(f"Product {k} ({name}, fault {fault}): {how}; "
+                          f"{'completed' if r.completed else 'NOT completed'}, {r.ops_executed} operations, "
+                          f"{len(r.failures)} failure(s).")
+    console.print(f"Episode store: {store_path}; demo wall time {time.perf_counter() - t_start:.1f} s.")
+    return exitcodes.OK if all_done else exitcodes.FAILED
 
 
-def _simulate(plan: list[str], faults: list[str], render: str | None = None):
-    from recall.kb.cell_data import expand, layout_facts, make_engine
-    from recall.sim.cell import Cell
-    from recall.sim.executor import run_task_ops
-    from recall.sim.faults import parse_faults
-    from recall.sim.layout import CellLayout
-
-    engine = make_engine()
-    layout = CellLayout.from_facts(layout_facts(engine))
-    cell = Cell(layout, parse_faults(faults), seed=1)
-    t0 = time.perf_counter()
-    report = run_task_ops(cell, [(op, expand(engine, op)) for op in plan])
-    wall = time.perf_counter() - t0
-    if render:
-        from recall.sim.render import save_png
-        save_png(cell.snapshot(), render)
-    data = report.to_json()
-    return _Report(report, data), data.get("sim_seconds", 0) / max(wall, 1e-9)
-
-
-class _Report:
-    """The parts of a run report the demo prints."""
-
-    class _Op:
-        def __init__(self, d: dict) -> None:
-            self.op = d["op"]
-            self.sensors = d.get("sensors", {})
-            self.ft = d.get("ft", [])
-
-    def __init__(self, report, data: dict) -> None:
-        self.completed = report.completed
-        self.ops = [self._Op(d) for d in data["ops"]]
-        self.final_assembled = data.get("final", {}).get("assembled", [])
+def _print_failure(console: Any, f: Any, episodes_before: int) -> None:
+    console.print(f"[bold]{f.op}[/bold] fails at its elementary operation {f.elementary}: {f.expectation}.")
+    console.print(f"Diagnosed from the readings: [bold]{f.diagnosis}[/bold] (confidence {f.confidence:.2f}); "
+                  f"the injected fault was {', '.join(f.truth) or 'none'}.")
+    if f.recovered_by == "operator":
+        console.print(f"No stored episode fits ({episodes_before} in the store): the operator is asked and "
+                      f"demonstrates {len(f.recovery_plan)} steps (Fig. 5), executed on the cell, monitored:")
+        for i, op in enumerate(f.recovery_plan, 1):
+            console.print(f"   {i:2d}. {op}")
+    else:
+        console.print(f"Recovered by {f.recovered_by}: {len(f.recovery_plan)} steps.")

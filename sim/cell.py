@@ -868,6 +868,7 @@ class Cell:
 
     def op_ascend(self) -> str | _Stop:
         if self.level == "up":
+            self.in_position = True     # the quill is where an ascent takes it
             return ""
         self._vertical = []
         self._set_level("up")

@@ -1,0 +1,202 @@
+"""Supervised campaigns: many products in a row on one episode store, each
+with random faults, scored against the injected truth.
+
+Each product gets a plan (the optimal one, another assembly order from the
+shipped situations, with random excursions -- put down and pick up again,
+take off and put back -- so that failures happen in many operations) and one
+fault drawn from the placements of kb.diagnosis_campaign: kind, place, seat
+and operation. The supervisor sees readings only; the cell's own log of the
+faults that acted (`truth(cell, task_index)`, given by the caller) scores
+detection and diagnosis, and the failures' (failed-op, diagnosis) families
+say whether later failures of a family were recovered from its episode.
+"""
+from __future__ import annotations
+
+import random
+import time
+import traceback
+from collections.abc import Callable, Iterable
+from dataclasses import dataclass, field
+from typing import Any
+
+from recall.lang import Engine, writeq
+
+from .diagnosis_campaign import Campaign, Plan
+from .supervisor import Supervisor, SupervisionResult
+
+# the simulator's fault kinds and the placement kinds that draw them
+FAULT_KINDS = {"defective": ("defective_seat", "defective_self"), "slip": ("slip",),
+               "collision": ("collision",), "obstacle": ("obstacle_low", "obstacle_tall"),
+               "toolbreak": ("toolbreak",), "jam": ("jam",), "empty": ("empty",)}
+DEFAULT_KINDS = ("defective", "slip", "collision")
+EXCURSION_RATE = 0.1
+
+CellFactory = Callable[[list[str], int], Any]
+Truth = Callable[[Any, int], list[str]]
+
+
+class CampaignError(ValueError):
+    pass
+
+
+def parse_kinds(text: str | Iterable[str]) -> list[str]:
+    kinds = [k.strip() for k in (text.split(",") if isinstance(text, str) else text) if k.strip()]
+    if kinds == ["all"]:
+        return list(FAULT_KINDS)
+    bad = [k for k in kinds if k not in FAULT_KINDS]
+    if bad or not kinds:
+        raise CampaignError(f"unknown fault kind {', '.join(bad) or '(none given)'} "
+                            f"(kinds: {', '.join(FAULT_KINDS)}, or all)")
+    return kinds
+
+
+@dataclass
+class ProductRun:
+    index: int
+    faults: list[str]
+    seed: int
+    completed: bool
+    result: SupervisionResult | None
+    interventions: int
+    crashed: str | None = None
+    detected: bool | None = None           # the fault acted and a failure was seen at its operation
+    diagnosed: bool | None = None          # ... with the diagnosis class the fault stands for
+    expected_class: str | None = None
+
+    def to_json(self) -> dict[str, Any]:
+        return {"product": self.index, "faults": self.faults, "seed": self.seed, "completed": self.completed,
+                "interventions": self.interventions, "crashed": self.crashed, "detected": self.detected,
+                "diagnosis_correct": self.diagnosed,
+                "failures": [f.to_json() for f in self.result.failures] if self.result else []}
+
+
+@dataclass
+class CampaignReport:
+    products: list[ProductRun] = field(default_factory=list)
+    wall_seconds: float = 0.0
+
+    def failures(self) -> list[Any]:
+        return [f for p in self.products if p.result for f in p.result.failures]
+
+    def recovered_by(self) -> dict[str, int]:
+        out = {"episode": 0, "operator": 0, "planner": 0, "none": 0}
+        for f in self.failures():
+            out[f.recovered_by] = out.get(f.recovered_by, 0) + 1
+        return out
+
+    def families(self) -> dict[tuple[str, str], list[Any]]:
+        """(failed-op name, diagnosis class) -> its failures, in order."""
+        out: dict[tuple[str, str], list[Any]] = {}
+        for f in self.failures():
+            out.setdefault((f.op.split("(", 1)[0], f.diagnosis_class), []).append(f)
+        return out
+
+    def later_from_episodes(self) -> tuple[int, int]:
+        """Of the failures that came after their family's first demonstration,
+        (recovered from an episode, all)."""
+        hit = total = 0
+        for fs in self.families().values():
+            seen = False
+            for f in fs:
+                if seen:
+                    total += 1
+                    hit += f.recovered_by == "episode"
+                seen = seen or f.demonstrated
+        return hit, total
+
+    def belief_after_recoveries(self) -> tuple[int, int]:
+        checks = [f.belief_matches_sensors for f in self.failures() if f.belief_matches_sensors is not None]
+        return sum(bool(c) for c in checks), len(checks)
+
+    def to_json(self) -> dict[str, Any]:
+        ps = self.products
+        scored = [p for p in ps if p.detected is not None]
+        physics = sum(p.result.physics_seconds for p in ps if p.result)
+        wall = sum(p.result.wall_seconds for p in ps if p.result)
+        ok_belief, n_belief = self.belief_after_recoveries()
+        later, later_n = self.later_from_episodes()
+        return {"products": len(ps), "completed": sum(p.completed for p in ps),
+                "failures": len(self.failures()),
+                "faults_acted": len(scored),
+                "detected": sum(bool(p.detected) for p in scored),
+                "diagnosis_correct": sum(bool(p.diagnosed) for p in scored),
+                "recovered_by": self.recovered_by(),
+                "interventions_by_product": [p.interventions for p in ps],
+                "families": len(self.families()),
+                "later_failures_from_episodes": [later, later_n],
+                "belief_matches_after_recoveries": [ok_belief, n_belief],
+                "crashes": sum(p.crashed is not None for p in ps),
+                "recovery_seconds": [round(f.recovery_seconds, 4) for f in self.failures()],
+                "supervisor_overhead": round(1 - physics / wall, 4) if wall else 0.0,
+                "wall_seconds": round(self.wall_seconds, 3),
+                "runs": [p.to_json() for p in ps]}
+
+
+class SupervisedCampaign:
+    """Products in a row on one store, one drawn fault each."""
+
+    def __init__(self, make_cell: CellFactory, truth: Truth, engine: Engine, store: Any, operator: Any,
+                 kinds: Iterable[str] = DEFAULT_KINDS, problem: str = "cranfield",
+                 excursion_rate: float = EXCURSION_RATE) -> None:
+        self.make_cell = make_cell
+        self.truth = truth
+        self.engine = engine
+        self.store = store
+        self.operator = operator
+        self.kinds = parse_kinds(list(kinds))
+        self.problem = problem
+        self.excursion_rate = excursion_rate
+        self.campaign = Campaign(make_cell, engine, problem)
+
+    def draw(self, rng: random.Random) -> tuple[Plan, str]:
+        """A plan and one fault that concerns it."""
+        for _ in range(50):
+            plan = self.campaign.plan(rng, self.excursion_rate)
+            kind = rng.choice(FAULT_KINDS[rng.choice(self.kinds)])
+            places = self.campaign.placements(plan, kind, rng)
+            if places:
+                return plan, rng.choice(places)[0]
+        raise CampaignError(f"no placement of the fault kinds {', '.join(self.kinds)} in the plans")
+
+    def run(self, n: int, seed: int, progress: Callable[[dict[str, Any]], None] | None = None) -> CampaignReport:
+        rng = random.Random(seed)
+        report = CampaignReport()
+        t0 = time.perf_counter()
+        for k in range(1, n + 1):
+            plan, spec = self.draw(rng)
+            run_seed = seed * 100_003 + k
+            report.products.append(self.product(k, plan, spec, run_seed))
+            if progress is not None:
+                progress({"product": k, "of": n, "fault": spec, "completed": report.products[-1].completed,
+                          "interventions": report.products[-1].interventions})
+        report.wall_seconds = time.perf_counter() - t0
+        return report
+
+    def product(self, k: int, plan: Plan, spec: str, seed: int) -> ProductRun:
+        cell = self.make_cell([spec], seed)
+        try:
+            sup = Supervisor(cell, engine=self.engine, store=self.store, operator=self.operator,
+                             problem=self.problem)
+            result = sup.run(plan.ops)
+        except Exception as exc:       # a crash is counted, the campaign goes on
+            tb = traceback.format_exc(limit=3)
+            return ProductRun(k, [spec], seed, False, None, 0, f"{type(exc).__name__}: {exc}\n{tb}")
+        for f in result.failures:
+            f.truth = self.truth(cell, f.task_index)
+        acted = [i for i, s in getattr(cell, "fault_log", [])]
+        expected = self.campaign.label(spec)
+        run = ProductRun(k, [spec], seed, result.completed, result, result.interventions, expected_class=expected)
+        if acted:
+            first = acted[0]
+            at = [f for f in result.failures if f.task_index == first]
+            run.detected = bool(at)
+            run.diagnosed = bool(at) and at[0].diagnosis_class == expected
+        return run
+
+
+def family_text(family: tuple[str, str]) -> str:
+    return f"{family[0]} / {family[1]}"
+
+
+def op_name(op: Any) -> str:
+    return writeq(op).split("(", 1)[0]
