@@ -36,6 +36,7 @@ from .situations import GoalVocabulary, RecoveryGoal
 from .state import State
 from .supervisor_dispatch import Dispatcher
 from .supervisor_learning import learn_recovery, situation_of
+from .supervisor_recovery import recover_from_episodes
 
 Progress = Callable[[dict[str, Any]], None]
 MAX_DEPTH = 3            # nested failures: a failure during the recovery of a failure during ...
@@ -266,8 +267,8 @@ class Supervisor:
             return self._unrecovered(rec, t0)
         rec.belief_matches_sensors = self.dispatch.belief_matches()
         self.belief_ok &= rec.belief_matches_sensors
-        if demo is not None and not d.unknown and steps:
-            self._learn(rec, op, d, before, failure, expected, steps, demo)
+        if not d.unknown and steps and (demo is not None or rec.recovered_by == "planner"):
+            self._learn(rec, op, d, before, failure, expected, steps, demo.source or demo.by if demo else "planner")
         rec.recovery_seconds = time.perf_counter() - t0
         self._emit("recovered", record=rec)
         return True
@@ -281,14 +282,17 @@ class Supervisor:
 
     def _from_episode(self, rec: FailureRecord, op: Any, d: Diagnosis, failure: State, expected: State,
                       replaced: set[Any]) -> list[Any] | None:
-        """The recovery planned with the stored episode of (op, diagnosis), or None."""
-        from .episodes import episode_from_stored
-        found = self.store.retrieve(self.engine, op, d.term)
-        self.engine.undo_to(0)
-        if found is None:
+        """The recovery a stored episode of (op, diagnosis) leads to; when
+        episodes match but no skeleton fits, the complete search's (learned
+        afterwards as an episode of its own); None when no episode matches or
+        no plan is found (then the operator is asked)."""
+        got = recover_from_episodes(self.domain, self.store, failure, op, d.term, expected, replaced)
+        if got is None:
             return None
-        episode = episode_from_stored(found.fop, found.fdg, found.skeleton, found.details)
-        r = plan_recovery(self.domain, failure, op, d.term, expected, episode=episode, budget=self.budget,
+        if got:
+            rec.episode, rec.recovered_by = got.episode, "episode"
+            return [s.op for s in got.steps]
+        r = plan_recovery(self.domain, failure, op, d.term, expected, guided=False, budget=self.budget,
                           replaced_types=replaced)
         if r.unsolvable:
             rec.message = f"no recovery exists: {r.reason}"
@@ -296,8 +300,7 @@ class Supervisor:
             return None
         if not r.solved:
             return None
-        rec.episode = found.id
-        rec.recovered_by = "episode" if r.solved_by == "skeleton" else "planner"
+        rec.recovered_by = "planner"
         return [s.op for s in r.steps]
 
     def execute_recovery(self, steps: list[Any], failed_op: Any, d: Diagnosis, expected: State,
@@ -366,11 +369,11 @@ class Supervisor:
         return req
 
     def _learn(self, rec: FailureRecord, op: Any, d: Diagnosis, before: State, failure: State, expected: State,
-               steps: list[Any], demo: Demonstration) -> None:
+               steps: list[Any], source: str) -> None:
         if self.store is None:
             return
         situation = situation_of(self.problem, op, d.term, before, failure, expected, steps, d.delete, d.add,
-                                 demo.source or demo.by)
+                                 source)
         try:
             episode, eid = learn_recovery(self.domain, self.store, situation)
         except RecallError as e:

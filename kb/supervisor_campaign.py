@@ -22,7 +22,7 @@ from typing import Any
 from recall.lang import Engine, writeq
 
 from .diagnosis_campaign import Campaign, Plan
-from .supervisor import Supervisor, SupervisionResult
+from .supervisor import SupervisionResult, Supervisor
 
 # the simulator's fault kinds and the placement kinds that draw them
 FAULT_KINDS = {"defective": ("defective_seat", "defective_self"), "slip": ("slip",),
@@ -39,15 +39,25 @@ class CampaignError(ValueError):
     pass
 
 
+PLACEMENT_KINDS = {k for ks in FAULT_KINDS.values() for k in ks}
+
+
 def parse_kinds(text: str | Iterable[str]) -> list[str]:
+    """Fault kinds of the simulator (defective, slip, ...), or finer
+    placement kinds (defective_seat, defective_self, obstacle_low, ...), or all."""
     kinds = [k.strip() for k in (text.split(",") if isinstance(text, str) else text) if k.strip()]
     if kinds == ["all"]:
         return list(FAULT_KINDS)
-    bad = [k for k in kinds if k not in FAULT_KINDS]
+    bad = [k for k in kinds if k not in FAULT_KINDS and k not in PLACEMENT_KINDS]
     if bad or not kinds:
         raise CampaignError(f"unknown fault kind {', '.join(bad) or '(none given)'} "
-                            f"(kinds: {', '.join(FAULT_KINDS)}, or all)")
+                            f"(kinds: {', '.join(FAULT_KINDS)}, or all; or one of "
+                            f"{', '.join(sorted(PLACEMENT_KINDS))})")
     return kinds
+
+
+def placement_kinds(kind: str) -> tuple[str, ...]:
+    return FAULT_KINDS.get(kind, (kind,))
 
 
 @dataclass
@@ -152,7 +162,7 @@ class SupervisedCampaign:
         """A plan and one fault that concerns it."""
         for _ in range(50):
             plan = self.campaign.plan(rng, self.excursion_rate)
-            kind = rng.choice(FAULT_KINDS[rng.choice(self.kinds)])
+            kind = rng.choice(placement_kinds(rng.choice(self.kinds)))
             places = self.campaign.placements(plan, kind, rng)
             if places:
                 return plan, rng.choice(places)[0]

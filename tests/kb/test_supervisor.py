@@ -1,0 +1,172 @@
+"""The supervisor's closed loop on the simulated cell: the Fig. 4 story end to
+end, the family recovered from the one episode without an operator, nested
+failures during a recovery, the ask operator through prompt-toolkit's pipe
+input, and a campaign's learning curve."""
+from __future__ import annotations
+
+import pytest
+from prompt_toolkit.input import create_pipe_input
+from prompt_toolkit.output import DummyOutput
+from supervisor_support import cell, runs, wiring
+
+from recall.kb.demonstrations import DemonstrationBook, shipped_files
+from recall.kb.episodes import show_episode
+from recall.kb.memory import EpisodeStore
+from recall.kb.operator_modes import NoOperator, PlannerOperator, ScriptedOperator
+from recall.kb.supervisor import Supervisor
+from recall.kb.supervisor_campaign import SupervisedCampaign
+from recall.lang import writeq
+from recall.repl.ask_operator import AskOperator
+from recall.repl.cell_wiring import fired, score_truth
+
+
+def scripted():
+    return ScriptedOperator(DemonstrationBook(shipped_files()))
+
+
+def supervise(c, store, operator, plan=None, progress=None):
+    sup = Supervisor(c, engine=wiring().engine, store=store, operator=operator, progress=progress)
+    r = sup.run(plan)
+    score_truth(c, r)
+    return sup, r
+
+
+@pytest.fixture(scope="module")
+def fig4_store(tmp_path_factory):
+    """A store holding the episode learned from the Fig. 5 demonstration on the cell."""
+    path = tmp_path_factory.mktemp("store") / "episodes.sqlite"
+    prefix, fault = runs()["fig4_defective_sp1"]
+    learned = []
+    with EpisodeStore(path) as store:
+        c = cell([fault], seed=1)
+        sup, r = supervise(c, store, scripted(), prefix,
+                           lambda info: learned.append(info) if info["event"] == "learned" else None)
+        yield path, r, learned, c
+
+
+def test_the_fig4_story_end_to_end(fig4_store):
+    path, r, learned, c = fig4_store
+    assert r.completed and r.belief_matches_sensors and r.stopped is None
+    assert len(r.failures) == 1
+    f = r.failures[0]
+    # detected and diagnosed from the readings: the side plate under the cross bar
+    assert f.op.startswith("assemble(") and ",cb1," in f.op and f.elementary == "press"
+    assert f.diagnosis_class == "defective_assembly" and ",sp1," in f.diagnosis
+    assert f.truth == ["defective:sp1@cb1"]
+    # no episode: the operator's Fig. 5 demonstration, executed on the cell and learned
+    assert f.recovered_by == "operator" and f.demonstrated and f.episode is None
+    assert len(f.recovery_plan) == 24
+    assert f.recovery_plan[0].startswith("putdown_object(") and f.recovery_plan[-1].startswith("assemble(")
+    assert sum(p.startswith("disassemble(") for p in f.recovery_plan) == 3
+    assert f.learned_episode is not None and f.belief_matches_sensors
+    with EpisodeStore(path) as store:
+        assert store.count() == 1
+    # the Fig. 7 skeleton, computed: disassemble, place, pick, assemble, a repeated cluster
+    text = show_episode(learned[0]["episode"])
+    assert "disassemble(" in text and "place(" in text and "[ pick(" in text and "in_contact_with" in text
+    # every mate sensor on: the product is there, the defective plate on the table
+    assert all(c.presence()["mates"].values())
+
+
+@pytest.mark.parametrize("name", ["defective_peg", "shaft_lever"])
+def test_another_fault_of_the_family_from_that_episode_with_no_operator(fig4_store, name):
+    path = fig4_store[0]
+    prefix, fault = runs()[name]
+    with EpisodeStore(path) as store:
+        before = store.count()
+        c = cell([fault], seed=3)
+        _, r = supervise(c, store, NoOperator(), prefix)
+        assert store.count() == before            # nothing new learned: no operator was asked
+    assert r.completed and r.belief_matches_sensors
+    (f,) = r.failures
+    assert f.recovered_by == "episode" and f.episode == fig4_store[1].failures[0].learned_episode
+    assert not f.demonstrated and f.truth == [fault]
+    assert f.recovery_plan and f.belief_matches_sensors
+
+
+def test_no_episode_and_no_operator_stops_the_run(tmp_path):
+    prefix, fault = runs()["defective_peg"]
+    with EpisodeStore(tmp_path / "s.sqlite") as store:
+        _, r = supervise(cell([fault]), store, NoOperator(), prefix)
+        assert store.count() == 0
+    assert not r.completed and r.stopped and r.failures[0].recovered_by == "none"
+
+
+def test_a_failure_during_the_recovery_is_recovered_nested(tmp_path):
+    prefix, fault = runs()["fig4_defective_sp1"]
+    n = len(prefix)
+    # the 18th recovery step re-assembles the first peg: it slips out on its way
+    c = cell([fault, f"slip:op={n + 18},at=0.5"], seed=2)
+    with EpisodeStore(tmp_path / "s.sqlite") as store:
+        _, r = supervise(c, store, scripted(), prefix)
+        assert store.count() == 2                   # Fig. 5 and the lost part's recovery
+    assert r.completed and r.belief_matches_sensors
+    outer, inner = r.failures
+    assert inner.depth == 1 and inner.diagnosis_class == "part_lost" and inner.recovered_by == "operator"
+    assert inner.truth == [f"slip:op={n + 18},at=0.5"]
+    assert outer.recovered_by == "operator" and outer.depth == 0
+
+
+def test_the_planner_plays_the_expert_and_is_learned(tmp_path):
+    prefix, fault = runs()["fewer_pegs"]
+    with EpisodeStore(tmp_path / "s.sqlite") as store:
+        _, r = supervise(cell([fault]), store, PlannerOperator(), prefix)
+        assert store.count() == 1
+    (f,) = r.failures
+    assert r.completed and f.recovered_by == "planner" and f.demonstrated and f.learned_episode
+
+
+def pegs_plan_and_slip():
+    """The nominal plan and a slip on the way to the first spacer peg's mate."""
+    sup = Supervisor(cell([]), engine=wiring().engine)
+    plan = sup.nominal_plan()
+    i = next(k for k, op in enumerate(plan) if writeq(op).startswith("assemble(") and "spacer_peg" in writeq(op))
+    return plan, i, plan[i]
+
+
+def test_ask_mode_refuses_a_wrong_step_then_takes_the_right_ones(tmp_path):
+    plan, i, op = pegs_plan_and_slip()
+    obj = writeq(op.args[2])
+    said: list[str] = []
+    with create_pipe_input() as inp:
+        wrong = f"pickup_part(scara,gp_2,{obj},spacer_peg)."          # gp_2 is not the tool on the arm
+        inp.send_text(f"{wrong}\rdone.\rpickup_part(scara,gp_3,{obj},spacer_peg).\r{writeq(op)}.\rdone.\r")
+        ask = AskOperator(input=inp, output=DummyOutput(), say=said.append, picture_dir=tmp_path)
+        c = cell([f"slip:op={i + 1},at=0.5"], seed=4)
+        with EpisodeStore(tmp_path / "s.sqlite") as store:
+            sup, r = supervise(c, store, ask, plan)
+            assert store.count() == 1
+    refused = [s for s in said if "refused, nothing moved" in s]
+    assert len(refused) == 1 and "condition not satisfied" in refused[0]
+    assert any(s.startswith("  not yet:") for s in said)          # done. before the cell is back
+    assert any(s.startswith("  picture of the cell: ") for s in said) and ask.pictures[0].exists()
+    (f,) = r.failures
+    assert f.diagnosis_class == "part_lost" and f.recovered_by == "operator"
+    assert f.recovery_plan == [f"pickup_part(scara,gp_3,{obj},spacer_peg)", writeq(op)]
+    # the refused step never reached the cell: only the two right ones were dispatched
+    assert r.ops_executed == len(plan) + 2 and r.completed
+
+
+def test_ask_mode_ctrl_c_abandons(tmp_path):
+    plan, i, op = pegs_plan_and_slip()
+    with create_pipe_input() as inp:
+        inp.send_text("\x03")
+        ask = AskOperator(input=inp, output=DummyOutput(), say=lambda s: None, picture_dir=tmp_path)
+        with EpisodeStore(tmp_path / "s.sqlite") as store:
+            _, r = supervise(cell([f"slip:op={i + 1}"], seed=4), store, ask, plan)
+            assert store.count() == 0
+    assert not r.completed and r.failures[0].recovered_by == "none"
+
+
+def test_a_small_campaigns_learning_curve_does_not_increase(tmp_path):
+    w = wiring()
+    with EpisodeStore(tmp_path / "s.sqlite") as store:
+        camp = SupervisedCampaign(lambda specs, seed: cell(specs, seed), fired, w.engine, store,
+                                  PlannerOperator(), ["defective_seat"])
+        report = camp.run(4, seed=7)
+    curve = [p.interventions for p in report.products]
+    assert curve == sorted(curve, reverse=True) and curve[0] == 1 and sum(curve) == len(report.families())
+    assert all(p.completed for p in report.products)
+    assert all(p.detected and p.diagnosed for p in report.products)
+    later, total = report.later_from_episodes()
+    assert total == 3 and later == total
