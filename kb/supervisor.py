@@ -25,7 +25,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from recall.lang import Engine, RecallError, writeq
-from recall.lang.terms import Struct
+from recall.lang.terms import Struct, Var, resolve, to_list
 
 from .diagnosis import Diagnoser, Diagnosis
 from .monitoring import FailureEvent, Monitor, knowledge_engine, op_text
@@ -113,12 +113,20 @@ class SupervisionResult:
                 "sim_seconds": round(self.sim_seconds, 4), "stopped": self.stopped, "replans": self.replans}
 
 
+MAINTENANCE_FILE = "maintenance.kb"
+
+
 def supervisor_engine(engine: Engine | None = None) -> Engine:
-    """The shipped kb with the episode, monitoring and diagnosis knowledge."""
+    """The shipped kb with the episode, monitoring, diagnosis and maintenance
+    knowledge (load before the engine's planning domain is first made)."""
+    from . import KB_DIR
     if engine is None:
         from .episode_service import episode_engine
         engine = episode_engine()
-    return knowledge_engine(engine)
+    engine = knowledge_engine(engine)
+    if ("maintenance_expansion", 2) not in engine.preds:
+        engine.consult_file(str(KB_DIR / MAINTENANCE_FILE))
+    return engine
 
 
 class Supervisor:
@@ -147,6 +155,7 @@ class Supervisor:
         self.replans = 0
         self.stopped: str | None = None
         self.no_recovery = False
+        self._current: tuple[FailureRecord, Diagnosis] | None = None   # the failure being recovered
 
     # -- the nominal plan -------------------------------------------------------------
     def nominal_plan(self, plan: list[Any] | None = None) -> list[Any]:
@@ -221,13 +230,15 @@ class Supervisor:
 
     # -- failures ---------------------------------------------------------------------
     def recover(self, event: FailureEvent, op: Any, index: int, before: State, expected: State,
-                depth: int) -> bool:
+                depth: int, parent: tuple[FailureRecord, Diagnosis] | None = None) -> bool:
         """Diagnose the failure of `op`, recover from it on the cell and learn;
-        True when the believed state is the expected one again."""
+        True when the believed state is the expected one again. `parent` is
+        the failure whose recovery this operation belongs to."""
         t0 = time.perf_counter()
         d = self.diagnoser.diagnose(event, op, before)
         rec = FailureRecord(writeq(op), index, op_text(event.elementary), event.expectation, d.text,
                             "unknown_failure" if d.unknown else d.cls, d.confidence, depth)
+        self._current = (rec, d)
         self.failures.append(rec)
         self._emit("failure", record=rec, diagnosis=d)
         if depth > self.max_depth or len(self.failures) > MAX_FAILURES:
@@ -239,8 +250,17 @@ class Supervisor:
         self.dispatch.state = failure
         demo: Demonstration | None = None
         steps: list[Any] | None = None
+        remedy = self.remedy(rec, d, parent, failure, op) if parent is not None else None
+        if remedy:
+            # what the remedy takes away is not expected back
+            gone = [f for f in remedy[1] if f in expected.facts]
+            expected = expected.apply(gone, [])
+            goal = RecoveryGoal(self.domain, expected, replaced)
+            remedy = remedy[0]
         if goal.reached(failure):
             steps, rec.recovered_by = [], "planner"
+        elif remedy:
+            steps, rec.recovered_by = remedy, "planner"
         elif not d.unknown and self.store is not None:
             steps = self._from_episode(rec, op, d, failure, expected, replaced)
             if steps is None and self.no_recovery:
@@ -272,6 +292,33 @@ class Supervisor:
         rec.recovery_seconds = time.perf_counter() - t0
         self._emit("recovered", record=rec)
         return True
+
+    def remedy(self, rec: FailureRecord, d: Diagnosis, parent: tuple[FailureRecord, Diagnosis], failure: State,
+               op: Any) -> tuple[list[Any], list[Any]] | None:
+        """When the operation a recovery did again fails again the same way,
+        repeated_failure_remedy/2 (maintenance.kb) of both diagnoses, then the
+        operation once more -- the steps that apply, in order -- and the facts
+        the remedy deletes."""
+        prec, pd = parent
+        if prec.op != rec.op or prec.diagnosis_class != rec.diagnosis_class or d.unknown:
+            return None
+        steps: list[Any] = []
+        for term in (pd.term, d.term):
+            v = Var()
+            for _ in self.engine.run(Struct("repeated_failure_remedy", (term, v))):
+                steps += [resolve(s) for s in to_list(resolve(v)) or []]
+                break
+        state, out, deleted = failure, [], []
+        for s in steps:
+            check, step = self.domain.check_step(state, s)
+            if check.ok and step is not None and s not in out:
+                out.append(s)
+                deleted += step.delete
+                state = self.domain.apply(state, step)
+        if not out:
+            return None
+        rec.message = "the same failure again right after its recovery: its cause has stayed"
+        return out + [op], deleted
 
     def _unrecovered(self, rec: FailureRecord, t0: float) -> bool:
         rec.recovered_by = "none"
@@ -307,6 +354,7 @@ class Supervisor:
                          goal: RecoveryGoal, depth: int) -> tuple[bool, list[Any]]:
         """Run a recovery plan on the cell, monitored; a step that no longer
         applies after a nested failure gets the rest replanned."""
+        failure_rec = self._current[0]
         plan = list(steps)
         executed: list[Any] = []
         replans = 0
@@ -323,7 +371,7 @@ class Supervisor:
                 executed.append(op)
                 if done.event is not None:
                     if not self.recover(done.event, op, done.index, before, self.domain.apply(before, step),
-                                        depth + 1):
+                                        depth + 1, (failure_rec, d)):
                         return False, executed
                 i += 1
             if goal.reached(self.dispatch.state):
@@ -339,6 +387,7 @@ class Supervisor:
 
     def _request(self, op: Any, d: Diagnosis, failure: State, expected: State, replaced: set[Any], depth: int,
                  goal: RecoveryGoal) -> DemonstrationRequest:
+        parent = self._current
         def try_step(text: str) -> StepOutcome:
             try:
                 term = parse_op(text, self.engine)
@@ -352,7 +401,8 @@ class Supervisor:
             req.executed.append(term)
             if done.event is None:
                 return StepOutcome(True, "done", moved=True)
-            ok = self.recover(done.event, term, done.index, before, self.domain.apply(before, step), depth + 1)
+            ok = self.recover(done.event, term, done.index, before, self.domain.apply(before, step), depth + 1,
+                              parent)
             last = self.failures[-1]
             return StepOutcome(ok, f"it failed ({last.diagnosis}) and was "
                                    + ("recovered" if ok else "not recovered"), moved=True)

@@ -50,6 +50,8 @@ GRASP_FRACTION = 0.6    # fingertips close this far up a part's height
 TOOL_SEAT_Z = 0.02      # fingertip height when a tool sits in its place
 FLAW_SPREAD = 0.0015    # m: a flaw lies within this radius of its seat's contact point
 TABLE_FRICTION = 4.0    # m/s^2: deceleration of a part sliding on the table (mu g)
+MAINTENANCE_TIME = 5.0  # s: clearing a chute, refilling a feeder, replacing a gripper
+FOREIGN_REACH = 0.12    # m: how far from the arm a foreign object is looked for and taken away
 
 
 class UnknownOperation(ValueError):
@@ -408,7 +410,9 @@ class Cell:
                 "ascend": self.op_ascend, "press": self.op_press, "grip": self.op_grip,
                 "release": self.op_release, "attach_tool": self.op_attach_tool,
                 "detach_tool": self.op_detach_tool, "feed": self.op_feed, "pallet_in": self.op_pallet_in,
-                "pallet_out": self.op_pallet_out, "set_fixture": self.op_set_fixture}
+                "pallet_out": self.op_pallet_out, "set_fixture": self.op_set_fixture,
+                "clear_jam": self.op_clear_jam, "refill": self.op_refill, "repair_tool": self.op_repair_tool,
+                "remove_foreign_object": self.op_remove_foreign_object}
 
     # --- targets -------------------------------------------------------------------
     def _resolve(self, spec: tuple) -> Target | _Stop:
@@ -1030,6 +1034,48 @@ class Cell:
         self._wait(1.0)
         self.fixture_product[fixture] = product
         return ""
+
+    # --- maintenance (a person or a service device) --------------------------------
+    def op_clear_jam(self, feeder: str) -> str | _Stop:
+        """The chute is cleared: what is stuck in it is taken away, parts arrive again."""
+        if feeder not in self.layout.feeders:
+            return _Stop(f"no feeder {feeder}")
+        self._wait(MAINTENANCE_TIME)
+        for o in [o for o in self.objects.values() if o.in_chute == feeder]:
+            self._take_away(o)
+        self.faults = [f for f in self.faults if not (f.kind == "jam" and f.target == feeder)]
+        return ""
+
+    def op_refill(self, feeder: str) -> str | _Stop:
+        spec = self.layout.feeders.get(feeder)
+        if spec is None:
+            return _Stop(f"no feeder {feeder}")
+        self._wait(MAINTENANCE_TIME)
+        self.faults = [f for f in self.faults if not (f.kind == "empty" and f.target == feeder)]
+        self.feeder_stock[feeder] = spec.stock
+        return ""
+
+    def op_repair_tool(self, tool: str) -> str | _Stop:
+        if tool not in self.tools:
+            return _Stop(f"no tool {tool}")
+        self._wait(MAINTENANCE_TIME)
+        self.faults = [f for f in self.faults if not (f.kind == "toolbreak" and f.target == tool)]
+        return ""
+
+    def op_remove_foreign_object(self) -> str | _Stop:
+        """Foreign objects near where the arm is are taken off the table."""
+        self._wait(MAINTENANCE_TIME)
+        tip = self.tip_pose
+        near = [ob for ob in self.obstacles if math.hypot(ob.body.position.x - tip.x, ob.body.position.y - tip.y)
+                <= FOREIGN_REACH]
+        for ob in near:
+            self.space.remove(ob.body, ob.shape)
+            self.obstacles.remove(ob)
+        return f"removed {len(near)} foreign object(s)"
+
+    def _take_away(self, o: Obj) -> None:
+        self.space.remove(o.body, *o.shapes)
+        del self.objects[o.name]
 
     # --- sensors ------------------------------------------------------------------
     def presence(self) -> dict[str, Any]:

@@ -169,4 +169,8 @@ def test_a_small_campaigns_learning_curve_does_not_increase(tmp_path):
     assert all(p.completed for p in report.products)
     assert all(p.detected and p.diagnosed for p in report.products)
     later, total = report.later_from_episodes()
-    assert total == 3 and later == total
+    assert total == 3 and later >= 1
+    # after the first demonstration nobody is asked again: the episodes (or
+    # the supervisor's own search, learned in turn) recover the rest
+    assert all(f.recovered_by in ("episode", "planner") and not f.demonstrated
+               for p in report.products[1:] for f in p.result.failures)
