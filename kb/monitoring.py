@@ -305,10 +305,10 @@ class Monitor:
         band = None if self.unchecked(elem[0], (before or {}).get("level")) else self.envelope.band(task, elem[0], load)
         if band is not None:
             lo, hi = band
-            for c in range(N_CHANNELS):
-                vals = [r[c] for r in trace]
-                worst = max(vals, key=lambda v: max(lo[c] - v, v - hi[c]))
-                if worst < lo[c] or worst > hi[c]:
+            for c, vals in enumerate(zip(*trace)):
+                mn, mx = min(vals), max(vals)
+                if mn < lo[c] or mx > hi[c]:
+                    worst = mn if lo[c] - mn > mx - hi[c] else mx
                     devs.append(Deviation(f"ft({CHANNELS[c]})", f"{lo[c]:.3g}..{hi[c]:.3g}", f"{worst:.3g}"))
         if not reading.completed:
             devs.append(Deviation("controller", "completed", reading.note or "stopped"))

@@ -25,9 +25,10 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from recall.lang import Engine, RecallError, writeq
-from recall.lang.terms import Struct, Var, resolve, to_list
+from recall.lang.terms import Atom, Struct, Var, deref, resolve, to_list
 
 from .diagnosis import Diagnoser, Diagnosis
+from .grounding import FRESH_PREFIX, next_fresh
 from .monitoring import FailureEvent, Monitor, knowledge_engine, op_text
 from .operator_modes import Demonstration, DemonstrationRequest, NoOperator, Operator, StepOutcome
 from .planner import Domain, Step, domain_for, parse_op, problem_of, search
@@ -43,6 +44,8 @@ MAX_DEPTH = 3            # nested failures: a failure during the recovery of a f
 MAX_FAILURES = 25        # per product: beyond this the run is stopped as unrecoverable
 MAX_REPLANS = 3          # per recovery: the rest replanned after a nested failure changed the state
 RECOVERED_BY = ("episode", "operator", "planner", "none")
+PLAN_CACHE = 64          # nominal plans kept per domain, by state
+_PLANS: dict[int, dict[tuple[frozenset, str], Any]] = {}
 
 
 class SupervisorError(RecallError):
@@ -156,50 +159,102 @@ class Supervisor:
         self.stopped: str | None = None
         self.no_recovery = False
         self._current: tuple[FailureRecord, Diagnosis] | None = None   # the failure being recovered
+        self._prepared: tuple[list[Any], dict[int, tuple[frozenset, Step]]] | None = None
 
     # -- the nominal plan -------------------------------------------------------------
     def nominal_plan(self, plan: list[Any] | None = None) -> list[Any]:
         """The plan to run: the given one (terms or texts, checked step by
         step from the initial state; a prefix is completed to the goal by the
         nominal planner) or the nominal planner's."""
+        checked: dict[int, tuple[frozenset, Step]] = {}
+        state = self.init
         if plan is None:
-            r = search(self.domain, self.init, self.goal, "astar")
+            r = self.search(self.init)
             if not r.steps:
                 raise SupervisorError(f"the nominal planner found no plan for {self.problem}")
-            return [s.op for s in r.steps]
+            ops = [s.op for s in r.steps]
+            for op, step in zip(ops, r.steps):
+                checked[id(op)] = (state.facts, step)
+                state = self.domain.apply(state, step)
+            self._prepared = (ops, checked)
+            return ops
         ops = [parse_op(op, self.engine) if isinstance(op, str) else op for op in plan]
-        state = self.init
         for i, op in enumerate(ops, 1):
             check, step = self.domain.check_step(state, op)
             if not check.ok or step is None:
                 raise SupervisorError(f"plan step {i} {writeq(op)}: {check.message}")
+            checked[id(op)] = (state.facts, step)
             state = self.domain.apply(state, step)
         if not self.domain.goal_holds(state, self.goal):
-            r = search(self.domain, state, self.goal, "astar")
+            r = self.search(state)
             if not r.steps:
                 raise SupervisorError(f"no plan completes the given {len(ops)} operations to the goal of {self.problem}")
-            ops += [s.op for s in r.steps]
+            for step in r.steps:
+                ops.append(step.op)
+                checked[id(step.op)] = (state.facts, step)
+                state = self.domain.apply(state, step)
+        self._prepared = (ops, checked)
         return ops
+
+    def check(self, op: Any) -> tuple[Any, Step | None]:
+        """Does `op` apply in the believed state? The check made when the plan
+        was made is reused while the belief is the state it was made in."""
+        hit = self._prepared[1].get(id(op)) if self._prepared else None
+        if hit is not None and hit[0] == self.dispatch.state.facts:
+            return None, hit[1]
+        check, step = self.domain.check_step(self.dispatch.state, op)
+        return check, step if check.ok else None
+
+    def rename_fresh(self, ops: list[Any], i: int, name: Any) -> bool:
+        """The rest of the plan names a new object with a name a recovery has
+        used meanwhile: give it another new name (names of objects still to be
+        made are arbitrary)."""
+        if type(name) is not Atom:
+            return False
+        k = max(next_fresh(self.dispatch.state.facts), next_fresh(ops[i:]))
+        new = Atom(f"{FRESH_PREFIX}{k}")
+        ops[i:] = [rename(op, name, new) for op in ops[i:]]
+        return True
+
+    def search(self, state: State) -> Any:
+        """The nominal planner's plan from `state` to the goal (A*; the same
+        state gets the same plan, so it is kept per domain and state)."""
+        key = (state.facts, writeq(self.goal))
+        cache = _PLANS.setdefault(id(self.domain), {})
+        hit = cache.get(key)
+        if hit is None:
+            if len(cache) > PLAN_CACHE:
+                cache.clear()
+            hit = cache[key] = search(self.domain, state, self.goal, "astar")
+        return hit
 
     def replan(self) -> list[Any] | None:
         """A plan from the believed state to the problem's goal."""
         self.replans += 1
         self._emit("replan", state_facts=len(self.dispatch.state))
-        r = search(self.domain, self.dispatch.state, self.goal, "astar")
+        r = self.search(self.dispatch.state)
         if not r.steps and not self.domain.goal_holds(self.dispatch.state, self.goal):
             return None
         return [s.op for s in r.steps]
 
     def run(self, plan: list[Any] | None = None) -> SupervisionResult:
+        """Supervise the product to the end; `plan` as for nominal_plan (or
+        what it returned)."""
         t0 = time.perf_counter()
         sim0 = self.cell.t
-        ops = self.nominal_plan(plan)
+        ops = plan if self._prepared is not None and plan is self._prepared[0] else self.nominal_plan(plan)
+        ops = list(ops)
         self._emit("plan", ops=[writeq(o) for o in ops])
         i = 0
+        renames = 0
         while i < len(ops):
             op = ops[i]
-            check, step = self.domain.check_step(self.dispatch.state, op)
-            if not check.ok or step is None:
+            check, step = self.check(op)
+            if step is None and check.section == "" and renames < len(ops) and \
+                    check.message.endswith("must be a new object name") and self.rename_fresh(ops, i, check.condition):
+                renames += 1
+                continue
+            if step is None:
                 if self.replans >= MAX_REPLANS + len(self.failures):
                     self.stopped = f"the plan does not apply at {writeq(op)}: {check.message}"
                     break
@@ -449,5 +504,11 @@ def relevant_facts(state: State, op: Any, diagnosis: Any) -> list[str]:
     return out
 
 
-def step_texts(steps: list[Step]) -> list[str]:
-    return [s.text() for s in steps]
+def rename(t: Any, old: Atom, new: Atom) -> Any:
+    """`t` with the atom `old` replaced by `new` everywhere."""
+    t = deref(t)
+    if t == old:
+        return new
+    if type(t) is Struct:
+        return Struct(t.name, tuple(rename(a, old, new) for a in t.args))
+    return t

@@ -1,0 +1,159 @@
+"""`recall supervise`, `recall campaign` and `recall demo` from the command line:
+the JSON report, a second product recovered from the learned episode with
+--operator none, and bad input (exit 2, the store unchanged)."""
+from __future__ import annotations
+
+import json
+import os
+import subprocess
+import sys
+from pathlib import Path
+
+import pytest
+
+from recall.kb.memory import EpisodeStore
+from recall.repl.cli import main
+from recall.repl.cmd_demo import situation_runs
+
+SUPERVISE_KEYS = {"problem", "completed", "ops_executed", "failures", "belief_matches_sensors", "wall_seconds"}
+FAILURE_KEYS = {"op", "elementary", "diagnosis", "truth", "recovered_by", "episode", "recovery_plan",
+                "recovery_seconds", "learned_episode"}
+CAMPAIGN_KEYS = {"products", "completed", "failures", "detected", "diagnosis_correct", "recovered_by",
+                 "interventions_by_product", "crashes", "wall_seconds"}
+
+
+def recall(*args: str, cwd: Path | None = None) -> subprocess.CompletedProcess:
+    env = dict(os.environ, NO_COLOR="1")
+    return subprocess.run([sys.executable, "-m", "recall", *args], capture_output=True, text=True, env=env,
+                          cwd=cwd, timeout=600)
+
+
+def plan_file(tmp_path: Path, name: str) -> tuple[Path, str]:
+    from recall.lang import writeq
+    prefix, fault = {n: (p, f) for n, p, f in situation_runs()}[name]
+    path = tmp_path / f"{name}.plan"
+    path.write_text("".join(writeq(op) + "\n" for op in prefix))
+    return path, fault
+
+
+@pytest.fixture(scope="module")
+def learned(tmp_path_factory):
+    """A store with the Fig. 5 episode, learned by `recall supervise --operator scripted`."""
+    d = tmp_path_factory.mktemp("cli")
+    store = d / "episodes.sqlite"
+    plan, fault = plan_file(d, "fig4_defective_sp1")
+    r = recall("supervise", "--plan", str(plan), "--fault", fault, "--store", str(store), "--operator", "scripted",
+               "--json", "--seed", "1")
+    return d, store, r
+
+
+def test_supervise_json_of_the_fig4_story(learned):
+    d, store, r = learned
+    assert r.returncode == 0, r.stderr
+    data = json.loads(r.stdout)
+    assert SUPERVISE_KEYS <= set(data) and data["completed"] and data["belief_matches_sensors"]
+    (f,) = data["failures"]
+    assert FAILURE_KEYS <= set(f)
+    assert f["recovered_by"] == "operator" and f["episode"] is None and len(f["recovery_plan"]) == 24
+    assert f["truth"] == ["defective:sp1@cb1"] and f["learned_episode"] == 1
+    with EpisodeStore(store) as s:
+        assert s.count() == 1
+
+
+def test_a_second_product_recovered_from_that_episode_with_operator_none(learned):
+    d, store, _ = learned
+    plan, fault = plan_file(d, "four_pegs")
+    r = recall("supervise", "--plan", str(plan), "--fault", fault, "--store", str(store), "--operator", "none",
+               "--json", "--seed", "5")
+    assert r.returncode == 0, r.stderr
+    data = json.loads(r.stdout)
+    (f,) = data["failures"]
+    assert data["completed"] and f["recovered_by"] == "episode" and f["episode"] == 1
+    assert f["learned_episode"] is None and f["truth"] == [fault]
+
+
+def test_no_episode_and_operator_none_is_exit_4(tmp_path):
+    plan, fault = plan_file(tmp_path, "defective_peg")
+    store = tmp_path / "empty.sqlite"
+    r = recall("supervise", "--plan", str(plan), "--fault", fault, "--store", str(store), "--operator", "none",
+               "--json")
+    assert r.returncode == 4, r.stderr
+    data = json.loads(r.stdout)
+    assert not data["completed"] and data["failures"][0]["recovered_by"] == "none"
+    with EpisodeStore(store) as s:
+        assert s.count() == 0
+
+
+@pytest.mark.parametrize("args, message", [
+    (["--fault", "defective:nothing@cb1"], "no object or component 'nothing'"),
+    (["--fault", "bogus:1"], "unknown kind 'bogus'"),
+    (["--fault", "toolbreak:gp_9"], "no tool 'gp_9'"),
+    (["--render", "/nonexistent-dir/run.gif"], "no such directory"),
+    (["--render", "run.txt"], "expected a .gif or .png file"),
+    (["--operator", "no-such-mode-or-file"], "not a mode"),
+    (["--problem", "nope"], "no product 'nope'"),
+])
+def test_bad_arguments_exit_2_and_leave_the_store_unchanged(learned, args, message, capsys):
+    _, store, _ = learned
+    before = store.stat().st_mtime_ns, store.stat().st_size
+    rc = main(["supervise", "--store", str(store), "--operator", "none", *args])
+    err = capsys.readouterr().err
+    assert rc == 2 and message in err, err
+    assert (store.stat().st_mtime_ns, store.stat().st_size) == before
+
+
+def test_a_demonstration_file_that_does_not_parse_is_exit_2(tmp_path):
+    bad = tmp_path / "demos.kb"
+    bad.write_text("demonstration(x, assemble(R), d(X), [], [foo(\n")
+    store = tmp_path / "s.sqlite"
+    r = recall("supervise", "--operator", str(bad), "--store", str(store))
+    assert r.returncode == 2 and "demos.kb:" in r.stderr and "Traceback" not in r.stderr
+    assert not store.exists()
+
+
+def test_a_store_path_that_cannot_be_written_is_exit_2(tmp_path):
+    (tmp_path / "a-file").write_text("")
+    r = recall("supervise", "--store", str(tmp_path / "a-file" / "s.sqlite"), "--operator", "none")
+    assert r.returncode == 2 and "cannot create it" in r.stderr
+    (tmp_path / "x").write_text("not sqlite")
+    r = recall("supervise", "--store", str(tmp_path / "x"), "--operator", "none")
+    assert r.returncode == 2 and "not an episode store" in r.stderr
+    assert (tmp_path / "x").read_text() == "not sqlite"
+
+
+def test_a_demonstration_whose_steps_do_not_apply_moves_nothing(tmp_path):
+    demos = tmp_path / "demos.kb"
+    # the cross bar is held: a demonstration starting by picking another part does not apply
+    demos.write_text("demonstration(wrong, assemble(R, T, O, C, P, Prod, Fix), defective_assembly(S, C2, Prod, Fix),\n"
+                     "    [], [pickup_part(R, T, S, side_plate)]).\n")
+    plan, fault = plan_file(tmp_path, "fig4_defective_sp1")
+    store = tmp_path / "s.sqlite"
+    r = recall("supervise", "--plan", str(plan), "--fault", fault, "--store", str(store), "--operator", str(demos),
+               "--json")
+    assert r.returncode == 4
+    data = json.loads(r.stdout)
+    assert data["ops_executed"] == len(plan.read_text().splitlines())     # nothing after the failure
+    with EpisodeStore(store) as s:
+        assert s.count() == 0
+
+
+def test_campaign_bad_kinds_and_plot_path_are_exit_2(tmp_path, capsys):
+    assert main(["campaign", "--products", "2", "--faults", "defective,meteor"]) == 2
+    assert "unknown fault kind meteor" in capsys.readouterr().err
+    assert main(["campaign", "--products", "2", "--plot", str(tmp_path / "none" / "c.png")]) == 2
+    assert "no such directory" in capsys.readouterr().err
+    assert main(["campaign", "--products", "0"]) == 2
+    assert main(["campaign", "--products", "2", "--operator", "ask"]) == 2
+
+
+def test_campaign_json_and_plot(tmp_path):
+    plot = tmp_path / "curve.png"
+    r = recall("campaign", "--products", "3", "--seed", "2", "--faults", "slip,toolbreak", "--json",
+               "--plot", str(plot))
+    assert r.returncode in (0, 1), r.stderr
+    data = json.loads(r.stdout)
+    assert CAMPAIGN_KEYS <= set(data) and data["products"] == 3 and data["crashes"] == 0
+    assert set(data["recovered_by"]) == {"episode", "operator", "planner", "none"}
+    assert len(data["interventions_by_product"]) == 3
+    assert data["detected"] == data["faults_acted"]
+    assert plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
