@@ -493,15 +493,19 @@ class Supervisor:
 
 
 def relevant_facts(state: State, op: Any, diagnosis: Any) -> list[str]:
-    """The believed facts that name an object or component of the failed
-    operation or the diagnosis (what an operator looks at first)."""
-    names = set()
-    for t in (op, diagnosis):
-        if type(t) is Struct:
-            names |= {a for a in t.args if not isinstance(a, Struct)}
-    out = [writeq(f) for f in state.sorted_facts()
-           if type(f) is Struct and any(a in names for a in f.args)]
-    return out
+    """The believed facts about what the failure concerns -- the entities the
+    diagnosis names, the objects the failed operation handles, and the
+    resource that runs it (its first argument) -- what an operator looks at first."""
+    objects = {f.args[0] for f in state.facts if type(f) is Struct and f.name == "object_type"}
+    names: set[Any] = set()
+    d = deref(diagnosis)
+    if type(d) is Struct:
+        names |= {a for a in d.args if type(deref(a)) is Atom}
+    o = deref(op)
+    if type(o) is Struct:
+        names |= {a for a in o.args if a in objects}
+        names.add(o.args[0])
+    return [writeq(f) for f in state.sorted_facts() if type(f) is Struct and any(a in names for a in f.args)]
 
 
 def rename(t: Any, old: Atom, new: Atom) -> Any:

@@ -31,7 +31,7 @@ FAULT_KINDS = {"defective": ("defective_seat", "defective_self"), "slip": ("slip
 DEFAULT_KINDS = ("defective", "slip", "collision")
 EXCURSION_RATE = 0.1
 
-CellFactory = Callable[[list[str], int], Any]
+CellFactory = Callable[[list[str], int, list[Any]], Any]   # (fault specs, seed, the plan's ops)
 Truth = Callable[[Any, int], list[str]]
 
 
@@ -156,7 +156,7 @@ class SupervisedCampaign:
         self.kinds = parse_kinds(list(kinds))
         self.problem = problem
         self.excursion_rate = excursion_rate
-        self.campaign = Campaign(make_cell, engine, problem)
+        self.campaign = Campaign(lambda specs, seed: make_cell(specs, seed, []), engine, problem)
 
     def draw(self, rng: random.Random) -> tuple[Plan, str]:
         """A plan and one fault that concerns it."""
@@ -183,8 +183,8 @@ class SupervisedCampaign:
         return report
 
     def product(self, k: int, plan: Plan, spec: str, seed: int) -> ProductRun:
-        cell = self.make_cell([spec], seed)
         try:
+            cell = self.make_cell([spec], seed, plan.ops)
             sup = Supervisor(cell, engine=self.engine, store=self.store, operator=self.operator,
                              problem=self.problem)
             result = sup.run(plan.ops)

@@ -77,8 +77,10 @@ class CellWiring:
         except LayoutError as e:
             raise UsageError(f"cell layout: {e}") from None
 
-    def faults(self, specs: list[str], problem: str) -> list[Any]:
-        """Parsed and validated fault specs (UsageError names the bad one)."""
+    def faults(self, specs: list[str], problem: str, objects: set[str] | None = None) -> list[Any]:
+        """Parsed and validated fault specs (UsageError names the bad one);
+        `objects` are more object names a defective fault may name (those a
+        given plan creates)."""
         from recall.sim.faults import FaultSpecError, parse_faults, validate
         try:
             faults = parse_faults(specs)
@@ -87,12 +89,12 @@ class CellWiring:
         L = self.layout
         if problem not in L.products:
             raise UsageError(f"no product {problem!r} in the cell layout (known: {', '.join(sorted(L.products))})")
-        objects = {slot.name for pal in L.pallets.values() for slot in pal.slots}
         from recall.kb.grounding import FRESH_PREFIX
-        objects |= {f.target for f in faults if f.kind == "defective" and
-                    re.fullmatch(rf"{FRESH_PREFIX}\d+", f.target)}
+        known = {slot.name for pal in L.pallets.values() for slot in pal.slots} | (objects or set())
+        known |= {f.target for f in faults if f.kind == "defective" and
+                  re.fullmatch(rf"{FRESH_PREFIX}\d+", f.target)}
         try:
-            validate(faults, L.tools, L.feeders, L.table, objects, set(L.products[problem]))
+            validate(faults, L.tools, L.feeders, L.table, known, set(L.products[problem]))
         except FaultSpecError as e:
             raise UsageError(str(e)) from None
         return faults
@@ -122,6 +124,11 @@ def operator_for(mode: str | None, interactive: bool, budget: int = 20_000) -> A
         return ScriptedOperator(DemonstrationBook(paths))
     except (DemonstrationFileError, RecallError) as e:
         raise UsageError(f"--operator {mode}: {e}") from None
+
+
+def plan_names(ops: list[str]) -> set[str]:
+    """The names a plan's text mentions (quoted ones unquoted): the objects it creates among them."""
+    return {t.strip("'") for op in ops for t in re.findall(r"'[^']*'|[a-z][A-Za-z0-9_#]*", op)}
 
 
 def fired(cell: Any, task_index: int) -> list[str]:

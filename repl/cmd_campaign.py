@@ -48,9 +48,9 @@ def register(sub: argparse._SubParsersAction) -> None:
 def run(args: argparse.Namespace) -> int:
     from recall.kb.memory import EpisodeStore, StoreError
     from recall.kb.supervisor_campaign import CampaignError, SupervisedCampaign, parse_kinds
-    from recall.lang import RecallError
+    from recall.lang import RecallError, writeq
 
-    from .cell_wiring import CellWiring, fired, operator_for, store_location, writable
+    from .cell_wiring import CellWiring, fired, operator_for, plan_names, store_location, writable
 
     quiet = getattr(args, "quiet", False)
     try:
@@ -70,8 +70,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"recall campaign: {e}", file=sys.stderr)
         return exitcodes.USAGE
 
-    def make_cell(specs: list[str], seed: int) -> Any:
-        return wiring.cell(wiring.faults(specs, "cranfield"), seed)
+    def make_cell(specs: list[str], seed: int, plan: list[Any]) -> Any:
+        return wiring.cell(wiring.faults(specs, "cranfield", plan_names([writeq(op) for op in plan])), seed)
 
     try:
         with EpisodeStore(store_path) as store:

@@ -68,7 +68,7 @@ def run(args: argparse.Namespace) -> int:
     from recall.kb.supervisor import Supervisor, SupervisorError
     from recall.lang import RecallError
 
-    from .cell_wiring import CellWiring, operator_for, score_truth, store_location, writable
+    from .cell_wiring import CellWiring, operator_for, plan_names, score_truth, store_location, writable
     from .supervise_view import SuperviseView
 
     quiet = getattr(args, "quiet", False)
@@ -76,13 +76,13 @@ def run(args: argparse.Namespace) -> int:
         if args.render:
             writable(args.render, "--render", (".gif", ".png"))
         store_path = store_location(args.store)
+        plan = read_plan(args.plan) if args.plan else None
         wiring = CellWiring()
-        faults = wiring.faults(args.fault, args.problem)
+        faults = wiring.faults(args.fault, args.problem, plan_names(plan) if plan else None)
         interactive = sys.stdin.isatty() and sys.stdout.isatty()
         operator = operator_for(args.operator, interactive)
         if getattr(operator, "name", "") == "ask" and args.json:
             raise UsageError("--operator ask needs the terminal: not with --json")
-        plan = read_plan(args.plan) if args.plan else None
         gif = bool(args.render) and args.render.lower().endswith(".gif")
         cell = wiring.cell(faults, args.seed, frames=gif)
         view = SuperviseView(live=getattr(operator, "name", "") != "ask", quiet=quiet or args.json)

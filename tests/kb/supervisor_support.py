@@ -18,6 +18,9 @@ def runs() -> dict[str, tuple[list, str]]:
     return {name: (prefix, fault) for name, prefix, fault in situation_runs()}
 
 
-def cell(faults: list[str], seed: int = 1):
+def cell(faults: list[str], seed: int = 1, plan: list | None = None):
+    from recall.lang import writeq
+    from recall.repl.cell_wiring import plan_names
     w = wiring()
-    return w.cell(w.faults(faults, "cranfield"), seed)
+    names = plan_names([writeq(op) for op in plan]) if plan else None
+    return w.cell(w.faults(faults, "cranfield", names), seed)

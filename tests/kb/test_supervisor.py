@@ -161,7 +161,7 @@ def test_ask_mode_ctrl_c_abandons(tmp_path):
 def test_a_small_campaigns_learning_curve_does_not_increase(tmp_path):
     w = wiring()
     with EpisodeStore(tmp_path / "s.sqlite") as store:
-        camp = SupervisedCampaign(lambda specs, seed: cell(specs, seed), fired, w.engine, store,
+        camp = SupervisedCampaign(lambda specs, seed, plan: cell(specs, seed, plan), fired, w.engine, store,
                                   PlannerOperator(), ["defective_seat"])
         report = camp.run(4, seed=7)
     curve = [p.interventions for p in report.products]

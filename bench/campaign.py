@@ -1,0 +1,152 @@
+"""Supervised campaigns: products in a row on one episode store, one random
+fault per product across every fault kind of the simulator, for several seeds.
+
+Prints, per seed and over all seeds, against the targets of the supervisor:
+  * products completed (every mate sensor on)            target >= 99 %
+  * crashes                                               target 0
+  * belief == presence sensors after every recovery       target all
+  * interventions (planner as the expert) vs the (failed-op, diagnosis)
+    families met                                          target <=
+  * later failures of a demonstrated family recovered from episodes
+                                                          target >= 90 %
+  * supervisor overhead: the wall time not spent in the cell's physics, as a
+    share of the supervised wall time (the peer measured in the same run is
+    the simulator itself)                                 target <= 20 %
+  * detection and diagnosis against the injected truth, recoveries by
+    episode / operator / planner, recovery times.
+
+    python bench/campaign.py                         # 100 products, seeds 1 and 2, all kinds
+    python bench/campaign.py --products 30 --seeds 3 4 5 --faults defective,slip
+    python bench/campaign.py --json                  # one JSON object per seed, then the totals
+
+The machine may be shared: wall-time shares are noisy; every figure here is
+measured within one run. Products not completed are listed with their fault
+and why, so misses can be looked at.
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+
+def run_seed(args: argparse.Namespace, seed: int, wiring, kinds) -> dict:
+    from recall.kb.memory import EpisodeStore
+    from recall.kb.supervisor_campaign import SupervisedCampaign
+    from recall.lang import writeq
+    from recall.repl.cell_wiring import fired, operator_for, plan_names
+
+    def make_cell(specs, s, plan):
+        return wiring.cell(wiring.faults(specs, "cranfield", plan_names([writeq(op) for op in plan])), s)
+
+    store = Path(tempfile.mkdtemp(prefix=f"recall-bench-{seed}-")) / "episodes.sqlite"
+    with EpisodeStore(store) as st:
+        camp = SupervisedCampaign(make_cell, fired, wiring.engine, st, operator_for(args.operator, False), kinds)
+        t0 = time.perf_counter()
+
+        def progress(info: dict) -> None:
+            if not args.json:
+                print(f"\r  seed {seed}: product {info['product']}/{info['of']} {info['fault']:<40}"
+                      f" {'ok' if info['completed'] else 'NOT completed'}   ", end="", file=sys.stderr, flush=True)
+
+        report = camp.run(args.products, seed, progress)
+        if not args.json:
+            print(file=sys.stderr)
+        data = report.to_json()
+        data["seed"] = seed
+        data["bench_wall_seconds"] = round(time.perf_counter() - t0, 2)
+        data["physics_seconds"] = round(sum(p.result.physics_seconds for p in report.products if p.result), 3)
+        data["supervised_seconds"] = round(sum(p.result.wall_seconds for p in report.products if p.result), 3)
+        data["misses"] = [{"product": p.index, "faults": p.faults, "why": (p.result.stopped if p.result else p.crashed)}
+                          for p in report.products if not p.completed]
+        data["intervention_total"] = sum(data["interventions_by_product"])
+        return data
+
+
+def summary(rows: list[dict]) -> dict:
+    tot = {k: sum(r[k] for r in rows) for k in ("products", "completed", "failures", "faults_acted", "detected",
+                                                "diagnosis_correct", "crashes", "intervention_total", "families")}
+    tot["later"] = [sum(r["later_failures_from_episodes"][0] for r in rows),
+                    sum(r["later_failures_from_episodes"][1] for r in rows)]
+    tot["belief"] = [sum(r["belief_matches_after_recoveries"][0] for r in rows),
+                     sum(r["belief_matches_after_recoveries"][1] for r in rows)]
+    tot["physics_seconds"] = sum(r["physics_seconds"] for r in rows)
+    tot["supervised_seconds"] = sum(r["supervised_seconds"] for r in rows)
+    tot["recovered_by"] = {k: sum(r["recovered_by"][k] for r in rows) for k in rows[0]["recovered_by"]}
+    rs = [x for r in rows for x in r["recovery_seconds"]]
+    tot["recovery_seconds_median"] = round(statistics.median(rs), 3) if rs else None
+    tot["recovery_seconds_max"] = round(max(rs), 3) if rs else None
+    return tot
+
+
+def pct(a: float, b: float) -> str:
+    return f"{100 * a / b:.1f} %" if b else "n/a"
+
+
+def print_seed(r: dict) -> None:
+    n = r["products"]
+    later, later_n = r["later_failures_from_episodes"]
+    ok, m = r["belief_matches_after_recoveries"]
+    overhead = 1 - r["physics_seconds"] / r["supervised_seconds"] if r["supervised_seconds"] else 0.0
+    print(f"seed {r['seed']}: completed {r['completed']}/{n} ({pct(r['completed'], n)}), crashes {r['crashes']}, "
+          f"belief==sensors after {ok}/{m} recoveries")
+    print(f"   failures {r['failures']}; faults that acted {r['faults_acted']}: detected {r['detected']}, "
+          f"diagnosed {r['diagnosis_correct']}; recovered by {r['recovered_by']}")
+    print(f"   interventions {r['intervention_total']} for {r['families']} families met; later failures of a "
+          f"demonstrated family from episodes {later}/{later_n} ({pct(later, later_n)})")
+    print(f"   supervisor overhead {100 * overhead:.1f} % of {r['supervised_seconds']:.1f} s supervised "
+          f"(physics {r['physics_seconds']:.1f} s); wall {r['bench_wall_seconds']:.1f} s")
+    for miss in r["misses"]:
+        print(f"   not completed: product {miss['product']} {', '.join(miss['faults'])}: {miss['why']}")
+
+
+def main() -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--products", type=int, default=100)
+    ap.add_argument("--seeds", type=int, nargs="+", default=[1, 2])
+    ap.add_argument("--faults", default="all", help="fault kinds (default all)")
+    ap.add_argument("--operator", default="planner", help="the expert (default planner)")
+    ap.add_argument("--json", action="store_true")
+    args = ap.parse_args()
+
+    from recall.kb.supervisor_campaign import parse_kinds
+    from recall.repl.cell_wiring import CellWiring
+
+    kinds = parse_kinds(args.faults)
+    wiring = CellWiring()
+    rows = []
+    for seed in args.seeds:
+        r = run_seed(args, seed, wiring, kinds)
+        rows.append(r)
+        if args.json:
+            print(json.dumps({k: v for k, v in r.items() if k != "runs"}))
+        else:
+            print_seed(r)
+    t = summary(rows)
+    if args.json:
+        print(json.dumps({"total": t}))
+        return 0
+    n = t["products"]
+    overhead = 1 - t["physics_seconds"] / t["supervised_seconds"] if t["supervised_seconds"] else 0.0
+    print(f"\nall seeds ({', '.join(map(str, args.seeds))}), {n} products, faults {args.faults}, "
+          f"expert {args.operator}:")
+    print(f"  completed               {t['completed']}/{n} = {pct(t['completed'], n)}    (target >= 99 %)")
+    print(f"  crashes                 {t['crashes']}                (target 0)")
+    print(f"  belief == sensors       {t['belief'][0]}/{t['belief'][1]} recoveries   (target all)")
+    print(f"  interventions           {t['intervention_total']} for {t['families']} families met "
+          f"(per seed; target interventions <= families)")
+    print(f"  later from episodes     {t['later'][0]}/{t['later'][1]} = {pct(*t['later'])}   (target >= 90 %)")
+    print(f"  supervisor overhead     {100 * overhead:.1f} % of the supervised wall time  (target <= 20 %)")
+    print(f"  detection / diagnosis   {t['detected']}/{t['faults_acted']} detected, {t['diagnosis_correct']}/"
+          f"{t['faults_acted']} diagnosed correctly")
+    print(f"  recovered by            {t['recovered_by']}")
+    print(f"  recovery time           median {t['recovery_seconds_median']} s, max {t['recovery_seconds_max']} s")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
