@@ -38,6 +38,7 @@ import argparse
 import json
 import os
 import resource
+import signal
 import statistics
 import subprocess
 import sys
@@ -68,7 +69,8 @@ def run_recall(path: Path, store: Path, guided: bool, budget: int, timeout: floa
            "--budget", str(budget)] + ([] if guided else ["--unguided"])
     t0 = time.perf_counter()
     try:
-        out = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, cwd=tempfile.gettempdir())
+        out = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, cwd=tempfile.gettempdir(),
+                             env=child_env())
     except subprocess.TimeoutExpired:
         return {"wall": timeout, "error": "timeout"}
     wall = time.perf_counter() - t0
@@ -81,15 +83,35 @@ def run_recall(path: Path, store: Path, guided: bool, budget: int, timeout: floa
     return data
 
 
+def run_fd(args: list[str], cwd: str, timeout: float) -> bool:
+    """Fast Downward in a process group of its own, killed whole at the timeout
+    (the driver's search child would outlive a plain kill). False on timeout."""
+    proc = subprocess.Popen([sys.executable, *args], cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True, env=child_env())
+    try:
+        proc.wait(timeout=timeout)
+        return True
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+        return False
+
+
+def child_env() -> dict:
+    """The environment of the measured processes: bytecode caching on, as in
+    an installed package (a PYTHONDONTWRITEBYTECODE shell makes every Python
+    program recompile its modules each run: recall and FD's translator alike)."""
+    env = dict(os.environ)
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
+    return env
+
+
 def run_lama(engine, situation, fd: Path, timeout: float) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         dom, prob = write_recovery_pddl(engine, situation, tmp)
         t0 = time.perf_counter()
-        try:
-            subprocess.run([sys.executable, str(fd), "--alias", "lama-first", str(dom), str(prob)],
-                           cwd=tmp, capture_output=True, text=True, timeout=timeout)
-        except subprocess.TimeoutExpired:
-            return {"wall": timeout, "plan": None}
+        if not run_fd([str(fd), "--alias", "lama-first", str(dom), str(prob)], tmp, timeout):
+            return {"wall": timeout, "plan": None, "timeout": True}
         wall = time.perf_counter() - t0
         plan_file = Path(tmp) / "sas_plan"
         if not plan_file.exists():
@@ -119,8 +141,7 @@ def nominal_plans(engine, fd: Path | None, timeout: float) -> list[tuple[str, li
     if fd is not None:
         with tempfile.TemporaryDirectory() as tmp:
             dom, prob = write_pddl(engine, "cranfield", tmp)
-            subprocess.run([sys.executable, str(fd), "--alias", "lama-first", str(dom), str(prob)], cwd=tmp,
-                           capture_output=True, text=True, timeout=timeout)
+            run_fd([str(fd), "--alias", "lama-first", str(dom), str(prob)], tmp, timeout)
             plan_file = Path(tmp) / "sas_plan"
             if plan_file.exists():
                 plan = plan_from_pddl(plan_file.read_text().splitlines())
@@ -272,14 +293,15 @@ def summary(rows: list[dict]) -> None:
     solved_u = [r for r in solvable if r["u"].get("valid")]
     said_none = [r for r in unsolvable if r["g"].get("unsolvable")]
     wrong_none = [r for r in solvable if r["g"].get("unsolvable")]
-    ratios = [r["ratio"] for r in rows if r["ratio"] is not None]
-    ratios_u = [r["u"]["wall"] / r["lama"]["wall"] for r in rows if r["lama"].get("wall")]
+    ratios = [r["ratio"] for r in solvable if r["ratio"] is not None and r["lama"].get("plan")]
+    ratios_u = [r["u"]["wall"] / r["lama"]["wall"] for r in solvable if r["lama"].get("plan")]
     longer = [r for r in solved if r["lama"].get("plan") and r["g"]["length"] > len(r["lama"]["plan"])]
     shorter = [r for r in solved if r["lama"].get("plan") and r["g"]["length"] < len(r["lama"]["plan"])]
     by = {k: sum(1 for r in solved if r["g"].get("solved_by") == k) for k in ("skeleton", "fallback")}
     nodes = sum(r["g"].get("expanded", 0) for r in rows)
     secs = sum(r["g"].get("seconds", 0) for r in rows)
     none_walls = [r["g"]["wall"] for r in said_none]
+    fd_none = [r for r in unsolvable if r["lama"].get("timeout")]
     peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
     print("\nsummary")
     print(f"  solved (guided)        {len(solved)} / {len(solvable)} solvable  "
@@ -287,9 +309,10 @@ def summary(rows: list[dict]) -> None:
     print(f"  solved (fallback only) {len(solved_u)} / {len(solvable)}")
     print(f"  no recovery exists     {len(said_none)} / {len(unsolvable)} reported as such"
           + (f", slowest {max(none_walls):.2f} s whole process" if none_walls else "")
-          + (f"; WRONGLY for {len(wrong_none)} solvable" if wrong_none else ""))
+          + (f"; WRONGLY for {len(wrong_none)} solvable" if wrong_none else "")
+          + (f"; lama-first ran into its time limit on {len(fd_none)}" if fd_none else ""))
     if ratios:
-        print(f"  wall / lama-first      guided median {statistics.median(ratios):.2f}x, worst {max(ratios):.2f}x; "
+        print(f"  wall / lama-first      (solvable, both solved) guided median {statistics.median(ratios):.2f}x, worst {max(ratios):.2f}x; "
               f"fallback median {statistics.median(ratios_u):.2f}x, worst {max(ratios_u):.2f}x")
         print(f"  plans vs lama-first    {len(longer)} longer, {len(shorter)} shorter, "
               f"{len(solved) - len(longer) - len(shorter)} as long; lama-first's plans accepted by recall's goal: "

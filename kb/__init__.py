@@ -1,7 +1,9 @@
-"""The knowledge of the Cranfield cell and the reasoning over it.
+"""The knowledge of the assembly cell and its products, and the reasoning over it.
 
 `default_kb_files()` lists the shipped .kb files in load order (the REPL and
-`recall plan` load them); `kb.planner` is the nominal planner.
+`recall plan` load them): the cell's knowledge, then every product file in
+kb/products/ (a product and its problems are data: adding one is adding a
+file there); `kb.planner` is the nominal planner.
 """
 from __future__ import annotations
 
@@ -19,13 +21,13 @@ DEFAULT_KB = (
     "op_taxonomy.kb",   # Fig. 6
     "planning.kb",      # cost_estimate/3, equivalent_states/2
     "problems.kb",      # initial_state/2, goal_state/2
-    "cranfield.kb",     # the product and problem cranfield
 )
+PRODUCTS_DIR = KB_DIR / "products"    # one .kb file per product and its problems
 
 
 def default_kb_files() -> list[str]:
-    """The shipped kb, absolute paths, in load order."""
-    return [str(KB_DIR / name) for name in DEFAULT_KB]
+    """The shipped kb, absolute paths, in load order: the cell, then the products."""
+    return [str(KB_DIR / name) for name in DEFAULT_KB] + sorted(str(p) for p in PRODUCTS_DIR.glob("*.kb"))
 
 
 def install(engine) -> None:

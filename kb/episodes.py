@@ -245,7 +245,7 @@ def feature_holds(domain: Domain, definitions: list[tuple[Any, Any]], state: Sta
 
 # ---------------------------------------------------------------------------
 # Names for printing: key variables after their role in the training case
-# (CB1, Obj_cb1, ...), the others _10, _20, ... as Fig. 7 shows them.
+# (a component C1's object is Obj_c1), the others _10, _20, ... as Fig. 7 shows them.
 
 def variable_names(episode: Episode, situation: Situation | None) -> dict[int, str]:
     names: dict[int, str] = {}

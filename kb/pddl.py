@@ -20,7 +20,7 @@ parameter that must be an unused name: `(fresh ?obj)` in the precondition,
   * other negative conditions use a complement predicate not_F, kept in step
     by every effect on F and listed in the initial state;
   * an action whose quantified conditions range over a static list is split
-    per ground static fact (per component): `assemble__peg1` pins its
+    per ground static fact (per component): `assemble__C` pins its
     variables with is__C predicates and spells the quantifier out; the plan
     maps back by dropping the suffix after "__";
   * exists over static literals becomes extra parameters.
@@ -617,7 +617,7 @@ def _lit_text(f: Any) -> str:
 
 
 def plan_from_pddl(lines: list[str]) -> list[str]:
-    """A PDDL plan ("(assemble__peg1 scara gp_3 ...)" lines) as op strings."""
+    """A PDDL plan ("(assemble__C R T ...)" lines) as op strings."""
     out = []
     for line in lines:
         line = line.strip()

@@ -470,7 +470,18 @@ def load_engine(extra: Sequence[str] = (), base: Sequence[str] | None = None) ->
 _DEFAULT: Engine | None = None
 
 
-def plan_problem(problem: str = "cranfield", kb_files: Sequence[str] = (), strategy: str = "astar",
+def default_problem(engine: Engine) -> str:
+    """The problem the kb names with default_problem/1, else its first problem."""
+    named = facts_of(engine, "default_problem", None)
+    if named:
+        return writeq(named[0][0])
+    names = problem_names(engine)
+    if not names:
+        raise PlanningError("the kb defines no problem (problem/2)")
+    return names[0]
+
+
+def plan_problem(problem: str | None = None, kb_files: Sequence[str] = (), strategy: str = "astar",
                  engine: Engine | None = None, **kw: Any) -> PlanResult:
     """Plan a named problem with the shipped kb (plus `kb_files`)."""
     global _DEFAULT
@@ -482,5 +493,6 @@ def plan_problem(problem: str = "cranfield", kb_files: Sequence[str] = (), strat
                 _DEFAULT = load_engine()
             engine = _DEFAULT
     domain = domain_for(engine)
+    problem = problem if problem is not None else default_problem(engine)
     init, goal = problem_of(engine, domain, problem)
     return search(domain, init, goal, strategy, problem=problem, **kw)

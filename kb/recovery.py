@@ -6,7 +6,7 @@ search that never gives up, and a quick answer when no recovery exists.
   1. The ground task from the failure state (kb.grounding) and the recovery
      estimate toward the expected state (kb.estimates). If the estimate finds
      a dead end at the start -- a part type short with no feeder, say a
-     defective lever and no other lever -- or a fact the expected state needs
+     defective part and no other of its type in stock -- or a fact the expected state needs
      is unreachable even with every delete ignored, no recovery exists: the
      result says so, and why, in well under a second.
   2. The skeleton-guided search (when an episode is given). Nodes are

@@ -12,7 +12,7 @@ from typing import Any
 
 HELP = [
     "failure_recovery_episode(FOp, FDg, Skel)  stored recovery episodes (recall learn stores them)",
-    "plan(Problem)              print the nominal plan of a problem, e.g. plan(cranfield)",
+    "plan(Problem)              print the nominal plan of a problem (problem/2 in the kb)",
     "show_episode(Id)           print stored episode Id in the layout of Fig. 7",
     "recover(File)              plan a recovery for the failure situation in File",
 ]

@@ -35,7 +35,7 @@ class SituationError(RecallError):
 class Situation:
     id: str
     problem: str
-    diagnosis: Any              # ground, e.g. defective_assembly('obj_#66', sp1, cranfield, fix_1)
+    diagnosis: Any              # ground, e.g. defective_assembly(Obj, Comp, Prod, Fix)
     failed_op: Any              # ground
     plan_before: list[Any]
     demonstration: list[Any] | None
@@ -213,8 +213,8 @@ def stock(state: State, types: set[Any], vocab: GoalVocabulary) -> set[Any]:
 
 class RecoveryGoal:
     """Equivalence to the expected state by canonical signatures: objects of a
-    type in the same place are interchangeable (a new side plate may stand for
-    sp1); the leftovers are not looked at; and the stock of the part types
+    type in the same place are interchangeable (a new object of its part type
+    may stand for a component); the leftovers are not looked at; and the stock of the part types
     being replaced may have given the replacements."""
 
     def __init__(self, domain: Domain, expected: State, replaced_types: set[Any] | None = None) -> None:

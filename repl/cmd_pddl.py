@@ -17,7 +17,8 @@ def register(subparsers: Any) -> None:
         description="Write OUTDIR/domain.pddl and OUTDIR/problem.pddl for a problem, so that "
                     "other planners (Fast Downward, pyperplan) can run it.")
     p.add_argument("outdir", help="directory for domain.pddl and problem.pddl")
-    p.add_argument("--problem", default="cranfield", help="problem name (default cranfield)")
+    p.add_argument("--problem", default=None,
+                   help="problem name (default: the kb's default_problem/1, the Cranfield benchmark)")
     p.add_argument("--kb", metavar="FILE", action="append", default=[],
                    help="consult FILE after the shipped kb (repeatable)")
     p.add_argument("--strips", action="store_true",
@@ -46,7 +47,9 @@ def run(args: argparse.Namespace) -> int:
             dom, prob = write_recovery_pddl(engine, situation, args.outdir)
         else:
             engine = load_engine(args.kb)
-            dom, prob = write_pddl(engine, args.problem, args.outdir, strips=args.strips)
+            from recall.kb.planner import default_problem
+            problem = args.problem if args.problem is not None else default_problem(engine)
+            dom, prob = write_pddl(engine, problem, args.outdir, strips=args.strips)
     except (RecallError, OperatorError, PlanningError) as e:
         print(f"recall pddl: {e}", file=sys.stderr)
         return 2

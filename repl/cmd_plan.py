@@ -17,7 +17,8 @@ def register(subparsers: Any) -> None:
         description="Best-first (A*) forward search over the task-level operators of the kb, "
                     "with its cost_estimate/3 and equivalent-state knowledge. Prints the plan, "
                     "its cost and the search figures.")
-    p.add_argument("--problem", default="cranfield", help="problem name (default cranfield)")
+    p.add_argument("--problem", default=None,
+                   help="problem name (default: the kb's default_problem/1, the Cranfield benchmark)")
     p.add_argument("--kb", metavar="FILE", action="append", default=[],
                    help="consult FILE after the shipped kb (repeatable)")
     p.add_argument("--strategy", choices=("astar", "dfs", "bfs"), default="astar",
@@ -47,11 +48,13 @@ class _Usage(Exception):
 
 
 def run(args: argparse.Namespace) -> int:
-    from recall.kb.planner import PlanningError, problem_of, search
+    from recall.kb.planner import PlanningError, default_problem, problem_of, search
     from recall.lang import RecallError
 
     try:
         engine, domain = _load(args)
+        if args.problem is None:
+            args.problem = default_problem(engine)
         init, goal = problem_of(engine, domain, args.problem)
     except (_Usage, PlanningError, RecallError) as e:
         print(f"recall plan: {e}", file=sys.stderr)
