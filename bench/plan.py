@@ -13,7 +13,7 @@ cap (--cap, default 120 s). Wall times are whole-process for the peers
 run (kb load + search, in a fresh process) are given.
 
 The scaling series plans kb-generated Cranfield-like products with 2x and 4x
-the spacer pegs and lock pins (tests/product_gen.py; same operators).
+the spacer pegs and lock pins (tests/kb/product_gen.py; same operators).
 """
 from __future__ import annotations
 
@@ -158,7 +158,7 @@ def main() -> int:
     print("Scaling: kb-generated Cranfield-like products (same operators)")
     print(f"{'product':16} {'components':>10} {'length':>6} {'expanded':>9} {'search s':>9} {'wall s':>8}"
           + ("  lama-first len / wall s" if args.peers_on_scaled else ""))
-    from tests.product_gen import components, cranfield_spec, kb_text
+    from tests.kb.product_gen import components, cranfield_spec, kb_text
     for f in [int(x) for x in args.factors.split(",") if x]:
         spec = cranfield_spec(f)
         files = []

@@ -1,7 +1,7 @@
 import pytest
+from product_gen import Spec, kb_text
 
 from recall.kb.planner import domain_for, load_engine, problem_of
-from tests.product_gen import Spec, kb_text
 
 TINY = Spec(product="tiny1", problem="tiny1", pegs=1, lower_pins=False, upper_pins=False,
             cross_bar=False, shaft_lever=False, top_plate=False)
