@@ -47,7 +47,7 @@ from typing import Any
 
 from recall.lang import Engine, writeq
 from recall.lang.engine import copy_term
-from recall.lang.terms import Struct, Var, deref, mklist, resolve, substitute, to_list, variables_of
+from recall.lang.terms import Atom, Struct, Var, deref, mklist, resolve, substitute, to_list, variables_of
 
 from .clustering import Cluster, skeleton_from_term
 from .conditions import parse, positive_keys
@@ -205,6 +205,7 @@ class SkeletonSearch:
         self._relevant: dict[frozenset, set[str]] = {}
         self._features: dict[Any, bool] = {}
         self._capacity: dict[tuple, tuple] = {}
+        self._known: set | None = None
 
     def abstract(self, k: int) -> Any:
         a = self._abstract.get(k)
@@ -301,12 +302,20 @@ class SkeletonSearch:
         return tuple(out)
 
     def score(self, verified0: int, total0: int, entry: _Entry, subst: dict, before: int) -> tuple[int, int]:
+        """Features hold in the failure state, or (for an entity the recovery
+        made: a new object) in the state where the entity is first used."""
         verified = 0
         for f in entry.features:
             inst = resolve(substitute(f, subst))
-            if self.holds(inst, self.problem.start) or self.holds(inst, before):
+            if self.holds(inst, self.problem.start) or (self._new_entity(inst) and self.holds(inst, before)):
                 verified += 1
         return verified0 + verified, total0 + len(entry.features)
+
+    def _new_entity(self, feature: Any) -> bool:
+        known = self._known
+        if known is None:
+            known = self._known = {a for f in self.failure.facts if type(f) is Struct for a in f.args}
+        return any(a not in known for a in deref(feature).args) if type(deref(feature)) is Struct else False
 
     def holds(self, feature: Any, bits: int) -> bool:
         key = (feature, bits)
@@ -407,15 +416,46 @@ def operator_classes(domain: Domain) -> dict[str, str]:
     return hit
 
 
+_TAXONOMY: dict[int, list[tuple[Any, Any]]] = {}
+
+
 def abstraction_of(domain: Domain, op: Any) -> Any:
-    """The abstraction of a ground operation (or an operator's template), once per domain."""
+    """The abstraction of a ground operation (or an operator's template), once
+    per domain. Ground operations are matched against the taxonomy's
+    op(Template, Abstract) pairs, read once (abstract_operation/2 takes the
+    first that matches, as this does)."""
     if variables_of(op):
         return abstraction(domain.engine, op)
     key = (id(domain), op)
     hit = _ABSTRACTIONS.get(key)
     if hit is None:
-        hit = _ABSTRACTIONS[key] = abstraction(domain.engine, op)
+        pairs = _TAXONOMY.get(id(domain))
+        if pairs is None:
+            pairs = _TAXONOMY[id(domain)] = _taxonomy_pairs(domain.engine)
+        for tmpl, abstract in pairs:
+            b = match(tmpl, op, {})
+            if b is not None:
+                hit = resolve(substitute(abstract, b))
+                break
+        else:
+            hit = abstraction(domain.engine, op)
+        _ABSTRACTIONS[key] = hit
     return hit
+
+
+def _taxonomy_pairs(engine: Engine) -> list[tuple[Any, Any]]:
+    """The op(Template, Abstract) values of the abstract_operator classes, in
+    the order abstract_operation/2 tries them."""
+    cls, t, a = Var(), Var(), Var()
+    goal = Struct(",", (Struct("get_value", (cls, Atom("isa"), Atom("abstract_operator"))),
+                        Struct("get_value", (cls, Atom("abstracts"), Struct("op", (t, a))))))
+    if ("abstract_operation", 2) not in engine.preds:
+        return []
+    out = []
+    for _ in engine.run(goal):
+        pair = copy_term(resolve(Struct("p", (t, a))))
+        out.append((pair.args[0], pair.args[1]))
+    return out
 
 
 def _functor(t: Any) -> tuple[str, int]:
