@@ -393,11 +393,6 @@ def _pallet_cost(needs: set, p0: Any, pg: Any) -> int:
     return feeds + max(0, puts)
 
 
-def _order(p: _Product) -> Any:
-    index = {c: i for i, c in enumerate(p.components)}
-    return lambda c: index.get(c, len(index))
-
-
 def _names(items: Any) -> str:
     return ", ".join(sorted(writeq(x) for x in items))
 

@@ -197,10 +197,10 @@ class GroundTask:
         self._always: list[int] = []
         share = [0] * len(facts)
         for op in ops:
-            for i in _ones(op.pre):
+            for i in ones(op.pre):
                 share[i] += 1
         for k, op in enumerate(ops):
-            ids = _ones(op.pre)
+            ids = ones(op.pre)
             if ids:
                 self._trigger[min(ids, key=share.__getitem__)].append(k)
             else:
@@ -226,7 +226,7 @@ class GroundTask:
 
     def state(self, bits: int) -> State:
         facts = self.facts
-        return State(frozenset(facts[i] for i in _ones(bits & ~self.hidden)))
+        return State(frozenset(facts[i] for i in ones(bits & ~self.hidden)))
 
     def fact_bit(self, fact: Any) -> int:
         i = self.index.get(fact)
@@ -238,7 +238,7 @@ class GroundTask:
         ops = self.ops
         trigger = self._trigger
         out = [k for k in self._always if ops[k].applicable(bits)]
-        for i in _ones(bits):
+        for i in ones(bits):
             for k in trigger[i]:
                 op = ops[k]
                 if bits & op.pre == op.pre and not bits & op.neg:
@@ -282,7 +282,7 @@ class GroundTask:
     def signature(self, bits: int) -> Any:
         desc: dict[Any, int] = {}
         mentions = self._mentions
-        for i in _ones(bits & ~self._plain):
+        for i in ones(bits & ~self._plain):
             for e, b in mentions[i]:
                 desc[e] = desc.get(e, 0) | b
         return (bits & self._plain, tuple(sorted(desc.values())))
@@ -291,7 +291,7 @@ class GroundTask:
 _BYTE_BITS = [tuple(j for j in range(8) if b >> j & 1) for b in range(256)]
 
 
-def _ones(x: int) -> list[int]:
+def ones(x: int) -> list[int]:
     """The positions of the set bits of x (a byte at a time: states are sparse)."""
     out: list[int] = []
     if not x:
@@ -305,8 +305,6 @@ def _ones(x: int) -> list[int]:
         base += 8
     return out
 
-
-ones = _ones
 
 
 # ---------------------------------------------------------------------------
@@ -371,7 +369,7 @@ class Grounder:
         t = deref(term)
         first = _walk(t.args[0], b) if type(t) is Struct and t.args else None
         for f in facts.candidates(_key(t), first):
-            nb = _match(t, f, b)
+            nb = match_ground(t, f, b)
             if nb is not None:
                 yield nb, f
 
@@ -741,8 +739,9 @@ def _walk(t: Any, b: dict[int, Any]) -> Any:
     return t
 
 
-def _match(pattern: Any, fact: Any, b: dict[int, Any]) -> dict[int, Any] | None:
-    """Extend binding b so that pattern (with b applied) equals the ground fact."""
+def match_ground(pattern: Any, fact: Any, b: dict[int, Any]) -> dict[int, Any] | None:
+    """Extend binding b (id(var) -> ground term, copied on write) so that the
+    pattern with b applied equals the ground term; None if it cannot."""
     out = b
     stack = [(pattern, fact)]
     while stack:

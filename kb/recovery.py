@@ -54,6 +54,7 @@ from .conditions import parse, positive_keys
 from .episodes import Episode, abstraction, class_of, feature_definitions, feature_holds
 from .estimates import AssemblyEstimate, Target
 from .grounding import GroundTask
+from .grounding import match_ground as match
 from .planner import Domain, Step, step_of
 from .search import best_first, gc_paused
 from .situations import GoalVocabulary, RecoveryGoal, Situation, goal_of
@@ -95,32 +96,6 @@ class RecoveryResult:
                 "unsolvable": self.unsolvable, "reason": self.reason, "expanded": self.expanded,
                 "generated": self.generated, "seconds": round(self.seconds, 4), "episode": self.episode,
                 "estimate": self.initial_estimate}
-
-
-# ---------------------------------------------------------------------------
-# Matching abstract operations under a substitution (id(var) -> ground term).
-
-def match(pattern: Any, ground: Any, subst: dict[int, Any]) -> dict[int, Any] | None:
-    out = subst
-    stack = [(pattern, ground)]
-    while stack:
-        p, g = stack.pop()
-        p = deref(p)
-        if type(p) is Var:
-            bound = out.get(id(p))
-            if bound is None:
-                if out is subst:
-                    out = dict(subst)
-                out[id(p)] = g
-            elif bound != g:
-                return None
-        elif type(p) is Struct:
-            if type(g) is not Struct or g.name != p.name or len(g.args) != len(p.args):
-                return None
-            stack.extend(zip(p.args, g.args))
-        elif p is not g and p != g:
-            return None
-    return out
 
 
 # ---------------------------------------------------------------------------

@@ -80,11 +80,8 @@ def cached_read(read: Any, text: str, source: str, ops: OpTable, flags: dict[str
 
 
 def _decode(blob: bytes) -> Any:
-    head = len(FORMAT)
-    if not blob.startswith(FORMAT) or len(blob) < head + 32:
-        return None
-    digest, payload = blob[head:head + 32], blob[head + 32:]
-    if hashlib.sha256(payload).digest() != digest:
+    payload = _checked(blob, FORMAT)
+    if payload is None:
         return None
     try:
         entry = pickle.loads(payload)
@@ -95,17 +92,25 @@ def _decode(blob: bytes) -> Any:
     return entry
 
 
-def _store(where: Path, path: Path, entry: Any) -> None:
+def _checked(blob: bytes, fmt: bytes) -> bytes | None:
+    """The payload of a cache file (format line, SHA-256 of the payload,
+    payload) if it is whole, else None."""
+    head = len(fmt)
+    if not blob.startswith(fmt) or len(blob) < head + 32:
+        return None
+    digest, payload = blob[head:head + 32], blob[head + 32:]
+    return payload if hashlib.sha256(payload).digest() == digest else None
+
+
+def _write(path: Path, fmt: bytes, payload: bytes) -> None:
+    """Write a cache file atomically (a temporary file renamed into place);
+    an unwritable cache is not an error."""
     try:
-        payload = pickle.dumps(entry, protocol=pickle.HIGHEST_PROTOCOL)
-    except Exception:
-        return
-    try:
-        where.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=where, prefix=".tmp-", suffix=".bin")
+        path.parent.mkdir(parents=True, exist_ok=True)
+        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=".bin")
         try:
             with os.fdopen(fd, "wb") as f:
-                f.write(FORMAT + hashlib.sha256(payload).digest() + payload)
+                f.write(fmt + hashlib.sha256(payload).digest() + payload)
             os.replace(tmp, path)
         except BaseException:
             try:
@@ -115,6 +120,14 @@ def _store(where: Path, path: Path, entry: Any) -> None:
             raise
     except OSError:
         return
+
+
+def _store(where: Path, path: Path, entry: Any) -> None:
+    try:
+        payload = pickle.dumps(entry, protocol=pickle.HIGHEST_PROTOCOL)
+    except Exception:
+        return
+    _write(path, FORMAT, payload)
 
 
 # ---------------------------------------------------------------------------
@@ -170,11 +183,8 @@ def _disk_codes() -> dict[str, Any]:
 
 def _decode_codes(blob: bytes) -> dict[str, Any] | None:
     import marshal
-    head = len(CODE_FORMAT)
-    if not blob.startswith(CODE_FORMAT) or len(blob) < head + 32:
-        return None
-    digest, payload = blob[head:head + 32], blob[head + 32:]
-    if hashlib.sha256(payload).digest() != digest:
+    payload = _checked(blob, CODE_FORMAT)
+    if payload is None:
         return None
     try:
         entry = marshal.loads(payload)
@@ -186,10 +196,10 @@ def _decode_codes(blob: bytes) -> dict[str, Any] | None:
 def save_codes() -> None:
     """Write the code objects compiled in this process to the cache (atomic rename)."""
     import marshal
+    global _DISK
     path = _codes_path()
     if path is None or not _NEW:
         return
-    global _DISK
     merged = dict(_disk_codes())
     merged.update(_NEW)
     _DISK = merged
@@ -198,18 +208,4 @@ def save_codes() -> None:
     except ValueError:
         return
     _NEW.clear()
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=".bin")
-        try:
-            with os.fdopen(fd, "wb") as f:
-                f.write(CODE_FORMAT + hashlib.sha256(payload).digest() + payload)
-            os.replace(tmp, path)
-        except BaseException:
-            try:
-                os.unlink(tmp)
-            except OSError:
-                pass
-            raise
-    except OSError:
-        return
+    _write(path, CODE_FORMAT, payload)
