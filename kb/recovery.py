@@ -28,7 +28,7 @@ search that never gives up, and a quick answer when no recovery exists.
      estimate finds equally good. Redundant nodes (same signature, same
      rest) are pruned.
   3. When the guided search fails or the skeleton does not fit (it is given
-     100 + 20 x the initial estimate nodes), the complete fallback: A* with
+     50 + 4 x the initial estimate nodes), the complete fallback: A* with
      the recovery estimate, optimal; if a wide plateau of equal estimates
      holds it past 500 + 20 x the initial estimate nodes, weighted A*
      (weight 1.5, then 3) with the rest of the budget.
@@ -64,7 +64,7 @@ DEFAULT_BUDGET = 20_000
 # The guided search's share before the fallback takes over: where the skeleton
 # fits, it expands about as many nodes as the plan is long (the estimate is
 # close), so a small multiple of the estimate is plenty.
-GUIDED_NODES = (100, 20)    # 100 + 20 x the initial estimate, at most a quarter of the budget
+GUIDED_NODES = (50, 4)      # 50 + 4 x the initial estimate, at most a quarter of the budget
 # The fallback's rounds: (weight on the estimate, nodes: a share of the budget,
 # or for A* 500 + 20 x the initial estimate).
 FALLBACK = ((1.0, None), (1.5, 0.4), (3.0, 1.0))
