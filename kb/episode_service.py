@@ -13,7 +13,7 @@ from recall.lang.terms import Struct, deref
 from .episodes import EPISODE_KB, Episode, episode_from_stored, learn
 from .memory import EpisodeStore, default_store_path
 from .planner import Domain, domain_for, load_engine
-from .recovery import DEFAULT_BUDGET, RecoveryResult, recover, unguided
+from .recovery import DEFAULT_BUDGET, RecoveryResult, no_recovery, recover, unguided
 from .situations import Situation, build_situation
 
 KB_DIR = Path(__file__).resolve().parent
@@ -66,7 +66,14 @@ def recover_situation(engine: Engine, domain: Domain, situation: Situation, stor
     none), or with the complete search alone (`guided=False`)."""
     if not guided:
         return unguided(domain, situation, budget, progress), None
-    episode, eid = retrieve(engine, store, situation)
+    try:
+        episode, eid = retrieve(engine, store, situation)
+    except NoEpisode:
+        # a demonstration is needed only where a recovery exists at all
+        why = no_recovery(domain, situation)
+        if why is not None:
+            return RecoveryResult([], [], 0, 0, 0.0, False, False, None, True, why), None
+        raise
     result = recover(domain, episode, situation, budget, progress)
     result.episode = eid
     return result, eid

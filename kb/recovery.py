@@ -560,6 +560,13 @@ def _tagged(progress: Progress | None, what: str) -> Progress | None:
     return lambda info: progress(dict(info, search=what))
 
 
+def no_recovery(domain: Domain, situation: Situation) -> str | None:
+    """Why no recovery of the situation exists, or None when one may."""
+    with gc_paused():
+        return RecoveryProblem(domain, situation.failure, situation.expected,
+                               goal_of(situation, domain)).no_recovery()
+
+
 def recover(domain: Domain, episode: Episode, situation: Situation, budget: int = DEFAULT_BUDGET,
             progress: Progress | None = None) -> RecoveryResult:
     """The guided recovery of a situation with this episode (fallback if it fails)."""

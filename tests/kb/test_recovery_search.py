@@ -117,11 +117,12 @@ def test_recover_cli_says_no_recovery_with_exit_5(kb, tmp_path):
     f = tmp_path / "no_lever.kb"
     f.write_text(f"failure_situation(nolever, cranfield, defective_part(lv_o1), {plan[i]}).\n"
                  f"plan_before_failure(nolever, cranfield, [{', '.join(plan[:i])}]).\n")
-    out = subprocess.run([sys.executable, "-m", "recall", "recover", str(f), "--json", "--unguided"],
-                         capture_output=True, text=True, timeout=300)
-    assert out.returncode == 5, out.stderr
-    data = json.loads(out.stdout)
-    assert data["unsolvable"] is True and "lever" in data["reason"] and data["solved_by"] is None
+    for extra in (["--unguided"], ["--store", str(tmp_path / "no_episodes.sqlite")]):
+        out = subprocess.run([sys.executable, "-m", "recall", "recover", str(f), "--json", *extra],
+                             capture_output=True, text=True, timeout=300)
+        assert out.returncode == 5, out.stderr            # not 3: no demonstration can help
+        data = json.loads(out.stdout)
+        assert data["unsolvable"] is True and "lever" in data["reason"] and data["solved_by"] is None
 
 
 # ---------------------------------------------------------------------------
