@@ -37,7 +37,6 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import resource
 import signal
 import statistics
 import subprocess
@@ -67,19 +66,32 @@ SITUATIONS = ROOT / "kb" / "situations"
 def run_recall(path: Path, store: Path, guided: bool, budget: int, timeout: float) -> dict:
     cmd = [sys.executable, "-m", "recall", "recover", str(path), "--json", "--store", str(store),
            "--budget", str(budget)] + ([] if guided else ["--unguided"])
-    t0 = time.perf_counter()
+    with tempfile.TemporaryFile("w+") as out, tempfile.TemporaryFile("w+") as err:
+        t0 = time.perf_counter()
+        proc = subprocess.Popen(cmd, stdout=out, stderr=err, text=True, cwd=tempfile.gettempdir(), env=child_env())
+        deadline = t0 + timeout
+        while True:
+            pid, status, usage = os.wait4(proc.pid, os.WNOHANG)
+            if pid:
+                break
+            if time.perf_counter() > deadline:
+                proc.kill()
+                proc.wait()
+                return {"wall": timeout, "error": "timeout"}
+            time.sleep(0.005)
+        wall = time.perf_counter() - t0
+        code = os.waitstatus_to_exitcode(status)
+        out.seek(0)
+        err.seek(0)
+        text, errors = out.read(), err.read()
     try:
-        out = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, cwd=tempfile.gettempdir(),
-                             env=child_env())
-    except subprocess.TimeoutExpired:
-        return {"wall": timeout, "error": "timeout"}
-    wall = time.perf_counter() - t0
-    try:
-        data = json.loads(out.stdout)
+        data = json.loads(text)
     except json.JSONDecodeError:
-        return {"wall": wall, "error": (out.stderr.strip().splitlines() or ["?"])[-1][:120], "code": out.returncode}
+        return {"wall": wall, "error": (errors.strip().splitlines() or ["?"])[-1][:120], "code": code,
+                "rss": usage.ru_maxrss / 1024}
     data["wall"] = wall
-    data["code"] = out.returncode
+    data["code"] = code
+    data["rss"] = usage.ru_maxrss / 1024          # MB: this recall process's peak
     return data
 
 
@@ -299,10 +311,10 @@ def summary(rows: list[dict]) -> None:
     shorter = [r for r in solved if r["lama"].get("plan") and r["g"]["length"] < len(r["lama"]["plan"])]
     by = {k: sum(1 for r in solved if r["g"].get("solved_by") == k) for k in ("skeleton", "fallback")}
     nodes = sum(r["g"].get("expanded", 0) for r in rows)
-    secs = sum(r["g"].get("seconds", 0) for r in rows)
+    secs = sum(r["g"].get("search_seconds", 0) for r in rows)
     none_walls = [r["g"]["wall"] for r in said_none]
     fd_none = [r for r in unsolvable if r["lama"].get("timeout")]
-    peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
+    peak = max([r["g"].get("rss", 0) for r in rows] + [r["u"].get("rss", 0) for r in rows])
     print("\nsummary")
     print(f"  solved (guided)        {len(solved)} / {len(solvable)} solvable  "
           f"(skeleton {by['skeleton']}, fallback {by['fallback']})")
@@ -319,7 +331,7 @@ def summary(rows: list[dict]) -> None:
               f"{sum(1 for r in rows if r['lama_ok'])} / {sum(1 for r in rows if r['lama'].get('plan'))}")
     print(f"  recall search          {nodes} nodes in {secs:.2f} s: {nodes / secs if secs else 0:,.0f} nodes/s "
           f"(guided, search only)")
-    print(f"  peak memory            {peak:.0f} MB (largest process this run started)")
+    print(f"  peak memory            {peak:.0f} MB (the largest recall process)")
     print(f"  machine                {os.cpu_count()} cores, shared: read the ratios")
 
 

@@ -323,6 +323,9 @@ class Grounder:
                 changed.add(_key(c))
         self.changed = changed                  # fluents some operation adds or deletes
         self._static: dict[Any, list[dict[int, Any]]] = {}
+        self._flat: dict[int, tuple[Any, bool]] = {}     # literal -> (itself, all arguments atomic)
+        self._vars: dict[int, tuple[Any, list[int]]] = {}
+        self._formulas: dict[tuple, Any] = {}
         self._frame = ""
         self._cond: Any = None
 
@@ -368,6 +371,28 @@ class Grounder:
         """(binding, fact) for each fact of `facts` the fluent literal matches."""
         t = deref(term)
         first = _walk(t.args[0], b) if type(t) is Struct and t.args else None
+        flat = self._flat.get(id(t))
+        if flat is None:
+            flat = self._flat[id(t)] = (t, all(type(deref(a)) is not Struct for a in t.args)
+                                        if type(t) is Struct else False)
+        if flat[1]:
+            pargs = [deref(a) for a in t.args]
+            for f in facts.candidates(_key(t), first):
+                out = b
+                for p, g in zip(pargs, f.args):
+                    if type(p) is Var:
+                        bound = out.get(id(p))
+                        if bound is None:
+                            if out is b:
+                                out = dict(b)
+                            out[id(p)] = g
+                        elif bound is not g and bound != g:
+                            break
+                    elif p is not g and p != g:
+                        break
+                else:
+                    yield out, f
+            return
         for f in facts.candidates(_key(t), first):
             nb = match_ground(t, f, b)
             if nb is not None:
@@ -547,7 +572,7 @@ class Grounder:
             for c in lits:
                 if self.is_fluent(c) and _key(c) in self.changed:
                     pre |= 1 << index[_inst(c, b)]   # '$new'(Name) included
-            formula = _and([self._formula(c, b) for c in complex_])
+            formula = _and([self._formula_of(c, b) for c in complex_])
             if formula is False:
                 continue
             delete = add = 0
@@ -574,6 +599,18 @@ class Grounder:
         if pool:
             init_bits |= 1 << index[Struct(NEW, (pool[0],))]
         return GroundTask(facts, ops, init_bits, hidden, pool, self.interchangeable)
+
+    def _formula_of(self, c: Cond, b: dict[int, Any]) -> Any:
+        """_formula, memoized on the values of the condition's own variables
+        (instances that differ elsewhere share it: one per component, say)."""
+        vs = self._vars.get(id(c))
+        if vs is None:
+            vs = self._vars[id(c)] = (c, [id(v) for v in variables_of(c.term)])
+        key = (id(c), tuple(b.get(v) for v in vs[1]))
+        hit = self._formulas.get(key)
+        if hit is None:
+            hit = self._formulas[key] = self._formula(c, b)
+        return hit
 
     def _formula(self, c: Cond, b: dict[int, Any]) -> Any:
         """The ground formula of a condition under a binding; its free variables

@@ -86,6 +86,7 @@ class RecoveryResult:
     reason: str | None = None             # why not (unsolvable, or the budget ran out)
     episode: int | None = None            # the stored episode that guided it
     initial_estimate: float | None = None
+    search_seconds: float = 0.0           # of `seconds`, the searches (not the grounding)
 
     @property
     def length(self) -> int:
@@ -94,7 +95,8 @@ class RecoveryResult:
     def to_json(self) -> dict[str, Any]:
         return {"plan": self.plan, "length": self.length, "solved": self.solved, "solved_by": self.solved_by,
                 "unsolvable": self.unsolvable, "reason": self.reason, "expanded": self.expanded,
-                "generated": self.generated, "seconds": round(self.seconds, 4), "episode": self.episode,
+                "generated": self.generated, "seconds": round(self.seconds, 4),
+                "search_seconds": round(self.search_seconds, 4), "episode": self.episode,
                 "estimate": self.initial_estimate}
 
 
@@ -521,6 +523,7 @@ def plan_recovery(domain: Domain, failure: State | Iterable[Any], failed_op: Any
         expanded = generated = 0
         path = None
         solved_by = None
+        t_search = time.perf_counter()
         if guided and episode is not None:
             bound = instantiate(domain.engine, episode, failed_op, diagnosis)
             if bound is not None:
@@ -546,12 +549,13 @@ def plan_recovery(domain: Domain, failure: State | Iterable[Any], failed_op: Any
                 if left <= 0:
                     break
     seconds = time.perf_counter() - t0
+    searching = time.perf_counter() - t_search
     if path is None:
         return RecoveryResult([], [], expanded, generated, seconds, False, episode is not None, None, False,
-                              f"no plan within the budget of {budget} nodes", eid, h0)
+                              f"no plan within the budget of {budget} nodes", eid, h0, searching)
     steps = [step_of(problem.task.ops[k]) for k in path]
     return RecoveryResult([s.text() for s in steps], steps, expanded, generated, seconds, True,
-                          episode is not None, solved_by, episode=eid, initial_estimate=h0)
+                          episode is not None, solved_by, episode=eid, initial_estimate=h0, search_seconds=searching)
 
 
 def _tagged(progress: Progress | None, what: str) -> Progress | None:

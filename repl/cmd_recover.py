@@ -12,7 +12,8 @@ Exit: 0 a valid plan, 1 no plan found within the budget, 2 bad input, 3 no
 stored episode matches (a demonstration is needed), 5 no recovery exists.
 
 JSON keys: episode, plan, length, solved_by ("skeleton" | "fallback" | null),
-unsolvable, reason, expanded, generated, seconds, valid.
+unsolvable, reason, expanded, generated, seconds (grounding and search),
+search_seconds, valid.
 """
 from __future__ import annotations
 
@@ -72,7 +73,8 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps({"episode": eid, "plan": result.plan, "length": result.length,
                           "solved_by": result.solved_by, "unsolvable": result.unsolvable, "reason": result.reason,
                           "expanded": result.expanded, "generated": result.generated,
-                          "seconds": round(result.seconds, 4), "valid": valid}, indent=2))
+                          "seconds": round(result.seconds, 4), "search_seconds": round(result.search_seconds, 4),
+                          "valid": valid}, indent=2))
     else:
         if result.solved:
             for i, op in enumerate(result.plan, 1):
