@@ -398,13 +398,13 @@ def _names(items: Any) -> str:
 
 
 def _stock_text(part: Any, types: dict, defective: set, where: dict) -> str:
-    objs = sorted(writeq(o) for o, t in types.items() if t is part)
+    objs = sorted((o for o, t in types.items() if t is part), key=writeq)
     if not objs:
         return f"there is no {writeq(part)} in the cell"
-    bad = [o for o in objs if Atom(o.strip("'")) in defective or o in {writeq(d) for d in defective}]
-    if bad:
-        return f"the {writeq(part)} objects there are ({', '.join(objs)}) are defective or in use"
-    return f"every {writeq(part)} in the cell ({', '.join(objs)}) is in use"
+    names = ", ".join(writeq(o) for o in objs)
+    if any(o in defective for o in objs):
+        return f"the {writeq(part)} objects in the cell ({names}) are defective or in use"
+    return f"every {writeq(part)} in the cell ({names}) is in use"
 
 
 _PRODUCTS: dict[tuple[int, Any], _Product] = {}
