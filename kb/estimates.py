@@ -44,7 +44,7 @@ from typing import Any
 from recall.lang import Engine, writeq
 from recall.lang.terms import Atom, Struct, Var, deref, resolve, to_list
 
-from .grounding import GroundTask, ones
+from .task import GroundTask, ones
 
 NONE = Atom("none")
 ANY = None          # a goal that does not care (the pallet of the nominal goal)

@@ -34,11 +34,12 @@ from recall.lang import Engine, RecallError, read_term, writeq
 from recall.lang.terms import NIL, Atom, Struct, Var, deref, mklist, resolve, substitute, to_list, variables_of
 
 from .estimates import AssemblyEstimate, Target
-from .grounding import FRESH_PREFIX, Grounder, GroundOp, GroundTask, next_fresh
+from .grounding import Grounder
 from .operators import OP_PRED, Operator, compile_operators, facts_of, fluent_keys, load_operators, translate
 from .search import SearchResult, best_first
 from .search import depth_first as dfs_search
 from .state import Canonicalizer, State
+from .task import FRESH_PREFIX, GroundOp, GroundTask, next_fresh
 
 
 class PlanningError(RecallError):

@@ -53,12 +53,12 @@ from .clustering import Cluster, skeleton_from_term
 from .conditions import parse, positive_keys
 from .episodes import Episode, abstraction, class_of, feature_definitions, feature_holds
 from .estimates import AssemblyEstimate, Target
-from .grounding import GroundTask
 from .grounding import match_ground as match
 from .planner import Domain, Step, step_of
 from .search import best_first, gc_paused
 from .situations import GoalVocabulary, RecoveryGoal, Situation, goal_of
 from .state import State
+from .task import GroundTask
 
 DEFAULT_BUDGET = 20_000
 # The guided search's share before the fallback takes over: where the skeleton

@@ -20,7 +20,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Any
 
-from .grounding import GroundTask
+from .task import GroundTask
 
 Estimate = Callable[[int], "float | None"]
 Progress = Callable[[dict[str, Any]], None]

@@ -7,8 +7,8 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from recall.kb.grounding import NEW, GroundingError
 from recall.kb.planner import domain_for, load_engine, problem_of
+from recall.kb.task import NEW, GroundingError
 from recall.lang import read_term
 
 ROOT = Path(__file__).parents[2]

@@ -1,0 +1,263 @@
+"""The ground task the searches run on: ground operations over compact states.
+
+A state is a Python int, one bit per ground fact the problem can reach
+(interned ids, kb.grounding computes them). An operation's precondition is a
+positive mask, a negative mask, "nogood" masks (sets of facts that must not
+hold together) and, rarely, a general formula; its effects are a delete and
+an add mask. Successors are indexed by precondition: each operation is filed
+under the one positive fact of its precondition that the fewest operations
+share, so a state offers only the operations filed under its own facts, each
+checked with a few mask tests. Signatures (the canonical form of a state
+under the kb's interchangeable objects, kb/state.py's Canonicalizer) are
+precomputed per fact.
+"""
+from __future__ import annotations
+
+import re
+from collections.abc import Iterable
+from dataclasses import dataclass, field
+from typing import Any
+
+from recall.lang import RecallError, writeq
+from recall.lang.terms import Atom, Struct
+
+from .operators import Operator
+from .state import State
+
+NEW = "$new"
+FRESH_PREFIX = "obj_"
+_FRESH_RE = re.compile(r"^obj_(\d+)$")
+
+
+class GroundingError(RecallError):
+    """An operator frame whose conditions cannot be grounded, or a fact no state can reach (message says which)."""
+
+
+def next_fresh(facts: Iterable[Any]) -> int:
+    """1 + the highest N of the obj_N names in the facts."""
+    top = 0
+    for f in facts:
+        if type(f) is Struct:
+            for a in f.args:
+                if type(a) is Atom:
+                    m = _FRESH_RE.match(a.name)
+                    if m:
+                        top = max(top, int(m.group(1)))
+    return top + 1
+
+
+# ---------------------------------------------------------------------------
+# ground formulas: True, False, an int (fact id), ("and", parts), ("or", parts), ("not", f)
+
+def _and(parts: list[Any]) -> Any:
+    out = []
+    for p in parts:
+        if p is False:
+            return False
+        if p is True:
+            continue
+        if type(p) is tuple and p[0] == "and":
+            out.extend(p[1])
+        else:
+            out.append(p)
+    if not out:
+        return True
+    return out[0] if len(out) == 1 else ("and", tuple(out))
+
+
+def _or(parts: list[Any]) -> Any:
+    out = []
+    for p in parts:
+        if p is True:
+            return True
+        if p is False:
+            continue
+        if type(p) is tuple and p[0] == "or":
+            out.extend(p[1])
+        else:
+            out.append(p)
+    if not out:
+        return False
+    return out[0] if len(out) == 1 else ("or", tuple(out))
+
+
+def _not(p: Any) -> Any:
+    if p is True:
+        return False
+    if p is False:
+        return True
+    if type(p) is tuple and p[0] == "not":
+        return p[1]
+    return ("not", p)
+
+
+def evaluate(f: Any, bits: int) -> bool:
+    """A ground formula in a state."""
+    if f is True or f is False:
+        return f
+    if type(f) is int:
+        return bool(bits >> f & 1)
+    tag, body = f
+    if tag == "not":
+        return not evaluate(body, bits)
+    if tag == "and":
+        return all(evaluate(p, bits) for p in body)
+    return any(evaluate(p, bits) for p in body)
+
+
+# ---------------------------------------------------------------------------
+@dataclass
+class GroundOp:
+    op: Any                     # the ground operation term
+    operator: Operator
+    pre: int                    # facts that must hold
+    neg: int                    # facts that must not hold
+    nogoods: tuple[int, ...]    # fact sets that must not all hold
+    other: tuple[Any, ...]      # general ground formulas that must hold
+    delete: int
+    add: int
+    cost: float
+    delete_facts: list[Any] = field(default_factory=list)
+    add_facts: list[Any] = field(default_factory=list)
+    _text: str | None = None
+
+    def text(self) -> str:
+        if self._text is None:
+            self._text = writeq(self.op)
+        return self._text
+
+    def applicable(self, bits: int) -> bool:
+        if bits & self.pre != self.pre or bits & self.neg:
+            return False
+        for ng in self.nogoods:
+            if bits & ng == ng:
+                return False
+        for f in self.other:
+            if not evaluate(f, bits):
+                return False
+        return True
+
+
+class GroundTask:
+    """The ground operations of a problem and its compact states."""
+
+    def __init__(self, facts: list[Any], ops: list[GroundOp], init: int, hidden: int,
+                 pool: list[Any], interchangeable: dict[tuple[str, int], tuple[int, ...]]) -> None:
+        self.facts = facts
+        self.index = {f: i for i, f in enumerate(facts)}
+        self.ops = ops
+        self.init = init
+        self.hidden = hidden              # the '$new' facts: not part of a State
+        self.pool = pool
+        self.by_text: dict[str, int] = {}
+        self._trigger: list[list[int]] = [[] for _ in facts]
+        self._always: list[int] = []
+        share = [0] * len(facts)
+        for op in ops:
+            for i in ones(op.pre):
+                share[i] += 1
+        for k, op in enumerate(ops):
+            ids = ones(op.pre)
+            if ids:
+                self._trigger[min(ids, key=share.__getitem__)].append(k)
+            else:
+                self._always.append(k)
+        self._signatures(interchangeable)
+
+    # -- states ---------------------------------------------------------------
+    def bits(self, state: State | Iterable[Any]) -> int:
+        """The compact form of a state (its facts must all be reachable ones)."""
+        facts = state.facts if isinstance(state, State) else list(state)
+        out = 0
+        index = self.index
+        for f in facts:
+            i = index.get(f)
+            if i is None:
+                raise GroundingError(f"{writeq(f)} is not reachable from the problem's initial state")
+            out |= 1 << i
+        n = next_fresh(facts)
+        nxt = index.get(Struct(NEW, (Atom(f"{FRESH_PREFIX}{n}"),)))
+        if nxt is not None:
+            out |= 1 << nxt
+        return out
+
+    def state(self, bits: int) -> State:
+        facts = self.facts
+        return State(frozenset(facts[i] for i in ones(bits & ~self.hidden)))
+
+    def fact_bit(self, fact: Any) -> int:
+        i = self.index.get(fact)
+        return 0 if i is None else 1 << i
+
+    # -- successors -------------------------------------------------------------
+    def applicable(self, bits: int) -> list[int]:
+        """Indices of the operations applicable in the state."""
+        ops = self.ops
+        trigger = self._trigger
+        out = [k for k in self._always if ops[k].applicable(bits)]
+        for i in ones(bits):
+            for k in trigger[i]:
+                op = ops[k]
+                if bits & op.pre == op.pre and not bits & op.neg:
+                    if (not op.nogoods and not op.other) or op.applicable(bits):
+                        out.append(k)
+        return out
+
+    def successors(self, bits: int) -> list[tuple[int, int]]:
+        ops = self.ops
+        return [(k, (bits & ~ops[k].delete) | ops[k].add) for k in self.applicable(bits)]
+
+    def apply(self, bits: int, k: int) -> int:
+        op = self.ops[k]
+        return (bits & ~op.delete) | op.add
+
+    # -- equivalence --------------------------------------------------------------
+    def _signatures(self, positions: dict[tuple[str, int], tuple[int, ...]]) -> None:
+        """Per fact: the (entity, description bit) pairs it contributes (kb/state.py's
+        Canonicalizer, precomputed): entities of interchangeable types are
+        described by the facts that mention them, with themselves replaced."""
+        abstract: dict[tuple, int] = {}
+        self._mentions: list[tuple[tuple[Any, int], ...]] = []
+        plain = 0
+        for i, f in enumerate(self.facts):
+            ps = positions.get((f.name, len(f.args))) if type(f) is Struct else None
+            ents = {f.args[p] for p in ps} if ps else set()
+            if not ents:
+                plain |= 1 << i
+                self._mentions.append(())
+                continue
+            out = []
+            for e in ents:
+                key = (f.name,) + tuple("$self" if a is e else a for a in f.args)
+                b = abstract.get(key)
+                if b is None:
+                    b = abstract[key] = len(abstract)
+                out.append((e, 1 << b))
+            self._mentions.append(tuple(out))
+        self._plain = plain
+
+    def signature(self, bits: int) -> Any:
+        desc: dict[Any, int] = {}
+        mentions = self._mentions
+        for i in ones(bits & ~self._plain):
+            for e, b in mentions[i]:
+                desc[e] = desc.get(e, 0) | b
+        return (bits & self._plain, tuple(sorted(desc.values())))
+
+
+_BYTE_BITS = [tuple(j for j in range(8) if b >> j & 1) for b in range(256)]
+
+
+def ones(x: int) -> list[int]:
+    """The positions of the set bits of x (a byte at a time: states are sparse)."""
+    out: list[int] = []
+    if not x:
+        return out
+    base = 0
+    table = _BYTE_BITS
+    for byte in x.to_bytes((x.bit_length() + 7) >> 3, "little"):
+        if byte:
+            for j in table[byte]:
+                out.append(base + j)
+        base += 8
+    return out
