@@ -37,7 +37,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
-import resource
+import signal
 import statistics
 import subprocess
 import sys
@@ -66,30 +66,64 @@ SITUATIONS = ROOT / "kb" / "situations"
 def run_recall(path: Path, store: Path, guided: bool, budget: int, timeout: float) -> dict:
     cmd = [sys.executable, "-m", "recall", "recover", str(path), "--json", "--store", str(store),
            "--budget", str(budget)] + ([] if guided else ["--unguided"])
-    t0 = time.perf_counter()
+    with tempfile.TemporaryFile("w+") as out, tempfile.TemporaryFile("w+") as err:
+        t0 = time.perf_counter()
+        proc = subprocess.Popen(cmd, stdout=out, stderr=err, text=True, cwd=tempfile.gettempdir(), env=child_env())
+        deadline = t0 + timeout
+        while True:
+            pid, status, usage = os.wait4(proc.pid, os.WNOHANG)
+            if pid:
+                break
+            if time.perf_counter() > deadline:
+                proc.kill()
+                proc.wait()
+                return {"wall": timeout, "error": "timeout"}
+            time.sleep(0.005)
+        wall = time.perf_counter() - t0
+        code = os.waitstatus_to_exitcode(status)
+        out.seek(0)
+        err.seek(0)
+        text, errors = out.read(), err.read()
     try:
-        out = subprocess.run(cmd, capture_output=True, text=True, timeout=timeout, cwd=tempfile.gettempdir())
-    except subprocess.TimeoutExpired:
-        return {"wall": timeout, "error": "timeout"}
-    wall = time.perf_counter() - t0
-    try:
-        data = json.loads(out.stdout)
+        data = json.loads(text)
     except json.JSONDecodeError:
-        return {"wall": wall, "error": (out.stderr.strip().splitlines() or ["?"])[-1][:120], "code": out.returncode}
+        return {"wall": wall, "error": (errors.strip().splitlines() or ["?"])[-1][:120], "code": code,
+                "rss": usage.ru_maxrss / 1024}
     data["wall"] = wall
-    data["code"] = out.returncode
+    data["code"] = code
+    data["rss"] = usage.ru_maxrss / 1024          # MB: this recall process's peak
     return data
+
+
+def run_fd(args: list[str], cwd: str, timeout: float) -> bool:
+    """Fast Downward in a process group of its own, killed whole at the timeout
+    (the driver's search child would outlive a plain kill). False on timeout."""
+    proc = subprocess.Popen([sys.executable, *args], cwd=cwd, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL,
+                            start_new_session=True, env=child_env())
+    try:
+        proc.wait(timeout=timeout)
+        return True
+    except subprocess.TimeoutExpired:
+        os.killpg(proc.pid, signal.SIGKILL)
+        proc.wait()
+        return False
+
+
+def child_env() -> dict:
+    """The environment of the measured processes: bytecode caching on, as in
+    an installed package (a PYTHONDONTWRITEBYTECODE shell makes every Python
+    program recompile its modules each run: recall and FD's translator alike)."""
+    env = dict(os.environ)
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
+    return env
 
 
 def run_lama(engine, situation, fd: Path, timeout: float) -> dict:
     with tempfile.TemporaryDirectory() as tmp:
         dom, prob = write_recovery_pddl(engine, situation, tmp)
         t0 = time.perf_counter()
-        try:
-            subprocess.run([sys.executable, str(fd), "--alias", "lama-first", str(dom), str(prob)],
-                           cwd=tmp, capture_output=True, text=True, timeout=timeout)
-        except subprocess.TimeoutExpired:
-            return {"wall": timeout, "plan": None}
+        if not run_fd([str(fd), "--alias", "lama-first", str(dom), str(prob)], tmp, timeout):
+            return {"wall": timeout, "plan": None, "timeout": True}
         wall = time.perf_counter() - t0
         plan_file = Path(tmp) / "sas_plan"
         if not plan_file.exists():
@@ -119,8 +153,7 @@ def nominal_plans(engine, fd: Path | None, timeout: float) -> list[tuple[str, li
     if fd is not None:
         with tempfile.TemporaryDirectory() as tmp:
             dom, prob = write_pddl(engine, "cranfield", tmp)
-            subprocess.run([sys.executable, str(fd), "--alias", "lama-first", str(dom), str(prob)], cwd=tmp,
-                           capture_output=True, text=True, timeout=timeout)
+            run_fd([str(fd), "--alias", "lama-first", str(dom), str(prob)], tmp, timeout)
             plan_file = Path(tmp) / "sas_plan"
             if plan_file.exists():
                 plan = plan_from_pddl(plan_file.read_text().splitlines())
@@ -272,31 +305,33 @@ def summary(rows: list[dict]) -> None:
     solved_u = [r for r in solvable if r["u"].get("valid")]
     said_none = [r for r in unsolvable if r["g"].get("unsolvable")]
     wrong_none = [r for r in solvable if r["g"].get("unsolvable")]
-    ratios = [r["ratio"] for r in rows if r["ratio"] is not None]
-    ratios_u = [r["u"]["wall"] / r["lama"]["wall"] for r in rows if r["lama"].get("wall")]
+    ratios = [r["ratio"] for r in solvable if r["ratio"] is not None and r["lama"].get("plan")]
+    ratios_u = [r["u"]["wall"] / r["lama"]["wall"] for r in solvable if r["lama"].get("plan")]
     longer = [r for r in solved if r["lama"].get("plan") and r["g"]["length"] > len(r["lama"]["plan"])]
     shorter = [r for r in solved if r["lama"].get("plan") and r["g"]["length"] < len(r["lama"]["plan"])]
     by = {k: sum(1 for r in solved if r["g"].get("solved_by") == k) for k in ("skeleton", "fallback")}
     nodes = sum(r["g"].get("expanded", 0) for r in rows)
-    secs = sum(r["g"].get("seconds", 0) for r in rows)
+    secs = sum(r["g"].get("search_seconds", 0) for r in rows)
     none_walls = [r["g"]["wall"] for r in said_none]
-    peak = resource.getrusage(resource.RUSAGE_CHILDREN).ru_maxrss / 1024
+    fd_none = [r for r in unsolvable if r["lama"].get("timeout")]
+    peak = max([r["g"].get("rss", 0) for r in rows] + [r["u"].get("rss", 0) for r in rows])
     print("\nsummary")
     print(f"  solved (guided)        {len(solved)} / {len(solvable)} solvable  "
           f"(skeleton {by['skeleton']}, fallback {by['fallback']})")
     print(f"  solved (fallback only) {len(solved_u)} / {len(solvable)}")
     print(f"  no recovery exists     {len(said_none)} / {len(unsolvable)} reported as such"
           + (f", slowest {max(none_walls):.2f} s whole process" if none_walls else "")
-          + (f"; WRONGLY for {len(wrong_none)} solvable" if wrong_none else ""))
+          + (f"; WRONGLY for {len(wrong_none)} solvable" if wrong_none else "")
+          + (f"; lama-first ran into its time limit on {len(fd_none)}" if fd_none else ""))
     if ratios:
-        print(f"  wall / lama-first      guided median {statistics.median(ratios):.2f}x, worst {max(ratios):.2f}x; "
+        print(f"  wall / lama-first      (solvable, both solved) guided median {statistics.median(ratios):.2f}x, worst {max(ratios):.2f}x; "
               f"fallback median {statistics.median(ratios_u):.2f}x, worst {max(ratios_u):.2f}x")
         print(f"  plans vs lama-first    {len(longer)} longer, {len(shorter)} shorter, "
               f"{len(solved) - len(longer) - len(shorter)} as long; lama-first's plans accepted by recall's goal: "
               f"{sum(1 for r in rows if r['lama_ok'])} / {sum(1 for r in rows if r['lama'].get('plan'))}")
     print(f"  recall search          {nodes} nodes in {secs:.2f} s: {nodes / secs if secs else 0:,.0f} nodes/s "
           f"(guided, search only)")
-    print(f"  peak memory            {peak:.0f} MB (largest process this run started)")
+    print(f"  peak memory            {peak:.0f} MB (the largest recall process)")
     print(f"  machine                {os.cpu_count()} cores, shared: read the ratios")
 
 

@@ -44,7 +44,7 @@ from typing import Any
 from recall.lang import Engine, writeq
 from recall.lang.terms import Atom, Struct, Var, deref, resolve, to_list
 
-from .grounding import GroundTask, ones
+from .task import GroundTask, ones
 
 NONE = Atom("none")
 ANY = None          # a goal that does not care (the pallet of the nominal goal)
@@ -393,23 +393,18 @@ def _pallet_cost(needs: set, p0: Any, pg: Any) -> int:
     return feeds + max(0, puts)
 
 
-def _order(p: _Product) -> Any:
-    index = {c: i for i, c in enumerate(p.components)}
-    return lambda c: index.get(c, len(index))
-
-
 def _names(items: Any) -> str:
     return ", ".join(sorted(writeq(x) for x in items))
 
 
 def _stock_text(part: Any, types: dict, defective: set, where: dict) -> str:
-    objs = sorted(writeq(o) for o, t in types.items() if t is part)
+    objs = sorted((o for o, t in types.items() if t is part), key=writeq)
     if not objs:
         return f"there is no {writeq(part)} in the cell"
-    bad = [o for o in objs if Atom(o.strip("'")) in defective or o in {writeq(d) for d in defective}]
-    if bad:
-        return f"the {writeq(part)} objects there are ({', '.join(objs)}) are defective or in use"
-    return f"every {writeq(part)} in the cell ({', '.join(objs)}) is in use"
+    names = ", ".join(writeq(o) for o in objs)
+    if any(o in defective for o in objs):
+        return f"the {writeq(part)} objects in the cell ({names}) are defective or in use"
+    return f"every {writeq(part)} in the cell ({names}) is in use"
 
 
 _PRODUCTS: dict[tuple[int, Any], _Product] = {}

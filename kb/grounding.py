@@ -36,33 +36,19 @@ name a part got are the same state. The pool holds `new_objects_bound/2` names
 each object ends up representing at most one component, so a plan needing
 more feeds than that wastes them); past it, no feed is offered.
 
-States are Python ints, one bit per reached ground fact (interned ids).
-Successors are indexed by precondition: each operation is filed under the
-one positive fact of its precondition that the fewest operations share, so
-a state offers only the operations filed under its own facts, each checked
-with a few mask tests.
+The result is a kb.task.GroundTask: compact states, indexed successors.
 """
 from __future__ import annotations
 
-import re
 from collections.abc import Iterable, Iterator
-from dataclasses import dataclass, field
 from typing import Any
 
-from recall.lang import RecallError, writeq
+from recall.lang import writeq
 from recall.lang.terms import Atom, Struct, Var, deref, resolve, substitute, to_list, variables_of
 
 from .conditions import All, And, Cond, Implies, Lit, Not, parse
 from .operators import Operator, frame_location, order_conditions
-from .state import State
-
-NEW = "$new"
-FRESH_PREFIX = "obj_"
-_FRESH_RE = re.compile(r"^obj_(\d+)$")
-
-
-class GroundingError(RecallError):
-    """An operator frame whose conditions cannot be grounded (message names the frame)."""
+from .task import FRESH_PREFIX, NEW, GroundingError, GroundOp, GroundTask, _and, _not, _or, next_fresh
 
 
 class _StateRead(Exception):
@@ -74,239 +60,6 @@ class _NoState:
 
     def match(self, goal: Any) -> Iterable[Any]:
         raise _StateRead(goal)
-
-
-def next_fresh(facts: Iterable[Any]) -> int:
-    """1 + the highest N of the obj_N names in the facts."""
-    top = 0
-    for f in facts:
-        if type(f) is Struct:
-            for a in f.args:
-                if type(a) is Atom:
-                    m = _FRESH_RE.match(a.name)
-                    if m:
-                        top = max(top, int(m.group(1)))
-    return top + 1
-
-
-# ---------------------------------------------------------------------------
-# ground formulas: True, False, an int (fact id), ("and", parts), ("or", parts), ("not", f)
-
-def _and(parts: list[Any]) -> Any:
-    out = []
-    for p in parts:
-        if p is False:
-            return False
-        if p is True:
-            continue
-        if type(p) is tuple and p[0] == "and":
-            out.extend(p[1])
-        else:
-            out.append(p)
-    if not out:
-        return True
-    return out[0] if len(out) == 1 else ("and", tuple(out))
-
-
-def _or(parts: list[Any]) -> Any:
-    out = []
-    for p in parts:
-        if p is True:
-            return True
-        if p is False:
-            continue
-        if type(p) is tuple and p[0] == "or":
-            out.extend(p[1])
-        else:
-            out.append(p)
-    if not out:
-        return False
-    return out[0] if len(out) == 1 else ("or", tuple(out))
-
-
-def _not(p: Any) -> Any:
-    if p is True:
-        return False
-    if p is False:
-        return True
-    if type(p) is tuple and p[0] == "not":
-        return p[1]
-    return ("not", p)
-
-
-def evaluate(f: Any, bits: int) -> bool:
-    """A ground formula in a state."""
-    if f is True or f is False:
-        return f
-    if type(f) is int:
-        return bool(bits >> f & 1)
-    tag, body = f
-    if tag == "not":
-        return not evaluate(body, bits)
-    if tag == "and":
-        return all(evaluate(p, bits) for p in body)
-    return any(evaluate(p, bits) for p in body)
-
-
-# ---------------------------------------------------------------------------
-@dataclass
-class GroundOp:
-    op: Any                     # the ground operation term
-    operator: Operator
-    pre: int                    # facts that must hold
-    neg: int                    # facts that must not hold
-    nogoods: tuple[int, ...]    # fact sets that must not all hold
-    other: tuple[Any, ...]      # general ground formulas that must hold
-    delete: int
-    add: int
-    cost: float
-    delete_facts: list[Any] = field(default_factory=list)
-    add_facts: list[Any] = field(default_factory=list)
-    _text: str | None = None
-
-    def text(self) -> str:
-        if self._text is None:
-            self._text = writeq(self.op)
-        return self._text
-
-    def applicable(self, bits: int) -> bool:
-        if bits & self.pre != self.pre or bits & self.neg:
-            return False
-        for ng in self.nogoods:
-            if bits & ng == ng:
-                return False
-        for f in self.other:
-            if not evaluate(f, bits):
-                return False
-        return True
-
-
-class GroundTask:
-    """The ground operations of a problem and its compact states."""
-
-    def __init__(self, facts: list[Any], ops: list[GroundOp], init: int, hidden: int,
-                 pool: list[Any], interchangeable: dict[tuple[str, int], tuple[int, ...]]) -> None:
-        self.facts = facts
-        self.index = {f: i for i, f in enumerate(facts)}
-        self.ops = ops
-        self.init = init
-        self.hidden = hidden              # the '$new' facts: not part of a State
-        self.pool = pool
-        self.by_text: dict[str, int] = {}
-        self._trigger: list[list[int]] = [[] for _ in facts]
-        self._always: list[int] = []
-        share = [0] * len(facts)
-        for op in ops:
-            for i in _ones(op.pre):
-                share[i] += 1
-        for k, op in enumerate(ops):
-            ids = _ones(op.pre)
-            if ids:
-                self._trigger[min(ids, key=share.__getitem__)].append(k)
-            else:
-                self._always.append(k)
-        self._signatures(interchangeable)
-
-    # -- states ---------------------------------------------------------------
-    def bits(self, state: State | Iterable[Any]) -> int:
-        """The compact form of a state (its facts must all be reachable ones)."""
-        facts = state.facts if isinstance(state, State) else list(state)
-        out = 0
-        index = self.index
-        for f in facts:
-            i = index.get(f)
-            if i is None:
-                raise GroundingError(f"{writeq(f)} is not reachable from the problem's initial state")
-            out |= 1 << i
-        n = next_fresh(facts)
-        nxt = index.get(Struct(NEW, (Atom(f"{FRESH_PREFIX}{n}"),)))
-        if nxt is not None:
-            out |= 1 << nxt
-        return out
-
-    def state(self, bits: int) -> State:
-        facts = self.facts
-        return State(frozenset(facts[i] for i in _ones(bits & ~self.hidden)))
-
-    def fact_bit(self, fact: Any) -> int:
-        i = self.index.get(fact)
-        return 0 if i is None else 1 << i
-
-    # -- successors -------------------------------------------------------------
-    def applicable(self, bits: int) -> list[int]:
-        """Indices of the operations applicable in the state."""
-        ops = self.ops
-        trigger = self._trigger
-        out = [k for k in self._always if ops[k].applicable(bits)]
-        for i in _ones(bits):
-            for k in trigger[i]:
-                op = ops[k]
-                if bits & op.pre == op.pre and not bits & op.neg:
-                    if (not op.nogoods and not op.other) or op.applicable(bits):
-                        out.append(k)
-        return out
-
-    def successors(self, bits: int) -> list[tuple[int, int]]:
-        ops = self.ops
-        return [(k, (bits & ~ops[k].delete) | ops[k].add) for k in self.applicable(bits)]
-
-    def apply(self, bits: int, k: int) -> int:
-        op = self.ops[k]
-        return (bits & ~op.delete) | op.add
-
-    # -- equivalence --------------------------------------------------------------
-    def _signatures(self, positions: dict[tuple[str, int], tuple[int, ...]]) -> None:
-        """Per fact: the (entity, description bit) pairs it contributes (kb/state.py's
-        Canonicalizer, precomputed): entities of interchangeable types are
-        described by the facts that mention them, with themselves replaced."""
-        abstract: dict[tuple, int] = {}
-        self._mentions: list[tuple[tuple[Any, int], ...]] = []
-        plain = 0
-        for i, f in enumerate(self.facts):
-            ps = positions.get((f.name, len(f.args))) if type(f) is Struct else None
-            ents = {f.args[p] for p in ps} if ps else set()
-            if not ents:
-                plain |= 1 << i
-                self._mentions.append(())
-                continue
-            out = []
-            for e in ents:
-                key = (f.name,) + tuple("$self" if a is e else a for a in f.args)
-                b = abstract.get(key)
-                if b is None:
-                    b = abstract[key] = len(abstract)
-                out.append((e, 1 << b))
-            self._mentions.append(tuple(out))
-        self._plain = plain
-
-    def signature(self, bits: int) -> Any:
-        desc: dict[Any, int] = {}
-        mentions = self._mentions
-        for i in _ones(bits & ~self._plain):
-            for e, b in mentions[i]:
-                desc[e] = desc.get(e, 0) | b
-        return (bits & self._plain, tuple(sorted(desc.values())))
-
-
-_BYTE_BITS = [tuple(j for j in range(8) if b >> j & 1) for b in range(256)]
-
-
-def _ones(x: int) -> list[int]:
-    """The positions of the set bits of x (a byte at a time: states are sparse)."""
-    out: list[int] = []
-    if not x:
-        return out
-    base = 0
-    table = _BYTE_BITS
-    for byte in x.to_bytes((x.bit_length() + 7) >> 3, "little"):
-        if byte:
-            for j in table[byte]:
-                out.append(base + j)
-        base += 8
-    return out
-
-
-ones = _ones
 
 
 # ---------------------------------------------------------------------------
@@ -325,6 +78,9 @@ class Grounder:
                 changed.add(_key(c))
         self.changed = changed                  # fluents some operation adds or deletes
         self._static: dict[Any, list[dict[int, Any]]] = {}
+        self._flat: dict[int, tuple[Any, bool]] = {}     # literal -> (itself, all arguments atomic)
+        self._vars: dict[int, tuple[Any, list[int]]] = {}
+        self._formulas: dict[tuple, Any] = {}
         self._frame = ""
         self._cond: Any = None
 
@@ -370,8 +126,30 @@ class Grounder:
         """(binding, fact) for each fact of `facts` the fluent literal matches."""
         t = deref(term)
         first = _walk(t.args[0], b) if type(t) is Struct and t.args else None
+        flat = self._flat.get(id(t))
+        if flat is None:
+            flat = self._flat[id(t)] = (t, all(type(deref(a)) is not Struct for a in t.args)
+                                        if type(t) is Struct else False)
+        if flat[1]:
+            pargs = [deref(a) for a in t.args]
+            for f in facts.candidates(_key(t), first):
+                out = b
+                for p, g in zip(pargs, f.args):
+                    if type(p) is Var:
+                        bound = out.get(id(p))
+                        if bound is None:
+                            if out is b:
+                                out = dict(b)
+                            out[id(p)] = g
+                        elif bound is not g and bound != g:
+                            break
+                    elif p is not g and p != g:
+                        break
+                else:
+                    yield out, f
+            return
         for f in facts.candidates(_key(t), first):
-            nb = _match(t, f, b)
+            nb = match_ground(t, f, b)
             if nb is not None:
                 yield nb, f
 
@@ -549,7 +327,7 @@ class Grounder:
             for c in lits:
                 if self.is_fluent(c) and _key(c) in self.changed:
                     pre |= 1 << index[_inst(c, b)]   # '$new'(Name) included
-            formula = _and([self._formula(c, b) for c in complex_])
+            formula = _and([self._formula_of(c, b) for c in complex_])
             if formula is False:
                 continue
             delete = add = 0
@@ -576,6 +354,18 @@ class Grounder:
         if pool:
             init_bits |= 1 << index[Struct(NEW, (pool[0],))]
         return GroundTask(facts, ops, init_bits, hidden, pool, self.interchangeable)
+
+    def _formula_of(self, c: Cond, b: dict[int, Any]) -> Any:
+        """_formula, memoized on the values of the condition's own variables
+        (instances that differ elsewhere share it: one per component, say)."""
+        vs = self._vars.get(id(c))
+        if vs is None:
+            vs = self._vars[id(c)] = (c, [id(v) for v in variables_of(c.term)])
+        key = (id(c), tuple(b.get(v) for v in vs[1]))
+        hit = self._formulas.get(key)
+        if hit is None:
+            hit = self._formulas[key] = self._formula(c, b)
+        return hit
 
     def _formula(self, c: Cond, b: dict[int, Any]) -> Any:
         """The ground formula of a condition under a binding; its free variables
@@ -741,8 +531,9 @@ def _walk(t: Any, b: dict[int, Any]) -> Any:
     return t
 
 
-def _match(pattern: Any, fact: Any, b: dict[int, Any]) -> dict[int, Any] | None:
-    """Extend binding b so that pattern (with b applied) equals the ground fact."""
+def match_ground(pattern: Any, fact: Any, b: dict[int, Any]) -> dict[int, Any] | None:
+    """Extend binding b (id(var) -> ground term, copied on write) so that the
+    pattern with b applied equals the ground term; None if it cannot."""
     out = b
     stack = [(pattern, fact)]
     while stack:

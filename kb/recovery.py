@@ -6,7 +6,7 @@ search that never gives up, and a quick answer when no recovery exists.
   1. The ground task from the failure state (kb.grounding) and the recovery
      estimate toward the expected state (kb.estimates). If the estimate finds
      a dead end at the start -- a part type short with no feeder, say a
-     defective lever and no other lever -- or a fact the expected state needs
+     defective part and no other of its type in stock -- or a fact the expected state needs
      is unreachable even with every delete ignored, no recovery exists: the
      result says so, and why, in well under a second.
   2. The skeleton-guided search (when an episode is given). Nodes are
@@ -28,7 +28,7 @@ search that never gives up, and a quick answer when no recovery exists.
      estimate finds equally good. Redundant nodes (same signature, same
      rest) are pruned.
   3. When the guided search fails or the skeleton does not fit (it is given
-     100 + 20 x the initial estimate nodes), the complete fallback: A* with
+     50 + 4 x the initial estimate nodes), the complete fallback: A* with
      the recovery estimate, optimal; if a wide plateau of equal estimates
      holds it past 500 + 20 x the initial estimate nodes, weighted A*
      (weight 1.5, then 3) with the rest of the budget.
@@ -47,23 +47,24 @@ from typing import Any
 
 from recall.lang import Engine, writeq
 from recall.lang.engine import copy_term
-from recall.lang.terms import Struct, Var, deref, mklist, resolve, substitute, to_list, variables_of
+from recall.lang.terms import Atom, Struct, Var, deref, mklist, resolve, substitute, to_list, variables_of
 
 from .clustering import Cluster, skeleton_from_term
 from .conditions import parse, positive_keys
 from .episodes import Episode, abstraction, class_of, feature_definitions, feature_holds
 from .estimates import AssemblyEstimate, Target
-from .grounding import GroundTask
+from .grounding import match_ground as match
 from .planner import Domain, Step, step_of
 from .search import best_first, gc_paused
 from .situations import GoalVocabulary, RecoveryGoal, Situation, goal_of
 from .state import State
+from .task import GroundTask
 
 DEFAULT_BUDGET = 20_000
 # The guided search's share before the fallback takes over: where the skeleton
 # fits, it expands about as many nodes as the plan is long (the estimate is
 # close), so a small multiple of the estimate is plenty.
-GUIDED_NODES = (100, 20)    # 100 + 20 x the initial estimate, at most a quarter of the budget
+GUIDED_NODES = (50, 4)      # 50 + 4 x the initial estimate, at most a quarter of the budget
 # The fallback's rounds: (weight on the estimate, nodes: a share of the budget,
 # or for A* 500 + 20 x the initial estimate).
 FALLBACK = ((1.0, None), (1.5, 0.4), (3.0, 1.0))
@@ -85,6 +86,7 @@ class RecoveryResult:
     reason: str | None = None             # why not (unsolvable, or the budget ran out)
     episode: int | None = None            # the stored episode that guided it
     initial_estimate: float | None = None
+    search_seconds: float = 0.0           # of `seconds`, the searches (not the grounding)
 
     @property
     def length(self) -> int:
@@ -93,34 +95,9 @@ class RecoveryResult:
     def to_json(self) -> dict[str, Any]:
         return {"plan": self.plan, "length": self.length, "solved": self.solved, "solved_by": self.solved_by,
                 "unsolvable": self.unsolvable, "reason": self.reason, "expanded": self.expanded,
-                "generated": self.generated, "seconds": round(self.seconds, 4), "episode": self.episode,
+                "generated": self.generated, "seconds": round(self.seconds, 4),
+                "search_seconds": round(self.search_seconds, 4), "episode": self.episode,
                 "estimate": self.initial_estimate}
-
-
-# ---------------------------------------------------------------------------
-# Matching abstract operations under a substitution (id(var) -> ground term).
-
-def match(pattern: Any, ground: Any, subst: dict[int, Any]) -> dict[int, Any] | None:
-    out = subst
-    stack = [(pattern, ground)]
-    while stack:
-        p, g = stack.pop()
-        p = deref(p)
-        if type(p) is Var:
-            bound = out.get(id(p))
-            if bound is None:
-                if out is subst:
-                    out = dict(subst)
-                out[id(p)] = g
-            elif bound != g:
-                return None
-        elif type(p) is Struct:
-            if type(g) is not Struct or g.name != p.name or len(g.args) != len(p.args):
-                return None
-            stack.extend(zip(p.args, g.args))
-        elif p is not g and p != g:
-            return None
-    return out
 
 
 # ---------------------------------------------------------------------------
@@ -205,6 +182,7 @@ class SkeletonSearch:
         self._relevant: dict[frozenset, set[str]] = {}
         self._features: dict[Any, bool] = {}
         self._capacity: dict[tuple, tuple] = {}
+        self._known: set | None = None
 
     def abstract(self, k: int) -> Any:
         a = self._abstract.get(k)
@@ -301,12 +279,20 @@ class SkeletonSearch:
         return tuple(out)
 
     def score(self, verified0: int, total0: int, entry: _Entry, subst: dict, before: int) -> tuple[int, int]:
+        """Features hold in the failure state, or (for an entity the recovery
+        made: a new object) in the state where the entity is first used."""
         verified = 0
         for f in entry.features:
             inst = resolve(substitute(f, subst))
-            if self.holds(inst, self.problem.start) or self.holds(inst, before):
+            if self.holds(inst, self.problem.start) or (self._new_entity(inst) and self.holds(inst, before)):
                 verified += 1
         return verified0 + verified, total0 + len(entry.features)
+
+    def _new_entity(self, feature: Any) -> bool:
+        known = self._known
+        if known is None:
+            known = self._known = {a for f in self.failure.facts if type(f) is Struct for a in f.args}
+        return any(a not in known for a in deref(feature).args) if type(deref(feature)) is Struct else False
 
     def holds(self, feature: Any, bits: int) -> bool:
         key = (feature, bits)
@@ -407,15 +393,46 @@ def operator_classes(domain: Domain) -> dict[str, str]:
     return hit
 
 
+_TAXONOMY: dict[int, list[tuple[Any, Any]]] = {}
+
+
 def abstraction_of(domain: Domain, op: Any) -> Any:
-    """The abstraction of a ground operation (or an operator's template), once per domain."""
+    """The abstraction of a ground operation (or an operator's template), once
+    per domain. Ground operations are matched against the taxonomy's
+    op(Template, Abstract) pairs, read once (abstract_operation/2 takes the
+    first that matches, as this does)."""
     if variables_of(op):
         return abstraction(domain.engine, op)
     key = (id(domain), op)
     hit = _ABSTRACTIONS.get(key)
     if hit is None:
-        hit = _ABSTRACTIONS[key] = abstraction(domain.engine, op)
+        pairs = _TAXONOMY.get(id(domain))
+        if pairs is None:
+            pairs = _TAXONOMY[id(domain)] = _taxonomy_pairs(domain.engine)
+        for tmpl, abstract in pairs:
+            b = match(tmpl, op, {})
+            if b is not None:
+                hit = resolve(substitute(abstract, b))
+                break
+        else:
+            hit = abstraction(domain.engine, op)
+        _ABSTRACTIONS[key] = hit
     return hit
+
+
+def _taxonomy_pairs(engine: Engine) -> list[tuple[Any, Any]]:
+    """The op(Template, Abstract) values of the abstract_operator classes, in
+    the order abstract_operation/2 tries them."""
+    cls, t, a = Var(), Var(), Var()
+    goal = Struct(",", (Struct("get_value", (cls, Atom("isa"), Atom("abstract_operator"))),
+                        Struct("get_value", (cls, Atom("abstracts"), Struct("op", (t, a))))))
+    if ("abstract_operation", 2) not in engine.preds:
+        return []
+    out = []
+    for _ in engine.run(goal):
+        pair = copy_term(resolve(Struct("p", (t, a))))
+        out.append((pair.args[0], pair.args[1]))
+    return out
 
 
 def _functor(t: Any) -> tuple[str, int]:
@@ -506,6 +523,7 @@ def plan_recovery(domain: Domain, failure: State | Iterable[Any], failed_op: Any
         expanded = generated = 0
         path = None
         solved_by = None
+        t_search = time.perf_counter()
         if guided and episode is not None:
             bound = instantiate(domain.engine, episode, failed_op, diagnosis)
             if bound is not None:
@@ -531,18 +549,26 @@ def plan_recovery(domain: Domain, failure: State | Iterable[Any], failed_op: Any
                 if left <= 0:
                     break
     seconds = time.perf_counter() - t0
+    searching = time.perf_counter() - t_search
     if path is None:
         return RecoveryResult([], [], expanded, generated, seconds, False, episode is not None, None, False,
-                              f"no plan within the budget of {budget} nodes", eid, h0)
+                              f"no plan within the budget of {budget} nodes", eid, h0, searching)
     steps = [step_of(problem.task.ops[k]) for k in path]
     return RecoveryResult([s.text() for s in steps], steps, expanded, generated, seconds, True,
-                          episode is not None, solved_by, episode=eid, initial_estimate=h0)
+                          episode is not None, solved_by, episode=eid, initial_estimate=h0, search_seconds=searching)
 
 
 def _tagged(progress: Progress | None, what: str) -> Progress | None:
     if progress is None:
         return None
     return lambda info: progress(dict(info, search=what))
+
+
+def no_recovery(domain: Domain, situation: Situation) -> str | None:
+    """Why no recovery of the situation exists, or None when one may."""
+    with gc_paused():
+        return RecoveryProblem(domain, situation.failure, situation.expected,
+                               goal_of(situation, domain)).no_recovery()
 
 
 def recover(domain: Domain, episode: Episode, situation: Situation, budget: int = DEFAULT_BUDGET,
