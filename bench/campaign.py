@@ -72,6 +72,8 @@ def summary(rows: list[dict]) -> dict:
                                                 "diagnosis_correct", "crashes", "intervention_total", "families")}
     tot["later"] = [sum(r["later_failures_from_episodes"][0] for r in rows),
                     sum(r["later_failures_from_episodes"][1] for r in rows)]
+    tot["repeats"] = [sum(r["later_repeated_failures"][0] for r in rows),
+                      sum(r["later_repeated_failures"][1] for r in rows)]
     tot["belief"] = [sum(r["belief_matches_after_recoveries"][0] for r in rows),
                      sum(r["belief_matches_after_recoveries"][1] for r in rows)]
     tot["physics_seconds"] = sum(r["physics_seconds"] for r in rows)
@@ -140,6 +142,11 @@ def main() -> int:
     print(f"  interventions           {t['intervention_total']} for {t['families']} families met "
           f"(per seed; target interventions <= families)")
     print(f"  later from episodes     {t['later'][0]}/{t['later'][1]} = {pct(*t['later'])}   (target >= 90 %)")
+    rep_hit, rep_n = t["repeats"]
+    rest = [t["later"][0] - rep_hit, t["later"][1] - rep_n]
+    print(f"                          of which {rep_n} are a failure back right after its recovery (a foreign "
+          f"object that stayed: the retry the episode gives fails, the kb's remedy removes it);")
+    print(f"                          the other later failures: {rest[0]}/{rest[1]} = {pct(*rest)} from episodes")
     print(f"  supervisor overhead     {100 * overhead:.1f} % of the supervised wall time  (target <= 20 %)")
     print(f"  detection / diagnosis   {t['detected']}/{t['faults_acted']} detected, {t['diagnosis_correct']}/"
           f"{t['faults_acted']} diagnosed correctly")

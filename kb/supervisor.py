@@ -44,6 +44,7 @@ MAX_DEPTH = 3            # nested failures: a failure during the recovery of a f
 MAX_FAILURES = 25        # per product: beyond this the run is stopped as unrecoverable
 MAX_REPLANS = 3          # per recovery: the rest replanned after a nested failure changed the state
 RECOVERED_BY = ("episode", "operator", "planner", "none")
+REPEATED = "the same failure again right after its recovery"
 PLAN_CACHE = 64          # nominal plans kept per domain, by state
 _PLANS: dict[int, dict[tuple[frozenset, str], Any]] = {}
 
@@ -372,7 +373,7 @@ class Supervisor:
                 state = self.domain.apply(state, step)
         if not out:
             return None
-        rec.message = "the same failure again right after its recovery: its cause has stayed"
+        rec.message = REPEATED + ": its cause has stayed"
         return out + [op], deleted
 
     def _unrecovered(self, rec: FailureRecord, t0: float) -> bool:

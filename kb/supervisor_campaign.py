@@ -22,7 +22,7 @@ from typing import Any
 from recall.lang import Engine, writeq
 
 from .diagnosis_campaign import Campaign, Plan
-from .supervisor import SupervisionResult, Supervisor
+from .supervisor import REPEATED, SupervisionResult, Supervisor
 
 # the simulator's fault kinds and the placement kinds that draw them
 FAULT_KINDS = {"defective": ("defective_seat", "defective_self"), "slip": ("slip",),
@@ -114,6 +114,20 @@ class CampaignReport:
                 seen = seen or f.demonstrated
         return hit, total
 
+    def later_repeats(self) -> tuple[int, int]:
+        """Of those later failures, the ones that are a failure coming back
+        right after its recovery (a cause that stayed, remedied by the kb's
+        repeated_failure_remedy/2): (recovered from an episode, all)."""
+        hit = total = 0
+        for fs in self.families().values():
+            seen = False
+            for f in fs:
+                if seen and f.depth > 0 and f.message.startswith(REPEATED):
+                    total += 1
+                    hit += f.recovered_by == "episode"
+                seen = seen or f.demonstrated
+        return hit, total
+
     def belief_after_recoveries(self) -> tuple[int, int]:
         checks = [f.belief_matches_sensors for f in self.failures() if f.belief_matches_sensors is not None]
         return sum(bool(c) for c in checks), len(checks)
@@ -134,6 +148,7 @@ class CampaignReport:
                 "interventions_by_product": [p.interventions for p in ps],
                 "families": len(self.families()),
                 "later_failures_from_episodes": [later, later_n],
+                "later_repeated_failures": list(self.later_repeats()),
                 "belief_matches_after_recoveries": [ok_belief, n_belief],
                 "crashes": sum(p.crashed is not None for p in ps),
                 "recovery_seconds": [round(f.recovery_seconds, 4) for f in self.failures()],

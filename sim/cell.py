@@ -588,9 +588,10 @@ class Cell:
             slip_at = fault.at if fault.at is not None else self.rng.uniform(0.3, 0.7)
             slip_fault = fault
         fault = self._armed("collision", self._collision_done)
+        intruder: Fault | None = None
         if fault is not None:
             self._collision_done.add(self.task_index)
-            self._fired([fault])
+            intruder = fault
             s = fault.at if fault.at is not None else self.rng.uniform(0.4, 0.7)
             qs = [a + d * (s * s * (3 - 2 * s)) for a, d in zip(q0, dq)]
             p = self.kin.fk(qs).compose(self.grasp_rel)
@@ -610,7 +611,7 @@ class Cell:
             fx, fy = self._step(tip_k)
             if math.hypot(fx, fy) > XY_STOP_FORCE:
                 stop = _Stop(f"protective stop: contact force {math.hypot(fx, fy):.0f} N")
-                self._fired(self._obstacle_faults(tip_k.x, tip_k.y, 0.1))
+                self._fired(self._obstacle_faults(tip_k.x, tip_k.y, 0.1) + ([intruder] if intruder else []))
                 break
         self._wait(SETTLE_TIME)
         self.in_position = stop is None
