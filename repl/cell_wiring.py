@@ -26,18 +26,13 @@ class UsageError(RecallError):
 
 
 def writable(path: str, what: str, suffixes: tuple[str, ...]) -> Path:
-    """An output path that can be written, checked before the run."""
-    p = Path(path)
-    if suffixes and p.suffix.lower() not in suffixes:
-        raise UsageError(f"{what} {path}: expected a {' or '.join(suffixes)} file")
-    parent = p.parent if str(p.parent) else Path(".")
-    if p.is_dir():
-        raise UsageError(f"{what} {path}: is a directory")
-    if not parent.is_dir():
-        raise UsageError(f"{what} {path}: no such directory {parent}")
-    if not os.access(parent, os.W_OK) or (p.exists() and not os.access(p, os.W_OK)):
-        raise UsageError(f"{what} {path}: permission denied")
-    return p
+    """An output path that can be written, checked before the run (as `recall sim` checks its own)."""
+    from . import cmd_sim
+    try:
+        cmd_sim.writable(path, what, suffixes)
+    except cmd_sim.UsageError as e:
+        raise UsageError(str(e)) from None
+    return Path(path)
 
 
 def store_location(arg: str | None) -> Path:

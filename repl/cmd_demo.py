@@ -100,6 +100,7 @@ def _demo(args: argparse.Namespace, console: Any, store_path: Path) -> int:
     from recall.kb.memory import EpisodeStore
     from recall.kb.operator_modes import NoOperator, ScriptedOperator
     from recall.kb.supervisor import Supervisor
+    from recall.lang import writeq
 
     from .cell_wiring import CellWiring, score_truth
 
@@ -134,7 +135,8 @@ def _demo(args: argparse.Namespace, console: Any, store_path: Path) -> int:
         if args.render:
             from recall.sim.render import save_png
             save_png(cell.snapshot(), args.render)
-        console.print(f"The plan of {name} ({len(prefix) - 1} operations before {prefix[-1]}) runs on the cell.")
+        console.print(f"The plan of {name} ({len(prefix) - 1} operations before {writeq(prefix[-1])}) runs on "
+                      "the cell.")
         for f in r.failures:
             _print_failure(console, f, episodes_before=before)
         for episode, eid in rec.learned:
