@@ -157,3 +157,19 @@ def test_campaign_json_and_plot(tmp_path):
     assert len(data["interventions_by_product"]) == 3
     assert data["detected"] == data["faults_acted"]
     assert plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
+
+
+def test_recall_demo_tells_the_story_it_computes(tmp_path, capsys):
+    store = tmp_path / "demo.sqlite"
+    assert main(["demo", "--store", str(store), "--render", str(tmp_path / "fig4.png")]) == 0
+    out = capsys.readouterr().out
+    assert "Product 1: nominal" in out and "0 failures, completed: True" in out
+    assert "Diagnosed from the readings: defective_assembly('obj_#66',sp1,cranfield,fix_1)" in out
+    assert "No stored episode fits (0 in the store)" in out and "24. assemble(scara,gp_2,'obj_#76',cb1" in out
+    assert "failure_recovery_episode(" in out and "disassemble(Obj_sp1,SP1)" in out
+    later = [line for line in out.splitlines() if line.startswith("Product ") and "(" in line and "fault " in line]
+    assert len(later) >= 5
+    assert out.count("recovered by") >= 5 and "NOT completed" not in out
+    with EpisodeStore(store) as s:
+        assert s.count() == 1                      # one episode: the family needs no other
+    assert (tmp_path / "fig4.png").read_bytes()[:4] == b"\x89PNG"
