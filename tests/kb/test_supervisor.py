@@ -174,3 +174,14 @@ def test_a_small_campaigns_learning_curve_does_not_increase(tmp_path):
     # the supervisor's own search, learned in turn) recover the rest
     assert all(f.recovered_by in ("episode", "planner") and not f.demonstrated
                for p in report.products[1:] for f in p.result.failures)
+
+
+@pytest.mark.parametrize("fault, first", [("jam:feeder_sp", "clear_feeder(feeder_sp)"),
+                                          ("toolbreak:gp_3", "replace_gripper(gp_3)")])
+def test_a_breakdown_is_repaired_by_the_demonstrated_maintenance(tmp_path, fault, first):
+    with EpisodeStore(tmp_path / "s.sqlite") as store:
+        _, r = supervise(cell([fault], seed=6), store, scripted())
+        assert store.count() == 1
+    (f,) = r.failures
+    assert r.completed and f.recovered_by == "operator" and f.recovery_plan[0] == first
+    assert f.recovery_plan[1] == f.op and f.truth == [fault]
