@@ -37,6 +37,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import shutil
 import signal
 import statistics
 import subprocess
@@ -66,6 +67,13 @@ SITUATIONS = ROOT / "kb" / "situations"
 def run_recall(path: Path, store: Path, guided: bool, budget: int, timeout: float) -> dict:
     cmd = [sys.executable, "-m", "recall", "recover", str(path), "--json", "--store", str(store),
            "--budget", str(budget)] + ([] if guided else ["--unguided"])
+    # /usr/bin/time measures the peak memory of recall itself (a child forked
+    # from this big process would report this one's size)
+    timer = shutil.which("time", path="/usr/bin")
+    rss_file = tempfile.NamedTemporaryFile(suffix=".rss", delete=False)
+    rss_file.close()
+    if timer:
+        cmd = [timer, "-f", "%M", "-o", rss_file.name, *cmd]
     with tempfile.TemporaryFile("w+") as out, tempfile.TemporaryFile("w+") as err:
         t0 = time.perf_counter()
         proc = subprocess.Popen(cmd, stdout=out, stderr=err, text=True, cwd=tempfile.gettempdir(), env=child_env())
@@ -81,6 +89,11 @@ def run_recall(path: Path, store: Path, guided: bool, budget: int, timeout: floa
             time.sleep(0.005)
         wall = time.perf_counter() - t0
         code = os.waitstatus_to_exitcode(status)
+        try:
+            rss = int(Path(rss_file.name).read_text().split()[-1]) / 1024 if timer else usage.ru_maxrss / 1024
+        except (OSError, ValueError, IndexError):
+            rss = 0.0
+        os.unlink(rss_file.name)
         out.seek(0)
         err.seek(0)
         text, errors = out.read(), err.read()
@@ -88,10 +101,10 @@ def run_recall(path: Path, store: Path, guided: bool, budget: int, timeout: floa
         data = json.loads(text)
     except json.JSONDecodeError:
         return {"wall": wall, "error": (errors.strip().splitlines() or ["?"])[-1][:120], "code": code,
-                "rss": usage.ru_maxrss / 1024}
+                "rss": rss}
     data["wall"] = wall
     data["code"] = code
-    data["rss"] = usage.ru_maxrss / 1024          # MB: this recall process's peak
+    data["rss"] = rss                             # MB: this recall process's peak
     return data
 
 
