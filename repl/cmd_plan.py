@@ -17,7 +17,8 @@ def register(subparsers: Any) -> None:
         description="Best-first (A*) forward search over the task-level operators of the kb, "
                     "with its cost_estimate/3 and equivalent-state knowledge. Prints the plan, "
                     "its cost and the search figures.")
-    p.add_argument("--problem", default="cranfield", help="problem name (default cranfield)")
+    p.add_argument("--problem", default=None,
+                   help="problem name (default: the kb's default_problem/1, the Cranfield benchmark)")
     p.add_argument("--kb", metavar="FILE", action="append", default=[],
                    help="consult FILE after the shipped kb (repeatable)")
     p.add_argument("--strategy", choices=("astar", "dfs", "bfs"), default="astar",
@@ -47,35 +48,31 @@ class _Usage(Exception):
 
 
 def run(args: argparse.Namespace) -> int:
-    from recall.kb.planner import PlanningError, problem_of, search
+    from recall.kb.planner import PlanningError, default_problem, problem_of, search
     from recall.lang import RecallError
 
     try:
         engine, domain = _load(args)
+        if args.problem is None:
+            args.problem = default_problem(engine)
         init, goal = problem_of(engine, domain, args.problem)
     except (_Usage, PlanningError, RecallError) as e:
         print(f"recall plan: {e}", file=sys.stderr)
         return 2
-    progress = None
-    status = None
-    if sys.stderr.isatty() and not args.json:
-        from rich.console import Console
-        status = Console(stderr=True).status(f"planning {args.problem} ...")
-        status.start()
+    from .progress import status, wanted
 
-        def progress(info: dict[str, Any]) -> None:
-            f = f" f={info['f']:g}" if "f" in info else ""
-            status.update(f"planning {args.problem}: {info['expanded']} expanded, "
-                          f"{info['generated']} generated,{f} g={info['g']:g}, {info['seconds']:.1f} s")
+    def render(info: dict[str, Any]) -> str:
+        f = f" best f {info['f']:g}," if "f" in info else ""
+        return (f"{info['expanded']} expanded, {info['generated']} generated,{f} "
+                f"{info.get('nodes_per_s', 0):,.0f} nodes/s")
     try:
-        result = search(domain, init, goal, args.strategy, problem=args.problem, progress=progress,
-                        progress_every=25, max_expansions=args.max_expansions)
+        with status(f"planning {args.problem}", render,
+                    enabled=wanted(args.json, getattr(args, "quiet", False))) as progress:
+            result = search(domain, init, goal, args.strategy, problem=args.problem, progress=progress,
+                            progress_every=25, max_expansions=args.max_expansions)
     except (PlanningError, RecallError) as e:
         print(f"recall plan: {e}", file=sys.stderr)
         return 2
-    finally:
-        if status is not None:
-            status.stop()
     if args.json:
         print(json.dumps(result.to_json()))
     else:
