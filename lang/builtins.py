@@ -27,6 +27,7 @@ from .engine import (
     type_error,
 )
 from .errors import Halt
+from .memory import reserve_cells
 from .terms import (
     NIL,
     TRUE,
@@ -34,6 +35,7 @@ from .terms import (
     PString,
     Struct,
     Var,
+    compare_terms,
     deref,
     is_ground,
     list_items,
@@ -45,45 +47,6 @@ from .terms import (
 )
 from .textutil import chars, codes, number_from_text, parse_number, text_of
 from .writer import Writer, write_canonical
-
-# ---------------------------------------------------------------------------
-# Standard order of terms.
-
-_ORDER = {Var: 0, float: 1, int: 1, PString: 2, Atom: 3, Struct: 5}   # as SWI-Prolog 9 orders them
-
-
-def compare_terms(a: Any, b: Any) -> int:
-    stack = [(a, b)]
-    while stack:
-        x, y = stack.pop()
-        x, y = deref(x), deref(y)
-        if x is y:
-            continue
-        ox, oy = _ORDER[type(x)], _ORDER[type(y)]
-        if ox != oy:
-            return -1 if ox < oy else 1
-        tx = type(x)
-        if ox == 1:
-            if x != y:
-                return -1 if x < y else 1
-            if type(x) is not type(y):
-                return -1 if type(x) is float else 1
-            continue
-        if tx is Var:
-            return -1 if id(x) < id(y) else 1
-        if tx is Atom:
-            return -1 if x.name < y.name else 1
-        if tx is PString:
-            if x.value != y.value:
-                return -1 if x.value < y.value else 1
-            continue
-        if len(x.args) != len(y.args):
-            return -1 if len(x.args) < len(y.args) else 1
-        if x.name != y.name:
-            return -1 if x.name < y.name else 1
-        stack.extend(reversed(list(zip(x.args, y.args))))
-    return 0
-
 
 sort_key = functools.cmp_to_key(compare_terms)
 
@@ -542,6 +505,7 @@ def install(e: Engine) -> None:
         if type(n) is int:
             if n < 0:
                 raise domain_error("not_less_than_zero", n)
+            reserve_cells(n - len(items))
             if n >= len(items) and e.unify(tail, mklist([Var() for _ in range(n - len(items))])):
                 yield LAST
             return
@@ -623,6 +587,7 @@ def install(e: Engine) -> None:
         lo, hi = int_arg(a[0]), int_arg(a[1])
         if lo > hi:
             return False
+        reserve_cells(hi - lo)
         return e.unify(a[2], mklist(range(lo, hi + 1)))
 
     @det("memberchk", 2)

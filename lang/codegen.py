@@ -22,19 +22,27 @@ from .terms import Atom, Goal, Struct, Var
 MAX_NODES = 120
 
 
-def _size(p: Any) -> int:
-    if type(p) is CStruct:
-        return 1 + sum(_size(a) for a in p.args)
-    return 1
+def _size(p: Any, cap: int) -> int:
+    """Nodes of a compiled term, counting stops past `cap` (a term can be 10^6 deep)."""
+    total = 0
+    stack = [p]
+    while stack and total <= cap:
+        x = stack.pop()
+        total += 1
+        if type(x) is CStruct:
+            stack.extend(x.args)
+    return total
 
 
 def eligible(clause: Clause) -> bool:
     head = clause.head
-    total = _size(head) if type(head) is CStruct else 1
+    total = _size(head, MAX_NODES) if type(head) is CStruct else 1
     if type(head) is Struct:
         total += len(head.args)
     for g in clause.body:
-        total += _size(g)
+        if total > MAX_NODES:
+            break
+        total += _size(g, MAX_NODES)
     return total <= MAX_NODES
 
 

@@ -21,11 +21,12 @@ from collections.abc import Callable, Iterator
 from typing import Any
 
 from . import codegen
-from .compile import CStruct, Local, build, compile_clause
+from .compile import DEEP, CStruct, Local, build, compile_clause
 from .database import Pred
 from .errors import InferenceLimitExceeded, Interrupted, PrologError
+from .memory import POLL_INFERENCES, check_memory
 from .operators import STANDARD, OpTable
-from .terms import NIL, Atom, Goal, Struct, Var, deref, rebuild, resolve
+from .terms import NIL, SAFE_STEPS, Atom, CyclicTermError, Goal, Struct, Var, deref, rebuild, resolve
 
 # Choicepoint kinds.
 CP_CLAUSES = 0   # (kind, trail_len, goal_args, clauses, index, n, next, cut_parent, pred)
@@ -38,6 +39,7 @@ CP_DEAD = 5      # a disabled choicepoint (soft cut, if-then without else)
 EXHAUSTED = object()   # what _backtrack returns when no choicepoint is left
 LAST = "last"          # a nondeterministic builtin yields this for its last solution
 DEFAULT_LIMIT = 0   # 0: no inference limit (the CLI sets one)
+CODEGEN_FACTS = 256  # facts of a predicate compiled to Python, at most
 
 
 class PrologThrow(Exception):
@@ -65,6 +67,11 @@ def existence_error(kind: str, culprit: Any) -> PrologThrow:
 
 def evaluation_error(kind: str) -> PrologThrow:
     return PrologThrow(Struct("error", (Struct("evaluation_error", (Atom(kind),)), Var())))
+
+
+def memory_error_term() -> Struct:
+    """resource_error(memory), as SWI-Prolog raises it when its stacks are full."""
+    return Struct("error", (Struct("resource_error", (Atom("memory"),)), Var()))
 
 
 def representation_error(kind: str) -> PrologThrow:
@@ -186,13 +193,18 @@ class Engine:
         asserted facts, where compiling would cost more than it saves)."""
         try:
             key, clause = compile_clause(term, source, line)
+        except CyclicTermError:
+            raise representation_error("cyclic_term") from None
         except TypeError:
             raise instantiation_error() from None
         except ValueError:
             raise type_error("callable", term) from None
-        if generate:
-            clause.fn = codegen.generate(clause, self)
         p = self.pred(key)
+        # A rule, or a fact of a small table, runs as generated Python; the
+        # facts of a big table use the generic head match (generating code
+        # for each of 10^6 facts would cost more than it saves).
+        if generate and (clause.body or len(p.clauses) < CODEGEN_FACTS):
+            clause.fn = codegen.generate(clause, self)
         if source is not None and p.source is None:
             p.source = source
         p.add(clause, at_end)
@@ -213,6 +225,7 @@ class Engine:
     def unify(self, a: Any, b: Any) -> bool:
         trail = self.trail
         stack: list[Any] | None = None
+        steps = 0
         while True:
             while type(a) is Var:
                 r = a.ref
@@ -243,6 +256,12 @@ class Engine:
                         return False
                     if stack is None:
                         stack = []
+                    else:
+                        steps += 1
+                        if steps > SAFE_STEPS:
+                            # Long enough to be a cycle: go on remembering pairs.
+                            stack.append((a, b))
+                            return _unify_rational(stack, trail)
                     for i in range(n - 1, 0, -1):
                         stack.append((aa[i], ba[i]))
                     a = aa[0]
@@ -299,6 +318,8 @@ class Engine:
         except RecursionError:
             raise PrologError(Struct("error", (Struct("resource_error", (Atom("python_stack"),)),
                                                 Var()))) from None
+        except MemoryError:
+            raise PrologError(memory_error_term()) from None
         finally:
             self.undo_to(mark)
             gc.set_threshold(*old_gc)
@@ -312,7 +333,10 @@ class Engine:
         # The limit is per query; the count is cumulative and kept in a local,
         # written back to self.inferences around builtins, yields and errors.
         inferences = self.inferences
-        stop = inferences + limit if limit else float("inf")
+        # `stop` is the next inference count to look up from the hot loop at:
+        # the limit, or sooner the next memory poll.
+        limit_stop = inferences + limit if limit else 1 << 62
+        stop = min(limit_stop, inferences + POLL_INFERENCES)
         cont: Any = (goal, 0, None)
         base = len(trail)
 
@@ -362,7 +386,10 @@ class Engine:
                         inferences += 1
                         if inferences > stop:
                             self.inferences = inferences
-                            raise InferenceLimitExceeded(limit)
+                            if inferences > limit_stop:
+                                raise InferenceLimitExceeded(limit)
+                            stop = min(limit_stop, inferences + POLL_INFERENCES)
+                            check_memory()
                         if entry is None:
                             entry = self._unknown((goal.name, len(args)), goal)
                             if entry is None:
@@ -481,6 +508,13 @@ class Engine:
                 except PrologError as exc:
                     # A nested run (or a Python-level caller) raised a Prolog error: catchable here.
                     cont = self._handle_throw(exc.term, cps, base)
+                except MemoryError:
+                    # Over the budget, or Python itself out of memory: catchable
+                    # resource_error(memory). What the goal built is dropped with
+                    # its continuation, so the handler has room to run.
+                    self.inferences = max(self.inferences, inferences)
+                    cont = goal = args = nxt = None
+                    cont = self._handle_throw(memory_error_term(), cps, base)
         finally:
             self.inferences = max(self.inferences, inferences)
 
@@ -691,6 +725,38 @@ class Engine:
 
 
 
+def _unify_rational(stack: list, trail: list) -> bool:
+    """Unification of rational trees: as Engine.unify, but a pair of
+    compounds met a second time is already being unified (coinduction), so
+    X = f(X), Y = f(Y), X = Y ends."""
+    seen: set[tuple[int, int]] = set()
+    while stack:
+        a, b = stack.pop()
+        a = deref(a)
+        b = deref(b)
+        if a is b:
+            continue
+        ta = type(a)
+        tb = type(b)
+        if ta is Var:
+            a.ref = b
+            trail.append(a)
+        elif tb is Var:
+            b.ref = a
+            trail.append(b)
+        elif ta is Struct or ta is Goal:
+            if tb is not Struct and tb is not Goal or a.name != b.name or len(a.args) != len(b.args):
+                return False
+            pair = (id(a), id(b))
+            if pair in seen:
+                continue
+            seen.add(pair)
+            stack.extend(zip(reversed(a.args), reversed(b.args)))
+        elif ta is not tb or ta is Atom or a != b:
+            return False
+    return True
+
+
 def _try_clauses(clauses: list, i: int, n: int, args: tuple, nxt: Any, height: int, tl: int,
                  trail: list, unify: Callable) -> tuple[Any, int]:
     """Try clauses[i:n] against a call's arguments: the continuation of the
@@ -739,6 +805,9 @@ def _unify_head(head: Any, args: tuple, frame: list | None, unify: Callable, tra
             if type(t) is Var:
                 t.ref = build(p, frame)
                 trail.append(t)
+            elif p.depth > DEEP:
+                if not unify(build(p, frame), t):     # no recursion on a deep head
+                    return False
             elif type(t) is not Struct or t.name != p.name or len(t.args) != len(p.args):
                 return False
             elif not _unify_head(p, t.args, frame, unify, trail):

@@ -8,17 +8,19 @@ from __future__ import annotations
 
 import functools
 import re
+import threading
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from importlib import resources
 from typing import Any
 
-from lark import Lark, Token, Tree
+from lark import Lark, Token
 from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken
 
 from .errors import PrologSyntaxError
+from .memory import poll_memory
 from .operators import STANDARD, OpTable
-from .terms import NIL, Atom, PString, Struct, Var, mklist
+from .terms import DOT, NIL, Atom, PString, Struct, Var, mklist
 
 
 @dataclass
@@ -96,7 +98,7 @@ class _FramePostLexer:
 def _parser() -> Lark:
     grammar = resources.files("recall.lang").joinpath("grammar.lark").read_text(encoding="utf-8")
     return Lark(grammar, parser="lalr", lexer="basic", postlex=_FramePostLexer(),
-                maybe_placeholders=False)
+                maybe_placeholders=False, transformer=_CALLBACKS)
 
 
 # ---------------------------------------------------------------------------
@@ -166,9 +168,14 @@ def _float_value(text: str) -> float:
 
 
 # ---------------------------------------------------------------------------
-# The tree walk: builds operands and collects flat operator sequences.
+# Building terms as the parser reduces: Lark calls one method per grammar rule
+# the moment it reduces it, so no parse tree is kept and nothing recurses per
+# nesting level. A run of operands and operators (expr, argexpr, cargexpr) is
+# kept as a flat list of items; the rule that contains it resolves it against
+# the operator table with the priority its position allows.
 
 _NAME_KINDS = {"NAME", "QATOM", "SYMATOM", "SEMI", "COMMA", "BAR"}
+_NO_TOKEN = Token("X", "", line=1, column=1)
 
 
 @dataclass
@@ -182,9 +189,15 @@ class _Item:
 
 
 class _Builder:
-    def __init__(self, ctx: ReadContext) -> None:
+    """The reduction callbacks for one text. Variables are scoped to a clause,
+    and to a slot key or a slot value in a frame."""
+
+    def __init__(self, ctx: ReadContext, on_clause: Any = None) -> None:
         self.ctx = ctx
+        self.on_clause = on_clause
         self.varnames: dict[str, Var] = {}
+        self.key_varnames: dict[str, Var] = {}
+        self.first_seen: dict[str, int] = {}    # where each variable first occurs
 
     def error(self, tok: Token, message: str, expected: list[str] | None = None) -> PrologSyntaxError:
         lines = self.ctx.text.splitlines()
@@ -201,7 +214,19 @@ class _Builder:
         v = self.varnames.get(name)
         if v is None:
             v = self.varnames[name] = Var(name)
+            self.first_seen[name] = tok.start_pos
+        elif tok.start_pos < self.first_seen[name]:
+            self.first_seen[name] = tok.start_pos
         return v
+
+    def take_varnames(self) -> dict[str, Var]:
+        """The variables read since the last call, in the order they occur in
+        the text (inner terms reduce first, but names keep source order)."""
+        names, self.varnames = self.varnames, {}
+        if len(names) > 1:
+            names = dict(sorted(names.items(), key=lambda kv: self.first_seen[kv[0]]))
+        self.first_seen = {}
+        return names
 
     def atom_text(self, tok: Token) -> str:
         text = str(tok)
@@ -220,56 +245,37 @@ class _Builder:
         return text
 
     def item(self, node: Any) -> _Item:
-        if isinstance(node, Token):
-            kind = node.type
-            if kind == "VAR":
-                return _Item("term", self.var(node), node)
-            if kind == "INT":
-                return _Item("term", _int_value(str(node)), node, number=True)
-            if kind == "FLOAT":
-                return _Item("term", _float_value(str(node)), node, number=True)
-            if kind == "STRING":
-                try:
-                    return _Item("term", self._string(unescape(str(node)[1:-1], '"')), node)
-                except ValueError as exc:
-                    raise self.error(node, str(exc)) from None
-            if kind == "BACKQ":
-                text = unescape(str(node)[1:-1], "`")
-                return _Item("term", mklist([ord(c) for c in text]), node)
-            if kind == "CUT":
-                return _Item("term", Atom("!"), node)
-            if kind == "EMPTY_LIST":
-                return _Item("term", NIL, node)
-            if kind == "EMPTY_CURLY":
-                return _Item("term", Atom("{}"), node)
-            if kind in _NAME_KINDS:
-                name = self.atom_text(node)
-                if kind == "QATOM" and name in (",", "|"):
-                    return _Item("term", Atom(name), node)
-                return _Item("name", name, node, quoted=kind == "QATOM")
-            raise self.error(node, f"unexpected token {node!s}")
-        data = node.data
-        first = self._first_token(node)
-        if data == "compound":
-            functor = node.children[0]
-            args = tuple(self.resolve(child, 1200) for child in node.children[1:])
-            return _Item("term", Struct(self.atom_text(functor), args), functor, functor_args=args)
-        if data == "group":
-            return _Item("term", self.resolve(node.children[0], 1200), first)
-        if data == "curly":
-            return _Item("term", Struct("{}", (self.resolve(node.children[0], 1200),)), first)
-        if data == "empty_list":
-            return _Item("term", NIL, first)
-        if data == "empty_curly":
-            return _Item("term", Atom("{}"), first)
-        if data == "list":
-            children = node.children
-            tail: Any = NIL
-            if len(children) >= 2 and isinstance(children[-2], Token) and children[-2].type == "BAR":
-                tail = self.resolve(children[-1], 999)
-                children = children[:-2]
-            return _Item("term", mklist([self.resolve(c, 1200) for c in children], tail), first)
-        raise self.error(first, f"unexpected {data}")
+        """A run element: a token becomes an operand or a name; a reduced
+        bracketed construct already is an item."""
+        if type(node) is _Item:
+            return node
+        kind = node.type
+        if kind == "VAR":
+            return _Item("term", self.var(node), node)
+        if kind == "INT":
+            return _Item("term", _int_value(str(node)), node, number=True)
+        if kind == "FLOAT":
+            return _Item("term", _float_value(str(node)), node, number=True)
+        if kind == "STRING":
+            try:
+                return _Item("term", self._string(unescape(str(node)[1:-1], '"')), node)
+            except ValueError as exc:
+                raise self.error(node, str(exc)) from None
+        if kind == "BACKQ":
+            text = unescape(str(node)[1:-1], "`")
+            return _Item("term", mklist([ord(c) for c in text]), node)
+        if kind == "CUT":
+            return _Item("term", Atom("!"), node)
+        if kind == "EMPTY_LIST":
+            return _Item("term", NIL, node)
+        if kind == "EMPTY_CURLY":
+            return _Item("term", Atom("{}"), node)
+        if kind in _NAME_KINDS:
+            name = self.atom_text(node)
+            if kind == "QATOM" and name in (",", "|"):
+                return _Item("term", Atom(name), node)
+            return _Item("name", name, node, quoted=kind == "QATOM")
+        raise self.error(node, f"unexpected token {node!s}")
 
     def _string(self, text: str) -> Any:
         mode = self.ctx.flags.get("double_quotes", "string")
@@ -281,25 +287,80 @@ class _Builder:
             return Atom(text)
         return PString(text)
 
-    @staticmethod
-    def _first_token(node: Any) -> Token:
-        while isinstance(node, Tree):
-            if not node.children:
-                return Token("X", "", line=1, column=1)
-            node = node.children[0]
-        return node
+    def resolve(self, run: list[_Item], max_priority: int) -> Any:
+        return _Resolver(self, run, self.ctx.ops).parse_all(max_priority)
 
-    # -- operator resolution ----------------------------------------------------
-    def resolve(self, seq: Tree, max_priority: int) -> Any:
-        """Resolve an expr, argexpr or cargexpr (all flat runs of items)."""
-        items = [self.item(child) for child in seq.children]
-        return _Resolver(self, items, self.ctx.ops).parse_all(max_priority)
+    # -- the grammar's rules, called by the parser as it reduces them ---------
+    def start(self, children: list) -> list:
+        return children
+
+    def run(self, children: list) -> list[_Item]:
+        return [self.item(c) for c in children]
+
+    expr = argexpr = cargexpr = run
+
+    def clause(self, children: list) -> Clause:
+        run = children[0]
+        clause = Clause(self.resolve(run, 1200), self.take_varnames(), run[0].tok.line)
+        poll_memory()
+        if self.on_clause is not None:
+            self.on_clause(clause, self.ctx)
+        return clause
+
+    def compound(self, children: list) -> _Item:
+        functor = children[0]
+        args = tuple(self.resolve(run, 1200) for run in children[1:])
+        name = self.atom_text(functor)
+        if name == "[|]" and len(args) == 2:
+            name = DOT     # SWI-Prolog 7's list constructor: '[|]'(H, T) is [H|T]
+        return _Item("term", Struct(name, args), functor, functor_args=args)
+
+    def group(self, children: list) -> _Item:
+        run = children[0]
+        return _Item("term", self.resolve(run, 1200), run[0].tok)
+
+    def curly(self, children: list) -> _Item:
+        run = children[0]
+        return _Item("term", Struct("{}", (self.resolve(run, 1200),)), run[0].tok)
+
+    def empty_list(self, children: list) -> _Item:
+        return _Item("term", NIL, _NO_TOKEN)
+
+    def empty_curly(self, children: list) -> _Item:
+        return _Item("term", Atom("{}"), _NO_TOKEN)
+
+    def list(self, children: list) -> _Item:
+        tail: Any = NIL
+        if len(children) >= 2 and type(children[-2]) is Token and children[-2].type == "BAR":
+            tail = self.resolve(children[-1], 999)
+            children = children[:-2]
+        first = children[0][0].tok
+        return _Item("term", mklist([self.resolve(run, 1200) for run in children], tail), first)
+
+    def slotkey(self, children: list) -> Any:
+        key = self.resolve(self.run(children), 1200)
+        self.key_varnames = self.take_varnames()
+        return key
+
+    def slot(self, children: list) -> tuple[Any, Any, dict[str, Var]]:
+        key, _colon, run = children
+        value = self.resolve(run, 1200)
+        names = self.take_varnames()
+        names.update({k: v for k, v in self.key_varnames.items() if k not in names})
+        self.key_varnames = {}
+        return (key, value, names)
+
+    def frame(self, children: list) -> FrameText:
+        start, name_tok, *slots = children
+        return FrameText(self.atom_text(name_tok), slots, start.line)
 
 
 class _Resolver:
-    """Pratt parsing of a flat operand/operator run, following SWI-Prolog's
-    leniency where ISO would reject (a prefix operator whose priority is too
-    high for its context is still accepted)."""
+    """Operator-precedence parsing of a flat operand/operator run, following
+    SWI-Prolog's leniency where ISO would reject (a prefix operator whose
+    priority is too high for its context is still accepted). Pending
+    operators wait on an explicit stack: `a:-b,c,...` with 10^6 goals or
+    `- - - ... 1` does not recurse."""
 
     def __init__(self, builder: _Builder, items: list[_Item], ops: OpTable) -> None:
         self.b = builder
@@ -331,7 +392,7 @@ class _Resolver:
         return self.items[i] if i < len(self.items) else None
 
     def parse_all(self, max_priority: int) -> Any:
-        term, _ = self.parse(max_priority)
+        term = self.parse(max_priority)
         if self.pos < len(self.items):
             bad = self.items[self.pos]
             raise self.b.error(bad.tok, "operator expected", ["an infix operator", "'.'"])
@@ -351,7 +412,9 @@ class _Resolver:
             return False
         return True
 
-    def primary(self, max_priority: int) -> tuple[Any, int]:
+    def primary(self, max_priority: int) -> tuple[Any, int, str | None, int]:
+        """The next operand: (term, priority, None, 0), or (None, priority,
+        name, arg_max) for a prefix operator whose argument comes next."""
         item = self.peek()
         if item is None:
             last = self.items[-1].tok if self.items else None
@@ -359,55 +422,96 @@ class _Resolver:
                 PrologSyntaxError("unexpected end of term", self.b.ctx.source, 1, 1)
         self.pos += 1
         if item.kind == "term":
-            return item.value, 0
+            return item.value, 0, None, 0
         name = item.value
         nxt = self.peek()
         if name == "-" and not item.quoted and nxt is not None and nxt.number \
                 and nxt.tok.start_pos == item.tok.end_pos:
             self.pos += 1
-            return -nxt.value, 0
+            return -nxt.value, 0, None, 0
         if name in self.ops.prefix and name not in (",", "|"):
             priority, kind = self.ops.prefix[name]
             if self._is_term_start(nxt):
                 if priority > max_priority:
                     priority = max_priority
-                arg_max = priority if kind == "fy" else priority - 1
-                arg, _ = self.parse(arg_max)
-                return Struct(name, (arg,)), priority
-            return Atom(name), 0
+                return None, priority, name, priority if kind == "fy" else priority - 1
+            return Atom(name), 0, None, 0
         if name in (",",):
             raise self.b.error(item.tok, "unexpected comma", ["a term"])
         if name == "|":
             raise self.b.error(item.tok, "unexpected '|'", ["a term"])
-        return Atom(name), 0
+        return Atom(name), 0, None, 0
 
-    def parse(self, max_priority: int) -> tuple[Any, int]:
-        left, left_priority = self.primary(max_priority)
+    def operator(self, max_priority: int, left_priority: int) -> tuple[str, int, int] | None:
+        """Consume the infix or postfix operator that may follow an operand of
+        `left_priority` here: (name, priority, right_max; -1 for postfix)."""
+        item = self.peek()
+        if item is None or item.kind != "name":
+            return None
+        name = item.value
+        if name in self.ops.infix:
+            priority, kind = self.ops.infix[name]
+            left_max = priority if kind == "yfx" else priority - 1
+            if priority > max_priority or left_priority > left_max:
+                return None
+            self.pos += 1
+            return name, priority, priority if kind == "xfy" else priority - 1
+        if name in self.ops.postfix:
+            priority, kind = self.ops.postfix[name]
+            left_max = priority if kind == "yf" else priority - 1
+            if priority > max_priority or left_priority > left_max:
+                return None
+            self.pos += 1
+            return name, priority, -1
+        return None
+
+    def parse(self, max_priority: int) -> Any:
+        # Each pending entry is an operator still waiting for its right (or
+        # only) argument: (name, priority, the level to resume, left or _PREFIX).
+        pending: list[tuple[str, int, int, Any]] = []
+        level = max_priority
         while True:
-            item = self.peek()
-            if item is None or item.kind != "name":
-                break
-            name = item.value
-            if name in self.ops.infix:
-                priority, kind = self.ops.infix[name]
-                left_max = priority if kind == "yfx" else priority - 1
-                right_max = priority if kind == "xfy" else priority - 1
-                if priority > max_priority or left_priority > left_max:
-                    break
-                self.pos += 1
-                right, _ = self.parse(right_max)
-                left, left_priority = Struct(name, (left, right)), priority
+            term, priority, prefix, arg_max = self.primary(level)
+            if prefix is not None:
+                pending.append((prefix, priority, level, _PREFIX))
+                level = arg_max
                 continue
-            if name in self.ops.postfix:
-                priority, kind = self.ops.postfix[name]
-                left_max = priority if kind == "yf" else priority - 1
-                if priority > max_priority or left_priority > left_max:
+            left, left_priority = term, priority
+            while True:
+                op = self.operator(level, left_priority)
+                if op is not None:
+                    name, priority, right_max = op
+                    if right_max < 0:
+                        left, left_priority = Struct(name, (left,)), priority
+                        continue
+                    pending.append((name, priority, level, left))
+                    level = right_max
                     break
-                self.pos += 1
-                left, left_priority = Struct(name, (left,)), priority
-                continue
-            break
-        return left, left_priority
+                if not pending:
+                    return left
+                name, priority, level, lhs = pending.pop()
+                left = Struct(name, (left,)) if lhs is _PREFIX else Struct(name, (lhs, left))
+                left_priority = priority
+
+
+_PREFIX = object()
+
+
+class _Callbacks:
+    """What Lark calls on each reduction: the builder of the text being read
+    (a stack, so a read inside a read -- from a directive -- is safe)."""
+
+    def __init__(self) -> None:
+        self.builders: list[_Builder] = []
+
+    def __getattr__(self, rule: str) -> Any:
+        if rule.startswith("_") or rule.isupper():   # Lark probes for __default__ and terminal hooks
+            raise AttributeError(rule)
+        return lambda children: getattr(self.builders[-1], rule)(children)
+
+
+_CALLBACKS = _Callbacks()
+_LOCK = threading.RLock()
 
 
 # ---------------------------------------------------------------------------
@@ -471,42 +575,17 @@ def _syntax_error_from_lark(exc: UnexpectedInput, ctx: ReadContext) -> PrologSyn
 def read_items(text: str, source: str = "<string>", ops: OpTable | None = None,
                flags: dict[str, Any] | None = None,
                on_clause: Any = None) -> list[Clause | FrameText]:
-    """Parse a whole text. `on_clause(clause)` is called as each clause is
-    resolved so that `:- op/3` directives can change how later clauses read."""
+    """Parse a whole text. `on_clause(clause, ctx)` is called as each clause is
+    read so that `:- op/3` directives can change how later clauses read."""
     ctx = ReadContext(source, text, ops if ops is not None else STANDARD.copy(), flags or {})
-    try:
-        tree = _parser().parse(text)
-    except UnexpectedInput as exc:
-        raise _syntax_error_from_lark(exc, ctx) from None
-    items: list[Clause | FrameText] = []
-    for node in tree.children:
-        builder = _Builder(ctx)
-        if node.data == "clause":
-            seq = node.children[0]
-            term = builder.resolve(seq, 1200)
-            clause = Clause(term, builder.varnames, builder._first_token(seq).line)
-            if on_clause is not None:
-                on_clause(clause, ctx)
-            items.append(clause)
-        else:
-            items.append(_frame(node, ctx))
-    return items
-
-
-def _frame(node: Tree, ctx: ReadContext) -> FrameText:
-    start, name_tok, *slots = node.children
-    name = _Builder(ctx).atom_text(name_tok)
-    out = []
-    for slot in slots:
-        builder = _Builder(ctx)
-        key_seq, _colon, value_seq = slot.children
-        key = builder.resolve(key_seq, 1200)
-        key_vars = dict(builder.varnames)
-        builder.varnames = {}
-        value = builder.resolve(value_seq, 1200)
-        builder.varnames.update({k: v for k, v in key_vars.items() if k not in builder.varnames})
-        out.append((key, value, builder.varnames))
-    return FrameText(name, out, start.line)
+    with _LOCK:
+        _CALLBACKS.builders.append(_Builder(ctx, on_clause))
+        try:
+            return _parser().parse(text)
+        except UnexpectedInput as exc:
+            raise _syntax_error_from_lark(exc, ctx) from None
+        finally:
+            _CALLBACKS.builders.pop()
 
 
 def read_term(text: str, source: str = "<query>", ops: OpTable | None = None,

@@ -72,8 +72,12 @@ class Struct:
         # For ground terms (what sets and dicts of terms hold: planning states)
         # this agrees with __eq__; a term with bound variables must be
         # resolve()d before it is used as a key. Not cached: creating terms is
-        # the engine's hot path, hashing is not.
-        return hash((self.name, self.args))
+        # the engine's hot path, hashing is not. Tuple hashing recurses; a
+        # deep or cyclic term is hashed by an iterative walk instead.
+        try:
+            return hash((self.name, self.args))
+        except RecursionError:
+            return term_hash(self)
 
 
 class Goal(Struct):
@@ -141,12 +145,24 @@ def mklist(items: Iterable[Any], tail: Any = NIL) -> Any:
 
 
 def list_items(t: Any) -> tuple[list[Any], Any]:
-    """Split a (partial) list into its elements and its dereferenced tail."""
+    """Split a (partial) list into its elements and its dereferenced tail.
+    A cyclic list ends at the cell where it meets itself, a tail that is
+    neither [] nor a variable, so callers report it as not a list."""
     items: list[Any] = []
     t = deref(t)
+    mark = t            # Brent's cycle check: `mark` jumps ahead at powers of two
+    power = 1
+    steps = 0
     while type(t) is Struct and t.name == DOT and len(t.args) == 2:
         items.append(t.args[0])
         t = deref(t.args[1])
+        if t is mark:
+            return items, t
+        steps += 1
+        if steps == power:
+            mark = t
+            power <<= 1
+            steps = 0
     return items, t
 
 
@@ -164,74 +180,246 @@ def is_atomic(t: Any) -> bool:
     return type(t) in (Atom, int, float, PString)
 
 
+# ---------------------------------------------------------------------------
+# Walks over terms. Each is a loop over an explicit stack. The common case
+# runs as a plain walk; one that goes on past SAFE_STEPS nodes -- a huge term,
+# or a cyclic one (a rational tree: unification has no occurs check) -- is
+# redone or continued in a mode that remembers the compounds it has seen, so
+# it terminates on cyclic terms and visits a shared subterm once.
+
+SAFE_STEPS = 200_000
+
+_ORDER = {Var: 0, float: 1, int: 1, PString: 2, Atom: 3, Struct: 5, Goal: 5}   # as SWI-Prolog 9 orders them
+
+
+class CyclicTermError(ValueError):
+    """A cyclic term where a finite one is required (a clause to store)."""
+
+
+def compare_terms(a: Any, b: Any) -> int:
+    """The standard order of terms: -1, 0 or 1."""
+    result = _compare(a, b, None)
+    if result is None:
+        result = _compare(a, b, {})
+    return result
+
+
 def term_equal(a: Any, b: Any) -> bool:
-    """Structural identity (==/2) without recursion on the Python stack."""
+    """Structural identity (==/2)."""
+    result = _compare(a, b, None, True)
+    if result is None:
+        result = _compare(a, b, {}, True)
+    return result == 0
+
+
+def _compare(a: Any, b: Any, links: dict[int, Any] | None, eq: bool = False) -> int | None:
+    """Compare depth-first, left to right. With `links` (after SAFE_STEPS
+    nodes, None is returned and the caller starts over with links) each pair
+    of compounds being compared is linked, the first to the second, as
+    SWI-Prolog does: meeting the first again means meeting the second, so a
+    cycle compares equal to itself and the walk ends -- with SWI's results."""
     stack = [(a, b)]
+    steps = 0
     while stack:
         x, y = stack.pop()
         x = deref(x)
         y = deref(y)
+        if links is not None:
+            while type(x) is Struct and id(x) in links:
+                x = links[id(x)]
+            while type(y) is Struct and id(y) in links:
+                y = links[id(y)]
         if x is y:
             continue
         tx = type(x)
-        if tx is not type(y):
-            return False
-        if tx is Struct:
-            if x.name != y.name or len(x.args) != len(y.args):
-                return False
-            stack.extend(zip(x.args, y.args))
-        elif tx is Var or tx is Atom:
-            return False
-        elif x != y:
-            return False
-    return True
+        ty = type(y)
+        if eq and tx is not ty:
+            if not (tx in (Struct, Goal) and ty in (Struct, Goal)):
+                return 1
+        ox, oy = _ORDER[tx], _ORDER[ty]
+        if ox != oy:
+            return -1 if ox < oy else 1
+        if ox == 1:
+            if x != y:
+                return -1 if x < y else 1
+            if tx is not ty:
+                return -1 if tx is float else 1
+            continue
+        if tx is Var:
+            return -1 if id(x) < id(y) else 1
+        if tx is Atom:
+            return -1 if x.name < y.name else 1
+        if tx is PString:
+            if x.value != y.value:
+                return -1 if x.value < y.value else 1
+            continue
+        xa = x.args
+        ya = y.args
+        if len(xa) != len(ya):
+            return -1 if len(xa) < len(ya) else 1
+        if x.name != y.name:
+            return -1 if x.name < y.name else 1
+        if links is None:
+            steps += 1
+            if steps > SAFE_STEPS:
+                return None
+        else:
+            links[id(x)] = y
+        for i in range(len(xa) - 1, -1, -1):
+            stack.append((xa[i], ya[i]))
+    return 0
+
+
+def _walk(t: Any, on_var: Any, tree: bool = False) -> bool:
+    """Call on_var(v) for each unbound variable occurrence, depth-first, left
+    to right; on_var returning True stops the walk, and the result says
+    whether it was stopped. Past SAFE_STEPS nodes a compound met again is not
+    walked again -- unless `tree` (every occurrence counts) and the term is
+    finite, when the plain walk goes on."""
+    stack = [t]
+    steps = 0
+    seen: set[int] | None = None
+    while stack:
+        x = stack.pop()
+        while type(x) is Var:
+            r = x.ref
+            if r is None:
+                break
+            x = r
+        if type(x) is Var:
+            if on_var(x):
+                return True
+        elif type(x) is Struct or type(x) is Goal:
+            if seen is None:
+                steps += 1
+                if steps > SAFE_STEPS:
+                    if tree and is_acyclic(t):
+                        steps = -(1 << 62)
+                    else:
+                        seen = set()
+            elif id(x) in seen:
+                continue
+            else:
+                seen.add(id(x))
+            args = x.args
+            if len(args) == 1:
+                stack.append(args[0])
+            else:
+                stack.extend(reversed(args))
+    return False
 
 
 def variables_of(t: Any) -> list[Var]:
     """Distinct unbound variables of `t` in depth-first, left-to-right order."""
     seen: set[int] = set()
     out: list[Var] = []
-    stack = [t]
-    while stack:
-        x = deref(stack.pop())
-        if type(x) is Var:
-            if id(x) not in seen:
-                seen.add(id(x))
-                out.append(x)
-        elif type(x) is Struct:
-            stack.extend(reversed(x.args))
+
+    def add(v: Var) -> bool:
+        if id(v) not in seen:
+            seen.add(id(v))
+            out.append(v)
+        return False
+    _walk(t, add)
     return out
 
 
 def count_variables(t: Any, counts: dict[int, int] | None = None) -> dict[int, int]:
-    """How often each unbound variable occurs in `t` (by id)."""
+    """How often each unbound variable occurs in `t` (by id; in a cyclic
+    term, each compound's occurrences are counted once)."""
     counts = {} if counts is None else counts
-    stack = [t]
-    while stack:
-        x = deref(stack.pop())
-        if type(x) is Var:
-            counts[id(x)] = counts.get(id(x), 0) + 1
-        elif type(x) is Struct:
-            stack.extend(x.args)
+
+    def add(v: Var) -> bool:
+        counts[id(v)] = counts.get(id(v), 0) + 1
+        return False
+    _walk(t, add, tree=True)
     return counts
 
 
 def is_ground(t: Any) -> bool:
+    return not _walk(t, lambda v: True)
+
+
+def is_acyclic(t: Any) -> bool:
+    return not cycle_targets(t, first_only=True)
+
+
+def cycle_targets(t: Any, first_only: bool = False) -> list[Any]:
+    """The compounds of `t` that a cycle returns to, in order of discovery
+    (none for a finite term): a depth-first walk that keeps the compounds on
+    the current path and those already finished."""
+    t = deref(t)
+    if type(t) is not Struct or _finite_within(t, SAFE_STEPS):
+        return []
+    path: set[int] = set()
+    done: set[int] = set()
+    found: dict[int, Any] = {}
+    stack: list[tuple[Any, bool]] = [(t, False)]
+    while stack:
+        x, leaving = stack.pop()
+        if leaving:
+            path.discard(id(x))
+            done.add(id(x))
+            continue
+        x = deref(x)
+        if type(x) is not Struct or id(x) in done:
+            continue
+        if id(x) in path:
+            if id(x) not in found:
+                found[id(x)] = x
+                if first_only:
+                    break
+            continue
+        path.add(id(x))
+        stack.append((x, True))
+        args = x.args
+        for i in range(len(args) - 1, -1, -1):
+            stack.append((args[i], False))
+    return list(found.values())
+
+
+def _finite_within(t: Any, budget: int) -> bool:
+    """Whether the tree walk of `t` meets at most `budget` compounds (so it is
+    finite: a cyclic term's walk never ends). No sets: cheap for small terms."""
     stack = [t]
     while stack:
-        x = deref(stack.pop())
-        if type(x) is Var:
-            return False
-        if type(x) is Struct:
+        x = stack.pop()
+        while type(x) is Var:
+            r = x.ref
+            if r is None:
+                break
+            x = r
+        if type(x) is Struct or type(x) is Goal:
+            budget -= 1
+            if budget < 0:
+                return False
             stack.extend(x.args)
     return True
+
+
+def term_hash(t: Any) -> int:
+    """A hash of a ground term that agrees with ==, by an iterative walk
+    (cyclic terms hash by their finite unfolding to SAFE_STEPS nodes)."""
+    h = 0x345678
+    stack = [t]
+    steps = 0
+    while stack and steps < SAFE_STEPS:
+        x = deref(stack.pop())
+        steps += 1
+        if type(x) is Struct or type(x) is Goal:
+            h = (h * 1000003) ^ hash((x.name, len(x.args)))
+            stack.extend(reversed(x.args))
+        else:
+            h = (h * 1000003) ^ hash(x)
+        h &= 0xFFFFFFFFFFFFFFFF
+    return h
 
 
 def rebuild(t: Any, on_var: Any, combine: Any = None) -> Any:
     """A copy of `t` with bound variables replaced by their values and each
     unbound one by `on_var(var)`; `combine(node, args)` builds each compound
     from its rebuilt arguments (default: a new Struct). Iterative: lists can
-    be millions long."""
+    be millions long. Past SAFE_STEPS nodes it starts over in the mode that
+    handles cycles (on_var must give the same answer for the same variable)."""
     t = deref(t)
     if type(t) is Var:
         return on_var(t)
@@ -239,6 +427,7 @@ def rebuild(t: Any, on_var: Any, combine: Any = None) -> Any:
         return t
     work: list[Any] = [(t, False)]
     results: list[Any] = []
+    steps = 0
     while work:
         node, done = work.pop()
         if done:
@@ -249,6 +438,66 @@ def rebuild(t: Any, on_var: Any, combine: Any = None) -> Any:
             continue
         node = deref(node)
         if type(node) is Struct:
+            steps += 1
+            if steps > SAFE_STEPS:
+                return _rebuild_safe(t, on_var, combine, None)
+            work.append((node, True))
+            for arg in reversed(node.args):
+                work.append((arg, False))
+        elif type(node) is Var:
+            results.append(on_var(node))
+        else:
+            results.append(node)
+    return results[0]
+
+
+def rebuild_cut(t: Any, cut: Any) -> Any:
+    """A copy of `t` in which each compound s with a value `cut(s)` (not None)
+    is replaced by that value (how a cyclic term is written as S_1 = ...)."""
+    return _rebuild_safe(t, lambda v: v, None, cut)
+
+
+def _rebuild_safe(t: Any, on_var: Any, combine: Any, cut: Any) -> Any:
+    """rebuild() that remembers compounds: a shared one is copied once, and
+    one met again inside itself (a cycle) becomes a fresh variable bound to
+    its copy when the copy is complete -- the copy has the same cycle."""
+    copies: dict[int, Any] = {}              # finished compounds
+    open_: dict[int, Var | None] = {}        # compounds being copied -> the hole for a cycle
+    work: list[Any] = [(t, False)]
+    results: list[Any] = []
+    while work:
+        node, done = work.pop()
+        if done:
+            n = len(node.args)
+            args = tuple(results[-n:])
+            del results[-n:]
+            new = Struct(node.name, args) if combine is None else combine(node, args)
+            hole = open_.pop(id(node))
+            if hole is not None:
+                hole.ref = new       # not trailed: the binding is part of the new term
+            copies[id(node)] = new
+            results.append(new)
+            continue
+        node = deref(node)
+        if type(node) is Struct:
+            key = id(node)
+            if cut is not None:
+                replacement = cut(node)
+                if replacement is not None:
+                    results.append(replacement)
+                    continue
+            if key in copies:
+                results.append(copies[key])
+                continue
+            if key in open_:
+                if combine is not None:
+                    raise CyclicTermError("cyclic term")
+                hole = open_[key]
+                if hole is None:
+                    hole = open_[key] = Var()
+                results.append(hole)
+                continue
+            open_[key] = None
             work.append((node, True))
             for arg in reversed(node.args):
                 work.append((arg, False))

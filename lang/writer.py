@@ -8,11 +8,25 @@ from __future__ import annotations
 
 import math
 import re
+from collections.abc import Iterator
 from decimal import Decimal
 from typing import Any
 
 from .operators import STANDARD, OpTable
-from .terms import NIL, Atom, PString, Struct, Var, count_variables, deref, variables_of
+from .terms import (
+    NIL,
+    Atom,
+    Goal,
+    PString,
+    Struct,
+    Var,
+    count_variables,
+    cycle_targets,
+    deref,
+    mklist,
+    rebuild_cut,
+    variables_of,
+)
 
 _SOLO = {"!", ";", "[]", "{}", ","}
 _LETTER_ATOM = re.compile(r"[a-z][A-Za-z0-9_]*\Z")
@@ -76,16 +90,51 @@ def format_float(value: float) -> str:
     return f"{prefix}{mantissa}e{'+' if exp10 > 0 else '-'}{abs(exp10)}"
 
 
+def format_int(value: int) -> str:
+    """Decimal digits of an integer of any size: huge ones by divide and
+    conquer, which is faster than CPython's quadratic conversion."""
+    if value.bit_length() < 60_000:
+        return str(value)
+    sign = "-" if value < 0 else ""
+    value = abs(value)
+    parts: list[str] = []
+    # (value, d): value < 10**d; most significant chunk popped first.
+    work = [(value, int(value.bit_length() * 0.30103) + 1)]
+    while work:
+        v, d = work.pop()
+        if d <= 2000:
+            parts.append(str(v).rjust(d, "0"))
+            continue
+        half = d // 2
+        hi, lo = divmod(v, 10 ** half)
+        work.append((lo, half))
+        work.append((hi, d - half))
+    return sign + ("".join(parts).lstrip("0") or "0")
+
+
 def format_number(value: int | float) -> str:
-    return format_float(value) if isinstance(value, float) else str(value)
+    return format_float(value) if isinstance(value, float) else format_int(value)
 
 
 class Writer:
+    """Writes terms as text. Nothing recurses per nesting level: each compound
+    being written is a generator that yields the subterms it needs written
+    (term, priority, depth) and resumes after them, all driven from one
+    explicit stack, so a term nested 10^6 deep prints.
+
+    A cyclic term (a rational tree, which unification without occurs check
+    builds) prints as SWI-Prolog prints it, `@(S_1,[S_1=f(S_1)])`; with
+    `cycle_names` (the top level's answers) a subterm that is its own
+    ancestor prints as the name given for it, or `...`."""
+
     def __init__(self, quoted: bool = True, ops: OpTable | None = None,
                  ignore_ops: bool = False, var_names: dict[int, str] | None = None,
-                 max_depth: int = 0, bare_args: bool = False, spacing: bool = False) -> None:
+                 max_depth: int = 0, bare_args: bool = False, spacing: bool = False,
+                 cycle_names: dict[int, str] | None = None) -> None:
         self.quoted = quoted
-        # spacing: SWI's spacing(next_argument), a space after argument commas.
+        # spacing: SWI's spacing(next_argument), a space after argument commas
+        # and after the comma operator.
+        self.spacing = spacing
         self.sep = ", " if spacing else ","
         # bare_args: arguments need brackets only for `,` and `|` (what the
         # paper's Fig. 2 writes: all(C,L,[..]->[..])); both readers accept it.
@@ -94,6 +143,8 @@ class Writer:
         self.ignore_ops = ignore_ops
         self.var_names = var_names or {}
         self.max_depth = max_depth
+        self.cycle_names = cycle_names
+        self.path: set[int] = set()     # compounds being written (cycle_names mode)
         self.out: list[str] = []
 
     # Gluing: a space goes between two tokens that would read back as one.
@@ -115,33 +166,77 @@ class Writer:
         name = self.var_names.get(id(v))
         if name is not None:
             return name
-        return f"_{id(v) >> 4}"
+        return f"_G{id(v) >> 4}"
 
     def atom(self, name: str) -> None:
         text = format_atom(name, self.quoted)
         self.emit(text)
 
-    def write_arg(self, term: Any, depth: int) -> None:
-        """An argument of a compound or a list element: operator atoms stay bare."""
+    def arg_priority(self, term: Any) -> int:
+        """The priority an argument of a compound or a list element is written
+        at: operator atoms stay bare."""
         term = deref(term)
         if type(term) is Atom:
-            self.write(term, 1200, depth)
-        elif self.bare_args and not (type(term) is Struct and term.name in (",", "|")
-                                     and len(term.args) == 2):
-            self.write(term, 1200, depth)
-        else:
-            self.write(term, 999, depth)
+            return 1200
+        if self.bare_args and not (type(term) is Struct and term.name in (",", "|")
+                                   and len(term.args) == 2):
+            return 1200
+        return 999
 
-    def write(self, term: Any, max_priority: int, depth: int = 0) -> None:
+    def operand_space(self, arg: Any) -> None:
+        """A negative number after a symbol operator needs a space: `1- -1`."""
+        arg = deref(arg)
+        if isinstance(arg, (int, float)) and arg < 0 and self.out and self.out[-1] and \
+                self.out[-1][-1] in _SYMBOL_CHARS:
+            self.out.append(" ")
+
+    def write(self, term: Any, max_priority: int, depth: int = 1) -> None:
+        """Append `term`'s text to self.out."""
+        if self.cycle_names is None and not self.max_depth:
+            targets = cycle_targets(term)
+            if targets:
+                term = self._factorized(term, targets)
+        stack: list[Iterator] = []
+        owners: list[int] = []
+        task = self.term(term, max_priority, depth)
+        if task is None:
+            return
+        stack.append(task)
+        track = self.cycle_names is not None
+        if track:
+            owners.append(id(deref(term)))
+            self.path.add(owners[-1])
+        while stack:
+            try:
+                sub, priority, sub_depth = next(stack[-1])
+            except StopIteration:
+                stack.pop()
+                if track:
+                    self.path.discard(owners.pop())
+                continue
+            if track:
+                node = deref(sub)
+                if type(node) is Struct and id(node) in self.path:
+                    self.emit(self.cycle_names.get(id(node), "..."))
+                    continue
+            task = self.term(sub, priority, sub_depth)
+            if task is not None:
+                stack.append(task)
+                if track:
+                    owners.append(id(deref(sub)))
+                    self.path.add(owners[-1])
+
+    def term(self, term: Any, max_priority: int, depth: int) -> Iterator | None:
+        """Write an atomic term now; for a compound, the generator that writes it."""
         term = deref(term)
         if self.max_depth and depth > self.max_depth:
             self.emit("...")
-            return
+            return None
         kind = type(term)
         if kind is Var:
             self.emit(self.var_name(term))
         elif kind is int:
-            self.emit(str(term))
+            self.emit(format_int(term))
         elif kind is float:
             self.emit(format_float(term))
         elif kind is Atom:
@@ -151,130 +246,176 @@ class Writer:
                 self.emit("(")
                 self.atom(name)
                 self.emit(")")
-                return
-            if name == "," and self.quoted:
+            elif name == "," and self.quoted:
                 self.emit("','")
-                return
-            if name == "[]" and term is not NIL and self.quoted:
+            elif name == "[]" and term is not NIL and self.quoted:
                 self.emit("'[]'")
-                return
-            self.atom(name)
+            else:
+                self.atom(name)
         elif kind is PString:
             self.emit(quote_text(term.value, '"') if self.quoted else term.value)
-        elif kind is Struct:
-            self.struct(term, max_priority, depth)
+        elif kind is Struct or kind is Goal:
+            return self.struct(term, max_priority, depth)
         else:
             self.emit(str(term))
+        return None
 
-    def struct(self, term: Struct, max_priority: int, depth: int) -> None:
+    def struct(self, term: Struct, max_priority: int, depth: int) -> Iterator:
         name, args = term.name, term.args
         if name == "." and len(args) == 2:
-            self.list(term, depth)
-            return
+            return self.list(term, depth)
         if self.ignore_ops:
-            self.canonical(term, depth)
-            return
+            return self.canonical(term, depth)
         if name == "{}" and len(args) == 1:
-            self.emit("{")
-            self.write(args[0], 1200, depth + 1)
-            self.emit("}")
-            return
+            return self.curly(term, depth)
         if len(args) == 2 and name in self.ops.infix:
-            priority, kind = self.ops.infix[name]
-            left_max = priority if kind == "yfx" else priority - 1
-            right_max = priority if kind == "xfy" else priority - 1
-            open_paren = priority > max_priority
-            if open_paren:
-                self.emit("(")
-            self.write(args[0], left_max, depth + 1)
-            if name in (",", "|"):
-                self.out.append(name)
-            elif _LETTER_ATOM.match(name):
-                self.out.append(" ")
-                self.out.append(name)
-                self.out.append(" ")
-            else:
-                self.emit(format_atom(name, self.quoted))
-            self.write_operand(args[1], right_max, depth + 1)
-            if open_paren:
-                self.emit(")")
-            return
+            return self.infix(term, max_priority, depth)
         if len(args) == 1 and name in self.ops.prefix:
-            priority, kind = self.ops.prefix[name]
-            arg_max = priority if kind == "fy" else priority - 1
-            open_paren = priority > max_priority
-            if open_paren:
-                self.emit("(")
-            self.emit(format_atom(name, self.quoted))
-            arg = deref(args[0])
-            if name == "-" and isinstance(arg, (int, float)) and not arg < 0:
-                # -(1) is not the number -1: keep them apart.
-                self.out.append(" ")
-                self.emit(format_number(arg))
-            elif type(arg) is Atom and self.ops.is_op(arg.name):
-                self.out.append(" ")
-                self.emit("(")
-                self.atom(arg.name)
-                self.emit(")")
-            else:
-                mark = len(self.out)
-                self.write_operand(arg, arg_max, depth + 1)
-                if mark < len(self.out) and name in ("-", "+") and self.out[mark][:1].isdigit():
-                    self.out.insert(mark, " ")      # - (1^2) is not (-1)^2
-                elif mark < len(self.out) and self.out[mark].startswith("("):
-                    # `- (a,b)` differs from `-(a,b)`: functional notation needs no space.
-                    self.out.insert(mark, " ")
-            if open_paren:
-                self.emit(")")
-            return
+            return self.prefix(term, max_priority, depth)
         if len(args) == 1 and name in self.ops.postfix:
-            priority, kind = self.ops.postfix[name]
-            arg_max = priority if kind == "yf" else priority - 1
-            open_paren = priority > max_priority
-            if open_paren:
-                self.emit("(")
-            self.write(args[0], arg_max, depth + 1)
-            self.emit(format_atom(name, self.quoted))
-            if open_paren:
-                self.emit(")")
-            return
-        self.canonical(term, depth)
+            return self.postfix(term, max_priority, depth)
+        return self.canonical(term, depth)
 
-    def write_operand(self, arg: Any, max_priority: int, depth: int) -> None:
-        arg = deref(arg)
-        if isinstance(arg, (int, float)) and arg < 0 and self.out and self.out[-1] and \
-                self.out[-1][-1] in _SYMBOL_CHARS:
+    def curly(self, term: Struct, depth: int) -> Iterator:
+        self.emit("{")
+        yield term.args[0], 1200, depth + 1
+        self.emit("}")
+
+    def infix(self, term: Struct, max_priority: int, depth: int) -> Iterator:
+        name, args = term.name, term.args
+        priority, kind = self.ops.infix[name]
+        left_max = priority if kind == "yfx" else priority - 1
+        right_max = priority if kind == "xfy" else priority - 1
+        open_paren = priority > max_priority
+        if open_paren:
+            self.emit("(")
+        yield args[0], left_max, depth + 1
+        if name == ",":
+            self.out.append(self.sep)
+        elif name == "|":
+            self.out.append(name)
+        elif _LETTER_ATOM.match(name):
             self.out.append(" ")
-        self.write(arg, max_priority, depth)
+            self.out.append(name)
+            self.out.append(" ")
+        else:
+            self.emit(format_atom(name, self.quoted))
+        self.operand_space(args[1])
+        yield args[1], right_max, depth + 1
+        if open_paren:
+            self.emit(")")
 
-    def canonical(self, term: Struct, depth: int) -> None:
+    def prefix(self, term: Struct, max_priority: int, depth: int) -> Iterator:
+        name = term.name
+        priority, kind = self.ops.prefix[name]
+        arg_max = priority if kind == "fy" else priority - 1
+        open_paren = priority > max_priority
+        if open_paren:
+            self.emit("(")
+        self.emit(format_atom(name, self.quoted))
+        arg = deref(term.args[0])
+        if name == "-" and isinstance(arg, (int, float)) and not arg < 0:
+            # -(1) is not the number -1: keep them apart.
+            self.out.append(" ")
+            self.emit(format_number(arg))
+        elif type(arg) is Atom and self.ops.is_op(arg.name):
+            self.out.append(" ")
+            self.emit("(")
+            self.atom(arg.name)
+            self.emit(")")
+        else:
+            mark = len(self.out)
+            self.operand_space(arg)
+            yield arg, arg_max, depth + 1
+            if mark < len(self.out) and name in ("-", "+") and self.out[mark][:1].isdigit():
+                self.out.insert(mark, " ")      # - (1^2) is not (-1)^2
+            elif mark < len(self.out) and self.out[mark].startswith("("):
+                # `- (a,b)` differs from `-(a,b)`: functional notation needs no space.
+                self.out.insert(mark, " ")
+        if open_paren:
+            self.emit(")")
+
+    def postfix(self, term: Struct, max_priority: int, depth: int) -> Iterator:
+        name = term.name
+        priority, kind = self.ops.postfix[name]
+        arg_max = priority if kind == "yf" else priority - 1
+        open_paren = priority > max_priority
+        if open_paren:
+            self.emit("(")
+        yield term.args[0], arg_max, depth + 1
+        self.emit(format_atom(name, self.quoted))
+        if open_paren:
+            self.emit(")")
+
+    def canonical(self, term: Struct, depth: int) -> Iterator:
         self.emit(format_atom(term.name, self.quoted))
         self.out.append("(")
         for i, arg in enumerate(term.args):
             if i:
                 self.out.append(self.sep)
-            self.write_arg(arg, depth + 1)
+            yield arg, self.arg_priority(arg), depth + 1
         self.out.append(")")
 
-    def list(self, term: Any, depth: int) -> None:
+    def list(self, term: Any, depth: int) -> Iterator:
+        """Elements one after another (a million-element list is one loop);
+        with max_depth, element k counts as depth + k, as SWI-Prolog writes
+        `[1,2|...]`. A tail that is a cell already written closes a cycle."""
         self.emit("[")
-        first = True
+        cells: list[int] = []
+        k = 0
         while True:
             head, tail = term.args
-            if not first:
+            if k:
                 self.out.append(self.sep)
-            self.write_arg(head, depth + 1)
-            first = False
+            yield head, self.arg_priority(head), depth + 1
+            k += 1
             tail = deref(tail)
             if type(tail) is Struct and tail.name == "." and len(tail.args) == 2:
+                if self.max_depth and depth + k >= self.max_depth:
+                    self.out.append("|")
+                    self.emit("...")
+                    break
+                if self.cycle_names is not None:
+                    if id(tail) in self.path or id(tail) in cells:
+                        self.out.append("|")
+                        self.emit(self.cycle_names.get(id(tail), "..."))
+                        break
+                    cells.append(id(term))
+                    self.path.add(id(term))
                 term = tail
                 continue
             if tail is NIL:
                 break
             self.out.append("|")
-            self.write_arg(tail, depth + 1)
+            yield tail, self.arg_priority(tail), depth + 1
             break
         self.out.append("]")
+        for cell in cells:
+            self.path.discard(cell)
+
+    def _factorized(self, term: Any, targets: list[Struct]) -> Any:
+        """`@(Skeleton, [S_1=Value, ...])`: each compound a cycle returns to is
+        replaced by a variable named S_k, numbered in order of discovery."""
+        names = dict(self.var_names)
+        holes: dict[int, Var] = {}
+        for k, target in enumerate(targets, 1):
+            v = holes[id(target)] = Var()
+            names[id(v)] = f"S_{k}"
+        self.var_names = names
+
+        def cut(t: Any, top: bool) -> Any:
+            # Inside a binding's value the compound itself is written whole
+            # once (top), and as its variable where the cycle returns to it.
+            first = [top]
+
+            def hole(s: Any) -> Any:
+                if first[0]:
+                    first[0] = False
+                    return None
+                return holes.get(id(s))
+            return rebuild_cut(t, hole)
+        bindings = [Struct("=", (holes[id(s)], cut(s, True))) for s in targets]
+        return Struct("@", (cut(term, False), mklist(bindings)))
 
 
 def _glues(a: str, b: str) -> bool:
@@ -293,6 +434,9 @@ def write(term: Any, ops: OpTable | None = None) -> str:
 
 def write_canonical(term: Any) -> str:
     """Canonical form; variables as SWI writes them: `_` once, `A`, `B`... shared."""
+    targets = cycle_targets(term)
+    if targets:
+        term = Writer()._factorized(term, targets)
     counts = count_variables(term)
     order = variables_of(term)
     names: dict[int, str] = {}

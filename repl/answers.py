@@ -24,21 +24,6 @@ class SpacedWriter(Writer):
     def __init__(self, *args: Any, **kw: Any) -> None:
         super().__init__(*args, spacing=True, **kw)
 
-    def struct(self, term: Struct, max_priority: int, depth: int) -> None:
-        if (term.name == "," and len(term.args) == 2 and not self.ignore_ops
-                and term.name in self.ops.infix):
-            priority, _kind = self.ops.infix[","]
-            open_paren = priority > max_priority
-            if open_paren:
-                self.emit("(")
-            self.write(term.args[0], priority - 1, depth + 1)
-            self.out.append(", ")
-            self.write_operand(term.args[1], priority, depth + 1)
-            if open_paren:
-                self.emit(")")
-            return
-        super().struct(term, max_priority, depth)
-
 
 class CycleSafeWriter(SpacedWriter):
     """A SpacedWriter for cyclic terms (unification has no occurs check, so
@@ -46,54 +31,7 @@ class CycleSafeWriter(SpacedWriter):
     the name of a query variable bound to it (`X = f(X)`), else as `...`."""
 
     def __init__(self, *args: Any, struct_names: dict[int, str] | None = None, **kwargs: Any) -> None:
-        super().__init__(*args, **kwargs)
-        self.struct_names = struct_names or {}
-        self.path: set[int] = set()
-
-    def write(self, term: Any, max_priority: int, depth: int = 0) -> None:
-        term = deref(term)
-        if type(term) is not Struct:
-            super().write(term, max_priority, depth)
-            return
-        key = id(term)
-        if key in self.path:
-            self.emit(self.struct_names.get(key, "..."))
-            return
-        self.path.add(key)
-        try:
-            super().write(term, max_priority, depth)
-        finally:
-            self.path.discard(key)
-
-    def list(self, term: Any, depth: int) -> None:
-        _write_list_cut(self, term, depth)
-
-
-def _write_list_cut(w: CycleSafeWriter, term: Any, depth: int) -> None:
-    w.emit("[")
-    first = True
-    visited = {id(term)}
-    while True:
-        head, tail = term.args
-        if not first:
-            w.out.append(", ")
-        w.write_arg(head, depth + 1)
-        first = False
-        tail = deref(tail)
-        if type(tail) is Struct and tail.name == "." and len(tail.args) == 2:
-            if id(tail) in visited:
-                w.out.append("|")
-                w.emit(w.struct_names.get(id(tail), "..."))
-                break
-            visited.add(id(tail))
-            term = tail
-            continue
-        if type(tail) is Atom and tail.name == "[]":
-            break
-        w.out.append("|")
-        w.write_arg(tail, depth + 1)
-        break
-    w.out.append("]")
+        super().__init__(*args, cycle_names=struct_names or {}, **kwargs)
 
 
 def is_cyclic(t: Any) -> bool:

@@ -1,0 +1,138 @@
+"""The memory budget: SWI-Prolog's `stack_limit` for a Python process.
+
+Terms here are Python objects, not cells on Prolog stacks, so the budget is
+on what the process holds: its resident set size. It is process-wide (RSS
+is), shared by every engine in the process. The checks are cheap and spread
+where memory is taken:
+
+- the engine reads RSS every `POLL_INFERENCES` inferences (folded into its
+  inference-limit test, so the hot loop pays nothing);
+- the reader every `POLL_CLAUSES` clauses, for huge files;
+- a builtin that is about to allocate a known amount at once (a list of N
+  cells, a long atom, a huge integer) asks `reserve(nbytes)` first.
+
+Going over raises `MemoryError`, which the engine turns into the catchable
+`resource_error(memory)`, exactly as it does a `MemoryError` from Python
+itself (what `recall run` and `recall query` make sure of with an address
+space limit a little above the budget).
+"""
+from __future__ import annotations
+
+import os
+import re
+
+POLL_INFERENCES = 4096
+POLL_CLAUSES = 512
+CELL_BYTES = 72          # a Var or a list cell with its argument tuple, roughly
+_PAGE = os.sysconf("SC_PAGE_SIZE") if hasattr(os, "sysconf") else 4096
+_GIB = 1 << 30
+
+
+def physical_memory() -> int:
+    try:
+        return os.sysconf("SC_PAGE_SIZE") * os.sysconf("SC_PHYS_PAGES")
+    except (AttributeError, ValueError, OSError):
+        return 8 * _GIB
+
+
+def default_limit() -> int:
+    """A quarter of the machine, at most 1.5 GiB: room for any ordinary
+    program, and a runaway stops well before it troubles the machine."""
+    return min(3 * _GIB // 2, physical_memory() // 4)
+
+
+_limit = default_limit()
+_statm: int | None = None
+_polls = 0
+
+
+def memory_limit() -> int:
+    """The budget in bytes (0: none)."""
+    return _limit
+
+
+def set_memory_limit(nbytes: int) -> None:
+    global _limit
+    if nbytes < 0:
+        raise ValueError("a memory limit cannot be negative")
+    _limit = nbytes
+
+
+def rss() -> int:
+    """Resident set size of this process in bytes (0 where it cannot be read)."""
+    global _statm
+    try:
+        if _statm is None:
+            _statm = os.open("/proc/self/statm", os.O_RDONLY)
+        return int(os.pread(_statm, 64, 0).split()[1]) * _PAGE
+    except (OSError, IndexError, ValueError):
+        import resource
+        return resource.getrusage(resource.RUSAGE_SELF).ru_maxrss * 1024
+
+
+def check_memory(extra: int = 0) -> None:
+    """Raise MemoryError when RSS (plus `extra` bytes about to be taken) is over the budget."""
+    if _limit and rss() + extra > _limit:
+        raise MemoryError(budget_message())
+
+
+def reserve(nbytes: int) -> None:
+    """Before allocating about `nbytes` at once: over the budget, MemoryError now
+    (cheap for small requests, which never read RSS)."""
+    if _limit and nbytes > (1 << 20):
+        check_memory(nbytes)
+
+
+def reserve_cells(n: int) -> None:
+    """Before building n list cells or variables."""
+    reserve(n * CELL_BYTES)
+
+
+def poll_memory() -> None:
+    """Called per clause read: RSS is read every POLL_CLAUSES calls."""
+    global _polls
+    _polls += 1
+    if _polls >= POLL_CLAUSES:
+        _polls = 0
+        check_memory()
+
+
+def budget_message() -> str:
+    return f"memory budget of {format_size(_limit)} exceeded"
+
+
+def format_size(nbytes: int) -> str:
+    for unit, size in (("GiB", _GIB), ("MiB", 1 << 20), ("KiB", 1 << 10)):
+        if nbytes >= size:
+            return f"{nbytes / size:.3g} {unit}"
+    return f"{nbytes} bytes"
+
+
+_SIZE = re.compile(r"\s*(\d+(?:\.\d+)?)\s*([kmgt]?)(?:i?b)?\s*\Z", re.IGNORECASE)
+
+
+def parse_size(text: str) -> int:
+    """`512M`, `2G`, `1.5GiB`, `300000000` (bytes) -> bytes; ValueError otherwise."""
+    m = _SIZE.match(text)
+    if not m:
+        raise ValueError(f"not a memory size: {text!r} (try 512M or 2G)")
+    scale = {"": 1, "k": 1 << 10, "m": 1 << 20, "g": _GIB, "t": 1 << 40}[m.group(2).lower()]
+    return int(float(m.group(1)) * scale)
+
+
+def limit_address_space(budget: int) -> None:
+    """For a process that runs one program (the CLI): cap the data segment a
+    little above the budget, so that an allocation no check foresaw fails
+    with MemoryError instead of taking the machine. No-op where unsupported."""
+    if not budget:
+        return
+    try:
+        import resource
+        cap = budget + budget // 4 + 512 * (1 << 20)
+        soft, hard = resource.getrlimit(resource.RLIMIT_DATA)
+        if hard != resource.RLIM_INFINITY:
+            cap = min(cap, hard)
+        if soft == resource.RLIM_INFINITY or soft > cap:
+            resource.setrlimit(resource.RLIMIT_DATA, (cap, hard))
+    except (ImportError, ValueError, OSError, AttributeError):
+        pass
