@@ -11,6 +11,7 @@ from collections.abc import Callable
 from typing import Any
 
 from .engine import evaluation_error, instantiation_error, type_error
+from .memory import reserve_bits
 from .terms import NIL, Atom, PString, Struct, Var, deref
 
 
@@ -73,6 +74,7 @@ def _power(a: Any, b: Any) -> Any:
     """`**`: integer for integer arguments with a non-negative exponent."""
     if type(a) is int and type(b) is int:
         if b >= 0:
+            reserve_bits(b * (a.bit_length() - 1))
             return a ** b
         if a in (1, -1):
             return 1 if a == 1 or b % 2 == 0 else -1
@@ -86,6 +88,7 @@ def _caret(a: Any, b: Any) -> Any:
     """`^`: integer power; a negative exponent is an error unless the base is ±1."""
     if type(a) is int and type(b) is int:
         if b >= 0:
+            reserve_bits(b * (a.bit_length() - 1))
             return a ** b
         if a == 1:
             return 1
@@ -157,6 +160,8 @@ def _minmax(pick: Callable[[Any, Any], bool]) -> Callable[[Any, Any], Any]:
 
 def _shift(a: Any, b: Any, left: bool) -> int:
     a, b = _need_int(a, "<<"), _need_int(b, "<<")
+    if left and a:
+        reserve_bits(b)
     return a << b if left else a >> b
 
 

@@ -27,7 +27,7 @@ from .engine import (
     type_error,
 )
 from .errors import Halt
-from .memory import reserve_cells
+from .memory import memory_limit, reserve_cells, set_memory_limit
 from .terms import (
     NIL,
     TRUE,
@@ -855,13 +855,15 @@ def install(e: Engine) -> None:
     def _(e: Engine, a: tuple) -> bool:
         flag = atom_arg(a[0]).name
         value = deref(a[1])
+        if flag == "stack_limit":
+            set_memory_limit(int_arg(value))
         e.flags[flag] = value.name if type(value) is Atom else value
         return True
 
     @nondet("current_prolog_flag", 2)
     def _(e: Engine, a: tuple) -> Iterator[bool]:
         flags = dict(e.flags)
-        flags.update({"bounded": "false", "max_integer": 9223372036854775807,
+        flags.update({"stack_limit": memory_limit(), "bounded": "false", "max_integer": 9223372036854775807,
                       "min_integer": -9223372036854775808})
         for name, value in flags.items():
             mark = len(e.trail)

@@ -211,11 +211,17 @@ class Engine:
 
     def consult_file(self, path: str) -> str:
         from .consult import consult_file
-        return consult_file(self, path)
+        try:
+            return consult_file(self, path)
+        except MemoryError:
+            raise PrologError(memory_error_term()) from None
 
     def consult_text(self, text: str, source: str = "user") -> None:
         from .consult import consult_text
-        consult_text(self, text, source)
+        try:
+            consult_text(self, text, source)
+        except MemoryError:
+            raise PrologError(memory_error_term()) from None
 
     # -- unification ----------------------------------------------------------
     def bind(self, v: Var, value: Any) -> None:

@@ -36,12 +36,19 @@ def physical_memory() -> int:
 
 
 def default_limit() -> int:
-    """A quarter of the machine, at most 1.5 GiB: room for any ordinary
-    program, and a runaway stops well before it troubles the machine."""
+    """The budget of a command that runs a program (`recall run`, `query`,
+    the top level): a quarter of the machine, at most 1.5 GiB -- room for any
+    ordinary program, and a runaway stops well before it troubles the machine."""
     return min(3 * _GIB // 2, physical_memory() // 4)
 
 
-_limit = default_limit()
+def library_limit() -> int:
+    """The budget of an engine in a process that set none (a library user,
+    the test suite): half the machine, a last guard only."""
+    return physical_memory() // 2
+
+
+_limit = library_limit()
 _statm: int | None = None
 _polls = 0
 
@@ -83,6 +90,12 @@ def reserve(nbytes: int) -> None:
         check_memory(nbytes)
 
 
+def reserve_bits(nbits: int) -> None:
+    """Before computing an integer of about `nbits` bits (a power, a shift)."""
+    if nbits > (1 << 23):
+        reserve(nbits >> 3)
+
+
 def reserve_cells(n: int) -> None:
     """Before building n list cells or variables."""
     reserve(n * CELL_BYTES)
@@ -120,6 +133,16 @@ def parse_size(text: str) -> int:
     return int(float(m.group(1)) * scale)
 
 
+def apply_budget(size: str | None) -> int:
+    """What a command does with `--memory SIZE` (None: the default budget):
+    set the budget and cap the process's data segment above it. Returns the
+    budget in bytes (0: none). ValueError for a bad SIZE."""
+    budget = default_limit() if size is None else parse_size(size)
+    set_memory_limit(budget)
+    limit_address_space(budget)
+    return budget
+
+
 def limit_address_space(budget: int) -> None:
     """For a process that runs one program (the CLI): cap the data segment a
     little above the budget, so that an allocation no check foresaw fails
@@ -128,7 +151,7 @@ def limit_address_space(budget: int) -> None:
         return
     try:
         import resource
-        cap = budget + budget // 4 + 512 * (1 << 20)
+        cap = budget + max(256 << 20, budget // 8)
         soft, hard = resource.getrlimit(resource.RLIMIT_DATA)
         if hard != resource.RLIM_INFINITY:
             cap = min(cap, hard)

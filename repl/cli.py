@@ -59,7 +59,9 @@ def main(argv: list[str] | None = None) -> int:
     _configure_logging(args)
     if not getattr(args, "func", None):
         # `recall` alone opens the top level, as `swipl` does.
+        from recall.lang.memory import apply_budget
         from recall.repl.cmd_repl import run_default
+        apply_budget(None)
         return run_default()
     try:
         return int(args.func(args) or 0)

@@ -4,7 +4,7 @@ Bindings print as SWI-Prolog's top level prints them (`X = a, Y = f(b)`), one
 solution per line, then `true.`/`false.` when the goal has no variables to
 show; `--json` prints a JSON list of {variable: term} objects with the terms
 in writeq syntax. Exit status: 0 with at least one solution, 1 with none, 2
-on an error.
+on an error. --memory sets the memory budget as for `recall run`.
 """
 from __future__ import annotations
 
@@ -16,6 +16,7 @@ from recall.lang import InferenceLimitExceeded, Interrupted, PrologError, Recall
 from recall.lang.terms import Var, deref
 from recall.lang.writer import Writer
 
+from .cmd_run import add_memory_argument, apply_memory_argument, describe_error
 from .loading import DEFAULT_INFERENCE_LIMIT, load_engine
 
 
@@ -31,15 +32,18 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="stop after N solutions (0 = all, the default)")
     p.add_argument("--inferences", type=int, default=DEFAULT_INFERENCE_LIMIT, metavar="N",
                    help=f"inference limit (default {DEFAULT_INFERENCE_LIMIT:,}; 0 = none)")
+    add_memory_argument(p)
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
+    if not apply_memory_argument(args):
+        return 2
     try:
         engine = load_engine(args.kb, shipped_kb=not args.no_kb, inference_limit=args.inferences)
         goal, names = read_term(args.goal, source="query", ops=engine.ops, flags=engine.flags)
     except RecallError as exc:
-        print(str(exc), file=sys.stderr)
+        print(describe_error(exc), file=sys.stderr)
         return 2
     shown = {k: v for k, v in names.items() if not k.startswith("_")}
     solutions: list[dict[str, str]] = []
@@ -52,7 +56,7 @@ def run(args: argparse.Namespace) -> int:
                 break
     except (PrologError, InferenceLimitExceeded, Interrupted) as exc:
         sys.stdout.flush()
-        print(f"ERROR: {exc}", file=sys.stderr)
+        print(f"ERROR: {describe_error(exc)}", file=sys.stderr)
         return 2
     if args.json:
         print(json.dumps(solutions, indent=None))

@@ -15,6 +15,7 @@ import argparse
 import sys
 from typing import Any, TextIO
 
+from .cmd_run import add_memory_argument, apply_memory_argument
 from .toplevel import DEFAULT_INFERENCE_LIMIT, TopLevel
 
 DESCRIPTION = ("Open the top level: ?- queries against the Cranfield kb (loaded unless --no-kb) "
@@ -28,13 +29,19 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--limit", type=int, default=DEFAULT_INFERENCE_LIMIT, metavar="N",
                    help=f"inference limit per query (default {DEFAULT_INFERENCE_LIMIT:,}; 0 = none)")
     p.add_argument("-q", "--quiet", action="store_true", help="no banner")
+    add_memory_argument(p)
 
 
 def register(subparsers: Any) -> None:
     p = subparsers.add_parser("repl", help="the Prolog-like top level (also: recall with no command)",
                               description=DESCRIPTION)
     add_arguments(p)
-    p.set_defaults(func=run)
+    p.set_defaults(func=run_cli)
+
+
+def run_cli(args: argparse.Namespace) -> int:
+    """The command itself: the process gets the memory budget (--memory), then the top level."""
+    return run(args) if apply_memory_argument(args) else 2
 
 
 def load_kb(top: TopLevel) -> bool:
@@ -98,7 +105,7 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
 
 def main(argv: list[str] | None = None) -> int:
     try:
-        return run(parse_args(argv))
+        return run_cli(parse_args(argv))
     except KeyboardInterrupt:
         return 130
 

@@ -3,6 +3,11 @@
 Only what the program writes goes to stdout; messages go to stderr. Exit
 status: 0 when the goal succeeds, 1 when it fails, 2 on an error (a syntax
 error in a file, an uncaught exception, a limit), or the code given to halt/1.
+
+A runaway program stops with an error, not by taking the machine: the run
+has an inference limit (--limit, 0 lifts it) and a memory budget (--memory,
+like swipl's --stack-limit; set_prolog_flag(stack_limit, Bytes) changes it
+from the program), over which resource_error(memory) is raised.
 """
 from __future__ import annotations
 
@@ -11,9 +16,12 @@ import sys
 
 from recall.lang import Halt, InferenceLimitExceeded, Interrupted, PrologError, RecallError, read_term
 from recall.lang.consult import run_initialization
+from recall.lang.memory import apply_budget, default_limit, format_size, memory_limit
 from recall.lang.writer import writeq
 
 from .loading import load_engine
+
+RUN_INFERENCE_LIMIT = 1_000_000_000   # about half an hour: ends a runaway, not a real program
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -21,16 +29,43 @@ def register(sub: argparse._SubParsersAction) -> None:
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("files", nargs="+", metavar="FILE", help="Prolog/.kb files to consult, in order")
     p.add_argument("-g", "--goal", help="goal to run (default: the files' initialization/1 directives)")
-    p.add_argument("--limit", type=int, default=0, metavar="N",
-                   help="inference limit for the goal (0 = none, the default, as in swipl)")
+    p.add_argument("--limit", type=int, default=RUN_INFERENCE_LIMIT, metavar="N",
+                   help=f"inference limit per goal (default {RUN_INFERENCE_LIMIT:,}; 0 = none)")
+    add_memory_argument(p)
     p.set_defaults(func=run)
 
 
+def add_memory_argument(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--memory", metavar="SIZE", default=None,
+                   help=f"memory budget, e.g. 512M or 4G (default {format_size(default_limit())}: "
+                        "a quarter of the machine, at most 1.5 GiB; 0 = none)")
+
+
+def apply_memory_argument(args: argparse.Namespace) -> bool:
+    """Set the process's memory budget from --memory; False (said) for a bad size."""
+    try:
+        apply_budget(args.memory)
+    except ValueError as exc:
+        print(f"recall: --memory: {exc}", file=sys.stderr)
+        return False
+    return True
+
+
+def describe_error(exc: BaseException) -> str:
+    """An error's one-line text; a full memory budget says how to raise it."""
+    text = str(exc)
+    if isinstance(exc, PrologError) and "resource_error(memory)" in writeq(exc.term):
+        text += f" (the memory budget is {format_size(memory_limit())}; raise it with --memory SIZE)"
+    return text
+
+
 def run(args: argparse.Namespace) -> int:
+    if not apply_memory_argument(args):
+        return 2
     try:
         engine = load_engine(args.files, inference_limit=args.limit)
     except RecallError as exc:
-        print(str(exc), file=sys.stderr)
+        print(describe_error(exc), file=sys.stderr)
         return 2
     except Halt as exc:
         return exc.code
@@ -69,7 +104,7 @@ def _run_goal(engine, goal, where: str) -> bool:
         ok = engine.once(goal)
     except PrologError as exc:
         sys.stdout.flush()
-        print(f"ERROR: {where}: {exc}", file=sys.stderr)
+        print(f"ERROR: {where}: {describe_error(exc)}", file=sys.stderr)
         raise _GoalError() from None
     except (InferenceLimitExceeded, Interrupted) as exc:
         sys.stdout.flush()
