@@ -37,6 +37,7 @@ from .terms import (
     Var,
     compare_terms,
     deref,
+    is_acyclic,
     is_ground,
     list_items,
     mklist,
@@ -118,11 +119,9 @@ def install(e: Engine) -> None:
         mark = len(e.trail)
         if not e.unify(a[0], a[1]):
             return False
-        # Reject cyclic results: every variable bound here must not occur in its value.
-        for v in e.trail[mark:]:
-            if type(v) is Var and any(x is v for x in _vars_in(v.ref)):
-                e.undo_to(mark)
-                return False
+        if not is_acyclic(a[0]):        # the unifier made a cycle: X = f(X)
+            e.undo_to(mark)
+            return False
         return True
 
     det("==", 2)(lambda e, a: term_equal(a[0], a[1]))
@@ -1005,10 +1004,6 @@ def read_from_input(e: Engine) -> Any:
             raise PrologThrow(Struct("error", (Struct("syntax_error", (Atom(exc.message),)), Var()))) from None
         if items:
             return items[0].term
-
-def _vars_in(t: Any) -> list[Var]:
-    return variables_of(t)
-
 
 def _dedup(items: list[Any]) -> list[Any]:
     out: list[Any] = []

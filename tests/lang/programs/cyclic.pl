@@ -1,0 +1,47 @@
+% Cyclic terms (rational trees): every operation ends, with SWI-Prolog's
+% results. Each case prints its name, what it writes, and yes/no.
+
+t(Name, Goal) :-
+    format("~w: ", [Name]),
+    (   catch(Goal, error(E, _), (print(error(E)), fail)) -> R = yes ; R = no ),
+    format(" ~w~n", [R]).
+
+main :-
+    t(unify_same, (X1 = f(X1), Y1 = f(Y1), X1 = Y1)),
+    t(unify_unfolded, (X2 = f(X2), Y2 = f(f(Y2)), X2 = Y2, X2 == Y2)),
+    t(unify_differ, (X3 = f(X3, 1), Y3 = f(Y3, 2), X3 = Y3)),
+    t(unify_nested, (X4 = [a|X4], Y4 = [a, a|Y4], X4 = Y4)),
+    t(equal, (X5 = f(X5), Y5 = f(Y5), X5 == Y5)),
+    t(not_equal, (X6 = f(X6, a), Y6 = f(Y6, b), X6 \== Y6)),
+    t(compare_a, (A7 = f(A7, a), B7 = f(B7, b), compare(O7, A7, B7), write(O7))),
+    t(compare_b, (A8 = f(A8, 1), B8 = f(f(B8, 1), 2), compare(O8, A8, B8), write(O8))),
+    t(compare_c, (A9 = f(A9, 1), B9 = f(B9, 2), compare(O9, A9, B9), write(O9))),
+    t(compare_eq, (A10 = f(A10), B10 = f(f(B10)), compare(O10, A10, B10), write(O10))),
+    t(standard_order, (A11 = f(A11), A11 @> g, g @< A11)),
+    t(ground_yes, (X12 = f(X12), ground(X12))),
+    t(ground_no, (X13 = f(X13, _), ground(X13))),
+    t(term_variables, (X14 = f(X14, Z14, Z14, _), term_variables(X14, V14), length(V14, N14), write(N14))),
+    t(copy_term, (X15 = f(X15), copy_term(X15, Y15), Y15 = f(Z15), Z15 == Y15, Y15 == X15)),
+    t(copy_term_vars, (X16 = f(X16, V16), copy_term(X16, Y16), Y16 = f(_, W16), var(W16), W16 \== V16)),
+    t(length, (L17 = [a|L17], length(L17, _))),
+    t(is_list, (L18 = [a, b|L18], is_list(L18))),
+    t(msort, (L19 = [a|L19], msort(L19, _))),
+    t(msort_of_cyclic, (A20 = f(A20), B20 = f(B20), msort([A20, B20], S20), length(S20, N20), write(N20))),
+    t(sort_of_cyclic, (A21 = f(A21), B21 = f(B21), sort([B21, A21], S21), length(S21, N21), write(N21))),
+    t(assertz, (A22 = f(A22), assertz(stored(A22)))),
+    t(atom_length, (A23 = f(A23), catch(atom_length(A23, _), error(E23, _), (functor(E23, F23, _), write(F23))))),
+    t(write, (X24 = f(X24), write(X24))),
+    t(print_two, (X25 = f(X25, Y25), Y25 = g(Y25), print(X25))),
+    t(writeq_list, (X26 = [a, 'B'|X26], writeq(X26))),
+    t(print_shared, (C27 = k(C27), print(h(C27, C27)))),
+    t(print_operators, (X28 = a+X28, Y28 = - Y28, print(X28-Y28))),
+    t(print_inner, (F29 = f(G29), G29 = g(F29), print(F29))),
+    t(max_depth_term, (X30 = f(X30), write_term(X30, [max_depth(5)]))),
+    t(max_depth_list, (X31 = [a, b|X31], write_term(X31, [max_depth(3)]))),
+    t(format, (X32 = f(X32), format("~w ~q", [X32, X32]))),
+    t(occurs_check, unify_with_occurs_check(B34, f(B34))),
+    t(univ, (X35 = f(X35), X35 =.. [F35|Args35], length(Args35, N35), write(F35/N35))),
+    t(findall, (X36 = f(X36), findall(X36, true, [Y36]), Y36 = f(Z36), Z36 == Y36)),
+    t(throw, (X37 = f(X37), catch(throw(X37), B37, true), B37 = f(C37), C37 == B37)),
+    t(memberchk_found, (L38 = [a, b|L38], memberchk(b, L38))),
+    t(nb_setval, (X39 = f(X39), nb_setval(cyc, X39), nb_getval(cyc, Y39), Y39 = f(Z39), Z39 == Y39)).
