@@ -119,6 +119,8 @@ class Engine:
         self.out = sys.stdout
         self.inference_limit = DEFAULT_LIMIT
         self.inferences = 0
+        self.redos = 0              # solutions taken from nondeterministic builtins
+        self.redo_mark = 0          # self.redos when the current query started
         self.deterministic = True   # set at each answer: no alternatives are left
         self.state: Any = None          # fluent overlay, see declare_fluent
         self.frames: Any = None         # lang.frames.FrameStore, attached by frames.install
@@ -315,6 +317,7 @@ class Engine:
     def run(self, goal: Any) -> Iterator[None]:
         """The machine. Yields once per solution with the bindings in place."""
         mark = len(self.trail)
+        self.redo_mark = self.redos
         old_gc = gc.get_threshold()
         gc.set_threshold(200_000, 50, 50)
         try:
@@ -570,6 +573,13 @@ class Engine:
         return EXHAUSTED
 
     def _resume_gen(self, gen: Iterator, tl: int, nxt: Any, cps: list) -> Any:
+        # A solution of a nondeterministic builtin counts like an inference
+        # for the memory poll and the limit: `between(1, inf, X), fail` stops.
+        self.redos += 1
+        if not self.redos & (POLL_INFERENCES - 1):
+            check_memory()
+            if self.inference_limit and self.redos - self.redo_mark > self.inference_limit:
+                raise InferenceLimitExceeded(self.inference_limit)
         try:
             r = next(gen, False)
         except StopIteration:

@@ -185,7 +185,9 @@ class _Item:
     tok: Token
     quoted: bool = False
     number: bool = False
-    functor_args: tuple | None = None   # a compound `op(...)` that may be `X op (...)`
+    # A compound `op(...)` may be `X op (...)`: what its brackets hold read as
+    # one expression (or the syntax error that reading it gives).
+    functor_group: Any = None
 
 
 class _Builder:
@@ -262,7 +264,10 @@ class _Builder:
             except ValueError as exc:
                 raise self.error(node, str(exc)) from None
         if kind == "BACKQ":
-            text = unescape(str(node)[1:-1], "`")
+            try:
+                text = unescape(str(node)[1:-1], "`")
+            except ValueError as exc:
+                raise self.error(node, str(exc)) from None
             return _Item("term", mklist([ord(c) for c in text]), node)
         if kind == "CUT":
             return _Item("term", Atom("!"), node)
@@ -313,7 +318,22 @@ class _Builder:
         name = self.atom_text(functor)
         if name == "[|]" and len(args) == 2:
             name = DOT     # SWI-Prolog 7's list constructor: '[|]'(H, T) is [H|T]
-        return _Item("term", Struct(name, args), functor, functor_args=args)
+        group: Any = None
+        if name in self.ctx.ops.infix:
+            group = args[0]
+            if len(args) > 1:
+                # Read now, while the runs inside are fresh: `b^(p|a,c)` is b^((p|a),c)
+                # only as a compound; as an operand the bar spans the comma.
+                inside: list[_Item] = []
+                for run in children[1:]:
+                    if inside:
+                        inside.append(_Item("name", ",", run[0].tok))
+                    inside.extend(run)
+                try:
+                    group = self.resolve(inside, 1200)
+                except PrologSyntaxError as exc:
+                    group = exc
+        return _Item("term", Struct(name, args), functor, functor_group=group)
 
     def group(self, children: list) -> _Item:
         run = children[0]
@@ -374,15 +394,13 @@ class _Resolver:
         out: list[_Item] = []
         for item in items:
             prev = out[-1] if out else None
-            if item.functor_args is not None and prev is not None and \
+            if item.functor_group is not None and prev is not None and \
                     item.value.name in self.ops.infix and \
                     (prev.kind == "term" or not self.ops.is_op(prev.value)):
-                args = item.functor_args
-                group = args[-1]
-                for arg in reversed(args[:-1]):
-                    group = Struct(",", (arg, group))
+                if isinstance(item.functor_group, PrologSyntaxError):
+                    raise item.functor_group
                 out.append(_Item("name", item.value.name, item.tok))
-                out.append(_Item("term", group, item.tok))
+                out.append(_Item("term", item.functor_group, item.tok))
             else:
                 out.append(item)
         return out

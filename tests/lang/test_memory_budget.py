@@ -147,3 +147,12 @@ def test_huge_integer_text_is_exact():
     for value in (10 ** 30000 + 12345, -(7 ** 50000), 2 ** 200000 - 1):
         assert format_int(value) == str(value)
         assert int(format_int(value)) == value
+
+
+def test_solutions_of_builtins_count_toward_the_inference_limit():
+    from recall.lang import InferenceLimitExceeded
+    e = Engine()
+    e.inference_limit = 50_000
+    with pytest.raises(InferenceLimitExceeded):
+        e.once_text("between(1, inf, _), fail")
+    assert e.once_text("between(1, 3, X), X > 2") == {"X": 3}
