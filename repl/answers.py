@@ -14,7 +14,7 @@ from collections.abc import Iterable
 from typing import Any
 
 from recall.lang.operators import OpTable
-from recall.lang.terms import Atom, PString, Struct, Var, deref, term_equal
+from recall.lang.terms import Atom, PString, Struct, Var, deref, is_acyclic, term_equal
 from recall.lang.writer import Writer, format_atom
 
 
@@ -35,26 +35,8 @@ class CycleSafeWriter(SpacedWriter):
 
 
 def is_cyclic(t: Any) -> bool:
-    """Whether `t` contains itself (iterative; shared subterms are visited once)."""
-    path: set[int] = set()
-    done: set[int] = set()
-    stack: list[tuple[bool, Any]] = [(False, t)]
-    while stack:
-        leaving, x = stack.pop()
-        if leaving:
-            path.discard(id(x))
-            done.add(id(x))
-            continue
-        x = deref(x)
-        if type(x) is not Struct or id(x) in done:
-            continue
-        if id(x) in path:
-            return True
-        path.add(id(x))
-        stack.append((True, x))
-        for arg in x.args:
-            stack.append((False, arg))
-    return False
+    """Whether `t` contains itself."""
+    return not is_acyclic(t)
 
 
 def term_text(term: Any, ops: OpTable | None = None, var_names: dict[int, str] | None = None,
