@@ -15,6 +15,7 @@ from typing import Any
 from .operators import STANDARD, OpTable
 from .terms import (
     NIL,
+    SAFE_STEPS,
     Atom,
     Goal,
     PString,
@@ -145,6 +146,7 @@ class Writer:
         self.max_depth = max_depth
         self.cycle_names = cycle_names
         self.path: set[int] = set()     # compounds being written (cycle_names mode)
+        self.budget = 0                 # compounds still to write before a cycle check
         self.out: list[str] = []
 
     # Gluing: a space goes between two tokens that would read back as one.
@@ -166,7 +168,7 @@ class Writer:
         name = self.var_names.get(id(v))
         if name is not None:
             return name
-        return f"_G{id(v) >> 4}"
+        return f"_{id(v) >> 4}"
 
     def atom(self, name: str) -> None:
         text = format_atom(name, self.quoted)
@@ -175,7 +177,8 @@ class Writer:
     def arg_priority(self, term: Any) -> int:
         """The priority an argument of a compound or a list element is written
         at: operator atoms stay bare."""
-        term = deref(term)
+        if type(term) is Var:
+            term = deref(term)
         if type(term) is Atom:
             return 1200
         if self.bare_args and not (type(term) is Struct and term.name in (",", "|")
@@ -191,48 +194,51 @@ class Writer:
             self.out.append(" ")
 
     def write(self, term: Any, max_priority: int, depth: int = 1) -> None:
-        """Append `term`'s text to self.out."""
-        if self.cycle_names is None and not self.max_depth:
+        """Append `term`'s text to self.out. A term still being written after
+        SAFE_STEPS compounds is checked for cycles: a cyclic one is written
+        again from the start, factorized."""
+        start = len(self.out)
+        checking = self.cycle_names is None and not self.max_depth
+        try:
+            self._run(term, max_priority, depth, SAFE_STEPS if checking else _NEVER)
+        except _MaybeCyclic:
             targets = cycle_targets(term)
-            if targets:
-                term = self._factorized(term, targets)
-        stack: list[Iterator] = []
-        owners: list[int] = []
+            del self.out[start:]
+            self._run(self._factorized(term, targets) if targets else term, max_priority, depth, _NEVER)
+
+    def _run(self, term: Any, max_priority: int, depth: int, budget: int) -> None:
+        self.budget = budget
         task = self.term(term, max_priority, depth)
         if task is None:
             return
-        stack.append(task)
-        track = self.cycle_names is not None
-        if track:
-            owners.append(id(deref(term)))
-            self.path.add(owners[-1])
+        # Each generator yields the generator of a compound subterm to write
+        # before it goes on; atomic subterms it writes itself.
+        stack = [task]
         while stack:
-            try:
-                sub, priority, sub_depth = next(stack[-1])
-            except StopIteration:
+            sub = next(stack[-1], None)
+            if sub is None:
                 stack.pop()
-                if track:
-                    self.path.discard(owners.pop())
-                continue
-            if track:
-                node = deref(sub)
-                if type(node) is Struct and id(node) in self.path:
-                    self.emit(self.cycle_names.get(id(node), "..."))
-                    continue
-            task = self.term(sub, priority, sub_depth)
-            if task is not None:
-                stack.append(task)
-                if track:
-                    owners.append(id(deref(sub)))
-                    self.path.add(owners[-1])
+            else:
+                stack.append(sub)
 
     def term(self, term: Any, max_priority: int, depth: int) -> Iterator | None:
         """Write an atomic term now; for a compound, the generator that writes it."""
-        term = deref(term)
+        if type(term) is Var:
+            term = deref(term)
         if self.max_depth and depth > self.max_depth:
             self.emit("...")
             return None
         kind = type(term)
+        if kind is Struct or kind is Goal:
+            self.budget -= 1
+            if self.budget < 0:
+                raise _MaybeCyclic()
+            if self.cycle_names is not None:
+                if id(term) in self.path:
+                    self.emit(self.cycle_names.get(id(term), "..."))
+                    return None
+                return self._on_path(term, self.struct(term, max_priority, depth))
+            return self.struct(term, max_priority, depth)
         if kind is Var:
             self.emit(self.var_name(term))
         elif kind is int:
@@ -254,11 +260,15 @@ class Writer:
                 self.atom(name)
         elif kind is PString:
             self.emit(quote_text(term.value, '"') if self.quoted else term.value)
-        elif kind is Struct or kind is Goal:
-            return self.struct(term, max_priority, depth)
         else:
             self.emit(str(term))
         return None
+
+    def _on_path(self, term: Struct, task: Iterator) -> Iterator:
+        """cycle_names mode: `term` is an ancestor of what `task` writes."""
+        self.path.add(id(term))
+        yield from task
+        self.path.discard(id(term))
 
     def struct(self, term: Struct, max_priority: int, depth: int) -> Iterator:
         name, args = term.name, term.args
@@ -278,7 +288,9 @@ class Writer:
 
     def curly(self, term: Struct, depth: int) -> Iterator:
         self.emit("{")
-        yield term.args[0], 1200, depth + 1
+        task = self.term(term.args[0], 1200, depth + 1)
+        if task is not None:
+            yield task
         self.emit("}")
 
     def infix(self, term: Struct, max_priority: int, depth: int) -> Iterator:
@@ -289,7 +301,9 @@ class Writer:
         open_paren = priority > max_priority
         if open_paren:
             self.emit("(")
-        yield args[0], left_max, depth + 1
+        task = self.term(args[0], left_max, depth + 1)
+        if task is not None:
+            yield task
         if name == ",":
             self.out.append(self.sep)
         elif name == "|":
@@ -301,7 +315,9 @@ class Writer:
         else:
             self.emit(format_atom(name, self.quoted))
         self.operand_space(args[1])
-        yield args[1], right_max, depth + 1
+        task = self.term(args[1], right_max, depth + 1)
+        if task is not None:
+            yield task
         if open_paren:
             self.emit(")")
 
@@ -326,7 +342,9 @@ class Writer:
         else:
             mark = len(self.out)
             self.operand_space(arg)
-            yield arg, arg_max, depth + 1
+            task = self.term(arg, arg_max, depth + 1)
+            if task is not None:
+                yield task
             if mark < len(self.out) and name in ("-", "+") and self.out[mark][:1].isdigit():
                 self.out.insert(mark, " ")      # - (1^2) is not (-1)^2
             elif mark < len(self.out) and self.out[mark].startswith("("):
@@ -342,7 +360,9 @@ class Writer:
         open_paren = priority > max_priority
         if open_paren:
             self.emit("(")
-        yield term.args[0], arg_max, depth + 1
+        task = self.term(term.args[0], arg_max, depth + 1)
+        if task is not None:
+            yield task
         self.emit(format_atom(name, self.quoted))
         if open_paren:
             self.emit(")")
@@ -353,7 +373,9 @@ class Writer:
         for i, arg in enumerate(term.args):
             if i:
                 self.out.append(self.sep)
-            yield arg, self.arg_priority(arg), depth + 1
+            task = self.term(arg, self.arg_priority(arg), depth + 1)
+            if task is not None:
+                yield task
         self.out.append(")")
 
     def list(self, term: Any, depth: int) -> Iterator:
@@ -361,37 +383,46 @@ class Writer:
         with max_depth, element k counts as depth + k, as SWI-Prolog writes
         `[1,2|...]`. A tail that is a cell already written closes a cycle."""
         self.emit("[")
-        cells: list[int] = []
+        out, sep, write, priority = self.out, self.sep, self.term, self.arg_priority
+        cells: set[int] = set()
+        tracking = self.cycle_names is not None
         k = 0
         while True:
             head, tail = term.args
             if k:
-                self.out.append(self.sep)
-            yield head, self.arg_priority(head), depth + 1
+                out.append(sep)
+            task = write(head, priority(head), depth + 1)
+            if task is not None:
+                yield task
             k += 1
-            tail = deref(tail)
+            if type(tail) is Var:
+                tail = deref(tail)
             if type(tail) is Struct and tail.name == "." and len(tail.args) == 2:
+                self.budget -= 1
+                if self.budget < 0:
+                    raise _MaybeCyclic()
                 if self.max_depth and depth + k >= self.max_depth:
-                    self.out.append("|")
+                    out.append("|")
                     self.emit("...")
                     break
-                if self.cycle_names is not None:
-                    if id(tail) in self.path or id(tail) in cells:
-                        self.out.append("|")
+                if tracking:
+                    cells.add(id(term))
+                    self.path.add(id(term))
+                    if id(tail) in self.path:
+                        out.append("|")
                         self.emit(self.cycle_names.get(id(tail), "..."))
                         break
-                    cells.append(id(term))
-                    self.path.add(id(term))
                 term = tail
                 continue
             if tail is NIL:
                 break
-            self.out.append("|")
-            yield tail, self.arg_priority(tail), depth + 1
+            out.append("|")
+            task = write(tail, priority(tail), depth + 1)
+            if task is not None:
+                yield task
             break
-        self.out.append("]")
-        for cell in cells:
-            self.path.discard(cell)
+        out.append("]")
+        self.path.difference_update(cells)
 
     def _factorized(self, term: Any, targets: list[Struct]) -> Any:
         """`@(Skeleton, [S_1=Value, ...])`: each compound a cycle returns to is
@@ -416,6 +447,13 @@ class Writer:
             return rebuild_cut(t, hole)
         bindings = [Struct("=", (holes[id(s)], cut(s, True))) for s in targets]
         return Struct("@", (cut(term, False), mklist(bindings)))
+
+
+_NEVER = 1 << 62
+
+
+class _MaybeCyclic(Exception):
+    """Raised inside Writer.write when a term is big enough to check for cycles."""
 
 
 def _glues(a: str, b: str) -> bool:
