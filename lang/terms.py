@@ -63,7 +63,11 @@ class Struct:
         return (self.name, len(self.args))
 
     def __repr__(self) -> str:
-        return f"Struct({self.name!r}, {self.args!r})"
+        try:
+            return f"Struct({self.name!r}, {self.args!r})"
+        except RecursionError:       # deep: the writer's text, which does not recurse
+            from .writer import writeq
+            return f"Struct({writeq(self)[:200]}...)"
 
     def __eq__(self, other: object) -> bool:
         return isinstance(other, Struct) and term_equal(self, other)
