@@ -591,15 +591,16 @@ def install(e: Engine) -> None:
 
     @det("memberchk", 2)
     def _(e: Engine, a: tuple) -> bool:
-        t = deref(a[1])
-        while type(t) is Struct and t.name == "." and len(t.args) == 2:
+        items, t = list_items(a[1])
+        for x in items:
             mark = len(e.trail)
-            if e.unify(a[0], t.args[0]):
+            if e.unify(a[0], x):
                 return True
             e.undo_to(mark)
-            t = deref(t.args[1])
         if type(t) is Var:
             return e.unify(t, Struct(".", (a[0], Var())))
+        if type(t) is Struct:          # a cyclic list
+            raise type_error("list", a[1])
         return False
 
     @det("list_to_set", 2)

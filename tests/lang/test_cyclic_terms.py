@@ -57,6 +57,7 @@ univ: f/1 yes
 findall:  yes
 throw:  yes
 memberchk_found:  yes
+memberchk_missing: @(error(type_error(list,S_1)),[S_1=[a,b|S_1]]) no
 nb_setval:  yes
 """
 

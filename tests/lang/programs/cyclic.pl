@@ -44,4 +44,5 @@ main :-
     t(findall, (X36 = f(X36), findall(X36, true, [Y36]), Y36 = f(Z36), Z36 == Y36)),
     t(throw, (X37 = f(X37), catch(throw(X37), B37, true), B37 = f(C37), C37 == B37)),
     t(memberchk_found, (L38 = [a, b|L38], memberchk(b, L38))),
+    t(memberchk_missing, (L40 = [a, b|L40], memberchk(c, L40))),
     t(nb_setval, (X39 = f(X39), nb_setval(cyc, X39), nb_getval(cyc, Y39), Y39 = f(Z39), Z39 == Y39)).
