@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from .terms import Atom, Struct, Var, deref, rebuild
+from .terms import Atom, CyclicTermError, Struct, Var, deref, is_acyclic, rebuild
 
 
 class Local:
@@ -151,6 +151,8 @@ CALL = "call"
 
 def compile_clause(term: Any, source: str | None = None, line: int | None = None) -> tuple[tuple[str, int], Clause]:
     term = deref(term)
+    if not is_acyclic(term):
+        raise CyclicTermError("a clause cannot be a cyclic term")
     if type(term) is Struct and term.name == ":-" and len(term.args) == 2:
         head, body = deref(term.args[0]), deref(term.args[1])
     else:

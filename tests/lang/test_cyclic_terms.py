@@ -42,6 +42,7 @@ msort: @(error(type_error(list,S_1)),[S_1=[a|S_1]]) no
 msort_of_cyclic: 2 yes
 sort_of_cyclic: 1 yes
 assertz: error(representation_error(cyclic_term)) no
+assertz_body: error(representation_error(cyclic_term)) no
 atom_length: type_error yes
 write: @(S_1,[S_1=f(S_1)]) yes
 print_two: @(S_1,[S_1=f(S_1,S_2),S_2=g(S_2)]) yes

@@ -29,6 +29,7 @@ main :-
     t(msort_of_cyclic, (A20 = f(A20), B20 = f(B20), msort([A20, B20], S20), length(S20, N20), write(N20))),
     t(sort_of_cyclic, (A21 = f(A21), B21 = f(B21), sort([B21, A21], S21), length(S21, N21), write(N21))),
     t(assertz, (A22 = f(A22), assertz(stored(A22)))),
+    t(assertz_body, (B22 = (true, B22), assertz((stored_rule :- B22)))),
     t(atom_length, (A23 = f(A23), catch(atom_length(A23, _), error(E23, _), (functor(E23, F23, _), write(F23))))),
     t(write, (X24 = f(X24), write(X24))),
     t(print_two, (X25 = f(X25, Y25), Y25 = g(Y25), print(X25))),
