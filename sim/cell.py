@@ -28,7 +28,7 @@ import pymunk
 
 from .faults import SELF, Fault, parse_fault, validate
 from .kinematics import ScaraKinematics, Unreachable
-from .layout import CellLayout, MateSpec, PartType, Pose
+from .layout import CellLayout, MateSpec, PartShape, PartType, Pose
 from .readings import SENSOR_HEIGHT, Z_STIFFNESS, FTRecorder, G, Reading, op_text
 
 DT = 1.0 / 200.0
@@ -50,6 +50,8 @@ GRASP_FRACTION = 0.6    # fingertips close this far up a part's height
 TOOL_SEAT_Z = 0.02      # fingertip height when a tool sits in its place
 FLAW_SPREAD = 0.0015    # m: a flaw lies within this radius of its seat's contact point
 TABLE_FRICTION = 4.0    # m/s^2: deceleration of a part sliding on the table (mu g)
+MAINTENANCE_TIME = 5.0  # s: clearing a chute, refilling a feeder, replacing a gripper
+FOREIGN_REACH = 0.12    # m: how far from the arm a foreign object is looked for and taken away
 
 
 class UnknownOperation(ValueError):
@@ -216,6 +218,7 @@ class Cell:
                 self._add_obstacle(f.x, f.y, f.size, f.height)
         self._slip_done: set[int] = set()
         self._collision_done: set[int] = set()
+        self.fault_log: list[tuple[int, str]] = []   # (task index, fault spec): a fault acted (ground truth)
 
     # --- construction helpers ------------------------------------------------
     def _components(self) -> set[str]:
@@ -362,6 +365,16 @@ class Cell:
         self.task_index = index
         self.task_label = label
 
+    def _fired(self, faults: Iterable[Fault]) -> None:
+        """Note, as ground truth for scoring, that these faults acted in the running task operation."""
+        for f in faults:
+            entry = (self.task_index, f.spec())
+            if entry not in self.fault_log:
+                self.fault_log.append(entry)
+
+    def _obstacle_faults(self, x: float, y: float, within: float = 0.06) -> list[Fault]:
+        return [f for f in self.faults if f.kind == "obstacle" and math.hypot(f.x - x, f.y - y) <= within]
+
     def _armed(self, kind: str, done: set[int]) -> Fault | None:
         """The fault of this kind tied to the running task operation, once."""
         if self.task_index in done:
@@ -397,7 +410,9 @@ class Cell:
                 "ascend": self.op_ascend, "press": self.op_press, "grip": self.op_grip,
                 "release": self.op_release, "attach_tool": self.op_attach_tool,
                 "detach_tool": self.op_detach_tool, "feed": self.op_feed, "pallet_in": self.op_pallet_in,
-                "pallet_out": self.op_pallet_out, "set_fixture": self.op_set_fixture}
+                "pallet_out": self.op_pallet_out, "set_fixture": self.op_set_fixture,
+                "clear_jam": self.op_clear_jam, "refill": self.op_refill, "repair_tool": self.op_repair_tool,
+                "remove_foreign_object": self.op_remove_foreign_object}
 
     # --- targets -------------------------------------------------------------------
     def _resolve(self, spec: tuple) -> Target | _Stop:
@@ -439,6 +454,8 @@ class Cell:
                     for s, sp in slots:
                         if self._at(o.pose, sp):
                             return Target(kind, args, sp)
+                    if self._on_pallet(o, ppose, p.size):
+                        return Target(kind, args, o.pose)      # put there off its stock slots
                 for s, sp in slots:
                     if s.name == obj:
                         return Target(kind, args, sp)
@@ -446,9 +463,12 @@ class Cell:
             part = self.held.part.name if self.held else (self.objects[obj].part.name if obj in self.objects else "")
             free = [(s, sp) for s, sp in slots if s.part == part and self._occupant(sp) is None]
             free.sort(key=lambda x: x[0].name != obj)
-            if not free:
-                return _Stop(f"no free {part} slot in pallet {pal}")
-            return Target(kind, args, free[0][1])
+            if free:
+                return Target(kind, args, free[0][1])
+            spot = self._free_area(ppose, p.size)
+            if spot is None:
+                return _Stop(f"no free {part} slot nor room in pallet {pal}")
+            return Target(kind, args, spot)
         if kind == "table_spot":
             (obj,) = args
             if self.held is None and obj in self.objects:
@@ -492,6 +512,33 @@ class Cell:
                 p = o.body.position
                 out.append((o, p.x, p.y))
         return out
+
+    def _free_area(self, pallet: Pose, size: tuple[float, float], step: float = 0.005) -> Pose | None:
+        """A pose on the pallet, off its stock slots, where the held part fits
+        wholly on the pallet and touches nothing: the first of a grid, both
+        orientations, nearest the pallet's centre first."""
+        if self.held is None:
+            return None
+        sh = self.held.part.shape
+        w, h = (sh.dims[0] * 2, sh.dims[0] * 2) if sh.kind == "circle" else (sh.dims[0], sh.dims[1])
+        cands = []
+        for th, (ex, ey) in ((0.0, (w, h)), (math.pi / 2, (h, w))):
+            nx = int((size[0] - ex) / 2 / step)
+            ny = int((size[1] - ey) / 2 / step)
+            if nx < 0 or ny < 0:
+                continue
+            for i in range(-nx, nx + 1):
+                for j in range(-ny, ny + 1):
+                    cands.append((math.hypot(i, j), i * step, j * step, th))
+        cands.sort()
+        others = [(o.pose, o.part.shape) for o in self.objects.values() if o is not self.held and not o.in_chute]
+        for _, dx, dy, th in cands:
+            pose = pallet.compose(Pose(dx, dy, th))
+            if not any(footprints_overlap(pose, sh, p, s) for p, s in others) and \
+                    not any(footprints_overlap(pose, sh, Pose(*ob.body.position, ob.body.angle), _box(ob.size))
+                            for ob in self.obstacles):
+                return pose
+        return None
 
     def _footprint_clear(self, pose: Pose) -> bool:
         """Would the held load fit at `pose` on the table?"""
@@ -539,9 +586,12 @@ class Cell:
         if fault is not None:
             self._slip_done.add(self.task_index)
             slip_at = fault.at if fault.at is not None else self.rng.uniform(0.3, 0.7)
+            slip_fault = fault
         fault = self._armed("collision", self._collision_done)
+        intruder: Fault | None = None
         if fault is not None:
             self._collision_done.add(self.task_index)
+            intruder = fault
             s = fault.at if fault.at is not None else self.rng.uniform(0.4, 0.7)
             qs = [a + d * (s * s * (3 - 2 * s)) for a, d in zip(q0, dq)]
             p = self.kin.fk(qs).compose(self.grasp_rel)
@@ -554,12 +604,14 @@ class Cell:
             tip_k = self.kin.fk(q)
             if slip_at is not None and s >= slip_at and self.held:
                 slipped = self.held
+                self._fired([slip_fault])
                 self._slip()
                 slip_at = None
             self.q = q  # type: ignore[assignment]
             fx, fy = self._step(tip_k)
             if math.hypot(fx, fy) > XY_STOP_FORCE:
                 stop = _Stop(f"protective stop: contact force {math.hypot(fx, fy):.0f} N")
+                self._fired(self._obstacle_faults(tip_k.x, tip_k.y, 0.1) + ([intruder] if intruder else []))
                 break
         self._wait(SETTLE_TIME)
         self.in_position = stop is None
@@ -634,8 +686,8 @@ class Cell:
                 own = owners.get(id(h.shape))
                 if own is None or (isinstance(own, Obj) and own.name in exclude):
                     continue
-                if h.contact_point_set.points and all(p.distance > -2e-4 for p in h.contact_point_set.points):
-                    continue   # merely touching edges
+                if h.contact_point_set.points and all(abs(p.distance) < 2e-4 for p in h.contact_point_set.points):
+                    continue   # merely touching edges (a shape wholly inside another reports a positive depth)
                 if own not in found:
                     found.append(own)
         return found
@@ -723,6 +775,9 @@ class Cell:
             obstacle_z = top
             b0 = blockers[0]
             contact = (b0.pose.x, b0.pose.y) if isinstance(b0, Obj) else tuple(b0.body.position)
+            for b in blockers:
+                if isinstance(b, Obstacle) and not b.transient:
+                    self._fired(self._obstacle_faults(*b.body.position))
         if self.held and not (tgt and tgt.mate) and obstacle_z is None:
             obstacle_z = bottom_goal + 0.0005   # touch down on the support
         peak, reached = self._vertical_motion(z_goal, self.layout.arm.vertical_speed, obstacle_z, contact)
@@ -786,6 +841,8 @@ class Cell:
             if SELF in self.held.flaws:
                 # out of tolerance: it jams at the entry of its seat, all round
                 stop_z = m.z + m.depth * self.rng.uniform(0.8, 0.92)
+                self._fired(f for f in self.faults if f.kind == "defective" and f.seat == SELF
+                            and f.target in (self.held.name, m.comp))
                 offset = self._flaw_point(tgt.pose, (0.0, 0.0), FLAW_SPREAD / 3)
             else:
                 mates = self.layout.products[tgt.product]
@@ -795,6 +852,8 @@ class Cell:
                         # the flaw sits where the part bears on that seat: an
                         # off-centre reaction at a height of the flaw's
                         stop_z = m.z + m.depth * self.rng.uniform(0.35, 0.65)
+                        self._fired(f for f in self.faults if f.kind == "defective" and f.target in (o.name, base)
+                                    and f.seat in (None, m.comp))
                         offset = self._flaw_point(tgt.pose, m.contact(base), FLAW_SPREAD)
                         break
         f_ins = self.held.part.insertion_force
@@ -814,6 +873,7 @@ class Cell:
 
     def op_ascend(self) -> str | _Stop:
         if self.level == "up":
+            self.in_position = True     # the quill is where an ascent takes it
             return ""
         self._vertical = []
         self._set_level("up")
@@ -834,6 +894,7 @@ class Cell:
             cand = None
         self._wait(GRIP_TIME)
         if broken:
+            self._fired(f for f in self.faults if f.kind == "toolbreak" and f.target == self.tool.name)
             return _Stop("jaws did not close")
         if cand is None or cand.part.name not in self.tool.grasps:
             return _Stop("jaws closed on nothing")
@@ -906,11 +967,13 @@ class Cell:
             return _Stop(f"object name {obj} already in use")
         self._wait(FEED_TIME)
         if self.feeder_stock[feeder] <= 0:
+            self._fired(f for f in self.faults if f.kind == "empty" and f.target == feeder)
             return _Stop("no part reached the feeder slot")
         jammed = any(f.kind == "jam" and f.target == feeder for f in self.faults)
         slot_busy = self._occupant(spec.pose) is not None
         self.feeder_stock[feeder] -= 1
         if jammed or slot_busy:
+            self._fired(f for f in self.faults if f.kind == "jam" and f.target == feeder)
             o = self._spawn(obj, spec.part, spec.pose.compose(Pose(-0.09, 0.0, 0.0)), 0.0)
             o.in_chute = feeder
             return _Stop("no part reached the feeder slot")
@@ -972,6 +1035,48 @@ class Cell:
         self._wait(1.0)
         self.fixture_product[fixture] = product
         return ""
+
+    # --- maintenance (a person or a service device) --------------------------------
+    def op_clear_jam(self, feeder: str) -> str | _Stop:
+        """The chute is cleared: what is stuck in it is taken away, parts arrive again."""
+        if feeder not in self.layout.feeders:
+            return _Stop(f"no feeder {feeder}")
+        self._wait(MAINTENANCE_TIME)
+        for o in [o for o in self.objects.values() if o.in_chute == feeder]:
+            self._take_away(o)
+        self.faults = [f for f in self.faults if not (f.kind == "jam" and f.target == feeder)]
+        return ""
+
+    def op_refill(self, feeder: str) -> str | _Stop:
+        spec = self.layout.feeders.get(feeder)
+        if spec is None:
+            return _Stop(f"no feeder {feeder}")
+        self._wait(MAINTENANCE_TIME)
+        self.faults = [f for f in self.faults if not (f.kind == "empty" and f.target == feeder)]
+        self.feeder_stock[feeder] = spec.stock
+        return ""
+
+    def op_repair_tool(self, tool: str) -> str | _Stop:
+        if tool not in self.tools:
+            return _Stop(f"no tool {tool}")
+        self._wait(MAINTENANCE_TIME)
+        self.faults = [f for f in self.faults if not (f.kind == "toolbreak" and f.target == tool)]
+        return ""
+
+    def op_remove_foreign_object(self) -> str | _Stop:
+        """Foreign objects near where the arm is are taken off the table."""
+        self._wait(MAINTENANCE_TIME)
+        tip = self.tip_pose
+        near = [ob for ob in self.obstacles if math.hypot(ob.body.position.x - tip.x, ob.body.position.y - tip.y)
+                <= FOREIGN_REACH]
+        for ob in near:
+            self.space.remove(ob.body, ob.shape)
+            self.obstacles.remove(ob)
+        return f"removed {len(near)} foreign object(s)"
+
+    def _take_away(self, o: Obj) -> None:
+        self.space.remove(o.body, *o.shapes)
+        del self.objects[o.name]
 
     # --- sensors ------------------------------------------------------------------
     def presence(self) -> dict[str, Any]:
@@ -1060,6 +1165,37 @@ class Cell:
             "obstacles": [{"x": ob.body.position.x, "y": ob.body.position.y, "th": ob.body.angle,
                            "size": ob.size, "h": ob.height} for ob in self.obstacles],
         }
+
+
+def _box(side: float) -> Any:
+    return PartShape("box", (side, side), 0.0)
+
+
+def footprints_overlap(pa: Pose, a: Any, pb: Pose, b: Any, margin: float = 0.001) -> bool:
+    """Do two footprints (circle or box shapes at poses) overlap, with a
+    clearance `margin`? Separating axes for boxes, nearest points for circles."""
+    if a.kind == "circle" and b.kind == "circle":
+        return math.hypot(pa.x - pb.x, pa.y - pb.y) < a.dims[0] + b.dims[0] + margin
+    if a.kind == "circle":
+        pa, a, pb, b = pb, b, pa, a
+    if b.kind == "circle":
+        rel = pa.inverse().compose(pb)
+        hx, hy = a.dims[0] / 2, a.dims[1] / 2
+        dx = max(abs(rel.x) - hx, 0.0)
+        dy = max(abs(rel.y) - hy, 0.0)
+        return math.hypot(dx, dy) < b.dims[0] + margin
+    corners = []
+    for p, sh in ((pa, a), (pb, b)):
+        hx, hy = sh.dims[0] / 2, sh.dims[1] / 2
+        c, s = math.cos(p.th), math.sin(p.th)
+        corners.append([(p.x + c * x - s * y, p.y + s * x + c * y) for x, y in
+                        ((hx, hy), (-hx, hy), (-hx, -hy), (hx, -hy))])
+    for p in (pa, pb):
+        for ax in ((math.cos(p.th), math.sin(p.th)), (-math.sin(p.th), math.cos(p.th))):
+            pr = [[x * ax[0] + y * ax[1] for x, y in cs] for cs in corners]
+            if max(pr[0]) + margin <= min(pr[1]) or max(pr[1]) + margin <= min(pr[0]):
+                return False
+    return True
 
 
 def normalize_op(op: Any) -> tuple:
