@@ -28,7 +28,14 @@ class ExpansionError(RecallError, LookupError):
     """A task operation the kb has no expansion for, or one that is not a ground term."""
 
 
-def make_engine(files: Iterable[str] = CELL_FILES) -> Engine:
+def make_engine(files: Iterable[str] | None = None, extra: Iterable[str] = ()) -> Engine:
+    """An engine with the layout and the expansions: by default the whole
+    shipped kb and then the `extra` files, since every product file adds its
+    own mates, parts and devices to the cell's layout (and is checked as it
+    loads); `files` (names in kb/) for the cell's files alone."""
+    if files is None:
+        from .planner import load_engine
+        return load_engine(list(extra))
     e = Engine()
     for f in files:
         e.consult_file(str(KB_DIR / f))

@@ -1134,7 +1134,8 @@ class Cell:
 
         def shape_desc(name: str, part: PartType, pose: Pose, z: float, **extra: Any) -> dict[str, Any]:
             return {"name": name, "part": part.name, "kind": part.shape.kind, "dims": part.shape.dims,
-                    "x": pose.x, "y": pose.y, "th": pose.th, "z": z, "h": part.shape.height, **extra}
+                    "x": pose.x, "y": pose.y, "th": pose.th, "z": z, "h": part.shape.height,
+                    "colour": part.colour, **extra}
 
         fixtures = []
         for f, spec in L.fixtures.items():
@@ -1143,8 +1144,9 @@ class Cell:
             if prod:
                 for comp, m in L.products[prod].items():
                     p = spec.pose.compose(m.rel)
-                    mates.append({"comp": comp, "x": p.x, "y": p.y, "th": p.th,
-                                  "kind": L.parts[m.part].shape.kind, "dims": L.parts[m.part].shape.dims})
+                    mates.append({"comp": comp, "x": p.x, "y": p.y, "th": p.th, "part": m.part,
+                                  "kind": L.parts[m.part].shape.kind, "dims": L.parts[m.part].shape.dims,
+                                  "colour": L.parts[m.part].colour})
             fixtures.append({"name": f, "x": spec.pose.x, "y": spec.pose.y, "th": spec.pose.th,
                              "size": spec.size, "product": prod, "mates": mates})
         return {

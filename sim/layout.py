@@ -67,6 +67,7 @@ class PartType:
     shape: PartShape
     mass: float
     insertion_force: float
+    colour: tuple[int, int, int] | None = None   # how pictures draw it (None: a grey)
 
 
 @dataclass(frozen=True)
@@ -190,13 +191,14 @@ class CellLayout:
         parts: dict[str, PartType] = {}
         mass = {p: num(m, "part_mass") for p, m in rows("part_mass", 2)}
         force = {p: num(f, "insertion_force") for p, f in rows("insertion_force", 2, False)}
+        colour = {p: tuple(int(num(c, "part_colour")) for c in rgb) for p, *rgb in rows("part_colour", 4, False)}
         for p, kind, r, h in rows("part_shape", 4, False):
             parts[p] = PartType(p, PartShape(kind, (num(r, "part_shape"),), num(h, "part_shape")),
-                                mass.get(p, 0.02), force.get(p, 3.0))
+                                mass.get(p, 0.02), force.get(p, 3.0), colour.get(p))  # type: ignore[arg-type]
         for p, kind, ln, w, h in rows("part_shape", 5, False):
             parts[p] = PartType(p, PartShape(kind, (num(ln, "part_shape"), num(w, "part_shape")),
                                              num(h, "part_shape")),
-                                mass.get(p, 0.02), force.get(p, 3.0))
+                                mass.get(p, 0.02), force.get(p, 3.0), colour.get(p))  # type: ignore[arg-type]
         if not parts:
             raise LayoutError("layout lacks part_shape facts")
 

@@ -12,11 +12,13 @@ from typing import Any
 
 from PIL import Image, ImageDraw, ImageFont
 
-PART_COLOURS = {
-    "side_plate": (70, 110, 190), "spacer_peg": (230, 160, 40), "shaft": (120, 180, 90),
-    "lever": (170, 90, 170), "cross_bar": (200, 70, 70), "lock_pin": (40, 40, 40),
-}
+UNCOLOURED = (100, 100, 100)   # a part type whose layout gives no part_colour
 HEADER = 34
+
+
+def _colour(p: dict[str, Any]) -> tuple[int, int, int]:
+    c = p.get("colour")
+    return tuple(c) if c else UNCOLOURED  # type: ignore[return-value]
 
 
 def _font(size: int) -> ImageFont.ImageFont | ImageFont.FreeTypeFont:
@@ -102,7 +104,7 @@ def render_frame(snap: dict[str, Any], width: int = 800, label: str | None = Non
         if p.get("held"):
             held.append(p)
             continue
-        col = _shade(PART_COLOURS.get(p["part"], (100, 100, 100)), p["z"])
+        col = _shade(_colour(p), p["z"])
         _draw_shape(d, v, p["kind"], p["dims"], p["x"], p["y"], p["th"], col, (20, 20, 20))
     for p in snap["parts"]:   # x-ray outlines: parts hidden under others stay visible
         if not p.get("held"):
@@ -123,7 +125,7 @@ def render_frame(snap: dict[str, Any], width: int = 800, label: str | None = Non
         if t["mounted"]:
             d.polygon(v.box(tx, ty, tth, *t["size"]), fill=(150, 150, 165), outline=(20, 20, 30), width=2)
     for p in held:
-        col = PART_COLOURS.get(p["part"], (100, 100, 100))
+        col = _colour(p)
         _draw_shape(d, v, p["kind"], p["dims"], p["x"], p["y"], p["th"], col, (255, 255, 255), 2)
     d.ellipse(v.circle(tx, ty, 0.006), fill=(255, 255, 255) if raised else (255, 200, 0), outline=(0, 0, 0))
     text = label if label is not None else (

@@ -66,8 +66,13 @@ def test_mate_refs_agree_with_layout(engine):
 def test_stock_and_tools_agree_with_layout(engine):
     facts = layout_facts(engine)
     slots = {(f[1], f[2], f[3]) for f in facts if f[0] == "pallet_stock_slot"}
-    stock = {(s["Pal"], s["O"], s["P"]) for s in q(engine, "pallet_stock(cranfield, Pal, O, P)")}
-    assert stock == slots
+    stock = {(s["Pal"], s["O"], s["P"]) for s in q(engine, "pallet_stock(_, Pal, O, P)")}
+    assert stock == slots          # every problem's stock fills its pallets' slots, and nothing else does
+    for s in q(engine, "problem(Pb, _)"):
+        mine = {x for x in stock if x in {(t["Pal"], t["O"], t["P"]) for t in
+                                          q(engine, f"pallet_stock({s['Pb']}, Pal, O, P)")}}
+        pallets = {x[0] for x in mine}
+        assert mine == {x for x in slots if x[0] in pallets}
     homes = {(f[1], f[2]) for f in facts if f[0] == "tool_home"}
     assert homes == {(s["T"], s["TP"]) for s in q(engine, "toolplace_home(TP, T)")}
 
