@@ -3,6 +3,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from recall.kb.planner import astar, plan_problem, problem_of, search, validate
+from recall.lang import writeq
 from recall.lang.terms import mklist
 
 
@@ -89,7 +90,9 @@ def test_optimal_against_exhaustive_search(small_engine, small_domain):
     a = search(small_domain, init, goal, "astar")
     b = search(small_domain, init, goal, "bfs")       # uniform cost, no estimate: exhaustive
     assert a.solved and b.solved and a.cost == b.cost
-    assert a.expanded < b.expanded / 50
+    # (tiny1's states speak only of the devices its two part types use, so
+    # the exhaustive space is a few hundred states)
+    assert a.expanded < b.expanded / 25
     assert validate(small_domain, init, a.plan, goal).ok
 
 
@@ -138,3 +141,16 @@ def test_plan_json_has_no_progress_output(tmp_path):
     out = subprocess.run([sys.executable, "-m", "recall", "plan", "--json"], capture_output=True, text=True,
                          timeout=300)
     assert out.returncode == 0 and json.loads(out.stdout)["length"] == 53 and out.stderr == ""
+
+
+def test_a_problem_speaks_only_of_the_devices_its_part_types_use(small_engine, small_domain):
+    """tiny1 (a side plate and a spacer peg) sees feeder_sp, pal_2, gp_1 and
+    gp_3; the cell's other feeder, pallet and gripper stay out of its states."""
+    init, _ = problem_of(small_engine, small_domain, "tiny1")
+    text = {writeq(f) for f in init.facts}
+    assert {"no_part_available_in_feeder(feeder_sp)", "pallet_in_system(pal_2,pal_sys)",
+            "tool_in_magazine(gp_1,tp_1)", "tool_in_magazine(gp_3,tp_3)"} <= text
+    assert not any(n in t for t in text for n in ("feeder_cb", "pal_1", "gp_2"))
+    full, _ = problem_of(small_engine, small_domain, "cranfield")
+    assert {"no_part_available_in_feeder(feeder_cb)", "pallet_in_system(pal_1,pal_sys)",
+            "tool_in_magazine(gp_2,tp_2)"} <= {writeq(f) for f in full.facts}
