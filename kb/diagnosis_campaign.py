@@ -70,16 +70,17 @@ def campaign_engine(engine: Engine | None = None) -> Engine:
 class Campaign:
     """Plans, placements and runs over one knowledge engine."""
 
-    def __init__(self, make_cell: CellFactory, engine: Engine | None = None, problem: str = "cranfield") -> None:
-        from .planner import domain_for, plan_problem, problem_of
+    def __init__(self, make_cell: CellFactory, engine: Engine | None = None, problem: str | None = None) -> None:
+        from .planner import default_problem, domain_for, plan_problem, problem_of
         self.engine = campaign_engine(engine)
         self.domain = domain_for(self.engine)
         self.make_cell = make_cell
-        self.problem = problem
+        self.problem = problem = problem or default_problem(self.engine)
         result = plan_problem(problem, engine=self.engine)
         self.base_plan = [parse_op(str(op)) if isinstance(op, str) else op for op in result.plan]
         self.init, _ = problem_of(self.engine, self.domain, problem)
         self.layout = layout_facts(self.engine)
+        self.scope = ProblemScope.of(self.engine, problem)
         self.other_plans = [ops for ops in situation_plans(problem) if self.states_of(ops) is not None]
 
     def base(self, rng: random.Random) -> list[Any]:
@@ -145,7 +146,8 @@ class Campaign:
         out: list[tuple[str, str | None]] = []
         seats = {}
         for prod, comp, base in self.facts("mate_seat"):
-            seats.setdefault(comp, []).append(base)
+            if prod == self.scope.product:
+                seats.setdefault(comp, []).append(base)
         for i, op in enumerate(plan.ops):
             name = op.name
             args = [raw(a) for a in op.args]
@@ -169,23 +171,30 @@ class Campaign:
             for x, y in self.device_points():
                 dx, dy = rng.uniform(-0.004, 0.004), rng.uniform(-0.004, 0.004)
                 out.append((f"obstacle:{x + dx:.4f},{y + dy:.4f},h={h}", "none"))
+        sc = self.scope
         if kind == "toolbreak":
-            out += [(f"toolbreak:{t}", t) for t, _ in self.facts("tool_home")]
+            out += [(f"toolbreak:{t}", t) for t, _ in self.facts("tool_home") if t in sc.tools]
         if kind in ("jam", "empty"):
-            out += [(f"{kind}:{fd}", fd) for fd, *_ in self.facts("feeder_pose")]
+            out += [(f"{kind}:{fd}", fd) for fd, *_ in self.facts("feeder_pose") if fd in sc.feeders]
         return out
 
     def device_points(self) -> list[tuple[float, float]]:
-        """Where the arm descends: tool places, feeder slots, the mate poses,
-        the stock slots of a presented pallet."""
+        """Where the arm descends for this problem: tool places, the slots of
+        the feeders it uses, its product's mate poses in its fixture, the
+        stock slots of its pallets when presented."""
+        sc = self.scope
         pts = [(x, y) for _, x, y, _ in self.facts("tool_place_pose")]
-        pts += [(x, y) for _, x, y, _ in self.facts("feeder_pose")]
+        pts += [(x, y) for fd, x, y, _ in self.facts("feeder_pose") if fd in sc.feeders]
         for fix, fx, fy, _ in self.facts("fixture_pose"):
-            for _prod, _comp, _part, dx, dy, *_ in self.facts("mate_pose"):
-                pts.append((fx + dx, fy + dy))
+            if fix != sc.fixture:
+                continue
+            for prod, _comp, _part, dx, dy, *_ in self.facts("mate_pose"):
+                if prod == sc.product:
+                    pts.append((fx + dx, fy + dy))
         for _ps, px, py, _ in self.facts("pallet_slot_pose"):
-            for _pal, _slot, _part, dx, dy, _ in self.facts("pallet_stock_slot"):
-                pts.append((px + dx, py + dy))
+            for pal, _slot, _part, dx, dy, _ in self.facts("pallet_stock_slot"):
+                if pal in sc.pallets:
+                    pts.append((px + dx, py + dy))
         return pts
 
     # -- runs ---------------------------------------------------------------------
@@ -283,6 +292,33 @@ class Campaign:
             m = ENVELOPE_REL_MARGIN * w + np.asarray(ENVELOPE_ABS_MARGIN)
             out[key] = ([float(v) for v in lo[key] - m], [float(v) for v in hi[key] + m])
         return out
+
+
+@dataclass(frozen=True)
+class ProblemScope:
+    """The resources one problem uses, from the kb: its product and fixture,
+    the grippers and feeders of its part types, the pallets of its stock.
+    Faults are drawn among these (a jammed feeder the product never uses
+    would never act)."""
+
+    product: str
+    fixture: str | None
+    tools: frozenset[str]
+    feeders: frozenset[str]
+    pallets: frozenset[str]
+
+    @classmethod
+    def of(cls, engine: Engine, problem: str) -> ProblemScope:
+        def names(goal: str) -> list[str]:
+            return [raw(s["X"]) for s in engine.solve_text(goal)]
+        p = writeq(Atom(problem))
+        product = next(iter(names(f"problem({p}, X)")), problem)
+        q = writeq(Atom(product))
+        fixture = next(iter(names(f"product_fixture({q}, X)")), None)
+        return cls(product, fixture,
+                   frozenset(names(f"mate({q}, _, P, _, _, _), part_tool(P, X)")),
+                   frozenset(names(f"mate({q}, _, P, _, _, _), part_feeder(P, X)")),
+                   frozenset(names(f"pallet_stock({p}, X, _, _)")))
 
 
 def situation_plans(problem: str) -> list[list[Any]]:

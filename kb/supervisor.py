@@ -31,7 +31,7 @@ from .diagnosis import Diagnoser, Diagnosis
 from .grounding import FRESH_PREFIX, next_fresh
 from .monitoring import FailureEvent, Monitor, knowledge_engine, op_text
 from .operator_modes import Demonstration, DemonstrationRequest, NoOperator, Operator, StepOutcome
-from .planner import Domain, Step, domain_for, parse_op, problem_of, search
+from .planner import Domain, Step, default_problem, domain_for, parse_op, problem_of, search
 from .recovery import DEFAULT_BUDGET, plan_recovery
 from .situations import GoalVocabulary, RecoveryGoal
 from .state import State
@@ -137,7 +137,7 @@ class Supervisor:
     """Runs one product on a cell to completion, recovering from failures."""
 
     def __init__(self, cell: Any, *, engine: Engine | None = None, store: Any = None,
-                 operator: Operator | None = None, problem: str = "cranfield", max_depth: int = MAX_DEPTH,
+                 operator: Operator | None = None, problem: str | None = None, max_depth: int = MAX_DEPTH,
                  budget: int = DEFAULT_BUDGET, progress: Progress | None = None,
                  monitor: Monitor | None = None, diagnoser: Diagnoser | None = None) -> None:
         self.engine = supervisor_engine(engine)
@@ -147,12 +147,12 @@ class Supervisor:
         self.cell = cell
         self.store = store
         self.operator: Operator = operator or NoOperator()
-        self.problem = problem
+        self.problem = problem or default_problem(self.engine)
         self.max_depth = max_depth
         self.budget = budget
         self.progress = progress
         self.vocab = GoalVocabulary.of(self.engine)
-        self.init, self.goal = problem_of(self.engine, self.domain, problem)
+        self.init, self.goal = problem_of(self.engine, self.domain, self.problem)
         self.dispatch = Dispatcher(self.domain, self.monitor, cell, self.init)
         self.failures: list[FailureRecord] = []
         self.belief_ok = True

@@ -161,7 +161,7 @@ class SupervisedCampaign:
     """Products in a row on one store, one drawn fault each."""
 
     def __init__(self, make_cell: CellFactory, truth: Truth, engine: Engine, store: Any, operator: Any,
-                 kinds: Iterable[str] = DEFAULT_KINDS, problem: str = "cranfield",
+                 kinds: Iterable[str] = DEFAULT_KINDS, problem: str | None = None,
                  excursion_rate: float = EXCURSION_RATE) -> None:
         self.make_cell = make_cell
         self.truth = truth
@@ -169,9 +169,9 @@ class SupervisedCampaign:
         self.store = store
         self.operator = operator
         self.kinds = parse_kinds(list(kinds))
-        self.problem = problem
         self.excursion_rate = excursion_rate
         self.campaign = Campaign(lambda specs, seed: make_cell(specs, seed, []), engine, problem)
+        self.problem = self.campaign.problem
 
     def draw(self, rng: random.Random) -> tuple[Plan, str]:
         """A plan and one fault that concerns it."""

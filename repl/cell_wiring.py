@@ -15,6 +15,7 @@ from typing import Any
 from recall.lang import RecallError
 
 OPERATOR_MODES = ("ask", "planner", "none", "scripted")
+KB_HELP = "consult FILE after the shipped kb (repeatable): a product of your own, say"
 OPERATOR_HELP = ("who demonstrates a recovery when no episode fits: ask (type task operations; the "
                  "default on a terminal), planner (recall's complete planner plays the expert), none "
                  "(an unrecoverable failure stops the run, exit 4; the default elsewhere), scripted (the "
@@ -61,16 +62,33 @@ def store_location(arg: str | None) -> Path:
 class CellWiring:
     """The supervisor's engine, the cell layout from kb data, and cells."""
 
-    def __init__(self) -> None:
+    def __init__(self, kb_files: list[str] | None = None) -> None:
         from recall.kb.cell_data import layout_facts
+        from recall.kb.episode_service import episode_engine
         from recall.kb.supervisor import supervisor_engine
         from recall.sim.layout import CellLayout, LayoutError
 
-        self.engine = supervisor_engine()
+        try:
+            self.engine = supervisor_engine(episode_engine(list(kb_files or [])))
+        except OSError as e:
+            raise UsageError(str(e)) from None
         try:
             self.layout = CellLayout.from_facts(layout_facts(self.engine))
         except LayoutError as e:
             raise UsageError(f"cell layout: {e}") from None
+
+    def problem(self, name: str | None) -> str:
+        """The problem to run: `name`, checked, or the kb's default one."""
+        from recall.kb.planner import PlanningError, default_problem, problem_names
+        if name is None:
+            try:
+                return default_problem(self.engine)
+            except PlanningError as e:
+                raise UsageError(str(e)) from None
+        known = problem_names(self.engine)
+        if name not in known:
+            raise UsageError(f"no product {name!r} to assemble (known problems: {', '.join(known) or 'none'})")
+        return name
 
     def faults(self, specs: list[str], problem: str, objects: set[str] | None = None) -> list[Any]:
         """Parsed and validated fault specs (UsageError names the bad one);

@@ -27,13 +27,15 @@ from pathlib import Path
 from typing import Any
 
 from . import exitcodes
-from .cell_wiring import OPERATOR_HELP, UsageError
+from .cell_wiring import KB_HELP, OPERATOR_HELP, UsageError
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("campaign", help="many faulted products in a row: the learning curve",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--products", type=int, required=True, metavar="N", help="how many products")
+    p.add_argument("--problem", default=None,
+                   help="the product to assemble each time (default: the kb's default_problem/1, cranfield)")
     p.add_argument("--seed", type=int, default=0, help="seed of the fault draws and the cell")
     p.add_argument("--faults", metavar="KINDS", default="defective,slip,collision",
                    help="comma-separated fault kinds to draw from (defective, slip, collision, obstacle, "
@@ -41,6 +43,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--operator", metavar="MODE", default="planner", help=OPERATOR_HELP + "; default planner")
     p.add_argument("--store", metavar="PATH", help="episode store (default: a fresh temporary one)")
     p.add_argument("--plot", metavar="FILE.png", help="draw the learning curve")
+    p.add_argument("--kb", metavar="FILE", action="append", default=[], help=KB_HELP)
     p.add_argument("--json", action="store_true", help="print the report as one JSON object")
     p.set_defaults(func=run)
 
@@ -65,17 +68,18 @@ def run(args: argparse.Namespace) -> int:
         store_path = store_location(args.store) if args.store else \
             Path(tempfile.mkdtemp(prefix="recall-campaign-")) / "episodes.sqlite"
         operator = operator_for(args.operator, False)
-        wiring = CellWiring()
+        wiring = CellWiring(args.kb)
+        problem = wiring.problem(args.problem)
     except (UsageError, CampaignError, RecallError, OSError) as e:
         print(f"recall campaign: {e}", file=sys.stderr)
         return exitcodes.USAGE
 
     def make_cell(specs: list[str], seed: int, plan: list[Any]) -> Any:
-        return wiring.cell(wiring.faults(specs, "cranfield", plan_names([writeq(op) for op in plan])), seed)
+        return wiring.cell(wiring.faults(specs, problem, plan_names([writeq(op) for op in plan])), seed)
 
     try:
         with EpisodeStore(store_path) as store:
-            camp = SupervisedCampaign(make_cell, fired, wiring.engine, store, operator, kinds)
+            camp = SupervisedCampaign(make_cell, fired, wiring.engine, store, operator, kinds, problem)
             report = _run(camp, args, quiet)
     except StoreError as e:
         print(f"recall campaign: {e}", file=sys.stderr)

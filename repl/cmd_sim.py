@@ -37,12 +37,15 @@ diagnosis (the ground term as text, or null) with diagnosis_detail.
 
 def register(subparsers: Any) -> None:
     p = subparsers.add_parser(
-        "sim", help="run a plan on the simulated Cranfield cell",
+        "sim", help="run a plan on the simulated cell",
         description="Run task operations through their kb expansion on the 2D Pymunk cell and "
                     "report elementary operations, sensor readings and the final product.",
         epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--problem", default="cranfield", help="problem/product name (default cranfield)")
+    p.add_argument("--problem", default=None,
+                   help="problem/product name (default: the kb's default_problem/1, cranfield)")
     p.add_argument("--plan", metavar="FILE", help="plan file (JSON or one op per line)")
+    p.add_argument("--kb", metavar="FILE", action="append", default=[],
+                   help="consult FILE after the shipped kb (repeatable): a product of your own, say")
     p.add_argument("--fault", metavar="SPEC", action="append", default=[], help="inject a fault (see below)")
     p.add_argument("--seed", type=int, default=0, help="seed for sensor noise and fault timing")
     p.add_argument("--render", metavar="FILE", help="write a PNG of the end state or a GIF of the run")
@@ -92,12 +95,12 @@ def read_plan_lines(path: str) -> list[tuple[str, str]]:
     return out
 
 
-def planner_plan(problem: str) -> list[str]:
+def planner_plan(problem: str, engine: Any = None) -> list[str]:
     try:
         from recall.kb.planner import plan_problem  # type: ignore[import-not-found]
     except ImportError:
         raise UsageError("no --plan given and no planner available") from None
-    result = plan_problem(problem)
+    result = plan_problem(problem, engine=engine)
     if isinstance(result, dict):
         result = result.get("plan", [])
     elif hasattr(result, "plan"):
@@ -134,10 +137,9 @@ def _run(args: argparse.Namespace) -> int:
         writable(args.render, "--render", (".png", ".gif"))
     if args.plot_ft:
         writable(args.plot_ft, "--plot-ft", (".png",))
-    lines = read_plan_lines(args.plan) if args.plan else [(op, f"plan op {i}")
-                                                         for i, op in enumerate(planner_plan(args.problem), 1)]
     try:
         from recall.kb.cell_data import expand, layout_facts, make_engine, parse_op
+        from recall.kb.planner import default_problem
     except ImportError as e:
         raise UsageError(f"the knowledge engine is not available ({e})") from None
     from recall.sim.cell import Cell, UnknownOperation
@@ -145,7 +147,13 @@ def _run(args: argparse.Namespace) -> int:
     from recall.sim.faults import validate
     from recall.sim.layout import CellLayout, LayoutError
 
-    engine = make_engine()
+    try:
+        engine = make_engine(extra=args.kb)
+    except OSError as e:
+        raise UsageError(str(e)) from None
+    args.problem = args.problem or default_problem(engine)
+    plan = planner_plan(args.problem, engine) if not args.plan else []
+    lines = read_plan_lines(args.plan) if args.plan else [(op, f"plan op {i}") for i, op in enumerate(plan, 1)]
     try:
         layout = CellLayout.from_facts(layout_facts(engine))
     except LayoutError as e:
@@ -161,7 +169,7 @@ def _run(args: argparse.Namespace) -> int:
     for f in faults:
         if f.kind in ("collision", "slip") and f.op > len(items):
             raise UsageError(f"fault {f.spec()!r}: the plan has {len(items)} task operations")
-    monitoring = _Monitoring(terms, args.problem) if args.diagnose or args.plot_ft else None
+    monitoring = _Monitoring(terms, args.problem, engine) if args.diagnose or args.plot_ft else None
     gif = bool(args.render) and args.render.lower().endswith(".gif")
     cell = Cell(layout, faults, seed=args.seed, frame_every=0.25 if gif else None)
     start = cell.presence()
@@ -199,13 +207,13 @@ def _run(args: argparse.Namespace) -> int:
 class _Monitoring:
     """The believed states along the plan, the monitor and the diagnoser."""
 
-    def __init__(self, terms: list[Any], problem: str) -> None:
+    def __init__(self, terms: list[Any], problem: str, engine: Any) -> None:
         from recall.kb.diagnosis import Diagnoser
         from recall.kb.monitoring import Monitor, knowledge_engine
-        from recall.kb.planner import domain_for, load_engine, problem_of
+        from recall.kb.planner import domain_for, problem_of
         from recall.lang import writeq
 
-        self.engine = knowledge_engine(load_engine())
+        self.engine = knowledge_engine(engine)
         domain = domain_for(self.engine)
         state, _ = problem_of(self.engine, domain, problem)
         self.terms = terms

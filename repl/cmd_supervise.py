@@ -31,7 +31,7 @@ import sys
 from typing import Any
 
 from . import exitcodes
-from .cell_wiring import OPERATOR_HELP, UsageError
+from .cell_wiring import KB_HELP, OPERATOR_HELP, UsageError
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -49,10 +49,12 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def add_run_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--problem", default="cranfield", help="the product to assemble (default cranfield)")
+    p.add_argument("--problem", default=None,
+                   help="the product to assemble (default: the kb's default_problem/1, cranfield)")
     p.add_argument("--seed", type=int, default=0, help="seed of the sensor noise and fault timing")
     p.add_argument("--store", metavar="PATH", help="episode store (default $RECALL_STORE or the per-user store)")
     p.add_argument("--operator", metavar="MODE", help=OPERATOR_HELP)
+    p.add_argument("--kb", metavar="FILE", action="append", default=[], help=KB_HELP)
 
 
 def read_plan(path: str) -> list[str]:
@@ -77,7 +79,8 @@ def run(args: argparse.Namespace) -> int:
             writable(args.render, "--render", (".gif", ".png"))
         store_path = store_location(args.store)
         plan = read_plan(args.plan) if args.plan else None
-        wiring = CellWiring()
+        wiring = CellWiring(args.kb)
+        args.problem = wiring.problem(args.problem)
         faults = wiring.faults(args.fault, args.problem, plan_names(plan) if plan else None)
         interactive = sys.stdin.isatty() and sys.stdout.isatty()
         operator = operator_for(args.operator, interactive)
