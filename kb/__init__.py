@@ -2,8 +2,10 @@
 
 `default_kb_files()` lists the shipped .kb files in load order (the REPL and
 `recall plan` load them): the cell's knowledge, then every product file in
-kb/products/ (a product and its problems are data: adding one is adding a
-file there); `kb.planner` is the nominal planner.
+kb/products/ (a product and its problems are data: adding one is adding
+files there -- the product, its problem, the devices it brings and its
+layout; docs/new_product.md); `kb.planner` is the nominal planner, whose
+`load_engine` checks every product as the kb loads (kb.product_check).
 """
 from __future__ import annotations
 
@@ -21,6 +23,7 @@ DEFAULT_KB = (
     "op_taxonomy.kb",   # Fig. 6
     "planning.kb",      # cost_estimate/3, equivalent_states/2
     "problems.kb",      # initial_state/2, goal_state/2
+    "product_checks.kb",  # product_problem/2: what makes a product unusable (kb.product_check)
 )
 PRODUCTS_DIR = KB_DIR / "products"    # one .kb file per product and its problems
 

@@ -465,6 +465,8 @@ def load_engine(extra: Sequence[str] = (), base: Sequence[str] | None = None) ->
     files = list(default_kb_files() if base is None else base) + list(extra)
     for f in files:
         e.consult_file(f)
+    from .product_check import check
+    check(e)
     return e
 
 

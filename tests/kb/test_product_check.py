@@ -1,0 +1,151 @@
+"""The product check run as the kb loads: an inconsistent precedence graph, a
+component without a mate, a place the arm cannot reach -- each a clear error
+naming the fact and its file:line, exit 2 from `recall plan`, `recall sim`,
+`recall supervise` (and `recall campaign`), nothing run and no store made."""
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
+
+from recall.kb import KB_DIR
+from recall.kb.product_check import ProductError, check, problems
+from recall.lang import Engine
+from recall.repl.cli import main
+
+CYCLE = """\
+product_fixture(widget, fix_1).
+mate(widget, w1, side_plate, pose(0.0, 0.0, 0.0, 0.0), [], [w2]).
+mate(widget, w2, spacer_peg, pose(0.0, 0.0, 0.0, 0.002), [w1, w3], [w3]).
+mate(widget, w3, spacer_peg, pose(0.0, 0.0, 0.0, 0.002), [w2], [w2]).
+problem(widget, widget).
+"""
+UNMATED = """\
+product_fixture(widget, fix_1).
+mate(widget, w1, side_plate, pose(0.0, 0.0, 0.0, 0.0), [], [w2]).
+mate(widget, w2, spacer_peg, pose(0.0, 0.0, 0.0, 0.002), [w1], []).
+component_contacts(w1, [w2]).
+component_contacts(w2, [w1, w9]).
+problem(widget, widget).
+"""
+UNREACHABLE = """\
+feeder(feeder_far).
+feeder_pose(feeder_far, 0.38, 0.30, 0.0).
+feeder_part(feeder_far, side_plate).
+"""
+CASES = {"cycle": (CYCLE, 3, "precedence cycle in product widget: w2 -> w3 -> w2"),
+         "unmated": (UNMATED, 5, "component w9 (a contact of w2) has no mate/6 fact"),
+         "unreachable": (UNREACHABLE, 2, "feeder feeder_far at (0.380, 0.300): out of the reach of scara")}
+
+
+def write(tmp_path: Path, name: str) -> tuple[Path, str]:
+    text, line, message = CASES[name]
+    path = tmp_path / f"{name}.kb"
+    path.write_text(text)
+    return path, f"{path}:{line}: {message}"
+
+
+def test_the_shipped_products_pass_the_check():
+    from recall.kb.planner import load_engine
+    assert problems(load_engine()) == []
+
+
+@pytest.mark.parametrize("name", sorted(CASES))
+@pytest.mark.parametrize("command", [["plan"], ["sim"], ["supervise", "--operator", "none"],
+                                     ["campaign", "--products", "1"]])
+def test_a_bad_product_is_exit_2_naming_the_fact_and_its_line(tmp_path, capsys, name, command):
+    path, want = write(tmp_path, name)
+    store = tmp_path / "episodes.sqlite"
+    extra = ["--store", str(store)] if command[0] in ("supervise", "campaign") else []
+    code = main(command + ["--kb", str(path)] + extra)
+    err = capsys.readouterr().err
+    assert code == 2
+    assert want in err and "Traceback" not in err
+    assert not store.exists()
+
+
+CELL = ("vocabulary.kb", "taxonomy.kb", "cell.kb", "cell_layout.kb", "products/cranfield.kb", "product_checks.kb")
+
+
+def checked(text: str) -> list[str]:
+    """The problems of a product written alone with the cell's layout."""
+    e = Engine()
+    for name in CELL:
+        e.consult_file(str(KB_DIR / name))
+    e.consult_text(text, source="product.kb")
+    return [p.text() for p in problems(e)]
+
+
+def test_a_component_listed_before_one_it_needs():
+    got = checked("mate(w, a, side_plate, pose(0.0, 0.0, 0.0, 0.0), [b], []).\n"
+                  "mate(w, b, side_plate, pose(0.0, 0.0, 0.0, 0.0), [], [a]).\n")
+    assert got == ["product.kb:1: mate/6 of product w lists a before b, which it needs: "
+                   "list every component after the ones in its Prev"]
+
+
+def test_next_lists_must_be_the_inverse_of_prev():
+    got = checked("mate(w, a, side_plate, pose(0.0, 0.0, 0.0, 0.0), [], []).\n"
+                  "mate(w, b, side_plate, pose(0.0, 0.0, 0.0, 0.0), [a], []).\n")
+    assert got == ["product.kb:1: b needs a first, but the Next list of a lacks b (Next is the inverse of Prev)"]
+
+
+def test_a_laid_out_product_needs_a_mate_pose_for_every_component():
+    got = checked("product_fixture(w, fix_1).\n"
+                  "mate(w, a, side_plate, pose(0.0, 0.0, 0.0, 0.0), [], []).\n"
+                  "mate(w, b, side_plate, pose(0.0, 0.0, 0.0, 0.0), [], []).\n"
+                  "mate_pose(w, a, side_plate, 0.0, 0.0, 0.0, 0.0, 0.004).\n")
+    assert got == ["product.kb:3: component b of product w has no mate pose (mate_pose/8): the cell cannot place it"]
+
+
+def test_a_place_inside_the_reach_but_beyond_the_elbow_limit():
+    # 0.08 m from the shoulder: within |l1 - l2|..l1 + l2, but the elbow would
+    # have to fold further than its 2.53 rad
+    got = checked("table_spot(ts_near, 0.08, 0.0).\n")
+    assert got == ["product.kb:1: table spot ts_near at (0.080, 0.000): scara reaches it only beyond its joint limits"]
+
+
+def test_a_mate_pose_out_of_reach_in_its_fixture():
+    got = checked("product_fixture(w, fix_1).\n"
+                  "mate(w, a, side_plate, pose(0.0, 0.2, 0.0, 0.0), [], []).\n"
+                  "mate_pose(w, a, side_plate, 0.0, 0.2, 0.0, 0.0, 0.004).\n")
+    assert len(got) == 1 and got[0].startswith("product.kb:3: mate pose of a in fixture fix_1 at (0.000, 0.440)")
+
+
+def test_product_error_names_the_first_problem_and_counts_the_rest():
+    e = Engine()
+    for name in CELL:
+        e.consult_file(str(KB_DIR / name))
+    e.consult_text(CYCLE + "component_contacts(w1, [w9]).\n", source="p.kb")
+    with pytest.raises(ProductError) as err:
+        check(e)
+    assert str(err.value).startswith("p.kb:3: precedence cycle") and "more problem" in str(err.value)
+
+
+@st.composite
+def dags(draw):
+    n = draw(st.integers(2, 6))
+    edges = {(i, j) for j in range(n) for i in range(j) if draw(st.booleans())}
+    return n, edges
+
+
+def product_text(n: int, edges: set[tuple[int, int]]) -> str:
+    """Components c0..c{n-1} in index order; (i, j): c_j needs c_i."""
+    lines = []
+    for k in range(n):
+        prev = [f"c{i}" for i, j in sorted(edges) if j == k]
+        nxt = [f"c{j}" for i, j in sorted(edges) if i == k]
+        lines.append(f"mate(w, c{k}, side_plate, pose(0.0, 0.0, 0.0, 0.0), [{', '.join(prev)}], [{', '.join(nxt)}]).")
+    return "\n".join(lines) + "\n"
+
+
+@settings(max_examples=25, deadline=None)
+@given(dags())
+def test_an_acyclic_precedence_graph_in_order_passes_and_a_back_edge_is_a_cycle(graph):
+    n, edges = graph
+    assert checked(product_text(n, edges)) == []
+    i, j = 0, n - 1                      # c0 now also needs c{n-1}: with a path c0 ... c{n-1}, a cycle
+    path = edges | {(k, k + 1) for k in range(n - 1)}
+    got = checked(product_text(n, path | {(j, i)}))
+    assert got and "precedence cycle in product w" in got[0]
