@@ -26,6 +26,8 @@ def register(subparsers: Any) -> None:
                         "strategy) or bfs (no estimate)")
     p.add_argument("--max-expansions", type=int, default=None, metavar="N",
                    help="give up after N expanded nodes")
+    p.add_argument("--render", metavar="FILE.png",
+                   help="draw the plan as a timeline of the grippers, pallets, fixture and feeders")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.set_defaults(func=run)
 
@@ -52,6 +54,8 @@ def run(args: argparse.Namespace) -> int:
     from recall.lang import RecallError
 
     try:
+        if args.render:
+            _writable(args.render)
         engine, domain = _load(args)
         if args.problem is None:
             args.problem = default_problem(engine)
@@ -73,11 +77,29 @@ def run(args: argparse.Namespace) -> int:
     except (PlanningError, RecallError) as e:
         print(f"recall plan: {e}", file=sys.stderr)
         return 2
+    if args.render and result.solved:
+        from .plan_render import save_timeline, timeline
+        opt = "optimal" if result.optimal else "not proven optimal"
+        save_timeline(timeline(engine, domain, init, result.steps,
+                               f"recall plan {args.problem}: {result.length} operations ({opt})"), args.render)
     if args.json:
-        print(json.dumps(result.to_json()))
+        data = result.to_json()
+        if args.render:
+            data["render"] = args.render if result.solved else None
+        print(json.dumps(data))
     else:
         _print(result)
+        if args.render and result.solved:
+            print(f"plan timeline saved to {args.render}")
     return 0 if result.solved else 1
+
+
+def _writable(path: str) -> None:
+    from . import cmd_sim
+    try:
+        cmd_sim.writable(path, "--render", (".png",))
+    except cmd_sim.UsageError as e:
+        raise _Usage(str(e)) from None
 
 
 def _print(result: Any) -> None:
