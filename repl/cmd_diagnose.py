@@ -33,6 +33,8 @@ def register(subparsers: Any) -> None:
     t.add_argument("--out", metavar="FILE.kb", help="model file (default: the shipped kb/diagnosis_model.kb)")
     t.add_argument("--envelope", metavar="FILE.kb",
                    help="envelope file (default: the shipped kb/diagnosis_envelope.kb)")
+    t.add_argument("--problem", default=None,
+                   help="the product whose runs to learn from (default: the kb's default_problem/1)")
     t.add_argument("--json", action="store_true", help="print a summary as JSON")
     t.set_defaults(func=run)
     e = sub.add_parser("eval", help="score the model on a fresh held-out campaign")
@@ -40,19 +42,22 @@ def register(subparsers: Any) -> None:
     e.add_argument("--seed", type=int, default=2, help="campaign seed (default 2)")
     e.add_argument("--model", metavar="FILE.kb", help="model file (default: the shipped one)")
     e.add_argument("--envelope", metavar="FILE.kb", help="envelope file (default: the shipped one)")
+    e.add_argument("--problem", default=None,
+                   help="the product whose faults to diagnose (default: the kb's default_problem/1); "
+                        "a product the model was not trained on tests how far it carries")
     e.add_argument("--json", action="store_true", help="print the scores as JSON")
     e.set_defaults(func=run)
 
 
-def cell_campaign(envelope: str | None = None):
-    """A Campaign on the simulated cell, with a Monitor on the given envelope."""
+def cell_campaign(envelope: str | None = None, problem: str | None = None):
+    """A Campaign of a problem on the simulated cell, with a Monitor on the given envelope."""
     from recall.kb.diagnosis_campaign import Campaign
     from recall.kb.monitoring import ENVELOPE_FILE, Envelope, Monitor
     from recall.sim.cell import Cell
     from recall.sim.layout import CellLayout
 
     holder: dict[str, CellLayout] = {}
-    campaign = Campaign(lambda faults, seed: Cell(holder["layout"], faults, seed=seed))
+    campaign = Campaign(lambda faults, seed: Cell(holder["layout"], faults, seed=seed), problem=problem)
     holder["layout"] = CellLayout.from_facts(campaign.layout)
     path = Path(envelope) if envelope else ENVELOPE_FILE
     if path.exists():
@@ -104,8 +109,8 @@ def train(args: argparse.Namespace) -> int:
     _writable(out, "model file")
     _writable(env_out, "envelope file")
     command = (f"recall diagnose train --examples {args.examples} --nominal {args.nominal} "
-               f"--seed {args.seed}")
-    campaign, _ = cell_campaign(None)
+               f"--seed {args.seed}" + (f" --problem {args.problem}" if args.problem else ""))
+    campaign, _ = cell_campaign(None, args.problem)
     with _progress(args, "nominal runs") as p:
         bands = campaign.learn_envelope(args.nominal, args.seed, progress=p)
     env_text = envelope_kb(bands, command)
@@ -133,7 +138,7 @@ def evaluate(args: argparse.Namespace) -> int:
 
     if args.examples < 1:
         raise UsageError("--examples must be at least 1")
-    campaign, monitor = cell_campaign(args.envelope)
+    campaign, monitor = cell_campaign(args.envelope, args.problem)
     model = load_model(args.model) if args.model else None
     diagnoser = Diagnoser(campaign.engine, model, monitor)
     with _progress(args, "held-out campaign") as p:

@@ -26,3 +26,8 @@ def test_sim_reads_an_extra_kb_file(tmp_path, capsys):
     extra.write_text("table_spot(ts_extra, 0.9, 0.9).\n")
     assert main(["sim", "--kb", str(extra), "--json"]) == 2
     assert f"{extra}:1: table spot ts_extra at (0.900, 0.900): out of the reach" in capsys.readouterr().err
+
+
+def test_diagnose_eval_names_an_unknown_problem(capsys):
+    assert main(["diagnose", "eval", "--problem", "nope", "--examples", "1"]) == 2
+    assert "unknown problem 'nope'" in capsys.readouterr().err
