@@ -26,6 +26,8 @@ def register(subparsers: Any) -> None:
     p.add_argument("--situation", metavar="SITUATION.kb",
                    help="export the recovery problem of a failure situation instead (failure state "
                         "-> the state the nominal plan expected; ADL)")
+    p.add_argument("--json", action="store_true",
+                   help="print {domain, problem, problem_name, strips, situation} as JSON")
     p.set_defaults(func=run)
 
 
@@ -45,6 +47,7 @@ def run(args: argparse.Namespace) -> int:
                 return 2
             engine, _domain, situation = situation_from_file(args.situation)
             dom, prob = write_recovery_pddl(engine, situation, args.outdir)
+            problem = None
         else:
             engine = load_engine(args.kb)
             from recall.kb.planner import default_problem
@@ -56,5 +59,10 @@ def run(args: argparse.Namespace) -> int:
     except OSError as e:
         print(f"recall pddl: cannot write {args.outdir}: {e.strerror}", file=sys.stderr)
         return 2
-    print(f"wrote {dom} and {prob}")
+    if getattr(args, "json", False):
+        import json
+        print(json.dumps({"domain": str(dom), "problem": str(prob), "problem_name": problem,
+                          "strips": bool(args.strips), "situation": args.situation}))
+    else:
+        print(f"wrote {dom} and {prob}")
     return 0

@@ -32,6 +32,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--limit", type=int, default=RUN_INFERENCE_LIMIT, metavar="N",
                    help=f"inference limit per goal (default {RUN_INFERENCE_LIMIT:,}; 0 = none)")
     add_memory_argument(p)
+    p.add_argument("--json", action="store_true",
+                   help="print one JSON object: exit_code, result (true, false, error or halt), "
+                        "output (what the program wrote), messages (warnings and errors)")
     p.set_defaults(func=run)
 
 
@@ -60,6 +63,27 @@ def describe_error(exc: BaseException) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
+    if getattr(args, "json", False):
+        return run_json(args)
+    return run_program(args)
+
+
+def run_json(args: argparse.Namespace) -> int:
+    """The run with what it writes and says captured, reported as JSON."""
+    import io
+    import json
+    from contextlib import redirect_stderr, redirect_stdout
+
+    out, err = io.StringIO(), io.StringIO()
+    with redirect_stdout(out), redirect_stderr(err):
+        code = run_program(args)
+    result = {0: "true", 1: "false", 2: "error"}.get(code, "halt")
+    print(json.dumps({"files": args.files, "goal": args.goal, "exit_code": code, "result": result,
+                      "output": out.getvalue(), "messages": err.getvalue().splitlines()}))
+    return code
+
+
+def run_program(args: argparse.Namespace) -> int:
     if not apply_memory_argument(args):
         return 2
     try:
