@@ -156,8 +156,9 @@ def _has_vars(t: Any) -> bool:
 # The recovery goal: the expected state, up to equivalence. Which fluents
 # place an object where the recovery may leave a replaced part, which hold
 # the stock a replacement may come from, which mark an object unusable and
-# which give its type is kb data (recovery_leftover_place/1,
-# recovery_stock_place/1, unusable_object/1, object_type_fluent/1 in
+# which give its type, and which types of object may never be left behind, is
+# kb data (recovery_leftover_place/1, recovery_stock_place/1,
+# unusable_object/1, object_type_fluent/1, recovery_clears_type/1 in
 # planning.kb).
 
 @dataclass
@@ -166,6 +167,7 @@ class GoalVocabulary:
     stock: frozenset              # fluent names of the places stock waits in
     unusable: frozenset           # fluent names that mark an object unusable (defective)
     typed: str                    # the fluent giving an object's part type
+    cleared: frozenset = frozenset()   # object types a recovery must take away (foreign objects)
 
     @classmethod
     def of(cls, engine: Engine) -> GoalVocabulary:
@@ -175,14 +177,17 @@ class GoalVocabulary:
             return frozenset(writeq(x) for (x,) in facts_of(engine, pred, None))
         typed = names("object_type_fluent")
         return cls(names("recovery_leftover_place"), names("recovery_stock_place"), names("unusable_object"),
-                   next(iter(typed)) if typed else "object_type")
+                   next(iter(typed)) if typed else "object_type", names("recovery_clears_type"))
 
 
 def leftovers(state: State, expected: State, vocab: GoalVocabulary) -> set[Any]:
     """Objects the recovery may leave behind: in a leftover place now, not in
     that place in the expected state, and either unusable or not part of the
-    expected state at all (parts that were replaced, or fetched and not used)."""
+    expected state at all (parts that were replaced, or fetched and not used)
+    -- but never an object of a type the recovery must clear away."""
     expected_left = {f.args[0] for f in expected.facts if type(f) is Struct and f.name in vocab.leftover}
+    cleared = {f.args[0] for f in state.facts
+               if type(f) is Struct and f.name == vocab.typed and writeq(f.args[1]) in vocab.cleared}
     mentioned = set()
     for f in expected.facts:
         if type(f) is Struct:
@@ -192,7 +197,7 @@ def leftovers(state: State, expected: State, vocab: GoalVocabulary) -> set[Any]:
     for f in state.facts:
         if type(f) is Struct and f.name in vocab.leftover:
             o = f.args[0]
-            if o not in expected_left and (o in unusable or o not in mentioned):
+            if o not in expected_left and o not in cleared and (o in unusable or o not in mentioned):
                 out.add(o)
     return out
 

@@ -31,8 +31,9 @@ from .diagnosis import Diagnoser, Diagnosis
 from .grounding import FRESH_PREFIX, next_fresh
 from .monitoring import FailureEvent, Monitor, knowledge_engine, op_text
 from .operator_modes import Demonstration, DemonstrationRequest, NoOperator, Operator, StepOutcome
+from .operators import facts_of
 from .planner import Domain, Step, domain_for, parse_op, problem_of, search
-from .recovery import DEFAULT_BUDGET, plan_recovery
+from .recovery import DEFAULT_BUDGET, operator_classes, plan_recovery
 from .situations import GoalVocabulary, RecoveryGoal
 from .state import State
 from .supervisor_dispatch import Dispatcher
@@ -152,6 +153,8 @@ class Supervisor:
         self.budget = budget
         self.progress = progress
         self.vocab = GoalVocabulary.of(self.engine)
+        self.first_classes = ({writeq(c) for (c,) in facts_of(self.engine, "recovery_runs_first", None)}
+                              if ("recovery_runs_first", 1) in self.engine.preds else set())
         self.init, self.goal = problem_of(self.engine, self.domain, problem)
         self.dispatch = Dispatcher(self.domain, self.monitor, cell, self.init)
         self.failures: list[FailureRecord] = []
@@ -411,7 +414,7 @@ class Supervisor:
         """Run a recovery plan on the cell, monitored; a step that no longer
         applies after a nested failure gets the rest replanned."""
         failure_rec = self._current[0]
-        plan = list(steps)
+        plan = self.runs_first(list(steps), goal)
         executed: list[Any] = []
         replans = 0
         i = 0
@@ -440,6 +443,25 @@ class Supervisor:
             if not r.solved:
                 return False, executed
             plan, i = [s.op for s in r.steps], 0
+
+    def runs_first(self, steps: list[Any], goal: RecoveryGoal) -> list[Any]:
+        """The plan with its steps of the classes that run first
+        (recovery_runs_first/1: a repair before the robot moves again) moved to
+        the front, when the plan so ordered still applies step by step from the
+        believed state and reaches the goal; else the plan as it is."""
+        classes = operator_classes(self.domain)
+        first = [s for s in steps if classes.get(s.name if type(s) is Struct else "") in self.first_classes]
+        if not first or steps[:len(first)] == first:
+            return steps
+        ordered = first + [s for s in steps if classes.get(s.name if type(s) is Struct else "")
+                           not in self.first_classes]
+        state = self.dispatch.state
+        for s in ordered:
+            check, step = self.domain.check_step(state, s)
+            if not check.ok or step is None:
+                return steps
+            state = self.domain.apply(state, step)
+        return ordered if goal.reached(state) else steps
 
     def _request(self, op: Any, d: Diagnosis, failure: State, expected: State, replaced: set[Any], depth: int,
                  goal: RecoveryGoal) -> DemonstrationRequest:

@@ -51,7 +51,6 @@ TOOL_SEAT_Z = 0.02      # fingertip height when a tool sits in its place
 FLAW_SPREAD = 0.0015    # m: a flaw lies within this radius of its seat's contact point
 TABLE_FRICTION = 4.0    # m/s^2: deceleration of a part sliding on the table (mu g)
 MAINTENANCE_TIME = 5.0  # s: clearing a chute, refilling a feeder, replacing a gripper
-FOREIGN_REACH = 0.12    # m: how far from the arm a foreign object is looked for and taken away
 
 
 class UnknownOperation(ValueError):
@@ -1064,11 +1063,10 @@ class Cell:
         return ""
 
     def op_remove_foreign_object(self) -> str | _Stop:
-        """Foreign objects near where the arm is are taken off the table."""
+        """The table is cleared of foreign objects (a person looks over the work
+        area, not only where the arm stopped: the arm may have moved since)."""
         self._wait(MAINTENANCE_TIME)
-        tip = self.tip_pose
-        near = [ob for ob in self.obstacles if math.hypot(ob.body.position.x - tip.x, ob.body.position.y - tip.y)
-                <= FOREIGN_REACH]
+        near = list(self.obstacles)
         for ob in near:
             self.space.remove(ob.body, ob.shape)
             self.obstacles.remove(ob)

@@ -185,3 +185,20 @@ def test_a_breakdown_is_repaired_by_the_demonstrated_maintenance(tmp_path, fault
     (f,) = r.failures
     assert r.completed and f.recovered_by == "operator" and f.recovery_plan[0] == first
     assert f.recovery_plan[1] == f.op and f.truth == [fault]
+
+
+@pytest.mark.parametrize("second", ["obstacle:0.1717,0.1427,h=0.15", "collision:op=10,at=0.3"])
+def test_a_foreign_object_is_taken_away_before_the_retry_and_learned(tmp_path, second):
+    """The planner's recovery clears the believed foreign object first (the
+    recovery goal leaves none behind, repairs run first); the episode it
+    becomes recovers the next foreign object, standing or gone, with no
+    repeated failure."""
+    with EpisodeStore(tmp_path / "s.sqlite") as store:
+        _, first = supervise(cell(["obstacle:0.1717,0.1427,h=0.15"]), store, PlannerOperator())
+        _, again = supervise(cell([second], seed=3), store, NoOperator())
+    (f,) = first.failures
+    assert first.completed and f.recovered_by == "planner" and f.learned_episode
+    assert f.recovery_plan[0].startswith("remove_object(") and f.recovery_plan[-1] == f.op
+    (g,) = again.failures
+    assert again.completed and g.diagnosis_class == "unknown_object"
+    assert g.recovered_by == "episode" and g.recovery_plan[0].startswith("remove_object(")
