@@ -23,7 +23,7 @@ from typing import Any
 from . import codegen
 from .compile import CStruct, Local, build, compile_clause
 from .database import Pred
-from .errors import InferenceLimitExceeded, Interrupted, PrologError
+from .errors import Halt, InferenceLimitExceeded, Interrupted, PrologError, PrologSyntaxError, RecallError
 from .operators import STANDARD, OpTable
 from .terms import NIL, Atom, Goal, Struct, Var, deref, rebuild, resolve
 
@@ -73,6 +73,36 @@ def representation_error(kind: str) -> PrologThrow:
 
 def permission_error(action: str, kind: str, culprit: Any) -> PrologThrow:
     return PrologThrow(Struct("error", (Struct("permission_error", (Atom(action), Atom(kind), culprit)), Var())))
+
+
+def uninstantiation_error(culprit: Any) -> PrologThrow:
+    return PrologThrow(Struct("error", (Struct("uninstantiation_error", (culprit,)), Var())))
+
+
+def syntax_error(message: str) -> PrologThrow:
+    return PrologThrow(Struct("error", (Struct("syntax_error", (Atom(message),)), Var())))
+
+
+# What the last-resort guard lets through: the engine's own signals and the
+# resource errors the machine maps itself.
+PASS_THROUGH = (RecallError, Halt, MemoryError, RecursionError)
+
+
+def python_error(exc: Exception, key: tuple[str, int] | None) -> PrologThrow:
+    """The last-resort guard: a Python exception that escaped a builtin, as a
+    catchable error(Formal, context(Name/Arity, Message)). A builtin should
+    raise its ISO error itself; this keeps a missed case from being a crash."""
+    if isinstance(exc, PrologSyntaxError):
+        formal: Any = Struct("syntax_error", (Atom(exc.message),))
+    elif isinstance(exc, ZeroDivisionError):
+        formal = Struct("evaluation_error", (Atom("zero_divisor"),))
+    elif isinstance(exc, OverflowError):
+        formal = Struct("evaluation_error", (Atom("float_overflow"),)) if "float" in str(exc) or \
+            "math range" in str(exc) else Struct("representation_error", (Atom("max_integer"),))
+    else:
+        formal = Struct("system_error", (Atom(f"{type(exc).__name__}: {exc}"),))
+    where = indicator(*key) if key is not None else Var()
+    return PrologThrow(Struct("error", (formal, Struct("context", (where, Var())))))
 
 
 def indicator(name: str, arity: int) -> Struct:
@@ -427,6 +457,10 @@ class Engine:
                             except PrologThrow as exc:
                                 _add_context(exc.term, (goal.name, len(args)))
                                 raise
+                            except PASS_THROUGH:
+                                raise
+                            except Exception as exc:
+                                raise python_error(exc, (goal.name, len(args))) from None
                             inferences = self.inferences
                             if ok:
                                 cont = nxt
@@ -455,8 +489,8 @@ class Engine:
                             continue
                         if kind == K_NONDET:
                             self.inferences = inferences
-                            gen = obj(self, args)
                             try:
+                                gen = obj(self, args)
                                 cont = self._resume_gen(gen, len(trail), nxt, cps)
                             except PrologThrow as exc:
                                 _add_context(exc.term, (goal.name, len(args)))
@@ -534,11 +568,23 @@ class Engine:
             r = next(gen, False)
         except StopIteration:
             return False
+        except (PrologThrow, *PASS_THROUGH):
+            raise
+        except Exception as exc:
+            raise python_error(exc, self._generator_key(gen)) from None
         if r is False:
             return False
         if r is not LAST:
             cps.append((CP_GEN, tl, gen, nxt))
         return nxt
+
+    def _generator_key(self, gen: Any) -> tuple[str, int] | None:
+        """The predicate whose generator `gen` is (only on the guard's path)."""
+        code = getattr(gen, "gi_code", None)
+        for key, (kind, obj) in self.table.items():
+            if kind == K_NONDET and getattr(obj, "__code__", None) is code:
+                return key
+        return None
 
     def _fluent_gen(self, goal: Any) -> Iterator[bool]:
         state = self.state
@@ -553,16 +599,23 @@ class Engine:
 
     def _unknown_user(self, pred: Pred) -> None:
         """A call to a predicate that exists only because something refers to it."""
-        if self.flags.get("unknown") != "fail":
+        if not self._unknown_tolerated((pred.name, pred.arity)):
             raise existence_error("procedure", indicator(pred.name, pred.arity))
 
     def _unknown(self, key: tuple[str, int], goal: Any) -> tuple[int, Any] | None:
         p = self.preds.get(key)
         if p is not None:
             return (K_USER, p)
-        if self.flags.get("unknown") == "fail":
+        if self._unknown_tolerated(key):
             return None
         raise existence_error("procedure", indicator(*key))
+
+    def _unknown_tolerated(self, key: tuple[str, int]) -> bool:
+        """The unknown flag: error (raise), fail, or warning (say so and fail)."""
+        mode = self.flags.get("unknown")
+        if mode == "warning":
+            self.warn(f"Warning: Unknown procedure: {key[0]}/{key[1]}")
+        return mode in ("fail", "warning")
 
     def _special(self, goal: tuple, cutb: int, nxt: Any, cps: list) -> Any:
         tag = goal[0]
@@ -635,6 +688,8 @@ class Engine:
                 raise instantiation_error()
             elif type(g) not in (Atom, Struct):
                 raise type_error("callable", g)
+            elif g.name in _BODY_CONTROL:
+                check_body(g)
             return (g, len(cps), nxt)
         if code == C_ONCE:
             height = len(cps)
@@ -761,6 +816,22 @@ def _add_context(ball: Any, key: tuple[str, int]) -> None:
         ctx = deref(ball.args[1])
         if type(ctx) is Var:
             ctx.ref = Struct("context", (indicator(*key), Var()))
+
+
+_BODY_CONTROL = frozenset((",", ";", "->", "*->", "|"))
+
+
+def check_body(goal: Any) -> None:
+    """call/1 converts its whole goal to a body first (ISO 7.6.2): a number
+    anywhere in its control structure is type_error(callable, Goal) before
+    any of it runs."""
+    stack = [goal]
+    while stack:
+        g = deref(stack.pop())
+        if type(g) is Struct and g.name in _BODY_CONTROL and len(g.args) == 2:
+            stack.extend(g.args)
+        elif type(g) is not Var and type(g) not in (Atom, Struct):
+            raise type_error("callable", goal)
 
 
 def add_args(goal: Any, extra: tuple) -> Any:

@@ -66,6 +66,10 @@ def describe(term: Any) -> str:
         text = f"Not enough resources: {writeq(args[0])}"
     elif name == "syntax_error" and len(args) == 1:
         text = f"Syntax error: {writeq(args[0]) if type(deref(args[0])) is not PString else deref(args[0]).value}"
+    elif name == "system_error" and len(args) == 1:
+        text = f"internal error: {deref(args[0]).name if type(deref(args[0])) is Atom else writeq(args[0])}"
+    elif name == "uninstantiation_error" and len(args) == 1:
+        text = f"Cannot unify {writeq(args[0])} with a term: it must be unbound"
     elif name == "recall_error" and len(args) == 1:
         # raised by the kb's commands: the message is already for people
         text = deref(args[0]).value if type(deref(args[0])) is PString else writeq(args[0])

@@ -15,7 +15,9 @@ def _format_error(message: str) -> PrologThrow:
     return PrologThrow(Struct("error", (Struct("format", (PString(message),)), Var())))
 
 
-def format_text(engine: Any, fmt: str, args: Any) -> str:
+def format_text(engine: Any, fmt: str, args: Any, column: int = 0) -> str:
+    """The text format/2 writes; `column` is where the output stream's
+    current line already is, for the column stops."""
     items = to_list(args)
     queue = list(items) if items is not None else [args]
     out: list[str] = []          # text of the current line segment
@@ -29,7 +31,7 @@ def format_text(engine: Any, fmt: str, args: Any) -> str:
     def current_column() -> int:
         text = text_so_far()
         nl = text.rfind("\n")
-        return len(text) - (nl + 1)
+        return len(text) - (nl + 1) + (column if nl < 0 else 0)
 
     def next_arg() -> Any:
         if not queue:

@@ -155,19 +155,40 @@ bagof(Template, Goal0, List) :-
         '$bagof_groups'(Pairs, Witness, List)
     ).
 
+%   Ground witnesses are grouped in the standard order (as SWI-Prolog
+%   does); witnesses with variables are grouped in the order their first
+%   solution came, each group gathering the solutions whose witness is a
+%   variant of its first (ISO 8.10.2.4).
 '$bagof_groups'(Pairs, Witness, List) :-
-    keysort(Pairs, Sorted),
-    '$pick_groups'(Sorted, Groups),
+    (   '$ground_keys'(Pairs)
+    ->  keysort(Pairs, Sorted), '$pick_groups'(Sorted, Groups)
+    ;   '$variant_groups'(Pairs, Groups)
+    ),
     member(W-List, Groups),
     Witness = W.
+
+'$ground_keys'([]).
+'$ground_keys'([W-_|Ps]) :- ground(W), '$ground_keys'(Ps).
 
 '$pick_groups'([], []).
 '$pick_groups'([W-T|Rest], [W-[T|Ts]|Groups]) :-
     '$same_witness'(Rest, W, Ts, Rest1),
     '$pick_groups'(Rest1, Groups).
-'$same_witness'([W1-T|Rest], W, [T|Ts], Rest1) :- W1 =@= W, !, W1 = W,
+'$same_witness'([W1-T|Rest], W, [T|Ts], Rest1) :- W1 == W, !,
     '$same_witness'(Rest, W, Ts, Rest1).
 '$same_witness'(Rest, _, [], Rest).
+
+'$variant_groups'([], []).
+'$variant_groups'([W-T|Rest], [W-[T|Ts]|Groups]) :-
+    '$variant_pick'(Rest, W, Ts, Others),
+    '$variant_groups'(Others, Groups).
+'$variant_pick'([], _, [], []).
+'$variant_pick'([W1-T|Rest], W, Ts, Others) :-
+    (   W1 =@= W
+    ->  W1 = W, Ts = [T|Ts1], Others = Others1
+    ;   Ts = Ts1, Others = [W1-T|Others1]
+    ),
+    '$variant_pick'(Rest, W, Ts1, Others1).
 
 setof(Template, Goal, List) :-
     bagof(Template, Goal, List0),
@@ -182,8 +203,6 @@ setof(Template, Goal, List) :-
     (   '$var_memberchk'(V, Bound) -> Free = Free1 ; Free = [V|Free1] ),
     '$free_vars'(Vs, Bound, Free1).
 '$var_memberchk'(V, [W|Ws]) :- ( V == W -> true ; '$var_memberchk'(V, Ws) ).
-
-_ ^ Goal :- call(Goal).
 
 aggregate_all(count, G, C) :- !, findall(x, G, L), length(L, C).
 aggregate_all(count(T), G, C) :- !, findall(T, G, L), length(L, C).
@@ -215,11 +234,6 @@ holds((A ; B)) :- !, ( holds(A) ; holds(B) ).
 holds(C) :- call(C).
 
 all(X, List, C) :- holds(all(X, List, C)).
-
-%   =@= (variant check) via copy and numbervars.
-A =@= B :- \+ \+ ( copy_term(A, A1), copy_term(B, B1),
-                   numbervars(A1, 0, N), numbervars(B1, 0, N), A1 == B1 ).
-A \=@= B :- \+ A =@= B.
 
 partition(Pred, List, Less, Equal, Greater) :- '$partition5'(List, Pred, Less, Equal, Greater).
 '$partition5'([], _, [], [], []).

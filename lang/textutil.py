@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from .engine import PrologThrow, instantiation_error, type_error
+from .engine import PrologThrow, instantiation_error, representation_error, type_error
 from .terms import NIL, Atom, PString, Struct, Var, deref, list_items, mklist
 from .writer import format_float
 
@@ -29,6 +29,8 @@ def text_of(t: Any, what: str = "atom") -> str:
             for x in items:
                 x = deref(x)
                 if type(x) is int:
+                    if not 0 <= x <= 0x10FFFF:
+                        raise representation_error("character_code")
                     out.append(chr(x))
                 elif type(x) is Atom and len(x.name) == 1:
                     out.append(x.name)

@@ -83,8 +83,10 @@ def format_number(value: int | float) -> str:
 class Writer:
     def __init__(self, quoted: bool = True, ops: OpTable | None = None,
                  ignore_ops: bool = False, var_names: dict[int, str] | None = None,
-                 max_depth: int = 0, bare_args: bool = False, spacing: bool = False) -> None:
+                 max_depth: int = 0, bare_args: bool = False, spacing: bool = False,
+                 numbervars: bool = False) -> None:
         self.quoted = quoted
+        self.numbervars = numbervars    # '$VAR'(N) written as a variable name (write/1, print/1)
         # spacing: SWI's spacing(next_argument), a space after argument commas.
         self.sep = ", " if spacing else ","
         # bare_args: arguments need brackets only for `,` and `|` (what the
@@ -168,6 +170,11 @@ class Writer:
 
     def struct(self, term: Struct, max_priority: int, depth: int) -> None:
         name, args = term.name, term.args
+        if self.numbervars and name == "$VAR" and len(args) == 1:
+            n = deref(args[0])
+            if type(n) is int and n >= 0 or type(n) is Atom:
+                self.emit(_letter_name(n) if type(n) is int else n.name)
+                return
         if name == "." and len(args) == 2:
             self.list(term, depth)
             return

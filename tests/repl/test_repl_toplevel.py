@@ -144,7 +144,7 @@ def test_a_python_error_in_a_builtin_is_reported_without_traceback():
         raise ValueError("boom")
 
     s = drive("broken.\rtrue.\r", engine=e)
-    assert "ERROR: internal error: ValueError: boom" in s.err
+    assert "ERROR: broken/0: internal error: ValueError: boom" in s.err
     assert "Traceback" not in s.err
     assert s.out == "true.\n\n"
 
