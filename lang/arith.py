@@ -151,6 +151,8 @@ def _sign(x: Any) -> Any:
 
 def _minmax(pick: Callable[[Any, Any], bool]) -> Callable[[Any, Any], Any]:
     def op(a: Any, b: Any) -> Any:
+        if a == b and type(a) is not type(b):
+            return a if type(a) is float else b      # 1 and 1.0: the float, as SWI-Prolog
         return a if pick(a, b) else b
     return op
 
@@ -207,7 +209,10 @@ def _gcd(a: Any, b: Any) -> int:
 
 
 def _cot(x: float) -> float:
-    return 1.0 / math.tan(x)
+    t = math.tan(x)
+    if t == 0:
+        raise ValueError("cot of a multiple of pi")
+    return 1.0 / t
 
 
 BINARY: dict[str, Callable[[Any, Any], Any]] = {
@@ -278,7 +283,10 @@ def evaluate(term: Any) -> Any:
             if fn is not None:
                 return fn(evaluate(args[0]))
         if term.name == "." and len(args) == 2 and deref(args[1]) is NIL:
-            return evaluate(args[0])      # "a" style [X] evaluates X
+            x = deref(args[0])            # [X]: X, or the code of a one-character atom
+            if type(x) is Atom and len(x.name) == 1:
+                return ord(x.name)
+            return evaluate(x)
         raise type_error("evaluable", Struct("/", (Atom(term.name), len(args))))
     if t is Atom:
         fn = CONSTANTS.get(term.name)
@@ -291,5 +299,16 @@ def evaluate(term: Any) -> Any:
 
 
 def compare_numbers(a: Any, b: Any) -> int:
+    """Arithmetic comparison; an integer compared with a float is converted
+    to a float first (ISO 9.1.3, SWI-Prolog 9.0)."""
     x, y = evaluate(a), evaluate(b)
+    if type(x) is not type(y):
+        x, y = _as_float(x), _as_float(y)
     return (x > y) - (x < y)
+
+
+def _as_float(x: Any) -> float:
+    try:
+        return float(x)
+    except OverflowError:
+        return math.inf if x > 0 else -math.inf

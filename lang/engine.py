@@ -699,6 +699,9 @@ class Engine:
             cps.append((CP_ALT, len(self.trail), nxt))
             return (args[0], height + 1, (("$cut", height), cutb, nxt))
         if code == C_FINDALL or code == C_FINDALL4:
+            check_goal(args[1])
+            if code == C_FINDALL:
+                check_partial_list(args[2])
             results: list[Any] = []
             height = len(cps)
             target = args[2] if code == C_FINDALL else (args[2], args[3])
@@ -819,6 +822,27 @@ def _add_context(ball: Any, key: tuple[str, int]) -> None:
 
 
 _BODY_CONTROL = frozenset((",", ";", "->", "*->", "|"))
+
+
+def check_goal(goal: Any) -> None:
+    """A goal about to be called: bound, callable, its body callable."""
+    g = deref(goal)
+    if type(g) is Var:
+        raise instantiation_error()
+    if type(g) is not Struct:
+        if type(g) is not Atom:
+            raise type_error("callable", g)
+    elif g.name in _BODY_CONTROL:
+        check_body(g)
+
+
+def check_partial_list(t: Any) -> None:
+    """findall/3's result: a list or partial list, else type_error(list, t) (ISO 8.10.1.3)."""
+    x = deref(t)
+    while type(x) is Struct and x.name == "." and len(x.args) == 2:
+        x = deref(x.args[1])
+    if x is not NIL and type(x) is not Var:
+        raise type_error("list", deref(t))
 
 
 def check_body(goal: Any) -> None:

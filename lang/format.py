@@ -5,8 +5,8 @@ from __future__ import annotations
 from typing import Any
 
 from . import arith
-from .engine import PrologThrow, type_error
-from .terms import PString, Struct, Var, to_list
+from .engine import PrologThrow
+from .terms import Atom, PString, Struct, Var, to_list
 from .textutil import text_of
 from .writer import Writer
 
@@ -104,7 +104,7 @@ def format_text(engine: Any, fmt: str, args: Any, column: int = 0) -> str:
         elif d == "d" or d == "D":
             v = arith.evaluate(next_arg())
             if type(v) is not int:
-                raise type_error("integer", v)
+                raise PrologThrow(Struct("error", (Struct("format_argument_type", (Atom(d), v)), Var())))
             s = str(abs(v))
             frac = ""
             if numarg:
@@ -146,7 +146,8 @@ def format_text(engine: Any, fmt: str, args: Any, column: int = 0) -> str:
         elif d == "+":
             column_stop(last_stop + (numarg if numarg is not None else 8))
         else:
-            raise _format_error(f"unknown directive ~{d}")
+            raise PrologThrow(Struct("error", (Struct("existence_error", (Atom("format_character"), Atom(d))),
+                                               Var())))
     if queue:
         raise _format_error("too many arguments")
     done.append("".join(out))

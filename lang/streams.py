@@ -255,9 +255,7 @@ class StreamTable:
             else:
                 f = open(path, pymode, encoding=encoding, newline="")
         except FileNotFoundError:
-            if mode == "read":
-                raise existence_error("source_sink", culprit) from None
-            raise permission_error("open", "source_sink", culprit) from None
+            raise existence_error("source_sink", culprit) from None
         except (PermissionError, IsADirectoryError, NotADirectoryError):
             raise permission_error("open", "source_sink", culprit) from None
         except (OSError, ValueError, LookupError):

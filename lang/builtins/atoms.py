@@ -349,7 +349,9 @@ def bi_char_type(e: Engine, a: tuple) -> bool:
     if type(kind) is Struct and kind.name == "digit" and len(kind.args) == 1:
         return c.isdigit() and c.isascii() and e.unify(kind.args[0], int(c))
     if type(kind) is Struct and kind.name in ("to_lower", "to_upper") and len(kind.args) == 1:
-        return e.unify(kind.args[0], Atom(c.lower() if kind.name == "to_lower" else c.upper()))
+        # SWI-Prolog: to_lower(U) holds when Char is the lower case of U, so
+        # U is Char's upper case (and the other way round for to_upper).
+        return e.unify(kind.args[0], Atom(c.upper() if kind.name == "to_lower" else c.lower()))
     if type(kind) is Struct and kind.name in ("upper", "lower") and len(kind.args) == 1:
         other = c.lower() if kind.name == "upper" else c.upper()
         test = str.isupper if kind.name == "upper" else str.islower

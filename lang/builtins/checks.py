@@ -151,9 +151,7 @@ def chars_list(t: Any, kind: str) -> str | None:
                 raise type_error("character", x)
             out.append(x.name)
         else:
-            if type(x) is not int:
-                raise type_error("integer", x) if type(x) is not Atom else representation_error("character_code")
-            if not 0 <= x <= MAX_CODE:
+            if type(x) is not int or not 0 <= x <= MAX_CODE:
                 raise representation_error("character_code")
             out.append(chr(x))
     return "".join(out)

@@ -94,25 +94,60 @@ def bi_not_unifiable(e: Engine, a: tuple) -> bool:
     return not ok
 
 
-@BUILTINS.det("unify_with_occurs_check", 2)
-def bi_unify_with_occurs_check(e: Engine, a: tuple) -> bool:
-    mark = len(e.trail)
-    if not e.unify(a[0], a[1]):
-        return False
-    # Reject cyclic results: every variable bound here must not occur in its value.
-    for v in e.trail[mark:]:
-        if type(v) is Var and any(x is v for x in variables_of(v.ref)):
-            e.undo_to(mark)
+def occurs_in(v: Var, t: Any) -> bool:
+    """Whether the unbound variable `v` occurs in `t` (an acyclic term)."""
+    stack = [t]
+    while stack:
+        x = deref(stack.pop())
+        if x is v:
+            return True
+        if type(x) is Struct:
+            stack.extend(x.args)
+    return False
+
+
+def unify_occurs_checked(e: Engine, a: Any, b: Any) -> bool:
+    """Unification that never binds a variable to a term containing it, so
+    no cyclic term is ever built (ISO 8.2.2)."""
+    stack = [(a, b)]
+    while stack:
+        x, y = stack.pop()
+        x, y = deref(x), deref(y)
+        if x is y:
+            continue
+        if type(x) is Var:
+            if occurs_in(x, y):
+                return False
+            e.bind(x, y)
+        elif type(y) is Var:
+            if occurs_in(y, x):
+                return False
+            e.bind(y, x)
+        elif type(x) is Struct:
+            if type(y) is not Struct or x.name != y.name or len(x.args) != len(y.args):
+                return False
+            stack.extend(zip(x.args, y.args))
+        elif type(x) is not type(y) or type(x) is Atom or x != y:
             return False
     return True
 
 
+@BUILTINS.det("unify_with_occurs_check", 2)
+def bi_unify_with_occurs_check(e: Engine, a: tuple) -> bool:
+    mark = len(e.trail)
+    if unify_occurs_checked(e, a[0], a[1]):
+        return True
+    e.undo_to(mark)
+    return False
+
+
 @BUILTINS.det("subsumes_term", 2)
 def bi_subsumes_term(e: Engine, a: tuple) -> bool:
-    """General subsumes Specific: they unify without binding Specific."""
+    """General subsumes Specific: they unify and Specific's variables stay
+    distinct unbound variables."""
     mark = len(e.trail)
-    before = resolve(a[1])
-    ok = e.unify(a[0], a[1]) and term_equal(before, a[1])
+    before = mklist(variables_of(a[1]))
+    ok = e.unify(a[0], a[1]) and term_equal(before, mklist(variables_of(before)))
     e.undo_to(mark)
     return ok
 
@@ -333,8 +368,6 @@ def bi_univ(e: Engine, a: tuple) -> bool:
         if type(head) is Struct:
             raise type_error("atomic", head)
         return e.unify(t, head)
-    if type(head) is Struct:
-        raise type_error("atomic", head)
     if type(head) is not Atom:
         raise type_error("atom", head)
     if len(items) - 1 > MAX_ARITY:
