@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from .engine import PrologThrow, instantiation_error, representation_error, type_error
+from .engine import instantiation_error, representation_error, type_error
 from .terms import NIL, Atom, PString, Struct, Var, deref, list_items, mklist
 from .writer import format_float
 
@@ -42,8 +42,6 @@ def text_of(t: Any, what: str = "atom") -> str:
     raise type_error(what, t)
 
 
-def is_text(t: Any) -> bool:
-    return type(deref(t)) in (Atom, PString, int, float)
 
 
 def parse_number(text: str) -> int | float | None:
@@ -67,11 +65,6 @@ def parse_number(text: str) -> int | float | None:
     return None
 
 
-def number_from_text(text: str, culprit: Any) -> int | float:
-    value = parse_number(text)
-    if value is None:
-        raise PrologThrow(Struct("error", (Struct("syntax_error", (Atom("illegal_number"),)), Var())))
-    return value
 
 
 def codes(text: str) -> Any:

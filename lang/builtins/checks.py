@@ -7,6 +7,7 @@ from __future__ import annotations
 from typing import Any
 
 from ..engine import (
+    PrologThrow,
     domain_error,
     instantiation_error,
     representation_error,
@@ -15,6 +16,21 @@ from ..engine import (
 from ..terms import NIL, Atom, PString, Struct, Var, deref, list_items
 
 MAX_CODE = 0x10FFFF
+
+# The longest list a builtin builds in one step (length/2, numlist/3): about
+# 10 GB of Python objects, past any memory this runs in.
+MAX_BUILT_LIST = 10 ** 8
+
+
+def resource_error(kind: str) -> PrologThrow:
+    return PrologThrow(Struct("error", (Struct("resource_error", (Atom(kind),)), Var())))
+
+
+def buildable(n: int) -> int:
+    """`n` as the length of a list to build, or resource_error(memory)."""
+    if n > MAX_BUILT_LIST:
+        raise resource_error("memory")
+    return n
 
 
 def bound(t: Any) -> Any:
@@ -40,11 +56,6 @@ def int_arg(t: Any) -> int:
     return typed_arg(t, "integer", (int,))
 
 
-def nonneg_int_arg(t: Any) -> int:
-    n = typed_arg(t, "integer", (int,))
-    if n < 0:
-        raise domain_error("not_less_than_zero", n)
-    return n
 
 
 def atom_arg(t: Any) -> Atom:
@@ -55,11 +66,6 @@ def callable_arg(t: Any) -> Any:
     return typed_arg(t, "callable", (Atom, Struct))
 
 
-def boolean_arg(t: Any, culprit: Any) -> bool:
-    t = atom_arg(t)
-    if t.name not in ("true", "false"):
-        raise domain_error("flag_value", culprit)
-    return t.name == "true"
 
 
 def var_or(t: Any, kind: str, types: tuple) -> Any:
@@ -96,21 +102,8 @@ def list_or_partial(t: Any) -> tuple[list[Any], Any]:
     return items, tail
 
 
-def char_of(t: Any) -> str:
-    """A one-character atom, else type_error(character, t)."""
-    t = bound(t)
-    if type(t) is not Atom or len(t.name) != 1:
-        raise type_error("character", t)
-    return t.name
 
 
-def code_of(t: Any) -> str:
-    """A character code as its character: type_error(integer) for a non
-    integer, representation_error(character_code) out of range."""
-    t = int_arg(t)
-    if not 0 <= t <= MAX_CODE:
-        raise representation_error("character_code")
-    return chr(t)
 
 
 def text_arg(t: Any, kind: str = "atom") -> str:

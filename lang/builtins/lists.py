@@ -9,7 +9,7 @@ from typing import Any
 from .. import arith
 from ..engine import LAST, Engine, domain_error, instantiation_error, type_error
 from ..terms import NIL, Struct, Var, deref, list_items, mklist, term_equal
-from .checks import atom_arg, int_arg, list_or_partial, proper_list, var_or
+from .checks import atom_arg, buildable, int_arg, list_or_partial, proper_list, var_or
 from .registry import Registry
 from .terms import compare_terms, sort_key
 
@@ -29,7 +29,7 @@ def bi_length(e: Engine, a: tuple) -> Iterator[bool]:
     if type(n) is int:
         if n < 0:
             raise domain_error("not_less_than_zero", n)
-        if n >= len(items) and e.unify(tail, mklist([Var() for _ in range(n - len(items))])):
+        if n >= len(items) and e.unify(tail, mklist([Var() for _ in range(buildable(n) - len(items))])):
             yield LAST
         return
     if n is tail:
@@ -156,6 +156,7 @@ def bi_numlist(e: Engine, a: tuple) -> bool:
     lo, hi = int_arg(a[0]), int_arg(a[1])
     if lo > hi:
         return False
+    buildable(hi - lo)
     return e.unify(a[2], mklist(range(lo, hi + 1)))
 
 

@@ -8,7 +8,6 @@ Registering a key twice, in one family or across families, fails at import.
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable
-from typing import Any
 
 from ..engine import K_DET, K_NONDET
 
@@ -64,6 +63,3 @@ def merge(registries: Iterable[Registry], reserved: Iterable[Key] = ()) -> dict[
             table[key] = entry
     return table
 
-
-def names(table: dict[Key, Any]) -> list[str]:
-    return sorted(f"{n}/{a}" for n, a in table)
