@@ -26,6 +26,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from .engine import Engine, PrologThrow, copy_term, existence_error, instantiation_error, type_error
+from .streams import output
 from .reader import FrameText
 from .terms import Atom, PString, Struct, Var, count_variables, deref, resolve, to_list, variables_of
 from .writer import Writer
@@ -477,13 +478,13 @@ def install(engine: Engine) -> None:
 
     @det("show_frame", 1)
     def _(e: Engine, a: tuple) -> bool:
-        e.out.write(store(e).show(_atom_name(a[0])) + "\n")
+        output(e).write(store(e).show(_atom_name(a[0])) + "\n")
         return True
 
     @det("show_frame", 2)
     def _(e: Engine, a: tuple) -> bool:
         mode = _atom_name(a[1])
-        e.out.write(store(e).show(_atom_name(a[0]), inherited=mode == "inherited") + "\n")
+        output(e).write(store(e).show(_atom_name(a[0]), inherited=mode == "inherited") + "\n")
         return True
 
 

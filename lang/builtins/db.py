@@ -89,16 +89,44 @@ def bi_retract(e: Engine, a: tuple) -> Iterator[bool]:
     p = e.preds.get(key)
     if p is None:
         return
-    for clause in list(p.candidates(deref(head.args[0]) if type(head) is Struct and head.args else None)):
-        if clause.erased:
-            continue
-        mark = len(e.trail)
+    first = deref(head.args[0]) if type(head) is Struct and head.args else None
+    for clause, last in _matches(e, p.candidates(first), head, body):
+        p.remove(clause)
+        yield LAST if last else True
+
+
+def _matches(e: Engine, clauses: list, head: Any, body: Any) -> Iterator[tuple[Any, bool]]:
+    """Each live clause that unifies with `head :- body`, its bindings in
+    place, and whether no later clause does (so the last answer leaves no
+    choicepoint, as SWI-Prolog's clause/2 and retract/1)."""
+    live = list(clauses)
+
+    def match(clause: Any) -> bool:
         frame = _Frame()
-        if e.unify(head, decompile(clause.head, frame)) and e.unify(body, body_term(clause, frame)):
-            p.remove(clause)
-            yield True
-            return
+        return e.unify(head, decompile(clause.head, frame)) and e.unify(body, body_term(clause, frame))
+
+    def next_match(start: int) -> int | None:
+        for j in range(start, len(live)):
+            if live[j].erased:
+                continue
+            mark = len(e.trail)
+            ok = match(live[j])
+            e.undo_to(mark)
+            if ok:
+                return j
+        return None
+
+    i = next_match(0)
+    while i is not None:
+        if live[i].erased:          # removed by the computation since it was found
+            i = next_match(i + 1)
+            continue
+        j = next_match(i + 1)
+        mark = len(e.trail)
+        if match(live[i]):
+            yield live[i], j is None
         e.undo_to(mark)
+        i = j
 
 
 @BUILTINS.det("retractall", 1)
@@ -144,14 +172,8 @@ def bi_clause(e: Engine, a: tuple) -> Iterator[bool]:
     var_or(a[1], "callable", (Atom, Struct))
     if p is None:
         return
-    for clause in list(p.clauses):
-        if clause.erased:
-            continue
-        mark = len(e.trail)
-        frame = _Frame()
-        if e.unify(head, decompile(clause.head, frame)) and e.unify(a[1], body_term(clause, frame)):
-            yield True
-        e.undo_to(mark)
+    for _, last in _matches(e, p.clauses, head, a[1]):
+        yield LAST if last else True
 
 
 def _spec_list(t: Any) -> list[Any]:

@@ -10,6 +10,7 @@ from collections.abc import Iterator
 from typing import Any
 
 from ..engine import (
+    LAST,
     Engine,
     copy_term,
     domain_error,
@@ -93,7 +94,7 @@ def bi_current_prolog_flag(e: Engine, a: tuple) -> Iterator[bool]:
     if type(flag) is Atom:
         known = flag.name in READ_ONLY or flag.name in CHANGEABLE or flag.name in e.flags
         if known and e.unify(a[1], _flag_value(e, flag.name)):
-            yield True
+            yield LAST
         return
     names = list(dict.fromkeys([*READ_ONLY, *CHANGEABLE, *e.flags]))
     for name in names:
