@@ -26,8 +26,8 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from .engine import Engine, PrologThrow, copy_term, existence_error, instantiation_error, type_error
-from .streams import output
 from .reader import FrameText
+from .streams import output
 from .terms import Atom, PString, Struct, Var, count_variables, deref, resolve, to_list, variables_of
 from .writer import Writer
 
