@@ -10,8 +10,26 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-from .engine import evaluation_error, instantiation_error, type_error
+from .engine import domain_error, evaluation_error, instantiation_error, resource_error, type_error
 from .terms import NIL, Atom, PString, Struct, Var, deref
+
+# The largest integer a computation may produce: 2^25 bits (about ten million
+# digits). An integer power or shift past it is resource_error(memory) before
+# it is computed -- Python would otherwise try, for minutes or until memory
+# runs out.
+MAX_INTEGER_BITS = 1 << 25
+
+
+def _check_bits(bits: int) -> None:
+    if bits > MAX_INTEGER_BITS:
+        raise resource_error("memory")
+
+
+def _int_power(a: int, b: int) -> int:
+    """a ** b for integers, b >= 0."""
+    if abs(a) > 1:
+        _check_bits((abs(a).bit_length() - 1) * b)
+    return a ** b
 
 
 def _need_int(x: Any, op: str) -> int:
@@ -36,7 +54,7 @@ def _div(a: Any, b: Any) -> Any:
             return a // b
         return _check_float(a / b)
     if b == 0:
-        raise evaluation_error("zero_divisor")
+        raise evaluation_error("undefined" if a == 0 else "zero_divisor")
     return _check_float(a / b)
 
 
@@ -73,7 +91,7 @@ def _power(a: Any, b: Any) -> Any:
     """`**`: integer for integer arguments with a non-negative exponent."""
     if type(a) is int and type(b) is int:
         if b >= 0:
-            return a ** b
+            return _int_power(a, b)
         if a in (1, -1):
             return 1 if a == 1 or b % 2 == 0 else -1
         if a == 0:
@@ -86,7 +104,7 @@ def _caret(a: Any, b: Any) -> Any:
     """`^`: integer power; a negative exponent is an error unless the base is ±1."""
     if type(a) is int and type(b) is int:
         if b >= 0:
-            return a ** b
+            return _int_power(a, b)
         if a == 1:
             return 1
         if a == -1:
@@ -158,8 +176,15 @@ def _minmax(pick: Callable[[Any, Any], bool]) -> Callable[[Any, Any], Any]:
 
 
 def _shift(a: Any, b: Any, left: bool) -> int:
+    """`<<` and `>>`; a negative count shifts the other way (as SWI-Prolog)."""
     a, b = _need_int(a, "<<"), _need_int(b, "<<")
-    return a << b if left else a >> b
+    if not left:
+        b = -b
+    if b < 0:
+        return a >> min(-b, a.bit_length() + 1)
+    if a:
+        _check_bits(a.bit_length() + b)
+    return a << b
 
 
 def _log2(x: Any) -> float:
@@ -190,7 +215,10 @@ def _float(x: Any) -> float:
 
 
 def _random_int(n: Any) -> int:
-    return _random.randrange(_need_int(n, "random"))
+    n = _need_int(n, "random")
+    if n < 1:
+        raise domain_error("not_less_than_one", n)
+    return _random.randrange(n)
 
 
 def _msb(x: Any) -> int:

@@ -75,6 +75,10 @@ def permission_error(action: str, kind: str, culprit: Any) -> PrologThrow:
     return PrologThrow(Struct("error", (Struct("permission_error", (Atom(action), Atom(kind), culprit)), Var())))
 
 
+def resource_error(kind: str) -> PrologThrow:
+    return PrologThrow(Struct("error", (Struct("resource_error", (Atom(kind),)), Var())))
+
+
 def uninstantiation_error(culprit: Any) -> PrologThrow:
     return PrologThrow(Struct("error", (Struct("uninstantiation_error", (culprit,)), Var())))
 

@@ -7,10 +7,10 @@ from __future__ import annotations
 from typing import Any
 
 from ..engine import (
-    PrologThrow,
     domain_error,
     instantiation_error,
     representation_error,
+    resource_error,
     type_error,
 )
 from ..terms import NIL, Atom, PString, Struct, Var, deref, list_items
@@ -20,10 +20,6 @@ MAX_CODE = 0x10FFFF
 # The longest list a builtin builds in one step (length/2, numlist/3): about
 # 10 GB of Python objects, past any memory this runs in.
 MAX_BUILT_LIST = 10 ** 8
-
-
-def resource_error(kind: str) -> PrologThrow:
-    return PrologThrow(Struct("error", (Struct("resource_error", (Atom(kind),)), Var())))
 
 
 def buildable(n: int) -> int:

@@ -16,10 +16,11 @@ from ..engine import (
     domain_error,
     existence_error,
     permission_error,
+    representation_error,
     type_error,
 )
 from ..operators import INFIX_TYPES, POSTFIX_TYPES, PREFIX_TYPES
-from ..terms import NIL, Atom, Struct, resolve
+from ..terms import NIL, Atom, Struct, Var, deref, resolve
 from .checks import atom_arg, bound, int_arg, proper_list, var_or
 from .registry import Registry
 
@@ -204,3 +205,38 @@ def bi_nb_getval(e: Engine, a: tuple) -> bool:
 
 
 BUILTINS.alias("b_getval", 2, ("nb_getval", 2))
+
+
+# ---------------------------------------------------------------------------
+# Character conversion (ISO 8.14.5, 8.14.6): the table is kept; the reader
+# applies none of it (the char_conversion flag is false, as in SWI-Prolog).
+
+def _conversion_char(t: Any) -> str:
+    t = bound(t)
+    if type(t) is not Atom or len(t.name) != 1:
+        raise representation_error("character")
+    return t.name
+
+
+@BUILTINS.det("char_conversion", 2)
+def bi_char_conversion(e: Engine, a: tuple) -> bool:
+    table = e.globals.setdefault("$char_conversion", {})
+    source, target = _conversion_char(a[0]), _conversion_char(a[1])
+    if source == target:
+        table.pop(source, None)
+    else:
+        table[source] = target
+    return True
+
+
+@BUILTINS.nondet("current_char_conversion", 2)
+def bi_current_char_conversion(e: Engine, a: tuple) -> Iterator[bool]:
+    for t in a:
+        t = deref(t)
+        if type(t) is not Var and (type(t) is not Atom or len(t.name) != 1):
+            raise representation_error("character")
+    for source, target in sorted(e.globals.get("$char_conversion", {}).items()):
+        mark = len(e.trail)
+        if e.unify(a[0], Atom(source)) and e.unify(a[1], Atom(target)):
+            yield True
+        e.undo_to(mark)

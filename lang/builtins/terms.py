@@ -95,13 +95,16 @@ def bi_not_unifiable(e: Engine, a: tuple) -> bool:
 
 
 def occurs_in(v: Var, t: Any) -> bool:
-    """Whether the unbound variable `v` occurs in `t` (an acyclic term)."""
+    """Whether the unbound variable `v` occurs in `t` (each compound looked
+    at once, so a cyclic `t` is walked in finite time)."""
+    seen: set[int] = set()
     stack = [t]
     while stack:
         x = deref(stack.pop())
         if x is v:
             return True
-        if type(x) is Struct:
+        if type(x) is Struct and id(x) not in seen:
+            seen.add(id(x))
             stack.extend(x.args)
     return False
 
@@ -166,6 +169,7 @@ def variant(a: Any, b: Any) -> bool:
     """`a` and `b` are equal up to a one-to-one renaming of their variables (=@=)."""
     left: dict[int, Var] = {}
     right: dict[int, Var] = {}
+    seen: set[tuple[int, int]] = set()     # compound pairs met before: terminates on cyclic terms
     stack = [(a, b)]
     while stack:
         x, y = stack.pop()
@@ -182,7 +186,10 @@ def variant(a: Any, b: Any) -> bool:
         if tx is Struct:
             if x.name != y.name or len(x.args) != len(y.args):
                 return False
-            stack.extend(zip(x.args, y.args))
+            pair = (id(x), id(y))
+            if pair not in seen:
+                seen.add(pair)
+                stack.extend(zip(x.args, y.args))
         elif x != y and x is not y:
             return False
     return True
@@ -293,6 +300,42 @@ def bi_ground(e: Engine, a: tuple) -> bool:
 @BUILTINS.det("is_dict", 1)
 def bi_is_dict(e: Engine, a: tuple) -> bool:
     return False
+
+
+def is_acyclic(t: Any) -> bool:
+    """No compound of `t` contains itself (a depth-first walk that keeps the
+    compounds on the current path; each compound is finished once)."""
+    t = deref(t)
+    if type(t) is not Struct:
+        return True
+    on_path: set[int] = {id(t)}
+    done: set[int] = set()
+    stack: list[tuple[Struct, int]] = [(t, 0)]
+    while stack:
+        node, i = stack[-1]
+        if i == len(node.args):
+            stack.pop()
+            on_path.discard(id(node))
+            done.add(id(node))
+            continue
+        stack[-1] = (node, i + 1)
+        child = deref(node.args[i])
+        if type(child) is Struct and id(child) not in done:
+            if id(child) in on_path:
+                return False
+            on_path.add(id(child))
+            stack.append((child, 0))
+    return True
+
+
+@BUILTINS.det("acyclic_term", 1)
+def bi_acyclic_term(e: Engine, a: tuple) -> bool:
+    return is_acyclic(a[0])
+
+
+@BUILTINS.det("cyclic_term", 1)
+def bi_cyclic_term(e: Engine, a: tuple) -> bool:
+    return not is_acyclic(a[0])
 
 
 @BUILTINS.det("blob", 2)

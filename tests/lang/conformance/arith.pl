@@ -113,3 +113,11 @@ t(between(1, inf, 3), true).
 t(between(1, a, _), error(type_error(integer, a))).
 t(between(_, 3, _), error(instantiation_error)).
 t(between(1, 3, a), error(type_error(integer, a))).
+t(X is 1 << -1, all(X, [0])).
+t(X is 8 >> -2, all(X, [32])).
+t(X is -5 >> 100, all(X, [-1])).
+t(_ is 2 ** (2 ** 64), error(resource_error(_))).
+t(_ is 1 << (2 ** 64), error(resource_error(_))).
+t(_ is random(0), error(domain_error(not_less_than_one, 0))).
+t(_ is 0.0 / 0, error(evaluation_error(undefined))).
+t(X is 3 ^ 100000 mod 7, all(X, [4])).

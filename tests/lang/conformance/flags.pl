@@ -42,3 +42,6 @@ t(current_op(1201, _, _), error(domain_error(operator_priority, 1201))).
 t(current_op(_, foo, _), error(domain_error(operator_specifier, foo))).
 t(current_op(_, _, 1), error(type_error(atom, 1))).
 t(current_op(a, _, _), error(_)).
+t((char_conversion(a, b), current_char_conversion(a, X), char_conversion(a, a)), all(X, [b])).
+t(char_conversion(ab, c), error(representation_error(character)), char_conversion_error).
+t(char_conversion(_, c), error(instantiation_error)).

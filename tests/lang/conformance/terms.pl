@@ -108,3 +108,7 @@ t(numbervars(f(X, Y), 0, E), all(E, [2])).
 t((numbervars(f(X, Y), 0, _), X == '$VAR'(0)), true).
 t(setarg(1, foo(a), b), true).
 t((T = f(a), setarg(1, T, b), T == f(b)), true).
+t(acyclic_term(f(X, g(X))), true).
+t((X = f(X), acyclic_term(X)), false).
+t((X = f(Y), Y = g(X), cyclic_term(X)), true).
+t(acyclic_term(a), true).
