@@ -80,8 +80,12 @@ def format_text(engine: Any, fmt: str, args: Any, column: int = 0) -> str:
         numarg = None
         if fmt[i] == "*":
             numarg = arith.evaluate(next_arg())
+            if type(numarg) is not int or numarg < 0:
+                raise _format_error("~* expects a non-negative integer argument")
             i += 1
         elif fmt[i] == "`":
+            if i + 2 >= n:
+                raise _format_error("truncated format")
             numarg = ord(fmt[i + 1])
             i += 2
         else:
@@ -91,6 +95,8 @@ def format_text(engine: Any, fmt: str, args: Any, column: int = 0) -> str:
             if j > i:
                 numarg = int(fmt[i:j])
                 i = j
+        if i >= n:
+            raise _format_error("truncated format")
         d = fmt[i]
         i += 1
         if d == "w":
@@ -124,13 +130,16 @@ def format_text(engine: Any, fmt: str, args: Any, column: int = 0) -> str:
             out, fills, last_stop = [], [], 0
         elif d == "c":
             code = arith.evaluate(next_arg())
-            out.append(chr(code) * (numarg or 1))
-        elif d == "r":
+            out.append(_char(code) * (numarg or 1))
+        elif d in "rR":
             v = arith.evaluate(next_arg())
-            out.append(_radix(v, numarg or 8))
-        elif d == "R":
-            v = arith.evaluate(next_arg())
-            out.append(_radix(v, numarg or 8).upper())
+            base = 8 if numarg is None else numarg
+            if type(v) is not int:
+                raise PrologThrow(Struct("error", (Struct("format_argument_type", (Atom(d), v)), Var())))
+            if not 2 <= base <= 36:
+                raise _format_error(f"~{d}: radix must be 2..36")
+            text = _radix(v, base)
+            out.append(text.upper() if d == "R" else text)
         elif d == "s":
             out.append(text_of(next_arg(), "list"))
         elif d == "e":
@@ -140,7 +149,7 @@ def format_text(engine: Any, fmt: str, args: Any, column: int = 0) -> str:
         elif d == "~":
             out.append("~")
         elif d == "t":
-            fills.append((len(out), chr(numarg) if numarg else " "))
+            fills.append((len(out), _char(numarg) if numarg else " "))
         elif d == "|":
             column_stop(numarg if numarg is not None else current_column())
         elif d == "+":
@@ -152,6 +161,12 @@ def format_text(engine: Any, fmt: str, args: Any, column: int = 0) -> str:
         raise _format_error("too many arguments")
     done.append("".join(out))
     return "".join(done)
+
+
+def _char(code: Any) -> str:
+    if type(code) is not int or not 0 <= code <= 0x10FFFF:
+        raise _format_error("~c expects a character code")
+    return chr(code)
 
 
 def _radix(v: int, base: int) -> str:
