@@ -499,6 +499,10 @@ class Engine:
                             except PrologThrow as exc:
                                 _add_context(exc.term, (goal.name, len(args)))
                                 raise
+                            except PASS_THROUGH:
+                                raise
+                            except Exception as exc:
+                                raise python_error(exc, (goal.name, len(args))) from None
                             if cont is False:
                                 cont = self._backtrack(cps)
                                 if cont is EXHAUSTED:
@@ -681,6 +685,7 @@ class Engine:
         if code == C_SOFT:
             return (args[0], len(cps), (args[1], cutb, nxt))
         if code == C_NOT:
+            check_goal(args[0])
             height = len(cps)
             cps.append((CP_FINDALL, len(self.trail), None, None, nxt, "not"))
             return (args[0], height + 1, (("$not_exit", height), cutb, None))
@@ -696,9 +701,11 @@ class Engine:
                 check_body(g)
             return (g, len(cps), nxt)
         if code == C_ONCE:
+            check_goal(args[0])
             height = len(cps)
             return (args[0], height, (("$cut", height), cutb, nxt))
         if code == C_IGNORE:
+            check_goal(args[0])
             height = len(cps)
             cps.append((CP_ALT, len(self.trail), nxt))
             return (args[0], height + 1, (("$cut", height), cutb, nxt))
@@ -719,6 +726,7 @@ class Engine:
             height = len(cps)
             cp = (CP_CATCH, len(self.trail), args[1], args[2], nxt, cutb, [True])
             cps.append(cp)
+            check_goal(args[0])     # inside the catch: its errors are caught here
             return (args[0], height + 1, (("$catch_exit", cp), cutb, nxt))
         if code == C_THROW:
             ball = deref(args[0])
@@ -843,7 +851,9 @@ def check_goal(goal: Any) -> None:
 def check_partial_list(t: Any) -> None:
     """findall/3's result: a list or partial list, else type_error(list, t) (ISO 8.10.1.3)."""
     x = deref(t)
-    while type(x) is Struct and x.name == "." and len(x.args) == 2:
+    seen: set[int] = set()
+    while type(x) is Struct and x.name == "." and len(x.args) == 2 and id(x) not in seen:
+        seen.add(id(x))
         x = deref(x.args[1])
     if x is not NIL and type(x) is not Var:
         raise type_error("list", deref(t))

@@ -157,6 +157,12 @@ def test_a_python_error_in_a_builtin_is_a_catchable_system_error():
     sol = e.once_text("catch((broken_gen, fail), error(E, context(P, _)), true)")
     assert sol["E"].name == "system_error" and sol["P"] == Struct("/", (Atom("broken_gen"), 0))
 
+    def not_a_generator(e, a):
+        raise TypeError("raised before any solution")
+    e.nondet("broken_iter", 0)(not_a_generator)
+    sol = e.once_text("catch(broken_iter, error(E, context(P, _)), true)")
+    assert sol["E"].name == "system_error" and sol["P"] == Struct("/", (Atom("broken_iter"), 0))
+
 
 def test_division_by_zero_in_python_is_an_evaluation_error():
     e = _engine()

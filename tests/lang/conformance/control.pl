@@ -66,3 +66,7 @@ t(call(_^true), error(existence_error(procedure, (^)/2))).
 % Unknown procedures.
 t(no_such_predicate_xyz, error(existence_error(procedure, no_such_predicate_xyz/0))).
 t(catch(call(no_such_pred_abc, 1), error(existence_error(procedure, PI), _), true), all(PI, [no_such_pred_abc/1])).
+t(\+ (fail, 1), error(type_error(callable, _))).
+t(once((fail, 1)), error(type_error(callable, (fail, 1)))).
+t(catch((fail, 1), error(E, _), true), all(E, [type_error(callable, (fail, 1))])).
+t(ignore(3), error(type_error(callable, 3))).
