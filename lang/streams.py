@@ -49,6 +49,7 @@ class Stream:
         self.label = label or path or f"stream {ident}"
         self.aliases: list[str] = []
         self.closed = False
+        self.unbuffered = False          # user_error: flushed at each write
         # input: text (or bytes) read from the file and not yet consumed
         self.buf: Any = b"" if binary else ""
         self.at = 0
@@ -82,11 +83,11 @@ class Stream:
         f = self.pyfile()
         if f is None:
             return
-        if self.target is not None and self.label == "user_error":
-            _flush_quietly(sys.stdout)
+        if self.unbuffered:
+            _flush_quietly(sys.stdout)     # what was written before comes first on a terminal
         f.write(text)
         self.count(text)
-        if self.label == "user_error":
+        if self.unbuffered:
             _flush_quietly(f)
 
     def write_bytes(self, data: bytes) -> None:
@@ -180,6 +181,7 @@ class StreamTable:
                                          "user_input", "reset")
         self.user_output = self._standard("append", lambda: engine.out, "user_output", "reset")
         self.user_error = self._standard("append", lambda: sys.stderr, "user_error", "reset")
+        self.user_error.unbuffered = True
         self.current_input = self.user_input
         self.current_output = self.user_output
 

@@ -153,14 +153,14 @@ def bi_current_output(e: Engine, a: tuple) -> bool:
 @BUILTINS.det("set_input", 1)
 def bi_set_input(e: Engine, a: tuple) -> bool:
     streams = _streams(e)
-    streams.current_input = streams.input(a[0], binary=_streams(e).get(a[0]).binary)
+    streams.current_input = streams.input(a[0], binary=streams.get(a[0]).binary)
     return True
 
 
 @BUILTINS.det("set_output", 1)
 def bi_set_output(e: Engine, a: tuple) -> bool:
     streams = _streams(e)
-    streams.current_output = streams.output(a[0], binary=_streams(e).get(a[0]).binary)
+    streams.current_output = streams.output(a[0], binary=streams.get(a[0]).binary)
     return True
 
 
@@ -293,23 +293,19 @@ def bi_flush_output1(e: Engine, a: tuple) -> bool:
     return True
 
 
-def _position_of(e: Engine, a: tuple) -> Stream:
-    return _streams(e).get(a[0])
-
-
 @BUILTINS.det("line_count", 2)
 def bi_line_count(e: Engine, a: tuple) -> bool:
-    return e.unify(a[1], _position_of(e, a).lines + 1)
+    return e.unify(a[1], _streams(e).get(a[0]).lines + 1)
 
 
 @BUILTINS.det("line_position", 2)
 def bi_line_position(e: Engine, a: tuple) -> bool:
-    return e.unify(a[1], _position_of(e, a).linepos)
+    return e.unify(a[1], _streams(e).get(a[0]).linepos)
 
 
 @BUILTINS.det("character_count", 2)
 def bi_character_count(e: Engine, a: tuple) -> bool:
-    return e.unify(a[1], _position_of(e, a).chars)
+    return e.unify(a[1], _streams(e).get(a[0]).chars)
 
 
 # ---------------------------------------------------------------------------
