@@ -23,7 +23,7 @@ from recall.lang.writer import Writer
 
 from .clustering import Cluster, Item, Step, cluster, skeleton_from_term, skeleton_term
 from .generalize import DemonstrationError, Generalized, generalize
-from .operators import translate
+from .operators import facts_of, translate
 from .planner import Domain
 from .situations import RecoveryGoal, Situation
 from .state import State
@@ -142,7 +142,7 @@ def learn(domain: Domain, situation: Situation, plan: list[Any] | None = None) -
 def _feature_value_types(engine: Engine) -> set[str]:
     if ("feature_value_type", 1) not in engine.preds:
         return set()
-    return {writeq(s["T"]) for s in engine.solve_text("feature_value_type(T)")}
+    return {writeq(t) for (t,) in facts_of(engine, "feature_value_type", None)}
 
 
 def _typed_vars(engine: Engine, fact: Any, types: set[str]) -> list[Var]:
@@ -211,12 +211,10 @@ def entity_features(domain: Domain, definitions: list[tuple[Any, Any]], state: S
         if not e.unify(feature.args[0], const):
             e.undo_to(mark)
             continue
-        old = e.state
-        e.state = state
         try:
-            values = [resolve(feature.args[1]) for _ in e.run(translate(cond))]
+            with e.overlay(state):
+                values = [resolve(feature.args[1]) for _ in e.run(translate(cond))]
         finally:
-            e.state = old
             e.undo_to(mark)
         for k in values:
             for kv in g.var_of.get(k, []):
@@ -236,20 +234,18 @@ def feature_holds(domain: Domain, definitions: list[tuple[Any, Any]], state: Sta
         fdef, cond = copy_term(Struct("p", (fdef, cond))).args
         mark = len(e.trail)
         if e.unify(fdef, feature):
-            old = e.state
-            e.state = state
-            try:
-                if e.once(translate(cond)):
-                    return True
-            finally:
-                e.state = old
+            with e.overlay(state):
+                found = e.once(translate(cond))
+            if found:
+                e.undo_to(mark)
+                return True
         e.undo_to(mark)
     return False
 
 
 # ---------------------------------------------------------------------------
 # Names for printing: key variables after their role in the training case
-# (CB1, Obj_cb1, ...), the others _10, _20, ... as Fig. 7 shows them.
+# (a component C1's object is Obj_c1), the others _10, _20, ... as Fig. 7 shows them.
 
 def variable_names(episode: Episode, situation: Situation | None) -> dict[int, str]:
     names: dict[int, str] = {}

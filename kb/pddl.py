@@ -20,7 +20,7 @@ parameter that must be an unused name: `(fresh ?obj)` in the precondition,
   * other negative conditions use a complement predicate not_F, kept in step
     by every effect on F and listed in the initial state;
   * an action whose quantified conditions range over a static list is split
-    per ground static fact (per component): `assemble__peg1` pins its
+    per ground static fact (per component): `assemble__C` pins its
     variables with is__C predicates and spells the quantifier out; the plan
     maps back by dropping the suffix after "__";
   * exists over static literals becomes extra parameters.
@@ -33,9 +33,10 @@ from pathlib import Path
 from typing import Any
 
 from recall.lang import Engine, writeq
-from recall.lang.terms import NIL, Atom, Struct, Var, deref, resolve, substitute, to_list, variables_of
+from recall.lang.terms import Atom, Struct, Var, deref, resolve, substitute, to_list, variables_of
 
-from .operators import NOT, Operator
+from .conditions import All, And, Cond, Implies, Lit, Not, Or, is_literal, negated, parse
+from .operators import Operator
 from .planner import Domain, PlanningError, domain_for, problem_of
 
 PDDL_RENAME = {"object": "item"}
@@ -155,23 +156,31 @@ class Exporter:
 
     def _cond(self, c: Any, ctx: _Ctx, bound: set[int]) -> str | None:
         """PDDL for a condition; None when it is always true (strips)."""
-        c = deref(c)
-        items = to_list(c) if (type(c) is Struct and c.name == ".") or c is NIL else None
-        if items is not None:
-            parts = [p for p in (self._cond(x, ctx, bound) for x in items) if p is not None]
+        return self._node(c if isinstance(c, Cond) else parse(c), ctx, bound)
+
+    def _node(self, c: Cond, ctx: _Ctx, bound: set[int]) -> str | None:
+        if type(c) is And:
+            parts = [p for p in (self._node(x, ctx, bound) for x in c.items) if p is not None]
             if not parts:
                 return None
             return parts[0] if len(parts) == 1 else "(and " + " ".join(parts) + ")"
-        if type(c) is Struct and c.name in ("not", NOT) and len(c.args) == 1:
-            g = deref(c.args[0])
-            if self.strips and self._always_true_negation(g):
+        if type(c) is Or:
+            left, right = self._node(c.left, ctx, bound), self._node(c.right, ctx, bound)
+            if left is None or right is None:
                 return None
-            if self.strips and type(g) is Struct and (g.name, len(g.args)) in self.fluents:
-                return self._lit(Struct("not_" + g.name, g.args), ctx)
-            inner = self._cond(g, ctx, bound)
+            return f"(or {left} {right})"
+        if type(c) is Not:
+            g = c.body
+            if type(g) is Lit:
+                if self.strips and self._always_true_negation(g.term):
+                    return None
+                t = deref(g.term)
+                if self.strips and type(t) is Struct and (t.name, len(t.args)) in self.fluents:
+                    return self._lit(Struct("not_" + t.name, t.args), ctx)
+            inner = self._node(g, ctx, bound)
             return f"(not {inner})" if inner is not None else "(not (and))"
-        if type(c) is Struct and c.name == "all" and len(c.args) == 3:
-            x, lst, body = (deref(a) for a in c.args)
+        if type(c) is All:
+            x, lst = deref(c.var), deref(c.items)
             info = ctx.lists.get(id(lst))
             if info is None:
                 raise PlanningError(f"all/3 over {writeq(lst)}: the list is not bound by a static Info literal")
@@ -180,8 +189,7 @@ class Exporter:
                 # grounded: spell out the members
                 parts = []
                 for m in scalars[1]:
-                    sub = substitute(body, {id(x): m})
-                    p = self._cond(sub, ctx, bound)
+                    p = self._cond(substitute(c.body.term, {id(x): m}), ctx, bound)
                     if p is not None:
                         parts.append(p)
                 if not parts:
@@ -189,25 +197,25 @@ class Exporter:
                 return parts[0] if len(parts) == 1 else "(and " + " ".join(parts) + ")"
             ctx.types[id(x)] = elem
             xv = ctx.var(x)
-            inner = self._cond(body, ctx, bound | {id(x)})
+            inner = self._node(c.body, ctx, bound | {id(x)})
             if inner is None:
                 return None
             member = "(" + " ".join([pred] + scalars + [xv]) + ")"
             return f"(forall ({xv} - {_pname(elem)}) (imply {member} {inner}))"
-        if type(c) is Struct and c.name == "->" and len(c.args) == 2:
-            ante, cons = c.args
+        if type(c) is Implies:
+            ante = c.ante.term
             free = [v for v in variables_of(ante) if id(v) not in bound]
             b2 = bound | {id(v) for v in variables_of(ante)}
-            rhs = self._cond(cons, ctx, b2)
+            rhs = self._node(c.cons, ctx, b2)
             if rhs is None:
                 return None
-            lhs = self._cond(ante, ctx, b2)
+            lhs = self._node(c.ante, ctx, b2)
             body = f"(imply {lhs} {rhs})" if lhs is not None else rhs
             if free:
                 decl = " ".join(f"{ctx.var(v)} - {_pname(ctx.types.get(id(v), 'object'))}" for v in free)
                 return f"(forall ({decl}) {body})"
             return body
-        return self._lit(c, ctx)
+        return self._lit(c.term, ctx)
 
     # -- actions ------------------------------------------------------------------
     def _action(self, op: Operator, pins: dict[int, Any] | None = None, suffix: str = "",
@@ -259,7 +267,7 @@ class Exporter:
             if p is not None:
                 pre.append(p)
         for c in op.keep + op.delete:
-            for v in variables_of(deref(c)) if _positive(c) else []:
+            for v in variables_of(deref(c)) if is_literal(c) else []:
                 if id(v) not in bound:
                     exist.append((ctx.var(v), _pname(ctx.types.get(id(v), "object"))))
                     bound.add(id(v))
@@ -301,10 +309,11 @@ class Exporter:
 
     # -- the files -----------------------------------------------------------------
     def export(self, problem: str, initial: Any = None, goal: Any = None,
-               extra_goal: list[str] | None = None, fresh: int = 0) -> tuple[str, str]:
+               extra_goal: list[str] | None = None, new_objects_goal: Any = None) -> tuple[str, str]:
         """The domain and problem texts; `initial`/`goal` replace the named
-        problem's (a recovery problem), `extra_goal` adds PDDL goal conditions
-        and `fresh` more new-object names."""
+        problem's (a recovery problem), `extra_goal` adds PDDL goal conditions;
+        the new-object names are as many as the planner's pool for
+        `new_objects_goal` (default: the goal)."""
         if initial is None:
             init_state, goal = problem_of(self.engine, self.domain, problem)
         else:
@@ -316,7 +325,7 @@ class Exporter:
         if self.strips:
             for op in self.domain.operators:
                 for c in op.keep + op.delete + op.info:
-                    for g in _negations(c):
+                    for g in negated(parse(c)):
                         g = deref(g)
                         k = (g.name, len(g.args)) if type(g) is Struct else (g.name, 0)
                         if k in self.fluents and not self._always_true_negation(g):
@@ -327,7 +336,7 @@ class Exporter:
                 actions.extend(self._split(op, static_facts))
             else:
                 actions.append(self._action(op))
-        n_fresh = self._fresh_count(init_state, goal) + fresh
+        n_fresh = self.domain.new_objects(goal if new_objects_goal is None else new_objects_goal)
         first = self.domain.next_fresh(init_state)     # after the obj_N the state already has
         fresh_objs = [f"obj_{i}" for i in range(first, first + n_fresh)]
         objects: dict[str, str] = {}
@@ -440,23 +449,6 @@ class Exporter:
                     lines.append("(" + " ".join([f"{f.name}_l{i + 1}"] + scal + [_atom(m)]) + ")")
         return lines
 
-    def _fresh_count(self, init_state: Any, goal: Any) -> int:
-        """Objects the plan must create: a part type's goal components beyond the
-        objects of that type at the start (kb: mate/6 and object_type/2)."""
-        need: dict[str, int] = {}
-        for g in to_list(goal):
-            g = deref(g)
-            if type(g) is Struct and g.name == "assembled" and len(g.args) == 3:
-                for sol in self.engine.solve(Struct("mate", (g.args[1], g.args[0], (p := Var()), Var(), Var(), Var())),
-                                             {"P": p}):
-                    need[_atom(sol["P"])] = need.get(_atom(sol["P"]), 0) + 1
-                    break
-        have: dict[str, int] = {}
-        for f in init_state.facts:
-            if type(f) is Struct and f.name == "object_type":
-                have[_atom(f.args[1])] = have.get(_atom(f.args[1]), 0) + 1
-        return sum(max(0, n - have.get(p, 0)) for p, n in need.items())
-
     # -- strips splitting ---------------------------------------------------------
     _pinned_consts: set = set()
     _pinned_consts_types: dict = {}
@@ -542,22 +534,6 @@ def _flatten_and(p: str) -> list[str]:
 
 
 
-def _positive(c: Any) -> bool:
-    c = deref(c)
-    return not (type(c) is Struct and c.name in ("not", NOT, "all", "->", "."))
-
-
-def _negations(c: Any) -> list[Any]:
-    c = deref(c)
-    out = []
-    if type(c) is Struct:
-        if c.name in ("not", NOT) and len(c.args) == 1:
-            out.append(c.args[0])
-        for a in c.args:
-            out.extend(_negations(a))
-    return out
-
-
 def _list_vars_of(c: Any, statics: dict) -> list[Any]:
     c = deref(c)
     if type(c) is not Struct:
@@ -594,25 +570,54 @@ def _write(dom: str, prob: str, outdir: str) -> tuple[Path, Path]:
 
 
 def write_recovery_pddl(engine: Engine, situation: Any, outdir: str) -> tuple[Path, Path]:
-    """The recovery problem of a failure situation: from the failure state to
-    the components the nominal plan expected assembled, with the fixture and
-    the tool as it expected them, and each component a defective object
-    represents in the failure state represented by another one (a ground
-    negative goal, which planners handle better than a quantified one)."""
+    """The recovery problem of a failure situation, with recall's recovery
+    goal written out: the expected state's facts that name no object, the
+    facts of the objects whose part type is not being replaced (where they
+    were expected), every component the expected state has assembled, and
+    no component represented by an unusable object (a ground negative goal,
+    which planners handle better than a quantified one). Leftovers and the
+    stock of the replaced part types are free, as in recall."""
     from recall.lang.terms import mklist
-    keep = ("assembled", "fixture_with_product", "current_tool", "no_tool_attached")
-    goal = [f for f in sorted(situation.expected.facts, key=writeq)
-            if type(f) is Struct and f.name in keep]
-    defective = {f.args[0] for f in situation.failure.facts if type(f) is Struct and f.name == "defective"}
+
+    from .situations import RecoveryGoal
+    domain = domain_for(engine)
+    goal = RecoveryGoal.of(domain, situation)
+    vocab = goal.vocab
+    typed = {f.args[0]: f.args[1] for f in situation.expected.facts if type(f) is Struct and f.name == vocab.typed}
+    unusable = {f.args[0] for f in situation.failure.facts if type(f) is Struct and f.name in vocab.unusable}
+    keep = []
+    for f in sorted(situation.expected.facts, key=writeq):
+        objs = [a for a in f.args if a in typed] if type(f) is Struct else []
+        if any(typed[o] in goal.types for o in objs):
+            continue
+        keep.append(f)
     replace = [f"(not (represented_by {_atom(f.args[0])} {_atom(f.args[1])}))"
                for f in sorted(situation.failure.facts, key=writeq)
-               if type(f) is Struct and f.name == "represented_by" and f.args[1] in defective]
-    return _write(*Exporter(engine).export(str(situation.id), situation.failure, mklist(goal),
-                                           replace, fresh=len(defective)), outdir)
+               if type(f) is Struct and f.name == "represented_by" and f.args[1] in unusable]
+    extra = [f"(assembled {' '.join(_atom(a) for a in f.args)})" for f in sorted(situation.expected.facts, key=writeq)
+             if type(f) is Struct and f.name == "assembled" and f not in keep]
+    # recall compares the facts that name no object exactly: none may hold that the expected state lacks
+    task = domain.task(situation.failure, mklist(sorted(situation.expected.facts, key=writeq)))
+    objects = set(typed) | {f.args[0] for f in situation.failure.facts if type(f) is Struct and f.name == vocab.typed}
+    objects |= set(task.pool)
+    for f in task.facts:
+        if type(f) is Struct and f.name in domain.fluents_by_name and f not in goal.required \
+                and not any(a in objects for a in f.args) and (f.name, len(f.args)) in domain.fluents:
+            extra.append(f"(not {_lit_text(f)})")
+    return _write(*Exporter(engine).export(str(situation.id), situation.failure, mklist(keep),
+                                           replace + extra, new_objects_goal=mklist(sorted(situation.expected.facts,
+                                                                                           key=writeq))), outdir)
+
+
+def _lit_text(f: Any) -> str:
+    f = deref(f)
+    if type(f) is Atom:
+        return f"({f.name})"
+    return "(" + " ".join([f.name] + [_atom(a) for a in f.args]) + ")"
 
 
 def plan_from_pddl(lines: list[str]) -> list[str]:
-    """A PDDL plan ("(assemble__peg1 scara gp_3 ...)" lines) as op strings."""
+    """A PDDL plan ("(assemble__C R T ...)" lines) as op strings."""
     out = []
     for line in lines:
         line = line.strip()

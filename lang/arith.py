@@ -10,26 +10,9 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-from .engine import domain_error, evaluation_error, instantiation_error, resource_error, type_error
+from .engine import domain_error, evaluation_error, instantiation_error, type_error
+from .memory import reserve_bits
 from .terms import NIL, Atom, PString, Struct, Var, deref
-
-# The largest integer a computation may produce: 2^25 bits (about ten million
-# digits). An integer power or shift past it is resource_error(memory) before
-# it is computed -- Python would otherwise try, for minutes or until memory
-# runs out.
-MAX_INTEGER_BITS = 1 << 25
-
-
-def _check_bits(bits: int) -> None:
-    if bits > MAX_INTEGER_BITS:
-        raise resource_error("memory")
-
-
-def _int_power(a: int, b: int) -> int:
-    """a ** b for integers, b >= 0."""
-    if abs(a) > 1:
-        _check_bits((abs(a).bit_length() - 1) * b)
-    return a ** b
 
 
 def _need_int(x: Any, op: str) -> int:
@@ -91,7 +74,8 @@ def _power(a: Any, b: Any) -> Any:
     """`**`: integer for integer arguments with a non-negative exponent."""
     if type(a) is int and type(b) is int:
         if b >= 0:
-            return _int_power(a, b)
+            reserve_bits(b * (a.bit_length() - 1))
+            return a ** b
         if a in (1, -1):
             return 1 if a == 1 or b % 2 == 0 else -1
         if a == 0:
@@ -104,7 +88,8 @@ def _caret(a: Any, b: Any) -> Any:
     """`^`: integer power; a negative exponent is an error unless the base is ±1."""
     if type(a) is int and type(b) is int:
         if b >= 0:
-            return _int_power(a, b)
+            reserve_bits(b * (a.bit_length() - 1))
+            return a ** b
         if a == 1:
             return 1
         if a == -1:
@@ -183,7 +168,7 @@ def _shift(a: Any, b: Any, left: bool) -> int:
     if b < 0:
         return a >> min(-b, a.bit_length() + 1)
     if a:
-        _check_bits(a.bit_length() + b)
+        reserve_bits(b)
     return a << b
 
 

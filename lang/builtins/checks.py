@@ -9,25 +9,13 @@ from typing import Any
 from ..engine import (
     domain_error,
     instantiation_error,
+    non_callable_part,
     representation_error,
-    resource_error,
     type_error,
 )
 from ..terms import NIL, Atom, PString, Struct, Var, deref, list_items
 
 MAX_CODE = 0x10FFFF
-
-# The longest list a builtin builds in one step (length/2, numlist/3): about
-# 10 GB of Python objects, past any memory this runs in.
-MAX_BUILT_LIST = 10 ** 8
-
-
-def buildable(n: int) -> int:
-    """`n` as the length of a list to build, or resource_error(memory)."""
-    if n > MAX_BUILT_LIST:
-        raise resource_error("memory")
-    return n
-
 
 def bound(t: Any) -> Any:
     """`t` dereferenced; an instantiation_error when it is unbound."""
@@ -185,23 +173,10 @@ def clause_parts(term: Any) -> tuple[Any, Any]:
         head, body = term, Atom("true")
     if type(head) not in (Atom, Struct):
         raise type_error("callable", head)
-    check_body(body)
+    culprit = non_callable_part(body)
+    if culprit is not None:
+        raise type_error("callable", culprit)
     return head, body
-
-
-def check_body(body: Any) -> None:
-    """type_error(callable, G) for a body goal that is a number (or other
-    non-callable); variables are fine (they become call/1)."""
-    stack = [body]
-    while stack:
-        g = deref(stack.pop())
-        if type(g) is Var:
-            continue
-        if type(g) is Struct and len(g.args) == 2 and g.name in (",", ";", "->", "*->", "|"):
-            stack.extend(g.args)
-            continue
-        if type(g) not in (Atom, Struct):
-            raise type_error("callable", g)
 
 
 def key_of(head: Any) -> tuple[str, int]:

@@ -19,6 +19,7 @@ from ..engine import (
     representation_error,
     type_error,
 )
+from ..memory import memory_limit, set_memory_limit
 from ..operators import INFIX_TYPES, POSTFIX_TYPES, PREFIX_TYPES
 from ..terms import NIL, Atom, Struct, Var, deref, resolve
 from .checks import atom_arg, bound, int_arg, proper_list, var_or
@@ -45,6 +46,9 @@ READ_ONLY: dict[str, Any] = {
     "iso": Atom("false"),
 }
 
+# The memory budget (lang/memory.py), in bytes, as SWI-Prolog's stack_limit.
+KNOWN = (*READ_ONLY, *CHANGEABLE, "stack_limit")
+
 DEFAULTS = {"debug": "false", "char_conversion": "false", "occurs_check": "false",
             "toplevel_print_anon": "false"}
 
@@ -52,6 +56,8 @@ DEFAULTS = {"debug": "false", "char_conversion": "false", "occurs_check": "false
 def _flag_value(e: Engine, name: str) -> Any:
     if name in READ_ONLY:
         return READ_ONLY[name]
+    if name == "stack_limit":
+        return memory_limit()
     value = e.flags.get(name, DEFAULTS.get(name))
     return Atom(value) if isinstance(value, str) else value
 
@@ -65,6 +71,11 @@ def bi_set_prolog_flag(e: Engine, a: tuple) -> bool:
     name = flag.name
     if name in READ_ONLY:
         raise permission_error("modify", "flag", flag)
+    if name == "stack_limit":
+        if type(value) is not int or value <= 0:
+            raise domain_error("flag_value", Struct("+", (flag, value)))
+        set_memory_limit(value)
+        return True
     allowed = CHANGEABLE.get(name)
     if allowed is None:
         if name not in e.flags:
@@ -83,7 +94,7 @@ def bi_create_prolog_flag(e: Engine, a: tuple) -> bool:
     flag = atom_arg(a[0])
     value = bound(a[1])
     proper_list(a[2])
-    if flag.name in READ_ONLY or flag.name in CHANGEABLE:
+    if flag.name in KNOWN:
         raise permission_error("create", "flag", flag)
     e.flags[flag.name] = value.name if type(value) is Atom else resolve(value)
     return True
@@ -93,11 +104,11 @@ def bi_create_prolog_flag(e: Engine, a: tuple) -> bool:
 def bi_current_prolog_flag(e: Engine, a: tuple) -> Iterator[bool]:
     flag = var_or(a[0], "atom", (Atom,))
     if type(flag) is Atom:
-        known = flag.name in READ_ONLY or flag.name in CHANGEABLE or flag.name in e.flags
+        known = flag.name in KNOWN or flag.name in e.flags
         if known and e.unify(a[1], _flag_value(e, flag.name)):
             yield LAST
         return
-    names = list(dict.fromkeys([*READ_ONLY, *CHANGEABLE, *e.flags]))
+    names = list(dict.fromkeys([*KNOWN, *e.flags]))
     for name in names:
         mark = len(e.trail)
         if e.unify(flag, Atom(name)) and e.unify(a[1], _flag_value(e, name)):

@@ -8,8 +8,9 @@ from typing import Any
 
 from .. import arith
 from ..engine import LAST, Engine, domain_error, instantiation_error, type_error
+from ..memory import reserve_cells
 from ..terms import NIL, Struct, Var, deref, list_items, mklist, term_equal
-from .checks import atom_arg, buildable, int_arg, list_or_partial, proper_list, var_or
+from .checks import atom_arg, int_arg, list_or_partial, proper_list, var_or
 from .registry import Registry
 from .terms import compare_terms, sort_key
 
@@ -29,7 +30,8 @@ def bi_length(e: Engine, a: tuple) -> Iterator[bool]:
     if type(n) is int:
         if n < 0:
             raise domain_error("not_less_than_zero", n)
-        if n >= len(items) and e.unify(tail, mklist([Var() for _ in range(buildable(n) - len(items))])):
+        reserve_cells(n - len(items))
+        if n >= len(items) and e.unify(tail, mklist([Var() for _ in range(n - len(items))])):
             yield LAST
         return
     if n is tail:
@@ -156,21 +158,22 @@ def bi_numlist(e: Engine, a: tuple) -> bool:
     lo, hi = int_arg(a[0]), int_arg(a[1])
     if lo > hi:
         return False
-    buildable(hi - lo)
+    reserve_cells(hi - lo)
     return e.unify(a[2], mklist(range(lo, hi + 1)))
 
 
 @BUILTINS.det("memberchk", 2)
 def bi_memberchk(e: Engine, a: tuple) -> bool:
-    t = deref(a[1])
-    while type(t) is Struct and t.name == "." and len(t.args) == 2:
+    items, t = list_items(a[1])
+    for x in items:
         mark = len(e.trail)
-        if e.unify(a[0], t.args[0]):
+        if e.unify(a[0], x):
             return True
         e.undo_to(mark)
-        t = deref(t.args[1])
     if type(t) is Var:
         return e.unify(t, Struct(".", (a[0], Var())))
+    if type(t) is Struct:          # a cyclic list
+        raise type_error("list", a[1])
     return False
 
 

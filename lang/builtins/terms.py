@@ -20,7 +20,9 @@ from ..terms import (
     PString,
     Struct,
     Var,
+    compare_terms,
     deref,
+    is_acyclic,
     is_ground,
     list_items,
     mklist,
@@ -35,45 +37,6 @@ from .registry import Registry
 BUILTINS = Registry("terms")
 
 MAX_ARITY = 1_000_000     # as a flag: current_prolog_flag(max_arity, N)
-
-# ---------------------------------------------------------------------------
-# Standard order of terms.
-
-_ORDER = {Var: 0, float: 1, int: 1, PString: 2, Atom: 3, Struct: 5}   # as SWI-Prolog 9 orders them
-
-
-def compare_terms(a: Any, b: Any) -> int:
-    stack = [(a, b)]
-    while stack:
-        x, y = stack.pop()
-        x, y = deref(x), deref(y)
-        if x is y:
-            continue
-        ox, oy = _ORDER[type(x)], _ORDER[type(y)]
-        if ox != oy:
-            return -1 if ox < oy else 1
-        tx = type(x)
-        if ox == 1:
-            if x != y:
-                return -1 if x < y else 1
-            if type(x) is not type(y):
-                return -1 if type(x) is float else 1
-            continue
-        if tx is Var:
-            return -1 if id(x) < id(y) else 1
-        if tx is Atom:
-            return -1 if x.name < y.name else 1
-        if tx is PString:
-            if x.value != y.value:
-                return -1 if x.value < y.value else 1
-            continue
-        if len(x.args) != len(y.args):
-            return -1 if len(x.args) < len(y.args) else 1
-        if x.name != y.name:
-            return -1 if x.name < y.name else 1
-        stack.extend(reversed(list(zip(x.args, y.args))))
-    return 0
-
 
 sort_key = functools.cmp_to_key(compare_terms)
 
@@ -300,32 +263,6 @@ def bi_ground(e: Engine, a: tuple) -> bool:
 @BUILTINS.det("is_dict", 1)
 def bi_is_dict(e: Engine, a: tuple) -> bool:
     return False
-
-
-def is_acyclic(t: Any) -> bool:
-    """No compound of `t` contains itself (a depth-first walk that keeps the
-    compounds on the current path; each compound is finished once)."""
-    t = deref(t)
-    if type(t) is not Struct:
-        return True
-    on_path: set[int] = {id(t)}
-    done: set[int] = set()
-    stack: list[tuple[Struct, int]] = [(t, 0)]
-    while stack:
-        node, i = stack[-1]
-        if i == len(node.args):
-            stack.pop()
-            on_path.discard(id(node))
-            done.add(id(node))
-            continue
-        stack[-1] = (node, i + 1)
-        child = deref(node.args[i])
-        if type(child) is Struct and id(child) not in done:
-            if id(child) in on_path:
-                return False
-            on_path.add(id(child))
-            stack.append((child, 0))
-    return True
 
 
 @BUILTINS.det("acyclic_term", 1)
