@@ -649,7 +649,10 @@ class Engine:
         except (PrologThrow, *PASS_THROUGH):
             raise
         except Exception as exc:
-            raise python_error(exc, self._generator_key(gen)) from None
+            key = self._generator_key(gen)
+            if key is None:
+                raise      # not a builtin's: the fluent overlay's, for its host to catch
+            raise python_error(exc, key) from None
         if r is False:
             return False
         if r is not LAST:
