@@ -10,7 +10,7 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-from .engine import evaluation_error, instantiation_error, type_error
+from .engine import domain_error, evaluation_error, instantiation_error, type_error
 from .memory import reserve_bits
 from .terms import NIL, Atom, PString, Struct, Var, deref
 
@@ -37,7 +37,7 @@ def _div(a: Any, b: Any) -> Any:
             return a // b
         return _check_float(a / b)
     if b == 0:
-        raise evaluation_error("zero_divisor")
+        raise evaluation_error("undefined" if a == 0 else "zero_divisor")
     return _check_float(a / b)
 
 
@@ -154,15 +154,22 @@ def _sign(x: Any) -> Any:
 
 def _minmax(pick: Callable[[Any, Any], bool]) -> Callable[[Any, Any], Any]:
     def op(a: Any, b: Any) -> Any:
+        if a == b and type(a) is not type(b):
+            return a if type(a) is float else b      # 1 and 1.0: the float, as SWI-Prolog
         return a if pick(a, b) else b
     return op
 
 
 def _shift(a: Any, b: Any, left: bool) -> int:
+    """`<<` and `>>`; a negative count shifts the other way (as SWI-Prolog)."""
     a, b = _need_int(a, "<<"), _need_int(b, "<<")
-    if left and a:
+    if not left:
+        b = -b
+    if b < 0:
+        return a >> min(-b, a.bit_length() + 1)
+    if a:
         reserve_bits(b)
-    return a << b if left else a >> b
+    return a << b
 
 
 def _log2(x: Any) -> float:
@@ -193,7 +200,10 @@ def _float(x: Any) -> float:
 
 
 def _random_int(n: Any) -> int:
-    return _random.randrange(_need_int(n, "random"))
+    n = _need_int(n, "random")
+    if n < 1:
+        raise domain_error("not_less_than_one", n)
+    return _random.randrange(n)
 
 
 def _msb(x: Any) -> int:
@@ -212,7 +222,10 @@ def _gcd(a: Any, b: Any) -> int:
 
 
 def _cot(x: float) -> float:
-    return 1.0 / math.tan(x)
+    t = math.tan(x)
+    if t == 0:
+        raise ValueError("cot of a multiple of pi")
+    return 1.0 / t
 
 
 BINARY: dict[str, Callable[[Any, Any], Any]] = {
@@ -283,7 +296,10 @@ def evaluate(term: Any) -> Any:
             if fn is not None:
                 return fn(evaluate(args[0]))
         if term.name == "." and len(args) == 2 and deref(args[1]) is NIL:
-            return evaluate(args[0])      # "a" style [X] evaluates X
+            x = deref(args[0])            # [X]: X, or the code of a one-character atom
+            if type(x) is Atom and len(x.name) == 1:
+                return ord(x.name)
+            return evaluate(x)
         raise type_error("evaluable", Struct("/", (Atom(term.name), len(args))))
     if t is Atom:
         fn = CONSTANTS.get(term.name)
@@ -296,5 +312,16 @@ def evaluate(term: Any) -> Any:
 
 
 def compare_numbers(a: Any, b: Any) -> int:
+    """Arithmetic comparison; an integer compared with a float is converted
+    to a float first (ISO 9.1.3, SWI-Prolog 9.0)."""
     x, y = evaluate(a), evaluate(b)
+    if type(x) is not type(y):
+        x, y = _as_float(x), _as_float(y)
     return (x > y) - (x < y)
+
+
+def _as_float(x: Any) -> float:
+    try:
+        return float(x)
+    except OverflowError:
+        return math.inf if x > 0 else -math.inf

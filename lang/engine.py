@@ -24,7 +24,7 @@ from typing import Any
 from . import codegen
 from .compile import DEEP, CStruct, Local, build, compile_clause
 from .database import Pred
-from .errors import InferenceLimitExceeded, Interrupted, PrologError
+from .errors import Halt, InferenceLimitExceeded, Interrupted, PrologError, PrologSyntaxError, RecallError
 from .memory import POLL_INFERENCES, check_memory
 from .operators import STANDARD, OpTable
 from .terms import NIL, SAFE_STEPS, Atom, CyclicTermError, Goal, Struct, Var, deref, rebuild, resolve
@@ -81,6 +81,36 @@ def representation_error(kind: str) -> PrologThrow:
 
 def permission_error(action: str, kind: str, culprit: Any) -> PrologThrow:
     return PrologThrow(Struct("error", (Struct("permission_error", (Atom(action), Atom(kind), culprit)), Var())))
+
+
+def uninstantiation_error(culprit: Any) -> PrologThrow:
+    return PrologThrow(Struct("error", (Struct("uninstantiation_error", (culprit,)), Var())))
+
+
+def syntax_error(message: str) -> PrologThrow:
+    return PrologThrow(Struct("error", (Struct("syntax_error", (Atom(message),)), Var())))
+
+
+# What the last-resort guard lets through: the engine's own signals and the
+# resource errors the machine maps itself.
+PASS_THROUGH = (RecallError, Halt, MemoryError, RecursionError)
+
+
+def python_error(exc: Exception, key: tuple[str, int] | None) -> PrologThrow:
+    """The last-resort guard: a Python exception that escaped a builtin, as a
+    catchable error(Formal, context(Name/Arity, Message)). A builtin should
+    raise its ISO error itself; this keeps a missed case from being a crash."""
+    if isinstance(exc, PrologSyntaxError):
+        formal: Any = Struct("syntax_error", (Atom(exc.message),))
+    elif isinstance(exc, ZeroDivisionError):
+        formal = Struct("evaluation_error", (Atom("zero_divisor"),))
+    elif isinstance(exc, OverflowError):
+        formal = Struct("evaluation_error", (Atom("float_overflow"),)) if "float" in str(exc) or \
+            "math range" in str(exc) else Struct("representation_error", (Atom("max_integer"),))
+    else:
+        formal = Struct("system_error", (Atom(f"{type(exc).__name__}: {exc}"),))
+    where = indicator(*key) if key is not None else Var()
+    return PrologThrow(Struct("error", (formal, Struct("context", (where, Var())))))
 
 
 def indicator(name: str, arity: int) -> Struct:
@@ -487,6 +517,10 @@ class Engine:
                             except PrologThrow as exc:
                                 _add_context(exc.term, (goal.name, len(args)))
                                 raise
+                            except PASS_THROUGH:
+                                raise
+                            except Exception as exc:
+                                raise python_error(exc, (goal.name, len(args))) from None
                             inferences = self.inferences
                             if ok:
                                 cont = nxt
@@ -515,12 +549,16 @@ class Engine:
                             continue
                         if kind == K_NONDET:
                             self.inferences = inferences
-                            gen = obj(self, args)
                             try:
+                                gen = obj(self, args)
                                 cont = self._resume_gen(gen, len(trail), nxt, cps)
                             except PrologThrow as exc:
                                 _add_context(exc.term, (goal.name, len(args)))
                                 raise
+                            except PASS_THROUGH:
+                                raise
+                            except Exception as exc:
+                                raise python_error(exc, (goal.name, len(args))) from None
                             if cont is False:
                                 cont = self._backtrack(cps)
                                 if cont is EXHAUSTED:
@@ -608,11 +646,26 @@ class Engine:
             r = next(gen, False)
         except StopIteration:
             return False
+        except (PrologThrow, *PASS_THROUGH):
+            raise
+        except Exception as exc:
+            key = self._generator_key(gen)
+            if key is None:
+                raise      # not a builtin's: the fluent overlay's, for its host to catch
+            raise python_error(exc, key) from None
         if r is False:
             return False
         if r is not LAST:
             cps.append((CP_GEN, tl, gen, nxt))
         return nxt
+
+    def _generator_key(self, gen: Any) -> tuple[str, int] | None:
+        """The predicate whose generator `gen` is (only on the guard's path)."""
+        code = getattr(gen, "gi_code", None)
+        for key, (kind, obj) in self.table.items():
+            if kind == K_NONDET and getattr(obj, "__code__", None) is code:
+                return key
+        return None
 
     def _fluent_gen(self, goal: Any) -> Iterator[bool]:
         state = self.state
@@ -627,16 +680,23 @@ class Engine:
 
     def _unknown_user(self, pred: Pred) -> None:
         """A call to a predicate that exists only because something refers to it."""
-        if self.flags.get("unknown") != "fail":
+        if not self._unknown_tolerated((pred.name, pred.arity)):
             raise existence_error("procedure", indicator(pred.name, pred.arity))
 
     def _unknown(self, key: tuple[str, int], goal: Any) -> tuple[int, Any] | None:
         p = self.preds.get(key)
         if p is not None:
             return (K_USER, p)
-        if self.flags.get("unknown") == "fail":
+        if self._unknown_tolerated(key):
             return None
         raise existence_error("procedure", indicator(*key))
+
+    def _unknown_tolerated(self, key: tuple[str, int]) -> bool:
+        """The unknown flag: error (raise), fail, or warning (say so and fail)."""
+        mode = self.flags.get("unknown")
+        if mode == "warning":
+            self.warn(f"Warning: Unknown procedure: {key[0]}/{key[1]}")
+        return mode in ("fail", "warning")
 
     def _special(self, goal: tuple, cutb: int, nxt: Any, cps: list) -> Any:
         tag = goal[0]
@@ -698,6 +758,7 @@ class Engine:
         if code == C_SOFT:
             return (args[0], len(cps), (args[1], cutb, nxt))
         if code == C_NOT:
+            check_goal(args[0])
             height = len(cps)
             cps.append((CP_FINDALL, len(self.trail), None, None, nxt, "not"))
             return (args[0], height + 1, (("$not_exit", height), cutb, None))
@@ -709,15 +770,22 @@ class Engine:
                 raise instantiation_error()
             elif type(g) not in (Atom, Struct):
                 raise type_error("callable", g)
+            elif g.name in _BODY_CONTROL:
+                check_body(g)
             return (g, len(cps), nxt)
         if code == C_ONCE:
+            check_goal(args[0])
             height = len(cps)
             return (args[0], height, (("$cut", height), cutb, nxt))
         if code == C_IGNORE:
+            check_goal(args[0])
             height = len(cps)
             cps.append((CP_ALT, len(self.trail), nxt))
             return (args[0], height + 1, (("$cut", height), cutb, nxt))
         if code == C_FINDALL or code == C_FINDALL4:
+            check_goal(args[1])
+            if code == C_FINDALL:
+                check_partial_list(args[2])
             results: list[Any] = []
             height = len(cps)
             target = args[2] if code == C_FINDALL else (args[2], args[3])
@@ -731,6 +799,7 @@ class Engine:
             height = len(cps)
             cp = (CP_CATCH, len(self.trail), args[1], args[2], nxt, cutb, [True])
             cps.append(cp)
+            check_goal(args[0])     # inside the catch: its errors are caught here
             return (args[0], height + 1, (("$catch_exit", cp), cutb, nxt))
         if code == C_THROW:
             ball = deref(args[0])
@@ -870,6 +939,58 @@ def _add_context(ball: Any, key: tuple[str, int]) -> None:
         ctx = deref(ball.args[1])
         if type(ctx) is Var:
             ctx.ref = Struct("context", (indicator(*key), Var()))
+
+
+_BODY_CONTROL = frozenset((",", ";", "->", "*->", "|"))
+
+
+def check_goal(goal: Any) -> None:
+    """A goal about to be called: bound, callable, its body callable."""
+    g = deref(goal)
+    if type(g) is Var:
+        raise instantiation_error()
+    if type(g) is not Struct:
+        if type(g) is not Atom:
+            raise type_error("callable", g)
+    elif g.name in _BODY_CONTROL:
+        check_body(g)
+
+
+def check_partial_list(t: Any) -> None:
+    """findall/3's result: a list or partial list, else type_error(list, t) (ISO 8.10.1.3)."""
+    x = deref(t)
+    seen: set[int] = set()
+    while type(x) is Struct and x.name == "." and len(x.args) == 2 and id(x) not in seen:
+        seen.add(id(x))
+        x = deref(x.args[1])
+    if x is not NIL and type(x) is not Var:
+        raise type_error("list", deref(t))
+
+
+def check_body(goal: Any) -> None:
+    """call/1 converts its whole goal to a body first (ISO 7.6.2): a number
+    anywhere in its control structure is type_error(callable, Goal) before
+    any of it runs."""
+    if non_callable_part(goal) is not None:
+        raise type_error("callable", goal)
+
+
+def non_callable_part(body: Any) -> Any:
+    """The first goal of `body`'s control structure (`,` `;` `->` `*->`)
+    that is neither a variable nor callable, or None. Each compound is
+    looked at once, so a cyclic body is walked in finite time."""
+    seen: set[int] = set()
+    stack = [body]
+    while stack:
+        g = deref(stack.pop())
+        if type(g) is Struct and g.name in _BODY_CONTROL and len(g.args) == 2:
+            if id(g) not in seen:
+                seen.add(id(g))
+                stack.append(g.args[1])
+                stack.append(g.args[0])
+        elif type(g) is not Var and type(g) not in (Atom, Struct):
+            return g
+    return None
 
 
 def add_args(goal: Any, extra: tuple) -> Any:

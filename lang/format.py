@@ -5,8 +5,8 @@ from __future__ import annotations
 from typing import Any
 
 from . import arith
-from .engine import PrologThrow, type_error
-from .terms import PString, Struct, Var, to_list
+from .engine import PrologThrow
+from .terms import Atom, PString, Struct, Var, to_list
 from .textutil import text_of
 from .writer import Writer
 
@@ -15,7 +15,9 @@ def _format_error(message: str) -> PrologThrow:
     return PrologThrow(Struct("error", (Struct("format", (PString(message),)), Var())))
 
 
-def format_text(engine: Any, fmt: str, args: Any) -> str:
+def format_text(engine: Any, fmt: str, args: Any, column: int = 0) -> str:
+    """The text format/2 writes; `column` is where the output stream's
+    current line already is, for the column stops."""
     items = to_list(args)
     queue = list(items) if items is not None else [args]
     out: list[str] = []          # text of the current line segment
@@ -29,7 +31,7 @@ def format_text(engine: Any, fmt: str, args: Any) -> str:
     def current_column() -> int:
         text = text_so_far()
         nl = text.rfind("\n")
-        return len(text) - (nl + 1)
+        return len(text) - (nl + 1) + (column if nl < 0 else 0)
 
     def next_arg() -> Any:
         if not queue:
@@ -78,8 +80,12 @@ def format_text(engine: Any, fmt: str, args: Any) -> str:
         numarg = None
         if fmt[i] == "*":
             numarg = arith.evaluate(next_arg())
+            if type(numarg) is not int or numarg < 0:
+                raise _format_error("~* expects a non-negative integer argument")
             i += 1
         elif fmt[i] == "`":
+            if i + 2 >= n:
+                raise _format_error("truncated format")
             numarg = ord(fmt[i + 1])
             i += 2
         else:
@@ -89,6 +95,8 @@ def format_text(engine: Any, fmt: str, args: Any) -> str:
             if j > i:
                 numarg = int(fmt[i:j])
                 i = j
+        if i >= n:
+            raise _format_error("truncated format")
         d = fmt[i]
         i += 1
         if d == "w":
@@ -102,7 +110,7 @@ def format_text(engine: Any, fmt: str, args: Any) -> str:
         elif d == "d" or d == "D":
             v = arith.evaluate(next_arg())
             if type(v) is not int:
-                raise type_error("integer", v)
+                raise PrologThrow(Struct("error", (Struct("format_argument_type", (Atom(d), v)), Var())))
             s = str(abs(v))
             frac = ""
             if numarg:
@@ -122,13 +130,16 @@ def format_text(engine: Any, fmt: str, args: Any) -> str:
             out, fills, last_stop = [], [], 0
         elif d == "c":
             code = arith.evaluate(next_arg())
-            out.append(chr(code) * (numarg or 1))
-        elif d == "r":
+            out.append(_char(code) * (numarg or 1))
+        elif d in "rR":
             v = arith.evaluate(next_arg())
-            out.append(_radix(v, numarg or 8))
-        elif d == "R":
-            v = arith.evaluate(next_arg())
-            out.append(_radix(v, numarg or 8).upper())
+            base = 8 if numarg is None else numarg
+            if type(v) is not int:
+                raise PrologThrow(Struct("error", (Struct("format_argument_type", (Atom(d), v)), Var())))
+            if not 2 <= base <= 36:
+                raise _format_error(f"~{d}: radix must be 2..36")
+            text = _radix(v, base)
+            out.append(text.upper() if d == "R" else text)
         elif d == "s":
             out.append(text_of(next_arg(), "list"))
         elif d == "e":
@@ -138,17 +149,24 @@ def format_text(engine: Any, fmt: str, args: Any) -> str:
         elif d == "~":
             out.append("~")
         elif d == "t":
-            fills.append((len(out), chr(numarg) if numarg else " "))
+            fills.append((len(out), _char(numarg) if numarg else " "))
         elif d == "|":
             column_stop(numarg if numarg is not None else current_column())
         elif d == "+":
             column_stop(last_stop + (numarg if numarg is not None else 8))
         else:
-            raise _format_error(f"unknown directive ~{d}")
+            raise PrologThrow(Struct("error", (Struct("existence_error", (Atom("format_character"), Atom(d))),
+                                               Var())))
     if queue:
         raise _format_error("too many arguments")
     done.append("".join(out))
     return "".join(done)
+
+
+def _char(code: Any) -> str:
+    if type(code) is not int or not 0 <= code <= 0x10FFFF:
+        raise _format_error("~c expects a character code")
+    return chr(code)
 
 
 def _radix(v: int, base: int) -> str:
