@@ -10,20 +10,34 @@ Retrieval is by unification with the key: candidates are fetched by the names
 and arities of the failed operation and the diagnosis (an index), then
 unified; the most specific key (most non-variable subterms) comes first, the
 newest among equals.
+
+Every operation turns a SQLite or file-system failure into one `StoreError`
+whose message names the file and the cause (a directory, not a database,
+corrupt or truncated, read-only, immutable, full, locked by whom), found by
+`store_faults.diagnose`. A store that cannot be written is still read; a
+store locked by a writer is waited for a bounded time
+(`$RECALL_STORE_TIMEOUT` seconds, default 10), then the error names the
+process that holds the lock.
 """
 from __future__ import annotations
 
+import logging
 import os
 import sqlite3
 import time
-from collections.abc import Iterator
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass
 from pathlib import Path
-from typing import Any
+from typing import Any, TypeVar
+from urllib.parse import quote
 
-from recall.lang import Engine, read_term
+from recall.lang import Engine, RecallError, read_term
 from recall.lang.terms import Struct, Var, deref
 from recall.lang.writer import Writer
+
+from . import store_faults
+
+log = logging.getLogger(__name__)
 
 SCHEMA = """
 CREATE TABLE IF NOT EXISTS episodes (
@@ -40,10 +54,16 @@ CREATE TABLE IF NOT EXISTS episodes (
 CREATE INDEX IF NOT EXISTS episodes_key
     ON episodes (fop_name, fop_arity, fdg_name, fdg_arity);
 """
+COLUMNS = {"id", "fop_name", "fop_arity", "fdg_name", "fdg_arity", "specificity", "term", "source", "created"}
+
+DEFAULT_TIMEOUT = 10.0      # seconds to wait for a store another process has locked
+_POLL = 0.05                # SQLite's own busy wait per attempt; the loop here bounds the total
+
+T = TypeVar("T")
 
 
-class StoreError(Exception):
-    """The store cannot be opened or read (message says which file and why)."""
+class StoreError(RecallError):
+    """The store cannot be opened, read or written (the message says which file and why)."""
 
 
 @dataclass
@@ -64,6 +84,15 @@ def default_store_path() -> Path:
     """Per-user data directory: $XDG_DATA_HOME/recall, else ~/.local/share/recall."""
     base = os.environ.get("XDG_DATA_HOME") or os.path.join(os.path.expanduser("~"), ".local", "share")
     return Path(base) / "recall" / "episodes.sqlite"
+
+
+def default_timeout() -> float:
+    """$RECALL_STORE_TIMEOUT (seconds) or DEFAULT_TIMEOUT."""
+    try:
+        value = float(os.environ.get("RECALL_STORE_TIMEOUT", DEFAULT_TIMEOUT))
+    except ValueError:
+        return DEFAULT_TIMEOUT
+    return value if value >= 0 and value == value else DEFAULT_TIMEOUT
 
 
 def specificity(t: Any) -> int:
@@ -87,20 +116,110 @@ def _functor(t: Any) -> tuple[str, int]:
     return getattr(t, "name", str(t)), 0
 
 
+def _busy(exc: sqlite3.Error) -> bool:
+    return getattr(exc, "sqlite_errorcode", None) in (sqlite3.SQLITE_BUSY, sqlite3.SQLITE_LOCKED) \
+        or "locked" in str(exc)
+
+
 class EpisodeStore:
-    def __init__(self, path: str | os.PathLike | None = None) -> None:
+    """One episode store file. `readonly=True` never writes (nor creates) it;
+    otherwise a store that turns out not to be writable is opened for reading
+    and a write says why it cannot be done."""
+
+    def __init__(self, path: str | os.PathLike | None = None, *, readonly: bool = False,
+                 timeout: float | None = None) -> None:
         self.path = Path(path) if path is not None else default_store_path()
+        self.timeout = default_timeout() if timeout is None else timeout
+        self.readonly = readonly
+        self.why_readonly: str | None = "opened for reading only" if readonly else None
+        self.conn: sqlite3.Connection | None = None
+        if self.path.is_dir():
+            raise StoreError(f"{self.path}: is a directory, not an episode store file")
+        existed = self.path.exists() and self.path.stat().st_size > 0
+        if readonly and not self.path.exists():
+            raise StoreError(f"{self.path}: no episode store there (nothing has been learned)")
         try:
-            self.path.parent.mkdir(parents=True, exist_ok=True)
-            self.conn = sqlite3.connect(str(self.path), timeout=30.0, isolation_level=None)
-            self.conn.execute("PRAGMA journal_mode=WAL")
-            self.conn.execute("PRAGMA synchronous=NORMAL")
-            self.conn.executescript(SCHEMA)
-        except (sqlite3.Error, OSError) as exc:
-            raise StoreError(f"{self.path}: cannot open the episode store: {exc}") from None
+            self._open(existed)
+        except BaseException:
+            self.close()
+            raise
+
+    # -- opening ----------------------------------------------------------------
+    def _open(self, existed: bool) -> None:
+        if existed:
+            problem = store_faults.not_a_database(self.path)
+            if problem:
+                raise StoreError(f"{self.path}: not an episode store: {problem}")
+        if not self.readonly:
+            try:
+                self.path.parent.mkdir(parents=True, exist_ok=True)
+            except OSError as exc:
+                raise StoreError(f"{self.path}: cannot create the store's directory: "
+                                 f"{exc.strerror or exc}") from None
+            try:
+                self._connect("rwc")
+                self._guarded(self._prepare_for_writing)
+                return
+            except StoreError as exc:
+                if not (existed and store_faults.read_only_cause(self.path)):
+                    raise
+                log.info("%s", exc)
+            self.close()
+            self.readonly = True
+            self.why_readonly = store_faults.read_only_cause(self.path)
+        self._open_for_reading()
+
+    def _connect(self, mode: str, immutable: bool = False) -> None:
+        uri = f"file:{quote(str(self.path.absolute()))}?mode={mode}" + ("&immutable=1" if immutable else "")
+        try:
+            self.conn = sqlite3.connect(uri, uri=True, timeout=_POLL, isolation_level=None)
+        except sqlite3.Error as exc:
+            raise self._error(exc) from None
+
+    def _prepare_for_writing(self) -> None:
+        assert self.conn is not None
+        self.conn.execute("PRAGMA journal_mode=WAL")
+        self.conn.execute("PRAGMA synchronous=NORMAL")
+        self._check_schema(allow_empty=True)
+        self.conn.executescript(SCHEMA)
+
+    def _open_for_reading(self) -> None:
+        """Read-only: through SQLite's shared memory where it can be made,
+        else (a read-only directory or medium) as an immutable file -- safe
+        only when no write-ahead log holds episodes not yet in the file."""
+        try:
+            self._connect("ro")
+            self._guarded(self._check_schema)
+            return
+        except StoreError as exc:
+            first = exc
+            self.close()
+        wal = Path(f"{self.path}-wal")
+        if wal.exists() and wal.stat().st_size > 0:
+            raise first
+        self._connect("ro", immutable=True)
+        self._guarded(self._check_schema)
+
+    def _check_schema(self, allow_empty: bool = False) -> None:
+        assert self.conn is not None
+        tables = {r[0] for r in self.conn.execute("SELECT name FROM sqlite_master WHERE type='table'")}
+        if "episodes" not in tables:
+            if allow_empty and not (tables - {"sqlite_sequence"}):
+                return
+            raise StoreError(f"{self.path}: a SQLite database, but not an episode store "
+                             f"(no episodes table)")
+        columns = {r[1] for r in self.conn.execute("PRAGMA table_info(episodes)")}
+        if not COLUMNS <= columns:
+            raise StoreError(f"{self.path}: not an episode store: the episodes table lacks "
+                             f"{', '.join(sorted(COLUMNS - columns))}")
 
     def close(self) -> None:
-        self.conn.close()
+        if self.conn is not None:
+            try:
+                self.conn.close()
+            except sqlite3.Error:
+                pass
+            self.conn = None
 
     def __enter__(self) -> EpisodeStore:
         return self
@@ -108,12 +227,50 @@ class EpisodeStore:
     def __exit__(self, *exc: Any) -> None:
         self.close()
 
+    # -- errors and waiting -----------------------------------------------------
+    def _error(self, exc: BaseException) -> StoreError:
+        return StoreError(f"{self.path}: {store_faults.diagnose(self.path, exc)}")
+
+    def _guarded(self, operation: Callable[[], T]) -> T:
+        """Run `operation`, retrying while another process holds the lock (up
+        to the timeout); any other failure becomes a StoreError."""
+        deadline = time.monotonic() + self.timeout
+        told = False
+        while True:
+            try:
+                return operation()
+            except StoreError:
+                raise
+            except sqlite3.Error as exc:
+                if not _busy(exc):
+                    raise self._error(exc) from None
+                holder = store_faults.lock_holder(self.path)
+                if time.monotonic() >= deadline:
+                    raise StoreError(f"{self.path}: the episode store is locked by {holder}; gave up "
+                                     f"after {self.timeout:g} s (set RECALL_STORE_TIMEOUT to wait "
+                                     f"longer)") from None
+                if not told:
+                    log.warning("the episode store %s is locked by %s; waiting up to %g s",
+                                self.path, holder, self.timeout)
+                    told = True
+                time.sleep(_POLL)
+            except OSError as exc:
+                raise self._error(exc) from None
+
+    def _rows(self, sql: str, params: tuple = ()) -> list[tuple]:
+        assert self.conn is not None
+        return self._guarded(lambda: self.conn.execute(sql, params).fetchall())
+
     # -- writing ----------------------------------------------------------------
     def add(self, fop: Any, fdg: Any, skeleton: Any, details: Any, source: str | None = None) -> int:
         """Store one episode in one transaction; returns its id."""
         return self.add_many([(fop, fdg, skeleton, details, source)])[0]
 
     def add_many(self, episodes: list[tuple[Any, Any, Any, Any, str | None]]) -> list[int]:
+        """Store the episodes in one transaction (all or none); returns their ids."""
+        if self.readonly:
+            raise StoreError(f"{self.path}: the episode store is read-only ({self.why_readonly}); "
+                             f"nothing was stored")
         rows = []
         for fop, fdg, skeleton, details, source in episodes:
             term = Struct("episode", (fop, fdg, skeleton, details))
@@ -122,6 +279,10 @@ class EpisodeStore:
             fdg_name, fdg_arity = _functor(fdg)
             rows.append((fop_name, fop_arity, fdg_name, fdg_arity,
                          specificity(fop) + specificity(fdg), text, source, time.time()))
+        return self._guarded(lambda: self._insert(rows))
+
+    def _insert(self, rows: list[tuple]) -> list[int]:
+        assert self.conn is not None
         ids = []
         cur = self.conn.cursor()
         try:
@@ -133,23 +294,31 @@ class EpisodeStore:
             cur.execute("COMMIT")
         except BaseException:
             if self.conn.in_transaction:
-                cur.execute("ROLLBACK")
+                try:
+                    cur.execute("ROLLBACK")
+                except sqlite3.Error:
+                    pass
             raise
         return ids
 
     # -- reading ----------------------------------------------------------------
     def count(self) -> int:
-        return self.conn.execute("SELECT COUNT(*) FROM episodes").fetchone()[0]
+        return self._rows("SELECT COUNT(*) FROM episodes")[0][0]
 
     def all(self) -> Iterator[StoredEpisode]:
-        for row in self.conn.execute("SELECT id, term, source FROM episodes ORDER BY id"):
+        for row in self._rows("SELECT id, term, source FROM episodes ORDER BY id"):
             yield self._decode(*row)
+
+    def get(self, id_: int) -> StoredEpisode | None:
+        """The episode with this id, or None."""
+        rows = self._rows("SELECT id, term, source FROM episodes WHERE id=?", (id_,))
+        return self._decode(*rows[0]) if rows else None
 
     def candidates(self, fop: Any, fdg: Any) -> Iterator[StoredEpisode]:
         """Episodes whose key has the functors of (fop, fdg), most specific first."""
         fop_name, fop_arity = _functor(fop)
         fdg_name, fdg_arity = _functor(fdg)
-        rows = self.conn.execute(
+        rows = self._rows(
             "SELECT id, term, source FROM episodes WHERE fop_name=? AND fop_arity=? AND fdg_name=?"
             " AND fdg_arity=? ORDER BY specificity DESC, id DESC",
             (fop_name, fop_arity, fdg_name, fdg_arity))
@@ -167,10 +336,16 @@ class EpisodeStore:
             engine.undo_to(mark)
         return None
 
-    def _decode(self, id_: int, text: str, source: str | None) -> StoredEpisode:
+    def _decode(self, id_: int, text: Any, source: Any) -> StoredEpisode:
+        where = f"{self.path}: episode {id_} is unreadable"
+        if not isinstance(text, str):
+            raise StoreError(f"{where}: its term is not text")
         try:
             term, _ = read_term(text, source=f"{self.path}#episode{id_}")
-        except Exception as exc:
-            raise StoreError(f"{self.path}: episode {id_} is unreadable: {exc}") from None
-        fop, fdg, skeleton, details = deref(term).args
-        return StoredEpisode(id_, fop, fdg, skeleton, details, source)
+        except RecallError as exc:
+            raise StoreError(f"{where}: {str(exc).splitlines()[0]}") from None
+        term = deref(term)
+        if not (type(term) is Struct and term.name == "episode" and len(term.args) == 4):
+            raise StoreError(f"{where}: not an episode/4 term")
+        fop, fdg, skeleton, details = term.args
+        return StoredEpisode(id_, fop, fdg, skeleton, details, source if isinstance(source, str) else None)

@@ -231,6 +231,34 @@ def format_answer(varnames: dict[str, Var], ops: OpTable | None = None,
     return ",\n".join(lines) if lines else "true"
 
 
+def answer_bindings(varnames: dict[str, Var], ops: OpTable | None = None,
+                    show_anon: bool = False) -> dict[str, str]:
+    """One answer as {name: writeq text}, for --json: every visible variable
+    that is bound (a variable bound to another names it by the first query
+    name sharing it), unbound ones left out; cyclic values write safely."""
+    names = [(n, v) for n, v in varnames.items() if n != "_"]
+    first: dict[int, str] = {}
+    for name, v in names:
+        val = deref(v)
+        if type(val) is Var:
+            first.setdefault(id(val), name)
+    cyclic = any(is_cyclic(v) for _n, v in names)
+    struct_names: dict[int, str] | None = {} if cyclic else None
+    if struct_names is not None:
+        for name, v in names:
+            if type(deref(v)) is Struct:
+                struct_names.setdefault(id(deref(v)), name)
+    shown = [(name, deref(v)) for name, v in names
+             if (show_anon or not name.startswith("_"))
+             and not (type(deref(v)) is Var and first[id(deref(v))] == name)]
+    var_names = dict(first)
+    fresh = _letter_names(set(varnames))
+    for x in _walk_vars((val for _n, val in shown), cyclic):
+        if id(x) not in var_names:
+            var_names[id(x)] = next(fresh)
+    return {name: term_text(val, ops, var_names, 1200, struct_names) for name, val in shown}
+
+
 # ---------------------------------------------------------------------------
 # portray_clause/1 and listing/1
 
@@ -341,4 +369,4 @@ def portray_clause(term: Any, ops: OpTable | None = None) -> str:
     return p.text(term, 1199) + ".\n"
 
 
-__all__ = ["SpacedWriter", "term_text", "format_answer", "portray_clause", "PString"]
+__all__ = ["SpacedWriter", "term_text", "format_answer", "answer_bindings", "portray_clause", "PString"]

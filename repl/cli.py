@@ -4,13 +4,26 @@ Each command module exposes `register(subparsers)` which adds its parser and
 sets `func` to a callable taking the parsed namespace and returning an exit
 code (`recall.repl.exitcodes`). Keeping commands in their own modules keeps
 this file a table.
+
+Only the module of the command being run is imported (`recall query` never
+loads the top level's prompt-toolkit, the simulator or rich): the other
+commands get a bare parser under their name, which is all argparse needs to
+route. `recall --help` (or no recognisable command) imports them all to list
+their help.
+
+Every failure ends in one line on stderr and an exit code from the table: a
+`RecallError` that reaches this level is bad input (exit 2), any other
+exception is a bug (exit 70, the traceback with --debug or -v), a closed
+output pipe ends quietly as a tool killed by SIGPIPE would (exit 141).
 """
 from __future__ import annotations
 
 import argparse
 import importlib
 import logging
+import os
 import sys
+import traceback
 
 from . import exitcodes
 
@@ -27,15 +40,60 @@ COMMANDS: list[str] = [
     "recall.repl.cmd_repl",
 ]
 
+# The exit codes each command can end with, beyond those every command has
+# (0, 2, 70, 130, 141); a command missing here lists the whole table.
+COMMAND_CODES: dict[str, tuple[int, ...]] = {
+    "demo": (exitcodes.FAILED,),
+    "run": (exitcodes.FAILED,),
+    "query": (exitcodes.FAILED,),
+    "plan": (exitcodes.FAILED,),
+    "pddl": (),
+    "learn": (exitcodes.FAILED,),
+    "recover": (exitcodes.FAILED, exitcodes.NEED_DEMONSTRATION, exitcodes.UNRECOVERABLE,
+                exitcodes.NO_RECOVERY),
+    "sim": (exitcodes.FAILED,),
+    "repl": (exitcodes.FAILED,),
+}
+ALWAYS = (exitcodes.OK, exitcodes.USAGE, exitcodes.INTERNAL, exitcodes.INTERRUPTED, exitcodes.BROKEN_PIPE)
 
-def build_parser() -> argparse.ArgumentParser:
+GLOBAL_FLAGS = {"-v", "--verbose", "-q", "--quiet", "--debug"}
+
+
+def command_name(module: str) -> str:
+    """`recall.repl.cmd_plan` -> `plan`."""
+    return module.rsplit(".", 1)[-1].removeprefix("cmd_")
+
+
+def command_codes(name: str) -> list[int]:
+    extra = COMMAND_CODES.get(name)
+    if extra is None:
+        return [code for code, _ in exitcodes.TABLE]
+    return sorted(set(ALWAYS) | set(extra))
+
+
+def wanted_command(argv: list[str]) -> str | None:
+    """The command named on the line, found without importing any command:
+    the first word after the global flags, if it is one of COMMANDS."""
+    names = {command_name(m) for m in COMMANDS}
+    for word in argv:
+        if word in GLOBAL_FLAGS or (word.startswith("-") and not word.startswith("--")
+                                    and set(word[1:]) <= {"v", "q"} and len(word) > 1):
+            continue
+        return word if word in names else None
+    return None
+
+
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The whole parser, or -- with `only` -- the full parser of that command
+    and a bare one (name only) for each of the others."""
     from recall import __version__
 
     parser = argparse.ArgumentParser(
         prog="recall",
         description="Plan, simulate and supervise the Cranfield assembly cell, "
         "and learn failure-recovery episodes.",
-        epilog=exitcodes.help_text() + "\n\nenvironment: NO_COLOR (plain output), RECALL_STORE (episode store)",
+        epilog=exitcodes.help_text() + "\n\nenvironment: NO_COLOR (plain output), RECALL_STORE "
+        "(episode store), RECALL_STORE_TIMEOUT (seconds to wait for a locked store)",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("--version", action="version", version=f"recall {__version__}")
@@ -43,9 +101,21 @@ def build_parser() -> argparse.ArgumentParser:
     parser.add_argument("-q", "--quiet", action="store_true", help="log errors only; no progress display")
     parser.add_argument("--debug", action="store_true", help="show the traceback of an internal error")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for name in COMMANDS:
-        importlib.import_module(name).register(sub)
+    for module in COMMANDS:
+        name = command_name(module)
+        if only is not None and name != only:
+            sub.add_parser(name, add_help=False)
+            continue
+        importlib.import_module(module).register(sub)
+        _document_exit_codes(sub.choices[name], name)
     return parser
+
+
+def _document_exit_codes(p: argparse.ArgumentParser, name: str) -> None:
+    """Append the command's exit codes to its --help."""
+    p.formatter_class = argparse.RawDescriptionHelpFormatter
+    codes = exitcodes.help_text(command_codes(name))
+    p.epilog = (p.epilog.rstrip("\n") + "\n\n" + codes) if p.epilog else codes
 
 
 def _configure_logging(args: argparse.Namespace) -> None:
@@ -53,27 +123,79 @@ def _configure_logging(args: argparse.Namespace) -> None:
     logging.basicConfig(level=level, format="recall: %(levelname)s: %(message)s", stream=sys.stderr)
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    _configure_logging(args)
-    if not getattr(args, "func", None):
-        # `recall` alone opens the top level, as `swipl` does.
-        from recall.repl.cmd_repl import run_default
-        return run_default()
+def reopen_closed_std_streams() -> None:
+    """Give a closed stdin/stdout/stderr (`recall <&-`) /dev/null instead:
+    closed stdin reads as end of input, and no file opened later (the
+    episode store) can take descriptor 0, 1 or 2 by accident."""
+    for fd, name, mode in ((0, "stdin", "r"), (1, "stdout", "w"), (2, "stderr", "w")):
+        try:
+            os.fstat(fd)
+            continue
+        except OSError:
+            pass
+        null = os.open(os.devnull, os.O_RDWR)
+        if null != fd:
+            os.dup2(null, fd)
+            os.close(null)
+        if getattr(sys, name) is None:
+            setattr(sys, name, open(fd, mode, encoding="utf-8", errors="replace", closefd=False))
+
+
+def silence_stdout() -> None:
+    """After a broken pipe: point stdout at /dev/null so that the interpreter's
+    final flush cannot raise again (and print 'Exception ignored ...')."""
     try:
+        null = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(null, sys.stdout.fileno())
+        os.close(null)
+    except (OSError, ValueError, AttributeError):
+        pass
+
+
+def main(argv: list[str] | None = None) -> int:
+    reopen_closed_std_streams()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    only = wanted_command(argv)
+    args = build_parser(only).parse_args(argv)
+    _configure_logging(args)
+    if args.debug or args.verbose:
+        os.environ["RECALL_DEBUG"] = "1"        # the top level shows internal errors' tracebacks
+    label = f"recall {args.command}" if getattr(args, "command", None) else "recall"
+    try:
+        if not getattr(args, "func", None):
+            # `recall` alone opens the top level, as `swipl` does.
+            from recall.repl.cmd_repl import run_default
+            return run_default(quiet=args.quiet)
         return int(args.func(args) or 0)
     except KeyboardInterrupt:
-        print("recall: interrupted", file=sys.stderr)
+        print(f"{label}: interrupted", file=sys.stderr)
         return exitcodes.INTERRUPTED
     except BrokenPipeError:
-        return exitcodes.OK
-    except Exception as exc:            # last resort: one line, the code says "bug", not "false"
-        if args.debug or args.verbose:
-            raise
-        print(f"recall: internal error: {type(exc).__name__}: {exc} (run with --debug for the traceback)",
-              file=sys.stderr)
+        silence_stdout()
+        return exitcodes.BROKEN_PIPE
+    except Exception as exc:
+        from recall.lang.errors import RecallError
+        if isinstance(exc, RecallError):            # bad input that a command did not catch
+            message = str(exc).strip().splitlines() or [type(exc).__name__]
+            print(f"{label}: {message[0]}", file=sys.stderr)
+            for line in message[1:]:
+                print(f"    {line}", file=sys.stderr)
+            return exitcodes.USAGE
+        # last resort: one line, and a code that says "bug", not "false"
+        try:
+            if args.debug or args.verbose:
+                traceback.print_exc()
+            print(f"{label}: internal error: {type(exc).__name__}: {_one_line(exc)}"
+                  + ("" if args.debug or args.verbose else " (run with --debug for the traceback)"),
+                  file=sys.stderr)
+        except OSError:
+            pass
         return exitcodes.INTERNAL
+
+
+def _one_line(exc: BaseException) -> str:
+    text = " ".join(str(exc).split())
+    return text if len(text) <= 300 else text[:297] + "..."
 
 
 if __name__ == "__main__":

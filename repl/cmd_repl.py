@@ -7,7 +7,11 @@ lists, if the kb package provides it), then each FILE is consulted. With
 On a terminal this is the interactive top level (repl.toplevel). When
 standard input is not a terminal (`recall < queries.pl`), queries are read
 from it and the first answer of each is printed without prompts, as
-SWI-Prolog does; `halt.` sets the exit code.
+SWI-Prolog does; `halt.` sets the exit code. A closed standard input is an
+empty one; a closed output pipe (`| head -1`) ends the session quietly.
+With `--json` the queries are always read as lines from standard input and
+each gives one JSON object on its own line:
+{"query", "solved", "bindings" (name -> writeq text), "more", "error", "output"}.
 """
 from __future__ import annotations
 
@@ -28,6 +32,8 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--limit", type=int, default=DEFAULT_INFERENCE_LIMIT, metavar="N",
                    help=f"inference limit per query (default {DEFAULT_INFERENCE_LIMIT:,}; 0 = none)")
     p.add_argument("-q", "--quiet", action="store_true", help="no banner")
+    p.add_argument("--json", action="store_true",
+                   help="one JSON object per query (its first answer), read from standard input")
 
 
 def register(subparsers: Any) -> None:
@@ -58,14 +64,16 @@ def make_toplevel(args: argparse.Namespace, *, stdin: TextIO | None = None, stdo
                   stderr: TextIO | None = None, interactive: bool | None = None, **kwargs: Any) -> TopLevel:
     from recall.lang import Engine
     stdin = stdin if stdin is not None else sys.stdin
+    json_output = bool(getattr(args, "json", False))
     if interactive is None:
         try:
-            interactive = stdin.isatty()
+            interactive = stdin is not None and stdin.isatty() and not json_output
         except (AttributeError, ValueError):
             interactive = False
     engine = Engine()
     top = TopLevel(engine, out=stdout, err=stderr, interactive=interactive,
-                   inference_limit=args.limit, banner=not getattr(args, "quiet", False), **kwargs)
+                   inference_limit=args.limit, banner=not getattr(args, "quiet", False),
+                   json_output=json_output, **kwargs)
     if not args.no_kb:
         load_kb(top)
     for path in args.files:
@@ -85,9 +93,9 @@ def run(args: argparse.Namespace, *, stdin: TextIO | None = None, stdout: TextIO
     return top.run(stdin)
 
 
-def run_default() -> int:
+def run_default(quiet: bool = False) -> int:
     """`recall` with no command: the top level with the kb loaded."""
-    return run(parse_args([]))
+    return run(parse_args(["--quiet"] if quiet else []))
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:
@@ -97,10 +105,9 @@ def parse_args(argv: list[str] | None) -> argparse.Namespace:
 
 
 def main(argv: list[str] | None = None) -> int:
-    try:
-        return run(parse_args(argv))
-    except KeyboardInterrupt:
-        return 130
+    """`python -m recall.repl.cmd_repl ARGS` is `recall repl ARGS`."""
+    from .cli import main as cli_main
+    return cli_main(["repl", *(sys.argv[1:] if argv is None else argv)])
 
 
 if __name__ == "__main__":

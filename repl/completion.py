@@ -1,11 +1,5 @@
-"""Reading queries: when is the input complete, what can be completed, and
-the colours (Pygments' Prolog lexer).
-
-A query is complete when its last token is an end token: a `.` followed by
-white space, a `%` comment or the end of the text, outside quotes, comments
-and `0'c` character codes (SWI's rule). What follows it is then parsed by
-the lang reader, whose syntax errors are reported, not waited on.
-"""
+"""Completion and colours for the interactive prompt (prompt-toolkit, and
+Pygments' Prolog lexer): predicate, frame and slot names."""
 from __future__ import annotations
 
 import re
@@ -14,101 +8,6 @@ from typing import Any
 
 from prompt_toolkit.completion import Completer, Completion
 from prompt_toolkit.document import Document
-
-_SYMBOL = set("+-*/\\^<>=~:.?@#&$")
-_ALNUM = re.compile(r"[A-Za-z0-9_]")
-
-
-def clause_complete(text: str) -> bool:
-    """True when `text` ends with a terminating `.` (see the module doc)."""
-    i, n = 0, len(text)
-    last_end = False
-    while i < n:
-        c = text[i]
-        if c.isspace():
-            i += 1
-            continue
-        if c == "%":
-            j = text.find("\n", i)
-            i = n if j < 0 else j + 1
-            continue
-        if c == "/" and i + 1 < n and text[i + 1] == "*":
-            j = text.find("*/", i + 2)
-            if j < 0:
-                return False           # inside a block comment
-            i = j + 2
-            continue
-        last_end = False
-        if c in "'\"`":
-            j = i + 1
-            while True:
-                if j >= n:
-                    return False       # inside quoted text
-                d = text[j]
-                if d == "\\":
-                    j += 2
-                    continue
-                if d == c:
-                    if j + 1 < n and text[j + 1] == c:
-                        j += 2
-                        continue
-                    break
-                j += 1
-            i = j + 1
-            continue
-        if c.isdigit():
-            if c == "0" and i + 1 < n and text[i + 1] == "'":
-                j = i + 2
-                if j >= n:
-                    return False
-                if text[j] == "\\":
-                    j += 2
-                elif text[j] == "'" and j + 1 < n and text[j + 1] == "'":
-                    j += 2
-                else:
-                    j += 1
-                i = j
-                continue
-            j = i
-            while j < n and (text[j].isalnum() or text[j] == "_"):
-                j += 1
-            if j + 1 < n and text[j] == "." and text[j + 1].isdigit():
-                j += 1
-                while j < n and (text[j].isalnum() or text[j] in "_"):
-                    j += 1
-                if j < n and text[j] in "+-" and text[j - 1] in "eE":
-                    j += 1
-                    while j < n and text[j].isdigit():
-                        j += 1
-            i = j
-            continue
-        if _ALNUM.match(c):
-            j = i
-            while j < n and _ALNUM.match(text[j]):
-                j += 1
-            i = j
-            continue
-        if c in _SYMBOL:
-            j = i
-            while j < n and text[j] in _SYMBOL:
-                j += 1
-            if j == i + 1 and c == "." and (j == n or text[j].isspace() or text[j] == "%"):
-                last_end = True
-            i = j
-            continue
-        i += 1                          # punctuation: ( ) [ ] { } , | ! ;
-    return last_end
-
-
-def blank(text: str) -> bool:
-    """Only white space and comments."""
-    stripped = re.sub(r"/\*.*?\*/", " ", text, flags=re.S)
-    stripped = re.sub(r"%[^\n]*", " ", stripped)
-    return not stripped.strip()
-
-
-# ---------------------------------------------------------------------------
-# Completion
 
 _WORD = re.compile(r"[a-z][A-Za-z0-9_]*\Z")
 

@@ -1,28 +1,35 @@
 """The exit codes every `recall` command uses, listed once so that `recall
---help`, docs/cli.md and the commands agree and a script can tell an answer
-from a crash."""
+--help`, each command's help, docs/cli.md and the commands agree and a script
+can tell an answer from a crash."""
 from __future__ import annotations
+
+from collections.abc import Iterable
 
 OK = 0               # done: the goal held, the plan was found, the product completed
 FAILED = 1           # a clean negative answer: goal false, no plan, run stopped on a failure
-USAGE = 2            # bad usage or bad input (file, syntax, kb, option values)
+USAGE = 2            # bad usage or bad input (file, syntax, kb, option values, episode store)
 NEED_DEMONSTRATION = 3   # recovery needs an operator's demonstration and none was given
 UNRECOVERABLE = 4    # a failure could not be recovered (no episode, no operator)
 NO_RECOVERY = 5      # provably no recovery exists (a resource is missing)
 INTERNAL = 70        # an internal error (EX_SOFTWARE): a bug in recall, please report it
-INTERRUPTED = 130    # Ctrl-C
+INTERRUPTED = 130    # Ctrl-C (128 + SIGINT)
+BROKEN_PIPE = 141    # the reader of stdout went away (128 + SIGPIPE, as `seq 9999999 | head -1`)
 
 TABLE = [
     (OK, "success"),
     (FAILED, "false / failed / no plan"),
-    (USAGE, "usage or input error"),
+    (USAGE, "usage or input error (bad file, syntax, option value, episode store)"),
     (NEED_DEMONSTRATION, "a demonstration is needed"),
     (UNRECOVERABLE, "unrecoverable failure"),
     (NO_RECOVERY, "no recovery exists"),
     (INTERNAL, "internal error (a bug; the traceback is shown with --debug)"),
     (INTERRUPTED, "interrupted (Ctrl-C)"),
+    (BROKEN_PIPE, "standard output was closed early (e.g. `| head`); ends quietly"),
 ]
 
 
-def help_text() -> str:
-    return "exit codes:\n" + "\n".join(f"  {code:<4}{what}" for code, what in TABLE)
+def help_text(codes: Iterable[int] | None = None) -> str:
+    """The table (or the rows of `codes`) as an --help epilog."""
+    wanted = None if codes is None else set(codes)
+    rows = [(code, what) for code, what in TABLE if wanted is None or code in wanted]
+    return "exit codes:\n" + "\n".join(f"  {code:<4}{what}" for code, what in rows)

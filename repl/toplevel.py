@@ -21,6 +21,8 @@ exit code; the end of the input ends it with 0.
 """
 from __future__ import annotations
 
+import io
+import json
 import os
 import select
 import sys
@@ -31,11 +33,11 @@ from typing import Any, TextIO
 
 from recall.lang import Halt, InferenceLimitExceeded, Interrupted, PrologError, PrologSyntaxError, RecallError
 from recall.lang.reader import FrameText, read_items
-from recall.lang.terms import Struct, deref
+from recall.lang.terms import Struct, Var, deref, variables_of
 
-from .answers import format_answer
+from .answers import answer_bindings, format_answer, term_text
+from .clauses import ClauseScanner, blank, clause_complete
 from .commands import install_providers
-from .completion import RecallCompleter, blank, clause_complete, prolog_lexer
 
 DEFAULT_INFERENCE_LIMIT = 10_000_000      # per query; 0 = no limit
 
@@ -51,21 +53,34 @@ STOP_KEYS = {".", "c", "a", "c-m", "c-j", "enter", "c-c", "c-d"}
 
 class TrackedOutput:
     """A text stream that remembers whether the last thing written ended a
-    line, so an answer after `write(foo)` starts on a fresh line (as SWI)."""
+    line, so an answer after `write(foo)` starts on a fresh line (as SWI),
+    and whether its reader has gone (a broken pipe): then every later write
+    raises BrokenPipeError too, whoever catches the first one."""
 
     def __init__(self, stream: TextIO) -> None:
         self.stream = stream
         self.at_line_start = True
+        self.broken = False
 
     def write(self, text: str) -> int:
+        if self.broken:
+            raise BrokenPipeError("standard output is closed")
         if text:
             self.at_line_start = text.endswith("\n")
-            self.stream.write(text)
+            try:
+                self.stream.write(text)
+            except BrokenPipeError:
+                self.broken = True
+                raise
         return len(text)
 
     def flush(self) -> None:
+        if self.broken:
+            return
         try:
             self.stream.flush()
+        except BrokenPipeError:
+            self.broken = True
         except (OSError, ValueError):
             pass
 
@@ -117,7 +132,7 @@ class TopLevel:
                  interactive: bool = True, pt_input: Any = None, pt_output: Any = None,
                  history: Any = None, inference_limit: int = DEFAULT_INFERENCE_LIMIT,
                  rich_output: bool | None = None, providers: list[Any] | None = None,
-                 banner: bool = True) -> None:
+                 banner: bool = True, json_output: bool = False) -> None:
         self.e = engine
         self.out = out if isinstance(out, TrackedOutput) else TrackedOutput(out or sys.stdout)
         self.err = err or sys.stderr
@@ -128,6 +143,8 @@ class TopLevel:
         self.limit = inference_limit
         self.rich_output = (interactive and self.out.isatty()) if rich_output is None else rich_output
         self.banner = banner
+        self.json_output = json_output
+        self.captured: io.StringIO | None = None     # a --json query's own output
         self.help_lines: list[str] = []
         self._session: Any = None
         engine.out = self.out
@@ -142,35 +159,66 @@ class TopLevel:
 
     def warn(self, message: str) -> None:
         self.out.flush()
-        self.err.write(message.rstrip("\n") + "\n")
-        self.err.flush()
+        self._to_err(message.rstrip("\n") + "\n")
 
     def error(self, message: str) -> None:
         self.out.flush()
-        text = "".join(f"ERROR: {line}\n" for line in message.rstrip("\n").split("\n"))
-        self.err.write(text)
-        self.err.flush()
+        self._to_err("".join(f"ERROR: {line}\n" for line in message.rstrip("\n").split("\n")))
 
-    def report(self, exc: BaseException) -> None:
-        """An error that ended a query (or a consult), said without a traceback."""
+    def _to_err(self, text: str) -> None:
+        try:
+            self.err.write(text)
+            self.err.flush()
+        except (OSError, ValueError):       # stderr gone too: nothing left to tell
+            pass
+
+    def report(self, exc: BaseException) -> str:
+        """An error that ended a query (or a consult), said without a traceback;
+        returns what was said. Once the output pipe is broken there is no one
+        to tell: the session ends."""
+        if self.out.broken:
+            raise BrokenPipeError("standard output is closed")
         self.out.fresh_line()
         if isinstance(exc, PrologSyntaxError):
-            self.error(exc.format())
+            message = exc.format()
         elif isinstance(exc, InferenceLimitExceeded):
             limit = self.limit or exc.limit
-            self.error(f"inference limit of {limit:,} exceeded; the query was stopped "
+            message = (f"inference limit of {limit:,} exceeded; the query was stopped "
                        f"(raise it with --limit N, 0 = none, or set_inference_limit/1)")
         elif isinstance(exc, (Interrupted, KeyboardInterrupt)):
+            message = "% Execution Aborted (interrupted by Ctrl-C)"
             # On a terminal the ^C echo leaves the cursor mid-line.
-            self.warn(("\n" if self.interactive and self.out.isatty() else "")
-                      + "% Execution Aborted (interrupted by Ctrl-C)")
+            self.warn(("\n" if self.interactive and self.out.isatty() else "") + message)
+            return message
         elif isinstance(exc, (PrologError, RecallError)):
-            self.error(str(exc))
+            message = str(exc)
         else:
             detail = "".join(traceback.format_exception_only(type(exc), exc)).strip()
-            self.error(f"internal error: {detail}")
-            if os.environ.get("RECALL_DEBUG"):
+            message = f"internal error: {detail}"
+        self.error(message)
+        if not isinstance(exc, (PrologError, RecallError)) and os.environ.get("RECALL_DEBUG"):
+            try:
                 traceback.print_exception(exc, file=self.err)
+            except OSError:
+                pass
+        return message
+
+    def emit_json(self, query: str | None, *, source: str | None = None, bindings: dict | None = None,
+                  more: bool = False, error: str | None = None) -> None:
+        """One line of --json output: a query's first answer, its failure, or its error."""
+        record: dict[str, Any] = {"query": query}
+        if source is not None:
+            record["source"] = source
+        record["solved"] = bindings is not None
+        if bindings is not None:
+            record["bindings"] = bindings
+            record["more"] = more
+        if error is not None:
+            record["error"] = error
+        if self.captured is not None and self.captured.getvalue():
+            record["output"] = self.captured.getvalue()
+        self.captured = None
+        self.out.write(json.dumps(record, ensure_ascii=False) + "\n")
 
     # -- consulting -------------------------------------------------------------
     def consult(self, path: str) -> bool:
@@ -195,40 +243,66 @@ class TopLevel:
         """Read and run the queries in `text` (usually one). Raises Halt."""
         if blank(text):
             return
+        where = f"{source}:{line_offset + 1}"
         try:
             items = read_items(text, source, self.e.ops, self.e.flags)
         except PrologSyntaxError as exc:
             if line_offset:
                 exc = PrologSyntaxError(exc.message, exc.source, exc.line + line_offset, exc.column,
                                         exc.text_line, exc.expected)
-            self.report(exc)
+            self._failed(None, where, exc)
+            return
+        except (RecallError, KeyboardInterrupt) as exc:
+            self._failed(None, where, exc)
+            return
+        except Exception as exc:            # a bug in the reader: say it, keep the session
+            self._failed(None, where, exc)
             return
         for item in items:
             if isinstance(item, FrameText):
-                self.error(f"{source}:{item.line + line_offset}: a frame is not a query; "
+                message = (f"{source}:{item.line + line_offset}: a frame is not a query; "
                            f"put it in a file and consult it, or use new_frame/1 and new_slot/3")
+                self.error(message)
+                if self.json_output:
+                    self.emit_json(None, source=where, error=message)
                 continue
             goal = deref(item.term)
             if type(goal) is Struct and goal.name in ("?-", ":-") and len(goal.args) == 1:
                 goal = goal.args[0]
             self.run_query(goal, item.varnames)
 
+    def _failed(self, query: str | None, where: str | None, exc: BaseException) -> None:
+        message = self.report(exc)
+        if self.json_output:
+            self.emit_json(query, source=where, error=message)
+
     def run_query(self, goal: Any, varnames: dict[str, Any]) -> None:
         e = self.e
         if self.limit is not None:
             e.inference_limit = self.limit
         armed = e.inference_limit
-        run = e.run(goal)
         show_anon = str(e.flags.get("toplevel_print_anon", "false")) == "true"
+        query = self._query_text(goal, varnames) if self.json_output else None
+        if self.json_output:                # what the query writes goes into its record
+            self.captured = io.StringIO()
+            e.out = TrackedOutput(self.captured)
+        run = e.run(goal)
         try:
             while True:
                 try:
                     next(run)
                 except StopIteration:
                     self.out.fresh_line()
-                    self.out.write("false.\n\n")
+                    if self.json_output:
+                        self.emit_json(query)
+                    else:
+                        self.out.write("false.\n\n")
                     return
                 det = deterministic(self.e)
+                if self.json_output:
+                    self.out.fresh_line()
+                    self.emit_json(query, bindings=answer_bindings(varnames, e.ops, show_anon), more=not det)
+                    return
                 text = format_answer(varnames, e.ops, show_anon)
                 self.out.fresh_line()
                 if det:
@@ -244,12 +318,12 @@ class TopLevel:
                     continue
                 self.out.write(".\n\n")
                 return
-        except Halt:
+        except (Halt, BrokenPipeError):
             raise
         except (RecallError, KeyboardInterrupt) as exc:
-            self.report(exc)
+            self._failed(query, None, exc)
         except Exception as exc:          # a bug in a builtin: say it, keep the session
-            self.report(exc)
+            self._failed(query, None, exc)
         finally:
             try:
                 run.close()
@@ -257,7 +331,17 @@ class TopLevel:
                 pass
             if e.inference_limit != armed:      # set_inference_limit/1 in the query
                 self.limit = e.inference_limit
+            e.out = self.out
             self.out.flush()
+
+    def _query_text(self, goal: Any, varnames: dict[str, Any]) -> str:
+        names = {id(deref(v)): n for n, v in varnames.items() if type(deref(v)) is Var}
+        for v in variables_of(goal):
+            names.setdefault(id(v), "_")
+        try:
+            return term_text(goal, self.e.ops, names)
+        except Exception:                   # a term the writer cannot print (say, cyclic)
+            return "?"
 
     # -- the answer prompt ------------------------------------------------------
     def read_action(self, answer: str) -> str:
@@ -312,6 +396,8 @@ class TopLevel:
         from prompt_toolkit import PromptSession
         from prompt_toolkit.key_binding import KeyBindings
 
+        from .completion import RecallCompleter, prolog_lexer
+
         bindings = KeyBindings()
 
         def accept_or_newline(event: Any) -> None:
@@ -357,33 +443,93 @@ class TopLevel:
             except KeyboardInterrupt as exc:     # between the engine and the prompt
                 self.report(exc)
 
-    def run_script(self, lines: Iterable[str], source: str = "stdin") -> int:
-        """Queries from a non-terminal input; first answer of each, no prompts."""
+    def run_script(self, lines: Iterable[str | bytes], source: str = "stdin") -> int:
+        """Queries from a non-terminal input; first answer of each, no prompts.
+        Lines may be bytes (standard input's buffer): each is decoded as
+        UTF-8, and a clause with bytes that are not is reported and skipped.
+        Ends at the end of the input, at halt/0,1 (its code), or quietly
+        when the output pipe is closed (BrokenPipeError for the caller)."""
         buf: list[str] = []
+        bad: str | None = None          # the first undecodable byte of the clause being read
+        scanner = ClauseScanner()
         start = 1
         line_no = 0
+        offset = 0                      # bytes read so far, for messages
         try:
-            for line in lines:
+            for raw in _read_lines(lines, source):
                 line_no += 1
+                if isinstance(raw, bytes):
+                    if line_no == 1 and raw.startswith(b"\xef\xbb\xbf"):
+                        raw, offset = raw[3:], 3
+                    line, problem = _decode_line(raw, offset)
+                    offset += len(raw)
+                    bad = bad or (problem and f"{source}:{line_no}: {problem}")
+                else:
+                    line = raw
                 if not buf and blank(line):
                     start = line_no + 1
+                    bad = None
                     continue
                 buf.append(line)
-                text = "".join(buf)
-                if clause_complete(text):
-                    buf = []
-                    self.execute(text, source, start - 1)
+                if scanner.feed(line):
+                    text, buf = "".join(buf), []
+                    self._clause(text, source, start - 1, bad)
+                    bad = None
                     start = line_no + 1
             text = "".join(buf)
             if buf and not blank(text):
-                self.execute(text, source, start - 1)
+                self._clause(text, source, start - 1, bad)
         except Halt as h:
             return h.code
         finally:
             self.out.flush()
         return 0
 
+    def _clause(self, text: str, source: str, line_offset: int, bad: str | None) -> None:
+        if bad is not None:
+            message = f"{bad}; the query was skipped"
+            self.error(message)
+            if self.json_output:
+                self.emit_json(None, source=f"{source}:{line_offset + 1}", error=message)
+        else:
+            self.execute(text, source, line_offset)
+        if self.out.broken:
+            raise BrokenPipeError("standard output is closed")
+
     def run(self, stdin: TextIO | None = None) -> int:
         if self.interactive:
             return self.run_interactive()
-        return self.run_script(stdin if stdin is not None else sys.stdin)
+        stdin = stdin if stdin is not None else sys.stdin
+        if stdin is None:                   # closed standard input: the end of the input
+            return 0
+        return self.run_script(getattr(stdin, "buffer", stdin))
+
+
+class InputReadError(RecallError):
+    """Standard input (or a query file) could not be read."""
+
+
+def _read_lines(lines: Iterable[str | bytes], source: str) -> Iterable[str | bytes]:
+    """The lines, with a read failure (a directory as stdin, an I/O error)
+    turned into an InputReadError naming the source."""
+    it = iter(lines)
+    while True:
+        try:
+            line = next(it)
+        except StopIteration:
+            return
+        except (OSError, ValueError) as exc:
+            reason = exc.strerror if isinstance(exc, OSError) and exc.strerror else str(exc)
+            raise InputReadError(f"cannot read {source}: {reason}") from None
+        yield line
+
+
+def _decode_line(raw: bytes, offset: int) -> tuple[str, str | None]:
+    """A line as text, and what is wrong with it when it is not UTF-8."""
+    try:
+        return raw.decode("utf-8"), None
+    except UnicodeDecodeError as exc:
+        byte = raw[exc.start]
+        return (raw.decode("utf-8", "replace"),
+                f"not UTF-8 text: byte 0x{byte:02x} at offset {offset + exc.start} "
+                f"(column {len(raw[:exc.start].decode('utf-8', 'replace')) + 1})")
