@@ -58,6 +58,7 @@ COLUMNS = {"id", "fop_name", "fop_arity", "fdg_name", "fdg_arity", "specificity"
 
 DEFAULT_TIMEOUT = 10.0      # seconds to wait for a store another process has locked
 _POLL = 0.05                # SQLite's own busy wait per attempt; the loop here bounds the total
+_TELL_AFTER = 0.5           # a wait longer than this is said on stderr (who holds the lock)
 
 T = TypeVar("T")
 
@@ -150,6 +151,13 @@ class EpisodeStore:
             problem = store_faults.not_a_database(self.path)
             if problem:
                 raise StoreError(f"{self.path}: not an episode store: {problem}")
+            # SQLite reads the pages missing from a truncated file as zeros;
+            # the header's page count tells (unless a write-ahead log still
+            # holds pages that a checkpoint will write).
+            short = None if self._wal_has_pages() else store_faults.truncation(self.path)
+            if short:
+                raise StoreError(f"{self.path}: the episode store is corrupt (truncated: {short}); "
+                                 f"{store_faults.MOVE_ASIDE}")
         if not self.readonly:
             try:
                 self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -194,11 +202,16 @@ class EpisodeStore:
         except StoreError as exc:
             first = exc
             self.close()
-        wal = Path(f"{self.path}-wal")
-        if wal.exists() and wal.stat().st_size > 0:
+        if self._wal_has_pages():
             raise first
         self._connect("ro", immutable=True)
         self._guarded(self._check_schema)
+
+    def _wal_has_pages(self) -> bool:
+        try:
+            return Path(f"{self.path}-wal").stat().st_size > 0
+        except OSError:
+            return False
 
     def _check_schema(self, allow_empty: bool = False) -> None:
         assert self.conn is not None
@@ -234,7 +247,8 @@ class EpisodeStore:
     def _guarded(self, operation: Callable[[], T]) -> T:
         """Run `operation`, retrying while another process holds the lock (up
         to the timeout); any other failure becomes a StoreError."""
-        deadline = time.monotonic() + self.timeout
+        began = time.monotonic()
+        deadline = began + self.timeout
         told = False
         while True:
             try:
@@ -244,18 +258,21 @@ class EpisodeStore:
             except sqlite3.Error as exc:
                 if not _busy(exc):
                     raise self._error(exc) from None
-                holder = store_faults.lock_holder(self.path)
                 if time.monotonic() >= deadline:
+                    holder = store_faults.lock_holder(self.path)
                     raise StoreError(f"{self.path}: the episode store is locked by {holder}; gave up "
                                      f"after {self.timeout:g} s (set RECALL_STORE_TIMEOUT to wait "
                                      f"longer)") from None
-                if not told:
+                if not told and time.monotonic() - began >= _TELL_AFTER:
                     log.warning("the episode store %s is locked by %s; waiting up to %g s",
-                                self.path, holder, self.timeout)
+                                self.path, store_faults.lock_holder(self.path), self.timeout)
                     told = True
                 time.sleep(_POLL)
             except OSError as exc:
                 raise self._error(exc) from None
+            except UnicodeDecodeError:          # a damaged page where a text was
+                raise StoreError(f"{self.path}: the episode store is corrupt (a stored text is not "
+                                 f"UTF-8); {store_faults.MOVE_ASIDE}") from None
 
     def _rows(self, sql: str, params: tuple = ()) -> list[tuple]:
         assert self.conn is not None
@@ -279,7 +296,11 @@ class EpisodeStore:
             fdg_name, fdg_arity = _functor(fdg)
             rows.append((fop_name, fop_arity, fdg_name, fdg_arity,
                          specificity(fop) + specificity(fdg), text, source, time.time()))
-        return self._guarded(lambda: self._insert(rows))
+        try:
+            return self._guarded(lambda: self._insert(rows))
+        except StoreError as exc:
+            raise StoreError(f"{exc}; nothing was stored" if "nothing was stored" not in str(exc)
+                             else str(exc)) from None
 
     def _insert(self, rows: list[tuple]) -> list[int]:
         assert self.conn is not None
@@ -337,7 +358,7 @@ class EpisodeStore:
         return None
 
     def _decode(self, id_: int, text: Any, source: Any) -> StoredEpisode:
-        where = f"{self.path}: episode {id_} is unreadable"
+        where = f"{self.path}: the episode store is corrupt: episode {id_} is unreadable"
         if not isinstance(text, str):
             raise StoreError(f"{where}: its term is not text")
         try:

@@ -22,7 +22,7 @@ FS_IMMUTABLE_FL = 0x00000010
 PENDING_BYTE = 0x40000000           # SQLite's lock bytes in the database file ...
 LOCK_RANGE = 512
 WAL_LOCKS = (120, 121, 122)         # ... and in the -shm file: write, checkpoint, recovery
-MOVE_ASIDE = "move it aside to keep it; the next `recall learn` starts a new store"
+MOVE_ASIDE = "move it aside (the next `recall learn` then starts a new store)"
 
 
 def not_a_database(path: Path) -> str | None:
@@ -94,7 +94,7 @@ def read_only_cause(path: Path) -> str | None:
         if side.exists() and not os.access(side, os.W_OK):
             return f"no write permission on {side.name}"
     if not os.access(parent, os.W_OK | os.X_OK):
-        return "no write permission on its directory (SQLite keeps its -wal and -shm files there)"
+        return "no write permission on its directory, where SQLite keeps the -wal and -shm files"
     return None
 
 
@@ -165,9 +165,10 @@ def diagnose(path: Path, exc: BaseException) -> str:
         short = truncation(path)
         return f"not an episode store: {what}" + (f" (truncated: {short})" if short else "") \
             + f"; {MOVE_ASIDE}"
-    if primary == sqlite3.SQLITE_CORRUPT:
+    if primary == sqlite3.SQLITE_CORRUPT or "decode to UTF-8" in str(exc):
         short = truncation(path)
-        what = f"truncated: {short}" if short else "the database image is malformed"
+        what = (f"truncated: {short}" if short else "a stored text is not UTF-8" if "decode" in str(exc)
+                else "the database image is malformed")
         return f"the episode store is corrupt ({what}); {MOVE_ASIDE}"
     if primary == sqlite3.SQLITE_FULL or (primary == sqlite3.SQLITE_IOERR and _no_space(path)):
         return "no space left on the device for the episode store; nothing was stored"

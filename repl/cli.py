@@ -86,8 +86,6 @@ def wanted_command(argv: list[str]) -> str | None:
 def build_parser(only: str | None = None) -> argparse.ArgumentParser:
     """The whole parser, or -- with `only` -- the full parser of that command
     and a bare one (name only) for each of the others."""
-    from recall import __version__
-
     parser = argparse.ArgumentParser(
         prog="recall",
         description="Plan, simulate and supervise the Cranfield assembly cell, "
@@ -96,7 +94,7 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
         "(episode store), RECALL_STORE_TIMEOUT (seconds to wait for a locked store)",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    parser.add_argument("--version", action="version", version=f"recall {__version__}")
+    parser.add_argument("--version", action=_Version, nargs=0, help="show the version and exit")
     parser.add_argument("-v", "--verbose", action="count", default=0, help="log more (-vv: debug)")
     parser.add_argument("-q", "--quiet", action="store_true", help="log errors only; no progress display")
     parser.add_argument("--debug", action="store_true", help="show the traceback of an internal error")
@@ -109,6 +107,15 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
         importlib.import_module(module).register(sub)
         _document_exit_codes(sub.choices[name], name)
     return parser
+
+
+class _Version(argparse.Action):
+    """--version, with the version looked up only when asked for."""
+
+    def __call__(self, parser: argparse.ArgumentParser, *args: object) -> None:
+        import recall
+        print(f"recall {recall.__version__}")
+        parser.exit()
 
 
 def _document_exit_codes(p: argparse.ArgumentParser, name: str) -> None:
