@@ -132,7 +132,7 @@ class EpisodeStore:
         self.path = Path(path) if path is not None else default_store_path()
         self.timeout = default_timeout() if timeout is None else timeout
         self.readonly = readonly
-        self.why_readonly: str | None = "opened for reading only" if readonly else None
+        self.cannot_write = f"{self.path}: the episode store was opened for reading only"
         self.conn: sqlite3.Connection | None = None
         if self.path.is_dir():
             raise StoreError(f"{self.path}: is a directory, not an episode store file")
@@ -169,12 +169,20 @@ class EpisodeStore:
                 self._guarded(self._prepare_for_writing)
                 return
             except StoreError as exc:
-                if not (existed and store_faults.read_only_cause(self.path)):
+                if not existed:
                     raise
-                log.info("%s", exc)
+                cannot_write = exc
+            # An existing store that cannot be written (read-only, immutable,
+            # a full disk) is still read; a write then says why it cannot be.
             self.close()
             self.readonly = True
-            self.why_readonly = store_faults.read_only_cause(self.path)
+            self.cannot_write = str(cannot_write)
+            try:
+                self._open_for_reading()
+            except StoreError:
+                raise cannot_write from None
+            log.info("%s; opened for reading only", cannot_write)
+            return
         self._open_for_reading()
 
     def _connect(self, mode: str, immutable: bool = False) -> None:
@@ -286,8 +294,7 @@ class EpisodeStore:
     def add_many(self, episodes: list[tuple[Any, Any, Any, Any, str | None]]) -> list[int]:
         """Store the episodes in one transaction (all or none); returns their ids."""
         if self.readonly:
-            raise StoreError(f"{self.path}: the episode store is read-only ({self.why_readonly}); "
-                             f"nothing was stored")
+            raise StoreError(f"{self.cannot_write}; nothing was stored")
         rows = []
         for fop, fdg, skeleton, details, source in episodes:
             term = Struct("episode", (fop, fdg, skeleton, details))

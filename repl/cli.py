@@ -162,42 +162,53 @@ def silence_stdout() -> None:
 def main(argv: list[str] | None = None) -> int:
     reopen_closed_std_streams()
     argv = sys.argv[1:] if argv is None else list(argv)
-    only = wanted_command(argv)
-    args = build_parser(only).parse_args(argv)
-    _configure_logging(args)
-    if args.debug or args.verbose:
-        os.environ["RECALL_DEBUG"] = "1"        # the top level shows internal errors' tracebacks
-    label = f"recall {args.command}" if getattr(args, "command", None) else "recall"
+    debug = "--debug" in argv              # until the line is parsed
+    label = "recall"
     try:
+        args = build_parser(wanted_command(argv)).parse_args(argv)   # --help prints here
+        _configure_logging(args)
+        debug = bool(args.debug or args.verbose)
+        if debug:
+            os.environ["RECALL_DEBUG"] = "1"    # the top level shows internal errors' tracebacks
+        label = f"recall {args.command}" if getattr(args, "command", None) else "recall"
         if not getattr(args, "func", None):
             # `recall` alone opens the top level, as `swipl` does.
             from recall.repl.cmd_repl import run_default
             return run_default(quiet=args.quiet)
         return int(args.func(args) or 0)
     except KeyboardInterrupt:
-        print(f"{label}: interrupted", file=sys.stderr)
+        _say(f"{label}: interrupted")
         return exitcodes.INTERRUPTED
     except BrokenPipeError:
         silence_stdout()
         return exitcodes.BROKEN_PIPE
     except Exception as exc:
-        from recall.lang.errors import RecallError
-        if isinstance(exc, RecallError):            # bad input that a command did not catch
-            message = str(exc).strip().splitlines() or [type(exc).__name__]
-            print(f"{label}: {message[0]}", file=sys.stderr)
-            for line in message[1:]:
-                print(f"    {line}", file=sys.stderr)
-            return exitcodes.USAGE
-        # last resort: one line, and a code that says "bug", not "false"
+        return _failure(label, exc, debug)
+
+
+def _failure(label: str, exc: Exception, debug: bool) -> int:
+    """An exception no command caught: bad input (a RecallError, exit 2) or a
+    bug (one line, exit 70; the traceback too with --debug or -v)."""
+    from recall.lang.errors import RecallError
+    if isinstance(exc, RecallError):
+        message = str(exc).strip().splitlines() or [type(exc).__name__]
+        _say(f"{label}: {message[0]}" + "".join(f"\n    {line}" for line in message[1:]))
+        return exitcodes.USAGE
+    if debug:
         try:
-            if args.debug or args.verbose:
-                traceback.print_exc()
-            print(f"{label}: internal error: {type(exc).__name__}: {_one_line(exc)}"
-                  + ("" if args.debug or args.verbose else " (run with --debug for the traceback)"),
-                  file=sys.stderr)
+            traceback.print_exc()
         except OSError:
             pass
-        return exitcodes.INTERNAL
+    _say(f"{label}: internal error: {type(exc).__name__}: {_one_line(exc)}"
+         + ("" if debug else " (run with --debug for the traceback)"))
+    return exitcodes.INTERNAL
+
+
+def _say(line: str) -> None:
+    try:
+        print(line, file=sys.stderr)
+    except (OSError, ValueError):           # stderr is gone too
+        pass
 
 
 def _one_line(exc: BaseException) -> str:

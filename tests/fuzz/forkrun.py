@@ -51,44 +51,74 @@ class Outcome:
                 f"--- stderr (last 1500 chars):\n{self.err[-1500:]}")
 
 
+@dataclass
+class Case:
+    """One run: the arguments, standard input (None: closed), and whether
+    standard output is a pipe whose reader has already gone."""
+    argv: list[str]
+    stdin: bytes | None = b""
+    closed_pipe: bool = False
+    env: dict[str, str] | None = None
+    cwd: str | None = None
+    timeout: float = 30.0
+
+
 def run_cli(argv: list[str], stdin: bytes | None = b"", timeout: float = 30.0,
-            env: dict[str, str] | None = None, cwd: str | None = None) -> Outcome:
+            env: dict[str, str] | None = None, cwd: str | None = None, closed_pipe: bool = False) -> Outcome:
     """`recall *argv` with `stdin` (None: closed) in a forked child."""
+    return run_all([Case(list(argv), stdin, closed_pipe, env, cwd, timeout)], jobs=1)[0]
+
+
+def run_all(cases: list[Case], jobs: int = 2) -> list[Outcome]:
+    """Run the cases, `jobs` children at a time; outcomes in the cases' order."""
     with tempfile.TemporaryDirectory(prefix="recall-fork-") as tmp:
-        paths = {name: os.path.join(tmp, name) for name in ("in", "out", "err")}
-        with open(paths["in"], "wb") as f:
-            f.write(stdin or b"")
-        pid = os.fork()
-        if pid == 0:                                        # the child: never returns
-            _child(argv, paths, stdin is None, env, cwd)
-        rc, sig, timed_out = _wait(pid, timeout)
-        with open(paths["out"], encoding="utf-8", errors="replace") as f:
-            out = f.read()
-        with open(paths["err"], encoding="utf-8", errors="replace") as f:
-            err = f.read()
-    return Outcome(list(argv), rc, sig, timed_out, out, err)
+        outcomes: list[Outcome | None] = [None] * len(cases)
+        running: dict[int, tuple[int, dict[str, str], float]] = {}     # pid -> (index, paths, deadline)
+        pending = list(enumerate(cases))
+        while pending or running:
+            while pending and len(running) < jobs:
+                index, case = pending.pop(0)
+                paths = {name: os.path.join(tmp, f"{index}.{name}") for name in ("in", "out", "err")}
+                with open(paths["in"], "wb") as f:
+                    f.write(case.stdin or b"")
+                pid = os.fork()
+                if pid == 0:                                # the child: never returns
+                    _child(case, paths)
+                running[pid] = (index, paths, time.monotonic() + case.timeout)
+            for pid, (index, paths, deadline) in list(running.items()):
+                status = _poll(pid, deadline)
+                if status is None:
+                    continue
+                del running[pid]
+                rc, sig, timed_out = status
+                outcomes[index] = Outcome(list(cases[index].argv), rc, sig, timed_out,
+                                          _read(paths["out"]), _read(paths["err"]))
+            time.sleep(0.01)
+    return [o for o in outcomes if o is not None]
 
 
-def _wait(pid: int, timeout: float) -> tuple[int | None, int | None, bool]:
-    deadline = time.monotonic() + timeout
-    delay = 0.002
-    while True:
-        done, status = os.waitpid(pid, os.WNOHANG)
-        if done:
-            if os.WIFSIGNALED(status):
-                return None, os.WTERMSIG(status), False
-            return os.WEXITSTATUS(status), None, False
-        if time.monotonic() > deadline:
-            os.kill(pid, signal.SIGKILL)
-            os.waitpid(pid, 0)
-            return None, None, True
-        time.sleep(delay)
-        delay = min(delay * 2, 0.05)
+def _read(path: str) -> str:
+    with open(path, encoding="utf-8", errors="replace") as f:
+        return f.read()
 
 
-def _child(argv: list[str], paths: dict[str, str], close_stdin: bool, env: dict[str, str] | None,
-           cwd: str | None) -> None:
+def _poll(pid: int, deadline: float) -> tuple[int | None, int | None, bool] | None:
+    """The child's end (code, signal, timed out), or None while it runs."""
+    done, status = os.waitpid(pid, os.WNOHANG)
+    if done:
+        if os.WIFSIGNALED(status):
+            return None, os.WTERMSIG(status), False
+        return os.WEXITSTATUS(status), None, False
+    if time.monotonic() > deadline:
+        os.killpg(pid, signal.SIGKILL)
+        os.waitpid(pid, 0)
+        return None, None, True
+    return None
+
+
+def _child(case: Case, paths: dict[str, str]) -> None:
     rc = ESCAPED
+    argv, close_stdin, env, cwd = case.argv, case.stdin is None, case.env, case.cwd
     try:
         os.setpgid(0, 0)
         for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGALRM):
@@ -103,6 +133,11 @@ def _child(argv: list[str], paths: dict[str, str], close_stdin: bool, env: dict[
             target = os.open(paths[name], os.O_WRONLY | os.O_CREAT | os.O_TRUNC, 0o644)
             os.dup2(target, fd)
             os.close(target)
+        if case.closed_pipe:                # as `recall ... | true`: the reader is gone
+            read_end, write_end = os.pipe()
+            os.close(read_end)
+            os.dup2(write_end, 1)
+            os.close(write_end)
         # Fresh standard streams, as the interpreter makes them at start-up.
         sys.stdin = None if close_stdin else io.TextIOWrapper(io.FileIO(0, "r", closefd=False), encoding="utf-8")
         sys.stdout = io.TextIOWrapper(io.FileIO(1, "w", closefd=False), encoding="utf-8", line_buffering=False)
