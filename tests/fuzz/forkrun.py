@@ -4,6 +4,7 @@ imported once, yet each run has its own process, so a crash signal, a hang
 such and cannot take the test session down with it."""
 from __future__ import annotations
 
+import faulthandler
 import io
 import logging
 import os
@@ -121,6 +122,7 @@ def _child(case: Case, paths: dict[str, str]) -> None:
     argv, close_stdin, env, cwd = case.argv, case.stdin is None, case.env, case.cwd
     try:
         os.setpgid(0, 0)
+        faulthandler.disable()          # the test session's handler writes to the session's terminal
         for sig in (signal.SIGINT, signal.SIGTERM, signal.SIGALRM):
             signal.signal(sig, signal.SIG_DFL)
         if close_stdin:

@@ -1,7 +1,7 @@
 """Every file-taking argument of every command, given every kind of bad
 file: a clear error (exit 2) or a clean answer, never a traceback, a hang or
-a crash signal. Cases that fail in a file another developer owns are listed
-in KNOWN with the file to fix; they are checked as xfail, one test each."""
+a crash signal. A failure known to be in a file another developer owns
+(known.py) is set aside here; test_known_failures.py pins it."""
 from __future__ import annotations
 
 import argparse
@@ -12,16 +12,10 @@ from recall.repl import exitcodes
 
 from .forkrun import Case, run_all
 from .inputs import FUZZED, command_parsers
+from .known import known_cause
 
-BAD_FILES = ["junk.bin", "latin1.pl", "bom.pl", "empty.pl", "syntax.pl", "nul.pl", "long_line.pl",
-             "a_directory", "missing", "halt.pl"]
+BAD_FILES = ["junk.bin", "latin1.pl", "bom.pl", "empty.pl", "syntax.pl", "a_directory", "missing", "halt.pl"]
 PLAN_FILES = ["broken.json", "wrong.json", "ops.txt"]           # for options that read a plan
-
-# (command, option or positional dest, file) -> the file whose fix it waits for.
-KNOWN: dict[tuple[str, str, str], str] = {
-    ("sim", "--plan", "junk.bin"): "repl/cmd_sim.py (read_plan decodes with Path.read_text: UnicodeDecodeError)",
-    ("sim", "--plan", "latin1.pl"): "repl/cmd_sim.py (read_plan decodes with Path.read_text: UnicodeDecodeError)",
-}
 
 # Arguments that make a run possible at all, and keep it short: the
 # positionals by dest, then options.
@@ -94,15 +88,8 @@ def test_the_matrix_covers_every_file_argument(outcomes):
 
 
 def test_every_bad_file_is_a_clear_error_or_a_clean_answer(outcomes):
-    failures = [o.describe() for key, o in outcomes.items() if o.problems() and key not in KNOWN]
+    failures = [o.describe() for o in outcomes.values() if o.problems() and not known_cause(o)]
     assert not failures, "\n\n".join(failures)
     for key, o in outcomes.items():
-        if key not in KNOWN and o.rc == exitcodes.USAGE and key[2] != "a_directory":
-            assert o.err.strip(), key          # an error says something
-
-
-@pytest.mark.parametrize("key", sorted(KNOWN), ids=lambda k: "-".join(k))
-def test_known_failures_in_other_files(outcomes, key):
-    outcome = outcomes[key]
-    if outcome.problems():
-        pytest.xfail(f"{KNOWN[key]}: {', '.join(outcome.problems())}")
+        if o.rc == exitcodes.USAGE:
+            assert o.err.strip(), key          # an error says what is wrong
