@@ -168,13 +168,11 @@ def main(argv: list[str] | None = None) -> int:
         args = build_parser(wanted_command(argv)).parse_args(argv)   # --help prints here
         _configure_logging(args)
         debug = bool(args.debug or args.verbose)
-        if debug:
-            os.environ["RECALL_DEBUG"] = "1"    # the top level shows internal errors' tracebacks
         label = f"recall {args.command}" if getattr(args, "command", None) else "recall"
         if not getattr(args, "func", None):
             # `recall` alone opens the top level, as `swipl` does.
             from recall.repl.cmd_repl import run_default
-            return run_default(quiet=args.quiet)
+            return run_default(quiet=args.quiet, debug=debug)
         return int(args.func(args) or 0)
     except KeyboardInterrupt:
         _say(f"{label}: interrupted")

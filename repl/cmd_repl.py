@@ -73,7 +73,8 @@ def make_toplevel(args: argparse.Namespace, *, stdin: TextIO | None = None, stdo
     engine = Engine()
     top = TopLevel(engine, out=stdout, err=stderr, interactive=interactive,
                    inference_limit=args.limit, banner=not getattr(args, "quiet", False),
-                   json_output=json_output, **kwargs)
+                   json_output=json_output,
+                   debug=bool(getattr(args, "debug", False) or getattr(args, "verbose", 0)), **kwargs)
     if not args.no_kb:
         load_kb(top)
     for path in args.files:
@@ -93,9 +94,11 @@ def run(args: argparse.Namespace, *, stdin: TextIO | None = None, stdout: TextIO
     return top.run(stdin)
 
 
-def run_default(quiet: bool = False) -> int:
+def run_default(quiet: bool = False, debug: bool = False) -> int:
     """`recall` with no command: the top level with the kb loaded."""
-    return run(parse_args(["--quiet"] if quiet else []))
+    args = parse_args(["--quiet"] if quiet else [])
+    args.debug = debug
+    return run(args)
 
 
 def parse_args(argv: list[str] | None) -> argparse.Namespace:

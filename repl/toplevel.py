@@ -132,7 +132,7 @@ class TopLevel:
                  interactive: bool = True, pt_input: Any = None, pt_output: Any = None,
                  history: Any = None, inference_limit: int = DEFAULT_INFERENCE_LIMIT,
                  rich_output: bool | None = None, providers: list[Any] | None = None,
-                 banner: bool = True, json_output: bool = False) -> None:
+                 banner: bool = True, json_output: bool = False, debug: bool = False) -> None:
         self.e = engine
         self.out = out if isinstance(out, TrackedOutput) else TrackedOutput(out or sys.stdout)
         self.err = err or sys.stderr
@@ -144,6 +144,7 @@ class TopLevel:
         self.rich_output = (interactive and self.out.isatty()) if rich_output is None else rich_output
         self.banner = banner
         self.json_output = json_output
+        self.debug = debug or bool(os.environ.get("RECALL_DEBUG"))    # tracebacks of internal errors
         self.captured: io.StringIO | None = None     # a --json query's own output
         self.help_lines: list[str] = []
         self._session: Any = None
@@ -196,7 +197,7 @@ class TopLevel:
             detail = "".join(traceback.format_exception_only(type(exc), exc)).strip()
             message = f"internal error: {detail}"
         self.error(message)
-        if not isinstance(exc, (PrologError, RecallError)) and os.environ.get("RECALL_DEBUG"):
+        if not isinstance(exc, (PrologError, RecallError)) and self.debug:
             try:
                 traceback.print_exception(exc, file=self.err)
             except OSError:
