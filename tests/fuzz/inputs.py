@@ -16,9 +16,11 @@ from recall.repl import cli
 
 ROOT = Path(__file__).resolve().parents[2]
 
-# Commands the random argv is drawn over (demo runs the whole story, ~15 s:
-# it is driven by its own tests, not by random arguments).
-FUZZED = [cli.command_name(m) for m in cli.COMMANDS if cli.command_name(m) != "demo"]
+# Commands the random argv is drawn over. Left out: demo runs the whole
+# story (~15 s) and diagnose trains on campaigns of hundreds of runs and
+# writes the shipped model by default; their own tests drive them.
+NOT_FUZZED = {"demo", "diagnose"}
+FUZZED = [cli.command_name(m) for m in cli.COMMANDS if cli.command_name(m) not in NOT_FUZZED]
 
 
 def make_files(where: Path) -> dict[str, Path]:

@@ -112,6 +112,10 @@ def test_each_command_help_is_complete_and_lists_its_exit_codes():
 
 
 def _json_flag(parser):
+    """--json on the command, or on every one of its own subcommands."""
+    nested = [a for a in parser._actions if a.__class__.__name__ == "_SubParsersAction"]
+    if nested:
+        return all(_json_flag(p) for a in nested for p in a.choices.values())
     return any("--json" in a.option_strings for a in parser._actions)
 
 
