@@ -22,7 +22,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
-from recall.lang import Engine, writeq
+from recall.lang import Engine, RecallError, writeq
 from recall.lang.engine import copy_term
 from recall.lang.frames import frame_store
 from recall.lang.terms import (
@@ -45,7 +45,7 @@ KNOWN_SLOTS = {"isa", "instance_of", "op_cost", "op_functionality", "get_op_expa
 OP_PRED = "$recall_op"
 
 
-class OperatorError(Exception):
+class OperatorError(RecallError):
     """A bad operator definition in the kb (message has file:line)."""
 
 

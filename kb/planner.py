@@ -33,7 +33,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from recall.lang import Engine, read_term, writeq
+from recall.lang import Engine, RecallError, read_term, writeq
 from recall.lang.terms import NIL, Atom, Struct, Var, deref, mklist, resolve, substitute, to_list, variables_of
 
 from .operators import OP_PRED, Operator, compile_operators, fluent_keys, load_operators, translate
@@ -43,7 +43,7 @@ FRESH_PREFIX = "obj_"
 _FRESH_RE = re.compile(r"^obj_(\d+)$")
 
 
-class PlanningError(Exception):
+class PlanningError(RecallError):
     """A problem the planner cannot work on (unknown problem, bad kb)."""
 
 

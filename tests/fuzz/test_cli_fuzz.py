@@ -2,7 +2,7 @@
 a crash signal or an exit code outside repl/exitcodes.py."""
 from __future__ import annotations
 
-from hypothesis import HealthCheck, assume, given, settings
+from hypothesis import HealthCheck, Phase, assume, given, settings
 from hypothesis import strategies as st
 
 from recall.lang import Engine
@@ -11,7 +11,10 @@ from .forkrun import run_cli
 from .inputs import argv, query_text
 from .known import known_cause
 
-FUZZ = settings(deadline=None, suppress_health_check=list(HealthCheck), derandomize=False)
+# No shrinking: every example is a process run of up to a second or two, and
+# a failing command line is readable as it was drawn.
+FUZZ = settings(deadline=None, suppress_health_check=list(HealthCheck), derandomize=False,
+                phases=[Phase.explicit, Phase.reuse, Phase.generate])
 BUILTINS = sorted({(n, a) for n, a in list(Engine().table) if not n.startswith("$")})
 
 

@@ -283,3 +283,10 @@ def test_the_json_top_level_gives_one_object_per_query():
     assert rows[3]["query"] is None and rows[3]["source"] == "stdin:4" and "syntax error" in rows[3]["error"]
     assert rows[4] == {"query": "nope", "solved": False, "error": "Unknown procedure: nope/0"}
     assert len(rows) == 5
+
+
+def test_a_planning_error_under_any_command_is_bad_input():
+    # PlanningError is a RecallError: `recall sim --problem X` found it reaching the top as a bug
+    r = recall("sim", "--problem", "nosuch")
+    assert r.returncode == exitcodes.USAGE
+    assert r.stderr.decode() == "recall sim: unknown problem 'nosuch' (known: cranfield)\n"

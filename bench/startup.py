@@ -1,0 +1,84 @@
+"""Start-up: whole-process wall time of short commands, recall beside SWI-Prolog.
+
+Run: python bench/startup.py [--repeat K]
+
+For each command the runs of recall and of the peers are interleaved in this
+same run (the machine is shared: only the ratios mean much). Peers:
+`swipl -g true -t halt` (a Prolog system's start-up) and `python -c pass`
+(the interpreter's own floor). Also printed, per command: the total import
+time (`python -X importtime`, top-level imports summed) and whether it
+loaded any of the modules a command without a terminal UI must not need
+(prompt_toolkit, rich, pymunk, recall.sim, matplotlib). Target (issue 10):
+`recall query true` <= 0.15 s warm.
+"""
+from __future__ import annotations
+
+import argparse
+import shutil
+import statistics
+import subprocess
+import sys
+import time
+
+RECALL = [sys.executable, "-m", "recall"]
+COMMANDS = {
+    "recall query true": RECALL + ["query", "true"],
+    "recall query --no-kb true": RECALL + ["query", "--no-kb", "true"],
+    "recall run /dev/null -g true": RECALL + ["run", "/dev/null", "-g", "true"],
+    "recall --help": RECALL + ["--help"],
+}
+HEAVY = ("prompt_toolkit", "rich", "pymunk", "recall.sim", "matplotlib")
+
+
+def wall(argv: list[str]) -> float:
+    t0 = time.perf_counter()
+    subprocess.run(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, check=False)
+    return time.perf_counter() - t0
+
+
+def imports(argv: list[str]) -> tuple[float, list[str]]:
+    """Total top-level import time (s) and the heavy modules imported."""
+    r = subprocess.run([argv[0], "-X", "importtime", *argv[1:]], capture_output=True, text=True)
+    total = 0.0
+    heavy = set()
+    for line in r.stderr.splitlines():
+        if not line.startswith("import time:"):
+            continue
+        _self_us, cumulative, name = line.split(":", 1)[1].split("|")
+        module = name.strip()
+        if not name[1:].startswith(" "):                # a top-level import: no indentation
+            total += int(cumulative) / 1e6
+        if module.split(".")[0] in HEAVY or module.startswith("recall.sim"):
+            heavy.add(module.split(".")[0] if not module.startswith("recall.sim") else "recall.sim")
+    return total, sorted(heavy)
+
+
+def main() -> None:
+    ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
+    ap.add_argument("--repeat", type=int, default=7)
+    args = ap.parse_args()
+    peers = {"python -c pass": [sys.executable, "-c", "pass"]}
+    if shutil.which("swipl"):
+        peers["swipl -g true -t halt"] = ["swipl", "-g", "true", "-t", "halt"]
+    runs = {**COMMANDS, **peers}
+    for argv in runs.values():                       # warm the caches
+        wall(argv)
+    times: dict[str, list[float]] = {name: [] for name in runs}
+    for _ in range(args.repeat):
+        for name, argv in runs.items():
+            times[name].append(wall(argv))
+    median = {name: statistics.median(t) for name, t in times.items()}
+    print(f"{'command':34} {'median s':>9} {'/ python':>9} {'/ swipl':>8} {'imports s':>10}  heavy modules")
+    swipl = median.get("swipl -g true -t halt")
+    for name, argv in runs.items():
+        total, heavy = imports(argv) if name in COMMANDS else (0.0, [])
+        ratio_swipl = f"{median[name] / swipl:8.1f}" if swipl else "       -"
+        print(f"{name:34} {median[name]:9.3f} {median[name] / median['python -c pass']:9.1f} {ratio_swipl} "
+              f"{total:10.3f}  {', '.join(heavy) or '-'}")
+    target = median["recall query true"]
+    print(f"\nrecall query true: {target:.3f} s (target 0.15 s warm: {'met' if target <= 0.15 else 'not met'}); "
+          f"machine shared, {args.repeat} interleaved runs each")
+
+
+if __name__ == "__main__":
+    main()
