@@ -56,8 +56,8 @@ def make_files(where: Path) -> dict[str, Path]:
     return paths
 
 
-INTS = ["0", "1", "-1", "3", "50", "2147483648", "99999999999999999999999", "1e3", "nan", "inf",
-        "abc", "", "0x10", " 7"]
+INTS = ["0", "1", "-1", "3", "50", "2147483648", "99999999999999999999999", "-5"]
+BAD_INTS = ["1e3", "nan", "inf", "abc", "", "0x10", " 7"]
 TEXTS = ["true", "fail", "X = 1", "member(X, [a, b])", "foo(", "'unterminated", "X is 1/0",
          "atom_length(X, Y)", "between(1, 3, X)", "halt(4)", "throw(oops)", "length(L, 2)",
          "cranfield", "nosuchproblem", "defective:sp1@cb1", "obstacle:0.1,0.2", "toolbreak:gp_1",
@@ -84,9 +84,8 @@ def _value(action: argparse.Action, files: dict[str, Path]) -> st.SearchStrategy
         return st.one_of(st.sampled_from(sorted(map(str, action.choices))), st.sampled_from(TEXTS))
     kind = _kind(action)
     pools = {"int": st.sampled_from(INTS), "path": path_values(files), "text": st.sampled_from(TEXTS)}
-    # mostly the right kind, sometimes any kind, sometimes random text
-    return st.one_of(pools[kind], pools[kind], pools[kind], st.sampled_from(INTS + TEXTS),
-                     st.text(max_size=12))
+    # mostly the right kind, now and then anything (argparse's errors are cheap to reach)
+    return st.one_of(*[pools[kind]] * 6, st.sampled_from(BAD_INTS + INTS + TEXTS), st.text(max_size=12))
 
 
 def command_parsers() -> dict[str, argparse.ArgumentParser]:
@@ -119,13 +118,13 @@ def argv(draw, files: dict[str, Path]) -> list[str]:
     optionals = [a for a in actions if a.option_strings]
     words: list[str] = []
     for a in positionals:
-        if draw(st.integers(0, 9)) > 0:                   # now and then one is left out
+        if draw(st.integers(0, 19)) > 0:                  # now and then one is left out
             words += draw(_words(a, files))
     chosen = draw(st.lists(st.sampled_from(optionals), max_size=4)) if optionals else []
     for a in chosen:
         at = draw(st.integers(0, len(words)))
         words[at:at] = draw(_words(a, files))
-    if draw(st.integers(0, 9)) == 0:
+    if draw(st.integers(0, 19)) == 0:
         words.insert(draw(st.integers(0, len(words))), draw(st.sampled_from(["--nosuch", "-Z", "--json=1"])))
     if name == "recover":           # the unguided baseline's default budget runs a minute: bound it
         words += ["--budget", draw(st.sampled_from(["0", "1", "40"]))]

@@ -10,8 +10,6 @@ from .forkrun import Outcome
 
 # (pattern on stderr, the file or area that owns the fix)
 KNOWN_STDERR: list[tuple[str, str]] = [
-    (r"recall sim: internal error: UnicodeDecodeError", "repl/cmd_sim.py: read_plan uses Path.read_text"),
-    (r"Chipmunk error", "sim/ (faults.py, cell.py): a non-finite obstacle size reaches Chipmunk (SIGABRT)"),
     (r"internal error: ValueError: Exceeds the limit \(\d+ digits\)", "lang/writer.py: big integers"),
     (r"internal error: ValueError: chr\(\) arg not in range", "lang/builtins.py: char_code/atom_codes guard"),
     (r"internal error: (ZeroDivisionError|OverflowError|ValueError: math domain error)",

@@ -18,7 +18,7 @@ FUZZ = settings(deadline=None, suppress_health_check=list(HealthCheck), derandom
 BUILTINS = sorted({(n, a) for n, a in list(Engine().table) if not n.startswith("$")})
 
 
-@settings(FUZZ, max_examples=30)
+@settings(FUZZ, max_examples=120)
 @given(data=st.data())
 def test_random_command_lines(data, files, sandbox):
     args = data.draw(argv(files))
@@ -27,7 +27,7 @@ def test_random_command_lines(data, files, sandbox):
     assert not outcome.problems(), outcome.describe()
 
 
-@settings(FUZZ, max_examples=100)
+@settings(FUZZ, max_examples=200)
 @given(text=query_text(BUILTINS))
 def test_random_piped_queries(text, sandbox):
     outcome = run_cli(["repl", "--no-kb", "--limit", "200000"], stdin=text, timeout=30, env=sandbox["env"],

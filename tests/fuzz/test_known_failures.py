@@ -1,6 +1,7 @@
-"""Faults the fuzz suite found in files other developers own: each pinned as
-one run, expected to fail until the named file is fixed (xfail, not strict:
-an XPASS says the fix has landed and the entry can go)."""
+"""Faults the fuzz suite found in files other developers own, each pinned as
+one run naming the file to fix. A case is an xfail while its fault is there
+and passes once the fix has landed (the sim ones have), staying on as a
+regression test."""
 from __future__ import annotations
 
 import pytest
