@@ -14,6 +14,7 @@ loaded any of the modules a command without a terminal UI must not need
 from __future__ import annotations
 
 import argparse
+import os
 import shutil
 import statistics
 import subprocess
@@ -30,19 +31,24 @@ COMMANDS = {
 HEAVY = ("prompt_toolkit", "rich", "pymunk", "recall.sim", "matplotlib")
 
 
+# Warm means Python's bytecode cache too: a PYTHONDONTWRITEBYTECODE left in
+# the environment would have every run compile every module again.
+ENV = {k: v for k, v in os.environ.items() if k != "PYTHONDONTWRITEBYTECODE"}
+
+
 def wall(argv: list[str]) -> float:
     t0 = time.perf_counter()
-    subprocess.run(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, check=False)
+    subprocess.run(argv, stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL, check=False, env=ENV)
     return time.perf_counter() - t0
 
 
 def imports(argv: list[str]) -> tuple[float, list[str]]:
     """Total top-level import time (s) and the heavy modules imported."""
-    r = subprocess.run([argv[0], "-X", "importtime", *argv[1:]], capture_output=True, text=True)
+    r = subprocess.run([argv[0], "-X", "importtime", *argv[1:]], capture_output=True, text=True, env=ENV)
     total = 0.0
     heavy = set()
     for line in r.stderr.splitlines():
-        if not line.startswith("import time:"):
+        if not line.startswith("import time:") or "cumulative" in line:
             continue
         _self_us, cumulative, name = line.split(":", 1)[1].split("|")
         module = name.strip()
