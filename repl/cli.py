@@ -19,6 +19,7 @@ output pipe ends quietly as a tool killed by SIGPIPE would (exit 141).
 from __future__ import annotations
 
 import argparse
+import codecs
 import importlib
 import logging
 import os
@@ -149,6 +150,32 @@ def reopen_closed_std_streams() -> None:
             setattr(sys, name, open(fd, mode, encoding="utf-8", errors="replace", closefd=False))
 
 
+def _unencodable(exc: UnicodeError) -> tuple[bytes | str, int]:
+    """Output error handler: a byte that came in undecodable (a command-line
+    argument, as `surrogateescape` keeps it) goes out as that byte again;
+    any other character the encoding lacks is written as a \\uXXXX escape."""
+    if not isinstance(exc, UnicodeEncodeError):
+        raise exc
+    out = bytearray()
+    for ch in exc.object[exc.start:exc.end]:
+        code = ord(ch)
+        out += bytes([code - 0xDC00]) if 0xDC80 <= code <= 0xDCFF else f"\\u{code:04x}".encode()
+    return bytes(out), exc.end
+
+
+codecs.register_error("recall.output", _unencodable)
+
+
+def tolerant_output() -> None:
+    """Writing an answer must never fail on its characters, whatever the
+    locale's encoding (a strict UTF-8 stdout refuses lone surrogates)."""
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.reconfigure(errors="recall.output")
+        except (AttributeError, ValueError, OSError):
+            pass
+
+
 def silence_stdout() -> None:
     """After a broken pipe: point stdout at /dev/null so that the interpreter's
     final flush cannot raise again (and print 'Exception ignored ...')."""
@@ -162,6 +189,7 @@ def silence_stdout() -> None:
 
 def main(argv: list[str] | None = None) -> int:
     reopen_closed_std_streams()
+    tolerant_output()
     argv = sys.argv[1:] if argv is None else list(argv)
     debug = "--debug" in argv              # until the line is parsed
     label = "recall"

@@ -290,3 +290,15 @@ def test_a_planning_error_under_any_command_is_bad_input():
     r = recall("sim", "--problem", "nosuch")
     assert r.returncode == exitcodes.USAGE
     assert r.stderr.decode() == "recall sim: unknown problem 'nosuch' (known: cranfield)\n"
+
+
+def test_an_argument_that_is_not_utf8_comes_back_as_its_bytes_under_a_strict_locale():
+    goal = b"X = 'caf\xe9'"
+    r = subprocess.run([*RECALL, "query", "--no-kb", os.fsdecode(goal)], capture_output=True, timeout=60,
+                       env=dict(os.environ, PYTHONIOENCODING="utf-8"))
+    assert (r.returncode, r.stdout, r.stderr) == (0, b"X = 'caf\xe9'.\n", b"")
+
+
+def test_a_character_the_output_encoding_lacks_is_escaped():
+    r = recall("query", "--no-kb", "X = 'caf\u00e9 \u2603'", env={"PYTHONIOENCODING": "ascii"})
+    assert (r.returncode, r.stdout) == (0, b"X = 'caf\\u00e9 \\u2603'.\n")
