@@ -62,7 +62,8 @@ TEXTS = ["true", "fail", "X = 1", "member(X, [a, b])", "foo(", "'unterminated", 
          "atom_length(X, Y)", "between(1, 3, X)", "halt(4)", "throw(oops)", "length(L, 2)",
          "cranfield", "nosuchproblem", "defective:sp1@cb1", "obstacle:0.1,0.2", "toolbreak:gp_1",
          "jam:nosuch", "collision:op=0", "slip:op=-1", "defective:", "garbage", "%", "",
-         "caf\u00e9", "\u2603 snow", "-", "--", "X = f(X)", "1 + ", "..."]
+         "caf\u00e9", "\u2603 snow", "-", "--", "X = f(X)", "1 + ", "...",
+         "X = 'caf\udce9'", "\udcff\udcfe"]      # bytes that are not UTF-8, as argv decodes them
 
 
 def path_values(files: dict[str, Path]) -> st.SearchStrategy[str]:

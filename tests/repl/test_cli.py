@@ -302,3 +302,32 @@ def test_an_argument_that_is_not_utf8_comes_back_as_its_bytes_under_a_strict_loc
 def test_a_character_the_output_encoding_lacks_is_escaped():
     r = recall("query", "--no-kb", "X = 'caf\u00e9 \u2603'", env={"PYTHONIOENCODING": "ascii"})
     assert (r.returncode, r.stdout) == (0, b"X = 'caf\\u00e9 \\u2603'.\n")
+
+
+def test_quiet_keeps_the_error_and_drops_the_log_notices(tmp_path):
+    from recall.kb import KB_DIR
+    store = tmp_path / "episodes.sqlite"
+    assert recall("learn", str(KB_DIR / "situations" / "fig4_defective_sp1.kb"), "--store", str(store)).returncode == 0
+    code = (f"import sqlite3, time\nc = sqlite3.connect({str(store)!r}, isolation_level=None)\n"
+            "c.execute('BEGIN IMMEDIATE')\nprint('locked', flush=True)\ntime.sleep(60)\n")
+    holder = subprocess.Popen([sys.executable, "-c", code], stdout=subprocess.PIPE, text=True)
+    try:
+        assert holder.stdout.readline().strip() == "locked"
+        learn = ["learn", str(KB_DIR / "situations" / "fig4_defective_sp1.kb"), "--store", str(store)]
+        env = {"RECALL_STORE_TIMEOUT": "1"}
+        loud, quiet = recall(*learn, env=env), recall("-q", *learn, env=env)
+    finally:
+        holder.kill()
+        holder.wait()
+    for r in (loud, quiet):
+        assert r.returncode == exitcodes.USAGE and f"locked by pid {holder.pid}" in r.stderr.decode()
+    assert b"recall: WARNING: the episode store" in loud.stderr
+    assert b"WARNING" not in quiet.stderr and quiet.stderr.decode().count("\n") == 1
+
+
+def test_no_color_reaches_the_progress_console(monkeypatch):
+    from recall.repl import progress
+    monkeypatch.setenv("NO_COLOR", "1")
+    assert progress._console(None).no_color
+    monkeypatch.delenv("NO_COLOR")
+    assert not progress._console(None).no_color
