@@ -27,6 +27,7 @@ from .engine import (
     type_error,
 )
 from .errors import Halt
+from .memory import memory_limit, reserve_cells, set_memory_limit
 from .terms import (
     NIL,
     TRUE,
@@ -34,7 +35,9 @@ from .terms import (
     PString,
     Struct,
     Var,
+    compare_terms,
     deref,
+    is_acyclic,
     is_ground,
     list_items,
     mklist,
@@ -45,45 +48,6 @@ from .terms import (
 )
 from .textutil import chars, codes, number_from_text, parse_number, text_of
 from .writer import Writer, write_canonical
-
-# ---------------------------------------------------------------------------
-# Standard order of terms.
-
-_ORDER = {Var: 0, float: 1, int: 1, PString: 2, Atom: 3, Struct: 5}   # as SWI-Prolog 9 orders them
-
-
-def compare_terms(a: Any, b: Any) -> int:
-    stack = [(a, b)]
-    while stack:
-        x, y = stack.pop()
-        x, y = deref(x), deref(y)
-        if x is y:
-            continue
-        ox, oy = _ORDER[type(x)], _ORDER[type(y)]
-        if ox != oy:
-            return -1 if ox < oy else 1
-        tx = type(x)
-        if ox == 1:
-            if x != y:
-                return -1 if x < y else 1
-            if type(x) is not type(y):
-                return -1 if type(x) is float else 1
-            continue
-        if tx is Var:
-            return -1 if id(x) < id(y) else 1
-        if tx is Atom:
-            return -1 if x.name < y.name else 1
-        if tx is PString:
-            if x.value != y.value:
-                return -1 if x.value < y.value else 1
-            continue
-        if len(x.args) != len(y.args):
-            return -1 if len(x.args) < len(y.args) else 1
-        if x.name != y.name:
-            return -1 if x.name < y.name else 1
-        stack.extend(reversed(list(zip(x.args, y.args))))
-    return 0
-
 
 sort_key = functools.cmp_to_key(compare_terms)
 
@@ -155,11 +119,9 @@ def install(e: Engine) -> None:
         mark = len(e.trail)
         if not e.unify(a[0], a[1]):
             return False
-        # Reject cyclic results: every variable bound here must not occur in its value.
-        for v in e.trail[mark:]:
-            if type(v) is Var and any(x is v for x in _vars_in(v.ref)):
-                e.undo_to(mark)
-                return False
+        if not is_acyclic(a[0]):        # the unifier made a cycle: X = f(X)
+            e.undo_to(mark)
+            return False
         return True
 
     det("==", 2)(lambda e, a: term_equal(a[0], a[1]))
@@ -542,6 +504,7 @@ def install(e: Engine) -> None:
         if type(n) is int:
             if n < 0:
                 raise domain_error("not_less_than_zero", n)
+            reserve_cells(n - len(items))
             if n >= len(items) and e.unify(tail, mklist([Var() for _ in range(n - len(items))])):
                 yield LAST
             return
@@ -623,19 +586,21 @@ def install(e: Engine) -> None:
         lo, hi = int_arg(a[0]), int_arg(a[1])
         if lo > hi:
             return False
+        reserve_cells(hi - lo)
         return e.unify(a[2], mklist(range(lo, hi + 1)))
 
     @det("memberchk", 2)
     def _(e: Engine, a: tuple) -> bool:
-        t = deref(a[1])
-        while type(t) is Struct and t.name == "." and len(t.args) == 2:
+        items, t = list_items(a[1])
+        for x in items:
             mark = len(e.trail)
-            if e.unify(a[0], t.args[0]):
+            if e.unify(a[0], x):
                 return True
             e.undo_to(mark)
-            t = deref(t.args[1])
         if type(t) is Var:
             return e.unify(t, Struct(".", (a[0], Var())))
+        if type(t) is Struct:          # a cyclic list
+            raise type_error("list", a[1])
         return False
 
     @det("list_to_set", 2)
@@ -890,13 +855,15 @@ def install(e: Engine) -> None:
     def _(e: Engine, a: tuple) -> bool:
         flag = atom_arg(a[0]).name
         value = deref(a[1])
+        if flag == "stack_limit":
+            set_memory_limit(int_arg(value))
         e.flags[flag] = value.name if type(value) is Atom else value
         return True
 
     @nondet("current_prolog_flag", 2)
     def _(e: Engine, a: tuple) -> Iterator[bool]:
         flags = dict(e.flags)
-        flags.update({"bounded": "false", "max_integer": 9223372036854775807,
+        flags.update({"stack_limit": memory_limit(), "bounded": "false", "max_integer": 9223372036854775807,
                       "min_integer": -9223372036854775808})
         for name, value in flags.items():
             mark = len(e.trail)
@@ -1038,10 +1005,6 @@ def read_from_input(e: Engine) -> Any:
             raise PrologThrow(Struct("error", (Struct("syntax_error", (Atom(exc.message),)), Var()))) from None
         if items:
             return items[0].term
-
-def _vars_in(t: Any) -> list[Var]:
-    return variables_of(t)
-
 
 def _dedup(items: list[Any]) -> list[Any]:
     out: list[Any] = []

@@ -200,7 +200,9 @@ def main(argv: list[str] | None = None) -> int:
         label = f"recall {args.command}" if getattr(args, "command", None) else "recall"
         if not getattr(args, "func", None):
             # `recall` alone opens the top level, as `swipl` does.
+            from recall.lang.memory import apply_budget
             from recall.repl.cmd_repl import run_default
+            apply_budget(None)
             return run_default(quiet=args.quiet, debug=debug)
         return int(args.func(args) or 0)
     except KeyboardInterrupt:

@@ -19,6 +19,7 @@ import argparse
 import sys
 from typing import Any, TextIO
 
+from .cmd_run import add_memory_argument, apply_memory_argument
 from .toplevel import DEFAULT_INFERENCE_LIMIT, TopLevel
 
 DESCRIPTION = ("Open the top level: ?- queries against the Cranfield kb (loaded unless --no-kb) "
@@ -34,13 +35,19 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("-q", "--quiet", action="store_true", help="no banner")
     p.add_argument("--json", action="store_true",
                    help="one JSON object per query (its first answer), read from standard input")
+    add_memory_argument(p)
 
 
 def register(subparsers: Any) -> None:
     p = subparsers.add_parser("repl", help="the Prolog-like top level (also: recall with no command)",
                               description=DESCRIPTION)
     add_arguments(p)
-    p.set_defaults(func=run)
+    p.set_defaults(func=run_cli)
+
+
+def run_cli(args: argparse.Namespace) -> int:
+    """The command itself: the process gets the memory budget (--memory), then the top level."""
+    return run(args) if apply_memory_argument(args) else 2
 
 
 def load_kb(top: TopLevel) -> bool:

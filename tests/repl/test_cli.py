@@ -61,8 +61,11 @@ def test_commands_that_need_no_terminal_ui_do_not_import_it(argv):
 
 def test_only_the_command_run_is_imported():
     loaded = _modules_after(["query", "--no-kb", "true"])
+    code = "import sys, recall.repl.cmd_query\nprint('\\n'.join(sys.modules))"
+    own = set(subprocess.run([sys.executable, "-c", code], capture_output=True, text=True).stdout.split())
     commands = {m for m in loaded if m.startswith("recall.repl.cmd_")}
-    assert commands == {"recall.repl.cmd_query"}
+    assert commands == {m for m in own if m.startswith("recall.repl.cmd_")}    # its own imports only
+    assert "recall.repl.cmd_query" in commands and "recall.repl.cmd_sim" not in commands
 
 
 def test_the_piped_top_level_does_not_import_prompt_toolkit():
