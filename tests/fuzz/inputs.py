@@ -16,10 +16,12 @@ from recall.repl import cli
 
 ROOT = Path(__file__).resolve().parents[2]
 
-# Commands the random argv is drawn over. Left out: demo runs the whole
-# story (~15 s) and diagnose trains on campaigns of hundreds of runs and
-# writes the shipped model by default; their own tests drive them.
-NOT_FUZZED = {"demo", "diagnose"}
+# Commands the random argv is drawn over. Left out, their own tests drive
+# them: demo runs the whole story (~15 s); diagnose trains on campaigns of
+# hundreds of runs and writes the shipped model by default; campaign runs
+# as many products as --products says (the value pool reaches billions);
+# supervise runs a whole product, recoveries included.
+NOT_FUZZED = {"demo", "diagnose", "campaign", "supervise"}
 FUZZED = [cli.command_name(m) for m in cli.COMMANDS if cli.command_name(m) not in NOT_FUZZED]
 
 
