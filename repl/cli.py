@@ -4,13 +4,27 @@ Each command module exposes `register(subparsers)` which adds its parser and
 sets `func` to a callable taking the parsed namespace and returning an exit
 code (`recall.repl.exitcodes`). Keeping commands in their own modules keeps
 this file a table.
+
+Only the module of the command being run is imported (`recall query` never
+loads the top level's prompt-toolkit, the simulator or rich): the other
+commands get a bare parser under their name, which is all argparse needs to
+route. `recall --help` (or no recognisable command) imports them all to list
+their help.
+
+Every failure ends in one line on stderr and an exit code from the table: a
+`RecallError` that reaches this level is bad input (exit 2), any other
+exception is a bug (exit 70, the traceback with --debug or -v), a closed
+output pipe ends quietly as a tool killed by SIGPIPE would (exit 141).
 """
 from __future__ import annotations
 
 import argparse
+import codecs
 import importlib
 import logging
+import os
 import sys
+import traceback
 
 from . import exitcodes
 
@@ -30,25 +44,89 @@ COMMANDS: list[str] = [
     "recall.repl.cmd_repl",
 ]
 
+# The exit codes each command can end with, beyond those every command has
+# (0, 2, 70, 130, 141); a command missing here lists the whole table.
+COMMAND_CODES: dict[str, tuple[int, ...]] = {
+    "demo": (exitcodes.FAILED,),
+    "run": (exitcodes.FAILED,),
+    "query": (exitcodes.FAILED,),
+    "plan": (exitcodes.FAILED,),
+    "pddl": (),
+    "learn": (exitcodes.FAILED,),
+    "recover": (exitcodes.FAILED, exitcodes.NEED_DEMONSTRATION, exitcodes.UNRECOVERABLE,
+                exitcodes.NO_RECOVERY),
+    "sim": (exitcodes.FAILED,),
+    "repl": (exitcodes.FAILED,),
+}
+ALWAYS = (exitcodes.OK, exitcodes.USAGE, exitcodes.INTERNAL, exitcodes.INTERRUPTED, exitcodes.BROKEN_PIPE)
 
-def build_parser() -> argparse.ArgumentParser:
-    from recall import __version__
+GLOBAL_FLAGS = {"-v", "--verbose", "-q", "--quiet", "--debug"}
 
+
+def command_name(module: str) -> str:
+    """`recall.repl.cmd_plan` -> `plan`."""
+    return module.rsplit(".", 1)[-1].removeprefix("cmd_")
+
+
+def command_codes(name: str) -> list[int]:
+    extra = COMMAND_CODES.get(name)
+    if extra is None:
+        return [code for code, _ in exitcodes.TABLE]
+    return sorted(set(ALWAYS) | set(extra))
+
+
+def wanted_command(argv: list[str]) -> str | None:
+    """The command named on the line, found without importing any command:
+    the first word after the global flags, if it is one of COMMANDS."""
+    names = {command_name(m) for m in COMMANDS}
+    for word in argv:
+        if word in GLOBAL_FLAGS or (word.startswith("-") and not word.startswith("--")
+                                    and set(word[1:]) <= {"v", "q"} and len(word) > 1):
+            continue
+        return word if word in names else None
+    return None
+
+
+def build_parser(only: str | None = None) -> argparse.ArgumentParser:
+    """The whole parser, or -- with `only` -- the full parser of that command
+    and a bare one (name only) for each of the others."""
     parser = argparse.ArgumentParser(
         prog="recall",
         description="Plan, simulate and supervise the Cranfield assembly cell, "
         "and learn failure-recovery episodes.",
-        epilog=exitcodes.help_text() + "\n\nenvironment: NO_COLOR (plain output), RECALL_STORE (episode store)",
+        epilog=exitcodes.help_text() + "\n\nenvironment: NO_COLOR (plain output), RECALL_STORE "
+        "(episode store), RECALL_STORE_TIMEOUT (seconds to wait for a locked store)",
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
-    parser.add_argument("--version", action="version", version=f"recall {__version__}")
+    parser.add_argument("--version", action=_Version, nargs=0, help="show the version and exit")
     parser.add_argument("-v", "--verbose", action="count", default=0, help="log more (-vv: debug)")
     parser.add_argument("-q", "--quiet", action="store_true", help="log errors only; no progress display")
     parser.add_argument("--debug", action="store_true", help="show the traceback of an internal error")
     sub = parser.add_subparsers(dest="command", metavar="COMMAND")
-    for name in COMMANDS:
-        importlib.import_module(name).register(sub)
+    for module in COMMANDS:
+        name = command_name(module)
+        if only is not None and name != only:
+            sub.add_parser(name, add_help=False)
+            continue
+        importlib.import_module(module).register(sub)
+        _document_exit_codes(sub.choices[name], name)
     return parser
+
+
+class _Version(argparse.Action):
+    """--version, with the version looked up only when asked for."""
+
+    def __call__(self, parser: argparse.ArgumentParser, *args: object) -> None:
+        import recall
+        print(f"recall {recall.__version__}")
+        parser.exit()
+
+
+def _document_exit_codes(p: argparse.ArgumentParser, name: str) -> None:
+    """Append the command's exit codes to its --help."""
+    p.formatter_class = argparse.RawDescriptionHelpFormatter
+    codes = exitcodes.help_text(command_codes(name))
+    p.epilog = (p.epilog.rstrip("\n") + "\n\n" + codes) if p.epilog else codes
 
 
 def _configure_logging(args: argparse.Namespace) -> None:
@@ -56,29 +134,117 @@ def _configure_logging(args: argparse.Namespace) -> None:
     logging.basicConfig(level=level, format="recall: %(levelname)s: %(message)s", stream=sys.stderr)
 
 
-def main(argv: list[str] | None = None) -> int:
-    parser = build_parser()
-    args = parser.parse_args(argv)
-    _configure_logging(args)
-    if not getattr(args, "func", None):
-        # `recall` alone opens the top level, as `swipl` does.
-        from recall.lang.memory import apply_budget
-        from recall.repl.cmd_repl import run_default
-        apply_budget(None)
-        return run_default()
+def reopen_closed_std_streams() -> None:
+    """Give a closed stdin/stdout/stderr (`recall <&-`) /dev/null instead:
+    closed stdin reads as end of input, and no file opened later (the
+    episode store) can take descriptor 0, 1 or 2 by accident."""
+    for fd, name, mode in ((0, "stdin", "r"), (1, "stdout", "w"), (2, "stderr", "w")):
+        try:
+            os.fstat(fd)
+            continue
+        except OSError:
+            pass
+        null = os.open(os.devnull, os.O_RDWR)
+        if null != fd:
+            os.dup2(null, fd)
+            os.close(null)
+        if getattr(sys, name) is None:
+            setattr(sys, name, open(fd, mode, encoding="utf-8", errors="replace", closefd=False))
+
+
+def _unencodable(exc: UnicodeError) -> tuple[bytes | str, int]:
+    """Output error handler: a byte that came in undecodable (a command-line
+    argument, as `surrogateescape` keeps it) goes out as that byte again;
+    any other character the encoding lacks is written as a \\uXXXX escape."""
+    if not isinstance(exc, UnicodeEncodeError):
+        raise exc
+    out = bytearray()
+    for ch in exc.object[exc.start:exc.end]:
+        code = ord(ch)
+        out += bytes([code - 0xDC00]) if 0xDC80 <= code <= 0xDCFF else f"\\u{code:04x}".encode()
+    return bytes(out), exc.end
+
+
+codecs.register_error("recall.output", _unencodable)
+
+
+def tolerant_output() -> None:
+    """Writing an answer must never fail on its characters, whatever the
+    locale's encoding (a strict UTF-8 stdout refuses lone surrogates)."""
+    for stream in (sys.stdout, sys.stderr):
+        try:
+            stream.reconfigure(errors="recall.output")
+        except (AttributeError, ValueError, OSError):
+            pass
+
+
+def silence_stdout() -> None:
+    """After a broken pipe: point stdout at /dev/null so that the interpreter's
+    final flush cannot raise again (and print 'Exception ignored ...')."""
     try:
+        null = os.open(os.devnull, os.O_WRONLY)
+        os.dup2(null, sys.stdout.fileno())
+        os.close(null)
+    except (OSError, ValueError, AttributeError):
+        pass
+
+
+def main(argv: list[str] | None = None) -> int:
+    reopen_closed_std_streams()
+    tolerant_output()
+    argv = sys.argv[1:] if argv is None else list(argv)
+    debug = "--debug" in argv              # until the line is parsed
+    label = "recall"
+    try:
+        args = build_parser(wanted_command(argv)).parse_args(argv)   # --help prints here
+        _configure_logging(args)
+        debug = bool(args.debug or args.verbose)
+        label = f"recall {args.command}" if getattr(args, "command", None) else "recall"
+        if not getattr(args, "func", None):
+            # `recall` alone opens the top level, as `swipl` does.
+            from recall.lang.memory import apply_budget
+            from recall.repl.cmd_repl import run_default
+            apply_budget(None)
+            return run_default(quiet=args.quiet, debug=debug)
         return int(args.func(args) or 0)
     except KeyboardInterrupt:
-        print("recall: interrupted", file=sys.stderr)
+        _say(f"{label}: interrupted")
         return exitcodes.INTERRUPTED
     except BrokenPipeError:
-        return exitcodes.OK
-    except Exception as exc:            # last resort: one line, the code says "bug", not "false"
-        if args.debug or args.verbose:
-            raise
-        print(f"recall: internal error: {type(exc).__name__}: {exc} (run with --debug for the traceback)",
-              file=sys.stderr)
-        return exitcodes.INTERNAL
+        silence_stdout()
+        return exitcodes.BROKEN_PIPE
+    except Exception as exc:
+        return _failure(label, exc, debug)
+
+
+def _failure(label: str, exc: Exception, debug: bool) -> int:
+    """An exception no command caught: bad input (a RecallError, exit 2) or a
+    bug (one line, exit 70; the traceback too with --debug or -v)."""
+    from recall.lang.errors import RecallError
+    if isinstance(exc, RecallError):
+        message = str(exc).strip().splitlines() or [type(exc).__name__]
+        _say(f"{label}: {message[0]}" + "".join(f"\n    {line}" for line in message[1:]))
+        return exitcodes.USAGE
+    if debug:
+        try:
+            traceback.print_exc()
+        except OSError:
+            pass
+    _say(f"{label}: internal error: {type(exc).__name__}: {_one_line(exc)}"
+         + ("" if debug else " (run with --debug for the traceback)"))
+    return exitcodes.INTERNAL
+
+
+def _say(line: str) -> None:
+    try:
+        print(line, file=sys.stderr)
+    except (OSError, ValueError):           # stderr is gone too
+        pass
+
+
+def _one_line(exc: BaseException) -> str:
+    text = " ".join(str(exc).split())
+    return text if len(text) <= 300 else text[:297] + "..."
 
 
 if __name__ == "__main__":
