@@ -317,12 +317,16 @@ class Monitor:
         return FailureEvent(task_op, elem, reading, dict(before or {}), devs, list(readings) or [reading])
 
     def check_task(self, task_op: Any, readings: Sequence[Any], before: dict[str, Any] | None = None,
-                   state: Any = None) -> FailureEvent | None:
-        """The first failure event among a task op's readings, in order."""
+                   state: Any = None, complete: bool = True) -> FailureEvent | None:
+        """The first failure event among a task op's readings, in order;
+        `complete` says the readings are all of the task op's (the expect_end/3
+        of the task op apply after the last), not those of a run that stopped
+        inside it."""
         prev = before
         load = self.load(deref(task_op), state)
         for i, r in enumerate(readings):
-            ev = self.check(task_op, r, prev, state, readings[: i + 1], load, last=i == len(readings) - 1)
+            ev = self.check(task_op, r, prev, state, readings[: i + 1], load,
+                            last=complete and i == len(readings) - 1)
             if ev is not None:
                 return ev
             prev = r.presence

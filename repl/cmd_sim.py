@@ -231,7 +231,8 @@ class _Monitoring:
         """The first failure event of the run and its diagnosis."""
         before = start
         for i, rec in enumerate(report.ops):
-            ev = self.monitor.check_task(self.terms[i], rec.readings, before, self.states[i])
+            ev = self.monitor.check_task(self.terms[i], rec.readings, before, self.states[i],
+                                         complete=rec.completed)
             if ev is None and rec.completed:
                 devs = self.monitor.check_belief(self.states[i + 1], rec.readings[-1].presence)
                 if devs:
