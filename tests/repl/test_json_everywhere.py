@@ -1,5 +1,4 @@
-"""--json on every command that produces results (the interactive top level
-has none; `recall demo` tells a story)."""
+"""--json on every command that produces results (`recall demo` tells a story)."""
 from __future__ import annotations
 
 import argparse
@@ -7,7 +6,7 @@ import json
 
 from recall.repl.cli import build_parser, main
 
-WITHOUT_JSON = {"repl", "demo"}
+WITHOUT_JSON = {"demo"}
 
 
 def leaf_parsers(parser: argparse.ArgumentParser, prefix: str = "") -> dict[str, argparse.ArgumentParser]:
