@@ -91,9 +91,11 @@ def syntax_error(message: str) -> PrologThrow:
     return PrologThrow(Struct("error", (Struct("syntax_error", (Atom(message),)), Var())))
 
 
-# What the last-resort guard lets through: the engine's own signals and the
-# resource errors the machine maps itself.
-PASS_THROUGH = (RecallError, Halt, MemoryError, RecursionError)
+# What the last-resort guard lets through: the engine's own signals, the
+# resource errors the machine maps itself, and a closed output pipe (the CLI
+# ends quietly with exit 141, as other Unix tools do: it is not an error of
+# the builtin that wrote).
+PASS_THROUGH = (RecallError, Halt, MemoryError, RecursionError, BrokenPipeError)
 
 
 def python_error(exc: Exception, key: tuple[str, int] | None) -> PrologThrow:
