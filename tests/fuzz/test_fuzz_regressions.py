@@ -1,7 +1,5 @@
-"""Faults the fuzz suite found in files other developers own, each pinned as
-one run naming the file to fix. A case is an xfail while its fault is there
-and passes once the fix has landed (the sim ones have), staying on as a
-regression test."""
+"""Faults the fuzz suite found, each pinned as one run naming where it was:
+regression tests, so each must stay fixed."""
 from __future__ import annotations
 
 import pytest
@@ -28,8 +26,7 @@ CASES = [
 
 @pytest.mark.parametrize("why, argv, stdin", CASES, ids=[c[0].split(":")[0] + "-" + str(i)
                                                          for i, c in enumerate(CASES)])
-def test_known_failure(why, argv, stdin, files, sandbox):
+def test_found_fault_stays_fixed(why, argv, stdin, files, sandbox):
     args = [str(files[w[1:-1]]) if w.startswith("{") else w for w in argv]
     outcome = run_cli(args, stdin=stdin, timeout=8, env=sandbox["env"], cwd=sandbox["cwd"])
-    if outcome.problems():
-        pytest.xfail(f"{why} -- {', '.join(outcome.problems())}")
+    assert not outcome.problems(), f"{why} -- {', '.join(outcome.problems())}"
