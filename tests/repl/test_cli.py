@@ -292,7 +292,7 @@ def test_a_planning_error_under_any_command_is_bad_input():
     # PlanningError is a RecallError: `recall sim --problem X` found it reaching the top as a bug
     r = recall("sim", "--problem", "nosuch")
     assert r.returncode == exitcodes.USAGE
-    assert r.stderr.decode() == "recall sim: unknown problem 'nosuch' (known: cranfield)\n"
+    assert r.stderr.decode() == "recall sim: unknown problem 'nosuch' (known: cranfield, gearbox)\n"
 
 
 def test_an_argument_that_is_not_utf8_comes_back_as_its_bytes_under_a_strict_locale():
