@@ -38,6 +38,15 @@ def test_the_data_the_commands_read_is_inside(wheel):
     assert in_tree <= shipped_kb
 
 
+def test_every_module_of_the_source_tree_is_inside(wheel):
+    names = set(wheel.namelist())
+    for folder in ["lang", "kb", "sim", "repl", "recall"]:
+        for module in (ROOT / folder).rglob("*.py"):
+            inside = "recall/" + str(module.relative_to(ROOT)) if folder != "recall" \
+                else str(module.relative_to(ROOT))
+            assert inside in names, f"{module.relative_to(ROOT)} is not in the wheel"
+
+
 def test_python_dash_m_recall(tmp_path):
     r = subprocess.run([sys.executable, "-m", "recall", "--version"], capture_output=True, text=True, cwd=tmp_path)
     assert r.returncode == 0 and r.stdout.startswith("recall "), r.stderr
