@@ -1,5 +1,6 @@
 """The distribution claims one import name, `recall`, and carries the data
 its commands read (grammar, library, kb files, situations)."""
+import shutil
 import subprocess
 import sys
 import zipfile
@@ -12,9 +13,12 @@ ROOT = Path(__file__).resolve().parents[1]
 
 @pytest.fixture(scope="module")
 def wheel(tmp_path_factory):
+    # Built from a copy: a stale build/ folder in the source tree would hide a package the configuration misses.
+    source = tmp_path_factory.mktemp("source") / "recall"
+    shutil.copytree(ROOT, source, ignore=shutil.ignore_patterns("build", "*.egg-info", "__pycache__", ".git"))
     out = tmp_path_factory.mktemp("wheel")
     r = subprocess.run([sys.executable, "-m", "pip", "wheel", "-q", "--no-deps", "--no-build-isolation",
-                        "-w", str(out), str(ROOT)], capture_output=True, text=True)
+                        "-w", str(out), str(source)], capture_output=True, text=True)
     if r.returncode != 0:
         pytest.skip(f"cannot build a wheel here: {r.stderr.strip()[-300:]}")
     (path,) = out.glob("recall-*.whl")
