@@ -13,11 +13,13 @@
    product completed on the cell.
 
 Everything printed is computed by the run. The episode store is a temporary
-file unless --store is given.
+file unless --store is given. With --json the story is not printed: one
+JSON object of what the run computed is (see docs/cli.md for its keys).
 """
 from __future__ import annotations
 
 import argparse
+import json
 import sys
 import tempfile
 import time
@@ -35,6 +37,8 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--store", metavar="PATH", help="episode store to use (default: a temporary one)")
     p.add_argument("--render", metavar="FILE.png", help="save a picture of the cell at the Fig. 4 failure")
     p.add_argument("--seed", type=int, default=1, help="seed of the sensor noise (default 1)")
+    p.add_argument("--json", action="store_true",
+                   help="print what the demo computed as one JSON object instead of the story")
     p.set_defaults(func=run)
 
 
@@ -82,7 +86,7 @@ def run(args: argparse.Namespace) -> int:
 
     from .cell_wiring import UsageError, store_location, writable
 
-    console = Console(highlight=False)
+    console = Console(highlight=False, quiet=args.json)
     try:
         if args.render:
             writable(args.render, "--render", (".png",))
@@ -115,12 +119,19 @@ def _demo(args: argparse.Namespace, console: Any, store_path: Path) -> int:
         t0 = time.perf_counter()
         plan = sup.nominal_plan()
         t_plan = time.perf_counter() - t0
+        planned = sup.search(sup.init)
         r = sup.run(plan)
         all_done &= r.completed
-        console.print(f"A* planned {len(plan)} task operations in {t_plan:.2f} s; the supervisor dispatched "
-                      f"{r.ops_executed}, every elementary operation monitored: {len(r.failures)} failures, "
-                      f"completed: {r.completed} ({sum(cell.presence()['mates'].values())} mate sensors on); "
+        mates_on = sum(cell.presence()['mates'].values())
+        console.print(f"A* planned {len(plan)} task operations in {t_plan:.2f} s (optimal: {planned.optimal}); "
+                      f"the supervisor dispatched {r.ops_executed}, every elementary operation monitored: "
+                      f"{len(r.failures)} failures, completed: {r.completed} ({mates_on} mate sensors on); "
                       f"cell clock {r.sim_seconds:.0f} s in {r.wall_seconds:.1f} s of wall time.")
+        report: dict[str, Any] = {
+            "problem": r.problem, "plan_length": len(plan), "plan_cost": planned.cost,
+            "proved_optimal": planned.optimal, "plan_seconds": round(t_plan, 4),
+            "expanded": planned.expanded, "mate_sensors_on": mates_on,
+            "runs": [_run_json(1, "nominal", None, len(plan), r, [])]}
 
         name, prefix, fault = runs[0]
         console.rule(f"[bold]Product 2: the Fig. 4 fault ({fault})")
@@ -147,12 +158,14 @@ def _demo(args: argparse.Namespace, console: Any, store_path: Path) -> int:
                       f"sensors: {r.belief_matches_sensors}.")
         if args.render:
             console.print(f"Picture of the cell at the end of product 2: {args.render}")
+        report["runs"].append(_run_json(2, name, fault, len(prefix), r, [eid for _, eid in rec.learned]))
 
         console.rule("[bold]Products 3 and on: other faults of the family, no operator")
         for k, (name, prefix, fault) in enumerate(runs[1:], start=3):
             cell = wiring.cell(wiring.faults([fault], "cranfield"), args.seed + k)
             sup = Supervisor(cell, engine=wiring.engine, store=store, operator=NoOperator())
             r = sup.run(prefix)
+            score_truth(cell, r)
             all_done &= r.completed
             f = r.failures[0] if r.failures else None
             how = (f"{f.op} failed; diagnosed {f.diagnosis} (confidence {f.confidence:.2f}); recovered by "
@@ -161,8 +174,31 @@ def _demo(args: argparse.Namespace, console: Any, store_path: Path) -> int:
             console.print(f"Product {k} ({name}, fault {fault}): {how}; "
                           f"{'completed' if r.completed else 'NOT completed'}, {r.ops_executed} operations, "
                           f"{len(r.failures)} failure(s).")
-    console.print(f"Episode store: {store_path}; demo wall time {time.perf_counter() - t_start:.1f} s.")
-    return exitcodes.OK if all_done else exitcodes.FAILED
+            report["runs"].append(_run_json(k, name, fault, len(prefix), r, []))
+        episodes = store.count()
+    wall = time.perf_counter() - t_start
+    console.print(f"Episode store: {store_path}; demo wall time {wall:.1f} s.")
+    code = exitcodes.OK if all_done else exitcodes.FAILED
+    if args.json:
+        report.update({"episodes_in_store": episodes, "store": str(store_path), "render": args.render,
+                       "wall_seconds": round(wall, 4), "exit_code": code})
+        print(json.dumps(report))
+    return code
+
+
+def _run_json(product: int, situation: str, fault: str | None, ops: int, r: Any,
+              learned: list[int]) -> dict[str, Any]:
+    """One product of the demo: the fault injected, what the supervisor saw,
+    diagnosed and did about it, and the outcome."""
+    return {"product": product, "situation": situation, "fault_injected": fault, "plan_given_ops": ops,
+            "completed": r.completed, "ops_executed": r.ops_executed,
+            "belief_matches_sensors": r.belief_matches_sensors, "sim_seconds": round(r.sim_seconds, 4),
+            "wall_seconds": round(r.wall_seconds, 4), "learned_episodes": learned,
+            "failures": [{"op": f.op, "elementary": f.elementary, "expectation": f.expectation,
+                          "diagnosis": f.diagnosis, "confidence": round(f.confidence, 3), "truth": f.truth,
+                          "recovered_by": f.recovered_by, "episode": f.episode,
+                          "recovery_steps": len(f.recovery_plan), "recovery_plan": f.recovery_plan,
+                          "recovery_seconds": round(f.recovery_seconds, 4)} for f in r.failures]}
 
 
 def _print_failure(console: Any, f: Any, episodes_before: int) -> None:

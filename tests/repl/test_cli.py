@@ -122,13 +122,8 @@ def _json_flag(parser):
     return any("--json" in a.option_strings for a in parser._actions)
 
 
-OTHER_OWNERS = {"run": "repl/cmd_run.py", "pddl": "repl/cmd_pddl.py", "demo": "repl/cmd_demo.py"}
-
-
 @pytest.mark.parametrize("name", [cli.command_name(m) for m in cli.COMMANDS])
-def test_every_command_has_json_output(request, name):
-    if name in OTHER_OWNERS:
-        request.applymarker(pytest.mark.xfail(reason=f"{OTHER_OWNERS[name]} has no --json", strict=False))
+def test_every_command_has_json_output(name):
     _parser, sub = _full_parser()
     assert _json_flag(sub.choices[name])
 

@@ -1,12 +1,10 @@
-"""--json on every command that produces results (`recall demo` tells a story)."""
+"""--json on every command, `recall demo` included."""
 from __future__ import annotations
 
 import argparse
 import json
 
 from recall.repl.cli import build_parser, main
-
-WITHOUT_JSON = {"demo"}
 
 
 def leaf_parsers(parser: argparse.ArgumentParser, prefix: str = "") -> dict[str, argparse.ArgumentParser]:
@@ -19,11 +17,12 @@ def leaf_parsers(parser: argparse.ArgumentParser, prefix: str = "") -> dict[str,
     return out
 
 
-def test_every_command_but_the_interactive_ones_has_json():
+def test_every_command_and_subcommand_has_json():
     leaves = leaf_parsers(build_parser())
     lacking = {name for name, p in leaves.items() if not any("--json" in a.option_strings for a in p._actions)}
-    assert lacking <= WITHOUT_JSON, lacking
-    assert {"run", "pddl", "plan", "sim", "supervise", "campaign", "diagnose train", "diagnose eval"} <= set(leaves)
+    assert not lacking, lacking
+    assert {"run", "pddl", "plan", "sim", "supervise", "campaign", "diagnose train", "diagnose eval",
+            "demo"} <= set(leaves)
 
 
 def test_run_json_reports_the_output_and_the_outcome(tmp_path, capsys):

@@ -173,3 +173,28 @@ def test_recall_demo_tells_the_story_it_computes(tmp_path, capsys):
     with EpisodeStore(store) as s:
         assert s.count() == 1                      # one episode: the family needs no other
     assert (tmp_path / "fig4.png").read_bytes()[:4] == b"\x89PNG"
+
+
+def test_recall_demo_json_is_what_the_run_computed(tmp_path, capsys):
+    store = tmp_path / "demo.sqlite"
+    code = main(["demo", "--json", "--store", str(store), "--seed", "3"])
+    out = capsys.readouterr().out
+    data = json.loads(out)                         # the JSON object alone: no story on stdout
+    assert code == data["exit_code"] == 0
+    assert data["proved_optimal"] is True and data["plan_length"] == data["plan_cost"] == data["runs"][0]["plan_given_ops"]
+    nominal, fig4, *later = data["runs"]
+    assert nominal["fault_injected"] is None and nominal["failures"] == [] and nominal["completed"]
+    assert nominal["ops_executed"] == data["plan_length"]
+    expected = situation_runs()
+    assert [(r["situation"], r["fault_injected"], r["plan_given_ops"]) for r in data["runs"][1:]] == \
+        [(name, fault, len(prefix)) for name, prefix, fault in expected]
+    (f,) = fig4["failures"]
+    assert f["recovered_by"] == "operator" and f["episode"] is None and f["truth"] == [fig4["fault_injected"]]
+    assert f["recovery_steps"] == len(f["recovery_plan"]) > 0 and f["diagnosis"].startswith("defective_assembly(")
+    with EpisodeStore(store) as s:
+        assert fig4["learned_episodes"] == [1] and data["episodes_in_store"] == s.count() == 1
+    for r in later:
+        assert r["completed"] and r["failures"]
+        assert all(g["recovered_by"] == "episode" and g["episode"] == 1 and g["truth"] == [r["fault_injected"]]
+                   for g in r["failures"])
+    assert data["store"] == str(store) and data["wall_seconds"] > 0
