@@ -325,7 +325,7 @@ class SkeletonSearch:
             *_, ni = heapq.heappop(heap)
             bits, _, _, rest, subst, g, verified, total = nodes[ni]
             expanded += 1
-            if progress is not None and expanded % 200 == 0:
+            if progress is not None and expanded % 200 == 1:      # the first expansion, then every 200
                 secs = time.perf_counter() - t0
                 progress({"expanded": expanded, "generated": generated, "open": len(heap), "seconds": secs,
                           "nodes_per_s": expanded / secs if secs else 0.0, "f": heap[0][0] if heap else None,

@@ -107,7 +107,7 @@ def best_first(task: GroundTask, start: int, is_goal: Callable[[int], bool], est
             expanded += 1
             if max_expansions is not None and expanded > max_expansions:
                 break
-            if expanded % progress_every == 0:
+            if expanded % progress_every == 1 % progress_every:   # the first expansion, then every n
                 _report(progress, t0, expanded, generated, f=f, g=g, open=len(heap))
             for k, child in task.successors(bits):
                 generated += 1
@@ -157,7 +157,7 @@ def depth_first(task: GroundTask, start: int, is_goal: Callable[[int], bool], es
             expanded += 1
             if max_expansions is not None and expanded > max_expansions:
                 break
-            if expanded % progress_every == 0:
+            if expanded % progress_every == 1 % progress_every:   # the first expansion, then every n
                 _report(progress, t0, expanded, generated, g=g, open=len(stack))
             scored = []
             for i, (k, child) in enumerate(task.successors(bits)):

@@ -95,21 +95,13 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _run(camp: Any, args: argparse.Namespace, quiet: bool) -> Any:
-    from .progress import wanted
-    if not wanted(args.json, quiet):
-        return camp.run(args.products, args.seed)
-    from rich.console import Console
-    from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
-
-    with Progress(TextColumn("campaign"), BarColumn(), MofNCompleteColumn(), TimeElapsedColumn(),
-                  TextColumn("{task.description}"), console=Console(stderr=True), transient=True) as bar:
-        task = bar.add_task("", total=args.products)
-
-        def progress(info: dict) -> None:
-            bar.update(task, completed=info["product"],
-                       description=f"{info['fault']} {'ok' if info['completed'] else 'NOT completed'}")
-
-        return camp.run(args.products, args.seed, progress)
+    from . import progress
+    with progress.bar("campaign", args.products, enabled=progress.wanted(args.json, quiet)) as bar:
+        def shown(info: dict[str, Any]) -> None:
+            if bar is not None:
+                bar({"done": info["product"], "total": info["of"],
+                     "item": f"{info['fault']} {'ok' if info['completed'] else 'NOT completed'}"})
+        return camp.run(args.products, args.seed, shown if bar is not None else None)
 
 
 def learning_curve(report: Any) -> tuple[list[int], list[int], list[int]]:

@@ -173,8 +173,10 @@ def _run(args: argparse.Namespace) -> int:
     gif = bool(args.render) and args.render.lower().endswith(".gif")
     cell = Cell(layout, faults, seed=args.seed, frame_every=0.25 if gif else None)
     start = cell.presence()
+    from . import progress
     try:
-        report = run_task_ops(cell, items)
+        with progress.bar(f"simulating {args.problem}", len(items), enabled=progress.wanted_for(args)) as cb:
+            report = run_task_ops(cell, items, progress=cb)
     except UnknownOperation as e:
         raise UsageError(str(e)) from None
     result = monitoring.analyse(report, start) if monitoring else None

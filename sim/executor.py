@@ -9,7 +9,7 @@ for diagnosis and recovery.
 from __future__ import annotations
 
 import time
-from collections.abc import Iterable, Sequence
+from collections.abc import Callable, Iterable, Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -82,12 +82,19 @@ class RunReport:
 
 
 def run_task_ops(cell: CellProtocol, items: Iterable[tuple[Any, Sequence[Any]]],
-                 start_index: int = 1) -> RunReport:
-    """Execute (task_op, [elementary ops]) pairs until one does not complete."""
+                 start_index: int = 1,
+                 progress: Callable[[dict[str, Any]], None] | None = None) -> RunReport:
+    """Execute (task_op, [elementary ops]) pairs until one does not complete.
+
+    `progress`, if given, is called as each task op starts with {"done": the
+    ops finished so far, "total": the ops given (when known), "item": the op}."""
     t0, w0 = cell.t, time.perf_counter()
     records: list[TaskRecord] = []
+    total = len(items) if isinstance(items, Sequence) else None
     for i, (op, elementary) in enumerate(items, start=start_index):
         label = task_text(op)
+        if progress is not None:
+            progress({"done": len(records), "item": label} | ({"total": total} if total is not None else {}))
         cell.begin_task(i, label)
         readings: list[Reading] = []
         ok = True

@@ -132,6 +132,7 @@ def test_search_reports_progress(domain, cranfield):
     assert r.solved and seen
     assert {"expanded", "generated", "f", "g", "open", "seconds", "nodes_per_s"} <= set(seen[-1])
     assert seen[-1]["expanded"] >= seen[0]["expanded"]
+    assert [i["expanded"] for i in seen[:3]] == [1, 6, 11]      # from the first expansion on, every 5
 
 
 def test_plan_json_has_no_progress_output(tmp_path):

@@ -200,3 +200,14 @@ def test_obstacle_on_pallet_stock_blocks_the_pick(layout):
     assert last.op.startswith("pick_part_from_pallet(scara,gp_3,peg_o1") and not last.completed
     assert last.readings[-1].op == ("descend",) and peak(last.ft, 2) > 25
     assert not last.readings[-1].presence["gripper_holding"]
+
+
+def test_the_run_reports_each_task_operation_as_it_starts(layout):
+    items = items_for(nominal_plan()[:6])
+    seen = []
+    report = run_task_ops(Cell(layout, (), seed=0), items, progress=seen.append)
+    assert [i["done"] for i in seen] == list(range(6)) and {i["total"] for i in seen} == {6}
+    assert [i["item"] for i in seen] == [r.op for r in report.ops]
+    seen.clear()
+    run_task_ops(Cell(layout, (), seed=0), iter(items[:2]), progress=seen.append)
+    assert [i["done"] for i in seen] == [0, 1] and all("total" not in i for i in seen)   # a stream: no total
