@@ -47,7 +47,8 @@ def wanted_for(args: Any) -> bool:
     return wanted(bool(getattr(args, "json", False)), bool(getattr(args, "quiet", False)))
 
 
-def _console(console: Any) -> Any:
+def stderr_console(console: Any = None) -> Any:
+    """The console progress is drawn on: the given one, else stderr's."""
     if console is not None:
         return console
     from rich.console import Console
@@ -73,7 +74,7 @@ def status(label: str, render: Callable[[dict[str, Any]], str], *, enabled: bool
     if not enabled:
         yield None
         return
-    with _console(console).status(label) as st:
+    with stderr_console(console).status(label) as st:
         yield _throttled(lambda info: st.update(f"{label}: {render(info)}"), every)
 
 
@@ -89,7 +90,7 @@ def bar(label: str, total: int | None = None, *, enabled: bool, every: float = 0
 
     with Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
                   TimeElapsedColumn(), TextColumn("{task.fields[item]}"),
-                  console=_console(console), transient=True) as prog:
+                  console=stderr_console(console), transient=True) as prog:
         task = prog.add_task(label, total=total, item="")
 
         def update(info: dict[str, Any]) -> None:

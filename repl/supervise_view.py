@@ -35,13 +35,16 @@ def failure_panel(record: Any, title: str = "failure") -> Panel:
 
 
 class SuperviseView:
-    """A progress callback for the supervisor: live on a terminal, plain lines
-    otherwise, nothing when `quiet`."""
+    """A progress callback for the supervisor: the run's lines and panels on
+    `console` (stdout), nothing of them when `quiet`; on a terminal a
+    transient bar over the plan on stderr (`recall.repl.progress`)."""
 
     def __init__(self, console: Console | None = None, live: bool = True, quiet: bool = False,
-                 show_ops: bool = False) -> None:
+                 show_ops: bool = False, bar_console: Console | None = None) -> None:
+        from . import progress
         self.console = console or Console()
-        self.live = live and self.console.is_terminal and not quiet
+        self.live = live and progress.wanted(quiet=quiet)
+        self.bar_console = bar_console
         self.quiet = quiet
         self.show_ops = show_ops
         self.progress: Any = None
@@ -51,8 +54,11 @@ class SuperviseView:
     def start(self) -> None:
         if self.live:
             from rich.progress import BarColumn, MofNCompleteColumn, Progress, TextColumn, TimeElapsedColumn
+
+            from . import progress
             self.progress = Progress(TextColumn("{task.description}"), BarColumn(), MofNCompleteColumn(),
-                                     TimeElapsedColumn(), console=self.console, transient=True)
+                                     TimeElapsedColumn(), console=progress.stderr_console(self.bar_console),
+                                     transient=True, redirect_stdout=False, redirect_stderr=False)
             self.progress.start()
 
     def stop(self) -> None:
@@ -65,9 +71,15 @@ class SuperviseView:
         self.stop()
 
     def print(self, *items: Any) -> None:
+        """On stdout, with the bar (on the same terminal) taken away meanwhile."""
         if self.quiet:
             return
-        (self.progress.console if self.progress is not None else self.console).print(*items)
+        if self.progress is None:
+            self.console.print(*items)
+            return
+        self.progress.stop()
+        self.console.print(*items)
+        self.progress.start()
 
     def __call__(self, info: dict[str, Any]) -> None:
         ev = info["event"]

@@ -326,6 +326,6 @@ def test_quiet_keeps_the_error_and_drops_the_log_notices(tmp_path):
 def test_no_color_reaches_the_progress_console(monkeypatch):
     from recall.repl import progress
     monkeypatch.setenv("NO_COLOR", "1")
-    assert progress._console(None).no_color
+    assert progress.stderr_console(None).no_color
     monkeypatch.delenv("NO_COLOR")
-    assert not progress._console(None).no_color
+    assert not progress.stderr_console(None).no_color

@@ -10,7 +10,7 @@ import pytest
 from rich.console import Console
 
 from recall.kb import KB_DIR
-from recall.repl import progress, supervise_view
+from recall.repl import progress
 from recall.repl.cli import main
 
 
@@ -40,15 +40,14 @@ NAMES = ["plan", "sim", "recover", "supervise", "campaign", "diagnose train", "d
 
 
 def on_a_terminal(monkeypatch) -> io.StringIO:
-    """stderr (and the supervise view's stdout console) is a terminal from now
-    on; what rich draws there is kept in the returned buffer. Called in the
-    test itself: pytest sets its own stderr for each phase of a test."""
+    """stderr is a terminal from now on; what rich draws there is kept in the
+    returned buffer. Called in the test itself: pytest sets its own stderr
+    for each phase of a test."""
     buf = io.StringIO()
     console = Console(file=buf, force_terminal=True, width=200, no_color=True)
     monkeypatch.setattr(sys, "stderr", Tty())
     monkeypatch.delenv("TERM", raising=False)
-    monkeypatch.setattr(progress, "_console", lambda given: given if given is not None else console)
-    monkeypatch.setattr(supervise_view, "Console", lambda *a, **k: console)
+    monkeypatch.setattr(progress, "stderr_console", lambda given=None: given if given is not None else console)
     return buf
 
 
@@ -75,7 +74,7 @@ def test_json_on_a_terminal_is_the_result_alone(name, tmp_path, capsys, monkeypa
 @pytest.mark.parametrize("name", NAMES)
 def test_nothing_of_the_progress_reaches_a_pipe(name, tmp_path, capsys, monkeypatch):
     drawn = []
-    monkeypatch.setattr(progress, "_console", lambda given: drawn.append(given))
+    monkeypatch.setattr(progress, "stderr_console", lambda given: drawn.append(given))
     argv, shown = _commands(tmp_path)[name]
     assert main(argv) in (0, 1), name
     captured = capsys.readouterr()
