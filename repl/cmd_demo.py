@@ -69,14 +69,28 @@ def situation_runs() -> list[tuple[str, list[Any], str]]:
 
 
 class _Recorder:
-    """Keeps the supervisor's events that the demo prints."""
+    """Keeps the supervisor's events that the demo prints, and passes them
+    on to the progress bar of the run (None when none is shown)."""
 
-    def __init__(self) -> None:
+    def __init__(self, view: Any = None) -> None:
         self.learned: list[tuple[Any, int]] = []
+        self.view = view
 
     def __call__(self, info: dict[str, Any]) -> None:
+        if self.view is not None:
+            self.view(info)
         if info["event"] == "learned":
             self.learned.append((info["episode"], info["id"]))
+
+    def run(self, sup: Any, ops: list[Any]) -> Any:
+        """`sup.run(ops)` with the bar on the terminal meanwhile."""
+        if self.view is None:
+            return sup.run(ops)
+        self.view.start()
+        try:
+            return sup.run(ops)
+        finally:
+            self.view.stop()
 
 
 def run(args: argparse.Namespace) -> int:
@@ -99,6 +113,8 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _demo(args: argparse.Namespace, console: Any, store_path: Path) -> int:
+    from rich.console import Console
+
     from recall.kb.demonstrations import DemonstrationBook, shipped_files
     from recall.kb.episodes import show_episode
     from recall.kb.memory import EpisodeStore
@@ -106,7 +122,14 @@ def _demo(args: argparse.Namespace, console: Any, store_path: Path) -> int:
     from recall.kb.supervisor import Supervisor
     from recall.lang import writeq
 
+    from . import progress
     from .cell_wiring import CellWiring, score_truth
+    from .supervise_view import SuperviseView
+
+    def recorder() -> _Recorder:
+        """The story is printed after each run; meanwhile a bar over its plan."""
+        shown = progress.wanted_for(args)
+        return _Recorder(SuperviseView(console=Console(quiet=True)) if shown else None)
 
     t_start = time.perf_counter()
     wiring = CellWiring()
@@ -115,12 +138,13 @@ def _demo(args: argparse.Namespace, console: Any, store_path: Path) -> int:
     with EpisodeStore(store_path) as store:
         console.rule("[bold]Product 1: nominal")
         cell = wiring.cell([], args.seed)
-        sup = Supervisor(cell, engine=wiring.engine, store=store, operator=NoOperator())
+        rec = recorder()
+        sup = Supervisor(cell, engine=wiring.engine, store=store, operator=NoOperator(), progress=rec)
         t0 = time.perf_counter()
         plan = sup.nominal_plan()
         t_plan = time.perf_counter() - t0
         planned = sup.search(sup.init)
-        r = sup.run(plan)
+        r = rec.run(sup, plan)
         all_done &= r.completed
         mates_on = sum(cell.presence()['mates'].values())
         console.print(f"A* planned {len(plan)} task operations in {t_plan:.2f} s (optimal: {planned.optimal}); "
@@ -135,12 +159,12 @@ def _demo(args: argparse.Namespace, console: Any, store_path: Path) -> int:
 
         name, prefix, fault = runs[0]
         console.rule(f"[bold]Product 2: the Fig. 4 fault ({fault})")
-        rec = _Recorder()
+        rec = recorder()
         cell = wiring.cell(wiring.faults([fault], "cranfield"), args.seed)
         operator = ScriptedOperator(DemonstrationBook(shipped_files()))
         sup = Supervisor(cell, engine=wiring.engine, store=store, operator=operator, progress=rec)
         before = store.count()
-        r = sup.run(prefix)
+        r = rec.run(sup, prefix)
         score_truth(cell, r)
         all_done &= r.completed
         if args.render:
@@ -163,8 +187,9 @@ def _demo(args: argparse.Namespace, console: Any, store_path: Path) -> int:
         console.rule("[bold]Products 3 and on: other faults of the family, no operator")
         for k, (name, prefix, fault) in enumerate(runs[1:], start=3):
             cell = wiring.cell(wiring.faults([fault], "cranfield"), args.seed + k)
-            sup = Supervisor(cell, engine=wiring.engine, store=store, operator=NoOperator())
-            r = sup.run(prefix)
+            rec = recorder()
+            sup = Supervisor(cell, engine=wiring.engine, store=store, operator=NoOperator(), progress=rec)
+            r = rec.run(sup, prefix)
             score_truth(cell, r)
             all_done &= r.completed
             f = r.failures[0] if r.failures else None

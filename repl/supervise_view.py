@@ -65,6 +65,7 @@ class SuperviseView:
         if self.progress is not None:
             self.progress.stop()
             self.progress = None
+            self.task = None
 
     def pause(self) -> None:
         """Leave the terminal to a prompt (the ask operator)."""

@@ -33,6 +33,7 @@ def _commands(tmp):
                             "--out", str(tmp / "m.kb"), "--envelope", str(tmp / "e.kb")],
                            ["nominal runs: ", "training campaign: ", "/10"]),
         "diagnose eval": (["diagnose", "eval", "--examples", "3"], ["held-out campaign: ", "/3"]),
+        "demo": (["demo", "--store", str(tmp / "d.sqlite")], ["/53", "/24", "/16"]),
     }
 
 
@@ -51,7 +52,7 @@ def on_a_terminal(monkeypatch) -> io.StringIO:
     return buf
 
 
-@pytest.mark.parametrize("name", NAMES)
+@pytest.mark.parametrize("name", [*NAMES, "demo"])     # demo's pipe and --json: test_supervise_cli
 def test_the_progress_is_drawn_on_a_terminal(name, tmp_path, monkeypatch):
     argv, shown = _commands(tmp_path)[name]
     terminal = on_a_terminal(monkeypatch)

@@ -162,7 +162,8 @@ def test_campaign_json_and_plot(tmp_path):
 def test_recall_demo_tells_the_story_it_computes(tmp_path, capsys):
     store = tmp_path / "demo.sqlite"
     assert main(["demo", "--store", str(store), "--render", str(tmp_path / "fig4.png")]) == 0
-    out = capsys.readouterr().out
+    out, err = capsys.readouterr()
+    assert err == ""                               # piped: no progress
     assert "Product 1: nominal" in out and "0 failures, completed: True" in out
     assert "Diagnosed from the readings: defective_assembly('obj_#66',sp1,cranfield,fix_1)" in out
     assert "No stored episode fits (0 in the store)" in out and "24. assemble(scara,gp_2,'obj_#76',cb1" in out
@@ -178,7 +179,8 @@ def test_recall_demo_tells_the_story_it_computes(tmp_path, capsys):
 def test_recall_demo_json_is_what_the_run_computed(tmp_path, capsys):
     store = tmp_path / "demo.sqlite"
     code = main(["demo", "--json", "--store", str(store), "--seed", "3"])
-    out = capsys.readouterr().out
+    out, err = capsys.readouterr()
+    assert err == ""
     data = json.loads(out)                         # the JSON object alone: no story on stdout
     assert code == data["exit_code"] == 0
     assert data["proved_optimal"] is True and data["plan_length"] == data["plan_cost"] == data["runs"][0]["plan_given_ops"]
