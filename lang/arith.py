@@ -278,7 +278,47 @@ CONSTANTS: dict[str, Callable[[], Any]] = {
 
 def evaluate(term: Any) -> Any:
     """Evaluate an arithmetic expression. Recursion is on the expression's
-    depth, which for real programs is small; very deep ones use a stack."""
+    depth, which for real programs is small and fastest so; an expression too
+    deep for the Python stack is evaluated again with an explicit one."""
+    try:
+        return _evaluate(term)
+    except RecursionError:
+        return _evaluate_deep(term)
+
+
+def _evaluate_deep(term: Any) -> Any:
+    """Post-order evaluation on explicit stacks: the same left-to-right order,
+    hence the same first error, as the recursive evaluation."""
+    values: list[Any] = []
+    work: list[tuple[bool, Any]] = [(False, term)]
+    while work:
+        apply, item = work.pop()
+        if apply:
+            fn, arity = item
+            if arity == 2:
+                b = values.pop()
+                values.append(fn(values.pop(), b))
+            else:
+                values.append(fn(values.pop()))
+            continue
+        x = deref(item)
+        if type(x) is Struct:
+            args = x.args
+            fn = BINARY.get(x.name) if len(args) == 2 else UNARY.get(x.name) if len(args) == 1 else None
+            if fn is not None:
+                work.append((True, (fn, len(args))))
+                work.extend((False, arg) for arg in reversed(args))
+                continue
+            if x.name == "." and len(args) == 2 and deref(args[1]) is NIL:
+                head = deref(args[0])
+                if not (type(head) is Atom and len(head.name) == 1):
+                    work.append((False, head))
+                    continue
+        values.append(_evaluate(x))
+    return values[0]
+
+
+def _evaluate(term: Any) -> Any:
     term = deref(term)
     t = type(term)
     if t is int or t is float:
@@ -290,16 +330,16 @@ def evaluate(term: Any) -> Any:
         if len(args) == 2:
             fn = BINARY.get(term.name)
             if fn is not None:
-                return fn(evaluate(args[0]), evaluate(args[1]))
+                return fn(_evaluate(args[0]), _evaluate(args[1]))
         elif len(args) == 1:
             fn = UNARY.get(term.name)
             if fn is not None:
-                return fn(evaluate(args[0]))
+                return fn(_evaluate(args[0]))
         if term.name == "." and len(args) == 2 and deref(args[1]) is NIL:
             x = deref(args[0])            # [X]: X, or the code of a one-character atom
             if type(x) is Atom and len(x.name) == 1:
                 return ord(x.name)
-            return evaluate(x)
+            return _evaluate(x)
         raise type_error("evaluable", Struct("/", (Atom(term.name), len(args))))
     if t is Atom:
         fn = CONSTANTS.get(term.name)

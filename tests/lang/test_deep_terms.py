@@ -121,6 +121,15 @@ def test_deep_goals_are_called(engine):
     assert engine.once_text("deep_rule") is not None
 
 
+def test_deep_arithmetic_is_evaluated_in_the_same_order(engine):
+    total = "0" + "+1" * N                                    # yfx: ((0+1)+1)...
+    assert engine.once_text(f"X is {total}, X =:= {N}") is not None
+    assert engine.once_text("X is " + "-(" * N + "7" + ")" * N + ", X =:= 7") is not None
+    # The first error left to right is the one raised, as at any depth.
+    err = engine.once_text(f"catch(_ is {total} + foo + _, error(E, _), true)")
+    assert err is not None and writeq(err["E"]) == "type_error(evaluable,foo/0)"
+
+
 def test_deep_term_in_a_file_and_in_a_frame_slot():
     text = "p(" + FORMS["compound"] + ").\nFrame: deep {\nvalue: " + FORMS["cons"] + "\n}\n"
     e = Engine()
