@@ -183,7 +183,11 @@ def _spec_list(t: Any) -> list[Any]:
     if items is not None:
         return items
     out = []
+    seen: set[int] = set()
     while type(t) is Struct and t.name == "," and len(t.args) == 2:
+        if id(t) in seen:       # a cyclic conjunction (X = (a/1, X)): no end to declare
+            raise type_error("predicate_indicator", t)
+        seen.add(id(t))
         out.append(t.args[0])
         t = bound(t.args[1])
     out.append(t)

@@ -141,3 +141,12 @@ def test_cyclic_error_culprit_prints():
     with pytest.raises(Exception) as info:
         e.once_text("X = f(X), atom_length(X, _)")
     assert "S_1" in str(info.value)
+
+
+@pytest.mark.parametrize("spec", ["(a/0, X)", "[a/0|X]"])
+def test_a_cyclic_declaration_is_an_error_not_a_loop(spec):
+    # SWI-Prolog loops on the conjunction; recall says the term is no indicator.
+    e = Engine()
+    answer = e.once_text(f"X = {spec}, catch(dynamic(X), error(E, _), true)")
+    assert answer is not None and answer["E"].name == "type_error"
+    assert e.once_text("current_predicate(a/0)") is None
