@@ -122,13 +122,8 @@ def _json_flag(parser):
     return any("--json" in a.option_strings for a in parser._actions)
 
 
-OTHER_OWNERS = {"run": "repl/cmd_run.py", "pddl": "repl/cmd_pddl.py", "demo": "repl/cmd_demo.py"}
-
-
 @pytest.mark.parametrize("name", [cli.command_name(m) for m in cli.COMMANDS])
-def test_every_command_has_json_output(request, name):
-    if name in OTHER_OWNERS:
-        request.applymarker(pytest.mark.xfail(reason=f"{OTHER_OWNERS[name]} has no --json", strict=False))
+def test_every_command_has_json_output(name):
     _parser, sub = _full_parser()
     assert _json_flag(sub.choices[name])
 
@@ -292,7 +287,7 @@ def test_a_planning_error_under_any_command_is_bad_input():
     # PlanningError is a RecallError: `recall sim --problem X` found it reaching the top as a bug
     r = recall("sim", "--problem", "nosuch")
     assert r.returncode == exitcodes.USAGE
-    assert r.stderr.decode() == "recall sim: unknown problem 'nosuch' (known: cranfield)\n"
+    assert r.stderr.decode() == "recall sim: unknown problem 'nosuch' (known: cranfield, gearbox)\n"
 
 
 def test_an_argument_that_is_not_utf8_comes_back_as_its_bytes_under_a_strict_locale():
@@ -331,6 +326,6 @@ def test_quiet_keeps_the_error_and_drops_the_log_notices(tmp_path):
 def test_no_color_reaches_the_progress_console(monkeypatch):
     from recall.repl import progress
     monkeypatch.setenv("NO_COLOR", "1")
-    assert progress._console(None).no_color
+    assert progress.stderr_console(None).no_color
     monkeypatch.delenv("NO_COLOR")
-    assert not progress._console(None).no_color
+    assert not progress.stderr_console(None).no_color
