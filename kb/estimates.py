@@ -124,6 +124,7 @@ class AssemblyEstimate:
         self._memo: dict[Any, float] = {}
         self._item_cache: dict[Any, Any] = {}
         self._tasks()
+        self._masks()
         self.reason: str | None = None          # why the last call found a dead end
         self.removals = self.assemblies = 0     # the last call's |R| and |M|
 
@@ -170,24 +171,67 @@ class AssemblyEstimate:
         return s
 
     # -- the estimate -------------------------------------------------------------
+    # A state is read in three parts, each a mask of its facts: the product
+    # (assembled components, what represents them, the fixture, defects),
+    # the stock (where each object is, its type) and the configuration (tool
+    # and pallet). The work is memoized per part: what must come off and go
+    # on per product part, the handling and feeds per product and stock, the
+    # total per whole; a search step changes one part at a time, so most
+    # calls are dictionary look-ups.
+    def _masks(self) -> None:
+        core = stock = conf = 0
+        for i, r in enumerate(self.roles):
+            if r is None:
+                continue
+            role = r[0]
+            if role in ("assembled", "rep", "fixture_with", "fixture_free", "defective"):
+                core |= 1 << i
+            if role in ("type", "pallet", "feeder", "robot", "table", "defective"):
+                stock |= 1 << i
+            if role in ("tool", "pallet_now"):
+                conf |= 1 << i
+        self._core_mask, self._stock_mask, self._conf_mask = core, stock, conf
+        self._whole: dict[tuple[int, int, int], tuple] = {}
+        self._by_core: dict[int, Any] = {}
+        self._by_stock: dict[tuple[int, int], Any] = {}
+
     def __call__(self, bits: int) -> float | None:
-        self.reason = None
+        key = (bits & self._core_mask, bits & self._stock_mask, bits & self._conf_mask)
+        hit = self._whole.get(key)
+        if hit is None:
+            hit = self._whole[key] = self._estimate(*key)
+        value, self.reason, self.removals, self.assemblies = hit
+        return value
+
+    def from_scratch(self, bits: int) -> float | None:
+        """The estimate with no memo (the memoized one must equal it)."""
+        saved = self._whole, self._by_core, self._by_stock, self._memo, self._item_cache
+        self._whole, self._by_core, self._by_stock, self._memo, self._item_cache = {}, {}, {}, {}, {}
+        try:
+            return self(bits)
+        finally:
+            self._whole, self._by_core, self._by_stock, self._memo, self._item_cache = saved
+
+    def _product_part(self, core: int) -> Any:
+        """What must come off and go on: a tuple, or a dead end's reason (a str)."""
+        hit = self._by_core.get(core)
+        if hit is not None:
+            return hit
         t = self.target
         p = self.product
-        s = self._read(bits)
-        # the fixture
+        s = self._read(core)
         if s["fixture_with"] is t.product:
             fixture = 0
         elif s["fixture_with"] is not None:
-            self.reason = f"the fixture {writeq(t.fixture)} holds another product"
-            return None
+            hit = self._by_core[core] = f"the fixture {writeq(t.fixture)} holds another product"
+            return hit
         elif s["fixture_free"]:
             fixture = 1
         else:
-            self.reason = f"the fixture {writeq(t.fixture)} is not available"
-            return None
+            hit = self._by_core[core] = f"the fixture {writeq(t.fixture)} is not available"
+            return hit
         assembled = s["assembled"]
-        rep, types, defective = s["rep"], s["type"], s["defective"]
+        rep, defective = s["rep"], s["defective"]
         # what must come off, and what must go on
         remove = {c for c in assembled if rep.get(c) in defective or c not in t.components}
         if remove:
@@ -200,6 +244,49 @@ class AssemblyEstimate:
         need: dict[Any, int] = {}
         for c in missing:
             need[p.part[c]] = need.get(p.part[c], 0) + 1
+        freed = []
+        for c in remove:
+            o = rep.get(c)
+            if o is not None and o not in defective and o not in kept_objects:
+                freed.append(p.part[c])
+        blocked = {c for c in missing if p.ancestors.get(c, frozenset()) & remove}
+        defective_contact = {c for c in missing
+                             if any(x in assembled and rep.get(x) in defective for x in p.contacts.get(c, ()))}
+        forced = 0
+        for c in remove:
+            o = rep.get(c)
+            part = p.part[c]
+            if o in defective or all(x in blocked or x in defective_contact
+                                     for x in missing if p.part[x] is part and x != c):
+                forced += 1
+        # parts of which an object held at the start is usable for the assembly
+        usable_parts = {p.part[x] for x in missing if x not in blocked and x not in defective_contact}
+        rem = 0
+        bit = self._bit
+        for c in remove:
+            rem |= 1 << bit[("off", c)]
+        for c in missing:
+            rem |= 1 << bit[("on", c)]
+        bad = frozenset(x for x in assembled if rep.get(x) in defective)
+        hit = self._by_core[core] = (fixture, frozenset(remove), frozenset(missing), need, freed, forced,
+                                     frozenset(usable_parts), rem, bad)
+        return hit
+
+    def _stock_part(self, core: int, stock: int) -> Any:
+        """Handling, feeds and the pallets the stock needs: a tuple, or a dead end's reason."""
+        key = (core, stock)
+        hit = self._by_stock.get(key)
+        if hit is not None:
+            return hit
+        prod = self._product_part(core)
+        if type(prod) is str:
+            hit = self._by_stock[key] = prod
+            return hit
+        fixture, remove, missing, need, freed, forced, usable_parts, rem, bad = prod
+        t = self.target
+        p = self.product
+        s = self._read(stock)
+        types, defective = s["type"], s["defective"]
         avail: dict[Any, int] = {}
         outside: dict[Any, int] = {}
         pallets_of: dict[Any, set] = {}
@@ -212,12 +299,9 @@ class AssemblyEstimate:
                 pallets_of.setdefault(part, set()).add(place)
             else:
                 outside[part] = outside.get(part, 0) + 1
-        for c in remove:
-            o = rep.get(c)
-            if o is not None and o not in defective and o not in kept_objects:
-                part = p.part[c]
-                avail[part] = avail.get(part, 0) + 1
-                outside[part] = outside.get(part, 0) + 1
+        for part in freed:
+            avail[part] = avail.get(part, 0) + 1
+            outside[part] = outside.get(part, 0) + 1
         feeds = 0
         for part, n in need.items():
             short = n - avail.get(part, 0)
@@ -225,43 +309,22 @@ class AssemblyEstimate:
                 if part in self.feeder_parts:
                     feeds += short
                 else:
-                    self.reason = (f"no usable {writeq(part)} for {_names(c for c in missing if p.part[c] is part)}: "
-                                   f"{_stock_text(part, types, defective, s['where'])} and no feeder supplies one")
-                    return None
+                    hit = self._by_stock[key] = (
+                        f"no usable {writeq(part)} for {_names(c for c in missing if p.part[c] is part)}: "
+                        f"{_stock_text(part, types, defective, s['where'])} and no feeder supplies one")
+                    return hit
         # handling: loads and unloads of the robot
-        blocked = {c for c in missing if p.ancestors.get(c, frozenset()) & remove}
-        defective_contact = {c for c in missing
-                             if any(x in assembled and rep.get(x) in defective for x in p.contacts.get(c, ()))}
         held = s["held"]
-        forced = 0
-        for c in remove:
-            o = rep.get(c)
-            part = p.part[c]
-            if o in defective or all(x in blocked or x in defective_contact
-                                     for x in missing if p.part[x] is part and x != c):
-                forced += 1
         hs = 1 if held is not None else 0
         if held is not None:
             part = types.get(held)
-            usable = held not in defective and any(p.part[x] is part and x not in blocked
-                                                   and x not in defective_contact for x in missing)
+            usable = held not in defective and part in usable_parts
             if held in defective or not need.get(part) or (remove and not usable):
                 forced += 1
         he = 1 if t.holding else 0
         m, r = len(missing), len(remove)
-        self.removals, self.assemblies = r, m
         handling = max(2 * m + 2 * forced + he - hs,
                        2 * r + hs - he if r >= m - hs else 2 * m - hs - he)
-        # tools and pallets
-        t0 = s["tool"]
-        rem = 0
-        bit = self._bit
-        for c in remove:
-            rem |= 1 << bit[("off", c)]
-        for c in missing:
-            rem |= 1 << bit[("on", c)]
-        bad = frozenset(x for x in assembled if rep.get(x) in defective)
-        tool_cost = self._config_cost(rem, bad, t0, None, None)
         relaxed = {part for part in need if part in self.feeder_parts or outside.get(part, 0) > 0}
         needs = set()
         pallet_map = {}
@@ -273,13 +336,30 @@ class AssemblyEstimate:
                 (pal,) = pals
                 needs.add(pal)
                 pallet_map[part] = pal
-        pallet_cost = _pallet_cost(needs, s["pallet_now"], t.pallet)
-        resource = tool_cost + pallet_cost
         if not remove and forced == 0:
+            handling = max(handling, 2 * m - hs - he)
+        hit = self._by_stock[key] = (fixture + handling + feeds, needs, pallet_map, not remove and forced == 0)
+        return hit
+
+    def _estimate(self, core: int, stock: int, conf: int) -> tuple:
+        """(value or None, reason, |R|, |M|) of the state with these parts."""
+        prod = self._product_part(core)
+        if type(prod) is str:
+            return None, prod, 0, 0
+        _, remove, missing, _, _, _, _, rem, bad = prod
+        part = self._stock_part(core, stock)
+        if type(part) is str:
+            return None, part, 0, 0
+        base, needs, pallet_map, direct_ok = part
+        s = self._read(conf)
+        t0 = s["tool"]
+        tool_cost = self._config_cost(rem, bad, t0, None, None)
+        pallet_cost = _pallet_cost(needs, s["pallet_now"], self.target.pallet)
+        resource = tool_cost + pallet_cost
+        if direct_ok:
             direct = self._config_cost(rem, bad, t0, s["pallet_now"], pallet_map)
             resource = min(direct, tool_cost + pallet_cost + 2)
-            handling = max(handling, 2 * m - hs - he)
-        return fixture + handling + feeds + resource
+        return base + resource, None, len(remove), len(missing)
 
     # -- the configuration search (dp/7 of planning.kb) ------------------------------------
     # Tasks are "off" (remove) and "on" (assemble) per component, one bit each;

@@ -83,11 +83,23 @@ class Grounder:
         self._formulas: dict[tuple, Any] = {}
         self._frame = ""
         self._cond: Any = None
+        self._is_fluent: dict[int, tuple[Any, bool, bool]] = {}   # id(literal) -> (it, fluent, changed)
 
     # -- literals -----------------------------------------------------------------
     def is_fluent(self, t: Any) -> bool:
-        k = _key(t)
-        return k in self.fluents or k == (NEW, 1)
+        hit = self._is_fluent.get(id(t))
+        if hit is None:
+            k = _key(t)
+            hit = self._is_fluent[id(t)] = (t, k in self.fluents or k == (NEW, 1), k in self.changed)
+        return hit[1]
+
+    def is_changed(self, t: Any) -> bool:
+        """A fluent literal some operation adds or deletes (the literal's key, memoized)."""
+        hit = self._is_fluent.get(id(t))
+        if hit is None:
+            self.is_fluent(t)
+            hit = self._is_fluent[id(t)]
+        return hit[2]
 
     def static_solutions(self, term: Any, b: dict[int, Any]) -> list[dict[int, Any]]:
         """Bindings of the term's free variables that the engine proves (memoized)."""
@@ -182,11 +194,12 @@ class Grounder:
                 for src in sources:
                     for b in self._join(lits, 0, {}, reached, delta, src):
                         inst = _inst(op.template, b)
-                        if inst in instances:
+                        ikey = _fk(inst)
+                        if ikey in instances:
                             continue
                         if any(self._tri(c, b) is False for c in complex_):
                             continue
-                        instances[inst] = (k, b)
+                        instances[ikey] = (k, b)
                         order.append(inst)
                         for a in op.add:
                             fact = _inst(a, b)
@@ -234,7 +247,7 @@ class Grounder:
         c = lits[i]
         self._cond = c
         if self.is_fluent(c):
-            if _key(c) not in self.changed:
+            if not self.is_changed(c):
                 facts = self.constants
             else:
                 facts = delta if i == src else reached
@@ -250,7 +263,7 @@ class Grounder:
         if t is Lit:
             term = c.term
             if self.is_fluent(term):
-                if _key(term) in self.changed:
+                if self.is_changed(term):
                     return None
                 found = any(True for _ in self.matches(term, b, self.constants))
                 return found
@@ -311,22 +324,22 @@ class Grounder:
     def _compile(self, plans: list, instances: dict, order: list, reached: _FactIndex,
                  init: list[Any], pool: list[Any]) -> GroundTask:
         facts = sorted(reached.all(), key=_text)
-        index = {f: i for i, f in enumerate(facts)}
+        index = {_fk(f): i for i, f in enumerate(facts)}
         self._index = index
         self._reached = reached
         hidden = 0
         for f in facts:
             if f.name == NEW:
-                hidden |= 1 << index[f]
+                hidden |= 1 << index[_fk(f)]
         ops: list[GroundOp] = []
         for inst in sorted(order, key=_text):
-            k, b = instances[inst]
+            k, b = instances[_fk(inst)]
             op, lits, complex_ = plans[k]
             self._frame = op.name
             pre = 0
             for c in lits:
-                if self.is_fluent(c) and _key(c) in self.changed:
-                    pre |= 1 << index[_inst(c, b)]   # '$new'(Name) included
+                if self.is_fluent(c) and self.is_changed(c):
+                    pre |= 1 << index[_fk(_inst(c, b))]   # '$new'(Name) included
             formula = _and([self._formula_of(c, b) for c in complex_])
             if formula is False:
                 continue
@@ -334,15 +347,15 @@ class Grounder:
             dl = [_inst(d, b) for d in op.delete]
             al = [_inst(a, b) for a in op.add]
             for d in dl:
-                delete |= 1 << index[d]
+                delete |= 1 << index[_fk(d)]
             for a in al:
-                add |= 1 << index[a]
+                add |= 1 << index[_fk(a)]
             for v in op.fresh_vars:
                 name = b[id(v)]
-                delete |= 1 << index[Struct(NEW, (name,))]
+                delete |= 1 << index[(NEW, (name,))]
                 nxt = self._next_pool(name, pool)
                 if nxt is not None:
-                    add |= 1 << index[Struct(NEW, (nxt,))]
+                    add |= 1 << index[(NEW, (nxt,))]
             neg, nogoods, other = _classify(formula)
             pre |= _classify_pos(formula)
             if pre & neg:
@@ -350,9 +363,9 @@ class Grounder:
             ops.append(GroundOp(inst, op, pre, neg, tuple(nogoods), tuple(other), delete, add, op.cost, dl, al))
         init_bits = 0
         for f in init:
-            init_bits |= 1 << index[f]
+            init_bits |= 1 << index[_fk(f)]
         if pool:
-            init_bits |= 1 << index[Struct(NEW, (pool[0],))]
+            init_bits |= 1 << index[(NEW, (pool[0],))]
         return GroundTask(facts, ops, init_bits, hidden, pool, self.interchangeable)
 
     def _formula_of(self, c: Cond, b: dict[int, Any]) -> Any:
@@ -374,10 +387,11 @@ class Grounder:
         if t is Lit:
             term = c.term
             if self.is_fluent(term):
-                facts = self.constants if _key(term) not in self.changed else self._reached
-                if _key(term) not in self.changed:
+                changed = self.is_changed(term)
+                facts = self._reached if changed else self.constants
+                if not changed:
                     return any(True for _ in self.matches(term, b, facts))
-                return _or([self._index[f] for _, f in self.matches(term, b, facts)])
+                return _or([self._index[_fk(f)] for _, f in self.matches(term, b, facts)])
             self._cond = term
             return bool(self.static_solutions(term, b))
         if t is Not:
@@ -411,11 +425,11 @@ class Grounder:
         if type(c) is Lit:
             term = c.term
             if self.is_fluent(term):
-                changed = _key(term) in self.changed
+                changed = self.is_changed(term)
                 facts = self._reached if changed else self.constants
                 for nb, f in self.matches(term, b, facts):
                     for tail in self._conj(rest, nb):
-                        yield ([self._index[f]] if changed else []) + tail
+                        yield ([self._index[_fk(f)]] if changed else []) + tail
                 return
             self._cond = term
             for nb in self.static_solutions(term, b):
@@ -480,7 +494,7 @@ class _FactIndex:
     """Ground facts by predicate and first argument."""
 
     def __init__(self, facts: Iterable[Any]) -> None:
-        self._all: set[Any] = set()
+        self._all: dict[Any, Any] = {}     # _fk(fact) -> fact: tuple keys compare in C
         self._by: dict[tuple[str, int], tuple[list, dict]] = {}
         for f in facts:
             self.add(f)
@@ -490,9 +504,10 @@ class _FactIndex:
         return len(self._all)
 
     def add(self, f: Any) -> None:
-        if f in self._all:
+        k = _fk(f)
+        if k in self._all:
             return
-        self._all.add(f)
+        self._all[k] = f
         key = _key(f)
         entry = self._by.get(key)
         if entry is None:
@@ -502,13 +517,13 @@ class _FactIndex:
             entry[1].setdefault(f.args[0], []).append(f)
 
     def contains(self, f: Any) -> bool:
-        return f in self._all
+        return _fk(f) in self._all
 
     def has(self, key: tuple[str, int]) -> bool:
         return key in self._by
 
     def all(self) -> list[Any]:
-        return list(self._all)
+        return list(self._all.values())
 
     def candidates(self, key: tuple[str, int], first: Any) -> list[Any]:
         entry = self._by.get(key)
@@ -522,6 +537,12 @@ class _FactIndex:
 def _key(t: Any) -> tuple[str, int]:
     t = deref(t)
     return (t.name, len(t.args)) if type(t) is Struct else (getattr(t, "name", ""), 0)
+
+
+def _fk(f: Any) -> Any:
+    """A ground fact as a dict key: (name, args) tuples hash and compare in C
+    (atoms by identity), where Struct keys compare through term_equal."""
+    return (f.name, f.args) if type(f) is Struct else f
 
 
 def _walk(t: Any, b: dict[int, Any]) -> Any:

@@ -235,14 +235,36 @@ class GroundTask:
                 out.append((e, 1 << b))
             self._mentions.append(tuple(out))
         self._plain = plain
+        # per entity: the mask of the facts that mention it, and its description
+        # memoized on those facts (a state changes few of them at a time)
+        masks: dict[Any, int] = {}
+        for i, ms in enumerate(self._mentions):
+            for e, _ in ms:
+                masks[e] = masks.get(e, 0) | 1 << i
+        self._entities = [(m, [(1 << i, b) for i in ones(m) for e2, b in self._mentions[i] if e2 == e], {})
+                          for e, m in masks.items()]
+        self._sigs: dict[int, Any] = {}
 
     def signature(self, bits: int) -> Any:
-        desc: dict[Any, int] = {}
-        mentions = self._mentions
-        for i in ones(bits & ~self._plain):
-            for e, b in mentions[i]:
-                desc[e] = desc.get(e, 0) | b
-        return (bits & self._plain, tuple(sorted(desc.values())))
+        """(the plain facts, the sorted descriptions of the entities the state mentions)."""
+        sig = self._sigs.get(bits)
+        if sig is not None:
+            return sig
+        descs = []
+        for mask, parts, memo in self._entities:
+            x = bits & mask
+            if x:
+                d = memo.get(x)
+                if d is None:
+                    d = 0
+                    for fb, b in parts:
+                        if x & fb:
+                            d |= b
+                    memo[x] = d
+                descs.append(d)
+        descs.sort()
+        sig = self._sigs[bits] = (bits & self._plain, tuple(descs))
+        return sig
 
 
 _BYTE_BITS = [tuple(j for j in range(8) if b >> j & 1) for b in range(256)]
