@@ -191,9 +191,11 @@ class AssemblyEstimate:
             if role in ("tool", "pallet_now"):
                 conf |= 1 << i
         self._core_mask, self._stock_mask, self._conf_mask = core, stock, conf
+        self._stock_index()
         self._whole: dict[tuple[int, int, int], tuple] = {}
         self._by_core: dict[int, Any] = {}
         self._by_stock: dict[tuple[int, int], Any] = {}
+        self._tool_costs: dict[tuple, float] = {}
 
     def __call__(self, bits: int) -> float | None:
         key = (bits & self._core_mask, bits & self._stock_mask, bits & self._conf_mask)
@@ -205,12 +207,15 @@ class AssemblyEstimate:
 
     def from_scratch(self, bits: int) -> float | None:
         """The estimate with no memo (the memoized one must equal it)."""
-        saved = self._whole, self._by_core, self._by_stock, self._memo, self._item_cache
-        self._whole, self._by_core, self._by_stock, self._memo, self._item_cache = {}, {}, {}, {}, {}
+        names = ("_whole", "_by_core", "_by_stock", "_tool_costs", "_memo", "_item_cache")
+        saved = [getattr(self, n) for n in names]
+        for n in names:
+            setattr(self, n, {})
         try:
             return self(bits)
         finally:
-            self._whole, self._by_core, self._by_stock, self._memo, self._item_cache = saved
+            for n, v in zip(names, saved):
+                setattr(self, n, v)
 
     def _product_part(self, core: int) -> Any:
         """What must come off and go on: a tuple, or a dead end's reason (a str)."""
@@ -272,6 +277,76 @@ class AssemblyEstimate:
                                      frozenset(usable_parts), rem, bad)
         return hit
 
+    def _stock_index(self) -> None:
+        """Masks that count the stock by part type: an object whose type is
+        fixed (one object_type/2 fact, in the initial state, never deleted)
+        counts through masks of its place facts; the others (new objects,
+        whose type depends on the feeder) are read fact by fact."""
+        task = self.task
+        types: dict[Any, list[int]] = {}
+        places: dict[Any, list[tuple[int, str, Any]]] = {}
+        self._robot: dict[int, Any] = {}
+        self._defective_bits: dict[int, Any] = {}
+        deleted = 0
+        for op in task.ops:
+            deleted |= op.delete
+        for i, r in enumerate(self.roles):
+            if r is None:
+                continue
+            role, a = r
+            if role == "type":
+                types.setdefault(a[0], []).append(i)
+            elif role in ("pallet", "feeder", "robot", "table"):
+                places.setdefault(a[0], []).append((i, role, a[1] if role == "pallet" else None))
+                if role == "robot":
+                    self._robot[i] = a[0]
+        fixed: dict[Any, Any] = {}
+        for o, ids in types.items():
+            if len(ids) == 1 and task.init >> ids[0] & 1 and not deleted >> ids[0] & 1:
+                fixed[o] = self.roles[ids[0]][1][1]
+        self._fixed_type = fixed
+        self._dynamic = [(o, [(1 << i, self.roles[i][1][1]) for i in types.get(o, [])],
+                          [(1 << i, role, pal) for i, role, pal in ps])
+                         for o, ps in places.items() if o not in fixed]
+        where_of: dict[Any, int] = {}
+        outside_of: dict[Any, int] = {}
+        pallet_of: dict[Any, dict[Any, int]] = {}
+        self._object_mask: dict[Any, int] = {}
+        for o, ps in places.items():
+            m = 0
+            for i, _, _ in ps:
+                m |= 1 << i
+            self._object_mask[o] = m
+            if o not in fixed:
+                continue
+            part = fixed[o]
+            for i, role, pal in ps:
+                where_of[part] = where_of.get(part, 0) | 1 << i
+                if role == "pallet":
+                    d = pallet_of.setdefault(part, {})
+                    d[pal] = d.get(pal, 0) | 1 << i
+                else:
+                    outside_of[part] = outside_of.get(part, 0) | 1 << i
+        self._where_of, self._outside_of, self._pallet_of = where_of, outside_of, pallet_of
+        self._robot_mask = sum(1 << i for i in self._robot)
+        dmask = 0
+        for i, r in enumerate(self.roles):
+            if r is not None and r[0] == "defective":
+                dmask |= 1 << i
+        self._defective_mask = dmask
+
+    def _defective_in(self, stock: int) -> tuple[frozenset, int]:
+        """The defective objects of the stock, and the mask of their place facts."""
+        d = stock & self._defective_mask
+        hit = self._defective_bits.get(d)
+        if hit is None:
+            objs = frozenset(self.roles[i][1][0] for i in ones(d))
+            m = 0
+            for o in objs:
+                m |= self._object_mask.get(o, 0)
+            hit = self._defective_bits[d] = (objs, m)
+        return hit
+
     def _stock_part(self, core: int, stock: int) -> Any:
         """Handling, feeds and the pallets the stock needs: a tuple, or a dead end's reason."""
         key = (core, stock)
@@ -285,20 +360,32 @@ class AssemblyEstimate:
         fixture, remove, missing, need, freed, forced, usable_parts, rem, bad = prod
         t = self.target
         p = self.product
-        s = self._read(stock)
-        types, defective = s["type"], s["defective"]
+        defective, dplaces = self._defective_in(stock)
+        sound = stock & ~dplaces
         avail: dict[Any, int] = {}
         outside: dict[Any, int] = {}
         pallets_of: dict[Any, set] = {}
-        for o, (kind, place) in s["where"].items():
+        for part in need:
+            avail[part] = (sound & self._where_of.get(part, 0)).bit_count()
+            outside[part] = (sound & self._outside_of.get(part, 0)).bit_count()
+            pallets_of[part] = {pal for pal, m in self._pallet_of.get(part, {}).items() if sound & m}
+        for o, tbits, pbits in self._dynamic:
             if o in defective:
                 continue
-            part = types.get(o)
-            avail[part] = avail.get(part, 0) + 1
-            if kind == "pallet":
-                pallets_of.setdefault(part, set()).add(place)
-            else:
-                outside[part] = outside.get(part, 0) + 1
+            part = None
+            for tb, tp in tbits:
+                if stock & tb:
+                    part = tp
+            if part not in need:
+                continue
+            for pb, role, pal in pbits:
+                if stock & pb:
+                    avail[part] += 1
+                    if role == "pallet":
+                        pallets_of[part].add(pal)
+                    else:
+                        outside[part] += 1
+                    break
         for part in freed:
             avail[part] = avail.get(part, 0) + 1
             outside[part] = outside.get(part, 0) + 1
@@ -309,15 +396,19 @@ class AssemblyEstimate:
                 if part in self.feeder_parts:
                     feeds += short
                 else:
+                    s = self._read(stock)
                     hit = self._by_stock[key] = (
                         f"no usable {writeq(part)} for {_names(c for c in missing if p.part[c] is part)}: "
-                        f"{_stock_text(part, types, defective, s['where'])} and no feeder supplies one")
+                        f"{_stock_text(part, s['type'], s['defective'], s['where'])} and no feeder supplies one")
                     return hit
         # handling: loads and unloads of the robot
-        held = s["held"]
+        held = None
+        x = stock & self._robot_mask
+        if x:
+            held = self._robot[ones(x)[-1]]
         hs = 1 if held is not None else 0
         if held is not None:
-            part = types.get(held)
+            part = self._type_in(held, stock)
             usable = held not in defective and part in usable_parts
             if held in defective or not need.get(part) or (remove and not usable):
                 forced += 1
@@ -341,6 +432,17 @@ class AssemblyEstimate:
         hit = self._by_stock[key] = (fixture + handling + feeds, needs, pallet_map, not remove and forced == 0)
         return hit
 
+    def _type_in(self, o: Any, stock: int) -> Any:
+        part = self._fixed_type.get(o)
+        if part is not None:
+            return part
+        for obj, tbits, _ in self._dynamic:
+            if obj is o:
+                for tb, tp in tbits:
+                    if stock & tb:
+                        part = tp
+        return part
+
     def _estimate(self, core: int, stock: int, conf: int) -> tuple:
         """(value or None, reason, |R|, |M|) of the state with these parts."""
         prod = self._product_part(core)
@@ -352,12 +454,15 @@ class AssemblyEstimate:
             return None, part, 0, 0
         base, needs, pallet_map, direct_ok = part
         s = self._read(conf)
-        t0 = s["tool"]
-        tool_cost = self._config_cost(rem, bad, t0, None, None)
-        pallet_cost = _pallet_cost(needs, s["pallet_now"], self.target.pallet)
+        t0, p0 = s["tool"], s["pallet_now"]
+        key = (rem, bad, t0)
+        tool_cost = self._tool_costs.get(key)
+        if tool_cost is None:
+            tool_cost = self._tool_costs[key] = self._config_cost(rem, bad, t0, None, None)
+        pallet_cost = _pallet_cost(needs, p0, self.target.pallet)
         resource = tool_cost + pallet_cost
         if direct_ok:
-            direct = self._config_cost(rem, bad, t0, s["pallet_now"], pallet_map)
+            direct = self._config_cost(rem, bad, t0, p0, pallet_map)
             resource = min(direct, tool_cost + pallet_cost + 2)
         return base + resource, None, len(remove), len(missing)
 

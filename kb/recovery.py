@@ -181,6 +181,8 @@ class SkeletonSearch:
         self._successors: dict[int, list] = {}
         self._relevant: dict[frozenset, set[str]] = {}
         self._features: dict[Any, bool] = {}
+        self._definitions: dict[tuple[str, int], list] = {}
+        self._states: dict[int, State] = {}
         self._capacity: dict[tuple, tuple] = {}
         self._known: set | None = None
 
@@ -301,7 +303,15 @@ class SkeletonSearch:
             if variables_of(feature):
                 hit = False
             else:
-                hit = feature_holds(self.domain, self.definitions, self.task.state(bits), feature)
+                # only the definitions of the feature's own name can prove it
+                defs = self._definitions.get(_functor(feature))
+                if defs is None:
+                    defs = self._definitions[_functor(feature)] = [
+                        d for d in self.definitions if _functor(d[0]) == _functor(feature)]
+                state = self._states.get(bits)
+                if state is None:
+                    state = self._states[bits] = self.task.state(bits)
+                hit = bool(defs) and feature_holds(self.domain, defs, state, feature)
             self._features[key] = hit
         return hit
 
@@ -358,7 +368,7 @@ class SkeletonSearch:
                         ni = nodes[ni][1]
                     path.reverse()
                     return path, expanded, generated
-                sig = task.signature(child)
+                sig = task.child_signature(bits, k, child)
                 key = (sig, self.rest_key(crest, csubst))
                 if key in seen:
                     continue
@@ -388,9 +398,29 @@ def operator_classes(domain: Domain) -> dict[str, str]:
     """Operator name -> its class in the operator taxonomy (Fig. 6)."""
     hit = _CLASSES.get(id(domain))
     if hit is None:
-        hit = _CLASSES[id(domain)] = {op.name: class_of(abstraction(domain.engine, op.template))
-                                      for op in domain.operators}
+        hit = _CLASSES[id(domain)] = {op.name: _class_of_template(domain, op.template) for op in domain.operators}
     return hit
+
+
+def _class_of_template(domain: Domain, template: Any) -> str:
+    """The class of the first taxonomy pair whose template unifies with the
+    operator's (abstract_operation/2's answer, without a proof per operator)."""
+    pairs = _TAXONOMY.get(id(domain))
+    if pairs is None:
+        pairs = _TAXONOMY[id(domain)] = _taxonomy_pairs(domain.engine)
+    e = domain.engine
+    key = _functor(template)
+    for tmpl, abstract in pairs:
+        if _functor(tmpl) != key:
+            continue
+        mark = len(e.trail)
+        fresh = copy_term(Struct("p", (tmpl, abstract)))
+        try:
+            if e.unify(fresh.args[0], template):
+                return class_of(fresh.args[1])
+        finally:
+            e.undo_to(mark)
+    return class_of(abstraction(e, template))
 
 
 _TAXONOMY: dict[int, list[tuple[Any, Any]]] = {}

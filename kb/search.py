@@ -112,7 +112,7 @@ def best_first(task: GroundTask, start: int, is_goal: Callable[[int], bool], est
             for k, child in task.successors(bits):
                 generated += 1
                 g2 = g + ops[k].cost
-                csig = task.signature(child)
+                csig = task.child_signature(bits, k, child)
                 if best_g.get(csig, float("inf")) <= g2:
                     continue
                 ch = h_cache.get(csig, False)
@@ -162,7 +162,7 @@ def depth_first(task: GroundTask, start: int, is_goal: Callable[[int], bool], es
             scored = []
             for i, (k, child) in enumerate(task.successors(bits)):
                 generated += 1
-                sig = task.signature(child)
+                sig = task.child_signature(bits, k, child)
                 if sig in visited:
                     continue
                 h = estimate(child)

@@ -162,6 +162,10 @@ class GroundTask:
                 self._trigger[min(ids, key=share.__getitem__)].append(k)
             else:
                 self._always.append(k)
+        self._triggers = 0                # the facts some operation is filed under
+        for i, ks in enumerate(self._trigger):
+            if ks:
+                self._triggers |= 1 << i
         self._signatures(interchangeable)
 
     # -- states ---------------------------------------------------------------
@@ -195,7 +199,7 @@ class GroundTask:
         ops = self.ops
         trigger = self._trigger
         out = [k for k in self._always if ops[k].applicable(bits)]
-        for i in ones(bits):
+        for i in ones(bits & self._triggers):
             for k in trigger[i]:
                 op = ops[k]
                 if bits & op.pre == op.pre and not bits & op.neg:
@@ -244,26 +248,58 @@ class GroundTask:
         self._entities = [(m, [(1 << i, b) for i in ones(m) for e2, b in self._mentions[i] if e2 == e], {})
                           for e, m in masks.items()]
         self._sigs: dict[int, Any] = {}
+        self._vecs: dict[int, tuple[int, ...]] = {}     # state -> its entities' descriptions
+        self._touch: dict[int, list[int]] = {}          # operation -> the entities it changes
+
+    def _desc(self, j: int, bits: int) -> int:
+        """Entity j's description in the state (0: the state does not mention it)."""
+        mask, parts, memo = self._entities[j]
+        x = bits & mask
+        if not x:
+            return 0
+        d = memo.get(x)
+        if d is None:
+            d = 0
+            for fb, b in parts:
+                if x & fb:
+                    d |= b
+            memo[x] = d
+        return d
 
     def signature(self, bits: int) -> Any:
         """(the plain facts, the sorted descriptions of the entities the state mentions)."""
         sig = self._sigs.get(bits)
         if sig is not None:
             return sig
-        descs = []
-        for mask, parts, memo in self._entities:
-            x = bits & mask
-            if x:
-                d = memo.get(x)
-                if d is None:
-                    d = 0
-                    for fb, b in parts:
-                        if x & fb:
-                            d |= b
-                    memo[x] = d
-                descs.append(d)
-        descs.sort()
-        sig = self._sigs[bits] = (bits & self._plain, tuple(descs))
+        desc = self._desc
+        vec = tuple(desc(j, bits) for j in range(len(self._entities)))
+        return self._signed(bits, vec)
+
+    def child_signature(self, parent: int, k: int, child: int) -> Any:
+        """signature(child) where child = apply(parent, k): only the entities
+        operation k touches are described again."""
+        sig = self._sigs.get(child)
+        if sig is not None:
+            return sig
+        vec = self._vecs.get(parent)
+        if vec is None:
+            return self.signature(child)
+        touch = self._touch.get(k)
+        if touch is None:
+            op = self.ops[k]
+            changed = op.delete | op.add
+            touch = self._touch[k] = [j for j, (mask, _, _) in enumerate(self._entities) if mask & changed]
+        if touch:
+            v = list(vec)
+            desc = self._desc
+            for j in touch:
+                v[j] = desc(j, child)
+            vec = tuple(v)
+        return self._signed(child, vec)
+
+    def _signed(self, bits: int, vec: tuple) -> Any:
+        self._vecs[bits] = vec
+        sig = self._sigs[bits] = (bits & self._plain, tuple(sorted([d for d in vec if d])))
         return sig
 
 
