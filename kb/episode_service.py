@@ -14,7 +14,7 @@ from .episodes import EPISODE_KB, Episode, episode_from_stored, learn
 from .memory import EpisodeStore, default_store_path
 from .planner import Domain, domain_for, load_engine
 from .recovery import DEFAULT_BUDGET, RecoveryResult, no_recovery, recover, unguided
-from .situations import Situation, build_situation
+from .situations import SITUATION_FACTS, Situation, build_situation
 
 KB_DIR = Path(__file__).resolve().parent
 
@@ -39,6 +39,8 @@ def episode_engine(extra: list[str] = ()) -> Engine:
 def situation_from_file(path: str, sid: str | None = None) -> tuple[Engine, Domain, Situation]:
     engine = episode_engine([path])
     domain = domain_for(engine)
+    domain.disk_cache = True          # an engine of files only: its ground tasks may be kept
+    domain.inert = SITUATION_FACTS
     return engine, domain, build_situation(engine, sid, source=path)
 
 

@@ -40,6 +40,7 @@ from .search import SearchResult, best_first
 from .search import depth_first as dfs_search
 from .state import Canonicalizer, State
 from .task import FRESH_PREFIX, GroundOp, GroundTask, next_fresh
+from .task_cache import load_task, store_task, task_key
 
 
 class PlanningError(RecallError):
@@ -114,6 +115,10 @@ class Domain:
         self.canon = Canonicalizer({k: v for k, v in positions.items() if v})
         self.has_estimate = ("cost_estimate", 3) in engine.preds
         self._tasks: dict[Any, GroundTask] = {}
+        # keep ground tasks on disk (kb.task_cache): only for an engine whose
+        # clauses all come from files and are not changed at run time
+        self.disk_cache = False
+        self.inert: frozenset = frozenset()     # predicates no ground task depends on (kb.task_cache)
 
     # -- states -----------------------------------------------------------------
     def state(self, facts: Iterable[Any]) -> State:
@@ -148,8 +153,15 @@ class Domain:
         key = (initial.facts, n)
         hit = self._tasks.get(key)
         if hit is None:
-            grounder = Grounder(self.engine, self.operators, self.fluents, self.canon.positions)
-            hit = self._tasks[key] = grounder.ground(initial.facts, n)
+            disk = task_key(self.engine, initial.facts, n, self.inert) if self.disk_cache else None
+            if disk is not None:
+                hit = load_task(disk, self.by_name)
+            if hit is None:
+                grounder = Grounder(self.engine, self.operators, self.fluents, self.canon.positions)
+                hit = grounder.ground(initial.facts, n)
+                if disk is not None:
+                    store_task(disk, hit, self.canon.positions)
+            self._tasks[key] = hit
         return hit
 
     # -- operators --------------------------------------------------------------
@@ -245,8 +257,13 @@ class Domain:
             seq = [("Info", c) for c in to_list(parts[1])] + [("Keep", c) for c in to_list(parts[2])] \
                 + [("Del", c) for c in to_list(parts[3])]
             with e.overlay(state):
-                ok = e.once(translate(mklist([c for _, c in seq])))
-                if not ok:
+                # one proof gives the bindings for Del/Add; only a failed one is
+                # taken apart to find the unmet condition
+                result = None
+                for _ in e.run(translate(mklist([c for _, c in seq]))):
+                    result = (resolve(parts[3]), resolve(parts[4]))
+                    break
+                if result is None:
                     for i in range(len(seq)):
                         if not e.once(translate(mklist([c for _, c in seq[: i + 1]]))):
                             sec, cond = seq[i]
@@ -257,11 +274,6 @@ class Domain:
                                 break
                             return StepCheck(False, shown, sec, f"{sec} condition not satisfied: {writeq(shown)}"), None
                     return StepCheck(False, op, "", "preconditions not satisfied"), None
-                # bindings of the proof, for Del/Add
-                result = None
-                for _ in e.run(translate(mklist([c for _, c in seq]))):
-                    result = (resolve(parts[3]), resolve(parts[4]))
-                    break
             for v in fresh:
                 name = resolve(v)
                 if any(name in f.args for f in state.facts if type(f) is Struct):

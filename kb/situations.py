@@ -27,6 +27,12 @@ from .planner import Domain, domain_for, problem_of
 from .state import State
 
 
+# The predicates of a situation file: facts about one failure, which no
+# operator's conditions read.
+SITUATION_FACTS = frozenset({("failure_situation", 4), ("plan_before_failure", 3),
+                             ("recovery_demonstration", 2), ("failure_observation", 3)})
+
+
 class SituationError(RecallError):
     """A situation that cannot be set up; the message says which step or fact and why."""
 

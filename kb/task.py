@@ -149,7 +149,6 @@ class GroundTask:
         self.init = init
         self.hidden = hidden              # the '$new' facts: not part of a State
         self.pool = pool
-        self.by_text: dict[str, int] = {}
         self._trigger: list[list[int]] = [[] for _ in facts]
         self._always: list[int] = []
         share = [0] * len(facts)

@@ -59,6 +59,7 @@ def cached_read(read: Any, text: str, source: str, ops: OpTable, flags: dict[str
     if where is None:
         return read(text, source, ops, flags, on_clause=on_clause)
     key = _key(text, ops, flags)
+    _current[:] = [key]                  # the code compiled next is this text's
     path = where / f"{key}.bin"
     try:
         blob = path.read_bytes()
@@ -102,6 +103,16 @@ def _checked(blob: bytes, fmt: bytes) -> bytes | None:
     return payload if hashlib.sha256(payload).digest() == digest else None
 
 
+def read_entry(blob: bytes, fmt: bytes) -> bytes | None:
+    """The payload of a cache file written by write_entry, or None if it is not whole."""
+    return _checked(blob, fmt)
+
+
+def write_entry(path: Path, fmt: bytes, payload: bytes) -> None:
+    """Write a cache file (format line, digest, payload) atomically."""
+    _write(path, fmt, payload)
+
+
 def _write(path: Path, fmt: bytes, payload: bytes) -> None:
     """Write a cache file atomically (a temporary file renamed into place);
     an unwritable cache is not an error."""
@@ -133,40 +144,48 @@ def _store(where: Path, path: Path, entry: Any) -> None:
 # ---------------------------------------------------------------------------
 # Compiled clause code. Generated clause functions of one shape share their
 # source (constants are passed in the namespace), so one compilation serves
-# them all; the code objects are also kept on disk next to the parses.
+# them all; the code objects are also kept on disk, one file per consulted
+# text (keyed as its parse), so a run reads the code of the texts it loads
+# and no more. A code object is looked up by its source text, so whichever
+# file it was kept in, it is the right one.
 
 _CODES: dict[str, Any] = {}
-_DISK: dict[str, Any] | None = None
-_NEW: dict[str, Any] = {}
-CODE_FORMAT = b"recall-code-cache-1\n"
+_TEXT_CODES: dict[str, dict[str, Any]] = {}     # text key -> the codes kept for it
+_NEW: dict[str, dict[str, Any]] = {}            # text key -> codes compiled in this process
+_current: list[str] = []                        # the key of the text being consulted
+CODE_FORMAT = b"recall-code-cache-2\n"
+_OTHER = "other"                                # code compiled outside a consult
+
+
+def _text_key() -> str:
+    return _current[-1] if _current else _OTHER
 
 
 def compile_source(source: str, filename: str) -> Any:
     """compile(source, filename, "exec"), memoized by the source text."""
     code = _CODES.get(source)
     if code is None:
-        disk = _disk_codes()
-        code = disk.get(source)
+        key = _text_key()
+        code = _disk_codes(key).get(source)
         if code is None:
             code = compile(source, filename, "exec")
-            _NEW[source] = code
+            _NEW.setdefault(key, {})[source] = code
         _CODES[source] = code
     return code
 
 
-def _codes_path() -> Path | None:
+def _codes_path(key: str) -> Path | None:
     where = cache_dir()
     if where is None:
         return None
-    import sys as _sys
-    return where / f"codes-{_sys.implementation.cache_tag}.bin"
+    return where / f"codes-{sys.implementation.cache_tag}-{key}.bin"
 
 
-def _disk_codes() -> dict[str, Any]:
-    global _DISK
-    if _DISK is None:
-        _DISK = {}
-        path = _codes_path()
+def _disk_codes(key: str) -> dict[str, Any]:
+    hit = _TEXT_CODES.get(key)
+    if hit is None:
+        hit = _TEXT_CODES[key] = {}
+        path = _codes_path(key)
         if path is not None:
             try:
                 blob = path.read_bytes()
@@ -177,8 +196,8 @@ def _disk_codes() -> dict[str, Any]:
                 if entry is None:
                     print(f"recall: the code cache {path} is corrupt or stale; compiling again", file=sys.stderr)
                 else:
-                    _DISK = entry
-    return _DISK
+                    hit = _TEXT_CODES[key] = entry
+    return hit
 
 
 def _decode_codes(blob: bytes) -> dict[str, Any] | None:
@@ -194,18 +213,20 @@ def _decode_codes(blob: bytes) -> dict[str, Any] | None:
 
 
 def save_codes() -> None:
-    """Write the code objects compiled in this process to the cache (atomic rename)."""
+    """Write the code objects compiled in this process to the cache (atomic
+    rename); what is compiled after it, outside a consult, is kept apart."""
     import marshal
-    global _DISK
-    path = _codes_path()
-    if path is None or not _NEW:
-        return
-    merged = dict(_disk_codes())
-    merged.update(_NEW)
-    _DISK = merged
-    try:
-        payload = marshal.dumps(merged)
-    except ValueError:
-        return
-    _NEW.clear()
-    _write(path, CODE_FORMAT, payload)
+    _current.clear()
+    for key in list(_NEW):
+        new = _NEW.pop(key)
+        path = _codes_path(key)
+        if path is None or not new:
+            continue
+        merged = dict(_disk_codes(key))
+        merged.update(new)
+        _TEXT_CODES[key] = merged
+        try:
+            payload = marshal.dumps(merged)
+        except ValueError:
+            continue
+        _write(path, CODE_FORMAT, payload)

@@ -6,9 +6,39 @@ The distribution claims this one import name; the source folders `lang/`,
 """
 from __future__ import annotations
 
-from importlib import metadata
+import os
+import sys
 
-try:
-    __version__ = metadata.version("recall")
-except metadata.PackageNotFoundError:     # run from a source tree that was never installed
-    __version__ = "0+unknown"
+
+def _version() -> str:
+    """The installed distribution's version, read from its METADATA file
+    (importlib.metadata costs a third of a fast command's start-up)."""
+    for base in sys.path:
+        try:
+            names = os.listdir(base or ".")
+        except OSError:
+            continue
+        for name in names:
+            if name.startswith("recall-") and name.endswith(".dist-info") and name[7:8].isdigit():
+                try:
+                    with open(os.path.join(base or ".", name, "METADATA"), encoding="utf-8") as f:
+                        for line in f:
+                            if line.startswith("Version:"):
+                                return line.split(":", 1)[1].strip()
+                            if not line.strip():
+                                break
+                except OSError:
+                    continue
+    from importlib import metadata
+    try:
+        return metadata.version("recall")
+    except metadata.PackageNotFoundError:     # run from a source tree that was never installed
+        return "0+unknown"
+
+
+def __getattr__(name: str) -> str:
+    if name == "__version__":
+        value = _version()
+        globals()["__version__"] = value
+        return value
+    raise AttributeError(f"module 'recall' has no attribute {name!r}")

@@ -38,6 +38,7 @@ def _load(args: argparse.Namespace) -> Any:
     try:
         engine = load_engine(args.kb)
         domain = domain_for(engine)
+        domain.disk_cache = True          # an engine of files only: its ground tasks may be kept
     except (RecallError, OperatorError, PlanningError, OSError) as e:
         raise _Usage(str(e)) from None
     return engine, domain
