@@ -87,6 +87,8 @@ class RecoveryResult:
     episode: int | None = None            # the stored episode that guided it
     initial_estimate: float | None = None
     search_seconds: float = 0.0           # of `seconds`, the searches (not the grounding)
+    optimal: bool = False                 # proved: no recovery is cheaper (see plan_recovery)
+    cost: float | None = None
 
     @property
     def length(self) -> int:
@@ -97,7 +99,7 @@ class RecoveryResult:
                 "unsolvable": self.unsolvable, "reason": self.reason, "expanded": self.expanded,
                 "generated": self.generated, "seconds": round(self.seconds, 4),
                 "search_seconds": round(self.search_seconds, 4), "episode": self.episode,
-                "estimate": self.initial_estimate}
+                "estimate": self.initial_estimate, "cost": self.cost, "optimal": self.optimal}
 
 
 # ---------------------------------------------------------------------------
@@ -549,10 +551,12 @@ def plan_recovery(domain: Domain, failure: State | Iterable[Any], failed_op: Any
                                   None, True, why, eid, None)
         if problem.reached(problem.start):
             return RecoveryResult([], [], 0, 0, time.perf_counter() - t0, True, episode is not None,
-                                  "fallback", episode=eid, initial_estimate=h0)
+                                  "fallback", episode=eid, initial_estimate=h0, optimal=True, cost=0)
         expanded = generated = 0
         path = None
         solved_by = None
+        proved = False                  # an A* round (weight 1) found the plan
+        lower = h0 or 0                 # a lower bound on the cost of any recovery
         t_search = time.perf_counter()
         if guided and episode is not None:
             bound = instantiate(domain.engine, episode, failed_op, diagnosis)
@@ -573,8 +577,10 @@ def plan_recovery(domain: Domain, failure: State | Iterable[Any], failed_op: Any
                 expanded += r.expanded
                 generated += r.generated
                 left -= r.expanded
+                if r.lower_bound is not None:
+                    lower = max(lower, r.lower_bound)
                 if r.solved:
-                    path, solved_by = r.path, "fallback"
+                    path, solved_by, proved = r.path, "fallback", weight == 1.0
                     break
                 if left <= 0:
                     break
@@ -584,8 +590,13 @@ def plan_recovery(domain: Domain, failure: State | Iterable[Any], failed_op: Any
         return RecoveryResult([], [], expanded, generated, seconds, False, episode is not None, None, False,
                               f"no plan within the budget of {budget} nodes", eid, h0, searching)
     steps = [step_of(problem.task.ops[k]) for k in path]
+    cost = sum(problem.task.ops[k].cost for k in path)
+    # optimal when A* with the admissible estimate found it, or when its cost
+    # meets a lower bound: the initial estimate, or the least f an A* round left open
+    optimal = proved or cost <= lower
     return RecoveryResult([s.text() for s in steps], steps, expanded, generated, seconds, True,
-                          episode is not None, solved_by, episode=eid, initial_estimate=h0, search_seconds=searching)
+                          episode is not None, solved_by, episode=eid, initial_estimate=h0, search_seconds=searching,
+                          optimal=optimal, cost=cost)
 
 
 def _tagged(progress: Progress | None, what: str) -> Progress | None:

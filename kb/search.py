@@ -36,6 +36,9 @@ class SearchResult:
     initial_estimate: float | None = None
     solved: bool = False
     best_f: float | None = None
+    # with weight 1 and an admissible estimate, a lower bound on the cost of
+    # any plan: the least f still open when the search stopped
+    lower_bound: float | None = None
 
 
 @contextmanager
@@ -106,6 +109,8 @@ def best_first(task: GroundTask, start: int, is_goal: Callable[[int], bool], est
                 break
             expanded += 1
             if max_expansions is not None and expanded > max_expansions:
+                if weight == 1.0:
+                    out.lower_bound = f     # popped in f order: nothing open is cheaper
                 break
             if expanded % progress_every == 0:
                 _report(progress, t0, expanded, generated, f=f, g=g, open=len(heap))

@@ -26,7 +26,6 @@ from .operators import facts_of
 from .planner import Domain, domain_for, problem_of
 from .state import State
 
-
 # The predicates of a situation file: facts about one failure, which no
 # operator's conditions read.
 SITUATION_FACTS = frozenset({("failure_situation", 4), ("plan_before_failure", 3),

@@ -12,8 +12,10 @@ Exit: 0 a valid plan, 1 no plan found within the budget, 2 bad input, 3 no
 stored episode matches (a demonstration is needed), 5 no recovery exists.
 
 JSON keys: episode, plan, length, solved_by ("skeleton" | "fallback" | null),
-unsolvable, reason, expanded, generated, seconds (grounding and search),
-search_seconds, valid.
+optimal (true only when proved: A* with the admissible recovery estimate
+found the plan, or its cost meets a lower bound -- the initial estimate, or
+the least f an A* round left open), cost, unsolvable, reason, expanded,
+generated, seconds (grounding and search), search_seconds, valid.
 """
 from __future__ import annotations
 
@@ -71,7 +73,8 @@ def run(args: argparse.Namespace) -> int:
     valid = result.solved and _valid(domain, situation, result)
     if args.json:
         print(json.dumps({"episode": eid, "plan": result.plan, "length": result.length,
-                          "solved_by": result.solved_by, "unsolvable": result.unsolvable, "reason": result.reason,
+                          "solved_by": result.solved_by, "optimal": result.optimal, "cost": result.cost,
+                          "unsolvable": result.unsolvable, "reason": result.reason,
                           "expanded": result.expanded, "generated": result.generated,
                           "seconds": round(result.seconds, 4), "search_seconds": round(result.search_seconds, 4),
                           "valid": valid}, indent=2))
@@ -83,7 +86,8 @@ def run(args: argparse.Namespace) -> int:
             print(f"no recovery exists: {result.reason}", file=sys.stderr)
         else:
             how = {"skeleton": "skeleton-guided", "fallback": "complete search"}.get(result.solved_by, "search")
-            print(f"{how}: {'valid plan of ' + str(result.length) + ' steps' if valid else 'no plan'}; "
+            proof = (" (optimal)" if result.optimal else " (not proved optimal)") if valid else ""
+            print(f"{how}: {'valid plan of ' + str(result.length) + ' steps' + proof if valid else 'no plan'}; "
                   f"{result.expanded} nodes expanded in {result.seconds:.3f} s"
                   + (f" (episode {eid})" if eid is not None else "")
                   + (f"; {result.reason}" if result.reason and not valid else ""), file=sys.stderr)
