@@ -309,11 +309,15 @@ class Exporter:
 
     # -- the files -----------------------------------------------------------------
     def export(self, problem: str, initial: Any = None, goal: Any = None,
-               extra_goal: list[str] | None = None, new_objects_goal: Any = None) -> tuple[str, str]:
+               extra_goal: list[str] | None = None, new_objects_goal: Any = None,
+               forbidden: dict[tuple[str, int], list[Any]] | None = None) -> tuple[str, str]:
         """The domain and problem texts; `initial`/`goal` replace the named
         problem's (a recovery problem), `extra_goal` adds PDDL goal conditions;
         the new-object names are as many as the planner's pool for
-        `new_objects_goal` (default: the goal)."""
+        `new_objects_goal` (default: the goal). `forbidden` lists, per fluent,
+        ground facts none of which may hold at the end: written as one derived
+        predicate per fluent (an existential over a static list of the facts),
+        so that a planner's translator does not multiply the negations out."""
         if initial is None:
             init_state, goal = problem_of(self.engine, self.domain, problem)
         else:
@@ -356,6 +360,19 @@ class Exporter:
             facts_pddl.append(f"(fresh {o})")
         goal_items = to_list(goal)
         goal_pddl = [self._fact(g, self.fluents, note) for g in goal_items] + list(extra_goal or [])
+        derived_preds, axioms = [], []
+        for (name, arity), facts in sorted((forbidden or {}).items()):
+            if not facts or self.strips:
+                continue
+            sig = self.fluents[(name, arity)]
+            vs = " ".join(f"?x{i}" for i in range(arity))
+            typed_vs = " ".join(f"?x{i} - {_pname(t)}" for i, t in enumerate(sig))
+            derived_preds += [f"    (forbidden__{name} {typed_vs})", f"    (holds_forbidden__{name})"]
+            axioms.append(f"  (:derived (holds_forbidden__{name}) (exists ({typed_vs}) "
+                          f"(and (forbidden__{name} {vs}) ({name} {vs}))))")
+            for f in sorted(facts, key=writeq):
+                facts_pddl.append(f"(forbidden__{name} {' '.join(_atom(a) for a in f.args)})")
+            goal_pddl.append(f"(not (holds_forbidden__{name}))")
         if self.strips:
             for key in sorted(self._negated):
                 sig = self.fluents[key]
@@ -370,10 +387,10 @@ class Exporter:
                                                  list(self.statics.values()) for t in s
                                                  if t != "term" and not _list_elem(t)}
                        | {_pname(_list_elem(t)) for s in self.statics.values() for t in s if _list_elem(t)})
-        preds = self._predicates()
-        reqs = ":strips :typing" if self.strips else ":adl :typing"
+        preds = self._predicates() + derived_preds
+        reqs = ":strips :typing" if self.strips else ":adl :typing" + (" :derived-predicates" if axioms else "")
         dom = [f"(define (domain recall_{problem})", f"  (:requirements {reqs})",
-               f"  (:types {' '.join(types)} - object)", "  (:predicates", *preds, "  )", *actions, ")"]
+               f"  (:types {' '.join(types)} - object)", "  (:predicates", *preds, "  )", *axioms, *actions, ")"]
         by_type: dict[str, list[str]] = {}
         for o, t in objects.items():
             by_type.setdefault(t, []).append(o)
@@ -575,8 +592,10 @@ def write_recovery_pddl(engine: Engine, situation: Any, outdir: str) -> tuple[Pa
     facts of the objects whose part type is not being replaced (where they
     were expected), every component the expected state has assembled, and
     no component represented by an unusable object (a ground negative goal,
-    which planners handle better than a quantified one). Leftovers and the
-    stock of the replaced part types are free, as in recall."""
+    which planners handle better than a quantified one), and no sound object
+    of a replaced type that the expected state names left in a leftover place
+    it is not expected in. Leftovers and the stock of the replaced part types
+    are free, as in recall: the two goals accept the same plans."""
     from recall.lang.terms import mklist
 
     from .situations import RecoveryGoal
@@ -596,8 +615,17 @@ def write_recovery_pddl(engine: Engine, situation: Any, outdir: str) -> tuple[Pa
                if type(f) is Struct and f.name == "represented_by" and f.args[1] in unusable]
     extra = [f"(assembled {' '.join(_atom(a) for a in f.args)})" for f in sorted(situation.expected.facts, key=writeq)
              if type(f) is Struct and f.name == "assembled" and f not in keep]
-    # recall compares the facts that name no object exactly: none may hold that the expected state lacks
+    # a sound object of a replaced type that the expected state names is no
+    # leftover: it may not be left in a leftover place it is not expected in
+    # (it goes back on, or into stock)
     task = domain.task(situation.failure, mklist(sorted(situation.expected.facts, key=writeq)))
+    sound = {o for o, t in typed.items() if t in goal.types and o not in unusable}
+    forbidden: dict[tuple[str, int], list[Any]] = {}
+    for f in task.facts:
+        if type(f) is Struct and f.name in vocab.leftover and f.args and f.args[0] in sound \
+                and f not in situation.expected.facts:
+            forbidden.setdefault((f.name, len(f.args)), []).append(f)
+    # recall compares the facts that name no object exactly: none may hold that the expected state lacks
     objects = set(typed) | {f.args[0] for f in situation.failure.facts if type(f) is Struct and f.name == vocab.typed}
     objects |= set(task.pool)
     for f in task.facts:
@@ -606,7 +634,8 @@ def write_recovery_pddl(engine: Engine, situation: Any, outdir: str) -> tuple[Pa
             extra.append(f"(not {_lit_text(f)})")
     return _write(*Exporter(engine).export(str(situation.id), situation.failure, mklist(keep),
                                            replace + extra, new_objects_goal=mklist(sorted(situation.expected.facts,
-                                                                                           key=writeq))), outdir)
+                                                                                           key=writeq)),
+                                           forbidden=forbidden), outdir)
 
 
 def _lit_text(f: Any) -> str:
