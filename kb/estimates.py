@@ -205,14 +205,23 @@ class AssemblyEstimate:
         value, self.reason, self.removals, self.assemblies = hit
         return value
 
-    def from_scratch(self, bits: int) -> float | None:
-        """The estimate with no memo (the memoized one must equal it)."""
+    def parts(self, bits: int) -> tuple:
+        """(the product part, the stock part, (value, reason, |R|, |M|)) as the
+        memoized estimate reads the state."""
+        core, stock = bits & self._core_mask, bits & self._stock_mask
+        value = self(bits)
+        return (self._product_part(core), self._stock_part(core, stock),
+                (value, self.reason, self.removals, self.assemblies))
+
+    def from_scratch(self, bits: int) -> tuple:
+        """parts() with no memo and every part given the whole state (the
+        memoized estimate must equal it: a fact a part's mask left out would show)."""
         names = ("_whole", "_by_core", "_by_stock", "_tool_costs", "_memo", "_item_cache")
         saved = [getattr(self, n) for n in names]
         for n in names:
             setattr(self, n, {})
         try:
-            return self(bits)
+            return self._product_part(bits), self._stock_part(bits, bits), self._estimate(bits, bits, bits)
         finally:
             for n, v in zip(names, saved):
                 setattr(self, n, v)
