@@ -172,8 +172,10 @@ def nominal_plans(engine, fd: Path | None, timeout: float) -> list[tuple[str, li
                 plan = plan_from_pddl(plan_file.read_text().splitlines())
                 if validate(domain_for(engine), "cranfield", plan).ok:
                     plans.append(("lama", plan))
-    if len(plans) == 1:
-        plans.append(("dfs", plan_problem("cranfield", engine=engine, strategy="dfs").plan))
+    # the paper's depth-first strategy: a third order of assembly, when it differs
+    dfs = plan_problem("cranfield", engine=engine, strategy="dfs").plan
+    if dfs and all(dfs != p for _, p in plans) and validate(domain_for(engine), "cranfield", dfs).ok:
+        plans.append(("dfs", dfs))
     return plans
 
 
@@ -208,6 +210,7 @@ def generate(engine, outdir: Path, plans: list[tuple[str, list[str]]]) -> list[t
                 comp, prod, fix = writeq(op.args[3]), writeq(op.args[5]), writeq(op.args[6])
                 rep = {writeq(f.args[0]): writeq(f.args[1]) for f in state.facts
                        if type(f) is Struct and f.name == "represented_by"}
+                order = [writeq(_term(engine, t).args[3]) for t in plan[:i] if t.startswith("assemble(")]
                 done = [c for c in contacts.get(comp, []) if c in rep]
                 for x in done:
                     write("defective", f"{plan_name}_{i:02d}_{comp}_{x}",
@@ -217,8 +220,27 @@ def generate(engine, outdir: Path, plans: list[tuple[str, list[str]]]) -> list[t
                     write("two defective", f"{plan_name}_{i:02d}_{comp}_{x}_{y}",
                           f"defective_assembly({rep[x]}, {x}, {prod}, {fix})", text, plan[:i],
                           [f"defective({rep[y]})"])
+                if len(done) >= 3:
+                    x, y, z = done[-1], done[-2], done[-3]
+                    write("three defective", f"{plan_name}_{i:02d}_{comp}_{x}_{y}_{z}",
+                          f"defective_assembly({rep[x]}, {x}, {prod}, {fix})", text, plan[:i],
+                          [f"defective({rep[y]})", f"defective({rep[z]})"])
+                # a contact defective, and the first component assembled too (found at the
+                # same inspection): nearly everything comes off
+                base = next((c for c in order if c not in done and c != comp), None)
+                if done and base is not None:
+                    x = done[-1]
+                    write("deep defect", f"{plan_name}_{i:02d}_{comp}_{x}_deep_{base}",
+                          f"defective_assembly({rep[x]}, {x}, {prod}, {fix})", text, plan[:i],
+                          [f"defective({rep[base]})"])
                 write("defective part", f"{plan_name}_{i:02d}_{comp}_part",
                       f"defective_part({writeq(op.args[2])})", text, plan[:i])
+                # the part defective and its first spare too: the next spare, a feeder, or no recovery
+                part = writeq(op.args[4])
+                spare = _spares(state, part, exclude=writeq(op.args[2]))
+                if spare:
+                    write("spare short", f"{plan_name}_{i:02d}_{comp}_spare",
+                          f"defective_part({writeq(op.args[2])})", text, plan[:i], [f"defective({spare[0]})"])
                 pegs = [c for c in rep if writeq(_part(engine, c)) == "spacer_peg"]
                 if len(pegs) >= 2 and comp not in pegs and plan_name == plans[0][0]:
                     write("two pegs", f"{plan_name}_{i:02d}_{comp}_pegs",
@@ -233,11 +255,11 @@ def _part(engine, comp: str):
     return sol["P"] if sol else None
 
 
-def _spares(state, part: str) -> list[str]:
+def _spares(state, part: str, exclude: str = "") -> list[str]:
     typed = {writeq(f.args[0]) for f in state.facts if type(f) is Struct and f.name == "object_type"
              and writeq(f.args[1]) == part}
     return sorted(writeq(f.args[0]) for f in state.facts if type(f) is Struct and f.name == "part_in_pallet"
-                  and writeq(f.args[0]) in typed)[:1]
+                  and writeq(f.args[0]) in typed and writeq(f.args[0]) != exclude)[:1]
 
 
 # ---------------------------------------------------------------------------

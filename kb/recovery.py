@@ -7,8 +7,10 @@ search that never gives up, and a quick answer when no recovery exists.
      estimate toward the expected state (kb.estimates). If the estimate finds
      a dead end at the start -- a part type short with no feeder, say a
      defective part and no other of its type in stock -- or a fact the expected state needs
-     is unreachable even with every delete ignored, no recovery exists: the
-     result says so, and why, in well under a second.
+     is unreachable even with every delete ignored, or the expected state
+     holds more sound objects of a replaced type outside the stock than the
+     cell has or can feed (spares the nominal plan left on the table, say),
+     no recovery exists: the result says so, and why, in well under a second.
   2. The skeleton-guided search (when an episode is given). Nodes are
      <state, plan, skeleton rest>. An abstract step admits only operations of
      its class (Fig. 6) whose abstraction matches it; logistics (the nil
@@ -30,7 +32,7 @@ search that never gives up, and a quick answer when no recovery exists.
   3. When the guided search fails or the skeleton does not fit (it is given
      50 + 4 x the initial estimate nodes), the complete fallback: A* with
      the recovery estimate, optimal; if a wide plateau of equal estimates
-     holds it past 500 + 20 x the initial estimate nodes, weighted A*
+     holds it past 2000 + 100 x the initial estimate nodes, weighted A*
      (weight 1.5, then 3) with the rest of the budget.
      `solved_by` says which of the two found the plan.
 
@@ -66,8 +68,10 @@ DEFAULT_BUDGET = 20_000
 # close), so a small multiple of the estimate is plenty.
 GUIDED_NODES = (50, 4)      # 50 + 4 x the initial estimate, at most a quarter of the budget
 # The fallback's rounds: (weight on the estimate, nodes: a share of the budget,
-# or for A* 500 + 20 x the initial estimate).
+# or for A* 2000 + 100 x the initial estimate: a node costs some tens of
+# microseconds, and A* proves its plan optimal).
 FALLBACK = ((1.0, None), (1.5, 0.4), (3.0, 1.0))
+A_STAR_NODES = (2000, 100)
 
 Progress = Callable[[dict[str, Any]], None]
 
@@ -131,6 +135,7 @@ class RecoveryProblem:
         goal_facts = sorted(expected.facts, key=writeq)
         self.task: GroundTask = domain.task(failure, mklist(goal_facts))
         self.start = self.task.bits(failure)
+        self.failure = failure
         self.goal = RecoveryGoal(domain, expected, replaced_types)
         self.required = 0
         self.unreachable = [f for f in self.goal.required if not self.task.fact_bit(f)]
@@ -158,6 +163,9 @@ class RecoveryProblem:
             facts = ", ".join(writeq(f) for f in self.unreachable)
             return f"{facts} cannot be reached from the failure state" + (f": {why}" if why else
                                                                           " by any sequence of operations")
+        fed = getattr(self.estimate, "feeder_parts", None)
+        if why is None and fed is not None:
+            why = self.goal.shortage(self.failure, len(self.task.pool), fed)
         return why
 
 
@@ -572,7 +580,7 @@ def plan_recovery(domain: Domain, failure: State | Iterable[Any], failed_op: Any
             for weight, share in FALLBACK:
                 r = best_first(problem.task, problem.start, problem.reached, problem.estimate, weight=weight,
                                max_expansions=max(1, min(left, int(share * budget) if share is not None
-                                                         else 500 + 20 * int(h0 or 0))),
+                                                         else A_STAR_NODES[0] + A_STAR_NODES[1] * int(h0 or 0))),
                                progress=_tagged(progress, "fallback"))
                 expanded += r.expanded
                 generated += r.generated

@@ -246,6 +246,28 @@ class RecoveryGoal:
     def of(cls, domain: Domain, situation: Situation) -> RecoveryGoal:
         return cls(domain, situation.expected, goal_of(situation, domain))
 
+    def shortage(self, failure: State, new_objects: int, fed: set[Any]) -> str | None:
+        """Why the failure state cannot reach the goal for want of objects, or
+        None: every sound object of a replaced type that the expected state
+        has outside the stock must be matched by a sound object of that type
+        (a leftover or a defective one cannot stand for it), and there are
+        only the sound ones of the failure state and, for a type a feeder
+        supplies, the `new_objects` a plan may create."""
+        vocab = self.vocab
+        in_stock = {f.args[0] for f in self.expected.facts if type(f) is Struct and f.name in vocab.stock}
+        unusable = {f.args[0] for f in failure.facts if type(f) is Struct and f.name in vocab.unusable}
+        for part in sorted(self.types, key=writeq):
+            wanted = sorted((f.args[0] for f in self.expected.facts if type(f) is Struct and f.name == vocab.typed
+                             and f.args[1] == part and f.args[0] not in in_stock), key=writeq)
+            sound = [f.args[0] for f in failure.facts if type(f) is Struct and f.name == vocab.typed
+                     and f.args[1] == part and f.args[0] not in unusable]
+            have = len(sound) + (new_objects if part in fed else 0)
+            if len(wanted) > have:
+                return (f"the expected state has {len(wanted)} sound {writeq(part)} outside the stock "
+                        f"({', '.join(writeq(o) for o in wanted)}); the cell has {len(sound)} sound "
+                        f"{writeq(part)}" + ("" if part in fed else " and no feeder supplies one"))
+        return None
+
     def reached(self, state: State) -> bool:
         if not self.required <= state.facts:
             return False

@@ -90,6 +90,24 @@ def test_missing_pegs_mean_no_recovery(kb):
     assert r.unsolvable and "spacer_peg" in r.reason
 
 
+def test_spares_the_expected_state_keeps_out_of_stock_are_counted(kb):
+    """Along the paper's depth-first plan every lock pin ends up on the table;
+    with the pin being assembled defective, the expected state wants one more
+    sound pin than the cell has, and no feeder supplies them: no recovery."""
+    engine, domain, _ = kb
+    from recall.kb.planner import plan_problem
+    plan = plan_problem("cranfield", engine=engine, strategy="dfs").plan
+    i = next(k for k, op in enumerate(plan) if op.startswith("assemble(") and op.split(",")[3] == "p1")
+    state = validate(domain, "cranfield", plan[:i]).final_state
+    pins = {f.args[0] for f in state.facts if type(f) is Struct and f.name == "object_type"
+            and f.args[1].name == "lock_pin"}
+    assert pins <= {f.args[0] for f in state.facts if type(f) is Struct and f.name in ("object_on_table",
+                                                                                      "object_in_robot")}
+    s = make_situation(engine, "cranfield", plan[:i], plan[i], f"defective_part({plan[i].split(',')[2]})")
+    r = solve(domain, s)
+    assert r.unsolvable and "lock_pin" in r.reason and "no feeder" in r.reason and r.expanded == 0
+
+
 def test_the_api_takes_plain_facts_and_a_store(kb, tmp_path):
     from recall.kb.memory import EpisodeStore
     _, domain, _ = kb
