@@ -3,42 +3,20 @@
 The distribution claims this one import name; the source folders `lang/`,
 `kb/`, `sim/` and `repl/` install beneath it as `recall.lang`, `recall.kb`,
 `recall.sim` and `recall.repl` (see `package-dir` in pyproject.toml).
+
+`__version__` is looked up in the installed metadata when first asked for
+(importlib.metadata costs ~20 ms, more than many commands' own imports).
 """
 from __future__ import annotations
 
-import os
-import sys
-
-
-def _version() -> str:
-    """The installed distribution's version, read from its METADATA file
-    (importlib.metadata costs a third of a fast command's start-up)."""
-    for base in sys.path:
-        try:
-            names = os.listdir(base or ".")
-        except OSError:
-            continue
-        for name in names:
-            if name.startswith("recall-") and name.endswith(".dist-info") and name[7:8].isdigit():
-                try:
-                    with open(os.path.join(base or ".", name, "METADATA"), encoding="utf-8") as f:
-                        for line in f:
-                            if line.startswith("Version:"):
-                                return line.split(":", 1)[1].strip()
-                            if not line.strip():
-                                break
-                except OSError:
-                    continue
-    from importlib import metadata
-    try:
-        return metadata.version("recall")
-    except metadata.PackageNotFoundError:     # run from a source tree that was never installed
-        return "0+unknown"
-
 
 def __getattr__(name: str) -> str:
-    if name == "__version__":
-        value = _version()
-        globals()["__version__"] = value
-        return value
-    raise AttributeError(f"module 'recall' has no attribute {name!r}")
+    if name != "__version__":
+        raise AttributeError(f"module 'recall' has no attribute {name!r}")
+    from importlib import metadata
+    try:
+        version = metadata.version("recall")
+    except metadata.PackageNotFoundError:     # run from a source tree that was never installed
+        version = "0+unknown"
+    globals()["__version__"] = version
+    return version
