@@ -16,15 +16,22 @@ grounding, search), one after the other on this machine:
                 plan is checked against recall's recovery goal too.
 
 The campaign (--campaign) generates the situations systematically, along
-recall's nominal plan and along lama-first's nominal plan (a different valid
-plan of another length): every assemble operation x every already-assembled
+recall's nominal plan, lama-first's nominal plan and the paper's depth-first
+plan (valid plans of other lengths and orders; the depth-first one leaves
+spares on the table): every assemble operation x every already-assembled
 component in contact with the component being assembled, diagnosed
-defective_assembly; then, per assemble operation, two contacting components
-defective at once (the second one found at the same inspection:
-failure_observation/3); the part being assembled itself defective
-(defective_part), which needs a spare -- where none is left (a single lever,
-say), no recovery exists and recall must say so at once; and two defective
-pegs, which leaves fewer usable pegs than the product needs.
+defective_assembly; then, per assemble operation, two and three contacting
+components defective at once (the others found at the same inspection:
+failure_observation/3); a contact defective and the first component
+assembled too (a deep defect: nearly everything comes off); the part being
+assembled itself defective (defective_part), which needs a spare -- where
+none is left (a single lever, say), no recovery exists and recall must say
+so at once; that part and its first spare defective (a spare short); and two
+defective pegs, which leaves fewer usable pegs than the product needs.
+
+lama-first plans on `recall pddl --situation`, whose goal is recall's
+recovery goal written out; its plan is replayed by recall's validator and
+goal. Solvable means some plan reaches that goal.
 
 The table has one row per situation; the summary gives solved / solvable,
 the median and worst whole-process wall ratio recall / lama-first, the
@@ -334,16 +341,20 @@ def main() -> int:
 
 
 def summary(rows: list[dict]) -> None:
-    solvable = [r for r in rows if r["lama"].get("plan") or r["g"].get("valid") or r["u"].get("valid")]
+    # solvable: a plan reaches recall's recovery goal (recall's, or lama-first's
+    # checked by recall's validator and goal: the PDDL goal is the same goal)
+    solvable = [r for r in rows if r["lama_ok"] or r["g"].get("valid") or r["u"].get("valid")]
     unsolvable = [r for r in rows if r not in solvable]
+    weaker = [r for r in rows if r["lama"].get("plan") and not r["lama_ok"]]
     solved = [r for r in solvable if r["g"].get("valid")]
     solved_u = [r for r in solvable if r["u"].get("valid")]
     said_none = [r for r in unsolvable if r["g"].get("unsolvable")]
     wrong_none = [r for r in solvable if r["g"].get("unsolvable")]
-    ratios = [r["ratio"] for r in solvable if r["ratio"] is not None and r["lama"].get("plan")]
-    ratios_u = [r["u"]["wall"] / r["lama"]["wall"] for r in solvable if r["lama"].get("plan")]
-    longer = [r for r in solved if r["lama"].get("plan") and r["g"]["length"] > len(r["lama"]["plan"])]
-    shorter = [r for r in solved if r["lama"].get("plan") and r["g"]["length"] < len(r["lama"]["plan"])]
+    ratios = [r["ratio"] for r in solvable if r["ratio"] is not None and r["lama_ok"]]
+    ratios_u = [r["u"]["wall"] / r["lama"]["wall"] for r in solvable if r["lama_ok"]]
+    optimal = [r for r in solved if r["g"].get("optimal")]
+    longer = [r for r in solved if r["lama_ok"] and r["g"]["length"] > len(r["lama"]["plan"])]
+    shorter = [r for r in solved if r["lama_ok"] and r["g"]["length"] < len(r["lama"]["plan"])]
     by = {k: sum(1 for r in solved if r["g"].get("solved_by") == k) for k in ("skeleton", "fallback")}
     nodes = sum(r["g"].get("expanded", 0) for r in rows)
     secs = sum(r["g"].get("search_seconds", 0) for r in rows)
@@ -354,6 +365,7 @@ def summary(rows: list[dict]) -> None:
     print(f"  solved (guided)        {len(solved)} / {len(solvable)} solvable  "
           f"(skeleton {by['skeleton']}, fallback {by['fallback']})")
     print(f"  solved (fallback only) {len(solved_u)} / {len(solvable)}")
+    print(f"  proved optimal         {len(optimal)} / {len(solved)} guided plans")
     print(f"  no recovery exists     {len(said_none)} / {len(unsolvable)} reported as such"
           + (f", slowest {max(none_walls):.2f} s whole process" if none_walls else "")
           + (f"; WRONGLY for {len(wrong_none)} solvable" if wrong_none else "")
@@ -364,6 +376,10 @@ def summary(rows: list[dict]) -> None:
         print(f"  plans vs lama-first    {len(longer)} longer, {len(shorter)} shorter, "
               f"{len(solved) - len(longer) - len(shorter)} as long; lama-first's plans accepted by recall's goal: "
               f"{sum(1 for r in rows if r['lama_ok'])} / {sum(1 for r in rows if r['lama'].get('plan'))}")
+    if weaker:
+        print(f"  lama-first rejected    {len(weaker)} plans fail recall's validator or goal "
+              f"({', '.join(r['name'] for r in weaker[:6])}{', ...' if len(weaker) > 6 else ''}); "
+              f"the ratios leave them out")
     print(f"  recall search          {nodes} nodes in {secs:.2f} s: {nodes / secs if secs else 0:,.0f} nodes/s "
           f"(guided, search only)")
     print(f"  peak memory            {peak:.0f} MB (the largest recall process)")

@@ -240,22 +240,26 @@ class Grounder:
         return pool[i + 1] if i + 1 < len(pool) else None
 
     def _join(self, lits: list[Any], i: int, b: dict[int, Any], reached: _FactIndex, delta: _FactIndex,
-              src: int | None) -> Iterator[dict[int, Any]]:
-        if i == len(lits):
-            yield b
-            return
-        c = lits[i]
-        self._cond = c
-        if self.is_fluent(c):
-            if not self.is_changed(c):
-                facts = self.constants
+              src: int | None) -> list[dict[int, Any]]:
+        """The bindings that satisfy lits[i:] from b, in depth-first order
+        (computed a literal at a time: no generator per level)."""
+        out = [b]
+        for j in range(i, len(lits)):
+            c = lits[j]
+            self._cond = c
+            nxt: list[dict[int, Any]] = []
+            if self.is_fluent(c):
+                facts = (delta if j == src else reached) if self.is_changed(c) else self.constants
+                for cb in out:
+                    for nb, _ in self.matches(c, cb, facts):
+                        nxt.append(nb)
             else:
-                facts = delta if i == src else reached
-            for nb, _ in self.matches(c, b, facts):
-                yield from self._join(lits, i + 1, nb, reached, delta, src)
-        else:
-            for nb in self.static_solutions(c, b):
-                yield from self._join(lits, i + 1, nb, reached, delta, src)
+                for cb in out:
+                    nxt.extend(self.static_solutions(c, cb))
+            if not nxt:
+                return nxt
+            out = nxt
+        return out
 
     # -- three-valued check during the fixpoint: False only when constants decide it
     def _tri(self, c: Cond, b: dict[int, Any]) -> bool | None:
