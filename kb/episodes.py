@@ -233,13 +233,13 @@ def feature_holds(domain: Domain, definitions: list[tuple[Any, Any]], state: Sta
     for fdef, cond in definitions:
         fdef, cond = copy_term(Struct("p", (fdef, cond))).args
         mark = len(e.trail)
-        if e.unify(fdef, feature):
-            with e.overlay(state):
-                found = e.once(translate(cond))
-            if found:
-                e.undo_to(mark)
-                return True
-        e.undo_to(mark)
+        try:
+            if e.unify(fdef, feature):
+                with e.overlay(state):
+                    if e.once(translate(cond)):
+                        return True
+        finally:
+            e.undo_to(mark)
     return False
 
 

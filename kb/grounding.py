@@ -51,15 +51,16 @@ from .operators import Operator, frame_location, order_conditions
 from .task import FRESH_PREFIX, NEW, GroundingError, GroundOp, GroundTask, _and, _not, _or, next_fresh
 
 
-class _StateRead(Exception):
-    """A static literal's proof asked for a fluent."""
+class StateRead(Exception):
+    """A proof meant to read no planning state asked for a fluent."""
 
 
-class _NoState:
-    """The overlay while static literals are proved: reading a fluent is an error."""
+class NoState:
+    """The overlay of a proof that must not read the planning state (static
+    literals, state-independent features): reading a fluent raises StateRead."""
 
     def match(self, goal: Any) -> Iterable[Any]:
-        raise _StateRead(goal)
+        raise StateRead(goal)
 
 
 # ---------------------------------------------------------------------------
@@ -111,10 +112,10 @@ class Grounder:
             e = self.engine
             sols: list[tuple] = []
             try:
-                with e.overlay(_NoState()):
+                with e.overlay(NoState()):
                     for _ in e.run(inst):
                         sols.append(tuple(resolve(v) for v in free))
-            except _StateRead as exc:
+            except StateRead as exc:
                 raise GroundingError(
                     f"{frame_location(e, self._frame, 'op_functionality')}: operator {self._frame}: the "
                     f"condition {writeq(resolve(self._cond))} cannot be grounded: proving it reads the "

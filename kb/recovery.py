@@ -55,6 +55,7 @@ from .clustering import Cluster, skeleton_from_term
 from .conditions import parse, positive_keys
 from .episodes import Episode, abstraction, class_of, feature_definitions, feature_holds
 from .estimates import AssemblyEstimate, Target
+from .grounding import NoState, StateRead
 from .grounding import match_ground as match
 from .planner import Domain, Step, step_of
 from .search import best_first, gc_paused
@@ -194,6 +195,9 @@ class SkeletonSearch:
         self._definitions: dict[tuple[str, int], list] = {}
         self._states: dict[int, State] = {}
         self._capacity: dict[tuple, tuple] = {}
+        self._op_vars: dict[int, tuple[Any, list]] = {}
+        self._static_features: dict[Any, bool | None] = {}
+        self._op_shapes: dict[tuple, Any] = {}
         self._known: set | None = None
 
     def abstract(self, k: int) -> Any:
@@ -287,8 +291,21 @@ class SkeletonSearch:
             if entry.kind == "cluster":
                 out.append(("c", entry.cluster, entry.repeat))
             else:
-                out.append(("s", _shape(substitute(entry.op, subst))))
+                out.append(("s", self._op_shape(entry.op, subst)))
         return tuple(out)
+
+    def _op_shape(self, op: Any, subst: dict) -> Any:
+        """_shape(substitute(op, subst)), memoized by the values of op's own
+        variables (a rest is keyed once per child: most of its steps are bound
+        as they were at the parent)."""
+        hit = self._op_vars.get(id(op))
+        if hit is None:
+            hit = self._op_vars[id(op)] = (op, variables_of(op))
+        key = (id(op), tuple(_shape(subst[id(v)]) if id(v) in subst else "_" for v in hit[1]))
+        shape = self._op_shapes.get(key)
+        if shape is None:
+            shape = self._op_shapes[key] = _shape(substitute(op, subst))
+        return shape
 
     def score(self, verified0: int, total0: int, entry: _Entry, subst: dict, before: int) -> tuple[int, int]:
         """Features hold in the failure state, or (for an entity the recovery
@@ -318,11 +335,26 @@ class SkeletonSearch:
                 if defs is None:
                     defs = self._definitions[_functor(feature)] = [
                         d for d in self.definitions if _functor(d[0]) == _functor(feature)]
-                state = self._states.get(bits)
-                if state is None:
-                    state = self._states[bits] = self.task.state(bits)
-                hit = bool(defs) and feature_holds(self.domain, defs, state, feature)
+                hit = self._state_free(feature, defs)
+                if hit is None:
+                    state = self._states.get(bits)
+                    if state is None:
+                        state = self._states[bits] = self.task.state(bits)
+                    hit = bool(defs) and feature_holds(self.domain, defs, state, feature)
             self._features[key] = hit
+        return hit
+
+    def _state_free(self, feature: Any, defs: list) -> bool | None:
+        """Whether the feature holds when its proof reads no planning state (the
+        contacts and precedence graphs, say): then it holds in every state
+        alike, proved once. None when the proof asks for a fluent."""
+        if feature in self._static_features:
+            return self._static_features[feature]
+        try:
+            hit: bool | None = bool(defs) and feature_holds(self.domain, defs, NoState(), feature)
+        except StateRead:
+            hit = None
+        self._static_features[feature] = hit
         return hit
 
     def run(self, progress: Progress | None = None) -> tuple[list[int] | None, int, int]:
@@ -362,13 +394,12 @@ class SkeletonSearch:
                     s2 = match(first.op, abs_c, subst)
                     if s2 is None:
                         continue
-                    v, t = self.score(verified, total, first, s2, bits)
-                    children.append((child, k, after, s2, v, t))
+                    children.append((child, k, after, s2, first))
             relevant = self.relevant_nil({class_of(first.op) for first, _ in heads}) if rest else None
             for k, child in successors:
                 if class_of(self.abstract(k)) == "nil" and (relevant is None or task.ops[k].operator.name in relevant):
-                    children.append((child, k, rest, subst, verified, total))
-            for child, k, crest, csubst, v, t in children:
+                    children.append((child, k, rest, subst, None))
+            for child, k, crest, csubst, step in children:
                 generated += 1
                 g2 = g + task.ops[k].cost
                 if problem.reached(child):
@@ -394,6 +425,8 @@ class SkeletonSearch:
                 need_off, need_on = h_of[("work", sig)]
                 if off < need_off or on < need_on:
                     continue                           # the rest cannot do the work left
+                # the similarity only orders the nodes kept: scored once the child is
+                v, t = self.score(verified, total, step, csubst, bits) if step is not None else (verified, total)
                 nodes.append((child, ni, k, crest, csubst, g2, v, t))
                 heapq.heappush(heap, (g2 + h, self.length(crest), -g2, -(v / t if t else 1.0), next(counter),
                                       len(nodes) - 1))

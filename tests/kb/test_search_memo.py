@@ -197,3 +197,45 @@ def test_the_plan_command_warm_from_the_kept_task(tmp_path):
     cold, warm = (json.loads(r.stdout) for r in runs)
     assert cold["plan"] == warm["plan"] and warm["optimal"] is True and warm["length"] == 53
     assert list((tmp_path / "c" / "tasks").glob("*.bin"))
+
+
+@pytest.fixture(scope="module")
+def skeleton_search(problem):
+    domain, s, p = problem
+    from recall.kb.episodes import Episode
+    from recall.lang import Atom
+    search = recovery.SkeletonSearch(p, Episode(Atom("f"), Atom("d"), [], None, [], {}), s.failure, 10)
+    # a feature that reads the planning state, beside the kb's state-free ones
+    held = domain.engine.once_text("X = p(held_in(O, K), [part_in_pallet(O, K)])")["X"]
+    search.definitions = list(search.definitions) + [tuple(held.args)]
+    return search
+
+
+def _features(domain, s):
+    from recall.lang import Struct
+    comps = [sol["C"] for sol in domain.engine.solve_text("component_contacts(C, _)")]
+    stock = [f for f in s.failure.facts if getattr(f, "name", "") == "part_in_pallet"]
+    objs = sorted({f.args[0] for f in stock}, key=str)
+    pallets = sorted({f.args[1] for f in stock}, key=str)
+    return ([Struct("in_contact_with", (a, b)) for a in comps[:4] for b in comps] +
+            [Struct("held_in", (o, q)) for o in objs[:6] for q in pallets])
+
+
+@settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(st.lists(st.integers(min_value=0, max_value=10_000), min_size=1, max_size=40))
+def test_a_feature_holds_as_its_proof_in_the_state_says(problem, skeleton_search, choices):
+    """A feature whose proof reads no planning state is proved once for every
+    state; the answers on random reachable states are those of the proof in
+    each state, for state-free and state-reading features alike."""
+    domain, s, p = problem
+    from recall.kb.episodes import feature_holds
+    search = skeleton_search
+    steps = _walk(p.task, p.start, choices)
+    states = [next(steps)] + [child for _, _, child in steps]
+    feats = _features(domain, s)
+    for bits in states[-3:]:
+        for f in feats:
+            defs = [d for d in search.definitions if d[0].name == f.name]
+            assert search.holds(f, bits) == feature_holds(domain, defs, p.task.state(bits), f)
+    free = {f.name: search._state_free(f, [d for d in search.definitions if d[0].name == f.name]) for f in feats}
+    assert free["in_contact_with"] is not None and free["held_in"] is None
