@@ -85,16 +85,21 @@ def install_predicates(engine: Engine, path: str | Path | None = None) -> None:
     """failure_recovery_episode(FOp, FDg, Skeleton): the stored episodes, by unification."""
 
     def episodes(e: Engine, a: tuple) -> Iterator[bool]:
-        where = store_path(str(path) if path else None)
-        if not where.exists():
-            return
-        with EpisodeStore(where) as store:
-            stored = list(store.candidates(deref(a[0]), deref(a[1]))) \
-                if type(deref(a[0])) is Struct and type(deref(a[1])) is Struct else list(store.all())
-        for ep in stored:
-            mark = len(e.trail)
-            if e.unify(a[0], ep.fop) and e.unify(a[1], ep.fdg) and e.unify(a[2], ep.skeleton):
-                yield True
-            e.undo_to(mark)
+        return stored_episodes(e, a, path)
 
     engine.nondet("failure_recovery_episode", 3)(episodes)
+
+
+def stored_episodes(e: Engine, a: tuple, path: str | Path | None = None) -> Iterator[bool]:
+    """The solutions of failure_recovery_episode(FOp, FDg, Skeleton) = a."""
+    where = store_path(str(path) if path else None)
+    if not where.exists():
+        return
+    with EpisodeStore(where) as store:
+        stored = list(store.candidates(deref(a[0]), deref(a[1]))) \
+            if type(deref(a[0])) is Struct and type(deref(a[1])) is Struct else list(store.all())
+    for ep in stored:
+        mark = len(e.trail)
+        if e.unify(a[0], ep.fop) and e.unify(a[1], ep.fdg) and e.unify(a[2], ep.skeleton):
+            yield True
+        e.undo_to(mark)

@@ -22,9 +22,12 @@ def install(engine: Any, toplevel: Any = None) -> None:
     from recall.lang.engine import PrologThrow
     from recall.lang.terms import PString, Struct, Var, deref
 
-    from .episode_service import install_predicates, store_path
-
-    install_predicates(engine)
+    @engine.nondet("failure_recovery_episode", 3)
+    def _episodes(e: Any, a: tuple) -> Any:
+        # the episode services load on the first call (a query that never
+        # asks for an episode does not import them)
+        from .episode_service import stored_episodes
+        return stored_episodes(e, a)
 
     def text_arg(t: Any) -> str:
         from recall.lang.textutil import text_of
@@ -51,6 +54,7 @@ def install(engine: Any, toplevel: Any = None) -> None:
 
     @engine.det("show_episode", 1)
     def _show(e: Any, a: tuple) -> bool:
+        from .episode_service import store_path
         from .episodes import episode_from_stored, show_episode
         from .memory import EpisodeStore
         wanted = deref(a[0])
@@ -71,7 +75,7 @@ def install(engine: Any, toplevel: Any = None) -> None:
     def _recover(e: Any, a: tuple) -> bool:
         from recall.lang import RecallError
 
-        from .episode_service import NoEpisode, recover_situation, situation_from_file
+        from .episode_service import NoEpisode, recover_situation, situation_from_file, store_path
         from .memory import EpisodeStore
         try:
             engine2, domain, situation = situation_from_file(text_arg(a[0]))

@@ -17,7 +17,7 @@ from collections.abc import Callable
 from typing import Any
 
 from .compile import Clause, CStruct, Local
-from .parse_cache import compile_source
+from .parse_cache import compile_source, current_text_key
 from .terms import Atom, Goal, Struct, Var
 
 MAX_NODES = 120
@@ -158,7 +158,21 @@ class _Gen:
         self.emit(indent, f"if not unify({c}, {x}): return False")
 
 
-def generate(clause: Clause, engine: Any = None) -> Callable | None:
+def deferred(clause: Clause, engine: Any = None) -> Callable | None:
+    """The clause's function, generated on its first call (most consulted
+    clauses are never called in one run: loading the kb need not pay for
+    them); None when the clause keeps the generic path."""
+    if not eligible(clause):
+        return None
+    key = current_text_key()
+
+    def first_call(args: tuple, trail: list, unify: Callable, nxt: Any, height: int) -> Any:
+        fn = clause.fn = generate(clause, engine, key)
+        return fn(args, trail, unify, nxt, height)
+    return first_call
+
+
+def generate(clause: Clause, engine: Any = None, key: str | None = None) -> Callable | None:
     if not eligible(clause):
         return None
     g = _Gen(engine)
@@ -183,7 +197,7 @@ def generate(clause: Clause, engine: Any = None) -> Callable | None:
     g.emit(1, f"return {cont}")
     source = "\n".join(g.lines)
     namespace = dict(g.consts)
-    exec(compile_source(source, f"<clause {clause.source}:{clause.line}>"), namespace)
+    exec(compile_source(source, f"<clause {clause.source}:{clause.line}>", key), namespace)
     fn = namespace["clause_fn"]
     fn.source = source
     return fn

@@ -239,7 +239,7 @@ class Engine:
         # facts of a big table use the generic head match (generating code
         # for each of 10^6 facts would cost more than it saves).
         if generate and (clause.body or len(p.clauses) < CODEGEN_FACTS):
-            clause.fn = codegen.generate(clause, self)
+            clause.fn = codegen.deferred(clause, self)
         if source is not None and p.source is None:
             p.source = source
         p.add(clause, at_end)

@@ -155,21 +155,35 @@ _NEW: dict[str, dict[str, Any]] = {}            # text key -> codes compiled in 
 _current: list[str] = []                        # the key of the text being consulted
 CODE_FORMAT = b"recall-code-cache-2\n"
 _OTHER = "other"                                # code compiled outside a consult
+_SAVE_AT_EXIT: list[bool] = []                  # save_codes registered with atexit
 
 
 def _text_key() -> str:
     return _current[-1] if _current else _OTHER
 
 
-def compile_source(source: str, filename: str) -> Any:
-    """compile(source, filename, "exec"), memoized by the source text."""
+def current_text_key() -> str:
+    """The key of the text being consulted (the code compiled for it is kept with it)."""
+    return _text_key()
+
+
+def compile_source(source: str, filename: str, key: str | None = None) -> Any:
+    """compile(source, filename, "exec"), memoized by the source text; `key`
+    names the text the code is kept with (default: the one being consulted).
+    Code compiled after the consult (a clause generated on its first call)
+    is written out when the process ends."""
     code = _CODES.get(source)
     if code is None:
-        key = _text_key()
+        if key is None:
+            key = _text_key()
         code = _disk_codes(key).get(source)
         if code is None:
             code = compile(source, filename, "exec")
             _NEW.setdefault(key, {})[source] = code
+            if not _current and not _SAVE_AT_EXIT:
+                import atexit
+                atexit.register(save_codes)
+                _SAVE_AT_EXIT.append(True)
         _CODES[source] = code
     return code
 

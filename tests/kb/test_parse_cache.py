@@ -65,3 +65,29 @@ def test_op_directives_survive_the_cache(tmp_path, monkeypatch):
         e = Engine()
         e.consult_file(str(f))
         assert [str(s["X"]) for s in e.solve_text("rule(X ===> Y), X == a")]
+
+
+def test_a_clause_is_compiled_on_its_first_call(tmp_path, monkeypatch):
+    """Loading does not generate code for clauses no goal calls; the first call
+    generates it, and later calls run that code, with the same answers."""
+    monkeypatch.setenv("RECALL_CACHE_DIR", str(tmp_path / "cache"))
+    f = tmp_path / "k.pl"
+    f.write_text("len([], 0).\nlen([_|T], N) :- len(T, M), N is M + 1.\nunused(X) :- len(X, _).\n")
+    e = Engine()
+    e.consult_file(str(f))
+    clauses = {k: e.preds[k].clauses for k in (("len", 2), ("unused", 1))}
+    assert all(not hasattr(c.fn, "source") for cs in clauses.values() for c in cs)
+    assert [s["N"] for s in e.solve_text("len([a, b, c], N)")] == [3]
+    assert all(hasattr(c.fn, "source") for c in clauses[("len", 2)])
+    assert not hasattr(clauses[("unused", 1)][0].fn, "source")
+    assert [s["N"] for s in e.solve_text("len([a, b], N)")] == [2]
+
+
+def test_code_compiled_after_loading_is_kept_for_the_next_run(tmp_path):
+    prog = tmp_path / "p.pl"
+    prog.write_text("greet(X) :- atom_concat(hello_, X, Y), write(Y), nl.\n")
+    assert run(tmp_path, "run", str(prog), "-g", "greet(world)").stdout == "hello_world\n"
+    codes = [p for p in entries(tmp_path) if p.name.startswith("codes")]
+    assert any(str(prog).encode() in p.read_bytes() for p in codes)          # the clause's code
+    warm = run(tmp_path, "run", str(prog), "-g", "greet(world)")
+    assert warm.stdout == "hello_world\n" and "corrupt" not in warm.stderr

@@ -59,6 +59,14 @@ def test_commands_that_need_no_terminal_ui_do_not_import_it(argv):
     assert "recall.repl.toplevel" not in loaded and "recall.repl.cmd_sim" not in loaded
 
 
+def test_a_query_loads_the_kb_without_the_episode_services():
+    """The kb's predicates are there (failure_recovery_episode/3 among them),
+    the episode store and the planners load only when a goal asks for them."""
+    loaded = _modules_after(["query", "true"])
+    assert "recall.kb.repl_commands" in loaded
+    assert not {"recall.kb.episode_service", "recall.kb.memory", "recall.kb.recovery", "sqlite3"} & loaded
+
+
 def test_only_the_command_run_is_imported():
     loaded = _modules_after(["query", "--no-kb", "true"])
     code = "import sys, recall.repl.cmd_query\nprint('\\n'.join(sys.modules))"
