@@ -68,6 +68,13 @@ def test_bad_situation_files(tmp_path):
                      "plan_before_failure(w, cranfield, [get_tool(scara, gp_9, tp_1)]).\n")
     r = recall("recover", str(wrong), "--store", str(tmp_path / "e.sqlite"))
     assert r.returncode == 2 and "step 1" in r.stderr and "Traceback" not in r.stderr
+    # a failure state the kb cannot hold: an observed fact that is no fluent of the kb
+    odd = tmp_path / "odd.kb"
+    odd.write_text((SITUATIONS / "fig4_defective_sp1.kb").read_text()
+                   + "\nfailure_observation(fig4, [], [levitating(obj_1)]).\n")
+    for extra in ([], ["--unguided"]):
+        r = recall("recover", str(odd), "--store", str(tmp_path / "e.sqlite"), *extra)
+        assert r.returncode == 2 and "levitating(obj_1)" in r.stderr and "Traceback" not in r.stderr
     for cmd in ("learn", "recover"):
         assert recall(cmd, "--help").returncode == 0
 
