@@ -369,7 +369,7 @@ class EpisodeStore:
         if not isinstance(text, str):
             raise StoreError(f"{where}: its term is not text")
         try:
-            term, _ = read_term(text, source=f"{self.path}#episode{id_}")
+            term, _ = read_term(text, source=f"{self.path}#episode{id_}", cache=True)
         except RecallError as exc:
             raise StoreError(f"{where}: {str(exc).splitlines()[0]}") from None
         term = deref(term)

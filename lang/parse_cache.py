@@ -51,15 +51,18 @@ def _key(text: str, ops: OpTable, flags: dict[str, Any]) -> str:
     return h.hexdigest()
 
 
-def cached_read(read: Any, text: str, source: str, ops: OpTable, flags: dict[str, Any], on_clause: Any) -> list:
+def cached_read(read: Any, text: str, source: str, ops: OpTable, flags: dict[str, Any], on_clause: Any,
+                consulting: bool = True) -> list:
     """`read(text, source, ops, flags, on_clause=...)` through the cache: on a
     hit the items are loaded and `ops` and `flags` are updated as the parse
-    would have updated them."""
+    would have updated them. `consulting`: the text's clauses are loaded
+    next (their code is kept with the text)."""
     where = cache_dir()
     if where is None:
         return read(text, source, ops, flags, on_clause=on_clause)
     key = _key(text, ops, flags)
-    _current[:] = [key]                  # the code compiled next is this text's
+    if consulting:
+        _current[:] = [key]              # the code compiled next is this text's
     path = where / f"{key}.bin"
     try:
         blob = path.read_bytes()
@@ -180,7 +183,7 @@ def compile_source(source: str, filename: str, key: str | None = None) -> Any:
         if code is None:
             code = compile(source, filename, "exec")
             _NEW.setdefault(key, {})[source] = code
-            if not _current and not _SAVE_AT_EXIT:
+            if not _SAVE_AT_EXIT:
                 import atexit
                 atexit.register(save_codes)
                 _SAVE_AT_EXIT.append(True)

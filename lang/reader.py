@@ -613,12 +613,19 @@ def read_items(text: str, source: str = "<string>", ops: OpTable | None = None,
 
 
 def read_term(text: str, source: str = "<query>", ops: OpTable | None = None,
-              flags: dict[str, Any] | None = None) -> tuple[Any, dict[str, Var]]:
-    """One term from text, with or without its final '.'."""
+              flags: dict[str, Any] | None = None, cache: bool = False) -> tuple[Any, dict[str, Var]]:
+    """One term from text, with or without its final '.'. With `cache`, the
+    parse goes through the parse cache (lang.parse_cache): for texts read
+    again run after run, such as stored episodes."""
     stripped = text.rstrip()
     if not stripped.endswith(".") or stripped.endswith(("..", "=..")) and not stripped.endswith(" ."):
         text = stripped + " ."
-    items = read_items(text, source, ops, flags)
+    if cache:
+        from .parse_cache import cached_read
+        items = cached_read(read_items, text, source, (ops or STANDARD).copy(), dict(flags or {}), None,
+                            consulting=False)
+    else:
+        items = read_items(text, source, ops, flags)
     clauses = [i for i in items if isinstance(i, Clause)]
     if len(clauses) != 1 or len(items) != 1:
         raise PrologSyntaxError("expected exactly one term", source, 1, 1, text.splitlines()[0] if text else "")

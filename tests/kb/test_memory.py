@@ -47,6 +47,37 @@ def test_round_trip_keeps_shared_variables(store):
     assert "object_type(_" in writeq(found.skeleton) and "cross_bar" in writeq(found.skeleton)
 
 
+def test_a_stored_episode_is_parsed_once_then_read_from_the_parse_cache(tmp_path, monkeypatch):
+    """Every recovery reads the store's episodes: the second read of the same
+    text (a later run) comes from the parse cache, with variables shared as
+    stored; a corrupt cache entry is parsed again."""
+    import re
+
+    import recall.lang.reader as reader
+
+    def shape(t):
+        names = {}
+        return re.sub(r"_\d+", lambda m: names.setdefault(m.group(), f"V{len(names)}"), writeq(t))
+    monkeypatch.setenv("RECALL_CACHE_DIR", str(tmp_path / "cache"))
+    with EpisodeStore(tmp_path / "e.sqlite") as s:
+        s.add(*episode("e(assemble(R,T,O,C,P,Prod,F), defective_part(O), [[place(O),[]],[pick(X),[t(X,P)]]], [])"))
+        first = shape(next(iter(s.all())).skeleton)
+        parse = reader.read_items
+
+        def no_parser(*a, **k):
+            raise AssertionError("parsed again")
+        monkeypatch.setattr(reader, "read_items", no_parser)
+        (again,) = list(s.all())
+        assert shape(again.skeleton) == first and shape(again.fop) == "assemble(V0,V1,V2,V3,V4,V5,V6)"
+        for entry in (tmp_path / "cache").glob("*.bin"):
+            data = bytearray(entry.read_bytes())
+            data[-3] ^= 0xFF
+            entry.write_bytes(bytes(data))
+        monkeypatch.setattr(reader, "read_items", parse)
+        (third,) = list(s.all())
+        assert shape(third.skeleton) == first
+
+
 def test_most_specific_first_and_no_match(store):
     general = episode("e(assemble(R,T,O2,C2,P,Prod,F), defective_assembly(O1,C1,Prod,F), [general], [])")
     special = episode("e(assemble(R,T,O2,cb1,P,Prod,F), defective_assembly(O1,sp1,Prod,F), [special], [])")
