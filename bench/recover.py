@@ -16,15 +16,22 @@ grounding, search), one after the other on this machine:
                 plan is checked against recall's recovery goal too.
 
 The campaign (--campaign) generates the situations systematically, along
-recall's nominal plan and along lama-first's nominal plan (a different valid
-plan of another length): every assemble operation x every already-assembled
+recall's nominal plan, lama-first's nominal plan and the paper's depth-first
+plan (valid plans of other lengths and orders; the depth-first one leaves
+spares on the table): every assemble operation x every already-assembled
 component in contact with the component being assembled, diagnosed
-defective_assembly; then, per assemble operation, two contacting components
-defective at once (the second one found at the same inspection:
-failure_observation/3); the part being assembled itself defective
-(defective_part), which needs a spare -- where none is left (a single lever,
-say), no recovery exists and recall must say so at once; and two defective
-pegs, which leaves fewer usable pegs than the product needs.
+defective_assembly; then, per assemble operation, two and three contacting
+components defective at once (the others found at the same inspection:
+failure_observation/3); a contact defective and the first component
+assembled too (a deep defect: nearly everything comes off); the part being
+assembled itself defective (defective_part), which needs a spare -- where
+none is left (a single lever, say), no recovery exists and recall must say
+so at once; that part and its first spare defective (a spare short); and two
+defective pegs, which leaves fewer usable pegs than the product needs.
+
+lama-first plans on `recall pddl --situation`, whose goal is recall's
+recovery goal written out; its plan is replayed by recall's validator and
+goal. Solvable means some plan reaches that goal.
 
 The table has one row per situation; the summary gives solved / solvable,
 the median and worst whole-process wall ratio recall / lama-first, the
@@ -172,8 +179,10 @@ def nominal_plans(engine, fd: Path | None, timeout: float) -> list[tuple[str, li
                 plan = plan_from_pddl(plan_file.read_text().splitlines())
                 if validate(domain_for(engine), "cranfield", plan).ok:
                     plans.append(("lama", plan))
-    if len(plans) == 1:
-        plans.append(("dfs", plan_problem("cranfield", engine=engine, strategy="dfs").plan))
+    # the paper's depth-first strategy: a third order of assembly, when it differs
+    dfs = plan_problem("cranfield", engine=engine, strategy="dfs").plan
+    if dfs and all(dfs != p for _, p in plans) and validate(domain_for(engine), "cranfield", dfs).ok:
+        plans.append(("dfs", dfs))
     return plans
 
 
@@ -208,6 +217,7 @@ def generate(engine, outdir: Path, plans: list[tuple[str, list[str]]]) -> list[t
                 comp, prod, fix = writeq(op.args[3]), writeq(op.args[5]), writeq(op.args[6])
                 rep = {writeq(f.args[0]): writeq(f.args[1]) for f in state.facts
                        if type(f) is Struct and f.name == "represented_by"}
+                order = [writeq(_term(engine, t).args[3]) for t in plan[:i] if t.startswith("assemble(")]
                 done = [c for c in contacts.get(comp, []) if c in rep]
                 for x in done:
                     write("defective", f"{plan_name}_{i:02d}_{comp}_{x}",
@@ -217,8 +227,27 @@ def generate(engine, outdir: Path, plans: list[tuple[str, list[str]]]) -> list[t
                     write("two defective", f"{plan_name}_{i:02d}_{comp}_{x}_{y}",
                           f"defective_assembly({rep[x]}, {x}, {prod}, {fix})", text, plan[:i],
                           [f"defective({rep[y]})"])
+                if len(done) >= 3:
+                    x, y, z = done[-1], done[-2], done[-3]
+                    write("three defective", f"{plan_name}_{i:02d}_{comp}_{x}_{y}_{z}",
+                          f"defective_assembly({rep[x]}, {x}, {prod}, {fix})", text, plan[:i],
+                          [f"defective({rep[y]})", f"defective({rep[z]})"])
+                # a contact defective, and the first component assembled too (found at the
+                # same inspection): nearly everything comes off
+                base = next((c for c in order if c not in done and c != comp), None)
+                if done and base is not None:
+                    x = done[-1]
+                    write("deep defect", f"{plan_name}_{i:02d}_{comp}_{x}_deep_{base}",
+                          f"defective_assembly({rep[x]}, {x}, {prod}, {fix})", text, plan[:i],
+                          [f"defective({rep[base]})"])
                 write("defective part", f"{plan_name}_{i:02d}_{comp}_part",
                       f"defective_part({writeq(op.args[2])})", text, plan[:i])
+                # the part defective and its first spare too: the next spare, a feeder, or no recovery
+                part = writeq(op.args[4])
+                spare = _spares(state, part, exclude=writeq(op.args[2]))
+                if spare:
+                    write("spare short", f"{plan_name}_{i:02d}_{comp}_spare",
+                          f"defective_part({writeq(op.args[2])})", text, plan[:i], [f"defective({spare[0]})"])
                 pegs = [c for c in rep if writeq(_part(engine, c)) == "spacer_peg"]
                 if len(pegs) >= 2 and comp not in pegs and plan_name == plans[0][0]:
                     write("two pegs", f"{plan_name}_{i:02d}_{comp}_pegs",
@@ -233,11 +262,11 @@ def _part(engine, comp: str):
     return sol["P"] if sol else None
 
 
-def _spares(state, part: str) -> list[str]:
+def _spares(state, part: str, exclude: str = "") -> list[str]:
     typed = {writeq(f.args[0]) for f in state.facts if type(f) is Struct and f.name == "object_type"
              and writeq(f.args[1]) == part}
     return sorted(writeq(f.args[0]) for f in state.facts if type(f) is Struct and f.name == "part_in_pallet"
-                  and writeq(f.args[0]) in typed)[:1]
+                  and writeq(f.args[0]) in typed and writeq(f.args[0]) != exclude)[:1]
 
 
 # ---------------------------------------------------------------------------
@@ -312,16 +341,20 @@ def main() -> int:
 
 
 def summary(rows: list[dict]) -> None:
-    solvable = [r for r in rows if r["lama"].get("plan") or r["g"].get("valid") or r["u"].get("valid")]
+    # solvable: a plan reaches recall's recovery goal (recall's, or lama-first's
+    # checked by recall's validator and goal: the PDDL goal is the same goal)
+    solvable = [r for r in rows if r["lama_ok"] or r["g"].get("valid") or r["u"].get("valid")]
     unsolvable = [r for r in rows if r not in solvable]
+    weaker = [r for r in rows if r["lama"].get("plan") and not r["lama_ok"]]
     solved = [r for r in solvable if r["g"].get("valid")]
     solved_u = [r for r in solvable if r["u"].get("valid")]
     said_none = [r for r in unsolvable if r["g"].get("unsolvable")]
     wrong_none = [r for r in solvable if r["g"].get("unsolvable")]
-    ratios = [r["ratio"] for r in solvable if r["ratio"] is not None and r["lama"].get("plan")]
-    ratios_u = [r["u"]["wall"] / r["lama"]["wall"] for r in solvable if r["lama"].get("plan")]
-    longer = [r for r in solved if r["lama"].get("plan") and r["g"]["length"] > len(r["lama"]["plan"])]
-    shorter = [r for r in solved if r["lama"].get("plan") and r["g"]["length"] < len(r["lama"]["plan"])]
+    ratios = [r["ratio"] for r in solvable if r["ratio"] is not None and r["lama_ok"]]
+    ratios_u = [r["u"]["wall"] / r["lama"]["wall"] for r in solvable if r["lama_ok"]]
+    optimal = [r for r in solved if r["g"].get("optimal")]
+    longer = [r for r in solved if r["lama_ok"] and r["g"]["length"] > len(r["lama"]["plan"])]
+    shorter = [r for r in solved if r["lama_ok"] and r["g"]["length"] < len(r["lama"]["plan"])]
     by = {k: sum(1 for r in solved if r["g"].get("solved_by") == k) for k in ("skeleton", "fallback")}
     nodes = sum(r["g"].get("expanded", 0) for r in rows)
     secs = sum(r["g"].get("search_seconds", 0) for r in rows)
@@ -332,6 +365,7 @@ def summary(rows: list[dict]) -> None:
     print(f"  solved (guided)        {len(solved)} / {len(solvable)} solvable  "
           f"(skeleton {by['skeleton']}, fallback {by['fallback']})")
     print(f"  solved (fallback only) {len(solved_u)} / {len(solvable)}")
+    print(f"  proved optimal         {len(optimal)} / {len(solved)} guided plans")
     print(f"  no recovery exists     {len(said_none)} / {len(unsolvable)} reported as such"
           + (f", slowest {max(none_walls):.2f} s whole process" if none_walls else "")
           + (f"; WRONGLY for {len(wrong_none)} solvable" if wrong_none else "")
@@ -342,6 +376,10 @@ def summary(rows: list[dict]) -> None:
         print(f"  plans vs lama-first    {len(longer)} longer, {len(shorter)} shorter, "
               f"{len(solved) - len(longer) - len(shorter)} as long; lama-first's plans accepted by recall's goal: "
               f"{sum(1 for r in rows if r['lama_ok'])} / {sum(1 for r in rows if r['lama'].get('plan'))}")
+    if weaker:
+        print(f"  lama-first rejected    {len(weaker)} plans fail recall's validator or goal "
+              f"({', '.join(r['name'] for r in weaker[:6])}{', ...' if len(weaker) > 6 else ''}); "
+              f"the ratios leave them out")
     print(f"  recall search          {nodes} nodes in {secs:.2f} s: {nodes / secs if secs else 0:,.0f} nodes/s "
           f"(guided, search only)")
     print(f"  peak memory            {peak:.0f} MB (the largest recall process)")

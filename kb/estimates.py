@@ -124,6 +124,7 @@ class AssemblyEstimate:
         self._memo: dict[Any, float] = {}
         self._item_cache: dict[Any, Any] = {}
         self._tasks()
+        self._masks()
         self.reason: str | None = None          # why the last call found a dead end
         self.removals = self.assemblies = 0     # the last call's |R| and |M|
 
@@ -170,24 +171,81 @@ class AssemblyEstimate:
         return s
 
     # -- the estimate -------------------------------------------------------------
+    # A state is read in three parts, each a mask of its facts: the product
+    # (assembled components, what represents them, the fixture, defects),
+    # the stock (where each object is, its type) and the configuration (tool
+    # and pallet). The work is memoized per part: what must come off and go
+    # on per product part, the handling and feeds per product and stock, the
+    # total per whole; a search step changes one part at a time, so most
+    # calls are dictionary look-ups.
+    def _masks(self) -> None:
+        core = stock = conf = 0
+        for i, r in enumerate(self.roles):
+            if r is None:
+                continue
+            role = r[0]
+            if role in ("assembled", "rep", "fixture_with", "fixture_free", "defective"):
+                core |= 1 << i
+            if role in ("type", "pallet", "feeder", "robot", "table", "defective"):
+                stock |= 1 << i
+            if role in ("tool", "pallet_now"):
+                conf |= 1 << i
+        self._core_mask, self._stock_mask, self._conf_mask = core, stock, conf
+        self._stock_index()
+        self._whole: dict[tuple[int, int, int], tuple] = {}
+        self._by_core: dict[int, Any] = {}
+        self._by_stock: dict[tuple[int, int], Any] = {}
+        self._tool_costs: dict[tuple, float] = {}
+
     def __call__(self, bits: int) -> float | None:
-        self.reason = None
+        key = (bits & self._core_mask, bits & self._stock_mask, bits & self._conf_mask)
+        hit = self._whole.get(key)
+        if hit is None:
+            hit = self._whole[key] = self._estimate(*key)
+        value, self.reason, self.removals, self.assemblies = hit
+        return value
+
+    def parts(self, bits: int) -> tuple:
+        """(the product part, the stock part, (value, reason, |R|, |M|)) as the
+        memoized estimate reads the state."""
+        core, stock = bits & self._core_mask, bits & self._stock_mask
+        value = self(bits)
+        return (self._product_part(core), self._stock_part(core, stock),
+                (value, self.reason, self.removals, self.assemblies))
+
+    def from_scratch(self, bits: int) -> tuple:
+        """parts() with no memo and every part given the whole state (the
+        memoized estimate must equal it: a fact a part's mask left out would show)."""
+        names = ("_whole", "_by_core", "_by_stock", "_tool_costs", "_memo", "_item_cache")
+        saved = [getattr(self, n) for n in names]
+        for n in names:
+            setattr(self, n, {})
+        try:
+            return self._product_part(bits), self._stock_part(bits, bits), self._estimate(bits, bits, bits)
+        finally:
+            for n, v in zip(names, saved):
+                setattr(self, n, v)
+
+    def _product_part(self, core: int) -> Any:
+        """What must come off and go on: a tuple, or a dead end's reason (a str)."""
+        hit = self._by_core.get(core)
+        if hit is not None:
+            return hit
         t = self.target
         p = self.product
-        s = self._read(bits)
-        # the fixture
+        s = self._read(core)
         if s["fixture_with"] is t.product:
             fixture = 0
         elif s["fixture_with"] is not None:
-            self.reason = f"the fixture {writeq(t.fixture)} holds another product"
-            return None
+            hit = self._by_core[core] = f"the fixture {writeq(t.fixture)} holds another product"
+            return hit
         elif s["fixture_free"]:
             fixture = 1
         else:
-            self.reason = f"the fixture {writeq(t.fixture)} is not available"
-            return None
+            hit = self._by_core[core] = f"the fixture {writeq(t.fixture)} is not available"
+            return hit
         assembled = s["assembled"]
-        rep, types, defective = s["rep"], s["type"], s["defective"]
+        rep, defective = s["rep"], s["defective"]
         # what must come off, and what must go on
         remove = {c for c in assembled if rep.get(c) in defective or c not in t.components}
         if remove:
@@ -200,39 +258,14 @@ class AssemblyEstimate:
         need: dict[Any, int] = {}
         for c in missing:
             need[p.part[c]] = need.get(p.part[c], 0) + 1
-        avail: dict[Any, int] = {}
-        outside: dict[Any, int] = {}
-        pallets_of: dict[Any, set] = {}
-        for o, (kind, place) in s["where"].items():
-            if o in defective:
-                continue
-            part = types.get(o)
-            avail[part] = avail.get(part, 0) + 1
-            if kind == "pallet":
-                pallets_of.setdefault(part, set()).add(place)
-            else:
-                outside[part] = outside.get(part, 0) + 1
+        freed = []
         for c in remove:
             o = rep.get(c)
             if o is not None and o not in defective and o not in kept_objects:
-                part = p.part[c]
-                avail[part] = avail.get(part, 0) + 1
-                outside[part] = outside.get(part, 0) + 1
-        feeds = 0
-        for part, n in need.items():
-            short = n - avail.get(part, 0)
-            if short > 0:
-                if part in self.feeder_parts:
-                    feeds += short
-                else:
-                    self.reason = (f"no usable {writeq(part)} for {_names(c for c in missing if p.part[c] is part)}: "
-                                   f"{_stock_text(part, types, defective, s['where'])} and no feeder supplies one")
-                    return None
-        # handling: loads and unloads of the robot
+                freed.append(p.part[c])
         blocked = {c for c in missing if p.ancestors.get(c, frozenset()) & remove}
         defective_contact = {c for c in missing
                              if any(x in assembled and rep.get(x) in defective for x in p.contacts.get(c, ()))}
-        held = s["held"]
         forced = 0
         for c in remove:
             o = rep.get(c)
@@ -240,20 +273,8 @@ class AssemblyEstimate:
             if o in defective or all(x in blocked or x in defective_contact
                                      for x in missing if p.part[x] is part and x != c):
                 forced += 1
-        hs = 1 if held is not None else 0
-        if held is not None:
-            part = types.get(held)
-            usable = held not in defective and any(p.part[x] is part and x not in blocked
-                                                   and x not in defective_contact for x in missing)
-            if held in defective or not need.get(part) or (remove and not usable):
-                forced += 1
-        he = 1 if t.holding else 0
-        m, r = len(missing), len(remove)
-        self.removals, self.assemblies = r, m
-        handling = max(2 * m + 2 * forced + he - hs,
-                       2 * r + hs - he if r >= m - hs else 2 * m - hs - he)
-        # tools and pallets
-        t0 = s["tool"]
+        # parts of which an object held at the start is usable for the assembly
+        usable_parts = {p.part[x] for x in missing if x not in blocked and x not in defective_contact}
         rem = 0
         bit = self._bit
         for c in remove:
@@ -261,7 +282,149 @@ class AssemblyEstimate:
         for c in missing:
             rem |= 1 << bit[("on", c)]
         bad = frozenset(x for x in assembled if rep.get(x) in defective)
-        tool_cost = self._config_cost(rem, bad, t0, None, None)
+        hit = self._by_core[core] = (fixture, frozenset(remove), frozenset(missing), need, freed, forced,
+                                     frozenset(usable_parts), rem, bad)
+        return hit
+
+    def _stock_index(self) -> None:
+        """Masks that count the stock by part type: an object whose type is
+        fixed (one object_type/2 fact, in the initial state, never deleted)
+        counts through masks of its place facts; the others (new objects,
+        whose type depends on the feeder) are read fact by fact."""
+        task = self.task
+        types: dict[Any, list[int]] = {}
+        places: dict[Any, list[tuple[int, str, Any]]] = {}
+        self._robot: dict[int, Any] = {}
+        self._defective_bits: dict[int, Any] = {}
+        deleted = 0
+        for op in task.ops:
+            deleted |= op.delete
+        for i, r in enumerate(self.roles):
+            if r is None:
+                continue
+            role, a = r
+            if role == "type":
+                types.setdefault(a[0], []).append(i)
+            elif role in ("pallet", "feeder", "robot", "table"):
+                places.setdefault(a[0], []).append((i, role, a[1] if role == "pallet" else None))
+                if role == "robot":
+                    self._robot[i] = a[0]
+        fixed: dict[Any, Any] = {}
+        for o, ids in types.items():
+            if len(ids) == 1 and task.init >> ids[0] & 1 and not deleted >> ids[0] & 1:
+                fixed[o] = self.roles[ids[0]][1][1]
+        self._fixed_type = fixed
+        self._dynamic = [(o, [(1 << i, self.roles[i][1][1]) for i in types.get(o, [])],
+                          [(1 << i, role, pal) for i, role, pal in ps])
+                         for o, ps in places.items() if o not in fixed]
+        where_of: dict[Any, int] = {}
+        outside_of: dict[Any, int] = {}
+        pallet_of: dict[Any, dict[Any, int]] = {}
+        self._object_mask: dict[Any, int] = {}
+        for o, ps in places.items():
+            m = 0
+            for i, _, _ in ps:
+                m |= 1 << i
+            self._object_mask[o] = m
+            if o not in fixed:
+                continue
+            part = fixed[o]
+            for i, role, pal in ps:
+                where_of[part] = where_of.get(part, 0) | 1 << i
+                if role == "pallet":
+                    d = pallet_of.setdefault(part, {})
+                    d[pal] = d.get(pal, 0) | 1 << i
+                else:
+                    outside_of[part] = outside_of.get(part, 0) | 1 << i
+        self._where_of, self._outside_of, self._pallet_of = where_of, outside_of, pallet_of
+        self._robot_mask = sum(1 << i for i in self._robot)
+        dmask = 0
+        for i, r in enumerate(self.roles):
+            if r is not None and r[0] == "defective":
+                dmask |= 1 << i
+        self._defective_mask = dmask
+
+    def _defective_in(self, stock: int) -> tuple[frozenset, int]:
+        """The defective objects of the stock, and the mask of their place facts."""
+        d = stock & self._defective_mask
+        hit = self._defective_bits.get(d)
+        if hit is None:
+            objs = frozenset(self.roles[i][1][0] for i in ones(d))
+            m = 0
+            for o in objs:
+                m |= self._object_mask.get(o, 0)
+            hit = self._defective_bits[d] = (objs, m)
+        return hit
+
+    def _stock_part(self, core: int, stock: int) -> Any:
+        """Handling, feeds and the pallets the stock needs: a tuple, or a dead end's reason."""
+        key = (core, stock)
+        hit = self._by_stock.get(key)
+        if hit is not None:
+            return hit
+        prod = self._product_part(core)
+        if type(prod) is str:
+            hit = self._by_stock[key] = prod
+            return hit
+        fixture, remove, missing, need, freed, forced, usable_parts, rem, bad = prod
+        t = self.target
+        p = self.product
+        defective, dplaces = self._defective_in(stock)
+        sound = stock & ~dplaces
+        avail: dict[Any, int] = {}
+        outside: dict[Any, int] = {}
+        pallets_of: dict[Any, set] = {}
+        for part in need:
+            avail[part] = (sound & self._where_of.get(part, 0)).bit_count()
+            outside[part] = (sound & self._outside_of.get(part, 0)).bit_count()
+            pallets_of[part] = {pal for pal, m in self._pallet_of.get(part, {}).items() if sound & m}
+        for o, tbits, pbits in self._dynamic:
+            if o in defective:
+                continue
+            part = None
+            for tb, tp in tbits:
+                if stock & tb:
+                    part = tp
+            if part not in need:
+                continue
+            for pb, role, pal in pbits:
+                if stock & pb:
+                    avail[part] += 1
+                    if role == "pallet":
+                        pallets_of[part].add(pal)
+                    else:
+                        outside[part] += 1
+                    break
+        for part in freed:
+            avail[part] = avail.get(part, 0) + 1
+            outside[part] = outside.get(part, 0) + 1
+        feeds = 0
+        for part, n in need.items():
+            short = n - avail.get(part, 0)
+            if short > 0:
+                if part in self.feeder_parts:
+                    feeds += short
+                else:
+                    s = self._read(stock)
+                    hit = self._by_stock[key] = (
+                        f"no usable {writeq(part)} for {_names(c for c in missing if p.part[c] is part)}: "
+                        f"{_stock_text(part, s['type'], s['defective'], s['where'])} and no feeder supplies one")
+                    return hit
+        # handling: loads and unloads of the robot
+        held = None
+        x = stock & self._robot_mask
+        if x:
+            held = self._robot[ones(x)[-1]]
+        hs = 1 if held is not None else 0
+        if held is not None:
+            part = self._type_in(held, stock)
+            usable = held not in defective and part in usable_parts
+            if held in defective or not need.get(part) or (remove and not usable):
+                forced += 1
+        he = 1 if t.holding else 0
+        m, r = len(missing), len(remove)
+        handling = max(2 * m + 2 * forced + he - hs,
+                       2 * r + hs - he if r >= m - hs else 2 * m - hs - he)
         relaxed = {part for part in need if part in self.feeder_parts or outside.get(part, 0) > 0}
         needs = set()
         pallet_map = {}
@@ -273,13 +436,44 @@ class AssemblyEstimate:
                 (pal,) = pals
                 needs.add(pal)
                 pallet_map[part] = pal
-        pallet_cost = _pallet_cost(needs, s["pallet_now"], t.pallet)
-        resource = tool_cost + pallet_cost
         if not remove and forced == 0:
-            direct = self._config_cost(rem, bad, t0, s["pallet_now"], pallet_map)
-            resource = min(direct, tool_cost + pallet_cost + 2)
             handling = max(handling, 2 * m - hs - he)
-        return fixture + handling + feeds + resource
+        hit = self._by_stock[key] = (fixture + handling + feeds, needs, pallet_map, not remove and forced == 0)
+        return hit
+
+    def _type_in(self, o: Any, stock: int) -> Any:
+        part = self._fixed_type.get(o)
+        if part is not None:
+            return part
+        for obj, tbits, _ in self._dynamic:
+            if obj is o:
+                for tb, tp in tbits:
+                    if stock & tb:
+                        part = tp
+        return part
+
+    def _estimate(self, core: int, stock: int, conf: int) -> tuple:
+        """(value or None, reason, |R|, |M|) of the state with these parts."""
+        prod = self._product_part(core)
+        if type(prod) is str:
+            return None, prod, 0, 0
+        _, remove, missing, _, _, _, _, rem, bad = prod
+        part = self._stock_part(core, stock)
+        if type(part) is str:
+            return None, part, 0, 0
+        base, needs, pallet_map, direct_ok = part
+        s = self._read(conf)
+        t0, p0 = s["tool"], s["pallet_now"]
+        key = (rem, bad, t0)
+        tool_cost = self._tool_costs.get(key)
+        if tool_cost is None:
+            tool_cost = self._tool_costs[key] = self._config_cost(rem, bad, t0, None, None)
+        pallet_cost = _pallet_cost(needs, p0, self.target.pallet)
+        resource = tool_cost + pallet_cost
+        if direct_ok:
+            direct = self._config_cost(rem, bad, t0, p0, pallet_map)
+            resource = min(direct, tool_cost + pallet_cost + 2)
+        return base + resource, None, len(remove), len(missing)
 
     # -- the configuration search (dp/7 of planning.kb) ------------------------------------
     # Tasks are "off" (remove) and "on" (assemble) per component, one bit each;

@@ -51,15 +51,16 @@ from .operators import Operator, frame_location, order_conditions
 from .task import FRESH_PREFIX, NEW, GroundingError, GroundOp, GroundTask, _and, _not, _or, next_fresh
 
 
-class _StateRead(Exception):
-    """A static literal's proof asked for a fluent."""
+class StateRead(Exception):
+    """A proof meant to read no planning state asked for a fluent."""
 
 
-class _NoState:
-    """The overlay while static literals are proved: reading a fluent is an error."""
+class NoState:
+    """The overlay of a proof that must not read the planning state (static
+    literals, state-independent features): reading a fluent raises StateRead."""
 
     def match(self, goal: Any) -> Iterable[Any]:
-        raise _StateRead(goal)
+        raise StateRead(goal)
 
 
 # ---------------------------------------------------------------------------
@@ -83,11 +84,23 @@ class Grounder:
         self._formulas: dict[tuple, Any] = {}
         self._frame = ""
         self._cond: Any = None
+        self._is_fluent: dict[int, tuple[Any, bool, bool]] = {}   # id(literal) -> (it, fluent, changed)
 
     # -- literals -----------------------------------------------------------------
     def is_fluent(self, t: Any) -> bool:
-        k = _key(t)
-        return k in self.fluents or k == (NEW, 1)
+        hit = self._is_fluent.get(id(t))
+        if hit is None:
+            k = _key(t)
+            hit = self._is_fluent[id(t)] = (t, k in self.fluents or k == (NEW, 1), k in self.changed)
+        return hit[1]
+
+    def is_changed(self, t: Any) -> bool:
+        """A fluent literal some operation adds or deletes (the literal's key, memoized)."""
+        hit = self._is_fluent.get(id(t))
+        if hit is None:
+            self.is_fluent(t)
+            hit = self._is_fluent[id(t)]
+        return hit[2]
 
     def static_solutions(self, term: Any, b: dict[int, Any]) -> list[dict[int, Any]]:
         """Bindings of the term's free variables that the engine proves (memoized)."""
@@ -99,10 +112,10 @@ class Grounder:
             e = self.engine
             sols: list[tuple] = []
             try:
-                with e.overlay(_NoState()):
+                with e.overlay(NoState()):
                     for _ in e.run(inst):
                         sols.append(tuple(resolve(v) for v in free))
-            except _StateRead as exc:
+            except StateRead as exc:
                 raise GroundingError(
                     f"{frame_location(e, self._frame, 'op_functionality')}: operator {self._frame}: the "
                     f"condition {writeq(resolve(self._cond))} cannot be grounded: proving it reads the "
@@ -182,11 +195,12 @@ class Grounder:
                 for src in sources:
                     for b in self._join(lits, 0, {}, reached, delta, src):
                         inst = _inst(op.template, b)
-                        if inst in instances:
+                        ikey = _fk(inst)
+                        if ikey in instances:
                             continue
                         if any(self._tri(c, b) is False for c in complex_):
                             continue
-                        instances[inst] = (k, b)
+                        instances[ikey] = (k, b)
                         order.append(inst)
                         for a in op.add:
                             fact = _inst(a, b)
@@ -227,22 +241,26 @@ class Grounder:
         return pool[i + 1] if i + 1 < len(pool) else None
 
     def _join(self, lits: list[Any], i: int, b: dict[int, Any], reached: _FactIndex, delta: _FactIndex,
-              src: int | None) -> Iterator[dict[int, Any]]:
-        if i == len(lits):
-            yield b
-            return
-        c = lits[i]
-        self._cond = c
-        if self.is_fluent(c):
-            if _key(c) not in self.changed:
-                facts = self.constants
+              src: int | None) -> list[dict[int, Any]]:
+        """The bindings that satisfy lits[i:] from b, in depth-first order
+        (computed a literal at a time: no generator per level)."""
+        out = [b]
+        for j in range(i, len(lits)):
+            c = lits[j]
+            self._cond = c
+            nxt: list[dict[int, Any]] = []
+            if self.is_fluent(c):
+                facts = (delta if j == src else reached) if self.is_changed(c) else self.constants
+                for cb in out:
+                    for nb, _ in self.matches(c, cb, facts):
+                        nxt.append(nb)
             else:
-                facts = delta if i == src else reached
-            for nb, _ in self.matches(c, b, facts):
-                yield from self._join(lits, i + 1, nb, reached, delta, src)
-        else:
-            for nb in self.static_solutions(c, b):
-                yield from self._join(lits, i + 1, nb, reached, delta, src)
+                for cb in out:
+                    nxt.extend(self.static_solutions(c, cb))
+            if not nxt:
+                return nxt
+            out = nxt
+        return out
 
     # -- three-valued check during the fixpoint: False only when constants decide it
     def _tri(self, c: Cond, b: dict[int, Any]) -> bool | None:
@@ -250,7 +268,7 @@ class Grounder:
         if t is Lit:
             term = c.term
             if self.is_fluent(term):
-                if _key(term) in self.changed:
+                if self.is_changed(term):
                     return None
                 found = any(True for _ in self.matches(term, b, self.constants))
                 return found
@@ -311,22 +329,22 @@ class Grounder:
     def _compile(self, plans: list, instances: dict, order: list, reached: _FactIndex,
                  init: list[Any], pool: list[Any]) -> GroundTask:
         facts = sorted(reached.all(), key=_text)
-        index = {f: i for i, f in enumerate(facts)}
+        index = {_fk(f): i for i, f in enumerate(facts)}
         self._index = index
         self._reached = reached
         hidden = 0
         for f in facts:
             if f.name == NEW:
-                hidden |= 1 << index[f]
+                hidden |= 1 << index[_fk(f)]
         ops: list[GroundOp] = []
         for inst in sorted(order, key=_text):
-            k, b = instances[inst]
+            k, b = instances[_fk(inst)]
             op, lits, complex_ = plans[k]
             self._frame = op.name
             pre = 0
             for c in lits:
-                if self.is_fluent(c) and _key(c) in self.changed:
-                    pre |= 1 << index[_inst(c, b)]   # '$new'(Name) included
+                if self.is_fluent(c) and self.is_changed(c):
+                    pre |= 1 << index[_fk(_inst(c, b))]   # '$new'(Name) included
             formula = _and([self._formula_of(c, b) for c in complex_])
             if formula is False:
                 continue
@@ -334,15 +352,15 @@ class Grounder:
             dl = [_inst(d, b) for d in op.delete]
             al = [_inst(a, b) for a in op.add]
             for d in dl:
-                delete |= 1 << index[d]
+                delete |= 1 << index[_fk(d)]
             for a in al:
-                add |= 1 << index[a]
+                add |= 1 << index[_fk(a)]
             for v in op.fresh_vars:
                 name = b[id(v)]
-                delete |= 1 << index[Struct(NEW, (name,))]
+                delete |= 1 << index[(NEW, (name,))]
                 nxt = self._next_pool(name, pool)
                 if nxt is not None:
-                    add |= 1 << index[Struct(NEW, (nxt,))]
+                    add |= 1 << index[(NEW, (nxt,))]
             neg, nogoods, other = _classify(formula)
             pre |= _classify_pos(formula)
             if pre & neg:
@@ -350,9 +368,9 @@ class Grounder:
             ops.append(GroundOp(inst, op, pre, neg, tuple(nogoods), tuple(other), delete, add, op.cost, dl, al))
         init_bits = 0
         for f in init:
-            init_bits |= 1 << index[f]
+            init_bits |= 1 << index[_fk(f)]
         if pool:
-            init_bits |= 1 << index[Struct(NEW, (pool[0],))]
+            init_bits |= 1 << index[(NEW, (pool[0],))]
         return GroundTask(facts, ops, init_bits, hidden, pool, self.interchangeable)
 
     def _formula_of(self, c: Cond, b: dict[int, Any]) -> Any:
@@ -374,10 +392,11 @@ class Grounder:
         if t is Lit:
             term = c.term
             if self.is_fluent(term):
-                facts = self.constants if _key(term) not in self.changed else self._reached
-                if _key(term) not in self.changed:
+                changed = self.is_changed(term)
+                facts = self._reached if changed else self.constants
+                if not changed:
                     return any(True for _ in self.matches(term, b, facts))
-                return _or([self._index[f] for _, f in self.matches(term, b, facts)])
+                return _or([self._index[_fk(f)] for _, f in self.matches(term, b, facts)])
             self._cond = term
             return bool(self.static_solutions(term, b))
         if t is Not:
@@ -411,11 +430,11 @@ class Grounder:
         if type(c) is Lit:
             term = c.term
             if self.is_fluent(term):
-                changed = _key(term) in self.changed
+                changed = self.is_changed(term)
                 facts = self._reached if changed else self.constants
                 for nb, f in self.matches(term, b, facts):
                     for tail in self._conj(rest, nb):
-                        yield ([self._index[f]] if changed else []) + tail
+                        yield ([self._index[_fk(f)]] if changed else []) + tail
                 return
             self._cond = term
             for nb in self.static_solutions(term, b):
@@ -480,7 +499,7 @@ class _FactIndex:
     """Ground facts by predicate and first argument."""
 
     def __init__(self, facts: Iterable[Any]) -> None:
-        self._all: set[Any] = set()
+        self._all: dict[Any, Any] = {}     # _fk(fact) -> fact: tuple keys compare in C
         self._by: dict[tuple[str, int], tuple[list, dict]] = {}
         for f in facts:
             self.add(f)
@@ -490,9 +509,10 @@ class _FactIndex:
         return len(self._all)
 
     def add(self, f: Any) -> None:
-        if f in self._all:
+        k = _fk(f)
+        if k in self._all:
             return
-        self._all.add(f)
+        self._all[k] = f
         key = _key(f)
         entry = self._by.get(key)
         if entry is None:
@@ -502,13 +522,13 @@ class _FactIndex:
             entry[1].setdefault(f.args[0], []).append(f)
 
     def contains(self, f: Any) -> bool:
-        return f in self._all
+        return _fk(f) in self._all
 
     def has(self, key: tuple[str, int]) -> bool:
         return key in self._by
 
     def all(self) -> list[Any]:
-        return list(self._all)
+        return list(self._all.values())
 
     def candidates(self, key: tuple[str, int], first: Any) -> list[Any]:
         entry = self._by.get(key)
@@ -522,6 +542,12 @@ class _FactIndex:
 def _key(t: Any) -> tuple[str, int]:
     t = deref(t)
     return (t.name, len(t.args)) if type(t) is Struct else (getattr(t, "name", ""), 0)
+
+
+def _fk(f: Any) -> Any:
+    """A ground fact as a dict key: (name, args) tuples hash and compare in C
+    (atoms by identity), where Struct keys compare through term_equal."""
+    return (f.name, f.args) if type(f) is Struct else f
 
 
 def _walk(t: Any, b: dict[int, Any]) -> Any:

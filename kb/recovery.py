@@ -7,8 +7,10 @@ search that never gives up, and a quick answer when no recovery exists.
      estimate toward the expected state (kb.estimates). If the estimate finds
      a dead end at the start -- a part type short with no feeder, say a
      defective part and no other of its type in stock -- or a fact the expected state needs
-     is unreachable even with every delete ignored, no recovery exists: the
-     result says so, and why, in well under a second.
+     is unreachable even with every delete ignored, or the expected state
+     holds more sound objects of a replaced type outside the stock than the
+     cell has or can feed (spares the nominal plan left on the table, say),
+     no recovery exists: the result says so, and why, in well under a second.
   2. The skeleton-guided search (when an episode is given). Nodes are
      <state, plan, skeleton rest>. An abstract step admits only operations of
      its class (Fig. 6) whose abstraction matches it; logistics (the nil
@@ -30,7 +32,7 @@ search that never gives up, and a quick answer when no recovery exists.
   3. When the guided search fails or the skeleton does not fit (it is given
      50 + 4 x the initial estimate nodes), the complete fallback: A* with
      the recovery estimate, optimal; if a wide plateau of equal estimates
-     holds it past 500 + 20 x the initial estimate nodes, weighted A*
+     holds it past 2000 + 100 x the initial estimate nodes, weighted A*
      (weight 1.5, then 3) with the rest of the budget.
      `solved_by` says which of the two found the plan.
 
@@ -53,6 +55,7 @@ from .clustering import Cluster, skeleton_from_term
 from .conditions import parse, positive_keys
 from .episodes import Episode, abstraction, class_of, feature_definitions, feature_holds
 from .estimates import AssemblyEstimate, Target
+from .grounding import NoState, StateRead
 from .grounding import match_ground as match
 from .planner import Domain, Step, step_of
 from .search import best_first, gc_paused
@@ -66,8 +69,10 @@ DEFAULT_BUDGET = 20_000
 # close), so a small multiple of the estimate is plenty.
 GUIDED_NODES = (50, 4)      # 50 + 4 x the initial estimate, at most a quarter of the budget
 # The fallback's rounds: (weight on the estimate, nodes: a share of the budget,
-# or for A* 500 + 20 x the initial estimate).
+# or for A* 2000 + 100 x the initial estimate: a node costs some tens of
+# microseconds, and A* proves its plan optimal).
 FALLBACK = ((1.0, None), (1.5, 0.4), (3.0, 1.0))
+A_STAR_NODES = (2000, 100)
 
 Progress = Callable[[dict[str, Any]], None]
 
@@ -87,6 +92,8 @@ class RecoveryResult:
     episode: int | None = None            # the stored episode that guided it
     initial_estimate: float | None = None
     search_seconds: float = 0.0           # of `seconds`, the searches (not the grounding)
+    optimal: bool = False                 # proved: no recovery is cheaper (see plan_recovery)
+    cost: float | None = None
 
     @property
     def length(self) -> int:
@@ -97,7 +104,7 @@ class RecoveryResult:
                 "unsolvable": self.unsolvable, "reason": self.reason, "expanded": self.expanded,
                 "generated": self.generated, "seconds": round(self.seconds, 4),
                 "search_seconds": round(self.search_seconds, 4), "episode": self.episode,
-                "estimate": self.initial_estimate}
+                "estimate": self.initial_estimate, "cost": self.cost, "optimal": self.optimal}
 
 
 # ---------------------------------------------------------------------------
@@ -129,6 +136,7 @@ class RecoveryProblem:
         goal_facts = sorted(expected.facts, key=writeq)
         self.task: GroundTask = domain.task(failure, mklist(goal_facts))
         self.start = self.task.bits(failure)
+        self.failure = failure
         self.goal = RecoveryGoal(domain, expected, replaced_types)
         self.required = 0
         self.unreachable = [f for f in self.goal.required if not self.task.fact_bit(f)]
@@ -156,6 +164,9 @@ class RecoveryProblem:
             facts = ", ".join(writeq(f) for f in self.unreachable)
             return f"{facts} cannot be reached from the failure state" + (f": {why}" if why else
                                                                           " by any sequence of operations")
+        fed = getattr(self.estimate, "feeder_parts", None)
+        if why is None and fed is not None:
+            why = self.goal.shortage(self.failure, len(self.task.pool), fed)
         return why
 
 
@@ -181,7 +192,12 @@ class SkeletonSearch:
         self._successors: dict[int, list] = {}
         self._relevant: dict[frozenset, set[str]] = {}
         self._features: dict[Any, bool] = {}
+        self._definitions: dict[tuple[str, int], list] = {}
+        self._states: dict[int, State] = {}
         self._capacity: dict[tuple, tuple] = {}
+        self._op_vars: dict[int, tuple[Any, list]] = {}
+        self._static_features: dict[Any, bool | None] = {}
+        self._op_shapes: dict[tuple, Any] = {}
         self._known: set | None = None
 
     def abstract(self, k: int) -> Any:
@@ -275,8 +291,21 @@ class SkeletonSearch:
             if entry.kind == "cluster":
                 out.append(("c", entry.cluster, entry.repeat))
             else:
-                out.append(("s", _shape(substitute(entry.op, subst))))
+                out.append(("s", self._op_shape(entry.op, subst)))
         return tuple(out)
+
+    def _op_shape(self, op: Any, subst: dict) -> Any:
+        """_shape(substitute(op, subst)), memoized by the values of op's own
+        variables (a rest is keyed once per child: most of its steps are bound
+        as they were at the parent)."""
+        hit = self._op_vars.get(id(op))
+        if hit is None:
+            hit = self._op_vars[id(op)] = (op, variables_of(op))
+        key = (id(op), tuple(_shape(subst[id(v)]) if id(v) in subst else "_" for v in hit[1]))
+        shape = self._op_shapes.get(key)
+        if shape is None:
+            shape = self._op_shapes[key] = _shape(substitute(op, subst))
+        return shape
 
     def score(self, verified0: int, total0: int, entry: _Entry, subst: dict, before: int) -> tuple[int, int]:
         """Features hold in the failure state, or (for an entity the recovery
@@ -301,8 +330,31 @@ class SkeletonSearch:
             if variables_of(feature):
                 hit = False
             else:
-                hit = feature_holds(self.domain, self.definitions, self.task.state(bits), feature)
+                # only the definitions of the feature's own name can prove it
+                defs = self._definitions.get(_functor(feature))
+                if defs is None:
+                    defs = self._definitions[_functor(feature)] = [
+                        d for d in self.definitions if _functor(d[0]) == _functor(feature)]
+                hit = self._state_free(feature, defs)
+                if hit is None:
+                    state = self._states.get(bits)
+                    if state is None:
+                        state = self._states[bits] = self.task.state(bits)
+                    hit = bool(defs) and feature_holds(self.domain, defs, state, feature)
             self._features[key] = hit
+        return hit
+
+    def _state_free(self, feature: Any, defs: list) -> bool | None:
+        """Whether the feature holds when its proof reads no planning state (the
+        contacts and precedence graphs, say): then it holds in every state
+        alike, proved once. None when the proof asks for a fluent."""
+        if feature in self._static_features:
+            return self._static_features[feature]
+        try:
+            hit: bool | None = bool(defs) and feature_holds(self.domain, defs, NoState(), feature)
+        except StateRead:
+            hit = None
+        self._static_features[feature] = hit
         return hit
 
     def run(self, progress: Progress | None = None) -> tuple[list[int] | None, int, int]:
@@ -342,13 +394,12 @@ class SkeletonSearch:
                     s2 = match(first.op, abs_c, subst)
                     if s2 is None:
                         continue
-                    v, t = self.score(verified, total, first, s2, bits)
-                    children.append((child, k, after, s2, v, t))
+                    children.append((child, k, after, s2, first))
             relevant = self.relevant_nil({class_of(first.op) for first, _ in heads}) if rest else None
             for k, child in successors:
                 if class_of(self.abstract(k)) == "nil" and (relevant is None or task.ops[k].operator.name in relevant):
-                    children.append((child, k, rest, subst, verified, total))
-            for child, k, crest, csubst, v, t in children:
+                    children.append((child, k, rest, subst, None))
+            for child, k, crest, csubst, step in children:
                 generated += 1
                 g2 = g + task.ops[k].cost
                 if problem.reached(child):
@@ -358,7 +409,7 @@ class SkeletonSearch:
                         ni = nodes[ni][1]
                     path.reverse()
                     return path, expanded, generated
-                sig = task.signature(child)
+                sig = task.child_signature(bits, k, child)
                 key = (sig, self.rest_key(crest, csubst))
                 if key in seen:
                     continue
@@ -374,6 +425,8 @@ class SkeletonSearch:
                 need_off, need_on = h_of[("work", sig)]
                 if off < need_off or on < need_on:
                     continue                           # the rest cannot do the work left
+                # the similarity only orders the nodes kept: scored once the child is
+                v, t = self.score(verified, total, step, csubst, bits) if step is not None else (verified, total)
                 nodes.append((child, ni, k, crest, csubst, g2, v, t))
                 heapq.heappush(heap, (g2 + h, self.length(crest), -g2, -(v / t if t else 1.0), next(counter),
                                       len(nodes) - 1))
@@ -388,9 +441,29 @@ def operator_classes(domain: Domain) -> dict[str, str]:
     """Operator name -> its class in the operator taxonomy (Fig. 6)."""
     hit = _CLASSES.get(id(domain))
     if hit is None:
-        hit = _CLASSES[id(domain)] = {op.name: class_of(abstraction(domain.engine, op.template))
-                                      for op in domain.operators}
+        hit = _CLASSES[id(domain)] = {op.name: _class_of_template(domain, op.template) for op in domain.operators}
     return hit
+
+
+def _class_of_template(domain: Domain, template: Any) -> str:
+    """The class of the first taxonomy pair whose template unifies with the
+    operator's (abstract_operation/2's answer, without a proof per operator)."""
+    pairs = _TAXONOMY.get(id(domain))
+    if pairs is None:
+        pairs = _TAXONOMY[id(domain)] = _taxonomy_pairs(domain.engine)
+    e = domain.engine
+    key = _functor(template)
+    for tmpl, abstract in pairs:
+        if _functor(tmpl) != key:
+            continue
+        mark = len(e.trail)
+        fresh = copy_term(Struct("p", (tmpl, abstract)))
+        try:
+            if e.unify(fresh.args[0], template):
+                return class_of(fresh.args[1])
+        finally:
+            e.undo_to(mark)
+    return class_of(abstraction(e, template))
 
 
 _TAXONOMY: dict[int, list[tuple[Any, Any]]] = {}
@@ -519,10 +592,12 @@ def plan_recovery(domain: Domain, failure: State | Iterable[Any], failed_op: Any
                                   None, True, why, eid, None)
         if problem.reached(problem.start):
             return RecoveryResult([], [], 0, 0, time.perf_counter() - t0, True, episode is not None,
-                                  "fallback", episode=eid, initial_estimate=h0)
+                                  "fallback", episode=eid, initial_estimate=h0, optimal=True, cost=0)
         expanded = generated = 0
         path = None
         solved_by = None
+        proved = False                  # an A* round (weight 1) found the plan
+        lower = h0 or 0                 # a lower bound on the cost of any recovery
         t_search = time.perf_counter()
         if guided and episode is not None:
             bound = instantiate(domain.engine, episode, failed_op, diagnosis)
@@ -538,13 +613,15 @@ def plan_recovery(domain: Domain, failure: State | Iterable[Any], failed_op: Any
             for weight, share in FALLBACK:
                 r = best_first(problem.task, problem.start, problem.reached, problem.estimate, weight=weight,
                                max_expansions=max(1, min(left, int(share * budget) if share is not None
-                                                         else 500 + 20 * int(h0 or 0))),
+                                                         else A_STAR_NODES[0] + A_STAR_NODES[1] * int(h0 or 0))),
                                progress=_tagged(progress, "fallback"))
                 expanded += r.expanded
                 generated += r.generated
                 left -= r.expanded
+                if r.lower_bound is not None:
+                    lower = max(lower, r.lower_bound)
                 if r.solved:
-                    path, solved_by = r.path, "fallback"
+                    path, solved_by, proved = r.path, "fallback", weight == 1.0
                     break
                 if left <= 0:
                     break
@@ -554,8 +631,13 @@ def plan_recovery(domain: Domain, failure: State | Iterable[Any], failed_op: Any
         return RecoveryResult([], [], expanded, generated, seconds, False, episode is not None, None, False,
                               f"no plan within the budget of {budget} nodes", eid, h0, searching)
     steps = [step_of(problem.task.ops[k]) for k in path]
+    cost = sum(problem.task.ops[k].cost for k in path)
+    # optimal when A* with the admissible estimate found it, or when its cost
+    # meets a lower bound: the initial estimate, or the least f an A* round left open
+    optimal = proved or cost <= lower
     return RecoveryResult([s.text() for s in steps], steps, expanded, generated, seconds, True,
-                          episode is not None, solved_by, episode=eid, initial_estimate=h0, search_seconds=searching)
+                          episode is not None, solved_by, episode=eid, initial_estimate=h0, search_seconds=searching,
+                          optimal=optimal, cost=cost)
 
 
 def _tagged(progress: Progress | None, what: str) -> Progress | None:

@@ -36,6 +36,9 @@ class SearchResult:
     initial_estimate: float | None = None
     solved: bool = False
     best_f: float | None = None
+    # with weight 1 and an admissible estimate, a lower bound on the cost of
+    # any plan: the least f still open when the search stopped
+    lower_bound: float | None = None
 
 
 @contextmanager
@@ -106,13 +109,15 @@ def best_first(task: GroundTask, start: int, is_goal: Callable[[int], bool], est
                 break
             expanded += 1
             if max_expansions is not None and expanded > max_expansions:
+                if weight == 1.0:
+                    out.lower_bound = f     # popped in f order: nothing open is cheaper
                 break
             if expanded % progress_every == 1 % progress_every:   # the first expansion, then every n
                 _report(progress, t0, expanded, generated, f=f, g=g, open=len(heap))
             for k, child in task.successors(bits):
                 generated += 1
                 g2 = g + ops[k].cost
-                csig = task.signature(child)
+                csig = task.child_signature(bits, k, child)
                 if best_g.get(csig, float("inf")) <= g2:
                     continue
                 ch = h_cache.get(csig, False)
@@ -162,7 +167,7 @@ def depth_first(task: GroundTask, start: int, is_goal: Callable[[int], bool], es
             scored = []
             for i, (k, child) in enumerate(task.successors(bits)):
                 generated += 1
-                sig = task.signature(child)
+                sig = task.child_signature(bits, k, child)
                 if sig in visited:
                     continue
                 h = estimate(child)

@@ -149,7 +149,6 @@ class GroundTask:
         self.init = init
         self.hidden = hidden              # the '$new' facts: not part of a State
         self.pool = pool
-        self.by_text: dict[str, int] = {}
         self._trigger: list[list[int]] = [[] for _ in facts]
         self._always: list[int] = []
         share = [0] * len(facts)
@@ -162,6 +161,10 @@ class GroundTask:
                 self._trigger[min(ids, key=share.__getitem__)].append(k)
             else:
                 self._always.append(k)
+        self._triggers = 0                # the facts some operation is filed under
+        for i, ks in enumerate(self._trigger):
+            if ks:
+                self._triggers |= 1 << i
         self._signatures(interchangeable)
 
     # -- states ---------------------------------------------------------------
@@ -195,7 +198,7 @@ class GroundTask:
         ops = self.ops
         trigger = self._trigger
         out = [k for k in self._always if ops[k].applicable(bits)]
-        for i in ones(bits):
+        for i in ones(bits & self._triggers):
             for k in trigger[i]:
                 op = ops[k]
                 if bits & op.pre == op.pre and not bits & op.neg:
@@ -235,14 +238,68 @@ class GroundTask:
                 out.append((e, 1 << b))
             self._mentions.append(tuple(out))
         self._plain = plain
+        # per entity: the mask of the facts that mention it, and its description
+        # memoized on those facts (a state changes few of them at a time)
+        masks: dict[Any, int] = {}
+        for i, ms in enumerate(self._mentions):
+            for e, _ in ms:
+                masks[e] = masks.get(e, 0) | 1 << i
+        self._entities = [(m, [(1 << i, b) for i in ones(m) for e2, b in self._mentions[i] if e2 == e], {})
+                          for e, m in masks.items()]
+        self._sigs: dict[int, Any] = {}
+        self._vecs: dict[int, tuple[int, ...]] = {}     # state -> its entities' descriptions
+        self._touch: dict[int, list[int]] = {}          # operation -> the entities it changes
+
+    def _desc(self, j: int, bits: int) -> int:
+        """Entity j's description in the state (0: the state does not mention it)."""
+        mask, parts, memo = self._entities[j]
+        x = bits & mask
+        if not x:
+            return 0
+        d = memo.get(x)
+        if d is None:
+            d = 0
+            for fb, b in parts:
+                if x & fb:
+                    d |= b
+            memo[x] = d
+        return d
 
     def signature(self, bits: int) -> Any:
-        desc: dict[Any, int] = {}
-        mentions = self._mentions
-        for i in ones(bits & ~self._plain):
-            for e, b in mentions[i]:
-                desc[e] = desc.get(e, 0) | b
-        return (bits & self._plain, tuple(sorted(desc.values())))
+        """(the plain facts, the sorted descriptions of the entities the state mentions)."""
+        sig = self._sigs.get(bits)
+        if sig is not None:
+            return sig
+        desc = self._desc
+        vec = tuple(desc(j, bits) for j in range(len(self._entities)))
+        return self._signed(bits, vec)
+
+    def child_signature(self, parent: int, k: int, child: int) -> Any:
+        """signature(child) where child = apply(parent, k): only the entities
+        operation k touches are described again."""
+        sig = self._sigs.get(child)
+        if sig is not None:
+            return sig
+        vec = self._vecs.get(parent)
+        if vec is None:
+            return self.signature(child)
+        touch = self._touch.get(k)
+        if touch is None:
+            op = self.ops[k]
+            changed = op.delete | op.add
+            touch = self._touch[k] = [j for j, (mask, _, _) in enumerate(self._entities) if mask & changed]
+        if touch:
+            v = list(vec)
+            desc = self._desc
+            for j in touch:
+                v[j] = desc(j, child)
+            vec = tuple(v)
+        return self._signed(child, vec)
+
+    def _signed(self, bits: int, vec: tuple) -> Any:
+        self._vecs[bits] = vec
+        sig = self._sigs[bits] = (bits & self._plain, tuple(sorted([d for d in vec if d])))
+        return sig
 
 
 _BYTE_BITS = [tuple(j for j in range(8) if b >> j & 1) for b in range(256)]
