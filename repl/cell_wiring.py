@@ -27,13 +27,13 @@ class UsageError(RecallError):
 
 
 def writable(path: str, what: str, suffixes: tuple[str, ...]) -> Path:
-    """An output path that can be written, checked before the run (as `recall sim` checks its own)."""
-    from . import cmd_sim
+    """An output path that can be written, checked before the run."""
+    from .output_paths import OutputPathError
+    from .output_paths import writable as check
     try:
-        cmd_sim.writable(path, what, suffixes)
-    except cmd_sim.UsageError as e:
+        return check(path, what, suffixes)
+    except OutputPathError as e:
         raise UsageError(str(e)) from None
-    return Path(path)
 
 
 def store_location(arg: str | None) -> Path:

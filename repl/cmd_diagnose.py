@@ -32,7 +32,8 @@ def register(subparsers: Any) -> None:
     t.add_argument("--seed", type=int, default=1, help="campaign seed (default 1)")
     t.add_argument("--out", metavar="FILE.kb", help="model file (default: the shipped kb/diagnosis_model.kb)")
     t.add_argument("--envelope", metavar="FILE.kb",
-                   help="envelope file (default: the shipped kb/diagnosis_envelope.kb)")
+                   help="envelope file (default: beside --out as NAME_envelope.kb, else the shipped "
+                        "kb/diagnosis_envelope.kb)")
     t.add_argument("--problem", default=None,
                    help="the product whose runs to learn from (default: the kb's default_problem/1)")
     t.add_argument("--json", action="store_true", help="print a summary as JSON")
@@ -69,11 +70,11 @@ def cell_campaign(envelope: str | None = None, problem: str | None = None):
 
 
 def _writable(path: Path, what: str) -> None:
-    if path.is_dir() or not path.parent.is_dir():
-        raise UsageError(f"cannot write the {what} {path}: no such directory or a directory")
-    import os
-    if not os.access(path.parent, os.W_OK) or (path.exists() and not os.access(path, os.W_OK)):
-        raise UsageError(f"cannot write the {what} {path}: permission denied")
+    from .output_paths import OutputPathError, writable
+    try:
+        writable(path, f"the {what}")
+    except OutputPathError as e:
+        raise UsageError(str(e)) from None
 
 
 class UsageError(Exception):
@@ -105,7 +106,10 @@ def train(args: argparse.Namespace) -> int:
     if args.examples < 10 or args.nominal < 1:
         raise UsageError("--examples must be at least 10 and --nominal at least 1")
     out = Path(args.out) if args.out else MODEL_FILE
-    env_out = Path(args.envelope) if args.envelope else ENVELOPE_FILE
+    # A model written elsewhere takes its envelope with it: the shipped one is
+    # replaced only when the shipped model is.
+    env_out = Path(args.envelope) if args.envelope else \
+        out.with_name(out.stem + "_envelope.kb") if args.out else ENVELOPE_FILE
     _writable(out, "model file")
     _writable(env_out, "envelope file")
     command = (f"recall diagnose train --examples {args.examples} --nominal {args.nominal} "

@@ -96,10 +96,10 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _writable(path: str) -> None:
-    from . import cmd_sim
+    from .output_paths import OutputPathError, writable
     try:
-        cmd_sim.writable(path, "--render", (".png",))
-    except cmd_sim.UsageError as e:
+        writable(path, "--render", (".png",))
+    except OutputPathError as e:
         raise _Usage(str(e)) from None
 
 

@@ -17,12 +17,12 @@ from __future__ import annotations
 
 import argparse
 import json
-import os
 import sys
-from pathlib import Path
 from typing import Any
 
 from recall.sim.faults import FAULT_HELP, FaultSpecError, parse_faults
+
+from .output_paths import writable
 
 EPILOG = "fault specs (--fault, repeatable):\n" + FAULT_HELP + """
 plan files: a `recall plan --json` file ({"plan": [op, ...]}) or text with one
@@ -115,20 +115,6 @@ def run(args: argparse.Namespace) -> int:
     except (UsageError, FaultSpecError, RecallError) as e:
         print(f"recall sim: {e}", file=sys.stderr)
         return 2
-
-
-def writable(path: str, what: str, suffixes: tuple[str, ...]) -> None:
-    """An output path that can be written, checked before the run."""
-    p = Path(path)
-    if p.suffix.lower() not in suffixes:
-        raise UsageError(f"{what} {path}: expected a {' or '.join(suffixes)} file")
-    parent = p.parent if str(p.parent) else Path(".")
-    if p.is_dir():
-        raise UsageError(f"{what} {path}: is a directory")
-    if not parent.is_dir():
-        raise UsageError(f"{what} {path}: no such directory {parent}")
-    if not os.access(parent, os.W_OK) or (p.exists() and not os.access(p, os.W_OK)):
-        raise UsageError(f"{what} {path}: permission denied")
 
 
 def _run(args: argparse.Namespace) -> int:
