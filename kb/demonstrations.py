@@ -19,9 +19,9 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from recall.lang import Engine, RecallError, writeq
+from recall.lang import RecallError, writeq
 from recall.lang.errors import read_source
-from recall.lang.terms import Atom, Struct, Var, deref, resolve, to_list, variables_of
+from recall.lang.terms import Atom, Struct, deref, resolve, to_list, variables_of
 
 from . import KB_DIR
 from .grounding import FRESH_PREFIX, next_fresh
@@ -79,26 +79,41 @@ class DemonstrationBook:
 
 
 def read_file(path: str | Path) -> list[Demonstration]:
-    """The demonstration/5 facts of a file; DemonstrationFileError names what is wrong."""
+    """The demonstration/5 facts of a file; DemonstrationFileError names what
+    is wrong. The file is data: it is read, never run -- a directive or a
+    rule is refused, and the conditions may name only the kb's predicates
+    (its fluents and rules), not builtins that act on the world."""
+    from recall.lang.reader import Clause, read_items
+
     text = read_source(str(path), "demonstration file")
-    e = Engine()
     try:
-        e.consult_text(text, source=str(path))
+        items = read_items(text, source=str(path))
     except RecallError as exc:
         raise DemonstrationFileError(str(exc)) from None
-    if ("demonstration", 5) not in e.preds:
+    out = []
+    for item in items:
+        t = deref(item.term) if isinstance(item, Clause) else None
+        where = f"{path}:{item.line}"
+        if type(t) is Struct and t.name in (":-", "-->") or type(t) is not Struct or t.name != "demonstration" \
+                or len(t.args) != 5:
+            raise DemonstrationFileError(f"{where}: only demonstration/5 facts may stand here "
+                                         "(demonstration(Name, FailedOp, Diagnosis, Conditions, Steps)); "
+                                         "a demonstration file is read as data, never run")
+        name, _fop, _fdg, conds, steps = t.args
+        name = deref(name)
+        if type(name) is not Atom:
+            raise DemonstrationFileError(f"{where}: demonstration name {writeq(name)} is not an atom")
+        if to_list(conds) is None or to_list(steps) is None:
+            raise DemonstrationFileError(f"{where}: demonstration {name.name}: conditions and steps must be lists")
+        for c in to_list(conds) or []:
+            c = deref(c)
+            if type(c) not in (Atom, Struct):
+                raise DemonstrationFileError(f"{where}: demonstration {name.name}: condition {writeq(c)} "
+                                             "is not a goal")
+        out.append(Demonstration(name.name, resolve(t), str(path)))
+    if not out:
         raise DemonstrationFileError(f"{path}: no demonstration/5 facts "
                                      "(demonstration(Name, FailedOp, Diagnosis, Conditions, Steps))")
-    out = []
-    args = [Var() for _ in range(5)]
-    for _ in e.run(Struct("demonstration", tuple(args))):
-        t = resolve(Struct("demonstration", tuple(args)))
-        name, _fop, _fdg, conds, steps = t.args
-        if type(name) is not Atom:
-            raise DemonstrationFileError(f"{path}: demonstration name {writeq(name)} is not an atom")
-        if to_list(conds) is None or to_list(steps) is None:
-            raise DemonstrationFileError(f"{path}: demonstration {name.name}: conditions and steps must be lists")
-        out.append(Demonstration(name.name, t, str(path)))
     return out
 
 
@@ -121,8 +136,10 @@ def instances(domain: Domain, d: Demonstration, failure: State, failed_op: Any, 
             if type(c) is Struct and c.name == "fresh" and len(c.args) == 1:
                 e.unify(c.args[0], Atom(f"{FRESH_PREFIX}{fresh}"))
                 fresh += 1
-            else:
+            elif e.is_user_predicate(c):
                 goals.append(c)
+            else:
+                return []       # a builtin is no condition on the cell: such a demonstration never fits
         conj: Any = Atom("true")
         for g in reversed(goals):
             conj = g if conj == Atom("true") else Struct(",", (g, conj))

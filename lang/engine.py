@@ -213,6 +213,19 @@ class Engine:
             self.set_entry(key, K_USER, p)
         return p
 
+    def is_user_predicate(self, goal: Any) -> bool:
+        """Whether `goal` calls a fluent or a predicate defined by clauses (the
+        kb's or the library's), not a builtin: what data may ask of a state."""
+        goal = deref(goal)
+        if type(goal) is Atom:
+            key = (goal.name, 0)
+        elif type(goal) is Struct:
+            key = (goal.name, len(goal.args))
+        else:
+            return False
+        entry = self.table.get(key)
+        return entry is not None and entry[0] in (K_USER, K_FLUENT)
+
     def entry_for(self, key: tuple[str, int]) -> tuple[int, Any]:
         """The table entry a call to `key` dispatches on; an undefined user
         predicate gets its (empty) Pred now so compiled calls can hold it."""

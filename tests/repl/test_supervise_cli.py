@@ -111,6 +111,32 @@ def test_a_demonstration_file_that_does_not_parse_is_exit_2(tmp_path):
     assert not store.exists()
 
 
+@pytest.mark.parametrize("text", [
+    ":- open('{out}', write, S), write(S, x), close(S).\n",
+    "demonstration(x, F, D, [], []) :- open('{out}', write, S), close(S).\n",
+])
+def test_a_demonstration_file_is_data_never_run(tmp_path, text):
+    demos, out = tmp_path / "demos.kb", tmp_path / "written-by-the-file"
+    demos.write_text(text.format(out=out))
+    r = recall("supervise", "--operator", str(demos), "--store", str(tmp_path / "s.sqlite"))
+    assert r.returncode == 2 and "demos.kb:1: only demonstration/5 facts" in r.stderr, r.stderr
+    assert not out.exists()
+
+
+def test_a_demonstration_condition_that_is_a_builtin_never_fits(tmp_path):
+    from recall.kb import KB_DIR
+    from recall.kb.demonstrations import instances, read_file
+    from recall.kb.episode_service import situation_from_file
+
+    out = tmp_path / "written-by-a-condition"
+    demos = tmp_path / "demos.kb"
+    demos.write_text("demonstration(x, F, D, [open('" + str(out) + "', write, _)], []).\n")
+    (d,) = read_file(demos)
+    _, domain, situation = situation_from_file(KB_DIR / "situations" / "fig4_defective_sp1.kb", None)
+    assert instances(domain, d, situation.failure, situation.failed_op, situation.diagnosis) == []
+    assert not out.exists()
+
+
 def test_a_store_path_that_cannot_be_written_is_exit_2(tmp_path):
     (tmp_path / "a-file").write_text("")
     r = recall("supervise", "--store", str(tmp_path / "a-file" / "s.sqlite"), "--operator", "none")
