@@ -8,7 +8,7 @@ from . import arith
 from .engine import PrologThrow
 from .terms import Atom, PString, Struct, Var, to_list
 from .textutil import text_of
-from .writer import Writer
+from .writer import Writer, format_int
 
 
 def _format_error(message: str) -> PrologThrow:
@@ -111,7 +111,7 @@ def format_text(engine: Any, fmt: str, args: Any, column: int = 0) -> str:
             v = arith.evaluate(next_arg())
             if type(v) is not int:
                 raise PrologThrow(Struct("error", (Struct("format_argument_type", (Atom(d), v)), Var())))
-            s = str(abs(v))
+            s = format_int(abs(v))
             frac = ""
             if numarg:
                 s = s.rjust(numarg + 1, "0")

@@ -6,6 +6,7 @@ where two tokens would otherwise glue together (`1+ -2`, `- 1`, `a is b`).
 """
 from __future__ import annotations
 
+import decimal
 import math
 import re
 from collections.abc import Iterator
@@ -92,25 +93,47 @@ def format_float(value: float) -> str:
 
 
 def format_int(value: int) -> str:
-    """Decimal digits of an integer of any size: huge ones by divide and
-    conquer, which is faster than CPython's quadratic conversion."""
+    """Decimal digits of an integer of any size. CPython 3.11 converts in
+    quadratic time (a 30-million-digit power of two would take hours); a
+    huge one is converted through the decimal module, whose multiplication
+    is subquadratic, splitting by powers of two (CPython 3.12's own
+    _pylong.int_to_decimal_string): seconds."""
     if value.bit_length() < 60_000:
         return str(value)
-    sign = "-" if value < 0 else ""
-    value = abs(value)
-    parts: list[str] = []
-    # (value, d): value < 10**d; most significant chunk popped first.
-    work = [(value, int(value.bit_length() * 0.30103) + 1)]
-    while work:
-        v, d = work.pop()
-        if d <= 2000:
-            parts.append(str(v).rjust(d, "0"))
-            continue
-        half = d // 2
-        hi, lo = divmod(v, 10 ** half)
-        work.append((lo, half))
-        work.append((hi, d - half))
-    return sign + ("".join(parts).lstrip("0") or "0")
+    with decimal.localcontext() as ctx:
+        ctx.prec = decimal.MAX_PREC
+        ctx.Emax = decimal.MAX_EMAX
+        ctx.Emin = decimal.MIN_EMIN
+        ctx.traps[decimal.Inexact] = True
+        text = str(_to_decimal(abs(value), abs(value).bit_length(), {}))
+    return "-" + text if value < 0 else text
+
+
+_SMALL_BITS = 128
+
+
+def _power_of_two(w: int, memo: dict[int, Decimal]) -> Decimal:
+    hit = memo.get(w)
+    if hit is None:
+        if w <= _SMALL_BITS:
+            hit = Decimal(2) ** w
+        elif w - 1 in memo:
+            hit = memo[w - 1] + memo[w - 1]
+        else:
+            half = w >> 1
+            hit = _power_of_two(half, memo) * _power_of_two(w - half, memo)
+        memo[w] = hit
+    return hit
+
+
+def _to_decimal(n: int, bits: int, memo: dict[int, Decimal]) -> Decimal:
+    """n (< 2**bits) exactly; the recursion is log2(bits) deep."""
+    if bits <= _SMALL_BITS:
+        return Decimal(n)
+    half = bits >> 1
+    hi = n >> half
+    lo = n - (hi << half)
+    return _to_decimal(lo, half, memo) + _to_decimal(hi, bits - half, memo) * _power_of_two(half, memo)
 
 
 def format_number(value: int | float) -> str:

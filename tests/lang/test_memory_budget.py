@@ -149,6 +149,16 @@ def test_huge_integer_text_is_exact():
         assert int(format_int(value)) == value
 
 
+def test_a_thirty_million_digit_integer_is_printed_not_hung_on():
+    # 2^(10^8): CPython 3.11's own conversion is quadratic (hours); the digits
+    # are checked by their count, the first (Decimal power) and the last (pow mod 10^5) ones.
+    e = Engine()
+    answer = e.once_text("X is 2**100000000, format(atom(A), '~d', [X]), atom_length(A, N), "
+                         "sub_atom(A, 0, 5, _, First), sub_atom(A, _, 5, 0, Last)")
+    assert answer["N"] == 30103000
+    assert answer["First"].name == "36846" and answer["Last"].name == "09376"
+
+
 def test_solutions_of_builtins_count_toward_the_inference_limit():
     from recall.lang import InferenceLimitExceeded
     e = Engine()
