@@ -19,6 +19,7 @@ from lark import Lark, Token
 from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken
 
 from .errors import PrologSyntaxError
+from .integers import decimal_int
 from .memory import poll_memory
 from .operators import STANDARD, OpTable
 from .terms import DOT, NIL, Atom, PString, Struct, Var, mklist
@@ -162,7 +163,7 @@ def _int_value(text: str) -> int:
         return ord(unescape(body, "'")) if body.startswith("\\") else ord(body)
     if text.startswith(("0x", "0o", "0b")):
         return int(text[2:], {"x": 16, "o": 8, "b": 2}[text[1]])
-    return int(text.replace("_", ""))
+    return decimal_int(text.replace("_", ""))
 
 
 def _float_value(text: str) -> float:

@@ -6,13 +6,13 @@ where two tokens would otherwise glue together (`1+ -2`, `- 1`, `a is b`).
 """
 from __future__ import annotations
 
-import decimal
 import math
 import re
 from collections.abc import Iterator
 from decimal import Decimal
 from typing import Any
 
+from .integers import format_int
 from .operators import STANDARD, OpTable
 from .terms import (
     NIL,
@@ -90,50 +90,6 @@ def format_float(value: float) -> str:
     text = "".join(map(str, digits)).rstrip("0") or "0"
     mantissa = text[0] + "." + (text[1:] or "0")
     return f"{prefix}{mantissa}e{'+' if exp10 > 0 else '-'}{abs(exp10)}"
-
-
-def format_int(value: int) -> str:
-    """Decimal digits of an integer of any size. CPython 3.11 converts in
-    quadratic time (a 30-million-digit power of two would take hours); a
-    huge one is converted through the decimal module, whose multiplication
-    is subquadratic, splitting by powers of two (CPython 3.12's own
-    _pylong.int_to_decimal_string): seconds."""
-    if value.bit_length() < 60_000:
-        return str(value)
-    with decimal.localcontext() as ctx:
-        ctx.prec = decimal.MAX_PREC
-        ctx.Emax = decimal.MAX_EMAX
-        ctx.Emin = decimal.MIN_EMIN
-        ctx.traps[decimal.Inexact] = True
-        text = str(_to_decimal(abs(value), abs(value).bit_length(), {}))
-    return "-" + text if value < 0 else text
-
-
-_SMALL_BITS = 128
-
-
-def _power_of_two(w: int, memo: dict[int, Decimal]) -> Decimal:
-    hit = memo.get(w)
-    if hit is None:
-        if w <= _SMALL_BITS:
-            hit = Decimal(2) ** w
-        elif w - 1 in memo:
-            hit = memo[w - 1] + memo[w - 1]
-        else:
-            half = w >> 1
-            hit = _power_of_two(half, memo) * _power_of_two(w - half, memo)
-        memo[w] = hit
-    return hit
-
-
-def _to_decimal(n: int, bits: int, memo: dict[int, Decimal]) -> Decimal:
-    """n (< 2**bits) exactly; the recursion is log2(bits) deep."""
-    if bits <= _SMALL_BITS:
-        return Decimal(n)
-    half = bits >> 1
-    hi = n >> half
-    lo = n - (hi << half)
-    return _to_decimal(lo, half, memo) + _to_decimal(hi, bits - half, memo) * _power_of_two(half, memo)
 
 
 def format_number(value: int | float) -> str:

@@ -9,10 +9,12 @@ import subprocess
 import sys
 
 import pytest
+from hypothesis import given, settings
+from hypothesis import strategies as st
 
 from recall.lang import Engine, PrologError
+from recall.lang.integers import decimal_int, format_int
 from recall.lang.memory import apply_budget, default_limit, memory_limit, parse_size, set_memory_limit
-from recall.lang.writer import format_int
 
 GB = 10 ** 9
 MEASURE = """
@@ -157,6 +159,21 @@ def test_a_thirty_million_digit_integer_is_printed_not_hung_on():
                          "sub_atom(A, 0, 5, _, First), sub_atom(A, _, 5, 0, Last)")
     assert answer["N"] == 30103000
     assert answer["First"].name == "36846" and answer["Last"].name == "09376"
+
+
+@settings(max_examples=40, deadline=None)
+@given(st.integers(min_value=0, max_value=10 ** 12_000) | st.integers(min_value=-(2 ** 250_000), max_value=0))
+def test_integer_text_both_ways_agrees_with_python(value):
+    assert format_int(value) == str(value)
+    assert decimal_int(str(abs(value))) == abs(value)
+
+
+def test_a_three_million_digit_literal_is_read():
+    e = Engine()
+    n, m = 3_000_000, 1_000_003
+    answer = e.once_text("X = " + "7" * n + f", Y is X mod {m}")
+    # 77...7 (n sevens) = 7 (10^n - 1) / 9
+    assert answer["Y"] == 7 * (pow(10, n, 9 * m) - 1) // 9 % m
 
 
 def test_solutions_of_builtins_count_toward_the_inference_limit():
