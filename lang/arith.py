@@ -10,7 +10,7 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-from .engine import domain_error, evaluation_error, instantiation_error, type_error
+from .engine import PrologError, domain_error, evaluation_error, instantiation_error, type_error
 from .memory import reserve_bits
 from .terms import NIL, Atom, PString, Struct, Var, deref
 
@@ -70,12 +70,26 @@ def _floordiv(a: Any, b: Any) -> int:
     return a // b
 
 
+# CPython raises big integers to big powers in about n^1.6 time: 7^(10^7)
+# (28 million bits) takes 5 s, 7^(10^8) minutes. A power of a base that is
+# not a power of two is refused past this size, with a resource error, where
+# GMP-based systems answer at once; powers of two are shifts and stay fast.
+POWER_BITS_LIMIT = 1 << 25
+
+
+def _int_power(a: int, b: int) -> int:
+    bits = b * (a.bit_length() - 1)
+    reserve_bits(bits)
+    if bits > POWER_BITS_LIMIT and abs(a) & (abs(a) - 1):
+        raise PrologError(Struct("error", (Struct("resource_error", (Atom("integer_size"),)), Var())))
+    return a ** b
+
+
 def _power(a: Any, b: Any) -> Any:
     """`**`: integer for integer arguments with a non-negative exponent."""
     if type(a) is int and type(b) is int:
         if b >= 0:
-            reserve_bits(b * (a.bit_length() - 1))
-            return a ** b
+            return _int_power(a, b)
         if a in (1, -1):
             return 1 if a == 1 or b % 2 == 0 else -1
         if a == 0:
@@ -88,8 +102,7 @@ def _caret(a: Any, b: Any) -> Any:
     """`^`: integer power; a negative exponent is an error unless the base is ±1."""
     if type(a) is int and type(b) is int:
         if b >= 0:
-            reserve_bits(b * (a.bit_length() - 1))
-            return a ** b
+            return _int_power(a, b)
         if a == 1:
             return 1
         if a == -1:

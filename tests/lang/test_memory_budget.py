@@ -168,6 +168,15 @@ def test_integer_text_both_ways_agrees_with_python(value):
     assert decimal_int(str(abs(value))) == abs(value)
 
 
+def test_a_power_too_big_to_compute_soon_is_a_resource_error_and_powers_of_two_are_not():
+    e = Engine()
+    for goal in ("X is 7^(10^8)", "X is 7**(10^8)", "X is (-3)^(10^9)"):
+        answer = e.once_text(f"catch({goal}, error(resource_error(R), _), true)")
+        assert answer is not None and answer["R"].name == "integer_size", goal
+    assert e.once_text("X is 2^(10^8), Y is X mod 1000")["Y"] == pow(2, 10 ** 8, 1000)
+    assert e.once_text("X is 7^(10^5), Y is X mod 1000")["Y"] == pow(7, 10 ** 5, 1000)
+
+
 def test_a_three_million_digit_literal_is_read():
     e = Engine()
     n, m = 3_000_000, 1_000_003
