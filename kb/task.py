@@ -49,36 +49,30 @@ def next_fresh(facts: Iterable[Any]) -> int:
 # ---------------------------------------------------------------------------
 # ground formulas: True, False, an int (fact id), ("and", parts), ("or", parts), ("not", f)
 
-def _and(parts: list[Any]) -> Any:
+def _junction(op: str, unit: bool, parts: list[Any]) -> Any:
+    """`and` (unit True) or `or` (unit False) of parts: nested ones of the
+    same kind flattened, the unit dropped, the other constant absorbing."""
     out = []
     for p in parts:
-        if p is False:
-            return False
-        if p is True:
+        if p is (not unit):
+            return not unit
+        if p is unit:
             continue
-        if type(p) is tuple and p[0] == "and":
+        if type(p) is tuple and p[0] == op:
             out.extend(p[1])
         else:
             out.append(p)
     if not out:
-        return True
-    return out[0] if len(out) == 1 else ("and", tuple(out))
+        return unit
+    return out[0] if len(out) == 1 else (op, tuple(out))
+
+
+def _and(parts: list[Any]) -> Any:
+    return _junction("and", True, parts)
 
 
 def _or(parts: list[Any]) -> Any:
-    out = []
-    for p in parts:
-        if p is True:
-            return True
-        if p is False:
-            continue
-        if type(p) is tuple and p[0] == "or":
-            out.extend(p[1])
-        else:
-            out.append(p)
-    if not out:
-        return False
-    return out[0] if len(out) == 1 else ("or", tuple(out))
+    return _junction("or", False, parts)
 
 
 def _not(p: Any) -> Any:
