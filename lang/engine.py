@@ -214,8 +214,9 @@ class Engine:
         return p
 
     def is_user_predicate(self, goal: Any) -> bool:
-        """Whether `goal` calls a fluent or a predicate defined by clauses (the
-        kb's or the library's), not a builtin: what data may ask of a state."""
+        """Whether `goal` calls a fluent or a predicate the consulted files
+        define -- not a builtin, nor a library predicate (maplist/2 and its
+        kind call any goal): what data may ask of a state."""
         goal = deref(goal)
         if type(goal) is Atom:
             key = (goal.name, 0)
@@ -224,7 +225,7 @@ class Engine:
         else:
             return False
         entry = self.table.get(key)
-        return entry is not None and entry[0] in (K_USER, K_FLUENT)
+        return entry is not None and (entry[0] == K_FLUENT or entry[0] == K_USER and key not in self.library_keys)
 
     def entry_for(self, key: tuple[str, int]) -> tuple[int, Any]:
         """The table entry a call to `key` dispatches on; an undefined user

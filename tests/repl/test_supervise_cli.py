@@ -130,11 +130,12 @@ def test_a_demonstration_condition_that_is_a_builtin_never_fits(tmp_path):
 
     out = tmp_path / "written-by-a-condition"
     demos = tmp_path / "demos.kb"
-    demos.write_text("demonstration(x, F, D, [open('" + str(out) + "', write, _)], []).\n")
-    (d,) = read_file(demos)
     _, domain, situation = situation_from_file(KB_DIR / "situations" / "fig4_defective_sp1.kb", None)
-    assert instances(domain, d, situation.failure, situation.failed_op, situation.diagnosis) == []
-    assert not out.exists()
+    for condition in (f"open('{out}', write, _)", f"maplist(open('{out}', write), [_])"):
+        demos.write_text(f"demonstration(x, F, D, [{condition}], []).\n")
+        (d,) = read_file(demos)
+        assert instances(domain, d, situation.failure, situation.failed_op, situation.diagnosis) == []
+        assert not out.exists(), condition
 
 
 def test_a_store_path_that_cannot_be_written_is_exit_2(tmp_path):
