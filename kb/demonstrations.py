@@ -136,10 +136,10 @@ def instances(domain: Domain, d: Demonstration, failure: State, failed_op: Any, 
             if type(c) is Struct and c.name == "fresh" and len(c.args) == 1:
                 e.unify(c.args[0], Atom(f"{FRESH_PREFIX}{fresh}"))
                 fresh += 1
-            elif e.is_user_predicate(c):
+            elif state_query(e, c):
                 goals.append(c)
             else:
-                return []       # a builtin is no condition on the cell: such a demonstration never fits
+                return []       # a builtin that acts is no condition on the cell: such a demonstration never fits
         conj: Any = Atom("true")
         for g in reversed(goals):
             conj = g if conj == Atom("true") else Struct(",", (g, conj))
@@ -153,6 +153,22 @@ def instances(domain: Domain, d: Demonstration, failure: State, failed_op: Any, 
     finally:
         e.undo_to(mark)
     return out
+
+
+# Control and comparison: they only combine or test what the kb's predicates say.
+_CONNECTIVES = {("\\+", 1), ("not", 1), (",", 2), (";", 2), ("->", 2)}
+_TESTS = {"=", "\\=", "==", "\\==", "<", ">", "=<", ">=", "=:=", "=\\=", "is"}
+
+
+def state_query(e: Any, c: Any) -> bool:
+    """Whether a condition only asks the state and the kb: their predicates,
+    combined by negation, conjunction, disjunction and if-then, and tests."""
+    c = deref(c)
+    if type(c) is Struct and (c.name, len(c.args)) in _CONNECTIVES:
+        return all(state_query(e, a) for a in c.args)
+    if type(c) is Struct and len(c.args) == 2 and c.name in _TESTS:
+        return True
+    return e.is_user_predicate(c)
 
 
 def fits(domain: Domain, state: State, steps: list[Any], goal: RecoveryGoal) -> bool:

@@ -131,7 +131,8 @@ def test_a_demonstration_condition_that_is_a_builtin_never_fits(tmp_path):
     out = tmp_path / "written-by-a-condition"
     demos = tmp_path / "demos.kb"
     _, domain, situation = situation_from_file(KB_DIR / "situations" / "fig4_defective_sp1.kb", None)
-    for condition in (f"open('{out}', write, _)", f"maplist(open('{out}', write), [_])"):
+    for condition in (f"open('{out}', write, _)", f"maplist(open('{out}', write), [_])",
+                      f"\\+ \\+ open('{out}', write, _)"):
         demos.write_text(f"demonstration(x, F, D, [{condition}], []).\n")
         (d,) = read_file(demos)
         assert instances(domain, d, situation.failure, situation.failed_op, situation.diagnosis) == []
