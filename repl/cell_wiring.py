@@ -26,16 +26,6 @@ class UsageError(RecallError):
     """Bad arguments, found before anything runs."""
 
 
-def writable(path: str, what: str, suffixes: tuple[str, ...]) -> Path:
-    """An output path that can be written, checked before the run."""
-    from .output_paths import OutputPathError
-    from .output_paths import writable as check
-    try:
-        return check(path, what, suffixes)
-    except OutputPathError as e:
-        raise UsageError(str(e)) from None
-
-
 def store_location(arg: str | None) -> Path:
     """The episode store's path (--store, $RECALL_STORE, the per-user one),
     checked: an existing file must be a store, a new one must be creatable."""

@@ -53,7 +53,8 @@ def run(args: argparse.Namespace) -> int:
     from recall.kb.supervisor_campaign import CampaignError, SupervisedCampaign, parse_kinds
     from recall.lang import RecallError, writeq
 
-    from .cell_wiring import CellWiring, fired, operator_for, plan_names, store_location, writable
+    from .cell_wiring import CellWiring, fired, operator_for, plan_names, store_location
+    from .output_paths import writable
 
     quiet = getattr(args, "quiet", False)
     try:

@@ -98,7 +98,8 @@ def run(args: argparse.Namespace) -> int:
 
     from recall.lang import RecallError
 
-    from .cell_wiring import UsageError, store_location, writable
+    from .cell_wiring import UsageError, store_location
+    from .output_paths import writable
 
     console = Console(highlight=False, quiet=args.json)
     try:

@@ -69,14 +69,6 @@ def cell_campaign(envelope: str | None = None, problem: str | None = None):
     return campaign, Monitor(campaign.engine, env)
 
 
-def _writable(path: Path, what: str) -> None:
-    from .output_paths import OutputPathError, writable
-    try:
-        writable(path, f"the {what}")
-    except OutputPathError as e:
-        raise UsageError(str(e)) from None
-
-
 class UsageError(Exception):
     pass
 
@@ -103,6 +95,8 @@ def train(args: argparse.Namespace) -> int:
     from recall.kb.diagnosis_campaign import envelope_kb
     from recall.kb.monitoring import ENVELOPE_FILE, Envelope, Monitor
 
+    from .output_paths import writable
+
     if args.examples < 10 or args.nominal < 1:
         raise UsageError("--examples must be at least 10 and --nominal at least 1")
     out = Path(args.out) if args.out else MODEL_FILE
@@ -110,8 +104,8 @@ def train(args: argparse.Namespace) -> int:
     # replaced only when the shipped model is.
     env_out = Path(args.envelope) if args.envelope else \
         out.with_name(out.stem + "_envelope.kb") if args.out else ENVELOPE_FILE
-    _writable(out, "model file")
-    _writable(env_out, "envelope file")
+    writable(out, "the model file")
+    writable(env_out, "the envelope file")
     command = (f"recall diagnose train --examples {args.examples} --nominal {args.nominal} "
                f"--seed {args.seed}" + (f" --problem {args.problem}" if args.problem else ""))
     campaign, _ = cell_campaign(None, args.problem)

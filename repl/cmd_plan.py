@@ -54,9 +54,11 @@ def run(args: argparse.Namespace) -> int:
     from recall.kb.planner import PlanningError, default_problem, problem_of, search
     from recall.lang import RecallError
 
+    from .output_paths import writable
+
     try:
         if args.render:
-            _writable(args.render)
+            writable(args.render, "--render", (".png",))
         engine, domain = _load(args)
         if args.problem is None:
             args.problem = default_problem(engine)
@@ -93,14 +95,6 @@ def run(args: argparse.Namespace) -> int:
         if args.render and result.solved:
             print(f"plan timeline saved to {args.render}")
     return 0 if result.solved else 1
-
-
-def _writable(path: str) -> None:
-    from .output_paths import OutputPathError, writable
-    try:
-        writable(path, "--render", (".png",))
-    except OutputPathError as e:
-        raise _Usage(str(e)) from None
 
 
 def _print(result: Any) -> None:

@@ -70,7 +70,8 @@ def run(args: argparse.Namespace) -> int:
     from recall.kb.supervisor import Supervisor, SupervisorError
     from recall.lang import RecallError
 
-    from .cell_wiring import CellWiring, operator_for, plan_names, score_truth, store_location, writable
+    from .cell_wiring import CellWiring, operator_for, plan_names, score_truth, store_location
+    from .output_paths import writable
     from .supervise_view import SuperviseView
 
     quiet = getattr(args, "quiet", False)
