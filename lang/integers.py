@@ -12,15 +12,14 @@ import decimal
 from decimal import Decimal
 
 _SMALL_DIGITS = 3000        # below this, int(str) is fast enough
+_SMALL_INT_BITS = 60_000    # below this (about 18,000 digits), str(int) is
+_SMALL_BITS = 128           # the leaves of the split when writing
 
 
 def format_int(value: int) -> str:
-    """Decimal digits of an integer of any size. CPython 3.11 converts in
-    quadratic time (a 30-million-digit power of two would take hours); a
-    huge one is converted through the decimal module, whose multiplication
-    is subquadratic, splitting by powers of two (CPython 3.12's own
-    _pylong.int_to_decimal_string): seconds."""
-    if value.bit_length() < 60_000:
+    """Decimal digits of an integer of any size (CPython 3.12's
+    _pylong.int_to_decimal_string, for 3.11)."""
+    if value.bit_length() < _SMALL_INT_BITS:
         return str(value)
     with decimal.localcontext() as ctx:
         ctx.prec = decimal.MAX_PREC
@@ -29,9 +28,6 @@ def format_int(value: int) -> str:
         ctx.traps[decimal.Inexact] = True
         text = str(_to_decimal(abs(value), abs(value).bit_length(), {}))
     return "-" + text if value < 0 else text
-
-
-_SMALL_BITS = 128
 
 
 def _power_of_two(w: int, memo: dict[int, Decimal]) -> Decimal:
