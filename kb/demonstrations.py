@@ -94,8 +94,7 @@ def read_file(path: str | Path) -> list[Demonstration]:
     for item in items:
         t = deref(item.term) if isinstance(item, Clause) else None
         where = f"{path}:{item.line}"
-        if type(t) is Struct and t.name in (":-", "-->") or type(t) is not Struct or t.name != "demonstration" \
-                or len(t.args) != 5:
+        if type(t) is not Struct or t.name != "demonstration" or len(t.args) != 5:     # a directive, a rule
             raise DemonstrationFileError(f"{where}: only demonstration/5 facts may stand here "
                                          "(demonstration(Name, FailedOp, Diagnosis, Conditions, Steps)); "
                                          "a demonstration file is read as data, never run")
