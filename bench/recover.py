@@ -3,6 +3,7 @@
     python bench/recover.py                 # the situations of kb/situations
     python bench/recover.py --campaign      # the generated campaign
     python bench/recover.py --campaign --limit 20 --fd-timeout 60
+    python bench/recover.py --campaign --only "^dfs_"   # one plan's situations
 
 One episode is learned from the paper's training case (Figs. 4-5). Every
 situation then runs three ways, each as a whole process (start-up, kb load,
@@ -44,6 +45,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import re
 import shutil
 import signal
 import statistics
@@ -282,6 +284,7 @@ def main() -> int:
     ap.add_argument("--timeout", type=float, default=120.0, help="seconds for each recall run")
     ap.add_argument("--fd-timeout", type=float, default=120.0, help="seconds for each Fast Downward run")
     ap.add_argument("--keep", metavar="DIR", help="write the generated situations to DIR")
+    ap.add_argument("--only", metavar="REGEX", help="the situations whose name matches REGEX")
     args = ap.parse_args()
     found = fd_script()
     fd = Path(found) if found else None
@@ -300,6 +303,8 @@ def main() -> int:
         cases = generate(engine, work, plans)
     else:
         cases = [("given", p) for p in sorted(SITUATIONS.glob("*.kb"))]
+    if args.only:
+        cases = [(k, p) for k, p in cases if re.search(args.only, p.stem)]
     if args.limit:
         cases = cases[:args.limit]
     print(f"{len(cases)} situations; recall budget {args.budget} nodes; FD "

@@ -18,12 +18,14 @@ what must come off, then assemble":
     #dis + #picks + held_before = #assemble + #releases + held_after. With
     #assemble >= |M| and F releases that are forced -- a defective object,
     an object whose every possible component needs one of R back first, an
-    object held while something must come off -- the handling operations
-    are at least 2|M| + 2F + held_after - held_before, and at least
+    object held while something must come off -- and T objects short on
+    the table (the target leaves sound objects of a part type there, and
+    each gets there by a release), the handling operations are at least
+    2|M| + 2 max(F, T) + held_after - held_before, and at least
     2|R| + held_before - held_after;
-  * the feeds each part type still needs beyond its usable objects (a part
-    type short with no feeder is a dead end: no recovery exists, and
-    `reason` says which part);
+  * the feeds each part type still needs beyond its usable objects, for
+    the assemblies and for the table (a part type short with no feeder is
+    a dead end: no recovery exists, and `reason` says which part);
   * the fixture, if not set;
   * tool changes: the least number of configuration changes over all orders
     of the removals and assemblies that respect the precedences (a removal
@@ -67,6 +69,7 @@ class Target:
     tool: Any = NONE            # the gripper attached at the end, NONE for none
     pallet: Any = ANY           # the pallet in the system at the end, NONE, or ANY
     holding: bool = False
+    on_table: tuple = ()        # (part type, n): n sound objects of it left on the table at the end
 
     @classmethod
     def from_facts(cls, facts: list[Any], exact: bool) -> Target | None:
@@ -77,10 +80,17 @@ class Target:
         tool: Any = NONE if exact else ANY
         pallet: Any = NONE if exact else ANY
         holding = False
+        table, types, defective = [], {}, set()
         for f in facts:
             if type(f) is not Struct:
                 continue
-            if f.name == "fixture_with_product" and len(f.args) == 2:
+            if f.name == "object_on_table" and len(f.args) == 1:
+                table.append(f.args[0])
+            elif f.name == "object_type" and len(f.args) == 2:
+                types[f.args[0]] = f.args[1]
+            elif f.name == "defective" and len(f.args) == 1:
+                defective.add(f.args[0])
+            elif f.name == "fixture_with_product" and len(f.args) == 2:
                 fix, prod = f.args
             elif f.name == "assembled" and len(f.args) == 3:
                 comps.add(f.args[0])
@@ -95,7 +105,12 @@ class Target:
                 holding = True
         if prod is None:
             return None
-        return cls(prod, fix, frozenset(comps), tool, pallet, holding)
+        counts: dict[Any, int] = {}
+        for o in table:
+            if o not in defective and o in types:
+                counts[types[o]] = counts.get(types[o], 0) + 1
+        on_table = tuple(sorted(counts.items(), key=lambda kv: writeq(kv[0]))) if exact else ()
+        return cls(prod, fix, frozenset(comps), tool, pallet, holding, on_table)
 
 
 @dataclass
@@ -319,6 +334,7 @@ class AssemblyEstimate:
                          for o, ps in places.items() if o not in fixed]
         where_of: dict[Any, int] = {}
         outside_of: dict[Any, int] = {}
+        table_of: dict[Any, int] = {}
         pallet_of: dict[Any, dict[Any, int]] = {}
         self._object_mask: dict[Any, int] = {}
         for o, ps in places.items():
@@ -336,7 +352,10 @@ class AssemblyEstimate:
                     d[pal] = d.get(pal, 0) | 1 << i
                 else:
                     outside_of[part] = outside_of.get(part, 0) | 1 << i
+                if role == "table":
+                    table_of[part] = table_of.get(part, 0) | 1 << i
         self._where_of, self._outside_of, self._pallet_of = where_of, outside_of, pallet_of
+        self._table_of = table_of
         self._robot_mask = sum(1 << i for i in self._robot)
         dmask = 0
         for i, r in enumerate(self.roles):
@@ -373,10 +392,14 @@ class AssemblyEstimate:
         sound = stock & ~dplaces
         avail: dict[Any, int] = {}
         outside: dict[Any, int] = {}
+        on_table: dict[Any, int] = {}
         pallets_of: dict[Any, set] = {}
-        for part in need:
+        table_wanted = dict(t.on_table)
+        wanted = set(need) | set(table_wanted)
+        for part in wanted:
             avail[part] = (sound & self._where_of.get(part, 0)).bit_count()
             outside[part] = (sound & self._outside_of.get(part, 0)).bit_count()
+            on_table[part] = (sound & self._table_of.get(part, 0)).bit_count()
             pallets_of[part] = {pal for pal, m in self._pallet_of.get(part, {}).items() if sound & m}
         for o, tbits, pbits in self._dynamic:
             if o in defective:
@@ -385,7 +408,7 @@ class AssemblyEstimate:
             for tb, tp in tbits:
                 if stock & tb:
                     part = tp
-            if part not in need:
+            if part not in wanted:
                 continue
             for pb, role, pal in pbits:
                 if stock & pb:
@@ -394,20 +417,29 @@ class AssemblyEstimate:
                         pallets_of[part].add(pal)
                     else:
                         outside[part] += 1
+                        if role == "table":
+                            on_table[part] += 1
                     break
         for part in freed:
             avail[part] = avail.get(part, 0) + 1
             outside[part] = outside.get(part, 0) + 1
-        feeds = 0
-        for part, n in need.items():
+        # every object the target leaves on the table is a sound one of its
+        # part type that no component uses, put down there by a release
+        feeds = table_short = 0
+        for part in sorted(wanted, key=writeq):
+            n = need.get(part, 0) + table_wanted.get(part, 0)
+            table_short += max(0, table_wanted.get(part, 0) - on_table[part])
             short = n - avail.get(part, 0)
             if short > 0:
                 if part in self.feeder_parts:
                     feeds += short
                 else:
                     s = self._read(stock)
+                    users = [writeq(c) for c in sorted(missing, key=writeq) if p.part[c] is part]
+                    if table_wanted.get(part):
+                        users.append(f"{table_wanted[part]} left on the table")
                     hit = self._by_stock[key] = (
-                        f"no usable {writeq(part)} for {_names(c for c in missing if p.part[c] is part)}: "
+                        f"no usable {writeq(part)} for {', '.join(users)}: "
                         f"{_stock_text(part, s['type'], s['defective'], s['where'])} and no feeder supplies one")
                     return hit
         # handling: loads and unloads of the robot
@@ -423,7 +455,7 @@ class AssemblyEstimate:
                 forced += 1
         he = 1 if t.holding else 0
         m, r = len(missing), len(remove)
-        handling = max(2 * m + 2 * forced + he - hs,
+        handling = max(2 * m + 2 * max(forced, table_short) + he - hs,
                        2 * r + hs - he if r >= m - hs else 2 * m - hs - he)
         relaxed = {part for part in need if part in self.feeder_parts or outside.get(part, 0) > 0}
         needs = set()
@@ -436,9 +468,10 @@ class AssemblyEstimate:
                 (pal,) = pals
                 needs.add(pal)
                 pallet_map[part] = pal
-        if not remove and forced == 0:
+        direct = not remove and forced == 0 and table_short == 0
+        if direct:
             handling = max(handling, 2 * m - hs - he)
-        hit = self._by_stock[key] = (fixture + handling + feeds, needs, pallet_map, not remove and forced == 0)
+        hit = self._by_stock[key] = (fixture + handling + feeds, needs, pallet_map, direct)
         return hit
 
     def _type_in(self, o: Any, stock: int) -> Any:
@@ -585,10 +618,6 @@ def _pallet_cost(needs: set, p0: Any, pg: Any) -> int:
     present_at_end = (pg is not NONE) if pg is not ANY else (feeds > 0 or p0 is not NONE)
     puts = feeds + (1 if p0 is not NONE else 0) - (1 if present_at_end else 0)
     return feeds + max(0, puts)
-
-
-def _names(items: Any) -> str:
-    return ", ".join(sorted(writeq(x) for x in items))
 
 
 def _stock_text(part: Any, types: dict, defective: set, where: dict) -> str:

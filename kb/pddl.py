@@ -592,10 +592,12 @@ def write_recovery_pddl(engine: Engine, situation: Any, outdir: str) -> tuple[Pa
     facts of the objects whose part type is not being replaced (where they
     were expected), every component the expected state has assembled, and
     no component represented by an unusable object (a ground negative goal,
-    which planners handle better than a quantified one), and no sound object
-    of a replaced type that the expected state names left in a leftover place
-    it is not expected in. Leftovers and the stock of the replaced part types
-    are free, as in recall: the two goals accept the same plans."""
+    which planners handle better than a quantified one), no sound object of
+    a replaced type that the expected state names left in a leftover place
+    it is not expected in, and as many sound objects of a replaced type in a
+    leftover place as the expected state leaves there (a spare put on the
+    table for later). Leftovers and the stock of the replaced part types are
+    free, as in recall; every plan this goal accepts, recall's accepts."""
     from recall.lang.terms import mklist
 
     from .situations import RecoveryGoal
@@ -625,6 +627,23 @@ def write_recovery_pddl(engine: Engine, situation: Any, outdir: str) -> tuple[Pa
         if type(f) is Struct and f.name in vocab.leftover and f.args and f.args[0] in sound \
                 and f not in situation.expected.facts:
             forbidden.setdefault((f.name, len(f.args)), []).append(f)
+    # the sound objects of a replaced type that the expected state leaves in a
+    # leftover place are wanted there by number, whichever objects they are
+    left: dict[tuple, int] = {}
+    for f in sorted(situation.expected.facts, key=writeq):
+        if type(f) is Struct and f.name in vocab.leftover and f.args and f.args[0] in sound:
+            key = (f.name, tuple(_atom(a) for a in f.args[1:]), _atom(typed[f.args[0]]))
+            left[key] = left.get(key, 0) + 1
+    unusable_names = sorted(vocab.unusable)
+    for (name, rest, part), n in sorted(left.items()):
+        vs = [f"?s{i}" for i in range(n)]
+        conds = []
+        for v in vs:
+            conds.append(f"({' '.join([name, v, *rest])})")
+            conds.append(f"({vocab.typed} {v} {part})")
+            conds.extend(f"(not ({u} {v}))" for u in unusable_names)
+        conds.extend(f"(not (= {a} {b}))" for i, a in enumerate(vs) for b in vs[i + 1:])
+        extra.append(f"(exists ({' '.join(vs)}) (and {' '.join(conds)}))")
     # recall compares the facts that name no object exactly: none may hold that the expected state lacks
     objects = set(typed) | {f.args[0] for f in situation.failure.facts if type(f) is Struct and f.name == vocab.typed}
     objects |= set(task.pool)

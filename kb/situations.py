@@ -189,20 +189,43 @@ def leftovers(state: State, expected: State, vocab: GoalVocabulary) -> set[Any]:
     """Objects the recovery may leave behind: in a leftover place now, not in
     that place in the expected state, and either unusable or not part of the
     expected state at all (parts that were replaced, or fetched and not used)
-    -- but never an object of a type the recovery must clear away."""
-    expected_left = {f.args[0] for f in expected.facts if type(f) is Struct and f.name in vocab.leftover}
-    cleared = {f.args[0] for f in state.facts
-               if type(f) is Struct and f.name == vocab.typed and writeq(f.args[1]) in vocab.cleared}
+    -- but never an object of a type the recovery must clear away, and never
+    one that stands for an object the expected state has in that place: the
+    sound objects of a part type the expected state leaves there (a spare put
+    on the table for later) are wanted by number, whichever objects they are."""
+    typed = vocab.typed
+    type_of = {f.args[0]: f.args[1] for f in state.facts if type(f) is Struct and f.name == typed}
+    type_of_expected = {f.args[0]: f.args[1] for f in expected.facts if type(f) is Struct and f.name == typed}
+    expected_left = set()
+    wanted: dict[tuple, int] = {}
+    for f in expected.facts:
+        if type(f) is Struct and f.name in vocab.leftover:
+            o = f.args[0]
+            expected_left.add(o)
+            key = (f.name, f.args[1:], type_of_expected.get(o))
+            wanted[key] = wanted.get(key, 0) + 1
+    cleared = {o for o, t in type_of.items() if writeq(t) in vocab.cleared}
     mentioned = set()
     for f in expected.facts:
         if type(f) is Struct:
             mentioned.update(a for a in f.args if type(a) is Atom)
     unusable = {f.args[0] for f in state.facts if type(f) is Struct and f.name in vocab.unusable}
-    out = set()
+    candidates: dict[tuple, list[Any]] = {}
     for f in state.facts:
         if type(f) is Struct and f.name in vocab.leftover:
             o = f.args[0]
-            if o not in expected_left and o not in cleared and (o in unusable or o not in mentioned):
+            key = (f.name, f.args[1:], type_of.get(o))
+            if o in expected_left or o in cleared or (o not in unusable and o in mentioned):
+                wanted[key] = wanted.get(key, 0) - 1
+            else:
+                candidates.setdefault(key, []).append(o)
+    out = set()
+    for key, objects in candidates.items():
+        room = wanted.get(key, 0)
+        for o in sorted(objects, key=writeq):
+            if room > 0 and o not in unusable:
+                room -= 1
+            else:
                 out.add(o)
     return out
 

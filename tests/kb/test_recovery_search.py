@@ -176,11 +176,80 @@ def _mini_situations(mini):
     return out
 
 
+# mini1's optimal plan with a spare side plate fed and left on the table
+# before the peg goes on (as the paper's depth-first plan leaves one)
+SPARE_ON_TABLE = ["feed_part(feeder_sp,obj_1,side_plate)", "set_fixture_for_product(fix_1,mini1)",
+                  "feed_pallet(pal_2,pal_sys)", "get_tool(scara,gp_1,tp_1)",
+                  "pick_part_from_feeder(scara,gp_1,obj_1,side_plate,feeder_sp)",
+                  "feed_part(feeder_sp,obj_2,side_plate)",
+                  "assemble(scara,gp_1,obj_1,sp1,side_plate,mini1,fix_1)",
+                  "pick_part_from_feeder(scara,gp_1,obj_2,side_plate,feeder_sp)",
+                  "putdown_object(scara,gp_1,obj_2)", "store_tool(scara,gp_1,tp_1)", "get_tool(scara,gp_3,tp_3)",
+                  "pick_part_from_pallet(scara,gp_3,peg_o1,spacer_peg,pal_2,pal_sys)"]
+PEG_ON = "assemble(scara,gp_3,peg_o1,peg1,spacer_peg,mini1,fix_1)"
+
+
+def _spare_on_table(mini):
+    engine = mini[0]
+    return make_situation(engine, "mini1", SPARE_ON_TABLE, PEG_ON, "defective_assembly(obj_1, sp1, mini1, fix_1)")
+
+
+def _plan_states(domain, s, plan):
+    check = validate(domain, s.failure, plan)
+    assert check, check.message
+    return check.final_state
+
+
+def test_a_spare_left_on_the_table_is_wanted_back_by_number(mini):
+    """The expected state keeps a sound side plate on the table for later: a
+    recovery may use it for sp1, but then a sound side plate -- any one, a
+    fresh one from the feeder -- must be on the table at the end."""
+    engine, domain, _ = mini
+    s = _spare_on_table(mini)
+    goal = RecoveryGoal.of(domain, s)
+    assert "object_on_table(obj_2)" in {writeq(f) for f in s.expected.facts}
+    off = ["disassemble(scara,gp_1,obj_1,sp1,side_plate,mini1,fix_1)", "putdown_object(scara,gp_1,obj_1)"]
+    tools = ["putdown_object(scara,gp_3,peg_o1)", "store_tool(scara,gp_3,tp_3)", "get_tool(scara,gp_1,tp_1)"]
+    back = ["store_tool(scara,gp_1,tp_1)", "get_tool(scara,gp_3,tp_3)", "pickup_object(scara,gp_3,peg_o1)",
+            PEG_ON]
+    # the spare used for sp1 and nothing left in its place: not a recovery
+    consumed = tools + off + ["pickup_object(scara,gp_1,obj_2)",
+                              "assemble(scara,gp_1,obj_2,sp1,side_plate,mini1,fix_1)"] + back
+    assert not goal.reached(_plan_states(domain, s, consumed))
+    # and the estimate sees the work left there: a feed, a pick, a putdown
+    vocab = GoalVocabulary.of(engine)
+    p = RecoveryProblem(domain, s.failure, s.expected, RecoveryGoal.replaced_types(s.failure, vocab))
+    assert p.estimate(p.task.bits(_plan_states(domain, s, consumed))) >= 3
+    # the spare used for sp1 and a fresh side plate put on the table: a recovery
+    refilled = tools + off + ["pickup_object(scara,gp_1,obj_2)",
+                              "assemble(scara,gp_1,obj_2,sp1,side_plate,mini1,fix_1)",
+                              "feed_part(feeder_sp,obj_3,side_plate)",
+                              "pick_part_from_feeder(scara,gp_1,obj_3,side_plate,feeder_sp)",
+                              "putdown_object(scara,gp_1,obj_3)"] + back
+    assert goal.reached(_plan_states(domain, s, refilled))
+    # the spare kept and a fresh side plate used for sp1: a recovery too
+    kept = tools + off + ["feed_part(feeder_sp,obj_3,side_plate)",
+                          "pick_part_from_feeder(scara,gp_1,obj_3,side_plate,feeder_sp)",
+                          "assemble(scara,gp_1,obj_3,sp1,side_plate,mini1,fix_1)"] + back
+    assert goal.reached(_plan_states(domain, s, kept))
+    r = solve(domain, s)
+    assert r.solved and r.optimal and r.length == len(kept)
+    assert r.initial_estimate <= r.length
+
+
+def test_the_pddl_goal_wants_the_spare_on_the_table_too(mini, tmp_path):
+    from recall.kb.pddl import write_recovery_pddl
+    engine, _, _ = mini
+    _, problem = write_recovery_pddl(engine, _spare_on_table(mini), str(tmp_path))
+    goal = problem.read_text().split("(:goal", 1)[1]
+    assert "(exists (?s0) (and (object_on_table ?s0) (object_type ?s0 side_plate) (not (defective ?s0))))" in goal
+
+
 def test_recovery_estimate_is_admissible_on_exhaustively_solved_cases(mini):
     engine, domain, _ = mini
     vocab = GoalVocabulary.of(engine)
     checked = 0
-    for s in _mini_situations(mini):
+    for s in _mini_situations(mini) + [_spare_on_table(mini)]:
         p = RecoveryProblem(domain, s.failure, s.expected, RecoveryGoal.replaced_types(s.failure, vocab))
         if p.no_recovery():
             continue
