@@ -211,6 +211,7 @@ class AssemblyEstimate:
         self._by_core: dict[int, Any] = {}
         self._by_stock: dict[tuple[int, int], Any] = {}
         self._tool_costs: dict[tuple, float] = {}
+        self._configs: dict[int, tuple[Any, Any]] = {}     # conf -> (tool, pallet in the system)
 
     def __call__(self, bits: int) -> float | None:
         key = (bits & self._core_mask, bits & self._stock_mask, bits & self._conf_mask)
@@ -231,7 +232,7 @@ class AssemblyEstimate:
     def from_scratch(self, bits: int) -> tuple:
         """parts() with no memo and every part given the whole state (the
         memoized estimate must equal it: a fact a part's mask left out would show)."""
-        names = ("_whole", "_by_core", "_by_stock", "_tool_costs", "_memo", "_item_cache")
+        names = ("_whole", "_by_core", "_by_stock", "_tool_costs", "_memo", "_item_cache", "_configs")
         saved = [getattr(self, n) for n in names]
         for n in names:
             setattr(self, n, {})
@@ -426,7 +427,8 @@ class AssemblyEstimate:
         # every object the target leaves on the table is a sound one of its
         # part type that no component uses, put down there by a release
         feeds = table_short = 0
-        for part in sorted(wanted, key=writeq):
+        dead = []
+        for part in wanted:
             n = need.get(part, 0) + table_wanted.get(part, 0)
             table_short += max(0, table_wanted.get(part, 0) - on_table[part])
             short = n - avail.get(part, 0)
@@ -434,14 +436,18 @@ class AssemblyEstimate:
                 if part in self.feeder_parts:
                     feeds += short
                 else:
-                    s = self._read(stock)
-                    users = [writeq(c) for c in sorted(missing, key=writeq) if p.part[c] is part]
-                    if table_wanted.get(part):
-                        users.append(f"{table_wanted[part]} left on the table")
-                    hit = self._by_stock[key] = (
-                        f"no usable {writeq(part)} for {', '.join(users)}: "
-                        f"{_stock_text(part, s['type'], s['defective'], s['where'])} and no feeder supplies one")
-                    return hit
+                    dead.append(part)
+        if dead:
+            # the reason names the first part short, in the standard order of terms
+            part = min(dead, key=writeq)
+            s = self._read(stock)
+            users = [writeq(c) for c in sorted(missing, key=writeq) if p.part[c] is part]
+            if table_wanted.get(part):
+                users.append(f"{table_wanted[part]} left on the table")
+            hit = self._by_stock[key] = (
+                f"no usable {writeq(part)} for {', '.join(users)}: "
+                f"{_stock_text(part, s['type'], s['defective'], s['where'])} and no feeder supplies one")
+            return hit
         # handling: loads and unloads of the robot
         held = None
         x = stock & self._robot_mask
@@ -495,8 +501,11 @@ class AssemblyEstimate:
         if type(part) is str:
             return None, part, 0, 0
         base, needs, pallet_map, direct_ok = part
-        s = self._read(conf)
-        t0, p0 = s["tool"], s["pallet_now"]
+        config = self._configs.get(conf)
+        if config is None:
+            s = self._read(conf)
+            config = self._configs[conf] = (s["tool"], s["pallet_now"])
+        t0, p0 = config
         key = (rem, bad, t0)
         tool_cost = self._tool_costs.get(key)
         if tool_cost is None:

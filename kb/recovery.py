@@ -625,8 +625,10 @@ def plan_recovery(domain: Domain, failure: State | Iterable[Any], failed_op: Any
                     break
                 if left <= 0:
                     break
+        # the end of the last search: the collection the search's garbage
+        # triggers once the collector is back on is not the search's
+        searching = time.perf_counter() - t_search
     seconds = time.perf_counter() - t0
-    searching = time.perf_counter() - t_search
     if path is None:
         return RecoveryResult([], [], expanded, generated, seconds, False, episode is not None, None, False,
                               f"no plan within the budget of {budget} nodes", eid, h0, searching)
