@@ -224,7 +224,22 @@ def entity_features(domain: Domain, definitions: list[tuple[Any, Any]], state: S
     return out
 
 
-def feature_holds(domain: Domain, definitions: list[tuple[Any, Any]], state: State, feature: Any) -> bool:
+class ReadRecorder:
+    """The fluent overlay of a proof that notes which fluents (name, arity) it
+    asks for: a proof depends on the state only through their facts, so its
+    answer holds in every state that has the same facts of them."""
+
+    def __init__(self, state: State) -> None:
+        self.state = state
+        self.read: set[tuple[str, int]] = set()
+
+    def match(self, goal: Any) -> Any:
+        self.read.add((goal.name, len(goal.args)) if type(goal) is Struct else (getattr(goal, "name", ""), 0))
+        return self.state.match(goal)
+
+
+def feature_holds(domain: Domain, definitions: list[tuple[Any, Any]], state: State | ReadRecorder,
+                  feature: Any) -> bool:
     """Whether an instantiated feature holds in `state` (recovery similarity)."""
     feature = resolve(feature)
     if variables_of(feature):

@@ -53,9 +53,8 @@ from recall.lang.terms import Atom, Struct, Var, deref, mklist, resolve, substit
 
 from .clustering import Cluster, skeleton_from_term
 from .conditions import parse, positive_keys
-from .episodes import Episode, abstraction, class_of, feature_definitions, feature_holds
+from .episodes import Episode, ReadRecorder, abstraction, class_of, feature_definitions, feature_holds
 from .estimates import AssemblyEstimate, Target
-from .grounding import NoState, StateRead
 from .grounding import match_ground as match
 from .planner import Domain, Step, step_of
 from .search import best_first, gc_paused
@@ -191,12 +190,13 @@ class SkeletonSearch:
         self._abstract: dict[int, Any] = {}
         self._successors: dict[int, list] = {}
         self._relevant: dict[frozenset, set[str]] = {}
-        self._features: dict[Any, bool] = {}
+        # ground feature -> [(mask of the facts its proofs read, {those facts: holds})]
+        self._features: dict[Any, list[tuple[int, dict[int, bool]]]] = {}
+        self._fluent_masks: dict[tuple[str, int], int] = {}
         self._definitions: dict[tuple[str, int], list] = {}
         self._states: dict[int, State] = {}
         self._capacity: dict[tuple, tuple] = {}
         self._op_vars: dict[int, tuple[Any, list]] = {}
-        self._static_features: dict[Any, bool | None] = {}
         self._op_shapes: dict[tuple, Any] = {}
         self._known: set | None = None
 
@@ -324,38 +324,50 @@ class SkeletonSearch:
         return any(a not in known for a in deref(feature).args) if type(deref(feature)) is Struct else False
 
     def holds(self, feature: Any, bits: int) -> bool:
-        key = (feature, bits)
-        hit = self._features.get(key)
-        if hit is None:
+        """Whether the ground feature holds in the state, proved once for all
+        the states that have the same facts of the fluents its proof reads (a
+        proof that reads none -- the contacts and precedence graphs, say --
+        holds in every state alike)."""
+        known = self._features.get(feature)
+        if known is None:
+            known = self._features[feature] = []
             if variables_of(feature):
-                hit = False
-            else:
-                # only the definitions of the feature's own name can prove it
-                defs = self._definitions.get(_functor(feature))
-                if defs is None:
-                    defs = self._definitions[_functor(feature)] = [
-                        d for d in self.definitions if _functor(d[0]) == _functor(feature)]
-                hit = self._state_free(feature, defs)
-                if hit is None:
-                    state = self._states.get(bits)
-                    if state is None:
-                        state = self._states[bits] = self.task.state(bits)
-                    hit = bool(defs) and feature_holds(self.domain, defs, state, feature)
-            self._features[key] = hit
+                known.append((0, {0: False}))
+        for mask, answers in known:
+            hit = answers.get(bits & mask)
+            if hit is not None:
+                return hit
+        # only the definitions of the feature's own name can prove it
+        defs = self._definitions.get(_functor(feature))
+        if defs is None:
+            defs = self._definitions[_functor(feature)] = [
+                d for d in self.definitions if _functor(d[0]) == _functor(feature)]
+        state = self._states.get(bits)
+        if state is None:
+            state = self._states[bits] = self.task.state(bits)
+        reader = ReadRecorder(state)
+        hit = bool(defs) and feature_holds(self.domain, defs, reader, feature)
+        mask = 0
+        for key in reader.read:
+            mask |= self._fluent_mask(key)
+        for m, answers in known:
+            if m == mask:
+                answers[bits & mask] = hit
+                break
+        else:
+            known.append((mask, {bits & mask: hit}))
         return hit
 
-    def _state_free(self, feature: Any, defs: list) -> bool | None:
-        """Whether the feature holds when its proof reads no planning state (the
-        contacts and precedence graphs, say): then it holds in every state
-        alike, proved once. None when the proof asks for a fluent."""
-        if feature in self._static_features:
-            return self._static_features[feature]
-        try:
-            hit: bool | None = bool(defs) and feature_holds(self.domain, defs, NoState(), feature)
-        except StateRead:
-            hit = None
-        self._static_features[feature] = hit
-        return hit
+    def _fluent_mask(self, key: tuple[str, int]) -> int:
+        """The bits of the facts of one fluent (name, arity) a State shows."""
+        mask = self._fluent_masks.get(key)
+        if mask is None:
+            mask = 0
+            for i, f in enumerate(self.task.facts):
+                if _functor(f) == key:
+                    mask |= 1 << i
+            mask = self._fluent_masks[key] = mask & ~self.task.hidden
+        return mask
 
     def run(self, progress: Progress | None = None) -> tuple[list[int] | None, int, int]:
         """The plan (operation indices) or None, with the nodes expanded and generated."""

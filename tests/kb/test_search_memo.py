@@ -224,9 +224,10 @@ def _features(domain, s):
 @settings(max_examples=15, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(st.lists(st.integers(min_value=0, max_value=10_000), min_size=1, max_size=40))
 def test_a_feature_holds_as_its_proof_in_the_state_says(problem, skeleton_search, choices):
-    """A feature whose proof reads no planning state is proved once for every
-    state; the answers on random reachable states are those of the proof in
-    each state, for state-free and state-reading features alike."""
+    """A feature's answer is kept for the states that agree on the fluents its
+    proof read (none: every state); the answers on random reachable states
+    are those of the proof in each state, for state-free and state-reading
+    features alike."""
     domain, s, p = problem
     from recall.kb.episodes import feature_holds
     search = skeleton_search
@@ -237,5 +238,6 @@ def test_a_feature_holds_as_its_proof_in_the_state_says(problem, skeleton_search
         for f in feats:
             defs = [d for d in search.definitions if d[0].name == f.name]
             assert search.holds(f, bits) == feature_holds(domain, defs, p.task.state(bits), f)
-    free = {f.name: search._state_free(f, [d for d in search.definitions if d[0].name == f.name]) for f in feats}
-    assert free["in_contact_with"] is not None and free["held_in"] is None
+    # what each proof read: nothing for the contacts, the pallets' facts for held_in
+    masks = {f.name: {m for m, _ in search._features[f]} for f in feats}
+    assert masks["in_contact_with"] == {0} and 0 not in masks["held_in"]
