@@ -193,6 +193,10 @@ class SkeletonSearch:
         # ground feature -> [(mask of the facts its proofs read, {those facts: holds})]
         self._features: dict[Any, list[tuple[int, dict[int, bool]]]] = {}
         self._fluent_masks: dict[tuple[str, int], int] = {}
+        self._copies: dict[tuple[int, bool], list[tuple[tuple, frozenset]]] = {}
+        self._entry_vars: dict[int, tuple[_Entry, tuple[int, ...]]] = {}
+        self._feature_instances: dict[tuple, list[tuple[Any, bool]]] = {}
+        self._classes: list[str | None] = [None] * len(problem.task.ops)
         self._definitions: dict[tuple[str, int], list] = {}
         self._states: dict[int, State] = {}
         self._capacity: dict[tuple, tuple] = {}
@@ -206,9 +210,22 @@ class SkeletonSearch:
             a = self._abstract[k] = abstraction_of(self.domain, self.task.ops[k].op)
         return a
 
-    def expand_cluster(self, index: int, repeat: bool = False) -> tuple:
+    def op_class(self, k: int) -> str:
+        """The class of ground operation k's abstraction."""
+        c = self._classes[k]
+        if c is None:
+            c = self._classes[k] = class_of(self.abstract(k))
+        return c
+
+    def expand_cluster(self, index: int, repeat: bool, subst: dict, rest: tuple) -> tuple:
         """The cluster's operations with variables of their own (each
-        repetition binds other entities)."""
+        repetition binds other entities): a copy made before, if this node
+        neither binds its variables nor still has its steps to do, else a new one."""
+        copies = self._copies.setdefault((index, repeat), [])
+        pending = {id(e.op) for e in rest if e.kind == "step"}
+        for ops, var_ids in copies:
+            if not any(v in subst for v in var_ids) and not any(id(e.op) in pending for e in ops):
+                return ops
         c = self.clusters[index]
         fresh = copy_term(Struct("c", (mklist(c.ops), mklist(c.features))))
         ops, feats = to_list(fresh.args[0]), to_list(fresh.args[1])
@@ -217,16 +234,17 @@ class SkeletonSearch:
             mine = tuple(f for f in feats if any(id(v) in {id(w) for w in variables_of(op)}
                                                  for v in variables_of(f)))
             out.append(_Entry("step", op, mine, repeat=repeat))
+        copies.append((tuple(out), frozenset(id(v) for v in variables_of(fresh))))
         return tuple(out)
 
-    def heads(self, rest: tuple) -> list[tuple[_Entry, tuple]]:
+    def heads(self, rest: tuple, subst: dict) -> list[tuple[_Entry, tuple]]:
         """(abstract step, rest after it) for each position that skipping the
         leading clusters reaches: a cluster's first operation (the cluster
         expanded, and kept after its operations), or the first plain step."""
         out = []
         for k, entry in enumerate(rest):
             if entry.kind == "cluster":
-                ops = self.expand_cluster(entry.cluster, entry.repeat)
+                ops = self.expand_cluster(entry.cluster, entry.repeat, subst, rest)
                 kept = _Entry("cluster", cluster=entry.cluster, repeat=True)
                 out.append((ops[0], ops[1:] + (kept,) + rest[k + 1:]))
                 continue
@@ -311,11 +329,28 @@ class SkeletonSearch:
         """Features hold in the failure state, or (for an entity the recovery
         made: a new object) in the state where the entity is first used."""
         verified = 0
-        for f in entry.features:
-            inst = resolve(substitute(f, subst))
-            if self.holds(inst, self.problem.start) or (self._new_entity(inst) and self.holds(inst, before)):
+        start = self.problem.start
+        for inst, new in self._instances(entry, subst):
+            if self.holds(inst, start) or (new and self.holds(inst, before)):
                 verified += 1
         return verified0 + verified, total0 + len(entry.features)
+
+    def _instances(self, entry: _Entry, subst: dict) -> list[tuple[Any, bool]]:
+        """(the feature instantiated, whether it names a new entity) for each
+        feature of the entry, by the values its variables take."""
+        own = self._entry_vars.get(id(entry))
+        if own is None:
+            own = self._entry_vars[id(entry)] = (entry, tuple({id(v): None for f in entry.features
+                                                               for v in variables_of(f)}))
+        key = (id(entry), tuple(subst.get(v) for v in own[1]))
+        hit = self._feature_instances.get(key)
+        if hit is None:
+            hit = []
+            for f in entry.features:
+                inst = resolve(substitute(f, subst))
+                hit.append((inst, self._new_entity(inst)))
+            self._feature_instances[key] = hit
+        return hit
 
     def _new_entity(self, feature: Any) -> bool:
         known = self._known
@@ -374,20 +409,35 @@ class SkeletonSearch:
         problem = self.problem
         task = self.task
         est = problem.estimate
+        op_class = self.op_class
         counter = itertools.count()
         h0 = est(problem.start)
         if h0 is None:
             return None, 0, 0
-        # nodes: (bits, parent node, operation, rest, subst, g, verified, total)
-        nodes: list[tuple] = [(problem.start, -1, -1, self.start, {}, 0, 0, 0)]
+        # nodes: (bits, parent node, operation, rest, subst, g, verified, total,
+        # the step whose features are still to score, with verified and total None)
+        nodes: list[tuple] = [(problem.start, -1, -1, self.start, {}, 0, 0, 0, None)]
         heap = [(h0, self.length(self.start), 0, 0.0, next(counter), 0)]
         seen = {(task.signature(problem.start), self.rest_key(self.start, {}))}
         h_of: dict[Any, float | None] = {}
         expanded = generated = 0
         t0 = time.perf_counter()
         while heap and expanded < self.budget:
-            *_, ni = heapq.heappop(heap)
-            bits, _, _, rest, subst, g, verified, total = nodes[ni]
+            top = heapq.heappop(heap)
+            ni = top[-1]
+            node = nodes[ni]
+            if node[6] is None:
+                # queued with the best similarity there is; scored now, and
+                # queued again if its own is less (the order stays the one
+                # the similarities give, with fewer nodes scored)
+                parent = nodes[node[1]]
+                v, t = self.score(parent[6], parent[7], node[8], node[4], parent[0])
+                node = nodes[ni] = node[:6] + (v, t, None)
+                similarity = -(v / t if t else 1.0)
+                if similarity != top[3]:
+                    heapq.heappush(heap, top[:3] + (similarity,) + top[4:])
+                    continue
+            bits, _, _, rest, subst, g, verified, total, _ = node
             expanded += 1
             if progress is not None and expanded % 200 == 1:      # the first expansion, then every 200
                 secs = time.perf_counter() - t0
@@ -396,20 +446,19 @@ class SkeletonSearch:
                           "search": "skeleton"})
             successors = self.successors(bits)
             children: list[tuple] = []
-            heads = self.heads(rest)
+            heads = self.heads(rest, subst)
             for first, after in heads:
                 wanted = class_of(first.op)
                 for k, child in successors:
-                    abs_c = self.abstract(k)
-                    if class_of(abs_c) != wanted:
+                    if op_class(k) != wanted:
                         continue
-                    s2 = match(first.op, abs_c, subst)
+                    s2 = match(first.op, self.abstract(k), subst)
                     if s2 is None:
                         continue
                     children.append((child, k, after, s2, first))
             relevant = self.relevant_nil({class_of(first.op) for first, _ in heads}) if rest else None
             for k, child in successors:
-                if class_of(self.abstract(k)) == "nil" and (relevant is None or task.ops[k].operator.name in relevant):
+                if op_class(k) == "nil" and (relevant is None or task.ops[k].operator.name in relevant):
                     children.append((child, k, rest, subst, None))
             for child, k, crest, csubst, step in children:
                 generated += 1
@@ -437,11 +486,15 @@ class SkeletonSearch:
                 need_off, need_on = h_of[("work", sig)]
                 if off < need_off or on < need_on:
                     continue                           # the rest cannot do the work left
-                # the similarity only orders the nodes kept: scored once the child is
-                v, t = self.score(verified, total, step, csubst, bits) if step is not None else (verified, total)
-                nodes.append((child, ni, k, crest, csubst, g2, v, t))
-                heapq.heappush(heap, (g2 + h, self.length(crest), -g2, -(v / t if t else 1.0), next(counter),
-                                      len(nodes) - 1))
+                # the similarity only orders the nodes kept: a step's child is
+                # scored when it reaches the front (a logistics step keeps its parent's)
+                if step is None:
+                    nodes.append((child, ni, k, crest, csubst, g2, verified, total, None))
+                    similarity = -(verified / total if total else 1.0)
+                else:
+                    nodes.append((child, ni, k, crest, csubst, g2, None, None, step))
+                    similarity = -1.0
+                heapq.heappush(heap, (g2 + h, self.length(crest), -g2, similarity, next(counter), len(nodes) - 1))
         return None, expanded, generated
 
 
