@@ -49,6 +49,7 @@ from recall.lang.terms import Atom, Struct, Var, deref, resolve, to_list
 from .task import GroundTask, ones
 
 NONE = Atom("none")
+_NO_MASKS = (0, 0, 0, ())
 ANY = None          # a goal that does not care (the pallet of the nominal goal)
 
 _ROLES = {("assembled", 3): "assembled", ("represented_by", 2): "rep", ("object_type", 2): "type",
@@ -212,6 +213,7 @@ class AssemblyEstimate:
         self._by_stock: dict[tuple[int, int], Any] = {}
         self._tool_costs: dict[tuple, float] = {}
         self._configs: dict[int, tuple[Any, Any]] = {}     # conf -> (tool, pallet in the system)
+        self._resources: dict[tuple, float] = {}
 
     def __call__(self, bits: int) -> float | None:
         key = (bits & self._core_mask, bits & self._stock_mask, bits & self._conf_mask)
@@ -232,7 +234,8 @@ class AssemblyEstimate:
     def from_scratch(self, bits: int) -> tuple:
         """parts() with no memo and every part given the whole state (the
         memoized estimate must equal it: a fact a part's mask left out would show)."""
-        names = ("_whole", "_by_core", "_by_stock", "_tool_costs", "_memo", "_item_cache", "_configs")
+        names = ("_whole", "_by_core", "_by_stock", "_tool_costs", "_memo", "_item_cache", "_configs",
+                 "_resources")
         saved = [getattr(self, n) for n in names]
         for n in names:
             setattr(self, n, {})
@@ -355,8 +358,11 @@ class AssemblyEstimate:
                     outside_of[part] = outside_of.get(part, 0) | 1 << i
                 if role == "table":
                     table_of[part] = table_of.get(part, 0) | 1 << i
-        self._where_of, self._outside_of, self._pallet_of = where_of, outside_of, pallet_of
-        self._table_of = table_of
+        # per part type: the place facts of its objects of a fixed type (all,
+        # outside a pallet, on the table) and per pallet
+        self._part_masks = {part: (where_of[part], outside_of.get(part, 0), table_of.get(part, 0),
+                                   tuple(pallet_of.get(part, {}).items())) for part in where_of}
+        self._table_wanted = dict(self.target.on_table)
         self._robot_mask = sum(1 << i for i in self._robot)
         dmask = 0
         for i, r in enumerate(self.roles):
@@ -395,15 +401,17 @@ class AssemblyEstimate:
         outside: dict[Any, int] = {}
         on_table: dict[Any, int] = {}
         pallets_of: dict[Any, set] = {}
-        table_wanted = dict(t.on_table)
-        wanted = set(need) | set(table_wanted)
+        table_wanted = self._table_wanted
+        wanted = need.keys() | table_wanted.keys()
+        masks = self._part_masks
         for part in wanted:
-            avail[part] = (sound & self._where_of.get(part, 0)).bit_count()
-            outside[part] = (sound & self._outside_of.get(part, 0)).bit_count()
-            on_table[part] = (sound & self._table_of.get(part, 0)).bit_count()
-            pallets_of[part] = {pal for pal, m in self._pallet_of.get(part, {}).items() if sound & m}
+            where, out, table, pallets = masks.get(part, _NO_MASKS)
+            avail[part] = (sound & where).bit_count()
+            outside[part] = (sound & out).bit_count()
+            on_table[part] = (sound & table).bit_count()
+            pallets_of[part] = {pal for pal, m in pallets if sound & m} if sound & where & ~out else set()
         for o, tbits, pbits in self._dynamic:
-            if o in defective:
+            if o in defective or not stock & self._object_mask[o]:
                 continue
             part = None
             for tb, tp in tbits:
@@ -477,7 +485,8 @@ class AssemblyEstimate:
         direct = not remove and forced == 0 and table_short == 0
         if direct:
             handling = max(handling, 2 * m - hs - he)
-        hit = self._by_stock[key] = (fixture + handling + feeds, needs, pallet_map, direct)
+        hit = self._by_stock[key] = (fixture + handling + feeds, frozenset(needs), pallet_map, direct,
+                                     tuple(sorted(pallet_map.items(), key=lambda kv: kv[0].name)))
         return hit
 
     def _type_in(self, o: Any, stock: int) -> Any:
@@ -500,21 +509,27 @@ class AssemblyEstimate:
         part = self._stock_part(core, stock)
         if type(part) is str:
             return None, part, 0, 0
-        base, needs, pallet_map, direct_ok = part
+        base, needs, pallet_map, direct_ok, _ = part
         config = self._configs.get(conf)
         if config is None:
             s = self._read(conf)
             config = self._configs[conf] = (s["tool"], s["pallet_now"])
         t0, p0 = config
-        key = (rem, bad, t0)
-        tool_cost = self._tool_costs.get(key)
-        if tool_cost is None:
-            tool_cost = self._tool_costs[key] = self._config_cost(rem, bad, t0, None, None)
-        pallet_cost = _pallet_cost(needs, p0, self.target.pallet)
-        resource = tool_cost + pallet_cost
-        if direct_ok:
-            direct = self._config_cost(rem, bad, t0, p0, pallet_map)
-            resource = min(direct, tool_cost + pallet_cost + 2)
+        # the configuration changes: the same tasks, defects, configuration
+        # and pallet needs cost the same
+        rkey = (rem, bad, t0, p0, needs, part[4], direct_ok)
+        resource = self._resources.get(rkey)
+        if resource is None:
+            key = (rem, bad, t0)
+            tool_cost = self._tool_costs.get(key)
+            if tool_cost is None:
+                tool_cost = self._tool_costs[key] = self._config_cost(rem, bad, t0, None, None)
+            pallet_cost = _pallet_cost(needs, p0, self.target.pallet)
+            resource = tool_cost + pallet_cost
+            if direct_ok:
+                direct = self._config_cost(rem, bad, t0, p0, pallet_map)
+                resource = min(direct, tool_cost + pallet_cost + 2)
+            self._resources[rkey] = resource
         return base + resource, None, len(remove), len(missing)
 
     # -- the configuration search (dp/7 of planning.kb) ------------------------------------
