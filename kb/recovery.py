@@ -43,8 +43,9 @@ from __future__ import annotations
 import heapq
 import itertools
 import time
+import weakref
 from collections.abc import Callable, Iterable
-from dataclasses import dataclass
+from dataclasses import dataclass, field
 from typing import Any
 
 from recall.lang import Engine, writeq
@@ -498,27 +499,39 @@ class SkeletonSearch:
         return None, expanded, generated
 
 
-_ABSTRACTIONS: dict[tuple[int, Any], Any] = {}
-_CLASSES: dict[int, dict[str, str]] = {}
+@dataclass
+class _Taxonomy:
+    """What a domain's operator taxonomy answers, read once per domain."""
+    pairs: list[tuple[Any, Any]]                                   # op(Template, Abstract), in order
+    by_functor: dict[tuple[str, int], list[tuple[Any, Any]]] = field(default_factory=dict)
+    abstractions: dict[Any, Any] = field(default_factory=dict)     # ground operation -> abstraction
+    classes: dict[str, str] | None = None                          # operator name -> class
+
+
+_TAXONOMIES: weakref.WeakKeyDictionary[Domain, _Taxonomy] = weakref.WeakKeyDictionary()
+
+
+def _taxonomy(domain: Domain) -> _Taxonomy:
+    hit = _TAXONOMIES.get(domain)
+    if hit is None:
+        hit = _TAXONOMIES[domain] = _Taxonomy(_taxonomy_pairs(domain.engine))
+    return hit
 
 
 def operator_classes(domain: Domain) -> dict[str, str]:
     """Operator name -> its class in the operator taxonomy (Fig. 6)."""
-    hit = _CLASSES.get(id(domain))
-    if hit is None:
-        hit = _CLASSES[id(domain)] = {op.name: _class_of_template(domain, op.template) for op in domain.operators}
-    return hit
+    tax = _taxonomy(domain)
+    if tax.classes is None:
+        tax.classes = {op.name: _class_of_template(domain, op.template) for op in domain.operators}
+    return tax.classes
 
 
 def _class_of_template(domain: Domain, template: Any) -> str:
     """The class of the first taxonomy pair whose template unifies with the
     operator's (abstract_operation/2's answer, without a proof per operator)."""
-    pairs = _TAXONOMY.get(id(domain))
-    if pairs is None:
-        pairs = _TAXONOMY[id(domain)] = _taxonomy_pairs(domain.engine)
     e = domain.engine
     key = _functor(template)
-    for tmpl, abstract in pairs:
+    for tmpl, abstract in _taxonomy(domain).pairs:
         if _functor(tmpl) != key:
             continue
         mark = len(e.trail)
@@ -531,7 +544,12 @@ def _class_of_template(domain: Domain, template: Any) -> str:
     return class_of(abstraction(e, template))
 
 
-_TAXONOMY: dict[int, list[tuple[Any, Any]]] = {}
+def _pairs_for(tax: _Taxonomy, key: tuple[str, int]) -> list[tuple[Any, Any]]:
+    """The taxonomy pairs whose template can match a term of this functor, in order."""
+    hit = tax.by_functor.get(key)
+    if hit is None:
+        hit = tax.by_functor[key] = [(t, a) for t, a in tax.pairs if type(deref(t)) is Var or _functor(t) == key]
+    return hit
 
 
 def abstraction_of(domain: Domain, op: Any) -> Any:
@@ -541,20 +559,17 @@ def abstraction_of(domain: Domain, op: Any) -> Any:
     first that matches, as this does)."""
     if variables_of(op):
         return abstraction(domain.engine, op)
-    key = (id(domain), op)
-    hit = _ABSTRACTIONS.get(key)
+    tax = _taxonomy(domain)
+    hit = tax.abstractions.get(op)
     if hit is None:
-        pairs = _TAXONOMY.get(id(domain))
-        if pairs is None:
-            pairs = _TAXONOMY[id(domain)] = _taxonomy_pairs(domain.engine)
-        for tmpl, abstract in pairs:
+        for tmpl, abstract in _pairs_for(tax, _functor(op)):
             b = match(tmpl, op, {})
             if b is not None:
                 hit = resolve(substitute(abstract, b))
                 break
         else:
             hit = abstraction(domain.engine, op)
-        _ABSTRACTIONS[key] = hit
+        tax.abstractions[op] = hit
     return hit
 
 
