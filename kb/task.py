@@ -159,6 +159,13 @@ class GroundTask:
         for i, ks in enumerate(self._trigger):
             if ks:
                 self._triggers |= 1 << i
+        # the same, as plain tuples the successor loop reads without attribute
+        # look-ups: (k, pre, neg, the op when it has more to check, kept facts, add)
+        def row(k: int) -> tuple:
+            op = ops[k]
+            return (k, op.pre, op.neg, op if op.nogoods or op.other else None, ~op.delete, op.add)
+        self._rows = [tuple(row(k) for k in ks) for ks in self._trigger]
+        self._always_rows = tuple(row(k) for k in self._always)
         self._signatures(interchangeable)
 
     # -- states ---------------------------------------------------------------
@@ -189,20 +196,20 @@ class GroundTask:
     # -- successors -------------------------------------------------------------
     def applicable(self, bits: int) -> list[int]:
         """Indices of the operations applicable in the state."""
-        ops = self.ops
-        trigger = self._trigger
-        out = [k for k in self._always if ops[k].applicable(bits)]
-        for i in ones(bits & self._triggers):
-            for k in trigger[i]:
-                op = ops[k]
-                if bits & op.pre == op.pre and not bits & op.neg:
-                    if (not op.nogoods and not op.other) or op.applicable(bits):
-                        out.append(k)
-        return out
+        return [k for k, _ in self.successors(bits)]
 
     def successors(self, bits: int) -> list[tuple[int, int]]:
-        ops = self.ops
-        return [(k, (bits & ~ops[k].delete) | ops[k].add) for k in self.applicable(bits)]
+        """(operation index, the state after it) for each applicable operation."""
+        out = []
+        for k, pre, neg, more, keep, add in self._always_rows:
+            if bits & pre == pre and not bits & neg and (more is None or more.applicable(bits)):
+                out.append((k, (bits & keep) | add))
+        rows = self._rows
+        for i in ones(bits & self._triggers):
+            for k, pre, neg, more, keep, add in rows[i]:
+                if bits & pre == pre and not bits & neg and (more is None or more.applicable(bits)):
+                    out.append((k, (bits & keep) | add))
+        return out
 
     def apply(self, bits: int, k: int) -> int:
         op = self.ops[k]
