@@ -336,6 +336,20 @@ class SkeletonSearch:
                 verified += 1
         return verified0 + verified, total0 + len(entry.features)
 
+    def _scored(self, nodes: list[tuple], ni: int) -> tuple[int, int]:
+        """(verified, total) of node ni, scoring the unscored nodes above it first."""
+        chain = []
+        while nodes[ni][6] is None:
+            chain.append(ni)
+            ni = nodes[ni][1]
+        v, t = nodes[ni][6], nodes[ni][7]
+        for ni in reversed(chain):
+            node = nodes[ni]
+            if node[8] is not None:
+                v, t = self.score(v, t, node[8], node[4], nodes[node[1]][0])
+            nodes[ni] = node[:6] + (v, t, None)
+        return v, t
+
     def _instances(self, entry: _Entry, subst: dict) -> list[tuple[Any, bool]]:
         """(the feature instantiated, whether it names a new entity) for each
         feature of the entry, by the values its variables take."""
@@ -416,7 +430,8 @@ class SkeletonSearch:
         if h0 is None:
             return None, 0, 0
         # nodes: (bits, parent node, operation, rest, subst, g, verified, total,
-        # the step whose features are still to score, with verified and total None)
+        # the step whose features are still to score); verified and total are
+        # None until the node is scored (a logistics step: step None)
         nodes: list[tuple] = [(problem.start, -1, -1, self.start, {}, 0, 0, 0, None)]
         heap = [(h0, self.length(self.start), 0, 0.0, next(counter), 0)]
         seen = {(task.signature(problem.start), self.rest_key(self.start, {}))}
@@ -427,18 +442,18 @@ class SkeletonSearch:
             top = heapq.heappop(heap)
             ni = top[-1]
             node = nodes[ni]
-            if node[6] is None:
-                # queued with the best similarity there is; scored now, and
-                # queued again if its own is less (the order stays the one
-                # the similarities give, with fewer nodes scored)
-                parent = nodes[node[1]]
-                v, t = self.score(parent[6], parent[7], node[8], node[4], parent[0])
-                node = nodes[ni] = node[:6] + (v, t, None)
+            if node[6] is None and heap and heap[0][:3] == top[:3]:
+                # queued with the best similarity there is, and tied with
+                # another node on all else: scored now, and queued again if
+                # its own is less (the order stays the one the similarities
+                # give; a node no other ties with is expanded unscored)
+                v, t = self._scored(nodes, ni)
+                node = nodes[ni]
                 similarity = -(v / t if t else 1.0)
                 if similarity != top[3]:
                     heapq.heappush(heap, top[:3] + (similarity,) + top[4:])
                     continue
-            bits, _, _, rest, subst, g, verified, total, _ = node
+            bits, _, _, rest, subst, g = node[:6]
             expanded += 1
             if progress is not None and expanded % 200 == 1:      # the first expansion, then every 200
                 secs = time.perf_counter() - t0
@@ -487,9 +502,12 @@ class SkeletonSearch:
                 need_off, need_on = h_of[("work", sig)]
                 if off < need_off or on < need_on:
                     continue                           # the rest cannot do the work left
-                # the similarity only orders the nodes kept: a step's child is
-                # scored when it reaches the front (a logistics step keeps its parent's)
-                if step is None:
+                # the similarity only orders the nodes kept: a child is scored
+                # when it reaches the front tied with another (a logistics
+                # step's child has its parent's)
+                verified = node[6]
+                if step is None and verified is not None:
+                    total = node[7]
                     nodes.append((child, ni, k, crest, csubst, g2, verified, total, None))
                     similarity = -(verified / total if total else 1.0)
                 else:
