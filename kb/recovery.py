@@ -198,6 +198,8 @@ class SkeletonSearch:
         self._entry_vars: dict[int, tuple[_Entry, tuple[int, ...]]] = {}
         self._feature_instances: dict[tuple, list[tuple[Any, bool]]] = {}
         self._classes: list[str | None] = [None] * len(problem.task.ops)
+        self._rests: dict[int, list] = {}
+        self._rest_keys: dict[tuple, tuple] = {}
         self._definitions: dict[tuple[str, int], list] = {}
         self._states: dict[int, State] = {}
         self._capacity: dict[tuple, tuple] = {}
@@ -276,12 +278,29 @@ class SkeletonSearch:
         self._relevant[key] = relevant
         return relevant
 
+    def _of_rest(self, rest: tuple) -> list:
+        """[rest, length, capacity, its steps' variables] of a rest, the last
+        three filled when first asked (the children of a node share their rests)."""
+        hit = self._rests.get(id(rest))
+        if hit is None or hit[0] is not rest:
+            hit = self._rests[id(rest)] = [rest, None, None, None]
+        return hit
+
     def length(self, rest: tuple) -> int:
-        return sum(entry.weight(self.clusters) for entry in rest)
+        known = self._of_rest(rest)
+        if known[1] is None:
+            known[1] = sum(entry.weight(self.clusters) for entry in rest)
+        return known[1]
 
     def capacity(self, rest: tuple) -> tuple[float, float]:
         """How many disassembly and assembly steps the rest can still take
         (a cluster that holds one: any number)."""
+        known = self._of_rest(rest)
+        if known[2] is None:
+            known[2] = self._capacity_of(rest)
+        return known[2]
+
+    def _capacity_of(self, rest: tuple) -> tuple[float, float]:
         key = tuple((e.kind, e.cluster, class_of(e.op) if e.kind == "step" else "") for e in rest)
         hit = self._capacity.get(key)
         if hit is not None:
@@ -305,6 +324,18 @@ class SkeletonSearch:
         return hit
 
     def rest_key(self, rest: tuple, subst: dict) -> tuple:
+        """The rest as a structure, its variables replaced by their values
+        (unbound ones all alike): memoized by the values of its variables."""
+        known = self._of_rest(rest)
+        if known[3] is None:
+            known[3] = tuple({id(v): None for e in rest if e.kind == "step" for v in variables_of(e.op)})
+        key = (id(rest), tuple(subst.get(v) for v in known[3]))
+        hit = self._rest_keys.get(key)
+        if hit is None:
+            hit = self._rest_keys[key] = self._rest_key(rest, subst)
+        return hit
+
+    def _rest_key(self, rest: tuple, subst: dict) -> tuple:
         out = []
         for entry in rest:
             if entry.kind == "cluster":
