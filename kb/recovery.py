@@ -171,8 +171,10 @@ class RecoveryProblem:
 
 
 class SkeletonSearch:
-    def __init__(self, problem: RecoveryProblem, episode: Episode, failure: State, budget: int) -> None:
+    def __init__(self, problem: RecoveryProblem, episode: Episode, failure: State, budget: int,
+                 lazy: bool = True) -> None:
         self.problem = problem
+        self.lazy = lazy                # score a node only when the order needs it (else: when made)
         self.domain = problem.domain
         self.engine = self.domain.engine
         self.task = problem.task
@@ -237,8 +239,9 @@ class SkeletonSearch:
             mine = tuple(f for f in feats if any(id(v) in {id(w) for w in variables_of(op)}
                                                  for v in variables_of(f)))
             out.append(_Entry("step", op, mine, repeat=repeat))
-        copies.append((tuple(out), frozenset(id(v) for v in variables_of(fresh))))
-        return tuple(out)
+        made = tuple(out)
+        copies.append((made, frozenset(id(v) for v in variables_of(fresh))))
+        return made
 
     def heads(self, rest: tuple, subst: dict) -> list[tuple[_Entry, tuple]]:
         """(abstract step, rest after it) for each position that skipping the
@@ -536,8 +539,12 @@ class SkeletonSearch:
                 # the similarity only orders the nodes kept: a child is scored
                 # when it reaches the front tied with another (a logistics
                 # step's child has its parent's)
-                verified = node[6]
-                if step is None and verified is not None:
+                verified = node[6]              # never None when not lazy: every node scored when made
+                if not self.lazy and step is not None:
+                    v, t = self.score(verified, node[7], step, csubst, bits)
+                    nodes.append((child, ni, k, crest, csubst, g2, v, t, None))
+                    similarity = -(v / t if t else 1.0)
+                elif step is None and verified is not None:
                     total = node[7]
                     nodes.append((child, ni, k, crest, csubst, g2, verified, total, None))
                     similarity = -(verified / total if total else 1.0)
