@@ -10,12 +10,15 @@ file and line of each Fact among the consulted clauses, so the message reads
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 
 from recall.lang import Engine, RecallError, writeq
 from recall.lang.compile import decompile
+from recall.lang.parse_cache import cache_dir, read_entry, write_entry
 from recall.lang.terms import Struct, Var, deref, resolve, variables_of
 
 CHECK_PREDICATE = ("product_problem", 2)
+CHECK_FORMAT = b"recall-product-check-1\n"
 
 
 class ProductError(RecallError):
@@ -57,10 +60,35 @@ def problems(engine: Engine) -> list[Problem]:
 
 
 def check(engine: Engine) -> None:
-    """Raise ProductError when the kb holds a product the cell cannot make."""
+    """Raise ProductError when the kb holds a product the cell cannot make.
+
+    The answer depends only on the consulted files, so a kb that passed is
+    remembered (keyed by the files' contents, beside the parse cache) and
+    not checked again; a situation file, facts that no check reads, does
+    not change the key."""
+    marker = _marker(engine)
+    if marker is not None and read_entry(_read(marker), CHECK_FORMAT) == b"":
+        return
     found = problems(engine)
     if found:
         raise ProductError(found)
+    if marker is not None:
+        write_entry(marker, CHECK_FORMAT, b"")
+
+
+def _marker(engine: Engine) -> Path | None:
+    from .situations import SITUATION_FACTS
+    from .task_cache import kb_digest
+    where = cache_dir()
+    digest = kb_digest(engine, CHECK_FORMAT, SITUATION_FACTS) if where is not None else None
+    return None if digest is None else where / "checked" / digest.hexdigest()
+
+
+def _read(path: Path) -> bytes:
+    try:
+        return path.read_bytes()
+    except OSError:
+        return b""
 
 
 def location(engine: Engine, fact: object) -> str | None:

@@ -41,15 +41,15 @@ def _code_digest() -> bytes:
     return h.digest()
 
 
-def task_key(engine: Any, initial: Iterable[Any], pool_size: int, inert: frozenset = frozenset()) -> str | None:
-    """The key of a ground task, or None when the engine's clauses do not all
-    come from files. A file of facts of `inert` predicates only (no rule, no
-    directive: a situation's facts, say) cannot change a ground task and is
-    left out, so situations share the task of their problem."""
-    from recall.lang import writeq
+def kb_digest(engine: Any, salt: bytes, inert: frozenset = frozenset()) -> Any:
+    """A SHA-256 (a hashlib object, salted) of what the engine's clauses came
+    from -- the library and every consulted file -- and of the code that
+    reads them, or None when a clause did not come from a file. A file of
+    facts of `inert` predicates only (no rule, no directive: a situation's
+    facts, say) is left out."""
     from recall.lang.library import _library_text
 
-    h = hashlib.sha256(FORMAT)
+    h = hashlib.sha256(salt)
     h.update(_code_digest())
     for source in engine.loaded_files:
         if source == "library":
@@ -62,6 +62,18 @@ def task_key(engine: Any, initial: Iterable[Any], pool_size: int, inert: frozens
         if inert and b":-" not in data and set(engine.loaded_files[source]) <= inert:
             continue
         h.update(source.encode("utf-8", "surrogatepass") + b"\0" + hashlib.sha256(data).digest())
+    return h
+
+
+def task_key(engine: Any, initial: Iterable[Any], pool_size: int, inert: frozenset = frozenset()) -> str | None:
+    """The key of a ground task, or None when the engine's clauses do not all
+    come from files. Files of `inert` facts cannot change a ground task, so
+    situations share the task of their problem."""
+    from recall.lang import writeq
+
+    h = kb_digest(engine, FORMAT, inert)
+    if h is None:
+        return None
     h.update(repr(sorted(writeq(f) for f in initial)).encode("utf-8", "surrogatepass"))
     h.update(f";pool={pool_size}".encode())
     return h.hexdigest()

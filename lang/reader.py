@@ -13,16 +13,20 @@ import threading
 from collections.abc import Iterator
 from dataclasses import dataclass, field
 from importlib import resources
-from typing import Any
-
-from lark import Lark, Token
-from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedInput, UnexpectedToken
+from typing import TYPE_CHECKING, Any
 
 from .errors import PrologSyntaxError
 from .integers import decimal_int
 from .memory import poll_memory
 from .operators import STANDARD, OpTable
 from .terms import DOT, NIL, Atom, PString, Struct, Var, mklist
+
+if TYPE_CHECKING:
+    from lark import Lark, Token
+    from lark.exceptions import UnexpectedInput
+
+# Lark is imported when the first text is parsed, not with this module: a
+# run whose texts all come from the parse cache never needs it.
 
 
 @dataclass
@@ -85,7 +89,7 @@ class _FramePostLexer:
                 continue
             if depth == 0 and line_start and kind == "SYMATOM" and tok.value == ":":
                 line_start = False
-                yield Token.new_borrow_pos("SLOT_COLON", ":", tok)
+                yield type(tok).new_borrow_pos("SLOT_COLON", ":", tok)
                 continue
             if kind in ("LPAR", "LSQB", "LBRACE", "EMPTY_LIST_F", "NAME_F", "QATOM_F",
                         "SYMATOM_F", "SEMI_F", "EMPTY_CURLY_F"):
@@ -104,6 +108,7 @@ def _parser() -> Lark:
     cache = str(where / f"grammar-{hashlib.sha256(grammar.encode()).hexdigest()[:16]}.lark") if where else False
     if where:
         where.mkdir(parents=True, exist_ok=True)
+    from lark import Lark
     return Lark(grammar, parser="lalr", lexer="basic", postlex=_FramePostLexer(),
                 maybe_placeholders=False, transformer=_CALLBACKS, cache=cache)
 
@@ -182,7 +187,13 @@ def _float_value(text: str) -> float:
 # the operator table with the priority its position allows.
 
 _NAME_KINDS = {"NAME", "QATOM", "SYMATOM", "SEMI", "COMMA", "BAR"}
-_NO_TOKEN = Token("X", "", line=1, column=1)
+
+
+@functools.lru_cache(maxsize=1)
+def _no_token() -> Token:
+    """The position of an item the text gives none for (line 1, column 1)."""
+    from lark import Token
+    return Token("X", "", line=1, column=1)
 
 
 @dataclass
@@ -351,14 +362,14 @@ class _Builder:
         return _Item("term", Struct("{}", (self.resolve(run, 1200),)), run[0].tok)
 
     def empty_list(self, children: list) -> _Item:
-        return _Item("term", NIL, _NO_TOKEN)
+        return _Item("term", NIL, _no_token())
 
     def empty_curly(self, children: list) -> _Item:
-        return _Item("term", Atom("{}"), _NO_TOKEN)
+        return _Item("term", Atom("{}"), _no_token())
 
     def list(self, children: list) -> _Item:
         tail: Any = NIL
-        if len(children) >= 2 and type(children[-2]) is Token and children[-2].type == "BAR":
+        if len(children) >= 2 and type(children[-2]) is not list and children[-2].type == "BAR":
             tail = self.resolve(children[-1], 999)
             children = children[:-2]
         first = children[0][0].tok
@@ -568,6 +579,7 @@ def _friendly(expected: set[str]) -> list[str]:
 
 
 def _syntax_error_from_lark(exc: UnexpectedInput, ctx: ReadContext) -> PrologSyntaxError:
+    from lark.exceptions import UnexpectedCharacters, UnexpectedEOF, UnexpectedToken
     lines = ctx.text.splitlines()
     line = getattr(exc, "line", None) or (len(lines) or 1)
     col = getattr(exc, "column", None) or 1
@@ -603,10 +615,12 @@ def read_items(text: str, source: str = "<string>", ops: OpTable | None = None,
     """Parse a whole text. `on_clause(clause, ctx)` is called as each clause is
     read so that `:- op/3` directives can change how later clauses read."""
     ctx = ReadContext(source, text, ops if ops is not None else STANDARD.copy(), flags or {})
+    parser = _parser()
+    from lark.exceptions import UnexpectedInput
     with _LOCK:
         _CALLBACKS.builders.append(_Builder(ctx, on_clause))
         try:
-            return _parser().parse(text)
+            return parser.parse(text)
         except UnexpectedInput as exc:
             raise _syntax_error_from_lark(exc, ctx) from None
         finally:

@@ -149,3 +149,62 @@ def test_an_acyclic_precedence_graph_in_order_passes_and_a_back_edge_is_a_cycle(
     path = edges | {(k, k + 1) for k in range(n - 1)}
     got = checked(product_text(n, path | {(j, i)}))
     assert got and "precedence cycle in product w" in got[0]
+
+
+# ---------------------------------------------------------------------------
+# a kb that passed is remembered by its files' contents
+
+def _files(tmp_path, text):
+    from recall.kb import default_kb_files
+    extra = tmp_path / "extra.kb"
+    extra.write_text(text)
+    return list(default_kb_files()) + [str(extra)]
+
+
+def test_a_kb_that_passed_is_not_checked_again(tmp_path, monkeypatch):
+    import recall.kb.product_check as pc
+    from recall.kb.planner import load_engine
+    monkeypatch.setenv("RECALL_CACHE_DIR", str(tmp_path / "cache"))
+    files = _files(tmp_path, "spare_note(one).\n")
+    load_engine(base=files)
+    calls = []
+    monkeypatch.setattr(pc, "problems", lambda e: calls.append(1) or [])
+    load_engine(base=files)
+    assert calls == []
+    # another content is another kb: checked
+    Path(files[-1]).write_text("spare_note(two).\n")
+    load_engine(base=files)
+    assert calls == [1]
+
+
+def test_a_situation_file_does_not_change_what_was_checked(tmp_path, monkeypatch):
+    import recall.kb.product_check as pc
+    from recall.kb.planner import load_engine
+    monkeypatch.setenv("RECALL_CACHE_DIR", str(tmp_path / "cache"))
+    files = _files(tmp_path, "spare_note(one).\n")
+    load_engine(base=files)
+    calls = []
+    monkeypatch.setattr(pc, "problems", lambda e: calls.append(1) or [])
+    situation = tmp_path / "s.kb"
+    situation.write_text("failure_situation(s, cranfield, defective_part(x), feed_part(a, b, c)).\n")
+    load_engine([str(situation)], base=files)
+    assert calls == []
+
+
+def test_a_bad_kb_is_never_remembered_and_a_corrupt_mark_is_not_trusted(tmp_path, monkeypatch):
+    import recall.kb.product_check as pc
+    from recall.kb.planner import load_engine
+    monkeypatch.setenv("RECALL_CACHE_DIR", str(tmp_path / "cache"))
+    files = _files(tmp_path, CYCLE)
+    for _ in range(2):
+        with pytest.raises(ProductError):
+            load_engine(base=files)
+    assert not (tmp_path / "cache" / "checked").exists() or not any((tmp_path / "cache" / "checked").iterdir())
+    files = _files(tmp_path, "spare_note(one).\n")
+    load_engine(base=files)
+    (mark,) = (tmp_path / "cache" / "checked").iterdir()
+    mark.write_bytes(b"garbage")
+    calls = []
+    monkeypatch.setattr(pc, "problems", lambda e: calls.append(1) or [])
+    load_engine(base=files)
+    assert calls == [1]
