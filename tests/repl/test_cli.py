@@ -337,3 +337,11 @@ def test_no_color_reaches_the_progress_console(monkeypatch):
     assert progress.stderr_console(None).no_color
     monkeypatch.delenv("NO_COLOR")
     assert not progress.stderr_console(None).no_color
+
+
+def test_a_warm_plan_reads_every_text_from_the_cache_and_never_imports_the_parser():
+    """Lark is imported at the first text parsed: once the parse cache holds
+    the kb's texts, `recall plan` needs no parser at all."""
+    _modules_after(["plan", "--json", "--max-expansions", "1"])          # warms the cache
+    loaded = _modules_after(["plan", "--json", "--max-expansions", "1"])
+    assert "lark" not in loaded
