@@ -66,6 +66,21 @@ class NoState:
 # ---------------------------------------------------------------------------
 # grounding
 
+def changed_fluents(operators: list[Operator]) -> set[tuple[str, int]]:
+    """The fluents some operation adds or deletes; the others are constants
+    of a state (defective/1, the breakdowns), decided when grounding."""
+    changed = {(NEW, 1)}
+    for op in operators:
+        for c in op.add + op.delete:
+            changed.add(_key(c))
+    return changed
+
+
+def constants_of(facts: Iterable[Any], changed: set[tuple[str, int]]) -> list[Any]:
+    """The facts of a state that no operation changes (see changed_fluents)."""
+    return [f for f in facts if _key(f) not in changed]
+
+
 class Grounder:
     def __init__(self, engine: Any, operators: list[Operator], fluents: dict[tuple[str, int], tuple[str, ...]],
                  interchangeable: dict[tuple[str, int], tuple[int, ...]]) -> None:
@@ -73,11 +88,7 @@ class Grounder:
         self.operators = operators
         self.fluents = fluents
         self.interchangeable = interchangeable
-        changed = {(NEW, 1)}
-        for op in operators:
-            for c in op.add + op.delete:
-                changed.add(_key(c))
-        self.changed = changed                  # fluents some operation adds or deletes
+        self.changed = changed_fluents(operators)
         self._static: dict[Any, list[dict[int, Any]]] = {}
         self._flat: dict[int, tuple[Any, bool]] = {}     # literal -> (itself, all arguments atomic)
         self._vars: dict[int, tuple[Any, list[int]]] = {}

@@ -34,13 +34,13 @@ from recall.lang import Engine, RecallError, read_term, writeq
 from recall.lang.terms import NIL, Atom, Struct, Var, deref, mklist, resolve, substitute, to_list, variables_of
 
 from .estimates import AssemblyEstimate, Target
-from .grounding import Grounder
+from .grounding import Grounder, changed_fluents, constants_of
 from .operators import OP_PRED, Operator, compile_operators, facts_of, fluent_keys, load_operators, translate
 from .search import SearchResult, best_first
 from .search import depth_first as dfs_search
 from .state import Canonicalizer, State
 from .task import FRESH_PREFIX, GroundOp, GroundTask, next_fresh
-from .task_cache import load_task, store_task, task_key
+from .task_cache import family_key, load_task, rebase, store_task, task_key
 
 
 class PlanningError(RecallError):
@@ -115,6 +115,8 @@ class Domain:
         self.canon = Canonicalizer({k: v for k, v in positions.items() if v})
         self.has_estimate = ("cost_estimate", 3) in engine.preds
         self._tasks: dict[Any, GroundTask] = {}
+        self._families: dict[str, GroundTask] = {}       # family key -> a task to rebase on
+        self._changed: set | None = None
         # keep ground tasks on disk (kb.task_cache): only for an engine whose
         # clauses all come from files and are not changed at run time
         self.disk_cache = False
@@ -153,15 +155,36 @@ class Domain:
         key = (initial.facts, n)
         hit = self._tasks.get(key)
         if hit is None:
-            disk = task_key(self.engine, initial.facts, n, self.inert) if self.disk_cache else None
-            if disk is not None:
-                hit = load_task(disk, self.by_name)
-            if hit is None:
-                grounder = Grounder(self.engine, self.operators, self.fluents, self.canon.positions)
-                hit = grounder.ground(initial.facts, n)
-                if disk is not None:
-                    store_task(disk, hit, self.canon.positions)
-            self._tasks[key] = hit
+            hit = self._tasks[key] = self._ground(initial, n)
+        return hit
+
+    def _ground(self, initial: State, n: int) -> GroundTask:
+        """Ground, unless the disk cache holds the task of this state, or a
+        task of its family (the same constants and pool) that it rebases on."""
+        if not self.disk_cache:
+            return Grounder(self.engine, self.operators, self.fluents, self.canon.positions).ground(initial.facts, n)
+        exact = task_key(self.engine, initial.facts, n, self.inert)
+        if exact is not None:
+            hit = load_task(exact, self.by_name)
+            if hit is not None:
+                return hit
+        if self._changed is None:
+            self._changed = changed_fluents(self.operators)
+        constants = constants_of(initial.facts, self._changed)
+        family = family_key(self.engine, constants, next_fresh(initial.facts), n, self.inert)
+        if family is not None:
+            base = self._families.get(family) or load_task(family, self.by_name)
+            if base is not None:
+                self._families[family] = base
+                hit = rebase(base, initial.facts)
+                if hit is not None:
+                    return hit
+        hit = Grounder(self.engine, self.operators, self.fluents, self.canon.positions).ground(initial.facts, n)
+        if exact is not None:
+            store_task(exact, hit, self.canon.positions)
+        if family is not None:
+            store_task(family, hit, self.canon.positions)
+            self._families[family] = hit
         return hit
 
     # -- operators --------------------------------------------------------------

@@ -17,6 +17,7 @@ plan at once turn it on.
 """
 from __future__ import annotations
 
+import copy
 import hashlib
 import pickle
 import sys
@@ -26,9 +27,10 @@ from typing import Any
 
 from recall.lang.parse_cache import cache_dir, read_entry, write_entry
 
-from .task import GroundOp, GroundTask
+from .task import GroundingError, GroundOp, GroundTask
 
 FORMAT = b"recall-task-cache-1\n"
+FAMILY_FORMAT = b"recall-task-family-1\n"
 _CODE = [Path(__file__).resolve().parent, Path(__file__).resolve().parent.parent / "lang"]
 
 
@@ -77,6 +79,54 @@ def task_key(engine: Any, initial: Iterable[Any], pool_size: int, inert: frozens
     h.update(repr(sorted(writeq(f) for f in initial)).encode("utf-8", "surrogatepass"))
     h.update(f";pool={pool_size}".encode())
     return h.hexdigest()
+
+
+def family_key(engine: Any, constants: Iterable[Any], first_new: int, pool_size: int,
+               inert: frozenset = frozenset()) -> str | None:
+    """The key of the ground tasks of every initial state with these
+    constant facts (those no operation changes) and this pool of new
+    objects: one of them serves another whose relaxed closure is the same
+    (see rebase)."""
+    from recall.lang import writeq
+
+    h = kb_digest(engine, FAMILY_FORMAT, inert)
+    if h is None:
+        return None
+    h.update(repr(sorted(writeq(f) for f in constants)).encode("utf-8", "surrogatepass"))
+    h.update(f";first={first_new};pool={pool_size}".encode())
+    return h.hexdigest()
+
+
+def rebase(task: GroundTask, initial: Iterable[Any]) -> GroundTask | None:
+    """`task` with `initial` as its initial state, or None when that would not
+    be the task grounding from `initial` gives.
+
+    Grounding reaches facts by a relaxed fixpoint from the initial facts,
+    and the reached facts decide the task (its operations, and how their
+    negations are compiled). The facts of `task` are closed under that
+    fixpoint, so starting from any initial facts among them reaches a
+    subset; when the closure of `initial` over the task's own operations --
+    a stricter rule, their whole positive preconditions -- is every fact of
+    the task, grounding from `initial` reaches exactly those facts and gives
+    the same task, up to its initial state."""
+    try:
+        start = task.bits(initial)
+    except GroundingError:
+        return None
+    everything = (1 << len(task.facts)) - 1
+    reached = start
+    pending = task.ops
+    while reached != everything:
+        waiting = [op for op in pending if reached & op.pre != op.pre]
+        if len(waiting) == len(pending):
+            return None
+        for op in pending:
+            if reached & op.pre == op.pre:
+                reached |= op.add
+        pending = waiting
+    out = copy.copy(task)
+    out.init = start
+    return out
 
 
 def _path(key: str) -> Path | None:

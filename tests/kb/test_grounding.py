@@ -127,3 +127,62 @@ def test_a_frame_that_cannot_be_grounded_is_a_clear_error(tmp_path):
     out = subprocess.run([sys.executable, "-m", "recall", "plan", "--kb", str(bad)], capture_output=True, text=True,
                          timeout=300)
     assert out.returncode == 2 and "operator wave" in out.stderr and "Traceback" not in out.stderr
+
+
+# ---------------------------------------------------------------------------
+# a task of the same family serves another initial state
+
+def _fresh(domain, state, n):
+    from recall.kb.grounding import Grounder
+    return Grounder(domain.engine, domain.operators, domain.fluents, domain.canon.positions).ground(state.facts, n)
+
+
+def _shape(task):
+    return (task.facts, task.init,
+            [(op.text(), op.pre, op.neg, op.nogoods, op.other, op.delete, op.add) for op in task.ops])
+
+
+def _walk(domain, state, choices):
+    for c in choices:
+        steps = [s for s in domain.applicable(state) if not s.text().startswith("feed_part(")]
+        if not steps:
+            break
+        state = domain.apply(state, steps[c % len(steps)])
+    return state
+
+
+@settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
+@given(st.lists(st.integers(min_value=0, max_value=10_000), max_size=12),
+       st.lists(st.integers(min_value=0, max_value=10_000), max_size=12))
+def test_a_rebased_task_is_the_task_grounding_gives(failure_situation, first, second):
+    """Two states reached from a failure state without feeding (same
+    constants, same pool): the task of one, rebased on the other, is either
+    refused or exactly what grounding from the other gives."""
+    from recall.kb.task_cache import rebase
+    domain, s = failure_situation
+    n = domain.new_objects(_goal_list(s))
+    a, b = _walk(domain, s.failure, first), _walk(domain, s.failure, second)
+    rebased = rebase(_fresh(domain, a, n), b.facts)
+    if rebased is not None:
+        assert _shape(rebased) == _shape(_fresh(domain, b, n))
+
+
+def test_the_disk_cache_rebases_a_task_of_the_family_instead_of_grounding(failure_situation, tmp_path, monkeypatch):
+    import recall.kb.grounding as grounding
+    from recall.kb.planner import Domain
+    monkeypatch.setenv("RECALL_CACHE_DIR", str(tmp_path))
+    domain, s = failure_situation
+    goal = _goal_list(s)
+    grounded = []
+    real = grounding.Grounder.ground
+    monkeypatch.setattr(grounding.Grounder, "ground", lambda self, *a: grounded.append(1) or real(self, *a))
+    first = Domain(domain.engine)
+    first.disk_cache, first.inert = True, domain.inert
+    first.task(s.failure, goal)
+    assert grounded == [1]
+    moved = _walk(domain, s.failure, [0, 0])
+    other = Domain(domain.engine)             # another process: only the disk cache is shared
+    other.disk_cache, other.inert = True, domain.inert
+    task = other.task(moved, goal)
+    assert grounded == [1] and task.init == task.bits(moved)
+    assert _shape(task) == _shape(_fresh(domain, moved, domain.new_objects(goal)))
