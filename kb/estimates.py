@@ -24,8 +24,9 @@ what must come off, then assemble":
     2|M| + 2 max(F, T) + held_after - held_before, and at least
     2|R| + held_before - held_after;
   * the feeds each part type still needs beyond its usable objects, for
-    the assemblies and for the table (a part type short with no feeder is
-    a dead end: no recovery exists, and `reason` says which part);
+    the assemblies, for the table and for the feeders the target has
+    loaded (a part type short with no feeder is a dead end: no recovery
+    exists, and `reason` says which part);
   * the fixture, if not set;
   * tool changes: the least number of configuration changes over all orders
     of the removals and assemblies that respect the precedences (a removal
@@ -70,6 +71,7 @@ class Target:
     pallet: Any = ANY           # the pallet in the system at the end, NONE, or ANY
     holding: bool = False
     on_table: tuple = ()        # (part type, n): n sound objects of it left on the table at the end
+    in_feeders: tuple = ()      # (feeder, part type): the feeders that hold a part at the end
 
     @classmethod
     def from_facts(cls, facts: list[Any], exact: bool) -> Target | None:
@@ -80,12 +82,14 @@ class Target:
         tool: Any = NONE if exact else ANY
         pallet: Any = NONE if exact else ANY
         holding = False
-        table, types, defective = [], {}, set()
+        table, types, defective, fed = [], {}, set(), []
         for f in facts:
             if type(f) is not Struct:
                 continue
             if f.name == "object_on_table" and len(f.args) == 1:
                 table.append(f.args[0])
+            elif f.name == "part_available_in_feeder" and len(f.args) == 2:
+                fed.append((f.args[1], f.args[0]))
             elif f.name == "object_type" and len(f.args) == 2:
                 types[f.args[0]] = f.args[1]
             elif f.name == "defective" and len(f.args) == 1:
@@ -110,7 +114,9 @@ class Target:
             if o not in defective and o in types:
                 counts[types[o]] = counts.get(types[o], 0) + 1
         on_table = tuple(sorted(counts.items(), key=lambda kv: writeq(kv[0]))) if exact else ()
-        return cls(prod, fix, frozenset(comps), tool, pallet, holding, on_table)
+        in_feeders = tuple(sorted(((fd, types[o]) for fd, o in fed if o in types), key=lambda x: writeq(x[0]))) \
+            if exact else ()
+        return cls(prod, fix, frozenset(comps), tool, pallet, holding, on_table, in_feeders)
 
 
 @dataclass
@@ -356,6 +362,11 @@ class AssemblyEstimate:
                     table_of[part] = table_of.get(part, 0) | 1 << i
         self._where_of, self._outside_of, self._pallet_of = where_of, outside_of, pallet_of
         self._table_of = table_of
+        in_feeder: dict[Any, int] = {}
+        for i, r in enumerate(self.roles):
+            if r is not None and r[0] == "feeder":
+                in_feeder[r[1][1]] = in_feeder.get(r[1][1], 0) | 1 << i
+        self._in_feeder = in_feeder
         self._robot_mask = sum(1 << i for i in self._robot)
         dmask = 0
         for i, r in enumerate(self.roles):
@@ -395,7 +406,14 @@ class AssemblyEstimate:
         on_table: dict[Any, int] = {}
         pallets_of: dict[Any, set] = {}
         table_wanted = dict(t.on_table)
-        wanted = set(need) | set(table_wanted)
+        # a feeder the target has loaded holds one more sound object at the
+        # end -- unless it holds a defective one now, which may stay there
+        loaded: dict[Any, int] = {}
+        for feeder, part in t.in_feeders:
+            there = stock & self._in_feeder.get(feeder, 0)
+            if not there & dplaces:
+                loaded[part] = loaded.get(part, 0) + 1
+        wanted = set(need) | set(table_wanted) | set(loaded)
         for part in wanted:
             avail[part] = (sound & self._where_of.get(part, 0)).bit_count()
             outside[part] = (sound & self._outside_of.get(part, 0)).bit_count()
@@ -427,7 +445,7 @@ class AssemblyEstimate:
         # part type that no component uses, put down there by a release
         feeds = table_short = 0
         for part in sorted(wanted, key=writeq):
-            n = need.get(part, 0) + table_wanted.get(part, 0)
+            n = need.get(part, 0) + table_wanted.get(part, 0) + loaded.get(part, 0)
             table_short += max(0, table_wanted.get(part, 0) - on_table[part])
             short = n - avail.get(part, 0)
             if short > 0:

@@ -18,6 +18,7 @@ failure.
 """
 from __future__ import annotations
 
+import functools
 import re
 from dataclasses import dataclass, field
 from pathlib import Path
@@ -65,7 +66,7 @@ class Operator:
     fresh: frozenset = field(default_factory=frozenset)   # ids of creation variables
     varnames: dict = field(default_factory=dict)          # id(var) -> source name
 
-    @property
+    @functools.cached_property
     def fresh_vars(self) -> list[Var]:
         """The template variables that name a new object (no condition binds them)."""
         return [v for v in variables_of(self.template) if id(v) in self.fresh]

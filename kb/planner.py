@@ -180,10 +180,8 @@ class Domain:
                 if hit is not None:
                     return hit
         hit = Grounder(self.engine, self.operators, self.fluents, self.canon.positions).ground(initial.facts, n)
-        if exact is not None:
-            store_task(exact, hit, self.canon.positions)
+        store_task((exact, family), hit, self.canon.positions)
         if family is not None:
-            store_task(family, hit, self.canon.positions)
             self._families[family] = hit
         return hit
 

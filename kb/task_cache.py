@@ -163,10 +163,11 @@ def load_task(key: str, operators: dict[str, Any]) -> GroundTask | None:
     return GroundTask(facts, ground, init, hidden, pool, interchangeable)
 
 
-def store_task(key: str, task: GroundTask, interchangeable: dict) -> None:
-    """Keep the task under `key` (an unwritable cache is not an error)."""
-    path = _path(key)
-    if path is None:
+def store_task(keys: str | Iterable[str | None], task: GroundTask, interchangeable: dict) -> None:
+    """Keep the task under each of `keys` (an unwritable cache is not an error)."""
+    paths = [p for p in (_path(k) for k in ([keys] if isinstance(keys, str) else keys) if k is not None)
+             if p is not None]
+    if not paths:
         return
     ops = [(o.op, o.operator.name, o.pre, o.neg, o.nogoods, o.other, o.delete, o.add, o.cost,
             o.delete_facts, o.add_facts) for o in task.ops]
@@ -175,4 +176,5 @@ def store_task(key: str, task: GroundTask, interchangeable: dict) -> None:
                                protocol=pickle.HIGHEST_PROTOCOL)
     except Exception:
         return
-    write_entry(path, FORMAT, payload)
+    for path in paths:
+        write_entry(path, FORMAT, payload)

@@ -237,6 +237,39 @@ def test_a_spare_left_on_the_table_is_wanted_back_by_number(mini):
     assert r.initial_estimate <= r.length
 
 
+# mini1's optimal plan with the next side plate fed before the first goes on:
+# the expected state has the feeder loaded
+FEEDER_LOADED = ["feed_part(feeder_sp,obj_1,side_plate)", "set_fixture_for_product(fix_1,mini1)",
+                 "feed_pallet(pal_2,pal_sys)", "get_tool(scara,gp_1,tp_1)",
+                 "pick_part_from_feeder(scara,gp_1,obj_1,side_plate,feeder_sp)",
+                 "feed_part(feeder_sp,obj_2,side_plate)",
+                 "assemble(scara,gp_1,obj_1,sp1,side_plate,mini1,fix_1)", "store_tool(scara,gp_1,tp_1)",
+                 "get_tool(scara,gp_3,tp_3)", "pick_part_from_pallet(scara,gp_3,peg_o1,spacer_peg,pal_2,pal_sys)"]
+
+
+def _feeder_loaded(mini):
+    return make_situation(mini[0], "mini1", FEEDER_LOADED, PEG_ON, "defective_assembly(obj_1, sp1, mini1, fix_1)")
+
+
+def test_a_feeder_loaded_in_the_expected_state_is_loaded_again_and_the_estimate_counts_it(mini):
+    engine, domain, _ = mini
+    s = _feeder_loaded(mini)
+    goal = RecoveryGoal.of(domain, s)
+    tools = ["putdown_object(scara,gp_3,peg_o1)", "store_tool(scara,gp_3,tp_3)", "get_tool(scara,gp_1,tp_1)",
+             "disassemble(scara,gp_1,obj_1,sp1,side_plate,mini1,fix_1)", "putdown_object(scara,gp_1,obj_1)",
+             "pick_part_from_feeder(scara,gp_1,obj_2,side_plate,feeder_sp)",
+             "assemble(scara,gp_1,obj_2,sp1,side_plate,mini1,fix_1)", "store_tool(scara,gp_1,tp_1)",
+             "get_tool(scara,gp_3,tp_3)", "pickup_object(scara,gp_3,peg_o1)", PEG_ON]
+    emptied = _plan_states(domain, s, tools)
+    assert not goal.reached(emptied)
+    assert goal.reached(_plan_states(domain, s, tools + ["feed_part(feeder_sp,obj_3,side_plate)"]))
+    vocab = GoalVocabulary.of(engine)
+    p = RecoveryProblem(domain, s.failure, s.expected, RecoveryGoal.replaced_types(s.failure, vocab))
+    assert p.estimate(p.task.bits(emptied)) >= 1
+    r = solve(domain, s)
+    assert r.solved and r.optimal and r.length == len(tools) + 1 and r.initial_estimate <= r.length
+
+
 def test_the_pddl_goal_wants_the_spare_on_the_table_too(mini, tmp_path):
     from recall.kb.pddl import write_recovery_pddl
     engine, _, _ = mini
@@ -249,7 +282,7 @@ def test_recovery_estimate_is_admissible_on_exhaustively_solved_cases(mini):
     engine, domain, _ = mini
     vocab = GoalVocabulary.of(engine)
     checked = 0
-    for s in _mini_situations(mini) + [_spare_on_table(mini)]:
+    for s in _mini_situations(mini) + [_spare_on_table(mini), _feeder_loaded(mini)]:
         p = RecoveryProblem(domain, s.failure, s.expected, RecoveryGoal.replaced_types(s.failure, vocab))
         if p.no_recovery():
             continue

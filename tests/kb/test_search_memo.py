@@ -138,7 +138,8 @@ def test_a_kept_task_is_the_one_grounded(cache):
     domain.disk_cache = True
     init, goal = problem_of(engine, domain, "cranfield")
     cold = domain.task(init, goal)
-    assert len(list(cache.glob("*.bin"))) == 1
+    kept = {p.stem for p in cache.glob("*.bin")}       # under its state, and under its family
+    assert task_key(engine, init.facts, domain.new_objects(goal)) in kept and len(kept) == 2
     again = domain_for(load_engine())
     again.disk_cache = True
     warm = again.task(*problem_of(again.engine, again, "cranfield"))
@@ -154,6 +155,9 @@ def test_a_corrupt_task_entry_is_rebuilt_with_a_note(cache, capsys):
     key = task_key(engine, init.facts, n)
     task = domain.task(init, goal)
     store_task(key, task, domain.canon.positions)
+    for other in cache.glob("*.bin"):                  # the family's entry would serve the state
+        if other.stem != key:
+            other.unlink()
     (entry,) = cache.glob("*.bin")
     data = bytearray(entry.read_bytes())
     data[-3] ^= 0xFF
