@@ -287,13 +287,26 @@ class AssemblyEstimate:
         blocked = {c for c in missing if p.ancestors.get(c, frozenset()) & remove}
         defective_contact = {c for c in missing
                              if any(x in assembled and rep.get(x) in defective for x in p.contacts.get(c, ()))}
+        # a removed object goes straight into another component only if one
+        # of its part type can be assembled then (not blocked, no defective
+        # contact), and one component takes one object: past those, the
+        # objects are released (two into one component cost it an assembly more)
+        slots: dict[Any, int] = {}
+        for x in missing:
+            if x not in blocked and x not in defective_contact:
+                slots[p.part[x]] = slots.get(p.part[x], 0) + 1
         forced = 0
+        straight: dict[Any, int] = {}
         for c in remove:
             o = rep.get(c)
             part = p.part[c]
             if o in defective or all(x in blocked or x in defective_contact
                                      for x in missing if p.part[x] is part and x != c):
                 forced += 1
+            else:
+                straight[part] = straight.get(part, 0) + 1
+        for part, n in straight.items():
+            forced += max(0, n - slots.get(part, 0))
         # parts of which an object held at the start is usable for the assembly
         usable_parts = {p.part[x] for x in missing if x not in blocked and x not in defective_contact}
         rem = 0
