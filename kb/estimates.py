@@ -287,26 +287,35 @@ class AssemblyEstimate:
         blocked = {c for c in missing if p.ancestors.get(c, frozenset()) & remove}
         defective_contact = {c for c in missing
                              if any(x in assembled and rep.get(x) in defective for x in p.contacts.get(c, ()))}
-        # a removed object goes straight into another component only if one
-        # of its part type can be assembled then (not blocked, no defective
-        # contact), and one component takes one object: past those, the
-        # objects are released (two into one component cost it an assembly more)
-        slots: dict[Any, int] = {}
-        for x in missing:
-            if x not in blocked and x not in defective_contact:
-                slots[p.part[x]] = slots.get(p.part[x], 0) + 1
+        # A sound object taken off c is released unless it can go straight
+        # into another missing component x of its part type. When c comes
+        # off, everything above c is off and everything of R below c is still
+        # on; so x cannot take it if x needs c, if x stands on a component of
+        # R below c (x would have to come off again, an assembly more), or if
+        # x touches a defective component below c. One component takes one
+        # object (two into one cost it an assembly more): past the number of
+        # such components, the objects are released too.
         forced = 0
         straight: dict[Any, int] = {}
+        takers: dict[Any, set] = {}
         for c in remove:
             o = rep.get(c)
             part = p.part[c]
-            if o in defective or all(x in blocked or x in defective_contact
-                                     for x in missing if p.part[x] is part and x != c):
+            if o in defective:
                 forced += 1
-            else:
+                continue
+            below = p.ancestors.get(c, frozenset())
+            fits = {x for x in missing if p.part[x] is part and x != c
+                    and c not in p.ancestors.get(x, ()) and not p.ancestors.get(x, frozenset()) & remove & below
+                    and not any(d in below and d in assembled and rep.get(d) in defective
+                                for d in p.contacts.get(x, ()))}
+            if fits:
                 straight[part] = straight.get(part, 0) + 1
+                takers.setdefault(part, set()).update(fits)
+            else:
+                forced += 1
         for part, n in straight.items():
-            forced += max(0, n - slots.get(part, 0))
+            forced += max(0, n - len(takers[part]))
         # parts of which an object held at the start is usable for the assembly
         usable_parts = {p.part[x] for x in missing if x not in blocked and x not in defective_contact}
         rem = 0

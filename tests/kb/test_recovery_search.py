@@ -108,6 +108,31 @@ def test_spares_the_expected_state_keeps_out_of_stock_are_counted(kb):
     assert r.unsolvable and "lock_pin" in r.reason and "no feeder" in r.reason and r.expanded == 0
 
 
+def test_an_object_may_go_straight_into_a_component_once_what_it_stands_on_is_back(kb):
+    """Along the depth-first plan, p7 fails with peg3 and peg1 defective.
+    Pin p1 must come off peg1; the optimal recovery replaces peg3 first and
+    then moves p1's pin straight into p7, so p1 need not be released. The
+    estimate counted it as a forced release (p7 stands on peg3, which must
+    come off) and claimed a 15-step plan optimal; the optimum is 13, checked
+    here by a uniform-cost search."""
+    engine, domain, _ = kb
+    from recall.kb.planner import plan_problem
+    plan = plan_problem("cranfield", engine=engine, strategy="dfs").plan
+    i = next(k for k, op in enumerate(plan) if op.startswith("assemble(") and op.split(",")[3] == "p7")
+    state = validate(domain, "cranfield", plan[:i]).final_state
+    rep = {f.args[0].name: f.args[1] for f in state.facts if type(f) is Struct and f.name == "represented_by"}
+    s = make_situation(engine, "cranfield", plan[:i], plan[i],
+                       f"defective_assembly({writeq(rep['peg3'])}, peg3, cranfield, fix_1)",
+                       observed=([], [Struct("defective", (rep["peg1"],))]))
+    vocab = GoalVocabulary.of(engine)
+    p = RecoveryProblem(domain, s.failure, s.expected, RecoveryGoal.replaced_types(s.failure, vocab))
+    exact = best_first(p.task, p.start, p.reached, lambda bits: 0, max_expansions=300_000)
+    assert exact.solved and exact.cost == 13
+    assert p.estimate(p.start) <= exact.cost
+    r = solve(domain, s)
+    assert r.solved and r.optimal and r.length == exact.cost
+
+
 def test_the_api_takes_plain_facts_and_a_store(kb, tmp_path):
     from recall.kb.memory import EpisodeStore
     _, domain, _ = kb
