@@ -497,17 +497,22 @@ class AssemblyEstimate:
         m, r = len(missing), len(remove)
         handling = max(2 * m + 2 * max(forced, table_short) + he - hs,
                        2 * r + hs - he if r >= m - hs else 2 * m - hs - he)
-        relaxed = {part for part in need if part in self.feeder_parts or outside.get(part, 0) > 0}
+        # a part type with no feeder and fewer usable objects outside the
+        # pallets than it needs takes one from a pallet: when one pallet
+        # holds them all, that pallet comes into the system; when none is
+        # outside, every assembly of it waits for that pallet (pallet_map)
         needs = set()
         pallet_map = {}
         for part in need:
-            if part in relaxed:
+            if part in self.feeder_parts:
                 continue
             pals = pallets_of.get(part, set())
-            if len(pals) == 1:
+            out = outside.get(part, 0)
+            if len(pals) == 1 and out < need[part] + table_wanted.get(part, 0):
                 (pal,) = pals
                 needs.add(pal)
-                pallet_map[part] = pal
+                if out == 0:
+                    pallet_map[part] = pal
         direct = not remove and forced == 0 and table_short == 0
         if direct:
             handling = max(handling, 2 * m - hs - he)

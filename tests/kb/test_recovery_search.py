@@ -133,6 +133,25 @@ def test_an_object_may_go_straight_into_a_component_once_what_it_stands_on_is_ba
     assert r.solved and r.optimal and r.length == exact.cost
 
 
+def test_a_part_short_outside_the_pallets_brings_its_pallet_in(kb):
+    """Along the depth-first plan, the shaft fails to go on with sp1 and peg1
+    defective: three pegs go back on, two come off sound, the third must come
+    from pal_2 while pal_1 is in the system -- two pallet swaps the estimate
+    counts, so it is tight (48) and A* expands few nodes."""
+    engine, domain, _ = kb
+    from recall.kb.planner import plan_problem
+    plan = plan_problem("cranfield", engine=engine, strategy="dfs").plan
+    i = next(k for k, op in enumerate(plan) if op.startswith("assemble(") and op.split(",")[3] == "sft1")
+    state = validate(domain, "cranfield", plan[:i]).final_state
+    rep = {f.args[0].name: f.args[1] for f in state.facts if type(f) is Struct and f.name == "represented_by"}
+    s = make_situation(engine, "cranfield", plan[:i], plan[i],
+                       f"defective_assembly({writeq(rep['sp1'])}, sp1, cranfield, fix_1)",
+                       observed=([], [Struct("defective", (rep["peg1"],))]))
+    r = solve(domain, s, guided=False)
+    assert r.solved and r.optimal and r.initial_estimate == r.length == 48
+    assert r.expanded < 200
+
+
 def test_the_api_takes_plain_facts_and_a_store(kb, tmp_path):
     from recall.kb.memory import EpisodeStore
     _, domain, _ = kb
