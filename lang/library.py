@@ -2,14 +2,16 @@
 from __future__ import annotations
 
 import functools
-from importlib import resources
+from pathlib import Path
 
 from .engine import Engine
 
 
 @functools.lru_cache(maxsize=1)
 def _library_text() -> str:
-    return resources.files("recall.lang").joinpath("library.pl").read_text(encoding="utf-8")
+    # beside this module, as package data (importlib.resources would import
+    # zipfile at every start for no gain: recall is never run from a zip)
+    return Path(__file__).with_name("library.pl").read_text(encoding="utf-8")
 
 
 def load(engine: Engine) -> None:

@@ -12,7 +12,7 @@ import re
 import threading
 from collections.abc import Iterator
 from dataclasses import dataclass, field
-from importlib import resources
+from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from .errors import PrologSyntaxError
@@ -102,7 +102,7 @@ class _FramePostLexer:
 
 @functools.lru_cache(maxsize=1)
 def _parser() -> Lark:
-    grammar = resources.files("recall.lang").joinpath("grammar.lark").read_text(encoding="utf-8")
+    grammar = Path(__file__).with_name("grammar.lark").read_text(encoding="utf-8")
     from .parse_cache import cache_dir
     where = cache_dir()
     cache = str(where / f"grammar-{hashlib.sha256(grammar.encode()).hexdigest()[:16]}.lark") if where else False
