@@ -24,8 +24,9 @@ what must come off, then assemble":
     2|M| + 2 max(F, T) + held_after - held_before, and at least
     2|R| + held_before - held_after;
   * the feeds each part type still needs beyond its usable objects, for
-    the assemblies and for the table (a part type short with no feeder is
-    a dead end: no recovery exists, and `reason` says which part);
+    the assemblies, for the table and for the feeders the target has
+    loaded (a part type short with no feeder is a dead end: no recovery
+    exists, and `reason` says which part);
   * the fixture, if not set;
   * tool changes: the least number of configuration changes over all orders
     of the removals and assemblies that respect the precedences (a removal
@@ -71,6 +72,7 @@ class Target:
     pallet: Any = ANY           # the pallet in the system at the end, NONE, or ANY
     holding: bool = False
     on_table: tuple = ()        # (part type, n): n sound objects of it left on the table at the end
+    in_feeders: tuple = ()      # (feeder, part type): the feeders that hold a part at the end
 
     @classmethod
     def from_facts(cls, facts: list[Any], exact: bool) -> Target | None:
@@ -81,12 +83,14 @@ class Target:
         tool: Any = NONE if exact else ANY
         pallet: Any = NONE if exact else ANY
         holding = False
-        table, types, defective = [], {}, set()
+        table, types, defective, fed = [], {}, set(), []
         for f in facts:
             if type(f) is not Struct:
                 continue
             if f.name == "object_on_table" and len(f.args) == 1:
                 table.append(f.args[0])
+            elif f.name == "part_available_in_feeder" and len(f.args) == 2:
+                fed.append((f.args[1], f.args[0]))
             elif f.name == "object_type" and len(f.args) == 2:
                 types[f.args[0]] = f.args[1]
             elif f.name == "defective" and len(f.args) == 1:
@@ -111,7 +115,9 @@ class Target:
             if o not in defective and o in types:
                 counts[types[o]] = counts.get(types[o], 0) + 1
         on_table = tuple(sorted(counts.items(), key=lambda kv: writeq(kv[0]))) if exact else ()
-        return cls(prod, fix, frozenset(comps), tool, pallet, holding, on_table)
+        in_feeders = tuple(sorted(((fd, types[o]) for fd, o in fed if o in types), key=lambda x: writeq(x[0]))) \
+            if exact else ()
+        return cls(prod, fix, frozenset(comps), tool, pallet, holding, on_table, in_feeders)
 
 
 @dataclass
@@ -285,13 +291,35 @@ class AssemblyEstimate:
         blocked = {c for c in missing if p.ancestors.get(c, frozenset()) & remove}
         defective_contact = {c for c in missing
                              if any(x in assembled and rep.get(x) in defective for x in p.contacts.get(c, ()))}
+        # A sound object taken off c is released unless it can go straight
+        # into another missing component x of its part type. When c comes
+        # off, everything above c is off and everything of R below c is still
+        # on; so x cannot take it if x needs c, if x stands on a component of
+        # R below c (x would have to come off again, an assembly more), or if
+        # x touches a defective component below c. One component takes one
+        # object (two into one cost it an assembly more): past the number of
+        # such components, the objects are released too.
         forced = 0
+        straight: dict[Any, int] = {}
+        takers: dict[Any, set] = {}
         for c in remove:
             o = rep.get(c)
             part = p.part[c]
-            if o in defective or all(x in blocked or x in defective_contact
-                                     for x in missing if p.part[x] is part and x != c):
+            if o in defective:
                 forced += 1
+                continue
+            below = p.ancestors.get(c, frozenset())
+            fits = {x for x in missing if p.part[x] is part and x != c
+                    and c not in p.ancestors.get(x, ()) and not p.ancestors.get(x, frozenset()) & remove & below
+                    and not any(d in below and d in assembled and rep.get(d) in defective
+                                for d in p.contacts.get(x, ()))}
+            if fits:
+                straight[part] = straight.get(part, 0) + 1
+                takers.setdefault(part, set()).update(fits)
+            else:
+                forced += 1
+        for part, n in straight.items():
+            forced += max(0, n - len(takers[part]))
         # parts of which an object held at the start is usable for the assembly
         usable_parts = {p.part[x] for x in missing if x not in blocked and x not in defective_contact}
         rem = 0
@@ -363,6 +391,11 @@ class AssemblyEstimate:
         self._part_masks = {part: (where_of[part], outside_of.get(part, 0), table_of.get(part, 0),
                                    tuple(pallet_of.get(part, {}).items())) for part in where_of}
         self._table_wanted = dict(self.target.on_table)
+        in_feeder: dict[Any, int] = {}
+        for i, r in enumerate(self.roles):
+            if r is not None and r[0] == "feeder":
+                in_feeder[r[1][1]] = in_feeder.get(r[1][1], 0) | 1 << i
+        self._in_feeder = in_feeder
         self._robot_mask = sum(1 << i for i in self._robot)
         dmask = 0
         for i, r in enumerate(self.roles):
@@ -402,7 +435,14 @@ class AssemblyEstimate:
         on_table: dict[Any, int] = {}
         pallets_of: dict[Any, set] = {}
         table_wanted = self._table_wanted
-        wanted = need.keys() | table_wanted.keys()
+        # a feeder the target has loaded holds one more sound object at the
+        # end -- unless it holds a defective one now, which may stay there
+        loaded: dict[Any, int] = {}
+        for feeder, part in t.in_feeders:
+            there = stock & self._in_feeder.get(feeder, 0)
+            if not there & dplaces:
+                loaded[part] = loaded.get(part, 0) + 1
+        wanted = need.keys() | table_wanted.keys() | loaded.keys()
         masks = self._part_masks
         for part in wanted:
             where, out, table, pallets = masks.get(part, _NO_MASKS)
@@ -437,7 +477,7 @@ class AssemblyEstimate:
         feeds = table_short = 0
         dead = []
         for part in wanted:
-            n = need.get(part, 0) + table_wanted.get(part, 0)
+            n = need.get(part, 0) + table_wanted.get(part, 0) + loaded.get(part, 0)
             table_short += max(0, table_wanted.get(part, 0) - on_table[part])
             short = n - avail.get(part, 0)
             if short > 0:
@@ -471,17 +511,22 @@ class AssemblyEstimate:
         m, r = len(missing), len(remove)
         handling = max(2 * m + 2 * max(forced, table_short) + he - hs,
                        2 * r + hs - he if r >= m - hs else 2 * m - hs - he)
-        relaxed = {part for part in need if part in self.feeder_parts or outside.get(part, 0) > 0}
+        # a part type with no feeder and fewer usable objects outside the
+        # pallets than it needs takes one from a pallet: when one pallet
+        # holds them all, that pallet comes into the system; when none is
+        # outside, every assembly of it waits for that pallet (pallet_map)
         needs = set()
         pallet_map = {}
         for part in need:
-            if part in relaxed:
+            if part in self.feeder_parts:
                 continue
             pals = pallets_of.get(part, set())
-            if len(pals) == 1:
+            out = outside.get(part, 0)
+            if len(pals) == 1 and out < need[part] + table_wanted.get(part, 0):
                 (pal,) = pals
                 needs.add(pal)
-                pallet_map[part] = pal
+                if out == 0:
+                    pallet_map[part] = pal
         direct = not remove and forced == 0 and table_short == 0
         if direct:
             handling = max(handling, 2 * m - hs - he)

@@ -17,6 +17,7 @@ plan at once turn it on.
 """
 from __future__ import annotations
 
+import copy
 import hashlib
 import pickle
 import sys
@@ -26,9 +27,10 @@ from typing import Any
 
 from recall.lang.parse_cache import cache_dir, read_entry, write_entry
 
-from .task import GroundOp, GroundTask
+from .task import GroundingError, GroundOp, GroundTask
 
 FORMAT = b"recall-task-cache-1\n"
+FAMILY_FORMAT = b"recall-task-family-1\n"
 _CODE = [Path(__file__).resolve().parent, Path(__file__).resolve().parent.parent / "lang"]
 
 
@@ -41,15 +43,15 @@ def _code_digest() -> bytes:
     return h.digest()
 
 
-def task_key(engine: Any, initial: Iterable[Any], pool_size: int, inert: frozenset = frozenset()) -> str | None:
-    """The key of a ground task, or None when the engine's clauses do not all
-    come from files. A file of facts of `inert` predicates only (no rule, no
-    directive: a situation's facts, say) cannot change a ground task and is
-    left out, so situations share the task of their problem."""
-    from recall.lang import writeq
+def kb_digest(engine: Any, salt: bytes, inert: frozenset = frozenset()) -> Any:
+    """A SHA-256 (a hashlib object, salted) of what the engine's clauses came
+    from -- the library and every consulted file -- and of the code that
+    reads them, or None when a clause did not come from a file. A file of
+    facts of `inert` predicates only (no rule, no directive: a situation's
+    facts, say) is left out."""
     from recall.lang.library import _library_text
 
-    h = hashlib.sha256(FORMAT)
+    h = hashlib.sha256(salt)
     h.update(_code_digest())
     for source in engine.loaded_files:
         if source == "library":
@@ -62,9 +64,69 @@ def task_key(engine: Any, initial: Iterable[Any], pool_size: int, inert: frozens
         if inert and b":-" not in data and set(engine.loaded_files[source]) <= inert:
             continue
         h.update(source.encode("utf-8", "surrogatepass") + b"\0" + hashlib.sha256(data).digest())
+    return h
+
+
+def task_key(engine: Any, initial: Iterable[Any], pool_size: int, inert: frozenset = frozenset()) -> str | None:
+    """The key of a ground task, or None when the engine's clauses do not all
+    come from files. Files of `inert` facts cannot change a ground task, so
+    situations share the task of their problem."""
+    from recall.lang import writeq
+
+    h = kb_digest(engine, FORMAT, inert)
+    if h is None:
+        return None
     h.update(repr(sorted(writeq(f) for f in initial)).encode("utf-8", "surrogatepass"))
     h.update(f";pool={pool_size}".encode())
     return h.hexdigest()
+
+
+def family_key(engine: Any, constants: Iterable[Any], first_new: int, pool_size: int,
+               inert: frozenset = frozenset()) -> str | None:
+    """The key of the ground tasks of every initial state with these
+    constant facts (those no operation changes) and this pool of new
+    objects: one of them serves another whose relaxed closure is the same
+    (see rebase)."""
+    from recall.lang import writeq
+
+    h = kb_digest(engine, FAMILY_FORMAT, inert)
+    if h is None:
+        return None
+    h.update(repr(sorted(writeq(f) for f in constants)).encode("utf-8", "surrogatepass"))
+    h.update(f";first={first_new};pool={pool_size}".encode())
+    return h.hexdigest()
+
+
+def rebase(task: GroundTask, initial: Iterable[Any]) -> GroundTask | None:
+    """`task` with `initial` as its initial state, or None when that would not
+    be the task grounding from `initial` gives.
+
+    Grounding reaches facts by a relaxed fixpoint from the initial facts,
+    and the reached facts decide the task (its operations, and how their
+    negations are compiled). The facts of `task` are closed under that
+    fixpoint, so starting from any initial facts among them reaches a
+    subset; when the closure of `initial` over the task's own operations --
+    a stricter rule, their whole positive preconditions -- is every fact of
+    the task, grounding from `initial` reaches exactly those facts and gives
+    the same task, up to its initial state."""
+    try:
+        start = task.bits(initial)
+    except GroundingError:
+        return None
+    everything = (1 << len(task.facts)) - 1
+    reached = start
+    pending = task.ops
+    while reached != everything:
+        waiting = [op for op in pending if reached & op.pre != op.pre]
+        if len(waiting) == len(pending):
+            return None
+        for op in pending:
+            if reached & op.pre == op.pre:
+                reached |= op.add
+        pending = waiting
+    out = copy.copy(task)
+    out.init = start
+    return out
 
 
 def _path(key: str) -> Path | None:
@@ -101,10 +163,11 @@ def load_task(key: str, operators: dict[str, Any]) -> GroundTask | None:
     return GroundTask(facts, ground, init, hidden, pool, interchangeable)
 
 
-def store_task(key: str, task: GroundTask, interchangeable: dict) -> None:
-    """Keep the task under `key` (an unwritable cache is not an error)."""
-    path = _path(key)
-    if path is None:
+def store_task(keys: str | Iterable[str | None], task: GroundTask, interchangeable: dict) -> None:
+    """Keep the task under each of `keys` (an unwritable cache is not an error)."""
+    paths = [p for p in (_path(k) for k in ([keys] if isinstance(keys, str) else keys) if k is not None)
+             if p is not None]
+    if not paths:
         return
     ops = [(o.op, o.operator.name, o.pre, o.neg, o.nogoods, o.other, o.delete, o.add, o.cost,
             o.delete_facts, o.add_facts) for o in task.ops]
@@ -113,4 +176,5 @@ def store_task(key: str, task: GroundTask, interchangeable: dict) -> None:
                                protocol=pickle.HIGHEST_PROTOCOL)
     except Exception:
         return
-    write_entry(path, FORMAT, payload)
+    for path in paths:
+        write_entry(path, FORMAT, payload)

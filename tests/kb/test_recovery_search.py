@@ -108,6 +108,50 @@ def test_spares_the_expected_state_keeps_out_of_stock_are_counted(kb):
     assert r.unsolvable and "lock_pin" in r.reason and "no feeder" in r.reason and r.expanded == 0
 
 
+def test_an_object_may_go_straight_into_a_component_once_what_it_stands_on_is_back(kb):
+    """Along the depth-first plan, p7 fails with peg3 and peg1 defective.
+    Pin p1 must come off peg1; the optimal recovery replaces peg3 first and
+    then moves p1's pin straight into p7, so p1 need not be released. The
+    estimate counted it as a forced release (p7 stands on peg3, which must
+    come off) and claimed a 15-step plan optimal; the optimum is 13, checked
+    here by a uniform-cost search."""
+    engine, domain, _ = kb
+    from recall.kb.planner import plan_problem
+    plan = plan_problem("cranfield", engine=engine, strategy="dfs").plan
+    i = next(k for k, op in enumerate(plan) if op.startswith("assemble(") and op.split(",")[3] == "p7")
+    state = validate(domain, "cranfield", plan[:i]).final_state
+    rep = {f.args[0].name: f.args[1] for f in state.facts if type(f) is Struct and f.name == "represented_by"}
+    s = make_situation(engine, "cranfield", plan[:i], plan[i],
+                       f"defective_assembly({writeq(rep['peg3'])}, peg3, cranfield, fix_1)",
+                       observed=([], [Struct("defective", (rep["peg1"],))]))
+    vocab = GoalVocabulary.of(engine)
+    p = RecoveryProblem(domain, s.failure, s.expected, RecoveryGoal.replaced_types(s.failure, vocab))
+    exact = best_first(p.task, p.start, p.reached, lambda bits: 0, max_expansions=300_000)
+    assert exact.solved and exact.cost == 13
+    assert p.estimate(p.start) <= exact.cost
+    r = solve(domain, s)
+    assert r.solved and r.optimal and r.length == exact.cost
+
+
+def test_a_part_short_outside_the_pallets_brings_its_pallet_in(kb):
+    """Along the depth-first plan, the shaft fails to go on with sp1 and peg1
+    defective: three pegs go back on, two come off sound, the third must come
+    from pal_2 while pal_1 is in the system -- two pallet swaps the estimate
+    counts, so it is tight (48) and A* expands few nodes."""
+    engine, domain, _ = kb
+    from recall.kb.planner import plan_problem
+    plan = plan_problem("cranfield", engine=engine, strategy="dfs").plan
+    i = next(k for k, op in enumerate(plan) if op.startswith("assemble(") and op.split(",")[3] == "sft1")
+    state = validate(domain, "cranfield", plan[:i]).final_state
+    rep = {f.args[0].name: f.args[1] for f in state.facts if type(f) is Struct and f.name == "represented_by"}
+    s = make_situation(engine, "cranfield", plan[:i], plan[i],
+                       f"defective_assembly({writeq(rep['sp1'])}, sp1, cranfield, fix_1)",
+                       observed=([], [Struct("defective", (rep["peg1"],))]))
+    r = solve(domain, s, guided=False)
+    assert r.solved and r.optimal and r.initial_estimate == r.length == 48
+    assert r.expanded < 200
+
+
 def test_the_api_takes_plain_facts_and_a_store(kb, tmp_path):
     from recall.kb.memory import EpisodeStore
     _, domain, _ = kb
@@ -237,6 +281,39 @@ def test_a_spare_left_on_the_table_is_wanted_back_by_number(mini):
     assert r.initial_estimate <= r.length
 
 
+# mini1's optimal plan with the next side plate fed before the first goes on:
+# the expected state has the feeder loaded
+FEEDER_LOADED = ["feed_part(feeder_sp,obj_1,side_plate)", "set_fixture_for_product(fix_1,mini1)",
+                 "feed_pallet(pal_2,pal_sys)", "get_tool(scara,gp_1,tp_1)",
+                 "pick_part_from_feeder(scara,gp_1,obj_1,side_plate,feeder_sp)",
+                 "feed_part(feeder_sp,obj_2,side_plate)",
+                 "assemble(scara,gp_1,obj_1,sp1,side_plate,mini1,fix_1)", "store_tool(scara,gp_1,tp_1)",
+                 "get_tool(scara,gp_3,tp_3)", "pick_part_from_pallet(scara,gp_3,peg_o1,spacer_peg,pal_2,pal_sys)"]
+
+
+def _feeder_loaded(mini):
+    return make_situation(mini[0], "mini1", FEEDER_LOADED, PEG_ON, "defective_assembly(obj_1, sp1, mini1, fix_1)")
+
+
+def test_a_feeder_loaded_in_the_expected_state_is_loaded_again_and_the_estimate_counts_it(mini):
+    engine, domain, _ = mini
+    s = _feeder_loaded(mini)
+    goal = RecoveryGoal.of(domain, s)
+    tools = ["putdown_object(scara,gp_3,peg_o1)", "store_tool(scara,gp_3,tp_3)", "get_tool(scara,gp_1,tp_1)",
+             "disassemble(scara,gp_1,obj_1,sp1,side_plate,mini1,fix_1)", "putdown_object(scara,gp_1,obj_1)",
+             "pick_part_from_feeder(scara,gp_1,obj_2,side_plate,feeder_sp)",
+             "assemble(scara,gp_1,obj_2,sp1,side_plate,mini1,fix_1)", "store_tool(scara,gp_1,tp_1)",
+             "get_tool(scara,gp_3,tp_3)", "pickup_object(scara,gp_3,peg_o1)", PEG_ON]
+    emptied = _plan_states(domain, s, tools)
+    assert not goal.reached(emptied)
+    assert goal.reached(_plan_states(domain, s, tools + ["feed_part(feeder_sp,obj_3,side_plate)"]))
+    vocab = GoalVocabulary.of(engine)
+    p = RecoveryProblem(domain, s.failure, s.expected, RecoveryGoal.replaced_types(s.failure, vocab))
+    assert p.estimate(p.task.bits(emptied)) >= 1
+    r = solve(domain, s)
+    assert r.solved and r.optimal and r.length == len(tools) + 1 and r.initial_estimate <= r.length
+
+
 def test_the_pddl_goal_wants_the_spare_on_the_table_too(mini, tmp_path):
     from recall.kb.pddl import write_recovery_pddl
     engine, _, _ = mini
@@ -249,7 +326,7 @@ def test_recovery_estimate_is_admissible_on_exhaustively_solved_cases(mini):
     engine, domain, _ = mini
     vocab = GoalVocabulary.of(engine)
     checked = 0
-    for s in _mini_situations(mini) + [_spare_on_table(mini)]:
+    for s in _mini_situations(mini) + [_spare_on_table(mini), _feeder_loaded(mini)]:
         p = RecoveryProblem(domain, s.failure, s.expected, RecoveryGoal.replaced_types(s.failure, vocab))
         if p.no_recovery():
             continue
