@@ -54,3 +54,20 @@ def cranfield_plan(domain, cranfield):
     from recall.kb.planner import astar
     init, goal = cranfield
     return astar(domain, init, goal, problem="cranfield")
+
+
+@pytest.fixture(scope="module")
+def training_store(tmp_path_factory):
+    """An episode store holding the one episode learned from the paper's training case (Figs. 4-5)."""
+    from pathlib import Path
+
+    from recall.kb.episode_service import learn_and_store, situation_from_file
+    from recall.kb.memory import EpisodeStore
+
+    path = tmp_path_factory.mktemp("store") / "episodes.sqlite"
+    training = Path(__file__).parents[2] / "kb" / "situations" / "fig4_defective_sp1.kb"
+    _, domain, situation = situation_from_file(str(training))
+    with EpisodeStore(path) as s:
+        learn_and_store(domain, situation, s)
+        assert s.count() == 1
+        yield s

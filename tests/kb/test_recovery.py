@@ -3,7 +3,7 @@ from pathlib import Path
 
 import pytest
 
-from recall.kb.episode_service import NoEpisode, learn_and_store, recover_situation, situation_from_file
+from recall.kb.episode_service import NoEpisode, recover_situation, situation_from_file
 from recall.kb.memory import EpisodeStore
 from recall.kb.planner import validate
 from recall.kb.situations import RecoveryGoal
@@ -13,13 +13,8 @@ TRAINING = HERE.parents[1] / "kb" / "situations" / "fig4_defective_sp1.kb"
 
 
 @pytest.fixture(scope="module")
-def store(tmp_path_factory):
-    path = tmp_path_factory.mktemp("store") / "episodes.sqlite"
-    _, domain, situation = situation_from_file(str(TRAINING))
-    with EpisodeStore(path) as s:
-        learn_and_store(domain, situation, s)
-        assert s.count() == 1
-        yield s
+def store(training_store):
+    return training_store
 
 
 def recover(store, name, **kw):

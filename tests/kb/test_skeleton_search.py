@@ -6,24 +6,18 @@ from pathlib import Path
 import pytest
 
 from recall.kb import recovery
-from recall.kb.episode_service import learn_and_store, retrieve, situation_from_file
+from recall.kb.episode_service import retrieve, situation_from_file
 from recall.kb.episodes import abstraction
-from recall.kb.memory import EpisodeStore
 from recall.kb.recovery import RecoveryProblem, SkeletonSearch, abstraction_of, instantiate
 from recall.kb.situations import goal_of
 from recall.lang.terms import variables_of
 
 SITUATIONS = Path(__file__).parents[2] / "kb" / "situations"
-TRAINING = SITUATIONS / "fig4_defective_sp1.kb"
 
 
 @pytest.fixture(scope="module")
-def store(tmp_path_factory):
-    path = tmp_path_factory.mktemp("store") / "episodes.sqlite"
-    _, domain, situation = situation_from_file(str(TRAINING))
-    with EpisodeStore(path) as s:
-        learn_and_store(domain, situation, s)
-        yield s
+def store(training_store):
+    return training_store
 
 
 def skeleton_search(store, name, budget=2000, lazy=True):
