@@ -71,14 +71,7 @@ def task_key(engine: Any, initial: Iterable[Any], pool_size: int, inert: frozens
     """The key of a ground task, or None when the engine's clauses do not all
     come from files. Files of `inert` facts cannot change a ground task, so
     situations share the task of their problem."""
-    from recall.lang import writeq
-
-    h = kb_digest(engine, FORMAT, inert)
-    if h is None:
-        return None
-    h.update(repr(sorted(writeq(f) for f in initial)).encode("utf-8", "surrogatepass"))
-    h.update(f";pool={pool_size}".encode())
-    return h.hexdigest()
+    return _keyed(engine, FORMAT, inert, initial, f";pool={pool_size}")
 
 
 def family_key(engine: Any, constants: Iterable[Any], first_new: int, pool_size: int,
@@ -87,13 +80,17 @@ def family_key(engine: Any, constants: Iterable[Any], first_new: int, pool_size:
     constant facts (those no operation changes) and this pool of new
     objects: one of them serves another whose relaxed closure is the same
     (see rebase)."""
+    return _keyed(engine, FAMILY_FORMAT, inert, constants, f";first={first_new};pool={pool_size}")
+
+
+def _keyed(engine: Any, salt: bytes, inert: frozenset, facts: Iterable[Any], tail: str) -> str | None:
     from recall.lang import writeq
 
-    h = kb_digest(engine, FAMILY_FORMAT, inert)
+    h = kb_digest(engine, salt, inert)
     if h is None:
         return None
-    h.update(repr(sorted(writeq(f) for f in constants)).encode("utf-8", "surrogatepass"))
-    h.update(f";first={first_new};pool={pool_size}".encode())
+    h.update(repr(sorted(writeq(f) for f in facts)).encode("utf-8", "surrogatepass"))
+    h.update(tail.encode())
     return h.hexdigest()
 
 

@@ -161,7 +161,9 @@ def _files(tmp_path, text):
     return list(default_kb_files()) + [str(extra)]
 
 
-def test_a_kb_that_passed_is_not_checked_again(tmp_path, monkeypatch):
+@pytest.fixture
+def checked_once(tmp_path, monkeypatch):
+    """A kb loaded (and checked) once; then every product check is counted."""
     import recall.kb.product_check as pc
     from recall.kb.planner import load_engine
     monkeypatch.setenv("RECALL_CACHE_DIR", str(tmp_path / "cache"))
@@ -169,6 +171,12 @@ def test_a_kb_that_passed_is_not_checked_again(tmp_path, monkeypatch):
     load_engine(base=files)
     calls = []
     monkeypatch.setattr(pc, "problems", lambda e: calls.append(1) or [])
+    return files, calls
+
+
+def test_a_kb_that_passed_is_not_checked_again(checked_once):
+    from recall.kb.planner import load_engine
+    files, calls = checked_once
     load_engine(base=files)
     assert calls == []
     # another content is another kb: checked
@@ -177,14 +185,9 @@ def test_a_kb_that_passed_is_not_checked_again(tmp_path, monkeypatch):
     assert calls == [1]
 
 
-def test_a_situation_file_does_not_change_what_was_checked(tmp_path, monkeypatch):
-    import recall.kb.product_check as pc
+def test_a_situation_file_does_not_change_what_was_checked(checked_once, tmp_path):
     from recall.kb.planner import load_engine
-    monkeypatch.setenv("RECALL_CACHE_DIR", str(tmp_path / "cache"))
-    files = _files(tmp_path, "spare_note(one).\n")
-    load_engine(base=files)
-    calls = []
-    monkeypatch.setattr(pc, "problems", lambda e: calls.append(1) or [])
+    files, calls = checked_once
     situation = tmp_path / "s.kb"
     situation.write_text("failure_situation(s, cranfield, defective_part(x), feed_part(a, b, c)).\n")
     load_engine([str(situation)], base=files)

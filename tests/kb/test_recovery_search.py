@@ -108,6 +108,21 @@ def test_spares_the_expected_state_keeps_out_of_stock_are_counted(kb):
     assert r.unsolvable and "lock_pin" in r.reason and "no feeder" in r.reason and r.expanded == 0
 
 
+def _depth_first_failure(kb, at, defective, also):
+    """Along the paper's depth-first plan, the assembly of `at` fails with the
+    components `defective` (the diagnosis) and `also` (seen at the same
+    inspection) defective."""
+    engine, domain, _ = kb
+    from recall.kb.planner import plan_problem
+    plan = plan_problem("cranfield", engine=engine, strategy="dfs").plan
+    i = next(k for k, op in enumerate(plan) if op.startswith("assemble(") and op.split(",")[3] == at)
+    state = validate(domain, "cranfield", plan[:i]).final_state
+    rep = {f.args[0].name: f.args[1] for f in state.facts if type(f) is Struct and f.name == "represented_by"}
+    return make_situation(engine, "cranfield", plan[:i], plan[i],
+                          f"defective_assembly({writeq(rep[defective])}, {defective}, cranfield, fix_1)",
+                          observed=([], [Struct("defective", (rep[also],))]))
+
+
 def test_an_object_may_go_straight_into_a_component_once_what_it_stands_on_is_back(kb):
     """Along the depth-first plan, p7 fails with peg3 and peg1 defective.
     Pin p1 must come off peg1; the optimal recovery replaces peg3 first and
@@ -116,14 +131,7 @@ def test_an_object_may_go_straight_into_a_component_once_what_it_stands_on_is_ba
     come off) and claimed a 15-step plan optimal; the optimum is 13, checked
     here by a uniform-cost search."""
     engine, domain, _ = kb
-    from recall.kb.planner import plan_problem
-    plan = plan_problem("cranfield", engine=engine, strategy="dfs").plan
-    i = next(k for k, op in enumerate(plan) if op.startswith("assemble(") and op.split(",")[3] == "p7")
-    state = validate(domain, "cranfield", plan[:i]).final_state
-    rep = {f.args[0].name: f.args[1] for f in state.facts if type(f) is Struct and f.name == "represented_by"}
-    s = make_situation(engine, "cranfield", plan[:i], plan[i],
-                       f"defective_assembly({writeq(rep['peg3'])}, peg3, cranfield, fix_1)",
-                       observed=([], [Struct("defective", (rep["peg1"],))]))
+    s = _depth_first_failure(kb, "p7", "peg3", "peg1")
     vocab = GoalVocabulary.of(engine)
     p = RecoveryProblem(domain, s.failure, s.expected, RecoveryGoal.replaced_types(s.failure, vocab))
     exact = best_first(p.task, p.start, p.reached, lambda bits: 0, max_expansions=300_000)
@@ -138,15 +146,8 @@ def test_a_part_short_outside_the_pallets_brings_its_pallet_in(kb):
     defective: three pegs go back on, two come off sound, the third must come
     from pal_2 while pal_1 is in the system -- two pallet swaps the estimate
     counts, so it is tight (48) and A* expands few nodes."""
-    engine, domain, _ = kb
-    from recall.kb.planner import plan_problem
-    plan = plan_problem("cranfield", engine=engine, strategy="dfs").plan
-    i = next(k for k, op in enumerate(plan) if op.startswith("assemble(") and op.split(",")[3] == "sft1")
-    state = validate(domain, "cranfield", plan[:i]).final_state
-    rep = {f.args[0].name: f.args[1] for f in state.facts if type(f) is Struct and f.name == "represented_by"}
-    s = make_situation(engine, "cranfield", plan[:i], plan[i],
-                       f"defective_assembly({writeq(rep['sp1'])}, sp1, cranfield, fix_1)",
-                       observed=([], [Struct("defective", (rep["peg1"],))]))
+    _, domain, _ = kb
+    s = _depth_first_failure(kb, "sft1", "sp1", "peg1")
     r = solve(domain, s, guided=False)
     assert r.solved and r.optimal and r.initial_estimate == r.length == 48
     assert r.expanded < 200
