@@ -87,27 +87,28 @@ class Target:
         for f in facts:
             if type(f) is not Struct:
                 continue
-            if f.name == "object_on_table" and len(f.args) == 1:
-                table.append(f.args[0])
-            elif f.name == "part_available_in_feeder" and len(f.args) == 2:
-                fed.append((f.args[1], f.args[0]))
-            elif f.name == "object_type" and len(f.args) == 2:
-                types[f.args[0]] = f.args[1]
-            elif f.name == "defective" and len(f.args) == 1:
-                defective.add(f.args[0])
-            elif f.name == "fixture_with_product" and len(f.args) == 2:
-                fix, prod = f.args
-            elif f.name == "assembled" and len(f.args) == 3:
-                comps.add(f.args[0])
-                prod, fix = f.args[1], f.args[2]
-            elif f.name == "current_tool" and len(f.args) == 2:
-                tool = f.args[1]
+            role, a = _ROLES.get((f.name, len(f.args))), f.args
+            if role == "table":
+                table.append(a[0])
+            elif role == "feeder":
+                fed.append((a[1], a[0]))
+            elif role == "type":
+                types[a[0]] = a[1]
+            elif role == "defective":
+                defective.add(a[0])
+            elif role == "fixture_with":
+                fix, prod = a
+            elif role == "assembled":
+                comps.add(a[0])
+                prod, fix = a[1], a[2]
+            elif role == "tool":
+                tool = a[1]
+            elif role == "pallet_now":
+                pallet = a[0]
+            elif role == "robot":
+                holding = True
             elif f.name == "no_tool_attached":
                 tool = NONE
-            elif f.name == "pallet_available" and len(f.args) == 2:
-                pallet = f.args[0]
-            elif f.name == "object_in_robot":
-                holding = True
         if prod is None:
             return None
         counts: dict[Any, int] = {}
@@ -568,11 +569,11 @@ class AssemblyEstimate:
             key = (rem, bad, t0)
             tool_cost = self._tool_costs.get(key)
             if tool_cost is None:
-                tool_cost = self._tool_costs[key] = self._config_cost(rem, bad, t0, None, None)
+                tool_cost = self._tool_costs[key] = self._config_cost(rem, bad, t0, None, None, None)
             pallet_cost = _pallet_cost(needs, p0, self.target.pallet)
             resource = tool_cost + pallet_cost
             if direct_ok:
-                direct = self._config_cost(rem, bad, t0, p0, pallet_map)
+                direct = self._config_cost(rem, bad, t0, p0, pallet_map, part[4])
                 resource = min(direct, tool_cost + pallet_cost + 2)
             self._resources[rkey] = resource
         return base + resource, None, len(remove), len(missing)
@@ -606,8 +607,10 @@ class AssemblyEstimate:
             pre.append(m)
         self._pre = pre
 
-    def _items(self, bad: frozenset, pallet_map: dict | None) -> list:
-        key = (bad, tuple(sorted(pallet_map.items(), key=lambda kv: kv[0].name)) if pallet_map is not None else None)
+    def _items(self, bad: frozenset, pallet_map: dict | None, pallet_key: tuple | None) -> list:
+        """The tasks as (tool, pallet, tasks before it); `pallet_key` is the
+        pallet map as sorted pairs (the stock part carries it), None without one."""
+        key = (bad, pallet_key)
         hit = self._item_cache.get(key)
         if hit is not None:
             return hit
@@ -624,11 +627,12 @@ class AssemblyEstimate:
         hit = self._item_cache[key] = (items, key)
         return hit
 
-    def _config_cost(self, rem: int, bad: frozenset, t0: Any, p0: Any, pallet_map: dict | None) -> float:
+    def _config_cost(self, rem: int, bad: frozenset, t0: Any, p0: Any, pallet_map: dict | None,
+                     pallet_key: tuple | None) -> float:
         """Least cost of tool (and, with a pallet map, pallet) changes that do
         the tasks in `rem` in an order the precedences allow, ending as the
         target wants."""
-        items, key = self._items(bad, pallet_map)
+        items, key = self._items(bad, pallet_map, pallet_key)
         direct = pallet_map is not None
         end_pallet = self.target.pallet if direct else ANY
         return self._dp(key, items, rem, t0, p0 if direct else NONE, self.target.tool, end_pallet)

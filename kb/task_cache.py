@@ -114,12 +114,14 @@ def rebase(task: GroundTask, initial: Iterable[Any]) -> GroundTask | None:
     reached = start
     pending = task.ops
     while reached != everything:
-        waiting = [op for op in pending if reached & op.pre != op.pre]
-        if len(waiting) == len(pending):
-            return None
+        waiting = []
         for op in pending:
             if reached & op.pre == op.pre:
                 reached |= op.add
+            else:
+                waiting.append(op)
+        if len(waiting) == len(pending):
+            return None
         pending = waiting
     out = copy.copy(task)
     out.init = start
