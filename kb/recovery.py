@@ -54,7 +54,7 @@ from recall.lang.terms import Atom, Struct, Var, deref, mklist, resolve, substit
 
 from .clustering import Cluster, skeleton_from_term
 from .conditions import parse, positive_keys
-from .episodes import Episode, ReadRecorder, abstraction, class_of, feature_definitions, feature_holds
+from .episodes import Episode, ReadRecorder, abstraction, class_of
 from .estimates import AssemblyEstimate, Target
 from .grounding import match_ground as match
 from .planner import Domain, Step, step_of
@@ -180,7 +180,7 @@ class SkeletonSearch:
         self.task = problem.task
         self.failure = failure
         self.budget = budget
-        self.definitions = feature_definitions(self.engine)
+        self.has_features = ("feature", 2) in self.engine.preds
         self.clusters: list[Cluster] = []
         entries = []
         for item in episode.skeleton:
@@ -191,7 +191,7 @@ class SkeletonSearch:
                 entries.append(_Entry("step", resolve(item.op), tuple(resolve(f) for f in item.features)))
         self.start = tuple(entries)
         self._abstract: dict[int, Any] = {}
-        self._successors: dict[int, list] = {}
+        self._successors: dict[int, tuple] = {}
         self._relevant: dict[frozenset, set[str]] = {}
         # ground feature -> [(mask of the facts its proofs read, {those facts: holds})]
         self._features: dict[Any, list[tuple[int, dict[int, bool]]]] = {}
@@ -202,7 +202,6 @@ class SkeletonSearch:
         self._classes: list[str | None] = [None] * len(problem.task.ops)
         self._rests: dict[int, list] = {}
         self._rest_keys: dict[tuple, tuple] = {}
-        self._definitions: dict[tuple[str, int], list] = {}
         self._states: dict[int, State] = {}
         self._capacity: dict[tuple, tuple] = {}
         self._op_vars: dict[int, tuple[Any, list]] = {}
@@ -212,7 +211,7 @@ class SkeletonSearch:
     def abstract(self, k: int) -> Any:
         a = self._abstract.get(k)
         if a is None:
-            a = self._abstract[k] = abstraction_of(self.domain, self.task.ops[k].op)
+            a = self._abstract[k] = ground_abstraction(self.domain, self.task.ops[k].op)
         return a
 
     def op_class(self, k: int) -> str:
@@ -320,10 +319,22 @@ class SkeletonSearch:
         hit = self._capacity[key] = (off, on)
         return hit
 
-    def successors(self, bits: int) -> list[tuple[int, int]]:
+    def offered(self, bits: int) -> tuple[dict[str, list[tuple[int, int]]], list[tuple[int, int, str]]]:
+        """The state's successors as the skeleton takes them: (operation,
+        child) by the class of the operation's abstraction, in the task's
+        order, and the logistics ones (class nil) with their operator's name."""
         hit = self._successors.get(bits)
         if hit is None:
-            hit = self._successors[bits] = self.task.successors(bits)
+            by_class: dict[str, list[tuple[int, int]]] = {}
+            nil: list[tuple[int, int, str]] = []
+            ops = self.task.ops
+            for k, child in self.task.successors(bits):
+                c = self.op_class(k)
+                if c == "nil":
+                    nil.append((k, child, ops[k].operator.name))
+                else:
+                    by_class.setdefault(c, []).append((k, child))
+            hit = self._successors[bits] = (by_class, nil)
         return hit
 
     def rest_key(self, rest: tuple, subst: dict) -> tuple:
@@ -421,16 +432,17 @@ class SkeletonSearch:
             hit = answers.get(bits & mask)
             if hit is not None:
                 return hit
-        # only the definitions of the feature's own name can prove it
-        defs = self._definitions.get(_functor(feature))
-        if defs is None:
-            defs = self._definitions[_functor(feature)] = [
-                d for d in self.definitions if _functor(d[0]) == _functor(feature)]
         state = self._states.get(bits)
         if state is None:
             state = self._states[bits] = self.task.state(bits)
         reader = ReadRecorder(state)
-        hit = bool(defs) and feature_holds(self.domain, defs, reader, feature)
+        # feature_holds's proof as one goal: the engine picks the feature/2
+        # clauses by the feature's functor and renames them itself
+        hit = False
+        if self.has_features:
+            cond = Var()
+            with self.engine.overlay(reader):
+                hit = self.engine.once(Struct(",", (Struct("feature", (feature, cond)), Struct("holds", (cond,)))))
         mask = 0
         for key in reader.read:
             mask |= self._fluent_mask(key)
@@ -458,7 +470,6 @@ class SkeletonSearch:
         problem = self.problem
         task = self.task
         est = problem.estimate
-        op_class = self.op_class
         counter = itertools.count()
         h0 = est(problem.start)
         if h0 is None:
@@ -494,22 +505,20 @@ class SkeletonSearch:
                 progress({"expanded": expanded, "generated": generated, "open": len(heap), "seconds": secs,
                           "nodes_per_s": expanded / secs if secs else 0.0, "f": heap[0][0] if heap else None,
                           "search": "skeleton"})
-            successors = self.successors(bits)
+            by_class, nil = self.offered(bits)
             children: list[tuple] = []
             heads = self.heads(rest, subst)
             for first, after in heads:
-                wanted = class_of(first.op)
-                for k, child in successors:
-                    if op_class(k) != wanted:
-                        continue
+                for k, child in by_class.get(class_of(first.op), ()):
                     s2 = match(first.op, self.abstract(k), subst)
                     if s2 is None:
                         continue
                     children.append((child, k, after, s2, first))
             relevant = self.relevant_nil({class_of(first.op) for first, _ in heads}) if rest else None
-            for k, child in successors:
-                if op_class(k) == "nil" and (relevant is None or task.ops[k].operator.name in relevant):
+            for k, child, name in nil:
+                if relevant is None or name in relevant:
                     children.append((child, k, rest, subst, None))
+            own_key = None                  # the rest key of this node (its logistics children keep it)
             for child, k, crest, csubst, step in children:
                 generated += 1
                 g2 = g + task.ops[k].cost
@@ -521,7 +530,12 @@ class SkeletonSearch:
                     path.reverse()
                     return path, expanded, generated
                 sig = task.child_signature(bits, k, child)
-                key = (sig, self.rest_key(crest, csubst))
+                if step is None:
+                    if own_key is None:
+                        own_key = self.rest_key(rest, subst)
+                    key = (sig, own_key)
+                else:
+                    key = (sig, self.rest_key(crest, csubst))
                 if key in seen:
                     continue
                 seen.add(key)
@@ -559,7 +573,7 @@ class SkeletonSearch:
 class _Taxonomy:
     """What a domain's operator taxonomy answers, read once per domain."""
     pairs: list[tuple[Any, Any]]                                   # op(Template, Abstract), in order
-    by_functor: dict[tuple[str, int], list[tuple[Any, Any]]] = field(default_factory=dict)
+    by_functor: dict[tuple[str, int], list[tuple[Any, Any, Any]]] = field(default_factory=dict)
     abstractions: dict[Any, Any] = field(default_factory=dict)     # ground operation -> abstraction
     classes: dict[str, str] | None = None                          # operator name -> class
 
@@ -600,12 +614,44 @@ def _class_of_template(domain: Domain, template: Any) -> str:
     return class_of(abstraction(e, template))
 
 
-def _pairs_for(tax: _Taxonomy, key: tuple[str, int]) -> list[tuple[Any, Any]]:
-    """The taxonomy pairs whose template can match a term of this functor, in order."""
+def _pairs_for(tax: _Taxonomy, key: tuple[str, int]) -> list[tuple[Any, Any, Any]]:
+    """The taxonomy pairs whose template can match a term of this functor, in
+    order, each with its projection (see _projection)."""
     hit = tax.by_functor.get(key)
     if hit is None:
-        hit = tax.by_functor[key] = [(t, a) for t, a in tax.pairs if type(deref(t)) is Var or _functor(t) == key]
+        hit = tax.by_functor[key] = [(t, a, _projection(t, a)) for t, a in tax.pairs
+                                     if type(deref(t)) is Var or _functor(t) == key]
     return hit
+
+
+def _projection(template: Any, abstract: Any) -> tuple | None:
+    """A pair whose template is a functor over distinct variables matches
+    every term of that functor, and its abstraction picks the term's
+    arguments by position: (the abstraction's name or the atom, per argument
+    the position it takes or None and the constant). None for another pair."""
+    template, abstract = deref(template), deref(abstract)
+    if type(template) is not Struct:
+        return None
+    where = {}
+    for i, a in enumerate(template.args):
+        a = deref(a)
+        if type(a) is not Var or id(a) in where:
+            return None
+        where[id(a)] = i
+    if type(abstract) is not Struct:
+        return (abstract, None) if not variables_of(abstract) else None
+    args = []
+    for a in abstract.args:
+        a = deref(a)
+        if type(a) is Var:
+            if id(a) not in where:
+                return None
+            args.append((where[id(a)], None))
+        elif variables_of(a):
+            return None
+        else:
+            args.append((None, a))
+    return (abstract.name, tuple(args))
 
 
 def abstraction_of(domain: Domain, op: Any) -> Any:
@@ -615,10 +661,20 @@ def abstraction_of(domain: Domain, op: Any) -> Any:
     first that matches, as this does)."""
     if variables_of(op):
         return abstraction(domain.engine, op)
+    return ground_abstraction(domain, op)
+
+
+def ground_abstraction(domain: Domain, op: Any) -> Any:
+    """abstraction_of for an operation known to be ground."""
     tax = _taxonomy(domain)
     hit = tax.abstractions.get(op)
     if hit is None:
-        for tmpl, abstract in _pairs_for(tax, _functor(op)):
+        for tmpl, abstract, projection in _pairs_for(tax, _functor(op)):
+            if projection is not None:
+                name, args = projection
+                hit = name if args is None else Struct(name, tuple(
+                    op.args[i] if i is not None else c for i, c in args))
+                break
             b = match(tmpl, op, {})
             if b is not None:
                 hit = resolve(substitute(abstract, b))

@@ -15,12 +15,13 @@ from __future__ import annotations
 
 from typing import Any
 
-from .compile import Clause, clause_first_key, index_key
+from .compile import Clause, clause_first_key, head_args, index_key
+from .terms import Var
 
 
 class Pred:
     __slots__ = ("name", "arity", "clauses", "index", "var_clauses", "dynamic",
-                 "defined", "source", "discontiguous", "multifile")
+                 "defined", "source", "discontiguous", "multifile", "arg_indexes")
 
     def __init__(self, name: str, arity: int) -> None:
         self.name = name
@@ -33,6 +34,10 @@ class Pred:
         self.source: str | None = None
         self.discontiguous = False
         self.multifile = False      # other files may add clauses (not a redefinition)
+        # argument position -> (key -> candidate clauses, the clauses with a
+        # variable there), or None where that argument does not narrow them:
+        # built by the first call that needs it, dropped when the clauses change
+        self.arg_indexes: dict[int, tuple[dict[Any, list[Clause]], list[Clause]] | None] = {}
 
     @property
     def indicator(self) -> str:
@@ -51,8 +56,54 @@ class Pred:
             return self.var_clauses
         return bucket
 
+    def by_argument(self, args: tuple, clauses: list[Clause]) -> list[Clause]:
+        """Narrow `clauses` (every candidate the first argument allows, many)
+        by the first other argument of the call that is bound and indexes
+        well, as SWI-Prolog's just-in-time indexes do: mate(_, peg2, ...)
+        looks at the clauses that can have peg2 there, in their order."""
+        for j in range(1, self.arity):
+            a = args[j]
+            while type(a) is Var:
+                r = a.ref
+                if r is None:
+                    break
+                a = r
+            key = index_key(a)
+            if key is None:
+                continue
+            if j in self.arg_indexes:
+                ix = self.arg_indexes[j]
+            else:
+                ix = self.arg_indexes[j] = self._arg_index(j)
+            if ix is None:
+                continue
+            found = ix[0].get(key, ix[1])
+            return found if len(found) < len(clauses) else clauses
+        return clauses
+
+    def _arg_index(self, j: int) -> tuple[dict[Any, list[Clause]], list[Clause]] | None:
+        keyed: dict[Any, list[Clause]] = {}
+        unkeyed: list[Clause] = []
+        for clause in self.clauses:
+            args = head_args(clause)
+            key = index_key(args[j]) if j < len(args) else None
+            if key is None:
+                unkeyed.append(clause)
+                for bucket in keyed.values():
+                    bucket.append(clause)
+            else:
+                bucket = keyed.get(key)
+                if bucket is None:
+                    bucket = keyed[key] = list(unkeyed)
+                bucket.append(clause)
+        if len(keyed) < 2 or len(unkeyed) * 2 > len(self.clauses):
+            return None
+        return keyed, unkeyed
+
     def add(self, clause: Clause, at_end: bool = True) -> None:
         self.defined = True
+        if self.arg_indexes:
+            self.arg_indexes = {}
         key = clause_first_key(clause) if self.arity else None
         if at_end:
             self.clauses.append(clause)
@@ -78,6 +129,8 @@ class Pred:
 
     def remove(self, clause: Clause) -> None:
         clause.erased = True
+        if self.arg_indexes:
+            self.arg_indexes = {}
         self.clauses = [c for c in self.clauses if c is not clause]
         key = clause_first_key(clause) if self.arity else None
         if key is None:
@@ -94,3 +147,4 @@ class Pred:
         self.clauses = []
         self.index = {}
         self.var_clauses = []
+        self.arg_indexes = {}

@@ -30,6 +30,9 @@ from .operators import STANDARD, OpTable
 from .terms import NIL, SAFE_STEPS, Atom, CyclicTermError, Goal, Struct, Var, deref, rebuild, resolve
 
 # Choicepoint kinds.
+# a call with this many candidates by its first argument is narrowed by
+# another bound argument (Pred.by_argument)
+JIT_INDEX_MIN = 8
 CP_CLAUSES = 0   # (kind, trail_len, goal_args, clauses, index, n, next, cut_parent, pred)
 CP_GEN = 1       # (kind, trail_len, generator, next)
 CP_ALT = 2       # (kind, trail_len, alternative_continuation)
@@ -499,6 +502,9 @@ class Engine:
                             else:
                                 clauses = obj.clauses
                             n = len(clauses)
+                            if n >= JIT_INDEX_MIN:
+                                clauses = obj.by_argument(args, clauses)
+                                n = len(clauses)
                             if n == 1:
                                 # One candidate (the usual case once indexed): no loop,
                                 # no choicepoint.

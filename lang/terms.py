@@ -70,7 +70,25 @@ class Struct:
             return f"Struct({writeq(self)[:200]}...)"
 
     def __eq__(self, other: object) -> bool:
-        return isinstance(other, Struct) and term_equal(self, other)
+        # ==/2. Sets and dicts of ground facts compare here on every hash
+        # hit: atoms are interned and numbers compare by type and value, so
+        # only a compound or variable argument needs the general walk.
+        if self is other:
+            return True
+        if not isinstance(other, Struct) or self.name != other.name or len(self.args) != len(other.args):
+            return False
+        for x, y in zip(self.args, other.args):
+            if x is y:
+                continue
+            tx, ty = type(x), type(y)
+            if tx is Atom and ty is Atom:
+                return False
+            if tx is Var or ty is Var or tx is float or isinstance(x, Struct) or isinstance(y, Struct):
+                if not term_equal(x, y):
+                    return False
+            elif tx is not ty or x != y:
+                return False
+        return True
 
     def __hash__(self) -> int:
         # For ground terms (what sets and dicts of terms hold: planning states)

@@ -233,14 +233,14 @@ def test_a_feature_holds_as_its_proof_in_the_state_says(problem, skeleton_search
     are those of the proof in each state, for state-free and state-reading
     features alike."""
     domain, s, p = problem
-    from recall.kb.episodes import feature_holds
+    from recall.kb.episodes import feature_definitions, feature_holds
     search = skeleton_search
     steps = _walk(p.task, p.start, choices)
     states = [next(steps)] + [child for _, _, child in steps]
     feats = _features(domain, s)
     for bits in states[-3:]:
         for f in feats:
-            defs = [d for d in search.definitions if d[0].name == f.name]
+            defs = [d for d in feature_definitions(domain.engine) if d[0].name == f.name]
             assert search.holds(f, bits) == feature_holds(domain, defs, p.task.state(bits), f)
     # what each proof read: nothing for the contacts, the pallets' facts for held_in
     masks = {f.name: {m for m, _ in search._features[f]} for f in feats}
