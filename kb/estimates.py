@@ -36,11 +36,13 @@ what must come off, then assemble":
     part's tool -- and the pallet feeds and putaways the stock needs.
 
 Everything comes from the kb's facts: the product (mate/6,
-component_contacts/2), part_tool/2, part_feeder/2, and the fluents of
-DESIGN.md's state vocabulary.
+component_contacts/2), part_tool/2, part_feeder/2, and the state's fluents,
+read by the roles planning.kb's estimate_fluent/2 gives them (which fluent
+says that an object is held, on the table, in a pallet...).
 """
 from __future__ import annotations
 
+import weakref
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -53,11 +55,27 @@ NONE = Atom("none")
 _NO_MASKS = (0, 0, 0, ())
 ANY = None          # a goal that does not care (the pallet of the nominal goal)
 
-_ROLES = {("assembled", 3): "assembled", ("represented_by", 2): "rep", ("object_type", 2): "type",
-          ("defective", 1): "defective", ("part_in_pallet", 2): "pallet", ("part_available_in_feeder", 2): "feeder",
-          ("object_in_robot", 2): "robot", ("object_on_table", 1): "table", ("current_tool", 2): "tool",
-          ("pallet_available", 2): "pallet_now", ("fixture_with_product", 2): "fixture_with",
-          ("fixture_available", 1): "fixture_free"}
+ROLES = frozenset({"assembled", "rep", "type", "defective", "pallet", "feeder", "robot", "table", "tool",
+                   "no_tool", "pallet_now", "fixture_with", "fixture_free"})
+_ROLE_TABLES: weakref.WeakKeyDictionary[Engine, dict[tuple[str, int], str]] = weakref.WeakKeyDictionary()
+
+
+def fluent_roles(engine: Engine) -> dict[tuple[str, int], str]:
+    """(fluent name, arity) -> the role the estimates read it in, from the
+    kb's estimate_fluent/2 (planning.kb): which fluent says what is domain
+    knowledge; what each role counts for is this module's."""
+    hit = _ROLE_TABLES.get(engine)
+    if hit is None:
+        hit = {}
+        if ("estimate_fluent", 2) in engine.preds:
+            ind, role = Var(), Var()
+            for _ in engine.run(Struct("estimate_fluent", (ind, role))):
+                i, r = resolve(ind), resolve(role)
+                if (type(i) is Struct and i.name == "/" and len(i.args) == 2 and type(i.args[0]) is Atom
+                        and type(i.args[1]) is int and type(r) is Atom and r.name in ROLES):
+                    hit.setdefault((i.args[0].name, i.args[1]), r.name)
+        _ROLE_TABLES[engine] = hit
+    return hit
 
 
 @dataclass
@@ -75,7 +93,7 @@ class Target:
     in_feeders: tuple = ()      # (feeder, part type): the feeders that hold a part at the end
 
     @classmethod
-    def from_facts(cls, facts: list[Any], exact: bool) -> Target | None:
+    def from_facts(cls, facts: list[Any], exact: bool, roles: dict[tuple[str, int], str]) -> Target | None:
         """The target of a goal list (exact=False: a nominal goal) or of an
         expected state (exact=True: tool and pallet as it has them)."""
         prod = fix = None
@@ -87,7 +105,7 @@ class Target:
         for f in facts:
             if type(f) is not Struct:
                 continue
-            role, a = _ROLES.get((f.name, len(f.args))), f.args
+            role, a = roles.get((f.name, len(f.args))), f.args
             if role == "table":
                 table.append(a[0])
             elif role == "feeder":
@@ -107,7 +125,7 @@ class Target:
                 pallet = a[0]
             elif role == "robot":
                 holding = True
-            elif f.name == "no_tool_attached":
+            elif role == "no_tool":
                 tool = NONE
         if prod is None:
             return None
@@ -140,9 +158,10 @@ class AssemblyEstimate:
         self.tool_of: dict[Any, Any] = _pairs(engine, "part_tool")
         self.feeder_parts = set(_pairs(engine, "part_feeder"))
         self.roles: list[tuple[str, tuple] | None] = []
+        roles = fluent_roles(engine)
         for f in task.facts:
             key = (f.name, len(f.args)) if type(f) is Struct else None
-            role = _ROLES.get(key)
+            role = roles.get(key)
             self.roles.append((role, f.args) if role else None)
         self._memo: dict[Any, float] = {}
         self._item_cache: dict[Any, Any] = {}

@@ -33,7 +33,7 @@ from typing import Any
 from recall.lang import Engine, RecallError, read_term, writeq
 from recall.lang.terms import NIL, Atom, Struct, Var, deref, mklist, resolve, substitute, to_list, variables_of
 
-from .estimates import AssemblyEstimate, Target
+from .estimates import AssemblyEstimate, Target, fluent_roles
 from .grounding import Grounder, changed_fluents, constants_of
 from .operators import OP_PRED, Operator, compile_operators, facts_of, fluent_keys, load_operators, translate
 from .search import SearchResult, best_first
@@ -240,7 +240,7 @@ class Domain:
         if not self.has_estimate:
             return lambda bits: 0
         if ("compiled_estimate", 1) in self.engine.preds:
-            target = Target.from_facts(to_list(goal) or [], exact=False)
+            target = Target.from_facts(to_list(goal) or [], exact=False, roles=fluent_roles(self.engine))
             if target is not None:
                 return AssemblyEstimate(self.engine, task, target)
         return lambda bits: self.estimate(task.state(bits), goal)

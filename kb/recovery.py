@@ -55,7 +55,7 @@ from recall.lang.terms import Atom, Struct, Var, deref, mklist, resolve, substit
 from .clustering import Cluster, skeleton_from_term
 from .conditions import parse, positive_keys
 from .episodes import Episode, ReadRecorder, abstraction, class_of
-from .estimates import AssemblyEstimate, Target
+from .estimates import AssemblyEstimate, Target, fluent_roles
 from .grounding import match_ground as match
 from .planner import Domain, Step, step_of
 from .search import best_first, gc_paused
@@ -142,7 +142,7 @@ class RecoveryProblem:
         self.unreachable = [f for f in self.goal.required if not self.task.fact_bit(f)]
         for f in self.goal.required:
             self.required |= self.task.fact_bit(f)
-        target = Target.from_facts(goal_facts, exact=True)
+        target = Target.from_facts(goal_facts, exact=True, roles=fluent_roles(domain.engine))
         self.estimate: Any = (AssemblyEstimate(domain.engine, self.task, target) if target is not None
                               and ("compiled_estimate", 1) in domain.engine.preds else (lambda bits: 0))
         self._reached: dict[int, bool] = {}
@@ -193,6 +193,7 @@ class SkeletonSearch:
         self._abstract: dict[int, Any] = {}
         self._successors: dict[int, tuple] = {}
         self._relevant: dict[frozenset, set[str]] = {}
+        self._preconditions: dict[str, set[tuple[str, int]]] = {}   # operator name -> its fluents
         # ground feature -> [(mask of the facts its proofs read, {those facts: holds})]
         self._features: dict[Any, list[tuple[int, dict[int, bool]]]] = {}
         self._fluent_masks: dict[tuple[str, int], int] = {}
@@ -201,6 +202,8 @@ class SkeletonSearch:
         self._feature_instances: dict[tuple, list[tuple[Any, bool]]] = {}
         self._classes: list[str | None] = [None] * len(problem.task.ops)
         self._rests: dict[int, list] = {}
+        self._afters: dict[tuple, tuple] = {}
+        self._kept: dict[int, _Entry] = {}
         self._rest_keys: dict[tuple, tuple] = {}
         self._states: dict[int, State] = {}
         self._capacity: dict[tuple, tuple] = {}
@@ -234,9 +237,10 @@ class SkeletonSearch:
         fresh = copy_term(Struct("c", (mklist(c.ops), mklist(c.features))))
         ops, feats = to_list(fresh.args[0]), to_list(fresh.args[1])
         out = []
+        feature_vars = [(f, {id(v) for v in variables_of(f)}) for f in feats]
         for op in ops:
-            mine = tuple(f for f in feats if any(id(v) in {id(w) for w in variables_of(op)}
-                                                 for v in variables_of(f)))
+            own = {id(v) for v in variables_of(op)}
+            mine = tuple(f for f, vs in feature_vars if not own.isdisjoint(vs))
             out.append(_Entry("step", op, mine, repeat=repeat))
         made = tuple(out)
         copies.append((made, frozenset(id(v) for v in variables_of(fresh))))
@@ -250,12 +254,29 @@ class SkeletonSearch:
         for k, entry in enumerate(rest):
             if entry.kind == "cluster":
                 ops = self.expand_cluster(entry.cluster, entry.repeat, subst, rest)
-                kept = _Entry("cluster", cluster=entry.cluster, repeat=True)
-                out.append((ops[0], ops[1:] + (kept,) + rest[k + 1:]))
+                out.append((ops[0], self._after(ops, entry.cluster, rest, k)))
                 continue
-            out.append((entry, rest[k + 1:]))
+            out.append((entry, self._after((), -1, rest, k)))
             break
         return out
+
+    def _after(self, ops: tuple, cluster: int, rest: tuple, k: int) -> tuple:
+        """The rest after the head at position k of `rest`: a cluster copy's
+        other operations, the cluster kept, and what follows (cluster -1: a
+        plain step, only what follows). The same tuple for the same parts, so
+        what is memoized by rest (its length, variables, keys) is found again."""
+        key = (id(ops), id(rest), k)
+        hit = self._afters.get(key)
+        if hit is None or hit[0] is not ops or hit[1] is not rest:
+            if cluster < 0:
+                after = rest[k + 1:]
+            else:
+                kept = self._kept.get(cluster)
+                if kept is None:
+                    kept = self._kept[cluster] = _Entry("cluster", cluster=cluster, repeat=True)
+                after = ops[1:] + (kept,) + rest[k + 1:]
+            hit = self._afters[key] = (ops, rest, after)
+        return hit[2]
 
     def relevant_nil(self, classes: set[str]) -> set[str]:
         """Names of the nil-class operators relevant to operators of `classes`."""
@@ -265,7 +286,10 @@ class SkeletonSearch:
             return hit
         ops = self.domain.operators
         klass = operator_classes(self.domain)
-        needed = {p for op in ops if klass[op.name] in classes for p in _preconditions(op)}
+        pre = self._preconditions
+        if not pre:
+            pre.update((op.name, _preconditions(op)) for op in ops)
+        needed = {p for op in ops if klass[op.name] in classes for p in pre[op.name]}
         relevant: set[str] = set()
         changed = True
         while changed:
@@ -275,7 +299,7 @@ class SkeletonSearch:
                     continue
                 if any(_functor(a) in needed for a in op.add):
                     relevant.add(op.name)
-                    needed |= _preconditions(op)
+                    needed |= pre[op.name]
                     changed = True
         self._relevant[key] = relevant
         return relevant
@@ -328,8 +352,11 @@ class SkeletonSearch:
             by_class: dict[str, list[tuple[int, int]]] = {}
             nil: list[tuple[int, int, str]] = []
             ops = self.task.ops
+            classes = self._classes
             for k, child in self.task.successors(bits):
-                c = self.op_class(k)
+                c = classes[k]
+                if c is None:
+                    c = self.op_class(k)
                 if c == "nil":
                     nil.append((k, child, ops[k].operator.name))
                 else:

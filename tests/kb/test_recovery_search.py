@@ -58,6 +58,30 @@ def test_deep_removal_is_solved(kb):
     assert r.initial_estimate <= r.length                 # admissible
 
 
+def test_the_estimate_reads_the_state_by_the_roles_the_kb_gives_its_fluents(kb):
+    """Which fluent says what is planning.kb's estimate_fluent/2, not the
+    estimate's: without the role of assembled/3 it sees nothing assembled
+    and nothing to take off (the deep removal's estimate falls from over 20
+    to at most 1); a role it does not know is ignored."""
+    from recall.kb.estimates import fluent_roles
+    from recall.kb.situations import goal_of
+    _, _, plan = kb
+    values = {}
+    for drop in (None, "assembled/3"):
+        engine = episode_engine()
+        if drop:
+            assert engine.once_text(f"retract(estimate_fluent({drop}, _))") is not None
+        engine.once_text("assertz(estimate_fluent(object_on_table/1, on_the_floor))")
+        roles = fluent_roles(engine)
+        assert roles[("object_on_table", 1)] == "table"
+        assert (("assembled", 3) in roles) is (drop is None)
+        domain = domain_for(engine)
+        s = failure_at((engine, domain, plan), "sp2", defective="sp1")
+        p = RecoveryProblem(domain, s.failure, s.expected, goal_of(s, domain))
+        values[drop] = p.estimate(p.start)
+    assert values[None] >= 20 and values["assembled/3"] <= 1
+
+
 def test_two_defective_components_at_once(kb):
     _, domain, _ = kb
     base = failure_at(kb, "cb1", defective="sp1")

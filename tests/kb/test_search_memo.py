@@ -208,11 +208,10 @@ def skeleton_search(problem):
     domain, s, p = problem
     from recall.kb.episodes import Episode
     from recall.lang import Atom
-    search = recovery.SkeletonSearch(p, Episode(Atom("f"), Atom("d"), [], None, [], {}), s.failure, 10)
     # a feature that reads the planning state, beside the kb's state-free ones
-    held = domain.engine.once_text("X = p(held_in(O, K), [part_in_pallet(O, K)])")["X"]
-    search.definitions = list(search.definitions) + [tuple(held.args)]
-    return search
+    # (feature/2 is multifile: another file may add features)
+    domain.engine.consult_text("feature(held_in(O, K), [part_in_pallet(O, K)]).", source="test_features")
+    return recovery.SkeletonSearch(p, Episode(Atom("f"), Atom("d"), [], None, [], {}), s.failure, 10)
 
 
 def _features(domain, s):
