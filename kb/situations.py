@@ -193,41 +193,56 @@ def leftovers(state: State, expected: State, vocab: GoalVocabulary) -> set[Any]:
     one that stands for an object the expected state has in that place: the
     sound objects of a part type the expected state leaves there (a spare put
     on the table for later) are wanted by number, whichever objects they are."""
-    typed = vocab.typed
-    type_of = {f.args[0]: f.args[1] for f in state.facts if type(f) is Struct and f.name == typed}
-    type_of_expected = {f.args[0]: f.args[1] for f in expected.facts if type(f) is Struct and f.name == typed}
-    expected_left = set()
-    wanted: dict[tuple, int] = {}
-    for f in expected.facts:
-        if type(f) is Struct and f.name in vocab.leftover:
-            o = f.args[0]
-            expected_left.add(o)
-            key = (f.name, f.args[1:], type_of_expected.get(o))
-            wanted[key] = wanted.get(key, 0) + 1
-    cleared = {o for o, t in type_of.items() if writeq(t) in vocab.cleared}
-    mentioned = set()
-    for f in expected.facts:
-        if type(f) is Struct:
-            mentioned.update(a for a in f.args if type(a) is Atom)
-    unusable = {f.args[0] for f in state.facts if type(f) is Struct and f.name in vocab.unusable}
-    candidates: dict[tuple, list[Any]] = {}
-    for f in state.facts:
-        if type(f) is Struct and f.name in vocab.leftover:
-            o = f.args[0]
-            key = (f.name, f.args[1:], type_of.get(o))
-            if o in expected_left or o in cleared or (o not in unusable and o in mentioned):
-                wanted[key] = wanted.get(key, 0) - 1
-            else:
-                candidates.setdefault(key, []).append(o)
-    out = set()
-    for key, objects in candidates.items():
-        room = wanted.get(key, 0)
-        for o in sorted(objects, key=writeq):
-            if room > 0 and o not in unusable:
-                room -= 1
-            else:
-                out.add(o)
-    return out
+    return Leftovers(expected, vocab)(state)
+
+
+class Leftovers:
+    """leftovers() with what it reads of the expected state read once (the
+    goal test asks it of every state that might be a goal)."""
+
+    def __init__(self, expected: State, vocab: GoalVocabulary) -> None:
+        self.vocab = vocab
+        typed = vocab.typed
+        type_of_expected = {f.args[0]: f.args[1] for f in expected.facts if type(f) is Struct and f.name == typed}
+        self.expected_left: set[Any] = set()
+        self.wanted: dict[tuple, int] = {}
+        for f in expected.facts:
+            if type(f) is Struct and f.name in vocab.leftover:
+                o = f.args[0]
+                self.expected_left.add(o)
+                key = (f.name, f.args[1:], type_of_expected.get(o))
+                self.wanted[key] = self.wanted.get(key, 0) + 1
+        self.mentioned: set[Any] = set()
+        for f in expected.facts:
+            if type(f) is Struct:
+                self.mentioned.update(a for a in f.args if type(a) is Atom)
+
+    def __call__(self, state: State) -> set[Any]:
+        vocab = self.vocab
+        typed = vocab.typed
+        type_of = {f.args[0]: f.args[1] for f in state.facts if type(f) is Struct and f.name == typed}
+        cleared = {o for o, t in type_of.items() if writeq(t) in vocab.cleared} if vocab.cleared else set()
+        expected_left, mentioned = self.expected_left, self.mentioned
+        wanted = dict(self.wanted)
+        unusable = {f.args[0] for f in state.facts if type(f) is Struct and f.name in vocab.unusable}
+        candidates: dict[tuple, list[Any]] = {}
+        for f in state.facts:
+            if type(f) is Struct and f.name in vocab.leftover:
+                o = f.args[0]
+                key = (f.name, f.args[1:], type_of.get(o))
+                if o in expected_left or o in cleared or (o not in unusable and o in mentioned):
+                    wanted[key] = wanted.get(key, 0) - 1
+                else:
+                    candidates.setdefault(key, []).append(o)
+        out = set()
+        for key, objects in candidates.items():
+            room = wanted.get(key, 0)
+            for o in sorted(objects, key=writeq):
+                if room > 0 and o not in unusable:
+                    room -= 1
+                else:
+                    out.add(o)
+        return out
 
 
 def without(state: State, objects: set[Any]) -> State:
@@ -256,6 +271,7 @@ class RecoveryGoal:
         self.expected = expected
         self.types = replaced_types or set()
         self.target = domain.signature(without(expected, stock(expected, self.types, self.vocab)))
+        self.leftovers = Leftovers(expected, self.vocab)
         # Facts that name no object must be there as they are: a cheap test
         # that rules out most states before any signature is computed.
         objects = {f.args[0] for f in expected.facts if type(f) is Struct and f.name == self.vocab.typed}
@@ -299,7 +315,7 @@ class RecoveryGoal:
     def reached(self, state: State) -> bool:
         if not self.required <= state.facts:
             return False
-        gone = leftovers(state, self.expected, self.vocab) | stock(state, self.types, self.vocab)
+        gone = self.leftovers(state) | stock(state, self.types, self.vocab)
         return self.domain.signature(without(state, gone)) == self.target
 
 

@@ -71,3 +71,22 @@ def test_standard_order_is_a_total_order(pair):
     c_ab, c_ba = compare_terms(a, b), compare_terms(b, a)
     assert c_ab == -c_ba
     assert (c_ab == 0) == term_equal(a, b)
+
+
+@settings(max_examples=400, deadline=None)
+@given(pairs(), st.booleans())
+def test_python_equality_of_compounds_is_structural_identity(pair, bind):
+    """Struct.__eq__ (what sets and dicts of facts use) agrees with ==/2, with
+    variables bound (to each other, or to the other term's parts) or not,
+    and equal compounds hash alike once resolved."""
+    from recall.lang.terms import deref
+    a, b = pair
+    e = Engine(load_library=False)
+    if bind:
+        e.unify(a, b)
+    a, b = deref(a), deref(b)
+    if type(a) is Struct and type(b) is Struct and _acyclic(a) and _acyclic(b):
+        assert (a == b) == term_equal(a, b)
+        ra, rb = resolve(a), resolve(b)
+        if ra == rb:
+            assert hash(ra) == hash(rb)
