@@ -16,7 +16,7 @@ from __future__ import annotations
 from typing import Any
 
 from .compile import Clause, clause_first_key, head_args, index_key
-from .terms import Var
+from .terms import deref
 
 
 class Pred:
@@ -62,13 +62,7 @@ class Pred:
         well, as SWI-Prolog's just-in-time indexes do: mate(_, peg2, ...)
         looks at the clauses that can have peg2 there, in their order."""
         for j in range(1, self.arity):
-            a = args[j]
-            while type(a) is Var:
-                r = a.ref
-                if r is None:
-                    break
-                a = r
-            key = index_key(a)
+            key = index_key(deref(args[j]))
             if key is None:
                 continue
             if j in self.arg_indexes:
