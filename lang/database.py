@@ -35,9 +35,11 @@ class Pred:
         self.discontiguous = False
         self.multifile = False      # other files may add clauses (not a redefinition)
         # argument position -> (key -> candidate clauses, the clauses with a
-        # variable there), or None where that argument does not narrow them:
-        # built by the first call that needs it, dropped when the clauses change
-        self.arg_indexes: dict[int, tuple[dict[Any, list[Clause]], list[Clause]] | None] = {}
+        # variable there), or the number of clauses there were when that
+        # argument did not narrow them (looked at again once they double):
+        # built by the first call that needs it, kept up to date by assertz,
+        # dropped by asserta and retract
+        self.arg_indexes: dict[int, tuple[dict[Any, list[Clause]], list[Clause]] | int] = {}
 
     @property
     def indicator(self) -> str:
@@ -65,39 +67,32 @@ class Pred:
             key = index_key(deref(args[j]))
             if key is None:
                 continue
-            if j in self.arg_indexes:
-                ix = self.arg_indexes[j]
-            else:
+            ix = self.arg_indexes.get(j)
+            if ix is None or (type(ix) is int and len(self.clauses) >= 2 * ix):
                 ix = self.arg_indexes[j] = self._arg_index(j)
-            if ix is None:
+            if type(ix) is int:
                 continue
             found = ix[0].get(key, ix[1])
             return found if len(found) < len(clauses) else clauses
         return clauses
 
-    def _arg_index(self, j: int) -> tuple[dict[Any, list[Clause]], list[Clause]] | None:
-        keyed: dict[Any, list[Clause]] = {}
-        unkeyed: list[Clause] = []
+    def _arg_index(self, j: int) -> tuple[dict[Any, list[Clause]], list[Clause]] | int:
+        index: tuple[dict[Any, list[Clause]], list[Clause]] = ({}, [])
         for clause in self.clauses:
-            args = head_args(clause)
-            key = index_key(args[j]) if j < len(args) else None
-            if key is None:
-                unkeyed.append(clause)
-                for bucket in keyed.values():
-                    bucket.append(clause)
-            else:
-                bucket = keyed.get(key)
-                if bucket is None:
-                    bucket = keyed[key] = list(unkeyed)
-                bucket.append(clause)
-        if len(keyed) < 2 or len(unkeyed) * 2 > len(self.clauses):
-            return None
-        return keyed, unkeyed
+            _file(index, clause, j)
+        if len(index[0]) < 2 or len(index[1]) * 2 > len(self.clauses):
+            return max(1, len(self.clauses))
+        return index
 
     def add(self, clause: Clause, at_end: bool = True) -> None:
         self.defined = True
         if self.arg_indexes:
-            self.arg_indexes = {}
+            if at_end:
+                for j, ix in self.arg_indexes.items():
+                    if type(ix) is not int:
+                        _file(ix, clause, j)
+            else:
+                self.arg_indexes = {}
         key = clause_first_key(clause) if self.arity else None
         if at_end:
             self.clauses.append(clause)
@@ -142,3 +137,21 @@ class Pred:
         self.index = {}
         self.var_clauses = []
         self.arg_indexes = {}
+
+
+def _file(index: tuple[dict[Any, list[Clause]], list[Clause]], clause: Clause, j: int) -> None:
+    """Add a clause at the end of an argument index: to its key's bucket (made
+    from the clauses with a variable there so far), or, with a variable
+    there, to every bucket."""
+    keyed, unkeyed = index
+    args = head_args(clause)
+    key = index_key(args[j]) if j < len(args) else None
+    if key is None:
+        unkeyed.append(clause)
+        for bucket in keyed.values():
+            bucket.append(clause)
+    else:
+        bucket = keyed.get(key)
+        if bucket is None:
+            bucket = keyed[key] = list(unkeyed)
+        bucket.append(clause)

@@ -72,3 +72,19 @@ def test_the_threshold_is_only_an_optimization(monkeypatch):
         pl.consult(text)
         answers.append([s["I"] for s in pl.all("r(_, x3, I)")] + [s["I"] for s in pl.all("r(1, x2, I)")])
     assert answers[0] == answers[1] and answers[0]
+
+
+def test_assertz_keeps_the_index_so_a_growing_table_is_not_rebuilt_per_call():
+    """A memo table that grows by assertz between lookups on its second
+    argument: each new clause is filed in the index it has, not rebuilt;
+    the index stays exact as the table grows."""
+    e = Engine()
+    e.consult_text(":- dynamic memo/2.\n" + "\n".join(f"memo(t, k{i})." for i in range(10)), "t.pl")
+    pred = e.preds[("memo", 2)]
+    assert len(list(e.solve_text("memo(_, k3)"))) == 1
+    index = pred.arg_indexes[1]
+    for i in range(10, 400):
+        e.once_text(f"assertz(memo(t, k{i})), memo(_, k{i // 2})")
+    assert pred.arg_indexes[1] is index                  # the same index, kept up to date
+    assert len(index[0]) == 400 and all(len(b) == 1 for b in index[0].values())
+    assert len(list(e.solve_text("memo(_, k399)"))) == 1
