@@ -63,7 +63,8 @@ _ROLE_TABLES: weakref.WeakKeyDictionary[Engine, dict[tuple[str, int], str]] = we
 def fluent_roles(engine: Engine) -> dict[tuple[str, int], str]:
     """(fluent name, arity) -> the role the estimates read it in, from the
     kb's estimate_fluent/2 (planning.kb): which fluent says what is domain
-    knowledge; what each role counts for is this module's."""
+    knowledge; what each role counts for is this module's. Read once per
+    engine, as the product is: the kb is consulted before any estimate."""
     hit = _ROLE_TABLES.get(engine)
     if hit is None:
         hit = {}

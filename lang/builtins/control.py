@@ -20,7 +20,9 @@ def bi_halt(e: Engine, a: tuple) -> bool:
 
 @BUILTINS.det("halt", 1)
 def bi_halt1(e: Engine, a: tuple) -> bool:
-    raise Halt(int_arg(a[0]))
+    # the process status is the low byte, as the OS keeps it (SWI-Prolog's
+    # halt(-1) exits with 255): every caller then returns a valid exit code
+    raise Halt(int_arg(a[0]) & 0xFF)
 
 
 @BUILTINS.det("statistics", 2)

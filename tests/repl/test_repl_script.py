@@ -213,3 +213,12 @@ def test_run_default_is_the_top_level_with_the_kb(monkeypatch):
     assert cmd_repl.run_default() == 5
     assert loaded == [1]
     assert out.getvalue() == "X = 1.\n\n"
+
+
+def test_halt_with_a_status_out_of_range_exits_with_its_low_byte(monkeypatch):
+    """halt(-1) ends the process with 255, as the OS and SWI-Prolog give it:
+    the top level returns that code itself, not -1 (found by the CLI fuzzer)."""
+    for status, code in (("-1", 255), ("256", 0), ("1000", 232)):
+        monkeypatch.setattr(sys, "stdin", io.StringIO(f"halt({status}).\n"))
+        monkeypatch.setattr(sys, "stdout", io.StringIO())
+        assert cmd_repl.run_default() == code
