@@ -185,20 +185,16 @@ class GoalVocabulary:
                    next(iter(typed)) if typed else "object_type", names("recovery_clears_type"))
 
 
-def leftovers(state: State, expected: State, vocab: GoalVocabulary) -> set[Any]:
+class Leftovers:
     """Objects the recovery may leave behind: in a leftover place now, not in
     that place in the expected state, and either unusable or not part of the
     expected state at all (parts that were replaced, or fetched and not used)
     -- but never an object of a type the recovery must clear away, and never
     one that stands for an object the expected state has in that place: the
     sound objects of a part type the expected state leaves there (a spare put
-    on the table for later) are wanted by number, whichever objects they are."""
-    return Leftovers(expected, vocab)(state)
-
-
-class Leftovers:
-    """leftovers() with what it reads of the expected state read once (the
-    goal test asks it of every state that might be a goal)."""
+    on the table for later) are wanted by number, whichever objects they are.
+    What it reads of the expected state is read once: the goal test asks it
+    of every state that might be a goal."""
 
     def __init__(self, expected: State, vocab: GoalVocabulary) -> None:
         self.vocab = vocab

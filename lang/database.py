@@ -79,7 +79,8 @@ class Pred:
     def _arg_index(self, j: int) -> tuple[dict[Any, list[Clause]], list[Clause]] | int:
         index: tuple[dict[Any, list[Clause]], list[Clause]] = ({}, [])
         for clause in self.clauses:
-            _file(index, clause, j)
+            args = head_args(clause)
+            _file(index, clause, index_key(args[j]) if j < len(args) else None)
         if len(index[0]) < 2 or len(index[1]) * 2 > len(self.clauses):
             return max(1, len(self.clauses))
         return index
@@ -88,25 +89,16 @@ class Pred:
         self.defined = True
         if self.arg_indexes:
             if at_end:
+                args = head_args(clause)
                 for j, ix in self.arg_indexes.items():
                     if type(ix) is not int:
-                        _file(ix, clause, j)
+                        _file(ix, clause, index_key(args[j]) if j < len(args) else None)
             else:
                 self.arg_indexes = {}
         key = clause_first_key(clause) if self.arity else None
         if at_end:
             self.clauses.append(clause)
-            if key is None:
-                self.var_clauses.append(clause)
-                for bucket in self.index.values():
-                    bucket.append(clause)
-            else:
-                bucket = self.index.get(key)
-                if bucket is None:
-                    bucket = self.index[key] = list(self.var_clauses)
-                    # var_clauses already ends with every variable clause so far,
-                    # and they all precede this one.
-                bucket.append(clause)
+            _file((self.index, self.var_clauses), clause, key)
             return
         self.clauses = [clause] + self.clauses
         if key is None:
@@ -139,13 +131,12 @@ class Pred:
         self.arg_indexes = {}
 
 
-def _file(index: tuple[dict[Any, list[Clause]], list[Clause]], clause: Clause, j: int) -> None:
-    """Add a clause at the end of an argument index: to its key's bucket (made
-    from the clauses with a variable there so far), or, with a variable
-    there, to every bucket."""
+def _file(index: tuple[dict[Any, list[Clause]], list[Clause]], clause: Clause, key: Any) -> None:
+    """Add a clause at the end of an index (the first argument's or another's)
+    under its key there: to that key's bucket (made from the clauses with a
+    variable there so far, which all precede it), or, for a variable (key
+    None), to every bucket and the variable clauses."""
     keyed, unkeyed = index
-    args = head_args(clause)
-    key = index_key(args[j]) if j < len(args) else None
     if key is None:
         unkeyed.append(clause)
         for bucket in keyed.values():
