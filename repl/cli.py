@@ -218,9 +218,16 @@ def main(argv: list[str] | None = None) -> int:
 
 
 def _failure(label: str, exc: Exception, debug: bool) -> int:
-    """An exception no command caught: bad input (a RecallError, exit 2) or a
-    bug (one line, exit 70; the traceback too with --debug or -v)."""
-    from recall.lang.errors import RecallError
+    """An exception no command caught: halt/0,1 run by the user's goal or kb
+    (its status, as swipl exits), bad input (a RecallError, exit 2) or a bug
+    (one line, exit 70; the traceback too with --debug or -v)."""
+    from recall.lang.errors import Halt, RecallError
+    if isinstance(exc, Halt):
+        try:
+            sys.stdout.flush()
+        except (OSError, ValueError):
+            pass
+        return exc.code
     if isinstance(exc, RecallError):
         message = str(exc).strip().splitlines() or [type(exc).__name__]
         _say(f"{label}: {message[0]}" + "".join(f"\n    {line}" for line in message[1:]))

@@ -203,6 +203,22 @@ def test_query_on_a_broken_store_says_so_in_one_line(tmp_path):
     assert err.count("\n") == 1 and str(store) in err and "not an episode store" in err, err
 
 
+@pytest.mark.parametrize("goal, code", [("halt", 0), ("halt(4)", 4), ("write(hi), nl, halt(3)", 3),
+                                        ("halt(-1)", 255)])
+def test_halt_in_a_query_exits_with_its_status(goal, code, capsys):
+    assert cli.main(["query", "--no-kb", goal]) == code
+    out, err = capsys.readouterr()
+    assert err == "" and out == ("hi\n" if "hi" in goal else "")
+
+
+def test_halt_in_a_consulted_kb_exits_with_its_status_in_any_command(tmp_path, capsys):
+    kb = tmp_path / "halts.pl"
+    kb.write_text(":- halt(6).\n")
+    assert cli.main(["query", "--kb", str(kb), "true"]) == 6
+    assert cli.main(["plan", "--kb", str(kb), "--json"]) == 6
+    assert "internal error" not in capsys.readouterr().err
+
+
 # -- pipes and closed streams --------------------------------------------------------
 
 QUERIES = "".join(f"X = {i}.\n" for i in range(20_000)).encode()
