@@ -49,15 +49,14 @@ def record(path: Path, budget: int) -> tuple[float, int, list, list, list] | Non
     task = problem.task
     if problem.estimate(problem.start) is None or problem.reached(problem.start):
         return None
+    # the timed run is the plain one; a second, recording run on a fresh
+    # problem sees the same states (the search is deterministic)
+    t0 = time.perf_counter()
+    result = best_first(task, problem.start, problem.reached, problem.estimate, max_expansions=budget)
+    seconds = time.perf_counter() - t0
     expanded: list[int] = []
     estimated: list[int] = []
     tested: list[int] = []
-    successors, estimate, reached = task.successors, problem.estimate, problem.reached
-    # the timed run is the plain one; a second, recording run on a fresh
-    # problem gives the same states (the search is deterministic)
-    t0 = time.perf_counter()
-    result = best_first(task, problem.start, reached, estimate, max_expansions=budget)
-    seconds = time.perf_counter() - t0
     problem = problem_of(path)
     task = problem.task
     successors, estimate, reached = task.successors, problem.estimate, problem.reached
@@ -69,37 +68,31 @@ def record(path: Path, budget: int) -> tuple[float, int, list, list, list] | Non
             [as_facts(b) for b in tested])
 
 
-def replay(path: Path, expanded: list, estimated: list, tested: list) -> dict[str, float]:
-    """Seconds of each part alone on the recorded states, each on a fresh problem."""
-    out = {}
+def alone(path: Path, states: list, each) -> float:
+    """Seconds of `each(problem, bits)` over the states, on a fresh problem."""
     problem = problem_of(path)
+    bits = [problem.task.bits(s) for s in states]
+    with gc_paused():
+        t0 = time.perf_counter()
+        for b in bits:
+            each(problem, b)
+        return time.perf_counter() - t0
+
+
+def _signatures(problem: RecoveryProblem, bits: int) -> None:
     task = problem.task
-    states = [task.bits(s) for s in expanded]
-    with gc_paused():
-        t0 = time.perf_counter()
-        children = [task.successors(b) for b in states]
-        out["successors"] = time.perf_counter() - t0
-        t0 = time.perf_counter()
-        for b, kids in zip(states, children):
-            task.signature(b)
-            for k, child in kids:
-                task.child_signature(b, k, child)
-        out["signatures"] = time.perf_counter() - t0
-    problem = problem_of(path)
-    bits = [problem.task.bits(s) for s in estimated]
-    with gc_paused():
-        t0 = time.perf_counter()
-        for b in bits:
-            problem.estimate(b)
-        out["estimate"] = time.perf_counter() - t0
-    problem = problem_of(path)
-    bits = [problem.task.bits(s) for s in tested]
-    with gc_paused():
-        t0 = time.perf_counter()
-        for b in bits:
-            problem.reached(b)
-        out["goal test"] = time.perf_counter() - t0
-    return out
+    task.signature(bits)
+    for k, child in task.successors(bits):
+        task.child_signature(bits, k, child)
+
+
+def replay(path: Path, expanded: list, estimated: list, tested: list) -> dict[str, float]:
+    """Seconds of each part alone on the recorded states."""
+    successors = alone(path, expanded, lambda problem, b: problem.task.successors(b))
+    return {"successors": successors,
+            "signatures": alone(path, expanded, _signatures) - successors,
+            "estimate": alone(path, estimated, lambda problem, b: problem.estimate(b)),
+            "goal test": alone(path, tested, lambda problem, b: problem.reached(b))}
 
 
 def main() -> int:
