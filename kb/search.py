@@ -23,6 +23,7 @@ from typing import Any
 from .task import GroundTask
 
 Estimate = Callable[[int], "float | None"]
+INF = float("inf")
 Progress = Callable[[dict[str, Any]], None]
 
 
@@ -82,22 +83,26 @@ def best_first(task: GroundTask, start: int, is_goal: Callable[[int], bool], est
         # search saw, not signatures (an equivalent state may name other objects)
         nodes: list[tuple[int, int, int]] = [(start, -1, -1)]
         heap: list = [(weight * h0, 0, next(counter), 0, sig0, h0)]
-        ops = task.ops
+        costs = [op.cost for op in task.ops]
+        # the loop's look-ups, bound once: this loop is the search's own cost
+        push, pop = heapq.heappush, heapq.heappop
+        successors, child_signature = task.successors, task.child_signature
+        g_of, h_of, record = best_g.get, h_cache.get, nodes.append
         expanded = generated = 0
         while heap:
-            f, negg, tie, ni, sig, h = heapq.heappop(heap)
+            f, negg, tie, ni, sig, h = pop(heap)
             g = -negg
             bits = nodes[ni][0]
-            if best_g.get(sig, float("inf")) < g:
+            if g_of(sig, INF) < g:
                 continue
             if h is None:
-                h = h_cache.get(sig, False)
+                h = h_of(sig, False)
                 if h is False:
                     h = h_cache[sig] = estimate(bits)
                 if h is None:
                     continue
                 if g + weight * h > f:
-                    heapq.heappush(heap, (g + weight * h, negg, tie, ni, sig, h))
+                    push(heap, (g + weight * h, negg, tie, ni, sig, h))
                     continue
             if is_goal(bits):
                 path = []
@@ -114,13 +119,14 @@ def best_first(task: GroundTask, start: int, is_goal: Callable[[int], bool], est
                 break
             if expanded % progress_every == 1 % progress_every:   # the first expansion, then every n
                 _report(progress, t0, expanded, generated, f=f, g=g, open=len(heap))
-            for k, child in task.successors(bits):
+            for k, child in successors(bits):
                 generated += 1
-                g2 = g + ops[k].cost
-                csig = task.child_signature(bits, k, child)
-                if best_g.get(csig, float("inf")) <= g2:
+                cost = costs[k]
+                g2 = g + cost
+                csig = child_signature(bits, k, child)
+                if g_of(csig, INF) <= g2:
                     continue
-                ch = h_cache.get(csig, False)
+                ch = h_of(csig, False)
                 if ch is None:
                     continue                    # a known dead end
                 if ch is False and not lazy:
@@ -128,12 +134,12 @@ def best_first(task: GroundTask, start: int, is_goal: Callable[[int], bool], est
                     if ch is None:
                         continue
                 best_g[csig] = g2
-                nodes.append((child, ni, k))
+                record((child, ni, k))
                 if ch is not False:
-                    heapq.heappush(heap, (g2 + weight * ch, -g2, next(counter), len(nodes) - 1, csig, ch))
+                    push(heap, (g2 + weight * ch, -g2, next(counter), len(nodes) - 1, csig, ch))
                 else:
-                    bound = g2 + weight * max(h - ops[k].cost, 0)
-                    heapq.heappush(heap, (bound, -g2, next(counter), len(nodes) - 1, csig, None))
+                    bound = g2 + weight * max(h - cost, 0)
+                    push(heap, (bound, -g2, next(counter), len(nodes) - 1, csig, None))
         out.expanded, out.generated = expanded, generated
         out.seconds = time.perf_counter() - t0
         return out
