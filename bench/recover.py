@@ -4,6 +4,7 @@
     python bench/recover.py --campaign      # the generated campaign
     python bench/recover.py --campaign --limit 20 --fd-timeout 60
     python bench/recover.py --campaign --only "^dfs_"   # one plan's situations
+    python bench/recover.py --campaign --mixed 3 --seed 7 --only "^mix"   # held-out plans
 
 One episode is learned from the paper's training case (Figs. 4-5). Every
 situation then runs three ways, each as a whole process (start-up, kb load,
@@ -19,7 +20,10 @@ grounding, search), one after the other on this machine:
 The campaign (--campaign) generates the situations systematically, along
 recall's nominal plan, lama-first's nominal plan and the paper's depth-first
 plan (valid plans of other lengths and orders; the depth-first one leaves
-spares on the table): every assemble operation x every already-assembled
+spares on the table) -- and, with --mixed N, N more: recall's plan with
+its assemblies reordered at random (--seed), each order checked by the
+validator, so that the failures come in orders no one tuned for: every
+assemble operation x every already-assembled
 component in contact with the component being assembled, diagnosed
 defective_assembly; then, per assemble operation, two and three contacting
 components defective at once (the others found at the same inspection:
@@ -45,6 +49,7 @@ from __future__ import annotations
 import argparse
 import json
 import os
+import random
 import re
 import shutil
 import signal
@@ -169,8 +174,10 @@ def _quote(op: str) -> str:
 
 # ---------------------------------------------------------------------------
 # the campaign
-def nominal_plans(engine, fd: Path | None, timeout: float) -> list[tuple[str, list[str]]]:
-    """recall's optimal plan and lama-first's plan of the nominal problem."""
+def nominal_plans(engine, fd: Path | None, timeout: float, mixed: int = 0,
+                  seed: int = 0) -> list[tuple[str, list[str]]]:
+    """recall's optimal plan, lama-first's and the depth-first plan of the
+    nominal problem, and `mixed` reorderings of recall's plan."""
     plans = [("recall", plan_problem("cranfield", engine=engine).plan)]
     if fd is not None:
         with tempfile.TemporaryDirectory() as tmp:
@@ -185,7 +192,32 @@ def nominal_plans(engine, fd: Path | None, timeout: float) -> list[tuple[str, li
     dfs = plan_problem("cranfield", engine=engine, strategy="dfs").plan
     if dfs and all(dfs != p for _, p in plans) and validate(domain_for(engine), "cranfield", dfs).ok:
         plans.append(("dfs", dfs))
+    rng = random.Random(seed)
+    for j in range(mixed):
+        plan = mixed_plan(domain_for(engine), plans[0][1], rng)
+        if all(plan != p for _, p in plans):
+            plans.append((f"mix{seed}x{j}", plan))
     return plans
+
+
+def mixed_plan(domain, plan: list[str], rng: random.Random, swaps: int = 300) -> list[str]:
+    """The plan cut after each assembly into runs (the logistics that lead
+    to an assembly, and the assembly), with random neighbouring runs
+    swapped wherever the plan stays valid: another order of assembly, its
+    tool and pallet changes where the new order puts them."""
+    runs: list[list[str]] = [[]]
+    for text in plan:
+        runs[-1].append(text)
+        if text.startswith("assemble("):
+            runs.append([])
+    if not runs[-1]:
+        runs.pop()
+    for _ in range(swaps):
+        i = rng.randrange(len(runs) - 1)
+        candidate = runs[:i] + [runs[i + 1], runs[i]] + runs[i + 2:]
+        if validate(domain, "cranfield", [t for run in candidate for t in run]).ok:
+            runs = candidate
+    return [t for run in runs for t in run]
 
 
 def _term(engine, text: str):
@@ -285,6 +317,9 @@ def main() -> int:
     ap.add_argument("--fd-timeout", type=float, default=120.0, help="seconds for each Fast Downward run")
     ap.add_argument("--keep", metavar="DIR", help="write the generated situations to DIR")
     ap.add_argument("--only", metavar="REGEX", help="the situations whose name matches REGEX")
+    ap.add_argument("--mixed", type=int, default=0, metavar="N",
+                    help="with --campaign: N more nominal plans, recall's reordered at random")
+    ap.add_argument("--seed", type=int, default=0, help="the seed of the --mixed reorderings")
     args = ap.parse_args()
     found = fd_script()
     fd = Path(found) if found else None
@@ -298,7 +333,7 @@ def main() -> int:
         learn_and_store(domain, training, store)
     if args.campaign:
         engine = episode_engine()
-        plans = nominal_plans(engine, fd, args.fd_timeout)
+        plans = nominal_plans(engine, fd, args.fd_timeout, args.mixed, args.seed)
         print("nominal plans: " + ", ".join(f"{n} ({len(p)} operations)" for n, p in plans))
         cases = generate(engine, work, plans)
     else:
