@@ -89,7 +89,9 @@ class Grounder:
         self.fluents = fluents
         self.interchangeable = interchangeable
         self.changed = changed_fluents(operators)
-        self._static: dict[Any, list[dict[int, Any]]] = {}
+        self._static: dict[Any, list[tuple]] = {}
+        self._term_vars: dict[int, tuple[Any, list[Any]]] = {}
+        self._static_by_values: dict[tuple, tuple[list[Any], list[tuple]]] = {}
         self._flat: dict[int, tuple[Any, bool]] = {}     # literal -> (itself, all arguments atomic)
         self._vars: dict[int, tuple[Any, list[int]]] = {}
         self._formulas: dict[tuple, Any] = {}
@@ -114,8 +116,28 @@ class Grounder:
         return hit[2]
 
     def static_solutions(self, term: Any, b: dict[int, Any]) -> list[dict[int, Any]]:
-        """Bindings of the term's free variables that the engine proves (memoized)."""
-        inst = substitute(term, b)
+        """Bindings of the term's free variables that the engine proves
+        (memoized by the shape of the instance, and first by the values the
+        binding gives the term's own variables: the joins ask the same again)."""
+        own = self._term_vars.get(id(term))
+        if own is None:
+            own = self._term_vars[id(term)] = (term, variables_of(term))
+        key = (id(term), tuple(b.get(id(v)) for v in own[1]))
+        known = self._static_by_values.get(key)
+        if known is None:
+            inst = substitute(term, b)
+            known = self._static_by_values[key] = (variables_of(inst), self._proved(inst))
+        free, hit = known
+        out = []
+        for values in hit:
+            nb = dict(b)
+            for v, x in zip(free, values):
+                nb[id(v)] = x
+            out.append(nb)
+        return out
+
+    def _proved(self, inst: Any) -> list[tuple]:
+        """The values of the instance's free variables in each proof, memoized by its shape."""
         free = variables_of(inst)
         key = _shape(inst)
         hit = self._static.get(key)
@@ -132,19 +154,13 @@ class Grounder:
                     f"condition {writeq(resolve(self._cond))} cannot be grounded: proving it reads the "
                     f"planning state ({writeq(resolve(exc.args[0]))}); write the fluent in the operator's "
                     f"conditions instead") from None
-            hit = self._static[key] = [s for s in sols]
+            hit = self._static[key] = sols
             for s in hit:
                 if any(variables_of(x) for x in s):
                     raise GroundingError(
                         f"{frame_location(e, self._frame, 'op_functionality')}: operator {self._frame}: the "
                         f"condition {writeq(resolve(self._cond))} leaves a variable unbound")
-        out = []
-        for values in hit:
-            nb = dict(b)
-            for v, x in zip(free, values):
-                nb[id(v)] = x
-            out.append(nb)
-        return out
+        return hit
 
     def matches(self, term: Any, b: dict[int, Any], facts: _FactIndex) -> Iterator[tuple[dict[int, Any], Any]]:
         """(binding, fact) for each fact of `facts` the fluent literal matches."""

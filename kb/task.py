@@ -146,11 +146,11 @@ class GroundTask:
         self._trigger: list[list[int]] = [[] for _ in facts]
         self._always: list[int] = []
         share = [0] * len(facts)
-        for op in ops:
-            for i in ones(op.pre):
+        pres = [ones(op.pre) for op in ops]
+        for ids in pres:
+            for i in ids:
                 share[i] += 1
-        for k, op in enumerate(ops):
-            ids = ones(op.pre)
+        for k, ids in enumerate(pres):
             if ids:
                 self._trigger[min(ids, key=share.__getitem__)].append(k)
             else:
