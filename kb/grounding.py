@@ -11,7 +11,10 @@ proved by the resolution engine with the bindings so far (memoized: they are
 static) -- and each instance adds its Add list to the reached facts. Facts
 of predicates that no operator adds or deletes (defective/1, the breakdowns)
 are constants: a condition on them is decided here, so an operation on a
-defective part, or on a broken tool, is never grounded at all. When no new
+broken tool is never grounded at all. A constant the kb defers
+(grounding_deferred/1: defective/1) is the exception: its conditions become
+facts of the task, so that one grounding serves every set of defects, and
+kb.task_cache.specialize decides them for each failure. When no new
 fact appears, the remaining conditions of every instance (negations, all/3,
 implications, disjunctions) are compiled against the reached facts, the
 only ones a reachable state can hold:
@@ -51,6 +54,10 @@ from .operators import Operator, frame_location, order_conditions
 from .task import FRESH_PREFIX, NEW, GroundingError, GroundOp, GroundTask, _and, _not, _or, next_fresh
 
 
+class Undeferrable(Exception):
+    """A deferred constant whose conditions cannot be left to the state."""
+
+
 class StateRead(Exception):
     """A proof meant to read no planning state asked for a fluent."""
 
@@ -76,6 +83,27 @@ def changed_fluents(operators: list[Operator]) -> set[tuple[str, int]]:
     return changed
 
 
+def deferred_constants(engine: Any) -> frozenset[tuple[str, int]]:
+    """The constants planning.kb's grounding_deferred(Name/Arity) leaves to
+    the state: facts that vary from one failure to the next (defective/1),
+    so that one grounding serves them all (kb.task_cache.specialize)."""
+    if ("grounding_deferred", 1) not in engine.preds:
+        return frozenset()
+    out = set()
+    sig = Var()
+    for _ in engine.run(Struct("grounding_deferred", (sig,))):
+        s = resolve(sig)
+        if type(s) is Struct and s.name == "/" and len(s.args) == 2 and type(s.args[0]) is Atom \
+                and type(s.args[1]) is int:
+            out.add((s.args[0].name, s.args[1]))
+    return frozenset(out)
+
+
+def fact_key(t: Any) -> tuple[str, int]:
+    """A fact's (name, arity)."""
+    return _key(t)
+
+
 def constants_of(facts: Iterable[Any], changed: set[tuple[str, int]]) -> list[Any]:
     """The facts of a state that no operation changes (see changed_fluents)."""
     return [f for f in facts if _key(f) not in changed]
@@ -83,8 +111,13 @@ def constants_of(facts: Iterable[Any], changed: set[tuple[str, int]]) -> list[An
 
 class Grounder:
     def __init__(self, engine: Any, operators: list[Operator], fluents: dict[tuple[str, int], tuple[str, ...]],
-                 interchangeable: dict[tuple[str, int], tuple[int, ...]]) -> None:
+                 interchangeable: dict[tuple[str, int], tuple[int, ...]],
+                 deferred: frozenset[tuple[str, int]] = frozenset()) -> None:
         self.engine = engine
+        # constants left to the state (kb.task_cache.specialize decides them):
+        # their conditions are compiled to facts of the task, the potential ones
+        self.deferred = deferred
+        self._potential: list[Any] = []
         self.operators = operators
         self.fluents = fluents
         self.interchangeable = interchangeable
@@ -196,6 +229,8 @@ class Grounder:
     # -- the fixpoint -----------------------------------------------------------------
     def ground(self, init: Iterable[Any], pool_size: int) -> GroundTask:
         init = [resolve(f) for f in init]
+        if self.deferred:
+            init = [f for f in init if _key(f) not in self.deferred]
         start = next_fresh(init)
         pool = [Atom(f"{FRESH_PREFIX}{start + i}") for i in range(pool_size)]
         constants = {f for f in init if _key(f) not in self.changed}
@@ -204,6 +239,10 @@ class Grounder:
         if pool:
             reached.add(Struct(NEW, (pool[0],)))
         plans = [self._plan(op) for op in self.operators]
+        for _, lits, _ in plans:
+            for c in lits:
+                if _key(c) in self.deferred:
+                    raise Undeferrable(f"{writeq(resolve(c))} is a condition that binds: it must be decided")
         instances: dict[Any, tuple[int, dict[int, Any]]] = {}
         order: list[Any] = []
         delta = _FactIndex(reached.all())
@@ -295,7 +334,7 @@ class Grounder:
         if t is Lit:
             term = c.term
             if self.is_fluent(term):
-                if self.is_changed(term):
+                if self.is_changed(term) or _key(term) in self.deferred:
                     return None
                 found = any(True for _ in self.matches(term, b, self.constants))
                 return found
@@ -398,7 +437,22 @@ class Grounder:
             init_bits |= 1 << index[_fk(f)]
         if pool:
             init_bits |= 1 << index[(NEW, (pool[0],))]
-        return GroundTask(facts, ops, init_bits, hidden, pool, self.interchangeable)
+        task = GroundTask(facts + self._potential, ops, init_bits, hidden, pool, self.interchangeable)
+        task.deferred = ((1 << len(self._potential)) - 1) << len(facts)
+        return task
+
+    def _potential_fact(self, term: Any, b: dict[int, Any]) -> int:
+        """The fact id of a deferred literal's instance, made a fact of the
+        task (after the reached ones) the first time it is met."""
+        fact = _inst(term, b)
+        if variables_of(fact):
+            raise Undeferrable(f"{writeq(resolve(fact))} has variables only the facts could bind")
+        key = _fk(fact)
+        i = self._index.get(key)
+        if i is None:
+            i = self._index[key] = len(self._index)
+            self._potential.append(fact)
+        return i
 
     def _formula_of(self, c: Cond, b: dict[int, Any]) -> Any:
         """_formula, memoized on the values of the condition's own variables
@@ -420,6 +474,8 @@ class Grounder:
             term = c.term
             if self.is_fluent(term):
                 changed = self.is_changed(term)
+                if not changed and _key(term) in self.deferred:
+                    return self._potential_fact(term, b)
                 facts = self._reached if changed else self.constants
                 if not changed:
                     return any(True for _ in self.matches(term, b, facts))
@@ -458,6 +514,11 @@ class Grounder:
             term = c.term
             if self.is_fluent(term):
                 changed = self.is_changed(term)
+                if not changed and _key(term) in self.deferred:
+                    fact = self._potential_fact(term, b)
+                    for tail in self._conj(rest, b):
+                        yield [fact] + tail
+                    return
                 facts = self._reached if changed else self.constants
                 for nb, f in self.matches(term, b, facts):
                     for tail in self._conj(rest, nb):

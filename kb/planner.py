@@ -34,13 +34,13 @@ from recall.lang import Engine, RecallError, read_term, writeq
 from recall.lang.terms import NIL, Atom, Struct, Var, deref, mklist, resolve, substitute, to_list, variables_of
 
 from .estimates import AssemblyEstimate, Target, fluent_roles
-from .grounding import Grounder, changed_fluents, constants_of
+from .grounding import Grounder, Undeferrable, changed_fluents, constants_of, deferred_constants, fact_key
 from .operators import OP_PRED, Operator, compile_operators, facts_of, fluent_keys, load_operators, translate
 from .search import SearchResult, best_first
 from .search import depth_first as dfs_search
 from .state import Canonicalizer, State
 from .task import FRESH_PREFIX, GroundOp, GroundTask, next_fresh
-from .task_cache import family_key, load_task, rebase, store_task, task_key
+from .task_cache import family_key, load_task, specialize, store_task, task_key
 
 
 class PlanningError(RecallError):
@@ -115,8 +115,9 @@ class Domain:
         self.canon = Canonicalizer({k: v for k, v in positions.items() if v})
         self.has_estimate = ("cost_estimate", 3) in engine.preds
         self._tasks: dict[Any, GroundTask] = {}
-        self._families: dict[str, GroundTask] = {}       # family key -> a task to rebase on
+        self._families: dict[tuple, GroundTask] = {}     # (constants, first new, pool) -> a task to specialize
         self._changed: set | None = None
+        self._deferred: frozenset[tuple[str, int]] = frozenset()
         # keep ground tasks on disk (kb.task_cache): only for an engine whose
         # clauses all come from files and are not changed at run time
         self.disk_cache = False
@@ -159,30 +160,43 @@ class Domain:
         return hit
 
     def _ground(self, initial: State, n: int) -> GroundTask:
-        """Ground, unless the disk cache holds the task of this state, or a
-        task of its family (the same constants and pool) that it rebases on."""
-        if not self.disk_cache:
-            return Grounder(self.engine, self.operators, self.fluents, self.canon.positions).ground(initial.facts, n)
-        exact = task_key(self.engine, initial.facts, n, self.inert)
+        """The task of a family (the same constants, the deferred ones aside,
+        and the same pool), specialized to this state (kb.task_cache.specialize);
+        grounded once per family, and kept on disk with the exact task when
+        the disk cache is on."""
+        exact = task_key(self.engine, initial.facts, n, self.inert) if self.disk_cache else None
         if exact is not None:
             hit = load_task(exact, self.by_name)
             if hit is not None:
                 return hit
         if self._changed is None:
             self._changed = changed_fluents(self.operators)
-        constants = constants_of(initial.facts, self._changed)
-        family = family_key(self.engine, constants, next_fresh(initial.facts), n, self.inert)
-        if family is not None:
-            base = self._families.get(family) or load_task(family, self.by_name)
-            if base is not None:
-                self._families[family] = base
-                hit = rebase(base, initial.facts)
-                if hit is not None:
-                    return hit
-        hit = Grounder(self.engine, self.operators, self.fluents, self.canon.positions).ground(initial.facts, n)
-        store_task((exact, family), hit, self.canon.positions)
-        if family is not None:
-            self._families[family] = hit
+            self._deferred = deferred_constants(self.engine) - self._changed
+        kept = [f for f in initial.facts if fact_key(f) not in self._deferred]
+        constants = constants_of(kept, self._changed)
+        family = family_key(self.engine, constants, next_fresh(initial.facts), n, self.inert) \
+            if self.disk_cache else None
+        memo = (frozenset(constants), next_fresh(initial.facts), n)
+        base = self._families.get(memo) or (load_task(family, self.by_name) if family is not None else None)
+        if base is None:
+            try:
+                base = Grounder(self.engine, self.operators, self.fluents, self.canon.positions,
+                                self._deferred).ground(kept, n)
+            except Undeferrable:          # the kb defers a constant an operator binds on
+                base = None
+            else:
+                if family is not None:
+                    store_task(family, base, self.canon.positions)
+        if base is not None:
+            self._families[memo] = base
+        hit = specialize(base, initial.facts, self.canon.positions) if base is not None else None
+        if hit is None:
+            # a fact the family task does not know (a defect no operation
+            # tests, a state outside its closure): this state alone
+            hit = Grounder(self.engine, self.operators, self.fluents, self.canon.positions).ground(
+                initial.facts, n)
+        if exact is not None:
+            store_task(exact, hit, self.canon.positions)
         return hit
 
     # -- operators --------------------------------------------------------------

@@ -143,6 +143,7 @@ class GroundTask:
         self.init = init
         self.hidden = hidden              # the '$new' facts: not part of a State
         self.pool = pool
+        self.deferred = 0                 # facts of constants left to the state (kb.task_cache.specialize)
         self._trigger: list[list[int]] = [[] for _ in facts]
         self._always: list[int] = []
         share = [0] * len(facts)

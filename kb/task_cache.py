@@ -9,6 +9,13 @@ RECALL_NO_CACHE=1), written atomically and checked by their digest before
 they are read: a corrupt or unreadable entry is rebuilt, with a note on
 stderr, never trusted.
 
+Beside the exact task of a state, a family task is kept: grounded from the
+first state with these constants, with the deferred ones (planning.kb's
+grounding_deferred/1: defective/1) left to the state, it is cut down for
+each other state of its family (specialize), in milliseconds: a failure
+with another defect, or met at another point of the plan, is not grounded
+again.
+
 Only an engine whose every clause came from files can be keyed so (the
 files are read again to hash them): a text consulted from a string, or an
 engine that was changed at run time, is not cached -- the caller says so by
@@ -17,7 +24,6 @@ plan at once turn it on.
 """
 from __future__ import annotations
 
-import copy
 import hashlib
 import pickle
 import sys
@@ -27,7 +33,8 @@ from typing import Any
 
 from recall.lang.parse_cache import cache_dir, read_entry, write_entry
 
-from .task import GroundingError, GroundOp, GroundTask
+from .grounding import _fk, _text
+from .task import GroundingError, GroundOp, GroundTask, _and, _not, _or, ones
 
 FORMAT = b"recall-task-cache-1\n"
 FAMILY_FORMAT = b"recall-task-family-1\n"
@@ -76,10 +83,10 @@ def task_key(engine: Any, initial: Iterable[Any], pool_size: int, inert: frozens
 
 def family_key(engine: Any, constants: Iterable[Any], first_new: int, pool_size: int,
                inert: frozenset = frozenset()) -> str | None:
-    """The key of the ground tasks of every initial state with these
-    constant facts (those no operation changes) and this pool of new
-    objects: one of them serves another whose relaxed closure is the same
-    (see rebase)."""
+    """The key of the family task of every initial state with these
+    constant facts (those no operation changes, the deferred ones aside) and
+    this pool of new objects: grounded once, it is specialized to each (see
+    specialize)."""
     return _keyed(engine, FAMILY_FORMAT, inert, constants, f";first={first_new};pool={pool_size}")
 
 
@@ -94,26 +101,32 @@ def _keyed(engine: Any, salt: bytes, inert: frozenset, facts: Iterable[Any], tai
     return h.hexdigest()
 
 
-def rebase(task: GroundTask, initial: Iterable[Any]) -> GroundTask | None:
-    """`task` with `initial` as its initial state, or None when that would not
-    be the task grounding from `initial` gives.
+def specialize(task: GroundTask, initial: Iterable[Any], interchangeable: dict) -> GroundTask | None:
+    """The task of `initial`, made from `task`, a task of its family grounded
+    with its deferred constants left to the state (task.deferred, the facts
+    they may have); None when `initial` has facts the task does not know.
 
-    Grounding reaches facts by a relaxed fixpoint from the initial facts,
-    and the reached facts decide the task (its operations, and how their
-    negations are compiled). The facts of `task` are closed under that
-    fixpoint, so starting from any initial facts among them reaches a
-    subset; when the closure of `initial` over the task's own operations --
-    a stricter rule, their whole positive preconditions -- is every fact of
-    the task, grounding from `initial` reaches exactly those facts and gives
-    the same task, up to its initial state."""
+    The deferred facts `initial` holds are true in every state, the others
+    never: an operation that needs one false, or forbids one true, is
+    dropped, and the conditions are simplified as grounding would decide
+    them. What is left is cut to the facts reachable from `initial` (a
+    relaxed closure over the operations' whole positive preconditions): an
+    operation that needs a fact outside it can never apply, and a condition
+    on such a fact is decided too."""
     try:
         start = task.bits(initial)
     except GroundingError:
         return None
-    everything = (1 << len(task.facts)) - 1
+    true = start & task.deferred
+    false = task.deferred & ~true
+    ops = []
+    for op in task.ops:
+        if op.pre & false or op.neg & true or any(ng & ~true == 0 for ng in op.nogoods):
+            continue
+        ops.append(op)
     reached = start
-    pending = task.ops
-    while reached != everything:
+    pending = ops
+    while True:
         waiting = []
         for op in pending:
             if reached & op.pre == op.pre:
@@ -121,11 +134,61 @@ def rebase(task: GroundTask, initial: Iterable[Any]) -> GroundTask | None:
             else:
                 waiting.append(op)
         if len(waiting) == len(pending):
-            return None
+            break
         pending = waiting
-    out = copy.copy(task)
-    out.init = start
-    return out
+    never = {id(op) for op in pending}          # their preconditions are never all reached
+    false = ((1 << len(task.facts)) - 1) & ~reached
+    facts = sorted((task.facts[i] for i in ones(reached)), key=_text)
+    where = {_fk(f): i for i, f in enumerate(facts)}
+    move = {i: where[_fk(task.facts[i])] for i in ones(reached)}
+
+    def bits(mask: int) -> int:
+        out = 0
+        for i in ones(mask & reached):
+            out |= 1 << move[i]
+        return out
+
+    out = []
+    for op in ops:
+        if id(op) in never:
+            continue
+        neg = op.neg & ~true & ~false
+        nogoods = []
+        for ng in op.nogoods:
+            if ng & false:
+                continue
+            rest = ng & ~true
+            if rest & (rest - 1):
+                nogoods.append(bits(rest))
+            else:
+                neg |= rest
+        other = []
+        dead = False
+        for f in op.other:
+            g = _restricted(f, true, false, move)
+            if g is False:
+                dead = True
+                break
+            if g is not True:
+                other.append(g)
+        if dead:
+            continue
+        out.append(GroundOp(op.op, op.operator, bits(op.pre & ~true), bits(neg), tuple(nogoods), tuple(other),
+                            bits(op.delete), bits(op.add), op.cost, op.delete_facts, op.add_facts))
+    return GroundTask(facts, out, bits(start), bits(task.hidden), task.pool, interchangeable)
+
+
+def _restricted(f: Any, true: int, false: int, move: dict[int, int]) -> Any:
+    """A ground formula with the facts of `true` and `false` decided, the others renumbered."""
+    if f is True or f is False:
+        return f
+    if type(f) is int:
+        return True if true >> f & 1 else False if false >> f & 1 else move[f]
+    tag, body = f
+    if tag == "not":
+        return _not(_restricted(body, true, false, move))
+    parts = [_restricted(p, true, false, move) for p in body]
+    return _and(parts) if tag == "and" else _or(parts)
 
 
 def _path(key: str) -> Path | None:
@@ -149,17 +212,19 @@ def load_task(key: str, operators: dict[str, Any]) -> GroundTask | None:
             entry = pickle.loads(payload)
         except Exception:
             entry = None
-    if not (type(entry) is tuple and len(entry) == 6):
+    if not (type(entry) is tuple and len(entry) == 7):
         print(f"recall: the ground task cache entry {path} is corrupt or stale; grounding again", file=sys.stderr)
         return None
-    facts, ops, init, hidden, pool, interchangeable = entry
+    facts, ops, init, hidden, pool, interchangeable, deferred = entry
     try:
         ground = [GroundOp(op, operators[name], pre, neg, nogoods, other, delete, add, cost, dl, al)
                   for op, name, pre, neg, nogoods, other, delete, add, cost, dl, al in ops]
     except (KeyError, TypeError, ValueError):
         print(f"recall: the ground task cache entry {path} does not fit the kb; grounding again", file=sys.stderr)
         return None
-    return GroundTask(facts, ground, init, hidden, pool, interchangeable)
+    task = GroundTask(facts, ground, init, hidden, pool, interchangeable)
+    task.deferred = deferred
+    return task
 
 
 def store_task(keys: str | Iterable[str | None], task: GroundTask, interchangeable: dict) -> None:
@@ -171,7 +236,7 @@ def store_task(keys: str | Iterable[str | None], task: GroundTask, interchangeab
     ops = [(o.op, o.operator.name, o.pre, o.neg, o.nogoods, o.other, o.delete, o.add, o.cost,
             o.delete_facts, o.add_facts) for o in task.ops]
     try:
-        payload = pickle.dumps((task.facts, ops, task.init, task.hidden, task.pool, interchangeable),
+        payload = pickle.dumps((task.facts, ops, task.init, task.hidden, task.pool, interchangeable, task.deferred),
                                protocol=pickle.HIGHEST_PROTOCOL)
     except Exception:
         return

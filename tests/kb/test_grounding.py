@@ -22,7 +22,12 @@ def _pool_feed(task, text):
 
 
 def _walk_agrees(domain, init, goal, choices):
-    task = domain.task(init, goal)
+    _task_agrees(domain, domain.task(init, goal), init, choices)
+
+
+def _task_agrees(domain, task, init, choices):
+    """Along a random walk from init: the task offers the operations the
+    lifted operators do (but feeds past its pool), with the same successors."""
     state, bits = init, task.bits(init)
     for c in choices:
         lifted = {s.text(): s for s in domain.applicable(state)}
@@ -151,28 +156,83 @@ def _walk(domain, state, choices):
     return state
 
 
+def _family(domain, state, n):
+    from recall.kb.grounding import Grounder, deferred_constants
+    return Grounder(domain.engine, domain.operators, domain.fluents, domain.canon.positions,
+                    deferred_constants(domain.engine)).ground(state.facts, n)
+
+
+def _other_defect(s, obj):
+    """The failure state with `obj` defective instead of the diagnosed object."""
+    from recall.kb.state import State
+    from recall.lang.terms import Atom, Struct
+    facts = [f for f in s.failure.facts if f.name != "defective"]
+    return State(facts + [Struct("defective", (Atom(obj),))])
+
+
 @settings(max_examples=10, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(st.lists(st.integers(min_value=0, max_value=10_000), max_size=12),
-       st.lists(st.integers(min_value=0, max_value=10_000), max_size=12))
-def test_a_rebased_task_is_the_task_grounding_gives(failure_situation, first, second):
+       st.lists(st.integers(min_value=0, max_value=10_000), max_size=12),
+       st.lists(st.integers(min_value=0, max_value=10_000), min_size=1, max_size=20))
+def test_a_family_task_specialized_to_a_state_is_that_state_s_task(failure_situation, first, second, choices):
     """Two states reached from a failure state without feeding (same
-    constants, same pool): the task of one, rebased on the other, is either
-    refused or exactly what grounding from the other gives."""
-    from recall.kb.task_cache import rebase
+    constants, same pool): the family task of one (defects left to the
+    state), specialized to the other, is refused, or is what grounding the
+    other gives -- the same operations as the lifted ones along a random
+    walk, and the very same task when the relaxed closures agree."""
+    from recall.kb.task_cache import specialize
     domain, s = failure_situation
     n = domain.new_objects(_goal_list(s))
     a, b = _walk(domain, s.failure, first), _walk(domain, s.failure, second)
-    rebased = rebase(_fresh(domain, a, n), b.facts)
-    if rebased is not None:
-        assert _shape(rebased) == _shape(_fresh(domain, b, n))
+    task = specialize(_family(domain, a, n), b.facts, domain.canon.positions)
+    if task is not None:
+        _task_agrees(domain, task, b, choices)
+        exact = _fresh(domain, b, n)
+        assert {op.text() for op in task.ops} <= {op.text() for op in exact.ops}
 
 
-def test_the_disk_cache_rebases_a_task_of_the_family_instead_of_grounding(failure_situation, tmp_path, monkeypatch):
+@pytest.mark.parametrize("obj", ["'obj_#76'", "sft_o2", "peg_o1"])
+def test_one_family_task_serves_every_defect(failure_situation, obj):
+    """The family task of the diagnosed failure serves the same state with
+    another object defective: no assembly of that object is left, and the
+    task is the one grounding that state gives."""
+    from recall.kb.task_cache import specialize
+    domain, s = failure_situation
+    n = domain.new_objects(_goal_list(s))
+    state = _other_defect(s, obj.strip("'"))
+    task = specialize(_family(domain, s.failure, n), state.facts, domain.canon.positions)
+    assert task is not None
+    assert not any(op.text().startswith("assemble(") and f",{obj}," in op.text() for op in task.ops)
+    assert _shape(task) == _shape(_fresh(domain, state, n))
+    _task_agrees(domain, task, state, [0, 3, 1, 4, 1, 5, 9, 2, 6])
+
+
+def test_a_deferred_constant_that_binds_a_condition_is_grounded_per_state(failure_situation, tmp_path):
+    """A kb that defers a constant an operator joins on (object_type/2
+    binds the part type) cannot leave it to the state: each state is
+    grounded as it is, and the task is still right."""
+    from recall.kb.episode_service import situation_from_file
+    extra = tmp_path / "defer.kb"
+    extra.write_text("grounding_deferred(object_type/2).\n")
+    engine, domain, s = situation_from_file(str(ROOT / "kb" / "situations" / "fig4_defective_sp1.kb"))
+    engine.consult_file(str(extra))
+    from recall.kb.planner import Domain
+    fresh = Domain(engine)
+    task = fresh.task(s.failure, _goal_list(s))
+    assert _shape(task) == _shape(_fresh(fresh, s.failure, fresh.new_objects(_goal_list(s))))
+
+
+def test_the_disk_cache_serves_the_family_instead_of_grounding(failure_situation, tmp_path, monkeypatch):
+    """Processes share only the disk cache: the second state of a family --
+    another point of the plan, another defect -- is cut from the first's
+    family task, not grounded."""
     import recall.kb.grounding as grounding
     from recall.kb.planner import Domain
     monkeypatch.setenv("RECALL_CACHE_DIR", str(tmp_path))
     domain, s = failure_situation
     goal = _goal_list(s)
+    states = [_walk(domain, s.failure, [0, 0]), _other_defect(s, "obj_#76")]
+    expected = [_shape(_fresh(domain, state, domain.new_objects(goal))) for state in states]
     grounded = []
     real = grounding.Grounder.ground
     monkeypatch.setattr(grounding.Grounder, "ground", lambda self, *a: grounded.append(1) or real(self, *a))
@@ -180,9 +240,9 @@ def test_the_disk_cache_rebases_a_task_of_the_family_instead_of_grounding(failur
     first.disk_cache, first.inert = True, domain.inert
     first.task(s.failure, goal)
     assert grounded == [1]
-    moved = _walk(domain, s.failure, [0, 0])
-    other = Domain(domain.engine)             # another process: only the disk cache is shared
-    other.disk_cache, other.inert = True, domain.inert
-    task = other.task(moved, goal)
-    assert grounded == [1] and task.init == task.bits(moved)
-    assert _shape(task) == _shape(_fresh(domain, moved, domain.new_objects(goal)))
+    for state, shape in zip(states, expected):
+        other = Domain(domain.engine)             # another process
+        other.disk_cache, other.inert = True, domain.inert
+        task = other.task(state, goal)
+        assert grounded == [1] and task.init == task.bits(state)
+        assert _shape(task) == shape
