@@ -231,6 +231,7 @@ class Grounder:
         init = [resolve(f) for f in init]
         if self.deferred:
             init = [f for f in init if _key(f) not in self.deferred]
+        self._potential = []
         start = next_fresh(init)
         pool = [Atom(f"{FRESH_PREFIX}{start + i}") for i in range(pool_size)]
         constants = {f for f in init if _key(f) not in self.changed}
