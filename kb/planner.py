@@ -174,14 +174,13 @@ class Domain:
             self._deferred = deferred_constants(self.engine) - self._changed
         kept = [f for f in initial.facts if fact_key(f) not in self._deferred]
         constants = constants_of(kept, self._changed)
-        family = family_key(self.engine, constants, next_fresh(initial.facts), n, self.inert) \
-            if self.disk_cache else None
-        memo = (frozenset(constants), next_fresh(initial.facts), n)
+        first = next_fresh(initial.facts)
+        family = family_key(self.engine, constants, first, n, self.inert) if self.disk_cache else None
+        memo = (frozenset(constants), first, n)
         base = self._families.get(memo) or (load_task(family, self.by_name) if family is not None else None)
         if base is None:
             try:
-                base = Grounder(self.engine, self.operators, self.fluents, self.canon.positions,
-                                self._deferred).ground(kept, n)
+                base = self._grounder(self._deferred).ground(kept, n)
             except Undeferrable:          # the kb defers a constant an operator binds on
                 base = None
             else:
@@ -193,11 +192,13 @@ class Domain:
         if hit is None:
             # a fact the family task does not know (a defect no operation
             # tests, a state outside its closure): this state alone
-            hit = Grounder(self.engine, self.operators, self.fluents, self.canon.positions).ground(
-                initial.facts, n)
+            hit = self._grounder().ground(initial.facts, n)
         if exact is not None:
             store_task(exact, hit, self.canon.positions)
         return hit
+
+    def _grounder(self, deferred: frozenset[tuple[str, int]] = frozenset()) -> Grounder:
+        return Grounder(self.engine, self.operators, self.fluents, self.canon.positions, deferred)
 
     # -- operators --------------------------------------------------------------
     def applicable(self, state: State) -> list[Step]:

@@ -118,10 +118,10 @@ def specialize(task: GroundTask, initial: Iterable[Any], interchangeable: dict) 
     except GroundingError:
         return None
     true = start & task.deferred
-    false = task.deferred & ~true
+    absent = task.deferred & ~true              # deferred facts this state does not hold: never true
     ops = []
     for op in task.ops:
-        if op.pre & false or op.neg & true or any(ng & ~true == 0 for ng in op.nogoods):
+        if op.pre & absent or op.neg & true or any(ng & ~true == 0 for ng in op.nogoods):
             continue
         ops.append(op)
     reached = start
@@ -137,7 +137,7 @@ def specialize(task: GroundTask, initial: Iterable[Any], interchangeable: dict) 
             break
         pending = waiting
     never = {id(op) for op in pending}          # their preconditions are never all reached
-    false = ((1 << len(task.facts)) - 1) & ~reached
+    false = ((1 << len(task.facts)) - 1) & ~reached     # the absent deferred facts among them
     facts = sorted((task.facts[i] for i in ones(reached)), key=_text)
     where = {_fk(f): i for i, f in enumerate(facts)}
     move = {i: where[_fk(task.facts[i])] for i in ones(reached)}
