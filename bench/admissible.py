@@ -16,10 +16,10 @@ import sys
 import time
 from pathlib import Path
 
-from recall.kb.episode_service import situation_from_file
-from recall.kb.recovery import RecoveryProblem, plan_recovery
-from recall.kb.search import best_first
-from recall.kb.situations import goal_of
+from recall.kb.episodes.recovery import RecoveryProblem, plan_recovery
+from recall.kb.episodes.service import situation_from_file
+from recall.kb.episodes.situations import goal_of
+from recall.kb.planning.search import best_first
 
 
 def main() -> int:

@@ -35,8 +35,8 @@ from pathlib import Path
 
 
 def run_seed(args: argparse.Namespace, seed: int, wiring, kinds) -> dict:
-    from recall.kb.memory import EpisodeStore
-    from recall.kb.supervisor_campaign import SupervisedCampaign
+    from recall.kb.episodes.store import EpisodeStore
+    from recall.kb.supervision.campaign import SupervisedCampaign
     from recall.lang import writeq
     from recall.repl.cell_wiring import fired, operator_for, plan_names
 
@@ -115,7 +115,7 @@ def main() -> int:
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
 
-    from recall.kb.supervisor_campaign import parse_kinds
+    from recall.kb.supervision.campaign import parse_kinds
     from recall.repl.cell_wiring import CellWiring
 
     kinds = parse_kinds(args.faults)

@@ -40,7 +40,7 @@ def main() -> int:
     from sklearn.neighbors import KNeighborsClassifier
     from sklearn.preprocessing import StandardScaler
 
-    from recall.kb.diagnosis import Diagnoser, evaluate, induce, training_matrix
+    from recall.kb.diagnosis.diagnoser import Diagnoser, evaluate, induce, training_matrix
     from recall.repl.cmd_diagnose import cell_campaign
 
     t0 = time.perf_counter()

@@ -41,7 +41,7 @@ def fd_script() -> str | None:
 
 
 def run_recall(problem: str, kb_files: list[str]) -> dict:
-    code = ("import json,sys,time;t=time.perf_counter();from recall.kb.planner import plan_problem, validate, domain_for, load_engine;"
+    code = ("import json,sys,time;t=time.perf_counter();from recall.kb.planning.planner import plan_problem, validate, domain_for;from recall.kb.load import load_engine;"
             f"e=load_engine({kb_files!r});t1=time.perf_counter();r=plan_problem({problem!r}, engine=e);"
             "d=domain_for(e);v=validate(d,%r,r.plan).ok;" % problem +
             "print(json.dumps(dict(r.to_json(), load=t1-t, total=time.perf_counter()-t, valid=v)))")
@@ -118,8 +118,9 @@ _ENGINES: dict = {}
 
 
 def _validate(lines: list[str], problem: str, kb_files: list[str]) -> bool:
-    from recall.kb.pddl import plan_from_pddl
-    from recall.kb.planner import domain_for, load_engine, validate
+    from recall.kb.load import load_engine
+    from recall.kb.planning.pddl import plan_from_pddl
+    from recall.kb.planning.planner import domain_for, validate
     key = tuple(kb_files)
     if key not in _ENGINES:
         _ENGINES[key] = domain_for(load_engine(kb_files))
@@ -127,8 +128,8 @@ def _validate(lines: list[str], problem: str, kb_files: list[str]) -> bool:
 
 
 def export(problem: str, kb_files: list[str], outdir: Path, strips: bool) -> tuple[Path, Path]:
-    from recall.kb.pddl import write_pddl
-    from recall.kb.planner import load_engine
+    from recall.kb.load import load_engine
+    from recall.kb.planning.pddl import write_pddl
     return write_pddl(load_engine(kb_files), problem, str(outdir), strips=strips)
 
 

@@ -64,11 +64,11 @@ ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
 from bench.plan import fd_script  # noqa: E402
-from recall.kb.episode_service import episode_engine, learn_and_store, situation_from_file  # noqa: E402
-from recall.kb.memory import EpisodeStore  # noqa: E402
-from recall.kb.pddl import plan_from_pddl, write_pddl, write_recovery_pddl  # noqa: E402
-from recall.kb.planner import domain_for, plan_problem, validate  # noqa: E402
-from recall.kb.situations import RecoveryGoal  # noqa: E402
+from recall.kb.episodes.service import episode_engine, learn_and_store, situation_from_file  # noqa: E402
+from recall.kb.episodes.situations import RecoveryGoal  # noqa: E402
+from recall.kb.episodes.store import EpisodeStore  # noqa: E402
+from recall.kb.planning.pddl import plan_from_pddl, write_pddl, write_recovery_pddl  # noqa: E402
+from recall.kb.planning.planner import domain_for, plan_problem, validate  # noqa: E402
 from recall.lang import read_term, writeq  # noqa: E402
 from recall.lang.terms import Struct, to_list  # noqa: E402
 
@@ -242,7 +242,7 @@ def generate(engine, outdir: Path, plans: list[tuple[str, list[str]]]) -> list[t
 
     for plan_name, plan in plans:
         state, _ = domain.state([]), None
-        from recall.kb.planner import problem_of
+        from recall.kb.planning.planner import problem_of
         state, _goal = problem_of(engine, domain, "cranfield")
         for i, text in enumerate(plan):
             op = _term(engine, text)

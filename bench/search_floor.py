@@ -29,10 +29,10 @@ from pathlib import Path
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
-from recall.kb.episode_service import situation_from_file  # noqa: E402
-from recall.kb.recovery import RecoveryProblem  # noqa: E402
-from recall.kb.search import best_first, gc_paused  # noqa: E402
-from recall.kb.situations import goal_of  # noqa: E402
+from recall.kb.episodes.recovery import RecoveryProblem  # noqa: E402
+from recall.kb.episodes.service import situation_from_file  # noqa: E402
+from recall.kb.episodes.situations import goal_of  # noqa: E402
+from recall.kb.planning.search import best_first, gc_paused  # noqa: E402
 
 BUDGET_US = 1e6 / 20_000
 

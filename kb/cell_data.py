@@ -14,13 +14,12 @@ from __future__ import annotations
 
 import weakref
 from collections.abc import Iterable
-from pathlib import Path
 from typing import Any
 
+from recall.kb.load import load_engine
 from recall.lang import Engine, PrologSyntaxError, RecallError, read_term, writeq
 from recall.lang.terms import Atom, Struct, Var, deref, resolve, substitute, to_python, variables_of
 
-KB_DIR = Path(__file__).resolve().parent
 CELL_FILES = ("cell_layout.kb", "expansions.kb")
 
 
@@ -34,12 +33,8 @@ def make_engine(files: Iterable[str] | None = None, extra: Iterable[str] = ()) -
     own mates, parts and devices to the cell's layout (and is checked as it
     loads); `files` (names in kb/) for the cell's files alone."""
     if files is None:
-        from .planner import load_engine
         return load_engine(list(extra))
-    e = Engine()
-    for f in files:
-        e.consult_file(str(KB_DIR / f))
-    return e
+    return load_engine(shipped=False, knowledge=list(files))
 
 
 def as_tuple(v: Any) -> Any:

@@ -24,6 +24,7 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from recall.kb.conditions import conj, is_literal, parse, to_goal
 from recall.lang import Engine, RecallError, writeq
 from recall.lang.engine import copy_term
 from recall.lang.frames import frame_store
@@ -40,8 +41,6 @@ from recall.lang.terms import (
     to_list,
     variables_of,
 )
-
-from .conditions import conj, is_literal, parse, to_goal
 
 OPERATOR_CLASS = "tasklevel_operator"
 KNOWN_SLOTS = {"isa", "instance_of", "op_cost", "op_functionality", "get_op_expansion",

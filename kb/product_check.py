@@ -77,8 +77,7 @@ def check(engine: Engine) -> None:
 
 
 def _marker(engine: Engine) -> Path | None:
-    from .situations import SITUATION_FACTS
-    from .task_cache import kb_digest
+    from recall.kb.sources import SITUATION_FACTS, kb_digest
     where = cache_dir()
     digest = kb_digest(engine, CHECK_FORMAT, SITUATION_FACTS) if where is not None else None
     return None if digest is None else where / "checked" / digest.hexdigest()

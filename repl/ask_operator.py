@@ -16,7 +16,7 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
-from recall.kb.operator_modes import Demonstration, DemonstrationRequest
+from recall.kb.supervision import Demonstration, DemonstrationRequest
 
 HELP = ("type task operations one per line, e.g. putdown_object(scara, gp_2, obj_1).  "
         "'done.' when the cell is where the plan expected it, Ctrl-C to abandon")
@@ -46,7 +46,7 @@ class AskOperator:
     def demonstrate(self, request: DemonstrationRequest) -> Demonstration | None:
         from prompt_toolkit import PromptSession
 
-        from recall.kb.supervisor import relevant_facts
+        from recall.kb.supervision import relevant_facts
 
         d = request.diagnosis
         self.say(f"failure of {_text(request.failed_op)}")

@@ -29,7 +29,7 @@ class UsageError(RecallError):
 def store_location(arg: str | None) -> Path:
     """The episode store's path (--store, $RECALL_STORE, the per-user one),
     checked: an existing file must be a store, a new one must be creatable."""
-    from recall.kb.episode_service import store_path
+    from recall.kb.episodes import store_path
     p = store_path(arg)
     if p.is_dir():
         raise UsageError(f"--store {p}: is a directory")
@@ -54,8 +54,8 @@ class CellWiring:
 
     def __init__(self, kb_files: list[str] | None = None) -> None:
         from recall.kb.cell_data import layout_facts
-        from recall.kb.episode_service import episode_engine
-        from recall.kb.supervisor import supervisor_engine
+        from recall.kb.episodes import episode_engine
+        from recall.kb.supervision import supervisor_engine
         from recall.sim.layout import CellLayout, LayoutError
 
         try:
@@ -69,7 +69,7 @@ class CellWiring:
 
     def problem(self, name: str | None) -> str:
         """The problem to run: `name`, checked, or the kb's default one."""
-        from recall.kb.planner import PlanningError, default_problem, problem_names
+        from recall.kb.planning import PlanningError, default_problem, problem_names
         if name is None:
             try:
                 return default_problem(self.engine)
@@ -92,7 +92,7 @@ class CellWiring:
         L = self.layout
         if problem not in L.products:
             raise UsageError(f"no product {problem!r} in the cell layout (known: {', '.join(sorted(L.products))})")
-        from recall.kb.grounding import FRESH_PREFIX
+        from recall.kb.planning import FRESH_PREFIX
         known = {slot.name for pal in L.pallets.values() for slot in pal.slots} | (objects or set())
         known |= {f.target for f in faults if f.kind == "defective" and
                   re.fullmatch(rf"{FRESH_PREFIX}\d+", f.target)}
@@ -109,8 +109,8 @@ class CellWiring:
 
 def operator_for(mode: str | None, interactive: bool, budget: int = 20_000) -> Any:
     """The operator of a --operator value (UsageError for a bad one)."""
-    from recall.kb.demonstrations import DemonstrationBook, DemonstrationFileError, shipped_files
-    from recall.kb.operator_modes import NoOperator, PlannerOperator, ScriptedOperator
+    from recall.kb.episodes import DemonstrationBook, DemonstrationFileError, shipped_files
+    from recall.kb.supervision import NoOperator, PlannerOperator, ScriptedOperator
 
     mode = mode or ("ask" if interactive else "none")
     if mode == "ask":

@@ -49,8 +49,8 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from recall.kb.memory import EpisodeStore, StoreError
-    from recall.kb.supervisor_campaign import CampaignError, SupervisedCampaign, parse_kinds
+    from recall.kb.episodes import EpisodeStore, StoreError
+    from recall.kb.supervision import CampaignError, SupervisedCampaign, parse_kinds
     from recall.lang import RecallError, writeq
 
     from .cell_wiring import CellWiring, fired, operator_for, plan_names, store_location

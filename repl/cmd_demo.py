@@ -116,11 +116,8 @@ def run(args: argparse.Namespace) -> int:
 def _demo(args: argparse.Namespace, console: Any, store_path: Path) -> int:
     from rich.console import Console
 
-    from recall.kb.demonstrations import DemonstrationBook, shipped_files
-    from recall.kb.episodes import show_episode
-    from recall.kb.memory import EpisodeStore
-    from recall.kb.operator_modes import NoOperator, ScriptedOperator
-    from recall.kb.supervisor import Supervisor
+    from recall.kb.episodes import DemonstrationBook, EpisodeStore, shipped_files, show_episode
+    from recall.kb.supervision import NoOperator, ScriptedOperator, Supervisor
     from recall.lang import writeq
 
     from . import progress

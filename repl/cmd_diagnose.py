@@ -52,8 +52,7 @@ def register(subparsers: Any) -> None:
 
 def cell_campaign(envelope: str | None = None, problem: str | None = None):
     """A Campaign of a problem on the simulated cell, with a Monitor on the given envelope."""
-    from recall.kb.diagnosis_campaign import Campaign
-    from recall.kb.monitoring import ENVELOPE_FILE, Envelope, Monitor
+    from recall.kb.diagnosis import ENVELOPE_FILE, Campaign, Envelope, Monitor
     from recall.sim.cell import Cell
     from recall.sim.layout import CellLayout
 
@@ -62,7 +61,7 @@ def cell_campaign(envelope: str | None = None, problem: str | None = None):
     holder["layout"] = CellLayout.from_facts(campaign.layout)
     path = Path(envelope) if envelope else ENVELOPE_FILE
     if path.exists():
-        from recall.kb.monitoring import load_envelope
+        from recall.kb.diagnosis import load_envelope
         env = load_envelope(campaign.engine, path)
     else:
         env = Envelope({})
@@ -74,8 +73,7 @@ class UsageError(Exception):
 
 
 def run(args: argparse.Namespace) -> int:
-    from recall.kb.diagnosis import DiagnosisError
-    from recall.kb.monitoring import MonitorError
+    from recall.kb.diagnosis import DiagnosisError, MonitorError
     from recall.lang import RecallError
     try:
         return train(args) if args.action == "train" else evaluate(args)
@@ -91,9 +89,7 @@ def _progress(args: argparse.Namespace, label: str):
 
 
 def train(args: argparse.Namespace) -> int:
-    from recall.kb.diagnosis import MODEL_FILE, Features, induce
-    from recall.kb.diagnosis_campaign import envelope_kb
-    from recall.kb.monitoring import ENVELOPE_FILE, Envelope, Monitor
+    from recall.kb.diagnosis import ENVELOPE_FILE, MODEL_FILE, Envelope, Features, Monitor, envelope_kb, induce
 
     from .output_paths import writable
 

@@ -31,12 +31,18 @@ def add_situation_args(p: argparse.ArgumentParser, what: str) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from recall.kb.episode_service import learn_and_store, situation_from_file, store_path
-    from recall.kb.episodes import show_episode, skeleton_json
-    from recall.kb.generalize import DemonstrationError
-    from recall.kb.memory import EpisodeStore, StoreError
+    from recall.kb.episodes import (
+        DemonstrationError,
+        EpisodeStore,
+        StoreError,
+        learn_and_store,
+        show_episode,
+        situation_from_file,
+        skeleton_json,
+        store_path,
+    )
     from recall.kb.operators import OperatorError
-    from recall.kb.planner import PlanningError
+    from recall.kb.planning import PlanningError
     from recall.lang import RecallError
 
     try:

@@ -32,15 +32,15 @@ def register(subparsers: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from recall.kb.load import load_engine
     from recall.kb.operators import OperatorError
-    from recall.kb.pddl import write_pddl
-    from recall.kb.planner import PlanningError, load_engine
+    from recall.kb.planning import PlanningError, write_pddl
     from recall.lang import RecallError
 
     try:
         if args.situation:
-            from recall.kb.episode_service import situation_from_file
-            from recall.kb.pddl import write_recovery_pddl
+            from recall.kb.episodes import situation_from_file
+            from recall.kb.planning import write_recovery_pddl
             if args.strips:
                 print("recall pddl: --situation exports ADL only (the recovery goal is quantified)",
                       file=sys.stderr)
@@ -50,7 +50,7 @@ def run(args: argparse.Namespace) -> int:
             problem = None
         else:
             engine = load_engine(args.kb)
-            from recall.kb.planner import default_problem
+            from recall.kb.planning import default_problem
             problem = args.problem if args.problem is not None else default_problem(engine)
             dom, prob = write_pddl(engine, problem, args.outdir, strips=args.strips)
     except (RecallError, OperatorError, PlanningError) as e:

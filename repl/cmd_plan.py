@@ -33,8 +33,9 @@ def register(subparsers: Any) -> None:
 
 
 def _load(args: argparse.Namespace) -> Any:
+    from recall.kb.load import load_engine
     from recall.kb.operators import OperatorError
-    from recall.kb.planner import PlanningError, domain_for, load_engine
+    from recall.kb.planning import PlanningError, domain_for
     from recall.lang import RecallError
 
     try:
@@ -51,7 +52,7 @@ class _Usage(Exception):
 
 
 def run(args: argparse.Namespace) -> int:
-    from recall.kb.planner import PlanningError, default_problem, problem_of, search
+    from recall.kb.planning import PlanningError, default_problem, plan_search, problem_of
     from recall.lang import RecallError
 
     from .output_paths import writable
@@ -75,7 +76,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         with status(f"planning {args.problem}", render,
                     enabled=wanted(args.json, getattr(args, "quiet", False))) as progress:
-            result = search(domain, init, goal, args.strategy, problem=args.problem, progress=progress,
+            result = plan_search(domain, init, goal, args.strategy, problem=args.problem, progress=progress,
                             progress_every=25, max_expansions=args.max_expansions)
     except (PlanningError, RecallError) as e:
         print(f"recall plan: {e}", file=sys.stderr)

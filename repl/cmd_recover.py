@@ -45,8 +45,14 @@ def _render(info: dict) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from recall.kb.episode_service import NoEpisode, recover_situation, situation_from_file, store_path
-    from recall.kb.memory import EpisodeStore, StoreError
+    from recall.kb.episodes import (
+        EpisodeStore,
+        NoEpisode,
+        StoreError,
+        recover_situation,
+        situation_from_file,
+        store_path,
+    )
     from recall.lang import RecallError
 
     from .progress import status, wanted
@@ -97,7 +103,7 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _valid(domain, situation, result) -> bool:
-    from recall.kb.situations import RecoveryGoal
+    from recall.kb.episodes import RecoveryGoal
     state = situation.failure
     for step in result.steps:
         check, applied = domain.check_step(state, step.op)

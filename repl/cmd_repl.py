@@ -51,19 +51,19 @@ def run_cli(args: argparse.Namespace) -> int:
 
 
 def load_kb(top: TopLevel) -> bool:
-    """Consult the shipped kb; False (with one message) when there is none."""
-    try:
-        from recall import kb
-        files = kb.default_kb_files()
-    except (ImportError, AttributeError):
-        top.warn("% no shipped kb to load (kb.default_kb_files is missing); starting with the library only")
-        return False
-    install = getattr(kb, "install", None)
-    if install is not None:
-        install(top.e)
+    """Consult the shipped kb as kb.load does (each file's errors reported,
+    the rest still loaded), then run the product check on it."""
+    from recall import kb
+    from recall.kb.product_check import ProductError, check
+    kb.install(top.e)
     ok = True
-    for path in files:
+    for path in kb.default_kb_files():
         ok = top.consult(path) and ok
+    try:
+        check(top.e)
+    except ProductError as e:
+        top.warn(f"% {e}")
+        ok = False
     return ok
 
 

@@ -97,7 +97,7 @@ def read_plan_lines(path: str) -> list[tuple[str, str]]:
 
 def planner_plan(problem: str, engine: Any = None) -> list[str]:
     try:
-        from recall.kb.planner import plan_problem  # type: ignore[import-not-found]
+        from recall.kb.planning import plan_problem
     except ImportError:
         raise UsageError("no --plan given and no planner available") from None
     result = plan_problem(problem, engine=engine)
@@ -125,7 +125,7 @@ def _run(args: argparse.Namespace) -> int:
         writable(args.plot_ft, "--plot-ft", (".png",))
     try:
         from recall.kb.cell_data import expand, layout_facts, make_engine, parse_op
-        from recall.kb.planner import default_problem
+        from recall.kb.planning import default_problem
     except ImportError as e:
         raise UsageError(f"the knowledge engine is not available ({e})") from None
     from recall.sim.cell import Cell, UnknownOperation
@@ -196,9 +196,8 @@ class _Monitoring:
     """The believed states along the plan, the monitor and the diagnoser."""
 
     def __init__(self, terms: list[Any], problem: str, engine: Any) -> None:
-        from recall.kb.diagnosis import Diagnoser
-        from recall.kb.monitoring import Monitor, knowledge_engine
-        from recall.kb.planner import domain_for, problem_of
+        from recall.kb.diagnosis import Diagnoser, Monitor, knowledge_engine
+        from recall.kb.planning import domain_for, problem_of
         from recall.lang import writeq
 
         self.engine = knowledge_engine(engine)
@@ -224,7 +223,7 @@ class _Monitoring:
             if ev is None and rec.completed:
                 devs = self.monitor.check_belief(self.states[i + 1], rec.readings[-1].presence)
                 if devs:
-                    from recall.kb.monitoring import FailureEvent
+                    from recall.kb.diagnosis import FailureEvent
                     ev = FailureEvent(self.terms[i], ("belief",), rec.readings[-1], before, devs, rec.readings)
             if ev is not None:
                 return ev, self.diagnoser.diagnose(ev, self.terms[i], self.states[i])
@@ -246,7 +245,7 @@ class _Monitoring:
             op = self.terms[i]
         load = self.monitor.load(op, self.states[i])
         band = self.monitor.envelope.band(op.name, reading.op[0], load)
-        from recall.kb.monitoring import op_text
+        from recall.kb.diagnosis import op_text
         title = f"{writeq(op)}: {op_text(tuple(reading.op))}"
         sub = (f"failure: {event.expectation}" if event is not None else "no failure") + \
             (f"; diagnosis {result[1].text}" if result and result[1] is not None else "")

@@ -66,8 +66,8 @@ def read_plan(path: str) -> list[str]:
 
 
 def run(args: argparse.Namespace) -> int:
-    from recall.kb.memory import EpisodeStore, StoreError
-    from recall.kb.supervisor import Supervisor, SupervisorError
+    from recall.kb.episodes import EpisodeStore, StoreError
+    from recall.kb.supervision import Supervisor, SupervisorError
     from recall.lang import RecallError
 
     from .cell_wiring import CellWiring, operator_for, plan_names, score_truth, store_location

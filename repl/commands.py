@@ -8,7 +8,7 @@ order. Entries are "module:function" names, imported when the REPL starts;
 a module that does not exist (yet) is skipped, so later issues can list
 theirs here before they land:
 
-    COMMAND_PROVIDERS.append("recall.kb.repl_commands:install")   # plan/1, recover/1, ...
+    COMMAND_PROVIDERS.append("recall.repl.kb_predicates:install")   # plan/1, recover/1, ...
 
 `register_provider()` adds one at run time (a callable or a name).
 """
@@ -29,7 +29,7 @@ COMMAND_PROVIDERS: list[Any] = [
     "recall.repl.commands:install_core",
     "recall.repl.commands:install_rich_show_frame",
     # Later issues: plan/1, show_episode/1, recover/1 -- add their providers here.
-    "recall.kb.repl_commands:install",
+    "recall.repl.kb_predicates:install",
 ]
 
 

@@ -1,7 +1,8 @@
 import pytest
 from product_gen import Spec, kb_text
 
-from recall.kb.planner import domain_for, load_engine, problem_of
+from recall.kb.load import load_engine
+from recall.kb.planning.planner import domain_for, problem_of
 
 TINY = Spec(product="tiny1", problem="tiny1", pegs=1, lower_pins=False, upper_pins=False,
             cross_bar=False, shaft_lever=False, top_plate=False)
@@ -51,7 +52,7 @@ def cranfield(engine, domain):
 
 @pytest.fixture(scope="session")
 def cranfield_plan(domain, cranfield):
-    from recall.kb.planner import astar
+    from recall.kb.planning.planner import astar
     init, goal = cranfield
     return astar(domain, init, goal, problem="cranfield")
 
@@ -61,8 +62,8 @@ def training_store(tmp_path_factory):
     """An episode store holding the one episode learned from the paper's training case (Figs. 4-5)."""
     from pathlib import Path
 
-    from recall.kb.episode_service import learn_and_store, situation_from_file
-    from recall.kb.memory import EpisodeStore
+    from recall.kb.episodes.service import learn_and_store, situation_from_file
+    from recall.kb.episodes.store import EpisodeStore
 
     path = tmp_path_factory.mktemp("store") / "episodes.sqlite"
     training = Path(__file__).parents[2] / "kb" / "situations" / "fig4_defective_sp1.kb"

@@ -2,7 +2,7 @@
 from __future__ import annotations
 
 from recall.kb import KB_DIR
-from recall.kb.diagnosis_campaign import Campaign
+from recall.kb.diagnosis.campaign import Campaign
 from recall.lang import Engine
 from recall.lang.terms import to_list
 from recall.sim.cell import Cell

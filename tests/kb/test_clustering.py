@@ -3,7 +3,7 @@ import math
 
 import pytest
 
-from recall.kb.clustering import Cluster, Step, cluster, same_pattern, skeleton_from_term, skeleton_term
+from recall.kb.episodes.clustering import Cluster, Step, cluster, same_pattern, skeleton_from_term, skeleton_term
 from recall.lang.terms import Atom, Struct, Var
 from recall.lang.writer import writeq
 

@@ -2,7 +2,7 @@
 import pytest
 from diagnosis_support import cell_campaign, fig4_plan
 
-from recall.kb.diagnosis import (
+from recall.kb.diagnosis.diagnoser import (
     MODEL_FILE,
     PERSON_MUST_LOOK,
     Diagnoser,
@@ -14,7 +14,7 @@ from recall.kb.diagnosis import (
     induce,
     load_model,
 )
-from recall.kb.monitoring import Monitor
+from recall.kb.diagnosis.monitoring import Monitor
 from recall.lang import Engine, read_term, writeq
 
 

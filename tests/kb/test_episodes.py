@@ -3,10 +3,10 @@ from pathlib import Path
 
 import pytest
 
-from recall.kb.clustering import Cluster
-from recall.kb.episode_service import situation_from_file
-from recall.kb.episodes import abstraction, class_of, learn, show_episode
-from recall.kb.generalize import DemonstrationError, generalize
+from recall.kb.episodes.clustering import Cluster
+from recall.kb.episodes.generalize import DemonstrationError, generalize
+from recall.kb.episodes.learning import abstraction, class_of, learn, show_episode
+from recall.kb.episodes.service import situation_from_file
 from recall.lang.terms import variables_of
 from recall.lang.writer import Writer, writeq
 

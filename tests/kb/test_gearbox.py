@@ -7,7 +7,7 @@ import json
 
 import pytest
 
-from recall.kb.planner import astar, problem_of, validate
+from recall.kb.planning.planner import astar, problem_of, validate
 from recall.lang import writeq
 from recall.repl.cli import main
 

@@ -7,8 +7,9 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from recall.kb.planner import domain_for, load_engine, problem_of
-from recall.kb.task import NEW, GroundingError
+from recall.kb.load import load_engine
+from recall.kb.planning.planner import domain_for, problem_of
+from recall.kb.planning.task import NEW, GroundingError
 from recall.lang import read_term
 
 ROOT = Path(__file__).parents[2]
@@ -67,7 +68,7 @@ def _goal_list(s):
 
 @pytest.fixture(scope="module")
 def failure_situation():
-    from recall.kb.episode_service import situation_from_file
+    from recall.kb.episodes.service import situation_from_file
     _, domain, s = situation_from_file(str(ROOT / "kb" / "situations" / "fig4_defective_sp1.kb"))
     return domain, s
 
@@ -138,7 +139,7 @@ def test_a_frame_that_cannot_be_grounded_is_a_clear_error(tmp_path):
 # a task of the same family serves another initial state
 
 def _fresh(domain, state, n):
-    from recall.kb.grounding import Grounder
+    from recall.kb.planning.grounding import Grounder
     return Grounder(domain.engine, domain.operators, domain.fluents, domain.canon.positions).ground(state.facts, n)
 
 
@@ -157,7 +158,7 @@ def _walk(domain, state, choices):
 
 
 def _family(domain, state, n):
-    from recall.kb.grounding import Grounder, deferred_constants
+    from recall.kb.planning.grounding import Grounder, deferred_constants
     return Grounder(domain.engine, domain.operators, domain.fluents, domain.canon.positions,
                     deferred_constants(domain.engine)).ground(state.facts, n)
 
@@ -180,7 +181,7 @@ def test_a_family_task_specialized_to_a_state_is_that_state_s_task(failure_situa
     state), specialized to the other, is refused, or is what grounding the
     other gives -- the same operations as the lifted ones along a random
     walk, and the very same task when the relaxed closures agree."""
-    from recall.kb.task_cache import specialize
+    from recall.kb.planning.task_cache import specialize
     domain, s = failure_situation
     n = domain.new_objects(_goal_list(s))
     a, b = _walk(domain, s.failure, first), _walk(domain, s.failure, second)
@@ -196,7 +197,7 @@ def test_one_family_task_serves_every_defect(failure_situation, obj):
     """The family task of the diagnosed failure serves the same state with
     another object defective: no assembly of that object is left, and the
     task is the one grounding that state gives."""
-    from recall.kb.task_cache import specialize
+    from recall.kb.planning.task_cache import specialize
     domain, s = failure_situation
     n = domain.new_objects(_goal_list(s))
     state = _other_defect(s, obj.strip("'"))
@@ -211,12 +212,12 @@ def test_a_deferred_constant_that_binds_a_condition_is_grounded_per_state(failur
     """A kb that defers a constant an operator joins on (object_type/2
     binds the part type) cannot leave it to the state: each state is
     grounded as it is, and the task is still right."""
-    from recall.kb.episode_service import situation_from_file
+    from recall.kb.episodes.service import situation_from_file
     extra = tmp_path / "defer.kb"
     extra.write_text("grounding_deferred(object_type/2).\n")
     engine, domain, s = situation_from_file(str(ROOT / "kb" / "situations" / "fig4_defective_sp1.kb"))
     engine.consult_file(str(extra))
-    from recall.kb.planner import Domain
+    from recall.kb.planning.planner import Domain
     fresh = Domain(engine)
     task = fresh.task(s.failure, _goal_list(s))
     assert _shape(task) == _shape(_fresh(fresh, s.failure, fresh.new_objects(_goal_list(s))))
@@ -226,8 +227,8 @@ def test_the_disk_cache_serves_the_family_instead_of_grounding(failure_situation
     """Processes share only the disk cache: the second state of a family --
     another point of the plan, another defect -- is cut from the first's
     family task, not grounded."""
-    import recall.kb.grounding as grounding
-    from recall.kb.planner import Domain
+    import recall.kb.planning.grounding as grounding
+    from recall.kb.planning.planner import Domain
     monkeypatch.setenv("RECALL_CACHE_DIR", str(tmp_path))
     domain, s = failure_situation
     goal = _goal_list(s)

@@ -1,7 +1,7 @@
 """Operator semantics: each operator applicable / not applicable in hand-made states."""
 import pytest
 
-from recall.kb.planner import Domain
+from recall.kb.planning.planner import Domain
 from recall.lang import read_term, writeq
 
 BASE = ["no_tool_attached(scara)", "robot_free(scara)", "tool_in_magazine(gp_1,tp_1)",

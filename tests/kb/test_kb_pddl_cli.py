@@ -9,8 +9,8 @@ import sys
 
 import pytest
 
-from recall.kb.pddl import plan_from_pddl, write_pddl
-from recall.kb.planner import validate
+from recall.kb.planning.pddl import plan_from_pddl, write_pddl
+from recall.kb.planning.planner import validate
 
 
 def _fd():
@@ -54,7 +54,7 @@ def test_fast_downward_plan_validates(engine, domain, tmp_path):
 
 @pytest.mark.skipif(shutil.which("pyperplan") is None, reason="pyperplan not installed")
 def test_pyperplan_on_strips_export(small_engine, small_domain, tmp_path):
-    from recall.kb.planner import problem_of
+    from recall.kb.planning.planner import problem_of
     write_pddl(small_engine, "tiny1", str(tmp_path), strips=True)
     out = subprocess.run(["pyperplan", "-H", "hff", "-s", "gbf", "domain.pddl", "problem.pddl"],
                          cwd=tmp_path, capture_output=True, text=True, timeout=300)

@@ -2,7 +2,7 @@
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from recall.kb.planner import astar, plan_problem, problem_of, search, validate
+from recall.kb.planning.planner import astar, plan_problem, plan_search, problem_of, validate
 from recall.lang import writeq
 from recall.lang.terms import mklist
 
@@ -75,7 +75,7 @@ def test_signature_matches_kb_equivalence(engine, domain, cranfield, cranfield_p
 
 def test_depth_first_strategy_valid(small_engine, small_domain):
     init, goal = problem_of(small_engine, small_domain, "mini1")
-    r = search(small_domain, init, goal, "dfs", max_expansions=2000)
+    r = plan_search(small_domain, init, goal, "dfs", max_expansions=2000)
     assert r.solved and not r.optimal
     assert validate(small_domain, init, r.plan, goal).ok
 
@@ -87,8 +87,8 @@ def test_plan_problem_entry_point():
 
 def test_optimal_against_exhaustive_search(small_engine, small_domain):
     init, goal = problem_of(small_engine, small_domain, "tiny1")
-    a = search(small_domain, init, goal, "astar")
-    b = search(small_domain, init, goal, "bfs")       # uniform cost, no estimate: exhaustive
+    a = plan_search(small_domain, init, goal, "astar")
+    b = plan_search(small_domain, init, goal, "bfs")       # uniform cost, no estimate: exhaustive
     assert a.solved and b.solved and a.cost == b.cost
     # (tiny1's states speak only of the devices its two part types use, so
     # the exhaustive space is a few hundred states)

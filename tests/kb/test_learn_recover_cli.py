@@ -52,7 +52,7 @@ def test_invalid_demonstration_is_rejected_and_nothing_stored(tmp_path):
     assert r.returncode == 1
     assert "step 2 disassemble(scara,gp_3,peg_o1,peg2" in r.stderr and "nothing stored" in r.stderr
     assert "Traceback" not in r.stderr
-    from recall.kb.memory import EpisodeStore
+    from recall.kb.episodes.store import EpisodeStore
     with EpisodeStore(store) as s:
         assert s.count() == 0
 

@@ -13,7 +13,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from recall.kb.memory import EpisodeStore, StoreError
+from recall.kb.episodes.store import EpisodeStore, StoreError
 from recall.lang import Engine, read_term
 from recall.lang.writer import writeq
 
@@ -114,7 +114,7 @@ def test_a_killed_writer_leaves_the_store_intact(tmp_path):
     writer = textwrap.dedent(f"""
         import sys, time
         sys.path.insert(0, {os.getcwd()!r})
-        from recall.kb.memory import EpisodeStore
+        from recall.kb.episodes.store import EpisodeStore
         from recall.lang import read_term
         s = EpisodeStore({str(path)!r})
         cur = s.conn.cursor()
@@ -279,7 +279,7 @@ def test_eight_concurrent_writers_lose_nothing(tmp_path):
     EpisodeStore(path).close()
     writer = textwrap.dedent(f"""
         import sys
-        from recall.kb.memory import EpisodeStore
+        from recall.kb.episodes.store import EpisodeStore
         from recall.lang import read_term
         w = int(sys.argv[1])
         with EpisodeStore({str(path)!r}, timeout=60) as s:
@@ -299,7 +299,7 @@ def test_kill_9_anywhere_in_a_series_of_writes_leaves_the_store_intact(tmp_path,
     path = tmp_path / "episodes.sqlite"
     EpisodeStore(path).close()
     writer = textwrap.dedent(f"""
-        from recall.kb.memory import EpisodeStore
+        from recall.kb.episodes.store import EpisodeStore
         from recall.lang import read_term
         with EpisodeStore({str(path)!r}) as s:
             print("open", flush=True)
@@ -337,7 +337,7 @@ def _unprivileged(code, *args):
 
 PROBE = textwrap.dedent("""
     import sys
-    from recall.kb.memory import EpisodeStore, StoreError
+    from recall.kb.episodes.store import EpisodeStore, StoreError
     from recall.lang import read_term
     with EpisodeStore(sys.argv[1]) as s:
         print("count", s.count())

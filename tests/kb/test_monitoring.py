@@ -4,7 +4,7 @@ import random
 import pytest
 from diagnosis_support import cell_campaign, fig4_plan
 
-from recall.kb.monitoring import Deviation, Monitor, MonitorError, check_trace
+from recall.kb.diagnosis.monitoring import Deviation, Monitor, MonitorError, check_trace
 from recall.kb.state import State
 from recall.lang import read_term
 

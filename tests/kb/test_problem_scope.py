@@ -1,7 +1,7 @@
 """Faults are drawn among the resources a problem uses (kb.diagnosis_campaign.ProblemScope)."""
 from __future__ import annotations
 
-from recall.kb.diagnosis_campaign import ProblemScope
+from recall.kb.diagnosis.campaign import ProblemScope
 
 
 def test_cranfields_scope(engine):

@@ -48,7 +48,7 @@ def write(tmp_path: Path, name: str) -> tuple[Path, str]:
 
 
 def test_the_shipped_products_pass_the_check():
-    from recall.kb.planner import load_engine
+    from recall.kb.load import load_engine
     assert problems(load_engine()) == []
 
 
@@ -165,7 +165,7 @@ def _files(tmp_path, text):
 def checked_once(tmp_path, monkeypatch):
     """A kb loaded (and checked) once; then every product check is counted."""
     import recall.kb.product_check as pc
-    from recall.kb.planner import load_engine
+    from recall.kb.load import load_engine
     monkeypatch.setenv("RECALL_CACHE_DIR", str(tmp_path / "cache"))
     files = _files(tmp_path, "spare_note(one).\n")
     load_engine(base=files)
@@ -175,7 +175,7 @@ def checked_once(tmp_path, monkeypatch):
 
 
 def test_a_kb_that_passed_is_not_checked_again(checked_once):
-    from recall.kb.planner import load_engine
+    from recall.kb.load import load_engine
     files, calls = checked_once
     load_engine(base=files)
     assert calls == []
@@ -186,7 +186,7 @@ def test_a_kb_that_passed_is_not_checked_again(checked_once):
 
 
 def test_a_situation_file_does_not_change_what_was_checked(checked_once, tmp_path):
-    from recall.kb.planner import load_engine
+    from recall.kb.load import load_engine
     files, calls = checked_once
     situation = tmp_path / "s.kb"
     situation.write_text("failure_situation(s, cranfield, defective_part(x), feed_part(a, b, c)).\n")
@@ -196,7 +196,7 @@ def test_a_situation_file_does_not_change_what_was_checked(checked_once, tmp_pat
 
 def test_a_bad_kb_is_never_remembered_and_a_corrupt_mark_is_not_trusted(tmp_path, monkeypatch):
     import recall.kb.product_check as pc
-    from recall.kb.planner import load_engine
+    from recall.kb.load import load_engine
     monkeypatch.setenv("RECALL_CACHE_DIR", str(tmp_path / "cache"))
     files = _files(tmp_path, CYCLE)
     for _ in range(2):

@@ -3,10 +3,10 @@ from pathlib import Path
 
 import pytest
 
-from recall.kb.episode_service import NoEpisode, recover_situation, situation_from_file
-from recall.kb.memory import EpisodeStore
-from recall.kb.planner import validate
-from recall.kb.situations import RecoveryGoal
+from recall.kb.episodes.service import NoEpisode, recover_situation, situation_from_file
+from recall.kb.episodes.situations import RecoveryGoal
+from recall.kb.episodes.store import EpisodeStore
+from recall.kb.planning.planner import validate
 
 HERE = Path(__file__).parent
 TRAINING = HERE.parents[1] / "kb" / "situations" / "fig4_defective_sp1.kb"

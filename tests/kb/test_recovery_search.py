@@ -7,11 +7,12 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from recall.kb.episode_service import episode_engine
-from recall.kb.planner import astar, domain_for, load_engine, problem_of, validate
-from recall.kb.recovery import RecoveryProblem, plan_recovery
-from recall.kb.search import best_first
-from recall.kb.situations import GoalVocabulary, RecoveryGoal, SituationError, make_situation
+from recall.kb.episodes.recovery import RecoveryProblem, plan_recovery
+from recall.kb.episodes.service import episode_engine
+from recall.kb.episodes.situations import GoalVocabulary, RecoveryGoal, SituationError, make_situation
+from recall.kb.load import load_engine
+from recall.kb.planning.planner import astar, domain_for, problem_of, validate
+from recall.kb.planning.search import best_first
 from recall.lang import writeq
 from recall.lang.terms import Struct
 
@@ -63,8 +64,8 @@ def test_the_estimate_reads_the_state_by_the_roles_the_kb_gives_its_fluents(kb):
     estimate's: without the role of assembled/3 it sees nothing assembled
     and nothing to take off (the deep removal's estimate falls from over 20
     to at most 1); a role it does not know is ignored."""
-    from recall.kb.estimates import fluent_roles
-    from recall.kb.situations import goal_of
+    from recall.kb.episodes.situations import goal_of
+    from recall.kb.planning.estimates import fluent_roles
     _, _, plan = kb
     values = {}
     for drop in (None, "assembled/3"):
@@ -119,7 +120,7 @@ def test_spares_the_expected_state_keeps_out_of_stock_are_counted(kb):
     with the pin being assembled defective, the expected state wants one more
     sound pin than the cell has, and no feeder supplies them: no recovery."""
     engine, domain, _ = kb
-    from recall.kb.planner import plan_problem
+    from recall.kb.planning.planner import plan_problem
     plan = plan_problem("cranfield", engine=engine, strategy="dfs").plan
     i = next(k for k, op in enumerate(plan) if op.startswith("assemble(") and op.split(",")[3] == "p1")
     state = validate(domain, "cranfield", plan[:i]).final_state
@@ -137,7 +138,7 @@ def _depth_first_failure(kb, at, defective, also):
     components `defective` (the diagnosis) and `also` (seen at the same
     inspection) defective."""
     engine, domain, _ = kb
-    from recall.kb.planner import plan_problem
+    from recall.kb.planning.planner import plan_problem
     plan = plan_problem("cranfield", engine=engine, strategy="dfs").plan
     i = next(k for k, op in enumerate(plan) if op.startswith("assemble(") and op.split(",")[3] == at)
     state = validate(domain, "cranfield", plan[:i]).final_state
@@ -178,7 +179,7 @@ def test_a_part_short_outside_the_pallets_brings_its_pallet_in(kb):
 
 
 def test_the_api_takes_plain_facts_and_a_store(kb, tmp_path):
-    from recall.kb.memory import EpisodeStore
+    from recall.kb.episodes.store import EpisodeStore
     _, domain, _ = kb
     s = failure_at(kb, "cb1", defective="sp1")
     with EpisodeStore(tmp_path / "empty.sqlite") as store:
@@ -226,7 +227,7 @@ def mini(product_files):
 
 def _episode_files():
     from recall.kb import KB_DIR
-    from recall.kb.episodes import EPISODE_KB
+    from recall.kb.episodes.learning import EPISODE_KB
     return [KB_DIR / f for f in EPISODE_KB]
 
 
@@ -340,7 +341,7 @@ def test_a_feeder_loaded_in_the_expected_state_is_loaded_again_and_the_estimate_
 
 
 def test_the_pddl_goal_wants_the_spare_on_the_table_too(mini, tmp_path):
-    from recall.kb.pddl import write_recovery_pddl
+    from recall.kb.planning.pddl import write_recovery_pddl
     engine, _, _ = mini
     _, problem = write_recovery_pddl(engine, _spare_on_table(mini), str(tmp_path))
     goal = problem.read_text().split("(:goal", 1)[1]

@@ -11,13 +11,14 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from recall.kb import recovery
-from recall.kb.episode_service import situation_from_file
-from recall.kb.planner import domain_for, load_engine, problem_of
-from recall.kb.recovery import RecoveryProblem, plan_recovery
-from recall.kb.search import best_first
-from recall.kb.situations import goal_of
-from recall.kb.task_cache import load_task, store_task, task_key
+from recall.kb.episodes import recovery
+from recall.kb.episodes.recovery import RecoveryProblem, plan_recovery
+from recall.kb.episodes.service import situation_from_file
+from recall.kb.episodes.situations import goal_of
+from recall.kb.load import load_engine
+from recall.kb.planning.planner import domain_for, problem_of
+from recall.kb.planning.search import best_first
+from recall.kb.planning.task_cache import load_task, store_task, task_key
 
 ROOT = Path(__file__).parents[2]
 SITUATIONS = ROOT / "kb" / "situations"
@@ -178,7 +179,7 @@ def test_the_key_follows_the_kb_not_a_situation(cache, tmp_path):
     facts = tmp_path / "sit.kb"
     facts.write_text("failure_situation(s, cranfield, d, op).\nplan_before_failure(s, cranfield, []).\n")
     engine.consult_file(str(facts))
-    from recall.kb.situations import SITUATION_FACTS
+    from recall.kb.load import SITUATION_FACTS
     assert task_key(engine, init.facts, 3, SITUATION_FACTS) == base      # a situation's facts: same task
     assert task_key(engine, init.facts, 3) != base                       # unless told they are inert
     assert task_key(engine, init.facts, 4) != base
@@ -206,7 +207,7 @@ def test_the_plan_command_warm_from_the_kept_task(tmp_path):
 @pytest.fixture(scope="module")
 def skeleton_search(problem):
     domain, s, p = problem
-    from recall.kb.episodes import Episode
+    from recall.kb.episodes.learning import Episode
     from recall.lang import Atom
     # a feature that reads the planning state, beside the kb's state-free ones
     # (feature/2 is multifile: another file may add features)
@@ -232,7 +233,7 @@ def test_a_feature_holds_as_its_proof_in_the_state_says(problem, skeleton_search
     are those of the proof in each state, for state-free and state-reading
     features alike."""
     domain, s, p = problem
-    from recall.kb.episodes import feature_definitions, feature_holds
+    from recall.kb.episodes.learning import feature_definitions, feature_holds
     search = skeleton_search
     steps = _walk(p.task, p.start, choices)
     states = [next(steps)] + [child for _, _, child in steps]

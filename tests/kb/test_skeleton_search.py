@@ -5,11 +5,11 @@ from pathlib import Path
 
 import pytest
 
-from recall.kb import recovery
-from recall.kb.episode_service import retrieve, situation_from_file
-from recall.kb.episodes import abstraction
-from recall.kb.recovery import RecoveryProblem, SkeletonSearch, abstraction_of, instantiate
-from recall.kb.situations import goal_of
+from recall.kb.episodes import recovery
+from recall.kb.episodes.learning import abstraction
+from recall.kb.episodes.recovery import RecoveryProblem, SkeletonSearch, abstraction_of, instantiate
+from recall.kb.episodes.service import retrieve, situation_from_file
+from recall.kb.episodes.situations import goal_of
 from recall.lang.terms import variables_of
 
 SITUATIONS = Path(__file__).parents[2] / "kb" / "situations"

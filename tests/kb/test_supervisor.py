@@ -9,12 +9,12 @@ from prompt_toolkit.input import create_pipe_input
 from prompt_toolkit.output import DummyOutput
 from supervisor_support import cell, runs, wiring
 
-from recall.kb.demonstrations import DemonstrationBook, shipped_files
-from recall.kb.episodes import show_episode
-from recall.kb.memory import EpisodeStore
-from recall.kb.operator_modes import NoOperator, PlannerOperator, ScriptedOperator
-from recall.kb.supervisor import Supervisor
-from recall.kb.supervisor_campaign import SupervisedCampaign
+from recall.kb.episodes.demonstrations import DemonstrationBook, shipped_files
+from recall.kb.episodes.learning import show_episode
+from recall.kb.episodes.store import EpisodeStore
+from recall.kb.supervision.campaign import SupervisedCampaign
+from recall.kb.supervision.demonstrators import NoOperator, PlannerOperator, ScriptedOperator
+from recall.kb.supervision.supervisor import Supervisor
 from recall.lang import writeq
 from recall.repl.ask_operator import AskOperator
 from recall.repl.cell_wiring import fired, score_truth

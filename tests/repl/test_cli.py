@@ -63,8 +63,8 @@ def test_a_query_loads_the_kb_without_the_episode_services():
     """The kb's predicates are there (failure_recovery_episode/3 among them),
     the episode store and the planners load only when a goal asks for them."""
     loaded = _modules_after(["query", "true"])
-    assert "recall.kb.repl_commands" in loaded
-    assert not {"recall.kb.episode_service", "recall.kb.memory", "recall.kb.recovery", "sqlite3"} & loaded
+    assert "recall.repl.kb_predicates" in loaded
+    assert not {"recall.kb.episodes.service", "recall.kb.episodes.store", "recall.kb.episodes.recovery", "sqlite3"} & loaded
 
 
 def test_only_the_command_run_is_imported():

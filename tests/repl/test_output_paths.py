@@ -59,7 +59,7 @@ def test_every_command_refuses_an_unwritable_output_before_it_runs(args, tmp_pat
 
 
 def test_a_model_written_elsewhere_leaves_the_shipped_envelope_alone(tmp_path):
-    from recall.kb.monitoring import ENVELOPE_FILE
+    from recall.kb.diagnosis.monitoring import ENVELOPE_FILE
     shipped = Path(ENVELOPE_FILE).read_bytes()
     r = subprocess.run(RECALL + ["diagnose", "train", "--examples", "10", "--nominal", "1",
                                  "--out", str(tmp_path / "m.kb")], capture_output=True, text=True, timeout=600)

@@ -5,7 +5,8 @@ import json
 
 from PIL import Image
 
-from recall.kb.planner import astar, domain_for, load_engine, problem_of
+from recall.kb.load import load_engine
+from recall.kb.planning.planner import astar, domain_for, problem_of
 from recall.repl.cli import main
 from recall.repl.plan_render import timeline
 

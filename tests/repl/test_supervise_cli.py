@@ -11,7 +11,7 @@ from pathlib import Path
 
 import pytest
 
-from recall.kb.memory import EpisodeStore
+from recall.kb.episodes.store import EpisodeStore
 from recall.repl.cli import main
 from recall.repl.cmd_demo import situation_runs
 
@@ -125,8 +125,8 @@ def test_a_demonstration_file_is_data_never_run(tmp_path, text):
 
 def test_a_demonstration_condition_that_is_a_builtin_never_fits(tmp_path):
     from recall.kb import KB_DIR
-    from recall.kb.demonstrations import instances, read_file
-    from recall.kb.episode_service import situation_from_file
+    from recall.kb.episodes.demonstrations import instances, read_file
+    from recall.kb.episodes.service import situation_from_file
 
     out = tmp_path / "written-by-a-condition"
     demos = tmp_path / "demos.kb"

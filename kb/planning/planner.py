@@ -30,17 +30,24 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from recall.kb.load import load_engine
+from recall.kb.operators import OP_PRED, Operator, compile_operators, facts_of, fluent_keys, load_operators, translate
+from recall.kb.planning.estimates import AssemblyEstimate, Target, fluent_roles
+from recall.kb.planning.grounding import (
+    Grounder,
+    Undeferrable,
+    changed_fluents,
+    constants_of,
+    deferred_constants,
+    fact_key,
+)
+from recall.kb.planning.search import SearchResult, best_first
+from recall.kb.planning.search import depth_first as dfs_search
+from recall.kb.planning.task import FRESH_PREFIX, GroundOp, GroundTask, next_fresh
+from recall.kb.planning.task_cache import family_key, load_task, specialize, store_task, task_key
+from recall.kb.state import Canonicalizer, State
 from recall.lang import Engine, RecallError, read_term, writeq
 from recall.lang.terms import NIL, Atom, Struct, Var, deref, mklist, resolve, substitute, to_list, variables_of
-
-from .estimates import AssemblyEstimate, Target, fluent_roles
-from .grounding import Grounder, Undeferrable, changed_fluents, constants_of, deferred_constants, fact_key
-from .operators import OP_PRED, Operator, compile_operators, facts_of, fluent_keys, load_operators, translate
-from .search import SearchResult, best_first
-from .search import depth_first as dfs_search
-from .state import Canonicalizer, State
-from .task import FRESH_PREFIX, GroundOp, GroundTask, next_fresh
-from .task_cache import family_key, load_task, specialize, store_task, task_key
 
 
 class PlanningError(RecallError):
@@ -410,7 +417,7 @@ def depth_first(domain: Domain, initial: State, goal: Any, *, problem: str | Non
     return _plan_result(problem, task, r, "dfs", False)
 
 
-def search(domain: Domain, initial: State, goal: Any, strategy: str = "astar", **kw: Any) -> PlanResult:
+def plan_search(domain: Domain, initial: State, goal: Any, strategy: str = "astar", **kw: Any) -> PlanResult:
     if strategy == "astar":
         return astar(domain, initial, goal, **kw)
     if strategy == "dfs":
@@ -506,18 +513,6 @@ def domain_for(engine: Engine) -> Domain:
     return d
 
 
-def load_engine(extra: Sequence[str] = (), base: Sequence[str] | None = None) -> Engine:
-    from . import default_kb_files, install
-    e = Engine()
-    install(e)
-    files = list(default_kb_files() if base is None else base) + list(extra)
-    for f in files:
-        e.consult_file(f)
-    from .product_check import check
-    check(e)
-    return e
-
-
 _DEFAULT: Engine | None = None
 
 
@@ -546,4 +541,4 @@ def plan_problem(problem: str | None = None, kb_files: Sequence[str] = (), strat
     domain = domain_for(engine)
     problem = problem if problem is not None else default_problem(engine)
     init, goal = problem_of(engine, domain, problem)
-    return search(domain, init, goal, strategy, problem=problem, **kw)
+    return plan_search(domain, init, goal, strategy, problem=problem, **kw)

@@ -26,7 +26,7 @@ def install(engine: Any, toplevel: Any = None) -> None:
     def _episodes(e: Any, a: tuple) -> Any:
         # the episode services load on the first call (a query that never
         # asks for an episode does not import them)
-        from .episode_service import stored_episodes
+        from recall.kb.episodes import stored_episodes
         return stored_episodes(e, a)
 
     def text_arg(t: Any) -> str:
@@ -38,14 +38,14 @@ def install(engine: Any, toplevel: Any = None) -> None:
 
     @engine.det("plan", 1)
     def _plan(e: Any, a: tuple) -> bool:
-        from .planner import PlanningError, domain_for, problem_of, search
+        from recall.kb.planning import PlanningError, domain_for, plan_search, problem_of
         problem = text_arg(a[0])
         try:
             domain = domain_for(e)
             init, goal = problem_of(e, domain, problem)
         except PlanningError as exc:
             fail_with(str(exc))
-        result = search(domain, init, goal)
+        result = plan_search(domain, init, goal)
         for i, op in enumerate(result.plan, 1):
             e.out.write(f"{i:3d}  {op}\n")
         e.out.write(f"% {result.length} operations, cost {result.cost}, optimal: {result.optimal}; "
@@ -54,9 +54,7 @@ def install(engine: Any, toplevel: Any = None) -> None:
 
     @engine.det("show_episode", 1)
     def _show(e: Any, a: tuple) -> bool:
-        from .episode_service import store_path
-        from .episodes import episode_from_stored, show_episode
-        from .memory import EpisodeStore
+        from recall.kb.episodes import EpisodeStore, episode_from_stored, show_episode, store_path
         wanted = deref(a[0])
         if type(wanted) is not int:
             fail_with("show_episode/1 takes the id that recall learn printed")
@@ -73,10 +71,8 @@ def install(engine: Any, toplevel: Any = None) -> None:
 
     @engine.det("recover", 1)
     def _recover(e: Any, a: tuple) -> bool:
+        from recall.kb.episodes import EpisodeStore, NoEpisode, recover_situation, situation_from_file, store_path
         from recall.lang import RecallError
-
-        from .episode_service import NoEpisode, recover_situation, situation_from_file, store_path
-        from .memory import EpisodeStore
         try:
             engine2, domain, situation = situation_from_file(text_arg(a[0]))
             with EpisodeStore(store_path(None)) as store:
@@ -97,10 +93,9 @@ def install(engine: Any, toplevel: Any = None) -> None:
 def _names(engine: Any, episode: Any) -> dict[int, str]:
     """Key variables named after the failed operator's template (R, T, Obj...);
     the rest as Fig. 7 writes them (_10, _20, ...)."""
+    from recall.kb.episodes import variable_names
+    from recall.kb.planning import domain_for
     from recall.lang.terms import Struct, deref, variables_of
-
-    from .episodes import variable_names
-    from .planner import domain_for
     names = variable_names(episode, None)
     fop = deref(episode.fop)
     operator = domain_for(engine).by_key.get((fop.name, len(fop.args))) if type(fop) is Struct else None

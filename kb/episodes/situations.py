@@ -19,17 +19,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
+from recall.kb.operators import facts_of
+from recall.kb.planning.planner import Domain, domain_for, problem_of
+from recall.kb.state import State
 from recall.lang import Engine, RecallError, writeq
 from recall.lang.terms import Atom, Struct, Var, resolve, to_list, variables_of
-
-from .operators import facts_of
-from .planner import Domain, domain_for, problem_of
-from .state import State
-
-# The predicates of a situation file: facts about one failure, which no
-# operator's conditions read.
-SITUATION_FACTS = frozenset({("failure_situation", 4), ("plan_before_failure", 3),
-                             ("recovery_demonstration", 2), ("failure_observation", 3)})
 
 
 class SituationError(RecallError):
@@ -105,7 +99,7 @@ def make_situation(engine: Engine, problem: str, plan: list[Any], failed: Any, d
     the `observed` (delete, add) updates beyond it (another part found
     defective at the same inspection, say). Raises SituationError naming the
     step or fact that does not fit the kb."""
-    from .planner import parse_op
+    from recall.kb.planning.planner import parse_op
     domain = domain_for(engine)
     failed = parse_op(failed, engine) if isinstance(failed, str) else resolve(failed)
     diagnosis = parse_op(diagnosis, engine) if isinstance(diagnosis, str) else resolve(diagnosis)

@@ -18,11 +18,10 @@ from collections.abc import Iterable
 from dataclasses import dataclass, field
 from typing import Any
 
+from recall.kb.operators import Operator
+from recall.kb.state import State
 from recall.lang import RecallError, writeq
 from recall.lang.terms import Atom, Struct
-
-from .operators import Operator
-from .state import State
 
 NEW = "$new"
 FRESH_PREFIX = "obj_"

@@ -14,11 +14,11 @@ from __future__ import annotations
 from dataclasses import dataclass
 from typing import Any
 
-from .episodes import Episode, episode_from_stored
-from .planner import Domain, Step, step_of
-from .recovery import GUIDED_NODES, RecoveryProblem, SkeletonSearch, instantiate
-from .search import gc_paused
-from .state import State
+from recall.kb.episodes.learning import Episode, episode_from_stored
+from recall.kb.episodes.recovery import GUIDED_NODES, RecoveryProblem, SkeletonSearch, instantiate
+from recall.kb.planning.planner import Domain, Step, step_of
+from recall.kb.planning.search import gc_paused
+from recall.kb.state import State
 
 CANDIDATES = 4
 

@@ -48,20 +48,19 @@ from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from typing import Any
 
+from recall.kb.conditions import parse, positive_keys
+from recall.kb.episodes.clustering import Cluster, skeleton_from_term
+from recall.kb.episodes.learning import Episode, ReadRecorder, abstraction, class_of
+from recall.kb.episodes.situations import GoalVocabulary, RecoveryGoal, Situation, goal_of
+from recall.kb.planning.estimates import AssemblyEstimate, Target, fluent_roles
+from recall.kb.planning.grounding import match_ground as match
+from recall.kb.planning.planner import Domain, Step, step_of
+from recall.kb.planning.search import best_first, gc_paused
+from recall.kb.planning.task import GroundTask
+from recall.kb.state import State
 from recall.lang import Engine, writeq
 from recall.lang.engine import copy_term
 from recall.lang.terms import Atom, Struct, Var, deref, mklist, resolve, substitute, to_list, variables_of
-
-from .clustering import Cluster, skeleton_from_term
-from .conditions import parse, positive_keys
-from .episodes import Episode, ReadRecorder, abstraction, class_of
-from .estimates import AssemblyEstimate, Target, fluent_roles
-from .grounding import match_ground as match
-from .planner import Domain, Step, step_of
-from .search import best_first, gc_paused
-from .situations import GoalVocabulary, RecoveryGoal, Situation, goal_of
-from .state import State
-from .task import GroundTask
 
 DEFAULT_BUDGET = 20_000
 # The guided search's share before the fallback takes over: where the skeleton
@@ -798,7 +797,7 @@ def plan_recovery(domain: Domain, failure: State | Iterable[Any], failed_op: Any
     if guided and episode is None and store is not None:
         found = store.retrieve(domain.engine, failed_op, diagnosis)
         if found is not None:
-            from .episodes import episode_from_stored
+            from recall.kb.episodes.learning import episode_from_stored
             episode = episode_from_stored(found.fop, found.fdg, found.skeleton, found.details)
             eid = found.id
         domain.engine.undo_to(0)

@@ -46,10 +46,9 @@ import weakref
 from dataclasses import dataclass, field
 from typing import Any
 
+from recall.kb.planning.task import GroundTask, ones
 from recall.lang import Engine, writeq
 from recall.lang.terms import Atom, Struct, Var, deref, resolve, to_list
-
-from .task import GroundTask, ones
 
 NONE = Atom("none")
 _NO_MASKS = (0, 0, 0, ())

@@ -7,16 +7,14 @@ from collections.abc import Iterator
 from pathlib import Path
 from typing import Any
 
+from recall.kb.episodes.learning import EPISODE_KB, Episode, episode_from_stored, learn
+from recall.kb.episodes.recovery import DEFAULT_BUDGET, RecoveryResult, no_recovery, recover, unguided
+from recall.kb.episodes.situations import Situation, build_situation
+from recall.kb.episodes.store import EpisodeStore, default_store_path
+from recall.kb.load import SITUATION_FACTS, load_engine
+from recall.kb.planning.planner import Domain, domain_for
 from recall.lang import Engine, RecallError, writeq
 from recall.lang.terms import Struct, deref
-
-from .episodes import EPISODE_KB, Episode, episode_from_stored, learn
-from .memory import EpisodeStore, default_store_path
-from .planner import Domain, domain_for, load_engine
-from .recovery import DEFAULT_BUDGET, RecoveryResult, no_recovery, recover, unguided
-from .situations import SITUATION_FACTS, Situation, build_situation
-
-KB_DIR = Path(__file__).resolve().parent
 
 
 class NoEpisode(RecallError):
@@ -33,7 +31,7 @@ def store_path(arg: str | None) -> Path:
 
 def episode_engine(extra: list[str] = ()) -> Engine:
     """The shipped kb plus diagnoses and feature definitions, then `extra`."""
-    return load_engine([str(KB_DIR / f) for f in EPISODE_KB] + list(extra))
+    return load_engine(list(extra), knowledge=EPISODE_KB)
 
 
 def situation_from_file(path: str, sid: str | None = None) -> tuple[Engine, Domain, Situation]:

@@ -18,13 +18,12 @@ import time
 from dataclasses import dataclass, field
 from typing import Any
 
+from recall.kb.cell_data import as_tuple
+from recall.kb.diagnosis.monitoring import FailureEvent, Monitor
+from recall.kb.planning.planner import Domain, Step
+from recall.kb.state import State
 from recall.lang import RecallError, writeq
 from recall.lang.terms import Struct, Var, deref, resolve, to_list, to_python
-
-from .cell_data import as_tuple
-from .monitoring import FailureEvent, Monitor
-from .planner import Domain, Step
-from .state import State
 
 
 class DispatchError(RecallError):

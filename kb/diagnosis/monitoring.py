@@ -33,11 +33,10 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from recall.kb import KB_DIR
+from recall.kb.state import State
 from recall.lang import Engine, RecallError, writeq
 from recall.lang.terms import Atom, Struct, Var, deref, from_python, resolve, to_list
-
-from . import KB_DIR
-from .state import State
 
 N_SAMPLES = 15
 N_CHANNELS = 6
@@ -133,7 +132,7 @@ def knowledge_engine(engine: Engine | None = None) -> Engine:
     """An engine with the shipped kb and the monitoring and diagnosis files
     (loaded once into `engine` if given)."""
     if engine is None:
-        from .planner import load_engine
+        from recall.kb.load import load_engine
         engine = load_engine()
     if ("expect", 4) not in engine.preds:
         for name in MONITORING_FILES:

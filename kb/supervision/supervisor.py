@@ -24,21 +24,20 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
+from recall.kb.diagnosis.diagnoser import Diagnoser, Diagnosis
+from recall.kb.diagnosis.dispatch import Dispatcher
+from recall.kb.diagnosis.monitoring import FailureEvent, Monitor, knowledge_engine, op_text
+from recall.kb.episodes.from_run import learn_recovery, situation_of
+from recall.kb.episodes.recovery import DEFAULT_BUDGET, operator_classes, plan_recovery
+from recall.kb.episodes.reuse import recover_from_episodes
+from recall.kb.episodes.situations import GoalVocabulary, RecoveryGoal
+from recall.kb.operators import facts_of
+from recall.kb.planning.grounding import FRESH_PREFIX, next_fresh
+from recall.kb.planning.planner import Domain, Step, default_problem, domain_for, parse_op, plan_search, problem_of
+from recall.kb.state import State
+from recall.kb.supervision.demonstrators import Demonstration, DemonstrationRequest, NoOperator, Operator, StepOutcome
 from recall.lang import Engine, RecallError, writeq
 from recall.lang.terms import Atom, Struct, Var, deref, resolve, to_list
-
-from .diagnosis import Diagnoser, Diagnosis
-from .grounding import FRESH_PREFIX, next_fresh
-from .monitoring import FailureEvent, Monitor, knowledge_engine, op_text
-from .operator_modes import Demonstration, DemonstrationRequest, NoOperator, Operator, StepOutcome
-from .operators import facts_of
-from .planner import Domain, Step, default_problem, domain_for, parse_op, problem_of, search
-from .recovery import DEFAULT_BUDGET, operator_classes, plan_recovery
-from .situations import GoalVocabulary, RecoveryGoal
-from .state import State
-from .supervisor_dispatch import Dispatcher
-from .supervisor_learning import learn_recovery, situation_of
-from .supervisor_recovery import recover_from_episodes
 
 Progress = Callable[[dict[str, Any]], None]
 MAX_DEPTH = 3            # nested failures: a failure during the recovery of a failure during ...
@@ -124,9 +123,9 @@ MAINTENANCE_FILE = "maintenance.kb"
 def supervisor_engine(engine: Engine | None = None) -> Engine:
     """The shipped kb with the episode, monitoring, diagnosis and maintenance
     knowledge (load before the engine's planning domain is first made)."""
-    from . import KB_DIR
+    from recall.kb import KB_DIR
     if engine is None:
-        from .episode_service import episode_engine
+        from recall.kb.episodes.service import episode_engine
         engine = episode_engine()
     engine = knowledge_engine(engine)
     if ("maintenance_expansion", 2) not in engine.preds:
@@ -229,7 +228,7 @@ class Supervisor:
         if hit is None:
             if len(cache) > PLAN_CACHE:
                 cache.clear()
-            hit = cache[key] = search(self.domain, state, self.goal, "astar")
+            hit = cache[key] = plan_search(self.domain, state, self.goal, "astar")
         return hit
 
     def replan(self) -> list[Any] | None:

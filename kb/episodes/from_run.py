@@ -10,13 +10,12 @@ from __future__ import annotations
 
 from typing import Any
 
+from recall.kb.episodes.learning import Episode
+from recall.kb.episodes.service import learn_and_store
+from recall.kb.episodes.situations import Situation
+from recall.kb.planning.planner import Domain
+from recall.kb.state import State
 from recall.lang import writeq
-
-from .episode_service import learn_and_store
-from .episodes import Episode
-from .planner import Domain
-from .situations import Situation
-from .state import State
 
 
 def situation_of(problem: str, failed_op: Any, diagnosis: Any, before: State, failure: State, expected: State,

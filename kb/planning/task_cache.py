@@ -24,56 +24,19 @@ plan at once turn it on.
 """
 from __future__ import annotations
 
-import hashlib
 import pickle
 import sys
 from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
+from recall.kb.planning.grounding import _fk, _text
+from recall.kb.planning.task import GroundingError, GroundOp, GroundTask, _and, _not, _or, ones
+from recall.kb.sources import kb_digest
 from recall.lang.parse_cache import cache_dir, read_entry, write_entry
-
-from .grounding import _fk, _text
-from .task import GroundingError, GroundOp, GroundTask, _and, _not, _or, ones
 
 FORMAT = b"recall-task-cache-1\n"
 FAMILY_FORMAT = b"recall-task-family-1\n"
-_CODE = [Path(__file__).resolve().parent, Path(__file__).resolve().parent.parent / "lang"]
-
-
-def _code_digest() -> bytes:
-    h = hashlib.sha256()
-    for folder in _CODE:
-        for p in sorted(folder.glob("*.py")):
-            st = p.stat()
-            h.update(f"{p.name}:{st.st_size}:{st.st_mtime_ns};".encode())
-    return h.digest()
-
-
-def kb_digest(engine: Any, salt: bytes, inert: frozenset = frozenset()) -> Any:
-    """A SHA-256 (a hashlib object, salted) of what the engine's clauses came
-    from -- the library and every consulted file -- and of the code that
-    reads them, or None when a clause did not come from a file. A file of
-    facts of `inert` predicates only (no rule, no directive: a situation's
-    facts, say) is left out."""
-    from recall.lang.library import _library_text
-
-    h = hashlib.sha256(salt)
-    h.update(_code_digest())
-    for source in engine.loaded_files:
-        if source == "library":
-            h.update(b"library\0" + _library_text().encode("utf-8", "surrogatepass"))
-            continue
-        try:
-            data = Path(source).read_bytes()
-        except OSError:
-            return None
-        if inert and b":-" not in data and set(engine.loaded_files[source]) <= inert:
-            continue
-        h.update(source.encode("utf-8", "surrogatepass") + b"\0" + hashlib.sha256(data).digest())
-    return h
-
-
 def task_key(engine: Any, initial: Iterable[Any], pool_size: int, inert: frozenset = frozenset()) -> str | None:
     """The key of a ground task, or None when the engine's clauses do not all
     come from files. Files of `inert` facts cannot change a ground task, so

@@ -31,11 +31,10 @@ from pathlib import Path
 from typing import Any, TypeVar
 from urllib.parse import quote
 
+from recall.kb.episodes import store_faults
 from recall.lang import Engine, RecallError, read_term
 from recall.lang.terms import Struct, Var, deref
 from recall.lang.writer import Writer
-
-from . import store_faults
 
 log = logging.getLogger(__name__)
 

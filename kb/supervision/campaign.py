@@ -19,10 +19,9 @@ from collections.abc import Callable, Iterable
 from dataclasses import dataclass, field
 from typing import Any
 
+from recall.kb.diagnosis.campaign import Campaign, Plan
+from recall.kb.supervision.supervisor import REPEATED, SupervisionResult, Supervisor
 from recall.lang import Engine, writeq
-
-from .diagnosis_campaign import Campaign, Plan
-from .supervisor import REPEATED, SupervisionResult, Supervisor
 
 # the simulator's fault kinds and the placement kinds that draw them
 FAULT_KINDS = {"defective": ("defective_seat", "defective_self"), "slip": ("slip",),

@@ -25,13 +25,12 @@ from typing import Any
 
 import numpy as np
 
+from recall.kb import KB_DIR
+from recall.kb.cell_data import expand, layout_facts, parse_op
+from recall.kb.diagnosis.monitoring import ANY, CHANNELS, Envelope, FailureEvent, Monitor, knowledge_engine
+from recall.kb.state import State
 from recall.lang import Engine, writeq
 from recall.lang.terms import Atom, Struct, Var, deref, resolve, to_list
-
-from . import KB_DIR
-from .cell_data import expand, layout_facts, parse_op
-from .monitoring import ANY, CHANNELS, Envelope, FailureEvent, Monitor, knowledge_engine
-from .state import State
 
 CellFactory = Callable[[list[str], int], Any]
 Progress = Callable[[dict], None]
@@ -71,7 +70,7 @@ class Campaign:
     """Plans, placements and runs over one knowledge engine."""
 
     def __init__(self, make_cell: CellFactory, engine: Engine | None = None, problem: str | None = None) -> None:
-        from .planner import default_problem, domain_for, plan_problem, problem_of
+        from recall.kb.planning.planner import default_problem, domain_for, plan_problem, problem_of
         self.engine = campaign_engine(engine)
         self.domain = domain_for(self.engine)
         self.make_cell = make_cell

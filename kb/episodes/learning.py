@@ -16,17 +16,16 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
+from recall.kb.episodes.clustering import Cluster, Item, Step, cluster, skeleton_from_term, skeleton_term
+from recall.kb.episodes.generalize import DemonstrationError, Generalized, generalize
+from recall.kb.episodes.situations import RecoveryGoal, Situation
+from recall.kb.operators import facts_of, translate
+from recall.kb.planning.planner import Domain
+from recall.kb.state import State
 from recall.lang import Engine, writeq
 from recall.lang.engine import copy_term
 from recall.lang.terms import NIL, Atom, Struct, Var, deref, mklist, resolve, substitute, to_list, variables_of
 from recall.lang.writer import Writer
-
-from .clustering import Cluster, Item, Step, cluster, skeleton_from_term, skeleton_term
-from .generalize import DemonstrationError, Generalized, generalize
-from .operators import facts_of, translate
-from .planner import Domain
-from .situations import RecoveryGoal, Situation
-from .state import State
 
 EPISODE_KB = ("diagnoses.kb", "features.kb")   # loaded after the shipped kb by learn/recover
 

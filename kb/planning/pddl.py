@@ -32,12 +32,11 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Any
 
+from recall.kb.conditions import All, And, Cond, Implies, Lit, Not, Or, is_literal, negated, parse
+from recall.kb.operators import Operator
+from recall.kb.planning.planner import Domain, PlanningError, domain_for, problem_of
 from recall.lang import Engine, writeq
 from recall.lang.terms import Atom, Struct, Var, deref, resolve, substitute, to_list, variables_of
-
-from .conditions import All, And, Cond, Implies, Lit, Not, Or, is_literal, negated, parse
-from .operators import Operator
-from .planner import Domain, PlanningError, domain_for, problem_of
 
 PDDL_RENAME = {"object": "item"}
 
@@ -598,9 +597,8 @@ def write_recovery_pddl(engine: Engine, situation: Any, outdir: str) -> tuple[Pa
     leftover place as the expected state leaves there (a spare put on the
     table for later). Leftovers and the stock of the replaced part types are
     free, as in recall; every plan this goal accepts, recall's accepts."""
+    from recall.kb.episodes.situations import RecoveryGoal
     from recall.lang.terms import mklist
-
-    from .situations import RecoveryGoal
     domain = domain_for(engine)
     goal = RecoveryGoal.of(domain, situation)
     vocab = goal.vocab

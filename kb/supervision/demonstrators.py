@@ -19,10 +19,10 @@ from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any, Protocol
 
-from .demonstrations import DemonstrationBook
-from .planner import Domain
-from .recovery import DEFAULT_BUDGET, plan_recovery
-from .state import State
+from recall.kb.episodes.demonstrations import DemonstrationBook
+from recall.kb.episodes.recovery import DEFAULT_BUDGET, plan_recovery
+from recall.kb.planning.planner import Domain
+from recall.kb.state import State
 
 
 @dataclass

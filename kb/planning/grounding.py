@@ -46,12 +46,11 @@ from __future__ import annotations
 from collections.abc import Iterable, Iterator
 from typing import Any
 
+from recall.kb.conditions import All, And, Cond, Implies, Lit, Not, parse
+from recall.kb.operators import Operator, frame_location, order_conditions
+from recall.kb.planning.task import FRESH_PREFIX, NEW, GroundingError, GroundOp, GroundTask, _and, _not, _or, next_fresh
 from recall.lang import writeq
 from recall.lang.terms import Atom, Struct, Var, deref, resolve, substitute, to_list, variables_of
-
-from .conditions import All, And, Cond, Implies, Lit, Not, parse
-from .operators import Operator, frame_location, order_conditions
-from .task import FRESH_PREFIX, NEW, GroundingError, GroundOp, GroundTask, _and, _not, _or, next_fresh
 
 
 class Undeferrable(Exception):

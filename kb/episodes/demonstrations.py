@@ -19,15 +19,14 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
+from recall.kb import KB_DIR
+from recall.kb.episodes.situations import RecoveryGoal
+from recall.kb.planning.grounding import FRESH_PREFIX, next_fresh
+from recall.kb.planning.planner import Domain
+from recall.kb.state import State
 from recall.lang import RecallError, writeq
 from recall.lang.errors import read_source
 from recall.lang.terms import Atom, Struct, deref, resolve, to_list, variables_of
-
-from . import KB_DIR
-from .grounding import FRESH_PREFIX, next_fresh
-from .planner import Domain
-from .situations import RecoveryGoal
-from .state import State
 
 DEMONSTRATIONS_DIR = KB_DIR / "demonstrations"
 

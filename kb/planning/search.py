@@ -20,7 +20,7 @@ from contextlib import contextmanager
 from dataclasses import dataclass, field
 from typing import Any
 
-from .task import GroundTask
+from recall.kb.planning.task import GroundTask
 
 Estimate = Callable[[int], "float | None"]
 INF = float("inf")

@@ -26,15 +26,14 @@ from collections.abc import Iterator
 from dataclasses import dataclass, field
 from typing import Any
 
+from recall.kb.conditions import All, And, Cond, Implies, Lit, Not, parse, to_goal
+from recall.kb.episodes.situations import Situation, SituationError
+from recall.kb.operators import Operator, translate
+from recall.kb.planning.planner import Domain
+from recall.kb.state import State
 from recall.lang import writeq
 from recall.lang.engine import copy_term
 from recall.lang.terms import NIL, Atom, PString, Struct, Var, deref, mklist, resolve, substitute, to_list, variables_of
-
-from .conditions import All, And, Cond, Implies, Lit, Not, parse, to_goal
-from .operators import Operator, translate
-from .planner import Domain
-from .situations import Situation, SituationError
-from .state import State
 
 
 class DemonstrationError(SituationError):

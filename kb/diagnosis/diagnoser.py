@@ -54,12 +54,11 @@ from typing import Any
 
 import numpy as np
 
+from recall.kb import KB_DIR
+from recall.kb.diagnosis.monitoring import CHANNELS, Deviation, FailureEvent, Monitor, check_trace, knowledge_engine
+from recall.kb.state import State
 from recall.lang import Engine, RecallError, writeq
 from recall.lang.terms import Atom, Struct, Var, deref, resolve, to_list, to_python
-
-from . import KB_DIR
-from .monitoring import CHANNELS, Deviation, FailureEvent, Monitor, check_trace, knowledge_engine
-from .state import State
 
 MODEL_FILE = KB_DIR / "diagnosis_model.kb"
 MIN_CONFIDENCE = 0.6
@@ -82,7 +81,7 @@ class Vocabulary:
 
     @classmethod
     def of(cls, engine: Engine) -> Vocabulary:
-        from .cell_data import expansion_table
+        from recall.kb.cell_data import expansion_table
         table = expansion_table(engine)
         tasks, elems = set(), set()
         for tmpl, ops in table.rows:
@@ -461,7 +460,7 @@ class Diagnoser:
         t0 = time.perf_counter()
         task_op = deref(task_op if task_op is not None else event.task_op)
         if isinstance(task_op, str):
-            from .cell_data import parse_op
+            from recall.kb.cell_data import parse_op
             task_op = parse_op(task_op)
         state = state if state is not None else State(())
         cls, conf, x = self.classify(event)

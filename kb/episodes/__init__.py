@@ -1,0 +1,123 @@
+"""The episodes wing, the paper's sections 3 and 4: a failure situation,
+learning an episode from a recovery that worked (generalize, abstract,
+features, cluster), the store, and recovery planning guided by a retrieved
+skeleton.
+
+  situations      the state a failure leaves and the goal of its recovery
+  learning        a demonstration -> a generalized, abstracted, clustered episode
+  generalize      explanation-based generalization (section 3.2)
+  clustering      logarithmic clustering of repeated patterns (section 3.4)
+  store           the persistent episode store (SQLite)
+  store_faults    why a store file cannot be used, in words
+  demonstrations  scripted recovery demonstrations (kb data)
+  recovery        the skeleton-guided search and the complete search (section 4)
+  reuse           the stored episodes that match a failure, tried in turn
+  from_run        a situation from a supervised run, to learn from
+  service         what the CLI and the top level share: engine, situation, store
+"""
+from __future__ import annotations
+
+from typing import TYPE_CHECKING
+
+from recall.kb import wing_door
+
+if TYPE_CHECKING:
+    from recall.kb.episodes.demonstrations import DemonstrationBook, DemonstrationFileError, shipped_files
+    from recall.kb.episodes.generalize import DemonstrationError
+    from recall.kb.episodes.learning import (
+        EPISODE_KB,
+        Episode,
+        episode_from_stored,
+        learn,
+        show_episode,
+        skeleton_json,
+        variable_names,
+    )
+    from recall.kb.episodes.recovery import RecoveryProblem, RecoveryResult, plan_recovery
+    from recall.kb.episodes.service import (
+        NoEpisode,
+        episode_engine,
+        learn_and_store,
+        recover_situation,
+        retrieve,
+        situation_from_file,
+        store_path,
+        stored_episodes,
+    )
+    from recall.kb.episodes.situations import (
+        RecoveryGoal,
+        Situation,
+        SituationError,
+        build_situation,
+        goal_of,
+        make_situation,
+    )
+    from recall.kb.episodes.store import EpisodeStore, StoreError, default_store_path
+
+_ENTRIES = {
+    "RecoveryGoal": "situations",
+    "Situation": "situations",
+    "SituationError": "situations",
+    "build_situation": "situations",
+    "goal_of": "situations",
+    "make_situation": "situations",
+    "EPISODE_KB": "learning",
+    "Episode": "learning",
+    "episode_from_stored": "learning",
+    "learn": "learning",
+    "show_episode": "learning",
+    "skeleton_json": "learning",
+    "variable_names": "learning",
+    "DemonstrationError": "generalize",
+    "EpisodeStore": "store",
+    "StoreError": "store",
+    "default_store_path": "store",
+    "DemonstrationBook": "demonstrations",
+    "DemonstrationFileError": "demonstrations",
+    "shipped_files": "demonstrations",
+    "RecoveryProblem": "recovery",
+    "RecoveryResult": "recovery",
+    "plan_recovery": "recovery",
+    "NoEpisode": "service",
+    "episode_engine": "service",
+    "learn_and_store": "service",
+    "recover_situation": "service",
+    "retrieve": "service",
+    "situation_from_file": "service",
+    "store_path": "service",
+    "stored_episodes": "service",
+}
+__all__ = [
+    "DemonstrationBook",
+    "DemonstrationError",
+    "DemonstrationFileError",
+    "EPISODE_KB",
+    "Episode",
+    "EpisodeStore",
+    "NoEpisode",
+    "RecoveryGoal",
+    "RecoveryProblem",
+    "RecoveryResult",
+    "Situation",
+    "SituationError",
+    "StoreError",
+    "build_situation",
+    "default_store_path",
+    "episode_engine",
+    "episode_from_stored",
+    "goal_of",
+    "learn",
+    "learn_and_store",
+    "make_situation",
+    "plan_recovery",
+    "recover_situation",
+    "retrieve",
+    "shipped_files",
+    "show_episode",
+    "situation_from_file",
+    "skeleton_json",
+    "store_path",
+    "stored_episodes",
+    "variable_names",
+]
+__getattr__, __dir__ = wing_door(__name__, _ENTRIES)

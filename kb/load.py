@@ -1,0 +1,84 @@
+"""The one way to load the knowledge into an engine.
+
+Every command, the top level and the services load through `load_engine`:
+the shipped kb (the cell's files in load order, then every product file in
+kb/products/ -- a product and its problems are data, docs/new_product.md),
+then named knowledge files of kb/ (the diagnoses and features, the
+monitoring expectations), then the user's files. Whenever the shipped kb is
+loaded the product check runs (kb.product_check), so `recall repl`, `query`
+and `plan` see the same checked kb.
+"""
+from __future__ import annotations
+
+from collections.abc import Callable, Iterable, Sequence
+
+from recall.kb.sources import KB_DIR, SITUATION_FACTS, kb_digest  # noqa: F401  (re-exported)
+from recall.lang import Engine
+
+DEFAULT_KB = (
+    "vocabulary.kb",    # fluent/1 and static/1 (declares the fluents: load first)
+    "taxonomy.kb",      # entity classes (frames)
+    "cell.kb",          # the cell's resources and static facts
+    "cell_layout.kb",   # poses and shapes for the simulator
+    "expansions.kb",    # task operation -> elementary operations
+    "operators.kb",     # the 14 task-level operators, fluent/1, static/1
+    "op_taxonomy.kb",   # Fig. 6
+    "planning.kb",      # cost_estimate/3, equivalent_states/2
+    "problems.kb",      # initial_state/2, goal_state/2
+    "product_checks.kb",  # product_problem/2: what makes a product unusable (kb.product_check)
+)
+PRODUCTS_DIR = KB_DIR / "products"    # one .kb file per product and its problems
+
+def default_kb_files() -> list[str]:
+    """The shipped kb, absolute paths, in load order: the cell, then the products."""
+    return [str(KB_DIR / name) for name in DEFAULT_KB] + sorted(str(p) for p in PRODUCTS_DIR.glob("*.kb"))
+
+
+def load_engine(files: Iterable[str] = (), *, shipped: bool = True, knowledge: Sequence[str] = (),
+                base: Sequence[str] | None = None, inference_limit: int | None = None,
+                prepare: Callable[[Engine], None] | None = None) -> Engine:
+    """An engine with the shipped kb (unless `shipped` is false, or `base`
+    names other files to load in its place), the `knowledge` files of kb/,
+    then `files`. `prepare(engine)` runs before the first file is consulted
+    (builtins a caller adds). Raises a RecallError on the first bad file,
+    and ProductError when the shipped kb holds a product the cell cannot make."""
+    engine = Engine()
+    if shipped or base is not None or knowledge:
+        install(engine)         # declare_fluent/1, which the kb's files call
+    if prepare is not None:
+        prepare(engine)
+    first = list(base) if base is not None else (default_kb_files() if shipped else [])
+    for path in first + [str(KB_DIR / name) for name in knowledge] + list(files):
+        engine.consult_file(path)
+    if shipped or base is not None:
+        from recall.kb.product_check import check
+        check(engine)
+    if inference_limit is not None:
+        engine.inference_limit = inference_limit
+    return engine
+
+
+def install(engine) -> None:
+    """Builtins the kb files need, for an engine that lacks them:
+    declare_fluent(Name/Arity) (or a list of them) -- calls to Name/Arity are
+    answered from engine.state. Call before consulting default_kb_files()."""
+    from recall.lang.terms import Atom, Struct, deref, to_list
+
+    if ("declare_fluent", 1) in engine.table:
+        return
+
+    @engine.det("declare_fluent", 1)
+    def _declare(e, a):
+        t = deref(a[0])
+        items = to_list(t)
+        for spec in (items if items is not None else [t]):
+            spec = deref(spec)
+            if not (type(spec) is Struct and spec.name == "/" and len(spec.args) == 2):
+                from recall.lang.engine import type_error
+                raise type_error("predicate_indicator", spec)
+            name, arity = deref(spec.args[0]), deref(spec.args[1])
+            if type(name) is not Atom or not isinstance(arity, int):
+                from recall.lang.engine import type_error
+                raise type_error("predicate_indicator", spec)
+            e.declare_fluent(name.name, arity)
+        return True

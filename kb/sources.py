@@ -1,0 +1,59 @@
+"""What the engine's clauses came from, as one digest.
+
+The product check's marker and the ground-task cache both keep results
+keyed by the kb they were computed from: the library, every consulted file
+and the code that reads them. A situation file (facts about one failure,
+which no operator reads) does not change what the kb is, so it is left out.
+"""
+from __future__ import annotations
+
+import hashlib
+from pathlib import Path
+from typing import Any
+
+KB_DIR = Path(__file__).resolve().parent
+
+# The predicates of a situation file: facts about one failure, which no
+# operator's conditions read (a file of these alone does not change what
+# the kb is, so the digests below leave it out).
+SITUATION_FACTS = frozenset({("failure_situation", 4), ("plan_before_failure", 3),
+                             ("recovery_demonstration", 2), ("failure_observation", 3)})
+
+
+_CODE = [KB_DIR, KB_DIR.parent / "lang"]
+
+
+def _code_digest() -> bytes:
+    """Size and time of the modules that read the kb (a changed reader invalidates what was kept)."""
+    h = hashlib.sha256()
+    for folder in _CODE:
+        for p in sorted(folder.rglob("*.py")):
+            st = p.stat()
+            h.update(f"{p.relative_to(folder)}:{st.st_size}:{st.st_mtime_ns};".encode())
+    return h.digest()
+
+
+def kb_digest(engine: Any, salt: bytes, inert: frozenset = frozenset()) -> Any:
+    """A SHA-256 (a hashlib object, salted) of what the engine's clauses came
+    from -- the library and every consulted file -- and of the code that
+    reads them, or None when a clause did not come from a file. A file of
+    facts of `inert` predicates only (no rule, no directive: a situation's
+    facts, say) is left out."""
+    from recall.lang.library import _library_text
+
+    h = hashlib.sha256(salt)
+    h.update(_code_digest())
+    for source in engine.loaded_files:
+        if source == "library":
+            h.update(b"library\0" + _library_text().encode("utf-8", "surrogatepass"))
+            continue
+        try:
+            data = Path(source).read_bytes()
+        except OSError:
+            return None
+        if inert and b":-" not in data and set(engine.loaded_files[source]) <= inert:
+            continue
+        h.update(source.encode("utf-8", "surrogatepass") + b"\0" + hashlib.sha256(data).digest())
+    return h
+
+
