@@ -38,14 +38,14 @@ def run_seed(args: argparse.Namespace, seed: int, wiring, kinds) -> dict:
     from recall.kb.episodes.store import EpisodeStore
     from recall.kb.supervision.campaign import SupervisedCampaign
     from recall.lang import writeq
-    from recall.repl.cell_wiring import fired, operator_for, plan_names
+    from recall.repl.cell_wiring import fired, demonstrator_for, plan_names
 
     def make_cell(specs, s, plan):
         return wiring.cell(wiring.faults(specs, "cranfield", plan_names([writeq(op) for op in plan])), s)
 
     store = Path(tempfile.mkdtemp(prefix=f"recall-bench-{seed}-")) / "episodes.sqlite"
     with EpisodeStore(store) as st:
-        camp = SupervisedCampaign(make_cell, fired, wiring.engine, st, operator_for(args.operator, False), kinds)
+        camp = SupervisedCampaign(make_cell, fired, wiring.engine, st, demonstrator_for(args.operator, False), kinds)
         t0 = time.perf_counter()
 
         def progress(info: dict) -> None:

@@ -107,24 +107,24 @@ class CellWiring:
         return Cell(self.layout, faults, seed=seed, frame_every=0.25 if frames else None)
 
 
-def operator_for(mode: str | None, interactive: bool, budget: int = 20_000) -> Any:
+def demonstrator_for(mode: str | None, interactive: bool, budget: int = 20_000) -> Any:
     """The operator of a --operator value (UsageError for a bad one)."""
     from recall.kb.episodes import DemonstrationBook, DemonstrationFileError, shipped_files
-    from recall.kb.supervision import NoOperator, PlannerOperator, ScriptedOperator
+    from recall.kb.supervision import NoDemonstrator, PlannerDemonstrator, ScriptedDemonstrator
 
     mode = mode or ("ask" if interactive else "none")
     if mode == "ask":
-        from .ask_operator import AskOperator
-        return AskOperator()
+        from .ask_demonstrator import AskDemonstrator
+        return AskDemonstrator()
     if mode == "planner":
-        return PlannerOperator(budget)
+        return PlannerDemonstrator(budget)
     if mode == "none":
-        return NoOperator()
+        return NoDemonstrator()
     paths = shipped_files() if mode == "scripted" else [Path(mode)]
     if mode != "scripted" and not Path(mode).is_file():
         raise UsageError(f"--operator {mode}: not a mode ({', '.join(OPERATOR_MODES)}) nor a demonstration file")
     try:
-        return ScriptedOperator(DemonstrationBook(paths))
+        return ScriptedDemonstrator(DemonstrationBook(paths))
     except (DemonstrationFileError, RecallError) as e:
         raise UsageError(f"--operator {mode}: {e}") from None
 

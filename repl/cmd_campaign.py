@@ -53,7 +53,7 @@ def run(args: argparse.Namespace) -> int:
     from recall.kb.supervision import CampaignError, SupervisedCampaign, parse_kinds
     from recall.lang import RecallError, writeq
 
-    from .cell_wiring import CellWiring, fired, operator_for, plan_names, store_location
+    from .cell_wiring import CellWiring, fired, demonstrator_for, plan_names, store_location
     from .output_paths import writable
 
     quiet = getattr(args, "quiet", False)
@@ -68,7 +68,7 @@ def run(args: argparse.Namespace) -> int:
                              "planner, none, scripted or a demonstration file")
         store_path = store_location(args.store) if args.store else \
             Path(tempfile.mkdtemp(prefix="recall-campaign-")) / "episodes.sqlite"
-        operator = operator_for(args.operator, False)
+        operator = demonstrator_for(args.operator, False)
         wiring = CellWiring(args.kb)
         problem = wiring.problem(args.problem)
     except (UsageError, CampaignError, RecallError, OSError) as e:

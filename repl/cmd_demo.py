@@ -117,7 +117,7 @@ def _demo(args: argparse.Namespace, console: Any, store_path: Path) -> int:
     from rich.console import Console
 
     from recall.kb.episodes import DemonstrationBook, EpisodeStore, shipped_files, show_episode
-    from recall.kb.supervision import NoOperator, ScriptedOperator, Supervisor
+    from recall.kb.supervision import NoDemonstrator, ScriptedDemonstrator, Supervisor
     from recall.lang import writeq
 
     from . import progress
@@ -137,7 +137,7 @@ def _demo(args: argparse.Namespace, console: Any, store_path: Path) -> int:
         console.rule("[bold]Product 1: nominal")
         cell = wiring.cell([], args.seed)
         rec = recorder()
-        sup = Supervisor(cell, engine=wiring.engine, store=store, operator=NoOperator(), progress=rec)
+        sup = Supervisor(cell, engine=wiring.engine, store=store, demonstrator=NoDemonstrator(), progress=rec)
         t0 = time.perf_counter()
         plan = sup.nominal_plan()
         t_plan = time.perf_counter() - t0
@@ -159,8 +159,8 @@ def _demo(args: argparse.Namespace, console: Any, store_path: Path) -> int:
         console.rule(f"[bold]Product 2: the Fig. 4 fault ({fault})")
         rec = recorder()
         cell = wiring.cell(wiring.faults([fault], "cranfield"), args.seed)
-        operator = ScriptedOperator(DemonstrationBook(shipped_files()))
-        sup = Supervisor(cell, engine=wiring.engine, store=store, operator=operator, progress=rec)
+        operator = ScriptedDemonstrator(DemonstrationBook(shipped_files()))
+        sup = Supervisor(cell, engine=wiring.engine, store=store, demonstrator=operator, progress=rec)
         before = store.count()
         r = rec.run(sup, prefix)
         score_truth(cell, r)
@@ -186,7 +186,7 @@ def _demo(args: argparse.Namespace, console: Any, store_path: Path) -> int:
         for k, (name, prefix, fault) in enumerate(runs[1:], start=3):
             cell = wiring.cell(wiring.faults([fault], "cranfield"), args.seed + k)
             rec = recorder()
-            sup = Supervisor(cell, engine=wiring.engine, store=store, operator=NoOperator(), progress=rec)
+            sup = Supervisor(cell, engine=wiring.engine, store=store, demonstrator=NoDemonstrator(), progress=rec)
             r = rec.run(sup, prefix)
             score_truth(cell, r)
             all_done &= r.completed

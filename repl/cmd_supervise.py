@@ -70,7 +70,7 @@ def run(args: argparse.Namespace) -> int:
     from recall.kb.supervision import Supervisor, SupervisorError
     from recall.lang import RecallError
 
-    from .cell_wiring import CellWiring, operator_for, plan_names, score_truth, store_location
+    from .cell_wiring import CellWiring, demonstrator_for, plan_names, score_truth, store_location
     from .output_paths import writable
     from .supervise_view import SuperviseView
 
@@ -84,13 +84,13 @@ def run(args: argparse.Namespace) -> int:
         args.problem = wiring.problem(args.problem)
         faults = wiring.faults(args.fault, args.problem, plan_names(plan) if plan else None)
         interactive = sys.stdin.isatty() and sys.stdout.isatty()
-        operator = operator_for(args.operator, interactive)
+        operator = demonstrator_for(args.operator, interactive)
         if getattr(operator, "name", "") == "ask" and args.json:
             raise UsageError("--operator ask needs the terminal: not with --json")
         gif = bool(args.render) and args.render.lower().endswith(".gif")
         cell = wiring.cell(faults, args.seed, frames=gif)
         view = SuperviseView(live=getattr(operator, "name", "") != "ask", quiet=quiet or args.json)
-        sup = Supervisor(cell, engine=wiring.engine, operator=operator, problem=args.problem, progress=view)
+        sup = Supervisor(cell, engine=wiring.engine, demonstrator=operator, problem=args.problem, progress=view)
         ops = sup.nominal_plan(plan)
     except (UsageError, SupervisorError, RecallError, OSError) as e:
         print(f"recall supervise: {e}", file=sys.stderr)

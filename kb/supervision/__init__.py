@@ -17,9 +17,9 @@ if TYPE_CHECKING:
     from recall.kb.supervision.demonstrators import (
         Demonstration,
         DemonstrationRequest,
-        NoOperator,
-        PlannerOperator,
-        ScriptedOperator,
+        NoDemonstrator,
+        PlannerDemonstrator,
+        ScriptedDemonstrator,
     )
     from recall.kb.supervision.supervisor import (
         SupervisionResult,
@@ -40,17 +40,17 @@ _ENTRIES = {
     "parse_kinds": "campaign",
     "Demonstration": "demonstrators",
     "DemonstrationRequest": "demonstrators",
-    "NoOperator": "demonstrators",
-    "PlannerOperator": "demonstrators",
-    "ScriptedOperator": "demonstrators",
+    "NoDemonstrator": "demonstrators",
+    "PlannerDemonstrator": "demonstrators",
+    "ScriptedDemonstrator": "demonstrators",
 }
 __all__ = [
     "CampaignError",
     "Demonstration",
     "DemonstrationRequest",
-    "NoOperator",
-    "PlannerOperator",
-    "ScriptedOperator",
+    "NoDemonstrator",
+    "PlannerDemonstrator",
+    "ScriptedDemonstrator",
     "SupervisedCampaign",
     "SupervisionResult",
     "Supervisor",

@@ -159,14 +159,14 @@ class CampaignReport:
 class SupervisedCampaign:
     """Products in a row on one store, one drawn fault each."""
 
-    def __init__(self, make_cell: CellFactory, truth: Truth, engine: Engine, store: Any, operator: Any,
+    def __init__(self, make_cell: CellFactory, truth: Truth, engine: Engine, store: Any, demonstrator: Any,
                  kinds: Iterable[str] = DEFAULT_KINDS, problem: str | None = None,
                  excursion_rate: float = EXCURSION_RATE) -> None:
         self.make_cell = make_cell
         self.truth = truth
         self.engine = engine
         self.store = store
-        self.operator = operator
+        self.demonstrator = demonstrator
         self.kinds = parse_kinds(list(kinds))
         self.excursion_rate = excursion_rate
         self.campaign = Campaign(lambda specs, seed: make_cell(specs, seed, []), engine, problem)
@@ -199,7 +199,7 @@ class SupervisedCampaign:
     def product(self, k: int, plan: Plan, spec: str, seed: int) -> ProductRun:
         try:
             cell = self.make_cell([spec], seed, plan.ops)
-            sup = Supervisor(cell, engine=self.engine, store=self.store, operator=self.operator,
+            sup = Supervisor(cell, engine=self.engine, store=self.store, demonstrator=self.demonstrator,
                              problem=self.problem)
             result = sup.run(plan.ops)
         except Exception as exc:       # a crash is counted, the campaign goes on

@@ -4,10 +4,10 @@ programming by demonstration).
 Every mode answers `demonstrate(request)` with a `Demonstration` -- the task
 operations of a recovery -- or None:
 
-* `ScriptedOperator`: demonstrations read from .kb files (kb/demonstrations.py);
-* `PlannerOperator`: recall's complete unguided recovery search plays the
+* `ScriptedDemonstrator`: demonstrations read from .kb files (kb/demonstrations.py);
+* `PlannerDemonstrator`: recall's complete unguided recovery search plays the
   expert (speed-up learning: its plan is learned like a demonstration);
-* `NoOperator`: nobody; the failure is unrecoverable.
+* `NoDemonstrator`: nobody; the failure is unrecoverable.
 
 An interactive operator (the `ask` mode of `recall supervise`, in repl/)
 dispatches each step itself through `request.try_step` as the person types
@@ -62,13 +62,13 @@ class Demonstration:
     seconds: float = 0.0
 
 
-class Operator(Protocol):
+class Demonstrator(Protocol):
     name: str
 
     def demonstrate(self, request: DemonstrationRequest) -> Demonstration | None: ...
 
 
-class NoOperator:
+class NoDemonstrator:
     """Nobody to ask: an unrecoverable failure stops the run."""
 
     name = "none"
@@ -77,7 +77,7 @@ class NoOperator:
         return None
 
 
-class ScriptedOperator:
+class ScriptedDemonstrator:
     """Demonstrations from files, keyed by failed-op and diagnosis templates."""
 
     name = "file"
@@ -93,7 +93,7 @@ class ScriptedOperator:
         return Demonstration(shown.steps, "operator", source=f"{shown.source}:{shown.name}")
 
 
-class PlannerOperator:
+class PlannerDemonstrator:
     """The complete unguided recovery search as the expert."""
 
     name = "planner"

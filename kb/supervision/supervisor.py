@@ -35,7 +35,13 @@ from recall.kb.operators import facts_of
 from recall.kb.planning.grounding import FRESH_PREFIX, next_fresh
 from recall.kb.planning.planner import Domain, Step, default_problem, domain_for, parse_op, plan_search, problem_of
 from recall.kb.state import State
-from recall.kb.supervision.demonstrators import Demonstration, DemonstrationRequest, NoOperator, Operator, StepOutcome
+from recall.kb.supervision.demonstrators import (
+    Demonstration,
+    DemonstrationRequest,
+    Demonstrator,
+    NoDemonstrator,
+    StepOutcome,
+)
 from recall.lang import Engine, RecallError, writeq
 from recall.lang.terms import Atom, Struct, Var, deref, resolve, to_list
 
@@ -137,7 +143,7 @@ class Supervisor:
     """Runs one product on a cell to completion, recovering from failures."""
 
     def __init__(self, cell: Any, *, engine: Engine | None = None, store: Any = None,
-                 operator: Operator | None = None, problem: str | None = None, max_depth: int = MAX_DEPTH,
+                 demonstrator: Demonstrator | None = None, problem: str | None = None, max_depth: int = MAX_DEPTH,
                  budget: int = DEFAULT_BUDGET, progress: Progress | None = None,
                  monitor: Monitor | None = None, diagnoser: Diagnoser | None = None) -> None:
         self.engine = supervisor_engine(engine)
@@ -146,7 +152,7 @@ class Supervisor:
         self.diagnoser = diagnoser or Diagnoser(self.engine, monitor=self.monitor)
         self.cell = cell
         self.store = store
-        self.operator: Operator = operator or NoOperator()
+        self.demonstrator: Demonstrator = demonstrator or NoDemonstrator()
         self.problem = problem or default_problem(self.engine)
         self.max_depth = max_depth
         self.budget = budget
@@ -325,10 +331,10 @@ class Supervisor:
                 return self._unrecovered(rec, t0)
         if steps is None:
             request = self._request(op, d, failure, expected, replaced, depth, goal)
-            demo = self.operator.demonstrate(request)
+            demo = self.demonstrator.demonstrate(request)
             if demo is None:
                 rec.message = "; ".join(request.notes) or (
-                    "no episode fits and no operator to ask" if isinstance(self.operator, NoOperator)
+                    "no episode fits and no operator to ask" if isinstance(self.demonstrator, NoDemonstrator)
                     else "the operator gave no recovery")
                 return self._unrecovered(rec, t0)
             rec.recovered_by, rec.demonstrated = demo.by, True

@@ -13,19 +13,19 @@ from recall.kb.episodes.demonstrations import DemonstrationBook, shipped_files
 from recall.kb.episodes.learning import show_episode
 from recall.kb.episodes.store import EpisodeStore
 from recall.kb.supervision.campaign import SupervisedCampaign
-from recall.kb.supervision.demonstrators import NoOperator, PlannerOperator, ScriptedOperator
+from recall.kb.supervision.demonstrators import NoDemonstrator, PlannerDemonstrator, ScriptedDemonstrator
 from recall.kb.supervision.supervisor import Supervisor
 from recall.lang import writeq
-from recall.repl.ask_operator import AskOperator
+from recall.repl.ask_demonstrator import AskDemonstrator
 from recall.repl.cell_wiring import fired, score_truth
 
 
 def scripted():
-    return ScriptedOperator(DemonstrationBook(shipped_files()))
+    return ScriptedDemonstrator(DemonstrationBook(shipped_files()))
 
 
 def supervise(c, store, operator, plan=None, progress=None):
-    sup = Supervisor(c, engine=wiring().engine, store=store, operator=operator, progress=progress)
+    sup = Supervisor(c, engine=wiring().engine, store=store, demonstrator=operator, progress=progress)
     r = sup.run(plan)
     score_truth(c, r)
     return sup, r
@@ -75,7 +75,7 @@ def test_another_fault_of_the_family_from_that_episode_with_no_operator(fig4_sto
     with EpisodeStore(path) as store:
         before = store.count()
         c = cell([fault], seed=3)
-        _, r = supervise(c, store, NoOperator(), prefix)
+        _, r = supervise(c, store, NoDemonstrator(), prefix)
         assert store.count() == before            # nothing new learned: no operator was asked
     assert r.completed and r.belief_matches_sensors
     (f,) = r.failures
@@ -87,7 +87,7 @@ def test_another_fault_of_the_family_from_that_episode_with_no_operator(fig4_sto
 def test_no_episode_and_no_operator_stops_the_run(tmp_path):
     prefix, fault = runs()["defective_peg"]
     with EpisodeStore(tmp_path / "s.sqlite") as store:
-        _, r = supervise(cell([fault]), store, NoOperator(), prefix)
+        _, r = supervise(cell([fault]), store, NoDemonstrator(), prefix)
         assert store.count() == 0
     assert not r.completed and r.stopped and r.failures[0].recovered_by == "none"
 
@@ -110,7 +110,7 @@ def test_a_failure_during_the_recovery_is_recovered_nested(tmp_path):
 def test_the_planner_plays_the_expert_and_is_learned(tmp_path):
     prefix, fault = runs()["fewer_pegs"]
     with EpisodeStore(tmp_path / "s.sqlite") as store:
-        _, r = supervise(cell([fault]), store, PlannerOperator(), prefix)
+        _, r = supervise(cell([fault]), store, PlannerDemonstrator(), prefix)
         assert store.count() == 1
     (f,) = r.failures
     assert r.completed and f.recovered_by == "planner" and f.demonstrated and f.learned_episode
@@ -131,7 +131,7 @@ def test_ask_mode_refuses_a_wrong_step_then_takes_the_right_ones(tmp_path):
     with create_pipe_input() as inp:
         wrong = f"pickup_part(scara,gp_2,{obj},spacer_peg)."          # gp_2 is not the tool on the arm
         inp.send_text(f"{wrong}\rdone.\rpickup_part(scara,gp_3,{obj},spacer_peg).\r{writeq(op)}.\rdone.\r")
-        ask = AskOperator(input=inp, output=DummyOutput(), say=said.append, picture_dir=tmp_path)
+        ask = AskDemonstrator(input=inp, output=DummyOutput(), say=said.append, picture_dir=tmp_path)
         c = cell([f"slip:op={i + 1},at=0.5"], seed=4)
         with EpisodeStore(tmp_path / "s.sqlite") as store:
             sup, r = supervise(c, store, ask, plan)
@@ -151,7 +151,7 @@ def test_ask_mode_ctrl_c_abandons(tmp_path):
     plan, i, op = pegs_plan_and_slip()
     with create_pipe_input() as inp:
         inp.send_text("\x03")
-        ask = AskOperator(input=inp, output=DummyOutput(), say=lambda s: None, picture_dir=tmp_path)
+        ask = AskDemonstrator(input=inp, output=DummyOutput(), say=lambda s: None, picture_dir=tmp_path)
         with EpisodeStore(tmp_path / "s.sqlite") as store:
             _, r = supervise(cell([f"slip:op={i + 1}"], seed=4), store, ask, plan)
             assert store.count() == 0
@@ -162,7 +162,7 @@ def test_a_small_campaigns_learning_curve_does_not_increase(tmp_path):
     w = wiring()
     with EpisodeStore(tmp_path / "s.sqlite") as store:
         camp = SupervisedCampaign(lambda specs, seed, plan: cell(specs, seed, plan), fired, w.engine, store,
-                                  PlannerOperator(), ["defective_seat"])
+                                  PlannerDemonstrator(), ["defective_seat"])
         report = camp.run(4, seed=7)
     curve = [p.interventions for p in report.products]
     assert curve == sorted(curve, reverse=True) and curve[0] == 1 and sum(curve) == len(report.families())
@@ -194,8 +194,8 @@ def test_a_foreign_object_is_taken_away_before_the_retry_and_learned(tmp_path, s
     becomes recovers the next foreign object, standing or gone, with no
     repeated failure."""
     with EpisodeStore(tmp_path / "s.sqlite") as store:
-        _, first = supervise(cell(["obstacle:0.1717,0.1427,h=0.15"]), store, PlannerOperator())
-        _, again = supervise(cell([second], seed=3), store, NoOperator())
+        _, first = supervise(cell(["obstacle:0.1717,0.1427,h=0.15"]), store, PlannerDemonstrator())
+        _, again = supervise(cell([second], seed=3), store, NoDemonstrator())
     (f,) = first.failures
     assert first.completed and f.recovered_by == "planner" and f.learned_episode
     assert f.recovery_plan[0].startswith("remove_object(") and f.recovery_plan[-1] == f.op

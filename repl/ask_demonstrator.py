@@ -22,7 +22,7 @@ HELP = ("type task operations one per line, e.g. putdown_object(scara, gp_2, obj
         "'done.' when the cell is where the plan expected it, Ctrl-C to abandon")
 
 
-class AskOperator:
+class AskDemonstrator:
     name = "ask"
 
     def __init__(self, input: Any = None, output: Any = None, say: Callable[[str], None] | None = None,
