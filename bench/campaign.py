@@ -38,7 +38,7 @@ def run_seed(args: argparse.Namespace, seed: int, wiring, kinds) -> dict:
     from recall.kb.episodes.store import EpisodeStore
     from recall.kb.supervision.campaign import SupervisedCampaign
     from recall.lang import writeq
-    from recall.repl.cell_wiring import fired, demonstrator_for, plan_names
+    from recall.repl.cell_wiring import demonstrator_for, fired, plan_names
 
     def make_cell(specs, s, plan):
         return wiring.cell(wiring.faults(specs, "cranfield", plan_names([writeq(op) for op in plan])), s)

@@ -53,7 +53,7 @@ def run(args: argparse.Namespace) -> int:
     from recall.kb.supervision import CampaignError, SupervisedCampaign, parse_kinds
     from recall.lang import RecallError, writeq
 
-    from .cell_wiring import CellWiring, fired, demonstrator_for, plan_names, store_location
+    from .cell_wiring import CellWiring, demonstrator_for, fired, plan_names, store_location
     from .output_paths import writable
 
     quiet = getattr(args, "quiet", False)
