@@ -65,9 +65,9 @@ sys.path.insert(0, str(ROOT))
 
 from bench.plan import fd_script  # noqa: E402
 from recall.kb.episodes.service import episode_engine, learn_and_store, situation_from_file  # noqa: E402
-from recall.kb.episodes.situations import RecoveryGoal  # noqa: E402
+from recall.kb.episodes.situations import RecoveryGoal, write_recovery_pddl  # noqa: E402
 from recall.kb.episodes.store import EpisodeStore  # noqa: E402
-from recall.kb.planning.pddl import plan_from_pddl, write_pddl, write_recovery_pddl  # noqa: E402
+from recall.kb.planning.pddl import plan_from_pddl, write_pddl  # noqa: E402
 from recall.kb.planning.planner import domain_for, plan_problem, validate  # noqa: E402
 from recall.lang import read_term, writeq  # noqa: E402
 from recall.lang.terms import Struct, to_list  # noqa: E402

@@ -46,10 +46,10 @@ from bench.plan import fd_script  # noqa: E402
 from bench.recover import child_env  # noqa: E402
 from recall.kb.episodes.recovery import RecoveryProblem, SkeletonSearch, instantiate  # noqa: E402
 from recall.kb.episodes.service import NoEpisode, recover_situation, situation_from_file  # noqa: E402
+from recall.kb.episodes.situations import write_recovery_pddl  # noqa: E402
 from recall.kb.episodes.store import EpisodeStore  # noqa: E402
 from recall.kb.planning.estimates import AssemblyEstimate  # noqa: E402
 from recall.kb.planning.grounding import match_ground  # noqa: E402
-from recall.kb.planning.pddl import write_recovery_pddl  # noqa: E402
 from recall.kb.planning.search import best_first  # noqa: E402
 from recall.kb.planning.task import GroundTask  # noqa: E402
 

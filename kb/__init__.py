@@ -50,3 +50,10 @@ def wing_door(package: str, entries: dict[str, str]) -> tuple[Callable[[str], An
         return sorted(entries)
 
     return __getattr__, __dir__
+
+
+_ENTRIES = {
+    "ExpansionError": "cell_data", "expand": "cell_data", "layout_facts": "cell_data", "make_engine": "cell_data",
+    "parse_op": "cell_data", "OperatorError": "operators", "ProductError": "product_check", "check": "product_check",
+}
+__getattr__, __dir__ = wing_door(__name__, _ENTRIES)

@@ -53,7 +53,7 @@ class CellWiring:
     """The supervisor's engine, the cell layout from kb data, and cells."""
 
     def __init__(self, kb_files: list[str] | None = None) -> None:
-        from recall.kb.cell_data import layout_facts
+        from recall.kb import layout_facts
         from recall.kb.episodes import episode_engine
         from recall.kb.supervision import supervisor_engine
         from recall.sim.layout import CellLayout, LayoutError

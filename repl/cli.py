@@ -43,6 +43,7 @@ COMMANDS: list[str] = [
     "recall.repl.cmd_campaign",
     "recall.repl.cmd_repl",
 ]
+REPL_COMMAND = "recall.repl.cmd_repl"      # what `recall` alone runs
 
 # The exit codes each command can end with, beyond those every command has
 # (0, 2, 70, 130, 141); a command missing here lists the whole table.
@@ -201,11 +202,12 @@ def main(argv: list[str] | None = None) -> int:
         debug = bool(args.debug or args.verbose)
         label = f"recall {args.command}" if getattr(args, "command", None) else "recall"
         if not getattr(args, "func", None):
-            # `recall` alone opens the top level, as `swipl` does.
+            # `recall` alone opens the top level, as `swipl` does (its module
+            # found through the table, as every command's is: cmd_repl's
+            # `python -m` entry comes back here).
             from recall.lang.memory import apply_budget
-            from recall.repl.cmd_repl import run_default
             apply_budget(None)
-            return run_default(quiet=args.quiet, debug=debug)
+            return importlib.import_module(REPL_COMMAND).run_default(quiet=args.quiet, debug=debug)
         return int(args.func(args) or 0)
     except KeyboardInterrupt:
         _say(f"{label}: interrupted")

@@ -31,6 +31,7 @@ def add_situation_args(p: argparse.ArgumentParser, what: str) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
+    from recall.kb import OperatorError
     from recall.kb.episodes import (
         DemonstrationError,
         EpisodeStore,
@@ -41,7 +42,6 @@ def run(args: argparse.Namespace) -> int:
         skeleton_json,
         store_path,
     )
-    from recall.kb.operators import OperatorError
     from recall.kb.planning import PlanningError
     from recall.lang import RecallError
 

@@ -32,15 +32,13 @@ def register(subparsers: Any) -> None:
 
 
 def run(args: argparse.Namespace) -> int:
-    from recall.kb.load import load_engine
-    from recall.kb.operators import OperatorError
+    from recall.kb import OperatorError, load_engine
     from recall.kb.planning import PlanningError, write_pddl
     from recall.lang import RecallError
 
     try:
         if args.situation:
-            from recall.kb.episodes import situation_from_file
-            from recall.kb.planning import write_recovery_pddl
+            from recall.kb.episodes import situation_from_file, write_recovery_pddl
             if args.strips:
                 print("recall pddl: --situation exports ADL only (the recovery goal is quantified)",
                       file=sys.stderr)

@@ -33,8 +33,7 @@ def register(subparsers: Any) -> None:
 
 
 def _load(args: argparse.Namespace) -> Any:
-    from recall.kb.load import load_engine
-    from recall.kb.operators import OperatorError
+    from recall.kb import OperatorError, load_engine
     from recall.kb.planning import PlanningError, domain_for
     from recall.lang import RecallError
 

@@ -54,7 +54,7 @@ def load_kb(top: TopLevel) -> bool:
     """Consult the shipped kb as kb.load does (each file's errors reported,
     the rest still loaded), then run the product check on it."""
     from recall import kb
-    from recall.kb.product_check import ProductError, check
+    from recall.kb import ProductError, check
     kb.install(top.e)
     ok = True
     for path in kb.default_kb_files():

@@ -124,7 +124,7 @@ def _run(args: argparse.Namespace) -> int:
     if args.plot_ft:
         writable(args.plot_ft, "--plot-ft", (".png",))
     try:
-        from recall.kb.cell_data import expand, layout_facts, make_engine, parse_op
+        from recall.kb import expand, layout_facts, make_engine, parse_op
         from recall.kb.planning import default_problem
     except ImportError as e:
         raise UsageError(f"the knowledge engine is not available ({e})") from None

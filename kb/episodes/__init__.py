@@ -61,6 +61,7 @@ _ENTRIES = {
     "build_situation": "situations",
     "goal_of": "situations",
     "make_situation": "situations",
+    "write_recovery_pddl": "situations",
     "EPISODE_KB": "learning",
     "Episode": "learning",
     "episode_from_stored": "learning",
@@ -119,5 +120,6 @@ __all__ = [
     "store_path",
     "stored_episodes",
     "variable_names",
+    "write_recovery_pddl",
 ]
 __getattr__, __dir__ = wing_door(__name__, _ENTRIES)

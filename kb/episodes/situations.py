@@ -17,6 +17,7 @@ represents a component and up to replaced parts left on the table.
 from __future__ import annotations
 
 from dataclasses import dataclass
+from pathlib import Path
 from typing import Any
 
 from recall.kb.operators import facts_of
@@ -313,3 +314,10 @@ def goal_of(situation: Situation, domain: Domain | None = None) -> set[Any]:
     """The part types a situation's recovery replaces."""
     vocab = GoalVocabulary.of(domain.engine) if domain is not None else None
     return RecoveryGoal.replaced_types(situation.failure, vocab)
+
+
+def write_recovery_pddl(engine: Engine, situation: Situation, outdir: str) -> tuple[Path, Path]:
+    """The recovery problem of `situation` as PDDL, with its recovery goal
+    written out (planning.pddl.write_recovery_problem says how)."""
+    from recall.kb.planning.pddl import write_recovery_problem
+    return write_recovery_problem(engine, situation, RecoveryGoal.of(domain_for(engine), situation), outdir)

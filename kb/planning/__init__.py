@@ -17,7 +17,7 @@ from recall.kb import wing_door
 
 if TYPE_CHECKING:
     from recall.kb.planning.grounding import FRESH_PREFIX, Grounder
-    from recall.kb.planning.pddl import plan_from_pddl, write_pddl, write_recovery_pddl
+    from recall.kb.planning.pddl import plan_from_pddl, write_pddl
     from recall.kb.planning.planner import (
         Domain,
         PlanningError,
@@ -62,7 +62,6 @@ _ENTRIES = {
     "best_first": "search",
     "plan_from_pddl": "pddl",
     "write_pddl": "pddl",
-    "write_recovery_pddl": "pddl",
 }
 __all__ = [
     "Domain",
@@ -88,6 +87,5 @@ __all__ = [
     "plan_search",
     "validate",
     "write_pddl",
-    "write_recovery_pddl",
 ]
 __getattr__, __dir__ = wing_door(__name__, _ENTRIES)

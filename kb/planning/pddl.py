@@ -585,9 +585,9 @@ def _write(dom: str, prob: str, outdir: str) -> tuple[Path, Path]:
     return dp, pp
 
 
-def write_recovery_pddl(engine: Engine, situation: Any, outdir: str) -> tuple[Path, Path]:
+def write_recovery_problem(engine: Engine, situation: Any, goal: Any, outdir: str) -> tuple[Path, Path]:
     """The recovery problem of a failure situation, with recall's recovery
-    goal written out: the expected state's facts that name no object, the
+    goal (`goal`, an episodes.situations.RecoveryGoal) written out: the expected state's facts that name no object, the
     facts of the objects whose part type is not being replaced (where they
     were expected), every component the expected state has assembled, and
     no component represented by an unusable object (a ground negative goal,
@@ -597,10 +597,8 @@ def write_recovery_pddl(engine: Engine, situation: Any, outdir: str) -> tuple[Pa
     leftover place as the expected state leaves there (a spare put on the
     table for later). Leftovers and the stock of the replaced part types are
     free, as in recall; every plan this goal accepts, recall's accepts."""
-    from recall.kb.episodes.situations import RecoveryGoal
     from recall.lang.terms import mklist
     domain = domain_for(engine)
-    goal = RecoveryGoal.of(domain, situation)
     vocab = goal.vocab
     typed = {f.args[0]: f.args[1] for f in situation.expected.facts if type(f) is Struct and f.name == vocab.typed}
     unusable = {f.args[0] for f in situation.failure.facts if type(f) is Struct and f.name in vocab.unusable}

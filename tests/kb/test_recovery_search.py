@@ -341,7 +341,7 @@ def test_a_feeder_loaded_in_the_expected_state_is_loaded_again_and_the_estimate_
 
 
 def test_the_pddl_goal_wants_the_spare_on_the_table_too(mini, tmp_path):
-    from recall.kb.planning.pddl import write_recovery_pddl
+    from recall.kb.episodes.situations import write_recovery_pddl
     engine, _, _ = mini
     _, problem = write_recovery_pddl(engine, _spare_on_table(mini), str(tmp_path))
     goal = problem.read_text().split("(:goal", 1)[1]

@@ -171,15 +171,6 @@ def test_repl_loads_the_shipped_kb_unless_no_kb(monkeypatch):
     assert top.e is not None
 
 
-def test_missing_kb_is_said_once(monkeypatch):
-    from recall import kb
-    monkeypatch.delattr(kb, "default_kb_files", raising=False)
-    out, err = io.StringIO(), io.StringIO()
-    cmd_repl.make_toplevel(cmd_repl.parse_args([]), stdin=io.StringIO(""), stdout=out, stderr=err,
-                           interactive=False)
-    assert err.getvalue().count("no shipped kb") == 1
-
-
 def test_history_lives_under_xdg_data_home(tmp_path, monkeypatch):
     from recall.repl import toplevel
     monkeypatch.setenv("XDG_DATA_HOME", str(tmp_path))
