@@ -11,7 +11,6 @@ skeleton.
   store_faults    why a store file cannot be used, in words
   demonstrations  scripted recovery demonstrations (kb data)
   recovery        the skeleton-guided search and the complete search (section 4)
-  reuse           the stored episodes that match a failure, tried in turn
   from_run        a situation from a supervised run, to learn from
   service         what the CLI and the top level share: engine, situation, store
 """

@@ -36,7 +36,7 @@ search that never gives up, and a quick answer when no recovery exists.
      (weight 1.5, then 3) with the rest of the budget.
      `solved_by` says which of the two found the plan.
 
-`unguided` is the fallback alone, for comparison.
+`plan_recovery(..., guided=False)` is the fallback alone, for comparison.
 """
 from __future__ import annotations
 
@@ -72,6 +72,7 @@ GUIDED_NODES = (50, 4)      # 50 + 4 x the initial estimate, at most a quarter o
 # microseconds, and A* proves its plan optimal).
 FALLBACK = ((1.0, None), (1.5, 0.4), (3.0, 1.0))
 A_STAR_NODES = (2000, 100)
+CANDIDATES = 4               # the most specific, newest matching episodes whose skeletons are tried
 
 Progress = Callable[[dict[str, Any]], None]
 
@@ -93,6 +94,7 @@ class RecoveryResult:
     search_seconds: float = 0.0           # of `seconds`, the searches (not the grounding)
     optimal: bool = False                 # proved: no recovery is cheaper (see plan_recovery)
     cost: float | None = None
+    matched: int = 0                      # stored episodes whose key unified with the failure
 
     @property
     def length(self) -> int:
@@ -776,54 +778,64 @@ def _facts(state: State | Iterable[Any], domain: Domain) -> State:
 def plan_recovery(domain: Domain, failure: State | Iterable[Any], failed_op: Any, diagnosis: Any,
                   expected: State | Iterable[Any], store: Any = None, *, episode: Episode | None = None,
                   budget: int = DEFAULT_BUDGET, guided: bool = True, progress: Progress | None = None,
-                  replaced_types: set[Any] | None = None) -> RecoveryResult:
-    """Plan the recovery from a failure, for the supervisor and the commands.
+                  replaced_types: set[Any] | None = None, search_unmatched: bool = True) -> RecoveryResult:
+    """Plan the recovery from a failure: the one recovery policy, for the
+    supervisor and the commands alike.
 
     `failure` is the failure state (a State or ground fluent facts), `failed_op`
     and `diagnosis` the ground failed operation and diagnosis, `expected` the
-    state the nominal plan expected right after the failed operation, `store`
-    an EpisodeStore (or None) from which the episode is retrieved by
-    (failed_op, diagnosis) unless `episode` is given. Returns a RecoveryResult:
-    the plan (operation texts and Steps), `solved_by` ("skeleton" when the
-    retrieved episode guided it, "fallback" when the complete search found
-    it), the nodes and seconds, and `unsolvable` with a `reason` when no
-    recovery exists. Never raises for an unsolvable failure."""
+    state the nominal plan expected right after the failed operation.
+
+    The candidates are `episode` if given, else the episodes of `store` (an
+    EpisodeStore, or None) whose key unifies with (failed_op, diagnosis), most
+    specific and newest first, at most CANDIDATES of them. Each skeleton in
+    turn gets the guided search's small node share; the first plan found is
+    the recovery. Then the complete search, which never gives up within the
+    budget -- unless no episode matched and `search_unmatched` is false (the
+    supervisor asks its demonstrator first, `recall recover` asks for one):
+    then the result is unsolved with `matched` 0, and nothing is searched. Returns a RecoveryResult: the plan (operation texts and
+    Steps), `solved_by` ("skeleton" when an episode guided it, "fallback" when
+    the complete search found it), the nodes and seconds, and `unsolvable`
+    with a `reason` when no recovery exists. Never raises for an unsolvable
+    failure."""
     t0 = time.perf_counter()
     failure_state = _facts(failure, domain)
     expected_state = _facts(expected, domain)
     if replaced_types is None:
         replaced_types = RecoveryGoal.replaced_types(failure_state, GoalVocabulary.of(domain.engine))
-    eid = None
-    if guided and episode is None and store is not None:
-        found = store.retrieve(domain.engine, failed_op, diagnosis)
-        if found is not None:
-            from recall.kb.episodes.learning import episode_from_stored
-            episode = episode_from_stored(found.fop, found.fdg, found.skeleton, found.details)
-            eid = found.id
-        domain.engine.undo_to(0)
+    candidates = candidate_episodes(domain, store, failed_op, diagnosis, episode) if guided else []
+    matched = len(candidates)
+    if guided and not candidates and not search_unmatched:
+        return RecoveryResult([], [], 0, 0, time.perf_counter() - t0, False, False, None,
+                              reason="no stored episode matches the failure", matched=0)
     with gc_paused():
         problem = RecoveryProblem(domain, failure_state, expected_state, replaced_types)
         h0 = problem.estimate(problem.start)
         why = problem.no_recovery()
         if why is not None:
-            return RecoveryResult([], [], 0, 0, time.perf_counter() - t0, False, episode is not None,
-                                  None, True, why, eid, None)
+            return RecoveryResult([], [], 0, 0, time.perf_counter() - t0, False, matched > 0,
+                                  None, True, why, None, None, matched=matched)
         if problem.reached(problem.start):
-            return RecoveryResult([], [], 0, 0, time.perf_counter() - t0, True, episode is not None,
-                                  "fallback", episode=eid, initial_estimate=h0, optimal=True, cost=0)
+            return RecoveryResult([], [], 0, 0, time.perf_counter() - t0, True, matched > 0,
+                                  "fallback", initial_estimate=h0, optimal=True, cost=0, matched=matched)
         expanded = generated = 0
         path = None
         solved_by = None
+        eid = None
         proved = False                  # an A* round (weight 1) found the plan
         lower = h0 or 0                 # a lower bound on the cost of any recovery
         t_search = time.perf_counter()
-        if guided and episode is not None:
-            bound = instantiate(domain.engine, episode, failed_op, diagnosis)
-            if bound is not None:
-                share = min(GUIDED_NODES[0] + GUIDED_NODES[1] * int(h0 or 0), max(1, budget // 4))
-                search = SkeletonSearch(problem, bound, failure_state, share)
-                path, expanded, generated = search.run(progress)
-                solved_by = "skeleton" if path is not None else None
+        share = min(GUIDED_NODES[0] + GUIDED_NODES[1] * int(h0 or 0), max(1, budget // 4))
+        for cid, candidate in candidates:
+            bound = instantiate(domain.engine, candidate, failed_op, diagnosis)
+            if bound is None:
+                continue
+            found, n, m = SkeletonSearch(problem, bound, failure_state, share).run(progress)
+            expanded += n
+            generated += m
+            if found is not None:
+                path, solved_by, eid = found, "skeleton", cid
+                break
         if path is None:
             # A* first (optimal with the admissible estimate); on a wide plateau
             # of equal estimates, weighted A* with growing weights
@@ -848,16 +860,29 @@ def plan_recovery(domain: Domain, failure: State | Iterable[Any], failed_op: Any
         searching = time.perf_counter() - t_search
     seconds = time.perf_counter() - t0
     if path is None:
-        return RecoveryResult([], [], expanded, generated, seconds, False, episode is not None, None, False,
-                              f"no plan within the budget of {budget} nodes", eid, h0, searching)
+        return RecoveryResult([], [], expanded, generated, seconds, False, matched > 0, None, False,
+                              f"no plan within the budget of {budget} nodes", None, h0, searching, matched=matched)
     steps = [step_of(problem.task.ops[k]) for k in path]
     cost = sum(problem.task.ops[k].cost for k in path)
     # optimal when A* with the admissible estimate found it, or when its cost
     # meets a lower bound: the initial estimate, or the least f an A* round left open
     optimal = proved or cost <= lower
     return RecoveryResult([s.text() for s in steps], steps, expanded, generated, seconds, True,
-                          episode is not None, solved_by, episode=eid, initial_estimate=h0, search_seconds=searching,
-                          optimal=optimal, cost=cost)
+                          matched > 0, solved_by, episode=eid, initial_estimate=h0, search_seconds=searching,
+                          optimal=optimal, cost=cost, matched=matched)
+
+
+def candidate_episodes(domain: Domain, store: Any, failed_op: Any, diagnosis: Any,
+                       episode: Episode | None = None) -> list[tuple[int | None, Episode]]:
+    """(store id, episode) of the skeletons to try: `episode` alone if given,
+    else the stored episodes that match the failure (EpisodeStore.matching)."""
+    if episode is not None:
+        return [(None, episode)]
+    if store is None:
+        return []
+    from recall.kb.episodes.learning import episode_from_stored
+    return [(found.id, episode_from_stored(found.fop, found.fdg, found.skeleton, found.details))
+            for found in store.matching(domain.engine, failed_op, diagnosis, limit=CANDIDATES)]
 
 
 def _tagged(progress: Progress | None, what: str) -> Progress | None:
@@ -871,19 +896,3 @@ def no_recovery(domain: Domain, situation: Situation) -> str | None:
     with gc_paused():
         return RecoveryProblem(domain, situation.failure, situation.expected,
                                goal_of(situation, domain)).no_recovery()
-
-
-def recover(domain: Domain, episode: Episode, situation: Situation, budget: int = DEFAULT_BUDGET,
-            progress: Progress | None = None) -> RecoveryResult:
-    """The guided recovery of a situation with this episode (fallback if it fails)."""
-    return plan_recovery(domain, situation.failure, situation.failed_op, situation.diagnosis, situation.expected,
-                         episode=episode, budget=budget, progress=progress,
-                         replaced_types=goal_of(situation, domain))
-
-
-def unguided(domain: Domain, situation: Situation, budget: int = DEFAULT_BUDGET,
-             progress: Progress | None = None) -> RecoveryResult:
-    """The complete search alone: A* with the recovery estimate, no skeleton."""
-    return plan_recovery(domain, situation.failure, situation.failed_op, situation.diagnosis, situation.expected,
-                         guided=False, budget=budget, progress=progress,
-                         replaced_types=goal_of(situation, domain))

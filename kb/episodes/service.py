@@ -8,13 +8,12 @@ from pathlib import Path
 from typing import Any
 
 from recall.kb.episodes.learning import EPISODE_KB, Episode, episode_from_stored, learn
-from recall.kb.episodes.recovery import DEFAULT_BUDGET, RecoveryResult, no_recovery, recover, unguided
-from recall.kb.episodes.situations import Situation, build_situation
+from recall.kb.episodes.recovery import DEFAULT_BUDGET, RecoveryResult, no_recovery, plan_recovery
+from recall.kb.episodes.situations import Situation, build_situation, goal_of
 from recall.kb.episodes.store import EpisodeStore, default_store_path
 from recall.kb.load import SITUATION_FACTS, load_engine
 from recall.kb.planning.planner import Domain, domain_for
 from recall.lang import Engine, RecallError, writeq
-from recall.lang.terms import Struct, deref
 
 
 class NoEpisode(RecallError):
@@ -50,33 +49,35 @@ def learn_and_store(domain: Domain, situation: Situation, store: EpisodeStore) -
 
 
 def retrieve(engine: Engine, store: EpisodeStore, situation: Situation) -> tuple[Episode, int]:
-    found = store.retrieve(engine, situation.failed_op, situation.diagnosis)
-    if found is None:
-        raise NoEpisode(f"no stored episode for {writeq(situation.failed_op)} with "
-                        f"{writeq(situation.diagnosis)}: a demonstration is needed -- add "
-                        f"recovery_demonstration/2 to the situation and run `recall learn`")
-    engine.undo_to(0)
-    return episode_from_stored(found.fop, found.fdg, found.skeleton, found.details), found.id
+    """The best stored episode for the situation's failure, and its id."""
+    found = store.matching(engine, situation.failed_op, situation.diagnosis, limit=1)
+    if not found:
+        raise _no_episode(situation)
+    return episode_from_stored(found[0].fop, found[0].fdg, found[0].skeleton, found[0].details), found[0].id
+
+
+def _no_episode(situation: Situation) -> NoEpisode:
+    return NoEpisode(f"no stored episode for {writeq(situation.failed_op)} with "
+                     f"{writeq(situation.diagnosis)}: a demonstration is needed -- add "
+                     f"recovery_demonstration/2 to the situation and run `recall learn`")
 
 
 def recover_situation(engine: Engine, domain: Domain, situation: Situation, store: EpisodeStore,
                       guided: bool = True, budget: int = DEFAULT_BUDGET,
                       progress: Any = None) -> tuple[RecoveryResult, int | None]:
-    """Recover with the stored episode of the failure (NoEpisode if there is
-    none), or with the complete search alone (`guided=False`)."""
-    if not guided:
-        return unguided(domain, situation, budget, progress), None
-    try:
-        episode, eid = retrieve(engine, store, situation)
-    except NoEpisode:
+    """Recover with the stored episodes of the failure (NoEpisode if none
+    matches and a recovery exists), or with the complete search alone
+    (`guided=False`): recovery.plan_recovery, the policy the supervisor uses."""
+    result = plan_recovery(domain, situation.failure, situation.failed_op, situation.diagnosis, situation.expected,
+                           store, guided=guided, budget=budget, progress=progress,
+                           replaced_types=goal_of(situation, domain), search_unmatched=not guided)
+    if guided and result.matched == 0:
         # a demonstration is needed only where a recovery exists at all
         why = no_recovery(domain, situation)
-        if why is not None:
-            return RecoveryResult([], [], 0, 0, 0.0, False, False, None, True, why), None
-        raise
-    result = recover(domain, episode, situation, budget, progress)
-    result.episode = eid
-    return result, eid
+        if why is None:
+            raise _no_episode(situation)
+        return RecoveryResult([], [], 0, 0, result.seconds, False, False, None, True, why), None
+    return result, result.episode
 
 
 def install_predicates(engine: Engine, path: str | Path | None = None) -> None:
@@ -94,8 +95,7 @@ def stored_episodes(e: Engine, a: tuple, path: str | Path | None = None) -> Iter
     if not where.exists():
         return
     with EpisodeStore(where) as store:
-        stored = list(store.candidates(deref(a[0]), deref(a[1]))) \
-            if type(deref(a[0])) is Struct and type(deref(a[1])) is Struct else list(store.all())
+        stored = store.matching(e, a[0], a[1])
     for ep in stored:
         mark = len(e.trail)
         if e.unify(a[0], ep.fop) and e.unify(a[1], ep.fdg) and e.unify(a[2], ep.skeleton):

@@ -352,16 +352,34 @@ class EpisodeStore:
         for row in rows:
             yield self._decode(*row)
 
-    def retrieve(self, engine: Engine, fop: Any, fdg: Any) -> StoredEpisode | None:
-        """The most specific stored episode whose key unifies with (fop, fdg),
-        returned with its variables bound by that unification (bindings live
-        on the engine's trail: the caller owns them)."""
-        for episode in self.candidates(fop, fdg):
+    def matching(self, engine: Engine, fop: Any, fdg: Any, limit: int | None = None) -> list[StoredEpisode]:
+        """The stored episodes whose key unifies with (fop, fdg), most specific
+        and newest first (at most `limit`). The unification is only a test:
+        its bindings are undone, so each episode comes back as stored. A
+        failed operation or diagnosis that is not compound (a variable, a
+        query's open key) is matched against every episode."""
+        fop, fdg = deref(fop), deref(fdg)
+        keyed = type(fop) is Struct and type(fdg) is Struct
+        out: list[StoredEpisode] = []
+        for episode in (self.candidates(fop, fdg) if keyed else self.all()):
             mark = len(engine.trail)
-            if engine.unify(episode.fop, fop) and engine.unify(episode.fdg, fdg):
-                return episode
-            engine.undo_to(mark)
-        return None
+            try:
+                if engine.unify(episode.fop, fop) and engine.unify(episode.fdg, fdg):
+                    out.append(episode)
+            finally:
+                engine.undo_to(mark)
+            if limit is not None and len(out) >= limit:
+                break
+        return out
+
+    def retrieve(self, engine: Engine, fop: Any, fdg: Any) -> StoredEpisode | None:
+        """The best match (`matching`), its key unified with (fop, fdg): the
+        bindings live on the engine's trail, and the caller owns them."""
+        found = self.matching(engine, fop, fdg, limit=1)
+        if not found:
+            return None
+        engine.unify(found[0].fop, fop) and engine.unify(found[0].fdg, fdg)
+        return found[0]
 
     def _decode(self, id_: int, text: Any, source: Any) -> StoredEpisode:
         where = f"{self.path}: the episode store is corrupt: episode {id_} is unreadable"

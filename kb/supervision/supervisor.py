@@ -29,7 +29,6 @@ from recall.kb.diagnosis.dispatch import Dispatcher
 from recall.kb.diagnosis.monitoring import FailureEvent, Monitor, knowledge_engine, op_text
 from recall.kb.episodes.from_run import learn_recovery, situation_of
 from recall.kb.episodes.recovery import DEFAULT_BUDGET, operator_classes, plan_recovery
-from recall.kb.episodes.reuse import recover_from_episodes
 from recall.kb.episodes.situations import GoalVocabulary, RecoveryGoal
 from recall.kb.operators import facts_of
 from recall.kb.planning.grounding import FRESH_PREFIX, next_fresh
@@ -397,21 +396,20 @@ class Supervisor:
         episodes match but no skeleton fits, the complete search's (learned
         afterwards as an episode of its own); None when no episode matches or
         no plan is found (then the operator is asked)."""
-        got = recover_from_episodes(self.domain, self.store, failure, op, d.term, expected, replaced)
-        if got is None:
+        r = plan_recovery(self.domain, failure, op, d.term, expected, self.store, budget=self.budget,
+                          replaced_types=replaced, search_unmatched=False)
+        if r.matched == 0:
             return None
-        if got:
-            rec.episode, rec.recovered_by = got.episode, "episode"
-            return [s.op for s in got.steps]
-        r = plan_recovery(self.domain, failure, op, d.term, expected, guided=False, budget=self.budget,
-                          replaced_types=replaced)
         if r.unsolvable:
             rec.message = f"no recovery exists: {r.reason}"
             self.no_recovery = True
             return None
         if not r.solved:
             return None
-        rec.recovered_by = "planner"
+        if r.solved_by == "skeleton":
+            rec.episode, rec.recovered_by = r.episode, "episode"
+        else:
+            rec.recovered_by = "planner"
         return [s.op for s in r.steps]
 
     def execute_recovery(self, steps: list[Any], failed_op: Any, d: Diagnosis, expected: State,
