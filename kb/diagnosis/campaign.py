@@ -27,7 +27,9 @@ import numpy as np
 
 from recall.kb import KB_DIR
 from recall.kb.cell_data import expand, layout_facts, parse_op
+from recall.kb.diagnosis.dispatch import Dispatcher
 from recall.kb.diagnosis.monitoring import ANY, CHANNELS, Envelope, FailureEvent, Monitor, knowledge_engine
+from recall.kb.planning.planner import Step
 from recall.kb.state import State
 from recall.lang import Engine, writeq
 from recall.lang.terms import Atom, Struct, Var, deref, resolve, to_list
@@ -46,6 +48,7 @@ KINDS = ("defective_seat", "defective_self", "slip", "collision", "obstacle_low"
 class Plan:
     ops: list[Any]          # ground task-op terms
     states: list[State]     # states[i]: believed before ops[i]; states[-1]: after the last
+    steps: list[Step]       # steps[i]: ops[i] checked against states[i]
 
 
 @dataclass
@@ -81,6 +84,7 @@ class Campaign:
         self.layout = layout_facts(self.engine)
         self.scope = ProblemScope.of(self.engine, problem)
         self.other_plans = [ops for ops in situation_plans(problem) if self.states_of(ops) is not None]
+        self.expansions: dict[Any, list[tuple]] = {}     # task op -> elementary ops, for every run
 
     def base(self, rng: random.Random) -> list[Any]:
         """The optimal plan half of the time, else a plan of a situation file
@@ -93,13 +97,15 @@ class Campaign:
     def states_of(self, ops: Sequence[Any]) -> Plan | None:
         state = self.init
         states = [state]
+        steps = []
         for op in ops:
             check, step = self.domain.check_step(state, op)
             if not check.ok or step is None:
                 return None
             state = self.domain.apply(state, step)
             states.append(state)
-        return Plan(list(ops), states)
+            steps.append(step)
+        return Plan(list(ops), states, steps)
 
     def excursions(self, op: Any) -> list[list[Any]]:
         steps = Var()
@@ -200,27 +206,14 @@ class Campaign:
     def run(self, plan: Plan, faults: list[str], seed: int, monitor: Monitor,
             record: Callable[[Any, tuple, str, Any], None] | None = None,
             belief: bool = True) -> tuple[FailureEvent | None, int]:
-        """Run the plan on a fresh cell, monitored; the first failure event."""
-        cell = self.make_cell(faults, seed)
-        prev = cell.presence()
-        for i, op in enumerate(plan.ops):
-            cell.begin_task(i + 1, writeq(op))
-            readings = []
-            load = monitor.load(op, plan.states[i])
-            elementary = expand(self.engine, op)
-            for k, e in enumerate(elementary):
-                r = cell.execute(e)
-                readings.append(r)
-                if record is not None:
-                    record(op, tuple(r.op), load, r)
-                ev = monitor.check(op, r, prev, plan.states[i], readings, load, last=k == len(elementary) - 1)
-                prev = r.presence
-                if ev is not None:
-                    return ev, i
-            if belief:
-                devs = monitor.check_belief(plan.states[i + 1], prev)
-                if devs:
-                    return FailureEvent(op, ("belief",), readings[-1], prev, devs, readings), i
+        """Run the plan on a fresh cell, monitored by the supervisor's
+        dispatcher; the first failure event and the index of its operation."""
+        dispatcher = Dispatcher(self.domain, monitor, self.make_cell(faults, seed), plan.states[0],
+                                expansions=self.expansions, on_reading=record, check_belief=belief)
+        for i, step in enumerate(plan.steps):
+            done = dispatcher.run(step)
+            if done.event is not None:
+                return done.event, i
         return None, len(plan.ops)
 
     def label(self, spec: str) -> str | None:

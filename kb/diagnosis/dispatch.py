@@ -15,6 +15,7 @@ the supervisor's own cost can be told from the physics.
 from __future__ import annotations
 
 import time
+from collections.abc import Callable
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -55,7 +56,11 @@ class Dispatcher:
     ops_executed: int = 0
     cell_seconds: float = 0.0                      # wall time inside cell.execute
     presence: dict[str, Any] = field(default_factory=dict)
-    _expansions: dict[Any, list[tuple]] = field(default_factory=dict)
+    # task op -> its elementary ops; a campaign shares one among its runs
+    expansions: dict[Any, list[tuple]] = field(default_factory=dict)
+    # called with (task op, the reading's elementary op, the load, the reading) for each reading
+    on_reading: Callable[[Any, tuple, str, Any], None] | None = None
+    check_belief: bool = True                      # belief against the presence sensors after each op
 
     def __post_init__(self) -> None:
         if not self.presence:
@@ -65,7 +70,7 @@ class Dispatcher:
         """The elementary operations of `op`, from its operator frame's
         get_op_expansion method."""
         op = deref(op)
-        hit = self._expansions.get(op)
+        hit = self.expansions.get(op)
         if hit is not None:
             return hit
         key = (op.name, len(op.args)) if type(op) is Struct else (getattr(op, "name", ""), 0)
@@ -81,7 +86,7 @@ class Dispatcher:
             raise DispatchError(f"{writeq(op)}: the method {operator.expansion}/2 of frame "
                                 f"{operator.name} gives no expansion")
         out = [as_tuple(to_python(e)) for e in found]
-        hit = self._expansions[op] = [e if isinstance(e, tuple) else (e,) for e in out]
+        hit = self.expansions[op] = [e if isinstance(e, tuple) else (e,) for e in out]
         return hit
 
     def run(self, step: Step) -> Dispatched:
@@ -105,6 +110,8 @@ class Dispatcher:
             r = self.cell.execute(e)
             physics += time.perf_counter() - t0
             readings.append(r)
+            if self.on_reading is not None:
+                self.on_reading(op, tuple(r.op), load, r)
             event = self.monitor.check(op, r, prev, before, readings, load, last=k == len(elementary) - 1)
             prev = r.presence
             if event is not None:
@@ -113,7 +120,7 @@ class Dispatcher:
         self.cell_seconds += physics
         if event is None:
             after = self.domain.apply(before, step)
-            devs = self.monitor.check_belief(after, prev)
+            devs = self.monitor.check_belief(after, prev) if self.check_belief else []
             if devs:
                 event = FailureEvent(op, ("belief",), readings[-1], self.presence, devs, readings)
             else:
