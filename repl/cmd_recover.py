@@ -104,10 +104,5 @@ def run(args: argparse.Namespace) -> int:
 
 def _valid(domain, situation, result) -> bool:
     from recall.kb.episodes import RecoveryGoal
-    state = situation.failure
-    for step in result.steps:
-        check, applied = domain.check_step(state, step.op)
-        if not check.ok:
-            return False
-        state = domain.apply(state, applied)
-    return RecoveryGoal.of(domain, situation).reached(state)
+    run = domain.replay(situation.failure, [step.op for step in result.steps])
+    return run.ok and RecoveryGoal.of(domain, situation).reached(run.state)

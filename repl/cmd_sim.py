@@ -204,13 +204,11 @@ class _Monitoring:
         domain = domain_for(self.engine)
         state, _ = problem_of(self.engine, domain, problem)
         self.terms = terms
-        self.states = [state]
-        for i, op in enumerate(terms, 1):
-            check, step = domain.check_step(state, op)
-            if not check.ok or step is None:
-                raise UsageError(f"--diagnose needs a valid plan: step {i} {writeq(op)}: {check.message}")
-            state = domain.apply(state, step)
-            self.states.append(state)
+        run = domain.replay(state, terms)
+        if not run.ok:
+            raise UsageError(f"--diagnose needs a valid plan: step {run.failed_at + 1} {writeq(run.failed_op)}: "
+                             f"{run.check.message}")
+        self.states = run.states
         self.monitor = Monitor(self.engine)
         self.diagnoser = Diagnoser(self.engine, monitor=self.monitor)
 

@@ -95,17 +95,8 @@ class Campaign:
 
     # -- plans --------------------------------------------------------------------
     def states_of(self, ops: Sequence[Any]) -> Plan | None:
-        state = self.init
-        states = [state]
-        steps = []
-        for op in ops:
-            check, step = self.domain.check_step(state, op)
-            if not check.ok or step is None:
-                return None
-            state = self.domain.apply(state, step)
-            states.append(state)
-            steps.append(step)
-        return Plan(list(ops), states, steps)
+        run = self.domain.replay(self.init, ops)
+        return Plan(list(ops), run.states, run.steps) if run.ok else None
 
     def excursions(self, op: Any) -> list[list[Any]]:
         steps = Var()
@@ -135,12 +126,8 @@ class Campaign:
         return plan
 
     def states_of_from(self, state: State, ops: Sequence[Any]) -> State | None:
-        for op in ops:
-            check, step = self.domain.check_step(state, op)
-            if not check.ok or step is None:
-                return None
-            state = self.domain.apply(state, step)
-        return state
+        run = self.domain.replay(state, ops)
+        return run.state if run.ok else None
 
     # -- placements ------------------------------------------------------------
     def facts(self, name: str) -> list[tuple]:

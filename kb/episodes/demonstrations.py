@@ -171,9 +171,5 @@ def state_query(e: Any, c: Any) -> bool:
 
 def fits(domain: Domain, state: State, steps: list[Any], goal: RecoveryGoal) -> bool:
     """Every step applies in turn and the last state is the expected one."""
-    for op in steps:
-        check, step = domain.check_step(state, op)
-        if not check.ok or step is None:
-            return False
-        state = domain.apply(state, step)
-    return goal.reached(state)
+    run = domain.replay(state, steps)
+    return run.ok and goal.reached(run.state)

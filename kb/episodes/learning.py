@@ -80,12 +80,10 @@ def class_of(abstract: Any) -> str:
 
 def check_demonstration(domain: Domain, situation: Situation, plan: list[Any]) -> State:
     """Every step applicable from the failure state, the recovery goal reached."""
-    state = situation.failure
-    for i, op in enumerate(plan, 1):
-        check, step = domain.check_step(state, op)
-        if not check.ok:
-            raise DemonstrationError(i, resolve(op), check.message)
-        state = domain.apply(state, step)
+    run = domain.replay(situation.failure, plan)
+    if not run.ok:
+        raise DemonstrationError(run.failed_at + 1, resolve(run.failed_op), run.check.message)
+    state = run.state
     if not RecoveryGoal.of(domain, situation).reached(state):
         raise DemonstrationError(len(plan), resolve(plan[-1]) if plan else Atom("[]"),
                                  "the plan does not reach the state the nominal plan expected "

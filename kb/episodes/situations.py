@@ -107,12 +107,11 @@ def make_situation(engine: Engine, problem: str, plan: list[Any], failed: Any, d
     plan = [parse_op(op, engine) if isinstance(op, str) else op for op in plan]
     where = f"{source}: " if source else ""
     state, _goal = problem_of(engine, domain, problem)
-    for i, op in enumerate(plan, 1):
-        check, step = domain.check_step(state, op)
-        if not check.ok:
-            raise SituationError(f"{where}plan before failure, step {i} {writeq(op)}: {check.message}")
-        state = domain.apply(state, step)
-    before = state
+    run = domain.replay(state, plan)
+    if not run.ok:
+        raise SituationError(f"{where}plan before failure, step {run.failed_at + 1} {writeq(run.failed_op)}: "
+                             f"{run.check.message}")
+    before = run.state
     check, step = domain.check_step(before, failed)
     if not check.ok:
         raise SituationError(f"{where}the failed operation {writeq(failed)} is not applicable in the "

@@ -22,6 +22,7 @@ if TYPE_CHECKING:
         Domain,
         PlanningError,
         PlanResult,
+        Replay,
         Step,
         StepCheck,
         Validation,
@@ -40,6 +41,7 @@ if TYPE_CHECKING:
 
 _ENTRIES = {
     "Domain": "planner",
+    "Replay": "planner",
     "PlanResult": "planner",
     "PlanningError": "planner",
     "Step": "planner",
@@ -65,6 +67,7 @@ _ENTRIES = {
 }
 __all__ = [
     "Domain",
+    "Replay",
     "FRESH_PREFIX",
     "GroundTask",
     "Grounder",

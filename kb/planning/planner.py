@@ -81,6 +81,26 @@ class Step:
 
 
 @dataclass
+class Replay:
+    """A plan run on the believed state by Domain.replay."""
+
+    states: list[State]            # states[0] the start; states[i + 1] after steps[i]
+    steps: list[Step]              # the steps that applied
+    failed_at: int | None = None   # 0-based index of the first op that does not apply
+    failed_op: Any = None          # that op, as a term
+    check: StepCheck | None = None  # why it does not apply
+
+    @property
+    def ok(self) -> bool:
+        return self.failed_at is None
+
+    @property
+    def state(self) -> State:
+        """The state after the last step that applied."""
+        return self.states[-1]
+
+
+@dataclass
 class StepCheck:
     ok: bool
     condition: Any = None       # the first unmet condition (with the step's bindings)
@@ -278,6 +298,20 @@ class Domain:
             return None
 
     # -- checking a given operation ---------------------------------------------
+    def replay(self, state: State, ops: Iterable[Any]) -> Replay:
+        """Check and apply `ops` in turn from `state`, up to the first that does
+        not apply: the one way a given plan is run on the believed state."""
+        states, steps = [state], []
+        for i, op in enumerate(ops):
+            term = parse_op(op, self.engine) if isinstance(op, str) else op
+            check, step = self.check_step(state, term)
+            if not check.ok or step is None:
+                return Replay(states, steps, i, term, check)
+            state = self.apply(state, step)
+            states.append(state)
+            steps.append(step)
+        return Replay(states, steps)
+
     def check_step(self, state: State, op: Any) -> tuple[StepCheck, Step | None]:
         """Is the ground operation `op` applicable in `state`? The unmet
         condition is the first, in Info, Keep, Del order, whose proof fails
@@ -486,14 +520,13 @@ def validate(engine_or_domain: Engine | Domain, problem_or_initial_state: Any, p
         state = problem_or_initial_state
     else:
         state = domain.state(problem_or_initial_state)
-    for i, op in enumerate(plan, 1):
-        term = parse_op(op, engine) if isinstance(op, str) else op
-        check, step = domain.check_step(state, term)
-        if not check.ok:
-            cond = writeq(check.condition) if check.condition is not None else None
-            return Validation(False, i - 1, i, writeq(term), cond, check.section,
-                              f"step {i} {writeq(term)}: {check.message}", state)
-        state = domain.apply(state, step)
+    run = domain.replay(state, plan)
+    if not run.ok:
+        i, term, check = run.failed_at + 1, run.failed_op, run.check
+        cond = writeq(check.condition) if check.condition is not None else None
+        return Validation(False, i - 1, i, writeq(term), cond, check.section,
+                          f"step {i} {writeq(term)}: {check.message}", run.state)
+    state = run.state
     if goal is not None and not domain.goal_holds(state, goal):
         unmet = [writeq(g) for g in (to_list(goal) or [goal]) if not domain.holds(state, g)]
         return Validation(False, len(plan), None, None, ", ".join(unmet), "Goal",

@@ -187,12 +187,12 @@ class Supervisor:
             self._prepared = (ops, checked)
             return ops
         ops = [parse_op(op, self.engine) if isinstance(op, str) else op for op in plan]
-        for i, op in enumerate(ops, 1):
-            check, step = self.domain.check_step(state, op)
-            if not check.ok or step is None:
-                raise SupervisorError(f"plan step {i} {writeq(op)}: {check.message}")
-            checked[id(op)] = (state.facts, step)
-            state = self.domain.apply(state, step)
+        run = self.domain.replay(state, ops)
+        if not run.ok:
+            raise SupervisorError(f"plan step {run.failed_at + 1} {writeq(run.failed_op)}: {run.check.message}")
+        for op, before, step in zip(ops, run.states, run.steps):
+            checked[id(op)] = (before.facts, step)
+        state = run.state
         if not self.domain.goal_holds(state, self.goal):
             r = self.search(state)
             if not r.steps:
@@ -458,13 +458,8 @@ class Supervisor:
             return steps
         ordered = first + [s for s in steps if classes.get(s.name if type(s) is Struct else "")
                            not in self.first_classes]
-        state = self.dispatch.state
-        for s in ordered:
-            check, step = self.domain.check_step(state, s)
-            if not check.ok or step is None:
-                return steps
-            state = self.domain.apply(state, step)
-        return ordered if goal.reached(state) else steps
+        run = self.domain.replay(self.dispatch.state, ordered)
+        return ordered if run.ok and goal.reached(run.state) else steps
 
     def _request(self, op: Any, d: Diagnosis, failure: State, expected: State, replaced: set[Any], depth: int,
                  goal: RecoveryGoal) -> DemonstrationRequest:
