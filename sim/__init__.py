@@ -10,7 +10,7 @@ import importlib
 from typing import Any
 
 _EXPORTS = {
-    "Cell": "cell", "UnknownOperation": "cell", "RunReport": "executor", "TaskRecord": "executor",
+    "Cell": "cell", "UnknownOperation": "protocol", "RunReport": "executor", "TaskRecord": "executor",
     "run_task_ops": "executor", "FAULT_HELP": "faults", "Fault": "faults", "FaultSpecError": "faults",
     "parse_fault": "faults", "parse_faults": "faults", "CellLayout": "layout", "LayoutError": "layout",
     "Pose": "layout", "CellProtocol": "protocol", "Reading": "readings",
