@@ -409,14 +409,9 @@ class Diagnoser:
         cx, cy = x[names.index("contact_x")], x[names.index("contact_y")]
         cands = []
         b, dx, dy = Var(), Var(), Var()
-        e = self.engine
-        old = e.state
-        e.state = state
-        try:
+        with self.engine.overlay(state) as e:
             for _ in e.run(Struct("seat_candidate", (task_op, b, dx, dy))):
                 cands.append((math.hypot(cx - float(deref(dx)), cy - float(deref(dy))), writeq(deref(b))))
-        finally:
-            e.state = old
         if not cands:
             return None, 0.0
         cands.sort()
@@ -434,16 +429,11 @@ class Diagnoser:
 
     def instance(self, cls: str, task_op: Any, locus: str | None, state: State) -> Any:
         d = Var()
-        e = self.engine
         loc: Any = Atom(locus) if locus else Var()
-        old = e.state
-        e.state = state
-        try:
+        with self.engine.overlay(state) as e:
             for _ in e.run(Struct("diagnosis_instance", (Atom(cls), task_op, loc, d))):
                 t = resolve(d)
                 return t if not _has_vars(t) else None
-        finally:
-            e.state = old
         return None
 
     def updates(self, diagnosis: Any, task_op: Any) -> tuple[list[Any], list[Any]] | None:

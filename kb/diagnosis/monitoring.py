@@ -241,16 +241,11 @@ class Monitor:
     def load(self, task_op: Any, state: Any = None) -> str:
         """The part type held or picked up during the task op (task_load/2);
         `none` if it handles none, `any` when no believed state is given."""
-        e = self.engine
         p = Var()
-        old = e.state
-        e.state = state if state is not None else State(())
-        try:
+        with self.engine.overlay(state if state is not None else State(())) as e:
             for _ in e.run(Struct("task_load", (task_op, p))):
                 v = deref(p)
                 return writeq(v) if type(v) is Atom else ANY
-        finally:
-            e.state = old
         return "none" if state is not None else ANY
 
     def unchecked(self, elem: str, level: Any) -> bool:
@@ -333,16 +328,11 @@ class Monitor:
 
     def check_belief(self, state: Any, presence: dict[str, Any]) -> list[Deviation]:
         """Facts of the believed state that the presence sensors contradict."""
-        e = self.engine
         s, v = Var(), Var()
-        old = e.state
-        e.state = state
         wanted: list[tuple[Any, Any]] = []
-        try:
+        with self.engine.overlay(state) as e:
             for _ in e.run(Struct("belief_sensor", (s, v))):
                 wanted.append((resolve(s), resolve(v)))
-        finally:
-            e.state = old
         out = []
         for sensor, value in wanted:
             got = self.read(presence, sensor)

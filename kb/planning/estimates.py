@@ -722,12 +722,12 @@ def _stock_text(part: Any, types: dict, defective: set, where: dict) -> str:
     return f"every {writeq(part)} in the cell ({names}) is in use"
 
 
-_PRODUCTS: dict[tuple[int, Any], _Product] = {}
+_PRODUCTS: weakref.WeakKeyDictionary[Engine, dict[Any, _Product]] = weakref.WeakKeyDictionary()
 
 
 def _product(engine: Engine, prod: Any) -> _Product:
-    key = (id(engine), prod)
-    hit = _PRODUCTS.get(key)
+    known = _PRODUCTS.setdefault(engine, {})
+    hit = known.get(prod)
     if hit is not None:
         return hit
     comps: list[Any] = []
@@ -763,7 +763,7 @@ def _product(engine: Engine, prod: Any) -> _Product:
             name = deref(c)
             if name in part:
                 contacts[name] = frozenset(to_list(resolve(lst)) or ())
-    hit = _PRODUCTS[key] = _Product(comps, part, prev, ancestors, contacts)
+    hit = known[prod] = _Product(comps, part, prev, ancestors, contacts)
     return hit
 
 

@@ -143,6 +143,9 @@ class Domain:
         self.has_estimate = ("cost_estimate", 3) in engine.preds
         self._tasks: dict[Any, GroundTask] = {}
         self._families: dict[tuple, GroundTask] = {}     # (constants, first new, pool) -> a task to specialize
+        # the supervisor's nominal plans from a state, by (state, goal): a replan
+        # from a state met before is the same plan
+        self.nominal_plans: dict[tuple[frozenset, str], Any] = {}
         self._changed: set | None = None
         self._deferred: frozenset[tuple[str, int]] = frozenset()
         # keep ground tasks on disk (kb.task_cache): only for an engine whose
@@ -536,13 +539,12 @@ def validate(engine_or_domain: Engine | Domain, problem_or_initial_state: Any, p
 
 # ---------------------------------------------------------------------------
 # engines
-_DOMAINS: dict[int, Domain] = {}
-
-
 def domain_for(engine: Engine) -> Domain:
-    d = _DOMAINS.get(id(engine))
-    if d is None or d.engine is not engine:
-        d = _DOMAINS[id(engine)] = Domain(engine)
+    """The engine's planning domain, made once and kept on the engine itself
+    (a module table keyed by id() kept every engine ever planned on alive)."""
+    d = getattr(engine, "planning_domain", None)
+    if d is None:
+        d = engine.planning_domain = Domain(engine)
     return d
 
 

@@ -51,7 +51,6 @@ MAX_REPLANS = 3          # per recovery: the rest replanned after a nested failu
 RECOVERED_BY = ("episode", "operator", "planner", "none")
 REPEATED = "the same failure again right after its recovery"
 PLAN_CACHE = 64          # nominal plans kept per domain, by state
-_PLANS: dict[int, dict[tuple[frozenset, str], Any]] = {}
 
 
 class SupervisorError(RecallError):
@@ -228,7 +227,7 @@ class Supervisor:
         """The nominal planner's plan from `state` to the goal (A*; the same
         state gets the same plan, so it is kept per domain and state)."""
         key = (state.facts, writeq(self.goal))
-        cache = _PLANS.setdefault(id(self.domain), {})
+        cache = self.domain.nominal_plans
         hit = cache.get(key)
         if hit is None:
             if len(cache) > PLAN_CACHE:
