@@ -79,13 +79,15 @@ Progress = Callable[[dict[str, Any]], None]
 
 @dataclass
 class RecoveryResult:
-    plan: list[str]
-    steps: list[Step]
-    expanded: int
-    generated: int
+    """What a recovery search found; built by keyword (only the time is required)."""
+
     seconds: float
-    solved: bool
-    guided: bool
+    plan: list[str] = field(default_factory=list)
+    steps: list[Step] = field(default_factory=list)
+    expanded: int = 0
+    generated: int = 0
+    solved: bool = False
+    guided: bool = False                  # stored episodes matched the failure
     solved_by: str | None = None          # "skeleton", "fallback", or None
     unsolvable: bool = False              # proved: no recovery exists
     reason: str | None = None             # why not (unsolvable, or the budget ran out)
@@ -806,18 +808,17 @@ def plan_recovery(domain: Domain, failure: State | Iterable[Any], failed_op: Any
     candidates = candidate_episodes(domain, store, failed_op, diagnosis, episode) if guided else []
     matched = len(candidates)
     if guided and not candidates and not search_unmatched:
-        return RecoveryResult([], [], 0, 0, time.perf_counter() - t0, False, False, None,
-                              reason="no stored episode matches the failure", matched=0)
+        return RecoveryResult(time.perf_counter() - t0, reason="no stored episode matches the failure")
     with gc_paused():
         problem = RecoveryProblem(domain, failure_state, expected_state, replaced_types)
         h0 = problem.estimate(problem.start)
         why = problem.no_recovery()
         if why is not None:
-            return RecoveryResult([], [], 0, 0, time.perf_counter() - t0, False, matched > 0,
-                                  None, True, why, None, None, matched=matched)
+            return RecoveryResult(time.perf_counter() - t0, guided=matched > 0, unsolvable=True, reason=why,
+                                  matched=matched)
         if problem.reached(problem.start):
-            return RecoveryResult([], [], 0, 0, time.perf_counter() - t0, True, matched > 0,
-                                  "fallback", initial_estimate=h0, optimal=True, cost=0, matched=matched)
+            return RecoveryResult(time.perf_counter() - t0, solved=True, guided=matched > 0, solved_by="fallback",
+                                  initial_estimate=h0, optimal=True, cost=0, matched=matched)
         expanded = generated = 0
         path = None
         solved_by = None
@@ -860,16 +861,17 @@ def plan_recovery(domain: Domain, failure: State | Iterable[Any], failed_op: Any
         searching = time.perf_counter() - t_search
     seconds = time.perf_counter() - t0
     if path is None:
-        return RecoveryResult([], [], expanded, generated, seconds, False, matched > 0, None, False,
-                              f"no plan within the budget of {budget} nodes", None, h0, searching, matched=matched)
+        return RecoveryResult(seconds, expanded=expanded, generated=generated, guided=matched > 0,
+                              reason=f"no plan within the budget of {budget} nodes", initial_estimate=h0,
+                              search_seconds=searching, matched=matched)
     steps = [step_of(problem.task.ops[k]) for k in path]
     cost = sum(problem.task.ops[k].cost for k in path)
     # optimal when A* with the admissible estimate found it, or when its cost
     # meets a lower bound: the initial estimate, or the least f an A* round left open
     optimal = proved or cost <= lower
-    return RecoveryResult([s.text() for s in steps], steps, expanded, generated, seconds, True,
-                          matched > 0, solved_by, episode=eid, initial_estimate=h0, search_seconds=searching,
-                          optimal=optimal, cost=cost, matched=matched)
+    return RecoveryResult(seconds, plan=[s.text() for s in steps], steps=steps, expanded=expanded,
+                          generated=generated, solved=True, guided=matched > 0, solved_by=solved_by, episode=eid,
+                          initial_estimate=h0, search_seconds=searching, optimal=optimal, cost=cost, matched=matched)
 
 
 def candidate_episodes(domain: Domain, store: Any, failed_op: Any, diagnosis: Any,

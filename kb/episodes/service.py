@@ -76,7 +76,7 @@ def recover_situation(engine: Engine, domain: Domain, situation: Situation, stor
         why = no_recovery(domain, situation)
         if why is None:
             raise _no_episode(situation)
-        return RecoveryResult([], [], 0, 0, result.seconds, False, False, None, True, why), None
+        return RecoveryResult(result.seconds, unsolvable=True, reason=why), None
     return result, result.episode
 
 
