@@ -54,7 +54,7 @@ class AskDemonstrator:
         path = self.picture(request)
         if path is not None:
             self.say(f"  picture of the cell: {path}")
-        facts = relevant_facts(request.failure, request.failed_op, d.term)
+        facts = relevant_facts(request.domain.engine, request.failure, request.failed_op, d.term)
         if facts:
             self.say("  believed: " + ", ".join(facts[:12]) + (" ..." if len(facts) > 12 else ""))
         self.say("  " + HELP)

@@ -140,6 +140,7 @@ def _demo(args: argparse.Namespace, console: Any, store_path: Path) -> int:
         sup = Supervisor(cell, engine=wiring.engine, store=store, demonstrator=NoDemonstrator(), progress=rec)
         t0 = time.perf_counter()
         plan = sup.nominal_plan()
+        problem = sup.problem          # the kb's default problem: the paper's Cranfield product
         t_plan = time.perf_counter() - t0
         planned = sup.search(sup.init)
         r = rec.run(sup, plan)
@@ -158,7 +159,7 @@ def _demo(args: argparse.Namespace, console: Any, store_path: Path) -> int:
         name, prefix, fault = runs[0]
         console.rule(f"[bold]Product 2: the Fig. 4 fault ({fault})")
         rec = recorder()
-        cell = wiring.cell(wiring.faults([fault], "cranfield"), args.seed)
+        cell = wiring.cell(wiring.faults([fault], problem), args.seed)
         operator = ScriptedDemonstrator(DemonstrationBook(shipped_files()))
         sup = Supervisor(cell, engine=wiring.engine, store=store, demonstrator=operator, progress=rec)
         before = store.count()
@@ -184,7 +185,7 @@ def _demo(args: argparse.Namespace, console: Any, store_path: Path) -> int:
 
         console.rule("[bold]Products 3 and on: other faults of the family, no operator")
         for k, (name, prefix, fault) in enumerate(runs[1:], start=3):
-            cell = wiring.cell(wiring.faults([fault], "cranfield"), args.seed + k)
+            cell = wiring.cell(wiring.faults([fault], problem), args.seed + k)
             rec = recorder()
             sup = Supervisor(cell, engine=wiring.engine, store=store, demonstrator=NoDemonstrator(), progress=rec)
             r = rec.run(sup, prefix)

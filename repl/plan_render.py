@@ -19,6 +19,7 @@ from __future__ import annotations
 from dataclasses import dataclass, field
 from typing import Any
 
+from recall.kb.planning import fluent_for
 from recall.lang import writeq
 from recall.lang.terms import Atom, Struct, Var, deref, resolve
 
@@ -101,12 +102,13 @@ def timeline(engine: Any, domain: Any, initial: Any, steps: list[Any], title: st
     states = [initial]
     for step in steps:
         states.append(domain.apply(states[-1], step))
+    typed = fluent_for(engine, "type")
     for i, step in enumerate(steps, 1):
         op = deref(step.op)
         args = [deref(a) for a in op.args] if type(op) is Struct else []
         cls = op_class(engine, op)
         objects = {writeq(f.args[0]) for st in states[i - 1:i + 1] for f in st.facts
-                   if type(f) is Struct and f.name == "object_type"}
+                   if type(f) is Struct and f.name == typed}
         for a in args:
             if type(a) is Atom and a.name in known:
                 kind, label = known[a.name]

@@ -29,6 +29,7 @@ from recall.kb import KB_DIR
 from recall.kb.cell_data import expand, layout_facts, parse_op
 from recall.kb.diagnosis.dispatch import Dispatcher
 from recall.kb.diagnosis.monitoring import ANY, CHANNELS, Envelope, FailureEvent, Monitor, knowledge_engine
+from recall.kb.planning.estimates import fluent_for
 from recall.kb.planning.planner import Step
 from recall.kb.state import State
 from recall.lang import Engine, writeq
@@ -137,6 +138,7 @@ class Campaign:
         """(fault spec, locus) pairs of `kind` that concern this plan."""
         out: list[tuple[str, str | None]] = []
         seats = {}
+        rep = fluent_for(self.engine, "rep")
         for prod, comp, base in self.facts("mate_seat"):
             if prod == self.scope.product:
                 seats.setdefault(comp, []).append(base)
@@ -147,7 +149,7 @@ class Campaign:
             if name == "assemble" and kind == "defective_seat":
                 comp = args[3]
                 for base in seats.get(comp, []):
-                    obj = represented(st, base)
+                    obj = represented(st, base, rep)
                     if obj is None:
                         continue
                     target = rng.choice([base, obj])
@@ -328,9 +330,10 @@ def raw(t: Any) -> str:
     return t.name if type(t) is Atom else writeq(t)
 
 
-def represented(state: State, comp: str) -> str | None:
+def represented(state: State, comp: str, rep: str) -> str | None:
+    """The object that represents `comp` in `state` (`rep`: the fluent that says so)."""
     for f in state.facts:
-        if type(f) is Struct and f.name == "represented_by" and raw(f.args[0]) == comp:
+        if type(f) is Struct and f.name == rep and raw(f.args[0]) == comp:
             return raw(f.args[1])
     return None
 

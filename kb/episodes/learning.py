@@ -20,6 +20,7 @@ from recall.kb.episodes.clustering import Cluster, Item, Step, cluster, skeleton
 from recall.kb.episodes.generalize import DemonstrationError, Generalized, generalize
 from recall.kb.episodes.situations import RecoveryGoal, Situation
 from recall.kb.operators import facts_of, translate
+from recall.kb.planning.estimates import fluent_for
 from recall.kb.planning.planner import Domain
 from recall.kb.state import State
 from recall.lang import Engine, writeq
@@ -132,7 +133,7 @@ def learn(domain: Domain, situation: Situation, plan: list[Any] | None = None) -
         steps.append(Step(gen_abs, _dedup(feats)))
     skeleton = cluster(steps, key_vars)
     episode = Episode(g.fop, g.fdg, skeleton, g, info)
-    episode.names = variable_names(episode, situation)
+    episode.names = variable_names(episode, situation, fluent_for(domain.engine, "rep"))
     return episode
 
 
@@ -259,7 +260,7 @@ def feature_holds(domain: Domain, definitions: list[tuple[Any, Any]], state: Sta
 # Names for printing: key variables after their role in the training case
 # (a component C1's object is Obj_c1), the others _10, _20, ... as Fig. 7 shows them.
 
-def variable_names(episode: Episode, situation: Situation | None) -> dict[int, str]:
+def variable_names(episode: Episode, situation: Situation | None, rep: str | None = None) -> dict[int, str]:
     names: dict[int, str] = {}
     used: set[str] = set()
     g = episode.generalized
@@ -269,9 +270,9 @@ def variable_names(episode: Episode, situation: Situation | None) -> dict[int, s
             for v in vs:
                 const_of.setdefault(id(v), c)
     represents: dict[Any, str] = {}
-    if situation is not None:
+    if situation is not None and rep is not None:
         for f in situation.failure.facts | situation.expected.facts:
-            if type(f) is Struct and f.name == "represented_by":
+            if type(f) is Struct and f.name == rep:
                 represents[f.args[1]] = f.args[0].name
     for v in variables_of(Struct("k", (episode.fop, episode.fdg))):
         c = const_of.get(id(v))

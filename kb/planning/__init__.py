@@ -6,7 +6,7 @@ searches over it, the admissible estimates, and PDDL for other planners.
   task         ground operations over compact (bitset) states
   task_cache   ground tasks kept on disk, one family per set of deferred facts
   search       best-first and depth-first search over a ground task
-  estimates    the admissible estimates of the work left
+  estimates    the admissible estimates of the work left; which fluent plays which role
   pddl         the domain and problems as PDDL, plans read back
 """
 from __future__ import annotations
@@ -16,6 +16,7 @@ from typing import TYPE_CHECKING
 from recall.kb import wing_door
 
 if TYPE_CHECKING:
+    from recall.kb.planning.estimates import fluent_for
     from recall.kb.planning.grounding import FRESH_PREFIX, Grounder
     from recall.kb.planning.pddl import plan_from_pddl, write_pddl
     from recall.kb.planning.planner import (
@@ -40,6 +41,7 @@ if TYPE_CHECKING:
     from recall.kb.planning.task import GroundingError, GroundTask
 
 _ENTRIES = {
+    "fluent_for": "estimates",
     "Domain": "planner",
     "Replay": "planner",
     "PlanResult": "planner",
@@ -66,6 +68,7 @@ _ENTRIES = {
     "write_pddl": "pddl",
 }
 __all__ = [
+    "fluent_for",
     "Domain",
     "Replay",
     "FRESH_PREFIX",

@@ -78,6 +78,16 @@ def fluent_roles(engine: Engine) -> dict[tuple[str, int], str]:
     return hit
 
 
+def fluent_for(engine: Engine, role: str) -> str:
+    """The name of the fluent that plays `role` in the kb's estimate_fluent/2
+    (planning.kb): Python asks for "the object-type fluent" and the kb says
+    that it is object_type/2."""
+    for (name, _arity), r in fluent_roles(engine).items():
+        if r == role:
+            return name
+    raise LookupError(f"the kb declares no fluent for the role {role!r} (estimate_fluent/2 in planning.kb)")
+
+
 @dataclass
 class Target:
     """What the estimate drives toward: components assembled (with sound

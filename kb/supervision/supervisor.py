@@ -31,6 +31,7 @@ from recall.kb.episodes.from_run import learn_recovery, situation_of
 from recall.kb.episodes.recovery import DEFAULT_BUDGET, operator_classes, plan_recovery
 from recall.kb.episodes.situations import GoalVocabulary, RecoveryGoal
 from recall.kb.operators import facts_of
+from recall.kb.planning.estimates import fluent_for
 from recall.kb.planning.grounding import FRESH_PREFIX, next_fresh
 from recall.kb.planning.planner import Domain, Step, default_problem, domain_for, parse_op, plan_search, problem_of
 from recall.kb.state import State
@@ -512,11 +513,12 @@ class Supervisor:
             self.progress({"event": event, **info})
 
 
-def relevant_facts(state: State, op: Any, diagnosis: Any) -> list[str]:
+def relevant_facts(engine: Engine, state: State, op: Any, diagnosis: Any) -> list[str]:
     """The believed facts about what the failure concerns -- the entities the
     diagnosis names, the objects the failed operation handles, and the
     resource that runs it (its first argument) -- what an operator looks at first."""
-    objects = {f.args[0] for f in state.facts if type(f) is Struct and f.name == "object_type"}
+    typed = fluent_for(engine, "type")
+    objects = {f.args[0] for f in state.facts if type(f) is Struct and f.name == typed}
     names: set[Any] = set()
     d = deref(diagnosis)
     if type(d) is Struct:
