@@ -9,7 +9,7 @@ does not have or with numbers out of range, an output path that cannot be
 written.
 
 With --diagnose the readings are monitored (kb/monitoring.kb and the learned
-envelope) and the first failure is diagnosed from them (kb/diagnosis.py);
+envelope) and the first failure is diagnosed from them (kb/diagnosis/diagnoser.py);
 --plot-ft draws the failed operation's force/torque trace beside the nominal
 envelope.
 """

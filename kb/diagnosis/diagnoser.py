@@ -1,7 +1,7 @@
 """Failure diagnosis from the cell's readings: a learned, readable decision tree
 plus localization from the kb's contact geometry.
 
-What the diagnoser sees is what the monitor saw (`kb.monitoring.FailureEvent`):
+What the diagnoser sees is what the monitor saw (`kb.diagnosis.monitoring.FailureEvent`):
 the failing elementary op's reading -- presence sensors, the 15 x 6
 force/torque trace, sim time -- the readings of its task op so far, and the
 believed state before the task op. Never the injected fault.
@@ -12,7 +12,7 @@ monitoring.kb), presence before and after, per F/T channel the peak, mean,
 final value, slope and time of peak, the planar force peak, the contact point
 estimated from the moments, the press travel as a fraction of the mate's
 depth. scikit-learn's DecisionTreeClassifier is induced from a labelled
-fault-injection campaign (kb/diagnosis_campaign.py); the tree is exported as
+fault-injection campaign (kb/diagnosis/campaign.py); the tree is exported as
 kb data (`diagnosis_model.kb`: `diagnosis_node/2` facts, one
 `diagnosis_rule/3` per leaf for `listing/1`, a frame per node for
 `show_frame/1`) and is read back from that file for prediction: the kb is the
@@ -224,7 +224,7 @@ class TreeModel:
                "%",
                f"% Made by: {self.info.get('command', 'recall diagnose train')}",
                "% A decision tree induced by scikit-learn's DecisionTreeClassifier from a",
-               "% labelled fault-injection campaign on the simulated cell (kb/diagnosis.py).",
+               "% labelled fault-injection campaign on the simulated cell (kb/diagnosis/diagnoser.py).",
                "%   diagnosis_feature(I, Name)           column I of the feature vector",
                "%   diagnosis_node(Id, split(Feature, Threshold, IfLE, IfGT))",
                "%   diagnosis_node(Id, leaf(Class, Confidence, Support))",

@@ -1,6 +1,6 @@
 """An episode from a recovery executed on the cell.
 
-Learning (kb/episodes.py) takes a failure situation; a supervised run has no
+Learning (kb/episodes/learning.py) takes a failure situation; a supervised run has no
 situation file, only the believed states it kept. This adapter makes the
 situation from them -- the state before the failed operation, the failure
 state the diagnosis gave, the state the plan expected -- and stores the

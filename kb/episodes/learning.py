@@ -1,8 +1,8 @@
 """Learning a failure-recovery episode from a demonstration (§3).
 
-  validate -> generalize (kb.generalize) -> abstract (the Fig. 6 taxonomy,
+  validate -> generalize (kb.episodes.generalize) -> abstract (the Fig. 6 taxonomy,
   abstract_operation/2 in op_taxonomy.kb) -> features (feature/2 in
-  features.kb) -> logarithmic clustering (kb.clustering) -> an Episode,
+  features.kb) -> logarithmic clustering (kb.episodes.clustering) -> an Episode,
   stored as failure_recovery_episode(FOp, FDg, Skeleton) plus details.
 
 Key entities are the objects and components of the key: the arguments of the

@@ -3,8 +3,8 @@ search that never gives up, and a quick answer when no recovery exists.
 
 `plan_recovery` is the entry point (the supervisor calls it directly):
 
-  1. The ground task from the failure state (kb.grounding) and the recovery
-     estimate toward the expected state (kb.estimates). If the estimate finds
+  1. The ground task from the failure state (kb.planning.grounding) and the recovery
+     estimate toward the expected state (kb.planning.estimates). If the estimate finds
      a dead end at the start -- a part type short with no feeder, say a
      defective part and no other of its type in stock -- or a fact the expected state needs
      is unreachable even with every delete ignored, or the expected state

@@ -14,7 +14,7 @@ are constants: a condition on them is decided here, so an operation on a
 broken tool is never grounded at all. A constant the kb defers
 (grounding_deferred/1: defective/1) is the exception: its conditions become
 facts of the task, so that one grounding serves every set of defects, and
-kb.task_cache.specialize decides them for each failure. When no new
+kb.planning.task_cache.specialize decides them for each failure. When no new
 fact appears, the remaining conditions of every instance (negations, all/3,
 implications, disjunctions) are compiled against the reached facts, the
 only ones a reachable state can hold:
@@ -39,7 +39,7 @@ name a part got are the same state. The pool holds `new_objects_bound/2` names
 each object ends up representing at most one component, so a plan needing
 more feeds than that wastes them); past it, no feed is offered.
 
-The result is a kb.task.GroundTask: compact states, indexed successors.
+The result is a kb.planning.task.GroundTask: compact states, indexed successors.
 """
 from __future__ import annotations
 
@@ -85,7 +85,7 @@ def changed_fluents(operators: list[Operator]) -> set[tuple[str, int]]:
 def deferred_constants(engine: Any) -> frozenset[tuple[str, int]]:
     """The constants planning.kb's grounding_deferred(Name/Arity) leaves to
     the state: facts that vary from one failure to the next (defective/1),
-    so that one grounding serves them all (kb.task_cache.specialize)."""
+    so that one grounding serves them all (kb.planning.task_cache.specialize)."""
     if ("grounding_deferred", 1) not in engine.preds:
         return frozenset()
     out = set()
@@ -113,7 +113,7 @@ class Grounder:
                  interchangeable: dict[tuple[str, int], tuple[int, ...]],
                  deferred: frozenset[tuple[str, int]] = frozenset()) -> None:
         self.engine = engine
-        # constants left to the state (kb.task_cache.specialize decides them):
+        # constants left to the state (kb.planning.task_cache.specialize decides them):
         # their conditions are compiled to facts of the task, the potential ones
         self.deferred = deferred
         self._potential: list[Any] = []

@@ -148,10 +148,10 @@ class Domain:
         self.nominal_plans: dict[tuple[frozenset, str], Any] = {}
         self._changed: set | None = None
         self._deferred: frozenset[tuple[str, int]] = frozenset()
-        # keep ground tasks on disk (kb.task_cache): only for an engine whose
+        # keep ground tasks on disk (kb.planning.task_cache): only for an engine whose
         # clauses all come from files and are not changed at run time
         self.disk_cache = False
-        self.inert: frozenset = frozenset()     # predicates no ground task depends on (kb.task_cache)
+        self.inert: frozenset = frozenset()     # predicates no ground task depends on (kb.planning.task_cache)
 
     # -- states -----------------------------------------------------------------
     def state(self, facts: Iterable[Any]) -> State:
@@ -181,7 +181,7 @@ class Domain:
         return 0
 
     def task(self, initial: State, goal: Any) -> GroundTask:
-        """The ground task from `initial` (kb.grounding), cached per state and pool size."""
+        """The ground task from `initial` (kb.planning.grounding), cached per state and pool size."""
         n = self.new_objects(goal)
         key = (initial.facts, n)
         hit = self._tasks.get(key)
@@ -191,7 +191,7 @@ class Domain:
 
     def _ground(self, initial: State, n: int) -> GroundTask:
         """The task of a family (the same constants, the deferred ones aside,
-        and the same pool), specialized to this state (kb.task_cache.specialize);
+        and the same pool), specialized to this state (kb.planning.task_cache.specialize);
         grounded once per family, and kept on disk with the exact task when
         the disk cache is on."""
         exact = task_key(self.engine, initial.facts, n, self.inert) if self.disk_cache else None
@@ -430,8 +430,8 @@ def _plan_result(problem: str | None, task: GroundTask, r: SearchResult, strateg
 def astar(domain: Domain, initial: State, goal: Any, *, problem: str | None = None,
           progress: Progress | None = None, progress_every: int = 200,
           max_expansions: int | None = None, use_estimate: bool = True, lazy: bool = True) -> PlanResult:
-    """A* on f = g + h over the ground task (kb.search.best_first), h from
-    cost_estimate/3 (kb.estimates); optimal when the estimate is admissible."""
+    """A* on f = g + h over the ground task (kb.planning.search.best_first), h from
+    cost_estimate/3 (kb.planning.estimates); optimal when the estimate is admissible."""
     t0 = time.perf_counter()
     task = domain.task(initial, goal)
     estimate = domain.estimator(task, goal) if use_estimate else (lambda bits: 0)

@@ -1,7 +1,7 @@
 """The ground task the searches run on: ground operations over compact states.
 
 A state is a Python int, one bit per ground fact the problem can reach
-(interned ids, kb.grounding computes them). An operation's precondition is a
+(interned ids, kb.planning.grounding computes them). An operation's precondition is a
 positive mask, a negative mask, "nogood" masks (sets of facts that must not
 hold together) and, rarely, a general formula; its effects are a delete and
 an add mask. Successors are indexed by precondition: each operation is filed
@@ -142,7 +142,7 @@ class GroundTask:
         self.init = init
         self.hidden = hidden              # the '$new' facts: not part of a State
         self.pool = pool
-        self.deferred = 0                 # facts of constants left to the state (kb.task_cache.specialize)
+        self.deferred = 0                 # facts of constants left to the state (kb.planning.task_cache.specialize)
         self._trigger: list[list[int]] = [[] for _ in facts]
         self._always: list[int] = []
         share = [0] * len(facts)

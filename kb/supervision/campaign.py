@@ -4,7 +4,7 @@ with random faults, scored against the injected truth.
 Each product gets a plan (the optimal one, another assembly order from the
 shipped situations, with random excursions -- put down and pick up again,
 take off and put back -- so that failures happen in many operations) and one
-fault drawn from the placements of kb.diagnosis_campaign: kind, place, seat
+fault drawn from the placements of kb.diagnosis.campaign: kind, place, seat
 and operation. The supervisor sees readings only; the cell's own log of the
 faults that acted (`truth(cell, task_index)`, given by the caller) scores
 detection and diagnosis, and the failures' (failed-op, diagnosis) families

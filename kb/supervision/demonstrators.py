@@ -4,7 +4,7 @@ programming by demonstration).
 Every mode answers `demonstrate(request)` with a `Demonstration` -- the task
 operations of a recovery -- or None:
 
-* `ScriptedDemonstrator`: demonstrations read from .kb files (kb/demonstrations.py);
+* `ScriptedDemonstrator`: demonstrations read from .kb files (kb/episodes/demonstrations.py);
 * `PlannerDemonstrator`: recall's complete unguided recovery search plays the
   expert (speed-up learning: its plan is learned like a demonstration);
 * `NoDemonstrator`: nobody; the failure is unrecoverable.
@@ -40,7 +40,7 @@ class DemonstrationRequest:
 
     domain: Domain
     failed_op: Any
-    diagnosis: Any                  # kb.diagnosis.Diagnosis
+    diagnosis: Any                  # kb.diagnosis.diagnoser.Diagnosis
     failure: State
     expected: State
     replaced_types: set[Any]

@@ -1,4 +1,4 @@
-"""Faults are drawn among the resources a problem uses (kb.diagnosis_campaign.ProblemScope)."""
+"""Faults are drawn among the resources a problem uses (kb.diagnosis.campaign.ProblemScope)."""
 from __future__ import annotations
 
 from recall.kb.diagnosis.campaign import ProblemScope
