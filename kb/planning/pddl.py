@@ -24,6 +24,11 @@ parameter that must be an unused name: `(fresh ?obj)` in the precondition,
     variables with is__C predicates and spells the quantifier out; the plan
     maps back by dropping the suffix after "__";
   * exists over static literals becomes extra parameters.
+
+Every condition, action and section is built as an s-expression (sexpr.py:
+tuples of names that _pname/_atom already escaped, Blocks for the parts laid
+out one item a line) and sexpr.write prints the files, so the parentheses
+and the layout are decided in one place.
 """
 from __future__ import annotations
 
@@ -35,6 +40,7 @@ from typing import Any
 from recall.kb.conditions import All, And, Cond, Implies, Lit, Not, Or, is_literal, negated, parse
 from recall.kb.operators import Operator
 from recall.kb.planning.planner import Domain, PlanningError, domain_for, problem_of
+from recall.kb.planning.sexpr import Block, Sexp, write
 from recall.lang import Engine, writeq
 from recall.lang.terms import Atom, Struct, Var, deref, resolve, substitute, to_list, variables_of
 
@@ -133,10 +139,10 @@ class Exporter:
         return types
 
     # -- conditions --------------------------------------------------------------
-    def _lit(self, c: Any, ctx: _Ctx) -> str:
+    def _lit(self, c: Any, ctx: _Ctx) -> Sexp:
         c = deref(c)
         if type(c) is Atom:
-            return f"({c.name})"
+            return (c.name,)
         key = (c.name, len(c.args))
         sig = self.statics.get(key)
         args = []
@@ -145,7 +151,7 @@ class Exporter:
                 continue
             a = deref(a)
             args.append(ctx.var(a) if type(a) is Var else _atom(a))
-        return "(" + " ".join([c.name] + args) + ")"
+        return (c.name, *args)
 
     def _always_true_negation(self, g: Any) -> bool:
         g = deref(g)
@@ -153,21 +159,21 @@ class Exporter:
         return key in self.fluents and key not in self.added and not any(
             (f.name, len(f.args)) == key for f in self._init_facts if type(f) is Struct)
 
-    def _cond(self, c: Any, ctx: _Ctx, bound: set[int]) -> str | None:
+    def _cond(self, c: Any, ctx: _Ctx, bound: set[int]) -> Sexp | None:
         """PDDL for a condition; None when it is always true (strips)."""
         return self._node(c if isinstance(c, Cond) else parse(c), ctx, bound)
 
-    def _node(self, c: Cond, ctx: _Ctx, bound: set[int]) -> str | None:
+    def _node(self, c: Cond, ctx: _Ctx, bound: set[int]) -> Sexp | None:
         if type(c) is And:
             parts = [p for p in (self._node(x, ctx, bound) for x in c.items) if p is not None]
             if not parts:
                 return None
-            return parts[0] if len(parts) == 1 else "(and " + " ".join(parts) + ")"
+            return parts[0] if len(parts) == 1 else ("and", *parts)
         if type(c) is Or:
             left, right = self._node(c.left, ctx, bound), self._node(c.right, ctx, bound)
             if left is None or right is None:
                 return None
-            return f"(or {left} {right})"
+            return ("or", left, right)
         if type(c) is Not:
             g = c.body
             if type(g) is Lit:
@@ -177,7 +183,7 @@ class Exporter:
                 if self.strips and type(t) is Struct and (t.name, len(t.args)) in self.fluents:
                     return self._lit(Struct("not_" + t.name, t.args), ctx)
             inner = self._node(g, ctx, bound)
-            return f"(not {inner})" if inner is not None else "(not (and))"
+            return ("not", inner if inner is not None else ("and",))
         if type(c) is All:
             x, lst = deref(c.var), deref(c.items)
             info = ctx.lists.get(id(lst))
@@ -193,14 +199,14 @@ class Exporter:
                         parts.append(p)
                 if not parts:
                     return None
-                return parts[0] if len(parts) == 1 else "(and " + " ".join(parts) + ")"
+                return parts[0] if len(parts) == 1 else ("and", *parts)
             ctx.types[id(x)] = elem
             xv = ctx.var(x)
             inner = self._node(c.body, ctx, bound | {id(x)})
             if inner is None:
                 return None
-            member = "(" + " ".join([pred] + scalars + [xv]) + ")"
-            return f"(forall ({xv} - {_pname(elem)}) (imply {member} {inner}))"
+            member = (pred, *scalars, xv)
+            return ("forall", (xv, "-", _pname(elem)), ("imply", member, inner))
         if type(c) is Implies:
             ante = c.ante.term
             free = [v for v in variables_of(ante) if id(v) not in bound]
@@ -209,16 +215,15 @@ class Exporter:
             if rhs is None:
                 return None
             lhs = self._node(c.ante, ctx, b2)
-            body = f"(imply {lhs} {rhs})" if lhs is not None else rhs
+            body = ("imply", lhs, rhs) if lhs is not None else rhs
             if free:
-                decl = " ".join(f"{ctx.var(v)} - {_pname(ctx.types.get(id(v), 'object'))}" for v in free)
-                return f"(forall ({decl}) {body})"
+                return ("forall", _typed([(ctx.var(v), _pname(ctx.types.get(id(v), "object"))) for v in free]), body)
             return body
         return self._lit(c.term, ctx)
 
     # -- actions ------------------------------------------------------------------
     def _action(self, op: Operator, pins: dict[int, Any] | None = None, suffix: str = "",
-                ground_lists: dict[int, list[Any]] | None = None) -> str:
+                ground_lists: dict[int, list[Any]] | None = None) -> Block:
         ctx = _Ctx(dict(op.varnames), {})
         types = self._types_of(op)
         ctx.types.update({k: v for k, v in types.items() if isinstance(k, int)})
@@ -230,13 +235,13 @@ class Exporter:
             params.append((ctx.var(v), _pname(ctx.types.get(id(v), "object"))))
         tmpl_ids = {id(v) for v in variables_of(tmpl)}
         bound = set(tmpl_ids)
-        pre: list[str] = []
+        pre: list[Sexp] = []
         for v in variables_of(tmpl):
             if id(v) in op.fresh:
-                pre.append(f"(fresh {ctx.var(v)})")
+                pre.append(("fresh", ctx.var(v)))
         if pins:
             for vid, const in pins.items():
-                pre.append(f"(is__{_atom(const)} ?{ctx.names[vid].lower()})")
+                pre.append((f"is__{_atom(const)}", f"?{ctx.names[vid].lower()}"))
         exist: list[tuple[str, str]] = []
         # Info: static literals (with list arguments recorded), fluents as is
         for c in op.info:
@@ -273,33 +278,28 @@ class Exporter:
             p = self._cond(c, ctx, bound)
             if p is not None:
                 pre.append(p)
-        eff: list[str] = []
+        eff: list[Sexp] = []
         for c in op.delete:
-            eff.append(f"(not {self._lit(c, ctx)})")
+            eff.append(("not", self._lit(c, ctx)))
             if self.strips and self._needs_complement(c):
                 eff.append(self._lit(Struct("not_" + deref(c).name, deref(c).args), ctx))
         for c in op.add:
             eff.append(self._lit(c, ctx))
             if self.strips and self._needs_complement(c):
-                eff.append(f"(not {self._lit(Struct('not_' + deref(c).name, deref(c).args), ctx)})")
+                eff.append(("not", self._lit(Struct("not_" + deref(c).name, deref(c).args), ctx)))
         for v in variables_of(tmpl):
             if id(v) in op.fresh:
-                eff.append(f"(not (fresh {ctx.var(v)}))")
+                eff.append(("not", ("fresh", ctx.var(v))))
         if exist and self.strips:
             params += exist
             exist = []
-        pre = [x for p in pre for x in _flatten_and(p)]
-        body = " ".join(pre) if len(pre) != 1 else pre[0]
-        precond = f"(and {body})" if len(pre) != 1 else body
+        pre = [x for p in pre for x in _conjuncts(p)]
+        precond: Sexp = pre[0] if len(pre) == 1 else ("and", *pre)
         if exist:
-            decl = " ".join(f"{n} - {t}" for n, t in exist)
-            precond = f"(exists ({decl}) {precond})"
-        name = tmpl.name + suffix
-        lines = [f"  (:action {name}",
-                 f"    :parameters ({' '.join(f'{n} - {t}' for n, t in params)})",
-                 f"    :precondition {precond}",
-                 f"    :effect (and {' '.join(eff)}))"]
-        return "\n".join(lines)
+            precond = ("exists", _typed(exist), precond)
+        return Block((":action", tmpl.name + suffix),
+                     ((":parameters", _typed(params)), (":precondition", precond), (":effect", ("and", *eff))),
+                     hang=True)
 
     def _needs_complement(self, c: Any) -> bool:
         c = deref(c)
@@ -308,7 +308,7 @@ class Exporter:
 
     # -- the files -----------------------------------------------------------------
     def export(self, problem: str, initial: Any = None, goal: Any = None,
-               extra_goal: list[str] | None = None, new_objects_goal: Any = None,
+               extra_goal: list[Sexp] | None = None, new_objects_goal: Any = None,
                forbidden: dict[tuple[str, int], list[Any]] | None = None) -> tuple[str, str]:
         """The domain and problem texts; `initial`/`goal` replace the named
         problem's (a recovery problem), `extra_goal` adds PDDL goal conditions;
@@ -333,7 +333,7 @@ class Exporter:
                         k = (g.name, len(g.args)) if type(g) is Struct else (g.name, 0)
                         if k in self.fluents and not self._always_true_negation(g):
                             self._negated.add(k)
-        actions = []
+        actions: list[Block] = []
         for op in self.domain.operators:
             if self.strips and self._has_list_quantifier(op):
                 actions.extend(self._split(op, static_facts))
@@ -343,7 +343,7 @@ class Exporter:
         first = self.domain.next_fresh(init_state)     # after the obj_N the state already has
         fresh_objs = [f"obj_{i}" for i in range(first, first + n_fresh)]
         objects: dict[str, str] = {}
-        facts_pddl: list[str] = []
+        facts_pddl: list[Sexp] = []
 
         def note(name: str, ty: str) -> None:
             if ty == "term" or _list_elem(ty):
@@ -356,22 +356,23 @@ class Exporter:
             facts_pddl.extend(self._static_fact_lines(f, note))
         for o in fresh_objs:
             objects.setdefault(o, "item")
-            facts_pddl.append(f"(fresh {o})")
+            facts_pddl.append(("fresh", o))
         goal_items = to_list(goal)
         goal_pddl = [self._fact(g, self.fluents, note) for g in goal_items] + list(extra_goal or [])
-        derived_preds, axioms = [], []
+        derived_preds: list[Sexp] = []
+        axioms: list[Sexp] = []
         for (name, arity), facts in sorted((forbidden or {}).items()):
             if not facts or self.strips:
                 continue
             sig = self.fluents[(name, arity)]
-            vs = " ".join(f"?x{i}" for i in range(arity))
-            typed_vs = " ".join(f"?x{i} - {_pname(t)}" for i, t in enumerate(sig))
-            derived_preds += [f"    (forbidden__{name} {typed_vs})", f"    (holds_forbidden__{name})"]
-            axioms.append(f"  (:derived (holds_forbidden__{name}) (exists ({typed_vs}) "
-                          f"(and (forbidden__{name} {vs}) ({name} {vs}))))")
+            vs = tuple(f"?x{i}" for i in range(arity))
+            typed_vs = _typed([(v, _pname(t)) for v, t in zip(vs, sig)])
+            forbidden_p, holds_p = f"forbidden__{name}", f"holds_forbidden__{name}"
+            derived_preds += [(forbidden_p, *typed_vs), (holds_p,)]
+            axioms.append((":derived", (holds_p,), ("exists", typed_vs, ("and", (forbidden_p, *vs), (name, *vs)))))
             for f in sorted(facts, key=writeq):
-                facts_pddl.append(f"(forbidden__{name} {' '.join(_atom(a) for a in f.args)})")
-            goal_pddl.append(f"(not (holds_forbidden__{name}))")
+                facts_pddl.append((forbidden_p, *(_atom(a) for a in f.args)))
+            goal_pddl.append(("not", (holds_p,)))
         if self.strips:
             for key in sorted(self._negated):
                 sig = self.fluents[key]
@@ -379,17 +380,17 @@ class Exporter:
                 for combo in itertools.product(*pools):
                     fact = Struct(key[0], tuple(Atom(x) for x in combo))
                     if fact not in init_state.facts:
-                        facts_pddl.append("(" + " ".join(["not_" + key[0], *combo]) + ")")
+                        facts_pddl.append(("not_" + key[0], *combo))
             for c in sorted(self._pinned_consts):
-                facts_pddl.append(f"(is__{c} {c})")
+                facts_pddl.append((f"is__{c}", c))
         types = sorted(set(objects.values()) | {_pname(t) for s in list(self.fluents.values()) +
                                                  list(self.statics.values()) for t in s
                                                  if t != "term" and not _list_elem(t)}
                        | {_pname(_list_elem(t)) for s in self.statics.values() for t in s if _list_elem(t)})
         preds = self._predicates() + derived_preds
-        reqs = ":strips :typing" if self.strips else ":adl :typing" + (" :derived-predicates" if axioms else "")
-        dom = [f"(define (domain recall_{problem})", f"  (:requirements {reqs})",
-               f"  (:types {' '.join(types)} - object)", "  (:predicates", *preds, "  )", *axioms, *actions, ")"]
+        reqs = [":strips", ":typing"] if self.strips else [":adl", ":typing"] + ([":derived-predicates"] if axioms else [])
+        sections: list[Sexp] = [(":requirements", *reqs), (":types", *types, "-", "object"),
+                                Block.of((":predicates",), preds), *axioms, *actions]
         by_type: dict[str, list[str]] = {}
         for o, t in objects.items():
             by_type.setdefault(t, []).append(o)
@@ -399,16 +400,16 @@ class Exporter:
                 consts.setdefault(t, []).append(c)
             by_type = {t: [o for o in os if o not in self._pinned_consts_types] for t, os in by_type.items()}
             by_type = {t: os for t, os in by_type.items() if os}
-            cl = [f"    {' '.join(sorted(cs))} - {t}" for t, cs in sorted(consts.items())]
-            dom[3:3] = ["  (:constants", *cl, "  )"]
-        objs = [f"    {' '.join(sorted(os))} - {t}" for t, os in sorted(by_type.items())]
-        prob = [f"(define (problem {problem})", f"  (:domain recall_{problem})", "  (:objects", *objs, "  )",
-                "  (:init", *[f"    {x}" for x in facts_pddl], "  )",
-                f"  (:goal (and {' '.join(goal_pddl)}))", ")"]
-        return "\n".join(dom) + "\n", "\n".join(prob) + "\n"
+            sections.insert(2, Block((":constants",), tuple((*sorted(cs), "-", t) for t, cs in sorted(consts.items()))))
+        dom = Block.of(("define", ("domain", f"recall_{problem}")), sections)
+        objs = tuple((*sorted(os), "-", t) for t, os in sorted(by_type.items()))
+        prob = Block.of(("define", ("problem", problem)),
+                        [(":domain", f"recall_{problem}"), Block((":objects",), objs), Block.of((":init",), facts_pddl),
+                         (":goal", ("and", *goal_pddl))])
+        return write(dom) + "\n", write(prob) + "\n"
 
-    def _predicates(self) -> list[str]:
-        out = []
+    def _predicates(self) -> list[Sexp]:
+        out: list[Sexp] = []
         for (name, _), sig in sorted(self.fluents.items()):
             out.append(_pred_decl(name, sig))
             if self.strips and (name, len(sig)) in self._negated:
@@ -420,22 +421,22 @@ class Exporter:
                 el = _list_elem(t)
                 if el:
                     out.append(_pred_decl(f"{name}_l{i + 1}", scal + [el]))
-        out.append("    (fresh ?o - item)")
+        out.append(("fresh", "?o", "-", "item"))
         if self.strips:
             for c in sorted(self._pinned_consts_types):
-                out.append(f"    (is__{c} ?x - {self._pinned_consts_types[c]})")
+                out.append((f"is__{c}", "?x", "-", self._pinned_consts_types[c]))
         return out
 
-    def _fact(self, f: Any, sigs: dict, note: Any) -> str:
+    def _fact(self, f: Any, sigs: dict, note: Any) -> Sexp:
         f = deref(f)
         if type(f) is Atom:
-            return f"({f.name})"
+            return (f.name,)
         sig = sigs.get((f.name, len(f.args)), ())
         args = []
         for a, ty in zip(f.args, sig):
             note(_atom(a), ty)
             args.append(_atom(a))
-        return "(" + " ".join([f.name] + args) + ")"
+        return (f.name, *args)
 
     def _static_facts(self) -> list[Any]:
         out = []
@@ -448,7 +449,7 @@ class Exporter:
                 out.append(resolve(goal))
         return out
 
-    def _static_fact_lines(self, f: Any, note: Any) -> list[str]:
+    def _static_fact_lines(self, f: Any, note: Any) -> list[Sexp]:
         sig = self.statics[(f.name, len(f.args))]
         scal = []
         for a, ty in zip(f.args, sig):
@@ -456,13 +457,13 @@ class Exporter:
                 continue
             note(_atom(a), ty)
             scal.append(_atom(a))
-        lines = ["(" + " ".join([f.name] + scal) + ")"]
+        lines: list[Sexp] = [(f.name, *scal)]
         for i, (a, ty) in enumerate(zip(f.args, sig)):
             el = _list_elem(ty)
             if el:
                 for m in to_list(a) or []:
                     note(_atom(m), el)
-                    lines.append("(" + " ".join([f"{f.name}_l{i + 1}"] + scal + [_atom(m)]) + ")")
+                    lines.append((f"{f.name}_l{i + 1}", *scal, _atom(m)))
         return lines
 
     # -- strips splitting ---------------------------------------------------------
@@ -472,7 +473,7 @@ class Exporter:
     def _has_list_quantifier(self, op: Operator) -> bool:
         return any(_list_vars_of(c, self.statics) for c in op.info)
 
-    def _split(self, op: Operator, static_facts: list[Any]) -> list[str]:
+    def _split(self, op: Operator, static_facts: list[Any]) -> list[Block]:
         """One action per ground instance of the static Info literals that bind lists."""
         if not hasattr(self, "_pc"):
             self._pinned_consts, self._pinned_consts_types, self._pc = set(), {}, True
@@ -530,24 +531,17 @@ class Exporter:
         return out
 
 
-def _flatten_and(p: str) -> list[str]:
-    """The conjuncts of '(and A B ...)' (recursively), or [p]."""
-    if not p.startswith("(and "):
-        return [p]
-    inner = p[5:-1]
-    parts, depth, start = [], 0, None
-    for i, ch in enumerate(inner):
-        if ch == "(":
-            if depth == 0:
-                start = i
-            depth += 1
-        elif ch == ")":
-            depth -= 1
-            if depth == 0 and start is not None:
-                parts.append(inner[start:i + 1])
-    return [x for q in parts for x in _flatten_and(q)]
+def _conjuncts(p: Sexp) -> list[Sexp]:
+    """The conjuncts of (and A B ...) (recursively), or [p]: an action's
+    precondition is one flat conjunction however its conditions nest."""
+    if type(p) is tuple and p and p[0] == "and":
+        return [x for q in p[1:] for x in _conjuncts(q)]
+    return [p]
 
 
+def _typed(pairs: list[tuple[str, str]]) -> tuple[str, ...]:
+    """A typed variable list, ?a - t ?b - u, flat as PDDL writes it."""
+    return tuple(x for n, t in pairs for x in (n, "-", t))
 
 
 def _list_vars_of(c: Any, statics: dict) -> list[Any]:
@@ -567,9 +561,8 @@ def _is_list_or_term_var(c: Any, v: Var, sig: tuple) -> bool:
     return False
 
 
-def _pred_decl(name: str, sig: Any) -> str:
-    args = " ".join(f"?a{i} - {_pname(t)}" for i, t in enumerate(sig))
-    return f"    ({name}{' ' + args if args else ''})"
+def _pred_decl(name: str, sig: Any) -> Sexp:
+    return (name, *_typed([(f"?a{i}", _pname(t)) for i, t in enumerate(sig)]))
 
 
 def write_pddl(engine: Engine, problem: str, outdir: str, strips: bool = False) -> tuple[Path, Path]:
@@ -608,11 +601,11 @@ def write_recovery_problem(engine: Engine, situation: Any, goal: Any, outdir: st
         if any(typed[o] in goal.types for o in objs):
             continue
         keep.append(f)
-    replace = [f"(not (represented_by {_atom(f.args[0])} {_atom(f.args[1])}))"
-               for f in sorted(situation.failure.facts, key=writeq)
-               if type(f) is Struct and f.name == "represented_by" and f.args[1] in unusable]
-    extra = [f"(assembled {' '.join(_atom(a) for a in f.args)})" for f in sorted(situation.expected.facts, key=writeq)
-             if type(f) is Struct and f.name == "assembled" and f not in keep]
+    replace: list[Sexp] = [("not", ("represented_by", _atom(f.args[0]), _atom(f.args[1])))
+                           for f in sorted(situation.failure.facts, key=writeq)
+                           if type(f) is Struct and f.name == "represented_by" and f.args[1] in unusable]
+    extra: list[Sexp] = [("assembled", *(_atom(a) for a in f.args)) for f in sorted(situation.expected.facts, key=writeq)
+                         if type(f) is Struct and f.name == "assembled" and f not in keep]
     # a sound object of a replaced type that the expected state names is no
     # leftover: it may not be left in a leftover place it is not expected in
     # (it goes back on, or into stock)
@@ -632,32 +625,32 @@ def write_recovery_problem(engine: Engine, situation: Any, goal: Any, outdir: st
             left[key] = left.get(key, 0) + 1
     unusable_names = sorted(vocab.unusable)
     for (name, rest, part), n in sorted(left.items()):
-        vs = [f"?s{i}" for i in range(n)]
-        conds = []
+        vs = tuple(f"?s{i}" for i in range(n))
+        conds: list[Sexp] = []
         for v in vs:
-            conds.append(f"({' '.join([name, v, *rest])})")
-            conds.append(f"({vocab.typed} {v} {part})")
-            conds.extend(f"(not ({u} {v}))" for u in unusable_names)
-        conds.extend(f"(not (= {a} {b}))" for i, a in enumerate(vs) for b in vs[i + 1:])
-        extra.append(f"(exists ({' '.join(vs)}) (and {' '.join(conds)}))")
+            conds.append((name, v, *rest))
+            conds.append((vocab.typed, v, part))
+            conds.extend(("not", (u, v)) for u in unusable_names)
+        conds.extend(("not", ("=", a, b)) for i, a in enumerate(vs) for b in vs[i + 1:])
+        extra.append(("exists", vs, ("and", *conds)))
     # recall compares the facts that name no object exactly: none may hold that the expected state lacks
     objects = set(typed) | {f.args[0] for f in situation.failure.facts if type(f) is Struct and f.name == vocab.typed}
     objects |= set(task.pool)
     for f in task.facts:
         if type(f) is Struct and f.name in domain.fluents_by_name and f not in goal.required \
                 and not any(a in objects for a in f.args) and (f.name, len(f.args)) in domain.fluents:
-            extra.append(f"(not {_lit_text(f)})")
+            extra.append(("not", _ground_lit(f)))
     return _write(*Exporter(engine).export(str(situation.id), situation.failure, mklist(keep),
                                            replace + extra, new_objects_goal=mklist(sorted(situation.expected.facts,
                                                                                            key=writeq)),
                                            forbidden=forbidden), outdir)
 
 
-def _lit_text(f: Any) -> str:
+def _ground_lit(f: Any) -> Sexp:
     f = deref(f)
     if type(f) is Atom:
-        return f"({f.name})"
-    return "(" + " ".join([f.name] + [_atom(a) for a in f.args]) + ")"
+        return (f.name,)
+    return (f.name, *(_atom(a) for a in f.args))
 
 
 def plan_from_pddl(lines: list[str]) -> list[str]:
