@@ -39,6 +39,7 @@ from typing import Any
 
 from recall.kb.conditions import All, And, Cond, Implies, Lit, Not, Or, is_literal, negated, parse
 from recall.kb.operators import Operator
+from recall.kb.planning.estimates import fluent_for
 from recall.kb.planning.planner import Domain, PlanningError, domain_for, problem_of
 from recall.kb.planning.sexpr import Block, Sexp, write
 from recall.lang import Engine, writeq
@@ -601,11 +602,13 @@ def write_recovery_problem(engine: Engine, situation: Any, goal: Any, outdir: st
         if any(typed[o] in goal.types for o in objs):
             continue
         keep.append(f)
-    replace: list[Sexp] = [("not", ("represented_by", _atom(f.args[0]), _atom(f.args[1])))
+    rep, assembled = fluent_for(engine, "rep"), fluent_for(engine, "assembled")
+    replace: list[Sexp] = [("not", (_pname(rep), _atom(f.args[0]), _atom(f.args[1])))
                            for f in sorted(situation.failure.facts, key=writeq)
-                           if type(f) is Struct and f.name == "represented_by" and f.args[1] in unusable]
-    extra: list[Sexp] = [("assembled", *(_atom(a) for a in f.args)) for f in sorted(situation.expected.facts, key=writeq)
-                         if type(f) is Struct and f.name == "assembled" and f not in keep]
+                           if type(f) is Struct and f.name == rep and f.args[1] in unusable]
+    extra: list[Sexp] = [(_pname(assembled), *(_atom(a) for a in f.args))
+                         for f in sorted(situation.expected.facts, key=writeq)
+                         if type(f) is Struct and f.name == assembled and f not in keep]
     # a sound object of a replaced type that the expected state names is no
     # leftover: it may not be left in a leftover place it is not expected in
     # (it goes back on, or into stock)
