@@ -158,14 +158,16 @@ def _run(args: argparse.Namespace) -> int:
     monitoring = _Monitoring(terms, args.problem, engine) if args.diagnose or args.plot_ft else None
     gif = bool(args.render) and args.render.lower().endswith(".gif")
     cell = Cell(layout, faults, seed=args.seed, frame_every=0.25 if gif else None)
-    start = cell.presence()
     from . import progress
+    result = None
     try:
         with progress.bar(f"simulating {args.problem}", len(items), enabled=progress.wanted_for(args)) as cb:
-            report = run_task_ops(cell, items, progress=cb)
+            if monitoring is None:
+                report = run_task_ops(cell, items, progress=cb)
+            else:
+                report, result = monitoring.run(cell, [op for op, _ in lines], progress=cb)
     except UnknownOperation as e:
         raise UsageError(str(e)) from None
-    result = monitoring.analyse(report, start) if monitoring else None
     if args.render:
         from recall.sim.render import save_gif, save_png
         if gif:
@@ -208,25 +210,35 @@ class _Monitoring:
         if not run.ok:
             raise UsageError(f"--diagnose needs a valid plan: step {run.failed_at + 1} {writeq(run.failed_op)}: "
                              f"{run.check.message}")
+        self.domain = domain
         self.states = run.states
+        self.steps = run.steps
         self.monitor = Monitor(self.engine)
         self.diagnoser = Diagnoser(self.engine, monitor=self.monitor)
 
-    def analyse(self, report: Any, start: dict[str, Any]) -> tuple[Any, Any]:
-        """The first failure event of the run and its diagnosis."""
-        before = start
-        for i, rec in enumerate(report.ops):
-            ev = self.monitor.check_task(self.terms[i], rec.readings, before, self.states[i],
-                                         complete=rec.completed)
-            if ev is None and rec.completed:
-                devs = self.monitor.check_belief(self.states[i + 1], rec.readings[-1].presence)
-                if devs:
-                    from recall.kb.diagnosis import FailureEvent
-                    ev = FailureEvent(self.terms[i], ("belief",), rec.readings[-1], before, devs, rec.readings)
-            if ev is not None:
-                return ev, self.diagnoser.diagnose(ev, self.terms[i], self.states[i])
-            before = rec.readings[-1].presence if rec.readings else before
-        return None, None
+    def run(self, cell: Any, labels: list[str], progress: Any = None) -> tuple[Any, tuple[Any, Any]]:
+        """The plan on the cell through the supervisor's monitored dispatcher
+        (diagnosis.Dispatcher): the run stops at the first failure event, as
+        a supervised cell does, and the event is diagnosed. Returns the run's
+        report and (event, diagnosis), both None when nothing failed."""
+        import time
+
+        from recall.kb.diagnosis import Dispatcher
+        from recall.sim.executor import TaskRecord, finish_report
+
+        dispatcher = Dispatcher(self.domain, self.monitor, cell, self.states[0])
+        t0, w0 = cell.t, time.perf_counter()
+        records: list[Any] = []
+        for i, step in enumerate(self.steps):
+            if progress is not None:
+                progress({"done": i, "item": labels[i], "total": len(self.steps)})
+            done = dispatcher.run(step)
+            complete = done.event is None and all(r.completed for r in done.readings)
+            records.append(TaskRecord(labels[i], done.readings, complete))
+            if done.event is not None:
+                diagnosis = self.diagnoser.diagnose(done.event, self.terms[i], self.states[i])
+                return finish_report(cell, records, t0, w0), (done.event, diagnosis)
+        return finish_report(cell, records, t0, w0), (None, None)
 
     def plot(self, report: Any, result: Any, path: str) -> None:
         from recall.lang import writeq

@@ -107,6 +107,12 @@ def run_task_ops(cell: CellProtocol, items: Iterable[tuple[Any, Sequence[Any]]],
         records.append(TaskRecord(label, readings, ok))
         if not ok:
             break
+    return finish_report(cell, records, t0, w0)
+
+
+def finish_report(cell: CellProtocol, records: list[TaskRecord], t0: float, w0: float) -> RunReport:
+    """The report of a run that started at cell time `t0`, wall time `w0`
+    (also for a run another dispatcher drove: the supervisor's, monitored)."""
     wall = time.perf_counter() - w0
     pres = cell.presence()
     final = {"assembled": cell.assembled(), "tool": pres.get("tool"),
