@@ -138,8 +138,6 @@ def learn(domain: Domain, situation: Situation, plan: list[Any] | None = None) -
 
 
 def _feature_value_types(engine: Engine) -> set[str]:
-    if ("feature_value_type", 1) not in engine.preds:
-        return set()
     return {writeq(t) for (t,) in facts_of(engine, "feature_value_type", None)}
 
 

@@ -86,8 +86,6 @@ def deferred_constants(engine: Any) -> frozenset[tuple[str, int]]:
     """The constants planning.kb's grounding_deferred(Name/Arity) leaves to
     the state: facts that vary from one failure to the next (defective/1),
     so that one grounding serves them all (kb.planning.task_cache.specialize)."""
-    if ("grounding_deferred", 1) not in engine.preds:
-        return frozenset()
     out = set()
     sig = Var()
     for _ in engine.run(Struct("grounding_deferred", (sig,))):

@@ -134,9 +134,7 @@ class Domain:
         self.by_name = {op.name: op for op in self.operators}
         self.by_key = {op.key: op for op in self.operators}
         compile_operators(engine, self.operators)
-        types = set()
-        if ("interchangeable", 1) in engine.preds:
-            types = {writeq(t) for (t,) in facts_of(engine, "interchangeable", None)}
+        types = {writeq(t) for (t,) in facts_of(engine, "interchangeable", None)}
         positions = {k: tuple(i for i, t in enumerate(ts) if t in types)
                      for k, ts in self.fluents.items()}
         self.canon = Canonicalizer({k: v for k, v in positions.items() if v})
@@ -172,8 +170,6 @@ class Domain:
     def new_objects(self, goal: Any) -> int:
         """How many new objects a plan toward `goal` (a fact list) may create
         (planning.kb's new_objects_bound/2; none when the kb does not say)."""
-        if ("new_objects_bound", 2) not in self.engine.preds:
-            return 0
         n = Var()
         for _ in self.engine.run(Struct("new_objects_bound", (goal, n))):
             v = deref(n)

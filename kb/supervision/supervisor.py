@@ -157,8 +157,7 @@ class Supervisor:
         self.budget = budget
         self.progress = progress
         self.vocab = GoalVocabulary.of(self.engine)
-        self.first_classes = ({writeq(c) for (c,) in facts_of(self.engine, "recovery_runs_first", None)}
-                              if ("recovery_runs_first", 1) in self.engine.preds else set())
+        self.first_classes = {writeq(c) for (c,) in facts_of(self.engine, "recovery_runs_first", None)}
         self.init, self.goal = problem_of(self.engine, self.domain, self.problem)
         self.dispatch = Dispatcher(self.domain, self.monitor, cell, self.init)
         self.failures: list[FailureRecord] = []
