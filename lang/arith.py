@@ -10,7 +10,8 @@ import time
 from collections.abc import Callable
 from typing import Any
 
-from .engine import PrologError, domain_error, evaluation_error, instantiation_error, type_error
+from .errors import PrologError
+from .iso_errors import domain_error, evaluation_error, instantiation_error, type_error
 from .memory import reserve_bits
 from .terms import NIL, Atom, PString, Struct, Var, deref
 

@@ -7,14 +7,17 @@ predicates it defined before.
 from __future__ import annotations
 
 import os
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from .engine import Engine, PrologThrow
 from .errors import Halt, InferenceLimitExceeded, Interrupted, PrologError, RecallError, SourceReadError, read_source
 from .errors_text import describe
+from .iso_errors import PrologThrow
 from .parse_cache import cached_read, save_codes
 from .reader import Clause, FrameText, ReadContext, read_items
 from .terms import Atom, Struct, deref, to_list
+
+if TYPE_CHECKING:
+    from .machine import Machine
 
 
 class LoadError(RecallError):
@@ -45,7 +48,7 @@ def _apply_op_directive() -> Any:
     return on_clause
 
 
-def consult_text(engine: Engine, text: str, source: str = "user", library: bool = False) -> None:
+def consult_text(engine: Machine, text: str, source: str = "user", library: bool = False) -> None:
     ops = engine.ops.copy()
     flags = dict(engine.flags)
     items = cached_read(read_items, text, source, ops, flags, _apply_op_directive())
@@ -104,11 +107,11 @@ def _clause_key(term: Any) -> tuple[str, int] | None:
     return None
 
 
-def _load_error(engine: Engine, source: str, line: int, message: str) -> RecallError:
+def _load_error(engine: Machine, source: str, line: int, message: str) -> RecallError:
     return LoadError(f"{source}:{line}: {message}")
 
 
-def _directive(engine: Engine, goal: Any, source: str, line: int) -> None:
+def _directive(engine: Machine, goal: Any, source: str, line: int) -> None:
     goal = deref(goal)
     if type(goal) is Struct and goal.name == "initialization":
         when = deref(goal.args[1]).name if len(goal.args) == 2 and type(deref(goal.args[1])) is Atom else "now"
@@ -130,7 +133,7 @@ def _directive(engine: Engine, goal: Any, source: str, line: int) -> None:
         engine.warn(f"Warning: {source}:{line}:\nWarning:    Goal (directive) failed: user:{writeq(goal)}")
 
 
-def consult_file(engine: Engine, path: str) -> str:
+def consult_file(engine: Machine, path: str) -> str:
     """Consult a file; returns the path used. `foo` finds `foo.pl` or `foo.kb`."""
     resolved = resolve_path(path)
     try:
@@ -150,15 +153,15 @@ def resolve_path(path: str) -> str:
     raise LoadError(f"{path}: no such file")
 
 
-def run_initialization(engine: Engine) -> list[tuple[Any, str, int, str]]:
+def run_initialization(engine: Machine) -> list[tuple[Any, str, int, str]]:
     """The queued initialization/1 goals (to be run by the caller, in order)."""
     goals = engine.initialization_goals
     engine.initialization_goals = []
     return goals
 
 
-def install(engine: Engine) -> None:
-    def consult(e: Engine, a: tuple) -> bool:
+def install(engine: Machine) -> None:
+    def consult(e: Machine, a: tuple) -> bool:
         spec = deref(a[0])
         files = to_list(spec)
         for f in (files if files is not None else [spec]):

@@ -5,7 +5,7 @@ from __future__ import annotations
 from typing import Any
 
 from . import arith
-from .engine import PrologThrow
+from .iso_errors import PrologThrow
 from .terms import Atom, PString, Struct, Var, to_list
 from .textutil import text_of
 from .writer import Writer, format_int

@@ -23,13 +23,16 @@ from __future__ import annotations
 
 from collections.abc import Iterator
 from dataclasses import dataclass, field
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from .engine import Engine, PrologThrow, copy_term, existence_error, instantiation_error, type_error
+from .iso_errors import PrologThrow, existence_error, instantiation_error, type_error
 from .reader import FrameText
 from .streams import output
-from .terms import Atom, PString, Struct, Var, count_variables, deref, resolve, to_list, variables_of
+from .terms import Atom, PString, Struct, Var, copy_term, count_variables, deref, resolve, to_list, variables_of
 from .writer import Writer
+
+if TYPE_CHECKING:
+    from .machine import Machine
 
 DEMON_KINDS = ("if_needed", "if_added", "if_removed", "if_changed")
 
@@ -70,7 +73,7 @@ def detach(term: Any, names: dict[str, Var] | None = None) -> Value:
 
 
 class FrameStore:
-    def __init__(self, engine: Engine) -> None:
+    def __init__(self, engine: Machine) -> None:
         self.engine = engine
         self.frames: dict[str, Frame] = {}
         self.relations: dict[str, Relation] = {
@@ -336,16 +339,16 @@ def _atom_text(name: str) -> str:
 # ---------------------------------------------------------------------------
 # The Golog predicates.
 
-def frame_store(engine: Engine) -> FrameStore:
+def frame_store(engine: Machine) -> FrameStore:
     if engine.frames is None:
         engine.frames = FrameStore(engine)
     return engine.frames
 
 
-def install(engine: Engine) -> None:
+def install(engine: Machine) -> None:
     det, nondet = engine.det, engine.nondet
 
-    def store(e: Engine) -> FrameStore:
+    def store(e: Machine) -> FrameStore:
         return frame_store(e)
 
     det("new_frame", 1)(lambda e, a: store(e).new_frame(_atom_name(a[0])) or True)
@@ -357,7 +360,7 @@ def install(engine: Engine) -> None:
     det("replace_value", 4)(lambda e, a: store(e).replace_value(_atom_name(a[0]), _atom_name(a[1]), a[2], a[3]))
 
     @det("new_relation", 3)
-    def _(e: Engine, a: tuple) -> bool:
+    def _(e: Machine, a: tuple) -> bool:
         transitive = _atom_name(a[1])
         if transitive not in ("transitive", "intransitive"):
             raise PrologThrow(Struct("error", (Struct("domain_error", (Atom("transitivity"), a[1])), Var())))
@@ -368,7 +371,7 @@ def install(engine: Engine) -> None:
         return True
 
     @det("new_demon", 4)
-    def _(e: Engine, a: tuple) -> bool:
+    def _(e: Machine, a: tuple) -> bool:
         frame, slot, kind, pred = (_atom_name(x) for x in a)
         if kind not in DEMON_KINDS:
             raise PrologThrow(Struct("error", (Struct("domain_error", (Atom("demon_kind"), a[2])), Var())))
@@ -376,7 +379,7 @@ def install(engine: Engine) -> None:
         return True
 
     @det("slot_layout", 2)
-    def _(e: Engine, a: tuple) -> bool:
+    def _(e: Machine, a: tuple) -> bool:
         labels = to_list(a[1])
         if labels is None:
             raise type_error("list", a[1])
@@ -384,7 +387,7 @@ def install(engine: Engine) -> None:
         return True
 
     @nondet("is_frame", 1)
-    def _(e: Engine, a: tuple) -> Iterator[bool]:
+    def _(e: Machine, a: tuple) -> Iterator[bool]:
         f = deref(a[0])
         if type(f) is Atom:
             if f.name in store(e).frames:
@@ -397,7 +400,7 @@ def install(engine: Engine) -> None:
             e.undo_to(mark)
 
     def _values(local: bool) -> Any:
-        def impl(e: Engine, a: tuple) -> Iterator[bool]:
+        def impl(e: Machine, a: tuple) -> Iterator[bool]:
             s = store(e)
             frame_t, slot_t = deref(a[0]), deref(a[1])
             frames = [frame_t.name] if type(frame_t) is Atom else list(s.frames) if type(frame_t) is Var else None
@@ -439,7 +442,7 @@ def install(engine: Engine) -> None:
     nondet("get_local_value", 3)(_values(True))
 
     @nondet("related", 3)
-    def _(e: Engine, a: tuple) -> Iterator[bool]:
+    def _(e: Machine, a: tuple) -> Iterator[bool]:
         """related(Frame, Relation, Other): Other reachable through Relation
         (transitively if the relation is transitive)."""
         s = store(e)
@@ -462,7 +465,7 @@ def install(engine: Engine) -> None:
             e.undo_to(mark)
 
     @det("send", 3)
-    def _(e: Engine, a: tuple) -> bool:
+    def _(e: Machine, a: tuple) -> bool:
         """send(Frame, Method, Args): call the predicate the method slot names
         with the frame and the arguments (a list is spread, anything else is one argument)."""
         s = store(e)
@@ -477,18 +480,18 @@ def install(engine: Engine) -> None:
         return _call_keep(e, goal)
 
     @det("show_frame", 1)
-    def _(e: Engine, a: tuple) -> bool:
+    def _(e: Machine, a: tuple) -> bool:
         output(e).write(store(e).show(_atom_name(a[0])) + "\n")
         return True
 
     @det("show_frame", 2)
-    def _(e: Engine, a: tuple) -> bool:
+    def _(e: Machine, a: tuple) -> bool:
         mode = _atom_name(a[1])
         output(e).write(store(e).show(_atom_name(a[0]), inherited=mode == "inherited") + "\n")
         return True
 
 
-def _call_keep(e: Engine, goal: Any) -> bool:
+def _call_keep(e: Machine, goal: Any) -> bool:
     """Run `goal` once and keep its bindings (the caller's query owns them)."""
     gen = e._machine(goal)
     for _ in gen:

@@ -3,8 +3,11 @@ from __future__ import annotations
 
 import functools
 from pathlib import Path
+from typing import TYPE_CHECKING
 
-from .engine import Engine
+if TYPE_CHECKING:
+    from .machine import Machine
+
 
 
 @functools.lru_cache(maxsize=1)
@@ -14,7 +17,7 @@ def _library_text() -> str:
     return Path(__file__).with_name("library.pl").read_text(encoding="utf-8")
 
 
-def load(engine: Engine) -> None:
+def load(engine: Machine) -> None:
     from . import consult
     consult.install(engine)
     consult.consult_text(engine, _library_text(), "library", library=True)

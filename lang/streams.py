@@ -18,12 +18,7 @@ import sys
 from collections.abc import Callable
 from typing import Any
 
-from .engine import (
-    domain_error,
-    existence_error,
-    instantiation_error,
-    permission_error,
-)
+from .iso_errors import domain_error, existence_error, instantiation_error, permission_error
 from .terms import Atom, Struct, Var, deref
 
 STREAM = "$stream"

@@ -530,6 +530,18 @@ def _rebuild_safe(t: Any, on_var: Any, combine: Any, cut: Any) -> Any:
     return results[0]
 
 
+def copy_term(term: Any, mapping: dict[int, Var] | None = None) -> Any:
+    """A copy with fresh variables (`mapping` may preset some: id -> term)."""
+    m = mapping if mapping is not None else {}
+
+    def fresh(v: Var) -> Any:
+        new = m.get(id(v))
+        if new is None:
+            new = m[id(v)] = Var()
+        return new
+    return rebuild(term, fresh)
+
+
 def substitute(t: Any, mapping: dict[int, Any]) -> Any:
     """`t` with each unbound variable replaced by mapping[id(var)] where it has one."""
     return rebuild(t, lambda v: mapping.get(id(v), v))

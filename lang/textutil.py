@@ -3,7 +3,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from .engine import instantiation_error, representation_error, type_error
+from .iso_errors import instantiation_error, representation_error, type_error
 from .terms import NIL, Atom, PString, Struct, Var, deref, list_items, mklist
 from .writer import format_float
 

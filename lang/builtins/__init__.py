@@ -9,11 +9,16 @@ predicate registered twice fails here, at import.
 """
 from __future__ import annotations
 
-from ..engine import CONTROL, Engine
+from typing import TYPE_CHECKING
+
+from ..dispatch import CONTROL
 from . import arith, atoms, control, db, flags, lists, streams, terms
 from .db import body_term
 from .registry import merge
 from .terms import compare_terms, sort_key
+
+if TYPE_CHECKING:
+    from ..machine import Machine
 
 FAMILIES = (terms, arith, atoms, lists, db, control, streams, flags)
 
@@ -24,7 +29,7 @@ _body_term = body_term
 __all__ = ["TABLE", "install", "compare_terms", "sort_key", "body_term", "_body_term"]
 
 
-def install(e: Engine) -> None:
+def install(e: Machine) -> None:
     from ..streams import table
     for key, (kind, fn) in TABLE.items():
         e.set_entry(key, kind, fn)

@@ -4,53 +4,58 @@ from __future__ import annotations
 
 import math
 from collections.abc import Iterator
+from typing import TYPE_CHECKING
 
 from .. import arith
-from ..engine import LAST, Engine, instantiation_error, type_error
+from ..dispatch import LAST
+from ..iso_errors import instantiation_error, type_error
 from ..terms import Atom, Var, deref
 from .checks import int_arg, var_or, var_or_nonneg_int
 from .registry import Registry
+
+if TYPE_CHECKING:
+    from ..machine import Machine
 
 BUILTINS = Registry("arith")
 
 
 @BUILTINS.det("is", 2)
-def bi_is(e: Engine, a: tuple) -> bool:
+def bi_is(e: Machine, a: tuple) -> bool:
     return e.unify(a[0], arith.evaluate(a[1]))
 
 
 @BUILTINS.det("=:=", 2)
-def bi_arith_equal(e: Engine, a: tuple) -> bool:
+def bi_arith_equal(e: Machine, a: tuple) -> bool:
     return arith.compare_numbers(a[0], a[1]) == 0
 
 
 @BUILTINS.det("=\\=", 2)
-def bi_arith_not_equal(e: Engine, a: tuple) -> bool:
+def bi_arith_not_equal(e: Machine, a: tuple) -> bool:
     return arith.compare_numbers(a[0], a[1]) != 0
 
 
 @BUILTINS.det("<", 2)
-def bi_arith_less(e: Engine, a: tuple) -> bool:
+def bi_arith_less(e: Machine, a: tuple) -> bool:
     return arith.compare_numbers(a[0], a[1]) < 0
 
 
 @BUILTINS.det(">", 2)
-def bi_arith_greater(e: Engine, a: tuple) -> bool:
+def bi_arith_greater(e: Machine, a: tuple) -> bool:
     return arith.compare_numbers(a[0], a[1]) > 0
 
 
 @BUILTINS.det("=<", 2)
-def bi_arith_less_equal(e: Engine, a: tuple) -> bool:
+def bi_arith_less_equal(e: Machine, a: tuple) -> bool:
     return arith.compare_numbers(a[0], a[1]) <= 0
 
 
 @BUILTINS.det(">=", 2)
-def bi_arith_greater_equal(e: Engine, a: tuple) -> bool:
+def bi_arith_greater_equal(e: Machine, a: tuple) -> bool:
     return arith.compare_numbers(a[0], a[1]) >= 0
 
 
 @BUILTINS.det("succ", 2)
-def bi_succ(e: Engine, a: tuple) -> bool:
+def bi_succ(e: Machine, a: tuple) -> bool:
     x = var_or_nonneg_int(a[0])
     y = var_or_nonneg_int(a[1])
     if type(x) is int:
@@ -61,7 +66,7 @@ def bi_succ(e: Engine, a: tuple) -> bool:
 
 
 @BUILTINS.det("plus", 3)
-def bi_plus(e: Engine, a: tuple) -> bool:
+def bi_plus(e: Machine, a: tuple) -> bool:
     x, y, z = (var_or(t, "integer", (int,)) for t in a)
     if type(x) is int and type(y) is int:
         return e.unify(z, x + y)
@@ -73,7 +78,7 @@ def bi_plus(e: Engine, a: tuple) -> bool:
 
 
 @BUILTINS.nondet("between", 3)
-def bi_between(e: Engine, a: tuple) -> Iterator[bool]:
+def bi_between(e: Machine, a: tuple) -> Iterator[bool]:
     lo = int_arg(a[0])
     hi_t = deref(a[1])
     if type(hi_t) is Atom and hi_t.name in ("inf", "infinite"):

@@ -5,19 +5,11 @@ type_error."""
 from __future__ import annotations
 
 from collections.abc import Iterator
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from ..engine import (
-    LAST,
-    Engine,
-    PrologThrow,
-    domain_error,
-    instantiation_error,
-    representation_error,
-    syntax_error,
-    type_error,
-)
+from ..dispatch import LAST
 from ..errors import PrologSyntaxError
+from ..iso_errors import PrologThrow, domain_error, instantiation_error, representation_error, syntax_error, type_error
 from ..terms import NIL, Atom, PString, Struct, Var, deref, list_items, mklist
 from ..textutil import chars, codes, parse_number, text_of
 from ..writer import Writer
@@ -33,6 +25,9 @@ from .checks import (
 )
 from .registry import Registry
 
+if TYPE_CHECKING:
+    from ..machine import Machine
+
 BUILTINS = Registry("atoms")
 
 
@@ -45,30 +40,30 @@ def _var_or_text(t: Any, kind: str = "atom") -> Any:
 # ISO atom processing.
 
 @BUILTINS.det("atom_length", 2)
-def bi_atom_length(e: Engine, a: tuple) -> bool:
+def bi_atom_length(e: Machine, a: tuple) -> bool:
     text = text_arg(a[0])
     n = var_or_nonneg_int(a[1])
     return e.unify(n, len(text))
 
 
 @BUILTINS.det("string_length", 2)
-def bi_string_length(e: Engine, a: tuple) -> bool:
+def bi_string_length(e: Machine, a: tuple) -> bool:
     text = text_of(a[0], "string")
     n = var_or_nonneg_int(a[1])
     return e.unify(n, len(text))
 
 
 @BUILTINS.nondet("atom_concat", 3)
-def bi_atom_concat(e: Engine, a: tuple) -> Iterator[bool]:
+def bi_atom_concat(e: Machine, a: tuple) -> Iterator[bool]:
     yield from _concat(e, a, Atom)
 
 
 @BUILTINS.nondet("string_concat", 3)
-def bi_string_concat(e: Engine, a: tuple) -> Iterator[bool]:
+def bi_string_concat(e: Machine, a: tuple) -> Iterator[bool]:
     yield from _concat(e, a, PString)
 
 
-def _concat(e: Engine, a: tuple, make: Any) -> Iterator[bool]:
+def _concat(e: Machine, a: tuple, make: Any) -> Iterator[bool]:
     x, y = _var_or_text(a[0], "atomic"), _var_or_text(a[1], "atomic")
     whole = _var_or_text(a[2], "atomic")
     if type(x) is not Var and type(y) is not Var:
@@ -86,16 +81,16 @@ def _concat(e: Engine, a: tuple, make: Any) -> Iterator[bool]:
 
 
 @BUILTINS.nondet("sub_atom", 5)
-def bi_sub_atom(e: Engine, a: tuple) -> Iterator[bool]:
+def bi_sub_atom(e: Machine, a: tuple) -> Iterator[bool]:
     yield from _sub_text(e, a, Atom)
 
 
 @BUILTINS.nondet("sub_string", 5)
-def bi_sub_string(e: Engine, a: tuple) -> Iterator[bool]:
+def bi_sub_string(e: Machine, a: tuple) -> Iterator[bool]:
     yield from _sub_text(e, a, PString)
 
 
-def _sub_text(e: Engine, a: tuple, make: Any) -> Iterator[bool]:
+def _sub_text(e: Machine, a: tuple, make: Any) -> Iterator[bool]:
     text = text_arg(a[0])
     b, length, after = (var_or_nonneg_int(t) for t in a[1:4])
     sub = _var_or_text(a[4], "atom" if make is Atom else "string")
@@ -134,7 +129,7 @@ def _sub_text(e: Engine, a: tuple, make: Any) -> Iterator[bool]:
         e.undo_to(mark)
 
 
-def _text_to_list(e: Engine, a: tuple, kind: str, make: Any, to_items: Any) -> bool:
+def _text_to_list(e: Machine, a: tuple, kind: str, make: Any, to_items: Any) -> bool:
     """atom_chars/atom_codes and their string twins: text -> list when the
     first argument is bound, list -> text otherwise."""
     t = deref(a[0])
@@ -149,27 +144,27 @@ def _text_to_list(e: Engine, a: tuple, kind: str, make: Any, to_items: Any) -> b
 
 
 @BUILTINS.det("atom_chars", 2)
-def bi_atom_chars(e: Engine, a: tuple) -> bool:
+def bi_atom_chars(e: Machine, a: tuple) -> bool:
     return _text_to_list(e, a, "character", Atom, chars)
 
 
 @BUILTINS.det("atom_codes", 2)
-def bi_atom_codes(e: Engine, a: tuple) -> bool:
+def bi_atom_codes(e: Machine, a: tuple) -> bool:
     return _text_to_list(e, a, "code", Atom, codes)
 
 
 @BUILTINS.det("string_chars", 2)
-def bi_string_chars(e: Engine, a: tuple) -> bool:
+def bi_string_chars(e: Machine, a: tuple) -> bool:
     return _text_to_list(e, a, "character", PString, chars)
 
 
 @BUILTINS.det("string_codes", 2)
-def bi_string_codes(e: Engine, a: tuple) -> bool:
+def bi_string_codes(e: Machine, a: tuple) -> bool:
     return _text_to_list(e, a, "code", PString, codes)
 
 
 @BUILTINS.det("char_code", 2)
-def bi_char_code(e: Engine, a: tuple) -> bool:
+def bi_char_code(e: Machine, a: tuple) -> bool:
     c = deref(a[0])
     code = var_or(a[1], "integer", (int,))
     if type(c) is not Var:
@@ -183,7 +178,7 @@ def bi_char_code(e: Engine, a: tuple) -> bool:
     return e.unify(c, Atom(chr(code)))
 
 
-def _number_to_list(e: Engine, a: tuple, kind: str, to_items: Any) -> bool:
+def _number_to_list(e: Machine, a: tuple, kind: str, to_items: Any) -> bool:
     """number_chars/number_codes: a ground list is parsed (and must be a
     number's text); otherwise the number is written."""
     n = var_or(a[0], "number", (int, float))
@@ -208,12 +203,12 @@ def number_from(text: str) -> int | float:
 
 
 @BUILTINS.det("number_chars", 2)
-def bi_number_chars(e: Engine, a: tuple) -> bool:
+def bi_number_chars(e: Machine, a: tuple) -> bool:
     return _number_to_list(e, a, "character", chars)
 
 
 @BUILTINS.det("number_codes", 2)
-def bi_number_codes(e: Engine, a: tuple) -> bool:
+def bi_number_codes(e: Machine, a: tuple) -> bool:
     return _number_to_list(e, a, "code", codes)
 
 
@@ -221,7 +216,7 @@ def bi_number_codes(e: Engine, a: tuple) -> bool:
 # SWI-Prolog's text conversions.
 
 @BUILTINS.det("atom_number", 2)
-def bi_atom_number(e: Engine, a: tuple) -> bool:
+def bi_atom_number(e: Machine, a: tuple) -> bool:
     t = _var_or_text(a[0])
     if type(t) is Var:
         n = bound(a[1])
@@ -233,7 +228,7 @@ def bi_atom_number(e: Engine, a: tuple) -> bool:
 
 
 @BUILTINS.det("number_string", 2)
-def bi_number_string(e: Engine, a: tuple) -> bool:
+def bi_number_string(e: Machine, a: tuple) -> bool:
     s = deref(a[1])
     if type(s) is not Var:
         value = parse_number(text_of(s, "string"))
@@ -245,7 +240,7 @@ def bi_number_string(e: Engine, a: tuple) -> bool:
 
 
 @BUILTINS.det("atom_string", 2)
-def bi_atom_string(e: Engine, a: tuple) -> bool:
+def bi_atom_string(e: Machine, a: tuple) -> bool:
     t = deref(a[0])
     if type(t) is not Var:
         return e.unify(a[1], PString(text_of(t)))
@@ -253,7 +248,7 @@ def bi_atom_string(e: Engine, a: tuple) -> bool:
 
 
 @BUILTINS.det("string_to_atom", 2)
-def bi_string_to_atom(e: Engine, a: tuple) -> bool:
+def bi_string_to_atom(e: Machine, a: tuple) -> bool:
     s = deref(a[0])
     if type(s) is not Var:
         return e.unify(a[1], Atom(text_of(s, "string")))
@@ -261,7 +256,7 @@ def bi_string_to_atom(e: Engine, a: tuple) -> bool:
 
 
 @BUILTINS.det("string_code", 3)
-def bi_string_code(e: Engine, a: tuple) -> bool:
+def bi_string_code(e: Machine, a: tuple) -> bool:
     i = bound(a[0])
     if type(i) is not int:
         raise type_error("integer", i)
@@ -270,27 +265,27 @@ def bi_string_code(e: Engine, a: tuple) -> bool:
 
 
 @BUILTINS.det("string_lower", 2)
-def bi_string_lower(e: Engine, a: tuple) -> bool:
+def bi_string_lower(e: Machine, a: tuple) -> bool:
     return e.unify(a[1], PString(text_of(a[0], "string").lower()))
 
 
 @BUILTINS.det("string_upper", 2)
-def bi_string_upper(e: Engine, a: tuple) -> bool:
+def bi_string_upper(e: Machine, a: tuple) -> bool:
     return e.unify(a[1], PString(text_of(a[0], "string").upper()))
 
 
 @BUILTINS.det("upcase_atom", 2)
-def bi_upcase_atom(e: Engine, a: tuple) -> bool:
+def bi_upcase_atom(e: Machine, a: tuple) -> bool:
     return e.unify(a[1], Atom(text_of(a[0]).upper()))
 
 
 @BUILTINS.det("downcase_atom", 2)
-def bi_downcase_atom(e: Engine, a: tuple) -> bool:
+def bi_downcase_atom(e: Machine, a: tuple) -> bool:
     return e.unify(a[1], Atom(text_of(a[0]).lower()))
 
 
 @BUILTINS.det("split_string", 4)
-def bi_split_string(e: Engine, a: tuple) -> bool:
+def bi_split_string(e: Machine, a: tuple) -> bool:
     text, seps, pad = text_of(a[0], "string"), text_of(a[1], "string"), text_of(a[2], "string")
     if seps:
         parts, cur = [], []
@@ -307,12 +302,12 @@ def bi_split_string(e: Engine, a: tuple) -> bool:
 
 
 @BUILTINS.det("atomic_list_concat", 2)
-def bi_atomic_list_concat(e: Engine, a: tuple) -> bool:
+def bi_atomic_list_concat(e: Machine, a: tuple) -> bool:
     return e.unify(a[1], Atom("".join(text_arg(x, "atomic") for x in proper_list(a[0]))))
 
 
 @BUILTINS.det("atomic_list_concat", 3)
-def bi_atomic_list_concat_sep(e: Engine, a: tuple) -> bool:
+def bi_atomic_list_concat_sep(e: Machine, a: tuple) -> bool:
     sep = text_arg(a[1], "atomic")
     items, tail = list_items(a[0])
     if tail is NIL and all(type(deref(x)) is not Var for x in items):
@@ -338,7 +333,7 @@ _CHAR_TYPES = {
 
 
 @BUILTINS.det("char_type", 2)
-def bi_char_type(e: Engine, a: tuple) -> bool:
+def bi_char_type(e: Machine, a: tuple) -> bool:
     c = text_of(a[0])
     kind = bound(a[1])
     if type(kind) is Atom:
@@ -362,7 +357,7 @@ def bi_char_type(e: Engine, a: tuple) -> bool:
 # ---------------------------------------------------------------------------
 # Terms as text.
 
-def parse(e: Engine, text: str) -> tuple[Any, dict[str, Var]]:
+def parse(e: Machine, text: str) -> tuple[Any, dict[str, Var]]:
     """One term read from text; a syntax error is the ISO syntax_error term."""
     from ..reader import read_term
     try:
@@ -372,7 +367,7 @@ def parse(e: Engine, text: str) -> tuple[Any, dict[str, Var]]:
                                            Struct("string", (PString(text), exc.column))))) from None
 
 
-def _term_to_text(e: Engine, a: tuple, make: Any) -> bool:
+def _term_to_text(e: Machine, a: tuple, make: Any) -> bool:
     t = deref(a[0])
     if type(t) is not Var:
         return e.unify(a[1], make(Writer(True, e.ops).text(t)))
@@ -381,17 +376,17 @@ def _term_to_text(e: Engine, a: tuple, make: Any) -> bool:
 
 
 @BUILTINS.det("term_to_atom", 2)
-def bi_term_to_atom(e: Engine, a: tuple) -> bool:
+def bi_term_to_atom(e: Machine, a: tuple) -> bool:
     return _term_to_text(e, a, Atom)
 
 
 @BUILTINS.det("term_string", 2)
-def bi_term_string(e: Engine, a: tuple) -> bool:
+def bi_term_string(e: Machine, a: tuple) -> bool:
     return _term_to_text(e, a, PString)
 
 
 @BUILTINS.det("atom_to_term", 3)
-def bi_atom_to_term(e: Engine, a: tuple) -> bool:
+def bi_atom_to_term(e: Machine, a: tuple) -> bool:
     term, names = parse(e, text_of(bound(a[0])))
     bindings = mklist([Struct("=", (Atom(k), v)) for k, v in names.items() if k != "_"])
     return e.unify(a[1], term) and e.unify(a[2], bindings)

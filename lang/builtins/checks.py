@@ -6,13 +6,8 @@ from __future__ import annotations
 
 from typing import Any
 
-from ..engine import (
-    domain_error,
-    instantiation_error,
-    non_callable_part,
-    representation_error,
-    type_error,
-)
+from ..dispatch import non_callable_part
+from ..iso_errors import domain_error, instantiation_error, representation_error, type_error
 from ..terms import NIL, Atom, PString, Struct, Var, deref, list_items
 
 MAX_CODE = 0x10FFFF

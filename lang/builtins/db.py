@@ -7,20 +7,24 @@ permission_error(modify, static_procedure, Name/Arity), as in ISO and SWI."""
 from __future__ import annotations
 
 from collections.abc import Iterator
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from ..compile import _Frame, decompile
 from ..database import Pred
-from ..engine import K_USER, LAST, Engine, indicator, permission_error, representation_error, type_error
+from ..dispatch import K_USER, LAST
+from ..iso_errors import indicator, permission_error, representation_error, type_error
 from ..terms import TRUE, Atom, Struct, Var, deref, to_list
 from .checks import bound, callable_arg, clause_parts, key_of, pred_indicator, pred_key, var_or
 from .registry import Registry
 from .terms import MAX_ARITY
 
+if TYPE_CHECKING:
+    from ..machine import Machine
+
 BUILTINS = Registry("db")
 
 
-def is_static(e: Engine, key: tuple[str, int]) -> bool:
+def is_static(e: Machine, key: tuple[str, int]) -> bool:
     entry = e.table.get(key)
     if entry is None:
         return False
@@ -30,7 +34,7 @@ def is_static(e: Engine, key: tuple[str, int]) -> bool:
     return not p.dynamic and (p.defined or key in e.library_keys)
 
 
-def _modifiable(e: Engine, key: tuple[str, int]) -> Pred:
+def _modifiable(e: Machine, key: tuple[str, int]) -> Pred:
     """The dynamic predicate `key` (created dynamic when new), or a
     permission_error for a static one."""
     if is_static(e, key):
@@ -40,7 +44,7 @@ def _modifiable(e: Engine, key: tuple[str, int]) -> Pred:
     return p
 
 
-def _assert(e: Engine, a: tuple, at_end: bool) -> bool:
+def _assert(e: Machine, a: tuple, at_end: bool) -> bool:
     head, _ = clause_parts(a[0])
     _modifiable(e, key_of(head))
     e.add_clause(deref(a[0]), at_end)
@@ -48,7 +52,7 @@ def _assert(e: Engine, a: tuple, at_end: bool) -> bool:
 
 
 @BUILTINS.det("assertz", 1)
-def bi_assertz(e: Engine, a: tuple) -> bool:
+def bi_assertz(e: Machine, a: tuple) -> bool:
     return _assert(e, a, True)
 
 
@@ -56,7 +60,7 @@ BUILTINS.alias("assert", 1, ("assertz", 1))
 
 
 @BUILTINS.det("asserta", 1)
-def bi_asserta(e: Engine, a: tuple) -> bool:
+def bi_asserta(e: Machine, a: tuple) -> bool:
     return _assert(e, a, False)
 
 
@@ -79,7 +83,7 @@ def _head_and_body(term: Any) -> tuple[Any, Any]:
 
 
 @BUILTINS.nondet("retract", 1)
-def bi_retract(e: Engine, a: tuple) -> Iterator[bool]:
+def bi_retract(e: Machine, a: tuple) -> Iterator[bool]:
     head, body = _head_and_body(a[0])
     if type(head) not in (Atom, Struct):
         raise type_error("callable", head)
@@ -95,7 +99,7 @@ def bi_retract(e: Engine, a: tuple) -> Iterator[bool]:
         yield LAST if last else True
 
 
-def _matches(e: Engine, clauses: list, head: Any, body: Any) -> Iterator[tuple[Any, bool]]:
+def _matches(e: Machine, clauses: list, head: Any, body: Any) -> Iterator[tuple[Any, bool]]:
     """Each live clause that unifies with `head :- body`, its bindings in
     place, and whether no later clause does (so the last answer leaves no
     choicepoint, as SWI-Prolog's clause/2 and retract/1)."""
@@ -130,7 +134,7 @@ def _matches(e: Engine, clauses: list, head: Any, body: Any) -> Iterator[tuple[A
 
 
 @BUILTINS.det("retractall", 1)
-def bi_retractall(e: Engine, a: tuple) -> bool:
+def bi_retractall(e: Machine, a: tuple) -> bool:
     head = callable_arg(a[0])
     p = _modifiable(e, key_of(head))
     for clause in list(p.clauses):
@@ -142,7 +146,7 @@ def bi_retractall(e: Engine, a: tuple) -> bool:
 
 
 @BUILTINS.det("abolish", 1)
-def bi_abolish(e: Engine, a: tuple) -> bool:
+def bi_abolish(e: Machine, a: tuple) -> bool:
     key = pred_key(a[0])
     if key[1] > MAX_ARITY:
         raise representation_error("max_arity")
@@ -156,7 +160,7 @@ def bi_abolish(e: Engine, a: tuple) -> bool:
     return True
 
 
-def _clause_pred(e: Engine, head: Any) -> Pred | None:
+def _clause_pred(e: Machine, head: Any) -> Pred | None:
     head = callable_arg(head)
     key = key_of(head)
     entry = e.table.get(key)
@@ -166,7 +170,7 @@ def _clause_pred(e: Engine, head: Any) -> Pred | None:
 
 
 @BUILTINS.nondet("clause", 2)
-def bi_clause(e: Engine, a: tuple) -> Iterator[bool]:
+def bi_clause(e: Machine, a: tuple) -> Iterator[bool]:
     head = deref(a[0])
     p = _clause_pred(e, head)
     var_or(a[1], "callable", (Atom, Struct))
@@ -194,7 +198,7 @@ def _spec_list(t: Any) -> list[Any]:
     return out
 
 
-def _declare(e: Engine, a: tuple, attr: str) -> bool:
+def _declare(e: Machine, a: tuple, attr: str) -> bool:
     for spec in _spec_list(a[0]):
         key = pred_key(spec)
         entry = e.table.get(key)
@@ -208,22 +212,22 @@ def _declare(e: Engine, a: tuple, attr: str) -> bool:
 
 
 @BUILTINS.det("dynamic", 1)
-def bi_dynamic(e: Engine, a: tuple) -> bool:
+def bi_dynamic(e: Machine, a: tuple) -> bool:
     return _declare(e, a, "dynamic")
 
 
 @BUILTINS.det("discontiguous", 1)
-def bi_discontiguous(e: Engine, a: tuple) -> bool:
+def bi_discontiguous(e: Machine, a: tuple) -> bool:
     return _declare(e, a, "discontiguous")
 
 
 @BUILTINS.det("multifile", 1)
-def bi_multifile(e: Engine, a: tuple) -> bool:
+def bi_multifile(e: Machine, a: tuple) -> bool:
     return _declare(e, a, "multifile")
 
 
 @BUILTINS.nondet("current_predicate", 1)
-def bi_current_predicate(e: Engine, a: tuple) -> Iterator[bool]:
+def bi_current_predicate(e: Machine, a: tuple) -> Iterator[bool]:
     spec = deref(a[0])
     if type(spec) is Struct and spec.name == ":" and len(spec.args) == 2:
         spec = deref(spec.args[1])
@@ -243,7 +247,7 @@ def bi_current_predicate(e: Engine, a: tuple) -> Iterator[bool]:
 
 
 @BUILTINS.nondet("predicate_property", 2)
-def bi_predicate_property(e: Engine, a: tuple) -> Iterator[bool]:
+def bi_predicate_property(e: Machine, a: tuple) -> Iterator[bool]:
     head = deref(a[0])
     if type(head) is Struct and head.name == ":" and len(head.args) == 2:
         head = deref(head.args[1])
@@ -263,7 +267,7 @@ def bi_predicate_property(e: Engine, a: tuple) -> Iterator[bool]:
             e.undo_to(mark)
 
 
-def _properties(e: Engine, key: tuple[str, int], entry: Any) -> list[Any]:
+def _properties(e: Machine, key: tuple[str, int], entry: Any) -> list[Any]:
     if entry[0] != K_USER:
         return [Atom("built_in"), Atom("defined"), Atom("static")]
     p = entry[1]

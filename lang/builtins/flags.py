@@ -7,23 +7,18 @@ read-only ones are computed here."""
 from __future__ import annotations
 
 from collections.abc import Iterator
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from ..engine import (
-    LAST,
-    Engine,
-    copy_term,
-    domain_error,
-    existence_error,
-    permission_error,
-    representation_error,
-    type_error,
-)
+from ..dispatch import LAST
+from ..iso_errors import domain_error, existence_error, permission_error, representation_error, type_error
 from ..memory import memory_limit, set_memory_limit
 from ..operators import INFIX_TYPES, POSTFIX_TYPES, PREFIX_TYPES
-from ..terms import NIL, Atom, Struct, Var, deref, resolve
+from ..terms import NIL, Atom, Struct, Var, copy_term, deref, resolve
 from .checks import atom_arg, bound, int_arg, proper_list, var_or
 from .registry import Registry
+
+if TYPE_CHECKING:
+    from ..machine import Machine
 
 BUILTINS = Registry("flags")
 
@@ -53,7 +48,7 @@ DEFAULTS = {"debug": "false", "char_conversion": "false", "occurs_check": "false
             "toplevel_print_anon": "false"}
 
 
-def _flag_value(e: Engine, name: str) -> Any:
+def _flag_value(e: Machine, name: str) -> Any:
     if name in READ_ONLY:
         return READ_ONLY[name]
     if name == "stack_limit":
@@ -63,7 +58,7 @@ def _flag_value(e: Engine, name: str) -> Any:
 
 
 @BUILTINS.det("set_prolog_flag", 2)
-def bi_set_prolog_flag(e: Engine, a: tuple) -> bool:
+def bi_set_prolog_flag(e: Machine, a: tuple) -> bool:
     flag = bound(a[0])
     value = bound(a[1])
     if type(flag) is not Atom:
@@ -89,7 +84,7 @@ def bi_set_prolog_flag(e: Engine, a: tuple) -> bool:
 
 
 @BUILTINS.det("create_prolog_flag", 3)
-def bi_create_prolog_flag(e: Engine, a: tuple) -> bool:
+def bi_create_prolog_flag(e: Machine, a: tuple) -> bool:
     """SWI-Prolog's create_prolog_flag(Name, Value, Options): a new flag."""
     flag = atom_arg(a[0])
     value = bound(a[1])
@@ -101,7 +96,7 @@ def bi_create_prolog_flag(e: Engine, a: tuple) -> bool:
 
 
 @BUILTINS.nondet("current_prolog_flag", 2)
-def bi_current_prolog_flag(e: Engine, a: tuple) -> Iterator[bool]:
+def bi_current_prolog_flag(e: Machine, a: tuple) -> Iterator[bool]:
     flag = var_or(a[0], "atom", (Atom,))
     if type(flag) is Atom:
         known = flag.name in KNOWN or flag.name in e.flags
@@ -123,7 +118,7 @@ _SPECIFIERS = PREFIX_TYPES + INFIX_TYPES + POSTFIX_TYPES
 
 
 @BUILTINS.det("op", 3)
-def bi_op(e: Engine, a: tuple) -> bool:
+def bi_op(e: Machine, a: tuple) -> bool:
     priority = int_arg(a[0])
     kind = atom_arg(a[1])
     if not 0 <= priority <= 1200:
@@ -149,7 +144,7 @@ def bi_op(e: Engine, a: tuple) -> bool:
     return True
 
 
-def _check_op_name(e: Engine, priority: int, kind: str, name: Atom) -> None:
+def _check_op_name(e: Machine, priority: int, kind: str, name: Atom) -> None:
     """ISO 8.14.3.3: `,` cannot be changed; `|` only as an infix operator of
     priority 1001 or more; `[]`, `{}` are not operators; an operator cannot be
     both infix and postfix."""
@@ -167,7 +162,7 @@ def _check_op_name(e: Engine, priority: int, kind: str, name: Atom) -> None:
 
 
 @BUILTINS.nondet("current_op", 3)
-def bi_current_op(e: Engine, a: tuple) -> Iterator[bool]:
+def bi_current_op(e: Machine, a: tuple) -> Iterator[bool]:
     p = var_or(a[0], "integer", (int,))
     if type(p) is int and not 0 <= p <= 1200:
         raise domain_error("operator_priority", p)
@@ -193,13 +188,13 @@ def _key(t: Any) -> str:
 
 
 @BUILTINS.det("nb_setval", 2)
-def bi_nb_setval(e: Engine, a: tuple) -> bool:
+def bi_nb_setval(e: Machine, a: tuple) -> bool:
     e.globals[_key(a[0])] = resolve(copy_term(a[1]))
     return True
 
 
 @BUILTINS.det("b_setval", 2)
-def bi_b_setval(e: Engine, a: tuple) -> bool:
+def bi_b_setval(e: Machine, a: tuple) -> bool:
     key = _key(a[0])
     old = e.globals.get(key)
     e.globals[key] = a[1]
@@ -208,7 +203,7 @@ def bi_b_setval(e: Engine, a: tuple) -> bool:
 
 
 @BUILTINS.det("nb_getval", 2)
-def bi_nb_getval(e: Engine, a: tuple) -> bool:
+def bi_nb_getval(e: Machine, a: tuple) -> bool:
     key = _key(a[0])
     if key not in e.globals:
         raise existence_error("variable", Atom(key))
@@ -230,7 +225,7 @@ def _conversion_char(t: Any) -> str:
 
 
 @BUILTINS.det("char_conversion", 2)
-def bi_char_conversion(e: Engine, a: tuple) -> bool:
+def bi_char_conversion(e: Machine, a: tuple) -> bool:
     table = e.globals.setdefault("$char_conversion", {})
     source, target = _conversion_char(a[0]), _conversion_char(a[1])
     if source == target:
@@ -241,7 +236,7 @@ def bi_char_conversion(e: Engine, a: tuple) -> bool:
 
 
 @BUILTINS.nondet("current_char_conversion", 2)
-def bi_current_char_conversion(e: Engine, a: tuple) -> Iterator[bool]:
+def bi_current_char_conversion(e: Machine, a: tuple) -> Iterator[bool]:
     for t in a:
         t = deref(t)
         if type(t) is not Var and (type(t) is not Atom or len(t.name) != 1):

@@ -4,21 +4,25 @@ from __future__ import annotations
 
 import functools
 from collections.abc import Iterator
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from .. import arith
-from ..engine import LAST, Engine, domain_error, instantiation_error, type_error
+from ..dispatch import LAST
+from ..iso_errors import domain_error, instantiation_error, type_error
 from ..memory import reserve_cells
 from ..terms import NIL, Struct, Var, deref, list_items, mklist, term_equal
 from .checks import atom_arg, int_arg, list_or_partial, proper_list, var_or
 from .registry import Registry
 from .terms import compare_terms, sort_key
 
+if TYPE_CHECKING:
+    from ..machine import Machine
+
 BUILTINS = Registry("lists")
 
 
 @BUILTINS.nondet("length", 2)
-def bi_length(e: Engine, a: tuple) -> Iterator[bool]:
+def bi_length(e: Machine, a: tuple) -> Iterator[bool]:
     items, tail = list_items(a[0])
     n = var_or(a[1], "integer", (int,))
     if tail is NIL:
@@ -46,7 +50,7 @@ def bi_length(e: Engine, a: tuple) -> Iterator[bool]:
 
 
 @BUILTINS.det("msort", 2)
-def bi_msort(e: Engine, a: tuple) -> bool:
+def bi_msort(e: Machine, a: tuple) -> bool:
     items = proper_list(a[0])
     list_or_partial(a[1])
     return e.unify(a[1], mklist(sorted(items, key=sort_key)))
@@ -62,14 +66,14 @@ def dedup(items: list[Any]) -> list[Any]:
 
 
 @BUILTINS.det("sort", 2)
-def bi_sort(e: Engine, a: tuple) -> bool:
+def bi_sort(e: Machine, a: tuple) -> bool:
     items = proper_list(a[0])
     list_or_partial(a[1])
     return e.unify(a[1], mklist(dedup(sorted(items, key=sort_key))))
 
 
 @BUILTINS.det("sort", 4)
-def bi_sort4(e: Engine, a: tuple) -> bool:
+def bi_sort4(e: Machine, a: tuple) -> bool:
     key = int_arg(a[0])
     if key < 0:
         raise domain_error("not_less_than_zero", key)
@@ -104,7 +108,7 @@ def bi_sort4(e: Engine, a: tuple) -> bool:
 
 
 @BUILTINS.det("keysort", 2)
-def bi_keysort(e: Engine, a: tuple) -> bool:
+def bi_keysort(e: Machine, a: tuple) -> bool:
     items = proper_list(a[0])
     for t in items:
         t = deref(t)
@@ -121,7 +125,7 @@ def bi_keysort(e: Engine, a: tuple) -> bool:
 
 
 @BUILTINS.det("sum_list", 2)
-def bi_sum_list(e: Engine, a: tuple) -> bool:
+def bi_sum_list(e: Machine, a: tuple) -> bool:
     total: Any = 0
     for x in proper_list(a[0]):
         total = arith.BINARY["+"](total, arith.evaluate(x))
@@ -131,7 +135,7 @@ def bi_sum_list(e: Engine, a: tuple) -> bool:
 BUILTINS.alias("sumlist", 2, ("sum_list", 2))
 
 
-def _extreme(e: Engine, a: tuple, pick_max: bool) -> bool:
+def _extreme(e: Machine, a: tuple, pick_max: bool) -> bool:
     items = proper_list(a[0])
     if not items:
         return False
@@ -144,17 +148,17 @@ def _extreme(e: Engine, a: tuple, pick_max: bool) -> bool:
 
 
 @BUILTINS.det("max_list", 2)
-def bi_max_list(e: Engine, a: tuple) -> bool:
+def bi_max_list(e: Machine, a: tuple) -> bool:
     return _extreme(e, a, True)
 
 
 @BUILTINS.det("min_list", 2)
-def bi_min_list(e: Engine, a: tuple) -> bool:
+def bi_min_list(e: Machine, a: tuple) -> bool:
     return _extreme(e, a, False)
 
 
 @BUILTINS.det("numlist", 3)
-def bi_numlist(e: Engine, a: tuple) -> bool:
+def bi_numlist(e: Machine, a: tuple) -> bool:
     lo, hi = int_arg(a[0]), int_arg(a[1])
     if lo > hi:
         return False
@@ -163,7 +167,7 @@ def bi_numlist(e: Engine, a: tuple) -> bool:
 
 
 @BUILTINS.det("memberchk", 2)
-def bi_memberchk(e: Engine, a: tuple) -> bool:
+def bi_memberchk(e: Machine, a: tuple) -> bool:
     items, t = list_items(a[1])
     for x in items:
         mark = len(e.trail)
@@ -178,7 +182,7 @@ def bi_memberchk(e: Engine, a: tuple) -> bool:
 
 
 @BUILTINS.det("list_to_set", 2)
-def bi_list_to_set(e: Engine, a: tuple) -> bool:
+def bi_list_to_set(e: Machine, a: tuple) -> bool:
     out: list[Any] = []
     for x in proper_list(a[0]):
         if not any(term_equal(x, y) for y in out):

@@ -9,7 +9,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterable
 
-from ..engine import K_DET, K_NONDET
+from ..dispatch import K_DET, K_NONDET
 
 Key = tuple[str, int]
 

@@ -6,12 +6,13 @@ the ones without use the current input or output (lang/streams.py)."""
 from __future__ import annotations
 
 from collections.abc import Iterator
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 from .. import arith
 from ..clause_text import ClauseScanner
-from ..engine import (
-    Engine,
+from ..errors import PrologSyntaxError
+from ..format import format_text
+from ..iso_errors import (
     PrologThrow,
     domain_error,
     existence_error,
@@ -20,8 +21,6 @@ from ..engine import (
     type_error,
     uninstantiation_error,
 )
-from ..errors import PrologSyntaxError
-from ..format import format_text
 from ..streams import STREAM, Stream, StreamTable, table
 from ..terms import NIL, TRUE, Atom, PString, Struct, Var, count_variables, deref, mklist, variables_of
 from ..textutil import chars, codes, text_of
@@ -29,12 +28,15 @@ from ..writer import Writer, write_canonical
 from .checks import MAX_CODE, atom_arg, bound, int_arg, proper_list, var_or
 from .registry import Registry
 
+if TYPE_CHECKING:
+    from ..machine import Machine
+
 BUILTINS = Registry("streams")
 
 END_OF_FILE = Atom("end_of_file")
 
 
-def _streams(e: Engine) -> StreamTable:
+def _streams(e: Machine) -> StreamTable:
     return table(e)
 
 
@@ -46,16 +48,16 @@ _OPEN_OPTIONS = ("type", "reposition", "alias", "eof_action", "encoding", "bom",
 
 
 @BUILTINS.det("open", 3)
-def bi_open(e: Engine, a: tuple) -> bool:
+def bi_open(e: Machine, a: tuple) -> bool:
     return _open(e, a[0], a[1], a[2], NIL)
 
 
 @BUILTINS.det("open", 4)
-def bi_open4(e: Engine, a: tuple) -> bool:
+def bi_open4(e: Machine, a: tuple) -> bool:
     return _open(e, a[0], a[1], a[2], a[3])
 
 
-def _open(e: Engine, source: Any, mode_t: Any, stream_t: Any, options_t: Any) -> bool:
+def _open(e: Machine, source: Any, mode_t: Any, stream_t: Any, options_t: Any) -> bool:
     source = bound(source)
     mode = atom_arg(mode_t)
     if type(deref(stream_t)) is not Var:
@@ -111,14 +113,14 @@ _ENCODINGS = {"utf8": "utf-8", "text": "utf-8", "octet": "latin-1", "iso_latin_1
 
 
 @BUILTINS.det("close", 1)
-def bi_close(e: Engine, a: tuple) -> bool:
+def bi_close(e: Machine, a: tuple) -> bool:
     streams = _streams(e)
     streams.close(streams.get(a[0]))
     return True
 
 
 @BUILTINS.det("close", 2)
-def bi_close2(e: Engine, a: tuple) -> bool:
+def bi_close2(e: Machine, a: tuple) -> bool:
     streams = _streams(e)
     stream = streams.get(a[0])
     for opt in proper_list(a[1]):
@@ -141,31 +143,31 @@ def _stream_or_var(t: Any) -> Any:
 
 
 @BUILTINS.det("current_input", 1)
-def bi_current_input(e: Engine, a: tuple) -> bool:
+def bi_current_input(e: Machine, a: tuple) -> bool:
     return e.unify(_stream_or_var(a[0]), _streams(e).current_input.term)
 
 
 @BUILTINS.det("current_output", 1)
-def bi_current_output(e: Engine, a: tuple) -> bool:
+def bi_current_output(e: Machine, a: tuple) -> bool:
     return e.unify(_stream_or_var(a[0]), _streams(e).current_output.term)
 
 
 @BUILTINS.det("set_input", 1)
-def bi_set_input(e: Engine, a: tuple) -> bool:
+def bi_set_input(e: Machine, a: tuple) -> bool:
     streams = _streams(e)
     streams.current_input = streams.input(a[0], binary=streams.get(a[0]).binary)
     return True
 
 
 @BUILTINS.det("set_output", 1)
-def bi_set_output(e: Engine, a: tuple) -> bool:
+def bi_set_output(e: Machine, a: tuple) -> bool:
     streams = _streams(e)
     streams.current_output = streams.output(a[0], binary=streams.get(a[0]).binary)
     return True
 
 
 @BUILTINS.det("set_stream", 2)
-def bi_set_stream(e: Engine, a: tuple) -> bool:
+def bi_set_stream(e: Machine, a: tuple) -> bool:
     """SWI-Prolog's set_stream/2 for the properties that mean something here."""
     streams = _streams(e)
     stream = streams.get(a[0])
@@ -212,7 +214,7 @@ _PROPERTY_NAMES = ("file_name", "mode", "input", "output", "alias", "position", 
 
 
 @BUILTINS.nondet("stream_property", 2)
-def bi_stream_property(e: Engine, a: tuple) -> Iterator[bool]:
+def bi_stream_property(e: Machine, a: tuple) -> Iterator[bool]:
     streams = _streams(e)
     s = deref(a[0])
     if type(s) is Var:
@@ -237,7 +239,7 @@ def bi_stream_property(e: Engine, a: tuple) -> Iterator[bool]:
 
 
 @BUILTINS.det("set_stream_position", 2)
-def bi_set_stream_position(e: Engine, a: tuple) -> bool:
+def bi_set_stream_position(e: Machine, a: tuple) -> bool:
     stream = _streams(e).get(a[0])
     pos = bound(a[1])
     if not (type(pos) is Struct and pos.name == "$stream_position" and len(pos.args) == 4):
@@ -258,12 +260,12 @@ def bi_set_stream_position(e: Engine, a: tuple) -> bool:
 
 
 @BUILTINS.det("at_end_of_stream", 0)
-def bi_at_end_of_stream(e: Engine, a: tuple) -> bool:
+def bi_at_end_of_stream(e: Machine, a: tuple) -> bool:
     return _at_end(_streams(e).current_input)
 
 
 @BUILTINS.det("at_end_of_stream", 1)
-def bi_at_end_of_stream1(e: Engine, a: tuple) -> bool:
+def bi_at_end_of_stream1(e: Machine, a: tuple) -> bool:
     streams = _streams(e)
     stream = streams.get(a[0])
     if not stream.input:
@@ -278,13 +280,13 @@ def _at_end(stream: Stream) -> bool:
 
 
 @BUILTINS.det("flush_output", 0)
-def bi_flush_output(e: Engine, a: tuple) -> bool:
+def bi_flush_output(e: Machine, a: tuple) -> bool:
     _streams(e).current_output.flush()
     return True
 
 
 @BUILTINS.det("flush_output", 1)
-def bi_flush_output1(e: Engine, a: tuple) -> bool:
+def bi_flush_output1(e: Machine, a: tuple) -> bool:
     streams = _streams(e)
     stream = streams.get(a[0])
     if stream.input:
@@ -294,24 +296,24 @@ def bi_flush_output1(e: Engine, a: tuple) -> bool:
 
 
 @BUILTINS.det("line_count", 2)
-def bi_line_count(e: Engine, a: tuple) -> bool:
+def bi_line_count(e: Machine, a: tuple) -> bool:
     return e.unify(a[1], _streams(e).get(a[0]).lines + 1)
 
 
 @BUILTINS.det("line_position", 2)
-def bi_line_position(e: Engine, a: tuple) -> bool:
+def bi_line_position(e: Machine, a: tuple) -> bool:
     return e.unify(a[1], _streams(e).get(a[0]).linepos)
 
 
 @BUILTINS.det("character_count", 2)
-def bi_character_count(e: Engine, a: tuple) -> bool:
+def bi_character_count(e: Machine, a: tuple) -> bool:
     return e.unify(a[1], _streams(e).get(a[0]).chars)
 
 
 # ---------------------------------------------------------------------------
 # Characters, codes and bytes.
 
-def _out(e: Engine, a: tuple, n: int, binary: bool = False) -> Stream:
+def _out(e: Machine, a: tuple, n: int, binary: bool = False) -> Stream:
     """The output stream of a call with `n` arguments besides the stream."""
     streams = _streams(e)
     if len(a) == n:
@@ -322,7 +324,7 @@ def _out(e: Engine, a: tuple, n: int, binary: bool = False) -> Stream:
     return streams.output(a[0], binary)
 
 
-def _in(e: Engine, a: tuple, n: int, binary: bool = False) -> Stream:
+def _in(e: Machine, a: tuple, n: int, binary: bool = False) -> Stream:
     streams = _streams(e)
     if len(a) == n:
         s = streams.current_input
@@ -333,18 +335,18 @@ def _in(e: Engine, a: tuple, n: int, binary: bool = False) -> Stream:
 
 
 @BUILTINS.det("nl", 0)
-def bi_nl(e: Engine, a: tuple) -> bool:
+def bi_nl(e: Machine, a: tuple) -> bool:
     _out(e, a, 0).write("\n")
     return True
 
 
 @BUILTINS.det("nl", 1)
-def bi_nl1(e: Engine, a: tuple) -> bool:
+def bi_nl1(e: Machine, a: tuple) -> bool:
     _out(e, a, 0).write("\n")
     return True
 
 
-def _put_char(e: Engine, a: tuple) -> bool:
+def _put_char(e: Machine, a: tuple) -> bool:
     stream = _out(e, a, 1)
     c = bound(a[-1])
     if type(c) is not Atom or len(c.name) != 1:
@@ -354,16 +356,16 @@ def _put_char(e: Engine, a: tuple) -> bool:
 
 
 @BUILTINS.det("put_char", 1)
-def bi_put_char(e: Engine, a: tuple) -> bool:
+def bi_put_char(e: Machine, a: tuple) -> bool:
     return _put_char(e, a)
 
 
 @BUILTINS.det("put_char", 2)
-def bi_put_char2(e: Engine, a: tuple) -> bool:
+def bi_put_char2(e: Machine, a: tuple) -> bool:
     return _put_char(e, a)
 
 
-def _put_code(e: Engine, a: tuple) -> bool:
+def _put_code(e: Machine, a: tuple) -> bool:
     stream = _out(e, a, 1)
     c = int_arg(a[-1])
     if not 0 <= c <= MAX_CODE:
@@ -373,16 +375,16 @@ def _put_code(e: Engine, a: tuple) -> bool:
 
 
 @BUILTINS.det("put_code", 1)
-def bi_put_code(e: Engine, a: tuple) -> bool:
+def bi_put_code(e: Machine, a: tuple) -> bool:
     return _put_code(e, a)
 
 
 @BUILTINS.det("put_code", 2)
-def bi_put_code2(e: Engine, a: tuple) -> bool:
+def bi_put_code2(e: Machine, a: tuple) -> bool:
     return _put_code(e, a)
 
 
-def _put_byte(e: Engine, a: tuple) -> bool:
+def _put_byte(e: Machine, a: tuple) -> bool:
     stream = _out(e, a, 1, binary=True)
     b = bound(a[-1])
     if type(b) is not int or not 0 <= b <= 255:
@@ -392,26 +394,26 @@ def _put_byte(e: Engine, a: tuple) -> bool:
 
 
 @BUILTINS.det("put_byte", 1)
-def bi_put_byte(e: Engine, a: tuple) -> bool:
+def bi_put_byte(e: Machine, a: tuple) -> bool:
     return _put_byte(e, a)
 
 
 @BUILTINS.det("put_byte", 2)
-def bi_put_byte2(e: Engine, a: tuple) -> bool:
+def bi_put_byte2(e: Machine, a: tuple) -> bool:
     return _put_byte(e, a)
 
 
 @BUILTINS.det("tab", 1)
-def bi_tab(e: Engine, a: tuple) -> bool:
+def bi_tab(e: Machine, a: tuple) -> bool:
     return _tab(e, a)
 
 
 @BUILTINS.det("tab", 2)
-def bi_tab2(e: Engine, a: tuple) -> bool:
+def bi_tab2(e: Machine, a: tuple) -> bool:
     return _tab(e, a)
 
 
-def _tab(e: Engine, a: tuple) -> bool:
+def _tab(e: Machine, a: tuple) -> bool:
     stream = _out(e, a, 1)
     n = arith.evaluate(a[-1])
     if type(n) is not int:
@@ -456,21 +458,21 @@ def _next(stream: Stream, consume: bool) -> Any:
     return c
 
 
-def _get_char(e: Engine, a: tuple, consume: bool) -> bool:
+def _get_char(e: Machine, a: tuple, consume: bool) -> bool:
     stream = _in(e, a, 1)
     target = _check_in_char(a[-1])
     c = _next(stream, consume)
     return e.unify(target, END_OF_FILE if c is None else Atom(c))
 
 
-def _get_code(e: Engine, a: tuple, consume: bool) -> bool:
+def _get_code(e: Machine, a: tuple, consume: bool) -> bool:
     stream = _in(e, a, 1)
     target = _check_in_code(a[-1])
     c = _next(stream, consume)
     return e.unify(target, -1 if c is None else ord(c))
 
 
-def _get_byte(e: Engine, a: tuple, consume: bool) -> bool:
+def _get_byte(e: Machine, a: tuple, consume: bool) -> bool:
     stream = _in(e, a, 1, binary=True)
     target = _check_in_byte(a[-1])
     b = _next(stream, consume)
@@ -478,122 +480,122 @@ def _get_byte(e: Engine, a: tuple, consume: bool) -> bool:
 
 
 @BUILTINS.det("get_char", 1)
-def bi_get_char(e: Engine, a: tuple) -> bool:
+def bi_get_char(e: Machine, a: tuple) -> bool:
     return _get_char(e, a, True)
 
 
 @BUILTINS.det("get_char", 2)
-def bi_get_char2(e: Engine, a: tuple) -> bool:
+def bi_get_char2(e: Machine, a: tuple) -> bool:
     return _get_char(e, a, True)
 
 
 @BUILTINS.det("peek_char", 1)
-def bi_peek_char(e: Engine, a: tuple) -> bool:
+def bi_peek_char(e: Machine, a: tuple) -> bool:
     return _get_char(e, a, False)
 
 
 @BUILTINS.det("peek_char", 2)
-def bi_peek_char2(e: Engine, a: tuple) -> bool:
+def bi_peek_char2(e: Machine, a: tuple) -> bool:
     return _get_char(e, a, False)
 
 
 @BUILTINS.det("get_code", 1)
-def bi_get_code(e: Engine, a: tuple) -> bool:
+def bi_get_code(e: Machine, a: tuple) -> bool:
     return _get_code(e, a, True)
 
 
 @BUILTINS.det("get_code", 2)
-def bi_get_code2(e: Engine, a: tuple) -> bool:
+def bi_get_code2(e: Machine, a: tuple) -> bool:
     return _get_code(e, a, True)
 
 
 @BUILTINS.det("peek_code", 1)
-def bi_peek_code(e: Engine, a: tuple) -> bool:
+def bi_peek_code(e: Machine, a: tuple) -> bool:
     return _get_code(e, a, False)
 
 
 @BUILTINS.det("peek_code", 2)
-def bi_peek_code2(e: Engine, a: tuple) -> bool:
+def bi_peek_code2(e: Machine, a: tuple) -> bool:
     return _get_code(e, a, False)
 
 
 @BUILTINS.det("get_byte", 1)
-def bi_get_byte(e: Engine, a: tuple) -> bool:
+def bi_get_byte(e: Machine, a: tuple) -> bool:
     return _get_byte(e, a, True)
 
 
 @BUILTINS.det("get_byte", 2)
-def bi_get_byte2(e: Engine, a: tuple) -> bool:
+def bi_get_byte2(e: Machine, a: tuple) -> bool:
     return _get_byte(e, a, True)
 
 
 @BUILTINS.det("peek_byte", 1)
-def bi_peek_byte(e: Engine, a: tuple) -> bool:
+def bi_peek_byte(e: Machine, a: tuple) -> bool:
     return _get_byte(e, a, False)
 
 
 @BUILTINS.det("peek_byte", 2)
-def bi_peek_byte2(e: Engine, a: tuple) -> bool:
+def bi_peek_byte2(e: Machine, a: tuple) -> bool:
     return _get_byte(e, a, False)
 
 
 # ---------------------------------------------------------------------------
 # Writing terms.
 
-def _write(e: Engine, a: tuple, quoted: bool, newline: bool = False) -> bool:
+def _write(e: Machine, a: tuple, quoted: bool, newline: bool = False) -> bool:
     stream = _out(e, a, 1)
     stream.write(Writer(quoted, e.ops, numbervars=True).text(a[-1]) + ("\n" if newline else ""))
     return True
 
 
 @BUILTINS.det("write", 1)
-def bi_write(e: Engine, a: tuple) -> bool:
+def bi_write(e: Machine, a: tuple) -> bool:
     return _write(e, a, False)
 
 
 @BUILTINS.det("write", 2)
-def bi_write2(e: Engine, a: tuple) -> bool:
+def bi_write2(e: Machine, a: tuple) -> bool:
     return _write(e, a, False)
 
 
 @BUILTINS.det("writeq", 1)
-def bi_writeq(e: Engine, a: tuple) -> bool:
+def bi_writeq(e: Machine, a: tuple) -> bool:
     return _write(e, a, True)
 
 
 @BUILTINS.det("writeq", 2)
-def bi_writeq2(e: Engine, a: tuple) -> bool:
+def bi_writeq2(e: Machine, a: tuple) -> bool:
     return _write(e, a, True)
 
 
 @BUILTINS.det("print", 1)
-def bi_print(e: Engine, a: tuple) -> bool:
+def bi_print(e: Machine, a: tuple) -> bool:
     return _write(e, a, True)
 
 
 @BUILTINS.det("print", 2)
-def bi_print2(e: Engine, a: tuple) -> bool:
+def bi_print2(e: Machine, a: tuple) -> bool:
     return _write(e, a, True)
 
 
 @BUILTINS.det("writeln", 1)
-def bi_writeln(e: Engine, a: tuple) -> bool:
+def bi_writeln(e: Machine, a: tuple) -> bool:
     return _write(e, a, False, True)
 
 
 @BUILTINS.det("writeln", 2)
-def bi_writeln2(e: Engine, a: tuple) -> bool:
+def bi_writeln2(e: Machine, a: tuple) -> bool:
     return _write(e, a, False, True)
 
 
 @BUILTINS.det("write_canonical", 1)
-def bi_write_canonical(e: Engine, a: tuple) -> bool:
+def bi_write_canonical(e: Machine, a: tuple) -> bool:
     _out(e, a, 1).write(write_canonical(a[-1]))
     return True
 
 
 @BUILTINS.det("write_canonical", 2)
-def bi_write_canonical2(e: Engine, a: tuple) -> bool:
+def bi_write_canonical2(e: Machine, a: tuple) -> bool:
     _out(e, a, 1).write(write_canonical(a[-1]))
     return True
 
@@ -641,7 +643,7 @@ def _write_options(t: Any) -> dict[str, Any]:
     return opts
 
 
-def _write_term(e: Engine, a: tuple) -> bool:
+def _write_term(e: Machine, a: tuple) -> bool:
     stream = _out(e, a, 2)
     opts = _write_options(a[-1])
     w = Writer(opts.get("quoted", False), e.ops, ignore_ops=opts.get("ignore_ops", False),
@@ -657,12 +659,12 @@ def _write_term(e: Engine, a: tuple) -> bool:
 
 
 @BUILTINS.det("write_term", 2)
-def bi_write_term(e: Engine, a: tuple) -> bool:
+def bi_write_term(e: Machine, a: tuple) -> bool:
     return _write_term(e, a)
 
 
 @BUILTINS.det("write_term", 3)
-def bi_write_term3(e: Engine, a: tuple) -> bool:
+def bi_write_term3(e: Machine, a: tuple) -> bool:
     return _write_term(e, a)
 
 
@@ -672,7 +674,7 @@ def bi_write_term3(e: Engine, a: tuple) -> bool:
 _SINKS = {"atom": Atom, "string": PString, "codes": codes, "chars": chars}
 
 
-def _format(e: Engine, stream: Stream, fmt: Any, args: Any) -> None:
+def _format(e: Machine, stream: Stream, fmt: Any, args: Any) -> None:
     stream.write(format_text(e, _format_text(fmt), args, column=stream.linepos))
 
 
@@ -684,19 +686,19 @@ def _format_text(fmt: Any) -> str:
 
 
 @BUILTINS.det("format", 1)
-def bi_format(e: Engine, a: tuple) -> bool:
+def bi_format(e: Machine, a: tuple) -> bool:
     _format(e, _out(e, a, 1), a[0], NIL)
     return True
 
 
 @BUILTINS.det("format", 2)
-def bi_format2(e: Engine, a: tuple) -> bool:
+def bi_format2(e: Machine, a: tuple) -> bool:
     _format(e, _out(e, a, 2), a[0], a[1])
     return True
 
 
 @BUILTINS.det("format", 3)
-def bi_format3(e: Engine, a: tuple) -> bool:
+def bi_format3(e: Machine, a: tuple) -> bool:
     sink = bound(a[0])
     if type(sink) is Struct and sink.name in _SINKS and len(sink.args) == 1:
         text = format_text(e, _format_text(a[1]), a[2])
@@ -706,12 +708,12 @@ def bi_format3(e: Engine, a: tuple) -> bool:
 
 
 @BUILTINS.det("sformat", 3)
-def bi_sformat(e: Engine, a: tuple) -> bool:
+def bi_sformat(e: Machine, a: tuple) -> bool:
     return e.unify(a[0], PString(format_text(e, _format_text(a[1]), a[2])))
 
 
 @BUILTINS.det("with_output_to", 2)
-def bi_with_output_to(e: Engine, a: tuple) -> bool:
+def bi_with_output_to(e: Machine, a: tuple) -> bool:
     sink = bound(a[0])
     if not (type(sink) is Struct and sink.name in _SINKS and len(sink.args) == 1):
         raise domain_error("output_sink", sink)
@@ -755,7 +757,7 @@ def _read_options(t: Any) -> dict[str, Any]:
     return opts
 
 
-def read_clause(e: Engine, stream: Stream, flags: dict[str, Any] | None = None) -> tuple[Any, dict[str, Var]]:
+def read_clause(e: Machine, stream: Stream, flags: dict[str, Any] | None = None) -> tuple[Any, dict[str, Var]]:
     """The next clause of `stream` and its variable names; (end_of_file, {})
     at the end. The stream is left just after the clause's end `.`, also
     when the clause has a syntax error (raised as syntax_error/1)."""
@@ -797,7 +799,7 @@ def _syntax_error(stream: Stream, message: str, line: int, col: int) -> PrologTh
                                         Struct("context", (Var(), where)))))
 
 
-def _read_term(e: Engine, a: tuple, stream: Stream, term_t: Any, options_t: Any) -> bool:
+def _read_term(e: Machine, a: tuple, stream: Stream, term_t: Any, options_t: Any) -> bool:
     opts = _read_options(options_t)
     flags = e.flags
     if "double_quotes" in opts:
@@ -826,27 +828,27 @@ def _read_term(e: Engine, a: tuple, stream: Stream, term_t: Any, options_t: Any)
 
 
 @BUILTINS.det("read_term", 2)
-def bi_read_term(e: Engine, a: tuple) -> bool:
+def bi_read_term(e: Machine, a: tuple) -> bool:
     return _read_term(e, a, _in(e, a, 2), a[0], a[1])
 
 
 @BUILTINS.det("read_term", 3)
-def bi_read_term3(e: Engine, a: tuple) -> bool:
+def bi_read_term3(e: Machine, a: tuple) -> bool:
     return _read_term(e, a, _in(e, a, 2), a[1], a[2])
 
 
 @BUILTINS.det("read", 1)
-def bi_read(e: Engine, a: tuple) -> bool:
+def bi_read(e: Machine, a: tuple) -> bool:
     return _read_term(e, a, _in(e, a, 1), a[0], NIL)
 
 
 @BUILTINS.det("read", 2)
-def bi_read2(e: Engine, a: tuple) -> bool:
+def bi_read2(e: Machine, a: tuple) -> bool:
     return _read_term(e, a, _in(e, a, 1), a[1], NIL)
 
 
 @BUILTINS.det("read_term_from_atom", 3)
-def bi_read_term_from_atom(e: Engine, a: tuple) -> bool:
+def bi_read_term_from_atom(e: Machine, a: tuple) -> bool:
     streams = _streams(e)
     stream = streams.open_memory(text_of(bound(a[0])) + " .")
     try:

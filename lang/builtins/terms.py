@@ -3,17 +3,10 @@ from __future__ import annotations
 
 import functools
 from collections.abc import Iterator
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
-from ..engine import (
-    LAST,
-    Engine,
-    copy_term,
-    domain_error,
-    instantiation_error,
-    representation_error,
-    type_error,
-)
+from ..dispatch import LAST
+from ..iso_errors import domain_error, instantiation_error, representation_error, type_error
 from ..terms import (
     NIL,
     Atom,
@@ -21,6 +14,7 @@ from ..terms import (
     Struct,
     Var,
     compare_terms,
+    copy_term,
     deref,
     is_acyclic,
     is_ground,
@@ -34,6 +28,9 @@ from ..terms import (
 from .checks import bound, int_arg, list_or_partial, var_or, var_or_nonneg_int
 from .registry import Registry
 
+if TYPE_CHECKING:
+    from ..machine import Machine
+
 BUILTINS = Registry("terms")
 
 MAX_ARITY = 1_000_000     # as a flag: current_prolog_flag(max_arity, N)
@@ -45,12 +42,12 @@ sort_key = functools.cmp_to_key(compare_terms)
 # Unification and comparison.
 
 @BUILTINS.det("=", 2)
-def bi_unify(e: Engine, a: tuple) -> bool:
+def bi_unify(e: Machine, a: tuple) -> bool:
     return e.unify(a[0], a[1])
 
 
 @BUILTINS.det("\\=", 2)
-def bi_not_unifiable(e: Engine, a: tuple) -> bool:
+def bi_not_unifiable(e: Machine, a: tuple) -> bool:
     mark = len(e.trail)
     ok = e.unify(a[0], a[1])
     e.undo_to(mark)
@@ -72,7 +69,7 @@ def occurs_in(v: Var, t: Any) -> bool:
     return False
 
 
-def unify_occurs_checked(e: Engine, a: Any, b: Any) -> bool:
+def unify_occurs_checked(e: Machine, a: Any, b: Any) -> bool:
     """Unification that never binds a variable to a term containing it, so
     no cyclic term is ever built (ISO 8.2.2)."""
     stack = [(a, b)]
@@ -99,7 +96,7 @@ def unify_occurs_checked(e: Engine, a: Any, b: Any) -> bool:
 
 
 @BUILTINS.det("unify_with_occurs_check", 2)
-def bi_unify_with_occurs_check(e: Engine, a: tuple) -> bool:
+def bi_unify_with_occurs_check(e: Machine, a: tuple) -> bool:
     mark = len(e.trail)
     if unify_occurs_checked(e, a[0], a[1]):
         return True
@@ -108,7 +105,7 @@ def bi_unify_with_occurs_check(e: Engine, a: tuple) -> bool:
 
 
 @BUILTINS.det("subsumes_term", 2)
-def bi_subsumes_term(e: Engine, a: tuple) -> bool:
+def bi_subsumes_term(e: Machine, a: tuple) -> bool:
     """General subsumes Specific: they unify and Specific's variables stay
     distinct unbound variables."""
     mark = len(e.trail)
@@ -119,12 +116,12 @@ def bi_subsumes_term(e: Engine, a: tuple) -> bool:
 
 
 @BUILTINS.det("==", 2)
-def bi_identical(e: Engine, a: tuple) -> bool:
+def bi_identical(e: Machine, a: tuple) -> bool:
     return term_equal(a[0], a[1])
 
 
 @BUILTINS.det("\\==", 2)
-def bi_not_identical(e: Engine, a: tuple) -> bool:
+def bi_not_identical(e: Machine, a: tuple) -> bool:
     return not term_equal(a[0], a[1])
 
 
@@ -159,37 +156,37 @@ def variant(a: Any, b: Any) -> bool:
 
 
 @BUILTINS.det("=@=", 2)
-def bi_variant(e: Engine, a: tuple) -> bool:
+def bi_variant(e: Machine, a: tuple) -> bool:
     return variant(a[0], a[1])
 
 
 @BUILTINS.det("\\=@=", 2)
-def bi_not_variant(e: Engine, a: tuple) -> bool:
+def bi_not_variant(e: Machine, a: tuple) -> bool:
     return not variant(a[0], a[1])
 
 
 @BUILTINS.det("@<", 2)
-def bi_term_less(e: Engine, a: tuple) -> bool:
+def bi_term_less(e: Machine, a: tuple) -> bool:
     return compare_terms(a[0], a[1]) < 0
 
 
 @BUILTINS.det("@>", 2)
-def bi_term_greater(e: Engine, a: tuple) -> bool:
+def bi_term_greater(e: Machine, a: tuple) -> bool:
     return compare_terms(a[0], a[1]) > 0
 
 
 @BUILTINS.det("@=<", 2)
-def bi_term_less_equal(e: Engine, a: tuple) -> bool:
+def bi_term_less_equal(e: Machine, a: tuple) -> bool:
     return compare_terms(a[0], a[1]) <= 0
 
 
 @BUILTINS.det("@>=", 2)
-def bi_term_greater_equal(e: Engine, a: tuple) -> bool:
+def bi_term_greater_equal(e: Machine, a: tuple) -> bool:
     return compare_terms(a[0], a[1]) >= 0
 
 
 @BUILTINS.det("compare", 3)
-def bi_compare(e: Engine, a: tuple) -> bool:
+def bi_compare(e: Machine, a: tuple) -> bool:
     order = var_or(a[0], "atom", (Atom,))
     if type(order) is Atom and order.name not in ("<", ">", "="):
         raise domain_error("order", order)
@@ -201,82 +198,82 @@ def bi_compare(e: Engine, a: tuple) -> bool:
 # Type tests.
 
 @BUILTINS.det("var", 1)
-def bi_var(e: Engine, a: tuple) -> bool:
+def bi_var(e: Machine, a: tuple) -> bool:
     return type(deref(a[0])) is Var
 
 
 @BUILTINS.det("nonvar", 1)
-def bi_nonvar(e: Engine, a: tuple) -> bool:
+def bi_nonvar(e: Machine, a: tuple) -> bool:
     return type(deref(a[0])) is not Var
 
 
 @BUILTINS.det("atom", 1)
-def bi_atom(e: Engine, a: tuple) -> bool:
+def bi_atom(e: Machine, a: tuple) -> bool:
     return type(deref(a[0])) is Atom
 
 
 @BUILTINS.det("number", 1)
-def bi_number(e: Engine, a: tuple) -> bool:
+def bi_number(e: Machine, a: tuple) -> bool:
     return type(deref(a[0])) in (int, float)
 
 
 @BUILTINS.det("integer", 1)
-def bi_integer(e: Engine, a: tuple) -> bool:
+def bi_integer(e: Machine, a: tuple) -> bool:
     return type(deref(a[0])) is int
 
 
 @BUILTINS.det("float", 1)
-def bi_float(e: Engine, a: tuple) -> bool:
+def bi_float(e: Machine, a: tuple) -> bool:
     return type(deref(a[0])) is float
 
 
 @BUILTINS.det("atomic", 1)
-def bi_atomic(e: Engine, a: tuple) -> bool:
+def bi_atomic(e: Machine, a: tuple) -> bool:
     return type(deref(a[0])) in (Atom, int, float, PString)
 
 
 @BUILTINS.det("compound", 1)
-def bi_compound(e: Engine, a: tuple) -> bool:
+def bi_compound(e: Machine, a: tuple) -> bool:
     return type(deref(a[0])) is Struct
 
 
 @BUILTINS.det("callable", 1)
-def bi_callable(e: Engine, a: tuple) -> bool:
+def bi_callable(e: Machine, a: tuple) -> bool:
     return type(deref(a[0])) in (Atom, Struct)
 
 
 @BUILTINS.det("is_list", 1)
-def bi_is_list(e: Engine, a: tuple) -> bool:
+def bi_is_list(e: Machine, a: tuple) -> bool:
     return to_list(a[0]) is not None
 
 
 @BUILTINS.det("string", 1)
-def bi_string(e: Engine, a: tuple) -> bool:
+def bi_string(e: Machine, a: tuple) -> bool:
     return type(deref(a[0])) is PString
 
 
 @BUILTINS.det("ground", 1)
-def bi_ground(e: Engine, a: tuple) -> bool:
+def bi_ground(e: Machine, a: tuple) -> bool:
     return is_ground(a[0])
 
 
 @BUILTINS.det("is_dict", 1)
-def bi_is_dict(e: Engine, a: tuple) -> bool:
+def bi_is_dict(e: Machine, a: tuple) -> bool:
     return False
 
 
 @BUILTINS.det("acyclic_term", 1)
-def bi_acyclic_term(e: Engine, a: tuple) -> bool:
+def bi_acyclic_term(e: Machine, a: tuple) -> bool:
     return is_acyclic(a[0])
 
 
 @BUILTINS.det("cyclic_term", 1)
-def bi_cyclic_term(e: Engine, a: tuple) -> bool:
+def bi_cyclic_term(e: Machine, a: tuple) -> bool:
     return not is_acyclic(a[0])
 
 
 @BUILTINS.det("blob", 2)
-def bi_blob(e: Engine, a: tuple) -> bool:
+def bi_blob(e: Machine, a: tuple) -> bool:
     return type(deref(a[0])) is Atom and e.unify(a[1], Atom("text"))
 
 
@@ -284,7 +281,7 @@ def bi_blob(e: Engine, a: tuple) -> bool:
 # Term construction and inspection.
 
 @BUILTINS.det("functor", 3)
-def bi_functor(e: Engine, a: tuple) -> bool:
+def bi_functor(e: Machine, a: tuple) -> bool:
     t = deref(a[0])
     if type(t) is Struct:
         return e.unify(a[1], Atom(t.name)) and e.unify(a[2], len(t.args))
@@ -309,7 +306,7 @@ def bi_functor(e: Engine, a: tuple) -> bool:
 
 
 @BUILTINS.nondet("arg", 3)
-def bi_arg(e: Engine, a: tuple) -> Iterator[bool]:
+def bi_arg(e: Machine, a: tuple) -> Iterator[bool]:
     n = var_or(a[0], "integer", (int,))
     t = bound(a[1])
     if type(t) is not Struct:
@@ -328,7 +325,7 @@ def bi_arg(e: Engine, a: tuple) -> Iterator[bool]:
 
 
 @BUILTINS.det("=..", 2)
-def bi_univ(e: Engine, a: tuple) -> bool:
+def bi_univ(e: Machine, a: tuple) -> bool:
     t = deref(a[0])
     if type(t) is Struct:
         return e.unify(a[1], mklist([Atom(t.name), *t.args]))
@@ -356,18 +353,18 @@ def bi_univ(e: Engine, a: tuple) -> bool:
 
 
 @BUILTINS.det("copy_term", 2)
-def bi_copy_term(e: Engine, a: tuple) -> bool:
+def bi_copy_term(e: Machine, a: tuple) -> bool:
     return e.unify(a[1], copy_term(a[0]))
 
 
 @BUILTINS.det("term_variables", 2)
-def bi_term_variables(e: Engine, a: tuple) -> bool:
+def bi_term_variables(e: Machine, a: tuple) -> bool:
     list_or_partial(a[1])
     return e.unify(a[1], mklist(variables_of(a[0])))
 
 
 @BUILTINS.det("setarg", 3)
-def bi_setarg(e: Engine, a: tuple) -> bool:
+def bi_setarg(e: Machine, a: tuple) -> bool:
     n, t = int_arg(a[0]), bound(a[1])
     if type(t) is not Struct:
         raise type_error("compound", t)
@@ -380,7 +377,7 @@ def bi_setarg(e: Engine, a: tuple) -> bool:
 
 
 @BUILTINS.det("nb_setarg", 3)
-def bi_nb_setarg(e: Engine, a: tuple) -> bool:
+def bi_nb_setarg(e: Machine, a: tuple) -> bool:
     n, t = int_arg(a[0]), bound(a[1])
     if type(t) is not Struct:
         raise type_error("compound", t)
@@ -391,7 +388,7 @@ def bi_nb_setarg(e: Engine, a: tuple) -> bool:
 
 
 @BUILTINS.det("numbervars", 3)
-def bi_numbervars(e: Engine, a: tuple) -> bool:
+def bi_numbervars(e: Machine, a: tuple) -> bool:
     n = int_arg(a[1])
     var_or_nonneg_int(a[2])
     for v in variables_of(a[0]):

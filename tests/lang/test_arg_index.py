@@ -4,7 +4,7 @@ stale index after the clauses change."""
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-import recall.lang.engine as engine_module
+import recall.lang.machine as machine_module
 from recall.lang import Engine
 
 from .conftest import Prolog
@@ -66,8 +66,8 @@ def test_the_threshold_is_only_an_optimization(monkeypatch):
     """With the indexes off the answers are the same."""
     text = "\n".join(f"r({i % 2}, x{i % 5}, {i})." for i in range(30))
     answers = []
-    for threshold in (engine_module.JIT_INDEX_MIN, 10**9):
-        monkeypatch.setattr(engine_module, "JIT_INDEX_MIN", threshold)
+    for threshold in (machine_module.JIT_INDEX_MIN, 10**9):
+        monkeypatch.setattr(machine_module, "JIT_INDEX_MIN", threshold)
         pl = Prolog()
         pl.consult(text)
         answers.append([s["I"] for s in pl.all("r(_, x3, I)")] + [s["I"] for s in pl.all("r(1, x2, I)")])
