@@ -8,7 +8,7 @@ cheap.
 """
 from __future__ import annotations
 
-from collections.abc import Iterable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from typing import Any
 
 
@@ -44,6 +44,20 @@ class Var:
         return f"Var({hex(id(self))})"
 
 
+def _functor_text(t: Struct) -> str:
+    return f"{t.name}/{len(t.args)}"
+
+
+# How a term too deep for repr() is shown: its functor until the writer, which
+# sits above this module, installs writeq here at import (set_deep_text).
+deep_text: Callable[[Struct], str] = _functor_text
+
+
+def set_deep_text(text: Callable[[Struct], str]) -> None:
+    global deep_text
+    deep_text = text
+
+
 class Struct:
     """A compound term. Equality and hashing are structural (after deref) so
     ground terms can live in sets and dicts, which the planner's states need."""
@@ -66,8 +80,7 @@ class Struct:
         try:
             return f"Struct({self.name!r}, {self.args!r})"
         except RecursionError:       # deep: the writer's text, which does not recurse
-            from .writer import writeq
-            return f"Struct({writeq(self)[:200]}...)"
+            return f"Struct({deep_text(self)[:200]}...)"
 
     def __eq__(self, other: object) -> bool:
         # ==/2. Sets and dicts of ground facts compare here on every hash

@@ -27,6 +27,7 @@ from .terms import (
     deref,
     mklist,
     rebuild_cut,
+    set_deep_text,
     variables_of,
 )
 
@@ -475,3 +476,8 @@ def write_canonical(term: Any) -> str:
 
 def _letter_name(k: int) -> str:
     return chr(ord("A") + k % 26) + (str(k // 26) if k >= 26 else "")
+
+
+# repr() of a term too deep for Python's recursion shows the writer's text
+# (terms.py cannot import this module: the writer is built on terms).
+set_deep_text(writeq)
