@@ -3,7 +3,8 @@
 It behaves like SWI-Prolog 9's top level:
 
 - the prompt is `?- `; a query may span lines (continuation prompt `|    `)
-  and ends at a terminating `.`;
+  and ends at a terminating `.` (or, as a syntax error, at the end of a line
+  that leaves a quote open: lang/clause_text.py);
 - an answer prints as bindings (`X = a,\\nY = b`) or `true`; when the query
   may have more answers the top level waits: `;` (or space, `n`, `r`) asks for
   the next one, Enter (or `.`, `c`, `a`) stops; `false.` when there are no
@@ -32,11 +33,11 @@ from pathlib import Path
 from typing import Any, TextIO
 
 from recall.lang import Halt, InferenceLimitExceeded, Interrupted, PrologError, PrologSyntaxError, RecallError
+from recall.lang.clause_text import BLANK, COMPLETE, ClauseScanner, text_state
 from recall.lang.reader import FrameText, read_items
 from recall.lang.terms import Struct, Var, deref, variables_of
 
 from .answers import answer_bindings, format_answer, term_text
-from .clauses import ClauseScanner, blank, clause_complete
 from .commands import install_providers
 
 DEFAULT_INFERENCE_LIMIT = 10_000_000      # per query; 0 = no limit
@@ -148,6 +149,7 @@ class TopLevel:
         self.captured: io.StringIO | None = None     # a --json query's own output
         self.help_lines: list[str] = []
         self._session: Any = None
+        self._submitted: tuple[str, str] | None = None    # the text Enter submitted, and its state
         engine.out = self.out
         engine.warn = self.warn
         for w in install_providers(engine, self, providers):
@@ -240,9 +242,14 @@ class TopLevel:
             return False
 
     # -- one query --------------------------------------------------------------
-    def execute(self, text: str, source: str = "<query>", line_offset: int = 0) -> None:
-        """Read and run the queries in `text` (usually one). Raises Halt."""
-        if blank(text):
+    def execute(self, text: str, source: str = "<query>", line_offset: int = 0,
+                blank: bool | None = None) -> None:
+        """Read and run the queries in `text` (usually one). Raises Halt.
+        `blank`: whether `text` is only layout and comments, when the
+        caller's scan of it already knows (else it is scanned here)."""
+        if blank is None:
+            blank = text_state(text) == BLANK
+        if blank:
             return
         where = f"{source}:{line_offset + 1}"
         try:
@@ -407,7 +414,9 @@ class TopLevel:
             if state is not None and state.current_completion is not None:
                 buf.apply_completion(state.current_completion)
                 return
-            if clause_complete(buf.text) or blank(buf.text):
+            reading = text_state(buf.text)
+            if reading == COMPLETE or reading == BLANK:
+                self._submitted = (buf.text, reading)
                 buf.validate_and_handle()
             else:
                 buf.insert_text("\n")
@@ -437,8 +446,10 @@ class TopLevel:
                 self.out.fresh_line()
                 self.out.flush()
                 return 0
+            known = self._submitted[1] == BLANK if self._submitted and self._submitted[0] == text else None
+            self._submitted = None
             try:
-                self.execute(text)
+                self.execute(text, blank=known)
             except Halt as h:
                 return h.code
             except KeyboardInterrupt as exc:     # between the engine and the prompt
@@ -450,7 +461,7 @@ class TopLevel:
         UTF-8, and a clause with bytes that are not is reported and skipped.
         Ends at the end of the input, at halt/0,1 (its code), or quietly
         when the output pipe is closed (BrokenPipeError for the caller)."""
-        buf: list[str] = []
+        pending = ""                    # the lines of the clauses being read
         bad: str | None = None          # the first undecodable byte of the clause being read
         scanner = ClauseScanner()
         start = 1
@@ -467,19 +478,20 @@ class TopLevel:
                     bad = bad or (problem and f"{source}:{line_no}: {problem}")
                 else:
                     line = raw
-                if not buf and blank(line):
+                first = not pending
+                pending += line
+                state = scanner.state(pending)
+                if state == BLANK and first:        # a blank line between clauses
+                    pending, scanner = "", ClauseScanner()
                     start = line_no + 1
                     bad = None
-                    continue
-                buf.append(line)
-                if scanner.feed(line):
-                    text, buf = "".join(buf), []
+                elif state == COMPLETE:
+                    text, pending, scanner = pending, "", ClauseScanner()
                     self._clause(text, source, start - 1, bad)
                     bad = None
                     start = line_no + 1
-            text = "".join(buf)
-            if buf and not blank(text):
-                self._clause(text, source, start - 1, bad)
+            if pending and scanner.state(pending, at_eof=True) != BLANK:
+                self._clause(pending, source, start - 1, bad)
         except Halt as h:
             return h.code
         finally:
@@ -493,7 +505,7 @@ class TopLevel:
             if self.json_output:
                 self.emit_json(None, source=f"{source}:{line_offset + 1}", error=message)
         else:
-            self.execute(text, source, line_offset)
+            self.execute(text, source, line_offset, blank=False)
         if self.out.broken:
             raise BrokenPipeError("standard output is closed")
 

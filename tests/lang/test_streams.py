@@ -8,7 +8,7 @@ import sys
 
 import pytest
 
-from recall.lang import Engine, PrologError
+from recall.lang import Engine, PrologError, PrologSyntaxError
 from recall.lang.builtins.registry import DuplicateBuiltin, Registry, merge
 
 
@@ -49,6 +49,24 @@ def test_a_syntax_error_skips_to_the_end_of_its_clause(e):
     e.input = io.StringIO("foo bar. baz.\n")
     sol = e.once_text("catch(read(_), error(syntax_error(M), _), true), read(T)")
     assert sol["T"].name == "baz"
+
+
+def test_a_quote_open_at_a_line_end_ends_its_clause_there(e):
+    """read/1 cuts the clause at the line end (lang/clause_text.py), as the
+    top level does: the next read starts on the next line."""
+    e.input = io.StringIO("t('abc\ndef').\nu(1).\nv('a\\\nb').\n")
+    sol = e.once_text("catch(read(_), error(syntax_error(M1), C1), true), "
+                      "catch(read(_), error(syntax_error(M2), _), true), read(U), read(V)")
+    assert sol["M1"].name == sol["M2"].name == "unterminated quoted text"
+    assert sol["C1"].args[1].value.startswith("user_input:1:")
+    assert (str(sol["U"]), sol["V"].args[0].name) == ("Struct('u', (1,))", "ab")
+
+
+def test_consult_reports_a_quote_open_at_a_line_end_on_its_line(tmp_path):
+    path = tmp_path / "q.pl"
+    path.write_text("t('abc\ndef').\nu(1).\n")
+    with pytest.raises(PrologSyntaxError, match=r"q\.pl:1:3: syntax error: unterminated quoted text"):
+        Engine().consult_file(str(path))
 
 
 def test_an_unfinished_clause_at_the_end_is_a_syntax_error(e):

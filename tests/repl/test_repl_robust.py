@@ -9,9 +9,8 @@ import pytest
 from hypothesis import given, settings
 from hypothesis import strategies as st
 
-from recall.lang import Engine, RecallError
-from recall.repl import clauses
-from recall.repl.clauses import ClauseScanner, clause_complete
+from recall.lang import Engine, RecallError, clause_text
+from recall.lang.clause_text import COMPLETE, ClauseScanner, clause_complete
 from recall.repl.toplevel import TopLevel
 
 
@@ -100,7 +99,7 @@ def test_a_reader_crash_is_reported_and_the_session_goes_on(monkeypatch):
 # -- the clause scanner ------------------------------------------------------------------
 
 PIECES = st.sampled_from(["a", "X", "'q.", "'", "\"s.\"", "0'.", "0'", "/*", "*/", "% c", ".", ". ",
-                          "1.5", "f(", ")", ",", "\n", " ", "..", "=.."])
+                          "1.5", "f(", ")", ",", "\n", " ", "..", "=..", "\\", "`", "\"", "''"])
 
 
 @settings(max_examples=300, deadline=None)
@@ -112,16 +111,24 @@ def test_feeding_lines_agrees_with_scanning_the_whole_text(pieces):
     since = ""
     for line in lines:
         since += line
-        done = scanner.feed(line)
-        assert done == clause_complete(since), (since, line)
-        if done:
-            since = ""
+        state = scanner.state(since)
+        assert state == ClauseScanner().state(since), (since, line)
+        if line.endswith("\n"):
+            assert (state == COMPLETE) == clause_complete(since), (since, line)
+        if state == COMPLETE:
+            since, scanner = "", ClauseScanner()
 
 
 def test_each_line_is_scanned_once(monkeypatch):
     seen = []
-    real = clauses.scan
-    monkeypatch.setattr(clauses, "scan", lambda text, state=clauses.START: seen.append(len(text)) or real(text, state))
+    real = clause_text.ClauseScanner.scan
+
+    def counting(self, text, at_eof):
+        start = self.pos
+        end = real(self, text, at_eof)
+        seen.append((len(text) if end is None else end) - start)
+        return end
+    monkeypatch.setattr(clause_text.ClauseScanner, "scan", counting)
     text = "p(\n" + "a,\n" * 5000 + "a).\n"
     top, _err = _top(io.StringIO())
     top.run_script(io.StringIO(text))

@@ -115,6 +115,21 @@ def test_piped_mode_multi_line_strings_and_comments():
     assert s.out == "X = 'a. b',\nY = 46.\n\n"
 
 
+def test_piped_mode_a_stray_quote_costs_its_own_line_only():
+    """The same rule as read/1 (lang/clause_text.py): the open quote ends
+    its clause at the line end, and the next line is a new query."""
+    s = script("X = 'a.\nY = 1.\nZ = 2.\n")
+    assert s.out == "Y = 1.\n\nZ = 2.\n\n"
+    assert s.err.count("unterminated quoted text") == 1 and s.err.startswith("ERROR: stdin:1:5:")
+
+
+def test_piped_mode_quoted_text_does_not_span_lines():
+    s = script("X = 'abc\ndef'.\nY = 1.\nW = 'ab\\\ncd'.\n")
+    assert s.out == "Y = 1.\n\nW = abcd.\n\n"
+    assert s.err.count("unterminated quoted text") == 2         # line 1, and the quote line 2 opens
+    assert "ERROR: stdin:1:5:" in s.err and "ERROR: stdin:2:4:" in s.err
+
+
 def _run_subprocess(args: list[str], stdin: str, env_extra: dict | None = None) -> subprocess.CompletedProcess:
     env = dict(os.environ)
     env["PYTHONPATH"] = str(ROOT) + os.pathsep + env.get("PYTHONPATH", "")

@@ -31,10 +31,18 @@ def test_full_stops_that_do_not_end_a_query(query, answer):
     assert s.out == answer, s.err
 
 
-def test_enter_inside_quotes_does_not_submit():
-    s = drive("X = 'a.\r")
-    assert (s.out, s.err) == ("", "")
-    assert s.top.session().history.get_strings() == []
+def test_enter_after_an_open_quote_submits_and_reports_it():
+    """A quote left open at the line end ends the clause there (see
+    lang/clause_text.py): Enter does not wait for a closing quote."""
+    s = drive("X = 'a.\rY = 1.\r")
+    assert s.err.startswith("ERROR: <query>:1:5: syntax error: unterminated quoted text\n")
+    assert s.out == "Y = 1.\n\n"
+    assert s.top.session().history.get_strings() == ["X = 'a.", "Y = 1."]
+
+
+def test_a_backslash_at_the_line_end_continues_quoted_text():
+    s = drive("X = 'ab\\\rcd'.\r")
+    assert (s.out, s.err) == ("X = abcd.\n\n", "")
 
 
 def test_two_queries_on_one_line_run_in_order():
