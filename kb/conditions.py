@@ -25,7 +25,7 @@ from collections.abc import Iterator
 from dataclasses import dataclass
 from typing import Any
 
-from recall.lang.terms import NIL, TRUE, Struct, deref, to_list
+from recall.lang.terms import NIL, TRUE, Struct, deref, functor_key, to_list
 
 NOT = "\\+"
 
@@ -37,7 +37,7 @@ class Lit:
     @property
     def key(self) -> tuple[str, int]:
         t = deref(self.term)
-        return (t.name, len(t.args)) if type(t) is Struct else (getattr(t, "name", ""), 0)
+        return functor_key(t)
 
 
 @dataclass(frozen=True, eq=False)

@@ -74,11 +74,11 @@ def install(engine) -> None:
         for spec in (items if items is not None else [t]):
             spec = deref(spec)
             if not (type(spec) is Struct and spec.name == "/" and len(spec.args) == 2):
-                from recall.lang.engine import type_error
+                from recall.lang.iso_errors import type_error
                 raise type_error("predicate_indicator", spec)
             name, arity = deref(spec.args[0]), deref(spec.args[1])
             if type(name) is not Atom or not isinstance(arity, int):
-                from recall.lang.engine import type_error
+                from recall.lang.iso_errors import type_error
                 raise type_error("predicate_indicator", spec)
             e.declare_fluent(name.name, arity)
         return True

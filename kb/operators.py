@@ -26,7 +26,6 @@ from typing import Any
 
 from recall.kb.conditions import conj, is_literal, parse, to_goal
 from recall.lang import Engine, RecallError, writeq
-from recall.lang.engine import copy_term
 from recall.lang.frames import frame_store
 from recall.lang.parse_cache import save_codes
 from recall.lang.terms import (
@@ -34,8 +33,10 @@ from recall.lang.terms import (
     Atom,
     Struct,
     Var,
+    copy_term,
     count_variables,
     deref,
+    functor_key,
     mklist,
     resolve,
     to_list,
@@ -73,7 +74,7 @@ class Operator:
     @property
     def key(self) -> tuple[str, int]:
         t = self.template
-        return (t.name, len(t.args)) if type(t) is Struct else (t.name, 0)
+        return functor_key(t)
 
     def functionality(self) -> Any:
         """[Template, Info, Keep, Del, Add] as one fresh term (shared variables)."""
@@ -193,7 +194,7 @@ def load_operators(engine: Engine) -> list[Operator]:
         for what, lst in (("Del", dele), ("Add", add)):
             for c in lst:
                 c = deref(c)
-                k = (c.name, len(c.args)) if type(c) is Struct else (c.name, 0)
+                k = functor_key(c)
                 if fluents and k not in fluents:
                     raise OperatorError(
                         f"{frame_location(engine, name, 'op_functionality')}: operator {name}: {what} "

@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from .terms import Atom, CyclicTermError, Struct, Var, deref, is_acyclic, rebuild
+from .terms import Atom, CyclicTermError, Struct, Var, deref, functor_key, is_acyclic, rebuild
 
 
 class Local:
@@ -172,7 +172,7 @@ def compile_clause(term: Any, source: str | None = None, line: int | None = None
         if g is TRUE_ATOM:
             continue
         goals.append(compile_term(g, slots))
-    key = (head.name, len(head.args)) if type(head) is Struct else (head.name, 0)
+    key = functor_key(head)
     return key, Clause(chead, tuple(goals), len(slots), source, line)
 
 

@@ -543,6 +543,16 @@ def _rebuild_safe(t: Any, on_var: Any, combine: Any, cut: Any) -> Any:
     return results[0]
 
 
+def functor_key(t: Any) -> tuple[str, int]:
+    """(name, arity) as the tables file a term: a compound's functor, an
+    atom's name with arity 0, and the name (or "") with arity 0 for anything
+    else (a number, a variable), which no predicate or fluent is keyed by."""
+    t = deref(t)
+    if type(t) is Struct:
+        return (t.name, len(t.args))
+    return (getattr(t, "name", ""), 0)
+
+
 def copy_term(term: Any, mapping: dict[int, Var] | None = None) -> Any:
     """A copy with fresh variables (`mapping` may preset some: id -> term)."""
     m = mapping if mapping is not None else {}

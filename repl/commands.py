@@ -20,7 +20,8 @@ from collections.abc import Callable
 from typing import Any
 
 from recall.lang.compile import _Frame, decompile
-from recall.lang.engine import K_DET, K_FLUENT, K_USER, existence_error, type_error
+from recall.lang.dispatch import K_DET, K_FLUENT, K_USER
+from recall.lang.iso_errors import existence_error, type_error
 from recall.lang.terms import Atom, Struct, deref
 
 from .answers import portray_clause, term_text

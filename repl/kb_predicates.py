@@ -19,7 +19,7 @@ HELP = [
 
 
 def install(engine: Any, toplevel: Any = None) -> None:
-    from recall.lang.engine import PrologThrow
+    from recall.lang.iso_errors import PrologThrow
     from recall.lang.terms import PString, Struct, Var, deref
 
     @engine.nondet("failure_recovery_episode", 3)

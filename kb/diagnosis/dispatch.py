@@ -24,7 +24,7 @@ from recall.kb.diagnosis.monitoring import FailureEvent, Monitor
 from recall.kb.planning.planner import Domain, Step
 from recall.kb.state import State
 from recall.lang import RecallError, writeq
-from recall.lang.terms import Struct, Var, deref, resolve, to_list, to_python
+from recall.lang.terms import Struct, Var, deref, functor_key, resolve, to_list, to_python
 
 
 class DispatchError(RecallError):
@@ -73,7 +73,7 @@ class Dispatcher:
         hit = self.expansions.get(op)
         if hit is not None:
             return hit
-        key = (op.name, len(op.args)) if type(op) is Struct else (getattr(op, "name", ""), 0)
+        key = functor_key(op)
         operator = self.domain.by_key.get(key)
         if operator is None or not operator.expansion:
             raise DispatchError(f"{writeq(op)}: no operator frame with a get_op_expansion method")

@@ -22,8 +22,7 @@ from collections.abc import Sequence
 from dataclasses import dataclass, field
 from typing import Any
 
-from recall.lang.engine import copy_term
-from recall.lang.terms import Struct, Var, deref, mklist, substitute, to_list, variables_of
+from recall.lang.terms import Struct, Var, copy_term, deref, mklist, substitute, to_list, variables_of
 
 
 @dataclass

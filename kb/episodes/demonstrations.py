@@ -117,7 +117,7 @@ def read_file(path: str | Path) -> list[Demonstration]:
 
 def instances(domain: Domain, d: Demonstration, failure: State, failed_op: Any, diagnosis: Any) -> list[list[Any]]:
     """Ground step lists of `d` for this failure (one per proof of its conditions)."""
-    from recall.lang.engine import copy_term
+    from recall.lang.terms import copy_term
 
     e = domain.engine
     t = copy_term(d.template)

@@ -32,8 +32,21 @@ from recall.kb.operators import Operator, translate
 from recall.kb.planning.planner import Domain
 from recall.kb.state import State
 from recall.lang import writeq
-from recall.lang.engine import copy_term
-from recall.lang.terms import NIL, Atom, PString, Struct, Var, deref, mklist, resolve, substitute, to_list, variables_of
+from recall.lang.terms import (
+    NIL,
+    Atom,
+    PString,
+    Struct,
+    Var,
+    copy_term,
+    deref,
+    functor_key,
+    mklist,
+    resolve,
+    substitute,
+    to_list,
+    variables_of,
+)
 
 
 class DemonstrationError(SituationError):
@@ -101,7 +114,7 @@ class _Linker:
 
     def is_fluent(self, t: Any) -> bool:
         t = deref(t)
-        key = (t.name, len(t.args)) if type(t) is Struct else (getattr(t, "name", None), 0)
+        key = functor_key(t)
         return key in self.domain.fluents
 
     def link_literal(self, conc: Any, gen: Any) -> None:
@@ -114,7 +127,7 @@ class _Linker:
             return
         if variables_of(inst) or type(inst) not in (Struct, Atom):
             return
-        key = (inst.name, len(inst.args)) if type(inst) is Struct else (inst.name, 0)
+        key = functor_key(inst)
         if key in self.engine.preds and self.engine.preds[key].clauses:
             g = self.static.get(inst)
             if g is None:

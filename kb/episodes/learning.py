@@ -24,8 +24,20 @@ from recall.kb.planning.estimates import fluent_for
 from recall.kb.planning.planner import Domain
 from recall.kb.state import State
 from recall.lang import Engine, writeq
-from recall.lang.engine import copy_term
-from recall.lang.terms import NIL, Atom, Struct, Var, deref, mklist, resolve, substitute, to_list, variables_of
+from recall.lang.terms import (
+    NIL,
+    Atom,
+    Struct,
+    Var,
+    copy_term,
+    deref,
+    functor_key,
+    mklist,
+    resolve,
+    substitute,
+    to_list,
+    variables_of,
+)
 from recall.lang.writer import Writer
 
 EPISODE_KB = ("diagnoses.kb", "features.kb")   # loaded after the shipped kb by learn/recover
@@ -230,7 +242,7 @@ class ReadRecorder:
         self.read: set[tuple[str, int]] = set()
 
     def match(self, goal: Any) -> Any:
-        self.read.add((goal.name, len(goal.args)) if type(goal) is Struct else (getattr(goal, "name", ""), 0))
+        self.read.add(functor_key(goal))
         return self.state.match(goal)
 
 

@@ -59,8 +59,19 @@ from recall.kb.planning.search import best_first, gc_paused
 from recall.kb.planning.task import GroundTask
 from recall.kb.state import State
 from recall.lang import Engine, writeq
-from recall.lang.engine import copy_term
-from recall.lang.terms import Atom, Struct, Var, deref, mklist, resolve, substitute, to_list, variables_of
+from recall.lang.terms import (
+    Atom,
+    Struct,
+    Var,
+    copy_term,
+    deref,
+    functor_key,
+    mklist,
+    resolve,
+    substitute,
+    to_list,
+    variables_of,
+)
 
 DEFAULT_BUDGET = 20_000
 # The guided search's share before the fallback takes over: where the skeleton
@@ -300,7 +311,7 @@ class SkeletonSearch:
             for op in ops:
                 if klass[op.name] != "nil" or op.name in relevant:
                     continue
-                if any(_functor(a) in needed for a in op.add):
+                if any(functor_key(a) in needed for a in op.add):
                     relevant.add(op.name)
                     needed |= pre[op.name]
                     changed = True
@@ -490,7 +501,7 @@ class SkeletonSearch:
         if mask is None:
             mask = 0
             for i, f in enumerate(self.task.facts):
-                if _functor(f) == key:
+                if functor_key(f) == key:
                     mask |= 1 << i
             mask = self._fluent_masks[key] = mask & ~self.task.hidden
         return mask
@@ -630,9 +641,9 @@ def _class_of_template(domain: Domain, template: Any) -> str:
     """The class of the first taxonomy pair whose template unifies with the
     operator's (abstract_operation/2's answer, without a proof per operator)."""
     e = domain.engine
-    key = _functor(template)
+    key = functor_key(template)
     for tmpl, abstract in _taxonomy(domain).pairs:
-        if _functor(tmpl) != key:
+        if functor_key(tmpl) != key:
             continue
         mark = len(e.trail)
         fresh = copy_term(Struct("p", (tmpl, abstract)))
@@ -650,7 +661,7 @@ def _pairs_for(tax: _Taxonomy, key: tuple[str, int]) -> list[tuple[Any, Any, Any
     hit = tax.by_functor.get(key)
     if hit is None:
         hit = tax.by_functor[key] = [(t, a, _projection(t, a)) for t, a in tax.pairs
-                                     if type(deref(t)) is Var or _functor(t) == key]
+                                     if type(deref(t)) is Var or functor_key(t) == key]
     return hit
 
 
@@ -699,7 +710,7 @@ def ground_abstraction(domain: Domain, op: Any) -> Any:
     tax = _taxonomy(domain)
     hit = tax.abstractions.get(op)
     if hit is None:
-        for tmpl, abstract, projection in _pairs_for(tax, _functor(op)):
+        for tmpl, abstract, projection in _pairs_for(tax, functor_key(op)):
             if projection is not None:
                 name, args = projection
                 hit = name if args is None else Struct(name, tuple(
@@ -730,9 +741,6 @@ def _taxonomy_pairs(engine: Engine) -> list[tuple[Any, Any]]:
     return out
 
 
-def _functor(t: Any) -> tuple[str, int]:
-    t = deref(t)
-    return (t.name, len(t.args)) if type(t) is Struct else (getattr(t, "name", ""), 0)
 
 
 def _preconditions(op: Any) -> set[tuple[str, int]]:

@@ -24,7 +24,7 @@ from recall.kb.operators import facts_of
 from recall.kb.planning.planner import Domain, domain_for, problem_of
 from recall.kb.state import State
 from recall.lang import Engine, RecallError, writeq
-from recall.lang.terms import Atom, Struct, Var, resolve, to_list, variables_of
+from recall.lang.terms import Atom, Struct, Var, functor_key, resolve, to_list, variables_of
 
 
 class SituationError(RecallError):
@@ -121,7 +121,7 @@ def make_situation(engine: Engine, problem: str, plan: list[Any], failed: Any, d
     delete = delete + [resolve(f) for f in observed[0]]
     add = add + [resolve(f) for f in observed[1]]
     for f in add:
-        k = (f.name, len(f.args)) if type(f) is Struct else (getattr(f, "name", ""), 0)
+        k = functor_key(f)
         if k not in domain.fluents:
             raise SituationError(f"{where}the failure state would hold {writeq(f)}, "
                                  f"which is not a fluent of the kb (fluent/1)")

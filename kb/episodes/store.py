@@ -33,7 +33,7 @@ from urllib.parse import quote
 
 from recall.kb.episodes import store_faults
 from recall.lang import Engine, RecallError, read_term
-from recall.lang.terms import Struct, Var, deref
+from recall.lang.terms import Struct, Var, deref, functor_key
 from recall.lang.writer import Writer
 
 log = logging.getLogger(__name__)
@@ -109,11 +109,6 @@ def specificity(t: Any) -> int:
     return count
 
 
-def _functor(t: Any) -> tuple[str, int]:
-    t = deref(t)
-    if type(t) is Struct:
-        return t.name, len(t.args)
-    return getattr(t, "name", str(t)), 0
 
 
 def _busy(exc: sqlite3.Error) -> bool:
@@ -298,8 +293,8 @@ class EpisodeStore:
         for fop, fdg, skeleton, details, source in episodes:
             term = Struct("episode", (fop, fdg, skeleton, details))
             text = Writer(True).text(term)
-            fop_name, fop_arity = _functor(fop)
-            fdg_name, fdg_arity = _functor(fdg)
+            fop_name, fop_arity = functor_key(fop)
+            fdg_name, fdg_arity = functor_key(fdg)
             rows.append((fop_name, fop_arity, fdg_name, fdg_arity,
                          specificity(fop) + specificity(fdg), text, source, time.time()))
         try:
@@ -343,8 +338,8 @@ class EpisodeStore:
 
     def candidates(self, fop: Any, fdg: Any) -> Iterator[StoredEpisode]:
         """Episodes whose key has the functors of (fop, fdg), most specific first."""
-        fop_name, fop_arity = _functor(fop)
-        fdg_name, fdg_arity = _functor(fdg)
+        fop_name, fop_arity = functor_key(fop)
+        fdg_name, fdg_arity = functor_key(fdg)
         rows = self._rows(
             "SELECT id, term, source FROM episodes WHERE fop_name=? AND fop_arity=? AND fdg_name=?"
             " AND fdg_arity=? ORDER BY specificity DESC, id DESC",

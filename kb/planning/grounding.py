@@ -50,7 +50,7 @@ from recall.kb.conditions import All, And, Cond, Implies, Lit, Not, parse
 from recall.kb.operators import Operator, frame_location, order_conditions
 from recall.kb.planning.task import FRESH_PREFIX, NEW, GroundingError, GroundOp, GroundTask, _and, _not, _or, next_fresh
 from recall.lang import writeq
-from recall.lang.terms import Atom, Struct, Var, deref, resolve, substitute, to_list, variables_of
+from recall.lang.terms import Atom, Struct, Var, deref, functor_key, resolve, substitute, to_list, variables_of
 
 
 class Undeferrable(Exception):
@@ -78,7 +78,7 @@ def changed_fluents(operators: list[Operator]) -> set[tuple[str, int]]:
     changed = {(NEW, 1)}
     for op in operators:
         for c in op.add + op.delete:
-            changed.add(_key(c))
+            changed.add(functor_key(c))
     return changed
 
 
@@ -98,12 +98,12 @@ def deferred_constants(engine: Any) -> frozenset[tuple[str, int]]:
 
 def fact_key(t: Any) -> tuple[str, int]:
     """A fact's (name, arity)."""
-    return _key(t)
+    return functor_key(t)
 
 
 def constants_of(facts: Iterable[Any], changed: set[tuple[str, int]]) -> list[Any]:
     """The facts of a state that no operation changes (see changed_fluents)."""
-    return [f for f in facts if _key(f) not in changed]
+    return [f for f in facts if functor_key(f) not in changed]
 
 
 class Grounder:
@@ -133,7 +133,7 @@ class Grounder:
     def is_fluent(self, t: Any) -> bool:
         hit = self._is_fluent.get(id(t))
         if hit is None:
-            k = _key(t)
+            k = functor_key(t)
             hit = self._is_fluent[id(t)] = (t, k in self.fluents or k == (NEW, 1), k in self.changed)
         return hit[1]
 
@@ -202,7 +202,7 @@ class Grounder:
                                         if type(t) is Struct else False)
         if flat[1]:
             pargs = [deref(a) for a in t.args]
-            for f in facts.candidates(_key(t), first):
+            for f in facts.candidates(functor_key(t), first):
                 out = b
                 for p, g in zip(pargs, f.args):
                     if type(p) is Var:
@@ -218,7 +218,7 @@ class Grounder:
                 else:
                     yield out, f
             return
-        for f in facts.candidates(_key(t), first):
+        for f in facts.candidates(functor_key(t), first):
             nb = match_ground(t, f, b)
             if nb is not None:
                 yield nb, f
@@ -227,11 +227,11 @@ class Grounder:
     def ground(self, init: Iterable[Any], pool_size: int) -> GroundTask:
         init = [resolve(f) for f in init]
         if self.deferred:
-            init = [f for f in init if _key(f) not in self.deferred]
+            init = [f for f in init if functor_key(f) not in self.deferred]
         self._potential = []
         start = next_fresh(init)
         pool = [Atom(f"{FRESH_PREFIX}{start + i}") for i in range(pool_size)]
-        constants = {f for f in init if _key(f) not in self.changed}
+        constants = {f for f in init if functor_key(f) not in self.changed}
         self.constants = _FactIndex(constants)
         reached = _FactIndex(init)
         if pool:
@@ -239,7 +239,7 @@ class Grounder:
         plans = [self._plan(op) for op in self.operators]
         for _, lits, _ in plans:
             for c in lits:
-                if _key(c) in self.deferred:
+                if functor_key(c) in self.deferred:
                     raise Undeferrable(f"{writeq(resolve(c))} is a condition that binds: it must be decided")
         instances: dict[Any, tuple[int, dict[int, Any]]] = {}
         order: list[Any] = []
@@ -255,7 +255,7 @@ class Grounder:
                         continue
                     sources = [None]
                 else:
-                    sources = [i for i in fluent_pos if delta.has(_key(lits[i]))]
+                    sources = [i for i in fluent_pos if delta.has(functor_key(lits[i]))]
                 for src in sources:
                     for b in self._join(lits, 0, {}, reached, delta, src):
                         inst = _inst(op.template, b)
@@ -332,7 +332,7 @@ class Grounder:
         if t is Lit:
             term = c.term
             if self.is_fluent(term):
-                if self.is_changed(term) or _key(term) in self.deferred:
+                if self.is_changed(term) or functor_key(term) in self.deferred:
                     return None
                 found = any(True for _ in self.matches(term, b, self.constants))
                 return found
@@ -472,7 +472,7 @@ class Grounder:
             term = c.term
             if self.is_fluent(term):
                 changed = self.is_changed(term)
-                if not changed and _key(term) in self.deferred:
+                if not changed and functor_key(term) in self.deferred:
                     return self._potential_fact(term, b)
                 facts = self._reached if changed else self.constants
                 if not changed:
@@ -512,7 +512,7 @@ class Grounder:
             term = c.term
             if self.is_fluent(term):
                 changed = self.is_changed(term)
-                if not changed and _key(term) in self.deferred:
+                if not changed and functor_key(term) in self.deferred:
                     fact = self._potential_fact(term, b)
                     for tail in self._conj(rest, b):
                         yield [fact] + tail
@@ -599,7 +599,7 @@ class _FactIndex:
         if k in self._all:
             return
         self._all[k] = f
-        key = _key(f)
+        key = functor_key(f)
         entry = self._by.get(key)
         if entry is None:
             entry = self._by[key] = ([], {})
@@ -625,9 +625,6 @@ class _FactIndex:
         return entry[1].get(first, [])
 
 
-def _key(t: Any) -> tuple[str, int]:
-    t = deref(t)
-    return (t.name, len(t.args)) if type(t) is Struct else (getattr(t, "name", ""), 0)
 
 
 def _fk(f: Any) -> Any:

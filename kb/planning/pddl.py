@@ -43,7 +43,7 @@ from recall.kb.planning.estimates import fluent_for
 from recall.kb.planning.planner import Domain, PlanningError, domain_for, problem_of
 from recall.kb.planning.sexpr import Block, Sexp, write
 from recall.lang import Engine, writeq
-from recall.lang.terms import Atom, Struct, Var, deref, resolve, substitute, to_list, variables_of
+from recall.lang.terms import Atom, Struct, Var, deref, functor_key, resolve, substitute, to_list, variables_of
 
 PDDL_RENAME = {"object": "item"}
 
@@ -103,7 +103,7 @@ class Exporter:
         for op in self.domain.operators:
             for a in op.add:
                 a = deref(a)
-                added.add((a.name, len(a.args)) if type(a) is Struct else (a.name, 0))
+                added.add(functor_key(a))
         self.added = added
 
     # -- types -----------------------------------------------------------------
@@ -156,7 +156,7 @@ class Exporter:
 
     def _always_true_negation(self, g: Any) -> bool:
         g = deref(g)
-        key = (g.name, len(g.args)) if type(g) is Struct else (g.name, 0)
+        key = functor_key(g)
         return key in self.fluents and key not in self.added and not any(
             (f.name, len(f.args)) == key for f in self._init_facts if type(f) is Struct)
 
@@ -304,7 +304,7 @@ class Exporter:
 
     def _needs_complement(self, c: Any) -> bool:
         c = deref(c)
-        key = (c.name, len(c.args)) if type(c) is Struct else (c.name, 0)
+        key = functor_key(c)
         return key in self._negated
 
     # -- the files -----------------------------------------------------------------
@@ -331,7 +331,7 @@ class Exporter:
                 for c in op.keep + op.delete + op.info:
                     for g in negated(parse(c)):
                         g = deref(g)
-                        k = (g.name, len(g.args)) if type(g) is Struct else (g.name, 0)
+                        k = functor_key(g)
                         if k in self.fluents and not self._always_true_negation(g):
                             self._negated.add(k)
         actions: list[Block] = []

@@ -47,7 +47,19 @@ from recall.kb.planning.task import FRESH_PREFIX, GroundOp, GroundTask, next_fre
 from recall.kb.planning.task_cache import family_key, load_task, specialize, store_task, task_key
 from recall.kb.state import Canonicalizer, State
 from recall.lang import Engine, RecallError, read_term, writeq
-from recall.lang.terms import NIL, Atom, Struct, Var, deref, mklist, resolve, substitute, to_list, variables_of
+from recall.lang.terms import (
+    NIL,
+    Atom,
+    Struct,
+    Var,
+    deref,
+    functor_key,
+    mklist,
+    resolve,
+    substitute,
+    to_list,
+    variables_of,
+)
 
 
 class PlanningError(RecallError):
@@ -117,7 +129,7 @@ class Domain:
         self.fluents_by_name = {name for name, _ in self.fluents}
         if not self.fluents:
             raise PlanningError("the kb declares no fluents (fluent/1)")
-        from recall.lang.engine import K_FLUENT
+        from recall.lang.dispatch import K_FLUENT
         stale = [k for k in self.fluents if k in engine.table and engine.table[k][0] != K_FLUENT]
         for name, arity in self.fluents:
             engine.declare_fluent(name, arity)
@@ -156,7 +168,7 @@ class Domain:
         out = []
         for f in facts:
             f = resolve(f)
-            key = (f.name, len(f.args)) if type(f) is Struct else (getattr(f, "name", None), 0)
+            key = functor_key(f)
             if key not in self.fluents:
                 raise PlanningError(f"not a fluent: {writeq(f)} (declare it with fluent/1)")
             if not is_ground(f):
@@ -271,7 +283,7 @@ class Domain:
 
     def goal_holds(self, state: State, goal: Any) -> bool:
         items = to_list(goal) if goal is NIL or (type(goal) is Struct and goal.name == ".") else None
-        if items is not None and all(is_ground(g) and _key(g) in self.fluents for g in items):
+        if items is not None and all(is_ground(g) and functor_key(g) in self.fluents for g in items):
             facts = state.facts
             return all(g in facts for g in items)
         return self.holds(state, goal)
@@ -316,9 +328,10 @@ class Domain:
         condition is the first, in Info, Keep, Del order, whose proof fails
         after the ones before it."""
         op = deref(op)
-        operator = self.by_key.get(_key(op))
+        operator = self.by_key.get(functor_key(op))
         if operator is None:
-            return StepCheck(False, op, "", f"no operator {_key(op)[0]}/{_key(op)[1]}"), None
+            name, arity = functor_key(op)
+            return StepCheck(False, op, "", f"no operator {name or writeq(op)}/{arity}"), None
         term = operator.functionality()
         parts = to_list(term)
         e = self.engine
@@ -362,11 +375,6 @@ class Domain:
             e.undo_to(mark)
 
 
-def _key(t: Any) -> tuple[str, int]:
-    t = deref(t)
-    if type(t) is Struct:
-        return (t.name, len(t.args))
-    return (getattr(t, "name", repr(t)), 0)
 
 
 # ---------------------------------------------------------------------------
@@ -402,7 +410,7 @@ def goal_test(domain: Domain, task: GroundTask, goal: Any) -> Callable[[int], bo
     """The goal as a test on compact states: a mask when it is a list of
     ground fluents, the engine's proof otherwise."""
     items = to_list(goal) if goal is NIL or (type(goal) is Struct and goal.name == ".") else None
-    if items is not None and all(is_ground(g) and _key(g) in domain.fluents for g in items):
+    if items is not None and all(is_ground(g) and functor_key(g) in domain.fluents for g in items):
         mask = 0
         for g in items:
             bit = task.fact_bit(resolve(g))

@@ -174,5 +174,3 @@ def clause_parts(term: Any) -> tuple[Any, Any]:
     return head, body
 
 
-def key_of(head: Any) -> tuple[str, int]:
-    return (head.name, len(head.args)) if type(head) is Struct else (head.name, 0)

@@ -13,8 +13,8 @@ from ..compile import _Frame, decompile
 from ..database import Pred
 from ..dispatch import K_USER, LAST
 from ..iso_errors import indicator, permission_error, representation_error, type_error
-from ..terms import TRUE, Atom, Struct, Var, deref, to_list
-from .checks import bound, callable_arg, clause_parts, key_of, pred_indicator, pred_key, var_or
+from ..terms import TRUE, Atom, Struct, Var, deref, functor_key, to_list
+from .checks import bound, callable_arg, clause_parts, pred_indicator, pred_key, var_or
 from .registry import Registry
 from .terms import MAX_ARITY
 
@@ -46,7 +46,7 @@ def _modifiable(e: Machine, key: tuple[str, int]) -> Pred:
 
 def _assert(e: Machine, a: tuple, at_end: bool) -> bool:
     head, _ = clause_parts(a[0])
-    _modifiable(e, key_of(head))
+    _modifiable(e, functor_key(head))
     e.add_clause(deref(a[0]), at_end)
     return True
 
@@ -87,7 +87,7 @@ def bi_retract(e: Machine, a: tuple) -> Iterator[bool]:
     head, body = _head_and_body(a[0])
     if type(head) not in (Atom, Struct):
         raise type_error("callable", head)
-    key = key_of(head)
+    key = functor_key(head)
     if is_static(e, key):
         raise permission_error("modify", "static_procedure", indicator(*key))
     p = e.preds.get(key)
@@ -136,7 +136,7 @@ def _matches(e: Machine, clauses: list, head: Any, body: Any) -> Iterator[tuple[
 @BUILTINS.det("retractall", 1)
 def bi_retractall(e: Machine, a: tuple) -> bool:
     head = callable_arg(a[0])
-    p = _modifiable(e, key_of(head))
+    p = _modifiable(e, functor_key(head))
     for clause in list(p.clauses):
         mark = len(e.trail)
         if e.unify(head, decompile(clause.head)):
@@ -162,7 +162,7 @@ def bi_abolish(e: Machine, a: tuple) -> bool:
 
 def _clause_pred(e: Machine, head: Any) -> Pred | None:
     head = callable_arg(head)
-    key = key_of(head)
+    key = functor_key(head)
     entry = e.table.get(key)
     if entry is not None and entry[0] != K_USER:
         raise permission_error("access", "private_procedure", indicator(*key))
@@ -254,8 +254,8 @@ def bi_predicate_property(e: Machine, a: tuple) -> Iterator[bool]:
     if type(head) is Var:
         heads = [(key, entry) for key, entry in sorted(e.table.items())]
     elif type(head) in (Atom, Struct):
-        entry = e.table.get(key_of(head))
-        heads = [(key_of(head), entry)] if entry is not None else []
+        entry = e.table.get(functor_key(head))
+        heads = [(functor_key(head), entry)] if entry is not None else []
     else:
         raise type_error("callable", head)
     for key, entry in heads:

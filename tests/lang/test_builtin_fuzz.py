@@ -18,7 +18,7 @@ from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
 from recall.lang import Engine, Halt, InferenceLimitExceeded, PrologError
-from recall.lang.engine import K_DET, K_NONDET
+from recall.lang.dispatch import K_DET, K_NONDET
 from recall.lang.streams import table
 from recall.lang.terms import NIL, Atom, PString, Struct, Var, mklist
 

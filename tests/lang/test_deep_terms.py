@@ -8,9 +8,8 @@ import sys
 import pytest
 
 from recall.lang import Engine, PrologSyntaxError
-from recall.lang.engine import copy_term
 from recall.lang.reader import read_items, read_term
-from recall.lang.terms import Atom, Struct, Var, compare_terms, deref, term_equal, to_list
+from recall.lang.terms import Atom, Struct, Var, compare_terms, copy_term, deref, term_equal, to_list
 from recall.lang.writer import Writer, write_canonical, writeq
 
 N = 100_000
