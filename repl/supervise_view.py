@@ -19,7 +19,9 @@ def failure_panel(record: Any, title: str = "failure") -> Panel:
              f"diagnosis: [bold]{record.diagnosis}[/bold] (confidence {record.confidence:.2f})"]
     if record.recovered_by != "none" or record.recovery_plan:
         how = {"episode": f"from episode {record.episode}", "operator": "demonstrated by the operator",
-               "planner": "planned by recall's complete search"}.get(record.recovered_by, "not recovered")
+               "planner": "planned by recall's complete search, playing the expert",
+               "search": "found by recall's complete search (no expert; the episodes did not fit)",
+               }.get(record.recovered_by, "not recovered")
         lines.append(f"recovery: {len(record.recovery_plan)} steps, {how}, {record.recovery_seconds:.2f} s")
         for i, op in enumerate(record.recovery_plan, 1):
             lines.append(f"   {i:2d}. {op}")

@@ -88,7 +88,7 @@ class CampaignReport:
         return [f for p in self.products if p.result for f in p.result.failures]
 
     def recovered_by(self) -> dict[str, int]:
-        out = {"episode": 0, "operator": 0, "planner": 0, "none": 0}
+        out = {"episode": 0, "operator": 0, "planner": 0, "search": 0, "none": 0}
         for f in self.failures():
             out[f.recovered_by] = out.get(f.recovered_by, 0) + 1
         return out

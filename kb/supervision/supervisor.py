@@ -49,7 +49,11 @@ Progress = Callable[[dict[str, Any]], None]
 MAX_DEPTH = 3            # nested failures: a failure during the recovery of a failure during ...
 MAX_FAILURES = 25        # per product: beyond this the run is stopped as unrecoverable
 MAX_REPLANS = 3          # per recovery: the rest replanned after a nested failure changed the state
-RECOVERED_BY = ("episode", "operator", "planner", "none")
+# who recovered a failure: a stored episode; a person or a demonstration file
+# ("operator"); the planner playing the expert (--operator planner); recall's
+# complete search with no expert, after the matching episodes' skeletons did
+# not lead there ("search"); nobody
+RECOVERED_BY = ("episode", "operator", "planner", "search", "none")
 REPEATED = "the same failure again right after its recovery"
 PLAN_CACHE = 64          # nominal plans kept per domain, by state
 
@@ -349,8 +353,12 @@ class Supervisor:
             return self._unrecovered(rec, t0)
         rec.belief_matches_sensors = self.dispatch.belief_matches()
         self.belief_ok &= rec.belief_matches_sensors
-        if not d.unknown and steps and (demo is not None or rec.recovered_by == "planner"):
-            self._learn(rec, op, d, before, failure, expected, steps, demo.source or demo.by if demo else "planner")
+        # a recovery found without an episode is learned, whoever found it: a
+        # demonstration, the planner as expert, or the complete search (its
+        # episode then serves the family next time); learned_episode says which
+        if not d.unknown and steps and (demo is not None or rec.recovered_by in ("planner", "search")):
+            self._learn(rec, op, d, before, failure, expected, steps,
+                        demo.source or demo.by if demo else rec.recovered_by)
         rec.recovery_seconds = time.perf_counter() - t0
         self._emit("recovered", record=rec)
         return True
@@ -392,8 +400,8 @@ class Supervisor:
     def _from_episode(self, rec: FailureRecord, op: Any, d: Diagnosis, failure: State, expected: State,
                       replaced: set[Any]) -> list[Any] | None:
         """The recovery a stored episode of (op, diagnosis) leads to; when
-        episodes match but no skeleton fits, the complete search's (learned
-        afterwards as an episode of its own); None when no episode matches or
+        episodes match but no skeleton fits, the complete search's (recovered_by
+        "search", learned afterwards as an episode of its own); None when no episode matches or
         no plan is found (then the operator is asked)."""
         r = plan_recovery(self.domain, failure, op, d.term, expected, self.store, budget=self.budget,
                           replaced_types=replaced, search_unmatched=False)
@@ -408,7 +416,7 @@ class Supervisor:
         if r.solved_by == "skeleton":
             rec.episode, rec.recovered_by = r.episode, "episode"
         else:
-            rec.recovered_by = "planner"
+            rec.recovered_by = "search"
         return [s.op for s in r.steps]
 
     def execute_recovery(self, steps: list[Any], failed_op: Any, d: Diagnosis, expected: State,

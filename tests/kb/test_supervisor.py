@@ -172,7 +172,7 @@ def test_a_small_campaigns_learning_curve_does_not_increase(tmp_path):
     assert total == 3 and later >= 1
     # after the first demonstration nobody is asked again: the episodes (or
     # the supervisor's own search, learned in turn) recover the rest
-    assert all(f.recovered_by in ("episode", "planner") and not f.demonstrated
+    assert all(f.recovered_by in ("episode", "search") and not f.demonstrated
                for p in report.products[1:] for f in p.result.failures)
 
 
@@ -202,3 +202,20 @@ def test_a_foreign_object_is_taken_away_before_the_retry_and_learned(tmp_path, s
     (g,) = again.failures
     assert again.completed and g.diagnosis_class == "unknown_object"
     assert g.recovered_by == "episode" and g.recovery_plan[0].startswith("remove_object(")
+
+
+def test_a_recovery_no_episode_leads_to_is_the_search_s_and_is_learned(tmp_path):
+    """An episode of the family matches but its skeleton cannot lead there:
+    the complete search recovers, with no expert asked -- recovered_by
+    "search", not "planner" (the planner playing the expert) -- and what it
+    found is learned as an episode of its own."""
+    from recall.lang import read_term
+    prefix, fault = runs()["fig4_defective_sp1"]
+    key, _ = read_term("k(assemble(R, T, O2, C2, P, Prod, F), defective_assembly(O1, C1, Prod, F), [[pick(O1), []]])")
+    with EpisodeStore(tmp_path / "s.sqlite") as store:
+        store.add(key.args[0], key.args[1], key.args[2], read_term("[]")[0], source="a skeleton that does not fit")
+        _, r = supervise(cell([fault], seed=1), store, NoDemonstrator(), prefix)
+        assert store.count() == 2
+    (f,) = r.failures
+    assert r.completed and f.recovered_by == "search" and not f.demonstrated and f.learned_episode == 2
+    assert r.interventions == 0

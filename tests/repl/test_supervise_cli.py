@@ -181,7 +181,7 @@ def test_campaign_json_and_plot(tmp_path):
     assert r.returncode in (0, 1), r.stderr
     data = json.loads(r.stdout)
     assert CAMPAIGN_KEYS <= set(data) and data["products"] == 3 and data["crashes"] == 0
-    assert set(data["recovered_by"]) == {"episode", "operator", "planner", "none"}
+    assert set(data["recovered_by"]) == {"episode", "operator", "planner", "search", "none"}
     assert len(data["interventions_by_product"]) == 3
     assert data["detected"] == data["faults_acted"]
     assert plot.read_bytes()[:8] == b"\x89PNG\r\n\x1a\n"
