@@ -13,6 +13,7 @@ say whether later failures of a family were recovered from its episode.
 from __future__ import annotations
 
 import random
+import statistics
 import time
 import traceback
 from collections.abc import Callable, Iterable
@@ -20,7 +21,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from recall.kb.diagnosis.campaign import Campaign, Plan
-from recall.kb.supervision.supervisor import REPEATED, SupervisionResult, Supervisor
+from recall.kb.supervision.supervisor import RECOVERED_BY, REPEATED, SupervisionResult, Supervisor
 from recall.lang import Engine, writeq
 
 # the simulator's fault kinds and the placement kinds that draw them
@@ -93,6 +94,16 @@ class CampaignReport:
             out[f.recovered_by] = out.get(f.recovered_by, 0) + 1
         return out
 
+    def recovery_seconds_by(self) -> dict[str, float | None]:
+        """The median recovery time of the failures each one recovered (an
+        episode, the operator, the planner as expert, the search): what reuse
+        saves, in the time a user waits; None where it recovered none."""
+        times: dict[str, list[float]] = {by: [] for by in RECOVERED_BY if by != "none"}
+        for f in self.failures():
+            if f.recovered_by in times:
+                times[f.recovered_by].append(f.recovery_seconds)
+        return {by: round(statistics.median(ts), 4) if ts else None for by, ts in times.items()}
+
     def families(self) -> dict[tuple[str, str], list[Any]]:
         """(failed-op name, diagnosis class) -> its failures, in order."""
         out: dict[tuple[str, str], list[Any]] = {}
@@ -151,6 +162,7 @@ class CampaignReport:
                 "belief_matches_after_recoveries": [ok_belief, n_belief],
                 "crashes": sum(p.crashed is not None for p in ps),
                 "recovery_seconds": [round(f.recovery_seconds, 4) for f in self.failures()],
+                "recovery_seconds_by": self.recovery_seconds_by(),
                 "supervisor_overhead": round(1 - physics / wall, 4) if wall else 0.0,
                 "wall_seconds": round(self.wall_seconds, 3),
                 "runs": [p.to_json() for p in ps]}

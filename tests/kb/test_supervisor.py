@@ -174,6 +174,14 @@ def test_a_small_campaigns_learning_curve_does_not_increase(tmp_path):
     # the supervisor's own search, learned in turn) recover the rest
     assert all(f.recovered_by in ("episode", "search") and not f.demonstrated
                for p in report.products[1:] for f in p.result.failures)
+    # the median recovery time per provenance, from the same failures
+    import statistics
+    by = report.to_json()["recovery_seconds_by"]
+    assert set(by) == {"episode", "operator", "planner", "search"} and by["operator"] is None
+    for who, median in by.items():
+        times = [f.recovery_seconds for f in report.failures() if f.recovered_by == who]
+        assert median == (round(statistics.median(times), 4) if times else None)
+    assert by["planner"] is not None
 
 
 @pytest.mark.parametrize("fault, first", [("jam:feeder_sp", "clear_feeder(feeder_sp)"),
