@@ -1,17 +1,23 @@
-"""`recall recover SITUATION.kb`: plan a recovery from a stored episode.
+"""`recall recover SITUATION.kb`: plan a recovery from the stored episodes.
 
-The episode is retrieved by the failed operation and the diagnosis, its
-skeleton adapted to the situation by the skeleton-guided search (§4), and,
-when the skeleton does not lead there, the complete search (A* with the
-recovery estimate) finds the plan; `solved_by` says which. The plan is
+The episodes are retrieved by the failed operation and the diagnosis, their
+skeletons adapted to the situation by the skeleton-guided search (§4), and,
+when no skeleton leads there, the complete search (A* with the recovery
+estimate) finds the plan; with no stored episode for the failure the
+complete search plans it alone. `solved_by` says which. The plan is
 checked step by step against the failure state. `--unguided` runs the
-complete search alone. When no recovery can exist (a part the recovery
-needs is missing, say) the answer comes at once, with the reason.
+complete search alone; `--require-episode` refuses to search without an
+episode (exit 3: a demonstration is needed). When no recovery can exist (a
+part the recovery needs is missing, say) the answer comes at once, with
+the reason.
 
 Exit: 0 a valid plan, 1 no plan found within the budget, 2 bad input, 3 no
-stored episode matches (a demonstration is needed), 5 no recovery exists.
+stored episode matches and --require-episode (a demonstration is needed), 5
+no recovery exists.
 
-JSON keys: episode, plan, length, solved_by ("skeleton" | "fallback" | null),
+JSON keys: episode, plan, length, solved_by ("skeleton": an episode guided
+it | "fallback": episodes matched, the complete search found it | "search":
+no episode matched, the complete search found it | null),
 optimal (true only when proved: A* with the admissible recovery estimate
 found the plan, or its cost meets a lower bound -- the initial estimate, or
 the least f an A* round left open), cost, unsolvable, reason, expanded,
@@ -32,6 +38,8 @@ def register(sub: argparse._SubParsersAction) -> None:
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     add_situation_args(p, "a situation file")
     p.add_argument("--unguided", action="store_true", help="the complete search alone: no skeleton")
+    p.add_argument("--require-episode", action="store_true",
+                   help="exit 3 (a demonstration is needed) instead of searching when no stored episode matches")
     p.add_argument("--budget", type=int, default=20_000, metavar="N", help="node budget (default 20000)")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.set_defaults(func=run)
@@ -69,7 +77,7 @@ def run(args: argparse.Namespace) -> int:
         with EpisodeStore(store_path(args.store)) as store, \
                 status("recovering", _render, enabled=wanted(args.json, getattr(args, "quiet", False))) as cb:
             result, eid = recover_situation(engine, domain, situation, store, guided=not args.unguided,
-                                            budget=args.budget, progress=cb)
+                                            budget=args.budget, progress=cb, require_episode=args.require_episode)
     except NoEpisode as exc:
         print(f"recall recover: {exc}", file=sys.stderr)
         return exitcodes.NEED_DEMONSTRATION
@@ -91,7 +99,8 @@ def run(args: argparse.Namespace) -> int:
         if result.unsolvable:
             print(f"no recovery exists: {result.reason}", file=sys.stderr)
         else:
-            how = {"skeleton": "skeleton-guided", "fallback": "complete search"}.get(result.solved_by, "search")
+            how = {"skeleton": "skeleton-guided", "fallback": "complete search (the episodes did not fit)",
+                   "search": "complete search (no stored episode)"}.get(result.solved_by, "search")
             proof = (" (optimal)" if result.optimal else " (not proved optimal)") if valid else ""
             print(f"{how}: {'valid plan of ' + str(result.length) + ' steps' + proof if valid else 'no plan'}; "
                   f"{result.expanded} nodes expanded in {result.seconds:.3f} s"

@@ -63,20 +63,28 @@ def _no_episode(situation: Situation) -> NoEpisode:
 
 
 def recover_situation(engine: Engine, domain: Domain, situation: Situation, store: EpisodeStore,
-                      guided: bool = True, budget: int = DEFAULT_BUDGET,
-                      progress: Any = None) -> tuple[RecoveryResult, int | None]:
-    """Recover with the stored episodes of the failure (NoEpisode if none
-    matches and a recovery exists), or with the complete search alone
-    (`guided=False`): recovery.plan_recovery, the policy the supervisor uses."""
+                      guided: bool = True, budget: int = DEFAULT_BUDGET, progress: Any = None,
+                      require_episode: bool = False) -> tuple[RecoveryResult, int | None]:
+    """Recover with the stored episodes of the failure, or with the complete
+    search alone (`guided=False`): recovery.plan_recovery, the policy the
+    supervisor uses. When no stored episode matches, the complete search
+    plans it (solved_by "search": no episode and no expert) -- unless
+    `require_episode`, where NoEpisode says a demonstration is needed (if a
+    recovery exists at all)."""
     result = plan_recovery(domain, situation.failure, situation.failed_op, situation.diagnosis, situation.expected,
                            store, guided=guided, budget=budget, progress=progress,
                            replaced_types=goal_of(situation, domain), search_unmatched=not guided)
     if guided and result.matched == 0:
-        # a demonstration is needed only where a recovery exists at all
-        why = no_recovery(domain, situation)
-        if why is None:
-            raise _no_episode(situation)
-        return RecoveryResult(result.seconds, unsolvable=True, reason=why), None
+        if require_episode:
+            why = no_recovery(domain, situation)
+            if why is None:
+                raise _no_episode(situation)
+            return RecoveryResult(result.seconds, unsolvable=True, reason=why), None
+        result = plan_recovery(domain, situation.failure, situation.failed_op, situation.diagnosis,
+                               situation.expected, guided=False, budget=budget, progress=progress,
+                               replaced_types=goal_of(situation, domain))
+        if result.solved:
+            result.solved_by = "search"
     return result, result.episode
 
 

@@ -36,8 +36,15 @@ def test_learn_then_recover(tmp_path):
     assert text.stdout.startswith("?- failure_recovery_episode(") and "Plan_skeleton = [" in text.stdout
 
 
-def test_no_episode_exits_3(tmp_path):
-    r = recall("recover", str(SITUATIONS / "fewer_pegs.kb"), "--store", str(tmp_path / "none.sqlite"))
+def test_no_episode_is_planned_by_search_and_says_so(tmp_path):
+    r = recall("recover", str(SITUATIONS / "fewer_pegs.kb"), "--store", str(tmp_path / "none.sqlite"), "--json")
+    out = json.loads(r.stdout)
+    assert r.returncode == 0 and out["solved_by"] == "search" and out["valid"] and out["episode"] is None
+
+
+def test_no_episode_with_require_episode_exits_3(tmp_path):
+    r = recall("recover", str(SITUATIONS / "fewer_pegs.kb"), "--store", str(tmp_path / "none.sqlite"),
+               "--require-episode")
     assert r.returncode == 3 and "demonstration is needed" in r.stderr
 
 

@@ -98,8 +98,15 @@ def test_the_skeleton_guides_and_the_fallback_agrees(store):
     check_valid(domain, s, blind)
 
 
-def test_no_matching_episode_asks_for_a_demonstration(tmp_path):
+def test_no_matching_episode_asks_for_a_demonstration_when_one_is_required(tmp_path):
     with EpisodeStore(tmp_path / "empty.sqlite") as empty:
         with pytest.raises(NoEpisode) as info:
-            recover(empty, "fewer_pegs")
+            recover(empty, "fewer_pegs", require_episode=True)
     assert "demonstration" in str(info.value)
+
+
+def test_no_matching_episode_is_planned_by_the_search(tmp_path):
+    with EpisodeStore(tmp_path / "empty.sqlite") as empty:
+        domain, s, r = recover(empty, "fewer_pegs")
+    assert r.solved and r.solved_by == "search" and r.episode is None and not r.guided
+    check_valid(domain, s, r)
