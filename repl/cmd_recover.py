@@ -29,6 +29,8 @@ import argparse
 import json
 import sys
 
+from recall.kb.episodes import DEFAULT_ORDER, ORDERS
+
 from . import exitcodes
 from .cmd_learn import add_situation_args
 
@@ -38,6 +40,11 @@ def register(sub: argparse._SubParsersAction) -> None:
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     add_situation_args(p, "a situation file")
     p.add_argument("--unguided", action="store_true", help="the complete search alone: no skeleton")
+    p.add_argument("--order", choices=ORDERS, default=DEFAULT_ORDER,
+                   help="the guided search's node order: f (g + h first, the skeleton breaking ties; the default, "
+                        "since the kb's admissible estimate finds the plan with fewest nodes) or paper (section 4: "
+                        "the shortest skeleton rest, the shortest plan, the highest feature similarity, the "
+                        "estimate last)")
     p.add_argument("--require-episode", action="store_true",
                    help="exit 3 (a demonstration is needed) instead of searching when no stored episode matches")
     p.add_argument("--budget", type=int, default=20_000, metavar="N", help="node budget (default 20000)")
@@ -77,7 +84,8 @@ def run(args: argparse.Namespace) -> int:
         with EpisodeStore(store_path(args.store)) as store, \
                 status("recovering", _render, enabled=wanted(args.json, getattr(args, "quiet", False))) as cb:
             result, eid = recover_situation(engine, domain, situation, store, guided=not args.unguided,
-                                            budget=args.budget, progress=cb, require_episode=args.require_episode)
+                                            budget=args.budget, progress=cb, require_episode=args.require_episode,
+                                            order=args.order)
     except NoEpisode as exc:
         print(f"recall recover: {exc}", file=sys.stderr)
         return exitcodes.NEED_DEMONSTRATION
@@ -91,7 +99,7 @@ def run(args: argparse.Namespace) -> int:
                           "unsolvable": result.unsolvable, "reason": result.reason,
                           "expanded": result.expanded, "generated": result.generated,
                           "seconds": round(result.seconds, 4), "search_seconds": round(result.search_seconds, 4),
-                          "valid": valid}, indent=2))
+                          "order": args.order, "valid": valid}, indent=2))
     else:
         if result.solved:
             for i, op in enumerate(result.plan, 1):

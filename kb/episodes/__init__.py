@@ -32,7 +32,7 @@ if TYPE_CHECKING:
         skeleton_json,
         variable_names,
     )
-    from recall.kb.episodes.recovery import RecoveryProblem, RecoveryResult, plan_recovery
+    from recall.kb.episodes.recovery import DEFAULT_ORDER, ORDERS, RecoveryProblem, RecoveryResult, plan_recovery
     from recall.kb.episodes.service import (
         NoEpisode,
         episode_engine,
@@ -78,6 +78,8 @@ _ENTRIES = {
     "RecoveryProblem": "recovery",
     "RecoveryResult": "recovery",
     "plan_recovery": "recovery",
+    "DEFAULT_ORDER": "recovery",
+    "ORDERS": "recovery",
     "NoEpisode": "service",
     "episode_engine": "service",
     "learn_and_store": "service",
@@ -88,6 +90,8 @@ _ENTRIES = {
     "stored_episodes": "service",
 }
 __all__ = [
+    "DEFAULT_ORDER",
+    "ORDERS",
     "DemonstrationBook",
     "DemonstrationError",
     "DemonstrationFileError",

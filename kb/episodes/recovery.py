@@ -83,6 +83,7 @@ GUIDED_NODES = (50, 4)      # 50 + 4 x the initial estimate, at most a quarter o
 # microseconds, and A* proves its plan optimal).
 FALLBACK = ((1.0, None), (1.5, 0.4), (3.0, 1.0))
 A_STAR_NODES = (2000, 100)
+PAPER_NODES = (50, 30)       # the paper order's share: 50 + 30 x the skeleton's length squared
 CANDIDATES = 4               # the most specific, newest matching episodes whose skeletons are tried
 
 Progress = Callable[[dict[str, Any]], None]
@@ -184,10 +185,30 @@ class RecoveryProblem:
         return why
 
 
+ORDERS = ("f", "paper")
+# The node orders of the skeleton-guided search:
+#   f      g + h first (the estimate leads), then the skeleton's rest, the
+#          longest plan, the feature similarity: with an admissible estimate
+#          the plans are as short as the estimate allows, and the skeleton
+#          breaks the ties (the default: recall's estimate is admissible and
+#          knows the assembly, so it finds the plan with fewest nodes);
+#   paper  the paper's order (section 4): the shortest skeleton rest, then the
+#          shortest plan, then the highest feature similarity, the heuristic
+#          only breaking the ties left -- the skeleton carries the search, so
+#          a heuristic nobody wrote for the failure (blind) still finds it.
+DEFAULT_ORDER = "f"
+
+
 class SkeletonSearch:
     def __init__(self, problem: RecoveryProblem, episode: Episode, failure: State, budget: int,
-                 lazy: bool = True) -> None:
+                 lazy: bool = True, order: str = DEFAULT_ORDER) -> None:
+        if order not in ORDERS:
+            raise ValueError(f"unknown node order {order!r} (choose from {', '.join(ORDERS)})")
         self.problem = problem
+        self.order = order
+        # where the feature similarity sits in a queue entry: what comes
+        # before it decides a tie, and a tied node is scored there
+        self.similarity_at = 3 if order == "f" else 2
         self.lazy = lazy                # score a node only when the order needs it (else: when made)
         self.domain = problem.domain
         self.engine = self.domain.engine
@@ -519,7 +540,8 @@ class SkeletonSearch:
         # the step whose features are still to score); verified and total are
         # None until the node is scored (a logistics step: step None)
         nodes: list[tuple] = [(problem.start, -1, -1, self.start, {}, 0, 0, 0, None)]
-        heap = [(h0, self.length(self.start), 0, 0.0, next(counter), 0)]
+        heap = [self.entry(0, h0, self.length(self.start), 0.0, next(counter), 0)]
+        at = self.similarity_at
         seen = {(task.signature(problem.start), self.rest_key(self.start, {}))}
         h_of: dict[Any, float | None] = {}
         expanded = generated = 0
@@ -528,7 +550,7 @@ class SkeletonSearch:
             top = heapq.heappop(heap)
             ni = top[-1]
             node = nodes[ni]
-            if node[6] is None and heap and heap[0][:3] == top[:3]:
+            if node[6] is None and heap and heap[0][:at] == top[:at]:
                 # queued with the best similarity there is, and tied with
                 # another node on all else: scored now, and queued again if
                 # its own is less (the order stays the one the similarities
@@ -536,8 +558,8 @@ class SkeletonSearch:
                 v, t = self._scored(nodes, ni)
                 node = nodes[ni]
                 similarity = -(v / t if t else 1.0)
-                if similarity != top[3]:
-                    heapq.heappush(heap, top[:3] + (similarity,) + top[4:])
+                if similarity != top[at]:
+                    heapq.heappush(heap, top[:at] + (similarity,) + top[at + 1:])
                     continue
             bits, _, _, rest, subst, g = node[:6]
             expanded += 1
@@ -606,8 +628,15 @@ class SkeletonSearch:
                 else:
                     nodes.append((child, ni, k, crest, csubst, g2, None, None, step))
                     similarity = -1.0
-                heapq.heappush(heap, (g2 + h, self.length(crest), -g2, similarity, next(counter), len(nodes) - 1))
+                heapq.heappush(heap, self.entry(g2, h, self.length(crest), similarity, next(counter),
+                                                len(nodes) - 1))
         return None, expanded, generated
+
+    def entry(self, g: float, h: float, rest: int, similarity: float, tie: int, index: int) -> tuple:
+        """A node's place in the queue, by the search's order (ORDERS)."""
+        if self.order == "f":
+            return (g + h, rest, -g, similarity, tie, index)
+        return (rest, g, similarity, h, tie, index)
 
 
 @dataclass
@@ -788,7 +817,8 @@ def _facts(state: State | Iterable[Any], domain: Domain) -> State:
 def plan_recovery(domain: Domain, failure: State | Iterable[Any], failed_op: Any, diagnosis: Any,
                   expected: State | Iterable[Any], store: Any = None, *, episode: Episode | None = None,
                   budget: int = DEFAULT_BUDGET, guided: bool = True, progress: Progress | None = None,
-                  replaced_types: set[Any] | None = None, search_unmatched: bool = True) -> RecoveryResult:
+                  replaced_types: set[Any] | None = None, search_unmatched: bool = True,
+                  order: str = DEFAULT_ORDER) -> RecoveryResult:
     """Plan the recovery from a failure: the one recovery policy, for the
     supervisor and the commands alike.
 
@@ -799,8 +829,8 @@ def plan_recovery(domain: Domain, failure: State | Iterable[Any], failed_op: Any
     The candidates are `episode` if given, else the episodes of `store` (an
     EpisodeStore, or None) whose key unifies with (failed_op, diagnosis), most
     specific and newest first, at most CANDIDATES of them. Each skeleton in
-    turn gets the guided search's small node share; the first plan found is
-    the recovery. Then the complete search, which never gives up within the
+    turn gets the guided search's small node share, its nodes in `order`
+    (ORDERS); the first plan found is the recovery. Then the complete search, which never gives up within the
     budget -- unless no episode matched and `search_unmatched` is false (the
     supervisor asks its demonstrator first, `recall recover` asks for one):
     then the result is unsolved with `matched` 0, and nothing is searched. Returns a RecoveryResult: the plan (operation texts and
@@ -834,12 +864,12 @@ def plan_recovery(domain: Domain, failure: State | Iterable[Any], failed_op: Any
         proved = False                  # an A* round (weight 1) found the plan
         lower = h0 or 0                 # a lower bound on the cost of any recovery
         t_search = time.perf_counter()
-        share = min(GUIDED_NODES[0] + GUIDED_NODES[1] * int(h0 or 0), max(1, budget // 4))
         for cid, candidate in candidates:
             bound = instantiate(domain.engine, candidate, failed_op, diagnosis)
             if bound is None:
                 continue
-            found, n, m = SkeletonSearch(problem, bound, failure_state, share).run(progress)
+            share = guided_share(order, h0, skeleton_length(bound), budget)
+            found, n, m = SkeletonSearch(problem, bound, failure_state, share, order=order).run(progress)
             expanded += n
             generated += m
             if found is not None:
@@ -880,6 +910,27 @@ def plan_recovery(domain: Domain, failure: State | Iterable[Any], failed_op: Any
     return RecoveryResult(seconds, plan=[s.text() for s in steps], steps=steps, expanded=expanded,
                           generated=generated, solved=True, guided=matched > 0, solved_by=solved_by, episode=eid,
                           initial_estimate=h0, search_seconds=searching, optimal=optimal, cost=cost, matched=matched)
+
+
+def skeleton_length(episode: Episode) -> int:
+    """The steps of the learned plan the skeleton stands for (each cluster
+    as many times as it was repeated)."""
+    return sum(len(item.ops) * item.repetitions if isinstance(item, Cluster) else 1 for item in episode.skeleton)
+
+
+def guided_share(order: str, h0: float | None, length: int, budget: int) -> int:
+    """The nodes the guided search gets before the complete search takes
+    over, at most a quarter of the budget. Under the f order the estimate
+    leads, and where the skeleton fits the search expands about as many
+    nodes as the plan is long (GUIDED_NODES, by the initial estimate); under
+    the paper order the skeleton leads and the estimate only breaks ties, so
+    the share grows with the square of the skeleton's length (PAPER_NODES):
+    each step may be preceded by logistics the skeleton leaves open."""
+    if order == "paper":
+        share = PAPER_NODES[0] + PAPER_NODES[1] * length * length
+    else:
+        share = GUIDED_NODES[0] + GUIDED_NODES[1] * int(h0 or 0)
+    return min(share, max(1, budget // 4))
 
 
 def candidate_episodes(domain: Domain, store: Any, failed_op: Any, diagnosis: Any,

@@ -8,7 +8,7 @@ from pathlib import Path
 from typing import Any
 
 from recall.kb.episodes.learning import EPISODE_KB, Episode, episode_from_stored, learn
-from recall.kb.episodes.recovery import DEFAULT_BUDGET, RecoveryResult, no_recovery, plan_recovery
+from recall.kb.episodes.recovery import DEFAULT_BUDGET, DEFAULT_ORDER, RecoveryResult, no_recovery, plan_recovery
 from recall.kb.episodes.situations import Situation, build_situation, goal_of
 from recall.kb.episodes.store import EpisodeStore, default_store_path
 from recall.kb.load import SITUATION_FACTS, load_engine
@@ -64,7 +64,7 @@ def _no_episode(situation: Situation) -> NoEpisode:
 
 def recover_situation(engine: Engine, domain: Domain, situation: Situation, store: EpisodeStore,
                       guided: bool = True, budget: int = DEFAULT_BUDGET, progress: Any = None,
-                      require_episode: bool = False) -> tuple[RecoveryResult, int | None]:
+                      require_episode: bool = False, order: str = DEFAULT_ORDER) -> tuple[RecoveryResult, int | None]:
     """Recover with the stored episodes of the failure, or with the complete
     search alone (`guided=False`): recovery.plan_recovery, the policy the
     supervisor uses. When no stored episode matches, the complete search
@@ -73,7 +73,7 @@ def recover_situation(engine: Engine, domain: Domain, situation: Situation, stor
     recovery exists at all)."""
     result = plan_recovery(domain, situation.failure, situation.failed_op, situation.diagnosis, situation.expected,
                            store, guided=guided, budget=budget, progress=progress,
-                           replaced_types=goal_of(situation, domain), search_unmatched=not guided)
+                           replaced_types=goal_of(situation, domain), search_unmatched=not guided, order=order)
     if guided and result.matched == 0:
         if require_episode:
             why = no_recovery(domain, situation)

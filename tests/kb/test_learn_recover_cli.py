@@ -28,7 +28,7 @@ def test_learn_then_recover(tmp_path):
     assert rec.returncode == 0, rec.stderr
     out = json.loads(rec.stdout)
     assert set(out) == {"episode", "plan", "length", "solved_by", "unsolvable", "reason", "expanded", "generated",
-                        "seconds", "search_seconds", "valid", "optimal", "cost"}
+                        "seconds", "search_seconds", "valid", "optimal", "cost", "order"}
     assert isinstance(out["optimal"], bool) and out["cost"] == out["length"]
     assert out["valid"] is True and out["length"] == len(out["plan"]) and out["episode"] == data["episode"]
     assert out["solved_by"] in ("skeleton", "fallback") and out["unsolvable"] is False
@@ -101,3 +101,8 @@ def test_top_level_commands_for_episodes(tmp_path):
     assert "Plan_skeleton = [" in r.stdout and "[ [ disassemble(" in r.stdout
     assert "plan of 16 steps from episode 1" in r.stdout
     assert "no_such_problem" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_an_unknown_order_is_refused_naming_the_choices(tmp_path):
+    r = recall("recover", str(SITUATIONS / "shaft_lever.kb"), "--store", str(tmp_path / "s.sqlite"), "--order", "g")
+    assert r.returncode == 2 and "paper" in r.stderr and "f" in r.stderr and "Traceback" not in r.stderr

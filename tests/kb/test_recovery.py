@@ -110,3 +110,23 @@ def test_no_matching_episode_is_planned_by_the_search(tmp_path):
         domain, s, r = recover(empty, "fewer_pegs")
     assert r.solved and r.solved_by == "search" and r.episode is None and not r.guided
     check_valid(domain, s, r)
+
+
+@pytest.mark.parametrize("name", ["fig4_defective_sp1", "four_pegs", "defective_peg", "shaft_lever"])
+def test_the_paper_order_lets_the_skeleton_lead_to_a_valid_plan(store, name):
+    """The paper's node order (shortest skeleton rest, shortest plan, feature
+    similarity; the estimate last) finds the recovery from the skeleton, as
+    long as the f order's, within its share."""
+    domain, s, paper = recover(store, name, order="paper")
+    _, _, f = recover(store, name)
+    assert paper.solved and paper.solved_by == "skeleton" and paper.length == f.length
+    check_valid(domain, s, paper)
+
+
+def test_the_guided_share_follows_the_order():
+    from recall.kb.episodes.recovery import GUIDED_NODES, PAPER_NODES, SkeletonSearch, guided_share
+    assert guided_share("f", 24, 11, 20_000) == GUIDED_NODES[0] + GUIDED_NODES[1] * 24
+    assert guided_share("paper", 24, 11, 20_000) == PAPER_NODES[0] + PAPER_NODES[1] * 121
+    assert guided_share("paper", 24, 100, 20_000) == 5_000          # at most a quarter of the budget
+    with pytest.raises(ValueError, match="paper"):
+        SkeletonSearch(None, None, None, 1, order="g")
