@@ -28,7 +28,7 @@ from recall.kb.diagnosis.diagnoser import Diagnoser, Diagnosis
 from recall.kb.diagnosis.dispatch import Dispatcher
 from recall.kb.diagnosis.monitoring import FailureEvent, Monitor, knowledge_engine, op_text
 from recall.kb.episodes.from_run import learn_recovery, situation_of
-from recall.kb.episodes.recovery import DEFAULT_BUDGET, operator_classes, plan_recovery
+from recall.kb.episodes.recovery import DEFAULT_BUDGET, DEFAULT_ORDER, operator_classes, plan_recovery
 from recall.kb.episodes.situations import GoalVocabulary, RecoveryGoal
 from recall.kb.operators import facts_of
 from recall.kb.planning.estimates import fluent_for
@@ -148,7 +148,8 @@ class Supervisor:
     def __init__(self, cell: Any, *, engine: Engine | None = None, store: Any = None,
                  demonstrator: Demonstrator | None = None, problem: str | None = None, max_depth: int = MAX_DEPTH,
                  budget: int = DEFAULT_BUDGET, progress: Progress | None = None,
-                 monitor: Monitor | None = None, diagnoser: Diagnoser | None = None) -> None:
+                 monitor: Monitor | None = None, diagnoser: Diagnoser | None = None,
+                 order: str = DEFAULT_ORDER) -> None:
         self.engine = supervisor_engine(engine)
         self.domain: Domain = domain_for(self.engine)
         self.monitor = monitor or Monitor(self.engine)
@@ -158,6 +159,7 @@ class Supervisor:
         self.demonstrator: Demonstrator = demonstrator or NoDemonstrator()
         self.problem = problem or default_problem(self.engine)
         self.max_depth = max_depth
+        self.order = order                # the guided search's node order (episodes.recovery.ORDERS)
         self.budget = budget
         self.progress = progress
         self.vocab = GoalVocabulary.of(self.engine)
@@ -404,7 +406,7 @@ class Supervisor:
         "search", learned afterwards as an episode of its own); None when no episode matches or
         no plan is found (then the operator is asked)."""
         r = plan_recovery(self.domain, failure, op, d.term, expected, self.store, budget=self.budget,
-                          replaced_types=replaced, search_unmatched=False)
+                          replaced_types=replaced, search_unmatched=False, order=self.order)
         if r.matched == 0:
             return None
         if r.unsolvable:
