@@ -26,25 +26,24 @@ import tempfile
 from pathlib import Path
 from typing import Any
 
-from . import exitcodes
-from .cell_wiring import KB_HELP, OPERATOR_HELP, UsageError
+from . import exitcodes, options
+from .cell_wiring import OPERATOR_HELP, UsageError
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("campaign", help="many faulted products in a row: the learning curve",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("--products", type=int, required=True, metavar="N", help="how many products")
-    p.add_argument("--problem", default=None,
-                   help="the product to assemble each time (default: the kb's default_problem/1, cranfield)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the fault draws and the cell")
+    options.add_problem(p)
+    options.add_seed(p, 0)
     p.add_argument("--faults", metavar="KINDS", default="defective,slip,collision",
                    help="comma-separated fault kinds to draw from (defective, slip, collision, obstacle, "
                         "toolbreak, jam, empty, or all; default defective,slip,collision)")
     p.add_argument("--operator", metavar="MODE", default="planner", help=OPERATOR_HELP + "; default planner")
-    p.add_argument("--store", metavar="PATH", help="episode store (default: a fresh temporary one)")
+    options.add_store(p, temporary=True)
     p.add_argument("--plot", metavar="FILE.png", help="draw the learning curve")
-    p.add_argument("--kb", metavar="FILE", action="append", default=[], help=KB_HELP)
-    p.add_argument("--json", action="store_true", help="print the report as one JSON object")
+    options.add_kb(p)
+    options.add_json(p)
     p.set_defaults(func=run)
 
 

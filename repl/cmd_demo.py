@@ -26,7 +26,7 @@ import time
 from pathlib import Path
 from typing import Any
 
-from . import exitcodes
+from . import exitcodes, options
 
 TRAINING = "fig4_defective_sp1"
 
@@ -34,11 +34,10 @@ TRAINING = "fig4_defective_sp1"
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("demo", help="the paper's story: supervise, fail, learn from a demonstration, recover",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--store", metavar="PATH", help="episode store to use (default: a temporary one)")
+    options.add_store(p, temporary=True)
     p.add_argument("--render", metavar="FILE.png", help="save a picture of the cell at the Fig. 4 failure")
-    p.add_argument("--seed", type=int, default=1, help="seed of the sensor noise (default 1)")
-    p.add_argument("--json", action="store_true",
-                   help="print what the demo computed as one JSON object instead of the story")
+    options.add_seed(p, 1)
+    options.add_json(p)
     p.set_defaults(func=run)
 
 

@@ -19,34 +19,37 @@ import sys
 from pathlib import Path
 from typing import Any
 
-from recall.repl import exitcodes
+from recall.repl import exitcodes, options
 
 
 def register(subparsers: Any) -> None:
     p = subparsers.add_parser("diagnose", help="train or evaluate the failure diagnosis model on the cell",
                               description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     sub = p.add_subparsers(dest="action", metavar="train|eval", required=True)
-    t = sub.add_parser("train", help="learn the envelope and the diagnosis tree from a campaign")
+    t = sub.add_parser("train", help="learn the envelope and the diagnosis tree from a campaign",
+                       description="Learn the envelope and the diagnosis tree from the runs of --problem; "
+                                   "--json prints {model, envelope, examples, envelope_keys, nodes, classes}.")
     t.add_argument("--examples", type=int, default=600, help="labelled failures to induce from (default 600)")
     t.add_argument("--nominal", type=int, default=50, help="nominal runs for the envelope (default 50)")
-    t.add_argument("--seed", type=int, default=1, help="campaign seed (default 1)")
+    options.add_seed(t, 1)
     t.add_argument("--out", metavar="FILE.kb", help="model file (default: the shipped kb/diagnosis_model.kb)")
     t.add_argument("--envelope", metavar="FILE.kb",
                    help="envelope file (default: beside --out as NAME_envelope.kb, else the shipped "
                         "kb/diagnosis_envelope.kb)")
-    t.add_argument("--problem", default=None,
-                   help="the product whose runs to learn from (default: the kb's default_problem/1)")
-    t.add_argument("--json", action="store_true", help="print a summary as JSON")
+    options.add_problem(t)
+    options.add_json(t)
     t.set_defaults(func=run)
-    e = sub.add_parser("eval", help="score the model on a fresh held-out campaign")
+    e = sub.add_parser("eval", help="score the model on a fresh held-out campaign",
+                       description="Score the model on a fresh held-out campaign of --problem's faults (a "
+                                   "product the model was not trained on tests how far it carries); --json "
+                                   "prints {examples, accuracy, localization, unknown, ms_per_diagnosis, "
+                                   "ms_max, classes, confusion}.")
     e.add_argument("--examples", type=int, default=200, help="held-out failures (default 200)")
-    e.add_argument("--seed", type=int, default=2, help="campaign seed (default 2)")
+    options.add_seed(e, 2)
     e.add_argument("--model", metavar="FILE.kb", help="model file (default: the shipped one)")
     e.add_argument("--envelope", metavar="FILE.kb", help="envelope file (default: the shipped one)")
-    e.add_argument("--problem", default=None,
-                   help="the product whose faults to diagnose (default: the kb's default_problem/1); "
-                        "a product the model was not trained on tests how far it carries")
-    e.add_argument("--json", action="store_true", help="print the scores as JSON")
+    options.add_problem(e)
+    options.add_json(e)
     e.set_defaults(func=run)
 
 

@@ -5,7 +5,8 @@ recovery_demonstration/2 (DESIGN.md §5). The demonstration is validated
 first -- an invalid one is rejected with its first failing step and unmet
 condition, and nothing is stored -- then generalized, abstracted, given
 features and clustered, stored, and printed in the layout of the paper's
-Fig. 7. Exit: 0 stored, 1 the demonstration is invalid, 2 bad input.
+Fig. 7; --json prints {key, skeleton, episode}: the generalized (failed
+operation, diagnosis), the abstract skeleton and the stored episode's id.
 """
 from __future__ import annotations
 
@@ -13,21 +14,16 @@ import argparse
 import json
 import sys
 
+from . import options
+
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("learn", help="learn a recovery episode from a demonstration",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    add_situation_args(p, "a situation file with a demonstration")
-    p.add_argument("--json", action="store_true", help="print key, skeleton and episode id as JSON")
+    options.add_situation(p)
+    options.add_store(p)
+    options.add_json(p)
     p.set_defaults(func=run)
-
-
-def add_situation_args(p: argparse.ArgumentParser, what: str) -> None:
-    """The arguments `learn` and `recover` share."""
-    p.add_argument("situation", metavar="SITUATION.kb", help=what)
-    p.add_argument("--id", help="the situation's id, when the file holds several")
-    p.add_argument("--store", metavar="PATH", help="episode store (default: $RECALL_STORE or "
-                   "~/.local/share/recall/episodes.sqlite)")
 
 
 def run(args: argparse.Namespace) -> int:

@@ -10,24 +10,24 @@ import argparse
 import sys
 from typing import Any
 
+from . import options
+
 
 def register(subparsers: Any) -> None:
     p = subparsers.add_parser(
         "pddl", help="export the operators and a problem as PDDL",
         description="Write OUTDIR/domain.pddl and OUTDIR/problem.pddl for a problem, so that "
-                    "other planners (Fast Downward, pyperplan) can run it.")
+                    "other planners (Fast Downward, pyperplan) can run it; --json prints {domain, "
+                    "problem, problem_name, strips, situation}.")
     p.add_argument("outdir", help="directory for domain.pddl and problem.pddl")
-    p.add_argument("--problem", default=None,
-                   help="problem name (default: the kb's default_problem/1, the Cranfield benchmark)")
-    p.add_argument("--kb", metavar="FILE", action="append", default=[],
-                   help="consult FILE after the shipped kb (repeatable)")
+    options.add_problem(p)
+    options.add_kb(p)
     p.add_argument("--strips", action="store_true",
                    help="ground quantified and negative preconditions (STRIPS + typing)")
     p.add_argument("--situation", metavar="SITUATION.kb",
                    help="export the recovery problem of a failure situation instead (failure state "
                         "-> the state the nominal plan expected; ADL)")
-    p.add_argument("--json", action="store_true",
-                   help="print {domain, problem, problem_name, strips, situation} as JSON")
+    options.add_json(p)
     p.set_defaults(func=run)
 
 

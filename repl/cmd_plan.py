@@ -10,6 +10,8 @@ import json
 import sys
 from typing import Any
 
+from . import options
+
 
 def register(subparsers: Any) -> None:
     p = subparsers.add_parser(
@@ -17,10 +19,8 @@ def register(subparsers: Any) -> None:
         description="Best-first (A*) forward search over the task-level operators of the kb, "
                     "with its cost_estimate/3 and equivalent-state knowledge. Prints the plan, "
                     "its cost and the search figures.")
-    p.add_argument("--problem", default=None,
-                   help="problem name (default: the kb's default_problem/1, the Cranfield benchmark)")
-    p.add_argument("--kb", metavar="FILE", action="append", default=[],
-                   help="consult FILE after the shipped kb (repeatable)")
+    options.add_problem(p)
+    options.add_kb(p)
     p.add_argument("--strategy", choices=("astar", "dfs", "bfs"), default="astar",
                    help="astar (optimal, default), dfs (the paper's depth-first heuristic "
                         "strategy) or bfs (no estimate)")
@@ -28,7 +28,7 @@ def register(subparsers: Any) -> None:
                    help="give up after N expanded nodes")
     p.add_argument("--render", metavar="FILE.png",
                    help="draw the plan as a timeline of the grippers, pallets, fixture and feeders")
-    p.add_argument("--json", action="store_true", help="print the result as JSON")
+    options.add_json(p)
     p.set_defaults(func=run)
 
 

@@ -16,7 +16,8 @@ from recall.lang import InferenceLimitExceeded, Interrupted, PrologError, Recall
 from recall.lang.terms import Var, deref
 from recall.lang.writer import Writer
 
-from .cmd_run import add_memory_argument, apply_memory_argument, describe_error
+from . import options
+from .cmd_run import describe_error
 from .loading import DEFAULT_INFERENCE_LIMIT, load_engine
 
 
@@ -24,20 +25,19 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("query", help="print the solutions of a goal (SWI-style or --json)",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     p.add_argument("goal", metavar="GOAL", help="the goal, e.g. 'member(X, [a,b])' (final '.' optional)")
-    p.add_argument("--kb", action="append", default=[], metavar="FILE",
-                   help="consult FILE first (repeatable)")
-    p.add_argument("--no-kb", action="store_true", help="do not load the shipped Cranfield kb")
-    p.add_argument("--json", action="store_true", help="print a JSON list of {var: term}")
+    options.add_kb(p)
+    options.add_no_kb(p)
+    options.add_json(p)
     p.add_argument("--limit", type=int, default=0, metavar="N",
                    help="stop after N solutions (0 = all, the default)")
     p.add_argument("--inferences", type=int, default=DEFAULT_INFERENCE_LIMIT, metavar="N",
                    help=f"inference limit (default {DEFAULT_INFERENCE_LIMIT:,}; 0 = none)")
-    add_memory_argument(p)
+    options.add_memory(p)
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
-    if not apply_memory_argument(args):
+    if not options.apply_memory(args):
         return 2
     try:
         engine = load_engine(args.kb, shipped_kb=not args.no_kb, inference_limit=args.inferences)

@@ -23,17 +23,17 @@ import argparse
 import json
 import sys
 
-from . import exitcodes
-from .cmd_learn import add_situation_args
+from . import exitcodes, options
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("recover", help="plan a recovery from a stored episode",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    add_situation_args(p, "a situation file")
+    options.add_situation(p)
+    options.add_store(p)
     p.add_argument("--unguided", action="store_true", help="the complete search alone: no skeleton")
     p.add_argument("--budget", type=int, default=20_000, metavar="N", help="node budget (default 20000)")
-    p.add_argument("--json", action="store_true", help="print the result as JSON")
+    options.add_json(p)
     p.set_defaults(func=run)
 
 

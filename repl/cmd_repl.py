@@ -19,23 +19,23 @@ import argparse
 import sys
 from typing import Any, TextIO
 
-from .cmd_run import add_memory_argument, apply_memory_argument
+from . import options
 from .toplevel import DEFAULT_INFERENCE_LIMIT, TopLevel
 
 DESCRIPTION = ("Open the top level: ?- queries against the Cranfield kb (loaded unless --no-kb) "
                "and the FILEs given. Reads queries from standard input when it is not a terminal "
-               "and prints the first answer of each.")
+               "and prints the first answer of each; with --json, one JSON object per query (its "
+               "first answer).")
 
 
 def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("files", nargs="*", metavar="FILE", help="files to consult (.kb or .pl)")
-    p.add_argument("--no-kb", action="store_true", help="do not load the shipped Cranfield kb")
+    options.add_no_kb(p)
     p.add_argument("--limit", type=int, default=DEFAULT_INFERENCE_LIMIT, metavar="N",
                    help=f"inference limit per query (default {DEFAULT_INFERENCE_LIMIT:,}; 0 = none)")
     p.add_argument("-q", "--quiet", action="store_true", help="no banner")
-    p.add_argument("--json", action="store_true",
-                   help="one JSON object per query (its first answer), read from standard input")
-    add_memory_argument(p)
+    options.add_json(p)
+    options.add_memory(p)
 
 
 def register(subparsers: Any) -> None:
@@ -47,7 +47,7 @@ def register(subparsers: Any) -> None:
 
 def run_cli(args: argparse.Namespace) -> int:
     """The command itself: the process gets the memory budget (--memory), then the top level."""
-    return run(args) if apply_memory_argument(args) else 2
+    return run(args) if options.apply_memory(args) else 2
 
 
 def load_kb(top: TopLevel) -> bool:

@@ -8,6 +8,10 @@ A runaway program stops with an error, not by taking the machine: the run
 has an inference limit (--limit, 0 lifts it) and a memory budget (--memory,
 like swipl's --stack-limit; set_prolog_flag(stack_limit, Bytes) changes it
 from the program), over which resource_error(memory) is raised.
+
+--json prints one JSON object: files, goal, exit_code, result (true, false,
+error or halt), output (what the program wrote), messages (warnings and
+errors).
 """
 from __future__ import annotations
 
@@ -16,9 +20,10 @@ import sys
 
 from recall.lang import Halt, InferenceLimitExceeded, Interrupted, PrologError, RecallError, read_term
 from recall.lang.consult import run_initialization
-from recall.lang.memory import apply_budget, default_limit, format_size, memory_limit
+from recall.lang.memory import format_size, memory_limit
 from recall.lang.writer import writeq
 
+from . import options
 from .loading import load_engine
 
 RUN_INFERENCE_LIMIT = 1_000_000_000   # about half an hour: ends a runaway, not a real program
@@ -31,27 +36,9 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("-g", "--goal", help="goal to run (default: the files' initialization/1 directives)")
     p.add_argument("--limit", type=int, default=RUN_INFERENCE_LIMIT, metavar="N",
                    help=f"inference limit per goal (default {RUN_INFERENCE_LIMIT:,}; 0 = none)")
-    add_memory_argument(p)
-    p.add_argument("--json", action="store_true",
-                   help="print one JSON object: exit_code, result (true, false, error or halt), "
-                        "output (what the program wrote), messages (warnings and errors)")
+    options.add_memory(p)
+    options.add_json(p)
     p.set_defaults(func=run)
-
-
-def add_memory_argument(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--memory", metavar="SIZE", default=None,
-                   help=f"memory budget, e.g. 512M or 4G (default {format_size(default_limit())}: "
-                        "a quarter of the machine, at most 1.5 GiB; 0 = none)")
-
-
-def apply_memory_argument(args: argparse.Namespace) -> bool:
-    """Set the process's memory budget from --memory; False (said) for a bad size."""
-    try:
-        apply_budget(args.memory)
-    except ValueError as exc:
-        print(f"recall: --memory: {exc}", file=sys.stderr)
-        return False
-    return True
 
 
 def describe_error(exc: BaseException) -> str:
@@ -84,7 +71,7 @@ def run_json(args: argparse.Namespace) -> int:
 
 
 def run_program(args: argparse.Namespace) -> int:
-    if not apply_memory_argument(args):
+    if not options.apply_memory(args):
         return 2
     try:
         engine = load_engine(args.files, inference_limit=args.limit)

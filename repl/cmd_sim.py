@@ -22,6 +22,7 @@ from typing import Any
 
 from recall.sim.faults import FAULT_HELP, FaultSpecError, parse_faults
 
+from . import options
 from .output_paths import writable
 
 EPILOG = "fault specs (--fault, repeatable):\n" + FAULT_HELP + """
@@ -41,19 +42,17 @@ def register(subparsers: Any) -> None:
         description="Run task operations through their kb expansion on the 2D Pymunk cell and "
                     "report elementary operations, sensor readings and the final product.",
         epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--problem", default=None,
-                   help="problem/product name (default: the kb's default_problem/1, cranfield)")
+    options.add_problem(p)
     p.add_argument("--plan", metavar="FILE", help="plan file (JSON or one op per line)")
-    p.add_argument("--kb", metavar="FILE", action="append", default=[],
-                   help="consult FILE after the shipped kb (repeatable): a product of your own, say")
-    p.add_argument("--fault", metavar="SPEC", action="append", default=[], help="inject a fault (see below)")
-    p.add_argument("--seed", type=int, default=0, help="seed for sensor noise and fault timing")
+    options.add_kb(p)
+    options.add_fault(p)
+    options.add_seed(p, 0)
     p.add_argument("--render", metavar="FILE", help="write a PNG of the end state or a GIF of the run")
     p.add_argument("--diagnose", action="store_true",
                    help="monitor the readings and diagnose the first failure from them")
     p.add_argument("--plot-ft", metavar="FILE.png",
                    help="draw the failed operation's force/torque trace beside the nominal envelope")
-    p.add_argument("--json", action="store_true", help="print the run report as JSON")
+    options.add_json(p)
     p.set_defaults(func=run)
 
 

@@ -30,8 +30,8 @@ import json
 import sys
 from typing import Any
 
-from . import exitcodes
-from .cell_wiring import KB_HELP, OPERATOR_HELP, UsageError
+from . import exitcodes, options
+from .cell_wiring import OPERATOR_HELP, UsageError
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -40,21 +40,20 @@ def register(sub: argparse._SubParsersAction) -> None:
                        description=__doc__, epilog="fault specs (--fault, repeatable):\n" + FAULT_HELP,
                        formatter_class=argparse.RawDescriptionHelpFormatter)
     add_run_args(p)
-    p.add_argument("--fault", metavar="SPEC", action="append", default=[], help="inject a fault (see below)")
+    options.add_fault(p)
     p.add_argument("--plan", metavar="FILE", help="the plan to run (JSON or one op per line; a prefix is "
                                                   "completed by the planner); default: the planner's")
     p.add_argument("--render", metavar="FILE.gif", help="save an animated GIF of the run (or a PNG of its end)")
-    p.add_argument("--json", action="store_true", help="print the report as one JSON object")
+    options.add_json(p)
     p.set_defaults(func=run)
 
 
 def add_run_args(p: argparse.ArgumentParser) -> None:
-    p.add_argument("--problem", default=None,
-                   help="the product to assemble (default: the kb's default_problem/1, cranfield)")
-    p.add_argument("--seed", type=int, default=0, help="seed of the sensor noise and fault timing")
-    p.add_argument("--store", metavar="PATH", help="episode store (default $RECALL_STORE or the per-user store)")
+    options.add_problem(p)
+    options.add_seed(p, 0)
+    options.add_store(p)
     p.add_argument("--operator", metavar="MODE", help=OPERATOR_HELP)
-    p.add_argument("--kb", metavar="FILE", action="append", default=[], help=KB_HELP)
+    options.add_kb(p)
 
 
 def read_plan(path: str) -> list[str]:

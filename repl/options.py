@@ -1,0 +1,94 @@
+"""The options several `recall` commands take, each declared once.
+
+A command that takes `--kb`, `--store`, `--memory`, ... adds it with the
+helper here, so every command parses it alike and its --help says the same
+words (tests/repl/test_cli_declarations.py checks that no command declares
+one of these on its own). Options whose meaning differs from command to
+command (`--plan`, `--render`, `--limit`, `--operator`) stay with their
+command. Importing this module costs nothing beyond argparse: every
+command's parser is built from it, even `recall query`'s.
+"""
+from __future__ import annotations
+
+import argparse
+import sys
+
+KB_HELP = "consult FILE after the shipped kb (repeatable): a product of your own, say"
+NO_KB_HELP = "do not load the shipped Cranfield kb"
+PROBLEM_HELP = "the problem (product) to work on (default: the kb's default_problem/1, cranfield)"
+STORE_HELP = "episode store (default: $RECALL_STORE, else ~/.local/share/recall/episodes.sqlite)"
+TEMPORARY_STORE_HELP = "episode store (default: a fresh temporary one; $RECALL_STORE is not used)"
+SEED_HELP = "seed of the sensor noise, the fault timing and the fault draws (default %(default)s)"
+FAULT_HELP = "inject a fault (repeatable; the specs are below)"
+SITUATION_HELP = ("a failure situation file: failure_situation/4, plan_before_failure/3 and, to learn "
+                  "from, recovery_demonstration/2")
+SITUATION_ID_HELP = "the situation's id, when the file holds several"
+JSON_HELP = "print the result as JSON on stdout, nothing else there (docs/cli.md lists its keys)"
+MEMORY_HELP = "memory budget, e.g. 512M or 4G (default {}: a quarter of the machine, at most 1.5 GiB; 0 = none)"
+
+# Each shared option and the help texts it may have (--store two: the
+# commands that keep what they learn, and those that start afresh).
+SHARED_HELP: dict[str, tuple[str, ...]] = {
+    "--kb": (KB_HELP,), "--no-kb": (NO_KB_HELP,), "--problem": (PROBLEM_HELP,),
+    "--store": (STORE_HELP, TEMPORARY_STORE_HELP), "--seed": (SEED_HELP,), "--fault": (FAULT_HELP,),
+    "situation": (SITUATION_HELP,), "--id": (SITUATION_ID_HELP,), "--json": (JSON_HELP,),
+}
+
+
+def add_kb(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--kb", metavar="FILE", action="append", default=[], help=KB_HELP)
+
+
+def add_no_kb(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--no-kb", action="store_true", help=NO_KB_HELP)
+
+
+def add_problem(p: argparse.ArgumentParser) -> None:
+    """None when not given: the command asks the kb's default_problem/1,
+    which only the loaded kb knows."""
+    p.add_argument("--problem", metavar="NAME", default=None, help=PROBLEM_HELP)
+
+
+def add_store(p: argparse.ArgumentParser, temporary: bool = False) -> None:
+    """None when not given. `temporary`: the command (demo, campaign) starts
+    from an empty store of its own unless one is named, so that a run shows
+    what it learns itself."""
+    p.add_argument("--store", metavar="PATH", help=TEMPORARY_STORE_HELP if temporary else STORE_HELP)
+
+
+def add_seed(p: argparse.ArgumentParser, default: int) -> None:
+    """The default differs by command (a demo's story, a held-out campaign
+    disjoint from training); the help prints it."""
+    p.add_argument("--seed", metavar="N", type=int, default=default, help=SEED_HELP)
+
+
+def add_fault(p: argparse.ArgumentParser) -> None:
+    """The command's epilog lists the specs (recall.sim.faults.FAULT_HELP)."""
+    p.add_argument("--fault", metavar="SPEC", action="append", default=[], help=FAULT_HELP)
+
+
+def add_situation(p: argparse.ArgumentParser) -> None:
+    """The failure situation a command reads, and which one of the file's."""
+    p.add_argument("situation", metavar="SITUATION.kb", help=SITUATION_HELP)
+    p.add_argument("--id", help=SITUATION_ID_HELP)
+
+
+def add_json(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--json", action="store_true", help=JSON_HELP)
+
+
+def add_memory(p: argparse.ArgumentParser) -> None:
+    """--memory for the commands that run a program (run, query, repl)."""
+    from recall.lang.memory import default_limit, format_size
+    p.add_argument("--memory", metavar="SIZE", default=None, help=MEMORY_HELP.format(format_size(default_limit())))
+
+
+def apply_memory(args: argparse.Namespace) -> bool:
+    """Set the process's memory budget from --memory; False (said) for a bad size."""
+    from recall.lang.memory import apply_budget
+    try:
+        apply_budget(args.memory)
+    except ValueError as exc:
+        print(f"recall: --memory: {exc}", file=sys.stderr)
+        return False
+    return True
