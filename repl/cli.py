@@ -11,6 +11,9 @@ commands get a bare parser under their name, which is all argparse needs to
 route. `recall --help` (or no recognisable command) imports them all to list
 their help.
 
+Each command module declares its exit codes (`EXIT_CODES`, an
+`exitcodes.ExitCodes`) beside `register()`; its --help prints them.
+
 Every failure ends in one line on stderr and an exit code from the table: a
 `RecallError` that reaches this level is bad input (exit 2), any other
 exception is a bug (exit 70, the traceback with --debug or -v), a closed
@@ -45,22 +48,6 @@ COMMANDS: list[str] = [
 ]
 REPL_COMMAND = "recall.repl.cmd_repl"      # what `recall` alone runs
 
-# The exit codes each command can end with, beyond those every command has
-# (0, 2, 70, 130, 141); a command missing here lists the whole table.
-COMMAND_CODES: dict[str, tuple[int, ...]] = {
-    "demo": (exitcodes.FAILED,),
-    "run": (exitcodes.FAILED,),
-    "query": (exitcodes.FAILED,),
-    "plan": (exitcodes.FAILED,),
-    "pddl": (),
-    "learn": (exitcodes.FAILED,),
-    "recover": (exitcodes.FAILED, exitcodes.NEED_DEMONSTRATION, exitcodes.UNRECOVERABLE,
-                exitcodes.NO_RECOVERY),
-    "sim": (exitcodes.FAILED,),
-    "repl": (exitcodes.FAILED,),
-}
-ALWAYS = (exitcodes.OK, exitcodes.USAGE, exitcodes.INTERNAL, exitcodes.INTERRUPTED, exitcodes.BROKEN_PIPE)
-
 GLOBAL_FLAGS = {"-v", "--verbose", "-q", "--quiet", "--debug"}
 
 
@@ -69,11 +56,21 @@ def command_name(module: str) -> str:
     return module.rsplit(".", 1)[-1].removeprefix("cmd_")
 
 
+def command_module(name: str) -> str:
+    """`plan` -> `recall.repl.cmd_plan`, the module in COMMANDS of that command."""
+    return next(m for m in COMMANDS if command_name(m) == name)
+
+
 def command_codes(name: str) -> list[int]:
-    extra = COMMAND_CODES.get(name)
-    if extra is None:
-        return [code for code, _ in exitcodes.TABLE]
-    return sorted(set(ALWAYS) | set(extra))
+    """The exit codes a command can end with: those its module declares
+    (EXIT_CODES, beside its register()) and those every command has."""
+    return _declared(importlib.import_module(command_module(name))).codes()
+
+
+def _declared(command: object) -> exitcodes.ExitCodes:
+    """A command module's EXIT_CODES; one that declares none (a plugin, a
+    test's) is shown the whole table, as it may end with any of them."""
+    return getattr(command, "EXIT_CODES", exitcodes.UNDECLARED)
 
 
 def wanted_command(argv: list[str]) -> str | None:
@@ -109,8 +106,9 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
         if only is not None and name != only:
             sub.add_parser(name, add_help=False)
             continue
-        importlib.import_module(module).register(sub)
-        _document_exit_codes(sub.choices[name], name)
+        command = importlib.import_module(module)
+        command.register(sub)
+        _document_exit_codes(sub.choices[name], _declared(command))
     return parser
 
 
@@ -123,11 +121,16 @@ class _Version(argparse.Action):
         parser.exit()
 
 
-def _document_exit_codes(p: argparse.ArgumentParser, name: str) -> None:
-    """Append the command's exit codes to its --help."""
+def _document_exit_codes(p: argparse.ArgumentParser, codes: exitcodes.ExitCodes) -> None:
+    """Append the command's declared exit codes to its --help, and to its
+    subcommands' (`recall diagnose train --help`)."""
     p.formatter_class = argparse.RawDescriptionHelpFormatter
-    codes = exitcodes.help_text(command_codes(name))
-    p.epilog = (p.epilog.rstrip("\n") + "\n\n" + codes) if p.epilog else codes
+    text = codes.help_text()
+    p.epilog = (p.epilog.rstrip("\n") + "\n\n" + text) if p.epilog else text
+    for action in p._actions:
+        if isinstance(action, argparse._SubParsersAction):
+            for nested in action.choices.values():
+                _document_exit_codes(nested, codes)
 
 
 def _configure_logging(args: argparse.Namespace) -> None:

@@ -9,8 +9,6 @@ The store is a fresh temporary one unless --store is given (the learning
 curve then starts from what it holds). --operator defaults to planner: recall's
 complete planner plays the expert the first time a failure family is met.
 
-Exit: 0 every product completed, 1 some were not, 2 bad input.
-
 --json keys: products, completed, failures, faults_acted, detected,
 diagnosis_correct, recovered_by ({episode, operator, planner, none}),
 interventions_by_product, families, later_failures_from_episodes ([from
@@ -28,6 +26,12 @@ from typing import Any
 
 from . import exitcodes, options
 from .cell_wiring import OPERATOR_HELP, UsageError
+
+EXIT_CODES = exitcodes.ExitCodes(
+    (exitcodes.OK, "every product completed"),
+    (exitcodes.FAILED, "some product was not completed"),
+    (exitcodes.USAGE, "bad input: nothing run"),
+)
 
 
 def register(sub: argparse._SubParsersAction) -> None:

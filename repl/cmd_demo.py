@@ -31,6 +31,13 @@ from . import exitcodes, options
 TRAINING = "fig4_defective_sp1"
 
 
+EXIT_CODES = exitcodes.ExitCodes(
+    (exitcodes.OK, "every product completed"),
+    (exitcodes.FAILED, "some product was not completed"),
+    (exitcodes.USAGE, "bad input: a bad --store, an unwritable --render"),
+)
+
+
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("demo", help="the paper's story: supervise, fail, learn from a demonstration, recover",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)

@@ -7,9 +7,6 @@
   eval   runs a fresh held-out campaign (seeds and fault placements disjoint
          from training) and prints the confusion matrix, the localization
          accuracy and the time per diagnosis.
-
-Exit codes: 0 done, 2 usage or input error (a model file that does not parse
-or names unknown diagnoses, an unwritable output).
 """
 from __future__ import annotations
 
@@ -20,6 +17,12 @@ from pathlib import Path
 from typing import Any
 
 from recall.repl import exitcodes, options
+
+EXIT_CODES = exitcodes.ExitCodes(
+    (exitcodes.OK, "done: the model and envelope written (train), the scores printed (eval)"),
+    (exitcodes.USAGE, "bad input: a model file that does not parse or names unknown diagnoses, an "
+                      "unwritable output, an unknown problem"),
+)
 
 
 def register(subparsers: Any) -> None:

@@ -14,7 +14,13 @@ import argparse
 import json
 import sys
 
-from . import options
+from . import exitcodes, options
+
+EXIT_CODES = exitcodes.ExitCodes(
+    (exitcodes.OK, "the episode was stored"),
+    (exitcodes.FAILED, "the demonstration is invalid (its first failing step is said); nothing stored"),
+    (exitcodes.USAGE, "bad input: a bad situation file, one without a demonstration, a bad store"),
+)
 
 
 def register(sub: argparse._SubParsersAction) -> None:

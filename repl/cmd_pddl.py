@@ -2,7 +2,6 @@
 
 Typed ADL by default (quantified and negative preconditions, as the kb has
 them); `--strips` grounds those so that STRIPS planners (pyperplan) run it.
-Exit code 2 on bad input (unknown problem, bad kb file or operator).
 """
 from __future__ import annotations
 
@@ -10,7 +9,12 @@ import argparse
 import sys
 from typing import Any
 
-from . import options
+from . import exitcodes, options
+
+EXIT_CODES = exitcodes.ExitCodes(
+    (exitcodes.OK, "the files were written"),
+    (exitcodes.USAGE, "bad input (an unknown problem, a bad kb file or operator) or an unwritable OUTDIR"),
+)
 
 
 def register(subparsers: Any) -> None:

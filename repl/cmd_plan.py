@@ -1,7 +1,4 @@
 """`recall plan`: the nominal plan of a problem, by A* over the kb's operators.
-
-Exit codes: 0 a plan was found, 1 no plan (the problem is unsolvable or the
-search gave up), 2 bad input (unknown problem, bad kb file, bad operator).
 """
 from __future__ import annotations
 
@@ -10,7 +7,13 @@ import json
 import sys
 from typing import Any
 
-from . import options
+from . import exitcodes, options
+
+EXIT_CODES = exitcodes.ExitCodes(
+    (exitcodes.OK, "a plan was found"),
+    (exitcodes.FAILED, "no plan: the problem is unsolvable or the search gave up"),
+    (exitcodes.USAGE, "bad input: an unknown problem, a bad kb file or operator, an unwritable --render"),
+)
 
 
 def register(subparsers: Any) -> None:

@@ -3,8 +3,7 @@
 Bindings print as SWI-Prolog's top level prints them (`X = a, Y = f(b)`), one
 solution per line, then `true.`/`false.` when the goal has no variables to
 show; `--json` prints a JSON list of {variable: term} objects with the terms
-in writeq syntax. Exit status: 0 with at least one solution, 1 with none, 2
-on an error. --memory sets the memory budget as for `recall run`.
+in writeq syntax. --memory sets the memory budget as for `recall run`.
 """
 from __future__ import annotations
 
@@ -16,9 +15,16 @@ from recall.lang import InferenceLimitExceeded, Interrupted, PrologError, Recall
 from recall.lang.terms import Var, deref
 from recall.lang.writer import Writer
 
-from . import options
+from . import exitcodes, options
 from .cmd_run import describe_error
 from .loading import DEFAULT_INFERENCE_LIMIT, load_engine
+
+EXIT_CODES = exitcodes.ExitCodes(
+    (exitcodes.OK, "at least one solution"),
+    (exitcodes.FAILED, "no solution"),
+    (exitcodes.USAGE, "an error: a syntax error in the goal or a file, an uncaught exception, a limit"),
+    halt=True,
+)
 
 
 def register(sub: argparse._SubParsersAction) -> None:

@@ -8,9 +8,6 @@ checked step by step against the failure state. `--unguided` runs the
 complete search alone. When no recovery can exist (a part the recovery
 needs is missing, say) the answer comes at once, with the reason.
 
-Exit: 0 a valid plan, 1 no plan found within the budget, 2 bad input, 3 no
-stored episode matches (a demonstration is needed), 5 no recovery exists.
-
 JSON keys: episode, plan, length, solved_by ("skeleton" | "fallback" | null),
 optimal (true only when proved: A* with the admissible recovery estimate
 found the plan, or its cost meets a lower bound -- the initial estimate, or
@@ -24,6 +21,14 @@ import json
 import sys
 
 from . import exitcodes, options
+
+EXIT_CODES = exitcodes.ExitCodes(
+    (exitcodes.OK, "a valid recovery plan"),
+    (exitcodes.FAILED, "no plan found within the budget"),
+    (exitcodes.USAGE, "bad input: a bad situation file or --budget, a bad store"),
+    (exitcodes.NEED_DEMONSTRATION, "no stored episode matches: a demonstration is needed"),
+    (exitcodes.NO_RECOVERY, "no recovery exists (a part or resource it needs is missing)"),
+)
 
 
 def register(sub: argparse._SubParsersAction) -> None:

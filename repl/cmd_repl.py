@@ -19,7 +19,7 @@ import argparse
 import sys
 from typing import Any, TextIO
 
-from . import options
+from . import exitcodes, options
 from .toplevel import DEFAULT_INFERENCE_LIMIT, TopLevel
 
 DESCRIPTION = ("Open the top level: ?- queries against the Cranfield kb (loaded unless --no-kb) "
@@ -36,6 +36,13 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("-q", "--quiet", action="store_true", help="no banner")
     options.add_json(p)
     options.add_memory(p)
+
+
+EXIT_CODES = exitcodes.ExitCodes(
+    (exitcodes.OK, "the end of the input (Ctrl-D), or halt/0"),
+    (exitcodes.USAGE, "bad usage (an option, a --memory size) or unreadable standard input"),
+    halt=True,
+)
 
 
 def register(subparsers: Any) -> None:

@@ -1,8 +1,6 @@
 """`recall run FILE... [-g GOAL]`: like `swipl -g GOAL -t halt FILE...`.
 
-Only what the program writes goes to stdout; messages go to stderr. Exit
-status: 0 when the goal succeeds, 1 when it fails, 2 on an error (a syntax
-error in a file, an uncaught exception, a limit), or the code given to halt/1.
+Only what the program writes goes to stdout; messages go to stderr.
 
 A runaway program stops with an error, not by taking the machine: the run
 has an inference limit (--limit, 0 lifts it) and a memory budget (--memory,
@@ -23,10 +21,18 @@ from recall.lang.consult import run_initialization
 from recall.lang.memory import format_size, memory_limit
 from recall.lang.writer import writeq
 
-from . import options
+from . import exitcodes, options
 from .loading import load_engine
 
 RUN_INFERENCE_LIMIT = 1_000_000_000   # about half an hour: ends a runaway, not a real program
+
+
+EXIT_CODES = exitcodes.ExitCodes(
+    (exitcodes.OK, "the goal succeeded"),
+    (exitcodes.FAILED, "the goal failed"),
+    (exitcodes.USAGE, "an error: a syntax error in a file, an uncaught exception, a limit"),
+    halt=True,
+)
 
 
 def register(sub: argparse._SubParsersAction) -> None:

@@ -2,11 +2,10 @@
 
 The kb expands each task operation into elementary operations; the cell runs
 them and reports sensor readings. The run stops after the first task
-operation that does not complete (exit code 1); exit code 2 is a usage or
-input error, found before the run starts: a plan op that is not a ground
-term or that no expansion knows (file:line), a fault naming what the cell
-does not have or with numbers out of range, an output path that cannot be
-written.
+operation that does not complete. Bad input is found before the run starts:
+a plan op that is not a ground term or that no expansion knows (file:line),
+a fault naming what the cell does not have or with numbers out of range, an
+output path that cannot be written.
 
 With --diagnose the readings are monitored (kb/monitoring.kb and the learned
 envelope) and the first failure is diagnosed from them (kb/diagnosis.py);
@@ -22,7 +21,7 @@ from typing import Any
 
 from recall.sim.faults import FAULT_HELP, FaultSpecError, parse_faults
 
-from . import options
+from . import exitcodes, options
 from .output_paths import writable
 
 EPILOG = "fault specs (--fault, repeatable):\n" + FAULT_HELP + """
@@ -34,6 +33,13 @@ ground terms matched against kb/expansions.kb, never run as goals.
 failure ({op, elementary, expectation, deviations, sim_time} or null) and
 diagnosis (the ground term as text, or null) with diagnosis_detail.
 """
+
+
+EXIT_CODES = exitcodes.ExitCodes(
+    (exitcodes.OK, "every operation completed (and, with --diagnose, no failure was seen)"),
+    (exitcodes.FAILED, "the run stopped, or --diagnose saw a failure"),
+    (exitcodes.USAGE, "bad input, found before the run: a plan op, a fault, an output path"),
+)
 
 
 def register(subparsers: Any) -> None:

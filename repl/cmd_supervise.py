@@ -12,10 +12,6 @@ an episode. Then the nominal plan goes on, replanned where it no longer
 applies. The injected faults are the cell's secret: they appear only as
 `truth` in the report, for scoring.
 
-Exit: 0 the product completed (every mate sensor on), 2 bad input (nothing
-run, the store unchanged), 4 an unrecoverable failure stopped the run, 5 no
-recovery exists (a resource is missing), 1 stopped otherwise.
-
 --json keys: problem, completed, ops_executed, failures (op, elementary,
 expectation, diagnosis, diagnosis_class, confidence, truth, depth,
 recovered_by (episode | operator | planner | none), episode, recovery_plan,
@@ -32,6 +28,14 @@ from typing import Any
 
 from . import exitcodes, options
 from .cell_wiring import OPERATOR_HELP, UsageError
+
+EXIT_CODES = exitcodes.ExitCodes(
+    (exitcodes.OK, "the product completed (every mate sensor on)"),
+    (exitcodes.FAILED, "the plan ran to its end but the product is not complete"),
+    (exitcodes.USAGE, "bad input: nothing run, the store unchanged"),
+    (exitcodes.UNRECOVERABLE, "the run was stopped: a failure nothing recovered, or no plan left to the goal"),
+    (exitcodes.NO_RECOVERY, "no recovery exists (a part or resource it needs is missing)"),
+)
 
 
 def register(sub: argparse._SubParsersAction) -> None:

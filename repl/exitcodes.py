@@ -1,6 +1,11 @@
 """The exit codes every `recall` command uses, listed once so that `recall
 --help`, each command's help, docs/cli.md and the commands agree and a script
-can tell an answer from a crash."""
+can tell an answer from a crash.
+
+Each command module declares the codes it ends with, and what each means
+for it, as `EXIT_CODES = ExitCodes(...)` beside its `register()`: the
+command's --help prints that declaration, and
+tests/repl/test_cli_declarations.py holds it against docs/cli.md."""
 from __future__ import annotations
 
 from collections.abc import Iterable
@@ -33,3 +38,41 @@ def help_text(codes: Iterable[int] | None = None) -> str:
     wanted = None if codes is None else set(codes)
     rows = [(code, what) for code, what in TABLE if wanted is None or code in wanted]
     return "exit codes:\n" + "\n".join(f"  {code:<4}{what}" for code, what in rows)
+
+
+# No command chooses these: the command line ends any command with them.
+EVERY_COMMAND = (INTERNAL, INTERRUPTED, BROKEN_PIPE)
+HALT_MEANING = "the code the goal or a consulted file gave halt/1"
+
+
+class ExitCodes:
+    """The exit codes one command ends with, each with its meaning there.
+    `halt`: the command runs the user's goals, so it can also end with the
+    code given to halt/1 (any number)."""
+
+    def __init__(self, *meanings: tuple[int, str], halt: bool = False) -> None:
+        known = {code for code, _ in TABLE}
+        for code, _ in meanings:
+            if code not in known or code in EVERY_COMMAND:
+                raise ValueError(f"exit code {code}: not a command's own code in exitcodes.TABLE")
+        self.meanings = dict(sorted(meanings))
+        self.halt = halt
+
+    def own(self) -> list[int]:
+        """The codes the command itself returns."""
+        return list(self.meanings)
+
+    def codes(self) -> list[int]:
+        """Every code the command can end with (halt/1's aside)."""
+        return sorted(set(self.meanings) | set(EVERY_COMMAND))
+
+    def help_text(self) -> str:
+        """The command's --help epilog: its own codes, then those every command has."""
+        rows = [(str(code), what) for code, what in self.meanings.items()]
+        rows += [("N", HALT_MEANING)] if self.halt else []
+        rows += [(str(code), what) for code, what in TABLE if code in EVERY_COMMAND]
+        return "exit codes:\n" + "\n".join(f"  {code:<4}{what}" for code, what in rows)
+
+
+# What a command that declares nothing is taken to end with: anything.
+UNDECLARED = ExitCodes(*[(code, what) for code, what in TABLE if code not in EVERY_COMMAND])

@@ -16,7 +16,7 @@ import sys
 KB_HELP = "consult FILE after the shipped kb (repeatable): a product of your own, say"
 NO_KB_HELP = "do not load the shipped Cranfield kb"
 PROBLEM_HELP = "the problem (product) to work on (default: the kb's default_problem/1, cranfield)"
-STORE_HELP = "episode store (default: $RECALL_STORE, else ~/.local/share/recall/episodes.sqlite)"
+STORE_HELP = "episode store (default: $RECALL_STORE, else recall/episodes.sqlite in $XDG_DATA_HOME or ~/.local/share)"
 TEMPORARY_STORE_HELP = "episode store (default: a fresh temporary one; $RECALL_STORE is not used)"
 SEED_HELP = "seed of the sensor noise, the fault timing and the fault draws (default %(default)s)"
 FAULT_HELP = "inject a fault (repeatable; the specs are below)"
