@@ -15,7 +15,6 @@ from typing import Any
 from recall.lang import RecallError
 
 OPERATOR_MODES = ("ask", "planner", "none", "scripted")
-KB_HELP = "consult FILE after the shipped kb (repeatable): a product of your own, say"
 OPERATOR_HELP = ("who demonstrates a recovery when no episode fits: ask (type task operations; the "
                  "default on a terminal), planner (recall's complete planner plays the expert), none "
                  "(an unrecoverable failure stops the run, exit 4; the default elsewhere), scripted (the "
