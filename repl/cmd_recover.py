@@ -11,10 +11,6 @@ episode (exit 3: a demonstration is needed). When no recovery can exist (a
 part the recovery needs is missing, say) the answer comes at once, with
 the reason.
 
-Exit: 0 a valid plan, 1 no plan found within the budget, 2 bad input, 3 no
-stored episode matches and --require-episode (a demonstration is needed), 5
-no recovery exists.
-
 JSON keys: episode, plan, length, solved_by ("skeleton": an episode guided
 it | "fallback": episodes matched, the complete search found it | "search":
 no episode matched, the complete search found it | null),
@@ -31,14 +27,22 @@ import sys
 
 from recall.kb.episodes import DEFAULT_ORDER, ORDERS
 
-from . import exitcodes
-from .cmd_learn import add_situation_args
+from . import exitcodes, options
+
+EXIT_CODES = exitcodes.ExitCodes(
+    (exitcodes.OK, "a valid recovery plan"),
+    (exitcodes.FAILED, "no plan found within the budget"),
+    (exitcodes.USAGE, "bad input: a bad situation file or --budget, a bad store"),
+    (exitcodes.NEED_DEMONSTRATION, "no stored episode matches and --require-episode: a demonstration is needed"),
+    (exitcodes.NO_RECOVERY, "no recovery exists (a part or resource it needs is missing)"),
+)
 
 
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("recover", help="plan a recovery from a stored episode",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    add_situation_args(p, "a situation file")
+    options.add_situation(p)
+    options.add_store(p)
     p.add_argument("--unguided", action="store_true", help="the complete search alone: no skeleton")
     p.add_argument("--order", choices=ORDERS, default=DEFAULT_ORDER,
                    help="the guided search's node order: f (g + h first, the skeleton breaking ties; the default, "
@@ -48,7 +52,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--require-episode", action="store_true",
                    help="exit 3 (a demonstration is needed) instead of searching when no stored episode matches")
     p.add_argument("--budget", type=int, default=20_000, metavar="N", help="node budget (default 20000)")
-    p.add_argument("--json", action="store_true", help="print the result as JSON")
+    options.add_json(p)
     p.set_defaults(func=run)
 
 

@@ -2,11 +2,10 @@
 
 The kb expands each task operation into elementary operations; the cell runs
 them and reports sensor readings. The run stops after the first task
-operation that does not complete (exit code 1); exit code 2 is a usage or
-input error, found before the run starts: a plan op that is not a ground
-term or that no expansion knows (file:line), a fault naming what the cell
-does not have or with numbers out of range, an output path that cannot be
-written.
+operation that does not complete. Bad input is found before the run starts:
+a plan op that is not a ground term or that no expansion knows (file:line),
+a fault naming what the cell does not have or with numbers out of range, an
+output path that cannot be written.
 
 With --diagnose the readings are monitored (kb/monitoring.kb and the learned
 envelope) and the first failure is diagnosed from them (kb/diagnosis/diagnoser.py);
@@ -22,6 +21,7 @@ from typing import Any
 
 from recall.sim.faults import FAULT_HELP, FaultSpecError, parse_faults
 
+from . import exitcodes, options
 from .output_paths import writable
 
 EPILOG = "fault specs (--fault, repeatable):\n" + FAULT_HELP + """
@@ -35,25 +35,30 @@ diagnosis (the ground term as text, or null) with diagnosis_detail.
 """
 
 
+EXIT_CODES = exitcodes.ExitCodes(
+    (exitcodes.OK, "every operation completed (and, with --diagnose, no failure was seen)"),
+    (exitcodes.FAILED, "the run stopped, or --diagnose saw a failure"),
+    (exitcodes.USAGE, "bad input, found before the run: a plan op, a fault, an output path"),
+)
+
+
 def register(subparsers: Any) -> None:
     p = subparsers.add_parser(
         "sim", help="run a plan on the simulated cell",
         description="Run task operations through their kb expansion on the 2D Pymunk cell and "
                     "report elementary operations, sensor readings and the final product.",
         epilog=EPILOG, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--problem", default=None,
-                   help="problem/product name (default: the kb's default_problem/1, cranfield)")
+    options.add_problem(p)
     p.add_argument("--plan", metavar="FILE", help="plan file (JSON or one op per line)")
-    p.add_argument("--kb", metavar="FILE", action="append", default=[],
-                   help="consult FILE after the shipped kb (repeatable): a product of your own, say")
-    p.add_argument("--fault", metavar="SPEC", action="append", default=[], help="inject a fault (see below)")
-    p.add_argument("--seed", type=int, default=0, help="seed for sensor noise and fault timing")
+    options.add_kb(p)
+    options.add_fault(p)
+    options.add_seed(p, 0)
     p.add_argument("--render", metavar="FILE", help="write a PNG of the end state or a GIF of the run")
     p.add_argument("--diagnose", action="store_true",
                    help="monitor the readings and diagnose the first failure from them")
     p.add_argument("--plot-ft", metavar="FILE.png",
                    help="draw the failed operation's force/torque trace beside the nominal envelope")
-    p.add_argument("--json", action="store_true", help="print the run report as JSON")
+    options.add_json(p)
     p.set_defaults(func=run)
 
 
