@@ -47,6 +47,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     options.add_store(p, temporary=True)
     p.add_argument("--plot", metavar="FILE.png", help="draw the learning curve")
     options.add_kb(p)
+    options.add_order(p)
     options.add_json(p)
     p.set_defaults(func=run)
 
@@ -83,7 +84,8 @@ def run(args: argparse.Namespace) -> int:
 
     try:
         with EpisodeStore(store_path) as store:
-            camp = SupervisedCampaign(make_cell, fired, wiring.engine, store, operator, kinds, problem)
+            camp = SupervisedCampaign(make_cell, fired, wiring.engine, store, operator, kinds, problem,
+                                      order=args.order)
             report = _run(camp, args, quiet)
     except StoreError as e:
         print(f"recall campaign: {e}", file=sys.stderr)

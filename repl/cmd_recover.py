@@ -25,8 +25,6 @@ import argparse
 import json
 import sys
 
-from recall.kb.episodes import DEFAULT_ORDER, ORDERS
-
 from . import exitcodes, options
 
 EXIT_CODES = exitcodes.ExitCodes(
@@ -44,11 +42,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     options.add_situation(p)
     options.add_store(p)
     p.add_argument("--unguided", action="store_true", help="the complete search alone: no skeleton")
-    p.add_argument("--order", choices=ORDERS, default=DEFAULT_ORDER,
-                   help="the guided search's node order: f (g + h first, the skeleton breaking ties; the default, "
-                        "since the kb's admissible estimate finds the plan with fewest nodes) or paper (section 4: "
-                        "the shortest skeleton rest, the shortest plan, the highest feature similarity, the "
-                        "estimate last)")
+    options.add_order(p)
     p.add_argument("--require-episode", action="store_true",
                    help="exit 3 (a demonstration is needed) instead of searching when no stored episode matches")
     p.add_argument("--budget", type=int, default=20_000, metavar="N", help="node budget (default 20000)")

@@ -48,6 +48,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--plan", metavar="FILE", help="the plan to run (JSON or one op per line; a prefix is "
                                                   "completed by the planner); default: the planner's")
     p.add_argument("--render", metavar="FILE.gif", help="save an animated GIF of the run (or a PNG of its end)")
+    options.add_order(p)
     options.add_json(p)
     p.set_defaults(func=run)
 
@@ -93,7 +94,8 @@ def run(args: argparse.Namespace) -> int:
         gif = bool(args.render) and args.render.lower().endswith(".gif")
         cell = wiring.cell(faults, args.seed, frames=gif)
         view = SuperviseView(live=getattr(operator, "name", "") != "ask", quiet=quiet or args.json)
-        sup = Supervisor(cell, engine=wiring.engine, demonstrator=operator, problem=args.problem, progress=view)
+        sup = Supervisor(cell, engine=wiring.engine, demonstrator=operator, problem=args.problem, progress=view,
+                         order=args.order)
         ops = sup.nominal_plan(plan)
     except (UsageError, SupervisorError, RecallError, OSError) as e:
         print(f"recall supervise: {e}", file=sys.stderr)

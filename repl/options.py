@@ -24,6 +24,12 @@ SITUATION_HELP = ("a failure situation file: failure_situation/4, plan_before_fa
                   "from, recovery_demonstration/2")
 SITUATION_ID_HELP = "the situation's id, when the file holds several"
 JSON_HELP = "print the result as JSON on stdout, nothing else there (docs/cli.md lists its keys)"
+ORDER_HELP = ("the guided search's node order: f (the default: g + h first, the skeleton breaking ties; the kb's "
+              "admissible estimate finds the plan with fewest nodes) or paper (the paper's section 4: the shortest "
+              "skeleton rest, the shortest plan, the highest feature similarity, the estimate last)")
+# kb.episodes.recovery.ORDERS, spelled here so that building a parser loads no kb
+# (tests/repl/test_cli_declarations.py checks that the two agree)
+ORDERS = ("f", "paper")
 MEMORY_HELP = "memory budget, e.g. 512M or 4G (default {}: a quarter of the machine, at most 1.5 GiB; 0 = none)"
 
 # Each shared option and the help texts it may have (--store two: the
@@ -32,6 +38,7 @@ SHARED_HELP: dict[str, tuple[str, ...]] = {
     "--kb": (KB_HELP,), "--no-kb": (NO_KB_HELP,), "--problem": (PROBLEM_HELP,),
     "--store": (STORE_HELP, TEMPORARY_STORE_HELP), "--seed": (SEED_HELP,), "--fault": (FAULT_HELP,),
     "situation": (SITUATION_HELP,), "--id": (SITUATION_ID_HELP,), "--json": (JSON_HELP,),
+    "--order": (ORDER_HELP,),
 }
 
 
@@ -71,6 +78,10 @@ def add_situation(p: argparse.ArgumentParser) -> None:
     """The failure situation a command reads, and which one of the file's."""
     p.add_argument("situation", metavar="SITUATION.kb", help=SITUATION_HELP)
     p.add_argument("--id", help=SITUATION_ID_HELP)
+
+
+def add_order(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--order", choices=ORDERS, default=ORDERS[0], help=ORDER_HELP)
 
 
 def add_json(p: argparse.ArgumentParser) -> None:

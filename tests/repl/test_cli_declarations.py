@@ -215,3 +215,9 @@ def test_an_undocumented_option_is_caught(every_parser, docs):
     p.add_argument("--no-such-option")
     p.add_argument("--strategy")          # documented for plan
     assert undocumented("plan", p, docs) == ["recall plan --no-such-option"]
+
+
+def test_the_orders_the_cli_offers_are_the_searchs():
+    from recall.kb.episodes.recovery import DEFAULT_ORDER, ORDERS
+    from recall.repl import options
+    assert options.ORDERS == ORDERS and options.ORDERS[0] == DEFAULT_ORDER
