@@ -24,6 +24,10 @@ def register(subparsers: Any) -> None:
     p.add_argument("--strategy", choices=("astar", "dfs", "bfs"), default="astar",
                    help="astar (optimal, default), dfs (the paper's depth-first heuristic "
                         "strategy) or bfs (no estimate)")
+    p.add_argument("--heuristic", choices=("kb", "ff", "add", "blind"), default="kb",
+                   help="the estimate: kb (the kb's cost_estimate/3, admissible, default), ff (FF's "
+                        "relaxed plan) or add (h_add), both from the ground task alone and not proved "
+                        "optimal, or blind (0: uniform cost, optimal)")
     p.add_argument("--max-expansions", type=int, default=None, metavar="N",
                    help="give up after N expanded nodes")
     p.add_argument("--render", metavar="FILE.png",
@@ -76,7 +80,8 @@ def run(args: argparse.Namespace) -> int:
         with status(f"planning {args.problem}", render,
                     enabled=wanted(args.json, getattr(args, "quiet", False))) as progress:
             result = plan_search(domain, init, goal, args.strategy, problem=args.problem, progress=progress,
-                            progress_every=25, max_expansions=args.max_expansions)
+                            progress_every=25, max_expansions=args.max_expansions,
+                                 heuristic=args.heuristic)
     except (PlanningError, RecallError) as e:
         print(f"recall plan: {e}", file=sys.stderr)
         return 2

@@ -17,6 +17,9 @@ one) the first goal state popped is optimal; nodes are reopened when a
 cheaper path to a known signature turns up, so consistency is not needed.
 The paper's original strategy, depth-first with the best-scored successor
 first, is `strategy="dfs"`.
+`heuristic` ("kb" by default; "ff", "add", "blind") swaps the kb's estimate
+for one computed from the ground task alone (kb.planning.heuristics): A*
+with ff or add is not proved optimal, with blind it is (uniform cost).
 
 The reusable pieces (issue 4 builds on them): `Domain.applicable`,
 `Domain.apply`, `Domain.successors`, `Domain.goal_holds`, `Domain.estimate`,
@@ -41,6 +44,7 @@ from recall.kb.planning.grounding import (
     deferred_constants,
     fact_key,
 )
+from recall.kb.planning.heuristics import ADMISSIBLE, HEURISTICS, relaxed_estimate
 from recall.kb.planning.search import SearchResult, best_first
 from recall.kb.planning.search import depth_first as dfs_search
 from recall.kb.planning.task import FRESH_PREFIX, GroundOp, GroundTask, next_fresh
@@ -280,8 +284,11 @@ class Domain:
             return all(g in facts for g in items)
         return self.holds(state, goal)
 
-    def estimator(self, task: GroundTask, goal: Any) -> Callable[[int], float | None]:
-        """The estimate as a function of compact states."""
+    def estimator(self, task: GroundTask, goal: Any, heuristic: str = "kb") -> Callable[[int], float | None]:
+        """The estimate as a function of compact states: the kb's ("kb"), or
+        one computed from the task alone (kb.planning.heuristics)."""
+        if heuristic != "kb":
+            return _relaxed(heuristic, self, task, goal)
         if not self.has_estimate:
             return lambda bits: 0
         if ("compiled_estimate", 1) in self.engine.preds:
@@ -388,6 +395,7 @@ class PlanResult:
     strategy: str = "astar"
     initial_estimate: float | None = None
     solved: bool = True
+    heuristic: str = "kb"
 
     @property
     def length(self) -> int:
@@ -396,7 +404,7 @@ class PlanResult:
     def to_json(self) -> dict[str, Any]:
         return {"problem": self.problem, "plan": self.plan, "length": self.length, "cost": self.cost,
                 "optimal": self.optimal, "expanded": self.expanded, "generated": self.generated,
-                "seconds": round(self.seconds, 4)}
+                "seconds": round(self.seconds, 4), "heuristic": self.heuristic}
 
 
 Progress = Callable[[dict[str, Any]], None]
@@ -417,41 +425,69 @@ def goal_test(domain: Domain, task: GroundTask, goal: Any) -> Callable[[int], bo
     return lambda bits: domain.holds(task.state(bits), goal)
 
 
+def goal_facts(domain: Domain, task: GroundTask, goal: Any) -> list[int] | None:
+    """The fact ids of a goal that is a list of ground fluents (an id -1 for
+    a fact no state can reach); None for another goal."""
+    items = to_list(goal) if goal is NIL or (type(goal) is Struct and goal.name == ".") else None
+    if items is None or not all(is_ground(g) and _key(g) in domain.fluents for g in items):
+        return None
+    return [task.index.get(resolve(g), -1) for g in items]
+
+
+def _relaxed(heuristic: str, domain: Domain, task: GroundTask, goal: Any) -> Callable[[int], float | None]:
+    """A task-only estimate toward the goal's facts. A goal that is not a
+    fact list gives the relaxation nothing to aim at: 0 everywhere (blind);
+    a goal fact outside the task makes every state a dead end."""
+    if heuristic not in HEURISTICS:
+        raise PlanningError(f"unknown heuristic {heuristic!r} ({', '.join(HEURISTICS)})")
+    ids = goal_facts(domain, task, goal)
+    if ids is not None and -1 in ids:
+        return lambda bits: None
+    return relaxed_estimate(heuristic, task, ids or ())
+
+
 def step_of(op: GroundOp) -> Step:
     return Step(op.op, op.operator, op.delete_facts, op.add_facts)
 
 
-def _plan_result(problem: str | None, task: GroundTask, r: SearchResult, strategy: str, optimal: bool) -> PlanResult:
+def _plan_result(problem: str | None, task: GroundTask, r: SearchResult, strategy: str, optimal: bool,
+                 heuristic: str = "kb") -> PlanResult:
     steps = [step_of(task.ops[k]) for k in r.path]
     return PlanResult(problem, [s.text() for s in steps], steps, r.cost if r.solved else None, r.expanded,
-                      r.generated, r.seconds, optimal and r.solved, strategy, r.initial_estimate, r.solved)
+                      r.generated, r.seconds, optimal and r.solved, strategy, r.initial_estimate, r.solved, heuristic)
 
 
 def astar(domain: Domain, initial: State, goal: Any, *, problem: str | None = None,
           progress: Progress | None = None, progress_every: int = 200,
-          max_expansions: int | None = None, use_estimate: bool = True, lazy: bool = True) -> PlanResult:
+          max_expansions: int | None = None, use_estimate: bool = True, lazy: bool = True,
+          heuristic: str = "kb") -> PlanResult:
     """A* on f = g + h over the ground task (kb.planning.search.best_first), h from
-    cost_estimate/3 (kb.planning.estimates); optimal when the estimate is admissible."""
+    cost_estimate/3 (kb.planning.estimates) or a task-only `heuristic`
+    (kb.planning.heuristics); optimal when the estimate is admissible: the
+    kb's, or blind -- never ff or add."""
     t0 = time.perf_counter()
     task = domain.task(initial, goal)
-    estimate = domain.estimator(task, goal) if use_estimate else (lambda bits: 0)
+    if not use_estimate:
+        heuristic = "blind"
+    estimate = domain.estimator(task, goal, heuristic)
     r = best_first(task, task.bits(initial), goal_test(domain, task, goal), estimate,
                    max_expansions=max_expansions, progress=progress, progress_every=progress_every, lazy=lazy)
     r.seconds = time.perf_counter() - t0
-    return _plan_result(problem, task, r, "astar", domain.has_estimate or not use_estimate)
+    optimal = domain.has_estimate if heuristic == "kb" else heuristic in ADMISSIBLE
+    return _plan_result(problem, task, r, "astar", optimal, heuristic)
 
 
 def depth_first(domain: Domain, initial: State, goal: Any, *, problem: str | None = None,
                 progress: Progress | None = None, progress_every: int = 200,
-                max_expansions: int | None = None) -> PlanResult:
+                max_expansions: int | None = None, heuristic: str = "kb") -> PlanResult:
     """The paper's strategy: depth-first, the successor with the best estimate
     first; backtracks from dead ends; never revisits a signature."""
     t0 = time.perf_counter()
     task = domain.task(initial, goal)
-    r = dfs_search(task, task.bits(initial), goal_test(domain, task, goal), domain.estimator(task, goal),
+    r = dfs_search(task, task.bits(initial), goal_test(domain, task, goal), domain.estimator(task, goal, heuristic),
                    max_expansions=max_expansions, progress=progress, progress_every=progress_every)
     r.seconds = time.perf_counter() - t0
-    return _plan_result(problem, task, r, "dfs", False)
+    return _plan_result(problem, task, r, "dfs", False, heuristic)
 
 
 def plan_search(domain: Domain, initial: State, goal: Any, strategy: str = "astar", **kw: Any) -> PlanResult:
@@ -460,6 +496,8 @@ def plan_search(domain: Domain, initial: State, goal: Any, strategy: str = "asta
     if strategy == "dfs":
         return depth_first(domain, initial, goal, **kw)
     if strategy == "bfs":
+        if kw.pop("heuristic", "blind") not in ("kb", "blind"):
+            raise PlanningError("strategy bfs uses no estimate: a heuristic applies to astar and dfs")
         return astar(domain, initial, goal, use_estimate=False, **kw)
     raise PlanningError(f"unknown strategy {strategy!r} (astar, dfs, bfs)")
 

@@ -67,7 +67,8 @@ def test_pyperplan_on_strips_export(small_engine, small_domain, tmp_path):
 def test_cli_plan_json(capsys):
     assert cli("plan", "--json") == 0
     data = json.loads(capsys.readouterr().out)
-    assert set(data) == {"problem", "plan", "length", "cost", "optimal", "expanded", "generated", "seconds"}
+    assert set(data) == {"problem", "plan", "length", "cost", "optimal", "expanded", "generated", "seconds",
+                         "heuristic"}
     assert data["length"] == 53 and data["optimal"] is True
     assert any(op == "set_fixture_for_product(fix_1,cranfield)" for op in data["plan"])
 
