@@ -15,7 +15,7 @@ JSON keys: episode, plan, length, solved_by ("skeleton" | "fallback" | null),
 optimal (true only when proved: A* with the admissible recovery estimate
 found the plan, or its cost meets a lower bound -- the initial estimate, or
 the least f an A* round left open), cost, unsolvable, reason, expanded,
-generated, seconds (grounding and search), search_seconds, valid.
+generated, seconds (grounding and search), search_seconds, valid, heuristic.
 """
 from __future__ import annotations
 
@@ -32,6 +32,10 @@ def register(sub: argparse._SubParsersAction) -> None:
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     add_situation_args(p, "a situation file")
     p.add_argument("--unguided", action="store_true", help="the complete search alone: no skeleton")
+    p.add_argument("--heuristic", choices=("kb", "ff", "add", "blind"), default="kb",
+                   help="the searches' estimate: kb (the kb's recovery estimate, admissible, default), "
+                        "ff (FF's relaxed plan) or add (h_add), both from the ground task alone and not "
+                        "proved optimal, or blind (0: uniform cost)")
     p.add_argument("--budget", type=int, default=20_000, metavar="N", help="node budget (default 20000)")
     p.add_argument("--json", action="store_true", help="print the result as JSON")
     p.set_defaults(func=run)
@@ -69,7 +73,7 @@ def run(args: argparse.Namespace) -> int:
         with EpisodeStore(store_path(args.store)) as store, \
                 status("recovering", _render, enabled=wanted(args.json, getattr(args, "quiet", False))) as cb:
             result, eid = recover_situation(engine, domain, situation, store, guided=not args.unguided,
-                                            budget=args.budget, progress=cb)
+                                            budget=args.budget, progress=cb, heuristic=args.heuristic)
     except NoEpisode as exc:
         print(f"recall recover: {exc}", file=sys.stderr)
         return exitcodes.NEED_DEMONSTRATION
@@ -83,7 +87,7 @@ def run(args: argparse.Namespace) -> int:
                           "unsolvable": result.unsolvable, "reason": result.reason,
                           "expanded": result.expanded, "generated": result.generated,
                           "seconds": round(result.seconds, 4), "search_seconds": round(result.search_seconds, 4),
-                          "valid": valid}, indent=2))
+                          "valid": valid, "heuristic": args.heuristic}, indent=2))
     else:
         if result.solved:
             for i, op in enumerate(result.plan, 1):

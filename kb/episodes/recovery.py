@@ -54,9 +54,10 @@ from recall.kb.episodes.learning import Episode, ReadRecorder, abstraction, clas
 from recall.kb.episodes.situations import GoalVocabulary, RecoveryGoal, Situation, goal_of
 from recall.kb.planning.estimates import AssemblyEstimate, Target, fluent_roles
 from recall.kb.planning.grounding import match_ground as match
+from recall.kb.planning.heuristics import ADMISSIBLE, HEURISTICS, relaxed_estimate
 from recall.kb.planning.planner import Domain, Step, step_of
 from recall.kb.planning.search import best_first, gc_paused
-from recall.kb.planning.task import GroundTask
+from recall.kb.planning.task import GroundTask, ones
 from recall.kb.state import State
 from recall.lang import Engine, writeq
 from recall.lang.engine import copy_term
@@ -97,6 +98,7 @@ class RecoveryResult:
     optimal: bool = False                 # proved: no recovery is cheaper (see plan_recovery)
     cost: float | None = None
     matched: int = 0                      # stored episodes whose key unified with the failure
+    heuristic: str = "kb"                 # the searches' estimate (kb.planning.heuristics.HEURISTICS)
 
     @property
     def length(self) -> int:
@@ -107,7 +109,8 @@ class RecoveryResult:
                 "unsolvable": self.unsolvable, "reason": self.reason, "expanded": self.expanded,
                 "generated": self.generated, "seconds": round(self.seconds, 4),
                 "search_seconds": round(self.search_seconds, 4), "episode": self.episode,
-                "estimate": self.initial_estimate, "cost": self.cost, "optimal": self.optimal}
+                "estimate": self.initial_estimate, "cost": self.cost, "optimal": self.optimal,
+                "heuristic": self.heuristic}
 
 
 # ---------------------------------------------------------------------------
@@ -132,9 +135,19 @@ class _Entry:
 
 class RecoveryProblem:
     """A failure as the searches see it: the ground task, the start, the goal
-    test and the estimate."""
+    test and the estimate.
 
-    def __init__(self, domain: Domain, failure: State, expected: State, replaced_types: set[Any]) -> None:
+    `estimate` is the searches' heuristic: the kb's recovery estimate
+    (`kb_estimate`, "kb") or one of the task only (kb.planning.heuristics),
+    whose relaxed goal is the goal's `required` facts -- those naming no
+    object, which every goal state holds as they are; the facts about
+    objects are matched up to equivalence, so no one fact of them is
+    required. The proof that no recovery exists always uses the kb estimate."""
+
+    def __init__(self, domain: Domain, failure: State, expected: State, replaced_types: set[Any],
+                 heuristic: str = "kb") -> None:
+        if heuristic not in HEURISTICS:
+            raise ValueError(f"unknown heuristic {heuristic!r} ({', '.join(HEURISTICS)})")
         self.domain = domain
         goal_facts = sorted(expected.facts, key=writeq)
         self.task: GroundTask = domain.task(failure, mklist(goal_facts))
@@ -146,8 +159,11 @@ class RecoveryProblem:
         for f in self.goal.required:
             self.required |= self.task.fact_bit(f)
         target = Target.from_facts(goal_facts, exact=True, roles=fluent_roles(domain.engine))
-        self.estimate: Any = (AssemblyEstimate(domain.engine, self.task, target) if target is not None
-                              and ("compiled_estimate", 1) in domain.engine.preds else (lambda bits: 0))
+        self.kb_estimate: Any = (AssemblyEstimate(domain.engine, self.task, target) if target is not None
+                                 and ("compiled_estimate", 1) in domain.engine.preds else (lambda bits: 0))
+        self.heuristic = heuristic
+        self.estimate: Any = (self.kb_estimate if heuristic == "kb"
+                              else relaxed_estimate(heuristic, self.task, ones(self.required)))
         self._reached: dict[int, bool] = {}
 
     def reached(self, bits: int) -> bool:
@@ -161,13 +177,14 @@ class RecoveryProblem:
     def no_recovery(self) -> str | None:
         """Why no recovery exists, or None when one may."""
         why = None
-        if self.estimate(self.start) is None:
-            why = getattr(self.estimate, "reason", None) or "the expected state is unreachable"
+        est = self.kb_estimate
+        if est(self.start) is None:
+            why = getattr(est, "reason", None) or "the expected state is unreachable"
         if self.unreachable:
             facts = ", ".join(writeq(f) for f in self.unreachable)
             return f"{facts} cannot be reached from the failure state" + (f": {why}" if why else
                                                                           " by any sequence of operations")
-        fed = getattr(self.estimate, "feeder_parts", None)
+        fed = getattr(est, "feeder_parts", None)
         if why is None and fed is not None:
             why = self.goal.shortage(self.failure, len(self.task.pool), fed)
         return why
@@ -780,7 +797,8 @@ def _facts(state: State | Iterable[Any], domain: Domain) -> State:
 def plan_recovery(domain: Domain, failure: State | Iterable[Any], failed_op: Any, diagnosis: Any,
                   expected: State | Iterable[Any], store: Any = None, *, episode: Episode | None = None,
                   budget: int = DEFAULT_BUDGET, guided: bool = True, progress: Progress | None = None,
-                  replaced_types: set[Any] | None = None, search_unmatched: bool = True) -> RecoveryResult:
+                  replaced_types: set[Any] | None = None, search_unmatched: bool = True,
+                  heuristic: str = "kb") -> RecoveryResult:
     """Plan the recovery from a failure: the one recovery policy, for the
     supervisor and the commands alike.
 
@@ -799,7 +817,14 @@ def plan_recovery(domain: Domain, failure: State | Iterable[Any], failed_op: Any
     Steps), `solved_by` ("skeleton" when an episode guided it, "fallback" when
     the complete search found it), the nodes and seconds, and `unsolvable`
     with a `reason` when no recovery exists. Never raises for an unsolvable
-    failure."""
+    failure.
+
+    `heuristic` is the searches' estimate (RecoveryProblem): "kb" (the
+    default), or "ff", "add", "blind" from the ground task alone. The node
+    shares and the lower bound on the cost come from the kb estimate
+    whichever is chosen (it is admissible); an A* round proves its plan
+    optimal only with an admissible heuristic (kb, blind). Blind has one
+    round, uniform cost with the whole budget: weights on 0 change nothing."""
     t0 = time.perf_counter()
     failure_state = _facts(failure, domain)
     expected_state = _facts(expected, domain)
@@ -808,25 +833,31 @@ def plan_recovery(domain: Domain, failure: State | Iterable[Any], failed_op: Any
     candidates = candidate_episodes(domain, store, failed_op, diagnosis, episode) if guided else []
     matched = len(candidates)
     if guided and not candidates and not search_unmatched:
-        return RecoveryResult(time.perf_counter() - t0, reason="no stored episode matches the failure")
+        return RecoveryResult(time.perf_counter() - t0, reason="no stored episode matches the failure",
+                              heuristic=heuristic)
     with gc_paused():
-        problem = RecoveryProblem(domain, failure_state, expected_state, replaced_types)
+        problem = RecoveryProblem(domain, failure_state, expected_state, replaced_types, heuristic)
         h0 = problem.estimate(problem.start)
         why = problem.no_recovery()
+        if why is None and h0 is None:
+            # sound: the relaxation reaches a superset of what the operations can
+            why = "a fact of the expected state is unreachable from the failure state even with every delete ignored"
         if why is not None:
             return RecoveryResult(time.perf_counter() - t0, guided=matched > 0, unsolvable=True, reason=why,
-                                  matched=matched)
+                                  matched=matched, heuristic=heuristic)
         if problem.reached(problem.start):
             return RecoveryResult(time.perf_counter() - t0, solved=True, guided=matched > 0, solved_by="fallback",
-                                  initial_estimate=h0, optimal=True, cost=0, matched=matched)
+                                  initial_estimate=h0, optimal=True, cost=0, matched=matched, heuristic=heuristic)
+        size = h0 if heuristic == "kb" else problem.kb_estimate(problem.start)
+        admissible = heuristic in ADMISSIBLE
         expanded = generated = 0
         path = None
         solved_by = None
         eid = None
         proved = False                  # an A* round (weight 1) found the plan
-        lower = h0 or 0                 # a lower bound on the cost of any recovery
+        lower = size or 0               # a lower bound on the cost of any recovery
         t_search = time.perf_counter()
-        share = min(GUIDED_NODES[0] + GUIDED_NODES[1] * int(h0 or 0), max(1, budget // 4))
+        share = min(GUIDED_NODES[0] + GUIDED_NODES[1] * int(size or 0), max(1, budget // 4))
         for cid, candidate in candidates:
             bound = instantiate(domain.engine, candidate, failed_op, diagnosis)
             if bound is None:
@@ -841,18 +872,18 @@ def plan_recovery(domain: Domain, failure: State | Iterable[Any], failed_op: Any
             # A* first (optimal with the admissible estimate); on a wide plateau
             # of equal estimates, weighted A* with growing weights
             left = max(1, budget - expanded)
-            for weight, share in FALLBACK:
+            for weight, share in (((1.0, 1.0),) if heuristic == "blind" else FALLBACK):
                 r = best_first(problem.task, problem.start, problem.reached, problem.estimate, weight=weight,
                                max_expansions=max(1, min(left, int(share * budget) if share is not None
-                                                         else A_STAR_NODES[0] + A_STAR_NODES[1] * int(h0 or 0))),
+                                                         else A_STAR_NODES[0] + A_STAR_NODES[1] * int(size or 0))),
                                progress=_tagged(progress, "fallback"))
                 expanded += r.expanded
                 generated += r.generated
                 left -= r.expanded
-                if r.lower_bound is not None:
+                if r.lower_bound is not None and admissible:
                     lower = max(lower, r.lower_bound)
                 if r.solved:
-                    path, solved_by, proved = r.path, "fallback", weight == 1.0
+                    path, solved_by, proved = r.path, "fallback", weight == 1.0 and admissible
                     break
                 if left <= 0:
                     break
@@ -863,15 +894,17 @@ def plan_recovery(domain: Domain, failure: State | Iterable[Any], failed_op: Any
     if path is None:
         return RecoveryResult(seconds, expanded=expanded, generated=generated, guided=matched > 0,
                               reason=f"no plan within the budget of {budget} nodes", initial_estimate=h0,
-                              search_seconds=searching, matched=matched)
+                              search_seconds=searching, matched=matched, heuristic=heuristic)
     steps = [step_of(problem.task.ops[k]) for k in path]
     cost = sum(problem.task.ops[k].cost for k in path)
-    # optimal when A* with the admissible estimate found it, or when its cost
-    # meets a lower bound: the initial estimate, or the least f an A* round left open
+    # optimal when A* with an admissible estimate found it, or when its cost
+    # meets a lower bound: the kb's initial estimate, or the least f an A*
+    # round with an admissible estimate left open
     optimal = proved or cost <= lower
     return RecoveryResult(seconds, plan=[s.text() for s in steps], steps=steps, expanded=expanded,
                           generated=generated, solved=True, guided=matched > 0, solved_by=solved_by, episode=eid,
-                          initial_estimate=h0, search_seconds=searching, optimal=optimal, cost=cost, matched=matched)
+                          initial_estimate=h0, search_seconds=searching, optimal=optimal, cost=cost, matched=matched,
+                          heuristic=heuristic)
 
 
 def candidate_episodes(domain: Domain, store: Any, failed_op: Any, diagnosis: Any,

@@ -64,19 +64,20 @@ def _no_episode(situation: Situation) -> NoEpisode:
 
 def recover_situation(engine: Engine, domain: Domain, situation: Situation, store: EpisodeStore,
                       guided: bool = True, budget: int = DEFAULT_BUDGET,
-                      progress: Any = None) -> tuple[RecoveryResult, int | None]:
+                      progress: Any = None, heuristic: str = "kb") -> tuple[RecoveryResult, int | None]:
     """Recover with the stored episodes of the failure (NoEpisode if none
     matches and a recovery exists), or with the complete search alone
     (`guided=False`): recovery.plan_recovery, the policy the supervisor uses."""
     result = plan_recovery(domain, situation.failure, situation.failed_op, situation.diagnosis, situation.expected,
                            store, guided=guided, budget=budget, progress=progress,
-                           replaced_types=goal_of(situation, domain), search_unmatched=not guided)
+                           replaced_types=goal_of(situation, domain), search_unmatched=not guided,
+                           heuristic=heuristic)
     if guided and result.matched == 0:
         # a demonstration is needed only where a recovery exists at all
         why = no_recovery(domain, situation)
         if why is None:
             raise _no_episode(situation)
-        return RecoveryResult(result.seconds, unsolvable=True, reason=why), None
+        return RecoveryResult(result.seconds, unsolvable=True, reason=why, heuristic=heuristic), None
     return result, result.episode
 
 

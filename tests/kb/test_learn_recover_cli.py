@@ -28,7 +28,7 @@ def test_learn_then_recover(tmp_path):
     assert rec.returncode == 0, rec.stderr
     out = json.loads(rec.stdout)
     assert set(out) == {"episode", "plan", "length", "solved_by", "unsolvable", "reason", "expanded", "generated",
-                        "seconds", "search_seconds", "valid", "optimal", "cost"}
+                        "seconds", "search_seconds", "valid", "optimal", "cost", "heuristic"}
     assert isinstance(out["optimal"], bool) and out["cost"] == out["length"]
     assert out["valid"] is True and out["length"] == len(out["plan"]) and out["episode"] == data["episode"]
     assert out["solved_by"] in ("skeleton", "fallback") and out["unsolvable"] is False
