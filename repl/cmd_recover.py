@@ -17,7 +17,7 @@ no episode matched, the complete search found it | null),
 optimal (true only when proved: A* with the admissible recovery estimate
 found the plan, or its cost meets a lower bound -- the initial estimate, or
 the least f an A* round left open), cost, unsolvable, reason, expanded,
-generated, seconds (grounding and search), search_seconds, valid.
+generated, seconds (grounding and search), search_seconds, valid, heuristic.
 """
 from __future__ import annotations
 
@@ -45,6 +45,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     options.add_order(p)
     p.add_argument("--require-episode", action="store_true",
                    help="exit 3 (a demonstration is needed) instead of searching when no stored episode matches")
+    options.add_heuristic(p)
     p.add_argument("--budget", type=int, default=20_000, metavar="N", help="node budget (default 20000)")
     options.add_json(p)
     p.set_defaults(func=run)
@@ -83,7 +84,7 @@ def run(args: argparse.Namespace) -> int:
                 status("recovering", _render, enabled=wanted(args.json, getattr(args, "quiet", False))) as cb:
             result, eid = recover_situation(engine, domain, situation, store, guided=not args.unguided,
                                             budget=args.budget, progress=cb, require_episode=args.require_episode,
-                                            order=args.order)
+                                            order=args.order, heuristic=args.heuristic)
     except NoEpisode as exc:
         print(f"recall recover: {exc}", file=sys.stderr)
         return exitcodes.NEED_DEMONSTRATION
@@ -97,7 +98,7 @@ def run(args: argparse.Namespace) -> int:
                           "unsolvable": result.unsolvable, "reason": result.reason,
                           "expanded": result.expanded, "generated": result.generated,
                           "seconds": round(result.seconds, 4), "search_seconds": round(result.search_seconds, 4),
-                          "order": args.order, "valid": valid}, indent=2))
+                          "order": args.order, "heuristic": args.heuristic, "valid": valid}, indent=2))
     else:
         if result.solved:
             for i, op in enumerate(result.plan, 1):

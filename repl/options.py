@@ -30,6 +30,10 @@ ORDER_HELP = ("the guided search's node order: f (the default: g + h first, the 
 # kb.episodes.recovery.ORDERS, spelled here so that building a parser loads no kb
 # (tests/repl/test_cli_declarations.py checks that the two agree)
 ORDERS = ("f", "paper")
+HEURISTIC_HELP = ("the searches' estimate: kb (the kb's admissible estimate, the default), ff (FF's relaxed plan) "
+                  "or add (h_add), both from the ground task alone and not proved optimal, or blind (0: uniform "
+                  "cost, optimal)")
+HEURISTICS = ("kb", "ff", "add", "blind")      # kb.planning.heuristics.HEURISTICS (the test checks they agree)
 MEMORY_HELP = "memory budget, e.g. 512M or 4G (default {}: a quarter of the machine, at most 1.5 GiB; 0 = none)"
 
 # Each shared option and the help texts it may have (--store two: the
@@ -38,7 +42,7 @@ SHARED_HELP: dict[str, tuple[str, ...]] = {
     "--kb": (KB_HELP,), "--no-kb": (NO_KB_HELP,), "--problem": (PROBLEM_HELP,),
     "--store": (STORE_HELP, TEMPORARY_STORE_HELP), "--seed": (SEED_HELP,), "--fault": (FAULT_HELP,),
     "situation": (SITUATION_HELP,), "--id": (SITUATION_ID_HELP,), "--json": (JSON_HELP,),
-    "--order": (ORDER_HELP,),
+    "--order": (ORDER_HELP,), "--heuristic": (HEURISTIC_HELP,),
 }
 
 
@@ -82,6 +86,10 @@ def add_situation(p: argparse.ArgumentParser) -> None:
 
 def add_order(p: argparse.ArgumentParser) -> None:
     p.add_argument("--order", choices=ORDERS, default=ORDERS[0], help=ORDER_HELP)
+
+
+def add_heuristic(p: argparse.ArgumentParser) -> None:
+    p.add_argument("--heuristic", choices=HEURISTICS, default=HEURISTICS[0], help=HEURISTIC_HELP)
 
 
 def add_json(p: argparse.ArgumentParser) -> None:

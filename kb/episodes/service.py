@@ -64,7 +64,8 @@ def _no_episode(situation: Situation) -> NoEpisode:
 
 def recover_situation(engine: Engine, domain: Domain, situation: Situation, store: EpisodeStore,
                       guided: bool = True, budget: int = DEFAULT_BUDGET, progress: Any = None,
-                      require_episode: bool = False, order: str = DEFAULT_ORDER) -> tuple[RecoveryResult, int | None]:
+                      require_episode: bool = False, order: str = DEFAULT_ORDER,
+                      heuristic: str = "kb") -> tuple[RecoveryResult, int | None]:
     """Recover with the stored episodes of the failure, or with the complete
     search alone (`guided=False`): recovery.plan_recovery, the policy the
     supervisor uses. When no stored episode matches, the complete search
@@ -73,16 +74,17 @@ def recover_situation(engine: Engine, domain: Domain, situation: Situation, stor
     recovery exists at all)."""
     result = plan_recovery(domain, situation.failure, situation.failed_op, situation.diagnosis, situation.expected,
                            store, guided=guided, budget=budget, progress=progress,
-                           replaced_types=goal_of(situation, domain), search_unmatched=not guided, order=order)
+                           replaced_types=goal_of(situation, domain), search_unmatched=not guided, order=order,
+                           heuristic=heuristic)
     if guided and result.matched == 0:
         if require_episode:
             why = no_recovery(domain, situation)
             if why is None:
                 raise _no_episode(situation)
-            return RecoveryResult(result.seconds, unsolvable=True, reason=why), None
+            return RecoveryResult(result.seconds, unsolvable=True, reason=why, heuristic=heuristic), None
         result = plan_recovery(domain, situation.failure, situation.failed_op, situation.diagnosis,
                                situation.expected, guided=False, budget=budget, progress=progress,
-                               replaced_types=goal_of(situation, domain))
+                               replaced_types=goal_of(situation, domain), heuristic=heuristic)
         if result.solved:
             result.solved_by = "search"
     return result, result.episode

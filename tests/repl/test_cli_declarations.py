@@ -217,7 +217,9 @@ def test_an_undocumented_option_is_caught(every_parser, docs):
     assert undocumented("plan", p, docs) == ["recall plan --no-such-option"]
 
 
-def test_the_orders_the_cli_offers_are_the_searchs():
+def test_the_orders_and_heuristics_the_cli_offers_are_the_searchs():
     from recall.kb.episodes.recovery import DEFAULT_ORDER, ORDERS
+    from recall.kb.planning.heuristics import HEURISTICS
     from recall.repl import options
     assert options.ORDERS == ORDERS and options.ORDERS[0] == DEFAULT_ORDER
+    assert options.HEURISTICS == HEURISTICS and options.HEURISTICS[0] == "kb"
