@@ -1,0 +1,114 @@
+"""What the episodes buy: the recovery searches guided by a stored episode
+against the same search unguided, under each heuristic.
+
+    python bench/learning.py                         # kb/situations, the training episode
+    python bench/learning.py DIR --limit 40          # a kept campaign (bench/recover.py --campaign --keep DIR)
+    python bench/learning.py DIR --heuristics blind kb --only '^recall_'
+
+For every situation and heuristic (kb, ff, blind by default) three runs in
+this one process, each as `recall recover S.kb --heuristic H` runs them:
+guided with the paper's node order (`--order paper`: the skeleton leads, the
+heuristic only breaks ties), guided with the f order (g + h first), and
+unguided (the complete search alone). Printed per run: solved within the
+budget, nodes expanded, search seconds, whole seconds (grounding included),
+plan length. Then a summary per heuristic: solved counts, and over the
+situations where the skeleton fits (the guided paper-order search solved it
+from the skeleton) the median guided/unguided ratios of expansions and
+search time (where the unguided search solved it too), and the worst
+whole-time ratio where it does not fit. Every
+plan is validated against the situation's recovery goal; an invalid one is
+counted unsolved and flagged. The machine may be shared: read the ratios.
+"""
+from __future__ import annotations
+
+import argparse
+import re
+import statistics
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from recall.kb.episodes.service import learn_and_store, recover_situation, situation_from_file  # noqa: E402
+from recall.kb.episodes.situations import RecoveryGoal  # noqa: E402
+from recall.kb.episodes.store import EpisodeStore  # noqa: E402
+
+TRAINING = ROOT / "kb" / "situations" / "fig4_defective_sp1.kb"
+RUNS = (("paper", True), ("f", True), ("f", False))
+
+
+def run_one(path: Path, store: EpisodeStore, heuristic: str, order: str, guided: bool, budget: int) -> dict:
+    t0 = time.perf_counter()
+    engine, domain, situation = situation_from_file(str(path))
+    r, _ = recover_situation(engine, domain, situation, store, guided=guided, budget=budget, order=order,
+                             heuristic=heuristic)
+    run = domain.replay(situation.failure, [s.op for s in r.steps])
+    valid = r.solved and run.ok and RecoveryGoal.of(domain, situation).reached(run.state)
+    return {"solved": valid, "invalid": r.solved and not valid, "unsolvable": r.unsolvable, "by": r.solved_by,
+            "expanded": r.expanded, "search": r.search_seconds, "whole": time.perf_counter() - t0,
+            "length": r.length if valid else None}
+
+
+def ratio(a: float, b: float) -> float | None:
+    return a / b if b else None
+
+
+def main(argv: list[str] | None = None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__.splitlines()[0])
+    ap.add_argument("dir", nargs="?", default=str(ROOT / "kb" / "situations"),
+                    help="situation files (default kb/situations)")
+    ap.add_argument("--store", help="the episode store (default DIR/episodes.sqlite if there, else the training "
+                                    "case's episode learned afresh)")
+    ap.add_argument("--heuristics", nargs="+", default=["kb", "ff", "blind"], choices=["kb", "ff", "add", "blind"])
+    ap.add_argument("--only", help="situations whose name matches REGEX")
+    ap.add_argument("--limit", type=int, help="the first N situations")
+    ap.add_argument("--budget", type=int, default=20_000)
+    args = ap.parse_args(argv)
+    folder = Path(args.dir)
+    paths = sorted(folder.glob("*.kb"))
+    if args.only:
+        paths = [p for p in paths if re.search(args.only, p.stem)]
+    if args.limit:
+        paths = paths[:args.limit]
+    store_path = Path(args.store) if args.store else folder / "episodes.sqlite"
+    if not store_path.exists():
+        store_path = Path(tempfile.mkdtemp(prefix="recall_learning_")) / "episodes.sqlite"
+        _, domain, training = situation_from_file(str(TRAINING))
+        with EpisodeStore(store_path) as store:
+            learn_and_store(domain, training, store)
+    print(f"{len(paths)} situations, store {store_path}, budget {args.budget} nodes\n")
+    rows: dict[str, list[tuple[str, dict, dict, dict]]] = {h: [] for h in args.heuristics}
+    with EpisodeStore(store_path) as store:
+        for path in paths:
+            for h in args.heuristics:
+                runs = [run_one(path, store, h, order, guided, args.budget) for order, guided in RUNS]
+                rows[h].append((path.stem, *runs))
+                cells = [f"{'ok' if r['solved'] else ('none' if r['unsolvable'] else '--')}"
+                         f"{'!' if r['invalid'] else ''} {r['expanded']:>6} {r['search']:6.2f}s {r['length'] or '-':>3}"
+                         for r in runs]
+                print(f"{path.stem[:30]:<31}{h:<6}" + "   ".join(cells), flush=True)
+    print("\nheuristic   solved: paper / f / unguided, of solvable   skeleton fits   both solved   "
+          "median nodes ratio   median search ratio   worst whole ratio where it does not fit")
+    for h, rs in rows.items():
+        solvable = [r for r in rs if not r[3]["unsolvable"]]
+        counts = [sum(r[i]["solved"] for r in solvable) for i in (1, 2, 3)]
+        fits = [r for r in solvable if r[1]["by"] == "skeleton"]
+        both = [r for r in fits if r[3]["solved"]]
+        nodes = [x for x in (ratio(r[1]["expanded"], r[3]["expanded"]) for r in both) if x is not None]
+        search = [x for x in (ratio(r[1]["search"], r[3]["search"]) for r in both) if x is not None]
+        misses = [x for x in (ratio(r[1]["whole"], r[3]["whole"]) for r in solvable
+                              if r not in fits and r[3]["solved"]) if x is not None]
+        med = lambda xs: f"{statistics.median(xs):.3f}" if xs else "-"
+        print(f"{h:<11} {counts[0]:>4} / {counts[1]:>4} / {counts[2]:>4} of {len(solvable):<4}{'':>14}"
+              f"{len(fits):>5}   {len(both):>11}   {med(nodes):>18}   {med(search):>19}   "
+              f"{(f'{max(misses):.2f}' if misses else '-'):>10}")
+    invalid = sum(r[i]["invalid"] for rs in rows.values() for r in rs for i in (1, 2, 3))
+    print(f"\ninvalid plans: {invalid}")
+    return 1 if invalid else 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
