@@ -101,16 +101,8 @@ def read_plan_lines(path: str) -> list[tuple[str, str]]:
 
 
 def planner_plan(problem: str, engine: Any = None) -> list[str]:
-    try:
-        from recall.kb.planning import plan_problem
-    except ImportError:
-        raise UsageError("no --plan given and no planner available") from None
-    result = plan_problem(problem, engine=engine)
-    if isinstance(result, dict):
-        result = result.get("plan", [])
-    elif hasattr(result, "plan"):
-        result = result.plan
-    return [str(op) for op in result]
+    from recall.kb.planning import plan_problem
+    return [str(op) for op in plan_problem(problem, engine=engine).plan]
 
 
 def run(args: argparse.Namespace) -> int:
@@ -128,11 +120,8 @@ def _run(args: argparse.Namespace) -> int:
         writable(args.render, "--render", (".png", ".gif"))
     if args.plot_ft:
         writable(args.plot_ft, "--plot-ft", (".png",))
-    try:
-        from recall.kb import expand, layout_facts, make_engine, parse_op
-        from recall.kb.planning import default_problem
-    except ImportError as e:
-        raise UsageError(f"the knowledge engine is not available ({e})") from None
+    from recall.kb import expand, layout_facts, make_engine, parse_op
+    from recall.kb.planning import default_problem
     from recall.sim.cell import Cell, UnknownOperation
     from recall.sim.executor import run_task_ops
     from recall.sim.faults import validate

@@ -136,17 +136,8 @@ def listing_text(e: Any, key: tuple[str, int]) -> str:
 
 
 def _body(clause: Any, frame: Any) -> Any:
-    try:
-        from recall.lang.builtins import _body_term
-        return _body_term(clause, frame)
-    except ImportError:
-        goals = [decompile(g, frame) for g in clause.body]
-        if not goals:
-            return Atom("true")
-        body = goals[-1]
-        for g in reversed(goals[:-1]):
-            body = Struct(",", (g, body))
-        return body
+    from recall.lang.builtins import body_term
+    return body_term(clause, frame)
 
 
 def install_core(e: Any, toplevel: Any) -> None:

@@ -77,10 +77,7 @@ class RecallCompleter(Completer):
 
 
 def _frame_store(e: Any) -> Any:
-    try:
-        from recall.lang.frames import frame_store
-    except ImportError:
-        return None
+    from recall.lang.frames import frame_store
     try:
         return frame_store(e)
     except Exception:

@@ -228,12 +228,9 @@ class TopLevel:
         """Consult a file at start-up; errors are reported, not raised."""
         try:
             self.e.consult_file(path)
-            try:
-                from recall.lang.consult import _directive, run_initialization
-                for g, src, line, _when in run_initialization(self.e):
-                    _directive(self.e, g, src, line)
-            except ImportError:
-                pass
+            from recall.lang.consult import _directive, run_initialization
+            for g, src, line, _when in run_initialization(self.e):
+                _directive(self.e, g, src, line)
             return True
         except Halt:
             raise

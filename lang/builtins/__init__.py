@@ -25,8 +25,7 @@ FAMILIES = (terms, arith, atoms, lists, db, control, streams, flags)
 TABLE = merge((family.BUILTINS for family in FAMILIES), reserved=CONTROL)
 
 # The names other layers import from here.
-_body_term = body_term
-__all__ = ["TABLE", "install", "compare_terms", "sort_key", "body_term", "_body_term"]
+__all__ = ["TABLE", "install", "compare_terms", "sort_key", "body_term"]
 
 
 def install(e: Machine) -> None:
