@@ -2,8 +2,10 @@
 
 Bindings print as SWI-Prolog's top level prints them (`X = a, Y = f(b)`), one
 solution per line, then `true.`/`false.` when the goal has no variables to
-show; `--json` prints a JSON list of {variable: term} objects with the terms
-in writeq syntax. --memory sets the memory budget as for `recall run`.
+show; `--json` prints a JSON list of {variable: term} objects. Both come
+from the top level's answer printer (repl.answers), so `recall query` and
+`recall repl --json` write a term alike. --memory sets the memory budget as
+for `recall run`.
 """
 from __future__ import annotations
 
@@ -12,10 +14,9 @@ import json
 import sys
 
 from recall.lang import InferenceLimitExceeded, Interrupted, PrologError, RecallError, read_term
-from recall.lang.terms import Var, deref
-from recall.lang.writer import Writer
 
 from . import exitcodes, options
+from .answers import answer_bindings
 from .cmd_run import describe_error
 from .loading import DEFAULT_INFERENCE_LIMIT, load_engine
 
@@ -55,9 +56,11 @@ def run(args: argparse.Namespace) -> int:
     solutions: list[dict[str, str]] = []
     try:
         for _ in engine.run(goal):
-            solutions.append(_bindings(engine, shown))
+            # the top level's answer printer (repl.answers), one line a solution
+            solutions.append(answer_bindings(shown, engine.ops))
             if not args.json:
-                _print_solution(solutions[-1])
+                print(", ".join(f"{k} = {v}" for k, v in solutions[-1].items()) + "." if solutions[-1]
+                      else "true.")
             if args.limit and len(solutions) >= args.limit:
                 break
     except (PrologError, InferenceLimitExceeded, Interrupted) as exc:
@@ -71,26 +74,3 @@ def run(args: argparse.Namespace) -> int:
     return 0 if solutions else 1
 
 
-def _bindings(engine, names: dict[str, Var]) -> dict[str, str]:
-    """Each variable's value as text; variables bound to each other or to
-    themselves print with the query's own names, as SWI does."""
-    var_names = {}
-    for name, v in names.items():
-        d = deref(v)
-        if type(d) is Var and id(d) not in var_names:
-            var_names[id(d)] = name
-    writer = Writer(True, engine.ops, var_names=var_names)
-    out = {}
-    for name, v in names.items():
-        d = deref(v)
-        if type(d) is Var and var_names.get(id(d)) == name:
-            continue
-        out[name] = writer.text(v)
-    return out
-
-
-def _print_solution(bindings: dict[str, str]) -> None:
-    if not bindings:
-        print("true.")
-    else:
-        print(", ".join(f"{k} = {v}" for k, v in bindings.items()) + ".")

@@ -77,3 +77,12 @@ def test_text_that_is_not_utf8_names_the_file_and_byte(tmp_path):
     r = recall("run", str(f), "-g", "true")
     assert r.returncode == 2 and "Traceback" not in r.stderr
     assert f"{f}: not UTF-8 text: byte 0xe9 at offset 8 (line 2)" in r.stderr
+
+
+def test_query_and_the_top_level_print_an_answer_alike(tmp_path):
+    """One answer printer (repl.answers) for recall query and the top level:
+    fresh variables are named _A, _B as the top level names them, not by
+    their memory address."""
+    j = recall("query", "--no-kb", "--json", "length(L, 2), X = f(L, Y)")
+    assert json.loads(j.stdout) == [{"L": "[_A, _B]", "X": "f([_A, _B], Y)"}]
+    assert recall("query", "--no-kb", "length(L, 2)").stdout == "L = [_A, _B].\n"
