@@ -92,6 +92,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"recall recover: {exc}", file=sys.stderr)
         return exitcodes.USAGE
     valid = result.solved and _valid(domain, situation, result)
+    for warning in result.warnings:
+        print(f"recall recover: warning: {warning}", file=sys.stderr)
     if args.json:
         print(json.dumps({"episode": eid, "plan": result.plan, "length": result.length,
                           "solved_by": result.solved_by, "optimal": result.optimal, "cost": result.cost,

@@ -110,6 +110,7 @@ class RecoveryResult:
     optimal: bool = False                 # proved: no recovery is cheaper (see plan_recovery)
     cost: float | None = None
     matched: int = 0                      # stored episodes whose key unified with the failure
+    warnings: list[str] = field(default_factory=list)   # episodes skipped, and why
     heuristic: str = "kb"                 # the searches' estimate (kb.planning.heuristics.HEURISTICS)
 
     @property
@@ -894,9 +895,16 @@ def plan_recovery(domain: Domain, failure: State | Iterable[Any], failed_op: Any
         proved = False                  # an A* round (weight 1) found the plan
         lower = size or 0               # a lower bound on the cost of any recovery
         t_search = time.perf_counter()
+        warnings: list[str] = []
         for cid, candidate in candidates:
             bound = instantiate(domain.engine, candidate, failed_op, diagnosis)
             if bound is None:
+                continue
+            unknown = unknown_classes(domain, bound)
+            if unknown:
+                warnings.append(f"episode {cid if cid is not None else '(given)'}: its skeleton names "
+                                f"{', '.join(unknown)}, which no operator of the kb abstracts to (a store from "
+                                f"an older kb?): skipped")
                 continue
             share = guided_share(order, size, skeleton_length(bound), budget)
             found, n, m = SkeletonSearch(problem, bound, failure_state, share, order=order).run(progress)
@@ -929,7 +937,7 @@ def plan_recovery(domain: Domain, failure: State | Iterable[Any], failed_op: Any
         searching = time.perf_counter() - t_search
     seconds = time.perf_counter() - t0
     if path is None:
-        return RecoveryResult(seconds, expanded=expanded, generated=generated, guided=matched > 0,
+        return RecoveryResult(seconds, expanded=expanded, generated=generated, guided=matched > 0, warnings=warnings,
                               reason=f"no plan within the budget of {budget} nodes", initial_estimate=h0,
                               search_seconds=searching, matched=matched, heuristic=heuristic)
     steps = [step_of(problem.task.ops[k]) for k in path]
@@ -940,8 +948,18 @@ def plan_recovery(domain: Domain, failure: State | Iterable[Any], failed_op: Any
     optimal = proved or cost <= lower
     return RecoveryResult(seconds, plan=[s.text() for s in steps], steps=steps, expanded=expanded,
                           generated=generated, solved=True, guided=matched > 0, solved_by=solved_by, episode=eid,
+                          warnings=warnings,
                           initial_estimate=h0, search_seconds=searching, optimal=optimal, cost=cost, matched=matched,
                           heuristic=heuristic)
+
+
+def unknown_classes(domain: Domain, episode: Episode) -> list[str]:
+    """The abstract operations of the skeleton that no operator of the domain
+    abstracts to (nil, logistics, is always known): a skeleton learned with
+    another kb cannot be followed."""
+    known = set(operator_classes(domain).values()) | {"nil"}
+    ops = [op for item in episode.skeleton for op in (item.ops if isinstance(item, Cluster) else [item.op])]
+    return sorted({class_of(op) for op in ops} - known)
 
 
 def skeleton_length(episode: Episode) -> int:

@@ -106,3 +106,20 @@ def test_top_level_commands_for_episodes(tmp_path):
 def test_an_unknown_order_is_refused_naming_the_choices(tmp_path):
     r = recall("recover", str(SITUATIONS / "shaft_lever.kb"), "--store", str(tmp_path / "s.sqlite"), "--order", "g")
     assert r.returncode == 2 and "paper" in r.stderr and "f" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_an_episode_from_an_older_kb_is_skipped_with_a_warning(tmp_path):
+    """A stored skeleton naming an abstract operation no operator of this kb
+    abstracts to (a store from an older kb): a warning names the episode,
+    it is skipped, and the complete search recovers."""
+    from recall.kb.episodes.store import EpisodeStore
+    from recall.lang import read_term
+    store = tmp_path / "old.sqlite"
+    key, _ = read_term("k(assemble(R, T, O2, C2, P, Prod, F), defective_assembly(O1, C1, Prod, F), "
+                       "[[frobnicate(O1), []], [assemble(O2, C2), []]])")
+    with EpisodeStore(store) as s:
+        s.add(key.args[0], key.args[1], key.args[2], read_term("[]")[0], source="an older kb")
+    r = recall("recover", str(TRAINING), "--store", str(store), "--json")
+    out = json.loads(r.stdout)
+    assert r.returncode == 0 and out["valid"] and out["solved_by"] == "fallback" and out["expanded"] < 1000
+    assert "warning: episode 1" in r.stderr and "frobnicate" in r.stderr and "Traceback" not in r.stderr
