@@ -12,6 +12,7 @@ from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Sequence
 
+from recall.kb.product_check import check as check_products
 from recall.kb.sources import KB_DIR, SITUATION_FACTS, kb_digest  # noqa: F401  (re-exported)
 from recall.lang import Engine
 
@@ -28,6 +29,7 @@ DEFAULT_KB = (
     "product_checks.kb",  # product_problem/2: what makes a product unusable (kb.product_check)
 )
 PRODUCTS_DIR = KB_DIR / "products"    # one .kb file per product and its problems
+
 
 def default_kb_files() -> list[str]:
     """The shipped kb, absolute paths, in load order: the cell, then the products."""
@@ -51,8 +53,7 @@ def load_engine(files: Iterable[str] = (), *, shipped: bool = True, knowledge: S
     for path in first + [str(KB_DIR / name) for name in knowledge] + list(files):
         engine.consult_file(path)
     if shipped or base is not None:
-        from recall.kb.product_check import check
-        check(engine)
+        check_products(engine)
     if inference_limit is not None:
         engine.inference_limit = inference_limit
     return engine

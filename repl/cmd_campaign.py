@@ -48,6 +48,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--plot", metavar="FILE.png", help="draw the learning curve")
     options.add_kb(p)
     options.add_order(p)
+    options.add_heuristic(p)
     options.add_json(p)
     p.set_defaults(func=run)
 
@@ -85,7 +86,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         with EpisodeStore(store_path) as store:
             camp = SupervisedCampaign(make_cell, fired, wiring.engine, store, operator, kinds, problem,
-                                      order=args.order)
+                                      order=args.order, heuristic=args.heuristic)
             report = _run(camp, args, quiet)
     except StoreError as e:
         print(f"recall campaign: {e}", file=sys.stderr)

@@ -49,6 +49,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                                                   "completed by the planner); default: the planner's")
     p.add_argument("--render", metavar="FILE.gif", help="save an animated GIF of the run (or a PNG of its end)")
     options.add_order(p)
+    options.add_heuristic(p)
     options.add_json(p)
     p.set_defaults(func=run)
 
@@ -95,7 +96,7 @@ def run(args: argparse.Namespace) -> int:
         cell = wiring.cell(faults, args.seed, frames=gif)
         view = SuperviseView(live=getattr(operator, "name", "") != "ask", quiet=quiet or args.json)
         sup = Supervisor(cell, engine=wiring.engine, demonstrator=operator, problem=args.problem, progress=view,
-                         order=args.order)
+                         order=args.order, heuristic=args.heuristic)
         ops = sup.nominal_plan(plan)
     except (UsageError, SupervisorError, RecallError, OSError) as e:
         print(f"recall supervise: {e}", file=sys.stderr)

@@ -174,7 +174,7 @@ class SupervisedCampaign:
 
     def __init__(self, make_cell: CellFactory, truth: Truth, engine: Engine, store: Any, demonstrator: Any,
                  kinds: Iterable[str] = DEFAULT_KINDS, problem: str | None = None,
-                 excursion_rate: float = EXCURSION_RATE, order: str = DEFAULT_ORDER) -> None:
+                 excursion_rate: float = EXCURSION_RATE, order: str = DEFAULT_ORDER, heuristic: str = "kb") -> None:
         self.make_cell = make_cell
         self.truth = truth
         self.engine = engine
@@ -183,6 +183,7 @@ class SupervisedCampaign:
         self.kinds = parse_kinds(list(kinds))
         self.excursion_rate = excursion_rate
         self.order = order                # the guided search's node order, for every product
+        self.heuristic = heuristic        # the recovery searches' estimate, for every product
         self.campaign = Campaign(lambda specs, seed: make_cell(specs, seed, []), engine, problem)
         self.problem = self.campaign.problem
 
@@ -214,7 +215,7 @@ class SupervisedCampaign:
         try:
             cell = self.make_cell([spec], seed, plan.ops)
             sup = Supervisor(cell, engine=self.engine, store=self.store, demonstrator=self.demonstrator,
-                             problem=self.problem, order=self.order)
+                             problem=self.problem, order=self.order, heuristic=self.heuristic)
             result = sup.run(plan.ops)
         except Exception as exc:       # a crash is counted, the campaign goes on
             tb = traceback.format_exc(limit=3)

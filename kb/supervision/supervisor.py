@@ -149,7 +149,7 @@ class Supervisor:
                  demonstrator: Demonstrator | None = None, problem: str | None = None, max_depth: int = MAX_DEPTH,
                  budget: int = DEFAULT_BUDGET, progress: Progress | None = None,
                  monitor: Monitor | None = None, diagnoser: Diagnoser | None = None,
-                 order: str = DEFAULT_ORDER) -> None:
+                 order: str = DEFAULT_ORDER, heuristic: str = "kb") -> None:
         self.engine = supervisor_engine(engine)
         self.domain: Domain = domain_for(self.engine)
         self.monitor = monitor or Monitor(self.engine)
@@ -160,6 +160,7 @@ class Supervisor:
         self.problem = problem or default_problem(self.engine)
         self.max_depth = max_depth
         self.order = order                # the guided search's node order (episodes.recovery.ORDERS)
+        self.heuristic = heuristic        # the recovery searches' estimate (planning.heuristics.HEURISTICS)
         self.budget = budget
         self.progress = progress
         self.vocab = GoalVocabulary.of(self.engine)
@@ -406,7 +407,8 @@ class Supervisor:
         "search", learned afterwards as an episode of its own); None when no episode matches or
         no plan is found (then the operator is asked)."""
         r = plan_recovery(self.domain, failure, op, d.term, expected, self.store, budget=self.budget,
-                          replaced_types=replaced, search_unmatched=False, order=self.order)
+                          replaced_types=replaced, search_unmatched=False, order=self.order,
+                          heuristic=self.heuristic)
         if r.matched == 0:
             return None
         if r.unsolvable:
@@ -451,7 +453,7 @@ class Supervisor:
                 return False, executed
             replans += 1
             r = plan_recovery(self.domain, self.dispatch.state, failed_op, d.term, expected, guided=False,
-                              budget=self.budget, replaced_types=goal.types)
+                              budget=self.budget, replaced_types=goal.types, heuristic=self.heuristic)
             if not r.solved:
                 return False, executed
             plan, i = [s.op for s in r.steps], 0

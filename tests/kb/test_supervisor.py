@@ -84,6 +84,28 @@ def test_another_fault_of_the_family_from_that_episode_with_no_operator(fig4_sto
     assert f.recovery_plan and f.belief_matches_sensors
 
 
+def test_with_no_heuristic_the_episode_still_leads_the_supervisor(fig4_store, monkeypatch):
+    """--heuristic blind --order paper reach the supervisor's recoveries: with
+    no estimate at all the skeleton carries the search to the recovery."""
+    import recall.kb.supervision.supervisor as supervisor_module
+    asked = []
+    real = supervisor_module.plan_recovery
+
+    def spy(*args, **kw):
+        asked.append((kw.get("order"), kw.get("heuristic")))
+        return real(*args, **kw)
+
+    monkeypatch.setattr(supervisor_module, "plan_recovery", spy)
+    prefix, fault = runs()["defective_peg"]
+    with EpisodeStore(fig4_store[0]) as store:
+        sup = Supervisor(cell([fault], seed=3), engine=wiring().engine, store=store, demonstrator=NoDemonstrator(),
+                         order="paper", heuristic="blind")
+        r = sup.run(prefix)
+    (f,) = r.failures
+    assert asked and asked[0] == ("paper", "blind")
+    assert r.completed and f.recovered_by == "episode" and f.belief_matches_sensors
+
+
 def test_no_episode_and_no_operator_stops_the_run(tmp_path):
     prefix, fault = runs()["defective_peg"]
     with EpisodeStore(tmp_path / "s.sqlite") as store:
