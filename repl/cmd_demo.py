@@ -100,14 +100,13 @@ class _Recorder:
 
 
 def run(args: argparse.Namespace) -> int:
-    from rich.console import Console
 
     from recall.lang import RecallError
 
     from .cell_wiring import UsageError, store_location
     from .output_paths import writable
-
-    console = Console(highlight=False, quiet=args.json)
+    from .progress import stdout_console
+    console = stdout_console(highlight=False, quiet=args.json)
     try:
         if args.render:
             writable(args.render, "--render", (".png",))

@@ -152,8 +152,9 @@ def evaluate(args: argparse.Namespace) -> int:
 
 
 def print_scores(s: dict[str, Any]) -> None:
-    from rich.console import Console
     from rich.table import Table
+
+    from .progress import stdout_console
 
     t = Table(title=f"diagnosis on {s['examples']} held-out failures (rows: truth, columns: diagnosis)")
     t.add_column("truth")
@@ -161,7 +162,7 @@ def print_scores(s: dict[str, Any]) -> None:
         t.add_column(str(k), justify="right")
     for k, (name, row) in enumerate(zip(s["classes"], s["confusion"]), 1):
         t.add_row(f"{k} {name}", *(str(v) if v else "." for v in row))
-    c = Console()
+    c = stdout_console()
     c.print(t)
     c.print(f"accuracy {100 * s['accuracy']:.1f} %, localization {100 * s['localization']:.1f} %, "
             f"unknown {s['unknown']}, {s['ms_per_diagnosis']:.2f} ms per diagnosis (max {s['ms_max']:.2f})")

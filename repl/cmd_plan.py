@@ -103,10 +103,11 @@ def run(args: argparse.Namespace) -> int:
 
 
 def _print(result: Any) -> None:
-    from rich.console import Console
     from rich.table import Table
 
-    c = Console()
+    from .progress import stdout_console
+
+    c = stdout_console()
     if not result.solved:
         c.print(f"[red]no plan[/red] for {result.problem} "
                 f"({result.expanded} expanded, {result.generated} generated, {result.seconds:.2f} s)")

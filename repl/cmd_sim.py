@@ -276,8 +276,9 @@ def _print_diagnosis(result: Any) -> None:
 
 
 def _print_table(report: Any, plan: list[str]) -> None:
-    from rich.console import Console
     from rich.table import Table
+
+    from .progress import stdout_console
 
     t = Table(title=f"recall sim: {len(report.ops)}/{len(plan)} task operations")
     t.add_column("#", justify="right")
@@ -291,7 +292,7 @@ def _print_table(report: Any, plan: list[str]) -> None:
         notes = "; ".join(x.note for x in r.readings if x.note and not x.note.startswith("holding"))
         t.add_row(str(i), r.op, str(len(r.readings)), "[green]yes" if r.completed else "[red]NO",
                   f"{peak:.1f}", notes)
-    c = Console()
+    c = stdout_console()
     c.print(t)
     c.print(f"sim {report.sim_seconds:.2f} s, wall {report.wall_seconds:.3f} s, "
             f"real-time factor {report.rtf:.0f}x; assembled: {', '.join(report.final['assembled']) or 'nothing'}")

@@ -47,6 +47,21 @@ def wanted_for(args: Any) -> bool:
     return wanted(bool(getattr(args, "json", False)), bool(getattr(args, "quiet", False)))
 
 
+PIPE_WIDTH = 10_000        # a console not on a terminal: no line is cut to fit 80 columns
+
+
+def stdout_console(**kw: Any) -> Any:
+    """The console a command prints its tables on: as wide as the terminal,
+    and not cut at all when stdout is a pipe or a file (rich would fold and
+    truncate to 80 columns there: `recall plan > plan.txt` lost its ops)."""
+    from rich.console import Console
+    try:
+        piped = not sys.stdout.isatty()
+    except (AttributeError, ValueError):
+        piped = True
+    return Console(width=PIPE_WIDTH if piped else None, **kw)
+
+
 def stderr_console(console: Any = None) -> Any:
     """The console progress is drawn on: the given one, else stderr's."""
     if console is not None:

@@ -12,6 +12,8 @@ from typing import Any
 from rich.console import Console
 from rich.panel import Panel
 
+from .progress import stdout_console
+
 
 def failure_panel(record: Any, title: str = "failure") -> Panel:
     lines = [f"[bold]{record.op}[/bold]  (task op {record.task_index}, elementary {record.elementary})",
@@ -44,7 +46,7 @@ class SuperviseView:
     def __init__(self, console: Console | None = None, live: bool = True, quiet: bool = False,
                  show_ops: bool = False, bar_console: Console | None = None) -> None:
         from . import progress
-        self.console = console or Console()
+        self.console = console or stdout_console()
         self.live = live and progress.wanted(quiet=quiet)
         self.bar_console = bar_console
         self.quiet = quiet

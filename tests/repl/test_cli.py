@@ -9,6 +9,7 @@ import os
 import subprocess
 import sys
 import types
+from pathlib import Path
 
 import pytest
 
@@ -361,3 +362,16 @@ def test_a_warm_plan_reads_every_text_from_the_cache_and_never_imports_the_parse
     _modules_after(["plan", "--json", "--max-expansions", "1"])          # warms the cache
     loaded = _modules_after(["plan", "--json", "--max-expansions", "1"])
     assert "lark" not in loaded
+
+
+NOMINAL_PLAN = str(Path(__file__).resolve().parents[1] / "sim" / "nominal_plan.json")
+
+
+@pytest.mark.parametrize("argv", [["plan"], ["sim", "--plan", NOMINAL_PLAN]])
+def test_piped_tables_are_not_cut_to_80_columns(argv):
+    """stdout a pipe: every operation is printed whole (rich cut 34 of the
+    53 plan lines of `recall plan > plan.txt` to 80 columns with an ellipsis)."""
+    r = recall(*argv, env={"COLUMNS": "80"}, timeout=300)
+    out = r.stdout.decode()
+    assert r.returncode == 0 and "…" not in out
+    assert "set_fixture_for_product(fix_1,cranfield)" in out and out.count("│") > 53 * 3
