@@ -72,19 +72,18 @@ def recover_situation(engine: Engine, domain: Domain, situation: Situation, stor
     plans it (solved_by "search": no episode and no expert) -- unless
     `require_episode`, where NoEpisode says a demonstration is needed (if a
     recovery exists at all)."""
+    # without an episode the same call goes on to the complete search, unless
+    # a demonstration is required: then nothing is searched
     result = plan_recovery(domain, situation.failure, situation.failed_op, situation.diagnosis, situation.expected,
                            store, guided=guided, budget=budget, progress=progress,
-                           replaced_types=goal_of(situation, domain), search_unmatched=not guided, order=order,
-                           heuristic=heuristic)
+                           replaced_types=goal_of(situation, domain),
+                           search_unmatched=not (guided and require_episode), order=order, heuristic=heuristic)
     if guided and result.matched == 0:
         if require_episode:
             why = no_recovery(domain, situation)
             if why is None:
                 raise _no_episode(situation)
             return RecoveryResult(result.seconds, unsolvable=True, reason=why, heuristic=heuristic), None
-        result = plan_recovery(domain, situation.failure, situation.failed_op, situation.diagnosis,
-                               situation.expected, guided=False, budget=budget, progress=progress,
-                               replaced_types=goal_of(situation, domain), heuristic=heuristic)
         if result.solved:
             result.solved_by = "search"
     return result, result.episode
