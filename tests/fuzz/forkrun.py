@@ -30,8 +30,10 @@ class Outcome:
     out: str
     err: str
 
-    def problems(self) -> list[str]:
-        """What makes this run a failure: a traceback, a hang, a crash, an unknown code."""
+    def problems(self, halts: bool = False) -> list[str]:
+        """What makes this run a failure: a traceback, a hang, a crash, an unknown
+        code -- unless `halts`: the input calls halt/1, whose status (any byte,
+        halt(-1) is 255 as in SWI) is the exit code that run, query and repl document."""
         found = []
         if self.timed_out:
             found.append("hang (killed at the timeout)")
@@ -39,7 +41,7 @@ class Outcome:
             found.append(f"killed by signal {signal.Signals(self.signal).name}")
         elif self.rc == ESCAPED:
             found.append("an exception escaped cli.main")
-        elif self.rc not in KNOWN_CODES:
+        elif self.rc not in KNOWN_CODES and not halts:
             found.append(f"exit code {self.rc} is not in repl/exitcodes.py")
         if "Traceback (most recent call last)" in self.err:
             found.append("a traceback on stderr")

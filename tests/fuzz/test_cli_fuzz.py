@@ -23,8 +23,9 @@ BUILTINS = sorted({(n, a) for n, a in list(Engine().table) if not n.startswith("
 def test_random_command_lines(data, files, sandbox):
     args = data.draw(argv(files))
     outcome = run_cli(args, timeout=60, env=sandbox["env"], cwd=sandbox["cwd"])
-    assume(not (outcome.problems() and known_cause(outcome)))       # pinned in test_known_failures
-    assert not outcome.problems(), outcome.describe()
+    halts = any("halt(" in str(a) for a in args)
+    assume(not (outcome.problems(halts) and known_cause(outcome)))       # pinned in test_known_failures
+    assert not outcome.problems(halts), outcome.describe()
 
 
 @settings(FUZZ, max_examples=200)
@@ -32,5 +33,6 @@ def test_random_command_lines(data, files, sandbox):
 def test_random_piped_queries(text, sandbox):
     outcome = run_cli(["repl", "--no-kb", "--limit", "200000"], stdin=text, timeout=30, env=sandbox["env"],
                       cwd=sandbox["cwd"])
-    assume(not (outcome.problems() and known_cause(outcome)))       # pinned in test_known_failures
-    assert not outcome.problems(), outcome.describe() + f"\n--- input: {text!r}"
+    halts = b"halt(" in text
+    assume(not (outcome.problems(halts) and known_cause(outcome)))       # pinned in test_known_failures
+    assert not outcome.problems(halts), outcome.describe() + f"\n--- input: {text!r}"
