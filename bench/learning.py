@@ -37,17 +37,23 @@ from recall.kb.episodes.situations import RecoveryGoal  # noqa: E402
 from recall.kb.episodes.store import EpisodeStore  # noqa: E402
 
 TRAINING = ROOT / "kb" / "situations" / "fig4_defective_sp1.kb"
-RUNS = (("paper", True), ("f", True), ("f", False))
+# (label, order, guided, lookup): the lookup first (the default), then the
+# guided search in either order; the guided f-order search without the
+# lookup (what the skeleton bought before it); the complete search alone
+RUNS = (("paper", "paper", True, True), ("f", "f", True, True), ("search", "f", True, False),
+        ("unguided", "f", False, False))
 
 
-def run_one(path: Path, store: EpisodeStore, heuristic: str, order: str, guided: bool, budget: int) -> dict:
+def run_one(path: Path, store: EpisodeStore, heuristic: str, order: str, guided: bool, lookup: bool,
+            budget: int) -> dict:
     t0 = time.perf_counter()
     engine, domain, situation = situation_from_file(str(path))
     r, _ = recover_situation(engine, domain, situation, store, guided=guided, budget=budget, order=order,
-                             heuristic=heuristic)
+                             heuristic=heuristic, lookup=lookup)
     run = domain.replay(situation.failure, [s.op for s in r.steps])
     valid = r.solved and run.ok and RecoveryGoal.of(domain, situation).reached(run.state)
     return {"solved": valid, "invalid": r.solved and not valid, "unsolvable": r.unsolvable, "by": r.solved_by,
+            "reuse": r.reuse,
             "expanded": r.expanded, "search": r.search_seconds, "whole": time.perf_counter() - t0,
             "length": r.length if valid else None}
 
@@ -66,6 +72,9 @@ def main(argv: list[str] | None = None) -> int:
     ap.add_argument("--only", help="situations whose name matches REGEX")
     ap.add_argument("--limit", type=int, help="the first N situations")
     ap.add_argument("--budget", type=int, default=20_000)
+    ap.add_argument("--sample", type=int, help="N situations spread evenly over the sorted list")
+    ap.add_argument("--runs", nargs="+", choices=[label for label, *_ in RUNS[:-1]],
+                    default=[label for label, *_ in RUNS[:-1]], help="the guided runs (the unguided one always runs)")
     args = ap.parse_args(argv)
     folder = Path(args.dir)
     paths = sorted(folder.glob("*.kb"))
@@ -73,6 +82,9 @@ def main(argv: list[str] | None = None) -> int:
         paths = [p for p in paths if re.search(args.only, p.stem)]
     if args.limit:
         paths = paths[:args.limit]
+    if args.sample and args.sample < len(paths):
+        paths = [paths[i * len(paths) // args.sample] for i in range(args.sample)]
+    chosen = [r for r in RUNS if r[0] in args.runs] + [RUNS[-1]]
     store_path = Path(args.store) if args.store else folder / "episodes.sqlite"
     if not store_path.exists():
         store_path = Path(tempfile.mkdtemp(prefix="recall_learning_")) / "episodes.sqlite"
@@ -80,34 +92,50 @@ def main(argv: list[str] | None = None) -> int:
         with EpisodeStore(store_path) as store:
             learn_and_store(domain, training, store)
     print(f"{len(paths)} situations, store {store_path}, budget {args.budget} nodes\n")
-    rows: dict[str, list[tuple[str, dict, dict, dict]]] = {h: [] for h in args.heuristics}
+    rows: dict[str, list[tuple]] = {h: [] for h in args.heuristics}
+    print(f"{'':<37}" + "   ".join(f"{label:<26}" for label, *_ in chosen))
     with EpisodeStore(store_path) as store:
         for path in paths:
             for h in args.heuristics:
-                runs = [run_one(path, store, h, order, guided, args.budget) for order, guided in RUNS]
+                runs = [run_one(path, store, h, order, guided, lookup, args.budget)
+                        for _, order, guided, lookup in chosen]
                 rows[h].append((path.stem, *runs))
                 cells = [f"{'ok' if r['solved'] else ('none' if r['unsolvable'] else '--')}"
-                         f"{'!' if r['invalid'] else ''} {r['expanded']:>6} {r['search']:6.2f}s {r['length'] or '-':>3}"
+                         f"{'!' if r['invalid'] else ''}{'L' if r['reuse'] == 'lookup' else ' '}"
+                         f"{r['expanded']:>6} {r['search']:6.3f}s {r['length'] or '-':>3}"
                          for r in runs]
-                print(f"{path.stem[:30]:<31}{h:<6}" + "   ".join(cells), flush=True)
-    print("\nheuristic   solved: paper / f / unguided, of solvable   skeleton fits   both solved   "
-          "median nodes ratio   median search ratio   worst whole ratio where it does not fit")
-    for h, rs in rows.items():
-        solvable = [r for r in rs if not r[3]["unsolvable"]]
-        counts = [sum(r[i]["solved"] for r in solvable) for i in (1, 2, 3)]
-        fits = [r for r in solvable if r[1]["by"] == "skeleton"]
-        both = [r for r in fits if r[3]["solved"]]
-        nodes = [x for x in (ratio(r[1]["expanded"], r[3]["expanded"]) for r in both) if x is not None]
-        search = [x for x in (ratio(r[1]["search"], r[3]["search"]) for r in both) if x is not None]
-        misses = [x for x in (ratio(r[1]["whole"], r[3]["whole"]) for r in solvable
-                              if r not in fits and r[3]["solved"]) if x is not None]
-        med = lambda xs: f"{statistics.median(xs):.3f}" if xs else "-"
-        print(f"{h:<11} {counts[0]:>4} / {counts[1]:>4} / {counts[2]:>4} of {len(solvable):<4}{'':>14}"
-              f"{len(fits):>5}   {len(both):>11}   {med(nodes):>18}   {med(search):>19}   "
-              f"{(f'{max(misses):.2f}' if misses else '-'):>10}")
-    invalid = sum(r[i]["invalid"] for rs in rows.values() for r in rs for i in (1, 2, 3))
+                print(f"{path.stem[:30]:<31}{h:<6}" + "   ".join(f"{c:<26}" for c in cells), flush=True)
+    summarize(rows, [label for label, *_ in chosen])
+    invalid = sum(r[i]["invalid"] for rs in rows.values() for r in rs for i in range(1, len(chosen) + 1))
     print(f"\ninvalid plans: {invalid}")
     return 1 if invalid else 0
+
+
+def summarize(rows: dict[str, list[tuple]], labels: list[str]) -> None:
+    """Per heuristic: solved counts; where the skeleton fits (a guided run
+    solved it from the skeleton), each guided run's median ratios to the
+    unguided search; where it does not, the default run's worst whole-time
+    ratio; plans longer than the unguided search's."""
+    med = lambda xs: f"{statistics.median(xs):.3f}" if xs else "-"
+    last = len(labels)                    # the unguided run's column in a row
+    for h, rs in rows.items():
+        solvable = [r for r in rs if not r[last]["unsolvable"]]
+        fits = [r for r in solvable if any(r[i]["by"] == "skeleton" for i in range(1, last))]
+        print(f"\n{h}: {len(solvable)} solvable, the skeleton fits {len(fits)}; solved "
+              + ", ".join(f"{label} {sum(r[i + 1]['solved'] for r in solvable)}" for i, label in enumerate(labels)))
+        for i, label in enumerate(labels[:-1], start=1):
+            both = [r for r in fits if r[i]["solved"] and r[last]["solved"]]
+            nodes = [x for x in (ratio(r[i]["expanded"], r[last]["expanded"]) for r in both) if x is not None]
+            search = [x for x in (ratio(r[i]["search"], r[last]["search"]) for r in both) if x is not None]
+            whole = [x for x in (ratio(r[i]["whole"], r[last]["whole"]) for r in both) if x is not None]
+            looked = sum(r[i]["reuse"] == "lookup" for r in fits)
+            longer = sum(1 for r in both if r[i]["length"] > r[last]["length"])
+            misses = [x for x in (ratio(r[i]["whole"], r[last]["whole"]) for r in solvable
+                                  if r not in fits and r[last]["solved"]) if x is not None]
+            print(f"  {label:<9} where it fits ({len(both)} both solved): by lookup {looked}, median ratio to "
+                  f"unguided: nodes {med(nodes)}, search {med(search)}, whole {med(whole)}; plans longer {longer}; "
+                  f"where it does not fit ({len(misses)}): worst whole {max(misses) if misses else '-':}"
+                  f"{'' if not misses else f', median {statistics.median(misses):.3f}'}")
 
 
 if __name__ == "__main__":

@@ -124,20 +124,45 @@ def learning_curve(report: Any) -> tuple[list[int], list[int], list[int]]:
     return xs, inter, epi
 
 
+def recovery_times(report: Any) -> dict[str, tuple[list[int], list[float]]]:
+    """recovered_by -> (product index, recovery seconds) of each recovered failure."""
+    out: dict[str, tuple[list[int], list[float]]] = {}
+    for p in report.products:
+        for f in p.result.failures if p.result else []:
+            if f.recovered_by != "none":
+                xs, ys = out.setdefault(f.recovered_by, ([], []))
+                xs.append(p.index)
+                ys.append(f.recovery_seconds)
+    return out
+
+
 def plot_learning_curve(report: Any, path: str) -> None:
+    """Two panels over the products: the interventions and the recoveries
+    from episodes (cumulative), and each recovery's time by who found it
+    (an episode, the operator, the planner as expert, the search)."""
     import matplotlib
     matplotlib.use("Agg")
     import matplotlib.pyplot as plt
+    from matplotlib.ticker import MaxNLocator
 
     xs, inter, epi = learning_curve(report)
-    fig, ax = plt.subplots(figsize=(7, 4))
+    fig, (ax, times) = plt.subplots(2, 1, figsize=(7, 6), sharex=True)
     ax.step(xs, inter, where="post", label="operator / planner-as-expert interventions (cumulative)")
     ax.step(xs, epi, where="post", label="failures recovered from episodes (cumulative)")
-    ax.set_xlabel("product")
     ax.set_ylabel("count")
     ax.set_title(f"learning curve: {len(xs)} products, {len(report.families())} failure families")
     ax.legend(loc="upper left", fontsize=8)
     ax.grid(alpha=0.3)
+    ax.yaxis.set_major_locator(MaxNLocator(integer=True))
+    for by, (px, secs) in sorted(recovery_times(report).items()):
+        times.scatter(px, secs, s=14, label=f"recovered by {by}")
+    times.set_yscale("log")
+    times.set_ylabel("recovery time (s)")
+    times.set_xlabel("product")
+    times.grid(alpha=0.3)
+    if times.collections:
+        times.legend(loc="upper right", fontsize=8)
+    times.xaxis.set_major_locator(MaxNLocator(integer=True))
     fig.tight_layout()
     fig.savefig(path, dpi=100)
     plt.close(fig)
@@ -158,4 +183,7 @@ def print_report(data: dict, plot: str | None, store: Path) -> None:
     print(f"belief matches the sensors after {ok}/{m} recoveries; supervisor overhead "
           f"{100 * data['supervisor_overhead']:.1f} % of the supervised wall time")
     print("interventions by product: " + " ".join(str(x) for x in data["interventions_by_product"]))
+    medians = [f"{by} {secs:.3f} s" for by, secs in data["recovery_seconds_by"].items() if secs is not None]
+    if medians:
+        print("median recovery time: " + ", ".join(medians))
     print(f"wall {data['wall_seconds']:.1f} s; store {store}" + (f"; learning curve plotted to {plot}" if plot else ""))

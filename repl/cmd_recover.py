@@ -1,7 +1,9 @@
 """`recall recover SITUATION.kb`: plan a recovery from the stored episodes.
 
 The episodes are retrieved by the failed operation and the diagnosis, their
-skeletons adapted to the situation by the skeleton-guided search (§4), and,
+skeletons instantiated step by step without a search where they fit (the
+lookup: the features choose the bindings, logistics bridge the steps),
+else adapted to the situation by the skeleton-guided search (§4), and,
 when no skeleton leads there, the complete search (A* with the recovery
 estimate) finds the plan; with no stored episode for the failure the
 complete search plans it alone. `solved_by` says which. The plan is
@@ -13,7 +15,9 @@ the reason.
 
 JSON keys: episode, plan, length, solved_by ("skeleton": an episode guided
 it | "fallback": episodes matched, the complete search found it | "search":
-no episode matched, the complete search found it | null),
+no episode matched, the complete search found it | null), reuse ("lookup":
+the skeleton instantiated without a search | "search": the guided search |
+null),
 optimal (true only when proved: A* with the admissible recovery estimate
 found the plan, or its cost meets a lower bound -- the initial estimate, or
 the least f an A* round left open), cost, unsolvable, reason, expanded,
@@ -96,7 +100,8 @@ def run(args: argparse.Namespace) -> int:
         print(f"recall recover: warning: {warning}", file=sys.stderr)
     if args.json:
         print(json.dumps({"episode": eid, "plan": result.plan, "length": result.length,
-                          "solved_by": result.solved_by, "optimal": result.optimal, "cost": result.cost,
+                          "solved_by": result.solved_by, "reuse": result.reuse, "optimal": result.optimal,
+                          "cost": result.cost,
                           "unsolvable": result.unsolvable, "reason": result.reason,
                           "expanded": result.expanded, "generated": result.generated,
                           "seconds": round(result.seconds, 4), "search_seconds": round(result.search_seconds, 4),
@@ -108,7 +113,8 @@ def run(args: argparse.Namespace) -> int:
         if result.unsolvable:
             print(f"no recovery exists: {result.reason}", file=sys.stderr)
         else:
-            how = {"skeleton": "skeleton-guided", "fallback": "complete search (the episodes did not fit)",
+            how = {"skeleton": "skeleton instantiated (lookup)" if result.reuse == "lookup" else "skeleton-guided",
+                   "fallback": "complete search (the episodes did not fit)",
                    "search": "complete search (no stored episode)"}.get(result.solved_by, "search")
             proof = (" (optimal)" if result.optimal else " (not proved optimal)") if valid else ""
             print(f"{how}: {'valid plan of ' + str(result.length) + ' steps' + proof if valid else 'no plan'}; "

@@ -7,6 +7,7 @@ diagnosis and recovery -- or into plain lines when the output is piped.
 """
 from __future__ import annotations
 
+import sys
 from typing import Any
 
 from rich.console import Console
@@ -109,6 +110,9 @@ class SuperviseView:
             r = info["record"]
             self.print(f"[red]failure[/red] of {r.op} at {r.elementary}: {r.expectation}; "
                        f"diagnosis {r.diagnosis}")
+        elif ev == "warning":
+            # on stderr whatever the output: --json and --quiet keep stdout clean, not the user uninformed
+            print(f"warning: {info['message']}", file=sys.stderr)
         elif ev in ("recovered", "unrecovered"):
             self.print(failure_panel(info["record"], "recovered" if ev == "recovered" else "unrecovered"))
         elif ev == "end" and self.progress is not None and self.task is not None:

@@ -11,7 +11,13 @@ search that never gives up, and a quick answer when no recovery exists.
      holds more sound objects of a replaced type outside the stock than the
      cell has or can feed (spares the nominal plan left on the table, say),
      no recovery exists: the result says so, and why, in well under a second.
-  2. The skeleton-guided search (when an episode is given). Nodes are
+  2. The lookup (kb.episodes.lookup), per candidate episode: the skeleton
+     instantiated step by step with no heuristic, the features choosing the
+     bindings, logistics bridging the steps, bounded backtracking; a plan
+     the domain's goal test accepts is the recovery (`reuse` "lookup").
+     Where it does not lead there within its few states, the memoized views
+     it built stay warm for the guided search.
+  3. The skeleton-guided search (when an episode is given). Nodes are
      <state, plan, skeleton rest>. An abstract step admits only operations of
      its class (Fig. 6) whose abstraction matches it; logistics (the nil
      class) may be interleaved anywhere, filtered by relevance while the
@@ -29,7 +35,7 @@ search that never gives up, and a quick answer when no recovery exists.
      consumed steps that hold), so the skeleton chooses among the nodes the
      estimate finds equally good. Redundant nodes (same signature, same
      rest) are pruned.
-  3. When the guided search fails or the skeleton does not fit (it is given
+  4. When the guided search fails or the skeleton does not fit (it is given
      50 + 4 x the initial estimate nodes), the complete fallback: A* with
      the recovery estimate, optimal; if a wide plateau of equal estimates
      holds it past 2000 + 100 x the initial estimate nodes, weighted A*
@@ -51,6 +57,7 @@ from typing import Any
 from recall.kb.conditions import parse, positive_keys
 from recall.kb.episodes.clustering import Cluster, skeleton_from_term
 from recall.kb.episodes.learning import Episode, ReadRecorder, abstraction, class_of
+from recall.kb.episodes.lookup import SkeletonLookup, lookup_budget
 from recall.kb.episodes.situations import GoalVocabulary, RecoveryGoal, Situation, goal_of
 from recall.kb.planning.estimates import AssemblyEstimate, Target, fluent_roles
 from recall.kb.planning.grounding import match_ground as match
@@ -112,6 +119,7 @@ class RecoveryResult:
     matched: int = 0                      # stored episodes whose key unified with the failure
     warnings: list[str] = field(default_factory=list)   # episodes skipped, and why
     heuristic: str = "kb"                 # the searches' estimate (kb.planning.heuristics.HEURISTICS)
+    reuse: str | None = None              # solved by a skeleton: "lookup" (no search) or "search" (guided)
 
     @property
     def length(self) -> int:
@@ -123,7 +131,7 @@ class RecoveryResult:
                 "generated": self.generated, "seconds": round(self.seconds, 4),
                 "search_seconds": round(self.search_seconds, 4), "episode": self.episode,
                 "estimate": self.initial_estimate, "cost": self.cost, "optimal": self.optimal,
-                "heuristic": self.heuristic}
+                "heuristic": self.heuristic, "reuse": self.reuse}
 
 
 # ---------------------------------------------------------------------------
@@ -836,7 +844,7 @@ def plan_recovery(domain: Domain, failure: State | Iterable[Any], failed_op: Any
                   expected: State | Iterable[Any], store: Any = None, *, episode: Episode | None = None,
                   budget: int = DEFAULT_BUDGET, guided: bool = True, progress: Progress | None = None,
                   replaced_types: set[Any] | None = None, search_unmatched: bool = True,
-                  order: str = DEFAULT_ORDER, heuristic: str = "kb") -> RecoveryResult:
+                  order: str = DEFAULT_ORDER, heuristic: str = "kb", lookup: bool = True) -> RecoveryResult:
     """Plan the recovery from a failure: the one recovery policy, for the
     supervisor and the commands alike.
 
@@ -892,6 +900,7 @@ def plan_recovery(domain: Domain, failure: State | Iterable[Any], failed_op: Any
         path = None
         solved_by = None
         eid = None
+        reuse = None
         proved = False                  # an A* round (weight 1) found the plan
         lower = size or 0               # a lower bound on the cost of any recovery
         t_search = time.perf_counter()
@@ -906,12 +915,20 @@ def plan_recovery(domain: Domain, failure: State | Iterable[Any], failed_op: Any
                                 f"{', '.join(unknown)}, which no operator of the kb abstracts to (a store from "
                                 f"an older kb?): skipped")
                 continue
-            share = guided_share(order, size, skeleton_length(bound), budget)
-            found, n, m = SkeletonSearch(problem, bound, failure_state, share, order=order).run(progress)
+            length = skeleton_length(bound)
+            walker = SkeletonSearch(problem, bound, failure_state, guided_share(order, size, length, budget),
+                                    order=order)
+            if lookup:
+                found, n = SkeletonLookup(walker, lookup_budget(length)).run()
+                expanded += n
+                if found is not None:
+                    path, solved_by, eid, reuse = found, "skeleton", cid, "lookup"
+                    break
+            found, n, m = walker.run(progress)
             expanded += n
             generated += m
             if found is not None:
-                path, solved_by, eid = found, "skeleton", cid
+                path, solved_by, eid, reuse = found, "skeleton", cid, "search"
                 break
         if path is None:
             # A* first (optimal with the admissible estimate); on a wide plateau
@@ -950,7 +967,7 @@ def plan_recovery(domain: Domain, failure: State | Iterable[Any], failed_op: Any
                           generated=generated, solved=True, guided=matched > 0, solved_by=solved_by, episode=eid,
                           warnings=warnings,
                           initial_estimate=h0, search_seconds=searching, optimal=optimal, cost=cost, matched=matched,
-                          heuristic=heuristic)
+                          heuristic=heuristic, reuse=reuse)
 
 
 def unknown_classes(domain: Domain, episode: Episode) -> list[str]:

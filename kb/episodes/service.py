@@ -65,7 +65,7 @@ def _no_episode(situation: Situation) -> NoEpisode:
 def recover_situation(engine: Engine, domain: Domain, situation: Situation, store: EpisodeStore,
                       guided: bool = True, budget: int = DEFAULT_BUDGET, progress: Any = None,
                       require_episode: bool = False, order: str = DEFAULT_ORDER,
-                      heuristic: str = "kb") -> tuple[RecoveryResult, int | None]:
+                      heuristic: str = "kb", lookup: bool = True) -> tuple[RecoveryResult, int | None]:
     """Recover with the stored episodes of the failure, or with the complete
     search alone (`guided=False`): recovery.plan_recovery, the policy the
     supervisor uses. When no stored episode matches, the complete search
@@ -77,7 +77,8 @@ def recover_situation(engine: Engine, domain: Domain, situation: Situation, stor
     result = plan_recovery(domain, situation.failure, situation.failed_op, situation.diagnosis, situation.expected,
                            store, guided=guided, budget=budget, progress=progress,
                            replaced_types=goal_of(situation, domain),
-                           search_unmatched=not (guided and require_episode), order=order, heuristic=heuristic)
+                           search_unmatched=not (guided and require_episode), order=order, heuristic=heuristic,
+                           lookup=lookup)
     if guided and result.matched == 0:
         if require_episode:
             why = no_recovery(domain, situation)

@@ -83,6 +83,7 @@ class FailureRecord:
     demonstrated: bool = False       # an operator (or the planner as expert) was asked and answered
     message: str = ""
     truth: list[str] = field(default_factory=list)  # the injected faults, for scoring (set by the caller)
+    warnings: list[str] = field(default_factory=list)   # stored episodes skipped, and why
 
     def to_json(self) -> dict[str, Any]:
         return {"op": self.op, "elementary": self.elementary, "expectation": self.expectation,
@@ -91,7 +92,7 @@ class FailureRecord:
                 "recovered_by": self.recovered_by, "episode": self.episode, "recovery_plan": self.recovery_plan,
                 "recovery_seconds": round(self.recovery_seconds, 4), "learned_episode": self.learned_episode,
                 "belief_matches_sensors": self.belief_matches_sensors, "message": self.message,
-                "task_index": self.task_index, "demonstrated": self.demonstrated}
+                "task_index": self.task_index, "demonstrated": self.demonstrated, "warnings": self.warnings}
 
 
 @dataclass
@@ -409,6 +410,9 @@ class Supervisor:
         r = plan_recovery(self.domain, failure, op, d.term, expected, self.store, budget=self.budget,
                           replaced_types=replaced, search_unmatched=False, order=self.order,
                           heuristic=self.heuristic)
+        for warning in r.warnings:
+            rec.warnings.append(warning)
+            self._emit("warning", record=rec, message=warning)
         if r.matched == 0:
             return None
         if r.unsolvable:

@@ -249,3 +249,23 @@ def test_a_recovery_no_episode_leads_to_is_the_search_s_and_is_learned(tmp_path)
     (f,) = r.failures
     assert r.completed and f.recovered_by == "search" and not f.demonstrated and f.learned_episode == 2
     assert r.interventions == 0
+
+
+def test_an_episode_from_an_older_kb_is_skipped_with_a_warning_the_user_sees(tmp_path, capsys):
+    """A stored skeleton naming an abstract operation this kb does not have:
+    the supervisor skips it, recovers by the search, and the warning reaches
+    the failure's record (and the JSON) and stderr."""
+    from recall.lang import read_term
+    from recall.repl.supervise_view import SuperviseView
+    key, _ = read_term("k(assemble(R, T, O2, C2, P, Prod, F), defective_assembly(O1, C1, Prod, F), "
+                       "[[frobnicate(O1), []], [assemble(O2, C2), []]])")
+    prefix, fault = runs()["fig4_defective_sp1"]
+    with EpisodeStore(tmp_path / "old.sqlite") as store:
+        store.add(key.args[0], key.args[1], key.args[2], read_term("[]")[0], source="an older kb")
+        _, r = supervise(cell([fault], seed=1), store, NoDemonstrator(), prefix,
+                         SuperviseView(quiet=True, live=False))
+    f = r.failures[0]
+    assert f.recovered_by == "search" and r.completed
+    assert f.warnings and "frobnicate" in f.warnings[0] and f.to_json()["warnings"] == f.warnings
+    err = capsys.readouterr().err
+    assert "warning: episode 1" in err and "frobnicate" in err

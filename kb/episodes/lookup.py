@@ -1,0 +1,208 @@
+"""Reuse as a lookup: a retrieved skeleton instantiated step by step, no search.
+
+Where a skeleton fits, the recovery is its steps with values for their
+variables and the logistics between them (tools, putting down what the
+gripper holds). The lookup walks the skeleton depth first:
+
+  * at each step it looks for the ground operations of the step's class
+    whose abstraction matches it (as the guided search does), in the state
+    itself, or after the fewest logistics operations that make one possible
+    (a breadth-first bridge over the nil-class operators relevant to the
+    step, at most BRIDGE_DEPTH of them);
+  * it commits to the binding the features single out -- the candidates
+    ranked by the share of the step's features that hold, then by not
+    skipping what the skeleton says, then by the shorter bridge -- and backs
+    up to the next candidate when a choice leads nowhere;
+  * when the skeleton is done, a last bridge (any logistics) reaches the
+    expected state, which the domain's own goal test checks.
+
+No heuristic is evaluated: what orders the choices is the episode alone.
+The walk is bounded (`budget` states, bridges included); when it runs out or
+the skeleton does not lead to the goal, it returns None and the guided
+search and then the complete search take over (kb.episodes.recovery).
+
+The walker is a SkeletonSearch (kb.episodes.recovery): its memoized views of
+the task -- successors by class, abstractions, relevant logistics, feature
+proofs, rest keys -- are shared, so a lookup that fails leaves them warm for
+the guided search.
+"""
+from __future__ import annotations
+
+from collections.abc import Iterator
+from typing import Any
+
+from recall.kb.episodes.learning import class_of
+from recall.kb.planning.grounding import match_ground as match
+
+BRIDGE_DEPTH = 3          # logistics operations before a step (get/store a tool, put down, and one more)
+LOOKUP_NODES = (100, 10)  # the walk's states: 100 + 10 x the skeleton's length
+
+
+class _Exhausted(Exception):
+    """The walk's budget ran out."""
+
+
+class SkeletonLookup:
+    """One lookup of one instantiated skeleton over one recovery problem."""
+
+    def __init__(self, walker: Any, budget: int) -> None:
+        self.walker = walker
+        self.problem = walker.problem
+        self.task = walker.task
+        self.budget = budget
+        self.visited = 0
+        self._seen: set[tuple] = set()
+        # the facts of the expected state (those the task can reach)
+        self.expected = 0
+        for fact in self.problem.goal.expected.facts:
+            self.expected |= self.task.fact_bit(fact)
+
+    def run(self) -> tuple[list[int] | None, int]:
+        """The plan (operation indices) or None, and the states visited."""
+        problem = self.problem
+        if problem.reached(problem.start):
+            return [], 0
+        try:
+            path = self._walk(problem.start, self.walker.start, {}, [])
+        except _Exhausted:
+            path = None
+        return path, self.visited
+
+    # -- the walk ------------------------------------------------------------
+
+    def _visit(self) -> None:
+        self.visited += 1
+        if self.visited > self.budget:
+            raise _Exhausted
+
+    def _walk(self, bits: int, rest: tuple, subst: dict, path: list[int]) -> list[int] | None:
+        self._visit()
+        key = (self.task.signature(bits), self.walker.rest_key(rest, subst))
+        if key in self._seen:
+            return None
+        self._seen.add(key)
+        if self.walker.length(rest) == 0:
+            # the skeleton's steps are done (what is left repeats a cluster
+            # at most): logistics to the goal first, more repetitions after
+            tail = self._bridge_to_goal(bits)
+            if tail is not None:
+                return path + tail
+        for bridge, child, k, after, s2 in self._candidates(bits, rest, subst):
+            step = path + bridge + [k]
+            if self.problem.reached(child):
+                return step
+            found = self._walk(child, after, s2, step)
+            if found is not None:
+                return found
+        return None
+
+    def _candidates(self, bits: int, rest: tuple, subst: dict) -> Iterator[tuple]:
+        """(bridge, child, operation, rest after, bindings) to try, best
+        first. The bridge grows a level at a time until a level offers a
+        candidate whose features all hold (or BRIDGE_DEPTH); what was
+        gathered is tried in rank order (_level), then the deeper levels."""
+        walker = self.walker
+        heads = walker.heads(rest, subst)
+        if not heads:
+            return
+        relevant = walker.relevant_nil({class_of(first.op) for first, _ in heads})
+        level = [(bits, [])]
+        seen = {self.task.signature(bits)}
+        gathered: list[tuple] = []
+        ready = False            # a level offered a candidate whose features all hold
+        for depth in range(BRIDGE_DEPTH + 1):
+            found = self._level(bits, level, heads, subst, depth)
+            gathered.extend(found)
+            best = min((c[0] for c in found), default=None)
+            if depth == BRIDGE_DEPTH or ready or (best is not None and best[0] == -1.0 and best[1] == 0):
+                # tried in rank order: a candidate that undoes nothing the
+                # expected state holds is taken at once; one that does waits
+                # for one more level of bridges (a part fed may do instead of
+                # the spare the expected state keeps)
+                gathered.sort(key=lambda c: c[0])
+                for _, bridge, child, k, after, s2 in gathered:
+                    yield bridge, child, k, after, s2
+                gathered = []
+                ready = False
+            elif best is not None and best[0] == -1.0:
+                ready = True
+            if depth == BRIDGE_DEPTH:
+                return
+            level = self._next_level(level, relevant, seen)
+            if not level:
+                break
+        gathered.sort(key=lambda c: c[0])
+        for _, bridge, child, k, after, s2 in gathered:
+            yield bridge, child, k, after, s2
+
+    def _level(self, bits: int, level: list[tuple[int, list[int]]], heads: list[tuple], subst: dict,
+               depth: int) -> list[tuple]:
+        """The candidates the states of one bridge level offer, each with its
+        rank: the share of its features that hold (higher first); the fewer
+        facts of the expected state that held before the step (its bridge
+        included) and no longer do (a spare the expected state keeps where
+        it is is not the one to take); a step the skeleton requires before a
+        repetition it only allows; the earlier head (not skipping); the
+        shorter bridge. A repetition is offered only
+        when at least half its features hold: further repetitions are the
+        skeleton's to allow, the features' to choose (a repetition binds
+        other entities, whose relations to the rest differ in part)."""
+        walker = self.walker
+        groups: dict[tuple[int, int], list[tuple]] = {}
+        for state, bridge in level:
+            by_class, _ = walker.offered(state)
+            for h, (first, after) in enumerate(heads):
+                for k, child in by_class.get(class_of(first.op), ()):
+                    s2 = match(first.op, walker.abstract(k), subst)
+                    if s2 is not None:
+                        groups.setdefault((h, id(first)), []).append((first, state, bridge, child, k, after, s2))
+        out = []
+        for (h, _), group in groups.items():
+            for first, state, bridge, child, k, after, s2 in group:
+                if len(group) > 1 or first.repeat:
+                    # a choice to make: the features make it (a lone
+                    # candidate is taken as it is, its proofs saved)
+                    v, t = walker.score(0, 0, first, s2, state)
+                    if first.repeat and 2 * v < t:
+                        continue
+                    similarity = v / t if t else 1.0
+                else:
+                    similarity = 1.0
+                undone = (bits & self.expected & ~child).bit_count()
+                out.append(((-similarity, undone, first.repeat, h, depth, len(out)), bridge, child, k, after, s2))
+        return out
+
+    def _next_level(self, level: list[tuple[int, list[int]]], relevant: set[str] | None,
+                    seen: set) -> list[tuple[int, list[int]]]:
+        """The states one logistics operation further (each signature once)."""
+        out = []
+        for state, bridge in level:
+            self._visit()
+            _, nil = self.walker.offered(state)
+            for k, child, name in nil:
+                if relevant is not None and name not in relevant:
+                    continue
+                sig = self.task.child_signature(state, k, child)
+                if sig in seen:
+                    continue
+                seen.add(sig)
+                out.append((child, bridge + [k]))
+        return out
+
+    def _bridge_to_goal(self, bits: int) -> list[int] | None:
+        """The fewest logistics operations (any) from the state to the goal."""
+        level = [(bits, [])]
+        seen = {self.task.signature(bits)}
+        for _ in range(BRIDGE_DEPTH + 1):
+            for state, bridge in level:
+                if self.problem.reached(state):
+                    return bridge
+            level = self._next_level(level, None, seen)
+            if not level:
+                return None
+        return None
+
+
+def lookup_budget(length: int) -> int:
+    """The states a lookup may visit for a skeleton of `length` steps."""
+    return LOOKUP_NODES[0] + LOOKUP_NODES[1] * length

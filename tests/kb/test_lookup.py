@@ -1,0 +1,91 @@
+"""Reuse as a lookup: a fitting skeleton instantiated without a search."""
+from pathlib import Path
+
+import pytest
+
+from recall.kb.episodes import recovery
+from recall.kb.episodes.clustering import Step
+from recall.kb.episodes.learning import Episode
+from recall.kb.episodes.lookup import SkeletonLookup, lookup_budget
+from recall.kb.episodes.service import recover_situation, situation_from_file
+from recall.kb.episodes.situations import RecoveryGoal, goal_of
+from recall.lang.terms import Atom, Struct, Var
+
+SITUATIONS = Path(__file__).parents[2] / "kb" / "situations"
+SHIPPED = sorted(p.stem for p in SITUATIONS.glob("*.kb"))
+
+
+@pytest.fixture(scope="module")
+def store(training_store):
+    return training_store
+
+
+def recover(store, name, **kw):
+    engine, domain, situation = situation_from_file(str(SITUATIONS / f"{name}.kb"))
+    result, _ = recover_situation(engine, domain, situation, store, **kw)
+    return domain, situation, result
+
+
+def valid(domain, situation, result) -> bool:
+    run = domain.replay(situation.failure, [s.op for s in result.steps])
+    return result.solved and run.ok and RecoveryGoal.of(domain, situation).reached(run.state)
+
+
+def test_the_training_case_is_a_lookup(store):
+    domain, s, r = recover(store, "fig4_defective_sp1", order="paper")
+    assert r.solved_by == "skeleton" and r.reuse == "lookup"
+    assert valid(domain, s, r) and r.length == 24
+    assert r.to_json()["reuse"] == "lookup"
+
+
+@pytest.mark.parametrize("heuristic", ["kb", "blind"])
+def test_the_lookup_needs_no_heuristic(store, heuristic):
+    """The same plan whichever estimate the searches would use: the lookup evaluates none."""
+    plans = {h: recover(store, "four_pegs", heuristic=h, order="paper")[2] for h in ("kb", heuristic)}
+    assert all(r.reuse == "lookup" for r in plans.values())
+    assert plans["kb"].plan == plans[heuristic].plan
+
+
+def test_without_the_lookup_the_guided_search_plans(store):
+    domain, s, r = recover(store, "fig4_defective_sp1", lookup=False, order="paper")
+    assert r.solved_by == "skeleton" and r.reuse == "search" and valid(domain, s, r)
+
+
+def test_a_lookup_beats_the_blind_search(store):
+    """Where the skeleton fits, the lookup visits a few states per step; the
+    complete search without an estimate does not find the plan at all."""
+    domain, s, looked = recover(store, "fig4_defective_sp1", heuristic="blind", order="paper")
+    _, _, blind = recover(store, "fig4_defective_sp1", heuristic="blind", guided=False, budget=5000)
+    assert looked.reuse == "lookup" and looked.expanded < 3 * looked.length
+    assert not blind.solved
+
+
+@pytest.mark.parametrize("name", SHIPPED)
+def test_every_plan_is_valid_and_no_longer_than_the_search(store, name):
+    domain, s, r = recover(store, name)
+    _, _, unguided = recover(store, name, guided=False)
+    if unguided.unsolvable:
+        assert r.unsolvable
+        return
+    assert valid(domain, s, r)
+    assert r.length <= unguided.length
+    assert not r.optimal or r.cost <= unguided.cost
+
+
+def test_a_skeleton_that_does_not_fit_gives_up_and_the_search_plans(store):
+    """A skeleton whose step no operation of this failure matches (it names
+    a component the product does not have): the lookup returns no plan, and
+    the recovery is still planned, by the complete search."""
+    engine, domain, s = situation_from_file(str(SITUATIONS / "shaft_lever.kb"))
+    alien = Episode(s.failed_op, s.diagnosis, [Step(Struct("disassemble", (Var(), Atom("no_such_component"))))])
+    problem = recovery.RecoveryProblem(domain, s.failure, s.expected, goal_of(s, domain))
+    walker = recovery.SkeletonSearch(problem, alien, s.failure, 100)
+    path, visited = SkeletonLookup(walker, lookup_budget(1)).run()
+    assert path is None and 0 < visited <= lookup_budget(1)
+    r = recovery.plan_recovery(domain, s.failure, s.failed_op, s.diagnosis, s.expected, episode=alien,
+                               replaced_types=goal_of(s, domain))
+    assert r.solved and r.solved_by == "fallback" and r.reuse is None and valid(domain, s, r)
+
+
+def test_the_budget_grows_with_the_skeleton():
+    assert lookup_budget(24) > lookup_budget(4) > 0
