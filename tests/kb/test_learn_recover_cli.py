@@ -28,10 +28,11 @@ def test_learn_then_recover(tmp_path):
     assert rec.returncode == 0, rec.stderr
     out = json.loads(rec.stdout)
     assert set(out) == {"episode", "plan", "length", "solved_by", "unsolvable", "reason", "expanded", "generated",
-                        "seconds", "search_seconds", "valid", "optimal", "cost", "order", "heuristic"}
+                        "seconds", "search_seconds", "valid", "optimal", "cost", "order", "heuristic", "reuse"}
     assert isinstance(out["optimal"], bool) and out["cost"] == out["length"]
     assert out["valid"] is True and out["length"] == len(out["plan"]) and out["episode"] == data["episode"]
     assert out["solved_by"] in ("skeleton", "fallback") and out["unsolvable"] is False
+    assert out["reuse"] in (("lookup", "search") if out["solved_by"] == "skeleton" else (None,))
     text = recall("learn", str(TRAINING), "--store", store)
     assert text.stdout.startswith("?- failure_recovery_episode(") and "Plan_skeleton = [" in text.stdout
 
