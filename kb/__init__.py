@@ -26,13 +26,15 @@ from recall.kb.load import (
     KB_DIR,
     PRODUCTS_DIR,
     SITUATION_FACTS,
+    SituationFileError,
     default_kb_files,
     install,
     load_engine,
+    load_situation,
 )
 
-__all__ = ["DEFAULT_KB", "KB_DIR", "PRODUCTS_DIR", "SITUATION_FACTS", "default_kb_files", "install", "load_engine",
-           "wing_door"]
+__all__ = ["DEFAULT_KB", "KB_DIR", "PRODUCTS_DIR", "SITUATION_FACTS", "SituationFileError", "default_kb_files",
+           "install", "load_engine", "load_situation", "wing_door"]
 
 
 def wing_door(package: str, entries: dict[str, str]) -> tuple[Callable[[str], Any], Callable[[], list[str]]]:

@@ -7,14 +7,22 @@ then named knowledge files of kb/ (the diagnoses and features, the
 monitoring expectations), then the user's files. Whenever the shipped kb is
 loaded the product check runs (kb.product_check), so `recall repl`, `query`
 and `plan` see the same checked kb.
+
+A situation file is not consulted: it is data (load_situation), parsed and
+checked to hold situation facts only (kb.sources.SITUATION_FACTS:
+failure_situation/4, plan_before_failure/3, recovery_demonstration/2,
+failure_observation/3). A directive, a rule or any other clause is refused
+with its file:line and nothing of the file is ever called, so `:- halt(3).`
+or a looping directive is an error, not an exit status or a hang.
 """
 from __future__ import annotations
 
 from collections.abc import Callable, Iterable, Sequence
+from typing import Any
 
 from recall.kb.product_check import check as check_products
 from recall.kb.sources import KB_DIR, SITUATION_FACTS, kb_digest  # noqa: F401  (re-exported)
-from recall.lang import Engine
+from recall.lang import Engine, RecallError
 
 DEFAULT_KB = (
     "vocabulary.kb",    # fluent/1 and static/1 (declares the fluents: load first)
@@ -83,3 +91,63 @@ def install(engine) -> None:
                 raise type_error("predicate_indicator", spec)
             e.declare_fluent(name.name, arity)
         return True
+
+
+class SituationFileError(RecallError):
+    """A situation file that cannot be read, or holds something other than situation facts."""
+
+
+_NAMES = ", ".join(f"{n}/{a}" for n, a in sorted(SITUATION_FACTS))
+
+
+def read_situation_file(path: str) -> tuple[str, list[tuple[Any, int]]]:
+    """The path used (`foo` finds `foo.kb`, as consult does) and the facts of
+    the file with their lines; SituationFileError names the first thing that
+    is not a situation fact."""
+    from recall.lang.consult import resolve_path
+    from recall.lang.errors import read_source
+    from recall.lang.reader import Clause, read_items
+    from recall.lang.terms import Atom, Struct, deref
+
+    resolved = resolve_path(path)
+    text = read_source(resolved, "situation file")
+    try:
+        items = read_items(text, source=resolved)
+    except RecallError as exc:
+        raise SituationFileError(str(exc)) from None
+    out = []
+    for item in items:
+        where = f"{resolved}:{item.line}"
+        t = deref(item.term) if isinstance(item, Clause) else None
+        if type(t) is Struct and t.name in (":-", "?-") and len(t.args) == 1:
+            raise SituationFileError(f"{where}: a directive is not allowed in a situation file "
+                                     "(it is read as data, never run)")
+        if type(t) is Struct and t.name == ":-" and len(t.args) == 2:
+            raise SituationFileError(f"{where}: a rule is not allowed in a situation file "
+                                     f"(only facts of {_NAMES}; it is read as data, never run)")
+        key = (t.name, len(t.args)) if type(t) is Struct else (t.name, 0) if type(t) is Atom else None
+        if key not in SITUATION_FACTS:
+            raise SituationFileError(f"{where}: only facts of {_NAMES} may stand in a situation file "
+                                     "(it is read as data, never run)")
+        out.append((t, item.line))
+    return resolved, out
+
+
+def load_situation(engine: Any, path: str) -> str:
+    """Add the facts of the situation file at `path` to `engine` (as consulting
+    a file of facts would, recorded in engine.loaded_files), without running
+    anything; returns the path used."""
+    from recall.lang.iso_errors import PrologThrow
+
+    resolved, facts = read_situation_file(path)
+    defined: list[tuple[str, int]] = []
+    for term, line in facts:
+        key = (term.name, len(term.args))
+        if key not in defined:
+            defined.append(key)
+        try:
+            engine.add_clause(term, True, resolved, line)
+        except (RecallError, PrologThrow) as exc:
+            raise SituationFileError(f"{resolved}:{line}: {exc}") from None
+    engine.loaded_files[resolved] = defined
+    return resolved

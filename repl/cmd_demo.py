@@ -53,14 +53,14 @@ def situation_runs() -> list[tuple[str, list[Any], str]]:
     makes it fail) of each shipped situation whose failure is a defective
     assembly, the Fig. 4 one first. The fault is the diagnosis' ground truth:
     the component it names is flawed at the seat of the failed operation's."""
-    from recall.kb import KB_DIR
+    from recall.kb import KB_DIR, load_situation
     from recall.lang import Engine, writeq
     from recall.lang.terms import Struct, Var, resolve, to_list
 
     out = []
     for path in sorted((KB_DIR / "situations").glob("*.kb"), key=lambda p: (p.stem != TRAINING, p.stem)):
         e = Engine()
-        e.consult_file(str(path))
+        load_situation(e, str(path))        # data, never run
         i, d, f, plan = Var(), Var(), Var(), Var()
         for _ in e.run(Struct("failure_situation", (i, Var(), d, f))):
             diag, failed = resolve(d), resolve(f)

@@ -306,9 +306,11 @@ def situation_plans(problem: str) -> list[list[Any]]:
     """Plans of the shipped situation files for `problem`: the plan before the
     failure followed by the operator's recovery, or by the failed operation."""
     out = []
+    from recall.kb.load import load_situation
+
     for path in sorted((KB_DIR / "situations").glob("*.kb")):
         e = Engine()
-        e.consult_file(str(path))
+        load_situation(e, str(path))        # data, never run
         i, p, plan, f, demo = Var(), Var(), Var(), Var(), Var()
         for _ in e.run(Struct("plan_before_failure", (i, Atom(problem), plan))):
             before = to_list(resolve(plan)) or []

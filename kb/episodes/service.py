@@ -11,7 +11,7 @@ from recall.kb.episodes.learning import EPISODE_KB, Episode, episode_from_stored
 from recall.kb.episodes.recovery import DEFAULT_BUDGET, DEFAULT_ORDER, RecoveryResult, no_recovery, plan_recovery
 from recall.kb.episodes.situations import Situation, build_situation, goal_of
 from recall.kb.episodes.store import EpisodeStore, default_store_path
-from recall.kb.load import SITUATION_FACTS, load_engine
+from recall.kb.load import SITUATION_FACTS, load_engine, load_situation
 from recall.kb.planning.planner import Domain, domain_for
 from recall.lang import Engine, RecallError, writeq
 
@@ -34,7 +34,10 @@ def episode_engine(extra: list[str] = ()) -> Engine:
 
 
 def situation_from_file(path: str, sid: str | None = None) -> tuple[Engine, Domain, Situation]:
-    engine = episode_engine([path])
+    """The episode engine with the facts of the situation file at `path`
+    (read as data, never run: kb.load.load_situation) and the situation `sid`."""
+    engine = episode_engine()
+    load_situation(engine, path)
     domain = domain_for(engine)
     domain.disk_cache = True          # an engine of files only: its ground tasks may be kept
     domain.inert = SITUATION_FACTS
