@@ -13,12 +13,12 @@ from dataclasses import dataclass
 from pathlib import Path
 
 from recall.lang import Engine, RecallError, writeq
+from recall.lang.cache_dir import cache_dir, read_entry, subdir, write_entry
 from recall.lang.compile import decompile
-from recall.lang.parse_cache import cache_dir, read_entry, write_entry
 from recall.lang.terms import Struct, Var, deref, resolve, variables_of
 
 CHECK_PREDICATE = ("product_problem", 2)
-CHECK_FORMAT = b"recall-product-check-1\n"
+CHECK_FORMAT = b"recall-product-check-2\n"     # -2: HMAC-authenticated (lang.cache_dir)
 
 
 class ProductError(RecallError):
@@ -67,7 +67,7 @@ def check(engine: Engine) -> None:
     not checked again; a situation file, facts that no check reads, does
     not change the key."""
     marker = _marker(engine)
-    if marker is not None and read_entry(_read(marker), CHECK_FORMAT) == b"":
+    if marker is not None and read_entry(marker, CHECK_FORMAT)[1] == b"":
         return
     found = problems(engine)
     if found:
@@ -80,14 +80,8 @@ def _marker(engine: Engine) -> Path | None:
     from recall.kb.sources import SITUATION_FACTS, kb_digest
     where = cache_dir()
     digest = kb_digest(engine, CHECK_FORMAT, SITUATION_FACTS) if where is not None else None
-    return None if digest is None else where / "checked" / digest.hexdigest()
-
-
-def _read(path: Path) -> bytes:
-    try:
-        return path.read_bytes()
-    except OSError:
-        return b""
+    checked = subdir("checked") if digest is not None else None
+    return None if checked is None else checked / digest.hexdigest()
 
 
 def location(engine: Engine, fact: object) -> str | None:

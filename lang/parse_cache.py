@@ -12,35 +12,31 @@ directives -- is kept on disk keyed by a SHA-256 of those inputs.
   * Concurrent runs: an entry is written to a temporary file in the same
     directory and renamed into place (atomic), so a reader sees a whole
     entry or none.
-  * Corruption: an entry carries the SHA-256 of its payload and is checked
-    before it is read; a bad or stale one is never used -- the text is
-    parsed again, the entry rewritten, and a note goes to stderr.
+  * Trust: the directory is checked (owned by the user, not group- or
+    world-writable) and every entry carries an HMAC under a per-user key,
+    verified before anything is unpickled (lang/cache_dir.py); a bad,
+    forged or stale entry is never used -- the text is parsed again, the
+    entry rewritten, and a note goes to stderr.
   * An entry that cannot be written (read-only disk) is simply not kept.
 """
 from __future__ import annotations
 
 import hashlib
-import os
 import pickle
 import sys
-import tempfile
 from pathlib import Path
 from typing import Any
 
+from . import cache_dir as cache_dir_module
+from .cache_dir import load_marshal, load_pickle
 from .operators import OpTable
 
-FORMAT = b"recall-parse-cache-1\n"
+FORMAT = b"recall-parse-cache-2\n"     # -2: HMAC-authenticated (lang.cache_dir)
 
 
 def cache_dir() -> Path | None:
-    """The cache directory, or None when the cache is off."""
-    if os.environ.get("RECALL_NO_CACHE", "") not in ("", "0"):
-        return None
-    explicit = os.environ.get("RECALL_CACHE_DIR")
-    if explicit:
-        return Path(explicit)
-    base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-    return Path(base) / "recall" / "parsed"
+    """The checked cache directory, or None when the cache is off or unfit (lang.cache_dir)."""
+    return cache_dir_module.cache_dir()
 
 
 def _key(text: str, ops: OpTable, flags: dict[str, Any]) -> str:
@@ -64,13 +60,9 @@ def cached_read(read: Any, text: str, source: str, ops: OpTable, flags: dict[str
     if consulting:
         _current[:] = [key]              # the code compiled next is this text's
     path = where / f"{key}.bin"
-    try:
-        blob = path.read_bytes()
-    except OSError:
-        blob = None
-    if blob is not None:
-        entry = _decode(blob)
-        if entry is not None:
+    there, entry = load_pickle(path, FORMAT)
+    if there:
+        if type(entry) is tuple and len(entry) == 5 and type(entry[0]) is list:
             items, prefix, infix, postfix, new_flags = entry
             ops.prefix, ops.infix, ops.postfix = prefix, infix, postfix
             flags.clear()
@@ -83,57 +75,17 @@ def cached_read(read: Any, text: str, source: str, ops: OpTable, flags: dict[str
     return items
 
 
-def _decode(blob: bytes) -> Any:
-    payload = _checked(blob, FORMAT)
-    if payload is None:
-        return None
-    try:
-        entry = pickle.loads(payload)
-    except Exception:
-        return None
-    if not (type(entry) is tuple and len(entry) == 5 and type(entry[0]) is list):
-        return None
-    return entry
-
-
-def _checked(blob: bytes, fmt: bytes) -> bytes | None:
-    """The payload of a cache file (format line, SHA-256 of the payload,
-    payload) if it is whole, else None."""
-    head = len(fmt)
-    if not blob.startswith(fmt) or len(blob) < head + 32:
-        return None
-    digest, payload = blob[head:head + 32], blob[head + 32:]
-    return payload if hashlib.sha256(payload).digest() == digest else None
-
-
-def read_entry(blob: bytes, fmt: bytes) -> bytes | None:
-    """The payload of a cache file written by write_entry, or None if it is not whole."""
-    return _checked(blob, fmt)
+def read_entry(path: Path, fmt: bytes) -> bytes | None:
+    """The authenticated payload of a cache file written by write_entry, or None."""
+    return cache_dir_module.read_entry(path, fmt)[1]
 
 
 def write_entry(path: Path, fmt: bytes, payload: bytes) -> None:
-    """Write a cache file (format line, digest, payload) atomically."""
-    _write(path, fmt, payload)
+    """Write a cache file (format line, HMAC, payload) atomically."""
+    cache_dir_module.write_entry(path, fmt, payload)
 
 
-def _write(path: Path, fmt: bytes, payload: bytes) -> None:
-    """Write a cache file atomically (a temporary file renamed into place);
-    an unwritable cache is not an error."""
-    try:
-        path.parent.mkdir(parents=True, exist_ok=True)
-        fd, tmp = tempfile.mkstemp(dir=path.parent, prefix=".tmp-", suffix=".bin")
-        try:
-            with os.fdopen(fd, "wb") as f:
-                f.write(fmt + hashlib.sha256(payload).digest() + payload)
-            os.replace(tmp, path)
-        except BaseException:
-            try:
-                os.unlink(tmp)
-            except OSError:
-                pass
-            raise
-    except OSError:
-        return
+_write = write_entry
 
 
 def _store(where: Path, path: Path, entry: Any) -> None:
@@ -156,7 +108,7 @@ _CODES: dict[str, Any] = {}
 _TEXT_CODES: dict[str, dict[str, Any]] = {}     # text key -> the codes kept for it
 _NEW: dict[str, dict[str, Any]] = {}            # text key -> codes compiled in this process
 _current: list[str] = []                        # the key of the text being consulted
-CODE_FORMAT = b"recall-code-cache-2\n"
+CODE_FORMAT = b"recall-code-cache-3\n"
 _OTHER = "other"                                # code compiled outside a consult
 _SAVE_AT_EXIT: list[bool] = []                  # save_codes registered with atexit
 
@@ -204,29 +156,13 @@ def _disk_codes(key: str) -> dict[str, Any]:
         hit = _TEXT_CODES[key] = {}
         path = _codes_path(key)
         if path is not None:
-            try:
-                blob = path.read_bytes()
-            except OSError:
-                blob = None
-            if blob is not None:
-                entry = _decode_codes(blob)
-                if entry is None:
-                    print(f"recall: the code cache {path} is corrupt or stale; compiling again", file=sys.stderr)
-                else:
+            there, entry = load_marshal(path, CODE_FORMAT)
+            if there:
+                if type(entry) is dict:
                     hit = _TEXT_CODES[key] = entry
+                else:
+                    print(f"recall: the code cache {path} is corrupt or stale; compiling again", file=sys.stderr)
     return hit
-
-
-def _decode_codes(blob: bytes) -> dict[str, Any] | None:
-    import marshal
-    payload = _checked(blob, CODE_FORMAT)
-    if payload is None:
-        return None
-    try:
-        entry = marshal.loads(payload)
-    except Exception:
-        return None
-    return entry if type(entry) is dict else None
 
 
 def save_codes() -> None:

@@ -100,17 +100,58 @@ class _FramePostLexer:
             yield tok
 
 
+GRAMMAR_FORMAT = b"recall-grammar-1\n"
+
+
 @functools.lru_cache(maxsize=1)
 def _parser() -> Lark:
+    """The Lark parser of grammar.lark. Building its LALR tables takes about
+    a quarter of a second, so they are kept in the cache directory -- not
+    by Lark's own cache= (which unpickles its file before any check and
+    writes it through symlinks) but as an authenticated entry of
+    lang.cache_dir, read back only once its HMAC is verified."""
     grammar = Path(__file__).with_name("grammar.lark").read_text(encoding="utf-8")
-    from .parse_cache import cache_dir
-    where = cache_dir()
-    cache = str(where / f"grammar-{hashlib.sha256(grammar.encode()).hexdigest()[:16]}.lark") if where else False
-    if where:
-        where.mkdir(parents=True, exist_ok=True)
     from lark import Lark
-    return Lark(grammar, parser="lalr", lexer="basic", postlex=_FramePostLexer(),
-                maybe_placeholders=False, transformer=_CALLBACKS, cache=cache)
+
+    from . import cache_dir as cache
+
+    options = dict(parser="lalr", lexer="basic", maybe_placeholders=False)
+    local = dict(postlex=_FramePostLexer(), transformer=_CALLBACKS)     # not kept: code of this module
+    where = cache.cache_dir()
+    path = None
+    if where is not None:
+        import lark
+        h = hashlib.sha256(GRAMMAR_FORMAT + grammar.encode() + repr(sorted(options.items())).encode()
+                           + lark.__version__.encode())
+        path = where / f"grammar-{h.hexdigest()[:32]}.lark"
+        there, kept = cache.load_pickle(path, GRAMMAR_FORMAT)
+        if type(kept) is dict and set(kept) == {"data", "memo"}:
+            try:
+                return Lark._load_from_dict(kept["data"], kept["memo"], **local)
+            except Exception:
+                pass
+        if there:
+            import sys
+            print(f"recall: the grammar cache {path} is corrupt or stale; building it again", file=sys.stderr)
+    parser = Lark(grammar, **options, **local)
+    if path is not None:
+        _keep_tables(parser, path)
+    return parser
+
+
+def _keep_tables(parser: Lark, path: Path) -> None:
+    import pickle
+
+    from lark.lark import Rule, TerminalDef
+
+    from . import cache_dir as cache
+    try:
+        data, memo = parser.memo_serialize([TerminalDef, Rule])
+        data["options"] = {k: v for k, v in data["options"].items() if k not in ("postlex", "transformer")}
+        payload = pickle.dumps({"data": data, "memo": memo}, protocol=pickle.HIGHEST_PROTOCOL)
+    except Exception:
+        return
+    cache.write_entry(path, GRAMMAR_FORMAT, payload)
 
 
 # ---------------------------------------------------------------------------

@@ -4,10 +4,11 @@ A ground task depends only on the kb (its files), the initial state and the
 size of the pool of new objects, so it is kept keyed by a SHA-256 of those
 (and of the code that builds it: the size and time of the modules of
 recall.kb and recall.lang). Entries live beside the parse cache
-(lang/parse_cache.py: $XDG_CACHE_HOME/recall/parsed/tasks, RECALL_CACHE_DIR,
-RECALL_NO_CACHE=1), written atomically and checked by their digest before
-they are read: a corrupt or unreadable entry is rebuilt, with a note on
-stderr, never trusted.
+(lang/cache_dir.py: $XDG_CACHE_HOME/recall/parsed/tasks, RECALL_CACHE_DIR,
+RECALL_NO_CACHE=1), in a directory checked to be the user's own, written
+atomically and authenticated by an HMAC under the user's key before they
+are unpickled: a corrupt, forged or unreadable entry is rebuilt, with a
+note on stderr, never trusted.
 
 Beside the exact task of a state, a family task is kept: grounded from the
 first state with these constants, with the deferred ones (planning.kb's
@@ -33,10 +34,10 @@ from typing import Any
 from recall.kb.planning.grounding import _fk, _text
 from recall.kb.planning.task import GroundingError, GroundOp, GroundTask, _and, _not, _or, ones
 from recall.kb.sources import kb_digest
-from recall.lang.parse_cache import cache_dir, read_entry, write_entry
+from recall.lang.cache_dir import load_pickle, subdir, write_entry
 
-FORMAT = b"recall-task-cache-1\n"
-FAMILY_FORMAT = b"recall-task-family-1\n"
+FORMAT = b"recall-task-cache-2\n"          # -2: HMAC-authenticated (lang.cache_dir)
+FAMILY_FORMAT = b"recall-task-family-2\n"
 def task_key(engine: Any, initial: Iterable[Any], pool_size: int, inert: frozenset = frozenset()) -> str | None:
     """The key of a ground task, or None when the engine's clauses do not all
     come from files. Files of `inert` facts cannot change a ground task, so
@@ -155,8 +156,8 @@ def _restricted(f: Any, true: int, false: int, move: dict[int, int]) -> Any:
 
 
 def _path(key: str) -> Path | None:
-    where = cache_dir()
-    return None if where is None else where / "tasks" / f"{key}.bin"
+    where = subdir("tasks")
+    return None if where is None else where / f"{key}.bin"
 
 
 def load_task(key: str, operators: dict[str, Any]) -> GroundTask | None:
@@ -164,17 +165,9 @@ def load_task(key: str, operators: dict[str, Any]) -> GroundTask | None:
     path = _path(key)
     if path is None:
         return None
-    try:
-        blob = path.read_bytes()
-    except OSError:
+    there, entry = load_pickle(path, FORMAT)
+    if not there:
         return None
-    payload = read_entry(blob, FORMAT)
-    entry = None
-    if payload is not None:
-        try:
-            entry = pickle.loads(payload)
-        except Exception:
-            entry = None
     if not (type(entry) is tuple and len(entry) == 7):
         print(f"recall: the ground task cache entry {path} is corrupt or stale; grounding again", file=sys.stderr)
         return None
