@@ -22,6 +22,7 @@ from typing import Any
 from recall.kb.planning import fluent_for
 from recall.lang import writeq
 from recall.lang.terms import Atom, Struct, Var, deref, resolve
+from recall.sim.output import write_replacing
 
 KIND_ORDER = ("gripper", "pallet", "fixture", "feeder")
 ENGAGED = {"gripper": ("current_tool", 1), "pallet": ("pallet_available", 0),
@@ -171,5 +172,7 @@ def save_timeline(tl: Timeline, path: str) -> None:
                loc="lower center", ncol=len(used) + 1, fontsize=8, frameon=False,
                title="operator class (Fig. 6)", title_fontsize=8)
     fig.tight_layout(rect=(0, 0.1, 1, 1))
-    fig.savefig(path, dpi=110)
-    plt.close(fig)
+    try:
+        write_replacing(path, lambda tmp: fig.savefig(tmp, dpi=110))
+    finally:
+        plt.close(fig)

@@ -9,6 +9,8 @@ from __future__ import annotations
 from collections.abc import Sequence
 from pathlib import Path
 
+from recall.sim.output import write_replacing
+
 CHANNELS = ("Fx (N)", "Fy (N)", "Fz (N)", "Tx (N m)", "Ty (N m)", "Tz (N m)")
 
 
@@ -36,7 +38,7 @@ def save_ft_plot(trace: Sequence[Sequence[float]], path: str | Path, title: str,
     axes.flat[0].legend(fontsize=8, loc="best")
     fig.suptitle(title + (f"\n{subtitle}" if subtitle else ""), fontsize=11)
     fig.tight_layout()
-    out = Path(path)
-    fig.savefig(out, dpi=110)
-    plt.close(fig)
-    return out
+    try:
+        return write_replacing(path, lambda tmp: fig.savefig(tmp, dpi=110))
+    finally:
+        plt.close(fig)

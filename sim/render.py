@@ -12,6 +12,8 @@ from typing import Any
 
 from PIL import Image, ImageDraw, ImageFont
 
+from recall.sim.output import write_replacing
+
 UNCOLOURED = (100, 100, 100)   # a part type whose layout gives no part_colour
 HEADER = 34
 
@@ -135,9 +137,8 @@ def render_frame(snap: dict[str, Any], width: int = 800, label: str | None = Non
 
 
 def save_png(snap: dict[str, Any], path: str | Path, width: int = 800, label: str | None = None) -> Path:
-    path = Path(path)
-    render_frame(snap, width, label).save(path, format="PNG")
-    return path
+    img = render_frame(snap, width, label)
+    return write_replacing(path, lambda tmp: img.save(tmp, format="PNG"))
 
 
 def save_gif(frames: Iterable[dict[str, Any]], path: str | Path, width: int = 480,
@@ -146,8 +147,7 @@ def save_gif(frames: Iterable[dict[str, Any]], path: str | Path, width: int = 48
     images = [render_frame(s, width).convert("P", palette=Image.ADAPTIVE, colors=64) for s in frames]
     if not images:
         raise ValueError("no frames to render")
-    path = Path(path)
     durations = [frame_ms] * (len(images) - 1) + [2000]
-    images[0].save(path, format="GIF", save_all=True, append_images=images[1:], duration=durations,
-                   loop=0, optimize=False)
-    return path
+    return write_replacing(path, lambda tmp: images[0].save(tmp, format="GIF", save_all=True,
+                                                            append_images=images[1:], duration=durations,
+                                                            loop=0, optimize=False))
