@@ -40,9 +40,9 @@ from typing import Any
 KEY_NAME = "key"
 _KEY_BYTES = 32
 _MAC = 32
-_NOFOLLOW = getattr(os, "O_NOFOLLOW", 0)
+_NOFOLLOW = getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_NONBLOCK", 0)     # no link, no wait on a FIFO
 _noted: set[str] = set()
-_keys: dict[tuple[str, int, int], bytes] = {}
+_keys: dict[tuple[str, int, int, int, int], bytes] = {}
 
 
 def _note(where: Any, why: str) -> None:
@@ -116,7 +116,7 @@ def _secret(where: Path) -> bytes | None:
             return None
         try:
             st = os.fstat(fd)
-            memo = (str(path), st.st_ino, st.st_mtime_ns)
+            memo = (str(path), st.st_ino, st.st_mtime_ns, st.st_mode, st.st_uid)
             if memo in _keys:
                 return _keys[memo]
             if not stat.S_ISREG(st.st_mode) or (hasattr(os, "getuid") and st.st_uid != os.getuid()) \

@@ -219,3 +219,13 @@ def test_a_forged_ground_task_is_never_unpickled(tmp_path):
     a, b = json.loads(first.stdout), json.loads(again.stdout)
     a.pop("seconds"), b.pop("seconds")
     assert a == b
+
+
+def test_a_fifo_planted_at_an_entry_or_the_key_does_not_hang(tmp_path):
+    greet(tmp_path)
+    where = tmp_path / "cache"
+    for p in files(where)[:2] + [where / cache.KEY_NAME]:
+        p.unlink()
+        os.mkfifo(p)
+    r = greet(tmp_path)                     # subprocess timeout: 300 s; a blocked open would hang
+    assert r.returncode == 0 and r.stdout == "hello_world\n", r.stderr
