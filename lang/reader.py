@@ -105,8 +105,8 @@ GRAMMAR_FORMAT = b"recall-grammar-1\n"
 
 @functools.lru_cache(maxsize=1)
 def _parser() -> Lark:
-    """The Lark parser of grammar.lark. Building its LALR tables takes about
-    a quarter of a second, so they are kept in the cache directory -- not
+    """The Lark parser of grammar.lark. Building its LALR tables takes 0.14
+    to 0.25 s here (loading them 0.01 s), so they are kept in the cache directory -- not
     by Lark's own cache= (which unpickles its file before any check and
     writes it through symlinks) but as an authenticated entry of
     lang.cache_dir, read back only once its HMAC is verified."""
