@@ -17,7 +17,10 @@ gripper holds). The lookup walks the skeleton depth first:
     expected state, which the domain's own goal test checks.
 
 No heuristic is evaluated: what orders the choices is the episode alone.
-The walk is bounded (`budget` states, bridges included); when it runs out or
+The walk is bounded (`budget` states, bridges included, plus PER_STEP for
+each step of the longest plan it has made: a walk that gets on earns the
+states its backtracking may spend, one that does not stops early, and never
+more than `limit`); when it runs out or
 the skeleton does not lead to the goal, it returns None and the guided
 search and then the complete search take over (kb.episodes.recovery).
 
@@ -36,6 +39,7 @@ from recall.kb.planning.grounding import match_ground as match
 
 BRIDGE_DEPTH = 3          # logistics operations before a step (get/store a tool, put down, and one more)
 LOOKUP_NODES = (100, 10)  # the walk's states: 100 + 10 x the skeleton's length
+PER_STEP = 20             # ... + 20 for each step of the longest plan made so far
 
 
 class _Exhausted(Exception):
@@ -45,17 +49,30 @@ class _Exhausted(Exception):
 class SkeletonLookup:
     """One lookup of one instantiated skeleton over one recovery problem."""
 
-    def __init__(self, walker: Any, budget: int) -> None:
+    def __init__(self, walker: Any, budget: int, limit: int | None = None) -> None:
         self.walker = walker
         self.problem = walker.problem
         self.task = walker.task
         self.budget = budget
+        self.limit = budget if limit is None else max(budget, limit)
+        self.deepest = 0
         self.visited = 0
         self._seen: set[tuple] = set()
         # the facts of the expected state (those the task can reach)
         self.expected = 0
         for fact in self.problem.goal.expected.facts:
             self.expected |= self.task.fact_bit(fact)
+        # what the logistics may add anywhere, and per class what its operations add
+        self._nil_adds = 0
+        self._by_class: dict[str, list[int]] = {}
+        for k, op in enumerate(self.task.ops):
+            c = walker.op_class(k)
+            if c == "nil":
+                self._nil_adds |= op.add
+            else:
+                self._by_class.setdefault(c, []).append(k)
+        self._addable: dict[tuple, int] = {}
+        self._step_adds: dict[tuple, int] = {}
 
     def run(self) -> tuple[list[int] | None, int]:
         """The plan (operation indices) or None, and the states visited."""
@@ -66,16 +83,19 @@ class SkeletonLookup:
             path = self._walk(problem.start, self.walker.start, {}, [])
         except _Exhausted:
             path = None
+        if path is not None:
+            path = eliminate_actions(self.task, problem.start, path, problem.reached)
         return path, self.visited
 
     # -- the walk ------------------------------------------------------------
 
     def _visit(self) -> None:
         self.visited += 1
-        if self.visited > self.budget:
+        if self.visited > min(self.limit, self.budget + PER_STEP * self.deepest):
             raise _Exhausted
 
     def _walk(self, bits: int, rest: tuple, subst: dict, path: list[int]) -> list[int] | None:
+        self.deepest = max(self.deepest, len(path))
         self._visit()
         key = (self.task.signature(bits), self.walker.rest_key(rest, subst))
         if key in self._seen:
@@ -109,23 +129,21 @@ class SkeletonLookup:
         level = [(bits, [])]
         seen = {self.task.signature(bits)}
         gathered: list[tuple] = []
-        ready = False            # a level offered a candidate whose features all hold
         for depth in range(BRIDGE_DEPTH + 1):
             found = self._level(bits, level, heads, subst, depth)
             gathered.extend(found)
             best = min((c[0] for c in found), default=None)
-            if depth == BRIDGE_DEPTH or ready or (best is not None and best[0] == -1.0 and best[1] == 0):
-                # tried in rank order: a candidate that undoes nothing the
-                # expected state holds is taken at once; one that does waits
-                # for one more level of bridges (a part fed may do instead of
-                # the spare the expected state keeps)
+            if depth == BRIDGE_DEPTH or (best is not None and best[:4] == (False, -1.0, False, 0)):
+                # tried in rank order once a level offers the step the
+                # skeleton names next (no skip), every feature holding,
+                # undoing nothing the expected state holds; else the deeper
+                # bridges are looked at first (a part fed may do instead of
+                # the spare the expected state keeps; the tool a skipped
+                # cluster needs may be a tool change away)
                 gathered.sort(key=lambda c: c[0])
                 for _, bridge, child, k, after, s2 in gathered:
                     yield bridge, child, k, after, s2
                 gathered = []
-                ready = False
-            elif best is not None and best[0] == -1.0:
-                ready = True
             if depth == BRIDGE_DEPTH:
                 return
             level = self._next_level(level, relevant, seen)
@@ -138,15 +156,14 @@ class SkeletonLookup:
     def _level(self, bits: int, level: list[tuple[int, list[int]]], heads: list[tuple], subst: dict,
                depth: int) -> list[tuple]:
         """The candidates the states of one bridge level offer, each with its
-        rank: the share of its features that hold (higher first); the fewer
-        facts of the expected state that held before the step (its bridge
-        included) and no longer do (a spare the expected state keeps where
-        it is is not the one to take); a step the skeleton requires before a
-        repetition it only allows; the earlier head (not skipping); the
-        shorter bridge. A repetition is offered only
-        when at least half its features hold: further repetitions are the
-        skeleton's to allow, the features' to choose (a repetition binds
-        other entities, whose relations to the rest differ in part)."""
+        rank: first those that undo no fact of the expected state that held
+        before the step (its bridge included) -- a spare the expected state
+        keeps where it is is not the one to take; then the share of the
+        step's features that hold (higher first); a step the skeleton
+        requires before a repetition it only allows; the earlier head (not
+        skipping); the shorter bridge. A repetition binds other entities,
+        whose relations to the rest differ in part: its features rank it,
+        they do not rule it out."""
         walker = self.walker
         groups: dict[tuple[int, int], list[tuple]] = {}
         for state, bridge in level:
@@ -163,14 +180,44 @@ class SkeletonLookup:
                     # a choice to make: the features make it (a lone
                     # candidate is taken as it is, its proofs saved)
                     v, t = walker.score(0, 0, first, s2, state)
-                    if first.repeat and 2 * v < t:
-                        continue
                     similarity = v / t if t else 1.0
                 else:
                     similarity = 1.0
-                undone = (bits & self.expected & ~child).bit_count()
-                out.append(((-similarity, undone, first.repeat, h, depth, len(out)), bridge, child, k, after, s2))
+                if self.problem.required & ~child & ~self.addable(after, s2):
+                    continue            # a fact the goal requires that nothing left can add
+                undoes = bool(bits & self.expected & ~child)
+                out.append(((undoes, -similarity, first.repeat, h, depth, len(out)), bridge, child, k, after, s2))
         return out
+
+    def addable(self, rest: tuple, subst: dict) -> int:
+        """The facts the rest's steps (as bound) and the logistics can add:
+        a fact the goal requires, missing and not among them, can never be
+        reached by following the rest."""
+        key = self.walker.rest_key(rest, subst)
+        hit = self._addable.get(key)
+        if hit is None:
+            hit = self._nil_adds
+            for entry in rest:
+                if entry.kind == "cluster":
+                    for op in self.walker.clusters[entry.cluster].ops:
+                        hit |= self._step_add(op, {})
+                else:
+                    hit |= self._step_add(entry.op, subst)
+            self._addable[key] = hit
+        return hit
+
+    def _step_add(self, op: Any, subst: dict) -> int:
+        """What the ground operations one abstract step may stand for add."""
+        key = (class_of(op), self.walker._op_shape(op, subst))
+        hit = self._step_adds.get(key)
+        if hit is None:
+            hit = 0
+            walker = self.walker
+            for k in self._by_class.get(key[0], ()):
+                if match(op, walker.abstract(k), subst) is not None:
+                    hit |= self.task.ops[k].add
+            self._step_adds[key] = hit
+        return hit
 
     def _next_level(self, level: list[tuple[int, list[int]]], relevant: set[str] | None,
                     seen: set) -> list[tuple[int, list[int]]]:
@@ -201,6 +248,35 @@ class SkeletonLookup:
             if not level:
                 return None
         return None
+
+
+def eliminate_actions(task: Any, start: int, path: list[int], reached: Any) -> list[int]:
+    """The plan with the operations it does not need taken out (greedy action
+    elimination): an operation is dropped, with those after it that no longer
+    apply, when what is left still reaches the goal. A bridge the walk built
+    for a choice it later undid, a tool fetched twice, go; the plan stays
+    valid, since every kept operation is applied in turn."""
+    i = 0
+    while i < len(path):
+        kept = _without(task, start, path, i, reached)
+        if kept is not None:
+            path = kept
+        else:
+            i += 1
+    return path
+
+
+def _without(task: Any, start: int, path: list[int], i: int, reached: Any) -> list[int] | None:
+    bits = start
+    kept = []
+    for j, k in enumerate(path):
+        if j == i:
+            continue
+        op = task.ops[k]
+        if op.applicable(bits):
+            bits = (bits & ~op.delete) | op.add
+            kept.append(k)
+    return kept if reached(bits) else None
 
 
 def lookup_budget(length: int) -> int:

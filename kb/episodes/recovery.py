@@ -919,7 +919,7 @@ def plan_recovery(domain: Domain, failure: State | Iterable[Any], failed_op: Any
             walker = SkeletonSearch(problem, bound, failure_state, guided_share(order, size, length, budget),
                                     order=order)
             if lookup:
-                found, n = SkeletonLookup(walker, lookup_budget(length)).run()
+                found, n = SkeletonLookup(walker, lookup_budget(length), limit=max(1, budget // 4)).run()
                 expanded += n
                 if found is not None:
                     path, solved_by, eid, reuse = found, "skeleton", cid, "lookup"

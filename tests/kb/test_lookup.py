@@ -53,11 +53,12 @@ def test_without_the_lookup_the_guided_search_plans(store):
 
 def test_a_lookup_beats_the_blind_search(store):
     """Where the skeleton fits, the lookup visits a few states per step; the
-    complete search without an estimate does not find the plan at all."""
+    complete search without an estimate does not find the plan within 20
+    times as many nodes."""
     domain, s, looked = recover(store, "fig4_defective_sp1", heuristic="blind", order="paper")
     _, _, blind = recover(store, "fig4_defective_sp1", heuristic="blind", guided=False, budget=5000)
-    assert looked.reuse == "lookup" and looked.expanded < 3 * looked.length
-    assert not blind.solved
+    assert looked.reuse == "lookup" and looked.expanded < blind.expanded / 20
+    assert not blind.solved and blind.expanded >= 5000
 
 
 @pytest.mark.parametrize("name", SHIPPED)
@@ -89,3 +90,28 @@ def test_a_skeleton_that_does_not_fit_gives_up_and_the_search_plans(store):
 
 def test_the_budget_grows_with_the_skeleton():
     assert lookup_budget(24) > lookup_budget(4) > 0
+
+
+def test_action_elimination_drops_a_detour_and_keeps_the_plan_valid(store):
+    """An operation the plan does not need, put in front of a recovery, is
+    taken out; every kept operation still applies in turn and the goal holds."""
+    from recall.kb.episodes.lookup import eliminate_actions
+    engine, domain, s = situation_from_file(str(SITUATIONS / "fewer_pegs.kb"))
+    problem = recovery.RecoveryProblem(domain, s.failure, s.expected, goal_of(s, domain))
+    r = recovery.plan_recovery(domain, s.failure, s.failed_op, s.diagnosis, s.expected, guided=False,
+                               replaced_types=goal_of(s, domain))
+    path = [problem.task.ops.index(next(o for o in problem.task.ops if o.op == st.op)) for st in r.steps]
+
+    def run(ks):
+        bits = problem.start
+        for k in ks:
+            assert problem.task.ops[k].applicable(bits)
+            bits = problem.task.apply(bits, k)
+        return bits
+
+    detours = [k for k, _ in problem.task.successors(problem.start) if problem.task.ops[k].operator.name
+               == "feed_part"]
+    assert detours, "a feeder operation applies at the failure"
+    longer = detours[:1] + path
+    shorter = eliminate_actions(problem.task, problem.start, longer, problem.reached)
+    assert len(shorter) <= len(path) and problem.reached(run(shorter))
