@@ -867,7 +867,8 @@ def plan_recovery(domain: Domain, failure: State | Iterable[Any], failed_op: Any
     failure_state = _facts(failure, domain)
     expected_state = _facts(expected, domain)
     if replaced_types is None:
-        replaced_types = RecoveryGoal.replaced_types(failure_state, GoalVocabulary.of(domain.engine))
+        replaced_types = RecoveryGoal.replaced_types(failure_state, GoalVocabulary.of(domain.engine),
+                                                     expected_state)
     candidates = candidate_episodes(domain, store, failed_op, diagnosis, episode) if guided else []
     matched = len(candidates)
     if guided and not candidates and not search_unmatched:

@@ -269,11 +269,17 @@ class RecoveryGoal:
                                   if type(f) is not Struct or not any(a in objects for a in f.args))
 
     @staticmethod
-    def replaced_types(failure: State, vocab: GoalVocabulary | None = None) -> set[Any]:
-        """The part types of the unusable objects of a failure state."""
+    def replaced_types(failure: State, vocab: GoalVocabulary | None = None,
+                       expected: State | None = None) -> set[Any]:
+        """The part types of the unusable objects of a failure state -- of
+        those the expected state does not already have unusable: a part
+        replaced by an earlier recovery stays in the belief, unusable, and
+        its type is not replaced again by a later failure's recovery."""
         unusable = vocab.unusable if vocab is not None else frozenset({"defective"})
         typed = vocab.typed if vocab is not None else "object_type"
         bad = {f.args[0] for f in failure.facts if type(f) is Struct and f.name in unusable}
+        if expected is not None:
+            bad -= {f.args[0] for f in expected.facts if type(f) is Struct and f.name in unusable}
         return {f.args[1] for f in failure.facts if type(f) is Struct and f.name == typed and f.args[0] in bad}
 
     @classmethod
@@ -290,6 +296,9 @@ class RecoveryGoal:
         vocab = self.vocab
         in_stock = {f.args[0] for f in self.expected.facts if type(f) is Struct and f.name in vocab.stock}
         unusable = {f.args[0] for f in failure.facts if type(f) is Struct and f.name in vocab.unusable}
+        # an object the expected state has unusable (a part an earlier recovery
+        # replaced, left where it was put) is wanted by nobody
+        in_stock |= {f.args[0] for f in self.expected.facts if type(f) is Struct and f.name in vocab.unusable}
         for part in sorted(self.types, key=writeq):
             wanted = sorted((f.args[0] for f in self.expected.facts if type(f) is Struct and f.name == vocab.typed
                              and f.args[1] == part and f.args[0] not in in_stock), key=writeq)
@@ -312,7 +321,7 @@ class RecoveryGoal:
 def goal_of(situation: Situation, domain: Domain | None = None) -> set[Any]:
     """The part types a situation's recovery replaces."""
     vocab = GoalVocabulary.of(domain.engine) if domain is not None else None
-    return RecoveryGoal.replaced_types(situation.failure, vocab)
+    return RecoveryGoal.replaced_types(situation.failure, vocab, situation.expected)
 
 
 def write_recovery_pddl(engine: Engine, situation: Situation, outdir: str) -> tuple[Path, Path]:

@@ -50,6 +50,7 @@ class DemonstrationRequest:
     snapshot: Callable[[], dict[str, Any]] | None = None
     belief: Callable[[], State] | None = None
     notes: list[str] = field(default_factory=list)
+    no_recovery: str | None = None  # set by a demonstrator that proved no recovery exists: why
     executed: list[Any] = field(default_factory=list)         # the steps dispatched through try_step
 
 
@@ -106,6 +107,9 @@ class PlannerDemonstrator:
                           request.expected, guided=False, budget=self.budget,
                           replaced_types=request.replaced_types)
         if not r.solved:
-            request.notes.append(r.reason or "the planner found no recovery")
+            if r.unsolvable:
+                request.no_recovery = r.reason or "the planner proved that no recovery exists"
+            else:
+                request.notes.append(r.reason or "the planner found no recovery")
             return None
         return Demonstration([s.op for s in r.steps], "planner", source="planner", seconds=r.seconds)

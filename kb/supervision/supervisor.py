@@ -314,7 +314,7 @@ class Supervisor:
             rec.message = "too many failures in a row: the cell needs a person"
             return self._unrecovered(rec, t0)
         failure = before if d.unknown else d.failure_state
-        replaced = RecoveryGoal.replaced_types(failure, self.vocab)
+        replaced = RecoveryGoal.replaced_types(failure, self.vocab, expected)
         goal = RecoveryGoal(self.domain, expected, replaced)
         self.dispatch.state = failure
         demo: Demonstration | None = None
@@ -337,6 +337,10 @@ class Supervisor:
         if steps is None:
             request = self._request(op, d, failure, expected, replaced, depth, goal)
             demo = self.demonstrator.demonstrate(request)
+            if demo is None and request.no_recovery is not None:
+                rec.message = f"no recovery exists: {request.no_recovery}"
+                self.no_recovery = True
+                return self._unrecovered(rec, t0)
             if demo is None:
                 rec.message = "; ".join(request.notes) or (
                     "no episode fits and no operator to ask" if isinstance(self.demonstrator, NoDemonstrator)
@@ -455,6 +459,9 @@ class Supervisor:
             r = plan_recovery(self.domain, self.dispatch.state, failed_op, d.term, expected, guided=False,
                               budget=self.budget, replaced_types=goal.types, heuristic=self.heuristic)
             if not r.solved:
+                if r.unsolvable:
+                    failure_rec.message = f"no recovery exists: {r.reason}"
+                    self.no_recovery = True
                 return False, executed
             plan, i = [s.op for s in r.steps], 0
 
