@@ -83,7 +83,7 @@ class CellWiring:
         """Parsed and validated fault specs (UsageError names the bad one);
         `objects` are more object names a defective fault may name (those a
         given plan creates)."""
-        from recall.sim.faults import FaultSpecError, parse_faults, validate
+        from recall.sim.faults import FaultSpecError, check_product, parse_faults, validate
         try:
             faults = parse_faults(specs)
         except FaultSpecError as e:
@@ -97,6 +97,7 @@ class CellWiring:
                   re.fullmatch(rf"{FRESH_PREFIX}\d+", f.target)}
         try:
             validate(faults, L.tools, L.feeders, L.table, known, set(L.products[problem]))
+            check_product(faults, L, problem)
         except FaultSpecError as e:
             raise UsageError(str(e)) from None
         return faults

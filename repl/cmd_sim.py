@@ -124,7 +124,7 @@ def _run(args: argparse.Namespace) -> int:
     from recall.kb.planning import default_problem
     from recall.sim.cell import Cell, UnknownOperation
     from recall.sim.executor import run_task_ops
-    from recall.sim.faults import validate
+    from recall.sim.faults import check_product, validate
     from recall.sim.layout import CellLayout, LayoutError
 
     try:
@@ -146,6 +146,7 @@ def _run(args: argparse.Namespace) -> int:
     objects = {slot.name for pal in layout.pallets.values() for slot in pal.slots}
     objects |= {str(e[2]) for _, ops in items for e in ops if e[0] == "feed" and len(e) > 2}
     validate(faults, layout.tools, layout.feeders, layout.table, objects, set(layout.products[args.problem]))
+    check_product(faults, layout, args.problem)
     for f in faults:
         if f.kind in ("collision", "slip") and f.op > len(items):
             raise UsageError(f"fault {f.spec()!r}: the plan has {len(items)} task operations")

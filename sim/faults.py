@@ -152,3 +152,40 @@ def validate(faults: Iterable[Fault], tools: Iterable[str], feeders: Iterable[st
             if comps is not None and f.seat not in (None, SELF) and f.seat not in comps:
                 raise FaultSpecError(f"fault {f.spec()!r}: no component {f.seat!r} to be seated "
                                      f"(components: {', '.join(sorted(comps))}, or self)")
+
+
+def check_product(faults: Iterable[Fault], layout: object, product: str) -> None:
+    """Reject faults that can never fire while `product` is assembled: the
+    tool none of its part types uses, the feeder of no part type of it, an
+    object of the stock of another product's part types, and a defective
+    seat no component of it bears on (COMP does not sit on OBJ's component
+    or on a component of OBJ's part type; OBJ without @COMP: nothing sits on
+    it). `layout` is a sim.layout.CellLayout; names it does not know (the
+    new objects a plan names) are left alone."""
+    mates = layout.products[product]                 # type: ignore[attr-defined]
+    parts = {m.part for m in mates.values()}
+    stock = {slot.name: slot.part for pal in layout.pallets.values() for slot in pal.slots}  # type: ignore
+    tools = layout.tools                             # type: ignore[attr-defined]
+    feeders = layout.feeders                         # type: ignore[attr-defined]
+    names = ", ".join(sorted(parts))
+    for f in faults:
+        why = None
+        if f.kind == "toolbreak" and f.target in tools and not tools[f.target].grasps & parts:
+            why = f"{product} has no part {f.target} grips (its parts: {names})"
+        elif f.kind in ("jam", "empty") and f.target in feeders and feeders[f.target].part not in parts:
+            why = f"{f.target} feeds {feeders[f.target].part}, no part of {product} (its parts: {names})"
+        elif f.kind == "defective":
+            if f.target in stock and stock[f.target] not in parts:
+                why = f"{f.target} is a {stock[f.target]}, no part of {product} (its parts: {names})"
+            elif f.seat != SELF and (f.target in mates or f.target in stock):
+                bases = {f.target} if f.target in mates else {c for c, m in mates.items()
+                                                               if m.part == stock[f.target]}
+                on = sorted(c for c, m in mates.items() if bases & set(m.seats))
+                if f.seat is None and not on:
+                    why = f"no component of {product} sits on {f.target}"
+                elif f.seat is not None and f.seat not in on:
+                    what = f.target if f.target in mates else f"a {stock[f.target]}"
+                    why = (f"{f.seat} does not sit on {f.target} in {product} "
+                           + (f"(on it sit: {', '.join(on)})" if on else f"(nothing sits on {what})"))
+        if why is not None:
+            raise FaultSpecError(f"fault {f.spec()!r} can never fire on {product}: {why}")
