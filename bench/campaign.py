@@ -18,6 +18,7 @@ Prints, per seed and over all seeds, against the targets of the supervisor:
     python bench/campaign.py                         # 100 products, seeds 1 and 2, all kinds
     python bench/campaign.py --products 30 --seeds 3 4 5 --faults defective,slip
     python bench/campaign.py --json                  # one JSON object per seed, then the totals
+    python bench/campaign.py --faults-per-product 2 3   # K faults per product, each K in turn (default 1)
 
 The machine may be shared: wall-time shares are noisy; every figure here is
 measured within one run. Products not completed are listed with their fault
@@ -34,7 +35,7 @@ import time
 from pathlib import Path
 
 
-def run_seed(args: argparse.Namespace, seed: int, wiring, kinds) -> dict:
+def run_seed(args: argparse.Namespace, seed: int, wiring, kinds, k: int = 1) -> dict:
     from recall.kb.episodes.store import EpisodeStore
     from recall.kb.supervision.campaign import SupervisedCampaign
     from recall.lang import writeq
@@ -45,7 +46,8 @@ def run_seed(args: argparse.Namespace, seed: int, wiring, kinds) -> dict:
 
     store = Path(tempfile.mkdtemp(prefix=f"recall-bench-{seed}-")) / "episodes.sqlite"
     with EpisodeStore(store) as st:
-        camp = SupervisedCampaign(make_cell, fired, wiring.engine, st, demonstrator_for(args.operator, False), kinds)
+        camp = SupervisedCampaign(make_cell, fired, wiring.engine, st, demonstrator_for(args.operator, False), kinds,
+                                  faults_per_product=k)
         t0 = time.perf_counter()
 
         def progress(info: dict) -> None:
@@ -58,6 +60,7 @@ def run_seed(args: argparse.Namespace, seed: int, wiring, kinds) -> dict:
             print(file=sys.stderr)
         data = report.to_json()
         data["seed"] = seed
+        data["faults_per_product"] = k
         data["bench_wall_seconds"] = round(time.perf_counter() - t0, 2)
         data["physics_seconds"] = round(sum(p.result.physics_seconds for p in report.products if p.result), 3)
         data["supervised_seconds"] = round(sum(p.result.wall_seconds for p in report.products if p.result), 3)
@@ -68,8 +71,9 @@ def run_seed(args: argparse.Namespace, seed: int, wiring, kinds) -> dict:
 
 
 def summary(rows: list[dict]) -> dict:
-    tot = {k: sum(r[k] for r in rows) for k in ("products", "completed", "failures", "faults_acted", "detected",
-                                                "diagnosis_correct", "crashes", "intervention_total", "families")}
+    tot = {k: sum(r[k] for r in rows) for k in ("products", "completed", "no_recovery", "failures", "faults_acted",
+                                                "detected", "diagnosis_correct", "crashes", "intervention_total",
+                                                "families", "failures_during_recoveries")}
     tot["later"] = [sum(r["later_failures_from_episodes"][0] for r in rows),
                     sum(r["later_failures_from_episodes"][1] for r in rows)]
     tot["repeats"] = [sum(r["later_repeated_failures"][0] for r in rows),
@@ -94,9 +98,10 @@ def print_seed(r: dict) -> None:
     later, later_n = r["later_failures_from_episodes"]
     ok, m = r["belief_matches_after_recoveries"]
     overhead = 1 - r["physics_seconds"] / r["supervised_seconds"] if r["supervised_seconds"] else 0.0
-    print(f"seed {r['seed']}: completed {r['completed']}/{n} ({pct(r['completed'], n)}), crashes {r['crashes']}, "
+    print(f"seed {r['seed']}, {r['faults_per_product']} fault(s) per product: completed {r['completed']}/{n} "
+          f"({pct(r['completed'], n)}), stopped as no recovery exists {r['no_recovery']}, crashes {r['crashes']}, "
           f"belief==sensors after {ok}/{m} recoveries")
-    print(f"   failures {r['failures']}; faults that acted {r['faults_acted']}: detected {r['detected']}, "
+    print(f"   failures {r['failures']} ({r['failures_during_recoveries']} during a recovery); faults that acted {r['faults_acted']}: detected {r['detected']}, "
           f"diagnosed {r['diagnosis_correct']}; recovered by {r['recovered_by']}")
     print(f"   interventions {r['intervention_total']} for {r['families']} families met; later failures of a "
           f"demonstrated family from episodes {later}/{later_n} ({pct(later, later_n)})")
@@ -112,31 +117,43 @@ def main() -> int:
     ap.add_argument("--seeds", type=int, nargs="+", default=[1, 2])
     ap.add_argument("--faults", default="all", help="fault kinds (default all)")
     ap.add_argument("--operator", default="planner", help="the expert (default planner)")
+    ap.add_argument("--faults-per-product", type=int, nargs="+", default=[1], metavar="K",
+                    help="faults per product (each K >= 1 in turn; default 1)")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
+    if min(args.faults_per_product) < 1:
+        ap.error("--faults-per-product: every K must be at least 1")
 
     from recall.kb.supervision.campaign import parse_kinds
     from recall.repl.cell_wiring import CellWiring
 
     kinds = parse_kinds(args.faults)
     wiring = CellWiring()
-    rows = []
-    for seed in args.seeds:
-        r = run_seed(args, seed, wiring, kinds)
-        rows.append(r)
+    for k in args.faults_per_product:
+        rows = []
+        for seed in args.seeds:
+            r = run_seed(args, seed, wiring, kinds, k)
+            rows.append(r)
+            if args.json:
+                print(json.dumps({key: v for key, v in r.items() if key != "runs"}))
+            else:
+                print_seed(r)
+        t = summary(rows)
         if args.json:
-            print(json.dumps({k: v for k, v in r.items() if k != "runs"}))
+            print(json.dumps({"total": t, "faults_per_product": k}))
         else:
-            print_seed(r)
-    t = summary(rows)
-    if args.json:
-        print(json.dumps({"total": t}))
-        return 0
+            print_total(args, t, k)
+    return 0
+
+
+def print_total(args: argparse.Namespace, t: dict, k: int) -> None:
     n = t["products"]
     overhead = 1 - t["physics_seconds"] / t["supervised_seconds"] if t["supervised_seconds"] else 0.0
-    print(f"\nall seeds ({', '.join(map(str, args.seeds))}), {n} products, faults {args.faults}, "
+    print(f"\nall seeds ({', '.join(map(str, args.seeds))}), {n} products, faults {args.faults}, {k} per product, "
           f"expert {args.operator}:")
     print(f"  completed               {t['completed']}/{n} = {pct(t['completed'], n)}    (target >= 99 %)")
+    print(f"  stopped, no recovery    {t['no_recovery']}                (exit 5: a part truly missing)")
+    print(f"  failures in recoveries  {t['failures_during_recoveries']}")
     print(f"  crashes                 {t['crashes']}                (target 0)")
     print(f"  belief == sensors       {t['belief'][0]}/{t['belief'][1]} recoveries   (target all)")
     print(f"  interventions           {t['intervention_total']} for {t['families']} families met "
@@ -152,7 +169,6 @@ def main() -> int:
           f"{t['faults_acted']} diagnosed correctly")
     print(f"  recovered by            {t['recovered_by']}")
     print(f"  recovery time           median {t['recovery_seconds_median']} s, max {t['recovery_seconds_max']} s")
-    return 0
 
 
 if __name__ == "__main__":

@@ -9,7 +9,8 @@ The store is a fresh temporary one unless --store is given (the learning
 curve then starts from what it holds). --operator defaults to planner: recall's
 complete planner plays the expert the first time a failure family is met.
 
---json keys: products, completed, failures, faults_acted, detected,
+--json keys: products, completed, no_recovery, faults_injected,
+failures_during_recoveries, failures, faults_acted, detected,
 diagnosis_correct, recovered_by ({episode, operator, planner, search, none}),
 interventions_by_product, families, later_failures_from_episodes ([from
 episodes, all]), belief_matches_after_recoveries ([matching, all]), crashes,
@@ -43,6 +44,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--faults", metavar="KINDS", default="defective,slip,collision",
                    help="comma-separated fault kinds to draw from (defective, slip, collision, obstacle, "
                         "toolbreak, jam, empty, or all; default defective,slip,collision)")
+    p.add_argument("--faults-per-product", type=int, default=1, metavar="K",
+                   help="faults injected into each product (default 1): the first drawn as for one; with K >= 2 "
+                        "the second a collision timed for the recovery of the first (its second operation), the "
+                        "others drawn across the kinds")
     p.add_argument("--operator", metavar="MODE", default="planner", help=OPERATOR_HELP + "; default planner")
     options.add_store(p, temporary=True)
     p.add_argument("--plot", metavar="FILE.png", help="draw the learning curve")
@@ -65,6 +70,8 @@ def run(args: argparse.Namespace) -> int:
     try:
         if args.products < 1:
             raise UsageError("--products must be at least 1")
+        if args.faults_per_product < 1:
+            raise UsageError(f"--faults-per-product must be at least 1, not {args.faults_per_product}")
         kinds = parse_kinds(args.faults)
         if args.plot:
             writable(args.plot, "--plot", (".png",))
@@ -86,7 +93,8 @@ def run(args: argparse.Namespace) -> int:
     try:
         with EpisodeStore(store_path) as store:
             camp = SupervisedCampaign(make_cell, fired, wiring.engine, store, operator, kinds, problem,
-                                      order=args.order, heuristic=args.heuristic)
+                                      order=args.order, heuristic=args.heuristic,
+                                      faults_per_product=args.faults_per_product)
             report = _run(camp, args, quiet)
     except StoreError as e:
         print(f"recall campaign: {e}", file=sys.stderr)
@@ -145,7 +153,8 @@ def plot_learning_curve(report: Any, path: str) -> None:
 
 def print_report(data: dict, plot: str | None, store: Path) -> None:
     n = data["products"]
-    print(f"products completed: {data['completed']}/{n}; crashes: {data['crashes']}")
+    print(f"products completed: {data['completed']}/{n}; stopped as no recovery exists: {data['no_recovery']}; "
+          f"crashes: {data['crashes']}")
     print(f"failures: {data['failures']}; faults that acted: {data['faults_acted']}, detected "
           f"{data['detected']}, diagnosed correctly {data['diagnosis_correct']}")
     rb = data["recovered_by"]

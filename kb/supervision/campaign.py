@@ -70,13 +70,14 @@ class ProductRun:
     result: SupervisionResult | None
     interventions: int
     crashed: str | None = None
+    no_recovery: bool = False              # stopped because no recovery exists (`recall supervise`'s exit 5)
     detected: bool | None = None           # the fault acted and a failure was seen at its operation
     diagnosed: bool | None = None          # ... with the diagnosis class the fault stands for
     expected_class: str | None = None
 
     def to_json(self) -> dict[str, Any]:
         return {"product": self.index, "faults": self.faults, "seed": self.seed, "completed": self.completed,
-                "interventions": self.interventions, "crashed": self.crashed, "detected": self.detected,
+                "no_recovery": self.no_recovery, "interventions": self.interventions, "crashed": self.crashed, "detected": self.detected,
                 "diagnosis_correct": self.diagnosed,
                 "failures": [f.to_json() for f in self.result.failures] if self.result else []}
 
@@ -151,6 +152,9 @@ class CampaignReport:
         ok_belief, n_belief = self.belief_after_recoveries()
         later, later_n = self.later_from_episodes()
         return {"products": len(ps), "completed": sum(p.completed for p in ps),
+                "no_recovery": sum(p.no_recovery for p in ps),
+                "faults_injected": sum(len(p.faults) for p in ps),
+                "failures_during_recoveries": sum(f.depth > 0 for f in self.failures()),
                 "failures": len(self.failures()),
                 "faults_acted": len(scored),
                 "detected": sum(bool(p.detected) for p in scored),
@@ -174,7 +178,11 @@ class SupervisedCampaign:
 
     def __init__(self, make_cell: CellFactory, truth: Truth, engine: Engine, store: Any, demonstrator: Any,
                  kinds: Iterable[str] = DEFAULT_KINDS, problem: str | None = None,
-                 excursion_rate: float = EXCURSION_RATE, order: str = DEFAULT_ORDER, heuristic: str = "kb") -> None:
+                 excursion_rate: float = EXCURSION_RATE, order: str = DEFAULT_ORDER, heuristic: str = "kb",
+                 faults_per_product: int = 1) -> None:
+        if faults_per_product < 1:
+            raise CampaignError(f"faults per product must be at least 1, not {faults_per_product}")
+        self.faults_per_product = faults_per_product
         self.make_cell = make_cell
         self.truth = truth
         self.engine = engine
@@ -191,46 +199,119 @@ class SupervisedCampaign:
         """A plan and one fault that concerns it."""
         for _ in range(50):
             plan = self.campaign.plan(rng, self.excursion_rate)
-            kind = rng.choice(placement_kinds(rng.choice(self.kinds)))
-            places = self.campaign.placements(plan, kind, rng)
-            if places:
-                return plan, rng.choice(places)[0]
+            spec = self.draw_fault(plan, rng)
+            if spec is not None:
+                return plan, spec
         raise CampaignError(f"no placement of the fault kinds {', '.join(self.kinds)} in the plans")
+
+    def draw_fault(self, plan: Plan, rng: random.Random, taken: Iterable[str] = ()) -> str | None:
+        """One fault of a kind drawn from the campaign's that concerns `plan`
+        and is none of `taken` (nor another one on the same tool, feeder or
+        operation), or None."""
+        taken = list(taken)
+        busy = {_locus(s) for s in taken}
+        kind = rng.choice(placement_kinds(rng.choice(self.kinds)))
+        places = [p for p, _ in self.campaign.placements(plan, kind, rng) if p not in taken and _locus(p) not in busy]
+        return rng.choice(places) if places else None
+
+    def draw_many(self, rng: random.Random) -> tuple[Plan, list[str]]:
+        """A plan and `faults_per_product` faults: the first drawn as for one;
+        the second, when the first fires at a known operation, a collision
+        timed for the recovery of the first (the cell numbers every task
+        operation it runs, the recovery's too: the second operation after the
+        failed one, the first that moves the arm in most recoveries -- the
+        first is often a repair, the removal of an intruder or a feed, none
+        of which moves it; a recovery shorter than that meets the collision
+        in the next nominal operation, or not at all); the others drawn
+        across the kinds like the first (several tries each; fewer faults
+        when no other placement is left)."""
+        plan, first = self.draw(rng)
+        specs = [first]
+        if self.faults_per_product >= 2:
+            at = firing_op(plan, first)
+            if at is not None:
+                specs.append(f"collision:op={at + 2},at={rng.uniform(0.2, 0.8):.2f}")
+        while len(specs) < self.faults_per_product:
+            spec = next((s for s in (self.draw_fault(plan, rng, specs) for _ in range(10)) if s is not None), None)
+            if spec is None:
+                break
+            specs.append(spec)
+        return plan, specs
 
     def run(self, n: int, seed: int, progress: Callable[[dict[str, Any]], None] | None = None) -> CampaignReport:
         rng = random.Random(seed)
         report = CampaignReport()
         t0 = time.perf_counter()
         for k in range(1, n + 1):
-            plan, spec = self.draw(rng)
+            if self.faults_per_product == 1:
+                plan, spec = self.draw(rng)        # the draws of a one-fault campaign as they always were
+                specs = [spec]
+            else:
+                plan, specs = self.draw_many(rng)
             run_seed = seed * 100_003 + k
-            report.products.append(self.product(k, plan, spec, run_seed))
+            report.products.append(self.product(k, plan, specs, run_seed))
             if progress is not None:
-                progress({"product": k, "of": n, "fault": spec, "completed": report.products[-1].completed,
+                progress({"product": k, "of": n, "fault": " ".join(specs),
+                          "completed": report.products[-1].completed,
                           "interventions": report.products[-1].interventions})
         report.wall_seconds = time.perf_counter() - t0
         return report
 
-    def product(self, k: int, plan: Plan, spec: str, seed: int) -> ProductRun:
+    def product(self, k: int, plan: Plan, specs: str | list[str], seed: int) -> ProductRun:
+        specs = [specs] if isinstance(specs, str) else list(specs)
         try:
-            cell = self.make_cell([spec], seed, plan.ops)
+            cell = self.make_cell(specs, seed, plan.ops)
             sup = Supervisor(cell, engine=self.engine, store=self.store, demonstrator=self.demonstrator,
                              problem=self.problem, order=self.order, heuristic=self.heuristic)
             result = sup.run(plan.ops)
         except Exception as exc:       # a crash is counted, the campaign goes on
             tb = traceback.format_exc(limit=3)
-            return ProductRun(k, [spec], seed, False, None, 0, f"{type(exc).__name__}: {exc}\n{tb}")
+            return ProductRun(k, specs, seed, False, None, 0, f"{type(exc).__name__}: {exc}\n{tb}")
         for f in result.failures:
             f.truth = self.truth(cell, f.task_index)
-        acted = [i for i, s in getattr(cell, "fault_log", [])]
+        log = list(getattr(cell, "fault_log", []))
+        acted = [i for i, s in log]
+        # the first fault that acted is the one detection and diagnosis are scored on
+        spec = log[0][1] if log and log[0][1] in specs else specs[0]
         expected = self.campaign.label(spec)
-        run = ProductRun(k, [spec], seed, result.completed, result, result.interventions, expected_class=expected)
+        run = ProductRun(k, specs, seed, result.completed, result, result.interventions, expected_class=expected,
+                         no_recovery=result.no_recovery)
         if acted:
             first = acted[0]
             at = [f for f in result.failures if f.task_index == first]
             run.detected = bool(at)
             run.diagnosed = bool(at) and at[0].diagnosis_class == expected
         return run
+
+
+def _locus(spec: str) -> str:
+    """What a fault spec acts on: two faults on one locus are one too many."""
+    kind, _, rest = spec.partition(":")
+    if kind in ("slip", "collision"):
+        return "op=" + rest.split(",", 1)[0].removeprefix("op=")
+    if kind == "defective":
+        return "seat:" + rest
+    return f"{kind}:{rest}" if kind == "obstacle" else "device:" + rest
+
+
+def firing_op(plan: Plan, spec: str) -> int | None:
+    """The (1-based) operation of `plan` at which the fault of `spec` first
+    acts when it is the only one, as far as the plan shows: its op=N, the
+    assembly of its seat's component or of itself, the first operation using
+    its tool or feeder; None for an obstacle."""
+    kind, _, rest = spec.partition(":")
+    if kind in ("slip", "collision"):
+        return int(rest.split(",", 1)[0].removeprefix("op="))
+    target, _, seat = rest.partition("@")
+    for i, op in enumerate(plan.ops, 1):
+        args = [writeq(a) for a in getattr(op, "args", ())]
+        name = getattr(op, "name", "")
+        if kind == "defective" and name == "assemble" and len(args) > 3:
+            if (seat == "self" and target in (args[2], args[3])) or (seat not in ("", "self") and args[3] == seat):
+                return i
+        if kind in ("toolbreak", "jam", "empty") and target in args:
+            return i
+    return None
 
 
 def family_text(family: tuple[str, str]) -> str:
