@@ -37,7 +37,7 @@ diagnosis (the ground term as text, or null) with diagnosis_detail.
 
 EXIT_CODES = exitcodes.ExitCodes(
     (exitcodes.OK, "every operation completed (and, with --diagnose, no failure was seen)"),
-    (exitcodes.FAILED, "the run stopped, or --diagnose saw a failure"),
+    (exitcodes.FAILED, "the run stopped, or --diagnose saw a failure, or (no --plan) the planner found no plan"),
     (exitcodes.USAGE, "bad input, found before the run: a plan op, a fault, an output path"),
 )
 
@@ -100,9 +100,19 @@ def read_plan_lines(path: str) -> list[tuple[str, str]]:
     return out
 
 
+class NoPlan(Exception):
+    """The planner found no plan for the problem: nothing to simulate."""
+
+
 def planner_plan(problem: str, engine: Any = None) -> list[str]:
+    """The planner's plan of `problem`; NoPlan when it has none (an empty
+    plan would simulate nothing and call it completed)."""
     from recall.kb.planning import plan_problem
-    return [str(op) for op in plan_problem(problem, engine=engine).plan]
+    r = plan_problem(problem, engine=engine)
+    if not r.plan:
+        raise NoPlan(f"the planner found no plan for {problem} ({r.expanded} nodes expanded): nothing to simulate; "
+                     f"`recall plan --problem {problem}` says more, or give a plan with --plan")
+    return [str(op) for op in r.plan]
 
 
 def run(args: argparse.Namespace) -> int:
@@ -112,6 +122,9 @@ def run(args: argparse.Namespace) -> int:
     except (UsageError, FaultSpecError, RecallError) as e:
         print(f"recall sim: {e}", file=sys.stderr)
         return 2
+    except NoPlan as e:
+        print(f"recall sim: {e}", file=sys.stderr)
+        return exitcodes.FAILED
 
 
 def _run(args: argparse.Namespace) -> int:
