@@ -174,6 +174,10 @@ class Supervisor:
         self.no_recovery = False
         self._current: tuple[FailureRecord, Diagnosis] | None = None   # the failure being recovered
         self._prepared: tuple[list[Any], dict[int, tuple[frozenset, Step]]] | None = None
+        # the part types the recoveries nested in the running one replaced
+        # (their stock consumed, their unusable objects left behind): the
+        # running one's goal no longer wants that stock back
+        self._nested_types: set[Any] = set()
 
     # -- the nominal plan -------------------------------------------------------------
     def nominal_plan(self, plan: list[Any] | None = None) -> list[Any]:
@@ -316,6 +320,20 @@ class Supervisor:
         failure = before if d.unknown else d.failure_state
         replaced = RecoveryGoal.replaced_types(failure, self.vocab, expected)
         goal = RecoveryGoal(self.domain, expected, replaced)
+        outer_nested, self._nested_types = self._nested_types, set()
+        try:
+            ok = self._recover(rec, d, op, before, expected, depth, parent, t0, failure, replaced, goal)
+        finally:
+            done, self._nested_types = self._nested_types, outer_nested
+        if ok:
+            # what this recovery replaced, and what those nested in it did, the
+            # recovery this one is nested in has replaced too
+            self._nested_types |= done | replaced
+        return ok
+
+    def _recover(self, rec: FailureRecord, d: Diagnosis, op: Any, before: State, expected: State, depth: int,
+                 parent: tuple[FailureRecord, Diagnosis] | None, t0: float, failure: State, replaced: set[Any],
+                 goal: RecoveryGoal) -> bool:
         self.dispatch.state = failure
         demo: Demonstration | None = None
         steps: list[Any] | None = None
@@ -349,7 +367,7 @@ class Supervisor:
             rec.recovered_by, rec.demonstrated = demo.by, True
             steps = [parse_op(s, self.engine) if isinstance(s, str) else s for s in demo.steps]
         if demo is not None and demo.executed:
-            ok = goal.reached(self.dispatch.state)
+            ok = self.widened(goal, expected).reached(self.dispatch.state)
             executed = steps
         else:
             ok, executed = self.execute_recovery(steps, op, d, expected, goal, depth)
@@ -450,6 +468,7 @@ class Supervisor:
                     if not self.recover(done.event, op, done.index, before, self.domain.apply(before, step),
                                         depth + 1, (failure_rec, d)):
                         return False, executed
+                    goal = self.widened(goal, expected)
                 i += 1
             if goal.reached(self.dispatch.state):
                 return True, executed
@@ -464,6 +483,13 @@ class Supervisor:
                     self.no_recovery = True
                 return False, executed
             plan, i = [s.op for s in r.steps], 0
+
+    def widened(self, goal: RecoveryGoal, expected: State) -> RecoveryGoal:
+        """`goal` once the recoveries nested in the running one have replaced
+        parts: the stock of those types may have given the replacements."""
+        if self._nested_types <= goal.types:
+            return goal
+        return RecoveryGoal(self.domain, expected, goal.types | self._nested_types)
 
     def runs_first(self, steps: list[Any], goal: RecoveryGoal) -> list[Any]:
         """The plan with its steps of the classes that run first

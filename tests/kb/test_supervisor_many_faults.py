@@ -14,7 +14,7 @@ from recall.kb.planning.planner import domain_for
 from recall.kb.state import State
 from recall.kb.supervision.demonstrators import PlannerDemonstrator
 from recall.kb.supervision.supervisor import Supervisor
-from recall.lang import read_term
+from recall.lang import read_term, writeq
 from recall.repl.cell_wiring import score_truth
 from recall.repl.cmd_supervise import exit_code
 
@@ -87,3 +87,20 @@ def test_replaced_types_leave_out_a_part_the_expected_state_has_unusable():
     assert RecoveryGoal.replaced_types(failure, vocab, State(f)) == set()
     newly = State(f + [parse_term("defective(peg_o1)")])
     assert RecoveryGoal.replaced_types(newly, vocab, State(f)) == {parse_term("spacer_peg")}
+
+
+@pytest.mark.parametrize("comp", ["sft1", "p1"])
+def test_a_part_replaced_during_the_recovery_of_another_failure(tmp_path, comp):
+    """A collision at the assembly of `comp`, then, in its recovery, the
+    assembly again and `comp`'s part is found defective: the nested recovery
+    takes a spare from the stock, and the collision's recovery is done with
+    the spare in place (its goal no longer wants the spare back in the
+    pallet)."""
+    w = wiring()
+    sup = Supervisor(w.cell([], 1), engine=w.engine, problem="cranfield")
+    ops = [writeq(op) for op in sup.nominal_plan()]
+    at = next(i for i, op in enumerate(ops, 1) if op.startswith("assemble(") and f",{comp}," in op)
+    r = supervise(tmp_path, "cranfield", [f"collision:op={at},at=0.5", f"defective:{comp}@self"])
+    assert [(f.depth, f.diagnosis_class) for f in r.failures] == [(0, "unknown_object"), (1, "defective_part")]
+    assert r.completed and r.stopped is None, r.stopped
+    assert all(f.belief_matches_sensors for f in r.failures) and r.belief_matches_sensors
