@@ -77,6 +77,46 @@ class DemonstrationBook:
         return None
 
 
+    def why_none(self, domain: Domain, failure: State, failed_op: Any, diagnosis: Any,
+                 expected: State, replaced_types: set[Any] | None = None) -> str:
+        """Why show() found no demonstration: none is for this failed
+        operation and diagnosis, or, for each that is, its conditions do not
+        hold, a step does not apply (the first, and why), or the steps end
+        elsewhere than the state the plan expected."""
+        goal = RecoveryGoal(domain, expected, replaced_types)
+        reasons = []
+        for d in self.items:
+            if not matches(domain, d, failed_op, diagnosis):
+                continue
+            found = instances(domain, d, failure, failed_op, diagnosis)
+            if not found:
+                reasons.append(f"{d.name}: its conditions do not hold in the believed state")
+                continue
+            run = domain.replay(failure, found[0])
+            if not run.ok:
+                reasons.append(f"{d.name}: step {run.failed_at + 1} {writeq(run.failed_op)} does not apply "
+                               f"({run.check.message})")
+            elif not goal.reached(run.state):
+                reasons.append(f"{d.name}: its steps apply but do not reach the state the plan expected")
+        if not reasons:
+            return (f"no demonstration is for {writeq(failed_op)} with {writeq(diagnosis)} "
+                    f"({len(self.items)} read)")
+        return "no demonstration fits: " + "; ".join(reasons)
+
+
+def matches(domain: Domain, d: Demonstration, failed_op: Any, diagnosis: Any) -> bool:
+    """Whether the demonstration's failed-op and diagnosis templates unify with the failure's."""
+    from recall.lang.terms import copy_term
+
+    e = domain.engine
+    t = copy_term(d.template)
+    mark = len(e.trail)
+    try:
+        return bool(e.unify(t.args[1], failed_op) and e.unify(t.args[2], diagnosis))
+    finally:
+        e.undo_to(mark)
+
+
 def read_file(path: str | Path) -> list[Demonstration]:
     """The demonstration/5 facts of a file; DemonstrationFileError names what
     is wrong. The file is data: it is read, never run -- a directive or a

@@ -90,6 +90,9 @@ class ScriptedDemonstrator:
         shown = self.book.show(request.domain, request.failure, request.failed_op, request.diagnosis.term,
                                request.expected, request.replaced_types)
         if shown is None:
+            request.notes.append("the operator gave no recovery: " + self.book.why_none(
+                request.domain, request.failure, request.failed_op, request.diagnosis.term, request.expected,
+                request.replaced_types))
             return None
         return Demonstration(shown.steps, "operator", source=f"{shown.source}:{shown.name}")
 
