@@ -1,7 +1,7 @@
 """`recall campaign`: N products in a row under the supervisor, on one episode
-store, each with one random fault (kind, place, seat, operation) drawn from
-the simulator's fault kinds, in plans of several assembly orders with random
-excursions. It reports completion, detection and diagnosis accuracy against
+store, each with one random fault (kind, place, seat, operation; or
+--faults-per-product K of them) drawn from the simulator's fault kinds, in
+plans of several assembly orders with random excursions. It reports completion, detection and diagnosis accuracy against
 the injected truth, recoveries by episode / operator / planner, the operator
 interventions per product (the learning curve) and recovery times.
 
