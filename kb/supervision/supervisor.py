@@ -175,6 +175,10 @@ class Supervisor:
         self.no_recovery = False
         self._current: tuple[FailureRecord, Diagnosis] | None = None   # the failure being recovered
         self._prepared: tuple[list[Any], dict[int, tuple[frozenset, Step]]] | None = None
+        # the part types the recoveries nested in the running one replaced
+        # (their stock consumed, their unusable objects left behind): the
+        # running one's goal no longer wants that stock back
+        self._nested_types: set[Any] = set()
 
     # -- the nominal plan -------------------------------------------------------------
     def nominal_plan(self, plan: list[Any] | None = None) -> list[Any]:
@@ -315,8 +319,22 @@ class Supervisor:
             rec.message = "too many failures in a row: the cell needs a person"
             return self._unrecovered(rec, t0)
         failure = before if d.unknown else d.failure_state
-        replaced = RecoveryGoal.replaced_types(failure, self.vocab)
+        replaced = RecoveryGoal.replaced_types(failure, self.vocab, expected)
         goal = RecoveryGoal(self.domain, expected, replaced)
+        outer_nested, self._nested_types = self._nested_types, set()
+        try:
+            ok = self._recover(rec, d, op, before, expected, depth, parent, t0, failure, replaced, goal)
+        finally:
+            done, self._nested_types = self._nested_types, outer_nested
+        if ok:
+            # what this recovery replaced, and what those nested in it did, the
+            # recovery this one is nested in has replaced too
+            self._nested_types |= done | replaced
+        return ok
+
+    def _recover(self, rec: FailureRecord, d: Diagnosis, op: Any, before: State, expected: State, depth: int,
+                 parent: tuple[FailureRecord, Diagnosis] | None, t0: float, failure: State, replaced: set[Any],
+                 goal: RecoveryGoal) -> bool:
         self.dispatch.state = failure
         demo: Demonstration | None = None
         steps: list[Any] | None = None
@@ -338,6 +356,10 @@ class Supervisor:
         if steps is None:
             request = self._request(op, d, failure, expected, replaced, depth, goal)
             demo = self.demonstrator.demonstrate(request)
+            if demo is None and request.no_recovery is not None:
+                rec.message = f"no recovery exists: {request.no_recovery}"
+                self.no_recovery = True
+                return self._unrecovered(rec, t0)
             if demo is None:
                 rec.message = "; ".join(request.notes) or (
                     "no episode fits and no operator to ask" if isinstance(self.demonstrator, NoDemonstrator)
@@ -346,7 +368,7 @@ class Supervisor:
             rec.recovered_by, rec.demonstrated = demo.by, True
             steps = [parse_op(s, self.engine) if isinstance(s, str) else s for s in demo.steps]
         if demo is not None and demo.executed:
-            ok = goal.reached(self.dispatch.state)
+            ok = self.widened(goal, expected).reached(self.dispatch.state)
             executed = steps
         else:
             ok, executed = self.execute_recovery(steps, op, d, expected, goal, depth)
@@ -450,6 +472,7 @@ class Supervisor:
                     if not self.recover(done.event, op, done.index, before, self.domain.apply(before, step),
                                         depth + 1, (failure_rec, d)):
                         return False, executed
+                    goal = self.widened(goal, expected)
                 i += 1
             if goal.reached(self.dispatch.state):
                 return True, executed
@@ -459,8 +482,18 @@ class Supervisor:
             r = plan_recovery(self.domain, self.dispatch.state, failed_op, d.term, expected, guided=False,
                               budget=self.budget, replaced_types=goal.types, heuristic=self.heuristic)
             if not r.solved:
+                if r.unsolvable:
+                    failure_rec.message = f"no recovery exists: {r.reason}"
+                    self.no_recovery = True
                 return False, executed
             plan, i = [s.op for s in r.steps], 0
+
+    def widened(self, goal: RecoveryGoal, expected: State) -> RecoveryGoal:
+        """`goal` once the recoveries nested in the running one have replaced
+        parts: the stock of those types may have given the replacements."""
+        if self._nested_types <= goal.types:
+            return goal
+        return RecoveryGoal(self.domain, expected, goal.types | self._nested_types)
 
     def runs_first(self, steps: list[Any], goal: RecoveryGoal) -> list[Any]:
         """The plan with its steps of the classes that run first
