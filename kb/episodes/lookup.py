@@ -36,6 +36,7 @@ from typing import Any
 
 from recall.kb.episodes.learning import class_of
 from recall.kb.planning.grounding import match_ground as match
+from recall.lang.terms import Struct, Var, deref, substitute
 
 BRIDGE_DEPTH = 3          # logistics operations before a step (get/store a tool, put down, and one more)
 LOOKUP_NODES = (100, 10)  # the walk's states: 100 + 10 x the skeleton's length
@@ -59,9 +60,15 @@ class SkeletonLookup:
         self.visited = 0
         self._seen: set[tuple] = set()
         # the facts of the expected state (those the task can reach)
+        # the facts of the expected state about objects (those the task can
+        # reach): where the expected state keeps a spare, the pallet it sits in
+        goal = self.problem.goal
+        objects = {f.args[0] for f in goal.expected.facts if type(f) is Struct and f.name == goal.vocab.typed}
         self.expected = 0
-        for fact in self.problem.goal.expected.facts:
-            self.expected |= self.task.fact_bit(fact)
+        for fact in goal.expected.facts:
+            if type(fact) is Struct and fact.name != goal.vocab.typed and any(a in objects for a in fact.args):
+                self.expected |= self.task.fact_bit(fact)
+        self._reserved: dict[tuple, frozenset] = {}
         # what the logistics may add anywhere, and per class what its operations add
         self._nil_adds = 0
         self._by_class: dict[str, list[int]] = {}
@@ -133,7 +140,7 @@ class SkeletonLookup:
             found = self._level(bits, level, heads, subst, depth)
             gathered.extend(found)
             best = min((c[0] for c in found), default=None)
-            if depth == BRIDGE_DEPTH or (best is not None and best[:4] == (False, -1.0, False, 0)):
+            if depth == BRIDGE_DEPTH or (best is not None and best[:6] == (False, 0, -1.0, -1.0, False, 0)):
                 # tried in rank order once a level offers the step the
                 # skeleton names next (no skip), every feature holding,
                 # undoing nothing the expected state holds; else the deeper
@@ -159,7 +166,8 @@ class SkeletonLookup:
         rank: first those that undo no fact of the expected state that held
         before the step (its bridge included) -- a spare the expected state
         keeps where it is is not the one to take; then the share of the
-        step's features that hold (higher first); a step the skeleton
+        step's features that hold (higher first), and of the next step's
+        right after it (_ahead); a step the skeleton
         requires before a repetition it only allows; the earlier head (not
         skipping); the shorter bridge. A repetition binds other entities,
         whose relations to the rest differ in part: its features rank it,
@@ -176,7 +184,8 @@ class SkeletonLookup:
         out = []
         for (h, _), group in groups.items():
             for first, state, bridge, child, k, after, s2 in group:
-                if len(group) > 1 or first.repeat:
+                choice = len(group) > 1 or first.repeat
+                if choice:
                     # a choice to make: the features make it (a lone
                     # candidate is taken as it is, its proofs saved)
                     v, t = walker.score(0, 0, first, s2, state)
@@ -185,9 +194,51 @@ class SkeletonLookup:
                     similarity = 1.0
                 if self.problem.required & ~child & ~self.addable(after, s2):
                     continue            # a fact the goal requires that nothing left can add
-                undoes = bool(bits & self.expected & ~child)
-                out.append(((undoes, -similarity, first.repeat, h, depth, len(out)), bridge, child, k, after, s2))
+                undone = (bits & self.expected & ~child).bit_count()
+                ahead = self._ahead(child, after, s2) if choice else 1.0
+                taken = self._takes_reserved(first, subst, s2, after)
+                out.append(((taken, undone, -similarity, -ahead, first.repeat, h, depth, len(out)),
+                            bridge, child, k, after, s2))
         return out
+
+    def _takes_reserved(self, first: Any, subst: dict, s2: dict, rest: tuple) -> bool:
+        """Whether the step binds a variable to an entity a later step of the
+        rest names already (the failed operation's slot, the part the key
+        keeps for the last step): that entity is the later step's."""
+        new = [s2[v] for v in s2 if v not in subst]
+        if not new:
+            return False
+        key = self.walker.rest_key(rest, subst)
+        reserved = self._reserved.get(key)
+        if reserved is None:
+            names = set()
+            for entry in rest:
+                if entry.kind == "step":
+                    names.update(_constants(substitute(entry.op, subst)))
+            reserved = self._reserved[key] = frozenset(names)
+        return any(deref(v) in reserved for v in new)
+
+    def _ahead(self, bits: int, rest: tuple, subst: dict) -> float:
+        """The best share of features the rest's next step can have right
+        after this one, with no bridge (0 when it cannot follow at once; 1
+        when the rest begins with a cluster or ends): a pick is judged by
+        the assembly it allows -- a part that fits only a slot the skeleton
+        keeps for later is not the one to pick now."""
+        if not rest or rest[0].kind != "step":
+            return 1.0
+        nxt = rest[0]
+        walker = self.walker
+        best = 0.0
+        by_class, _ = walker.offered(bits)
+        for k, _child in by_class.get(class_of(nxt.op), ()):
+            s3 = match(nxt.op, walker.abstract(k), subst)
+            if s3 is None:
+                continue
+            v, t = walker.score(0, 0, nxt, s3, bits)
+            best = max(best, v / t if t else 1.0)
+            if best == 1.0:
+                break
+        return best
 
     def addable(self, rest: tuple, subst: dict) -> int:
         """The facts the rest's steps (as bound) and the logistics can add:
@@ -248,6 +299,15 @@ class SkeletonLookup:
             if not level:
                 return None
         return None
+
+
+def _constants(term: Any) -> Iterator[Any]:
+    term = deref(term)
+    if type(term) is Struct:
+        for a in term.args:
+            yield from _constants(a)
+    elif type(term) is not Var:
+        yield term
 
 
 def eliminate_actions(task: Any, start: int, path: list[int], reached: Any) -> list[int]:
