@@ -28,6 +28,7 @@ FEED_TIME = 1.0
 POS_TOL = 0.002         # m: presence sensors' position tolerance
 ANG_TOL = 0.05          # rad
 GRASP_FRACTION = 0.6    # fingertips close this far up a part's height
+FINGER_PROBE_RADIUS = 0.004   # m: what the empty fingers' descent meets (kb/product_checks.kb)
 TOOL_SEAT_Z = 0.02      # fingertip height when a tool sits in its place
 FLAW_SPREAD = 0.0015    # m: a flaw lies within this radius of its seat's contact point
 TABLE_FRICTION = 4.0    # m/s^2: deceleration of a part sliding on the table (mu g)

@@ -19,6 +19,7 @@ import pymunk
 from .bodies import (
     CAT_PART,
     FEED_TIME,
+    FINGER_PROBE_RADIUS,
     FLAW_SPREAD,
     GRASP_FRACTION,
     GRIP_TIME,
@@ -120,7 +121,7 @@ class ElementaryOps:
                 exclude.add(under.name)
             else:
                 z_goal = 0.01
-            probe = [pymunk.Circle(w.flange, 0.004)]
+            probe = [pymunk.Circle(w.flange, FINGER_PROBE_RADIUS)]
         blockers = [b for b in tg.overlapping(probe, exclude)
                     if (b.top if isinstance(b, Obj) else b.height) > z_goal - (w.grasp_drop if w.held else 0.0) + 1e-6]
         obstacle_z = None

@@ -211,3 +211,98 @@ def test_a_bad_kb_is_never_remembered_and_a_corrupt_mark_is_not_trusted(tmp_path
     monkeypatch.setattr(pc, "problems", lambda e: calls.append(1) or [])
     load_engine(base=files)
     assert calls == [1]
+
+
+# --- the mistakes of a product written from the tutorial: a broken copy of the
+# shipped gear-box (its product and problem renamed, so that it loads beside it)
+def gearbox_copy() -> str:
+    import re
+    text = (KB_DIR / "products" / "gearbox.kb").read_text()
+    text = text[text.index("% --- the product ---"):]
+    text = re.sub(r"\bgearbox\b", "gbx", text)
+    return re.sub(r"\b(hs1|sh1|sh2|gr1|gr2|cv1|sc[1-4])\b", r"x_\1", text)
+
+
+def line_of(text: str, fragment: str) -> int:
+    return next(i for i, ln in enumerate(text.splitlines(), 1) if fragment in ln)
+
+
+def broken(name: str) -> tuple[str, str, str]:
+    """(file text, a fragment of the line named, the message) of one mistake."""
+    import re
+    g = gearbox_copy()
+    if name == "part type typo":
+        return (g.replace("mate(gbx, x_gr1, pinion,", "mate(gbx, x_gr1, pinon,"), "mate(gbx, x_gr1, pinon,",
+                "component x_gr1 of product gbx has part type pinon, which no part_tool/2, part_feeder/2, "
+                "pallet_holds/2, pallet_stock/4 or part_type frame declares")
+    if name == "no stock":
+        return (re.sub(r"pallet_stock\(gbx, pal_3, pn_o\d, pinion\)\.\n", "", g), "mate(gbx, x_gr1, pinion,",
+                "component x_gr1 of product gbx is a pinion, but problem gbx has no pinion in stock "
+                "(pallet_stock/4) and no feeder supplies one")
+    if name == "no gripper":
+        return (re.sub(r"\bscrew\b", "bolt", g) + "part_tool(bolt, gp_9).\npallet_holds(pal_4, bolt).\n",
+                "part_tool(bolt, gp_9)", "part type bolt is handled by gp_9, which is not a gripper of the cell")
+    if name == "asymmetric contacts":
+        return (g.replace("component_contacts(x_gr2, [x_sh2, x_gr1]).", "component_contacts(x_gr2, [x_sh2])."),
+                "component_contacts(x_gr1,", "x_gr1 lists x_gr2 as a contact, but the contacts of x_gr2 lack x_gr1")
+    if name == "overlapping slots":       # 4 mm from sh_o2 (shafts are 10 mm across)
+        return ("pallet_stock_slot(pal_3, sh_o4, gear_shaft, 0.030, 0.012, 0.0).\n", "sh_o4",
+                "stock slots sh_o2 and sh_o4 of pallet pal_3 are too close: their parts overlap")
+    assert name == "fingers on a spare"   # a tall peg 9 mm from a lock pin: clear of the pin, not of the fingers
+    return ("pallet_stock_slot(pal_2, peg_o6, spacer_peg, 0.03, 0.024, 0.0).\n", "peg_o6",
+            "stock slots p_o9 and peg_o6 of pallet pal_2 are too close: picking p_o9 the fingers come down on peg_o6")
+
+
+MISTAKES = ["part type typo", "no stock", "no gripper", "asymmetric contacts", "overlapping slots",
+            "fingers on a spare"]
+
+
+def test_the_gearbox_copy_itself_passes_and_plans(tmp_path, capsys):
+    path = tmp_path / "gbx.kb"
+    path.write_text(gearbox_copy())
+    assert main(["plan", "--kb", str(path), "--problem", "gbx", "--json"]) == 0
+
+
+@pytest.mark.parametrize("name", MISTAKES)
+def test_a_product_mistake_is_exit_2_from_plan_naming_file_line_before_any_planning(tmp_path, capsys, monkeypatch,
+                                                                                    name):
+    import recall.kb.planning as planning
+    text, fragment, message = broken(name)
+    path = tmp_path / "broken.kb"
+    path.write_text(text)
+    planned = []
+    monkeypatch.setattr(planning, "plan_search", lambda *a, **k: planned.append(a))
+    code = main(["plan", "--kb", str(path)])
+    err = capsys.readouterr().err
+    assert code == 2, err
+    assert f"{path}:{line_of(text, fragment)}: {message}" in err
+    assert "Traceback" not in err and not planned
+
+
+def test_the_slot_check_uses_the_simulators_constants():
+    from recall.kb.load import load_engine
+    from recall.sim.bodies import FINGER_PROBE_RADIUS, GRASP_FRACTION
+    e = load_engine()
+    assert e.once_text("finger_probe_radius(X)")["X"] == FINGER_PROBE_RADIUS
+    assert e.once_text("grasp_fraction(X)")["X"] == GRASP_FRACTION
+
+
+@pytest.mark.parametrize("a, b, clash", [
+    # two 10 mm shafts: 1 mm of clearance needed
+    ("gear_shaft, 0.0, 0.0, 0.0", "gear_shaft, 0.0115, 0.0, 0.0", False),
+    ("gear_shaft, 0.0, 0.0, 0.0", "gear_shaft, 0.0105, 0.0, 0.0", True),
+    # 50 x 10 mm boxes side by side, 12 mm apart; turned a quarter turn, the second overlaps
+    ("bar, 0.0, 0.0, 0.0", "bar, 0.0, 0.012, 0.0", False),
+    ("bar, 0.0, 0.0, 0.0", "bar, 0.0, 0.012, 1.5708", True),
+    # a shaft beside a box, 2 mm clear of its end; then 0.5 mm
+    ("bar, 0.0, 0.0, 0.0", "gear_shaft, 0.032, 0.0, 0.0", False),
+    ("bar, 0.0, 0.0, 0.0", "gear_shaft, 0.0305, 0.0, 0.0", True)])
+def test_slot_spacing_follows_the_simulators_footprints(a, b, clash):
+    found = checked(f"pallet_stock_slot(pal_9, s1, {a}).\npallet_stock_slot(pal_9, s2, {b}).\n"
+                    "part_shape(gear_shaft, circle, 0.005, 0.004).\npart_shape(bar, box, 0.05, 0.01, 0.004).\n")
+    assert bool(found) == clash, found
+    from recall.sim.geometry import footprints_overlap
+    from recall.sim.layout import PartShape, Pose
+    shapes = {"gear_shaft": PartShape("circle", (0.005,), 0.004), "bar": PartShape("box", (0.05, 0.01), 0.004)}
+    (pa, *xa), (pb, *xb) = ([v.strip() for v in s.split(",")] for s in (a, b))
+    assert footprints_overlap(Pose(*map(float, xa)), shapes[pa], Pose(*map(float, xb)), shapes[pb]) == clash
