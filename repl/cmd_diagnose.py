@@ -40,6 +40,7 @@ def register(subparsers: Any) -> None:
                    help="envelope file (default: beside --out as NAME_envelope.kb, else the shipped "
                         "kb/diagnosis_envelope.kb)")
     options.add_problem(t)
+    options.add_kb(t)
     options.add_json(t)
     t.set_defaults(func=run)
     e = sub.add_parser("eval", help="score the model on a fresh held-out campaign",
@@ -52,18 +53,23 @@ def register(subparsers: Any) -> None:
     e.add_argument("--model", metavar="FILE.kb", help="model file (default: the shipped one)")
     e.add_argument("--envelope", metavar="FILE.kb", help="envelope file (default: the shipped one)")
     options.add_problem(e)
+    options.add_kb(e)
     options.add_json(e)
     e.set_defaults(func=run)
 
 
-def cell_campaign(envelope: str | None = None, problem: str | None = None):
-    """A Campaign of a problem on the simulated cell, with a Monitor on the given envelope."""
+def cell_campaign(envelope: str | None = None, problem: str | None = None, kb_files: list[str] = ()):
+    """A Campaign of a problem on the simulated cell (the shipped kb, then
+    `kb_files`), with a Monitor on the given envelope."""
     from recall.kb.diagnosis import ENVELOPE_FILE, Campaign, Envelope, Monitor
+    from recall.kb.load import load_engine
     from recall.sim.cell import Cell
     from recall.sim.layout import CellLayout
 
     holder: dict[str, CellLayout] = {}
-    campaign = Campaign(lambda faults, seed: Cell(holder["layout"], faults, seed=seed), problem=problem)
+    engine = load_engine(list(kb_files)) if kb_files else None
+    campaign = Campaign(lambda faults, seed: Cell(holder["layout"], faults, seed=seed), engine=engine,
+                        problem=problem)
     holder["layout"] = CellLayout.from_facts(campaign.layout)
     path = Path(envelope) if envelope else ENVELOPE_FILE
     if path.exists():
@@ -110,7 +116,7 @@ def train(args: argparse.Namespace) -> int:
     writable(env_out, "the envelope file")
     command = (f"recall diagnose train --examples {args.examples} --nominal {args.nominal} "
                f"--seed {args.seed}" + (f" --problem {args.problem}" if args.problem else ""))
-    campaign, _ = cell_campaign(None, args.problem)
+    campaign, _ = cell_campaign(None, args.problem, args.kb)
     with _progress(args, "nominal runs") as p:
         bands = campaign.learn_envelope(args.nominal, args.seed, progress=p)
     env_text = envelope_kb(bands, command)
@@ -138,7 +144,7 @@ def evaluate(args: argparse.Namespace) -> int:
 
     if args.examples < 1:
         raise UsageError("--examples must be at least 1")
-    campaign, monitor = cell_campaign(args.envelope, args.problem)
+    campaign, monitor = cell_campaign(args.envelope, args.problem, args.kb)
     model = load_model(args.model) if args.model else None
     diagnoser = Diagnoser(campaign.engine, model, monitor)
     with _progress(args, "held-out campaign") as p:

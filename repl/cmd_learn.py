@@ -27,6 +27,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("learn", help="learn a recovery episode from a demonstration",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     options.add_situation(p)
+    options.add_kb(p)
     options.add_store(p)
     options.add_json(p)
     p.set_defaults(func=run)
@@ -48,7 +49,7 @@ def run(args: argparse.Namespace) -> int:
     from recall.lang import RecallError
 
     try:
-        engine, domain, situation = situation_from_file(args.situation, args.id)
+        engine, domain, situation = situation_from_file(args.situation, args.id, args.kb)
     except (RecallError, OperatorError, PlanningError, OSError) as exc:
         print(f"recall learn: {exc}", file=sys.stderr)
         return 2

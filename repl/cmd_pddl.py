@@ -47,7 +47,7 @@ def run(args: argparse.Namespace) -> int:
                 print("recall pddl: --situation exports ADL only (the recovery goal is quantified)",
                       file=sys.stderr)
                 return 2
-            engine, _domain, situation = situation_from_file(args.situation)
+            engine, _domain, situation = situation_from_file(args.situation, kb_files=args.kb)
             dom, prob = write_recovery_pddl(engine, situation, args.outdir)
             problem = None
         else:

@@ -44,6 +44,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("recover", help="plan a recovery from a stored episode",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     options.add_situation(p)
+    options.add_kb(p)
     options.add_store(p)
     p.add_argument("--unguided", action="store_true", help="the complete search alone: no skeleton")
     options.add_order(p)
@@ -79,7 +80,7 @@ def run(args: argparse.Namespace) -> int:
         print("recall recover: --budget must be at least 1", file=sys.stderr)
         return exitcodes.USAGE
     try:
-        engine, domain, situation = situation_from_file(args.situation, args.id)
+        engine, domain, situation = situation_from_file(args.situation, args.id, args.kb)
     except (RecallError, OSError) as exc:
         print(f"recall recover: {exc}", file=sys.stderr)
         return exitcodes.USAGE

@@ -33,10 +33,12 @@ def episode_engine(extra: list[str] = ()) -> Engine:
     return load_engine(list(extra), knowledge=EPISODE_KB)
 
 
-def situation_from_file(path: str, sid: str | None = None) -> tuple[Engine, Domain, Situation]:
-    """The episode engine with the facts of the situation file at `path`
+def situation_from_file(path: str, sid: str | None = None,
+                        kb_files: list[str] = ()) -> tuple[Engine, Domain, Situation]:
+    """The episode engine (with the user's `kb_files` after the shipped kb:
+    a product of one's own) with the facts of the situation file at `path`
     (read as data, never run: kb.load.load_situation) and the situation `sid`."""
-    engine = episode_engine()
+    engine = episode_engine(list(kb_files))
     load_situation(engine, path)
     domain = domain_for(engine)
     domain.disk_cache = True          # an engine of files only: its ground tasks may be kept

@@ -31,3 +31,99 @@ def test_sim_reads_an_extra_kb_file(tmp_path, capsys):
 def test_diagnose_eval_names_an_unknown_problem(capsys):
     assert main(["diagnose", "eval", "--problem", "nope", "--examples", "1"]) == 2
     assert "unknown problem 'nope'" in capsys.readouterr().err
+
+
+# --- learn, recover and diagnose take --kb: a product of one's own (a copy of
+# the gear-box, renamed so that it loads beside the shipped one)
+def own_product(tmp_path) -> list[str]:
+    import re
+
+    from recall.kb import KB_DIR
+
+    def rename(text: str) -> str:
+        text = re.sub(r"\bgearbox\b", "gbx", text)
+        return re.sub(r"\b(hs1|sh1|sh2|gr1|gr2|cv1|sc[1-4])\b", r"x_\1", text)
+    product = (KB_DIR / "products" / "gearbox.kb").read_text()
+    layout = (KB_DIR / "products" / "gearbox_layout.kb").read_text().splitlines()
+    (tmp_path / "gbx.kb").write_text(rename(product[product.index("% --- the product ---"):]))
+    (tmp_path / "gbx_layout.kb").write_text(rename("\n".join(ln for ln in layout if "(gearbox," in ln) + "\n"))
+    return ["--kb", str(tmp_path / "gbx.kb"), "--kb", str(tmp_path / "gbx_layout.kb")]
+
+
+OWN_SITUATION = """\
+failure_situation(gbx_pinion, gbx,
+    defective_assembly(pn_o1, x_gr1, gbx, fix_1),
+    assemble(scara, gp_2, sg_o1, x_gr2, spur_gear, gbx, fix_1)).
+plan_before_failure(gbx_pinion, gbx, [
+    feed_part(feeder_hs, obj_1, housing),
+    set_fixture_for_product(fix_1, gbx),
+    feed_pallet(pal_3, pal_sys),
+    get_tool(scara, gp_1, tp_1),
+    pick_part_from_feeder(scara, gp_1, obj_1, housing, feeder_hs),
+    assemble(scara, gp_1, obj_1, x_hs1, housing, gbx, fix_1),
+    store_tool(scara, gp_1, tp_1),
+    get_tool(scara, gp_2, tp_2),
+    pick_part_from_pallet(scara, gp_2, sh_o1, gear_shaft, pal_3, pal_sys),
+    assemble(scara, gp_2, sh_o1, x_sh1, gear_shaft, gbx, fix_1),
+    pick_part_from_pallet(scara, gp_2, pn_o1, pinion, pal_3, pal_sys),
+    assemble(scara, gp_2, pn_o1, x_gr1, pinion, gbx, fix_1),
+    pick_part_from_pallet(scara, gp_2, sh_o2, gear_shaft, pal_3, pal_sys),
+    assemble(scara, gp_2, sh_o2, x_sh2, gear_shaft, gbx, fix_1),
+    pick_part_from_pallet(scara, gp_2, sg_o1, spur_gear, pal_3, pal_sys)
+]).
+recovery_demonstration(gbx_pinion, [
+    place_part_in_pallet(scara, gp_2, sg_o1, spur_gear, pal_3, pal_sys),
+    disassemble(scara, gp_2, pn_o1, x_gr1, pinion, gbx, fix_1),
+    putdown_object(scara, gp_2, pn_o1),
+    pick_part_from_pallet(scara, gp_2, pn_o2, pinion, pal_3, pal_sys),
+    assemble(scara, gp_2, pn_o2, x_gr1, pinion, gbx, fix_1),
+    pick_part_from_pallet(scara, gp_2, sg_o1, spur_gear, pal_3, pal_sys),
+    assemble(scara, gp_2, sg_o1, x_gr2, spur_gear, gbx, fix_1)
+]).
+"""
+
+
+def test_learn_and_recover_a_situation_of_a_product_given_by_kb(tmp_path, capsys):
+    kb = own_product(tmp_path)
+    situation = tmp_path / "gbx_pinion.kb"
+    situation.write_text(OWN_SITUATION)
+    store = ["--store", str(tmp_path / "s.sqlite")]
+    # without its kb the product is unknown: the situation names a problem no file defines
+    assert main(["learn", str(situation)] + store) != 0
+    capsys.readouterr()
+    assert main(["learn", str(situation), "--json"] + kb + store) == 0
+    assert json.loads(capsys.readouterr().out)["episode"] == 1
+    assert main(["recover", str(situation), "--json", "--require-episode"] + kb + store) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert data["valid"] and data["episode"] == 1 and data["plan"][-1].startswith("assemble(scara,gp_2,sg_o1,x_gr2")
+
+
+def test_diagnose_eval_runs_a_product_given_by_kb(tmp_path, capsys):
+    kb = own_product(tmp_path)
+    assert main(["diagnose", "eval", "--problem", "gbx", "--examples", "2", "--json"]) == 2
+    assert "unknown problem 'gbx'" in capsys.readouterr().err
+    assert main(["diagnose", "eval", "--problem", "gbx", "--examples", "2", "--json"] + kb) == 0
+    assert json.loads(capsys.readouterr().out)["examples"] == 2
+
+
+def test_a_bad_kb_path_is_exit_2_for_learn_recover_and_diagnose(tmp_path, capsys):
+    situation = tmp_path / "gbx_pinion.kb"
+    situation.write_text(OWN_SITUATION)
+    missing = str(tmp_path / "nowhere.kb")
+    store = tmp_path / "s.sqlite"
+    for cmd in (["learn", str(situation), "--store", str(store)], ["recover", str(situation), "--store", str(store)],
+                ["diagnose", "eval", "--examples", "1"], ["diagnose", "train", "--examples", "10",
+                                                          "--out", str(tmp_path / "m.kb")]):
+        assert main(cmd + ["--kb", missing]) == 2, cmd
+        err = capsys.readouterr().err
+        assert "nowhere.kb" in err and "Traceback" not in err
+    assert not store.exists() and not (tmp_path / "m.kb").exists()
+
+
+def test_pddl_of_a_situation_reads_the_kb_too(tmp_path, capsys):
+    kb = own_product(tmp_path)
+    situation = tmp_path / "gbx_pinion.kb"
+    situation.write_text(OWN_SITUATION)
+    out = tmp_path / "pddl"
+    assert main(["pddl", str(out), "--situation", str(situation)] + kb) == 0
+    assert "x_gr2" in (out / "problem.pddl").read_text()
