@@ -15,6 +15,12 @@
 Everything printed is computed by the run. The episode store is a temporary
 file unless --store is given. With --json the story is not printed: one
 JSON object of what the run computed is (see docs/cli.md for its keys).
+
+--list-files runs nothing: it prints the absolute paths of the shipped
+product, demonstration and situation files inside the installed package,
+one per line (with --json, {products, demonstrations, situations}), for the
+commands that take a file: `recall learn "$(recall demo --list-files | grep
+fig4_defective_sp1)"`.
 """
 from __future__ import annotations
 
@@ -44,8 +50,19 @@ def register(sub: argparse._SubParsersAction) -> None:
     options.add_store(p, temporary=True)
     p.add_argument("--render", metavar="FILE.png", help="save a picture of the cell at the Fig. 4 failure")
     options.add_seed(p, 1)
+    p.add_argument("--list-files", action="store_true",
+                   help="print the shipped product, demonstration and situation files' paths and exit")
     options.add_json(p)
     p.set_defaults(func=run)
+
+
+SHIPPED_DIRS = ("products", "demonstrations", "situations")
+
+
+def shipped_files() -> dict[str, list[str]]:
+    """The absolute paths of the shipped .kb files of each of SHIPPED_DIRS."""
+    from recall.kb import KB_DIR
+    return {d: sorted(str(p.resolve()) for p in (KB_DIR / d).glob("*.kb")) for d in SHIPPED_DIRS}
 
 
 def situation_runs() -> list[tuple[str, list[Any], str]]:
@@ -102,6 +119,11 @@ class _Recorder:
 def run(args: argparse.Namespace) -> int:
 
     from recall.lang import RecallError
+
+    if args.list_files:
+        files = shipped_files()
+        print(json.dumps(files, indent=2) if args.json else "\n".join(f for d in SHIPPED_DIRS for f in files[d]))
+        return exitcodes.OK
 
     from .cell_wiring import UsageError, store_location
     from .output_paths import writable

@@ -1,12 +1,21 @@
 """`recall learn SITUATION.kb`: learn a recovery episode from a demonstration.
 
-The situation file holds failure_situation/4, plan_before_failure/3 and
-recovery_demonstration/2 (DESIGN.md §5). The demonstration is validated
-first -- an invalid one is rejected with its first failing step and unmet
-condition, and nothing is stored -- then generalized, abstracted, given
-features and clustered, stored, and printed in the layout of the paper's
-Fig. 7; --json prints {key, skeleton, episode}: the generalized (failed
-operation, diagnosis), the abstract skeleton and the stored episode's id.
+The situation file holds facts only, read as data, never run:
+
+    failure_situation(Id, Problem, Diagnosis, FailedOp).
+    plan_before_failure(Id, Problem, [Op, ...]).   % the plan up to FailedOp
+    recovery_demonstration(Id, [Op, ...]).         % the expert's recovery
+    failure_observation(Id, Delete, Add).          % optional: beyond the diagnosis
+
+(`recall demo --list-files` lists the shipped situation files; section 12
+of docs/new_product.md in the source tree says how to write one.)
+
+The demonstration is validated first -- an invalid one is rejected with its
+first failing step and unmet condition, and nothing is stored -- then
+generalized, abstracted, given features and clustered, stored, and printed
+in the layout of the paper's Fig. 7; --json prints {key, skeleton,
+episode}: the generalized (failed operation, diagnosis), the abstract
+skeleton and the stored episode's id.
 """
 from __future__ import annotations
 

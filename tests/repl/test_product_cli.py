@@ -127,3 +127,28 @@ def test_pddl_of_a_situation_reads_the_kb_too(tmp_path, capsys):
     out = tmp_path / "pddl"
     assert main(["pddl", str(out), "--situation", str(situation)] + kb) == 0
     assert "x_gr2" in (out / "problem.pddl").read_text()
+
+
+def test_demo_list_files_names_the_shipped_files_and_runs_nothing(tmp_path, capsys, monkeypatch):
+    from pathlib import Path
+
+    import recall.repl.cmd_demo as cmd_demo
+    monkeypatch.setattr(cmd_demo, "_demo", lambda *a, **k: 1 / 0)
+    assert main(["demo", "--list-files"]) == 0
+    paths = capsys.readouterr().out.split()
+    assert all(Path(p).is_absolute() and Path(p).is_file() for p in paths)
+    names = {Path(p).parent.name + "/" + Path(p).name for p in paths}
+    assert {"situations/fig4_defective_sp1.kb", "demonstrations/gearbox.kb", "products/gearbox_layout.kb"} <= names
+    assert main(["demo", "--list-files", "--json"]) == 0
+    data = json.loads(capsys.readouterr().out)
+    assert set(data) == {"products", "demonstrations", "situations"} and sorted(sum(data.values(), [])) == sorted(paths)
+    fig4 = next(p for p in paths if p.endswith("fig4_defective_sp1.kb"))
+    assert main(["learn", fig4, "--store", str(tmp_path / "s.sqlite"), "--json"]) == 0
+
+
+def test_learn_help_points_at_shipped_docs_only(capsys):
+    import pytest
+    with pytest.raises(SystemExit):
+        main(["learn", "--help"])
+    out = capsys.readouterr().out
+    assert "DESIGN.md" not in out and "failure_situation(Id, Problem, Diagnosis, FailedOp)." in out
