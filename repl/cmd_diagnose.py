@@ -61,8 +61,8 @@ def register(subparsers: Any) -> None:
 def cell_campaign(envelope: str | None = None, problem: str | None = None, kb_files: list[str] = ()):
     """A Campaign of a problem on the simulated cell (the shipped kb, then
     `kb_files`), with a Monitor on the given envelope."""
+    from recall.kb import load_engine
     from recall.kb.diagnosis import ENVELOPE_FILE, Campaign, Envelope, Monitor
-    from recall.kb.load import load_engine
     from recall.sim.cell import Cell
     from recall.sim.layout import CellLayout
 
