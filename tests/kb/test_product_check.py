@@ -306,3 +306,20 @@ def test_slot_spacing_follows_the_simulators_footprints(a, b, clash):
     shapes = {"gear_shaft": PartShape("circle", (0.005,), 0.004), "bar": PartShape("box", (0.05, 0.01), 0.004)}
     (pa, *xa), (pb, *xb) = ([v.strip() for v in s.split(",")] for s in (a, b))
     assert footprints_overlap(Pose(*map(float, xa)), shapes[pa], Pose(*map(float, xb)), shapes[pb]) == clash
+
+
+def test_a_part_type_no_gripper_handles_and_jaws_of_a_gripper_the_cell_lacks():
+    found = checked("pallet_holds(pal_2, widget_pin).\n"
+                    "pallet_stock(cranfield, pal_2, wp_o1, widget_pin).\n"
+                    "mate(cranfield, wp1, widget_pin, pose(0.0, 0.0, 0.0, 0.0), [], []).\n"
+                    "tool_grasps(gp_9, lock_pin).\n")
+    assert "product.kb:3: component wp1 of product cranfield is a widget_pin, but no gripper handles " \
+           "widget_pin (part_tool/2)" in found
+    assert "product.kb:4: tool_grasps names gp_9, which is not a gripper of the cell (gripper/1)" in found
+
+
+def test_a_contact_whose_partner_has_no_contacts_at_all():
+    found = checked("mate(cranfield, wq1, side_plate, pose(0.0, 0.0, 0.0, 0.0), [], []).\n"
+                    "component_contacts(sp1, [wq1]).\n")
+    assert any("product.kb:2: sp1 lists wq1 as a contact, but wq1 has no component_contacts/2 fact" in p
+               for p in found), found
