@@ -27,9 +27,18 @@ class UsageError(RecallError):
 
 def store_location(arg: str | None) -> Path:
     """The episode store's path (--store, $RECALL_STORE, the per-user one),
-    checked: an existing file must be a store, a new one must be creatable."""
-    from recall.kb.episodes import store_path
-    p = store_path(arg)
+    checked before anything is opened: not empty, not a device, FIFO or
+    socket, not the command's own stdout; an existing file must be a store,
+    a new one must be creatable."""
+    from recall.kb.episodes import StoreError, store_path
+    from recall.kb.episodes.store_faults import not_a_store_file
+    try:
+        p = store_path(arg)
+    except StoreError as e:
+        raise UsageError(str(e)) from None
+    unusable = not_a_store_file(p)
+    if unusable:
+        raise UsageError(f"--store {p}: {unusable}")
     if p.is_dir():
         raise UsageError(f"--store {p}: is a directory")
     if p.exists():

@@ -71,7 +71,7 @@ def run(args: argparse.Namespace) -> int:
         if args.operator == "ask":
             raise UsageError("--operator ask is for one product (recall supervise); a campaign needs "
                              "planner, none, scripted or a demonstration file")
-        store_path = store_location(args.store) if args.store else \
+        store_path = store_location(args.store) if args.store is not None else \
             Path(tempfile.mkdtemp(prefix="recall-campaign-")) / "episodes.sqlite"
         operator = demonstrator_for(args.operator, False)
         wiring = CellWiring(args.kb)

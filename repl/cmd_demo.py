@@ -110,7 +110,7 @@ def run(args: argparse.Namespace) -> int:
     try:
         if args.render:
             writable(args.render, "--render", (".png",))
-        store_path = store_location(args.store) if args.store else \
+        store_path = store_location(args.store) if args.store is not None else \
             Path(tempfile.mkdtemp(prefix="recall-demo-")) / "episodes.sqlite"
         return _demo(args, console, store_path)
     except (UsageError, RecallError, OSError) as exc:

@@ -10,7 +10,7 @@ from typing import Any
 from recall.kb.episodes.learning import EPISODE_KB, Episode, episode_from_stored, learn
 from recall.kb.episodes.recovery import DEFAULT_BUDGET, DEFAULT_ORDER, RecoveryResult, no_recovery, plan_recovery
 from recall.kb.episodes.situations import Situation, build_situation, goal_of
-from recall.kb.episodes.store import EpisodeStore, default_store_path
+from recall.kb.episodes.store import EpisodeStore, StoreError, default_store_path
 from recall.kb.load import SITUATION_FACTS, load_engine
 from recall.kb.planning.planner import Domain, domain_for
 from recall.lang import Engine, RecallError, writeq
@@ -21,8 +21,12 @@ class NoEpisode(RecallError):
 
 
 def store_path(arg: str | None) -> Path:
-    """--store, else $RECALL_STORE, else the per-user data directory."""
-    if arg:
+    """--store, else $RECALL_STORE, else the per-user data directory. An
+    empty --store is refused (StoreError), not taken for the default; an
+    empty $RECALL_STORE is taken as unset."""
+    if arg is not None:
+        if arg == "":
+            raise StoreError("--store '': an empty path names no episode store")
         return Path(arg)
     env = os.environ.get("RECALL_STORE")
     return Path(env) if env else default_store_path()

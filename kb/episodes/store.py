@@ -18,6 +18,19 @@ corrupt or truncated, read-only, immutable, full, locked by whom), found by
 store locked by a writer is waited for a bounded time
 (`$RECALL_STORE_TIMEOUT` seconds, default 10), then the error names the
 process that holds the lock.
+
+The schema is versioned by SQLite's `PRAGMA user_version` (SCHEMA_VERSION).
+A new store gets it in the transaction that creates its table. A store
+made before the version was kept (user_version 0, an `episodes` table with
+recall's columns) is version 1: it is migrated in place, the first time it
+is opened for writing, by setting user_version to 1 (nothing else
+changes); opened for reading only it is read as it is. A store of a newer
+version is refused by name. An existing file is checked through a
+read-only connection (or an immutable one, which creates no -wal/-shm
+files) before anything that changes it -- WAL mode, the schema, the
+version -- so a file that is refused is left byte for byte as it was.
+Device files, FIFOs, sockets and the command's own standard streams are
+refused before anything is opened.
 """
 from __future__ import annotations
 
@@ -53,10 +66,14 @@ CREATE TABLE IF NOT EXISTS episodes (
 CREATE INDEX IF NOT EXISTS episodes_key
     ON episodes (fop_name, fop_arity, fdg_name, fdg_arity);
 """
+SCHEMA_VERSION = 1         # PRAGMA user_version of the stores this recall makes and reads
 COLUMNS = {"id", "fop_name", "fop_arity", "fdg_name", "fdg_arity", "specificity", "term", "source", "created"}
 
 DEFAULT_TIMEOUT = 10.0      # seconds to wait for a store another process has locked
 _POLL = 0.05                # SQLite's own busy wait per attempt; the loop here bounds the total
+# an episode's columns, its texts as bytes: one damaged text is then one
+# unreadable episode (skipped), not a failed query
+_FIELDS = "id, CAST(term AS BLOB), CAST(source AS BLOB)"
 _TELL_AFTER = 0.5           # a wait longer than this is said on stderr (who holds the lock)
 
 T = TypeVar("T")
@@ -64,6 +81,11 @@ T = TypeVar("T")
 
 class StoreError(RecallError):
     """The store cannot be opened, read or written (the message says which file and why)."""
+
+
+class NotAStore(StoreError):
+    """The file is a database, but not an episode store this recall can use
+    (another schema, or a newer version of this one)."""
 
 
 @dataclass
@@ -123,11 +145,17 @@ class EpisodeStore:
 
     def __init__(self, path: str | os.PathLike | None = None, *, readonly: bool = False,
                  timeout: float | None = None) -> None:
+        if path is not None and os.fspath(path) == "":
+            raise StoreError("an empty path names no episode store")
         self.path = Path(path) if path is not None else default_store_path()
         self.timeout = default_timeout() if timeout is None else timeout
         self.readonly = readonly
         self.cannot_write = f"{self.path}: the episode store was opened for reading only"
         self.conn: sqlite3.Connection | None = None
+        self._skipped: set[int] = set()     # unreadable episodes already warned of
+        unusable = store_faults.not_a_store_file(self.path)
+        if unusable:
+            raise StoreError(f"{self.path}: {unusable}")
         if self.path.is_dir():
             raise StoreError(f"{self.path}: is a directory, not an episode store file")
         existed = self.path.exists() and self.path.stat().st_size > 0
@@ -152,6 +180,8 @@ class EpisodeStore:
             if short:
                 raise StoreError(f"{self.path}: the episode store is corrupt (truncated: {short}); "
                                  f"{store_faults.MOVE_ASIDE}")
+            if not self.readonly:
+                self._check_before_writing()
         if not self.readonly:
             try:
                 self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -186,12 +216,54 @@ class EpisodeStore:
         except sqlite3.Error as exc:
             raise self._error(exc) from None
 
+    def _check_before_writing(self) -> None:
+        """An existing file, checked read-only before the writing connection
+        changes anything (WAL mode, the schema, the version): a foreign
+        database or a store of a newer version is refused as it is. A file
+        in WAL mode without its -wal file is read as immutable, since a
+        read-only connection would leave -wal and -shm files beside it."""
+        immutable = store_faults.in_wal_mode(self.path) and not Path(f"{self.path}-wal").exists()
+        try:
+            self._connect("ro", immutable=immutable)
+            self._guarded(lambda: self._check_schema(allow_empty=True))
+        except NotAStore:
+            raise
+        except StoreError as exc:
+            # not readable this way (a permission, a lock, a -wal file that
+            # appeared meanwhile): the writing connection says what is wrong
+            log.debug("%s: read-only check skipped: %s", self.path, exc)
+        finally:
+            self.close()
+
     def _prepare_for_writing(self) -> None:
         assert self.conn is not None
+        self._check_schema(allow_empty=True)        # again: the file may have been made meanwhile
         self.conn.execute("PRAGMA journal_mode=WAL")
         self.conn.execute("PRAGMA synchronous=NORMAL")
-        self._check_schema(allow_empty=True)
-        self.conn.executescript(SCHEMA)
+        if self._version() == SCHEMA_VERSION:
+            return
+        # a new store, or one made before the version was kept (its table and
+        # columns checked above): made version 1 in place, in one transaction
+        cur = self.conn.cursor()
+        cur.execute("BEGIN IMMEDIATE")
+        try:
+            self._check_schema(allow_empty=True)
+            for statement in SCHEMA.split(";"):
+                if statement.strip():
+                    cur.execute(statement)
+            cur.execute(f"PRAGMA user_version={SCHEMA_VERSION}")
+            cur.execute("COMMIT")
+        except BaseException:
+            if self.conn.in_transaction:
+                try:
+                    cur.execute("ROLLBACK")
+                except sqlite3.Error:
+                    pass
+            raise
+
+    def _version(self) -> int:
+        assert self.conn is not None
+        return self.conn.execute("PRAGMA user_version").fetchone()[0]
 
     def _open_for_reading(self) -> None:
         """Read-only: through SQLite's shared memory where it can be made,
@@ -216,16 +288,22 @@ class EpisodeStore:
             return False
 
     def _check_schema(self, allow_empty: bool = False) -> None:
-        assert self.conn is not None
+        """The file is an episode store of a version this recall reads (or,
+        with `allow_empty`, an empty database to make one in)."""
+        version = self._version()
+        if version > SCHEMA_VERSION:
+            raise NotAStore(f"{self.path}: the episode store has schema version {version}, newer than "
+                             f"version {SCHEMA_VERSION} that this recall reads and writes (made by a newer "
+                             f"recall): use that recall, or another --store")
         tables = {r[0] for r in self.conn.execute("SELECT name FROM sqlite_master WHERE type='table'")}
         if "episodes" not in tables:
-            if allow_empty and not (tables - {"sqlite_sequence"}):
+            if allow_empty and version == 0 and not (tables - {"sqlite_sequence"}):
                 return
-            raise StoreError(f"{self.path}: a SQLite database, but not an episode store "
+            raise NotAStore(f"{self.path}: a SQLite database, but not an episode store "
                              f"(no episodes table)")
         columns = {r[1] for r in self.conn.execute("PRAGMA table_info(episodes)")}
         if not COLUMNS <= columns:
-            raise StoreError(f"{self.path}: not an episode store: the episodes table lacks "
+            raise NotAStore(f"{self.path}: not an episode store: the episodes table lacks "
                              f"{', '.join(sorted(COLUMNS - columns))}")
 
     def close(self) -> None:
@@ -328,24 +406,36 @@ class EpisodeStore:
         return self._rows("SELECT COUNT(*) FROM episodes")[0][0]
 
     def all(self) -> Iterator[StoredEpisode]:
-        for row in self._rows("SELECT id, term, source FROM episodes ORDER BY id"):
-            yield self._decode(*row)
+        """Every readable episode, oldest first (an unreadable one is skipped
+        with a warning)."""
+        yield from self._readable(self._rows(f"SELECT {_FIELDS} FROM episodes ORDER BY id"))
 
     def get(self, id_: int) -> StoredEpisode | None:
-        """The episode with this id, or None."""
-        rows = self._rows("SELECT id, term, source FROM episodes WHERE id=?", (id_,))
+        """The episode with this id, or None (StoreError when it is unreadable)."""
+        rows = self._rows(f"SELECT {_FIELDS} FROM episodes WHERE id=?", (id_,))
         return self._decode(*rows[0]) if rows else None
+
+    def _readable(self, rows: list[tuple]) -> Iterator[StoredEpisode]:
+        """The episodes of `rows`; one that cannot be read (a damaged or
+        foreign row) is skipped with a warning, once per store and episode,
+        so that one bad row does not cost the others."""
+        for row in rows:
+            try:
+                yield self._decode(*row)
+            except StoreError as exc:
+                if row[0] not in self._skipped:
+                    self._skipped.add(row[0])
+                    log.warning("%s; skipped", exc)
 
     def candidates(self, fop: Any, fdg: Any) -> Iterator[StoredEpisode]:
         """Episodes whose key has the functors of (fop, fdg), most specific first."""
         fop_name, fop_arity = functor_key(fop)
         fdg_name, fdg_arity = functor_key(fdg)
         rows = self._rows(
-            "SELECT id, term, source FROM episodes WHERE fop_name=? AND fop_arity=? AND fdg_name=?"
+            f"SELECT {_FIELDS} FROM episodes WHERE fop_name=? AND fop_arity=? AND fdg_name=?"
             " AND fdg_arity=? ORDER BY specificity DESC, id DESC",
             (fop_name, fop_arity, fdg_name, fdg_arity))
-        for row in rows:
-            yield self._decode(*row)
+        yield from self._readable(rows)
 
     def matching(self, engine: Engine, fop: Any, fdg: Any, limit: int | None = None) -> list[StoredEpisode]:
         """The stored episodes whose key unifies with (fop, fdg), most specific
@@ -378,6 +468,11 @@ class EpisodeStore:
 
     def _decode(self, id_: int, text: Any, source: Any) -> StoredEpisode:
         where = f"{self.path}: the episode store is corrupt: episode {id_} is unreadable"
+        try:
+            text = text.decode("utf-8") if isinstance(text, bytes) else text
+            source = source.decode("utf-8") if isinstance(source, bytes) else source
+        except UnicodeDecodeError:
+            raise StoreError(f"{where}: its text is not UTF-8") from None
         if not isinstance(text, str):
             raise StoreError(f"{where}: its term is not text")
         try:

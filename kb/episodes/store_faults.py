@@ -13,6 +13,7 @@ import errno
 import fcntl
 import os
 import sqlite3
+import stat
 import struct
 from pathlib import Path
 
@@ -23,6 +24,50 @@ PENDING_BYTE = 0x40000000           # SQLite's lock bytes in the database file .
 LOCK_RANGE = 512
 WAL_LOCKS = (120, 121, 122)         # ... and in the -shm file: write, checkpoint, recovery
 MOVE_ASIDE = "move it aside (the next `recall learn` then starts a new store)"
+
+
+STD_STREAMS = ((0, "standard input"), (1, "standard output"), (2, "standard error"))
+
+
+def not_a_store_file(path: str | os.PathLike) -> str | None:
+    """Why `path` cannot be an episode store file, found without opening it:
+    an empty path, a device, a FIFO or a socket (`/dev/null`, `/dev/tty`, a
+    named pipe: SQLite would hang on one, or leave journals beside it), or
+    the file the command's own standard input, output or error is
+    (`/dev/stdout`, `/proc/self/fd/1`, the file stdout is redirected to).
+    None for a regular file, a directory (said elsewhere) or a path that does
+    not exist yet."""
+    text = os.fspath(path)
+    if text == "":
+        return "an empty path names no episode store"
+    try:
+        st = os.stat(text)                  # follows links; never blocks, even on a FIFO
+    except OSError:
+        return None
+    mode = st.st_mode
+    what = ("a FIFO (named pipe)" if stat.S_ISFIFO(mode) else "a character device" if stat.S_ISCHR(mode)
+            else "a block device" if stat.S_ISBLK(mode) else "a socket" if stat.S_ISSOCK(mode) else None)
+    if what:
+        return f"is {what}, not an episode store file"
+    if stat.S_ISREG(mode):
+        for fd, name in STD_STREAMS:
+            try:
+                other = os.fstat(fd)
+            except OSError:
+                continue
+            if (other.st_dev, other.st_ino) == (st.st_dev, st.st_ino):
+                return f"is this command's {name}, not an episode store file"
+    return None
+
+
+def in_wal_mode(path: Path) -> bool:
+    """The database header says write-ahead-log mode (file format versions 2)."""
+    try:
+        with open(path, "rb") as f:
+            header = f.read(20)
+    except OSError:
+        return False
+    return header.startswith(MAGIC) and header[18:20] == b"\x02\x02"
 
 
 def not_a_database(path: Path) -> str | None:

@@ -1,6 +1,7 @@
 """The episode store: retrieval by unification, most specific first; crash safety."""
 import contextlib
 import os
+import re
 import shutil
 import signal
 import subprocess
@@ -419,3 +420,125 @@ def test_a_full_file_system_is_said_and_the_stored_episodes_survive(tmp_path):
         assert stored > 10
         with EpisodeStore(path, readonly=True) as s:
             assert s.count() == stored
+
+
+# -- the schema's version; files that are not store files (issue 28, item 5) --
+
+def _foreign(path, wal=False):
+    import sqlite3
+    with sqlite3.connect(path) as c:
+        c.execute("CREATE TABLE customers (name TEXT)")
+        c.execute("INSERT INTO customers VALUES ('ada')")
+        if wal:
+            c.execute("PRAGMA journal_mode=WAL")
+    c.close()
+    for side in ("-wal", "-shm"):
+        assert not Path(f"{path}{side}").exists()
+    return path.read_bytes()
+
+
+def _user_version(path):
+    import sqlite3
+    c = sqlite3.connect(f"file:{path}?mode=ro&immutable=1", uri=True)
+    try:
+        return c.execute("PRAGMA user_version").fetchone()[0]
+    finally:
+        c.close()
+
+
+def _side_files(path):
+    return [p.name for p in path.parent.iterdir() if p.name != path.name and p.name.startswith(path.name)]
+
+
+@pytest.mark.parametrize("wal", [False, True])
+@pytest.mark.parametrize("readonly", [False, True])
+def test_a_foreign_sqlite_database_is_refused_byte_for_byte_untouched(tmp_path, wal, readonly):
+    path = tmp_path / "other.sqlite"
+    before = _foreign(path, wal)
+    with pytest.raises(StoreError, match="not an episode store"):
+        EpisodeStore(path, readonly=readonly)
+    assert path.read_bytes() == before and _side_files(path) == []
+
+
+def test_a_new_store_has_the_schema_version(tmp_path):
+    from recall.kb.episodes.store import SCHEMA_VERSION
+    with EpisodeStore(tmp_path / "s.sqlite") as s:
+        assert s.count() == 0
+    assert SCHEMA_VERSION == 1 and _user_version(tmp_path / "s.sqlite") == 1
+
+
+def test_a_store_made_before_the_version_is_version_1_migrated_when_written(tmp_path):
+    import sqlite3
+
+    from recall.kb.episodes.store import SCHEMA
+    path = tmp_path / "old.sqlite"
+    with sqlite3.connect(path) as c:         # what recall made before the version was kept
+        c.execute("PRAGMA journal_mode=WAL")
+        c.executescript(SCHEMA)
+        c.execute("INSERT INTO episodes (fop_name, fop_arity, fdg_name, fdg_arity, specificity, term, created)"
+                  " VALUES ('f', 1, 'd', 1, 4, 'episode(f(a), d(b), [], [])', 0)")
+    c.close()
+    assert _user_version(path) == 0
+    with EpisodeStore(path, readonly=True) as s:
+        assert s.count() == 1
+    assert _user_version(path) == 0          # reading migrates nothing
+    with EpisodeStore(path) as s:
+        assert [writeq(e.fop) for e in s.all()] == ["f(a)"]
+        s.add(*episode("e(f(x), d(y), [], [])"))
+    assert _user_version(path) == 1
+    with EpisodeStore(path) as s:
+        assert s.count() == 2
+
+
+@pytest.mark.parametrize("readonly", [False, True])
+def test_a_store_of_a_newer_version_is_refused_by_name_and_left_alone(tmp_path, readonly):
+    import sqlite3
+    path = _filled(tmp_path / "new.sqlite", 3)
+    for side in ("-wal", "-shm"):
+        Path(f"{path}{side}").unlink(missing_ok=True)
+    with sqlite3.connect(path) as c:
+        c.execute("PRAGMA journal_mode=DELETE")
+        c.execute("PRAGMA user_version=7")
+    c.close()
+    before = path.read_bytes()
+    with pytest.raises(StoreError) as info:
+        EpisodeStore(path, readonly=readonly)
+    assert "schema version 7, newer than version 1" in str(info.value)
+    assert path.read_bytes() == before and _side_files(path) == []
+
+
+@pytest.mark.parametrize("make, says", [
+    (lambda d: os.mkfifo(d / "fifo") or d / "fifo", "is a FIFO (named pipe)"),
+    (lambda d: Path("/dev/null"), "is a character device"),
+    (lambda d: "", "an empty path"),
+])
+@pytest.mark.parametrize("readonly", [False, True])
+def test_devices_fifos_and_the_empty_path_are_refused_before_anything_is_opened(tmp_path, make, says, readonly):
+    path = make(tmp_path)
+    before = sorted(os.listdir(tmp_path))
+    with pytest.raises(StoreError, match=re.escape(says)):
+        EpisodeStore(path, readonly=readonly)
+    assert sorted(os.listdir(tmp_path)) == before
+    assert not any(Path(f"/dev/null{side}").exists() for side in ("-journal", "-wal", "-shm"))
+
+
+def test_one_unreadable_episode_is_skipped_with_a_warning(tmp_path, caplog):
+    import sqlite3
+    path = tmp_path / "s.sqlite"
+    with EpisodeStore(path) as s:
+        s.add(*episode("e(f(a), d(b), [one], [])"))
+        s.add(*episode("e(f(a), d(b), [two], [])"))
+        s.add(*episode("e(f(a), d(b), [three], [])"))
+    c = sqlite3.connect(path)
+    c.execute("UPDATE episodes SET term = 'episode(f(a), d(b), [' WHERE id = 2")
+    c.execute("UPDATE episodes SET term = CAST(X'ff00fe' AS TEXT) WHERE id = 3")
+    c.commit()
+    c.close()
+    with EpisodeStore(path) as s, caplog.at_level("WARNING"):
+        found = s.matching(Engine(), term("f(a)"), term("d(b)"))
+        assert [e.id for e in found] == [1] and [e.id for e in s.all()] == [1]
+        with pytest.raises(StoreError, match="episode 2 is unreadable"):
+            s.get(2)
+    said = sorted(r.getMessage() for r in caplog.records if "unreadable" in r.getMessage())
+    assert len(said) == 2 and "episode 2 is unreadable" in said[0] and "syntax error" in said[0]
+    assert "episode 3 is unreadable: its text is not UTF-8" in said[1]

@@ -228,3 +228,49 @@ def test_recall_demo_json_is_what_the_run_computed(tmp_path, capsys):
         assert all(g["recovered_by"] == "episode" and g["episode"] == 1 and g["truth"] == [r["fault_injected"]]
                    for g in r["failures"])
     assert data["store"] == str(store) and data["wall_seconds"] > 0
+
+
+@pytest.mark.parametrize("command", ["supervise", "campaign"])
+def test_a_fifo_a_device_stdout_and_the_empty_path_are_refused_as_store(tmp_path, command):
+    """Refused with exit 2 before anything is opened: a FIFO no longer hangs
+    the command (it was read for a header), /dev/null gets no journal."""
+    fifo = tmp_path / "fifo"
+    os.mkfifo(fifo)
+    extra = ["--products", "1"] if command == "campaign" else ["--operator", "none"]
+    for store, says in ((str(fifo), "is a FIFO"), ("/dev/null", "is a character device"),
+                        ("/dev/stdout", "not an episode store file"), ("", "an empty path")):
+        r = subprocess.run([sys.executable, "-m", "recall", command, *extra, "--store", store, "--json"],
+                           capture_output=True, text=True, timeout=120, cwd=tmp_path)
+        assert r.returncode == 2 and says in r.stderr and r.stdout == "", (store, r.stderr)
+    assert sorted(os.listdir(tmp_path)) == ["fifo"]
+    assert not any(Path(f"/dev/null{side}").exists() for side in ("-journal", "-wal", "-shm"))
+
+
+def test_supervise_with_stdout_redirected_to_the_store_file_is_refused(tmp_path):
+    out = tmp_path / "out.json"
+    with open(out, "w") as fh:
+        r = subprocess.run([sys.executable, "-m", "recall", "supervise", "--operator", "none", "--store", str(out),
+                            "--json"], stdout=fh, stderr=subprocess.PIPE, text=True, timeout=120)
+    assert r.returncode == 2 and "is this command's standard output" in r.stderr
+    assert out.read_bytes() == b""
+
+
+def test_one_unreadable_episode_is_skipped_and_the_run_goes_on(learned, tmp_path):
+    import shutil
+    import sqlite3
+    d, store, _ = learned
+    copy = tmp_path / "copy.sqlite"
+    shutil.copy(store, copy)
+    c = sqlite3.connect(copy)
+    c.execute("INSERT INTO episodes (fop_name, fop_arity, fdg_name, fdg_arity, specificity, term, source, created)"
+              " SELECT fop_name, fop_arity, fdg_name, fdg_arity, specificity + 99, 'episode(', source, created"
+              " FROM episodes WHERE id = 1")
+    c.commit()
+    c.close()
+    plan, fault = plan_file(d, "four_pegs")
+    r = recall("supervise", "--plan", str(plan), "--fault", fault, "--store", str(copy), "--operator", "none",
+               "--json", "--seed", "5")
+    assert r.returncode == 0, r.stderr
+    assert "episode 2 is unreadable" in r.stderr and "skipped" in r.stderr
+    (f,) = json.loads(r.stdout)["failures"]
+    assert f["recovered_by"] == "episode" and f["episode"] == 1
