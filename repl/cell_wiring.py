@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import os
 import re
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -151,3 +152,14 @@ def score_truth(cell: Any, result: Any) -> None:
     """Give each failure record the faults that caused it, for scoring only."""
     for f in result.failures:
         f.truth = fired(cell, f.task_index)
+
+
+def unstored(failures: list[Any]) -> list[str]:
+    """Why each recovery that was to be learned was not stored (the store refused it)."""
+    return [f.store_error for f in failures if getattr(f, "store_error", None)]
+
+
+def warn_unstored(label: str, errors: list[str]) -> None:
+    """Nothing learned is dropped silently: one warning on stderr per episode lost."""
+    for error in errors:
+        print(f"{label}: warning: a learned episode could not be stored: {error}", file=sys.stderr)

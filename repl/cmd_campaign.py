@@ -13,7 +13,9 @@ complete planner plays the expert the first time a failure family is met.
 diagnosis_correct, recovered_by ({episode, operator, planner, search, none}),
 interventions_by_product, families, later_failures_from_episodes ([from
 episodes, all]), belief_matches_after_recoveries ([matching, all]), crashes,
-recovery_seconds, supervisor_overhead, wall_seconds, runs (one per product).
+recovery_seconds, supervisor_overhead, wall_seconds, runs (one per product),
+episodes_not_stored (recoveries learned but refused by the store: exit 6
+instead of 0), store_error (the first refusal, or null).
 """
 from __future__ import annotations
 
@@ -31,6 +33,7 @@ EXIT_CODES = exitcodes.ExitCodes(
     (exitcodes.OK, "every product completed"),
     (exitcodes.FAILED, "some product was not completed"),
     (exitcodes.USAGE, "bad input: nothing run"),
+    (exitcodes.NOT_STORED, "every product completed, but a learned episode could not be stored"),
 )
 
 
@@ -58,7 +61,7 @@ def run(args: argparse.Namespace) -> int:
     from recall.kb.supervision import CampaignError, SupervisedCampaign, parse_kinds
     from recall.lang import RecallError, writeq
 
-    from .cell_wiring import CellWiring, demonstrator_for, fired, plan_names, store_location
+    from .cell_wiring import CellWiring, demonstrator_for, fired, plan_names, store_location, unstored, warn_unstored
     from .output_paths import writable
 
     quiet = getattr(args, "quiet", False)
@@ -91,14 +94,18 @@ def run(args: argparse.Namespace) -> int:
     except StoreError as e:
         print(f"recall campaign: {e}", file=sys.stderr)
         return exitcodes.USAGE
-    data = report.to_json()
+    lost = unstored(report.failures())
+    data = {**report.to_json(), "episodes_not_stored": len(lost), "store_error": (lost or [None])[0]}
     if args.plot:
         plot_learning_curve(report, args.plot)
     if args.json:
         print(json.dumps(data))
     elif not quiet:
         print_report(data, args.plot, store_path)
-    return exitcodes.OK if data["completed"] == data["products"] else exitcodes.FAILED
+    warn_unstored("recall campaign", lost)
+    if data["completed"] != data["products"]:
+        return exitcodes.FAILED
+    return exitcodes.NOT_STORED if lost else exitcodes.OK
 
 
 def _run(camp: Any, args: argparse.Namespace, quiet: bool) -> Any:

@@ -2,8 +2,12 @@
 
   train  learns the nominal force/torque envelope from nominal runs over many
          seeds, runs a labelled fault-injection campaign on the simulated cell
-         and induces the decision tree; writes both as kb files (by default
-         the shipped kb/diagnosis_envelope.kb and kb/diagnosis_model.kb).
+         and induces the decision tree; writes both as kb files: --out (the
+         model; required, so that no default replaces the shipped
+         kb/diagnosis_model.kb) and --envelope (default beside --out as
+         NAME_envelope.kb). Both are written as a pair: the two texts to
+         temporary files beside their targets, then both renamed over them;
+         a failure removes the temporary files and changes nothing (exit 2).
   eval   runs a fresh held-out campaign (seeds and fault placements disjoint
          from training) and prints the confusion matrix, the localization
          accuracy and the time per diagnosis.
@@ -21,7 +25,8 @@ from recall.repl import exitcodes, options
 EXIT_CODES = exitcodes.ExitCodes(
     (exitcodes.OK, "done: the model and envelope written (train), the scores printed (eval)"),
     (exitcodes.USAGE, "bad input: a model file that does not parse or names unknown diagnoses, an "
-                      "unwritable output, an unknown problem"),
+                      "unwritable output or one that could not be written (nothing changed), no --out, "
+                      "an unknown problem"),
 )
 
 
@@ -35,10 +40,11 @@ def register(subparsers: Any) -> None:
     t.add_argument("--examples", type=int, default=600, help="labelled failures to induce from (default 600)")
     t.add_argument("--nominal", type=int, default=50, help="nominal runs for the envelope (default 50)")
     options.add_seed(t, 1)
-    t.add_argument("--out", metavar="FILE.kb", help="model file (default: the shipped kb/diagnosis_model.kb)")
+    t.add_argument("--out", metavar="FILE.kb", required=True,
+                   help="model file to write (required; to regenerate the shipped model, name "
+                        "kb/diagnosis_model.kb and kb/diagnosis_envelope.kb yourself)")
     t.add_argument("--envelope", metavar="FILE.kb",
-                   help="envelope file (default: beside --out as NAME_envelope.kb, else the shipped "
-                        "kb/diagnosis_envelope.kb)")
+                   help="envelope file to write (default: beside --out as NAME_envelope.kb)")
     options.add_problem(t)
     options.add_json(t)
     t.set_defaults(func=run)
@@ -95,17 +101,17 @@ def _progress(args: argparse.Namespace, label: str):
 
 
 def train(args: argparse.Namespace) -> int:
-    from recall.kb.diagnosis import ENVELOPE_FILE, MODEL_FILE, Envelope, Features, Monitor, envelope_kb, induce
+    from recall.kb.diagnosis import Envelope, Features, Monitor, envelope_kb, induce
 
     from .output_paths import writable
 
     if args.examples < 10 or args.nominal < 1:
         raise UsageError("--examples must be at least 10 and --nominal at least 1")
-    out = Path(args.out) if args.out else MODEL_FILE
-    # A model written elsewhere takes its envelope with it: the shipped one is
-    # replaced only when the shipped model is.
-    env_out = Path(args.envelope) if args.envelope else \
-        out.with_name(out.stem + "_envelope.kb") if args.out else ENVELOPE_FILE
+    out = Path(args.out)
+    # the model takes its envelope with it (never the shipped one by default)
+    env_out = Path(args.envelope) if args.envelope else out.with_name(out.stem + "_envelope.kb")
+    if out.absolute() == env_out.absolute():
+        raise UsageError(f"--out and --envelope name the same file {out}")
     writable(out, "the model file")
     writable(env_out, "the envelope file")
     command = (f"recall diagnose train --examples {args.examples} --nominal {args.nominal} "
@@ -119,8 +125,10 @@ def train(args: argparse.Namespace) -> int:
         examples = campaign.examples(args.examples, args.seed, "train", monitor, progress=p)
     model = induce(Features(campaign.engine), examples, args.seed,
                    {"command": command, "seed": args.seed})
-    env_out.write_text(env_text)
-    out.write_text(model.to_kb())
+    try:
+        write_pair([(env_out, env_text), (out, model.to_kb())])
+    except PairWriteError as e:
+        raise UsageError(str(e)) from None
     summary = {"model": str(out), "envelope": str(env_out), "examples": len(examples),
                "envelope_keys": len(bands), "nodes": len(model.nodes), "classes": model.classes}
     if args.json:
@@ -130,6 +138,68 @@ def train(args: argparse.Namespace) -> int:
         print(f"induced a tree of {len(model.nodes)} nodes over {len(model.classes)} classes "
               f"from {len(examples)} failures -> {out}")
     return exitcodes.OK
+
+
+class PairWriteError(Exception):
+    """A file of the pair could not be written: `target` and why."""
+
+    def __init__(self, target: Path, exc: OSError, replaced: list[Path]) -> None:
+        self.target, self.replaced = target, replaced
+        said = "; nothing was written" if not replaced else \
+            f"; already replaced: {', '.join(map(str, replaced))}"
+        super().__init__(f"cannot write {target}: {exc.strerror or exc}{said}")
+
+
+def write_pair(files: list[tuple[Path, str]]) -> None:
+    """Write the texts so that the files change together or not at all:
+    each to a temporary file beside its target (flushed to disk), then each
+    renamed over its target. A failure before the renames (a full disk, an
+    unwritable directory) removes the temporary files and leaves every
+    target as it was; a rename replaces a file whole, never half of one."""
+    import os
+    import tempfile
+    temps: list[tuple[str, Path]] = []
+    replaced: list[Path] = []
+    try:
+        for target, text in files:
+            try:
+                fd, temp = tempfile.mkstemp(dir=target.parent if str(target.parent) else ".",
+                                            prefix=f".{target.name}.", suffix=".tmp")
+                temps.append((temp, target))
+                try:
+                    view = memoryview(text.encode("utf-8"))
+                    while view:
+                        view = view[os.write(fd, view):]
+                    os.fchmod(fd, _mode_for(target))
+                    os.fsync(fd)
+                finally:
+                    os.close(fd)
+            except OSError as e:
+                raise PairWriteError(target, e, replaced) from None
+        for temp, target in temps:
+            try:
+                os.replace(temp, target)
+            except OSError as e:
+                raise PairWriteError(target, e, replaced) from None
+            replaced.append(target)
+    finally:
+        for temp, target in temps:
+            if target not in replaced:
+                try:
+                    os.unlink(temp)
+                except OSError:
+                    pass
+
+
+def _mode_for(target: Path) -> int:
+    """The target's permission bits when it exists, else what the umask gives a new file."""
+    import os
+    try:
+        return target.stat().st_mode & 0o777
+    except OSError:
+        umask = os.umask(0)
+        os.umask(umask)
+        return 0o666 & ~umask
 
 
 def evaluate(args: argparse.Namespace) -> int:

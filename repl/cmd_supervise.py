@@ -16,8 +16,10 @@ applies. The injected faults are the cell's secret: they appear only as
 expectation, diagnosis, diagnosis_class, confidence, truth, depth,
 recovered_by (episode | operator | planner | search | none), episode, recovery_plan,
 recovery_seconds, learned_episode, belief_matches_sensors, message,
-task_index, demonstrated), belief_matches_sensors, wall_seconds,
-physics_seconds, sim_seconds, stopped, replans.
+task_index, demonstrated, store_error), belief_matches_sensors, wall_seconds,
+physics_seconds, sim_seconds, stopped, replans, episode_stored (false when
+a recovery to be learned could not be stored: exit 6 instead of 0),
+store_error.
 """
 from __future__ import annotations
 
@@ -35,6 +37,7 @@ EXIT_CODES = exitcodes.ExitCodes(
     (exitcodes.USAGE, "bad input: nothing run, the store unchanged"),
     (exitcodes.UNRECOVERABLE, "the run was stopped: a failure nothing recovered, or no plan left to the goal"),
     (exitcodes.NO_RECOVERY, "no recovery exists (a part or resource it needs is missing)"),
+    (exitcodes.NOT_STORED, "the product completed, but a learned episode could not be stored"),
 )
 
 
@@ -75,7 +78,15 @@ def run(args: argparse.Namespace) -> int:
     from recall.kb.supervision import Supervisor, SupervisorError
     from recall.lang import RecallError
 
-    from .cell_wiring import CellWiring, demonstrator_for, plan_names, score_truth, store_location
+    from .cell_wiring import (
+        CellWiring,
+        demonstrator_for,
+        plan_names,
+        score_truth,
+        store_location,
+        unstored,
+        warn_unstored,
+    )
     from .output_paths import writable
     from .supervise_view import SuperviseView
 
@@ -119,11 +130,14 @@ def run(args: argparse.Namespace) -> int:
             save_gif(cell.frames + [cell.snapshot()], args.render)
         else:
             save_png(cell.snapshot(), args.render)
+    lost = unstored(result.failures)
     if args.json:
-        print(json.dumps(result.to_json()))
+        print(json.dumps({**result.to_json(), "episode_stored": not lost, "store_error": (lost or [None])[0]}))
     elif not quiet:
         summary(view, result, args.render)
-    return exit_code(result)
+    warn_unstored("recall supervise", lost)
+    code = exit_code(result)
+    return exitcodes.NOT_STORED if lost and code == exitcodes.OK else code
 
 
 def exit_code(result: Any) -> int:

@@ -16,6 +16,7 @@ USAGE = 2            # bad usage or bad input (file, syntax, kb, option values, 
 NEED_DEMONSTRATION = 3   # recovery needs an operator's demonstration and none was given
 UNRECOVERABLE = 4    # a failure could not be recovered (no episode, no operator)
 NO_RECOVERY = 5      # provably no recovery exists (a resource is missing)
+NOT_STORED = 6       # the run completed, but a recovery it learned could not be stored
 INTERNAL = 70        # an internal error (EX_SOFTWARE): a bug in recall, please report it
 INTERRUPTED = 130    # Ctrl-C (128 + SIGINT)
 BROKEN_PIPE = 141    # the reader of stdout went away (128 + SIGPIPE, as `seq 9999999 | head -1`)
@@ -27,6 +28,7 @@ TABLE = [
     (NEED_DEMONSTRATION, "a demonstration is needed"),
     (UNRECOVERABLE, "unrecoverable failure"),
     (NO_RECOVERY, "no recovery exists"),
+    (NOT_STORED, "completed, but a learned episode could not be stored (stderr says why)"),
     (INTERNAL, "internal error (a bug; the traceback is shown with --debug)"),
     (INTERRUPTED, "interrupted (Ctrl-C)"),
     (BROKEN_PIPE, "standard output was closed early (e.g. `| head`); ends quietly"),

@@ -30,6 +30,7 @@ from recall.kb.diagnosis.monitoring import FailureEvent, Monitor, knowledge_engi
 from recall.kb.episodes.from_run import learn_recovery, situation_of
 from recall.kb.episodes.recovery import DEFAULT_BUDGET, DEFAULT_ORDER, operator_classes, plan_recovery
 from recall.kb.episodes.situations import GoalVocabulary, RecoveryGoal
+from recall.kb.episodes.store import StoreError
 from recall.kb.operators import facts_of
 from recall.kb.planning.estimates import fluent_for
 from recall.kb.planning.grounding import FRESH_PREFIX, next_fresh
@@ -83,6 +84,7 @@ class FailureRecord:
     demonstrated: bool = False       # an operator (or the planner as expert) was asked and answered
     message: str = ""
     truth: list[str] = field(default_factory=list)  # the injected faults, for scoring (set by the caller)
+    store_error: str | None = None   # the recovery was to be learned, but the store refused the episode
 
     def to_json(self) -> dict[str, Any]:
         return {"op": self.op, "elementary": self.elementary, "expectation": self.expectation,
@@ -91,7 +93,8 @@ class FailureRecord:
                 "recovered_by": self.recovered_by, "episode": self.episode, "recovery_plan": self.recovery_plan,
                 "recovery_seconds": round(self.recovery_seconds, 4), "learned_episode": self.learned_episode,
                 "belief_matches_sensors": self.belief_matches_sensors, "message": self.message,
-                "task_index": self.task_index, "demonstrated": self.demonstrated}
+                "task_index": self.task_index, "demonstrated": self.demonstrated,
+                "store_error": self.store_error}
 
 
 @dataclass
@@ -513,6 +516,10 @@ class Supervisor:
                                  source)
         try:
             episode, eid = learn_recovery(self.domain, self.store, situation)
+        except StoreError as e:         # learned but not kept: the caller says so and exits non-zero
+            rec.message = f"not learned: {e}"
+            rec.store_error = str(e)
+            return
         except RecallError as e:
             rec.message = f"not learned: {e}"
             return

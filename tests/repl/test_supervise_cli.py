@@ -274,3 +274,69 @@ def test_one_unreadable_episode_is_skipped_and_the_run_goes_on(learned, tmp_path
     assert "episode 2 is unreadable" in r.stderr and "skipped" in r.stderr
     (f,) = json.loads(r.stdout)["failures"]
     assert f["recovered_by"] == "episode" and f["episode"] == 1
+
+
+LOCK_HOLDER = """
+import sqlite3, sys, time
+c = sqlite3.connect(sys.argv[1], isolation_level=None)
+c.execute("BEGIN IMMEDIATE")
+print("locked", flush=True)
+time.sleep(300)
+"""
+
+
+def _hold_lock(store: Path) -> subprocess.Popen:
+    with EpisodeStore(store) as s:          # made, in WAL mode, version set: opening it writes nothing
+        assert s.count() == 0
+    holder = subprocess.Popen([sys.executable, "-c", LOCK_HOLDER, str(store)], stdout=subprocess.PIPE, text=True)
+    assert holder.stdout.readline().strip() == "locked"
+    return holder
+
+
+def test_a_learned_episode_the_store_refuses_is_a_warning_and_exit_6(tmp_path):
+    """The store locked past RECALL_STORE_TIMEOUT when the episode is to be
+    written: the product completes, the episode is lost, and that is said
+    on stderr, in the JSON and by the exit code (it was exit 0, silent)."""
+    store = tmp_path / "s.sqlite"
+    holder = _hold_lock(store)
+    try:
+        plan, fault = plan_file(tmp_path, "fig4_defective_sp1")
+        env = dict(os.environ, NO_COLOR="1", RECALL_STORE_TIMEOUT="0.3")
+        r = subprocess.run([sys.executable, "-m", "recall", "supervise", "--plan", str(plan), "--fault", fault,
+                            "--store", str(store), "--operator", "scripted", "--json", "--seed", "1"],
+                           capture_output=True, text=True, env=env, timeout=600)
+    finally:
+        holder.kill()
+        holder.wait()
+    assert r.returncode == 6, r.stderr
+    assert "warning: a learned episode could not be stored" in r.stderr and "locked by pid" in r.stderr
+    data = json.loads(r.stdout)
+    assert data["completed"] and data["episode_stored"] is False and "locked" in data["store_error"]
+    (f,) = data["failures"]
+    assert f["learned_episode"] is None and f["store_error"] == data["store_error"]
+    with EpisodeStore(store) as s:
+        assert s.count() == 0
+
+
+def test_a_stored_episode_says_episode_stored(learned):
+    _, _, r = learned
+    data = json.loads(r.stdout)
+    assert data["episode_stored"] is True and data["store_error"] is None
+    assert data["failures"][0]["store_error"] is None
+
+
+def test_campaign_says_the_episodes_the_store_refused(tmp_path):
+    store = tmp_path / "s.sqlite"
+    holder = _hold_lock(store)
+    try:
+        env = dict(os.environ, NO_COLOR="1", RECALL_STORE_TIMEOUT="0.2")
+        r = subprocess.run([sys.executable, "-m", "recall", "campaign", "--products", "2", "--seed", "2",
+                            "--faults", "slip", "--store", str(store), "--json"],
+                           capture_output=True, text=True, env=env, timeout=600)
+    finally:
+        holder.kill()
+        holder.wait()
+    data = json.loads(r.stdout)
+    assert data["episodes_not_stored"] >= 1 and "locked" in data["store_error"], r.stderr
+    assert r.stderr.count("warning: a learned episode could not be stored") == data["episodes_not_stored"]
+    assert r.returncode == (6 if data["completed"] == 2 else 1)
