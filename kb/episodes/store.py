@@ -180,8 +180,7 @@ class EpisodeStore:
             if short:
                 raise StoreError(f"{self.path}: the episode store is corrupt (truncated: {short}); "
                                  f"{store_faults.MOVE_ASIDE}")
-            if not self.readonly:
-                self._check_before_writing()
+            self._check_first()
         if not self.readonly:
             try:
                 self.path.parent.mkdir(parents=True, exist_ok=True)
@@ -216,12 +215,13 @@ class EpisodeStore:
         except sqlite3.Error as exc:
             raise self._error(exc) from None
 
-    def _check_before_writing(self) -> None:
-        """An existing file, checked read-only before the writing connection
-        changes anything (WAL mode, the schema, the version): a foreign
-        database or a store of a newer version is refused as it is. A file
-        in WAL mode without its -wal file is read as immutable, since a
-        read-only connection would leave -wal and -shm files beside it."""
+    def _check_first(self) -> None:
+        """An existing file, checked read-only before a connection that may
+        change anything (the writing one's WAL mode, schema and version; the
+        reading one's -wal and -shm files): a foreign database or a store of
+        a newer version is refused as it is. A file in WAL mode without its
+        -wal file is read as immutable, since a read-only connection would
+        leave -wal and -shm files beside it."""
         immutable = store_faults.in_wal_mode(self.path) and not Path(f"{self.path}-wal").exists()
         try:
             self._connect("ro", immutable=immutable)

@@ -429,9 +429,10 @@ def _foreign(path, wal=False):
     with sqlite3.connect(path) as c:
         c.execute("CREATE TABLE customers (name TEXT)")
         c.execute("INSERT INTO customers VALUES ('ada')")
-        if wal:
-            c.execute("PRAGMA journal_mode=WAL")
+    if wal:
+        assert c.execute("PRAGMA journal_mode=WAL").fetchone()[0] == "wal"
     c.close()
+    assert path.read_bytes()[18:20] == (b"\x02\x02" if wal else b"\x01\x01")
     for side in ("-wal", "-shm"):
         assert not Path(f"{path}{side}").exists()
     return path.read_bytes()
