@@ -9,7 +9,7 @@ from __future__ import annotations
 import os
 from typing import TYPE_CHECKING, Any
 
-from .errors import Halt, InferenceLimitExceeded, Interrupted, PrologError, RecallError, SourceReadError, read_source
+from .errors import Halt, InferenceLimitExceeded, PrologError, RecallError, SourceReadError, read_source
 from .errors_text import describe
 from .iso_errors import PrologThrow
 from .parse_cache import cached_read, save_codes
@@ -125,7 +125,7 @@ def _directive(engine: Machine, goal: Any, source: str, line: int) -> None:
         engine.warn(f"Warning: {source}:{line}:\nWarning:    Goal (directive) failed: "
                     f"{describe(exc.term)}")
         return
-    except (InferenceLimitExceeded, Interrupted) as exc:
+    except InferenceLimitExceeded as exc:
         engine.warn(f"Warning: {source}:{line}:\nWarning:    Goal (directive): {exc}")
         return
     if not ok:

@@ -2,6 +2,7 @@
 Prolog exceptions (ISO error terms) raised by the engine."""
 from __future__ import annotations
 
+import signal
 from typing import Any
 
 
@@ -49,9 +50,16 @@ class InferenceLimitExceeded(RecallError):
                          f"raise it with --limit N (or set_inference_limit/1)")
 
 
-class Interrupted(RecallError):
-    def __init__(self) -> None:
-        super().__init__("interrupted (Ctrl-C); the query was stopped")
+class Interrupted(KeyboardInterrupt):
+    """Ctrl-C (SIGINT), or SIGTERM (the command line's handler raises it):
+    it stops the command. A KeyboardInterrupt, not a RecallError, so that no
+    handler of bad input or of a failed step swallows it; `signum` says
+    which signal (the exit code is 128 + signum: 130, 143)."""
+
+    def __init__(self, signum: int = signal.SIGINT) -> None:
+        self.signum = signum
+        super().__init__("interrupted (Ctrl-C); the query was stopped" if signum == signal.SIGINT
+                         else f"terminated ({signal.Signals(signum).name}); the query was stopped")
 
 
 class Halt(Exception):

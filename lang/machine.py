@@ -332,8 +332,8 @@ class Machine:
         try:
             for _ in self._machine(goal):
                 return True
-        except KeyboardInterrupt:
-            raise Interrupted() from None
+        except KeyboardInterrupt as exc:
+            raise (exc if isinstance(exc, Interrupted) else Interrupted()) from None
         return False
 
     def run(self, goal: Any) -> Iterator[None]:
@@ -344,8 +344,8 @@ class Machine:
         gc.set_threshold(200_000, 50, 50)
         try:
             yield from self._machine(goal)
-        except KeyboardInterrupt:
-            raise Interrupted() from None
+        except KeyboardInterrupt as exc:
+            raise (exc if isinstance(exc, Interrupted) else Interrupted()) from None
         except RecursionError:
             raise PrologError(Struct("error", (Struct("resource_error", (Atom("python_stack"),)),
                                                 Var()))) from None

@@ -23,11 +23,15 @@ from __future__ import annotations
 
 import argparse
 import codecs
+import contextlib
 import importlib
 import logging
 import os
+import signal
 import sys
 import traceback
+from collections.abc import Iterator
+from typing import Any
 
 from . import exitcodes
 
@@ -193,6 +197,37 @@ def silence_stdout() -> None:
         pass
 
 
+def interrupted(label: str, exc: KeyboardInterrupt) -> int:
+    """Say that the command was stopped; its code, 128 + the signal: 130 for
+    Ctrl-C, 143 for SIGTERM."""
+    signum = getattr(exc, "signum", signal.SIGINT)
+    _say(f"{label}: " + ("interrupted" if signum == signal.SIGINT else f"terminated ({signal.Signals(signum).name})"))
+    return exitcodes.TERMINATED if signum == signal.SIGTERM else exitcodes.INTERRUPTED
+
+
+@contextlib.contextmanager
+def terminate_as_interrupt() -> Iterator[None]:
+    """While a command runs, SIGTERM raises the interruption Ctrl-C raises
+    (lang.errors.Interrupted, with the signal's number): the command stops
+    the same way -- its transactions rolled back, its files closed, a
+    campaign's partial summary printed -- and ends with 143. Not for the top
+    level, whose Ctrl-C stops a query only (SIGTERM keeps its default
+    action there), nor off the main thread, where no handler can be set."""
+    from recall.lang.errors import Interrupted
+
+    def handler(signum: int, _frame: Any) -> None:
+        raise Interrupted(signum)
+    try:
+        previous = signal.signal(signal.SIGTERM, handler)
+    except ValueError:                       # not the main thread
+        yield
+        return
+    try:
+        yield
+    finally:
+        signal.signal(signal.SIGTERM, previous)
+
+
 def main(argv: list[str] | None = None) -> int:
     reopen_closed_std_streams()
     tolerant_output()
@@ -211,10 +246,11 @@ def main(argv: list[str] | None = None) -> int:
             from recall.lang.memory import apply_budget
             apply_budget(None)
             return importlib.import_module(REPL_COMMAND).run_default(quiet=args.quiet, debug=debug)
-        return int(args.func(args) or 0)
-    except KeyboardInterrupt:
-        _say(f"{label}: interrupted")
-        return exitcodes.INTERRUPTED
+        top_level = args.command == "repl"
+        with contextlib.nullcontext() if top_level else terminate_as_interrupt():
+            return int(args.func(args) or 0)
+    except KeyboardInterrupt as exc:
+        return interrupted(label, exc)
     except BrokenPipeError:
         silence_stdout()
         return exitcodes.BROKEN_PIPE

@@ -15,7 +15,9 @@ interventions_by_product, families, later_failures_from_episodes ([from
 episodes, all]), belief_matches_after_recoveries ([matching, all]), crashes,
 recovery_seconds, supervisor_overhead, wall_seconds, runs (one per product),
 episodes_not_stored (recoveries learned but refused by the store: exit 6
-instead of 0), store_error (the first refusal, or null).
+instead of 0), store_error (the first refusal, or null), store (its path),
+interrupted (true in the partial report printed when Ctrl-C or SIGTERM
+stopped the campaign: exit 130 or 143).
 """
 from __future__ import annotations
 
@@ -74,11 +76,12 @@ def run(args: argparse.Namespace) -> int:
         if args.operator == "ask":
             raise UsageError("--operator ask is for one product (recall supervise); a campaign needs "
                              "planner, none, scripted or a demonstration file")
-        store_path = store_location(args.store) if args.store is not None else \
-            Path(tempfile.mkdtemp(prefix="recall-campaign-")) / "episodes.sqlite"
+        store_path = store_location(args.store) if args.store is not None else None
         operator = demonstrator_for(args.operator, False)
         wiring = CellWiring(args.kb)
         problem = wiring.problem(args.problem)
+        if store_path is None:      # made once the input is known good: named in the report and --json
+            store_path = Path(tempfile.mkdtemp(prefix="recall-campaign-")) / "episodes.sqlite"
     except (UsageError, CampaignError, RecallError, OSError) as e:
         print(f"recall campaign: {e}", file=sys.stderr)
         return exitcodes.USAGE
@@ -90,12 +93,16 @@ def run(args: argparse.Namespace) -> int:
         with EpisodeStore(store_path) as store:
             camp = SupervisedCampaign(make_cell, fired, wiring.engine, store, operator, kinds, problem,
                                       order=args.order, heuristic=args.heuristic)
-            report = _run(camp, args, quiet)
+            try:
+                report = _run(camp, args, quiet)
+            except KeyboardInterrupt as exc:
+                return interrupted(camp, args, store_path, exc)
     except StoreError as e:
         print(f"recall campaign: {e}", file=sys.stderr)
         return exitcodes.USAGE
     lost = unstored(report.failures())
-    data = {**report.to_json(), "episodes_not_stored": len(lost), "store_error": (lost or [None])[0]}
+    data = {**report.to_json(), "episodes_not_stored": len(lost), "store_error": (lost or [None])[0],
+            "store": str(store_path), "interrupted": False}
     if args.plot:
         plot_learning_curve(report, args.plot)
     if args.json:
@@ -106,6 +113,31 @@ def run(args: argparse.Namespace) -> int:
     if data["completed"] != data["products"]:
         return exitcodes.FAILED
     return exitcodes.NOT_STORED if lost else exitcodes.OK
+
+
+def interrupted(camp: Any, args: argparse.Namespace, store_path: Path, exc: KeyboardInterrupt) -> int:
+    """Ctrl-C or SIGTERM: the products finished so far, reported as a whole
+    campaign's (--json: with "interrupted": true), and where the store
+    keeping what they learned is; then 130 (143 for SIGTERM). The product
+    being run when the signal came is not in the report; the store holds
+    every episode written before it (a write under way is rolled back)."""
+    import signal
+    report = getattr(camp, "report", None)
+    done = len(report.products) if report is not None else 0
+    if report is not None:
+        from .cell_wiring import unstored
+        lost = unstored(report.failures())
+        data = {**report.to_json(), "episodes_not_stored": len(lost), "store_error": (lost or [None])[0],
+                "store": str(store_path), "interrupted": True}
+        if args.json:
+            print(json.dumps(data))
+        elif not getattr(args, "quiet", False) and done:
+            print_report(data, None, store_path)
+    signum = getattr(exc, "signum", signal.SIGINT)
+    said = "interrupted" if signum == signal.SIGINT else f"terminated ({signal.Signals(signum).name})"
+    print(f"recall campaign: {said} after {done} of {args.products} products; the episodes learned "
+          f"are in {store_path}", file=sys.stderr)
+    return exitcodes.TERMINATED if signum == signal.SIGTERM else exitcodes.INTERRUPTED
 
 
 def _run(camp: Any, args: argparse.Namespace, quiet: bool) -> Any:

@@ -13,7 +13,7 @@ import argparse
 import json
 import sys
 
-from recall.lang import InferenceLimitExceeded, Interrupted, PrologError, RecallError, read_term
+from recall.lang import InferenceLimitExceeded, PrologError, RecallError, read_term
 
 from . import exitcodes, options
 from .answers import answer_bindings
@@ -35,7 +35,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     options.add_kb(p)
     options.add_no_kb(p)
     options.add_json(p)
-    p.add_argument("--limit", type=int, default=0, metavar="N",
+    p.add_argument("--limit", type=options.at_least(0), default=0, metavar="N",
                    help="stop after N solutions (0 = all, the default)")
     p.add_argument("--inferences", type=int, default=DEFAULT_INFERENCE_LIMIT, metavar="N",
                    help=f"inference limit (default {DEFAULT_INFERENCE_LIMIT:,}; 0 = none)")
@@ -63,7 +63,7 @@ def run(args: argparse.Namespace) -> int:
                       else "true.")
             if args.limit and len(solutions) >= args.limit:
                 break
-    except (PrologError, InferenceLimitExceeded, Interrupted) as exc:
+    except (PrologError, InferenceLimitExceeded) as exc:      # Ctrl-C: exit 130 (cli.main)
         sys.stdout.flush()
         print(f"ERROR: {describe_error(exc)}", file=sys.stderr)
         return 2

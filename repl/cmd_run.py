@@ -16,7 +16,7 @@ from __future__ import annotations
 import argparse
 import sys
 
-from recall.lang import Halt, InferenceLimitExceeded, Interrupted, PrologError, RecallError, read_term
+from recall.lang import Halt, InferenceLimitExceeded, PrologError, RecallError, read_term
 from recall.lang.consult import run_initialization
 from recall.lang.memory import format_size, memory_limit
 from recall.lang.writer import writeq
@@ -123,7 +123,7 @@ def _run_goal(engine, goal, where: str) -> bool:
         sys.stdout.flush()
         print(f"ERROR: {where}: {describe_error(exc)}", file=sys.stderr)
         raise _GoalError() from None
-    except (InferenceLimitExceeded, Interrupted) as exc:
+    except InferenceLimitExceeded as exc:      # Ctrl-C: exit 130 (cli.main)
         sys.stdout.flush()
         print(f"ERROR: {where}: {exc}", file=sys.stderr)
         raise _GoalError() from None

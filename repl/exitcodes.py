@@ -19,6 +19,7 @@ NO_RECOVERY = 5      # provably no recovery exists (a resource is missing)
 NOT_STORED = 6       # the run completed, but a recovery it learned could not be stored
 INTERNAL = 70        # an internal error (EX_SOFTWARE): a bug in recall, please report it
 INTERRUPTED = 130    # Ctrl-C (128 + SIGINT)
+TERMINATED = 143     # SIGTERM (128 + SIGTERM): stopped as by Ctrl-C
 BROKEN_PIPE = 141    # the reader of stdout went away (128 + SIGPIPE, as `seq 9999999 | head -1`)
 
 TABLE = [
@@ -31,6 +32,7 @@ TABLE = [
     (NOT_STORED, "completed, but a learned episode could not be stored (stderr says why)"),
     (INTERNAL, "internal error (a bug; the traceback is shown with --debug)"),
     (INTERRUPTED, "interrupted (Ctrl-C)"),
+    (TERMINATED, "terminated (SIGTERM), stopped as by Ctrl-C"),
     (BROKEN_PIPE, "standard output was closed early (e.g. `| head`); ends quietly"),
 ]
 
@@ -43,7 +45,7 @@ def help_text(codes: Iterable[int] | None = None) -> str:
 
 
 # No command chooses these: the command line ends any command with them.
-EVERY_COMMAND = (INTERNAL, INTERRUPTED, BROKEN_PIPE)
+EVERY_COMMAND = (INTERNAL, INTERRUPTED, BROKEN_PIPE, TERMINATED)
 HALT_MEANING = "the code the goal or a consulted file gave halt/1"
 
 

@@ -199,12 +199,13 @@ class SupervisedCampaign:
 
     def run(self, n: int, seed: int, progress: Callable[[dict[str, Any]], None] | None = None) -> CampaignReport:
         rng = random.Random(seed)
-        report = CampaignReport()
+        report = self.report = CampaignReport()     # the products so far, should the run be interrupted
         t0 = time.perf_counter()
         for k in range(1, n + 1):
             plan, spec = self.draw(rng)
             run_seed = seed * 100_003 + k
             report.products.append(self.product(k, plan, spec, run_seed))
+            report.wall_seconds = time.perf_counter() - t0
             if progress is not None:
                 progress({"product": k, "of": n, "fault": spec, "completed": report.products[-1].completed,
                           "interventions": report.products[-1].interventions})

@@ -249,3 +249,46 @@ def test_a_recovery_no_episode_leads_to_is_the_search_s_and_is_learned(tmp_path)
     (f,) = r.failures
     assert r.completed and f.recovered_by == "search" and not f.demonstrated and f.learned_episode == 2
     assert r.interventions == 0
+
+
+# -- an interruption stops the run; it is not a failed step (issue 28, item 6) --
+
+def test_an_interruption_while_learning_stops_the_run_not_a_not_learned(tmp_path, monkeypatch):
+    """Ctrl-C inside the engine becomes lang.errors.Interrupted: it was a
+    RecallError, caught as "not learned: interrupted" and the run went on
+    to exit 0; it stops the run now."""
+    import recall.kb.supervision.supervisor as supervisor_module
+    from recall.lang import Interrupted, RecallError
+
+    def interrupted(*a, **k):
+        raise Interrupted()
+    monkeypatch.setattr(supervisor_module, "learn_recovery", interrupted)
+    assert not issubclass(Interrupted, RecallError) and issubclass(Interrupted, KeyboardInterrupt)
+    prefix, fault = runs()["fewer_pegs"]
+    with EpisodeStore(tmp_path / "s.sqlite") as store:
+        with pytest.raises(Interrupted):
+            supervise(cell([fault]), store, PlannerDemonstrator(), prefix)
+        assert store.count() == 0
+
+
+def test_an_interrupted_campaign_stops_and_keeps_the_products_done(tmp_path, monkeypatch):
+    """It was counted as a crashed product and the campaign went on."""
+    from recall.lang import Interrupted
+    w = wiring()
+    real = Supervisor.run
+    calls = []
+
+    def run(self, *a, **k):
+        calls.append(1)
+        if len(calls) == 2:
+            raise Interrupted()
+        return real(self, *a, **k)
+    monkeypatch.setattr(Supervisor, "run", run)
+    with EpisodeStore(tmp_path / "s.sqlite") as store:
+        camp = SupervisedCampaign(lambda specs, seed, plan: cell(specs, seed, plan), fired, w.engine, store,
+                                  PlannerDemonstrator(), ["defective_seat"])
+        with pytest.raises(Interrupted):
+            camp.run(4, seed=7)
+        assert len(calls) == 2 and len(camp.report.products) == 1
+        assert camp.report.products[0].crashed is None and camp.report.wall_seconds > 0
+        assert store.count() == camp.report.products[0].result.failures[0].learned_episode == 1

@@ -186,8 +186,8 @@ def test_a_wrong_declaration_is_caught(monkeypatch, docs):
     assert code_drift("supervise", wrong, help_text, docs) == [
         "docs/cli.md lists ['0', '1', '2', '4', '5', '6'] for supervise, its EXIT_CODES ['0', '1', '2', '5', '6']"]
     assert code_drift("supervise", real, help_text, docs) == [
-        "supervise --help lists ['0', '1', '130', '141', '2', '5', '6', '70'], "
-        "its EXIT_CODES ['0', '1', '130', '141', '2', '4', '5', '6', '70']"]
+        "supervise --help lists ['0', '1', '130', '141', '143', '2', '5', '6', '70'], "
+        "its EXIT_CODES ['0', '1', '130', '141', '143', '2', '4', '5', '6', '70']"]
     no_usage = exitcodes.ExitCodes((exitcodes.OK, "done"))
     assert "every command can end with 0 and (argparse) 2" in code_drift("supervise", no_usage, help_text, docs)[-1]
     with pytest.raises(ValueError):
