@@ -107,14 +107,20 @@ def run(args: argparse.Namespace) -> int:
     from .output_paths import writable
     from .progress import stdout_console
     console = stdout_console(highlight=False, quiet=args.json)
+    temporary = None
     try:
         if args.render:
             writable(args.render, "--render", (".png",))
-        store_path = store_location(args.store) if args.store is not None else \
-            Path(tempfile.mkdtemp(prefix="recall-demo-")) / "episodes.sqlite"
+        store_path = store_location(args.store) if args.store is not None else None
+        if store_path is None:
+            temporary = Path(tempfile.mkdtemp(prefix="recall-demo-"))
+            store_path = temporary / "episodes.sqlite"
         return _demo(args, console, store_path)
     except (UsageError, RecallError, OSError) as exc:
         print(f"recall demo: {exc}", file=sys.stderr)
+        if temporary is not None:           # bad input: nothing to keep
+            import shutil
+            shutil.rmtree(temporary, ignore_errors=True)
         return exitcodes.USAGE
 
 

@@ -28,7 +28,7 @@ def register(subparsers: Any) -> None:
                    help="astar (optimal, default), dfs (the paper's depth-first heuristic "
                         "strategy) or bfs (no estimate)")
     options.add_heuristic(p)
-    p.add_argument("--max-expansions", type=int, default=None, metavar="N",
+    p.add_argument("--max-expansions", type=options.at_least(1), default=None, metavar="N",
                    help="give up after N expanded nodes")
     p.add_argument("--render", metavar="FILE.png",
                    help="draw the plan as a timeline of the grippers, pallets, fixture and feeders")

@@ -12,6 +12,7 @@ from __future__ import annotations
 
 import argparse
 import sys
+from typing import Any
 
 KB_HELP = "consult FILE after the shipped kb (repeatable): a product of your own, say"
 NO_KB_HELP = "do not load the shipped Cranfield kb"
@@ -67,10 +68,25 @@ def add_store(p: argparse.ArgumentParser, temporary: bool = False) -> None:
     p.add_argument("--store", metavar="PATH", help=TEMPORARY_STORE_HELP if temporary else STORE_HELP)
 
 
+def at_least(least: int) -> Any:
+    """An argparse type: an integer >= `least` (else exit 2 naming the option)."""
+    def check(text: str) -> int:
+        try:
+            value = int(text)
+        except ValueError:
+            raise argparse.ArgumentTypeError(f"not an integer: {text!r}") from None
+        if value < least:
+            raise argparse.ArgumentTypeError(f"must be at least {least}, not {value}")
+        return value
+    check.__name__ = "int"
+    return check
+
+
 def add_seed(p: argparse.ArgumentParser, default: int) -> None:
     """The default differs by command (a demo's story, a held-out campaign
-    disjoint from training); the help prints it."""
-    p.add_argument("--seed", metavar="N", type=int, default=default, help=SEED_HELP)
+    disjoint from training); the help prints it. Not negative: Python's
+    random.Random(-N) is random.Random(N), so --seed -N would replay N."""
+    p.add_argument("--seed", metavar="N", type=at_least(0), default=default, help=SEED_HELP)
 
 
 def add_fault(p: argparse.ArgumentParser) -> None:

@@ -22,6 +22,7 @@ The conventions every command follows:
 """
 from __future__ import annotations
 
+import errno
 import os
 import sys
 import time
@@ -54,12 +55,24 @@ def stdout_console(**kw: Any) -> Any:
     """The console a command prints its tables on: as wide as the terminal,
     and not cut at all when stdout is a pipe or a file (rich would fold and
     truncate to 80 columns there: `recall plan > plan.txt` lost its ops)."""
-    from rich.console import Console
     try:
         piped = not sys.stdout.isatty()
     except (AttributeError, ValueError):
         piped = True
-    return Console(width=PIPE_WIDTH if piped else None, **kw)
+    return _pipe_console_class()(width=PIPE_WIDTH if piped else None, **kw)
+
+
+def _pipe_console_class() -> Any:
+    """rich's Console, but a closed stdout (`recall plan | head -1`) raises
+    BrokenPipeError, which the command line ends with 141, instead of rich's
+    SystemExit(1) -- read as "no plan", "not completed"."""
+    from rich.console import Console
+
+    class PipeConsole(Console):
+        def on_broken_pipe(self) -> None:
+            self.quiet = True
+            raise BrokenPipeError(errno.EPIPE, "standard output was closed")
+    return PipeConsole
 
 
 def stderr_console(console: Any = None) -> Any:

@@ -340,3 +340,23 @@ def test_campaign_says_the_episodes_the_store_refused(tmp_path):
     assert data["episodes_not_stored"] >= 1 and "locked" in data["store_error"], r.stderr
     assert r.stderr.count("warning: a learned episode could not be stored") == data["episodes_not_stored"]
     assert r.returncode == (6 if data["completed"] == 2 else 1)
+
+
+def test_campaign_and_demo_leave_no_temporary_store_after_a_usage_error(tmp_path):
+    env = dict(os.environ, NO_COLOR="1", TMPDIR=str(tmp_path))
+    for argv in (["campaign", "--products", "1", "--problem", "nope"],
+                 ["demo", "--render", str(tmp_path / "no" / "x.png")]):
+        r = subprocess.run([sys.executable, "-m", "recall", *argv], capture_output=True, text=True, env=env,
+                           timeout=300)
+        assert r.returncode == 2, (argv, r.stderr)
+    assert os.listdir(tmp_path) == []
+
+
+def test_campaign_json_names_its_temporary_store(tmp_path):
+    env = dict(os.environ, NO_COLOR="1", TMPDIR=str(tmp_path))
+    r = subprocess.run([sys.executable, "-m", "recall", "campaign", "--products", "1", "--faults", "slip", "--json"],
+                       capture_output=True, text=True, env=env, timeout=600)
+    data = json.loads(r.stdout)
+    store = Path(data["store"])
+    assert store.parent.parent == tmp_path and store.parent.name.startswith("recall-campaign-") and store.exists()
+    assert data["interrupted"] is False and data["episodes_not_stored"] == 0 and data["store_error"] is None
