@@ -35,6 +35,7 @@ EXIT_CODES = exitcodes.ExitCodes(
     (exitcodes.OK, "every product completed"),
     (exitcodes.FAILED, "some product was not completed"),
     (exitcodes.USAGE, "bad input: a bad --store, an unwritable --render"),
+    (exitcodes.NOT_STORED, "every product completed, but a learned episode could not be stored"),
 )
 
 
@@ -132,7 +133,7 @@ def _demo(args: argparse.Namespace, console: Any, store_path: Path) -> int:
     from recall.lang import writeq
 
     from . import progress
-    from .cell_wiring import CellWiring, score_truth
+    from .cell_wiring import CellWiring, score_truth, unstored, warn_unstored
     from .supervise_view import SuperviseView
 
     def recorder() -> _Recorder:
@@ -144,6 +145,7 @@ def _demo(args: argparse.Namespace, console: Any, store_path: Path) -> int:
     wiring = CellWiring()
     runs = situation_runs()
     all_done = True
+    lost: list[str] = []            # why each learned episode the store refused was not stored
     with EpisodeStore(store_path) as store:
         console.rule("[bold]Product 1: nominal")
         cell = wiring.cell([], args.seed)
@@ -156,6 +158,7 @@ def _demo(args: argparse.Namespace, console: Any, store_path: Path) -> int:
         planned = sup.search(sup.init)
         r = rec.run(sup, plan)
         all_done &= r.completed
+        lost += unstored(r.failures)
         mates_on = sum(cell.presence()['mates'].values())
         console.print(f"A* planned {len(plan)} task operations in {t_plan:.2f} s (optimal: {planned.optimal}); "
                       f"the supervisor dispatched {r.ops_executed}, every elementary operation monitored: "
@@ -177,6 +180,7 @@ def _demo(args: argparse.Namespace, console: Any, store_path: Path) -> int:
         r = rec.run(sup, prefix)
         score_truth(cell, r)
         all_done &= r.completed
+        lost += unstored(r.failures)
         if args.render:
             from recall.sim.render import save_png
             save_png(cell.snapshot(), args.render)
@@ -202,6 +206,7 @@ def _demo(args: argparse.Namespace, console: Any, store_path: Path) -> int:
             r = rec.run(sup, prefix)
             score_truth(cell, r)
             all_done &= r.completed
+            lost += unstored(r.failures)
             f = r.failures[0] if r.failures else None
             how = (f"{f.op} failed; diagnosed {f.diagnosis} (confidence {f.confidence:.2f}); recovered by "
                    f"{f.recovered_by}" + (f" {f.episode}" if f.episode else "") +
@@ -213,11 +218,13 @@ def _demo(args: argparse.Namespace, console: Any, store_path: Path) -> int:
         episodes = store.count()
     wall = time.perf_counter() - t_start
     console.print(f"Episode store: {store_path}; demo wall time {wall:.1f} s.")
-    code = exitcodes.OK if all_done else exitcodes.FAILED
+    code = exitcodes.FAILED if not all_done else exitcodes.NOT_STORED if lost else exitcodes.OK
     if args.json:
         report.update({"episodes_in_store": episodes, "store": str(store_path), "render": args.render,
-                       "wall_seconds": round(wall, 4), "exit_code": code})
+                       "wall_seconds": round(wall, 4), "exit_code": code, "episodes_not_stored": len(lost),
+                       "store_error": (lost or [None])[0]})
         print(json.dumps(report))
+    warn_unstored("recall demo", lost)
     return code
 
 

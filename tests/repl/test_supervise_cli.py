@@ -360,3 +360,22 @@ def test_campaign_json_names_its_temporary_store(tmp_path):
     store = Path(data["store"])
     assert store.parent.parent == tmp_path and store.parent.name.startswith("recall-campaign-") and store.exists()
     assert data["interrupted"] is False and data["episodes_not_stored"] == 0 and data["store_error"] is None
+
+
+def test_demo_says_the_episode_the_store_refused(tmp_path):
+    """The Fig. 5 episode cannot be written (the store locked): said on
+    stderr and in the JSON; the later products, which needed it, are not
+    completed (exit 1)."""
+    store = tmp_path / "s.sqlite"
+    holder = _hold_lock(store)
+    try:
+        env = dict(os.environ, NO_COLOR="1", RECALL_STORE_TIMEOUT="0.2")
+        r = subprocess.run([sys.executable, "-m", "recall", "demo", "--store", str(store), "--json"],
+                           capture_output=True, text=True, env=env, timeout=600)
+    finally:
+        holder.kill()
+        holder.wait()
+    data = json.loads(r.stdout)
+    assert data["episodes_not_stored"] == 1 and "locked" in data["store_error"], r.stderr
+    assert r.stderr.count("recall demo: warning: a learned episode could not be stored") == 1
+    assert r.returncode == data["exit_code"] == 1 and data["episodes_in_store"] == 0
