@@ -31,8 +31,7 @@ def store_location(arg: str | None) -> Path:
     checked before anything is opened: not empty, not a device, FIFO or
     socket, not the command's own stdout; an existing file must be a store,
     a new one must be creatable."""
-    from recall.kb.episodes import StoreError, store_path
-    from recall.kb.episodes.store_faults import not_a_store_file
+    from recall.kb.episodes import StoreError, not_a_store_file, store_path
     try:
         p = store_path(arg)
     except StoreError as e:

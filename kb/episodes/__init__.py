@@ -52,6 +52,7 @@ if TYPE_CHECKING:
         make_situation,
     )
     from recall.kb.episodes.store import EpisodeStore, StoreError, default_store_path
+    from recall.kb.episodes.store_faults import not_a_store_file
 
 _ENTRIES = {
     "RecoveryGoal": "situations",
@@ -72,6 +73,7 @@ _ENTRIES = {
     "EpisodeStore": "store",
     "StoreError": "store",
     "default_store_path": "store",
+    "not_a_store_file": "store_faults",
     "DemonstrationBook": "demonstrations",
     "DemonstrationFileError": "demonstrations",
     "shipped_files": "demonstrations",
@@ -113,6 +115,7 @@ __all__ = [
     "learn",
     "learn_and_store",
     "make_situation",
+    "not_a_store_file",
     "plan_recovery",
     "recover_situation",
     "retrieve",
