@@ -17,6 +17,7 @@ from pathlib import Path
 from typing import Any
 
 from recall.kb.supervision import Demonstration, DemonstrationRequest
+from recall.lang import Interrupted
 
 HELP = ("type task operations one per line, e.g. putdown_object(scara, gp_2, obj_1).  "
         "'done.' when the cell is where the plan expected it, Ctrl-C to abandon")
@@ -62,7 +63,9 @@ class AskDemonstrator:
         while True:
             try:
                 line = session.prompt("recovery> ")
-            except (KeyboardInterrupt, EOFError):
+            except Interrupted:         # SIGTERM (the command line's handler): stops the command
+                raise
+            except (KeyboardInterrupt, EOFError):   # Ctrl-C typed at the prompt abandons the demonstration
                 self.say("demonstration abandoned")
                 return None
             text = line.strip()

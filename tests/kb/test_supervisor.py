@@ -292,3 +292,23 @@ def test_an_interrupted_campaign_stops_and_keeps_the_products_done(tmp_path, mon
         assert len(calls) == 2 and len(camp.report.products) == 1
         assert camp.report.products[0].crashed is None and camp.report.wall_seconds > 0
         assert store.count() == camp.report.products[0].result.failures[0].learned_episode == 1
+
+
+def test_sigterm_at_the_ask_prompt_stops_the_run_ctrl_c_there_abandons(tmp_path, monkeypatch):
+    """Ctrl-C typed at the recovery> prompt abandons the demonstration (the
+    test above); a SIGTERM there (Interrupted) stops the command."""
+    import signal
+
+    from prompt_toolkit import PromptSession
+
+    from recall.lang import Interrupted
+
+    def terminated(self, *a, **k):
+        raise Interrupted(signal.SIGTERM)
+    monkeypatch.setattr(PromptSession, "prompt", terminated)
+    plan, i, op = pegs_plan_and_slip()
+    ask = AskDemonstrator(input=None, output=DummyOutput(), say=lambda s: None, picture_dir=tmp_path)
+    with EpisodeStore(tmp_path / "s.sqlite") as store:
+        with pytest.raises(Interrupted) as info:
+            supervise(cell([f"slip:op={i + 1}"], seed=4), store, ask, plan)
+        assert info.value.signum == signal.SIGTERM and store.count() == 0
