@@ -379,3 +379,24 @@ def test_demo_says_the_episode_the_store_refused(tmp_path):
     assert data["episodes_not_stored"] == 1 and "locked" in data["store_error"], r.stderr
     assert r.stderr.count("recall demo: warning: a learned episode could not be stored") == 1
     assert r.returncode == data["exit_code"] == 1 and data["episodes_in_store"] == 0
+
+
+def test_a_foreign_database_and_a_newer_store_are_exit_2_and_left_byte_for_byte(tmp_path):
+    import sqlite3
+    foreign, newer = tmp_path / "foreign.sqlite", tmp_path / "newer.sqlite"
+    c = sqlite3.connect(foreign)
+    c.execute("CREATE TABLE invoices (n INTEGER)")
+    c.commit()
+    c.close()
+    with EpisodeStore(newer) as s:
+        assert s.count() == 0
+    c = sqlite3.connect(newer)
+    c.execute("PRAGMA journal_mode=DELETE")
+    c.execute("PRAGMA user_version=2")
+    c.close()
+    for store, says in ((foreign, "not an episode store"), (newer, "schema version 2, newer than version 1")):
+        before = store.read_bytes()
+        r = recall("supervise", "--operator", "none", "--store", str(store), "--json")
+        assert r.returncode == 2 and says in r.stderr and r.stdout == "", r.stderr
+        assert store.read_bytes() == before
+    assert sorted(os.listdir(tmp_path)) == ["foreign.sqlite", "newer.sqlite"]
