@@ -9,6 +9,7 @@ from __future__ import annotations
 
 import os
 import re
+import sys
 from pathlib import Path
 from typing import Any
 
@@ -27,9 +28,17 @@ class UsageError(RecallError):
 
 def store_location(arg: str | None) -> Path:
     """The episode store's path (--store, $RECALL_STORE, the per-user one),
-    checked: an existing file must be a store, a new one must be creatable."""
-    from recall.kb.episodes import store_path
-    p = store_path(arg)
+    checked before anything is opened: not empty, not a device, FIFO or
+    socket, not the command's own stdout; an existing file must be a store,
+    a new one must be creatable."""
+    from recall.kb.episodes import StoreError, not_a_store_file, store_path
+    try:
+        p = store_path(arg)
+    except StoreError as e:
+        raise UsageError(str(e)) from None
+    unusable = not_a_store_file(p)
+    if unusable:
+        raise UsageError(f"--store {p}: {unusable}")
     if p.is_dir():
         raise UsageError(f"--store {p}: is a directory")
     if p.exists():
@@ -143,3 +152,14 @@ def score_truth(cell: Any, result: Any) -> None:
     """Give each failure record the faults that caused it, for scoring only."""
     for f in result.failures:
         f.truth = fired(cell, f.task_index)
+
+
+def unstored(failures: list[Any]) -> list[str]:
+    """Why each recovery that was to be learned was not stored (the store refused it)."""
+    return [f.store_error for f in failures if getattr(f, "store_error", None)]
+
+
+def warn_unstored(label: str, errors: list[str]) -> None:
+    """Nothing learned is dropped silently: one warning on stderr per episode lost."""
+    for error in errors:
+        print(f"{label}: warning: a learned episode could not be stored: {error}", file=sys.stderr)

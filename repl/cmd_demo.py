@@ -41,6 +41,7 @@ EXIT_CODES = exitcodes.ExitCodes(
     (exitcodes.OK, "every product completed"),
     (exitcodes.FAILED, "some product was not completed"),
     (exitcodes.USAGE, "bad input: a bad --store, an unwritable --render"),
+    (exitcodes.NOT_STORED, "every product completed, but a learned episode could not be stored"),
 )
 
 
@@ -129,14 +130,20 @@ def run(args: argparse.Namespace) -> int:
     from .output_paths import writable
     from .progress import stdout_console
     console = stdout_console(highlight=False, quiet=args.json)
+    temporary = None
     try:
         if args.render:
             writable(args.render, "--render", (".png",))
-        store_path = store_location(args.store) if args.store else \
-            Path(tempfile.mkdtemp(prefix="recall-demo-")) / "episodes.sqlite"
+        store_path = store_location(args.store) if args.store is not None else None
+        if store_path is None:
+            temporary = Path(tempfile.mkdtemp(prefix="recall-demo-"))
+            store_path = temporary / "episodes.sqlite"
         return _demo(args, console, store_path)
     except (UsageError, RecallError, OSError) as exc:
         print(f"recall demo: {exc}", file=sys.stderr)
+        if temporary is not None:           # bad input: nothing to keep
+            import shutil
+            shutil.rmtree(temporary, ignore_errors=True)
         return exitcodes.USAGE
 
 
@@ -148,7 +155,7 @@ def _demo(args: argparse.Namespace, console: Any, store_path: Path) -> int:
     from recall.lang import writeq
 
     from . import progress
-    from .cell_wiring import CellWiring, score_truth
+    from .cell_wiring import CellWiring, score_truth, unstored, warn_unstored
     from .supervise_view import SuperviseView
 
     def recorder() -> _Recorder:
@@ -160,6 +167,7 @@ def _demo(args: argparse.Namespace, console: Any, store_path: Path) -> int:
     wiring = CellWiring()
     runs = situation_runs()
     all_done = True
+    lost: list[str] = []            # why each learned episode the store refused was not stored
     with EpisodeStore(store_path) as store:
         console.rule("[bold]Product 1: nominal")
         cell = wiring.cell([], args.seed)
@@ -172,6 +180,7 @@ def _demo(args: argparse.Namespace, console: Any, store_path: Path) -> int:
         planned = sup.search(sup.init)
         r = rec.run(sup, plan)
         all_done &= r.completed
+        lost += unstored(r.failures)
         mates_on = sum(cell.presence()['mates'].values())
         console.print(f"A* planned {len(plan)} task operations in {t_plan:.2f} s (optimal: {planned.optimal}); "
                       f"the supervisor dispatched {r.ops_executed}, every elementary operation monitored: "
@@ -193,6 +202,7 @@ def _demo(args: argparse.Namespace, console: Any, store_path: Path) -> int:
         r = rec.run(sup, prefix)
         score_truth(cell, r)
         all_done &= r.completed
+        lost += unstored(r.failures)
         if args.render:
             from recall.sim.render import save_png
             save_png(cell.snapshot(), args.render)
@@ -218,6 +228,7 @@ def _demo(args: argparse.Namespace, console: Any, store_path: Path) -> int:
             r = rec.run(sup, prefix)
             score_truth(cell, r)
             all_done &= r.completed
+            lost += unstored(r.failures)
             f = r.failures[0] if r.failures else None
             how = (f"{f.op} failed; diagnosed {f.diagnosis} (confidence {f.confidence:.2f}); recovered by "
                    f"{f.recovered_by}" + (f" {f.episode}" if f.episode else "") +
@@ -229,11 +240,13 @@ def _demo(args: argparse.Namespace, console: Any, store_path: Path) -> int:
         episodes = store.count()
     wall = time.perf_counter() - t_start
     console.print(f"Episode store: {store_path}; demo wall time {wall:.1f} s.")
-    code = exitcodes.OK if all_done else exitcodes.FAILED
+    code = exitcodes.FAILED if not all_done else exitcodes.NOT_STORED if lost else exitcodes.OK
     if args.json:
         report.update({"episodes_in_store": episodes, "store": str(store_path), "render": args.render,
-                       "wall_seconds": round(wall, 4), "exit_code": code})
+                       "wall_seconds": round(wall, 4), "exit_code": code, "episodes_not_stored": len(lost),
+                       "store_error": (lost or [None])[0]})
         print(json.dumps(report))
+    warn_unstored("recall demo", lost)
     return code
 
 

@@ -240,7 +240,7 @@ class SupervisedCampaign:
 
     def run(self, n: int, seed: int, progress: Callable[[dict[str, Any]], None] | None = None) -> CampaignReport:
         rng = random.Random(seed)
-        report = CampaignReport()
+        report = self.report = CampaignReport()     # the products so far, should the run be interrupted
         t0 = time.perf_counter()
         for k in range(1, n + 1):
             if self.faults_per_product == 1:
@@ -250,6 +250,7 @@ class SupervisedCampaign:
                 plan, specs = self.draw_many(rng)
             run_seed = seed * 100_003 + k
             report.products.append(self.product(k, plan, specs, run_seed))
+            report.wall_seconds = time.perf_counter() - t0
             if progress is not None:
                 progress({"product": k, "of": n, "fault": " ".join(specs),
                           "completed": report.products[-1].completed,

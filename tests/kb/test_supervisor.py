@@ -269,3 +269,66 @@ def test_an_episode_from_an_older_kb_is_skipped_with_a_warning_the_user_sees(tmp
     assert f.warnings and "frobnicate" in f.warnings[0] and f.to_json()["warnings"] == f.warnings
     err = capsys.readouterr().err
     assert "warning: episode 1" in err and "frobnicate" in err
+
+
+# -- an interruption stops the run; it is not a failed step (issue 28, item 6) --
+
+def test_an_interruption_while_learning_stops_the_run_not_a_not_learned(tmp_path, monkeypatch):
+    """Ctrl-C inside the engine becomes lang.errors.Interrupted: it was a
+    RecallError, caught as "not learned: interrupted" and the run went on
+    to exit 0; it stops the run now."""
+    import recall.kb.supervision.supervisor as supervisor_module
+    from recall.lang import Interrupted, RecallError
+
+    def interrupted(*a, **k):
+        raise Interrupted()
+    monkeypatch.setattr(supervisor_module, "learn_recovery", interrupted)
+    assert not issubclass(Interrupted, RecallError) and issubclass(Interrupted, KeyboardInterrupt)
+    prefix, fault = runs()["fewer_pegs"]
+    with EpisodeStore(tmp_path / "s.sqlite") as store:
+        with pytest.raises(Interrupted):
+            supervise(cell([fault]), store, PlannerDemonstrator(), prefix)
+        assert store.count() == 0
+
+
+def test_an_interrupted_campaign_stops_and_keeps_the_products_done(tmp_path, monkeypatch):
+    """It was counted as a crashed product and the campaign went on."""
+    from recall.lang import Interrupted
+    w = wiring()
+    real = Supervisor.run
+    calls = []
+
+    def run(self, *a, **k):
+        calls.append(1)
+        if len(calls) == 2:
+            raise Interrupted()
+        return real(self, *a, **k)
+    monkeypatch.setattr(Supervisor, "run", run)
+    with EpisodeStore(tmp_path / "s.sqlite") as store:
+        camp = SupervisedCampaign(lambda specs, seed, plan: cell(specs, seed, plan), fired, w.engine, store,
+                                  PlannerDemonstrator(), ["defective_seat"])
+        with pytest.raises(Interrupted):
+            camp.run(4, seed=7)
+        assert len(calls) == 2 and len(camp.report.products) == 1
+        assert camp.report.products[0].crashed is None and camp.report.wall_seconds > 0
+        assert store.count() == camp.report.products[0].result.failures[0].learned_episode == 1
+
+
+def test_sigterm_at_the_ask_prompt_stops_the_run_ctrl_c_there_abandons(tmp_path, monkeypatch):
+    """Ctrl-C typed at the recovery> prompt abandons the demonstration (the
+    test above); a SIGTERM there (Interrupted) stops the command."""
+    import signal
+
+    from prompt_toolkit import PromptSession
+
+    from recall.lang import Interrupted
+
+    def terminated(self, *a, **k):
+        raise Interrupted(signal.SIGTERM)
+    monkeypatch.setattr(PromptSession, "prompt", terminated)
+    plan, i, op = pegs_plan_and_slip()
+    ask = AskDemonstrator(input=None, output=DummyOutput(), say=lambda s: None, picture_dir=tmp_path)
+    with EpisodeStore(tmp_path / "s.sqlite") as store:
+        with pytest.raises(Interrupted) as info:
+            supervise(cell([f"slip:op={i + 1}"], seed=4), store, ask, plan)
+        assert info.value.signum == signal.SIGTERM and store.count() == 0

@@ -228,3 +228,175 @@ def test_recall_demo_json_is_what_the_run_computed(tmp_path, capsys):
         assert all(g["recovered_by"] == "episode" and g["episode"] == 1 and g["truth"] == [r["fault_injected"]]
                    for g in r["failures"])
     assert data["store"] == str(store) and data["wall_seconds"] > 0
+
+
+@pytest.mark.parametrize("command", ["supervise", "campaign"])
+def test_a_fifo_a_device_stdout_and_the_empty_path_are_refused_as_store(tmp_path, command):
+    """Refused with exit 2 before anything is opened: a FIFO no longer hangs
+    the command (it was read for a header), /dev/null gets no journal."""
+    fifo = tmp_path / "fifo"
+    os.mkfifo(fifo)
+    extra = ["--products", "1"] if command == "campaign" else ["--operator", "none"]
+    for store, says in ((str(fifo), "is a FIFO"), ("/dev/null", "is a character device"),
+                        ("/dev/stdout", "not an episode store file"), ("", "an empty path")):
+        r = subprocess.run([sys.executable, "-m", "recall", command, *extra, "--store", store, "--json"],
+                           capture_output=True, text=True, timeout=120, cwd=tmp_path)
+        assert r.returncode == 2 and says in r.stderr and r.stdout == "", (store, r.stderr)
+    assert sorted(os.listdir(tmp_path)) == ["fifo"]
+    assert not any(Path(f"/dev/null{side}").exists() for side in ("-journal", "-wal", "-shm"))
+
+
+def test_supervise_with_stdout_redirected_to_the_store_file_is_refused(tmp_path):
+    out = tmp_path / "out.json"
+    with open(out, "w") as fh:
+        r = subprocess.run([sys.executable, "-m", "recall", "supervise", "--operator", "none", "--store", str(out),
+                            "--json"], stdout=fh, stderr=subprocess.PIPE, text=True, timeout=120)
+    assert r.returncode == 2 and "is this command's standard output" in r.stderr
+    assert out.read_bytes() == b""
+
+
+def test_one_unreadable_episode_is_skipped_and_the_run_goes_on(learned, tmp_path):
+    import shutil
+    import sqlite3
+    d, store, _ = learned
+    copy = tmp_path / "copy.sqlite"
+    shutil.copy(store, copy)
+    c = sqlite3.connect(copy)
+    c.execute("INSERT INTO episodes (fop_name, fop_arity, fdg_name, fdg_arity, specificity, term, source, created)"
+              " SELECT fop_name, fop_arity, fdg_name, fdg_arity, specificity + 99, 'episode(', source, created"
+              " FROM episodes WHERE id = 1")
+    c.commit()
+    c.close()
+    plan, fault = plan_file(d, "four_pegs")
+    r = recall("supervise", "--plan", str(plan), "--fault", fault, "--store", str(copy), "--operator", "none",
+               "--json", "--seed", "5")
+    assert r.returncode == 0, r.stderr
+    assert "episode 2 is unreadable" in r.stderr and "skipped" in r.stderr
+    (f,) = json.loads(r.stdout)["failures"]
+    assert f["recovered_by"] == "episode" and f["episode"] == 1
+
+
+LOCK_HOLDER = """
+import sqlite3, sys, time
+c = sqlite3.connect(sys.argv[1], isolation_level=None)
+c.execute("BEGIN IMMEDIATE")
+print("locked", flush=True)
+time.sleep(300)
+"""
+
+
+def _hold_lock(store: Path) -> subprocess.Popen:
+    with EpisodeStore(store) as s:          # made, in WAL mode, version set: opening it writes nothing
+        assert s.count() == 0
+    holder = subprocess.Popen([sys.executable, "-c", LOCK_HOLDER, str(store)], stdout=subprocess.PIPE, text=True)
+    assert holder.stdout.readline().strip() == "locked"
+    return holder
+
+
+def test_a_learned_episode_the_store_refuses_is_a_warning_and_exit_6(tmp_path):
+    """The store locked past RECALL_STORE_TIMEOUT when the episode is to be
+    written: the product completes, the episode is lost, and that is said
+    on stderr, in the JSON and by the exit code (it was exit 0, silent)."""
+    store = tmp_path / "s.sqlite"
+    holder = _hold_lock(store)
+    try:
+        plan, fault = plan_file(tmp_path, "fig4_defective_sp1")
+        env = dict(os.environ, NO_COLOR="1", RECALL_STORE_TIMEOUT="0.3")
+        r = subprocess.run([sys.executable, "-m", "recall", "supervise", "--plan", str(plan), "--fault", fault,
+                            "--store", str(store), "--operator", "scripted", "--json", "--seed", "1"],
+                           capture_output=True, text=True, env=env, timeout=600)
+    finally:
+        holder.kill()
+        holder.wait()
+    assert r.returncode == 6, r.stderr
+    assert "warning: a learned episode could not be stored" in r.stderr and "locked by pid" in r.stderr
+    data = json.loads(r.stdout)
+    assert data["completed"] and data["episode_stored"] is False and "locked" in data["store_error"]
+    (f,) = data["failures"]
+    assert f["learned_episode"] is None and f["store_error"] == data["store_error"]
+    with EpisodeStore(store) as s:
+        assert s.count() == 0
+
+
+def test_a_stored_episode_says_episode_stored(learned):
+    _, _, r = learned
+    data = json.loads(r.stdout)
+    assert data["episode_stored"] is True and data["store_error"] is None
+    assert data["failures"][0]["store_error"] is None
+
+
+def test_campaign_says_the_episodes_the_store_refused(tmp_path):
+    store = tmp_path / "s.sqlite"
+    holder = _hold_lock(store)
+    try:
+        env = dict(os.environ, NO_COLOR="1", RECALL_STORE_TIMEOUT="0.2")
+        r = subprocess.run([sys.executable, "-m", "recall", "campaign", "--products", "2", "--seed", "2",
+                            "--faults", "slip", "--store", str(store), "--json"],
+                           capture_output=True, text=True, env=env, timeout=600)
+    finally:
+        holder.kill()
+        holder.wait()
+    data = json.loads(r.stdout)
+    assert data["episodes_not_stored"] >= 1 and "locked" in data["store_error"], r.stderr
+    assert r.stderr.count("warning: a learned episode could not be stored") == data["episodes_not_stored"]
+    assert r.returncode == (6 if data["completed"] == 2 else 1)
+
+
+def test_campaign_and_demo_leave_no_temporary_store_after_a_usage_error(tmp_path):
+    env = dict(os.environ, NO_COLOR="1", TMPDIR=str(tmp_path))
+    for argv in (["campaign", "--products", "1", "--problem", "nope"],
+                 ["demo", "--render", str(tmp_path / "no" / "x.png")]):
+        r = subprocess.run([sys.executable, "-m", "recall", *argv], capture_output=True, text=True, env=env,
+                           timeout=300)
+        assert r.returncode == 2, (argv, r.stderr)
+    assert os.listdir(tmp_path) == []
+
+
+def test_campaign_json_names_its_temporary_store(tmp_path):
+    env = dict(os.environ, NO_COLOR="1", TMPDIR=str(tmp_path))
+    r = subprocess.run([sys.executable, "-m", "recall", "campaign", "--products", "1", "--faults", "slip", "--json"],
+                       capture_output=True, text=True, env=env, timeout=600)
+    data = json.loads(r.stdout)
+    store = Path(data["store"])
+    assert store.parent.parent == tmp_path and store.parent.name.startswith("recall-campaign-") and store.exists()
+    assert data["interrupted"] is False and data["episodes_not_stored"] == 0 and data["store_error"] is None
+
+
+def test_demo_says_the_episode_the_store_refused(tmp_path):
+    """The Fig. 5 episode cannot be written (the store locked): said on
+    stderr and in the JSON; the later products, which needed it, are not
+    completed (exit 1)."""
+    store = tmp_path / "s.sqlite"
+    holder = _hold_lock(store)
+    try:
+        env = dict(os.environ, NO_COLOR="1", RECALL_STORE_TIMEOUT="0.2")
+        r = subprocess.run([sys.executable, "-m", "recall", "demo", "--store", str(store), "--json"],
+                           capture_output=True, text=True, env=env, timeout=600)
+    finally:
+        holder.kill()
+        holder.wait()
+    data = json.loads(r.stdout)
+    assert data["episodes_not_stored"] == 1 and "locked" in data["store_error"], r.stderr
+    assert r.stderr.count("recall demo: warning: a learned episode could not be stored") == 1
+    assert r.returncode == data["exit_code"] == 1 and data["episodes_in_store"] == 0
+
+
+def test_a_foreign_database_and_a_newer_store_are_exit_2_and_left_byte_for_byte(tmp_path):
+    import sqlite3
+    foreign, newer = tmp_path / "foreign.sqlite", tmp_path / "newer.sqlite"
+    c = sqlite3.connect(foreign)
+    c.execute("CREATE TABLE invoices (n INTEGER)")
+    c.commit()
+    c.close()
+    with EpisodeStore(newer) as s:
+        assert s.count() == 0
+    c = sqlite3.connect(newer)
+    c.execute("PRAGMA journal_mode=DELETE")
+    c.execute("PRAGMA user_version=2")
+    c.close()
+    for store, says in ((foreign, "not an episode store"), (newer, "schema version 2, newer than version 1")):
+        before = store.read_bytes()
+        r = recall("supervise", "--operator", "none", "--store", str(store), "--json")
+        assert r.returncode == 2 and says in r.stderr and r.stdout == "", r.stderr
+        assert store.read_bytes() == before
+    assert sorted(os.listdir(tmp_path)) == ["foreign.sqlite", "newer.sqlite"]
