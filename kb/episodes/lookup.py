@@ -220,10 +220,11 @@ class SkeletonLookup:
 
     def _ahead(self, bits: int, rest: tuple, subst: dict) -> float:
         """The best share of features the rest's next step can have right
-        after this one, with no bridge (0 when it cannot follow at once; 1
-        when the rest begins with a cluster or ends): a pick is judged by
-        the assembly it allows -- a part that fits only a slot the skeleton
-        keeps for later is not the one to pick now."""
+        after this one, with no bridge, taking nothing a later step names (0
+        when it cannot follow at once; 1 when the rest begins with a cluster
+        or ends): a pick is judged by the assembly it allows -- a part that
+        fits only a slot the skeleton keeps for later is not the one to pick
+        now."""
         if not rest or rest[0].kind != "step":
             return 1.0
         nxt = rest[0]
@@ -232,7 +233,7 @@ class SkeletonLookup:
         by_class, _ = walker.offered(bits)
         for k, _child in by_class.get(class_of(nxt.op), ()):
             s3 = match(nxt.op, walker.abstract(k), subst)
-            if s3 is None:
+            if s3 is None or self._takes_reserved(nxt, subst, s3, rest[1:]):
                 continue
             v, t = walker.score(0, 0, nxt, s3, bits)
             best = max(best, v / t if t else 1.0)
