@@ -14,7 +14,8 @@ failures_during_recoveries, failures, faults_acted, detected,
 diagnosis_correct, recovered_by ({episode, operator, planner, search, none}),
 interventions_by_product, families, later_failures_from_episodes ([from
 episodes, all]), belief_matches_after_recoveries ([matching, all]), crashes,
-recovery_seconds, supervisor_overhead, wall_seconds, runs (one per product),
+recovery_seconds, recovery_seconds_by (the median per recovered_by),
+supervisor_overhead, wall_seconds, runs (one per product),
 episodes_not_stored (recoveries learned but refused by the store: exit 6
 instead of 0), store_error (the first refusal, or null), store (its path),
 interrupted (true in the partial report printed when Ctrl-C or SIGTERM

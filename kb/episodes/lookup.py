@@ -68,7 +68,7 @@ class SkeletonLookup:
         for fact in goal.expected.facts:
             if type(fact) is Struct and fact.name != goal.vocab.typed and any(a in objects for a in fact.args):
                 self.expected |= self.task.fact_bit(fact)
-        self._reserved: dict[tuple, frozenset] = {}
+        self._reserved: dict[int, tuple[tuple, frozenset]] = {}
         # what the logistics may add anywhere, and per class what its operations add
         self._nil_adds = 0
         self._by_class: dict[str, list[int]] = {}
@@ -79,6 +79,14 @@ class SkeletonLookup:
             else:
                 self._by_class.setdefault(c, []).append(k)
         self._addable: dict[tuple, int] = {}
+        # per class, (argument position, value) of the operations' abstractions -> those operations
+        self._by_arg: dict[str, dict[tuple[int, Any], list[int]]] = {}
+        for c, ks in self._by_class.items():
+            index = self._by_arg[c] = {}
+            for k in ks:
+                a = deref(walker.abstract(k))
+                for i, arg in enumerate(a.args if type(a) is Struct else ()):
+                    index.setdefault((i, deref(arg)), []).append(k)
         self._step_adds: dict[tuple, int] = {}
 
     def run(self) -> tuple[list[int] | None, int]:
@@ -195,11 +203,20 @@ class SkeletonLookup:
                 if self.problem.required & ~child & ~self.addable(after, s2):
                     continue            # a fact the goal requires that nothing left can add
                 undone = (bits & self.expected & ~child).bit_count()
-                ahead = self._ahead(child, after, s2) if choice else 1.0
                 taken = self._takes_reserved(first, subst, s2, after)
-                out.append(((taken, undone, -similarity, -ahead, first.repeat, h, depth, len(out)),
-                            bridge, child, k, after, s2))
-        return out
+                out.append([taken, undone, -similarity, -1.0 if choice else -1.5, first.repeat, h, depth, len(out),
+                            bridge, child, k, after, s2])
+        # the look-ahead decides among the candidates tied at the front on
+        # all before it (it costs a successor set per candidate): a tie -1.0
+        # is looked ahead, -1.5 marks a lone candidate (no choice to make)
+        if out:
+            front = min(c[:3] for c in out)
+            tied = [c for c in out if c[:3] == front and c[3] == -1.0]
+            for c in tied if len(tied) > 1 else ():
+                c[3] = -self._ahead(c[9], c[11], c[12])
+            for c in out:
+                c[3] = max(c[3], -1.0)
+        return [(tuple(c[:8]), *c[8:]) for c in out]
 
     def _takes_reserved(self, first: Any, subst: dict, s2: dict, rest: tuple) -> bool:
         """Whether the step binds a variable to an entity a later step of the
@@ -208,15 +225,11 @@ class SkeletonLookup:
         new = [s2[v] for v in s2 if v not in subst]
         if not new:
             return False
-        key = self.walker.rest_key(rest, subst)
-        reserved = self._reserved.get(key)
-        if reserved is None:
-            names = set()
-            for entry in rest:
-                if entry.kind == "step":
-                    names.update(_constants(substitute(entry.op, subst)))
-            reserved = self._reserved[key] = frozenset(names)
-        return any(deref(v) in reserved for v in new)
+        hit = self._reserved.get(id(rest))
+        if hit is None or hit[0] is not rest:
+            names = frozenset(c for e in rest if e.kind == "step" for c in _constants(e.op))
+            hit = self._reserved[id(rest)] = (rest, names)
+        return any(deref(v) in hit[1] for v in new)
 
     def _ahead(self, bits: int, rest: tuple, subst: dict) -> float:
         """The best share of features the rest's next step can have right
@@ -265,7 +278,16 @@ class SkeletonLookup:
         if hit is None:
             hit = 0
             walker = self.walker
-            for k in self._by_class.get(key[0], ()):
+            ks = self._by_class.get(key[0], ())
+            term = deref(substitute(op, subst))
+            index = self._by_arg.get(key[0], {})
+            for i, arg in enumerate(term.args if type(term) is Struct else ()):
+                arg = deref(arg)
+                if type(arg) is not Var:
+                    narrower = index.get((i, arg), ())
+                    if len(narrower) < len(ks):
+                        ks = narrower
+            for k in ks:
                 if match(op, walker.abstract(k), subst) is not None:
                     hit |= self.task.ops[k].add
             self._step_adds[key] = hit

@@ -917,10 +917,12 @@ def plan_recovery(domain: Domain, failure: State | Iterable[Any], failed_op: Any
                                 f"an older kb?): skipped")
                 continue
             length = skeleton_length(bound)
-            walker = SkeletonSearch(problem, bound, failure_state, guided_share(order, size, length, budget),
-                                    order=order)
+            share = guided_share(order, size, length, budget)
+            walker = SkeletonSearch(problem, bound, failure_state, share, order=order)
             if lookup:
-                found, n = SkeletonLookup(walker, lookup_budget(length), limit=max(1, budget // 4)).run()
+                # the lookup may spend at most the guided search's share: where
+                # the skeleton does not fit, the two together cost at most twice it
+                found, n = SkeletonLookup(walker, lookup_budget(length), limit=share).run()
                 expanded += n
                 if found is not None:
                     path, solved_by, eid, reuse = found, "skeleton", cid, "lookup"
