@@ -21,7 +21,15 @@ from collections.abc import Callable, Iterable, Sequence
 from typing import Any
 
 from recall.kb.product_check import check as check_products
-from recall.kb.sources import KB_DIR, SITUATION_FACTS, kb_digest  # noqa: F401  (re-exported)
+from recall.kb.sources import (  # noqa: F401  (re-exported)
+    DATA_FACTS,
+    ENVELOPE_FACTS,
+    KB_DIR,
+    MODEL_FACTS,
+    MODEL_FRAME_SLOTS,
+    SITUATION_FACTS,
+    kb_digest,
+)
 from recall.lang import Engine, RecallError
 
 DEFAULT_KB = (
@@ -93,61 +101,109 @@ def install(engine) -> None:
         return True
 
 
-class SituationFileError(RecallError):
+class DataFileError(RecallError):
+    """A data file (a situation, a diagnosis model, an envelope) that cannot be
+    read, or holds something other than the facts of its kind."""
+
+
+class SituationFileError(DataFileError):
     """A situation file that cannot be read, or holds something other than situation facts."""
 
 
-_NAMES = ", ".join(f"{n}/{a}" for n, a in sorted(SITUATION_FACTS))
+def _names(facts: frozenset[tuple[str, int]]) -> str:
+    return ", ".join(f"{n}/{a}" for n, a in sorted(facts))
+
+
+def read_data_file(path: str, facts: frozenset[tuple[str, int]], kind: str, *,
+                   frame_slots: frozenset[str] = frozenset(),
+                   error: type[RecallError] = DataFileError) -> tuple[str, list[Any]]:
+    """The path used (`foo` finds `foo.kb`, as consult does) and the items of
+    the data file at `path`, parsed and never run: (fact, line) for each fact
+    of one of `facts`, and each frame (a reader FrameText) when `frame_slots`
+    names the slots a frame of this kind may have (a demon is code: refused).
+    `error` names the first item that is anything else, with its file:line:
+    a directive, a rule, a fact of another predicate."""
+    from recall.lang.consult import resolve_path
+    from recall.lang.errors import read_source
+    from recall.lang.operators import STANDARD
+    from recall.lang.parse_cache import cached_read
+    from recall.lang.reader import Clause, FrameText, read_items
+    from recall.lang.terms import Atom, Struct, deref
+
+    resolved = resolve_path(path)
+    text = read_source(resolved, kind)
+    try:
+        # The parse goes through the (authenticated) parse cache; no directive
+        # of the text changes how it reads (on_clause None: nothing is applied).
+        items = cached_read(read_items, text, resolved, STANDARD.copy(), {}, None, consulting=False)
+    except RecallError as exc:
+        raise error(str(exc)) from None
+    names = _names(facts)
+    out: list[Any] = []
+    for item in items:
+        where = f"{resolved}:{item.line}"
+        if isinstance(item, FrameText):
+            bad = next((deref(k) for k, _, _ in item.slots
+                        if type(deref(k)) is not Atom or deref(k).name not in frame_slots), None)
+            if not frame_slots:
+                raise error(f"{where}: a frame is not allowed in a {kind} (only facts of {names}; "
+                            "it is read as data, never run)")
+            if bad is not None:
+                from recall.lang.writer import writeq
+                raise error(f"{where}: slot {writeq(bad)} of frame {item.name} is not allowed in a {kind} "
+                            f"(only {', '.join(sorted(frame_slots))}; it is read as data, never run)")
+            out.append(item)
+            continue
+        t = deref(item.term) if isinstance(item, Clause) else None
+        if type(t) is Struct and t.name in (":-", "?-") and len(t.args) == 1:
+            raise error(f"{where}: a directive is not allowed in a {kind} (it is read as data, never run)")
+        if type(t) is Struct and t.name == ":-" and len(t.args) == 2:
+            raise error(f"{where}: a rule is not allowed in a {kind} "
+                        f"(only facts of {names}; it is read as data, never run)")
+        key = (t.name, len(t.args)) if type(t) is Struct else (t.name, 0) if type(t) is Atom else None
+        if key not in facts:
+            raise error(f"{where}: only facts of {names} may stand in a {kind} (it is read as data, never run)")
+        out.append((t, item.line))
+    return resolved, out
+
+
+def load_data_file(engine: Any, path: str, facts: frozenset[tuple[str, int]], kind: str, *,
+                   frame_slots: frozenset[str] = frozenset(),
+                   error: type[RecallError] = DataFileError) -> str:
+    """Add the facts (and frames) of the data file at `path` to `engine`, as
+    consulting a file of facts would (recorded in engine.loaded_files), without
+    running anything (read_data_file); returns the path used. Nothing is added
+    unless the whole file reads."""
+    from recall.lang.iso_errors import PrologThrow
+
+    resolved, items = read_data_file(path, facts, kind, frame_slots=frame_slots, error=error)
+    defined: list[tuple[str, int]] = []
+    for item in items:
+        if not isinstance(item, tuple):
+            from recall.lang.frames import frame_store
+            frame_store(engine).load_text_frame(item, resolved)
+            continue
+        term, line = item
+        key = (term.name, len(term.args)) if hasattr(term, "args") else (term.name, 0)
+        if key not in defined:
+            defined.append(key)
+        try:
+            engine.add_clause(term, True, resolved, line)
+        except (RecallError, PrologThrow) as exc:
+            raise error(f"{resolved}:{line}: {exc}") from None
+    engine.loaded_files[resolved] = defined
+    return resolved
 
 
 def read_situation_file(path: str) -> tuple[str, list[tuple[Any, int]]]:
     """The path used (`foo` finds `foo.kb`, as consult does) and the facts of
     the file with their lines; SituationFileError names the first thing that
     is not a situation fact."""
-    from recall.lang.consult import resolve_path
-    from recall.lang.errors import read_source
-    from recall.lang.reader import Clause, read_items
-    from recall.lang.terms import Atom, Struct, deref
-
-    resolved = resolve_path(path)
-    text = read_source(resolved, "situation file")
-    try:
-        items = read_items(text, source=resolved)
-    except RecallError as exc:
-        raise SituationFileError(str(exc)) from None
-    out = []
-    for item in items:
-        where = f"{resolved}:{item.line}"
-        t = deref(item.term) if isinstance(item, Clause) else None
-        if type(t) is Struct and t.name in (":-", "?-") and len(t.args) == 1:
-            raise SituationFileError(f"{where}: a directive is not allowed in a situation file "
-                                     "(it is read as data, never run)")
-        if type(t) is Struct and t.name == ":-" and len(t.args) == 2:
-            raise SituationFileError(f"{where}: a rule is not allowed in a situation file "
-                                     f"(only facts of {_NAMES}; it is read as data, never run)")
-        key = (t.name, len(t.args)) if type(t) is Struct else (t.name, 0) if type(t) is Atom else None
-        if key not in SITUATION_FACTS:
-            raise SituationFileError(f"{where}: only facts of {_NAMES} may stand in a situation file "
-                                     "(it is read as data, never run)")
-        out.append((t, item.line))
-    return resolved, out
+    return read_data_file(path, SITUATION_FACTS, "situation file", error=SituationFileError)
 
 
 def load_situation(engine: Any, path: str) -> str:
     """Add the facts of the situation file at `path` to `engine` (as consulting
     a file of facts would, recorded in engine.loaded_files), without running
     anything; returns the path used."""
-    from recall.lang.iso_errors import PrologThrow
-
-    resolved, facts = read_situation_file(path)
-    defined: list[tuple[str, int]] = []
-    for term, line in facts:
-        key = (term.name, len(term.args))
-        if key not in defined:
-            defined.append(key)
-        try:
-            engine.add_clause(term, True, resolved, line)
-        except (RecallError, PrologThrow) as exc:
-            raise SituationFileError(f"{resolved}:{line}: {exc}") from None
-    engine.loaded_files[resolved] = defined
-    return resolved
+    return load_data_file(engine, path, SITUATION_FACTS, "situation file", error=SituationFileError)

@@ -19,6 +19,18 @@ KB_DIR = Path(__file__).resolve().parent
 SITUATION_FACTS = frozenset({("failure_situation", 4), ("plan_before_failure", 3),
                              ("recovery_demonstration", 2), ("failure_observation", 3)})
 
+# The predicates of the learned diagnosis model (kb/diagnosis_model.kb, as
+# TreeModel.to_kb writes it), the slots of its frames, and of the F/T
+# envelope (kb/diagnosis_envelope.kb, campaign.envelope_kb): these files are
+# data too (kb.load.load_data_file), never consulted.
+MODEL_FACTS = frozenset({("diagnosis_model_info", 2), ("diagnosis_feature", 2), ("diagnosis_node", 2),
+                         ("diagnosis_rule", 3)})
+MODEL_FRAME_SLOTS = frozenset({"isa", "description", "root", "classes", "diagnosis", "confidence", "support",
+                               "test", "if_true", "if_false"})
+ENVELOPE_FACTS = frozenset({("ft_envelope", 5)})
+# A file that defines these alone is data: never consulted again (planner).
+DATA_FACTS = SITUATION_FACTS | MODEL_FACTS | ENVELOPE_FACTS
+
 
 _CODE = [KB_DIR, KB_DIR.parent / "lang"]
 

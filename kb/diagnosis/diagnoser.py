@@ -322,11 +322,13 @@ def _term(v: Any) -> Any:
 
 
 def load_model(path: str | Path = MODEL_FILE, engine: Engine | None = None) -> TreeModel:
-    """Read a model file (in its own engine unless one is given)."""
-    from recall.lang.errors import read_source
+    """Read a model file (in its own engine unless one is given): as data,
+    never run -- only its facts (kb.sources.MODEL_FACTS) and the frames of
+    its nodes; a directive or a rule is a DiagnosisError with its file:line."""
+    from recall.kb.load import MODEL_FACTS, MODEL_FRAME_SLOTS, load_data_file
     e = engine or Engine()
-    text = read_source(str(path), "diagnosis model")
-    e.consult_text(text, source=str(path))
+    load_data_file(e, str(path), MODEL_FACTS, "diagnosis model file", frame_slots=MODEL_FRAME_SLOTS,
+                   error=DiagnosisError)
     return TreeModel.from_engine(e, str(path))
 
 

@@ -184,9 +184,12 @@ class Envelope:
 
 
 def load_envelope(engine: Engine, path: str | Path | None = ENVELOPE_FILE) -> Envelope:
-    """The envelope facts of `path` (consulted into `engine` once)."""
+    """The envelope facts of `path` (added to `engine` once): read as data,
+    never run -- ft_envelope/5 facts only; a directive or a rule is a
+    MonitorError with its file:line."""
     if path is not None and ("ft_envelope", 5) not in engine.preds and Path(path).exists():
-        engine.consult_file(str(path))
+        from recall.kb.load import ENVELOPE_FACTS, load_data_file
+        load_data_file(engine, str(path), ENVELOPE_FACTS, "diagnosis envelope file", error=MonitorError)
     return Envelope.from_engine(engine)
 
 

@@ -33,7 +33,7 @@ from dataclasses import dataclass
 from pathlib import Path
 from typing import Any
 
-from recall.kb.load import SITUATION_FACTS, load_engine
+from recall.kb.load import DATA_FACTS, load_engine
 from recall.kb.operators import OP_PRED, Operator, compile_operators, facts_of, fluent_keys, load_operators, translate
 from recall.kb.planning.estimates import AssemblyEstimate, Target, fluent_roles
 from recall.kb.planning.grounding import (
@@ -142,8 +142,8 @@ class Domain:
             # without declare_fluent/1): their calls are bound to the database,
             # so load the files again.
             for source, keys in list(engine.loaded_files.items()):
-                if set(keys) <= SITUATION_FACTS:
-                    continue        # facts only (a situation file is data: never consulted)
+                if set(keys) <= DATA_FACTS:
+                    continue        # facts only (a situation, model or envelope file is data: never consulted)
                 if not source.startswith("<") and Path(source).exists():
                     engine.consult_file(source)
         self.operators = load_operators(engine)
