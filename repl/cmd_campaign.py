@@ -172,8 +172,11 @@ def plot_learning_curve(report: Any, path: str) -> None:
         times.legend(loc="upper right", fontsize=8)
     times.xaxis.set_major_locator(MaxNLocator(integer=True))
     fig.tight_layout()
-    fig.savefig(path, dpi=100)
-    plt.close(fig)
+    from recall.sim.output import write_replacing
+    try:
+        write_replacing(path, lambda tmp: fig.savefig(tmp, dpi=100))     # whole or not at all, never through a link
+    finally:
+        plt.close(fig)
 
 
 def print_report(data: dict, plot: str | None, store: Path) -> None:
