@@ -283,16 +283,24 @@ class TreeModel:
         feats: dict[int, str] = {}
         i, n = Var(), Var()
         for _ in engine.run(Struct("diagnosis_feature", (i, n))):
-            feats[deref(i)] = writeq(deref(n))
+            k = deref(i)
+            if type(k) is not int:
+                raise DiagnosisError(f"{source}: diagnosis_feature({writeq(k)}, ...): the index is not an integer")
+            feats[k] = writeq(deref(n))
         if sorted(feats) != list(range(len(feats))):
             raise DiagnosisError(f"{source}: diagnosis_feature/2 indexes are not 0..{len(feats) - 1}")
         names = [feats[k] for k in range(len(feats))]
         index = {nm: k for k, nm in enumerate(names)}
         raw: dict[int, Any] = {}
         for _ in engine.run(Struct("diagnosis_node", (i, n))):
-            raw[deref(i)] = resolve(n)
+            k = deref(i)
+            if type(k) is not int:
+                raise DiagnosisError(f"{source}: diagnosis_node({writeq(k)}, ...): the id is not an integer")
+            raw[k] = resolve(n)
         if 0 not in raw:
             raise DiagnosisError(f"{source}: the diagnosis tree has no root node 0")
+        if sorted(raw) != list(range(len(raw))):
+            raise DiagnosisError(f"{source}: diagnosis_node/2 ids are not 0..{len(raw) - 1}")
         nodes: list[Node] = [Node() for _ in range(max(raw) + 1)]
         for k, t in raw.items():
             if type(t) is Struct and t.name == "leaf" and len(t.args) == 3:
@@ -304,7 +312,8 @@ class TreeModel:
                 f, th, lo, hi = (deref(a) for a in t.args)
                 if type(f) is not Atom or f.name not in index:
                     raise DiagnosisError(f"{source}: diagnosis_node({k}, ...): unknown feature {writeq(f)}")
-                if not isinstance(th, (int, float)) or lo not in raw or hi not in raw:
+                # a child comes after its parent (as sklearn numbers them): no cycle, the walk ends
+                if not isinstance(th, (int, float)) or lo not in raw or hi not in raw or not (k < lo and k < hi):
                     raise DiagnosisError(f"{source}: diagnosis_node({k}, {writeq(t)}): bad threshold or child")
                 nodes[k] = Node(index[f.name], float(th), lo, hi)
             else:

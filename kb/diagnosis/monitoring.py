@@ -166,7 +166,9 @@ class Envelope:
             for _ in engine.run(Struct("ft_envelope", (t, e, ld, lo, hi))):
                 key = (writeq(resolve(t)), writeq(resolve(e)), writeq(resolve(ld)))
                 los, his = to_list(resolve(lo)), to_list(resolve(hi))
-                if los is None or his is None or len(los) != N_CHANNELS or len(his) != N_CHANNELS:
+                numbers = [deref(v) for v in (los or []) + (his or [])]
+                if los is None or his is None or len(los) != N_CHANNELS or len(his) != N_CHANNELS \
+                        or not all(type(v) in (int, float) for v in numbers):
                     raise MonitorError(f"ft_envelope{key}: expected two lists of {N_CHANNELS} numbers")
                 bands[key] = (tuple(float(v) for v in los), tuple(float(v) for v in his))
         by_load: dict[tuple[str, str, str], tuple[tuple[float, ...], tuple[float, ...]]] = {}
@@ -189,7 +191,11 @@ def load_envelope(engine: Engine, path: str | Path | None = ENVELOPE_FILE) -> En
     MonitorError with its file:line."""
     if path is not None and ("ft_envelope", 5) not in engine.preds and Path(path).exists():
         from recall.kb.load import ENVELOPE_FACTS, load_data_file
-        load_data_file(engine, str(path), ENVELOPE_FACTS, "diagnosis envelope file", error=MonitorError)
+        used = load_data_file(engine, str(path), ENVELOPE_FACTS, "diagnosis envelope file", error=MonitorError)
+        try:
+            return Envelope.from_engine(engine)
+        except MonitorError as exc:
+            raise MonitorError(f"{used}: {exc}") from None
     return Envelope.from_engine(engine)
 
 

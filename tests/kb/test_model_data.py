@@ -95,3 +95,38 @@ def test_shipped_model_and_envelope_read_as_data_equal_consulted():
     code.consult_file(str(ENVELOPE_FILE))
     assert load_envelope(data).bands == Envelope.from_engine(code).bands
     assert data.loaded_files == code.loaded_files
+
+
+ODD_MODELS = {
+    "atom id": ("diagnosis_node(a, leaf(x, 1.0, 3)).\n", "the id is not an integer"),
+    "var id": ("diagnosis_node(X, Y).\n", "the id is not an integer"),
+    "huge id": ("diagnosis_node(99999999999, leaf(a, 1.0, 3)).\n", "ids are not 0..19"),
+    "negative id": ("diagnosis_node(-1, leaf(a, 1.0, 3)).\n", "ids are not 0..19"),
+    "var feature": ("diagnosis_feature(X, y).\n", "the index is not an integer"),
+}
+
+
+@pytest.mark.parametrize("name", sorted(ODD_MODELS))
+def test_odd_ids_in_a_model_are_a_diagnosis_error(tmp_path, name):
+    """Found by tests/fuzz/test_data_fuzz.py: a TypeError, or a list of 10^11 nodes."""
+    extra, what = ODD_MODELS[name]
+    model, _ = _with(tmp_path, MODEL_FILE, "odd", extra)
+    with pytest.raises(DiagnosisError, match=f"{model}: .*{what}"):
+        load_model(model)
+
+
+def test_a_cycle_in_the_tree_is_refused(tmp_path):
+    """A child must come after its parent: the walk down the tree ends."""
+    model = tmp_path / "cycle.kb"
+    model.write_text(MODEL_FILE.read_text().replace("diagnosis_node(0, split(tx_peak, 0.04491342790424824, 1, 16)).",
+                                                    "diagnosis_node(0, split(tx_peak, 0.5, 0, 16))."))
+    with pytest.raises(DiagnosisError, match="bad threshold or child"):
+        load_model(model)
+
+
+@pytest.mark.parametrize("band", ["[1, 2, 3, 4, 5, 6], [a, b, c, d, e, f]", "[1, 2, 3, 4, 5, 6], [1, 2, 3, 4, 5, X]"])
+def test_an_envelope_band_that_is_not_numbers_names_the_file(tmp_path, band):
+    path = tmp_path / "env.kb"
+    path.write_text(f"ft_envelope(a, b, c, {band}).\n")
+    with pytest.raises(MonitorError, match=f"{path}: ft_envelope.*expected two lists of 6 numbers"):
+        load_envelope(Engine(), path)
