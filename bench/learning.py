@@ -5,19 +5,21 @@ against the same search unguided, under each heuristic.
     python bench/learning.py DIR --limit 40          # a kept campaign (bench/recover.py --campaign --keep DIR)
     python bench/learning.py DIR --heuristics blind kb --only '^recall_'
 
-For every situation and heuristic (kb, ff, blind by default) three runs in
-this one process, each as `recall recover S.kb --heuristic H` runs them:
-guided with the paper's node order (`--order paper`: the skeleton leads, the
-heuristic only breaks ties), guided with the f order (g + h first), and
-unguided (the complete search alone). Printed per run: solved within the
-budget, nodes expanded, search seconds, whole seconds (grounding included),
-plan length. Then a summary per heuristic: solved counts, and over the
-situations where the skeleton fits (the guided paper-order search solved it
-from the skeleton) the median guided/unguided ratios of expansions and
-search time (where the unguided search solved it too), and the worst
-whole-time ratio where it does not fit. Every
-plan is validated against the situation's recovery goal; an invalid one is
-counted unsolved and flagged. The machine may be shared: read the ratios.
+For every situation and heuristic (kb, ff, blind by default) up to four
+runs in this one process, each as `recall recover S.kb --heuristic H` runs
+them (`--runs` picks the guided ones): `paper` and `f`, the lookup (the
+skeleton instantiated without a search) and then the guided search in that
+node order; `search`, the f-order guided search without the lookup; and
+`unguided`, the complete search alone, always run. Printed per run: solved
+within the budget (L: by the lookup), nodes expanded (states visited, for a
+lookup), search seconds, plan length. Then a summary per heuristic: solved
+counts; over the situations where the skeleton fits (a guided run solved it
+from the skeleton), per guided run, how many the lookup solved and the
+median ratios to the unguided search of nodes, search and whole time (where
+both solved), the plans longer than the unguided search's; and where it
+does not fit, the worst and median whole-time ratio. Every plan is
+validated against the situation's recovery goal; an invalid one is counted
+unsolved and flagged. The machine may be shared: read the ratios.
 """
 from __future__ import annotations
 
