@@ -34,6 +34,7 @@ import os
 import stat
 import sys
 import tempfile
+from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
@@ -221,25 +222,23 @@ def read_entry(path: Path, fmt: bytes) -> tuple[bool, bytes | None]:
 def load_pickle(path: Path, fmt: bytes) -> tuple[bool, Any]:
     """(whether a file is there, the object pickled in it or None): unpickled
     only once its HMAC is verified."""
-    there, payload = read_entry(path, fmt)
-    if payload is None:
-        return there, None
     import pickle
-    try:
-        return there, pickle.loads(payload)
-    except Exception:
-        return there, None
+    return _load_verified(path, fmt, pickle.loads)
 
 
 def load_marshal(path: Path, fmt: bytes) -> tuple[bool, Any]:
     """(whether a file is there, the marshalled object or None): unmarshalled
     only once its HMAC is verified."""
+    import marshal
+    return _load_verified(path, fmt, marshal.loads)
+
+
+def _load_verified(path: Path, fmt: bytes, loads: Callable[[bytes], Any]) -> tuple[bool, Any]:
     there, payload = read_entry(path, fmt)
     if payload is None:
         return there, None
-    import marshal
     try:
-        return there, marshal.loads(payload)
+        return there, loads(payload)
     except Exception:
         return there, None
 

@@ -34,6 +34,7 @@ refused before anything is opened.
 """
 from __future__ import annotations
 
+import contextlib
 import logging
 import os
 import sqlite3
@@ -244,22 +245,12 @@ class EpisodeStore:
             return
         # a new store, or one made before the version was kept (its table and
         # columns checked above): made version 1 in place, in one transaction
-        cur = self.conn.cursor()
-        cur.execute("BEGIN IMMEDIATE")
-        try:
+        with self._immediate() as cur:
             self._check_schema(allow_empty=True)
             for statement in SCHEMA.split(";"):
                 if statement.strip():
                     cur.execute(statement)
             cur.execute(f"PRAGMA user_version={SCHEMA_VERSION}")
-            cur.execute("COMMIT")
-        except BaseException:
-            if self.conn.in_transaction:
-                try:
-                    cur.execute("ROLLBACK")
-                except sqlite3.Error:
-                    pass
-            raise
 
     def _version(self) -> int:
         assert self.conn is not None
@@ -384,13 +375,23 @@ class EpisodeStore:
     def _insert(self, rows: list[tuple]) -> list[int]:
         assert self.conn is not None
         ids = []
-        cur = self.conn.cursor()
-        try:
-            cur.execute("BEGIN IMMEDIATE")
+        with self._immediate() as cur:
             for row in rows:
                 cur.execute("INSERT INTO episodes (fop_name, fop_arity, fdg_name, fdg_arity, specificity,"
                             " term, source, created) VALUES (?,?,?,?,?,?,?,?)", row)
                 ids.append(cur.lastrowid)
+        return ids
+
+    @contextlib.contextmanager
+    def _immediate(self) -> Iterator[sqlite3.Cursor]:
+        """One write transaction, taken at once (BEGIN IMMEDIATE: a second
+        writer waits for the lock here, not halfway), committed at the end,
+        rolled back on any exception, Ctrl-C included."""
+        assert self.conn is not None
+        cur = self.conn.cursor()
+        cur.execute("BEGIN IMMEDIATE")
+        try:
+            yield cur
             cur.execute("COMMIT")
         except BaseException:
             if self.conn.in_transaction:
@@ -399,7 +400,6 @@ class EpisodeStore:
                 except sqlite3.Error:
                     pass
             raise
-        return ids
 
     # -- reading ----------------------------------------------------------------
     def count(self) -> int:
