@@ -62,6 +62,31 @@ class Interrupted(KeyboardInterrupt):
                          else f"terminated ({signal.Signals(signum).name}); the query was stopped")
 
 
+_pending: int | None = None     # a signal whose Interrupted may have been lost (see raise_pending)
+
+
+def note_signal(signum: int) -> None:
+    """Remember a SIGINT/SIGTERM the command line's handler is raising: when
+    it lands inside a C callback (pymunk's, through cffi) the exception is
+    printed and dropped there, and the command would run on."""
+    global _pending
+    _pending = signum
+
+
+def clear_pending() -> None:
+    global _pending
+    _pending = None
+
+
+def raise_pending() -> None:
+    """At a safe point (after each elementary operation on the cell): raise
+    the interruption a callback swallowed, once."""
+    global _pending
+    if _pending is not None:
+        signum, _pending = _pending, None
+        raise Interrupted(signum)
+
+
 class Halt(Exception):
     """halt/0,1: carries the exit code; not an error."""
 

@@ -207,25 +207,30 @@ def interrupted(label: str, exc: KeyboardInterrupt) -> int:
 
 @contextlib.contextmanager
 def terminate_as_interrupt() -> Iterator[None]:
-    """While a command runs, SIGTERM raises the interruption Ctrl-C raises
-    (lang.errors.Interrupted, with the signal's number): the command stops
+    """While a command runs, SIGTERM and SIGINT raise lang.errors.Interrupted,
+    with the signal's number (remembered too: raised inside a cffi callback
+    of the cell's physics, it would be dropped there, so the dispatcher
+    raises it again after the elementary operation): the command stops
     the same way -- its transactions rolled back, its files closed, a
     campaign's partial summary printed -- and ends with 143. Not for the top
     level, whose Ctrl-C stops a query only (SIGTERM keeps its default
     action there), nor off the main thread, where no handler can be set."""
-    from recall.lang.errors import Interrupted
+    from recall.lang.errors import Interrupted, clear_pending, note_signal
 
     def handler(signum: int, _frame: Any) -> None:
+        note_signal(signum)              # in case a C callback drops the exception (errors.raise_pending)
         raise Interrupted(signum)
     try:
-        previous = signal.signal(signal.SIGTERM, handler)
+        previous = {sig: signal.signal(sig, handler) for sig in (signal.SIGTERM, signal.SIGINT)}
     except ValueError:                       # not the main thread
         yield
         return
     try:
         yield
     finally:
-        signal.signal(signal.SIGTERM, previous)
+        for sig, old in previous.items():
+            signal.signal(sig, old)
+        clear_pending()
 
 
 def main(argv: list[str] | None = None) -> int:

@@ -24,6 +24,7 @@ from recall.kb.diagnosis.monitoring import FailureEvent, Monitor
 from recall.kb.planning.planner import Domain, Step
 from recall.kb.state import State
 from recall.lang import RecallError, writeq
+from recall.lang.errors import raise_pending
 from recall.lang.terms import Struct, Var, deref, functor_key, resolve, to_list, to_python
 
 
@@ -109,6 +110,7 @@ class Dispatcher:
             t0 = time.perf_counter()
             r = self.cell.execute(e)
             physics += time.perf_counter() - t0
+            raise_pending()                 # a Ctrl-C the cell's physics callbacks swallowed
             readings.append(r)
             if self.on_reading is not None:
                 self.on_reading(op, tuple(r.op), load, r)

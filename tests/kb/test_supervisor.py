@@ -332,3 +332,28 @@ def test_sigterm_at_the_ask_prompt_stops_the_run_ctrl_c_there_abandons(tmp_path,
         with pytest.raises(Interrupted) as info:
             supervise(cell([f"slip:op={i + 1}"], seed=4), store, ask, plan)
         assert info.value.signum == signal.SIGTERM and store.count() == 0
+
+
+def test_an_interrupt_a_physics_callback_swallowed_still_stops_the_run(tmp_path):
+    """SIGINT landing inside pymunk's cffi callback is printed and dropped
+    there ("Exception ignored from cffi callback"); the handler remembered
+    it, and the dispatcher raises it after the elementary operation."""
+    import signal
+
+    from recall.lang.errors import Interrupted, clear_pending, note_signal
+    c = cell([])
+    real = c.execute
+    calls = []
+
+    def execute(e):
+        calls.append(e)
+        if len(calls) == 3:
+            note_signal(signal.SIGINT)       # the handler ran; its exception was lost in the callback
+        return real(e)
+    c.execute = execute
+    try:
+        with EpisodeStore(tmp_path / "s.sqlite") as store, pytest.raises(Interrupted) as info:
+            supervise(c, store, NoDemonstrator())
+        assert info.value.signum == signal.SIGINT and len(calls) == 3
+    finally:
+        clear_pending()
