@@ -43,7 +43,12 @@ def wait_for_line(p: subprocess.Popen, text: str, lines: list[str]) -> None:
 
 def finish(p: subprocess.Popen, sig: int, lines: list[str]) -> tuple[int, str, str]:
     p.send_signal(sig)
-    out, err = p.communicate(timeout=120)
+    try:
+        out, err = p.communicate(timeout=120)
+    except subprocess.TimeoutExpired:
+        p.kill()                        # a command the signal did not stop is not left running
+        out, err = p.communicate()
+        pytest.fail(f"still running 120 s after {signal.Signals(sig).name}: {err[-2000:]}")
     return p.returncode, out, "".join(lines) + err
 
 
