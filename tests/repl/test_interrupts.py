@@ -25,10 +25,26 @@ SAYS = {signal.SIGINT: "interrupted", signal.SIGTERM: "terminated (SIGTERM)"}
 SIGNALS = pytest.mark.parametrize("sig", [signal.SIGINT, signal.SIGTERM], ids=["SIGINT", "SIGTERM"])
 
 
+STARTED: list[subprocess.Popen] = []
+
+
+@pytest.fixture(autouse=True)
+def _no_command_left_running():
+    """Whatever a test asserted, the commands it started do not outlive it."""
+    yield
+    while STARTED:
+        p = STARTED.pop()
+        if p.poll() is None:
+            p.kill()
+            p.communicate()
+
+
 def start(*args: str, env: dict | None = None, cwd: Path | None = None) -> subprocess.Popen:
-    return subprocess.Popen([sys.executable, "-m", "recall", *args], stdout=subprocess.PIPE,
-                            stderr=subprocess.PIPE, text=True, cwd=cwd,
-                            env=dict(os.environ, NO_COLOR="1", **(env or {})))
+    p = subprocess.Popen([sys.executable, "-m", "recall", *args], stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True, cwd=cwd,
+                         env=dict(os.environ, NO_COLOR="1", **(env or {})))
+    STARTED.append(p)
+    return p
 
 
 def wait_for_line(p: subprocess.Popen, text: str, lines: list[str]) -> None:
