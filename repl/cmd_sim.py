@@ -17,6 +17,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from collections.abc import Iterator
 from typing import Any
 
 from recall.sim.faults import FAULT_HELP, FaultSpecError, parse_faults
@@ -72,6 +73,14 @@ def read_plan(path: str) -> list[str]:
 
 def read_plan_lines(path: str) -> list[tuple[str, str]]:
     """(op text, "file:line") of every op of a plan file."""
+    return list(iter_plan_lines(path))
+
+
+def iter_plan_lines(path: str) -> Iterator[tuple[str, str]]:
+    """(op text, "file:line") of each op of a plan file in turn, so that the
+    caller checks each op as it comes and a bad op is reported before the
+    rest of the file is looked at (a JSON file is decoded whole first: its
+    strings are not parsed as ops here)."""
     from recall.lang import RecallError
     from recall.lang.errors import read_source
     try:
@@ -86,18 +95,18 @@ def read_plan_lines(path: str) -> list[tuple[str, str]]:
         ops = data.get("plan") if isinstance(data, dict) else data
         if not isinstance(ops, list) or not all(isinstance(o, str) for o in ops):
             raise UsageError(f"{path}: expected {{\"plan\": [\"op\", ...]}}")
-        out, pos = [], 0
+        pos, line, counted = 0, 1, 0
         for op in ops:
             at = text.find(json.dumps(op), pos)
-            pos = at + 1 if at >= 0 else pos
-            out.append((op, f"{path}:{text.count(chr(10), 0, max(at, 0)) + 1}"))
-        return out
-    out = []
-    for n, line in enumerate(text.splitlines(), 1):
-        line = line.split("%", 1)[0].strip()
-        if line:
-            out.append((line.rstrip("."), f"{path}:{n}"))
-    return out
+            if at >= 0:
+                line += text.count("\n", counted, at)   # counted from the last op on, not from 0
+                counted, pos = at, at + 1
+            yield op, f"{path}:{line}"
+        return
+    for n, line_text in enumerate(text.splitlines(), 1):
+        line_text = line_text.split("%", 1)[0].strip()
+        if line_text:
+            yield line_text.rstrip("."), f"{path}:{n}"
 
 
 class NoPlan(Exception):
@@ -146,7 +155,7 @@ def _run(args: argparse.Namespace) -> int:
         raise UsageError(str(e)) from None
     args.problem = args.problem or default_problem(engine)
     plan = planner_plan(args.problem, engine) if not args.plan else []
-    lines = read_plan_lines(args.plan) if args.plan else [(op, f"plan op {i}") for i, op in enumerate(plan, 1)]
+    source = iter_plan_lines(args.plan) if args.plan else ((op, f"plan op {i}") for i, op in enumerate(plan, 1))
     try:
         layout = CellLayout.from_facts(layout_facts(engine))
     except LayoutError as e:
@@ -154,8 +163,17 @@ def _run(args: argparse.Namespace) -> int:
     if args.problem not in layout.products:
         raise UsageError(f"no product {args.problem!r} in the cell layout "
                          f"(known: {', '.join(sorted(layout.products))})")
-    terms = [parse_op(op, where) for op, where in lines]
-    items = [(op, expand(engine, t, where)) for (op, where), t in zip(lines, terms)]
+    monitoring = _Monitoring(args.problem, engine) if args.diagnose or args.plot_ft else None
+    # Each op is parsed, expanded and (with --diagnose) checked in the believed
+    # state before the next is read: a bad op is reported at once, whatever follows.
+    lines, terms, items = [], [], []
+    for op, where in source:
+        t = parse_op(op, where)
+        items.append((op, expand(engine, t, where)))
+        if monitoring is not None:
+            monitoring.add(t)
+        lines.append((op, where))
+        terms.append(t)
     objects = {slot.name for pal in layout.pallets.values() for slot in pal.slots}
     objects |= {str(e[2]) for _, ops in items for e in ops if e[0] == "feed" and len(e) > 2}
     validate(faults, layout.tools, layout.feeders, layout.table, objects, set(layout.products[args.problem]))
@@ -163,7 +181,6 @@ def _run(args: argparse.Namespace) -> int:
     for f in faults:
         if f.kind in ("collision", "slip") and f.op > len(items):
             raise UsageError(f"fault {f.spec()!r}: the plan has {len(items)} task operations")
-    monitoring = _Monitoring(terms, args.problem, engine) if args.diagnose or args.plot_ft else None
     gif = bool(args.render) and args.render.lower().endswith(".gif")
     cell = Cell(layout, faults, seed=args.seed, frame_every=0.25 if gif else None)
     from . import progress
@@ -205,24 +222,30 @@ def _run(args: argparse.Namespace) -> int:
 class _Monitoring:
     """The believed states along the plan, the monitor and the diagnoser."""
 
-    def __init__(self, terms: list[Any], problem: str, engine: Any) -> None:
+    def __init__(self, problem: str, engine: Any) -> None:
         from recall.kb.diagnosis import Diagnoser, Monitor, knowledge_engine
         from recall.kb.planning import domain_for, problem_of
-        from recall.lang import writeq
 
         self.engine = knowledge_engine(engine)
         domain = domain_for(self.engine)
         state, _ = problem_of(self.engine, domain, problem)
-        self.terms = terms
-        run = domain.replay(state, terms)
-        if not run.ok:
-            raise UsageError(f"--diagnose needs a valid plan: step {run.failed_at + 1} {writeq(run.failed_op)}: "
-                             f"{run.check.message}")
+        self.terms: list[Any] = []
         self.domain = domain
-        self.states = run.states
-        self.steps = run.steps
+        self.states = [state]
+        self.steps: list[Any] = []
         self.monitor = Monitor(self.engine)
         self.diagnoser = Diagnoser(self.engine, monitor=self.monitor)
+
+    def add(self, term: Any) -> None:
+        """The plan's next op, checked in the state the ops before it leave."""
+        from recall.lang import writeq
+        check, step = self.domain.check_step(self.states[-1], term)
+        if not check.ok or step is None:
+            raise UsageError(f"--diagnose needs a valid plan: step {len(self.steps) + 1} {writeq(term)}: "
+                             f"{check.message}")
+        self.terms.append(term)
+        self.steps.append(step)
+        self.states.append(self.domain.apply(self.states[-1], step))
 
     def run(self, cell: Any, labels: list[str], progress: Any = None) -> tuple[Any, tuple[Any, Any]]:
         """The plan on the cell through the supervisor's monitored dispatcher

@@ -98,7 +98,7 @@ def run(args: argparse.Namespace) -> int:
         plan = read_plan(args.plan) if args.plan else None
         wiring = CellWiring(args.kb)
         args.problem = wiring.problem(args.problem)
-        faults = wiring.faults(args.fault, args.problem, plan_names(plan) if plan else None)
+        faults = wiring.faults(args.fault, args.problem, plan_names(plan) if plan and args.fault else None)
         interactive = sys.stdin.isatty() and sys.stdout.isatty()
         operator = demonstrator_for(args.operator, interactive)
         if getattr(operator, "name", "") == "ask" and args.json:

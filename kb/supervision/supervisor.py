@@ -20,7 +20,7 @@ this module. A failure record keeps the dispatch number of its operation
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -200,8 +200,16 @@ class Supervisor:
                 state = self.domain.apply(state, step)
             self._prepared = (ops, checked)
             return ops
-        ops = [parse_op(op, self.engine) if isinstance(op, str) else op for op in plan]
-        run = self.domain.replay(state, ops)
+        ops: list[Any] = []
+
+        def parsed() -> Iterator[Any]:
+            # parsed one at a time as the replay checks them: a bad op is
+            # reported before the ops after it are parsed
+            for op in plan:
+                ops.append(parse_op(op, self.engine) if isinstance(op, str) else op)
+                yield ops[-1]
+
+        run = self.domain.replay(state, parsed())
         if not run.ok:
             raise SupervisorError(f"plan step {run.failed_at + 1} {writeq(run.failed_op)}: {run.check.message}")
         for op, before, step in zip(ops, run.states, run.steps):
