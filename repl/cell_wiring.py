@@ -77,7 +77,7 @@ class CellWiring:
 
     def problem(self, name: str | None) -> str:
         """The problem to run: `name`, checked, or the kb's default one."""
-        from recall.kb.planning import PlanningError, default_problem, problem_names
+        from recall.kb.planning import PlanningError, default_problem, known_problems, problem_names
         if name is None:
             try:
                 return default_problem(self.engine)
@@ -85,7 +85,7 @@ class CellWiring:
                 raise UsageError(str(e)) from None
         known = problem_names(self.engine)
         if name not in known:
-            raise UsageError(f"no product {name!r} to assemble (known problems: {', '.join(known) or 'none'})")
+            raise UsageError(f"no product {name!r} to assemble (known problems: {known_problems(known)})")
         return name
 
     def faults(self, specs: list[str], problem: str, objects: set[str] | None = None) -> list[Any]:

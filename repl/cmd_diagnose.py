@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import shlex
 import sys
 from pathlib import Path
 from typing import Any
@@ -121,7 +122,7 @@ def train(args: argparse.Namespace) -> int:
     writable(out, "the model file")
     writable(env_out, "the envelope file")
     command = (f"recall diagnose train --examples {args.examples} --nominal {args.nominal} "
-               f"--seed {args.seed}" + (f" --problem {args.problem}" if args.problem else ""))
+               f"--seed {args.seed}" + (f" --problem {shlex.quote(args.problem)}" if args.problem else ""))
     campaign, _ = cell_campaign(None, args.problem, args.kb)
     with _progress(args, "nominal runs") as p:
         bands = campaign.learn_envelope(args.nominal, args.seed, progress=p)

@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import shlex
 import sys
 from collections.abc import Iterator
 from typing import Any
@@ -120,7 +121,7 @@ def planner_plan(problem: str, engine: Any = None) -> list[str]:
     r = plan_problem(problem, engine=engine)
     if not r.plan:
         raise NoPlan(f"the planner found no plan for {problem} ({r.expanded} nodes expanded): nothing to simulate; "
-                     f"`recall plan --problem {problem}` says more, or give a plan with --plan")
+                     f"`recall plan --problem {shlex.quote(problem)}` says more, or give a plan with --plan")
     return [str(op) for op in r.plan]
 
 

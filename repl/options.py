@@ -58,7 +58,22 @@ def add_no_kb(p: argparse.ArgumentParser) -> None:
 def add_problem(p: argparse.ArgumentParser) -> None:
     """None when not given: the command asks the kb's default_problem/1,
     which only the loaded kb knows."""
-    p.add_argument("--problem", metavar="NAME", default=None, help=PROBLEM_HELP)
+    p.add_argument("--problem", metavar="NAME", type=problem_name, default=None, help=PROBLEM_HELP)
+
+
+def problem_name(text: str) -> str:
+    """A problem's name as the kb's atom has it: `my plug` as typed, or
+    written as the kb writes it, quotes and all (`'my plug'`)."""
+    if len(text) >= 2 and text[0] == text[-1] == "'":
+        from recall.lang import PrologSyntaxError, read_term
+        from recall.lang.terms import Atom
+        try:
+            term, _ = read_term(text)
+        except PrologSyntaxError:
+            return text
+        if type(term) is Atom:
+            return term.name
+    return text
 
 
 def add_store(p: argparse.ArgumentParser, temporary: bool = False) -> None:

@@ -513,14 +513,26 @@ def plan_search(domain: Domain, initial: State, goal: Any, strategy: str = "asta
 def problem_names(engine: Engine) -> list[str]:
     if ("problem", 2) not in engine.preds:
         return []
-    return sorted({writeq(p) for p, _ in facts_of(engine, "problem", None, None)})
+    return sorted({problem_name(p) for p, _ in facts_of(engine, "problem", None, None)})
+
+
+def known_problems(names: Sequence[str]) -> str:
+    """The names for a message, each written as the kb writes it ('my plug')."""
+    return ", ".join(writeq(Atom(n)) for n in names) or "none"
+
+
+def problem_name(term: Any) -> str:
+    """A problem's name as the command line gives it: an atom's own text,
+    unquoted (`--problem 'my plug'` is the atom 'my plug', as the cell
+    layout names its products); any other term written as it reads."""
+    term = deref(term)
+    return term.name if type(term) is Atom else writeq(term)
 
 
 def problem_of(engine: Engine, domain: Domain, name: str) -> tuple[State, Any]:
     names = problem_names(engine)
     if name not in names:
-        known = ", ".join(names) or "none"
-        raise PlanningError(f"unknown problem {name!r} (known: {known})")
+        raise PlanningError(f"unknown problem {name!r} (known: {known_problems(names)})")
     p = Atom(name)
     s, g = Var(), Var()
     init = goal = None
@@ -599,7 +611,7 @@ def default_problem(engine: Engine) -> str:
     """The problem the kb names with default_problem/1, else its first problem."""
     named = facts_of(engine, "default_problem", None)
     if named:
-        return writeq(named[0][0])
+        return problem_name(named[0][0])
     names = problem_names(engine)
     if not names:
         raise PlanningError("the kb defines no problem (problem/2)")
