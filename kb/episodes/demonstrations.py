@@ -12,6 +12,12 @@ say); a condition `fresh(X)` binds X to a new object name. Steps are the
 task operations of the recovery, ground once the conditions are proved. The
 first demonstration whose steps all apply to the failure state and reach the
 state the nominal plan expected is the one shown.
+
+A condition that runs out of a resource (the memory budget, Python's stack)
+is no answer about the cell: that demonstration is skipped for the failure,
+with a warning on stderr naming its file:line and the condition, and the
+reason is among those the run gives when no demonstration fits. Nothing is
+shown or learned from it; the other demonstrations are tried as usual.
 """
 from __future__ import annotations
 
@@ -24,7 +30,7 @@ from recall.kb.episodes.situations import RecoveryGoal
 from recall.kb.planning.grounding import FRESH_PREFIX, next_fresh
 from recall.kb.planning.planner import Domain
 from recall.kb.state import State
-from recall.lang import RecallError, writeq
+from recall.lang import PrologError, RecallError, writeq
 from recall.lang.errors import read_source
 from recall.lang.terms import Atom, Struct, deref, resolve, to_list, variables_of
 
@@ -35,11 +41,18 @@ class DemonstrationFileError(RecallError):
     """A demonstration file that cannot be read or has a malformed fact."""
 
 
+class ConditionExhausted(RecallError):
+    """A demonstration's condition ran out of memory (or stack) proving itself:
+    the message names the file:line and the condition."""
+
+
 @dataclass
 class Demonstration:
     name: str
     template: Any      # demonstration(Name, FailedOp, Diagnosis, Conditions, Steps), as read
     source: str
+    line: int = 0      # of the fact in `source`
+    conditions: tuple[str, ...] = ()   # each condition as written, its variables named
 
 
 @dataclass
@@ -67,15 +80,23 @@ class DemonstrationBook:
         return len(self.items)
 
     def show(self, domain: Domain, failure: State, failed_op: Any, diagnosis: Any,
-             expected: State, replaced_types: set[Any] | None = None) -> Shown | None:
-        """The first demonstration that recovers from this failure, ground."""
+             expected: State, replaced_types: set[Any] | None = None,
+             warnings: list[str] | None = None) -> Shown | None:
+        """The first demonstration that recovers from this failure, ground.
+        One skipped because a condition ran out of memory is said in
+        `warnings` (file:line and the condition)."""
         goal = RecoveryGoal(domain, expected, replaced_types)
         for d in self.items:
-            for steps in instances(domain, d, failure, failed_op, diagnosis):
+            try:
+                found = instances(domain, d, failure, failed_op, diagnosis)
+            except ConditionExhausted as exc:
+                if warnings is not None:
+                    warnings.append(str(exc))
+                continue
+            for steps in found:
                 if fits(domain, failure, steps, goal):
                     return Shown(d.name, steps, d.source)
         return None
-
 
     def why_none(self, domain: Domain, failure: State, failed_op: Any, diagnosis: Any,
                  expected: State, replaced_types: set[Any] | None = None) -> str:
@@ -88,7 +109,11 @@ class DemonstrationBook:
         for d in self.items:
             if not matches(domain, d, failed_op, diagnosis):
                 continue
-            found = instances(domain, d, failure, failed_op, diagnosis)
+            try:
+                found = instances(domain, d, failure, failed_op, diagnosis)
+            except ConditionExhausted as exc:
+                reasons.append(str(exc))
+                continue
             if not found:
                 reasons.append(f"{d.name}: its conditions do not hold in the believed state")
                 continue
@@ -148,7 +173,9 @@ def read_file(path: str | Path) -> list[Demonstration]:
             if type(c) not in (Atom, Struct):
                 raise DemonstrationFileError(f"{where}: demonstration {name.name}: condition {writeq(c)} "
                                              "is not a goal")
-        out.append(Demonstration(name.name, resolve(t), str(path)))
+        names = {id(v): n for n, v in item.varnames.items()}
+        texts = tuple(writeq(resolve(c), var_names=names) for c in to_list(conds) or [])
+        out.append(Demonstration(name.name, resolve(t), str(path), item.line, texts))
     if not out:
         raise DemonstrationFileError(f"{path}: no demonstration/5 facts "
                                      "(demonstration(Name, FailedOp, Diagnosis, Conditions, Steps))")
@@ -168,29 +195,66 @@ def instances(domain: Domain, d: Demonstration, failure: State, failed_op: Any, 
         if not (e.unify(fop, failed_op) and e.unify(fdg, diagnosis)):
             return []
         fresh = next_fresh(failure.facts)
-        goals = []
-        for c in to_list(conds) or []:
+        goals = []      # (index among the conditions, goal)
+        for i, c in enumerate(to_list(conds) or []):
             c = deref(c)
             if type(c) is Struct and c.name == "fresh" and len(c.args) == 1:
                 e.unify(c.args[0], Atom(f"{FRESH_PREFIX}{fresh}"))
                 fresh += 1
             elif state_query(e, c):
-                goals.append(c)
+                goals.append((i, c))
             else:
                 return []       # a builtin that acts is no condition on the cell: such a demonstration never fits
         conj: Any = Atom("true")
-        for g in reversed(goals):
+        for i, g in reversed(goals):
+            g = _guarded(i, g)
             conj = g if conj == Atom("true") else Struct(",", (g, conj))
-        with e.overlay(failure):
-            for _ in e.run(conj):
-                ground = [resolve(s) for s in to_list(steps) or []]
-                if not any(variables_of(s) for s in ground):
-                    out.append(ground)
-                if len(out) >= 8:
-                    break
+        try:
+            with e.overlay(failure):
+                for _ in e.run(conj):
+                    ground = [resolve(s) for s in to_list(steps) or []]
+                    if not any(variables_of(s) for s in ground):
+                        out.append(ground)
+                    if len(out) >= 8:
+                        break
+        except PrologError as exc:
+            raise _exhausted(d, goals, exc) from None
     finally:
         e.undo_to(mark)
     return out
+
+
+_EXHAUSTED = "$demonstration_condition_exhausted"
+
+
+def _guarded(i: int, goal: Any) -> Any:
+    """catch(Goal, error(resource_error(R), _), throw('$...'(I, R))): the
+    condition that ran out of a resource is known by its index."""
+    from recall.lang.terms import Var
+    r = Var()
+    return Struct("catch", (goal, Struct("error", (Struct("resource_error", (r,)), Var())),
+                            Struct("throw", (Struct(_EXHAUSTED, (Atom(str(i)), r)),))))
+
+
+def _exhausted(d: Demonstration, goals: list[tuple[int, Any]], exc: Any) -> Exception:
+    """ConditionExhausted for a resource error while proving `d`'s conditions
+    (the one that ran out named); any other error as it was."""
+    term = deref(exc.term)
+    which, resource = None, None
+    if type(term) is Struct and term.name == _EXHAUSTED and len(term.args) == 2:
+        which, resource = int(deref(term.args[0]).name), deref(term.args[1])
+    elif (type(term) is Struct and term.name == "error" and type(deref(term.args[0])) is Struct
+          and deref(term.args[0]).name == "resource_error"):
+        resource = deref(deref(term.args[0]).args[0])     # outside any one condition (the Python stack)
+    if resource is None:
+        return exc
+    def text(i: int, goal: Any) -> str:
+        return d.conditions[i] if i < len(d.conditions) else writeq(goal)
+    what = f"condition {text(which, None)}" if which is not None else \
+        f"conditions {', '.join(text(i, g) for i, g in goals)}"
+    budget = "the memory budget" if resource == Atom("memory") else f"the {writeq(resource)} resource"
+    return ConditionExhausted(f"{d.source}:{d.line}: demonstration {d.name}: {what} exhausted {budget}; "
+                              "the demonstration is skipped")
 
 
 # Control and comparison: they only combine or test what the kb's predicates say.

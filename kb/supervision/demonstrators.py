@@ -50,6 +50,7 @@ class DemonstrationRequest:
     snapshot: Callable[[], dict[str, Any]] | None = None
     belief: Callable[[], State] | None = None
     notes: list[str] = field(default_factory=list)
+    warnings: list[str] = field(default_factory=list)        # demonstrations skipped (a condition out of memory)
     no_recovery: str | None = None  # set by a demonstrator that proved no recovery exists: why
     executed: list[Any] = field(default_factory=list)         # the steps dispatched through try_step
 
@@ -88,7 +89,7 @@ class ScriptedDemonstrator:
 
     def demonstrate(self, request: DemonstrationRequest) -> Demonstration | None:
         shown = self.book.show(request.domain, request.failure, request.failed_op, request.diagnosis.term,
-                               request.expected, request.replaced_types)
+                               request.expected, request.replaced_types, warnings=request.warnings)
         if shown is None:
             request.notes.append("the operator gave no recovery: " + self.book.why_none(
                 request.domain, request.failure, request.failed_op, request.diagnosis.term, request.expected,

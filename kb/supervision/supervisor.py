@@ -84,7 +84,7 @@ class FailureRecord:
     demonstrated: bool = False       # an operator (or the planner as expert) was asked and answered
     message: str = ""
     truth: list[str] = field(default_factory=list)  # the injected faults, for scoring (set by the caller)
-    warnings: list[str] = field(default_factory=list)   # stored episodes skipped, and why
+    warnings: list[str] = field(default_factory=list)   # stored episodes, demonstrations skipped, and why
     store_error: str | None = None   # the recovery was to be learned, but the store refused the episode
 
     def to_json(self) -> dict[str, Any]:
@@ -367,6 +367,9 @@ class Supervisor:
         if steps is None:
             request = self._request(op, d, failure, expected, replaced, depth, goal)
             demo = self.demonstrator.demonstrate(request)
+            for warning in request.warnings:
+                rec.warnings.append(warning)
+                self._emit("warning", record=rec, message=warning)
             if demo is None and request.no_recovery is not None:
                 rec.message = f"no recovery exists: {request.no_recovery}"
                 self.no_recovery = True
