@@ -16,6 +16,7 @@ from __future__ import annotations
 
 import argparse
 import json
+import re
 import shlex
 import sys
 from collections.abc import Iterator
@@ -80,34 +81,56 @@ def read_plan_lines(path: str) -> list[tuple[str, str]]:
 def iter_plan_lines(path: str) -> Iterator[tuple[str, str]]:
     """(op text, "file:line") of each op of a plan file in turn, so that the
     caller checks each op as it comes and a bad op is reported before the
-    rest of the file is looked at (a JSON file is decoded whole first: its
-    strings are not parsed as ops here)."""
+    rest of the file is looked at. The file is read (and a JSON file decoded)
+    here, so that an unreadable file is a UsageError at once; its lines are
+    split as they are asked for."""
     from recall.lang import RecallError
     from recall.lang.errors import read_source
     try:
         text = read_source(path, "plan")
     except RecallError as e:
         raise UsageError(str(e)) from None
-    if text.lstrip().startswith("{") or text.lstrip().startswith("["):
-        try:
-            data = json.loads(text)
-        except json.JSONDecodeError as e:
-            raise UsageError(f"{path}:{e.lineno}:{e.colno}: invalid JSON: {e.msg}") from None
-        ops = data.get("plan") if isinstance(data, dict) else data
-        if not isinstance(ops, list) or not all(isinstance(o, str) for o in ops):
-            raise UsageError(f"{path}: expected {{\"plan\": [\"op\", ...]}}")
-        pos, line, counted = 0, 1, 0
-        for op in ops:
-            at = text.find(json.dumps(op), pos)
-            if at >= 0:
-                line += text.count("\n", counted, at)   # counted from the last op on, not from 0
-                counted, pos = at, at + 1
-            yield op, f"{path}:{line}"
-        return
-    for n, line_text in enumerate(text.splitlines(), 1):
+    first = _SPACE.match(text).end()      # (not text.lstrip(): no copy of a huge file)
+    if text[first:first + 1] not in ("{", "["):
+        return _text_ops(path, text)
+    try:
+        data = json.loads(text)
+    except json.JSONDecodeError as e:
+        raise UsageError(f"{path}:{e.lineno}:{e.colno}: invalid JSON: {e.msg}") from None
+    ops = data.get("plan") if isinstance(data, dict) else data
+    if not isinstance(ops, list) or not all(isinstance(o, str) for o in ops):
+        raise UsageError(f"{path}: expected {{\"plan\": [\"op\", ...]}}")
+    return _json_ops(path, text, ops)
+
+
+def _json_ops(path: str, text: str, ops: list[str]) -> Iterator[tuple[str, str]]:
+    pos, line, counted = 0, 1, 0
+    for op in ops:
+        at = text.find(json.dumps(op), pos)
+        if at >= 0:
+            line += text.count("\n", counted, at)   # counted from the last op on, not from 0
+            counted, pos = at, at + 1
+        yield op, f"{path}:{line}"
+
+
+def _text_ops(path: str, text: str) -> Iterator[tuple[str, str]]:
+    for n, line_text in enumerate(_lines(text), 1):
         line_text = line_text.split("%", 1)[0].strip()
         if line_text:
             yield line_text.rstrip("."), f"{path}:{n}"
+
+
+_SPACE = re.compile(r"\s*")
+
+
+def _lines(text: str, chunk: int = 1 << 16) -> Iterator[str]:
+    """text.splitlines(), a chunk (ending after a newline) at a time."""
+    pos = 0
+    while pos < len(text):
+        end = text.find("\n", pos + chunk)
+        end = len(text) if end < 0 else end + 1
+        yield from text[pos:end].splitlines()
+        pos = end
 
 
 class NoPlan(Exception):

@@ -65,10 +65,15 @@ def add_run_args(p: argparse.ArgumentParser) -> None:
     options.add_kb(p)
 
 
-def read_plan(path: str) -> list[str]:
+def read_plan(path: str, whole: bool = True) -> Any:
+    """The ops of a plan file: a list, or (not `whole`) an iterator that
+    yields them as the plan is checked, so that a bad op is found without
+    the rest of the file being split (the file is read, and an unreadable
+    one refused, here)."""
     from . import cmd_sim
     try:
-        return [op for op, _ in cmd_sim.read_plan_lines(path)]
+        ops = (op for op, _ in cmd_sim.iter_plan_lines(path))
+        return list(ops) if whole else ops
     except cmd_sim.UsageError as e:
         raise UsageError(str(e)) from None
 
@@ -95,7 +100,7 @@ def run(args: argparse.Namespace) -> int:
         if args.render:
             writable(args.render, "--render", (".gif", ".png"))
         store_path = store_location(args.store)
-        plan = read_plan(args.plan) if args.plan else None
+        plan = read_plan(args.plan, whole=bool(args.fault)) if args.plan else None   # faults name its objects
         wiring = CellWiring(args.kb)
         args.problem = wiring.problem(args.problem)
         faults = wiring.faults(args.fault, args.problem, plan_names(plan) if plan and args.fault else None)

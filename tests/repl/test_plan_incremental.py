@@ -75,3 +75,21 @@ def test_supervise_reports_step_54_without_parsing_the_rest(tmp_path, capsys, mo
     err = capsys.readouterr().err
     assert "plan step 54 frobnicate(x): no operator frobnicate/1" in err and "syntax error" not in err
     assert len(calls) <= 60 and not store.exists()
+
+
+def test_lines_are_split_as_str_splitlines_does():
+    import random
+
+    from recall.repl.cmd_sim import _lines
+    rng = random.Random(28)
+    chars = "ab %.\n\r\x0b\x0c\x1c\x85\u2028"
+    for _ in range(3000):
+        text = "".join(rng.choice(chars) for _ in range(rng.randint(0, 40)))
+        for chunk in (1, 2, 3, 7, 1 << 16):
+            assert list(_lines(text, chunk)) == text.splitlines(), (text, chunk)
+
+
+def test_supervise_reads_an_unreadable_plan_before_anything(tmp_path, capsys):
+    store = tmp_path / "s.sqlite"
+    assert main(["supervise", "--plan", str(tmp_path / "nope.txt"), "--store", str(store)]) == 2
+    assert "cannot read plan" in capsys.readouterr().err and not store.exists()
