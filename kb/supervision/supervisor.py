@@ -20,7 +20,7 @@ this module. A failure record keeps the dispatch number of its operation
 from __future__ import annotations
 
 import time
-from collections.abc import Callable
+from collections.abc import Callable, Iterator
 from dataclasses import dataclass, field
 from typing import Any
 
@@ -84,7 +84,7 @@ class FailureRecord:
     demonstrated: bool = False       # an operator (or the planner as expert) was asked and answered
     message: str = ""
     truth: list[str] = field(default_factory=list)  # the injected faults, for scoring (set by the caller)
-    warnings: list[str] = field(default_factory=list)   # stored episodes skipped, and why
+    warnings: list[str] = field(default_factory=list)   # stored episodes, demonstrations skipped, and why
     store_error: str | None = None   # the recovery was to be learned, but the store refused the episode
 
     def to_json(self) -> dict[str, Any]:
@@ -200,8 +200,16 @@ class Supervisor:
                 state = self.domain.apply(state, step)
             self._prepared = (ops, checked)
             return ops
-        ops = [parse_op(op, self.engine) if isinstance(op, str) else op for op in plan]
-        run = self.domain.replay(state, ops)
+        ops: list[Any] = []
+
+        def parsed() -> Iterator[Any]:
+            # parsed one at a time as the replay checks them: a bad op is
+            # reported before the ops after it are parsed
+            for op in plan:
+                ops.append(parse_op(op, self.engine) if isinstance(op, str) else op)
+                yield ops[-1]
+
+        run = self.domain.replay(state, parsed())
         if not run.ok:
             raise SupervisorError(f"plan step {run.failed_at + 1} {writeq(run.failed_op)}: {run.check.message}")
         for op, before, step in zip(ops, run.states, run.steps):
@@ -359,6 +367,9 @@ class Supervisor:
         if steps is None:
             request = self._request(op, d, failure, expected, replaced, depth, goal)
             demo = self.demonstrator.demonstrate(request)
+            for warning in request.warnings:
+                rec.warnings.append(warning)
+                self._emit("warning", record=rec, message=warning)
             if demo is None and request.no_recovery is not None:
                 rec.message = f"no recovery exists: {request.no_recovery}"
                 self.no_recovery = True
