@@ -12,7 +12,7 @@ from collections.abc import Sequence
 import pymunk
 
 from .bodies import ANG_TOL, POS_TOL, QUERY_FILTER, Obj, Obstacle, Stop, Target
-from .geometry import angle_diff, box_shape, footprints_overlap
+from .geometry import Convex, angle_diff, box_shape, convex_separation, footprints_overlap
 from .layout import MateSpec, Pose
 from .protocol import UnknownOperation
 from .readings import op_text
@@ -243,6 +243,20 @@ class Targets:
                     continue
                 if h.contact_point_set.points and all(abs(p.distance) < 2e-4 for p in h.contact_point_set.points):
                     continue   # merely touching edges (a shape wholly inside another reports a positive depth)
+                a, b = world_convex(s), world_convex(h.shape)
+                if a is not None and b is not None and convex_separation(a, b) > -2e-4:
+                    continue   # apart, or merely touching, by the shapes' own geometry (Pymunk errs, see there)
                 if own not in found:
                     found.append(own)
         return found
+
+
+def world_convex(shape: pymunk.Shape) -> Convex | None:
+    """A Pymunk circle or polygon in world coordinates (None for another kind)."""
+    body = shape.body
+    if isinstance(shape, pymunk.Circle):
+        c = body.local_to_world(shape.offset)
+        return ("circle", (c.x, c.y), shape.radius)
+    if isinstance(shape, pymunk.Poly):
+        return ("poly", [tuple(body.local_to_world(v)) for v in shape.get_vertices()], shape.radius)
+    return None
