@@ -19,6 +19,8 @@ Prints, per seed and over all seeds, against the targets of the supervisor:
     python bench/campaign.py --products 30 --seeds 3 4 5 --faults defective,slip
     python bench/campaign.py --json                  # one JSON object per seed, then the totals
     python bench/campaign.py --faults-per-product 2 3   # K faults per product, each K in turn (default 1)
+    python bench/campaign.py --kb tests/data/plug.kb --kb tests/data/plug_layout.kb --problem plug \
+        --products 20 --faults-per-product 2           # a product of one's own (kb files after the shipped kb)
 
 The machine may be shared: wall-time shares are noisy; every figure here is
 measured within one run. Products not completed are listed with their fault
@@ -35,19 +37,19 @@ import time
 from pathlib import Path
 
 
-def run_seed(args: argparse.Namespace, seed: int, wiring, kinds, k: int = 1) -> dict:
+def run_seed(args: argparse.Namespace, seed: int, wiring, kinds, k: int = 1, problem: str = "cranfield") -> dict:
     from recall.kb.episodes.store import EpisodeStore
     from recall.kb.supervision.campaign import SupervisedCampaign
     from recall.lang import writeq
     from recall.repl.cell_wiring import demonstrator_for, fired, plan_names
 
     def make_cell(specs, s, plan):
-        return wiring.cell(wiring.faults(specs, "cranfield", plan_names([writeq(op) for op in plan])), s)
+        return wiring.cell(wiring.faults(specs, problem, plan_names([writeq(op) for op in plan])), s)
 
     store = Path(tempfile.mkdtemp(prefix=f"recall-bench-{seed}-")) / "episodes.sqlite"
     with EpisodeStore(store) as st:
         camp = SupervisedCampaign(make_cell, fired, wiring.engine, st, demonstrator_for(args.operator, False), kinds,
-                                  faults_per_product=k)
+                                  problem, faults_per_product=k)
         t0 = time.perf_counter()
 
         def progress(info: dict) -> None:
@@ -60,6 +62,7 @@ def run_seed(args: argparse.Namespace, seed: int, wiring, kinds, k: int = 1) -> 
             print(file=sys.stderr)
         data = report.to_json()
         data["seed"] = seed
+        data["problem"] = problem
         data["faults_per_product"] = k
         data["bench_wall_seconds"] = round(time.perf_counter() - t0, 2)
         data["physics_seconds"] = round(sum(p.result.physics_seconds for p in report.products if p.result), 3)
@@ -119,20 +122,29 @@ def main() -> int:
     ap.add_argument("--operator", default="planner", help="the expert (default planner)")
     ap.add_argument("--faults-per-product", type=int, nargs="+", default=[1], metavar="K",
                     help="faults per product (each K >= 1 in turn; default 1)")
+    ap.add_argument("--kb", action="append", default=[], metavar="FILE",
+                    help="consult FILE after the shipped kb (repeatable): a product of one's own, say")
+    ap.add_argument("--problem", metavar="NAME",
+                    help="the problem (product) to run (default: the kb's default problem, cranfield)")
     ap.add_argument("--json", action="store_true")
     args = ap.parse_args()
     if min(args.faults_per_product) < 1:
         ap.error("--faults-per-product: every K must be at least 1")
 
-    from recall.kb.supervision.campaign import parse_kinds
+    from recall.kb.supervision.campaign import CampaignError, parse_kinds
+    from recall.lang import RecallError
     from recall.repl.cell_wiring import CellWiring
 
-    kinds = parse_kinds(args.faults)
-    wiring = CellWiring()
+    try:
+        kinds = parse_kinds(args.faults)
+        wiring = CellWiring(args.kb)        # the kb files' products are checked as they load
+        problem = wiring.problem(args.problem)
+    except (CampaignError, RecallError) as e:
+        ap.error(str(e))
     for k in args.faults_per_product:
         rows = []
         for seed in args.seeds:
-            r = run_seed(args, seed, wiring, kinds, k)
+            r = run_seed(args, seed, wiring, kinds, k, problem)
             rows.append(r)
             if args.json:
                 print(json.dumps({key: v for key, v in r.items() if key != "runs"}))
@@ -140,17 +152,17 @@ def main() -> int:
                 print_seed(r)
         t = summary(rows)
         if args.json:
-            print(json.dumps({"total": t, "faults_per_product": k}))
+            print(json.dumps({"total": t, "faults_per_product": k, "problem": problem}))
         else:
-            print_total(args, t, k)
+            print_total(args, t, k, problem)
     return 0
 
 
-def print_total(args: argparse.Namespace, t: dict, k: int) -> None:
+def print_total(args: argparse.Namespace, t: dict, k: int, problem: str = "cranfield") -> None:
     n = t["products"]
     overhead = 1 - t["physics_seconds"] / t["supervised_seconds"] if t["supervised_seconds"] else 0.0
-    print(f"\nall seeds ({', '.join(map(str, args.seeds))}), {n} products, faults {args.faults}, {k} per product, "
-          f"expert {args.operator}:")
+    print(f"\nall seeds ({', '.join(map(str, args.seeds))}), {n} {problem} products, faults {args.faults}, {k} per "
+          f"product, expert {args.operator}:")
     print(f"  completed               {t['completed']}/{n} = {pct(t['completed'], n)}    (target >= 99 %)")
     print(f"  stopped, no recovery    {t['no_recovery']}                (exit 5: a part truly missing)")
     print(f"  failures in recoveries  {t['failures_during_recoveries']}")
