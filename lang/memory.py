@@ -8,6 +8,7 @@ where memory is taken:
 - the engine reads RSS every `POLL_INFERENCES` inferences (folded into its
   inference-limit test, so the hot loop pays nothing);
 - the reader every `POLL_CLAUSES` clauses, for huge files;
+- a search (the planner's, the recovery's) every `POLL_EXPANSIONS` nodes;
 - a builtin that is about to allocate a known amount at once (a list of N
   cells, a long atom, a huge integer) asks `reserve(nbytes)` first.
 
@@ -23,6 +24,7 @@ import re
 
 POLL_INFERENCES = 4096
 POLL_CLAUSES = 512
+POLL_EXPANSIONS = 1024   # a search (kb.planning.search) reads RSS every this many expanded nodes
 CELL_BYTES = 72          # a Var or a list cell with its argument tuple, roughly
 _PAGE = os.sysconf("SC_PAGE_SIZE") if hasattr(os, "sysconf") else 4096
 _GIB = 1 << 30
@@ -112,6 +114,39 @@ def poll_memory() -> None:
 
 def budget_message() -> str:
     return f"memory budget of {format_size(_limit)} exceeded"
+
+
+def out_of_memory(exc: BaseException) -> bool:
+    """Whether `exc` is the budget (or the machine) running out: a MemoryError,
+    or the resource_error(memory) the engine made of one."""
+    if isinstance(exc, MemoryError):
+        return True
+    from .errors import PrologError
+    from .terms import Atom, Struct, deref
+    term = deref(exc.term) if isinstance(exc, PrologError) else None
+    if type(term) is Struct and term.name == "error" and term.args:
+        formal = deref(term.args[0])
+        return (type(formal) is Struct and formal.name == "resource_error" and len(formal.args) == 1
+                and deref(formal.args[0]) is Atom("memory"))
+    return False
+
+
+def exceeded_message() -> str:
+    """What a command says when a search or a program reached the budget:
+    the Prolog error, the budget, and how to raise it."""
+    if not _limit:
+        return "resource_error(memory): the machine's memory is exhausted"
+    return (f"resource_error(memory): the memory budget of {format_size(_limit)} was reached; "
+            f"raise it with --memory SIZE (e.g. --memory {_suggest(_limit)}; 0 = none)")
+
+
+def _suggest(nbytes: int) -> str:
+    """Twice the budget, as a size the option reads."""
+    double = 2 * nbytes
+    for unit, size in (("G", _GIB), ("M", 1 << 20)):
+        if double >= size:
+            return f"{-(-double // size)}{unit}"
+    return str(double)
 
 
 def format_size(nbytes: int) -> str:

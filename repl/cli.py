@@ -260,9 +260,14 @@ def main(argv: list[str] | None = None) -> int:
 
 def _failure(label: str, exc: Exception, debug: bool) -> int:
     """An exception no command caught: halt/0,1 run by the user's goal or kb
-    (its status, as swipl exits), bad input (a RecallError, exit 2) or a bug
-    (one line, exit 70; the traceback too with --debug or -v)."""
+    (its status, as swipl exits), the memory budget reached (exit 2, saying
+    how to raise it), bad input (a RecallError, exit 2) or a bug (one line,
+    exit 70; the traceback too with --debug or -v)."""
     from recall.lang.errors import Halt, RecallError
+    from recall.lang.memory import exceeded_message, out_of_memory
+    if out_of_memory(exc):                  # a search or a program reached the budget (--memory)
+        _say(f"{label}: {exceeded_message()}")
+        return exitcodes.USAGE
     if isinstance(exc, Halt):
         try:
             sys.stdout.flush()

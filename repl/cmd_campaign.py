@@ -36,7 +36,8 @@ from .cell_wiring import OPERATOR_HELP, UsageError
 EXIT_CODES = exitcodes.ExitCodes(
     (exitcodes.OK, "every product completed"),
     (exitcodes.FAILED, "some product was not completed"),
-    (exitcodes.USAGE, "bad input: nothing run"),
+    (exitcodes.USAGE, "bad input: nothing run; or the memory budget reached (--memory): the products done so far "
+                      "are reported first"),
     (exitcodes.NOT_STORED, "every product completed, but a learned episode could not be stored"),
 )
 
@@ -60,6 +61,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     options.add_kb(p)
     options.add_order(p)
     options.add_heuristic(p)
+    options.add_memory(p)
     options.add_json(p)
     p.set_defaults(func=run)
 
@@ -68,11 +70,14 @@ def run(args: argparse.Namespace) -> int:
     from recall.kb.episodes import EpisodeStore, StoreError
     from recall.kb.supervision import CampaignError, SupervisedCampaign, parse_kinds
     from recall.lang import RecallError, writeq
+    from recall.lang.memory import out_of_memory
 
     from .cell_wiring import CellWiring, demonstrator_for, fired, plan_names, store_location, unstored, warn_unstored
     from .output_paths import writable
 
     quiet = getattr(args, "quiet", False)
+    if not options.apply_memory(args):
+        return exitcodes.USAGE
     try:
         if args.products < 1:
             raise UsageError("--products must be at least 1")
@@ -90,8 +95,8 @@ def run(args: argparse.Namespace) -> int:
         problem = wiring.problem(args.problem)
         if store_path is None:      # made once the input is known good: named in the report and --json
             store_path = Path(tempfile.mkdtemp(prefix="recall-campaign-")) / "episodes.sqlite"
-    except (UsageError, CampaignError, RecallError, OSError) as e:
-        print(f"recall campaign: {e}", file=sys.stderr)
+    except (UsageError, CampaignError, RecallError, OSError, MemoryError) as e:
+        print(f"recall campaign: {options.error_text(e)}", file=sys.stderr)
         return exitcodes.USAGE
 
     def make_cell(specs: list[str], seed: int, plan: list[Any]) -> Any:
@@ -105,6 +110,10 @@ def run(args: argparse.Namespace) -> int:
             try:
                 report = _run(camp, args, quiet)
             except KeyboardInterrupt as exc:
+                return interrupted(camp, args, store_path, exc)
+            except Exception as exc:
+                if not out_of_memory(exc):
+                    raise
                 return interrupted(camp, args, store_path, exc)
     except StoreError as e:
         print(f"recall campaign: {e}", file=sys.stderr)
@@ -124,13 +133,17 @@ def run(args: argparse.Namespace) -> int:
     return exitcodes.NOT_STORED if lost else exitcodes.OK
 
 
-def interrupted(camp: Any, args: argparse.Namespace, store_path: Path, exc: KeyboardInterrupt) -> int:
+def interrupted(camp: Any, args: argparse.Namespace, store_path: Path, exc: BaseException) -> int:
     """Ctrl-C or SIGTERM: the products finished so far, reported as a whole
     campaign's (--json: with "interrupted": true), and where the store
     keeping what they learned is; then 130 (143 for SIGTERM). The product
     being run when the signal came is not in the report; the store holds
-    every episode written before it (a write under way is rolled back)."""
+    every episode written before it (a write under way is rolled back).
+    The memory budget reached (`exc` not a KeyboardInterrupt) is reported
+    alike, then resource_error(memory) and exit 2."""
     import signal
+
+    from recall.lang.memory import exceeded_message
     report = getattr(camp, "report", None)
     done = len(report.products) if report is not None else 0
     if report is not None:
@@ -142,6 +155,10 @@ def interrupted(camp: Any, args: argparse.Namespace, store_path: Path, exc: Keyb
             print(json.dumps(data))
         elif not getattr(args, "quiet", False) and done:
             print_report(data, None, store_path)
+    if not isinstance(exc, KeyboardInterrupt):
+        print(f"recall campaign: {exceeded_message()}; stopped after {done} of {args.products} products; the "
+              f"episodes learned are in {store_path}", file=sys.stderr)
+        return exitcodes.USAGE
     signum = getattr(exc, "signum", signal.SIGINT)
     said = "interrupted" if signum == signal.SIGINT else f"terminated ({signal.Signals(signum).name})"
     print(f"recall campaign: {said} after {done} of {args.products} products; the episodes learned "

@@ -26,7 +26,7 @@ EXIT_CODES = exitcodes.ExitCodes(
     (exitcodes.OK, "done: the model and envelope written (train), the scores printed (eval)"),
     (exitcodes.USAGE, "bad input: a model file that does not parse or names unknown diagnoses, an "
                       "unwritable output or one that could not be written (nothing changed), no --out, "
-                      "an unknown problem"),
+                      "an unknown problem; or the memory budget reached (--memory)"),
 )
 
 
@@ -47,6 +47,7 @@ def register(subparsers: Any) -> None:
                    help="envelope file to write (default: beside --out as NAME_envelope.kb)")
     options.add_problem(t)
     options.add_kb(t)
+    options.add_memory(t)
     options.add_json(t)
     t.set_defaults(func=run)
     e = sub.add_parser("eval", help="score the model on a fresh held-out campaign",
@@ -60,6 +61,7 @@ def register(subparsers: Any) -> None:
     e.add_argument("--envelope", metavar="FILE.kb", help="envelope file (default: the shipped one)")
     options.add_problem(e)
     options.add_kb(e)
+    options.add_memory(e)
     options.add_json(e)
     e.set_defaults(func=run)
 
@@ -93,10 +95,12 @@ class UsageError(Exception):
 def run(args: argparse.Namespace) -> int:
     from recall.kb.diagnosis import DiagnosisError, MonitorError
     from recall.lang import RecallError
+    if not options.apply_memory(args):
+        return exitcodes.USAGE
     try:
         return train(args) if args.action == "train" else evaluate(args)
-    except (UsageError, DiagnosisError, MonitorError, RecallError) as e:
-        print(f"recall diagnose: {e}", file=sys.stderr)
+    except (UsageError, DiagnosisError, MonitorError, RecallError, MemoryError) as e:
+        print(f"recall diagnose: {options.error_text(e)}", file=sys.stderr)
         return exitcodes.USAGE
 
 

@@ -12,7 +12,8 @@ from . import exitcodes, options
 EXIT_CODES = exitcodes.ExitCodes(
     (exitcodes.OK, "a plan was found"),
     (exitcodes.FAILED, "no plan: the problem is unsolvable or the search gave up"),
-    (exitcodes.USAGE, "bad input: an unknown problem, a bad kb file or operator, an unwritable --render"),
+    (exitcodes.USAGE, "bad input: an unknown problem, a bad kb file or operator, an unwritable --render; "
+                      "or the memory budget reached (--memory)"),
 )
 
 
@@ -21,7 +22,8 @@ def register(subparsers: Any) -> None:
         "plan", help="plan a problem with the kb's operators (A*, optimal)",
         description="Best-first (A*) forward search over the task-level operators of the kb, "
                     "with its cost_estimate/3 and equivalent-state knowledge. Prints the plan, "
-                    "its cost and the search figures.")
+                    "its cost and the search figures. A search that reaches the memory budget "
+                    "(--memory) stops with resource_error(memory), exit 2.")
     options.add_problem(p)
     options.add_kb(p)
     p.add_argument("--strategy", choices=("astar", "dfs", "bfs"), default="astar",
@@ -32,6 +34,7 @@ def register(subparsers: Any) -> None:
                    help="give up after N expanded nodes")
     p.add_argument("--render", metavar="FILE.png",
                    help="draw the plan as a timeline of the grippers, pallets, fixture and feeders")
+    options.add_memory(p)
     options.add_json(p)
     p.set_defaults(func=run)
 
@@ -45,8 +48,8 @@ def _load(args: argparse.Namespace) -> Any:
         engine = load_engine(args.kb)
         domain = domain_for(engine)
         domain.disk_cache = True          # an engine of files only: its ground tasks may be kept
-    except (RecallError, OperatorError, PlanningError, OSError) as e:
-        raise _Usage(str(e)) from None
+    except (RecallError, OperatorError, PlanningError, OSError, MemoryError) as e:
+        raise _Usage(options.error_text(e)) from None
     return engine, domain
 
 
@@ -60,6 +63,8 @@ def run(args: argparse.Namespace) -> int:
 
     from .output_paths import writable
 
+    if not options.apply_memory(args):
+        return exitcodes.USAGE
     try:
         if args.render:
             writable(args.render, "--render", (".png",))
@@ -82,9 +87,9 @@ def run(args: argparse.Namespace) -> int:
             result = plan_search(domain, init, goal, args.strategy, problem=args.problem, progress=progress,
                             progress_every=25, max_expansions=args.max_expansions,
                                  heuristic=args.heuristic)
-    except (PlanningError, RecallError) as e:
-        print(f"recall plan: {e}", file=sys.stderr)
-        return 2
+    except (PlanningError, RecallError, MemoryError) as e:
+        print(f"recall plan: {options.error_text(e)}", file=sys.stderr)
+        return exitcodes.USAGE
     if args.render and result.solved:
         from .plan_render import save_timeline, timeline
         opt = "optimal" if result.optimal else "not proven optimal"

@@ -34,7 +34,8 @@ from . import exitcodes, options
 EXIT_CODES = exitcodes.ExitCodes(
     (exitcodes.OK, "a valid recovery plan"),
     (exitcodes.FAILED, "no plan found within the budget"),
-    (exitcodes.USAGE, "bad input: a bad situation file or --budget, a bad store"),
+    (exitcodes.USAGE, "bad input: a bad situation file or --budget, a bad store; or the memory budget reached "
+                      "(--memory)"),
     (exitcodes.NEED_DEMONSTRATION, "no stored episode matches and --require-episode: a demonstration is needed"),
     (exitcodes.NO_RECOVERY, "no recovery exists (a part or resource it needs is missing)"),
 )
@@ -52,6 +53,7 @@ def register(sub: argparse._SubParsersAction) -> None:
                    help="exit 3 (a demonstration is needed) instead of searching when no stored episode matches")
     options.add_heuristic(p)
     p.add_argument("--budget", type=int, default=20_000, metavar="N", help="node budget (default 20000)")
+    options.add_memory(p)
     options.add_json(p)
     p.set_defaults(func=run)
 
@@ -76,13 +78,15 @@ def run(args: argparse.Namespace) -> int:
 
     from .progress import status, wanted
 
+    if not options.apply_memory(args):
+        return exitcodes.USAGE
     if args.budget < 1:
         print("recall recover: --budget must be at least 1", file=sys.stderr)
         return exitcodes.USAGE
     try:
         engine, domain, situation = situation_from_file(args.situation, args.id, args.kb)
-    except (RecallError, OSError) as exc:
-        print(f"recall recover: {exc}", file=sys.stderr)
+    except (RecallError, OSError, MemoryError) as exc:
+        print(f"recall recover: {options.error_text(exc)}", file=sys.stderr)
         return exitcodes.USAGE
     try:
         with EpisodeStore(store_path(args.store)) as store, \
@@ -93,8 +97,8 @@ def run(args: argparse.Namespace) -> int:
     except NoEpisode as exc:
         print(f"recall recover: {exc}", file=sys.stderr)
         return exitcodes.NEED_DEMONSTRATION
-    except (StoreError, RecallError) as exc:
-        print(f"recall recover: {exc}", file=sys.stderr)
+    except (StoreError, RecallError, MemoryError) as exc:
+        print(f"recall recover: {options.error_text(exc)}", file=sys.stderr)
         return exitcodes.USAGE
     valid = result.solved and _valid(domain, situation, result)
     for warning in result.warnings:

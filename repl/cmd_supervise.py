@@ -34,7 +34,7 @@ from .cell_wiring import OPERATOR_HELP, UsageError
 EXIT_CODES = exitcodes.ExitCodes(
     (exitcodes.OK, "the product completed (every mate sensor on)"),
     (exitcodes.FAILED, "the plan ran to its end but the product is not complete"),
-    (exitcodes.USAGE, "bad input: nothing run, the store unchanged"),
+    (exitcodes.USAGE, "bad input: nothing run, the store unchanged; or the memory budget reached (--memory)"),
     (exitcodes.UNRECOVERABLE, "the run was stopped: a failure nothing recovered, or no plan left to the goal"),
     (exitcodes.NO_RECOVERY, "no recovery exists (a part or resource it needs is missing)"),
     (exitcodes.NOT_STORED, "the product completed, but a learned episode could not be stored"),
@@ -53,6 +53,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--render", metavar="FILE.gif", help="save an animated GIF of the run (or a PNG of its end)")
     options.add_order(p)
     options.add_heuristic(p)
+    options.add_memory(p)
     options.add_json(p)
     p.set_defaults(func=run)
 
@@ -91,6 +92,8 @@ def run(args: argparse.Namespace) -> int:
     from .supervise_view import SuperviseView
 
     quiet = getattr(args, "quiet", False)
+    if not options.apply_memory(args):
+        return exitcodes.USAGE
     try:
         if args.render:
             writable(args.render, "--render", (".gif", ".png"))
@@ -109,8 +112,8 @@ def run(args: argparse.Namespace) -> int:
         sup = Supervisor(cell, engine=wiring.engine, demonstrator=operator, problem=args.problem, progress=view,
                          order=args.order, heuristic=args.heuristic)
         ops = sup.nominal_plan(plan)
-    except (UsageError, SupervisorError, RecallError, OSError) as e:
-        print(f"recall supervise: {e}", file=sys.stderr)
+    except (UsageError, SupervisorError, RecallError, OSError, MemoryError) as e:
+        print(f"recall supervise: {options.error_text(e)}", file=sys.stderr)
         return exitcodes.USAGE
     try:
         with EpisodeStore(store_path) as store:

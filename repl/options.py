@@ -113,7 +113,9 @@ def add_json(p: argparse.ArgumentParser) -> None:
 
 
 def add_memory(p: argparse.ArgumentParser) -> None:
-    """--memory for the commands that run a program (run, query, repl)."""
+    """--memory for the commands that run a program (run, query, repl) or a
+    search (plan, recover, supervise, campaign, diagnose): the process's
+    budget (recall.lang.memory), set by apply_memory as the command starts."""
     from recall.lang.memory import default_limit, format_size
     p.add_argument("--memory", metavar="SIZE", default=None, help=MEMORY_HELP.format(format_size(default_limit())))
 
@@ -127,3 +129,11 @@ def apply_memory(args: argparse.Namespace) -> bool:
         print(f"recall: --memory: {exc}", file=sys.stderr)
         return False
     return True
+
+
+def error_text(exc: BaseException) -> str:
+    """An error's one-line text for a command's message; the memory budget
+    reached (a search's MemoryError, a program's resource_error(memory)) is
+    said as resource_error(memory) with the budget and how to raise it."""
+    from recall.lang.memory import exceeded_message, out_of_memory
+    return exceeded_message() if out_of_memory(exc) else str(exc)

@@ -8,6 +8,10 @@ signature turns up, so A* with an admissible estimate returns an optimal
 plan even if the estimate is not consistent. The cyclic garbage collector
 is paused while a search runs: the search makes no reference cycles, and a
 collection over a large open list costs more than the search itself.
+
+Both searches read the process's memory every `POLL_EXPANSIONS` expanded
+nodes: over the budget (recall.lang.memory, a command's --memory) they stop
+with MemoryError, which the command reports as resource_error(memory), exit 2.
 """
 from __future__ import annotations
 
@@ -21,6 +25,7 @@ from dataclasses import dataclass, field
 from typing import Any
 
 from recall.kb.planning.task import GroundTask
+from recall.lang.memory import POLL_EXPANSIONS, check_memory
 
 Estimate = Callable[[int], "float | None"]
 INF = float("inf")
@@ -113,6 +118,8 @@ def best_first(task: GroundTask, start: int, is_goal: Callable[[int], bool], est
                 out.path, out.cost, out.solved, out.best_f = path, g, True, f
                 break
             expanded += 1
+            if not expanded % POLL_EXPANSIONS:
+                check_memory()
             if max_expansions is not None and expanded > max_expansions:
                 if weight == 1.0:
                     out.lower_bound = f     # popped in f order: nothing open is cheaper
@@ -166,6 +173,8 @@ def depth_first(task: GroundTask, start: int, is_goal: Callable[[int], bool], es
                 out.path, out.cost, out.solved = path, g, True
                 break
             expanded += 1
+            if not expanded % POLL_EXPANSIONS:
+                check_memory()
             if max_expansions is not None and expanded > max_expansions:
                 break
             if expanded % progress_every == 1 % progress_every:   # the first expansion, then every n

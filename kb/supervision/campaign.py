@@ -24,6 +24,7 @@ from recall.kb.diagnosis.campaign import Campaign, Plan
 from recall.kb.episodes.recovery import DEFAULT_ORDER
 from recall.kb.supervision.supervisor import RECOVERED_BY, REPEATED, SupervisionResult, Supervisor
 from recall.lang import Engine, writeq
+from recall.lang.memory import out_of_memory
 
 # the simulator's fault kinds and the placement kinds that draw them
 FAULT_KINDS = {"defective": ("defective_seat", "defective_self"), "slip": ("slip",),
@@ -266,6 +267,8 @@ class SupervisedCampaign:
                              problem=self.problem, order=self.order, heuristic=self.heuristic)
             result = sup.run(plan.ops)
         except Exception as exc:       # a crash is counted, the campaign goes on
+            if out_of_memory(exc):     # the budget reached (--memory): the campaign stops
+                raise
             tb = traceback.format_exc(limit=3)
             return ProductRun(k, specs, seed, False, None, 0, f"{type(exc).__name__}: {exc}\n{tb}")
         for f in result.failures:
