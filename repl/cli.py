@@ -89,6 +89,14 @@ def wanted_command(argv: list[str]) -> str | None:
     return None
 
 
+# Every variable recall reads, for `recall --help` (tests/repl/test_cli.py
+# checks that each RECALL_* the code reads is named here).
+ENVIRONMENT_HELP = ("environment: NO_COLOR (plain output), RECALL_STORE (episode store), RECALL_STORE_TIMEOUT "
+                    "(seconds to wait for a locked store), RECALL_CACHE_DIR (the cache of parsed files and "
+                    "ground tasks; default $XDG_CACHE_HOME/recall/parsed), RECALL_NO_CACHE=1 (no cache), "
+                    "RECALL_DEBUG=1 (the top level shows an internal error's traceback)")
+
+
 def build_parser(only: str | None = None) -> argparse.ArgumentParser:
     """The whole parser, or -- with `only` -- the full parser of that command
     and a bare one (name only) for each of the others."""
@@ -96,8 +104,7 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
         prog="recall",
         description="Plan, simulate and supervise the Cranfield assembly cell, "
         "and learn failure-recovery episodes.",
-        epilog=exitcodes.help_text() + "\n\nenvironment: NO_COLOR (plain output), RECALL_STORE "
-        "(episode store), RECALL_STORE_TIMEOUT (seconds to wait for a locked store)",
+        epilog=exitcodes.help_text() + "\n\n" + ENVIRONMENT_HELP,
         formatter_class=argparse.RawDescriptionHelpFormatter,
     )
     parser.add_argument("--version", action=_Version, nargs=0, help="show the version and exit")

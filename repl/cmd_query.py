@@ -50,7 +50,7 @@ def run(args: argparse.Namespace) -> int:
         engine = load_engine(args.kb, shipped_kb=not args.no_kb, inference_limit=args.inferences)
         goal, names = read_term(args.goal, source="query", ops=engine.ops, flags=engine.flags)
     except RecallError as exc:
-        print(describe_error(exc), file=sys.stderr)
+        print(_error_text(exc), file=sys.stderr)
         return 2
     shown = {k: v for k, v in names.items() if not k.startswith("_")}
     solutions: list[dict[str, str]] = []
@@ -65,12 +65,21 @@ def run(args: argparse.Namespace) -> int:
                 break
     except (PrologError, InferenceLimitExceeded) as exc:      # Ctrl-C: exit 130 (cli.main)
         sys.stdout.flush()
-        print(f"ERROR: {describe_error(exc)}", file=sys.stderr)
+        print(f"ERROR: {_error_text(exc)}", file=sys.stderr)
         return 2
     if args.json:
         print(json.dumps(solutions, indent=None))
     elif not solutions:
         print("false.")
     return 0 if solutions else 1
+
+
+def _error_text(exc: BaseException) -> str:
+    """As `recall run` says it, but the inference limit is this command's
+    --inferences (its --limit counts solutions)."""
+    if isinstance(exc, InferenceLimitExceeded):
+        return (f"inference limit of {exc.limit:,} exceeded; raise it with --inferences N "
+                f"(0 = none, or set_inference_limit/1)")
+    return describe_error(exc)
 
 
