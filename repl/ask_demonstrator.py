@@ -8,6 +8,8 @@ not apply is refused with its first failing condition. A step that applies
 is dispatched to the cell and monitored (a failure during it is diagnosed and
 recovered like any other). `done.` ends the demonstration once the cell is
 where the nominal plan expected it; Ctrl-C (or end of input) abandons it.
+`help` (or `?`) lists what can be typed: these, and the task operations of
+the kb, each with its arguments.
 """
 from __future__ import annotations
 
@@ -20,7 +22,23 @@ from recall.kb.supervision import Demonstration, DemonstrationRequest
 from recall.lang import Interrupted
 
 HELP = ("type task operations one per line, e.g. putdown_object(scara, gp_2, obj_1).  "
-        "'done.' when the cell is where the plan expected it, Ctrl-C to abandon")
+        "'done.' when the cell is where the plan expected it, 'help' (or '?') for what can be typed, "
+        "Ctrl-C to abandon")
+
+
+def help_lines(domain: Any) -> list[str]:
+    """What the prompt takes: the words, then each task operation of the kb
+    as its operator's template writes it (the arguments by their names)."""
+    from recall.lang import writeq
+    lines = ["  what can be typed at recovery>:",
+             "    OPERATION.      a ground task operation, e.g. putdown_object(scara, gp_2, obj_1). -- checked "
+             "against the believed state, then run on the cell",
+             "    done.           end the demonstration (once the cell is where the plan expected it)",
+             "    help. or ?      this list",
+             "    Ctrl-C          abandon the demonstration (Ctrl-D too)",
+             "  the task operations of the kb:"]
+    forms = sorted({writeq(op.template, var_names=op.varnames) for op in getattr(domain, "operators", ())})
+    return lines + [f"    {form}" for form in forms]
 
 
 class AskDemonstrator:
@@ -72,6 +90,10 @@ class AskDemonstrator:
             if text.endswith("."):
                 text = text[:-1].strip()
             if not text:
+                continue
+            if text in ("help", "?"):
+                for help_line in help_lines(request.domain):
+                    self.say(help_line)
                 continue
             if text == "done":
                 assert request.goal_reached is not None
