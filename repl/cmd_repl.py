@@ -59,7 +59,8 @@ def run_cli(args: argparse.Namespace) -> int:
 
 def load_kb(top: TopLevel) -> bool:
     """Consult the shipped kb as kb.load does (each file's errors reported,
-    the rest still loaded), then run the product check on it."""
+    the rest still loaded), then run the product check on it; then read the
+    shipped diagnosis model in, as data (repl.loading.add_diagnosis_model)."""
     from recall import kb
     from recall.kb import ProductError, check
     kb.install(top.e)
@@ -69,6 +70,14 @@ def load_kb(top: TopLevel) -> bool:
     try:
         check(top.e)
     except ProductError as e:
+        top.warn(f"% {e}")
+        ok = False
+    from recall.lang import RecallError
+
+    from .loading import add_diagnosis_model
+    try:
+        add_diagnosis_model(top.e)      # as data: listing(diagnosis_rule), show_frame(dnode_0)
+    except RecallError as e:
         top.warn(f"% {e}")
         ok = False
     return ok

@@ -28,3 +28,22 @@ def test_recall_help_names_every_environment_variable_recall_reads():
     text = " ".join(cli.build_parser().format_help().split())
     missing = [name for name in sorted(read) if name not in text]
     assert missing == []
+
+
+def test_the_diagnosis_model_is_in_the_top_level_as_the_readme_says():
+    """README: `listing(diagnosis_rule)`, `show_frame(dnode_0)` in the top
+    level -- with no consult first (the shipped model, read as data)."""
+    import subprocess
+    import sys
+    readme = " ".join((ROOT / "README.md").read_text(encoding="utf-8").split())
+    assert "`listing(diagnosis_rule)`, `show_frame(dnode_0)` in the top level" in readme
+    r = subprocess.run([sys.executable, "-m", "recall"], input="show_frame(dnode_0).\nlisting(diagnosis_rule).\n",
+                       capture_output=True, text=True, timeout=300)
+    assert "Frame: dnode_0 {" in r.stdout and "isa: diagnosis_node" in r.stdout
+    assert "diagnosis_rule(defective_assembly, [" in r.stdout
+    assert "ERROR" not in r.stdout + r.stderr
+
+
+def test_recall_query_sees_the_diagnosis_model(capsys):
+    assert cli.main(["query", "diagnosis_node(0, split(F, _, _, _))"]) == 0
+    assert capsys.readouterr().out.startswith("F = ")
