@@ -57,7 +57,7 @@ def register(subparsers: Any) -> None:
                                    "ms_max, classes, confusion}.")
     e.add_argument("--examples", type=int, default=200, help="held-out failures (default 200)")
     options.add_seed(e, 2)
-    e.add_argument("--model", metavar="FILE.kb", help="model file (default: the shipped one)")
+    options.add_model(e)
     e.add_argument("--envelope", metavar="FILE.kb", help="envelope file (default: the shipped one)")
     options.add_problem(e)
     options.add_kb(e)

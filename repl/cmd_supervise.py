@@ -26,6 +26,7 @@ from __future__ import annotations
 import argparse
 import json
 import sys
+from pathlib import Path
 from typing import Any
 
 from . import exitcodes, options
@@ -53,6 +54,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--render", metavar="FILE.gif", help="save an animated GIF of the run (or a PNG of its end)")
     options.add_order(p)
     options.add_heuristic(p)
+    options.add_model(p)
+    p.add_argument("--envelope", metavar="FILE.kb",
+                   help="the F/T envelope file the monitor checks readings against (default: the shipped one), "
+                        "read as data: ft_envelope/5 facts only")
     options.add_memory(p)
     options.add_json(p)
     p.set_defaults(func=run)
@@ -109,8 +114,9 @@ def run(args: argparse.Namespace) -> int:
         gif = bool(args.render) and args.render.lower().endswith(".gif")
         cell = wiring.cell(faults, args.seed, frames=gif)
         view = SuperviseView(live=getattr(operator, "name", "") != "ask", quiet=quiet or args.json)
+        monitor, diagnoser = diagnosis_for(wiring.engine, args.model, args.envelope)
         sup = Supervisor(cell, engine=wiring.engine, demonstrator=operator, problem=args.problem, progress=view,
-                         order=args.order, heuristic=args.heuristic)
+                         order=args.order, heuristic=args.heuristic, monitor=monitor, diagnoser=diagnoser)
         ops = sup.nominal_plan(plan)
     except (UsageError, SupervisorError, RecallError, OSError, MemoryError) as e:
         print(f"recall supervise: {options.error_text(e)}", file=sys.stderr)
@@ -141,6 +147,24 @@ def run(args: argparse.Namespace) -> int:
     warn_unstored("recall supervise", lost)
     code = exit_code(result)
     return exitcodes.NOT_STORED if lost and code == exitcodes.OK else code
+
+
+def diagnosis_for(engine: Any, model: str | None, envelope: str | None) -> tuple[Any, Any]:
+    """The monitor and the diagnoser of --model/--envelope (None, None: the
+    supervisor's own, on the shipped files). Each file is read as data in an
+    engine of its own (kb.load.load_data_file), so nothing the kb holds
+    mixes in; a missing file is a UsageError, a bad one the loader's error
+    with its file:line."""
+    if model is None and envelope is None:
+        return None, None
+    from recall.kb.diagnosis import Diagnoser, Monitor, load_envelope, load_model
+    from recall.lang import Engine
+    from recall.lang.consult import resolve_path
+    for option, path in (("--model", model), ("--envelope", envelope)):
+        if path is not None and not Path(resolve_path(path)).is_file():
+            raise UsageError(f"{option} {path}: no such file")
+    monitor = Monitor(engine, load_envelope(Engine(), resolve_path(envelope))) if envelope else Monitor(engine)
+    return monitor, Diagnoser(engine, load_model(model) if model else None, monitor)
 
 
 def exit_code(result: Any) -> int:

@@ -35,6 +35,7 @@ HEURISTIC_HELP = ("the searches' estimate: kb (the kb's admissible estimate, the
                   "or add (h_add), both from the ground task alone and not proved optimal, or blind (0: uniform "
                   "cost, optimal)")
 HEURISTICS = ("kb", "ff", "add", "blind")      # kb.planning.heuristics.HEURISTICS (the test checks they agree)
+MODEL_HELP = "the diagnosis model file (default: the shipped one), read as data: its facts and node frames only"
 MEMORY_HELP = "memory budget, e.g. 512M or 4G (default {}: a quarter of the machine, at most 1.5 GiB; 0 = none)"
 
 # Each shared option and the help texts it may have (--store two: the
@@ -43,7 +44,7 @@ SHARED_HELP: dict[str, tuple[str, ...]] = {
     "--kb": (KB_HELP,), "--no-kb": (NO_KB_HELP,), "--problem": (PROBLEM_HELP,),
     "--store": (STORE_HELP, TEMPORARY_STORE_HELP), "--seed": (SEED_HELP,), "--fault": (FAULT_HELP,),
     "situation": (SITUATION_HELP,), "--id": (SITUATION_ID_HELP,), "--json": (JSON_HELP,),
-    "--order": (ORDER_HELP,), "--heuristic": (HEURISTIC_HELP,),
+    "--order": (ORDER_HELP,), "--heuristic": (HEURISTIC_HELP,), "--model": (MODEL_HELP,),
 }
 
 
@@ -106,6 +107,11 @@ def add_order(p: argparse.ArgumentParser) -> None:
 
 def add_heuristic(p: argparse.ArgumentParser) -> None:
     p.add_argument("--heuristic", choices=HEURISTICS, default=HEURISTICS[0], help=HEURISTIC_HELP)
+
+
+def add_model(p: argparse.ArgumentParser) -> None:
+    """The diagnosis model a command diagnoses with (supervise) or scores (diagnose eval)."""
+    p.add_argument("--model", metavar="FILE.kb", help=MODEL_HELP)
 
 
 def add_json(p: argparse.ArgumentParser) -> None:
