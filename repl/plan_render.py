@@ -81,13 +81,20 @@ def op_class(engine: Any, op: Any) -> str:
     return "other"
 
 
+# What a tool change says in its gripper's row (else its box is blank).
+TOOL_MARKS = {"get_tool": "get", "store_tool": "store"}
+
+
 def mark_text(op: Any, kind: str, objects: set[str]) -> str:
-    """What a mark says: the component of an (dis)assembly; in a pallet's or
-    a feeder's row, the object the operation takes or brings (`objects`:
-    the objects of the states around it)."""
+    """What a mark says: the component of an (dis)assembly; in a gripper's
+    row, `get` or `store` for a tool change; in a pallet's or a feeder's
+    row, the object the operation takes or brings (`objects`: the objects
+    of the states around it)."""
     op = deref(op)
     if type(op) is not Struct:
         return ""
+    if kind == "gripper" and op.name in TOOL_MARKS:
+        return TOOL_MARKS[op.name]
     names = [writeq(resolve(a)) for a in op.args]
     if op.name in ("assemble", "disassemble") and len(names) > 3:
         return names[3]

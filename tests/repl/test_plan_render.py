@@ -56,3 +56,18 @@ def test_a_render_path_that_cannot_be_written_is_exit_2(tmp_path, capsys):
     assert "expected a .png file" in capsys.readouterr().err
     assert main(["plan", "--render", "/nonexistent-dir/plan.png"]) == 2
     assert "no such directory" in capsys.readouterr().err
+
+
+def test_a_tool_change_is_labelled_in_its_grippers_row():
+    """The get/store-tool boxes said nothing (issue 27): `get` and `store`."""
+    r, tl = cranfield_timeline()
+    ops = [s.text() for s in r.steps]
+    for row in tl.rows:
+        if row.kind != "gripper":
+            continue
+        for i, _, text in row.marks:
+            if ops[i - 1].startswith("get_tool("):
+                assert text == "get"
+            elif ops[i - 1].startswith("store_tool("):
+                assert text == "store"
+    assert any(text == "get" for row in tl.rows for _, _, text in row.marks)
