@@ -35,6 +35,7 @@ HEURISTIC_HELP = ("the searches' estimate: kb (the kb's admissible estimate, the
                   "or add (h_add), both from the ground task alone and not proved optimal, or blind (0: uniform "
                   "cost, optimal)")
 HEURISTICS = ("kb", "ff", "add", "blind")      # kb.planning.heuristics.HEURISTICS (the test checks they agree)
+MODEL_HELP = "the diagnosis model file (default: the shipped one), read as data: its facts and node frames only"
 MEMORY_HELP = "memory budget, e.g. 512M or 4G (default {}: a quarter of the machine, at most 1.5 GiB; 0 = none)"
 
 # Each shared option and the help texts it may have (--store two: the
@@ -43,7 +44,7 @@ SHARED_HELP: dict[str, tuple[str, ...]] = {
     "--kb": (KB_HELP,), "--no-kb": (NO_KB_HELP,), "--problem": (PROBLEM_HELP,),
     "--store": (STORE_HELP, TEMPORARY_STORE_HELP), "--seed": (SEED_HELP,), "--fault": (FAULT_HELP,),
     "situation": (SITUATION_HELP,), "--id": (SITUATION_ID_HELP,), "--json": (JSON_HELP,),
-    "--order": (ORDER_HELP,), "--heuristic": (HEURISTIC_HELP,),
+    "--order": (ORDER_HELP,), "--heuristic": (HEURISTIC_HELP,), "--model": (MODEL_HELP,),
 }
 
 
@@ -123,12 +124,19 @@ def add_heuristic(p: argparse.ArgumentParser) -> None:
     p.add_argument("--heuristic", choices=HEURISTICS, default=HEURISTICS[0], help=HEURISTIC_HELP)
 
 
+def add_model(p: argparse.ArgumentParser) -> None:
+    """The diagnosis model a command diagnoses with (supervise) or scores (diagnose eval)."""
+    p.add_argument("--model", metavar="FILE.kb", help=MODEL_HELP)
+
+
 def add_json(p: argparse.ArgumentParser) -> None:
     p.add_argument("--json", action="store_true", help=JSON_HELP)
 
 
 def add_memory(p: argparse.ArgumentParser) -> None:
-    """--memory for the commands that run a program (run, query, repl)."""
+    """--memory for the commands that run a program (run, query, repl) or a
+    search (plan, recover, supervise, campaign, diagnose): the process's
+    budget (recall.lang.memory), set by apply_memory as the command starts."""
     from recall.lang.memory import default_limit, format_size
     p.add_argument("--memory", metavar="SIZE", default=None, help=MEMORY_HELP.format(format_size(default_limit())))
 
@@ -142,3 +150,11 @@ def apply_memory(args: argparse.Namespace) -> bool:
         print(f"recall: --memory: {exc}", file=sys.stderr)
         return False
     return True
+
+
+def error_text(exc: BaseException) -> str:
+    """An error's one-line text for a command's message; the memory budget
+    reached (a search's MemoryError, a program's resource_error(memory)) is
+    said as resource_error(memory) with the budget and how to raise it."""
+    from recall.lang.memory import exceeded_message, out_of_memory
+    return exceeded_message() if out_of_memory(exc) else str(exc)
