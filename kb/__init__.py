@@ -27,13 +27,15 @@ from recall.kb.load import (
     PRODUCTS_DIR,
     SITUATION_FACTS,
     SituationFileError,
+    add_shipped_model,
     default_kb_files,
     install,
     load_engine,
     load_situation,
 )
 
-__all__ = ["DEFAULT_KB", "KB_DIR", "PRODUCTS_DIR", "SITUATION_FACTS", "SituationFileError", "default_kb_files",
+__all__ = ["DEFAULT_KB", "KB_DIR", "PRODUCTS_DIR", "SITUATION_FACTS", "SituationFileError", "add_shipped_model",
+           "default_kb_files",
            "install", "load_engine", "load_situation", "wing_door"]
 
 

@@ -207,3 +207,16 @@ def load_situation(engine: Any, path: str) -> str:
     a file of facts would, recorded in engine.loaded_files), without running
     anything; returns the path used."""
     return load_data_file(engine, path, SITUATION_FACTS, "situation file", error=SituationFileError)
+
+
+def add_shipped_model(engine: Any) -> None:
+    """The shipped diagnosis model's facts and node frames, read as data
+    (load_data_file: nothing of it runs), into an engine that has none of
+    its own: the top level and `recall query` show them as the README says
+    (`listing(diagnosis_rule)`, `show_frame(dnode_0)`)."""
+    from recall.lang.frames import frame_store
+    path = KB_DIR / "diagnosis_model.kb"
+    if not path.exists() or any(key in engine.preds for key in MODEL_FACTS) \
+            or "dnode_0" in frame_store(engine).frames:
+        return
+    load_data_file(engine, str(path), MODEL_FACTS, "diagnosis model file", frame_slots=MODEL_FRAME_SLOTS)

@@ -24,15 +24,8 @@ def load_engine(files: Iterable[str], shipped_kb: bool = False,
 
 
 def add_diagnosis_model(engine: Engine) -> None:
-    """The shipped diagnosis model's facts and node frames, read as data
-    (kb.load.load_data_file: nothing of it runs), so that the top level and
-    `recall query` show them as the README says: `listing(diagnosis_rule)`,
-    `show_frame(dnode_0)`. A kb file of the user's that defines them itself
-    keeps its own."""
-    from recall.kb.load import KB_DIR, MODEL_FACTS, MODEL_FRAME_SLOTS, load_data_file
-    from recall.lang.frames import frame_store
-    path = KB_DIR / "diagnosis_model.kb"
-    if not path.exists() or any(key in engine.preds for key in MODEL_FACTS) \
-            or "dnode_0" in frame_store(engine).frames:
-        return
-    load_data_file(engine, str(path), MODEL_FACTS, "diagnosis model file", frame_slots=MODEL_FRAME_SLOTS)
+    """The shipped diagnosis model, read as data, for the top level and
+    `recall query` (kb.load.add_shipped_model); a kb file of the user's that
+    defines it itself keeps its own."""
+    from recall.kb import add_shipped_model
+    add_shipped_model(engine)

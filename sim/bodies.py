@@ -26,6 +26,7 @@ SETTLE_TIME = 0.06
 CONVEYOR_SPEED = 0.25   # m/s
 FEED_TIME = 1.0
 POS_TOL = 0.002         # m: presence sensors' position tolerance
+HOME_TOL = 5e-4         # m: a part this close to its seated height is home (the mate sensor)
 ANG_TOL = 0.05          # rad
 GRASP_FRACTION = 0.6    # fingertips close this far up a part's height
 FINGER_PROBE_RADIUS = 0.004   # m: what the empty fingers' descent meets (kb/product_checks.kb)

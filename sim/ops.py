@@ -23,11 +23,13 @@ from .bodies import (
     FLAW_SPREAD,
     GRASP_FRACTION,
     GRIP_TIME,
+    HOME_TOL,
     MAINTENANCE_TIME,
     NO_COLLIDE,
     POS_TOL,
     PRESS_SPEED,
     TOOL_SEAT_Z,
+    Z_STOP_FORCE,
     Obj,
     Obstacle,
     Stop,
@@ -190,6 +192,11 @@ class ElementaryOps:
                         # the flaw sits where the part bears on that seat: an
                         # off-centre reaction at a height of the flaw's
                         stop_z = m.z + m.depth * w.rng.uniform(0.35, 0.65)
+                        # the quill goes on into the contact until the stop
+                        # force: in a shallow mate that must not take the part
+                        # home, where the mate sensor would read it seated
+                        overrun = (Z_STOP_FORCE - w.held.part.insertion_force) / Z_STIFFNESS
+                        stop_z = max(stop_z, m.z + overrun + 2 * HOME_TOL)
                         w.fired(f for f in w.faults if f.kind == "defective" and f.target in (o.name, base)
                                 and f.seat in (None, m.comp))
                         offset = self._flaw_point(tgt.pose, m.contact(base), FLAW_SPREAD)

@@ -11,7 +11,7 @@ from collections.abc import Sequence
 
 import pymunk
 
-from .bodies import ANG_TOL, POS_TOL, QUERY_FILTER, Obj, Obstacle, Stop, Target
+from .bodies import ANG_TOL, HOME_TOL, POS_TOL, QUERY_FILTER, Obj, Obstacle, Stop, Target
 from .geometry import Convex, angle_diff, box_shape, convex_separation, footprints_overlap
 from .layout import MateSpec, Pose
 from .protocol import UnknownOperation
@@ -194,7 +194,7 @@ class Targets:
         assert tgt.fixture_pose is not None
         want = tgt.fixture_pose.compose(m.rel)
         for o in self.w.objects.values():
-            if (o.part.name == m.part and abs(o.z - m.z) < 5e-4 and (include_held or o is not self.w.held)
+            if (o.part.name == m.part and abs(o.z - m.z) < HOME_TOL and (include_held or o is not self.w.held)
                     and self.at(o.pose, want)):
                 return o
         return None

@@ -80,6 +80,7 @@ class ProductRun:
         return {"product": self.index, "faults": self.faults, "seed": self.seed, "completed": self.completed,
                 "no_recovery": self.no_recovery, "interventions": self.interventions, "crashed": self.crashed, "detected": self.detected,
                 "diagnosis_correct": self.diagnosed,
+                "stopped": self.result.stopped if self.result else None,
                 "failures": [f.to_json() for f in self.result.failures] if self.result else []}
 
 

@@ -86,6 +86,7 @@ class FailureRecord:
     truth: list[str] = field(default_factory=list)  # the injected faults, for scoring (set by the caller)
     warnings: list[str] = field(default_factory=list)   # stored episodes, demonstrations skipped, and why
     store_error: str | None = None   # the recovery was to be learned, but the store refused the episode
+    given_up: list[str] = field(default_factory=list)   # objects the recovery gave up (given_up_when_unrecovered/2)
 
     def to_json(self) -> dict[str, Any]:
         return {"op": self.op, "elementary": self.elementary, "expectation": self.expectation,
@@ -95,7 +96,7 @@ class FailureRecord:
                 "recovery_seconds": round(self.recovery_seconds, 4), "learned_episode": self.learned_episode,
                 "belief_matches_sensors": self.belief_matches_sensors, "message": self.message,
                 "task_index": self.task_index, "demonstrated": self.demonstrated, "warnings": self.warnings,
-                "store_error": self.store_error}
+                "store_error": self.store_error, "given_up": self.given_up}
 
 
 @dataclass
@@ -267,6 +268,17 @@ class Supervisor:
             return None
         return [s.op for s in r.steps]
 
+    def dead_end(self, state: State) -> str | None:
+        """Why the kb's estimate finds no plan from `state` to the goal (a
+        part type short with no feeder), or None when it sees none."""
+        if not self.domain.has_estimate:
+            return None
+        task = self.domain.task(state, self.goal)
+        estimate = self.domain.estimator(task, self.goal, "kb")
+        if estimate(task.bits(state)) is not None:
+            return None
+        return getattr(estimate, "reason", None) or "the goal is unreachable"
+
     def run(self, plan: list[Any] | None = None) -> SupervisionResult:
         """Supervise the product to the end; `plan` as for nominal_plan (or
         what it returned)."""
@@ -290,7 +302,10 @@ class Supervisor:
                     break
                 rest = self.replan()
                 if rest is None:
-                    self.stopped = "no plan from the believed state to the goal"
+                    why = self.dead_end(self.dispatch.state)
+                    self.no_recovery = why is not None
+                    self.stopped = (f"no plan from the believed state to the goal: no recovery exists: {why}"
+                                    if why else "no plan from the believed state to the goal")
                     break
                 ops = ops[:i] + rest
                 self._emit("plan", ops=[writeq(o) for o in ops], replanned_at=i)
@@ -349,6 +364,9 @@ class Supervisor:
         self.dispatch.state = failure
         demo: Demonstration | None = None
         steps: list[Any] | None = None
+        if parent is not None and self.remedied_before(rec, parent[0]):
+            rec.message = REPEATED + " and its remedy: its cause is not the one diagnosed"
+            return self._unrecovered(rec, t0)
         remedy = self.remedy(rec, d, parent, failure, op) if parent is not None else None
         if remedy:
             # what the remedy takes away is not expected back
@@ -396,12 +414,19 @@ class Supervisor:
         # a recovery found without an episode is learned, whoever found it: a
         # demonstration, the planner as expert, or the complete search (its
         # episode then serves the family next time); learned_episode says which
-        if not d.unknown and steps and (demo is not None or rec.recovered_by in ("planner", "search")):
+        if not d.unknown and steps and not rec.given_up and (demo is not None or rec.recovered_by in ("planner", "search")):
             self._learn(rec, op, d, before, failure, expected, steps,
                         demo.source or demo.by if demo else rec.recovered_by)
         rec.recovery_seconds = time.perf_counter() - t0
         self._emit("recovered", record=rec)
         return True
+
+    @staticmethod
+    def remedied_before(rec: FailureRecord, prec: FailureRecord) -> bool:
+        """The failure is the one whose remedy was the recovery just run: a
+        second remedy would meet the same cause."""
+        return prec.op == rec.op and prec.diagnosis_class == rec.diagnosis_class and \
+            prec.message.startswith(REPEATED + ":")
 
     def remedy(self, rec: FailureRecord, d: Diagnosis, parent: tuple[FailureRecord, Diagnosis], failure: State,
                op: Any) -> tuple[list[Any], list[Any]] | None:
@@ -471,6 +496,7 @@ class Supervisor:
         plan = self.runs_first(list(steps), goal)
         executed: list[Any] = []
         replans = 0
+        gave_up = False          # an object given up (once per recovery)
         i = 0
         while True:
             while i < len(plan):
@@ -483,9 +509,14 @@ class Supervisor:
                 done = self.dispatch.run(step)
                 executed.append(op)
                 if done.event is not None:
+                    stopped = self.stopped
                     if not self.recover(done.event, op, done.index, before, self.domain.apply(before, step),
                                         depth + 1, (failure_rec, d)):
-                        return False, executed
+                        given_up = None if self.no_recovery or gave_up else self.give_up(op, goal, expected, failure_rec)
+                        if given_up is None:
+                            return False, executed
+                        goal, gave_up, self.stopped = given_up, True, stopped
+                        break
                     goal = self.widened(goal, expected)
                 i += 1
             if goal.reached(self.dispatch.state):
@@ -501,6 +532,31 @@ class Supervisor:
                     self.no_recovery = True
                 return False, executed
             plan, i = [s.op for s in r.steps], 0
+
+    def give_up(self, op: Any, goal: RecoveryGoal, expected: State, rec: FailureRecord) -> RecoveryGoal | None:
+        """When the recovery of `op` failed, the object it takes given up
+        (given_up_when_unrecovered/2, maintenance.kb): its fact joins the
+        belief and the goal takes a part of its type from the stock; None
+        when the kb gives nothing up for `op`."""
+        v = Var()
+        for _ in self.engine.run(Struct("given_up_when_unrecovered", (op, v))):
+            fact = resolve(v)
+            break
+        else:
+            return None
+        obj = fact.args[0] if type(fact) is Struct and fact.args else None
+        types = {f.args[1] for f in self.dispatch.state.facts
+                 if type(f) is Struct and f.name == self.vocab.typed and f.args[0] == obj}
+        if not types:
+            return None
+        self.dispatch.state = self.dispatch.state.apply([], [fact])
+        self._nested_types |= types
+        message = (f"{writeq(obj)} given up: its recovery failed, so it is believed {writeq(fact)} "
+                   f"and another {', '.join(writeq(t) for t in types)} stands for it")
+        rec.warnings.append(message)
+        rec.given_up.append(writeq(fact))
+        self._emit("warning", record=rec, message=message)
+        return RecoveryGoal(self.domain, expected, goal.types | types)
 
     def widened(self, goal: RecoveryGoal, expected: State) -> RecoveryGoal:
         """`goal` once the recoveries nested in the running one have replaced

@@ -345,7 +345,9 @@ def test_the_pddl_goal_wants_the_spare_on_the_table_too(mini, tmp_path):
     engine, _, _ = mini
     _, problem = write_recovery_pddl(engine, _spare_on_table(mini), str(tmp_path))
     goal = problem.read_text().split("(:goal", 1)[1]
-    assert "(exists (?s0) (and (object_on_table ?s0) (object_type ?s0 side_plate) (not (defective ?s0))))" in goal
+    # a spare of the replaced type that is sound: neither defective nor out of reach
+    assert ("(exists (?s0) (and (object_on_table ?s0) (object_type ?s0 side_plate) (not (defective ?s0)) "
+            "(not (out_of_reach ?s0))))") in goal
 
 
 def test_recovery_estimate_is_admissible_on_exhaustively_solved_cases(mini):
