@@ -15,6 +15,7 @@ diagnosis_correct, recovered_by ({episode, operator, planner, search, none}),
 interventions_by_product, families, later_failures_from_episodes ([from
 episodes, all]), belief_matches_after_recoveries ([matching, all]), crashes,
 recovery_seconds, recovery_seconds_by (the median per recovered_by),
+planning_seconds_by (the same, to the recovery's steps only: the cell's motions left out),
 supervisor_overhead, wall_seconds, runs (one per product),
 episodes_not_stored (recoveries learned but refused by the store: exit 6
 instead of 0), store_error (the first refusal, or null), store (its path),
@@ -255,4 +256,7 @@ def print_report(data: dict, plot: str | None, store: Path) -> None:
     medians = [f"{by} {secs:.3f} s" for by, secs in data["recovery_seconds_by"].items() if secs is not None]
     if medians:
         print("median recovery time: " + ", ".join(medians))
+    medians = [f"{by} {secs:.3f} s" for by, secs in data["planning_seconds_by"].items() if secs is not None]
+    if medians:
+        print("median time to the recovery's steps (before the cell moves): " + ", ".join(medians))
     print(f"wall {data['wall_seconds']:.1f} s; store {store}" + (f"; learning curve plotted to {plot}" if plot else ""))

@@ -15,7 +15,7 @@ applies. The injected faults are the cell's secret: they appear only as
 --json keys: problem, completed, ops_executed, failures (op, elementary,
 expectation, diagnosis, diagnosis_class, confidence, truth, depth,
 recovered_by (episode | operator | planner | search | none), episode, recovery_plan,
-recovery_seconds, learned_episode, belief_matches_sensors, message,
+recovery_seconds, planning_seconds, learned_episode, belief_matches_sensors, message,
 task_index, demonstrated, warnings, store_error, given_up), belief_matches_sensors, wall_seconds,
 physics_seconds, sim_seconds, stopped, replans, episode_stored (false when
 a recovery to be learned could not be stored: exit 6 instead of 0),

@@ -98,14 +98,16 @@ class CampaignReport:
             out[f.recovered_by] = out.get(f.recovered_by, 0) + 1
         return out
 
-    def recovery_seconds_by(self) -> dict[str, float | None]:
+    def recovery_seconds_by(self, what: str = "recovery_seconds") -> dict[str, float | None]:
         """The median recovery time of the failures each one recovered (an
         episode, the operator, the planner as expert, the search): what reuse
-        saves, in the time a user waits; None where it recovered none."""
+        saves, in the time a user waits; None where it recovered none. With
+        `what="planning_seconds"`, the time to the recovery's steps alone
+        (the cell's motions, the same for every provenance, left out)."""
         times: dict[str, list[float]] = {by: [] for by in RECOVERED_BY if by != "none"}
         for f in self.failures():
             if f.recovered_by in times:
-                times[f.recovered_by].append(f.recovery_seconds)
+                times[f.recovered_by].append(getattr(f, what))
         return {by: round(statistics.median(ts), 4) if ts else None for by, ts in times.items()}
 
     def families(self) -> dict[tuple[str, str], list[Any]]:
@@ -170,6 +172,7 @@ class CampaignReport:
                 "crashes": sum(p.crashed is not None for p in ps),
                 "recovery_seconds": [round(f.recovery_seconds, 4) for f in self.failures()],
                 "recovery_seconds_by": self.recovery_seconds_by(),
+                "planning_seconds_by": self.recovery_seconds_by("planning_seconds"),
                 "supervisor_overhead": round(1 - physics / wall, 4) if wall else 0.0,
                 "wall_seconds": round(self.wall_seconds, 3),
                 "runs": [p.to_json() for p in ps]}

@@ -78,7 +78,8 @@ class FailureRecord:
     recovered_by: str = "none"
     episode: int | None = None       # the stored episode that guided the recovery
     recovery_plan: list[str] = field(default_factory=list)
-    recovery_seconds: float = 0.0
+    recovery_seconds: float = 0.0     # from the failure to the cell recovered (its motions included)
+    planning_seconds: float = 0.0     # from the diagnosis to the recovery's steps, before any of them ran
     learned_episode: int | None = None
     belief_matches_sensors: bool | None = None     # after the recovery
     demonstrated: bool = False       # an operator (or the planner as expert) was asked and answered
@@ -93,7 +94,8 @@ class FailureRecord:
                 "diagnosis": self.diagnosis, "diagnosis_class": self.diagnosis_class,
                 "confidence": round(self.confidence, 3), "truth": self.truth, "depth": self.depth,
                 "recovered_by": self.recovered_by, "episode": self.episode, "recovery_plan": self.recovery_plan,
-                "recovery_seconds": round(self.recovery_seconds, 4), "learned_episode": self.learned_episode,
+                "recovery_seconds": round(self.recovery_seconds, 4),
+                "planning_seconds": round(self.planning_seconds, 4), "learned_episode": self.learned_episode,
                 "belief_matches_sensors": self.belief_matches_sensors, "message": self.message,
                 "task_index": self.task_index, "demonstrated": self.demonstrated, "warnings": self.warnings,
                 "store_error": self.store_error, "given_up": self.given_up}
@@ -362,6 +364,7 @@ class Supervisor:
                  parent: tuple[FailureRecord, Diagnosis] | None, t0: float, failure: State, replaced: set[Any],
                  goal: RecoveryGoal) -> bool:
         self.dispatch.state = failure
+        t_plan = time.perf_counter()
         demo: Demonstration | None = None
         steps: list[Any] | None = None
         if parent is not None and self.remedied_before(rec, parent[0]):
@@ -399,6 +402,7 @@ class Supervisor:
                 return self._unrecovered(rec, t0)
             rec.recovered_by, rec.demonstrated = demo.by, True
             steps = [parse_op(s, self.engine) if isinstance(s, str) else s for s in demo.steps]
+        rec.planning_seconds = time.perf_counter() - t_plan
         if demo is not None and demo.executed:
             ok = self.widened(goal, expected).reached(self.dispatch.state)
             executed = steps

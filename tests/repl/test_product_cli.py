@@ -5,6 +5,7 @@ from __future__ import annotations
 import json
 
 from recall.repl.cli import main
+from tests.repl.product_support import renamed_gearbox
 
 
 def test_campaign_and_supervise_name_an_unknown_problem(tmp_path, capsys):
@@ -36,18 +37,7 @@ def test_diagnose_eval_names_an_unknown_problem(capsys):
 # --- learn, recover and diagnose take --kb: a product of one's own (a copy of
 # the gear-box, renamed so that it loads beside the shipped one)
 def own_product(tmp_path) -> list[str]:
-    import re
-
-    from recall.kb import KB_DIR
-
-    def rename(text: str) -> str:
-        text = re.sub(r"\bgearbox\b", "gbx", text)
-        return re.sub(r"\b(hs1|sh1|sh2|gr1|gr2|cv1|sc[1-4])\b", r"x_\1", text)
-    product = (KB_DIR / "products" / "gearbox.kb").read_text()
-    layout = (KB_DIR / "products" / "gearbox_layout.kb").read_text().splitlines()
-    (tmp_path / "gbx.kb").write_text(rename(product[product.index("% --- the product ---"):]))
-    (tmp_path / "gbx_layout.kb").write_text(rename("\n".join(ln for ln in layout if "(gearbox," in ln) + "\n"))
-    return ["--kb", str(tmp_path / "gbx.kb"), "--kb", str(tmp_path / "gbx_layout.kb")]
+    return renamed_gearbox(tmp_path, "gbx", "gbx")
 
 
 OWN_SITUATION = """\

@@ -5,24 +5,16 @@ name is exit 2 listing the known problems, quoted as the kb writes them."""
 from __future__ import annotations
 
 import json
-import re
 
 import pytest
 
-from recall.kb import KB_DIR
 from recall.repl.cli import main
+from tests.repl.product_support import renamed_gearbox
 
 
 def quoted_product(tmp_path, name: str) -> list[str]:
     """The shipped gear-box under the name `name` (a quoted atom), its components renamed."""
-    def rename(text: str) -> str:
-        text = re.sub(r"\bgearbox\b", name.replace("\\", "\\\\"), text)
-        return re.sub(r"\b(hs1|sh1|sh2|gr1|gr2|cv1|sc[1-4])\b", r"x_\1", text)
-    product = (KB_DIR / "products" / "gearbox.kb").read_text()
-    layout = (KB_DIR / "products" / "gearbox_layout.kb").read_text().splitlines()
-    (tmp_path / "q.kb").write_text(rename(product[product.index("% --- the product ---"):]))
-    (tmp_path / "q_layout.kb").write_text(rename("\n".join(ln for ln in layout if "(gearbox," in ln) + "\n"))
-    return ["--kb", str(tmp_path / "q.kb"), "--kb", str(tmp_path / "q_layout.kb")]
+    return renamed_gearbox(tmp_path, name, "q")
 
 
 @pytest.mark.parametrize("atom, given", [("'my plug'", "my plug"), ("'Plug-2'", "'Plug-2'")])
