@@ -57,6 +57,7 @@ MAX_REPLANS = 3          # per recovery: the rest replanned after a nested failu
 RECOVERED_BY = ("episode", "operator", "planner", "search", "none")
 REPEATED = "the same failure again right after its recovery"
 PLAN_CACHE = 64          # nominal plans kept per domain, by state
+SUSPECT_NODES = 2000     # a loose part taken up: a few steps (put down, tools, pick), breadth first
 
 
 class SupervisorError(RecallError):
@@ -185,6 +186,7 @@ class Supervisor:
         # (their stock consumed, their unusable objects left behind): the
         # running one's goal no longer wants that stock back
         self._nested_types: set[Any] = set()
+        self._moved: set[Any] = set()     # loose parts moved as suspects of an obstruction (move_suspects)
 
     # -- the nominal plan -------------------------------------------------------------
     def nominal_plan(self, plan: list[Any] | None = None) -> list[Any]:
@@ -367,17 +369,23 @@ class Supervisor:
         t_plan = time.perf_counter()
         demo: Demonstration | None = None
         steps: list[Any] | None = None
+        moved = None
         if parent is not None and self.remedied_before(rec, parent[0]):
-            rec.message = REPEATED + " and its remedy: its cause is not the one diagnosed"
-            return self._unrecovered(rec, t0)
-        remedy = self.remedy(rec, d, parent, failure, op) if parent is not None else None
+            moved = self.move_suspects(d, failure, op)
+            if not moved:
+                rec.message = REPEATED + " and its remedy: its cause is not the one diagnosed"
+                return self._unrecovered(rec, t0)
+            rec.message = REPEATED + " and its remedy: the loose parts that may stand in the way are moved first"
+        remedy = self.remedy(rec, d, parent, failure, op) if parent is not None and not moved else None
         if remedy:
             # what the remedy takes away is not expected back
             gone = [f for f in remedy[1] if f in expected.facts]
             expected = expected.apply(gone, [])
             goal = RecoveryGoal(self.domain, expected, replaced)
             remedy = remedy[0]
-        if goal.reached(failure):
+        if moved:
+            steps, rec.recovered_by = moved + [op], "planner"
+        elif goal.reached(failure):
             steps, rec.recovered_by = [], "planner"
         elif remedy:
             steps, rec.recovered_by = remedy, "planner"
@@ -418,12 +426,38 @@ class Supervisor:
         # a recovery found without an episode is learned, whoever found it: a
         # demonstration, the planner as expert, or the complete search (its
         # episode then serves the family next time); learned_episode says which
-        if not d.unknown and steps and not rec.given_up and (demo is not None or rec.recovered_by in ("planner", "search")):
+        if not d.unknown and steps and not rec.given_up and not moved and (demo is not None or rec.recovered_by in ("planner", "search")):
             self._learn(rec, op, d, before, failure, expected, steps,
                         demo.source or demo.by if demo else rec.recovered_by)
         rec.recovery_seconds = time.perf_counter() - t0
         self._emit("recovered", record=rec)
         return True
+
+    def move_suspects(self, d: Diagnosis, failure: State, op: Any) -> list[Any] | None:
+        """The steps that take up and put down again, at a free table spot,
+        the first loose part not moved before that may stand in the way of
+        `op` (obstruction_suspect/5, maintenance.kb); None when there is none,
+        or no plan moves it. The goals name a few facts only: breadth first
+        (the kb's estimate is for whole states)."""
+        obj, take, leave = Var(), Var(), Var()
+        with self.engine.overlay(failure) as e:
+            suspects = {resolve(Struct("s", (obj, take, leave))).args
+                        for _ in e.run(Struct("obstruction_suspect", (d.term, op, obj, take, leave)))}
+        for o, take_goal, leave_goal in sorted(suspects, key=lambda s: writeq(s[0])):
+            if o in self._moved:
+                continue
+            self._moved.add(o)
+            steps, state = [], failure
+            for goal in (take_goal, leave_goal):
+                found = plan_search(self.domain, state, goal, "bfs", max_expansions=min(self.budget, SUSPECT_NODES))
+                if not found.steps:
+                    break
+                steps += [s.op for s in found.steps]
+                for s in found.steps:
+                    state = self.domain.apply(state, s)
+            else:
+                return steps
+        return None
 
     @staticmethod
     def remedied_before(rec: FailureRecord, prec: FailureRecord) -> bool:

@@ -1,12 +1,14 @@
-"""Three stops many-fault campaigns met (issue 27): two on products that
-could be completed -- a lost part that came to rest where the fingers cannot
-take it, a flawed seat of a shallow mate that the mate sensor read as home --
-and one where a part type truly ran out, reported as exit 1 and not as "no
-recovery exists"."""
+"""Stops many-fault campaigns met (issue 27): three on products that could
+be completed -- a lost part that came to rest where the fingers cannot take
+it, a flawed seat of a shallow mate that the mate sensor read as home, a
+part lost while being put down that came to rest in the way of the next
+assembly -- and one where a part type truly ran out, reported as exit 1 and
+not as "no recovery exists"."""
 from __future__ import annotations
 
 import json
 import os
+import shutil
 import subprocess
 import sys
 from pathlib import Path
@@ -20,7 +22,10 @@ from recall.kb.supervision.supervisor import REPEATED, Supervisor
 DATA = Path(__file__).resolve().parents[1] / "data"
 
 
-def supervise_cli(tmp_path, plan: str, faults: list[str], seed: int) -> subprocess.CompletedProcess:
+def supervise_cli(tmp_path, plan: str, faults: list[str], seed: int, store: str | None = None
+                  ) -> subprocess.CompletedProcess:
+    if store is not None:
+        shutil.copy(DATA / store, tmp_path / "episodes.sqlite")
     cmd = [sys.executable, "-m", "recall.repl.cli", "supervise", "--plan", str(DATA / plan), "--seed", str(seed),
            "--operator", "planner", "--store", str(tmp_path / "episodes.sqlite"), "--json"]
     for f in faults:
@@ -76,3 +81,21 @@ def test_a_part_type_that_runs_out_after_the_recoveries_is_no_recovery(tmp_path)
     assert not r["completed"]
     assert "no recovery exists: no usable spacer_peg" in r["stopped"]
     assert all(f["recovered_by"] != "none" for f in r["failures"])
+
+
+def test_a_loose_part_in_the_way_of_an_assembly_is_moved_when_the_remedy_fails(tmp_path):
+    # a side plate slips while being put down and comes to rest against the
+    # fixture; the next side plate's assembly meets it, reads as an intruder,
+    # and the intruder's removal (the remedy) does not help: the loose parts
+    # that may stand in the way are moved (obstruction_suspect/5), and the
+    # product completes. The store holds what the campaign had learned by then
+    # (`recall campaign --products 14 --faults-per-product 3 --seed 3`).
+    p = supervise_cli(tmp_path, "cranfield_plate_dropped.plan",
+                      ["slip:op=30,at=0.26", "collision:op=32,at=0.32", "slip:op=27,at=0.22"], 300024,
+                      store="episodes_campaign_k3_seed3.sqlite")
+    assert p.returncode == 0, p.stderr[-2000:]
+    r = json.loads(p.stdout)
+    assert r["completed"] and r["belief_matches_sensors"]
+    moved = [f for f in r["failures"] if "loose parts that may stand in the way are moved first" in f["message"]]
+    assert len(moved) == 1 and moved[0]["recovered_by"] == "planner"
+    assert moved[0]["learned_episode"] is None
