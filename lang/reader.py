@@ -7,8 +7,8 @@ how a file with an error loads nothing.
 from __future__ import annotations
 
 import functools
+import gc
 import hashlib
-import re
 import threading
 from collections.abc import Iterator
 from dataclasses import dataclass, field
@@ -16,10 +16,11 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from .errors import PrologSyntaxError
-from .integers import decimal_int
+from .fact_reader import next_end, read_fact, skip_layout
 from .memory import poll_memory
 from .operators import STANDARD, OpTable
-from .terms import DOT, NIL, Atom, PString, Struct, Var, mklist
+from .terms import DOT, NIL, Atom, Struct, Var, mklist
+from .token_text import float_value, int_value, string_term, unescape
 
 if TYPE_CHECKING:
     from lark import Lark, Token
@@ -155,72 +156,6 @@ def _keep_tables(parser: Lark, path: Path) -> None:
 
 
 # ---------------------------------------------------------------------------
-# Token text to values.
-
-_ESCAPES = {"n": "\n", "t": "\t", "r": "\r", "a": "\a", "b": "\b", "f": "\f", "v": "\v",
-            "0": "\0", "\\": "\\", "'": "'", '"': '"', "`": "`", "e": "\x1b", "s": " ",
-            "z": ""}
-
-
-def unescape(body: str, quote: str) -> str:
-    out: list[str] = []
-    i, n = 0, len(body)
-    while i < n:
-        c = body[i]
-        if c == quote and i + 1 < n and body[i + 1] == quote:
-            out.append(quote)
-            i += 2
-            continue
-        if c != "\\":
-            out.append(c)
-            i += 1
-            continue
-        i += 1
-        if i >= n:
-            raise ValueError("unfinished escape")
-        c = body[i]
-        if c == "\n":
-            i += 1
-        elif c == "x":
-            m = re.match(r"[0-9a-fA-F]+\\?", body[i + 1:])
-            if not m:
-                raise ValueError("bad \\x escape")
-            out.append(chr(int(m.group(0).rstrip("\\"), 16)))
-            i += 1 + len(m.group(0))
-        elif c.isdigit():
-            m = re.match(r"[0-7]+\\?", body[i:])
-            if not m:
-                raise ValueError("bad octal escape")
-            out.append(chr(int(m.group(0).rstrip("\\"), 8)))
-            i += len(m.group(0))
-        elif c in _ESCAPES:
-            out.append(_ESCAPES[c])
-            i += 1
-        else:
-            raise ValueError(f"undefined escape sequence \\{c}")
-    return "".join(out)
-
-
-def _int_value(text: str) -> int:
-    if text.startswith("0'"):
-        body = text[2:]
-        if body == "''":
-            return ord("'")
-        return ord(unescape(body, "'")) if body.startswith("\\") else ord(body)
-    if text.startswith(("0x", "0o", "0b")):
-        return int(text[2:], {"x": 16, "o": 8, "b": 2}[text[1]])
-    return decimal_int(text.replace("_", ""))
-
-
-def _float_value(text: str) -> float:
-    if text.endswith("Inf"):
-        return float("inf")
-    if text.endswith("NaN"):
-        return float("nan")
-    return float(text)
-
-
-# ---------------------------------------------------------------------------
 # Building terms as the parser reduces: Lark calls one method per grammar rule
 # the moment it reduces it, so no parse tree is kept and nothing recurses per
 # nesting level. A run of operands and operators (expr, argexpr, cargexpr) is
@@ -314,9 +249,9 @@ class _Builder:
         if kind == "VAR":
             return _Item("term", self.var(node), node)
         if kind == "INT":
-            return _Item("term", _int_value(str(node)), node, number=True)
+            return _Item("term", int_value(str(node)), node, number=True)
         if kind == "FLOAT":
-            return _Item("term", _float_value(str(node)), node, number=True)
+            return _Item("term", float_value(str(node)), node, number=True)
         if kind == "STRING":
             try:
                 return _Item("term", self._string(unescape(str(node)[1:-1], '"')), node)
@@ -342,14 +277,7 @@ class _Builder:
         raise self.error(node, f"unexpected token {node!s}")
 
     def _string(self, text: str) -> Any:
-        mode = self.ctx.flags.get("double_quotes", "string")
-        if mode == "codes":
-            return mklist([ord(c) for c in text])
-        if mode == "chars":
-            return mklist([Atom(c) for c in text])
-        if mode == "atom":
-            return Atom(text)
-        return PString(text)
+        return string_term(text, self.ctx.flags.get("double_quotes", "string"))
 
     def resolve(self, run: list[_Item], max_priority: int) -> Any:
         return _Resolver(self, run, self.ctx.ops).parse_all(max_priority)
@@ -654,18 +582,114 @@ def read_items(text: str, source: str = "<string>", ops: OpTable | None = None,
                flags: dict[str, Any] | None = None,
                on_clause: Any = None) -> list[Clause | FrameText]:
     """Parse a whole text. `on_clause(clause, ctx)` is called as each clause is
-    read so that `:- op/3` directives can change how later clauses read."""
+    read so that `:- op/3` directives can change how later clauses read.
+
+    Each clause is tried by the fast path (lang/fact_reader.py); a run of
+    clauses it declines goes to Lark as one slice of the text, read with the
+    true line and column of its start, so terms, lines and errors are the ones
+    a Lark parse of the whole text gives. A run ends at a '.' after which the
+    fast path reads a fact; if that '.' was not the end of a clause after all
+    (it sat in quoted text or a comment) the slice fails, and the rest of the
+    text is read by Lark in one piece -- as it is when it has a syntax error,
+    so the error is Lark's, located as before. `on_clause` may only change
+    ctx.ops and ctx.flags (what is undone when a slice is read again)."""
     ctx = ReadContext(source, text, ops if ops is not None else STANDARD.copy(), flags or {})
     parser = _parser()
+    # Terms are trees: reference counting frees them, and the cyclic
+    # collector, run every few thousand new objects over all the items read
+    # so far, would be a third of the time of a big fact file.
+    collecting = gc.isenabled()
+    gc.disable()
+    try:
+        return _read_all(parser, ctx, on_clause)
+    finally:
+        if collecting:
+            gc.enable()
+
+
+def _read_all(parser: Lark, ctx: ReadContext, on_clause: Any) -> list[Clause | FrameText]:
+    text = ctx.text
+    n = len(text)
+    items: list[Clause | FrameText] = []
+    pos = skip_layout(text, 0)
+    line, counted = 1 + text.count("\n", 0, pos), pos        # the line of `counted`
+    fact_flags = ctx.flags
+    while pos < n:
+        got = read_fact(text, pos, fact_flags.get("double_quotes", "string"))
+        if got is not None:
+            line += text.count("\n", counted, pos)
+            counted = pos
+            term, end = got
+            clause = Clause(term, {}, line)
+            poll_memory()
+            if on_clause is not None:
+                on_clause(clause, ctx)
+            items.append(clause)
+            pos = skip_layout(text, end)
+            continue
+        line += text.count("\n", counted, pos)
+        counted = pos
+        end = _slow_run_end(text, pos)
+        items.extend(_read_slice(parser, ctx, on_clause, pos, end, line))
+        pos = skip_layout(text, end)
+    return items
+
+
+def _slow_run_end(text: str, pos: int) -> int:
+    """Where the run of clauses the fast path declines, from `pos`, may end:
+    after a '.' that the fast path can read a fact after, or the end of text."""
+    end = next_end(text, pos)
+    while end is not None:
+        after = skip_layout(text, end + 1)
+        if after >= len(text) or read_fact(text, after, "string") is not None:
+            return end + 1
+        end = next_end(text, end + 1)
+    return len(text)
+
+
+def _read_slice(parser: Lark, ctx: ReadContext, on_clause: Any, start: int, end: int,
+                line: int) -> list[Clause | FrameText]:
+    """Lark on text[start:end] (`line`: the line of `start`). A slice that
+    fails before the end of the text is read again to the end of the text."""
     from lark.exceptions import UnexpectedInput
+    text = ctx.text
+    kept = (dict(ctx.ops.prefix), dict(ctx.ops.infix), dict(ctx.ops.postfix), dict(ctx.flags))
     with _LOCK:
         _CALLBACKS.builders.append(_Builder(ctx, on_clause))
         try:
-            return parser.parse(text)
-        except UnexpectedInput as exc:
-            raise _syntax_error_from_lark(exc, ctx) from None
+            return _parse_slice(parser, text, start, end, line)
+        except (UnexpectedInput, PrologSyntaxError) as exc:
+            if end >= len(text):
+                if isinstance(exc, PrologSyntaxError):
+                    raise
+                raise _syntax_error_from_lark(exc, ctx) from None
         finally:
             _CALLBACKS.builders.pop()
+    ctx.ops.prefix, ctx.ops.infix, ctx.ops.postfix = kept[0], kept[1], kept[2]
+    ctx.flags.clear()
+    ctx.flags.update(kept[3])
+    return _read_slice(parser, ctx, on_clause, start, len(text), line)
+
+
+def _parse_slice(parser: Lark, text: str, start: int, end: int, line: int) -> list:
+    """Lark's parse of text[start:end] with positions counted from the
+    start of `text`, without copying it or counting its lines again."""
+    if start == 0 and end == len(text):
+        return parser.parse(text)
+    from lark.utils import TextSlice
+    piece = TextSlice(text, start, end)
+    try:
+        from lark.lexer import LexerState, LexerThread, LineCounter
+        counter = LineCounter("\n")
+        counter.char_pos, counter.line = start, line
+        counter.line_start_pos = text.rfind("\n", 0, start) + 1
+        counter.column = start - counter.line_start_pos + 1
+        frontend = parser.parser
+        stream = LexerThread(frontend.lexer, LexerState(piece, counter))
+        run = frontend.parser.parse
+    except (ImportError, AttributeError, TypeError):     # another Lark: its public way (counts the lines)
+        return parser.parse(piece)
+    return run(stream, "start")
 
 
 def read_term(text: str, source: str = "<query>", ops: OpTable | None = None,
