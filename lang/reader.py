@@ -580,9 +580,11 @@ def _syntax_error_from_lark(exc: UnexpectedInput, ctx: ReadContext) -> PrologSyn
 
 def read_items(text: str, source: str = "<string>", ops: OpTable | None = None,
                flags: dict[str, Any] | None = None,
-               on_clause: Any = None) -> list[Clause | FrameText]:
+               on_clause: Any = None, fast: bool = True) -> list[Clause | FrameText]:
     """Parse a whole text. `on_clause(clause, ctx)` is called as each clause is
     read so that `:- op/3` directives can change how later clauses read.
+    `fast=False` reads it all with Lark: the reference the fast path is
+    tested against.
 
     Each clause is tried by the fast path (lang/fact_reader.py); a run of
     clauses it declines goes to Lark as one slice of the text, read with the
@@ -601,6 +603,8 @@ def read_items(text: str, source: str = "<string>", ops: OpTable | None = None,
     collecting = gc.isenabled()
     gc.disable()
     try:
+        if not fast:
+            return _read_slice(parser, ctx, on_clause, 0, len(text), 1)
         return _read_all(parser, ctx, on_clause)
     finally:
         if collecting:
