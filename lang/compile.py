@@ -10,7 +10,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from .terms import Atom, CyclicTermError, Struct, Var, deref, functor_key, is_acyclic, rebuild
+from .terms import SAFE_STEPS, Atom, CyclicTermError, Struct, Var, deref, functor_key, is_acyclic, rebuild
 
 
 class Local:
@@ -149,8 +149,31 @@ def flatten_conj(body: Any) -> list[Any]:
 CALL = "call"
 
 
+def _ground_tree(t: Struct) -> bool:
+    """Whether `t` is a tree of compounds, atoms, numbers and strings with no
+    variable (bound or not), in at most SAFE_STEPS compounds: then it is
+    finite, and compiles to itself. One walk, no sets: a fact file's clauses
+    are all such, and checking for cycles, then copying, took 2/3 of loading."""
+    budget = SAFE_STEPS
+    stack = [t]
+    pop, extend = stack.pop, stack.extend
+    while stack:
+        x = pop()
+        tx = type(x)
+        if tx is Struct:
+            budget -= 1
+            if budget < 0:
+                return False
+            extend(x.args)
+        elif tx is Var or tx is Local or tx is CStruct or isinstance(x, Struct):
+            return False
+    return True
+
+
 def compile_clause(term: Any, source: str | None = None, line: int | None = None) -> tuple[tuple[str, int], Clause]:
     term = deref(term)
+    if type(term) is Struct and term.name != ":-" and _ground_tree(term):
+        return (term.name, len(term.args)), Clause(term, (), 0, source, line)     # what the walk below gives
     if not is_acyclic(term):
         raise CyclicTermError("a clause cannot be a cyclic term")
     if type(term) is Struct and term.name == ":-" and len(term.args) == 2:

@@ -12,6 +12,7 @@ from typing import TYPE_CHECKING, Any
 from .errors import Halt, InferenceLimitExceeded, PrologError, RecallError, SourceReadError, read_source
 from .errors_text import describe
 from .iso_errors import PrologThrow
+from .memory import gc_paused, gc_resumed
 from .parse_cache import cached_read, save_codes
 from .reader import Clause, FrameText, ReadContext, read_items
 from .terms import Atom, Struct, deref, to_list
@@ -49,6 +50,13 @@ def _apply_op_directive() -> Any:
 
 
 def consult_text(engine: Machine, text: str, source: str = "user", library: bool = False) -> None:
+    # Reading and compiling a big file makes millions of acyclic objects: the
+    # cyclic collector is paused (lang.memory), and runs again for directives.
+    with gc_paused() as paused:
+        _consult_text(engine, text, source, library, paused)
+
+
+def _consult_text(engine: Machine, text: str, source: str, library: bool, paused: bool) -> None:
     ops = engine.ops.copy()
     flags = dict(engine.flags)
     items = cached_read(read_items, text, source, ops, flags, _apply_op_directive())
@@ -70,7 +78,8 @@ def consult_text(engine: Machine, text: str, source: str = "user", library: bool
             continue
         term = deref(item.term)
         if type(term) is Struct and term.name in (":-", "?-") and len(term.args) == 1:
-            _directive(engine, term.args[0], source, item.line)
+            with gc_resumed(paused):
+                _directive(engine, term.args[0], source, item.line)
             continue
         key = _clause_key(term)
         if key is None:

@@ -19,8 +19,11 @@ space limit a little above the budget).
 """
 from __future__ import annotations
 
+import gc
 import os
 import re
+from collections.abc import Iterator
+from contextlib import contextmanager
 
 POLL_INFERENCES = 4096
 POLL_CLAUSES = 512
@@ -194,3 +197,35 @@ def limit_address_space(budget: int) -> None:
             resource.setrlimit(resource.RLIMIT_DATA, (cap, hard))
     except (ImportError, ValueError, OSError, AttributeError):
         pass
+
+
+@contextmanager
+def gc_paused() -> Iterator[bool]:
+    """Pause the cyclic garbage collector while many acyclic objects are made
+    (terms read or unpickled, clauses compiled): it runs every few hundred new
+    containers, over everything made so far as the heap grows -- a third of
+    the time of reading, loading or unpickling a big fact file, and 7/8 of
+    unpickling one. Reference counting still frees what is dropped. Yields
+    whether it paused the collector (not if it was off already)."""
+    if not gc.isenabled():
+        yield False
+        return
+    gc.disable()
+    try:
+        yield True
+    finally:
+        gc.enable()
+
+
+@contextmanager
+def gc_resumed(paused: bool) -> Iterator[None]:
+    """Inside gc_paused(): the collector running again, for code that may make
+    cyclic garbage (a directive runs any goal)."""
+    if not paused:
+        yield
+        return
+    gc.enable()
+    try:
+        yield
+    finally:
+        gc.disable()

@@ -29,6 +29,7 @@ from typing import Any
 
 from . import cache_dir as cache_dir_module
 from .cache_dir import load_marshal, load_pickle
+from .memory import gc_paused
 from .operators import OpTable
 
 FORMAT = b"recall-parse-cache-2\n"     # -2: HMAC-authenticated (lang.cache_dir)
@@ -60,7 +61,8 @@ def cached_read(read: Any, text: str, source: str, ops: OpTable, flags: dict[str
     if consulting:
         _current[:] = [key]              # the code compiled next is this text's
     path = where / f"{key}.bin"
-    there, entry = load_pickle(path, FORMAT)
+    with gc_paused():
+        there, entry = load_pickle(path, FORMAT)
     if there:
         if type(entry) is tuple and len(entry) == 5 and type(entry[0]) is list:
             items, prefix, infix, postfix, new_flags = entry
@@ -90,7 +92,8 @@ _write = write_entry
 
 def _store(where: Path, path: Path, entry: Any) -> None:
     try:
-        payload = pickle.dumps(entry, protocol=pickle.HIGHEST_PROTOCOL)
+        with gc_paused():
+            payload = pickle.dumps(entry, protocol=pickle.HIGHEST_PROTOCOL)
     except Exception:
         return
     _write(path, FORMAT, payload)

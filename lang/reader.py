@@ -7,7 +7,6 @@ how a file with an error loads nothing.
 from __future__ import annotations
 
 import functools
-import gc
 import hashlib
 import threading
 from collections.abc import Iterator
@@ -17,7 +16,7 @@ from typing import TYPE_CHECKING, Any
 
 from .errors import PrologSyntaxError
 from .fact_reader import next_end, read_fact, skip_layout
-from .memory import poll_memory
+from .memory import gc_paused, poll_memory
 from .operators import STANDARD, OpTable
 from .terms import DOT, NIL, Atom, Struct, Var, mklist
 from .token_text import float_value, int_value, string_term, unescape
@@ -597,18 +596,10 @@ def read_items(text: str, source: str = "<string>", ops: OpTable | None = None,
     ctx.ops and ctx.flags (what is undone when a slice is read again)."""
     ctx = ReadContext(source, text, ops if ops is not None else STANDARD.copy(), flags or {})
     parser = _parser()
-    # Terms are trees: reference counting frees them, and the cyclic
-    # collector, run every few thousand new objects over all the items read
-    # so far, would be a third of the time of a big fact file.
-    collecting = gc.isenabled()
-    gc.disable()
-    try:
+    with gc_paused():        # terms are trees: reference counting frees them
         if not fast:
             return _read_slice(parser, ctx, on_clause, 0, len(text), 1)
         return _read_all(parser, ctx, on_clause)
-    finally:
-        if collecting:
-            gc.enable()
 
 
 def _read_all(parser: Lark, ctx: ReadContext, on_clause: Any) -> list[Clause | FrameText]:

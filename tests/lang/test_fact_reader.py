@@ -341,3 +341,18 @@ def test_the_token_patterns_are_larks():
     assert terminals["END"] == fr.END
     assert terminals["INT"].endswith(fr.INT_NO_CHAR)
     assert terminals["LAYOUT"] == "[ \t\f\r]+" and terminals["_NL"] == "\r?\n"     # fact_reader.LAYOUT
+
+
+
+# -- a ground fact compiles to itself ------------------------------------------
+
+@FUZZ
+@given(fact())
+def test_a_ground_fact_compiles_as_the_general_walk_compiles_it(text):
+    from recall.lang import compile as comp
+    (clause,) = read_items(text + ".")
+    key, quick = comp.compile_clause(clause.term, "t.pl", 1)
+    slots: dict[int, int] = {}
+    head = comp.compile_term(deref(clause.term), slots)
+    assert quick.head is head and quick.body == () and quick.nvars == len(slots) == 0
+    assert key == comp.functor_key(clause.term)
