@@ -18,6 +18,12 @@ directives -- is kept on disk keyed by a SHA-256 of those inputs.
     forged or stale entry is never used -- the text is parsed again, the
     entry rewritten, and a note goes to stderr.
   * An entry that cannot be written (read-only disk) is simply not kept.
+  * A text over MAX_TEXT characters is not kept: pickling its items, and
+    unpickling them, takes about as much memory again as the items
+    themselves (824,000 facts, 48 MB: 0.9 GB read, 1.9 GB read from the
+    cache; under the default 1.5 GiB budget of `recall run` the entry could
+    not even be written, and trying doubled the time), for a quarter of the
+    time saved (bench/consult.py).
 """
 from __future__ import annotations
 
@@ -33,6 +39,7 @@ from .memory import gc_paused
 from .operators import OpTable
 
 FORMAT = b"recall-parse-cache-2\n"     # -2: HMAC-authenticated (lang.cache_dir)
+MAX_TEXT = 16_000_000
 
 
 def cache_dir() -> Path | None:
@@ -54,7 +61,7 @@ def cached_read(read: Any, text: str, source: str, ops: OpTable, flags: dict[str
     hit the items are loaded and `ops` and `flags` are updated as the parse
     would have updated them. `consulting`: the text's clauses are loaded
     next (their code is kept with the text)."""
-    where = cache_dir()
+    where = cache_dir() if len(text) <= MAX_TEXT else None
     if where is None:
         return read(text, source, ops, flags, on_clause=on_clause)
     key = _key(text, ops, flags)

@@ -356,3 +356,15 @@ def test_a_ground_fact_compiles_as_the_general_walk_compiles_it(text):
     head = comp.compile_term(deref(clause.term), slots)
     assert quick.head is head and quick.body == () and quick.nvars == len(slots) == 0
     assert key == comp.functor_key(clause.term)
+
+
+def test_a_text_too_big_for_the_parse_cache_is_read_and_not_kept(tmp_path, monkeypatch):
+    from recall.lang import parse_cache
+    monkeypatch.setenv("RECALL_CACHE_DIR", str(tmp_path / "cache"))
+    monkeypatch.delenv("RECALL_NO_CACHE", raising=False)
+    monkeypatch.setattr(parse_cache, "MAX_TEXT", 1000)
+    small, big = "f(1).\n" * 10, "f(1).\n" * 1000
+    for text in (small, big):
+        items = parse_cache.cached_read(read_items, text, "t.pl", STANDARD.copy(), {}, None, consulting=False)
+        assert len(items) == text.count("\n")
+    assert len(list((tmp_path / "cache").glob("*.bin"))) == 1        # the small one only
