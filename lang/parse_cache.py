@@ -18,6 +18,12 @@ directives -- is kept on disk keyed by a SHA-256 of those inputs.
     forged or stale entry is never used -- the text is parsed again, the
     entry rewritten, and a note goes to stderr.
   * An entry that cannot be written (read-only disk) is simply not kept.
+  * A text over MAX_TEXT characters is not kept: pickling its items, and
+    unpickling them, takes about as much memory again as the items
+    themselves (824,000 facts, 48 MB: 0.9 GB read, 1.9 GB read from the
+    cache; under the default 1.5 GiB budget of `recall run` the entry could
+    not even be written, and trying doubled the time), for a quarter of the
+    time saved (bench/consult.py).
 """
 from __future__ import annotations
 
@@ -29,9 +35,11 @@ from typing import Any
 
 from . import cache_dir as cache_dir_module
 from .cache_dir import load_marshal, load_pickle
+from .memory import gc_paused
 from .operators import OpTable
 
 FORMAT = b"recall-parse-cache-2\n"     # -2: HMAC-authenticated (lang.cache_dir)
+MAX_TEXT = 16_000_000
 
 
 def cache_dir() -> Path | None:
@@ -53,14 +61,15 @@ def cached_read(read: Any, text: str, source: str, ops: OpTable, flags: dict[str
     hit the items are loaded and `ops` and `flags` are updated as the parse
     would have updated them. `consulting`: the text's clauses are loaded
     next (their code is kept with the text)."""
-    where = cache_dir()
+    where = cache_dir() if len(text) <= MAX_TEXT else None
     if where is None:
         return read(text, source, ops, flags, on_clause=on_clause)
     key = _key(text, ops, flags)
     if consulting:
         _current[:] = [key]              # the code compiled next is this text's
     path = where / f"{key}.bin"
-    there, entry = load_pickle(path, FORMAT)
+    with gc_paused():
+        there, entry = load_pickle(path, FORMAT)
     if there:
         if type(entry) is tuple and len(entry) == 5 and type(entry[0]) is list:
             items, prefix, infix, postfix, new_flags = entry
@@ -90,7 +99,8 @@ _write = write_entry
 
 def _store(where: Path, path: Path, entry: Any) -> None:
     try:
-        payload = pickle.dumps(entry, protocol=pickle.HIGHEST_PROTOCOL)
+        with gc_paused():
+            payload = pickle.dumps(entry, protocol=pickle.HIGHEST_PROTOCOL)
     except Exception:
         return
     _write(path, FORMAT, payload)
