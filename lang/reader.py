@@ -598,7 +598,7 @@ def read_items(text: str, source: str = "<string>", ops: OpTable | None = None,
     parser = _parser()
     with gc_paused():        # terms are trees: reference counting frees them
         if not fast:
-            return _read_slice(parser, ctx, on_clause, 0, len(text), 1)
+            return _read_slice(parser, ctx, on_clause, 0, len(text), 1)[0]
         return _read_all(parser, ctx, on_clause)
 
 
@@ -625,7 +625,8 @@ def _read_all(parser: Lark, ctx: ReadContext, on_clause: Any) -> list[Clause | F
         line += text.count("\n", counted, pos)
         counted = pos
         end = _slow_run_end(text, pos)
-        items.extend(_read_slice(parser, ctx, on_clause, pos, end, line))
+        read, end = _read_slice(parser, ctx, on_clause, pos, end, line)
+        items.extend(read)
         pos = skip_layout(text, end)
     return items
 
@@ -643,16 +644,17 @@ def _slow_run_end(text: str, pos: int) -> int:
 
 
 def _read_slice(parser: Lark, ctx: ReadContext, on_clause: Any, start: int, end: int,
-                line: int) -> list[Clause | FrameText]:
-    """Lark on text[start:end] (`line`: the line of `start`). A slice that
-    fails before the end of the text is read again to the end of the text."""
+                line: int) -> tuple[list[Clause | FrameText], int]:
+    """Lark on text[start:end] (`line`: the line of `start`), and where the
+    reading ended. A slice that fails before the end of the text is read
+    again to the end of the text: its '.' sat in quoted text or a comment."""
     from lark.exceptions import UnexpectedInput
     text = ctx.text
     kept = (dict(ctx.ops.prefix), dict(ctx.ops.infix), dict(ctx.ops.postfix), dict(ctx.flags))
     with _LOCK:
         _CALLBACKS.builders.append(_Builder(ctx, on_clause))
         try:
-            return _parse_slice(parser, text, start, end, line)
+            return _parse_slice(parser, text, start, end, line), end
         except (UnexpectedInput, PrologSyntaxError) as exc:
             if end >= len(text):
                 if isinstance(exc, PrologSyntaxError):

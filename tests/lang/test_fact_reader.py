@@ -153,6 +153,7 @@ DECLINED = [
     ":- op(200, xfy, spy).", "v(a spy b).", ":- op(0, fy, -).", "w(- 1).",
     ":- set_prolog_flag(double_quotes, codes).", ":- set_prolog_flag(double_quotes, chars).",
     ":- set_prolog_flag(double_quotes, atom).", ":- set_prolog_flag(double_quotes, string).",
+    "t(F, 'foo(X, Y, X). bar. ').", "t(F, \"a. b(1). c. \").", "t(F) :- X = 'a. b. c(2). '.",
 ]
 # Facts it reads whatever came before: in the mixed texts they follow the
 # directives above (an operator `spy`, `-` no longer an operator, strings as codes...).
@@ -295,6 +296,16 @@ def test_a_clause_with_a_false_end_goes_to_lark():
     fast, lark = read_both(text)
     assert fast == lark
     assert len(fast[0]) == 3
+
+
+def test_reading_goes_on_after_where_a_false_end_was_read_to():
+    # The quoted text holds '. bar. ': the slice that stops inside it fails
+    # and is read again to the end; nothing inside the quotes is then read
+    # again as a fact of its own.
+    text = "t(with_file('w2.txt', 'foo(X, Y, X). bar. ', F)).\nb(2).\n"
+    fast, lark = read_both(text)
+    assert fast == lark
+    assert len(fast[0]) == 2
 
 
 # -- a syntax error deep in a big file ----------------------------------------
