@@ -1,8 +1,9 @@
 """The cache directory, checked, and its files, authenticated.
 
 Every cache recall keeps (parsed texts and their clause code,
-lang/parse_cache.py; the Lark grammar, lang/reader.py; ground tasks,
-kb/planning/task_cache.py; the product check's markers) goes through this
+lang/parse_cache.py; their compiled clauses, lang/clause_cache.py; the
+Lark grammar, lang/reader.py; ground tasks, kb/planning/task_cache.py;
+the product check's markers) goes through this
 module, the only one that turns cache bytes back into objects
 (pickle.loads, marshal.loads):
 

@@ -9,11 +9,13 @@ from __future__ import annotations
 import os
 from typing import TYPE_CHECKING, Any
 
+from . import clause_cache
+from .compile import Clause as Compiled
 from .errors import Halt, InferenceLimitExceeded, PrologError, RecallError, SourceReadError, read_source
 from .errors_text import describe
 from .iso_errors import PrologThrow
 from .memory import gc_paused, gc_resumed
-from .parse_cache import cached_read, save_codes
+from .parse_cache import cached_read, consult_key, save_codes
 from .reader import Clause, FrameText, ReadContext, read_items
 from .terms import Atom, Struct, deref, to_list
 
@@ -60,6 +62,9 @@ def _consult_text(engine: Machine, text: str, source: str, library: bool, paused
     ops = engine.ops.copy()
     flags = dict(engine.flags)
     items = cached_read(read_items, text, source, ops, flags, _apply_op_directive())
+    text_key = consult_key()
+    kept = clause_cache.load(text_key, len(items), source)
+    fresh: list[Any] | None = [] if kept is None and text_key is not None else None
     # Parsed without error: from here on the text is loaded.
     engine.ops = ops
     engine.flags.update(flags)
@@ -71,13 +76,17 @@ def _consult_text(engine: Machine, text: str, source: str, library: bool, paused
             p.source = None
     defined: list[tuple[str, int]] = []
     seen: set[tuple[str, int]] = set()
-    for item in items:
+    for index, item in enumerate(items):
         if isinstance(item, FrameText):
             from .frames import frame_store
             frame_store(engine).load_text_frame(item, source)
+            if fresh is not None:
+                fresh.append(None)
             continue
         term = deref(item.term)
         if type(term) is Struct and term.name in (":-", "?-") and len(term.args) == 1:
+            if fresh is not None:
+                fresh.append(None)
             with gc_resumed(paused):
                 _directive(engine, term.args[0], source, item.line)
             continue
@@ -97,13 +106,24 @@ def _consult_text(engine: Machine, text: str, source: str, library: bool, paused
                             f"(was defined in {p.source})")
                 p.clear()
             defined.append(key)
+        compiled = kept[index] if kept is not None else None
         try:
-            engine.add_clause(term, True, source, item.line, generate=True)
+            if type(compiled) is tuple:
+                ckey, head, body, nvars = compiled
+                engine.add_compiled(ckey, Compiled(head, body, nvars, source, item.line), True, generate=True)
+            else:
+                ckey, clause = engine.add_clause(term, True, source, item.line, generate=True)
+                if fresh is not None:
+                    fresh.append(clause_cache.entry_of(term, ckey, clause))
         except PrologThrow as exc:
+            if fresh is not None:
+                fresh.append(None)
             engine.warn(f"ERROR: {source}:{item.line}:\nERROR:    {describe(exc.term)}")
         if library:
             engine.library_keys.add(key)
     engine.loaded_files[source] = defined
+    if fresh is not None:
+        clause_cache.keep(text_key, fresh)
     save_codes()
 
 

@@ -26,7 +26,7 @@ from contextlib import contextmanager
 from typing import Any, Self
 
 from . import codegen
-from .compile import DEEP, CStruct, Local, build, compile_clause
+from .compile import DEEP, Clause, CStruct, Local, build, compile_clause
 from .database import Pred
 from .dispatch import (
     BODY_CONTROL,
@@ -203,7 +203,7 @@ class Machine:
         return entry
 
     def add_clause(self, term: Any, at_end: bool = True, source: str | None = None,
-                   line: int | None = None, generate: bool = False) -> None:
+                   line: int | None = None, generate: bool = False) -> tuple[tuple[str, int], Clause]:
         """Add a clause; `generate` compiles it to Python (consulted code, not
         asserted facts, where compiling would cost more than it saves)."""
         try:
@@ -214,6 +214,13 @@ class Machine:
             raise instantiation_error() from None
         except ValueError:
             raise type_error("callable", term) from None
+        self.add_compiled(key, clause, at_end, generate)
+        return key, clause
+
+    def add_compiled(self, key: tuple[str, int], clause: Clause, at_end: bool = True,
+                     generate: bool = False) -> None:
+        """Add a clause compiled already (lang.clause_cache keeps a text's)."""
+        source = clause.source
         p = self.pred(key)
         # A rule, or a fact of a small table, runs as generated Python; the
         # facts of a big table use the generic head match (generating code

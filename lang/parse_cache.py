@@ -63,6 +63,8 @@ def cached_read(read: Any, text: str, source: str, ops: OpTable, flags: dict[str
     next (their code is kept with the text)."""
     where = cache_dir() if len(text) <= MAX_TEXT else None
     if where is None:
+        if consulting:
+            _current.clear()             # no key: nothing compiled next is kept with this text
         return read(text, source, ops, flags, on_clause=on_clause)
     key = _key(text, ops, flags)
     if consulting:
@@ -130,6 +132,12 @@ def _text_key() -> str:
 def current_text_key() -> str:
     """The key of the text being consulted (the code compiled for it is kept with it)."""
     return _text_key()
+
+
+def consult_key() -> str | None:
+    """The parse key of the text cached_read(consulting=True) read last, or
+    None when it was not kept (the cache off, or the text too big)."""
+    return _current[-1] if _current else None
 
 
 def compile_source(source: str, filename: str, key: str | None = None) -> Any:

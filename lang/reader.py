@@ -595,14 +595,17 @@ def read_items(text: str, source: str = "<string>", ops: OpTable | None = None,
     so the error is Lark's, located as before. `on_clause` may only change
     ctx.ops and ctx.flags (what is undone when a slice is read again)."""
     ctx = ReadContext(source, text, ops if ops is not None else STANDARD.copy(), flags or {})
-    parser = _parser()
     with gc_paused():        # terms are trees: reference counting frees them
         if not fast:
-            return _read_slice(parser, ctx, on_clause, 0, len(text), 1)[0]
-        return _read_all(parser, ctx, on_clause)
+            return _read_slice(_parser(), ctx, on_clause, 0, len(text), 1)[0]
+        return _read_all(ctx, on_clause)
 
 
-def _read_all(parser: Lark, ctx: ReadContext, on_clause: Any) -> list[Clause | FrameText]:
+def _read_all(ctx: ReadContext, on_clause: Any) -> list[Clause | FrameText]:
+    """The fast path where it reads, Lark for the runs it declines. The
+    parser is made (importing Lark and loading its tables: 0.1 s of a start)
+    only when a run needs it, so a text of facts alone -- a ground query such
+    as `true` -- never waits for it."""
     text = ctx.text
     n = len(text)
     items: list[Clause | FrameText] = []
@@ -625,7 +628,7 @@ def _read_all(parser: Lark, ctx: ReadContext, on_clause: Any) -> list[Clause | F
         line += text.count("\n", counted, pos)
         counted = pos
         end = _slow_run_end(text, pos)
-        read, end = _read_slice(parser, ctx, on_clause, pos, end, line)
+        read, end = _read_slice(_parser(), ctx, on_clause, pos, end, line)
         items.extend(read)
         pos = skip_layout(text, end)
     return items
