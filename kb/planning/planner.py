@@ -47,7 +47,7 @@ from recall.kb.planning.grounding import (
 from recall.kb.planning.heuristics import ADMISSIBLE, HEURISTICS, relaxed_estimate
 from recall.kb.planning.search import SearchResult, best_first
 from recall.kb.planning.search import depth_first as dfs_search
-from recall.kb.planning.task import FRESH_PREFIX, GroundOp, GroundTask, next_fresh
+from recall.kb.planning.task import FRESH_PREFIX, GroundingError, GroundOp, GroundTask, next_fresh, ones
 from recall.kb.planning.task_cache import family_key, load_task, specialize, store_task, task_key
 from recall.kb.state import Canonicalizer, State
 from recall.lang import Engine, RecallError, read_term, writeq
@@ -233,6 +233,17 @@ class Domain:
         if base is not None:
             self._families[memo] = base
         hit = specialize(base, initial.facts, self.canon.positions) if base is not None else None
+        if hit is None and base is not None:
+            # a fact the family task does not know (an intruder, a fed
+            # object of another type): the family is grounded again from what
+            # it was grounded from and this state together, so that the next
+            # state with such a fact is specialized too
+            wider = self._widened(base, kept, n)
+            hit = specialize(wider, initial.facts, self.canon.positions) if wider is not None else None
+            if hit is not None:
+                self._families[memo] = wider
+                if family is not None:
+                    store_task(family, wider, self.canon.positions)
         if hit is None:
             # a fact the family task does not know (a defect no operation
             # tests, a state outside its closure): this state alone
@@ -240,6 +251,16 @@ class Domain:
         if exact is not None:
             store_task(exact, hit, self.canon.positions)
         return hit
+
+    def _widened(self, base: GroundTask, kept: list[Any], n: int) -> GroundTask | None:
+        """The family task grounded from the initial facts of `base` and
+        `kept` together (a relaxed closure: every state of either is
+        specialized from it as from its own), or None."""
+        init = {base.facts[i] for i in ones(base.init & ~base.hidden)}
+        try:
+            return self._grounder(self._deferred).ground(sorted(init.union(kept), key=writeq), n)
+        except (Undeferrable, GroundingError):
+            return None
 
     def _grounder(self, deferred: frozenset[tuple[str, int]] = frozenset()) -> Grounder:
         return Grounder(self.engine, self.operators, self.fluents, self.canon.positions, deferred)

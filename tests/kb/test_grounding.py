@@ -247,3 +247,40 @@ def test_the_disk_cache_serves_the_family_instead_of_grounding(failure_situation
         task = other.task(state, goal)
         assert grounded == [1] and task.init == task.bits(state)
         assert _shape(task) == shape
+
+
+def _with_intruder(state):
+    from recall.kb.state import State
+    from recall.lang.terms import Atom, Struct
+    intruder = Atom("unknown_1")
+    return State(list(state.facts) + [Struct("object_on_table", (intruder,)),
+                                      Struct("object_type", (intruder, Atom("unknown_object")))])
+
+
+def test_a_state_outside_its_family_widens_the_family_once(failure_situation, monkeypatch):
+    """A state with a fact its family task does not know (an intruder on
+    the table) has the family grounded again from both; the next state with
+    that fact is cut from the widened family, not grounded; each task is the
+    one grounding its state gives."""
+    import recall.kb.planning.grounding as grounding
+    from recall.kb.planning.planner import Domain
+    domain, s = failure_situation
+    goal = _goal_list(s)
+    n = domain.new_objects(goal)
+    b = _with_intruder(s.failure)
+    c = _with_intruder(_walk(domain, s.failure, [0, 0]))
+    grounded = []
+    real = grounding.Grounder.ground
+    monkeypatch.setattr(grounding.Grounder, "ground", lambda self, *a: grounded.append(1) or real(self, *a))
+    fresh = Domain(domain.engine)
+    fresh.task(s.failure, goal)
+    assert len(grounded) == 1
+    tasks = [fresh.task(b, goal)]
+    assert len(grounded) == 2                     # widened: one grounding, not one per state
+    tasks.append(fresh.task(c, goal))
+    assert len(grounded) == 2
+    monkeypatch.setattr(grounding.Grounder, "ground", real)
+    for task, state in zip(tasks, (b, c)):
+        assert task.init == task.bits(state)
+        assert {op.text() for op in task.ops} == {op.text() for op in _fresh(domain, state, n).ops}
+        _task_agrees(domain, task, state, [0, 3, 1, 4, 1, 5, 9, 2, 6])
