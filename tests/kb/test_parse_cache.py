@@ -3,8 +3,8 @@ import os
 import subprocess
 import sys
 
-from recall.lang import Engine
-from recall.lang.parse_cache import FORMAT
+from recall.lang import Engine, clause_cache
+from recall.lang.parse_cache import CODE_FORMAT, FORMAT
 
 
 def run(tmp_path, *argv, **env):
@@ -22,7 +22,9 @@ def test_cold_then_warm_then_corrupt(tmp_path):
     cold = run(tmp_path, "run", str(prog), "-g", "greet(world)")
     assert cold.returncode == 0 and cold.stdout == "hello_world\n"
     made = entries(tmp_path)
-    assert made and all(p.read_bytes().startswith(FORMAT) for p in made if not p.name.startswith("codes"))
+    formats = {"codes": CODE_FORMAT, "compiled": clause_cache.FORMAT}
+    assert made and all(p.read_bytes().startswith(formats.get(p.name.split("-")[0], FORMAT)) for p in made)
+    assert any(p.name.startswith("compiled-") for p in made)       # the rule's compiled clause is kept
     warm = run(tmp_path, "run", str(prog), "-g", "greet(world)")
     assert warm.returncode == 0 and warm.stdout == "hello_world\n" and "corrupt" not in warm.stderr
     for p in made:                          # flip bytes in every entry: none may be trusted
