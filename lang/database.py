@@ -18,6 +18,8 @@ from typing import Any
 from .compile import Clause, clause_first_key, head_args, index_key
 from .terms import deref
 
+CHANGES = [0]      # clauses added or removed, ever: what invalidates tables (lang.tabling)
+
 
 class Pred:
     __slots__ = ("name", "arity", "clauses", "index", "var_clauses", "dynamic",
@@ -87,6 +89,7 @@ class Pred:
 
     def add(self, clause: Clause, at_end: bool = True) -> None:
         self.defined = True
+        CHANGES[0] += 1
         if self.arg_indexes:
             if at_end:
                 args = head_args(clause)
@@ -110,6 +113,7 @@ class Pred:
 
     def remove(self, clause: Clause) -> None:
         clause.erased = True
+        CHANGES[0] += 1
         if self.arg_indexes:
             self.arg_indexes = {}
         self.clauses = [c for c in self.clauses if c is not clause]
@@ -123,6 +127,7 @@ class Pred:
                 self.index[key] = [c for c in bucket if c is not clause]
 
     def clear(self) -> None:
+        CHANGES[0] += 1
         for c in self.clauses:
             c.erased = True
         self.clauses = []

@@ -13,6 +13,7 @@ from ..compile import _Frame, decompile
 from ..database import Pred
 from ..dispatch import K_USER, LAST
 from ..iso_errors import indicator, permission_error, representation_error, type_error
+from ..tabling import HIDDEN, abolish_all, declare, is_tabled
 from ..terms import TRUE, Atom, Struct, Var, deref, functor_key, to_list
 from .checks import bound, callable_arg, clause_parts, pred_indicator, pred_key, var_or
 from .registry import Registry
@@ -24,8 +25,17 @@ if TYPE_CHECKING:
 BUILTINS = Registry("db")
 
 
-def is_static(e: Machine, key: tuple[str, int]) -> bool:
+def _entry(e: Machine, key: tuple[str, int]) -> Any:
+    """The dispatch entry of `key`, a tabled predicate's as the user
+    predicate it is (its calls go through lang.tabling)."""
     entry = e.table.get(key)
+    if entry is not None and entry[0] != K_USER and is_tabled(e, key):
+        return [K_USER, e.preds[key]]
+    return entry
+
+
+def is_static(e: Machine, key: tuple[str, int]) -> bool:
+    entry = _entry(e, key)
     if entry is None:
         return False
     if entry[0] != K_USER:
@@ -163,7 +173,7 @@ def bi_abolish(e: Machine, a: tuple) -> bool:
 def _clause_pred(e: Machine, head: Any) -> Pred | None:
     head = callable_arg(head)
     key = functor_key(head)
-    entry = e.table.get(key)
+    entry = _entry(e, key)
     if entry is not None and entry[0] != K_USER:
         raise permission_error("access", "private_procedure", indicator(*key))
     return e.preds.get(key)
@@ -201,10 +211,10 @@ def _spec_list(t: Any) -> list[Any]:
 def _declare(e: Machine, a: tuple, attr: str) -> bool:
     for spec in _spec_list(a[0]):
         key = pred_key(spec)
-        entry = e.table.get(key)
+        entry = _entry(e, key)
         if entry is not None and entry[0] != K_USER:
             raise permission_error("modify", "static_procedure", indicator(*key))
-        p = e.pred(key)
+        p = e.preds[key] if is_tabled(e, key) else e.pred(key)
         setattr(p, attr, True)
         if attr == "dynamic":
             p.defined = True
@@ -214,6 +224,20 @@ def _declare(e: Machine, a: tuple, attr: str) -> bool:
 @BUILTINS.det("dynamic", 1)
 def bi_dynamic(e: Machine, a: tuple) -> bool:
     return _declare(e, a, "dynamic")
+
+
+@BUILTINS.det("table", 1)
+def bi_table(e: Machine, a: tuple) -> bool:
+    """`:- table p/2, q/1.` (lang.tabling)."""
+    for spec in _spec_list(a[0]):
+        declare(e, spec)
+    return True
+
+
+@BUILTINS.det("abolish_all_tables", 0)
+def bi_abolish_all_tables(e: Machine, a: tuple) -> bool:
+    abolish_all(e)
+    return True
 
 
 @BUILTINS.det("discontiguous", 1)
@@ -268,10 +292,14 @@ def bi_predicate_property(e: Machine, a: tuple) -> Iterator[bool]:
 
 
 def _properties(e: Machine, key: tuple[str, int], entry: Any) -> list[Any]:
+    if key[0].startswith(HIDDEN):
+        return []
+    tabled = is_tabled(e, key)
+    entry = _entry(e, key)
     if entry[0] != K_USER:
         return [Atom("built_in"), Atom("defined"), Atom("static")]
     p = entry[1]
-    if not (p.defined or p.clauses or p.dynamic):
+    if not (p.defined or p.clauses or p.dynamic or tabled):
         return []
     props: list[Any] = [Atom("defined"), Atom("dynamic" if p.dynamic else "static"),
                         Struct("number_of_clauses", (len(p.clauses),))]
@@ -281,5 +309,7 @@ def _properties(e: Machine, key: tuple[str, int], entry: Any) -> list[Any]:
         props.append(Atom("discontiguous"))
     if p.multifile:
         props.append(Atom("multifile"))
+    if tabled:
+        props.append(Atom("tabled"))
     return props
 
