@@ -170,7 +170,7 @@ def call(e: Machine, name: str, hidden: str, args: tuple) -> Iterator[bool]:
     key = variant_key(goal)
     t = reg.by_call.get(key)
     if t is None or not (t.complete or t.evaluating):
-        if not reg.stack and (name, len(args)) not in reg.stratified:
+        if (name, len(args)) not in reg.stratified:
             check_stratified(e, reg, (name, len(args)))
         if t is None:
             t = reg.by_call[key] = Table(copy_term(resolve(goal)))

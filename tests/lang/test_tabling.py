@@ -114,6 +114,14 @@ def test_a_non_stratified_program_is_an_error_not_a_hang():
     assert caught.once_text("main") is not None and caught.out.getvalue() == "caught"
 
 
+def test_a_negative_cycle_below_another_table_is_found_too():
+    e = engine(":- table r/0, p/0, q/0.\nr :- p.\np :- \\+ q.\nq :- \\+ p.\n")
+    with pytest.raises(PrologError) as err:
+        e.once_text("r")
+    assert "non_stratified_program" in str(err.value) and "q/0" in str(err.value)
+    assert not tabling.tables(e).stack
+
+
 def test_a_table_without_end_stops_at_the_inference_limit_and_keeps_nothing_half_made():
     e = engine(":- table p/1.\np(z).\np(s(X)) :- p(X).\n:- table q/1.\nq(1). q(2).\n")
     assert len(list(e.solve_text("q(X)"))) == 2
