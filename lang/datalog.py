@@ -62,7 +62,7 @@ def _args(t: Any) -> tuple | None:
     t = deref(t)
     if type(t) is Atom:
         return ()
-    if type(t) not in (Struct, CStruct) and not isinstance(t, Struct):
+    if not isinstance(t, (Struct, CStruct)):      # Struct, a body's Goal, or CStruct
         return None
     for a in t.args:
         if type(a) is not Local and not _atomic(a):
@@ -82,7 +82,7 @@ def program(e: Machine, start: Key, tabled: dict[Key, Any]) -> Program | None:
         if p is None:
             return None
         if key not in tabled:
-            if _edb(prog, key, p.clauses) is None:
+            if not _edb(prog, key, p.clauses):
                 return None
             continue
         prog.idb.add(key)
@@ -95,17 +95,18 @@ def program(e: Machine, start: Key, tabled: dict[Key, Any]) -> Program | None:
     return prog
 
 
-def _edb(prog: Program, key: Key, clauses: Iterable[Any]) -> Program | None:
+def _edb(prog: Program, key: Key, clauses: Iterable[Any]) -> bool:
+    """Keep `key`'s clauses as facts of the program; False if one is not a ground fact."""
     rows: set[Row] = set()
     for c in clauses:
         if c.body or c.nvars:
-            return None
+            return False
         args = _args(c.head)
         if args is None or any(type(a) is Local for a in args):
-            return None
+            return False
         rows.add(tuple(args))
     prog.edb[key] = rows
-    return prog
+    return True
 
 
 def _rule(key: Key, clause: Any) -> Rule | None:
@@ -117,7 +118,7 @@ def _rule(key: Key, clause: Any) -> Rule | None:
     for g in clause.body:
         g = deref(g)
         args = _args(g)
-        if args is None or g.name in (",", ";", "->", "\\+", "!", "=", "call") or not hasattr(g, "name"):
+        if args is None:        # control constructs and builtins: not user predicates, refused by program()
             return None
         body.append(((g.name, len(args)), tuple(args)))
         bound.update(a.i for a in args if type(a) is Local)

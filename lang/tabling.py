@@ -37,9 +37,9 @@ from typing import TYPE_CHECKING, Any
 from . import database, datalog
 from .dispatch import K_NONDET, K_USER
 from .errors import InferenceLimitExceeded
-from .iso_errors import domain_error, existence_error, permission_error
+from .iso_errors import domain_error, existence_error, indicator, permission_error
 from .memory import check_memory
-from .terms import Atom, Struct, Var, copy_term, deref, resolve
+from .terms import Atom, Struct, Var, copy_term, deref, functor_key, is_ground, resolve
 
 if TYPE_CHECKING:
     from .database import Pred
@@ -50,11 +50,13 @@ MODES = ("auto", "top_down", "bottom_up")     # `:- table p/2 as Mode`; auto: bo
 
 
 class Table:
-    __slots__ = ("call", "answers", "seen", "complete", "evaluating", "pos", "low")
+    __slots__ = ("key", "call", "answers", "seen", "complete", "evaluating", "pos", "low")
 
-    def __init__(self, call: Any) -> None:
+    def __init__(self, key: tuple, call: Any) -> None:
+        self.key = key                   # the call's variant key (Tables.by_call)
         self.call = call                 # the call's variant, its own copy
-        self.answers: list[Any] = []     # instances of the call, in the order found
+        self.answers: list[tuple[Any, bool]] = []    # instances of the call, in the order found, and
+        #                                              whether each is ground (then shared, not copied)
         self.seen: set[tuple] = set()    # their variant keys
         self.complete = False
         self.evaluating = False
@@ -135,7 +137,7 @@ def declare(e: Machine, spec: Any) -> None:
         return
     entry = e.table.get(key)
     if entry is not None and entry[0] != K_USER:
-        raise permission_error("modify", "static_procedure", Struct("/", (Atom(key[0]), key[1])))
+        raise permission_error("modify", "static_procedure", indicator(*key))
     p = e.pred(key)
     reg.tabled[key] = p
     e.set_entry((HIDDEN + key[0], key[1]), K_USER, p)
@@ -173,15 +175,15 @@ def call(e: Machine, name: str, hidden: str, args: tuple) -> Iterator[bool]:
         if (name, len(args)) not in reg.stratified:
             check_stratified(e, reg, (name, len(args)))
         if t is None:
-            t = reg.by_call[key] = Table(copy_term(resolve(goal)))
+            t = reg.by_call[key] = Table(key, copy_term(resolve(goal)))
         _evaluate(e, reg, t, hidden)
     elif t.evaluating:
         top = reg.stack[-1]
         top.low = min(top.low, t.pos)
     answers = t.answers if t.complete else list(t.answers)
-    for ans in answers:
+    for ans, ground in answers:
         mark = len(e.trail)
-        if e.unify(goal, copy_term(ans) if not _ground(ans) else ans):
+        if e.unify(goal, ans if ground else copy_term(ans)):
             yield True
         e.undo_to(mark)
 
@@ -195,7 +197,7 @@ def _bottom_up(e: Machine, reg: Tables, key: tuple[str, int]) -> Any:
     prog = datalog.program(e, key, reg.tabled) if mode != "top_down" else None
     if prog is None:
         if mode == "bottom_up":
-            raise domain_error("datalog_program", Struct("/", (Atom(key[0]), key[1])))
+            raise domain_error("datalog_program", indicator(*key))
         reg.bottom_up[key] = None
         return None
     if any(not (reg.tabled[k].clauses or reg.tabled[k].dynamic) for k in prog.idb):
@@ -211,8 +213,7 @@ def _bottom_up(e: Machine, reg: Tables, key: tuple[str, int]) -> Any:
 
 def _from_relation(e: Machine, rel: Any, args: tuple) -> Iterator[bool]:
     args = tuple(deref(a) for a in args)
-    free = [i for i, a in enumerate(args) if type(a) is Var]
-    if len(free) == len(args) and len({id(a) for a in args}) == len(args):
+    if all(type(a) is Var for a in args) and len({id(a) for a in args}) == len(args):
         # distinct unbound variables (the usual open call): bind, no unification
         trail = e.trail
         for row in datalog.answers(rel, args):
@@ -232,10 +233,10 @@ def _from_relation(e: Machine, rel: Any, args: tuple) -> Iterator[bool]:
 
 
 def _evaluate(e: Machine, reg: Tables, t: Table, hidden: str) -> None:
-    p = reg.tabled.get((_name(t.call), _arity(t.call)))
+    p = reg.tabled.get(functor_key(t.call))
     if p is not None and not (p.clauses or p.dynamic):
-        del reg.by_call[variant_key(t.call)]
-        raise existence_error("procedure", _indicator(t.call))
+        del reg.by_call[t.key]
+        raise existence_error("procedure", indicator(*functor_key(t.call)))
     if not reg.stack:
         reg.started = reg.work
     t.evaluating = True
@@ -257,7 +258,7 @@ def _evaluate(e: Machine, reg: Tables, t: Table, hidden: str) -> None:
                     raise InferenceLimitExceeded(e.inference_limit)
                 if k not in t.seen:
                     t.seen.add(k)
-                    t.answers.append(copy_term(ans))
+                    t.answers.append((copy_term(ans), is_ground(ans)))
                     reg.added += 1
             check_memory()
             if reg.added == before:
@@ -266,7 +267,7 @@ def _evaluate(e: Machine, reg: Tables, t: Table, hidden: str) -> None:
         reg.stack.pop()
         t.evaluating = False
         for u in reg.incomplete[mark:] + [t]:     # nothing half-made is kept
-            reg.by_call.pop(variant_key(u.call), None)
+            reg.by_call.pop(u.key, None)
         del reg.incomplete[mark:]
         raise
     reg.stack.pop()
@@ -287,10 +288,9 @@ TRANSPARENT = {(",", 2), (";", 2), ("->", 2), ("*->", 2), ("call", 1), ("once", 
                ("catch", 3), ("^", 2)}
 
 
-def _calls(e: Machine, key: tuple[str, int]) -> list[tuple[tuple[str, int], bool]]:
+def _calls(e: Machine, reg: Tables, key: tuple[str, int]) -> list[tuple[tuple[str, int], bool]]:
     """The user predicates a predicate's clauses call, each with whether the
     call is under a negation or an all-solutions goal."""
-    reg = tables(e)
     p = reg.tabled.get(key) or e.preds.get(key)
     if p is None:
         return []
@@ -321,7 +321,7 @@ def check_stratified(e: Machine, reg: Tables, start: tuple[str, int]) -> None:
         k = todo.pop()
         if k in edges:
             continue
-        edges[k] = _calls(e, k)
+        edges[k] = _calls(e, reg, k)
         todo.extend(c for c, _ in edges[k])
     # the predicates that reach `start` back, and the negated edges among them
     back = {start}
@@ -348,20 +348,3 @@ def check_stratified(e: Machine, reg: Tables, start: tuple[str, int]) -> None:
                                        Atom(f"{k[0]}/{k[1]} negates {c[0]}/{c[1]} on the cycle {names}"))
     reg.stratified.update(k for k in cycle if k in reg.tabled)
     reg.stratified.add(start)
-
-
-def _ground(t: Any) -> bool:
-    from .terms import is_ground
-    return is_ground(t)
-
-
-def _name(t: Any) -> str:
-    return t.name
-
-
-def _arity(t: Any) -> int:
-    return len(t.args) if type(t) is Struct else 0
-
-
-def _indicator(t: Any) -> Any:
-    return Struct("/", (Atom(_name(t)), _arity(t)))
