@@ -35,8 +35,8 @@ from .terms import DOT, NIL, Atom, Struct
 from .token_text import float_value, int_value, string_term, unescape
 
 # Lark's token patterns (grammar.lark), repeated here verbatim.
-QATOM_BODY = r"(?:\\x[0-9a-fA-F]+\\|\\[0-7]+\\|[^'\\\n]|\\.|\\\n|'')*"
-STRING_BODY = r'(?:\\x[0-9a-fA-F]+\\|\\[0-7]+\\|[^"\\\n]|\\.|\\\n|"")*'
+QATOM_BODY = r"(?:\\x[0-9a-fA-F]+\\|\\[0-7]+\\|[^'\\\n]|\\[^x0-7\n]|\\x(?![0-9a-fA-F]+\\)|\\[0-7](?![0-7]*\\)|\\\n|'')*"
+STRING_BODY = r'(?:\\x[0-9a-fA-F]+\\|\\[0-7]+\\|[^"\\\n]|\\[^x0-7\n]|\\x(?![0-9a-fA-F]+\\)|\\[0-7](?![0-7]*\\)|\\\n|"")*'
 FLOAT = r"\d+\.\d+(?:[eE][+\-]?\d+)?(?:Inf|NaN)?|\d+[eE][+\-]?\d+"
 INT_NO_CHAR = r"0x[0-9a-fA-F]+|0o[0-7]+|0b[01]+|\d+(?:_\d+)*"     # INT without its 0'c form
 NAME = r"[a-z][A-Za-z0-9_]*"

@@ -245,6 +245,16 @@ join', 'é ü').")
     assert fast_only(r"q('a\nb').") is not None
 
 
+def test_a_closed_hex_or_octal_escape_is_taken_whole_before_an_escaped_quote():
+    # '\x41\\'(' is the atom A'( as swipl reads it: \x41\ is one escape, then
+    # \' ; the quoted atom does not end at the second quote as a functor name
+    for text, name in (("'\\x41\\\\'('.", "A'("), ("'\\101\\\\'('.", "A'(")):
+        fast, lark = read_both(text)
+        assert fast == lark
+        [clause] = read_items(text)
+        assert clause.term == Atom(name)
+
+
 def test_strings_follow_the_double_quotes_flag():
     assert one('s("a b").').args[0] == PString("a b")
     text = ':- set_prolog_flag(double_quotes, codes).\ns("ab").\n'
