@@ -120,17 +120,9 @@ def variant_key(t: Any) -> tuple:
     return tuple(out)
 
 
-def declare(e: Machine, spec: Any) -> None:
-    """`:- table Name/Arity`: calls to it go through the tables from now on."""
-    from .builtins.checks import pred_key
-    spec = deref(spec)
-    mode = "auto"
-    if type(spec) is Struct and spec.name == "as" and len(spec.args) == 2:
-        mode_t = deref(spec.args[1])
-        if not (type(mode_t) is Atom and mode_t.name in MODES):
-            raise domain_error("tabled_mode", mode_t)
-        spec, mode = deref(spec.args[0]), mode_t.name
-    key = pred_key(spec)
+def declare(e: Machine, key: tuple[str, int], mode: str = "auto") -> None:
+    """`:- table Name/Arity` (as `mode`, one of MODES): calls to it go
+    through the tables from now on."""
     reg = tables(e)
     reg.modes[key] = mode
     if key in reg.tabled:

@@ -12,8 +12,8 @@ from typing import TYPE_CHECKING, Any
 from ..compile import _Frame, decompile
 from ..database import Pred
 from ..dispatch import K_USER, LAST
-from ..iso_errors import indicator, permission_error, representation_error, type_error
-from ..tabling import HIDDEN, abolish_all, declare, is_tabled
+from ..iso_errors import domain_error, indicator, permission_error, representation_error, type_error
+from ..tabling import HIDDEN, MODES, abolish_all, declare, is_tabled
 from ..terms import TRUE, Atom, Struct, Var, deref, functor_key, to_list
 from .checks import bound, callable_arg, clause_parts, pred_indicator, pred_key, var_or
 from .registry import Registry
@@ -228,9 +228,15 @@ def bi_dynamic(e: Machine, a: tuple) -> bool:
 
 @BUILTINS.det("table", 1)
 def bi_table(e: Machine, a: tuple) -> bool:
-    """`:- table p/2, q/1.` (lang.tabling)."""
+    """`:- table p/2, q/1.`, each maybe `as Mode` (lang.tabling)."""
     for spec in _spec_list(a[0]):
-        declare(e, spec)
+        spec, mode = deref(spec), "auto"
+        if type(spec) is Struct and spec.name == "as" and len(spec.args) == 2:
+            mode_t = deref(spec.args[1])
+            if not (type(mode_t) is Atom and mode_t.name in MODES):
+                raise domain_error("tabled_mode", mode_t)
+            spec, mode = deref(spec.args[0]), mode_t.name
+        declare(e, pred_key(spec), mode)
     return True
 
 
