@@ -120,6 +120,8 @@ class RecoveryResult:
     warnings: list[str] = field(default_factory=list)   # episodes skipped, and why
     heuristic: str = "kb"                 # the searches' estimate (kb.planning.heuristics.HEURISTICS)
     reuse: str | None = None              # solved by a skeleton: "lookup" (no search) or "search" (guided)
+    tried: list[int] = field(default_factory=list)   # the stored episodes whose skeletons were tried, in order
+    retrieved_by: str | None = None       # solved by a skeleton found by its "key" or by the "taxonomy"
 
     @property
     def length(self) -> int:
@@ -906,6 +908,7 @@ def plan_recovery(domain: Domain, failure: State | Iterable[Any], failed_op: Any
         lower = size or 0               # a lower bound on the cost of any recovery
         t_search = time.perf_counter()
         warnings: list[str] = []
+        tried: list[int] = []
         for cid, candidate in candidates:
             bound = instantiate(domain.engine, candidate, failed_op, diagnosis)
             if bound is None:
@@ -916,6 +919,8 @@ def plan_recovery(domain: Domain, failure: State | Iterable[Any], failed_op: Any
                                 f"{', '.join(unknown)}, which no operator of the kb abstracts to (a store from "
                                 f"an older kb?): skipped")
                 continue
+            if cid is not None:
+                tried.append(cid)
             length = skeleton_length(bound)
             share = guided_share(order, size, length, budget)
             walker = SkeletonSearch(problem, bound, failure_state, share, order=order)
@@ -959,7 +964,7 @@ def plan_recovery(domain: Domain, failure: State | Iterable[Any], failed_op: Any
     if path is None:
         return RecoveryResult(seconds, expanded=expanded, generated=generated, guided=matched > 0, warnings=warnings,
                               reason=f"no plan within the budget of {budget} nodes", initial_estimate=h0,
-                              search_seconds=searching, matched=matched, heuristic=heuristic)
+                              search_seconds=searching, matched=matched, heuristic=heuristic, tried=tried)
     steps = [step_of(problem.task.ops[k]) for k in path]
     cost = sum(problem.task.ops[k].cost for k in path)
     # optimal when A* with an admissible estimate found it, or when its cost
@@ -970,7 +975,8 @@ def plan_recovery(domain: Domain, failure: State | Iterable[Any], failed_op: Any
                           generated=generated, solved=True, guided=matched > 0, solved_by=solved_by, episode=eid,
                           warnings=warnings,
                           initial_estimate=h0, search_seconds=searching, optimal=optimal, cost=cost, matched=matched,
-                          heuristic=heuristic, reuse=reuse)
+                          heuristic=heuristic, reuse=reuse, tried=tried,
+                          retrieved_by="key" if solved_by == "skeleton" else None)
 
 
 def unknown_classes(domain: Domain, episode: Episode) -> list[str]:

@@ -51,10 +51,18 @@ def situation_from_file(path: str, sid: str | None = None,
 
 
 def learn_and_store(domain: Domain, situation: Situation, store: EpisodeStore) -> tuple[Episode, int]:
-    episode = learn(domain, situation)
-    eid = store.add(episode.fop, episode.fdg, episode.term().args[2], episode.details(),
-                    source=situation.source or situation.id)
+    """Learn the situation's demonstration and store it, merged with an
+    equivalent stored episode (EpisodeStore.learn); returns it and its id."""
+    episode, eid, _ = learn_into(domain, situation, store)
     return episode, eid
+
+
+def learn_into(domain: Domain, situation: Situation, store: EpisodeStore) -> tuple[Episode, int, str | None]:
+    """As learn_and_store, and how it was merged (None: stored anew)."""
+    episode = learn(domain, situation)
+    eid, how = store.learn(episode.fop, episode.fdg, episode.term().args[2], episode.details(),
+                           source=situation.source or situation.id)
+    return episode, eid, how
 
 
 def retrieve(engine: Engine, store: EpisodeStore, situation: Situation) -> tuple[Episode, int]:

@@ -19,13 +19,32 @@ store locked by a writer is waited for a bounded time
 (`$RECALL_STORE_TIMEOUT` seconds, default 10), then the error names the
 process that holds the lock.
 
-The schema is versioned by SQLite's `PRAGMA user_version` (SCHEMA_VERSION).
-A new store gets it in the transaction that creates its table. A store
+Each episode has a record: how often it was learned (a demonstration merged
+into it counts), retrieved (its skeleton tried for a supervised failure),
+how often its plan worked (executed on the cell, the cell reached the state
+the plan expected), its failures in a row since it last worked, when it was
+last used, and when it was retired. Memory organization (`learn`):
+
+  * merge -- learning an episode equivalent to a stored one (the same key,
+    skeleton and info facts up to a renaming of variables, or one subsumes
+    the other: kb.episodes.memory) stores nothing new: the more general of
+    the two is kept under the stored id, its `learned` count goes up by
+    one, and it is un-retired (a new demonstration shows it works);
+  * retirement -- an episode whose plan has failed RETIRE_AFTER times in a
+    row (retrieved, and no plan from its skeleton, or a plan the cell did
+    not complete) is retired: it stays in the store, listed and exported,
+    but is no longer retrieved, until it is learned again or imported;
+    `forget` deletes an episode.
+
+The schema is versioned by SQLite's `PRAGMA user_version` (SCHEMA_VERSION,
+now 2: version 2 added the record's columns). A new store gets it in the
+transaction that creates its table. An older store is migrated forward in
+place, in one transaction, the first time it is opened for writing: one
 made before the version was kept (user_version 0, an `episodes` table with
-recall's columns) is version 1: it is migrated in place, the first time it
-is opened for writing, by setting user_version to 1 (nothing else
-changes); opened for reading only it is read as it is. A store of a newer
-version is refused by name. An existing file is checked through a
+recall's columns) is version 1, and version 1 gets the record's columns
+(every old episode learned once, never retrieved); opened for reading only
+it is read as it is (its records read as those defaults). A store of a
+newer version is refused by name. An existing file is checked through a
 read-only connection (or an immutable one, which creates no -wal/-shm
 files) before anything that changes it -- WAL mode, the schema, the
 version -- so a file that is refused is left byte for byte as it was.
@@ -45,7 +64,7 @@ from pathlib import Path
 from typing import Any, TypeVar
 from urllib.parse import quote
 
-from recall.kb.episodes import store_faults
+from recall.kb.episodes import memory, store_faults
 from recall.lang import Engine, RecallError, read_term
 from recall.lang.terms import Struct, Var, deref, functor_key
 from recall.lang.writer import Writer
@@ -67,13 +86,25 @@ CREATE TABLE IF NOT EXISTS episodes (
 CREATE INDEX IF NOT EXISTS episodes_key
     ON episodes (fop_name, fop_arity, fdg_name, fdg_arity);
 """
-SCHEMA_VERSION = 1         # PRAGMA user_version of the stores this recall makes and reads
+# version 1 -> 2: the record of each episode
+RECORD_SCHEMA = """
+ALTER TABLE episodes ADD COLUMN learned INTEGER NOT NULL DEFAULT 1;
+ALTER TABLE episodes ADD COLUMN retrieved INTEGER NOT NULL DEFAULT 0;
+ALTER TABLE episodes ADD COLUMN worked INTEGER NOT NULL DEFAULT 0;
+ALTER TABLE episodes ADD COLUMN failed_in_row INTEGER NOT NULL DEFAULT 0;
+ALTER TABLE episodes ADD COLUMN last_used REAL;
+ALTER TABLE episodes ADD COLUMN retired REAL
+"""
+SCHEMA_VERSION = 2         # PRAGMA user_version of the stores this recall makes and reads
 COLUMNS = {"id", "fop_name", "fop_arity", "fdg_name", "fdg_arity", "specificity", "term", "source", "created"}
+RECORD_COLUMNS = ("learned", "retrieved", "worked", "failed_in_row", "last_used", "retired")
+RECORD_DEFAULTS = "1, 0, 0, 0, NULL, NULL"   # the record of an episode of a version-1 store read as it is
+RETIRE_AFTER = 3           # failures in a row that retire an episode
 
 DEFAULT_TIMEOUT = 10.0      # seconds to wait for a store another process has locked
 _POLL = 0.05                # SQLite's own busy wait per attempt; the loop here bounds the total
 # an episode's columns, its texts as bytes: one damaged text is then one
-# unreadable episode (skipped), not a failed query
+# unreadable episode (skipped), not a failed query; then its record
 _FIELDS = "id, CAST(term AS BLOB), CAST(source AS BLOB)"
 _TELL_AFTER = 0.5           # a wait longer than this is said on stderr (who holds the lock)
 
@@ -89,6 +120,22 @@ class NotAStore(StoreError):
     (another schema, or a newer version of this one)."""
 
 
+@dataclass(frozen=True)
+class Record:
+    """What the store knows of an episode's use (see the module's docstring)."""
+
+    learned: int = 1
+    retrieved: int = 0
+    worked: int = 0
+    failed_in_row: int = 0
+    last_used: float | None = None
+    retired: float | None = None
+
+    def to_json(self) -> dict[str, Any]:
+        return {"learned": self.learned, "uses": self.retrieved, "successes": self.worked,
+                "failed_in_row": self.failed_in_row, "last_used": self.last_used, "retired": self.retired}
+
+
 @dataclass
 class StoredEpisode:
     id: int
@@ -97,6 +144,7 @@ class StoredEpisode:
     skeleton: Any
     details: Any
     source: str | None
+    record: Record = Record()
 
     @property
     def key(self) -> tuple[Any, Any]:
@@ -154,6 +202,7 @@ class EpisodeStore:
         self.cannot_write = f"{self.path}: the episode store was opened for reading only"
         self.conn: sqlite3.Connection | None = None
         self._skipped: set[int] = set()     # unreadable episodes already warned of
+        self._has_record = False            # the episodes table has the record's columns (version 2)
         unusable = store_faults.not_a_store_file(self.path)
         if unusable:
             raise StoreError(f"{self.path}: {unusable}")
@@ -243,14 +292,19 @@ class EpisodeStore:
         self.conn.execute("PRAGMA synchronous=NORMAL")
         if self._version() == SCHEMA_VERSION:
             return
-        # a new store, or one made before the version was kept (its table and
-        # columns checked above): made version 1 in place, in one transaction
+        # a new store, or an older one (its table and columns checked above):
+        # made the current version in place, in one transaction
         with self._immediate() as cur:
             self._check_schema(allow_empty=True)
             for statement in SCHEMA.split(";"):
                 if statement.strip():
                     cur.execute(statement)
+            if not self._has_record:
+                for statement in RECORD_SCHEMA.split(";"):
+                    if statement.strip():
+                        cur.execute(statement)
             cur.execute(f"PRAGMA user_version={SCHEMA_VERSION}")
+        self._has_record = True
 
     def _version(self) -> int:
         assert self.conn is not None
@@ -289,13 +343,16 @@ class EpisodeStore:
         tables = {r[0] for r in self.conn.execute("SELECT name FROM sqlite_master WHERE type='table'")}
         if "episodes" not in tables:
             if allow_empty and version == 0 and not (tables - {"sqlite_sequence"}):
+                self._has_record = False
                 return
             raise NotAStore(f"{self.path}: a SQLite database, but not an episode store "
                              f"(no episodes table)")
         columns = {r[1] for r in self.conn.execute("PRAGMA table_info(episodes)")}
-        if not COLUMNS <= columns:
+        needed = COLUMNS | set(RECORD_COLUMNS) if version >= 2 else COLUMNS
+        if not needed <= columns:
             raise NotAStore(f"{self.path}: not an episode store: the episodes table lacks "
-                             f"{', '.join(sorted(COLUMNS - columns))}")
+                             f"{', '.join(sorted(needed - columns))}")
+        self._has_record = set(RECORD_COLUMNS) <= columns
 
     def close(self) -> None:
         if self.conn is not None:
@@ -355,32 +412,121 @@ class EpisodeStore:
         return self.add_many([(fop, fdg, skeleton, details, source)])[0]
 
     def add_many(self, episodes: list[tuple[Any, Any, Any, Any, str | None]]) -> list[int]:
-        """Store the episodes in one transaction (all or none); returns their ids."""
+        """Store the episodes in one transaction (all or none), as they are
+        (no merging: `learn` merges); returns their ids."""
+        rows = [self._row(fop, fdg, skeleton, details, source) for fop, fdg, skeleton, details, source in episodes]
+        return self._write(lambda cur: [self._insert(cur, row) for row in rows])
+
+    def learn(self, fop: Any, fdg: Any, skeleton: Any, details: Any, source: str | None = None) -> tuple[int, str | None]:
+        """Store a learned episode, merged with an equivalent stored one (see
+        the module's docstring), in one transaction. Returns its id and how
+        it was merged: None (stored anew), "same", "general" (the stored
+        one was kept: it covers the new one) or "specific" (the new one
+        replaced the stored ones it covers)."""
+        row = self._row(fop, fdg, skeleton, details, source)
+        return self._write(lambda cur: self._merge(cur, row, (fop, fdg, skeleton, details), learned=True))
+
+    def import_episodes(self, episodes: list[tuple[Any, Any, Any, Any, str | None, Record]]) -> list[tuple[int, str | None]]:
+        """Add exported episodes in one transaction (all or none), each with
+        its record, merged as learning merges but without counting a
+        demonstration: one a stored episode covers is left out (the stored
+        one and its record stay as they are), so importing a store's own
+        export changes nothing. Returns (id, how) for each, as `learn`."""
+        def write(cur: sqlite3.Cursor) -> list[tuple[int, str | None]]:
+            return [self._merge(cur, self._row(fop, fdg, sk, det, src), (fop, fdg, sk, det), learned=False,
+                                record=rec) for fop, fdg, sk, det, src, rec in episodes]
+        return self._write(write)
+
+    def record_uses(self, tried: list[int], worked: int | None, now: float | None = None) -> list[int]:
+        """One supervised use, in one small transaction: each episode of
+        `tried` (their skeletons tried, in order) was retrieved once; `worked`
+        (one of them, or None) led to a plan the cell completed, the others
+        failed. Returns the ids this retired (RETIRE_AFTER failures in a row)."""
+        if not tried or self.readonly or not self._has_record:
+            return []
+        now = time.time() if now is None else now
+
+        def write(cur: sqlite3.Cursor) -> list[int]:
+            retired = []
+            for eid in dict.fromkeys(tried):
+                ok = eid == worked
+                cur.execute("UPDATE episodes SET retrieved = retrieved + 1, worked = worked + ?, "
+                            "failed_in_row = CASE WHEN ? THEN 0 ELSE failed_in_row + 1 END, last_used = ? "
+                            "WHERE id = ?", (int(ok), int(ok), now, eid))
+                cur.execute("UPDATE episodes SET retired = ? WHERE id = ? AND retired IS NULL AND "
+                            "failed_in_row >= ?", (now, eid, RETIRE_AFTER))
+                if cur.rowcount:
+                    retired.append(eid)
+            return retired
+        return self._write(write)
+
+    def forget(self, id_: int) -> bool:
+        """Delete the episode `id_`; False when there is none."""
+        return self._write(lambda cur: cur.execute("DELETE FROM episodes WHERE id = ?", (id_,)).rowcount > 0)
+
+    def _row(self, fop: Any, fdg: Any, skeleton: Any, details: Any, source: str | None) -> tuple:
+        term = Struct("episode", (fop, fdg, skeleton, details))
+        text = Writer(True).text(term)
+        fop_name, fop_arity = functor_key(fop)
+        fdg_name, fdg_arity = functor_key(fdg)
+        return (fop_name, fop_arity, fdg_name, fdg_arity, specificity(fop) + specificity(fdg), text, source,
+                time.time())
+
+    def _write(self, operation: Callable[[sqlite3.Cursor], T]) -> T:
+        """`operation(cursor)` in one write transaction; a failure stores nothing."""
         if self.readonly:
             raise StoreError(f"{self.cannot_write}; nothing was stored")
-        rows = []
-        for fop, fdg, skeleton, details, source in episodes:
-            term = Struct("episode", (fop, fdg, skeleton, details))
-            text = Writer(True).text(term)
-            fop_name, fop_arity = functor_key(fop)
-            fdg_name, fdg_arity = functor_key(fdg)
-            rows.append((fop_name, fop_arity, fdg_name, fdg_arity,
-                         specificity(fop) + specificity(fdg), text, source, time.time()))
+
+        def run() -> T:
+            with self._immediate() as cur:
+                return operation(cur)
         try:
-            return self._guarded(lambda: self._insert(rows))
+            return self._guarded(run)
         except StoreError as exc:
             raise StoreError(f"{exc}; nothing was stored" if "nothing was stored" not in str(exc)
                              else str(exc)) from None
 
-    def _insert(self, rows: list[tuple]) -> list[int]:
-        assert self.conn is not None
-        ids = []
-        with self._immediate() as cur:
-            for row in rows:
-                cur.execute("INSERT INTO episodes (fop_name, fop_arity, fdg_name, fdg_arity, specificity,"
-                            " term, source, created) VALUES (?,?,?,?,?,?,?,?)", row)
-                ids.append(cur.lastrowid)
-        return ids
+    def _insert(self, cur: sqlite3.Cursor, row: tuple, record: Record | None = None) -> int:
+        cur.execute("INSERT INTO episodes (fop_name, fop_arity, fdg_name, fdg_arity, specificity,"
+                    " term, source, created) VALUES (?,?,?,?,?,?,?,?)", row)
+        eid = cur.lastrowid
+        if record is not None and self._has_record:
+            cur.execute(f"UPDATE episodes SET {', '.join(c + ' = ?' for c in RECORD_COLUMNS)} WHERE id = ?",
+                        (record.learned, record.retrieved, record.worked, record.failed_in_row,
+                         record.last_used, record.retired, eid))
+        return eid
+
+    def _merge(self, cur: sqlite3.Cursor, row: tuple, episode: tuple, learned: bool,
+               record: Record | None = None) -> tuple[int, str | None]:
+        """Insert `row`, or merge it with the stored episodes of its functors
+        that it is equivalent to (memory.relation), inside the caller's transaction."""
+        new = memory.comparable(*episode)
+        found = cur.execute(f"SELECT {self._fields()} FROM episodes WHERE fop_name=? AND fop_arity=? "
+                            "AND fdg_name=? AND fdg_arity=? ORDER BY id", row[:4]).fetchall()
+        covered: list[StoredEpisode] = []          # stored episodes the new one strictly subsumes
+        for stored in self._readable(found):
+            how = memory.relation(memory.comparable(stored.fop, stored.fdg, stored.skeleton, stored.details), new)
+            if how in ("same", "general"):
+                if learned:     # a new demonstration of it: counted, and it is in use again
+                    cur.execute("UPDATE episodes SET learned = learned + 1, failed_in_row = 0, retired = NULL "
+                                "WHERE id = ?", (stored.id,))
+                return stored.id, how
+            if how == "specific":
+                covered.append(stored)
+        if not covered:
+            return self._insert(cur, row, record), None
+        keep, rest = covered[0], covered[1:]
+        r = [keep.record, *(c.record for c in rest)]
+        cur.execute("UPDATE episodes SET specificity = ?, term = ?, source = ?, learned = ?, retrieved = ?, "
+                    "worked = ?, failed_in_row = ?, last_used = ?, retired = ? WHERE id = ?",
+                    (row[4], row[5], row[6], sum(x.learned for x in r) + int(learned),
+                     sum(x.retrieved for x in r), sum(x.worked for x in r),
+                     0 if learned else min(x.failed_in_row for x in r),
+                     max((x.last_used for x in r if x.last_used is not None), default=None),
+                     None if learned or any(x.retired is None for x in r) else keep.record.retired, keep.id))
+        for c in rest:
+            cur.execute("DELETE FROM episodes WHERE id = ?", (c.id,))
+        return keep.id, "specific"
 
     @contextlib.contextmanager
     def _immediate(self) -> Iterator[sqlite3.Cursor]:
@@ -405,14 +551,22 @@ class EpisodeStore:
     def count(self) -> int:
         return self._rows("SELECT COUNT(*) FROM episodes")[0][0]
 
-    def all(self) -> Iterator[StoredEpisode]:
-        """Every readable episode, oldest first (an unreadable one is skipped
-        with a warning)."""
-        yield from self._readable(self._rows(f"SELECT {_FIELDS} FROM episodes ORDER BY id"))
+    def _fields(self) -> str:
+        return f"{_FIELDS}, " + (", ".join(RECORD_COLUMNS) if self._has_record else RECORD_DEFAULTS)
+
+    def _active(self) -> str:
+        """The condition of the episodes retrieval may return (not retired)."""
+        return " AND retired IS NULL" if self._has_record else ""
+
+    def all(self, active: bool = False) -> Iterator[StoredEpisode]:
+        """Every readable episode (only those not retired, if `active`),
+        oldest first (an unreadable one is skipped with a warning)."""
+        where = f"WHERE 1{self._active()} " if active else ""
+        yield from self._readable(self._rows(f"SELECT {self._fields()} FROM episodes {where}ORDER BY id"))
 
     def get(self, id_: int) -> StoredEpisode | None:
         """The episode with this id, or None (StoreError when it is unreadable)."""
-        rows = self._rows(f"SELECT {_FIELDS} FROM episodes WHERE id=?", (id_,))
+        rows = self._rows(f"SELECT {self._fields()} FROM episodes WHERE id=?", (id_,))
         return self._decode(*rows[0]) if rows else None
 
     def _readable(self, rows: list[tuple]) -> Iterator[StoredEpisode]:
@@ -432,10 +586,34 @@ class EpisodeStore:
         fop_name, fop_arity = functor_key(fop)
         fdg_name, fdg_arity = functor_key(fdg)
         rows = self._rows(
-            f"SELECT {_FIELDS} FROM episodes WHERE fop_name=? AND fop_arity=? AND fdg_name=?"
-            " AND fdg_arity=? ORDER BY specificity DESC, id DESC",
+            f"SELECT {self._fields()} FROM episodes WHERE fop_name=? AND fop_arity=? AND fdg_name=?"
+            f" AND fdg_arity=?{self._active()} ORDER BY specificity DESC, id DESC",
             (fop_name, fop_arity, fdg_name, fdg_arity))
         yield from self._readable(rows)
+
+    def of_failed_op(self, engine: Engine, fop: Any, diagnoses: set[tuple[str, int]],
+                     limit: int | None = None) -> list[StoredEpisode]:
+        """The episodes not retired whose failed operation unifies with `fop`
+        and whose diagnosis has one of the functors `diagnoses` (name,
+        arity), most specific and newest first: the candidates of a class of
+        the failure taxonomy (kb.episodes.failure_classes)."""
+        if not diagnoses or type(deref(fop)) is not Struct:
+            return []
+        fop_name, fop_arity = functor_key(fop)
+        rows = self._rows(f"SELECT {self._fields()}, fdg_name, fdg_arity FROM episodes WHERE fop_name=? AND "
+                          f"fop_arity=?{self._active()} ORDER BY specificity DESC, id DESC", (fop_name, fop_arity))
+        rows = [r[:-2] for r in rows if (r[-2], r[-1]) in diagnoses]
+        out: list[StoredEpisode] = []
+        for episode in self._readable(rows):
+            mark = len(engine.trail)
+            try:
+                if engine.unify(episode.fop, fop):
+                    out.append(episode)
+            finally:
+                engine.undo_to(mark)
+            if limit is not None and len(out) >= limit:
+                break
+        return out
 
     def matching(self, engine: Engine, fop: Any, fdg: Any, limit: int | None = None) -> list[StoredEpisode]:
         """The stored episodes whose key unifies with (fop, fdg), most specific
@@ -446,7 +624,7 @@ class EpisodeStore:
         fop, fdg = deref(fop), deref(fdg)
         keyed = type(fop) is Struct and type(fdg) is Struct
         out: list[StoredEpisode] = []
-        for episode in (self.candidates(fop, fdg) if keyed else self.all()):
+        for episode in (self.candidates(fop, fdg) if keyed else self.all(active=True)):
             mark = len(engine.trail)
             try:
                 if engine.unify(episode.fop, fop) and engine.unify(episode.fdg, fdg):
@@ -466,7 +644,7 @@ class EpisodeStore:
         engine.unify(found[0].fop, fop) and engine.unify(found[0].fdg, fdg)
         return found[0]
 
-    def _decode(self, id_: int, text: Any, source: Any) -> StoredEpisode:
+    def _decode(self, id_: int, text: Any, source: Any, *record: Any) -> StoredEpisode:
         where = f"{self.path}: the episode store is corrupt: episode {id_} is unreadable"
         try:
             text = text.decode("utf-8") if isinstance(text, bytes) else text
@@ -483,4 +661,5 @@ class EpisodeStore:
         if not (type(term) is Struct and term.name == "episode" and len(term.args) == 4):
             raise StoreError(f"{where}: not an episode/4 term")
         fop, fdg, skeleton, details = term.args
-        return StoredEpisode(id_, fop, fdg, skeleton, details, source if isinstance(source, str) else None)
+        return StoredEpisode(id_, fop, fdg, skeleton, details, source if isinstance(source, str) else None,
+                             Record(*record) if record else Record())

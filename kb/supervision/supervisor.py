@@ -30,7 +30,7 @@ from recall.kb.diagnosis.monitoring import FailureEvent, Monitor, knowledge_engi
 from recall.kb.episodes.from_run import learn_recovery, situation_of
 from recall.kb.episodes.recovery import DEFAULT_BUDGET, DEFAULT_ORDER, operator_classes, plan_recovery
 from recall.kb.episodes.situations import GoalVocabulary, RecoveryGoal
-from recall.kb.episodes.store import StoreError
+from recall.kb.episodes.store import RETIRE_AFTER, StoreError
 from recall.kb.operators import facts_of
 from recall.kb.planning.estimates import fluent_for
 from recall.kb.planning.grounding import FRESH_PREFIX, next_fresh
@@ -89,6 +89,8 @@ class FailureRecord:
     warnings: list[str] = field(default_factory=list)   # stored episodes, demonstrations skipped, and why
     store_error: str | None = None   # the recovery was to be learned, but the store refused the episode
     given_up: list[str] = field(default_factory=list)   # objects the recovery gave up (given_up_when_unrecovered/2)
+    retrieved_by: str | None = None  # the episode was found by its "key" or by the failure "taxonomy"
+    tried: list[int] = field(default_factory=list)     # the stored episodes whose skeletons were tried (until recorded)
 
     def to_json(self) -> dict[str, Any]:
         return {"op": self.op, "elementary": self.elementary, "expectation": self.expectation,
@@ -99,7 +101,7 @@ class FailureRecord:
                 "planning_seconds": round(self.planning_seconds, 4), "learned_episode": self.learned_episode,
                 "belief_matches_sensors": self.belief_matches_sensors, "message": self.message,
                 "task_index": self.task_index, "demonstrated": self.demonstrated, "warnings": self.warnings,
-                "store_error": self.store_error, "given_up": self.given_up}
+                "store_error": self.store_error, "given_up": self.given_up, "retrieved_by": self.retrieved_by}
 
 
 @dataclass
@@ -416,6 +418,7 @@ class Supervisor:
             executed = steps
         else:
             ok, executed = self.execute_recovery(steps, op, d, expected, goal, depth)
+        self._record_uses(rec, ok and rec.recovered_by == "episode")
         rec.recovery_plan = [writeq(s) for s in executed]
         rec.recovery_seconds = time.perf_counter() - t0
         if not ok:
@@ -494,6 +497,7 @@ class Supervisor:
         return out + [op], deleted
 
     def _unrecovered(self, rec: FailureRecord, t0: float) -> bool:
+        self._record_uses(rec, False)
         rec.recovered_by = "none"
         rec.recovery_seconds = time.perf_counter() - t0
         self.stopped = self.stopped or f"unrecovered failure of {rec.op}: {rec.message}"
@@ -512,6 +516,7 @@ class Supervisor:
         for warning in r.warnings:
             rec.warnings.append(warning)
             self._emit("warning", record=rec, message=warning)
+        rec.tried = r.tried
         if r.matched == 0:
             return None
         if r.unsolvable:
@@ -521,7 +526,7 @@ class Supervisor:
         if not r.solved:
             return None
         if r.solved_by == "skeleton":
-            rec.episode, rec.recovered_by = r.episode, "episode"
+            rec.episode, rec.recovered_by, rec.retrieved_by = r.episode, "episode", r.retrieved_by
         else:
             rec.recovered_by = "search"
         return [s.op for s in r.steps]
@@ -667,6 +672,23 @@ class Supervisor:
             return
         rec.learned_episode = eid
         self._emit("learned", record=rec, episode=episode, id=eid)
+
+    def _record_uses(self, rec: FailureRecord, ok: bool) -> None:
+        """The record of the episodes tried for this failure: each retrieved
+        once, the one whose plan the cell completed worked (EpisodeStore.record_uses)."""
+        record = getattr(self.store, "record_uses", None)
+        tried, rec.tried = rec.tried, []          # recorded once
+        if not tried or record is None:
+            return
+        try:
+            retired = record(tried, rec.episode if ok else None)
+        except StoreError as e:
+            rec.warnings.append(f"the episodes' record was not updated: {e}")
+            return
+        for eid in retired:
+            message = f"episode {eid} retired: its plans failed {RETIRE_AFTER} times in a row"
+            rec.warnings.append(message)
+            self._emit("warning", record=rec, message=message)
 
     def _emit(self, event: str, **info: Any) -> None:
         if self.progress is not None:

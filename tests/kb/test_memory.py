@@ -465,10 +465,10 @@ def test_a_new_store_has_the_schema_version(tmp_path):
     from recall.kb.episodes.store import SCHEMA_VERSION
     with EpisodeStore(tmp_path / "s.sqlite") as s:
         assert s.count() == 0
-    assert SCHEMA_VERSION == 1 and _user_version(tmp_path / "s.sqlite") == 1
+    assert SCHEMA_VERSION == 2 and _user_version(tmp_path / "s.sqlite") == 2
 
 
-def test_a_store_made_before_the_version_is_version_1_migrated_when_written(tmp_path):
+def test_a_store_made_before_the_version_is_migrated_forward_when_written(tmp_path):
     import sqlite3
 
     from recall.kb.episodes.store import SCHEMA
@@ -486,9 +486,10 @@ def test_a_store_made_before_the_version_is_version_1_migrated_when_written(tmp_
     with EpisodeStore(path) as s:
         assert [writeq(e.fop) for e in s.all()] == ["f(a)"]
         s.add(*episode("e(f(x), d(y), [], [])"))
-    assert _user_version(path) == 1
+    assert _user_version(path) == 2
     with EpisodeStore(path) as s:
         assert s.count() == 2
+        assert [e.record.learned for e in s.all()] == [1, 1]
 
 
 @pytest.mark.parametrize("readonly", [False, True])
@@ -504,7 +505,7 @@ def test_a_store_of_a_newer_version_is_refused_by_name_and_left_alone(tmp_path, 
     before = path.read_bytes()
     with pytest.raises(StoreError) as info:
         EpisodeStore(path, readonly=readonly)
-    assert "schema version 7, newer than version 1" in str(info.value)
+    assert "schema version 7, newer than version 2" in str(info.value)
     assert path.read_bytes() == before and _side_files(path) == []
 
 

@@ -392,9 +392,9 @@ def test_a_foreign_database_and_a_newer_store_are_exit_2_and_left_byte_for_byte(
         assert s.count() == 0
     c = sqlite3.connect(newer)
     c.execute("PRAGMA journal_mode=DELETE")
-    c.execute("PRAGMA user_version=2")
+    c.execute("PRAGMA user_version=9")
     c.close()
-    for store, says in ((foreign, "not an episode store"), (newer, "schema version 2, newer than version 1")):
+    for store, says in ((foreign, "not an episode store"), (newer, "schema version 9, newer than version 2")):
         before = store.read_bytes()
         r = recall("supervise", "--operator", "none", "--store", str(store), "--json")
         assert r.returncode == 2 and says in r.stderr and r.stdout == "", r.stderr
