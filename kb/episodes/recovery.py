@@ -133,7 +133,7 @@ class RecoveryResult:
                 "generated": self.generated, "seconds": round(self.seconds, 4),
                 "search_seconds": round(self.search_seconds, 4), "episode": self.episode,
                 "estimate": self.initial_estimate, "cost": self.cost, "optimal": self.optimal,
-                "heuristic": self.heuristic, "reuse": self.reuse}
+                "heuristic": self.heuristic, "reuse": self.reuse, "retrieved_by": self.retrieved_by}
 
 
 # ---------------------------------------------------------------------------
@@ -819,10 +819,13 @@ def instantiate(engine: Engine, episode: Episode, failed_op: Any, diagnosis: Any
     """The retrieved episode with its key bound to this failure: the key's
     variables are bound by unification; info facts tie further values (the
     part type of the defective component) and are proved to bind them.
-    None when the key does not match."""
+    None when the key does not match. With `diagnosis` None (an episode of
+    another diagnosis class, found by the taxonomy) only the failed
+    operation is unified: the variables of the episode's own diagnosis are
+    left to the skeleton's search to bind."""
     mark = len(engine.trail)
     try:
-        if not (engine.unify(episode.fop, failed_op) and engine.unify(episode.fdg, diagnosis)):
+        if not (engine.unify(episode.fop, failed_op) and (diagnosis is None or engine.unify(episode.fdg, diagnosis))):
             return None
         for fact in episode.info:
             engine.prove(fact)
@@ -881,6 +884,15 @@ def plan_recovery(domain: Domain, failure: State | Iterable[Any], failed_op: Any
                                                      expected_state)
     candidates = candidate_episodes(domain, store, failed_op, diagnosis, episode) if guided else []
     matched = len(candidates)
+    by_taxonomy = False
+    if guided and not candidates and episode is None and store is not None:
+        # no key unifies: the episodes of the failure's nearest classes, as
+        # candidates that count as matched only when their skeleton leads to a plan
+        from recall.kb.episodes.failure_classes import taxonomy_candidates
+        from recall.kb.episodes.learning import episode_from_stored
+        candidates = [(found.id, episode_from_stored(found.fop, found.fdg, found.skeleton, found.details))
+                      for _, found in taxonomy_candidates(domain.engine, store, failed_op, diagnosis, CANDIDATES)]
+        by_taxonomy = bool(candidates)
     if guided and not candidates and not search_unmatched:
         return RecoveryResult(time.perf_counter() - t0, reason="no stored episode matches the failure",
                               heuristic=heuristic)
@@ -910,7 +922,7 @@ def plan_recovery(domain: Domain, failure: State | Iterable[Any], failed_op: Any
         warnings: list[str] = []
         tried: list[int] = []
         for cid, candidate in candidates:
-            bound = instantiate(domain.engine, candidate, failed_op, diagnosis)
+            bound = instantiate(domain.engine, candidate, failed_op, None if by_taxonomy else diagnosis)
             if bound is None:
                 continue
             unknown = unknown_classes(domain, bound)
@@ -938,6 +950,15 @@ def plan_recovery(domain: Domain, failure: State | Iterable[Any], failed_op: Any
             if found is not None:
                 path, solved_by, eid, reuse = found, "skeleton", cid, "search"
                 break
+        if by_taxonomy and path is not None:
+            matched = len(candidates)       # a sibling's skeleton led to the plan
+        elif by_taxonomy:
+            # no sibling's skeleton fits: the failure is as unmatched as before
+            if not search_unmatched:
+                return RecoveryResult(time.perf_counter() - t0, expanded=expanded, generated=generated,
+                                      warnings=warnings, reason="no stored episode matches the failure (the "
+                                      "nearest classes' episodes do not fit)", initial_estimate=h0,
+                                      heuristic=heuristic, tried=tried)
         if path is None:
             # A* first (optimal with the admissible estimate); on a wide plateau
             # of equal estimates, weighted A* with growing weights
@@ -976,7 +997,7 @@ def plan_recovery(domain: Domain, failure: State | Iterable[Any], failed_op: Any
                           warnings=warnings,
                           initial_estimate=h0, search_seconds=searching, optimal=optimal, cost=cost, matched=matched,
                           heuristic=heuristic, reuse=reuse, tried=tried,
-                          retrieved_by="key" if solved_by == "skeleton" else None)
+                          retrieved_by=("taxonomy" if by_taxonomy else "key") if solved_by == "skeleton" else None)
 
 
 def unknown_classes(domain: Domain, episode: Episode) -> list[str]:

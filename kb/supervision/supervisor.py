@@ -27,6 +27,7 @@ from typing import Any
 from recall.kb.diagnosis.diagnoser import Diagnoser, Diagnosis
 from recall.kb.diagnosis.dispatch import Dispatcher
 from recall.kb.diagnosis.monitoring import FailureEvent, Monitor, knowledge_engine, op_text
+from recall.kb.episodes.failure_classes import taxonomy as failure_taxonomy
 from recall.kb.episodes.from_run import learn_recovery, situation_of
 from recall.kb.episodes.recovery import DEFAULT_BUDGET, DEFAULT_ORDER, operator_classes, plan_recovery
 from recall.kb.episodes.situations import GoalVocabulary, RecoveryGoal
@@ -90,6 +91,7 @@ class FailureRecord:
     store_error: str | None = None   # the recovery was to be learned, but the store refused the episode
     given_up: list[str] = field(default_factory=list)   # objects the recovery gave up (given_up_when_unrecovered/2)
     retrieved_by: str | None = None  # the episode was found by its "key" or by the failure "taxonomy"
+    diagnosis_classes: list[str] = field(default_factory=list)   # the diagnosis' leaf and classes (failure taxonomy)
     tried: list[int] = field(default_factory=list)     # the stored episodes whose skeletons were tried (until recorded)
 
     def to_json(self) -> dict[str, Any]:
@@ -101,7 +103,8 @@ class FailureRecord:
                 "planning_seconds": round(self.planning_seconds, 4), "learned_episode": self.learned_episode,
                 "belief_matches_sensors": self.belief_matches_sensors, "message": self.message,
                 "task_index": self.task_index, "demonstrated": self.demonstrated, "warnings": self.warnings,
-                "store_error": self.store_error, "given_up": self.given_up, "retrieved_by": self.retrieved_by}
+                "store_error": self.store_error, "given_up": self.given_up, "retrieved_by": self.retrieved_by,
+                "diagnosis_classes": self.diagnosis_classes}
 
 
 @dataclass
@@ -344,6 +347,8 @@ class Supervisor:
         d = self.diagnoser.diagnose(event, op, before)
         rec = FailureRecord(writeq(op), index, op_text(event.elementary), event.expectation, d.text,
                             "unknown_failure" if d.unknown else d.cls, d.confidence, depth)
+        classes = failure_taxonomy(self.engine)
+        rec.diagnosis_classes = classes.unknown if d.unknown else classes.classes(d.term)
         self._current = (rec, d)
         self.failures.append(rec)
         self._emit("failure", record=rec, diagnosis=d)

@@ -224,3 +224,73 @@ def test_a_supervised_recovery_from_an_episode_is_recorded_as_a_use_that_worked(
         assert g.to_json()["retrieved_by"] == "key"
         r = s.get(1).record
         assert (r.learned, r.retrieved, r.worked, r.failed_in_row) == (1, 1, 1, 0) and r.last_used is not None
+
+
+# -- the failure taxonomy and retrieval by it ------------------------------------------------------
+
+def test_the_taxonomy_names_each_diagnosis_a_leaf_and_its_classes_nearest_first():
+    from supervisor_support import wiring
+
+    from recall.kb.episodes.failure_classes import taxonomy
+    t = taxonomy(wiring().engine)
+    term = read_term("defective_part(o)")[0]
+    assert t.classes(term) == ["defective_part", "defective_material", "external_failure", "failure"]
+    assert t.classes(read_term("unknown_object(o)")[0])[:2] == ["foreign_object", "workspace_obstruction"]
+    nearest = t.nearest(term)
+    assert nearest[0] == ("defective_material", {("defective_assembly", 4)})
+    assert nearest[1][0] == "external_failure" and ("part_lost", 1) in nearest[1][1]
+    assert all(c != "failure" for c, _ in nearest) and all(("defective_part", 1) not in f for _, f in nearest)
+    # every class the diagnoser can name (its training labels) has a leaf
+    for label in ("defective_assembly", "defective_part", "tool_failure", "arm_failure", "feeder_jam",
+                  "feeder_empty", "part_lost", "unknown_object"):
+        assert t.leaf_of_functor.get((label, 4 if label == "defective_assembly" else 1)), label
+    assert t.unknown == ["unknown_failure", "failure"]
+
+
+def _supervised(fault: str, store: EpisodeStore, demonstrator, seed: int = 6):
+    from supervisor_support import cell, wiring
+
+    from recall.kb.supervision.supervisor import Supervisor
+    return Supervisor(cell([fault], seed=seed), engine=wiring().engine, store=store, demonstrator=demonstrator).run()
+
+
+@pytest.mark.parametrize("trained, held_out", [
+    ("jam:feeder_sp", ["empty:feeder_sp", "empty:feeder_cb"]),
+    ("empty:feeder_cb", ["jam:feeder_cb", "jam:feeder_sp"]),
+])
+def test_a_held_out_family_is_recovered_from_its_sibling_s_episode(tmp_path, trained, held_out):
+    """Trained on one feeder failure only; the other family, never met, is
+    recovered from the sibling's episode (both are feeding failures: a
+    repair of the feeder, then the feed again) with nobody to ask."""
+    from recall.kb.supervision.demonstrators import NoDemonstrator, PlannerDemonstrator
+    with EpisodeStore(tmp_path / "s.sqlite") as s:
+        first = _supervised(trained, s, PlannerDemonstrator())
+        assert first.failures[0].learned_episode == 1 and s.count() == 1
+        for fault in held_out:
+            r = _supervised(fault, s, NoDemonstrator())
+            (f,) = r.failures
+            assert f.diagnosis_class == fault.split(":")[0].replace("jam", "feeder_jam").replace("empty", "feeder_empty")
+            assert r.completed and f.recovered_by == "episode" and f.episode == 1
+            assert f.to_json()["retrieved_by"] == "taxonomy"
+            assert f.diagnosis_classes[1:] == ["feeding_failure", "resource_failure", "failure"]
+        assert s.count() == 1 and s.get(1).record.worked == len(held_out)
+
+
+def test_a_key_match_comes_before_the_taxonomy_and_no_sibling_means_no_episode(tmp_path):
+    from recall.kb.supervision.demonstrators import NoDemonstrator, PlannerDemonstrator
+    with EpisodeStore(tmp_path / "s.sqlite") as s:
+        _supervised("jam:feeder_sp", s, PlannerDemonstrator())
+        _supervised("toolbreak:gp_3", s, PlannerDemonstrator())
+        # its own family's episode: by the key
+        (f,) = _supervised("jam:feeder_cb", s, NoDemonstrator()).failures
+        assert f.retrieved_by == "key" and f.episode == 1
+        # a failure of a class with no stored sibling (a lost part): nothing is
+        # retrieved by the taxonomy, and with nobody to ask it stays unrecovered
+        from supervisor_support import wiring
+
+        from recall.kb.episodes.failure_classes import taxonomy_candidates
+        engine = wiring().engine
+        fop, dg = read_term("k(putdown_object(scara, gp_1, o), part_lost(o))")[0].args
+        assert taxonomy_candidates(engine, s, fop, dg, 4) == []
+        fop, dg = read_term("k(feed_part(feeder_sp, o, side_plate), feeder_empty(feeder_sp))")[0].args
+        assert [(c, e.id) for c, e in taxonomy_candidates(engine, s, fop, dg, 4)] == [("feeding_failure", 1)]
