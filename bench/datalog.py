@@ -16,6 +16,16 @@ pyDatalog are benchmark peers, not dependencies (pip install clingo
 pyDatalog); a peer that is missing is reported as such.
 Targets (issue 23): the random graph with ~20,000 answers <= 10x swipl's
 tabled time, and faster than pyDatalog.
+
+The ground task (--problems, default cranfield gearbox): the planner's relaxed
+reachability, the Datalog program kb.planning.reachability writes from the
+operator frames, evaluated by recall -- written, consulted and evaluated
+bottom up; and kept, as the planner keeps it: consulted once, each state's
+facts consulted in place of the last -- beside the Python fixpoint of
+kb.planning.grounding on the same initial state, and the same program in
+swipl (tabled) and clingo; then the whole grounding (fixpoint and compiled
+task) both ways. The target (issue 23): the planner's Datalog grounding
+<= 1.5x the Python grounding.
 """
 from __future__ import annotations
 
@@ -128,6 +138,132 @@ def run_pydatalog(edges, repeat: int) -> tuple[float, int] | None:
     return best, count
 
 
+def clingo_text(prolog: str) -> str:
+    """The reachability program in clingo's syntax: directives dropped,
+    quoted atoms as strings, negation as `not`."""
+    import re
+    out = []
+    for line in prolog.splitlines():
+        if line.startswith(":-"):
+            continue
+        line = re.sub(r"'((?:[^'\\]|\\.)*)'", lambda m: '"' + m.group(1).replace('"', '\\"') + '"', line)
+        out.append(line.replace("\\+ ", "not ").replace("[]", '"[]"'))
+    return "\n".join(out) + "\n"
+
+
+def ground_task_rows(problems: list[str], repeat: int) -> None:
+    from recall.kb.load import load_engine
+    from recall.kb.planning import reachability
+    from recall.kb.planning.grounding import Grounder
+    from recall.kb.planning.planner import domain_for, problem_of
+    from recall.lang.writer import writeq
+    engine = load_engine()
+    domain = domain_for(engine)
+    print(f"\n{'ground task':<12} {'facts':>6} {'ops':>5} {'clauses':>7} {'python s':>9} {'datalog s':>10} "
+          f"{'kept s':>7} {'ratio':>6} {'swipl s':>8} {'clingo s':>9} {'ground py s':>11} {'ground dl s':>11} "
+          f"{'ratio':>6}  same")
+
+    def grounder():
+        return Grounder(domain.engine, domain.operators, domain.fluents, domain.canon.positions)
+
+    def best(fn):
+        t = float("inf")
+        for _ in range(repeat):
+            t0 = time.perf_counter()
+            out = fn()
+            t = min(t, time.perf_counter() - t0)
+        return t, out
+
+    for name in problems:
+        init, goal = problem_of(engine, domain, name)
+        n = domain.new_objects(goal)
+        t_py, py = best(lambda: grounder().reach(init.facts, n))
+        t_dl, dl = best(lambda: reachability.reach(grounder(), init.facts, n))
+        g = grounder()
+        prog = reachability.program(g)
+        text = prog.text(*g.prepare(init.facts, n))
+        facts = {writeq(f) for f in py.reached.all()}
+        same = facts == {writeq(f) for f in dl.reached.all()} and \
+            {writeq(i) for i in py.order} == {writeq(i) for i in dl.order}
+        ops = [r.head for r in prog.operators]
+        swi = _swipl_reach(text.replace(" as bottom_up.", "."), ops, repeat)
+        cl = _clingo_reach(clingo_text(text), ops, repeat)
+        if swi is not None:
+            same = same and swi[1] == len(py.order)
+        if cl is not None:
+            same = same and cl[1] == len(py.order)
+        kept = reachability.Reachability(grounder())     # as the planner keeps it: consulted once
+        t_kept, _ = best(lambda: kept.reach(grounder(), init.facts, n))
+        t_gpy, task_py = best(lambda: grounder().ground(init.facts, n))
+        t_gdl, task_dl = best(lambda: kept.ground(grounder(), init.facts, n))
+        same = same and [writeq(f) for f in task_py.facts] == [writeq(f) for f in task_dl.facts] and \
+            sorted(o.text() for o in task_py.ops) == sorted(o.text() for o in task_dl.ops)
+        print(f"{name:<12} {len(facts):>6} {len(py.order):>5} {len(text.splitlines()):>7} {t_py:>9.4f} "
+              f"{t_dl:>10.4f} {t_kept:>7.4f} {t_kept / t_py:>5.2f}x {(f'{swi[0]:.4f}' if swi else 'absent'):>8} "
+              f"{(f'{cl[0]:.4f}' if cl else 'absent'):>9} {t_gpy:>11.4f} {t_gdl:>11.4f} {t_gdl / t_gpy:>5.2f}x  "
+              f"{'yes' if same else 'NO'}")
+    print("python: kb.planning.grounding's fixpoint; datalog: the program written, consulted and evaluated by "
+          "recall's tables; kept: the program consulted once (as the planner keeps it), the state's facts "
+          "consulted and the tables evaluated; ratio: kept / python; swipl: its tabled evaluation of the same "
+          "program (query time, statistics(cputime)); clingo: ground+solve; ground: the fixpoint and the compiled "
+          "task, python vs kept")
+
+
+def _swipl_reach(text: str, ops: list[str], repeat: int) -> tuple[float, int] | None:
+    """swipl's tabled time to every operator instance of the program, and their count."""
+    swipl = shutil.which("swipl")
+    if swipl is None:
+        return None
+    calls = ", ".join(f"aggregate_all(count, {op}{_open_call(text, op)}, N{i})" for i, op in enumerate(ops))
+    total = " + ".join(f"N{i}" for i in range(len(ops)))
+    with tempfile.TemporaryDirectory() as d:
+        prog = Path(d) / "reach.pl"
+        prog.write_text(text + f"""
+run(T, C) :- abolish_all_tables, statistics(cputime, T0), {calls}, statistics(cputime, T1), T is T1 - T0, C is {total}.
+main :- numlist(1, {repeat}, Ks), findall(T-C, (member(_, Ks), run(T, C)), L), aggregate_all(min(T), member(T-_, L), B),
+        L = [_-C|_], format("~w ~w~n", [B, C]).
+""")
+        out = subprocess.run([swipl, "-g", "main", "-t", "halt", str(prog)], capture_output=True, text=True, timeout=600)
+    try:
+        t, c = out.stdout.split()
+        return float(t), int(c)
+    except ValueError:
+        print(f"swipl failed: {out.stderr.strip()[:300]}", file=sys.stderr)
+        return None
+
+
+def _open_call(text: str, pred: str) -> str:
+    import re
+    m = re.search(rf"^:- table {pred}/(\d+)", text, re.M)
+    n = int(m.group(1)) if m else 0
+    return "(" + ", ".join("_" for _ in range(n)) + ")" if n else ""
+
+
+def _clingo_reach(text: str, ops: list[str], repeat: int) -> tuple[float, int] | None:
+    try:
+        import clingo
+    except ImportError:
+        return None
+    best, count = float("inf"), 0
+    shows = "".join(f"#show {op}/{_arity(text, op)}.\n" for op in ops)
+    for _ in range(repeat):
+        t0 = time.perf_counter()
+        ctl = clingo.Control(["--warn=none"])
+        ctl.add("base", [], text + shows)
+        ctl.ground([("base", [])])
+        shown: list[int] = []
+        ctl.solve(on_model=lambda m: shown.append(len(m.symbols(shown=True))))
+        best = min(best, time.perf_counter() - t0)
+        count = shown[0] if shown else 0
+    return best, count
+
+
+def _arity(text: str, pred: str) -> int:
+    import re
+    m = re.search(rf"^{pred}\(([^)]*)\)", text, re.M)
+    return len(m.group(1).split(",")) if m else 0
+
+
 def main() -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--chain", type=int, default=200, help="chain length (default 200)")
@@ -135,6 +271,8 @@ def main() -> int:
     ap.add_argument("--edges", type=int, default=395, help="random graph edges (default 395: ~20,000 answers)")
     ap.add_argument("--seed", type=int, default=7)
     ap.add_argument("--repeat", type=int, default=3, help="best of this many runs (default 3)")
+    ap.add_argument("--problems", nargs="*", default=["cranfield", "gearbox"],
+                    help="problems whose ground task is reached both ways (default cranfield gearbox; none: skip)")
     ap.add_argument("--top-down-limit", type=int, default=5_000_000, metavar="N",
                     help="inference limit of the (one) top-down run (default 5,000,000; 0: none)")
     args = ap.parse_args()
@@ -158,6 +296,8 @@ def main() -> int:
                   f"{(f'{cl[0]:.4f}' if cl else ('absent' if rname == 'left' else '-')):>9} "
                   f"{(f'{pd[0]:.4f}' if pd else ('absent' if rname == 'left' else '-')):>12}  {'yes' if same else 'NO'}")
     print("ratio: recall bottom up / swipl tabled, query time; the machine may be shared")
+    if args.problems:
+        ground_task_rows(args.problems, args.repeat)
     return 0
 
 

@@ -7,8 +7,12 @@ rules reach are Datalog (checked once per change of the clauses):
     ground facts (the extensional database);
   * heads and body goals have atoms, integers and variables as arguments
     (no compound term, no float: 1 and 1.0 must not meet in a Python set);
-  * bodies are conjunctions of such goals (no negation, no builtin, no
-    cut), and every variable of a head occurs in its body (range restricted).
+  * bodies are conjunctions of such goals (no builtin, no cut), and every
+    variable of a head occurs in its body (range restricted);
+  * a goal may be negated (`\\+ G`) when G's predicate is a table of facts
+    and every variable of G occurs in a positive goal of the body (safe):
+    negation of the extensional database is stratified by construction,
+    and is read as a filter once the positive goals have bound G.
 
 Then all of them are computed together by the semi-naive fixpoint: each
 round joins the answers new in the last round (read first) with the
@@ -35,12 +39,14 @@ Row = tuple[Any, ...]
 
 
 class Rule:
-    __slots__ = ("head", "head_args", "body", "nvars")
+    __slots__ = ("head", "head_args", "body", "negated", "nvars")
 
-    def __init__(self, head: Key, head_args: tuple, body: list[tuple[Key, tuple]], nvars: int) -> None:
+    def __init__(self, head: Key, head_args: tuple, body: list[tuple[Key, tuple]], nvars: int,
+                 negated: frozenset[int] = frozenset()) -> None:
         self.head = head
         self.head_args = head_args       # Local (a variable) or a constant, per position
         self.body = body                 # (predicate, args) per goal, in order
+        self.negated = negated           # the positions in body of the negated goals
         self.nvars = nvars
 
 
@@ -92,6 +98,8 @@ def program(e: Machine, start: Key, tabled: dict[Key, Any]) -> Program | None:
                 return None
             prog.rules.append(rule)
             todo.extend(k for k, _ in rule.body)
+    if any(r.body[i][0] in prog.idb for r in prog.rules for i in r.negated):
+        return None              # negation of a rule-defined table: left to the top-down check
     return prog
 
 
@@ -114,17 +122,26 @@ def _rule(key: Key, clause: Any) -> Rule | None:
     if head_args is None:
         return None
     body = []
+    negated: set[int] = set()
     bound: set[int] = set()
     for g in clause.body:
         g = deref(g)
+        neg = isinstance(g, (Struct, CStruct)) and g.name == "\\+" and len(g.args) == 1
+        if neg:
+            g = deref(g.args[0])
         args = _args(g)
         if args is None:        # control constructs and builtins: not user predicates, refused by program()
             return None
+        if neg:
+            negated.add(len(body))
+        else:
+            bound.update(a.i for a in args if type(a) is Local)
         body.append(((g.name, len(args)), tuple(args)))
-        bound.update(a.i for a in args if type(a) is Local)
     if any(type(a) is Local and a.i not in bound for a in head_args):
         return None          # not range restricted
-    return Rule(key, tuple(head_args), body, clause.nvars)
+    if any(type(a) is Local and a.i not in bound for i in negated for a in body[i][1]):
+        return None          # a negated goal with a variable no positive goal binds: not safe
+    return Rule(key, tuple(head_args), body, clause.nvars, frozenset(negated))
 
 
 class Relation:
@@ -160,8 +177,10 @@ def evaluate(prog: Program) -> dict[Key, Relation]:
     # first (it reads the last round's new answers, the fewest), the rest in order
     orders = []
     for r in prog.rules:
-        first = list(range(len(r.body)))
-        deltas = [(j, [j] + [i for i in first if i != j]) for j, (k, _) in enumerate(r.body) if k in prog.idb]
+        # the negated goals last: they filter what the positive ones bound
+        first = [i for i in range(len(r.body)) if i not in r.negated] + sorted(r.negated)
+        deltas = [(j, [j] + [i for i in first if i != j]) for j, (k, _) in enumerate(r.body)
+                  if k in prog.idb and j not in r.negated]
         orders.append((r, (first, _plan(r, first)), [(j, o, _plan(r, o)) for j, o in deltas]))
     # the first round: every rule on the facts (the IDB relations are empty)
     delta: dict[Key, Relation] = {k: Relation() for k in prog.idb}
@@ -186,13 +205,15 @@ def evaluate(prog: Program) -> dict[Key, Relation]:
 
 
 def _plan(rule: Rule, order: list[int]) -> list[tuple[tuple[int, ...], tuple[Any, ...], list[tuple[int, int]],
-                                                    list[tuple[int, int]]]]:
+                                                    list[tuple[int, int]], bool]]:
     """Per body goal, in `order`: the positions bound when it is reached,
     what binds them (a slot or a constant), the slots it binds (position,
-    slot) and the positions that must equal a slot it binds itself."""
+    slot), the positions that must equal a slot it binds itself, and
+    whether it is negated (then every position is bound)."""
     bound: set[int] = set()
     out = []
-    for _, args in (rule.body[i] for i in order):
+    for i in order:
+        args = rule.body[i][1]
         positions, keys, binds, checks = [], [], [], []
         mine: dict[int, int] = {}
         for pos, a in enumerate(args):
@@ -209,7 +230,7 @@ def _plan(rule: Rule, order: list[int]) -> list[tuple[tuple[int, ...], tuple[Any
                 positions.append(pos)
                 keys.append(a)
         bound.update(mine)
-        out.append((tuple(positions), tuple(keys), binds, checks))
+        out.append((tuple(positions), tuple(keys), binds, checks, i in rule.negated))
     return out
 
 
@@ -225,8 +246,12 @@ def _fire(rule: Rule, plan: list, sources: list[Relation], out: set[Row], known:
             if row not in known:
                 out.add(row)
             return
-        positions, keys, binds, checks = plan[j]
+        positions, keys, binds, checks, negated = plan[j]
         src = sources[j]
+        if negated:
+            if tuple(env[k.i] if type(k) is Local else k for k in keys) not in src.index(positions):
+                walk(j + 1)
+            return
         if positions:
             key = tuple(env[k.i] if type(k) is Local else k for k in keys)
             rows: Iterable[Row] = src.index(positions).get(key, ())

@@ -180,6 +180,19 @@ def call(e: Machine, name: str, hidden: str, args: tuple) -> Iterator[bool]:
         e.undo_to(mark)
 
 
+def relation(e: Machine, key: tuple[str, int]) -> set[tuple] | None:
+    """Every answer of a tabled Datalog predicate, as rows of its arguments
+    (None when it is not evaluated bottom up): for a Python caller that
+    wants the relation, not one solution at a time (kb.planning.reachability)."""
+    reg = tables(e)
+    if key not in reg.tabled:
+        return None
+    if not reg.stack and reg.generation != database.CHANGES[0]:
+        reg.clear()
+    rels = _bottom_up(e, reg, key)
+    return None if rels is None else rels[key].rows
+
+
 def _bottom_up(e: Machine, reg: Tables, key: tuple[str, int]) -> Any:
     """The relations of `key`'s Datalog program, computed once per change of
     the clauses; None when it is not Datalog or is tabled top_down."""

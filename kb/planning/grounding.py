@@ -44,6 +44,7 @@ The result is a kb.planning.task.GroundTask: compact states, indexed successors.
 from __future__ import annotations
 
 from collections.abc import Iterable, Iterator
+from dataclasses import dataclass
 from typing import Any
 
 from recall.kb.conditions import All, And, Cond, Implies, Lit, Not, parse
@@ -104,6 +105,18 @@ def fact_key(t: Any) -> tuple[str, int]:
 def constants_of(facts: Iterable[Any], changed: set[tuple[str, int]]) -> list[Any]:
     """The facts of a state that no operation changes (see changed_fluents)."""
     return [f for f in facts if functor_key(f) not in changed]
+
+
+@dataclass
+class Reach:
+    """What the reachability fixpoint found, before the task is compiled from it."""
+
+    init: list[Any]                                  # the initial facts (deferred constants left out)
+    pool: list[Any]                                  # the names of new objects, in order
+    plans: list[tuple[Operator, list[Any], list[Cond]]]   # per operator: its literals, its other conditions
+    reached: _FactIndex
+    instances: dict[Any, tuple[int, dict[int, Any]]]  # instance key -> (operator index, binding)
+    order: list[Any]                                 # the instances, in the order met
 
 
 class Grounder:
@@ -225,14 +238,25 @@ class Grounder:
 
     # -- the fixpoint -----------------------------------------------------------------
     def ground(self, init: Iterable[Any], pool_size: int) -> GroundTask:
+        r = self.reach(init, pool_size)
+        return self._compile(r.plans, r.instances, r.order, r.reached, r.init, r.pool)
+
+    def prepare(self, init: Iterable[Any], pool_size: int) -> tuple[list[Any], list[Any]]:
+        """The initial facts (the deferred constants left out) and the names
+        of new objects; the constants of this grounding are set from them."""
         init = [resolve(f) for f in init]
         if self.deferred:
             init = [f for f in init if functor_key(f) not in self.deferred]
         self._potential = []
         start = next_fresh(init)
         pool = [Atom(f"{FRESH_PREFIX}{start + i}") for i in range(pool_size)]
-        constants = {f for f in init if functor_key(f) not in self.changed}
-        self.constants = _FactIndex(constants)
+        self.constants = _FactIndex(f for f in init if functor_key(f) not in self.changed)
+        return init, pool
+
+    def reach(self, init: Iterable[Any], pool_size: int) -> Reach:
+        """The relaxed reachability fixpoint: the facts reached and the
+        operator instances met (kb.planning.reachability states it as Datalog)."""
+        init, pool = self.prepare(init, pool_size)
         reached = _FactIndex(init)
         if pool:
             reached.add(Struct(NEW, (pool[0],)))
@@ -284,7 +308,7 @@ class Grounder:
                     delta.add(f)
             if not delta.size:
                 break
-        return self._compile(plans, instances, order, reached, init, pool)
+        return Reach(init, pool, plans, reached, instances, order)
 
     def _plan(self, op: Operator) -> tuple[Operator, list[Any], list[Cond]]:
         term = resolve(_functionality(op))
@@ -395,7 +419,9 @@ class Grounder:
         facts = sorted(reached.all(), key=_text)
         index = {_fk(f): i for i, f in enumerate(facts)}
         self._index = index
-        self._reached = reached
+        # read in the facts' order, not the order the fixpoint met them: the
+        # task is then the same whichever fixpoint reached them (kb.planning.reachability)
+        self._reached = _FactIndex(facts)
         hidden = 0
         for f in facts:
             if f.name == NEW:

@@ -35,6 +35,7 @@ from typing import Any
 
 from recall.kb.load import DATA_FACTS, load_engine
 from recall.kb.operators import OP_PRED, Operator, compile_operators, facts_of, fluent_keys, load_operators, translate
+from recall.kb.planning import reachability
 from recall.kb.planning.estimates import AssemblyEstimate, Target, fluent_roles
 from recall.kb.planning.grounding import (
     Grounder,
@@ -159,6 +160,8 @@ class Domain:
         self.has_estimate = ("cost_estimate", 3) in engine.preds
         self._tasks: dict[Any, GroundTask] = {}
         self._families: dict[tuple, GroundTask] = {}     # (constants, first new, pool) -> a task to specialize
+        # the Datalog program of the reachability, consulted once per set of deferred constants (False: not Datalog)
+        self._reachability: dict[frozenset, Any] = {}
         # the supervisor's nominal plans from a state, by (state, goal): a replan
         # from a state met before is the same plan
         self.nominal_plans: dict[tuple[frozenset, str], Any] = {}
@@ -224,7 +227,7 @@ class Domain:
         base = self._families.get(memo) or (load_task(family, self.by_name) if family is not None else None)
         if base is None:
             try:
-                base = self._grounder(self._deferred).ground(kept, n)
+                base = self._grounded(kept, n, self._deferred)
             except Undeferrable:          # the kb defers a constant an operator binds on
                 base = None
             else:
@@ -247,7 +250,7 @@ class Domain:
         if hit is None:
             # a fact the family task does not know (a defect no operation
             # tests, a state outside its closure): this state alone
-            hit = self._grounder().ground(initial.facts, n)
+            hit = self._grounded(initial.facts, n)
         if exact is not None:
             store_task(exact, hit, self.canon.positions)
         return hit
@@ -258,9 +261,28 @@ class Domain:
         specialized from it as from its own), or None."""
         init = {base.facts[i] for i in ones(base.init & ~base.hidden)}
         try:
-            return self._grounder(self._deferred).ground(sorted(init.union(kept), key=writeq), n)
+            return self._grounded(sorted(init.union(kept), key=writeq), n, self._deferred)
         except (Undeferrable, GroundingError):
             return None
+
+    def _grounded(self, facts: list[Any], n: int, deferred: frozenset[tuple[str, int]] = frozenset()) -> GroundTask:
+        """The ground task, its reachable facts and operations computed by the
+        engine from the Datalog program of the relaxed reachability
+        (kb.planning.reachability); by the Python fixpoint when an operator
+        has a condition the program cannot state."""
+        program = self._reachability.get(deferred)
+        if program is None:
+            try:
+                program = reachability.Reachability(self._grounder(deferred))
+            except reachability.NotDatalog:
+                program = False
+            self._reachability[deferred] = program
+        if program:
+            try:
+                return program.ground(self._grounder(deferred), facts, n)
+            except reachability.NotDatalog:
+                pass
+        return self._grounder(deferred).ground(facts, n)
 
     def _grounder(self, deferred: frozenset[tuple[str, int]] = frozenset()) -> Grounder:
         return Grounder(self.engine, self.operators, self.fluents, self.canon.positions, deferred)

@@ -227,7 +227,6 @@ def test_the_disk_cache_serves_the_family_instead_of_grounding(failure_situation
     """Processes share only the disk cache: the second state of a family --
     another point of the plan, another defect -- is cut from the first's
     family task, not grounded."""
-    import recall.kb.planning.grounding as grounding
     from recall.kb.planning.planner import Domain
     monkeypatch.setenv("RECALL_CACHE_DIR", str(tmp_path))
     domain, s = failure_situation
@@ -235,8 +234,8 @@ def test_the_disk_cache_serves_the_family_instead_of_grounding(failure_situation
     states = [_walk(domain, s.failure, [0, 0]), _other_defect(s, "obj_#76")]
     expected = [_shape(_fresh(domain, state, domain.new_objects(goal))) for state in states]
     grounded = []
-    real = grounding.Grounder.ground
-    monkeypatch.setattr(grounding.Grounder, "ground", lambda self, *a: grounded.append(1) or real(self, *a))
+    real = Domain._grounded
+    monkeypatch.setattr(Domain, "_grounded", lambda self, *a: grounded.append(1) or real(self, *a))
     first = Domain(domain.engine)
     first.disk_cache, first.inert = True, domain.inert
     first.task(s.failure, goal)
@@ -262,7 +261,6 @@ def test_a_state_outside_its_family_widens_the_family_once(failure_situation, mo
     the table) has the family grounded again from both; the next state with
     that fact is cut from the widened family, not grounded; each task is the
     one grounding its state gives."""
-    import recall.kb.planning.grounding as grounding
     from recall.kb.planning.planner import Domain
     domain, s = failure_situation
     goal = _goal_list(s)
@@ -270,8 +268,8 @@ def test_a_state_outside_its_family_widens_the_family_once(failure_situation, mo
     b = _with_intruder(s.failure)
     c = _with_intruder(_walk(domain, s.failure, [0, 0]))
     grounded = []
-    real = grounding.Grounder.ground
-    monkeypatch.setattr(grounding.Grounder, "ground", lambda self, *a: grounded.append(1) or real(self, *a))
+    real = Domain._grounded
+    monkeypatch.setattr(Domain, "_grounded", lambda self, *a: grounded.append(1) or real(self, *a))
     fresh = Domain(domain.engine)
     fresh.task(s.failure, goal)
     assert len(grounded) == 1
@@ -279,7 +277,7 @@ def test_a_state_outside_its_family_widens_the_family_once(failure_situation, mo
     assert len(grounded) == 2                     # widened: one grounding, not one per state
     tasks.append(fresh.task(c, goal))
     assert len(grounded) == 2
-    monkeypatch.setattr(grounding.Grounder, "ground", real)
+    monkeypatch.setattr(Domain, "_grounded", real)
     for task, state in zip(tasks, (b, c)):
         assert task.init == task.bits(state)
         assert {op.text() for op in task.ops} == {op.text() for op in _fresh(domain, state, n).ops}

@@ -14,6 +14,7 @@ import pytest
 
 from recall.lang import Engine, InferenceLimitExceeded, PrologError, datalog, tabling
 from recall.lang.errors import RecallError
+from recall.lang.terms import Atom
 
 HERE = Path(__file__).parent / "tabling"
 PROGRAMS = sorted(HERE.glob("*.pl"))
@@ -87,6 +88,37 @@ def test_a_datalog_program_is_evaluated_bottom_up_and_another_top_down():
     reg = tabling.tables(e)
     assert reg.bottom_up[("path", 2)] is not None
     assert reg.bottom_up[("fib", 2)] is None
+
+
+GUARDED = """:- table r/2.
+:- dynamic bad/1.
+e(a, b). e(b, c). e(c, d).
+bad(c).
+r(X, Y) :- e(X, Y), \\+ bad(Y).
+r(X, Y) :- r(X, Z), e(Z, Y), \\+ bad(Y).
+"""
+
+
+def _pairs(e, goal="r(X, Y)"):
+    return sorted((s["X"].name, s["Y"].name) for s in e.solve_text(goal))
+
+
+def test_a_negated_table_of_facts_is_evaluated_bottom_up_as_a_filter():
+    e = engine(GUARDED)
+    assert _pairs(e) == [("a", "b"), ("c", "d")]
+    assert tabling.tables(e).bottom_up[("r", 2)] is not None
+    assert tabling.relation(e, ("r", 2)) == {(Atom("a"), Atom("b")), (Atom("c"), Atom("d"))}
+
+
+@pytest.mark.parametrize("change, why", [
+    ("r(X, Y) :- e(X, Y), \\+ bad(Y).", "r(X, Y) :- e(X, Y), \\+ bad(_).\n"),     # a variable no goal binds
+    (":- dynamic bad/1.\n", ":- table bad/1.\nbad(z) :- e(z, z).\n"),             # the negated table has rules
+])
+def test_an_unsafe_or_rule_defined_negation_is_left_to_the_top_down_tables(change, why):
+    e = engine(GUARDED.replace(change, why))
+    list(e.solve_text("r(X, Y)"))
+    assert tabling.tables(e).bottom_up[("r", 2)] is None
+    assert tabling.relation(e, ("r", 2)) is None
 
 
 def test_as_top_down_keeps_a_datalog_program_top_down():
