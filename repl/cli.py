@@ -45,6 +45,7 @@ COMMANDS: list[str] = [
     "recall.repl.cmd_pddl",
     "recall.repl.cmd_learn",
     "recall.repl.cmd_recover",
+    "recall.repl.cmd_episodes",
     "recall.repl.cmd_sim",
     "recall.repl.cmd_supervise",
     "recall.repl.cmd_campaign",

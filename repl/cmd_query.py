@@ -2,7 +2,8 @@
 
 Bindings print as SWI-Prolog's top level prints them (`X = a, Y = f(b)`), one
 solution per line, then `true.`/`false.` when the goal has no variables to
-show; `--json` prints a JSON list of {variable: term} objects. Both come
+show; `--json` prints a JSON list of {variable: term} objects; with --store (or
+$RECALL_STORE) the store's episodes are frames episode_ID. Both come
 from the top level's answer printer (repl.answers), so `recall query` and
 `recall repl --json` write a term alike. --memory sets the memory budget as
 for `recall run`.
@@ -34,6 +35,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("goal", metavar="GOAL", help="the goal, e.g. 'member(X, [a,b])' (final '.' optional)")
     options.add_kb(p)
     options.add_no_kb(p)
+    options.add_store(p)
     options.add_json(p)
     p.add_argument("--limit", type=options.at_least(0), default=0, metavar="N",
                    help="stop after N solutions (0 = all, the default)")
@@ -48,6 +50,9 @@ def run(args: argparse.Namespace) -> int:
         return 2
     try:
         engine = load_engine(args.kb, shipped_kb=not args.no_kb, inference_limit=args.inferences)
+        if not args.no_kb:
+            from .kb_predicates import use_store
+            use_store(engine, args.store)          # its episodes as frames episode_ID
         goal, names = read_term(args.goal, source="query", ops=engine.ops, flags=engine.flags)
     except RecallError as exc:
         print(_error_text(exc), file=sys.stderr)

@@ -34,6 +34,7 @@ def add_arguments(p: argparse.ArgumentParser) -> None:
     p.add_argument("--limit", type=int, default=DEFAULT_INFERENCE_LIMIT, metavar="N",
                    help=f"inference limit per query (default {DEFAULT_INFERENCE_LIMIT:,}; 0 = none)")
     p.add_argument("-q", "--quiet", action="store_true", help="no banner")
+    options.add_store(p)
     options.add_json(p)
     options.add_memory(p)
 
@@ -83,6 +84,19 @@ def load_kb(top: TopLevel) -> bool:
     return ok
 
 
+def load_store(top: TopLevel, store: str | None) -> None:
+    """The episodes of the store named by --store or $RECALL_STORE, as the
+    frames episode_ID (repl.kb_predicates.use_store); a store that cannot
+    be read is said, and the top level goes on without it."""
+    from recall.lang import RecallError
+
+    from .kb_predicates import use_store
+    try:
+        use_store(top.e, store)
+    except RecallError as e:
+        top.warn(f"% {e}")
+
+
 def make_toplevel(args: argparse.Namespace, *, stdin: TextIO | None = None, stdout: TextIO | None = None,
                   stderr: TextIO | None = None, interactive: bool | None = None, **kwargs: Any) -> TopLevel:
     from recall.lang import Engine
@@ -100,6 +114,7 @@ def make_toplevel(args: argparse.Namespace, *, stdin: TextIO | None = None, stdo
                    debug=bool(getattr(args, "debug", False) or getattr(args, "verbose", 0)), **kwargs)
     if not args.no_kb:
         load_kb(top)
+        load_store(top, getattr(args, "store", None))
     for path in args.files:
         top.consult(path)
     return top

@@ -5,10 +5,19 @@ and to `recall query`: the episode store, planning and recovery.
   plan(Problem)            print the nominal plan of a problem (A*)
   show_episode(Id)         print a stored episode in the layout of Fig. 7
   recover(SituationFile)   plan a recovery with the stored episodes and print it
+
+use_store() makes the episodes of a named store (--store, $RECALL_STORE)
+frames, episode_ID, for show_frame/1 and get_value/3.
 """
 from __future__ import annotations
 
+import os
+import weakref
 from typing import Any
+
+# the store an engine's top level or `recall query` was given (--store, or
+# $RECALL_STORE); an engine not in it uses store_path(None)
+_STORES: weakref.WeakKeyDictionary[Any, Any] = weakref.WeakKeyDictionary()
 
 HELP = [
     "failure_recovery_episode(FOp, FDg, Skel)  stored recovery episodes (recall learn stores them)",
@@ -27,7 +36,7 @@ def install(engine: Any, toplevel: Any = None) -> None:
         # the episode services load on the first call (a query that never
         # asks for an episode does not import them)
         from recall.kb.episodes import stored_episodes
-        return stored_episodes(e, a)
+        return stored_episodes(e, a, _STORES.get(e))
 
     def text_arg(t: Any) -> str:
         from recall.lang.textutil import text_of
@@ -58,7 +67,7 @@ def install(engine: Any, toplevel: Any = None) -> None:
         wanted = deref(a[0])
         if type(wanted) is not int:
             fail_with("show_episode/1 takes the id that recall learn printed")
-        path = store_path(None)
+        path = _STORES.get(e) or store_path(None)
         if not path.exists():
             return False
         with EpisodeStore(path) as store:
@@ -75,7 +84,7 @@ def install(engine: Any, toplevel: Any = None) -> None:
         from recall.lang import RecallError
         try:
             engine2, domain, situation = situation_from_file(text_arg(a[0]))
-            with EpisodeStore(store_path(None)) as store:
+            with EpisodeStore(_STORES.get(e) or store_path(None)) as store:
                 result, eid = recover_situation(engine2, domain, situation, store)
         except (NoEpisode, RecallError, OSError) as exc:
             fail_with(str(exc))
@@ -88,6 +97,24 @@ def install(engine: Any, toplevel: Any = None) -> None:
     if toplevel is not None and hasattr(toplevel, "add_help"):
         for line in HELP:
             toplevel.add_help(line)
+
+
+def use_store(engine: Any, store: str | None) -> int:
+    """The store named by `store` (--store) or $RECALL_STORE, if either is:
+    the engine's episode predicates read it, and each of its episodes is
+    the frame episode_ID (kb.episodes.episode_frames). Returns how many
+    frames were made (0 when no store is named, or the named one does not
+    exist yet); a store that cannot be read raises StoreError."""
+    if store is None and not os.environ.get("RECALL_STORE"):
+        return 0
+    from recall.kb.episodes import EpisodeStore, store_path
+    from recall.kb.episodes.episode_frames import add_frames
+    path = store_path(store)
+    _STORES[engine] = path
+    if not path.exists():
+        return 0
+    with EpisodeStore(path, readonly=True) as s:
+        return add_frames(engine, s)
 
 
 def _names(engine: Any, episode: Any) -> dict[int, str]:
