@@ -163,3 +163,55 @@ def warn_unstored(label: str, errors: list[str]) -> None:
     """Nothing learned is dropped silently: one warning on stderr per episode lost."""
     for error in errors:
         print(f"{label}: warning: a learned episode could not be stored: {error}", file=sys.stderr)
+
+
+def remote_cell(args: Any) -> Any:
+    """The remote cell of --cell, connected and brought to a fresh start
+    (None without --cell). Everything wrong before the run -- a malformed
+    URL, nothing answering, a server that is not a recall cell, asyncua
+    missing, --fault given to the client -- is a UsageError (exit 2)."""
+    url = getattr(args, "cell", None)
+    if not url:
+        return None
+    from recall.sim.opcua.errors import CellLost, CellUnavailable, require_asyncua
+    if getattr(args, "fault", None):
+        raise UsageError("--fault with --cell: the faults are the cell's secret; give them to "
+                         "`recall cell serve --fault ...`")
+    render = getattr(args, "render", None)
+    if render and render.lower().endswith(".gif"):
+        raise UsageError("--render FILE.gif needs the in-process cell's frames; with --cell, render a .png")
+    security = None
+    files = (args.cell_certificate, args.cell_private_key, args.cell_server_certificate)
+    if any(files) and not all(files):
+        raise UsageError("--cell-certificate, --cell-private-key and --cell-server-certificate go together")
+    try:
+        require_asyncua()
+        from recall.sim.opcua.client import ClientSecurity, OpcUaCell, check_url
+        check_url(url)
+        if all(files):
+            security = ClientSecurity(*(Path(f) for f in files))
+        cell = OpcUaCell(url, args.cell_timeout, security)
+    except CellUnavailable as e:
+        raise UsageError(str(e)) from None
+    except CellLost as e:
+        raise UsageError(e.message()) from None
+    try:
+        return cell.home()
+    except CellLost as e:
+        cell.close()
+        raise UsageError(e.message()) from None
+
+
+def close_cell(cell: Any) -> None:
+    """Close a remote cell's link (an in-process cell has none)."""
+    close = getattr(cell, "close", None)
+    if close is not None:
+        close()
+
+
+def cell_lost(label: str, lost: Any, store: bool = True) -> int:
+    """Say that the remote cell was lost, and what that left; its exit code."""
+    from .exitcodes import CELL_LOST
+    left = " (the episode store holds only the episodes learned complete before it)" if store else ""
+    print(f"{label}: {lost.message()}; the run was stopped there{left}", file=sys.stderr)
+    return CELL_LOST

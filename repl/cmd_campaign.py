@@ -40,6 +40,8 @@ EXIT_CODES = exitcodes.ExitCodes(
     (exitcodes.USAGE, "bad input: nothing run; or the memory budget reached (--memory): the products done so far "
                       "are reported first"),
     (exitcodes.NOT_STORED, "every product completed, but a learned episode could not be stored"),
+    (exitcodes.CELL_LOST, "the remote cell (--cell) was lost: the campaign stopped; the products done before are "
+                          "reported"),
 )
 
 
@@ -62,18 +64,40 @@ def register(sub: argparse._SubParsersAction) -> None:
     options.add_kb(p)
     options.add_order(p)
     options.add_heuristic(p)
+    options.add_cell(p)
     options.add_memory(p)
     options.add_json(p)
     p.set_defaults(func=run)
 
 
 def run(args: argparse.Namespace) -> int:
+    from .cell_wiring import close_cell
+    remote: list[Any] = []          # the remote cell (--cell), closed whatever happens
+    try:
+        return _run_campaign(args, remote)
+    finally:
+        for cell in remote:
+            close_cell(cell)
+
+
+def _run_campaign(args: argparse.Namespace, remote: list[Any]) -> int:
     from recall.kb.episodes import EpisodeStore, StoreError
     from recall.kb.supervision import CampaignError, SupervisedCampaign, parse_kinds
     from recall.lang import RecallError, writeq
     from recall.lang.memory import out_of_memory
+    from recall.sim.opcua.errors import CellLost
 
-    from .cell_wiring import CellWiring, demonstrator_for, fired, plan_names, store_location, unstored, warn_unstored
+    from .cell_wiring import (
+        CellWiring,
+        cell_lost,
+        demonstrator_for,
+        fired,
+        plan_names,
+        remote_cell,
+        store_location,
+        unstored,
+        warn_unstored,
+    )
     from .output_paths import writable
 
     quiet = getattr(args, "quiet", False)
@@ -94,6 +118,10 @@ def run(args: argparse.Namespace) -> int:
         operator = demonstrator_for(args.operator, False)
         wiring = CellWiring(args.kb)
         problem = wiring.problem(args.problem)
+        remote += [c for c in [remote_cell(args)] if c is not None]
+        if remote and not remote[0].simulated:
+            raise UsageError(f"--cell {args.cell}: the cell has no Simulation object, so it cannot be given each "
+                             f"product's faults: a campaign needs a simulated cell (recall cell serve)")
         if store_path is None:      # made once the input is known good: named in the report and --json
             store_path = Path(tempfile.mkdtemp(prefix="recall-campaign-")) / "episodes.sqlite"
     except (UsageError, CampaignError, RecallError, OSError, MemoryError) as e:
@@ -101,7 +129,10 @@ def run(args: argparse.Namespace) -> int:
         return exitcodes.USAGE
 
     def make_cell(specs: list[str], seed: int, plan: list[Any]) -> Any:
-        return wiring.cell(wiring.faults(specs, problem, plan_names([writeq(op) for op in plan])), seed)
+        faults = wiring.faults(specs, problem, plan_names([writeq(op) for op in plan]))
+        if remote:              # checked here against the plan, then given to the cell for its next Reset
+            return remote[0].configure(specs, seed)
+        return wiring.cell(faults, seed)
 
     try:
         with EpisodeStore(store_path) as store:
@@ -112,6 +143,9 @@ def run(args: argparse.Namespace) -> int:
                 report = _run(camp, args, quiet)
             except KeyboardInterrupt as exc:
                 return interrupted(camp, args, store_path, exc)
+            except CellLost as exc:
+                lost_report(camp, args, store_path, exc)
+                return cell_lost("recall campaign", exc)
             except Exception as exc:
                 if not out_of_memory(exc):
                     raise
@@ -165,6 +199,22 @@ def interrupted(camp: Any, args: argparse.Namespace, store_path: Path, exc: Base
     print(f"recall campaign: {said} after {done} of {args.products} products; the episodes learned "
           f"are in {store_path}", file=sys.stderr)
     return exitcodes.TERMINATED if signum == signal.SIGTERM else exitcodes.INTERRUPTED
+
+
+def lost_report(camp: Any, args: argparse.Namespace, store_path: Path, lost: Any) -> None:
+    """The remote cell lost: the products finished before it, reported as a
+    whole campaign's (--json: with "cell_lost", what was running)."""
+    report = getattr(camp, "report", None)
+    if report is None:
+        return
+    from .cell_wiring import unstored
+    failed = unstored(report.failures())
+    data = {**report.to_json(), "episodes_not_stored": len(failed), "store_error": (failed or [None])[0],
+            "store": str(store_path), "interrupted": False, "cell_lost": lost.to_json()}
+    if args.json:
+        print(json.dumps(data))
+    elif not getattr(args, "quiet", False) and report.products:
+        print_report(data, None, store_path)
 
 
 def _run(camp: Any, args: argparse.Namespace, quiet: bool) -> Any:

@@ -41,7 +41,8 @@ diagnosis (the ground term as text, or null) with diagnosis_detail.
 EXIT_CODES = exitcodes.ExitCodes(
     (exitcodes.OK, "every operation completed (and, with --diagnose, no failure was seen)"),
     (exitcodes.FAILED, "the run stopped, or --diagnose saw a failure, or (no --plan) the planner found no plan"),
-    (exitcodes.USAGE, "bad input, found before the run: a plan op, a fault, an output path"),
+    (exitcodes.USAGE, "bad input, found before the run: a plan op, a fault, an output path, the remote cell"),
+    (exitcodes.CELL_LOST, "the remote cell (--cell) was lost during the run"),
 )
 
 
@@ -61,6 +62,7 @@ def register(subparsers: Any) -> None:
                    help="monitor the readings and diagnose the first failure from them")
     p.add_argument("--plot-ft", metavar="FILE.png",
                    help="draw the failed operation's force/torque trace beside the nominal envelope")
+    options.add_cell(p)
     options.add_json(p)
     p.set_defaults(func=run)
 
@@ -150,17 +152,26 @@ def planner_plan(problem: str, engine: Any = None) -> list[str]:
 
 def run(args: argparse.Namespace) -> int:
     from recall.lang import RecallError
+    from recall.sim.opcua.errors import CellLost
+
+    from .cell_wiring import cell_lost, close_cell
+    remote: list[Any] = []          # the remote cell (--cell), closed whatever happens
     try:
-        return _run(args)
+        return _run(args, remote)
     except (UsageError, FaultSpecError, RecallError) as e:
         print(f"recall sim: {e}", file=sys.stderr)
         return 2
     except NoPlan as e:
         print(f"recall sim: {e}", file=sys.stderr)
         return exitcodes.FAILED
+    except CellLost as e:
+        return cell_lost("recall sim", e, store=False)
+    finally:
+        for cell in remote:
+            close_cell(cell)
 
 
-def _run(args: argparse.Namespace) -> int:
+def _run(args: argparse.Namespace, remote: list[Any]) -> int:
     faults = parse_faults(args.fault)
     if args.render:
         writable(args.render, "--render", (".png", ".gif"))
@@ -206,7 +217,9 @@ def _run(args: argparse.Namespace) -> int:
         if f.kind in ("collision", "slip") and f.op > len(items):
             raise UsageError(f"fault {f.spec()!r}: the plan has {len(items)} task operations")
     gif = bool(args.render) and args.render.lower().endswith(".gif")
-    cell = Cell(layout, faults, seed=args.seed, frame_every=0.25 if gif else None)
+    from .cell_wiring import remote_cell
+    remote += [c for c in [remote_cell(args)] if c is not None]
+    cell = remote[0] if remote else Cell(layout, faults, seed=args.seed, frame_every=0.25 if gif else None)
     from . import progress
     result = None
     try:

@@ -39,6 +39,7 @@ EXIT_CODES = exitcodes.ExitCodes(
     (exitcodes.UNRECOVERABLE, "the run was stopped: a failure nothing recovered, or no plan left to the goal"),
     (exitcodes.NO_RECOVERY, "no recovery exists (a part or resource it needs is missing)"),
     (exitcodes.NOT_STORED, "the product completed, but a learned episode could not be stored"),
+    (exitcodes.CELL_LOST, "the remote cell (--cell) was lost during the run: the product stopped there"),
 )
 
 
@@ -58,6 +59,7 @@ def register(sub: argparse._SubParsersAction) -> None:
     p.add_argument("--envelope", metavar="FILE.kb",
                    help="the F/T envelope file the monitor checks readings against (default: the shipped one), "
                         "read as data: ft_envelope/5 facts only")
+    options.add_cell(p)
     options.add_memory(p)
     options.add_json(p)
     p.set_defaults(func=run)
@@ -85,14 +87,29 @@ def read_plan(path: str, whole: bool = True) -> Any:
 
 
 def run(args: argparse.Namespace) -> int:
+    from .cell_wiring import close_cell
+    if not options.apply_memory(args):
+        return exitcodes.USAGE
+    remote: list[Any] = []          # the remote cell (--cell), closed whatever happens
+    try:
+        return _run(args, remote)
+    finally:
+        for cell in remote:
+            close_cell(cell)
+
+
+def _run(args: argparse.Namespace, remote: list[Any]) -> int:
     from recall.kb.episodes import EpisodeStore, StoreError
     from recall.kb.supervision import Supervisor, SupervisorError
     from recall.lang import RecallError
+    from recall.sim.opcua.errors import CellLost
 
     from .cell_wiring import (
         CellWiring,
+        cell_lost,
         demonstrator_for,
         plan_names,
+        remote_cell,
         score_truth,
         store_location,
         unstored,
@@ -102,8 +119,6 @@ def run(args: argparse.Namespace) -> int:
     from .supervise_view import SuperviseView
 
     quiet = getattr(args, "quiet", False)
-    if not options.apply_memory(args):
-        return exitcodes.USAGE
     try:
         if args.render:
             writable(args.render, "--render", (".gif", ".png"))
@@ -117,7 +132,8 @@ def run(args: argparse.Namespace) -> int:
         if getattr(operator, "name", "") == "ask" and args.json:
             raise UsageError("--operator ask needs the terminal: not with --json")
         gif = bool(args.render) and args.render.lower().endswith(".gif")
-        cell = wiring.cell(faults, args.seed, frames=gif)
+        remote += [c for c in [remote_cell(args)] if c is not None]
+        cell = remote[0] if remote else wiring.cell(faults, args.seed, frames=gif)
         view = SuperviseView(live=getattr(operator, "name", "") != "ask", quiet=quiet or args.json)
         monitor, diagnoser = diagnosis_for(wiring.engine, args.model, args.envelope)
         sup = Supervisor(cell, engine=wiring.engine, demonstrator=operator, problem=args.problem, progress=view,
@@ -126,6 +142,8 @@ def run(args: argparse.Namespace) -> int:
     except (UsageError, SupervisorError, RecallError, OSError, MemoryError) as e:
         print(f"recall supervise: {options.error_text(e)}", file=sys.stderr)
         return exitcodes.USAGE
+    except CellLost as e:                    # the remote cell went away while the supervisor set up
+        return cell_lost("recall supervise", e)
     try:
         with EpisodeStore(store_path) as store:
             sup.store = store
@@ -134,16 +152,20 @@ def run(args: argparse.Namespace) -> int:
                 result = sup.run(ops)
             finally:
                 view.stop()
+        score_truth(cell, result)
+        if args.render:
+            from recall.sim.render import save_gif, save_png
+            if gif:
+                save_gif(cell.frames + [cell.snapshot()], args.render)
+            else:
+                save_png(cell.snapshot(), args.render)
     except StoreError as e:
         print(f"recall supervise: {e}", file=sys.stderr)
         return exitcodes.USAGE
-    score_truth(cell, result)
-    if args.render:
-        from recall.sim.render import save_gif, save_png
-        if gif:
-            save_gif(cell.frames + [cell.snapshot()], args.render)
-        else:
-            save_png(cell.snapshot(), args.render)
+    except CellLost as e:
+        if args.json:
+            print(json.dumps(lost_report(sup, e)))
+        return cell_lost("recall supervise", e)
     lost = unstored(result.failures)
     if args.json:
         print(json.dumps({**result.to_json(), "episode_stored": not lost, "store_error": (lost or [None])[0]}))
@@ -152,6 +174,13 @@ def run(args: argparse.Namespace) -> int:
     warn_unstored("recall supervise", lost)
     code = exit_code(result)
     return exitcodes.NOT_STORED if lost and code == exitcodes.OK else code
+
+
+def lost_report(sup: Any, lost: Any) -> dict[str, Any]:
+    """--json when the remote cell was lost: what the run had done, and where it stopped."""
+    return {"problem": sup.problem, "completed": False, "ops_executed": sup.dispatch.ops_executed,
+            "failures": [f.to_json() for f in sup.failures], "stopped": lost.message(),
+            "cell_lost": lost.to_json()}
 
 
 def diagnosis_for(engine: Any, model: str | None, envelope: str | None) -> tuple[Any, Any]:

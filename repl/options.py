@@ -36,6 +36,14 @@ HEURISTIC_HELP = ("the searches' estimate: kb (the kb's admissible estimate, the
                   "cost, optimal)")
 HEURISTICS = ("kb", "ff", "add", "blind")      # kb.planning.heuristics.HEURISTICS (the test checks they agree)
 MODEL_HELP = "the diagnosis model file (default: the shipped one), read as data: its facts and node frames only"
+CELL_HELP = ("drive a remote cell over OPC UA instead of the in-process one, e.g. opc.tcp://127.0.0.1:4840 "
+             "(`recall cell serve`, or a controller serving docs/cell.md's address space; needs "
+             "pip install 'recall[opcua]'); its faults and seed are the server's")
+CELL_TIMEOUT_HELP = "seconds to wait for the remote cell's answer to one call before the cell is lost (default 10)"
+CELL_CERTIFICATE_HELP = "with --cell: this client's certificate (PEM or DER), for Basic256Sha256 Sign&Encrypt"
+CELL_PRIVATE_KEY_HELP = "with --cell: this client's private key (PEM), for Basic256Sha256 Sign&Encrypt"
+CELL_SERVER_CERTIFICATE_HELP = ("with --cell: the certificate the server must present (pinned: any other is "
+                                "refused); needed with --cell-certificate")
 MEMORY_HELP = "memory budget, e.g. 512M or 4G (default {}: a quarter of the machine, at most 1.5 GiB; 0 = none)"
 
 # Each shared option and the help texts it may have (--store two: the
@@ -45,6 +53,8 @@ SHARED_HELP: dict[str, tuple[str, ...]] = {
     "--store": (STORE_HELP, TEMPORARY_STORE_HELP), "--seed": (SEED_HELP,), "--fault": (FAULT_HELP,),
     "situation": (SITUATION_HELP,), "--id": (SITUATION_ID_HELP,), "--json": (JSON_HELP,),
     "--order": (ORDER_HELP,), "--heuristic": (HEURISTIC_HELP,), "--model": (MODEL_HELP,),
+    "--cell": (CELL_HELP,), "--cell-timeout": (CELL_TIMEOUT_HELP,), "--cell-certificate": (CELL_CERTIFICATE_HELP,),
+    "--cell-private-key": (CELL_PRIVATE_KEY_HELP,), "--cell-server-certificate": (CELL_SERVER_CERTIFICATE_HELP,),
 }
 
 
@@ -127,6 +137,26 @@ def add_heuristic(p: argparse.ArgumentParser) -> None:
 def add_model(p: argparse.ArgumentParser) -> None:
     """The diagnosis model a command diagnoses with (supervise) or scores (diagnose eval)."""
     p.add_argument("--model", metavar="FILE.kb", help=MODEL_HELP)
+
+
+def add_cell(p: argparse.ArgumentParser) -> None:
+    """A remote cell (repl/cell_wiring.remote_cell connects to it)."""
+    p.add_argument("--cell", metavar="URL", help=CELL_HELP)
+    p.add_argument("--cell-timeout", metavar="SECONDS", type=positive_seconds, default=10.0, help=CELL_TIMEOUT_HELP)
+    p.add_argument("--cell-certificate", metavar="FILE", help=CELL_CERTIFICATE_HELP)
+    p.add_argument("--cell-private-key", metavar="FILE", help=CELL_PRIVATE_KEY_HELP)
+    p.add_argument("--cell-server-certificate", metavar="FILE", help=CELL_SERVER_CERTIFICATE_HELP)
+
+
+def positive_seconds(text: str) -> float:
+    """An argparse type: a finite number of seconds above 0."""
+    try:
+        value = float(text)
+    except ValueError:
+        raise argparse.ArgumentTypeError(f"not a number of seconds: {text!r}") from None
+    if not 0 < value < 1e6:
+        raise argparse.ArgumentTypeError(f"must be above 0 (and below 1e6), not {text}")
+    return value
 
 
 def add_json(p: argparse.ArgumentParser) -> None:

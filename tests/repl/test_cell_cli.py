@@ -1,0 +1,234 @@
+"""`recall cell serve` and `--cell` (issue 25), as a user runs them: a
+supervised product over OPC UA gives the in-process report, a campaign the
+same learning curve; a killed or frozen server is exit 7 ("cell lost")
+naming the task operation, with the store intact; bad input is exit 2 with
+a message and no traceback."""
+from __future__ import annotations
+
+import json
+import os
+import re
+import signal
+import socket
+import sqlite3
+import subprocess
+import sys
+import time
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("asyncua")
+
+CELL_LOST = 7
+FAULTS = ["--fault", "defective:peg_o3@self", "--fault", "collision:op=12"]
+TIMES = ("wall_seconds", "physics_seconds", "recovery_seconds", "planning_seconds", "supervisor_overhead",
+         "recovery_seconds_by", "planning_seconds_by", "store")
+
+
+def recall(*args: str, timeout: float = 600) -> subprocess.CompletedProcess:
+    env = dict(os.environ, NO_COLOR="1")
+    return subprocess.run([sys.executable, "-m", "recall", *args], capture_output=True, text=True, env=env,
+                          timeout=timeout)
+
+
+class Serve:
+    """`recall cell serve --port 0 ARGS` in a subprocess; `url` from its first line."""
+
+    def __init__(self, *args: str) -> None:
+        self.p = subprocess.Popen([sys.executable, "-m", "recall", "cell", "serve", "--port", "0", *args],
+                                  stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+        line = self.p.stdout.readline()
+        assert "serving" in line, line + self.p.stderr.read()
+        self.url = line.split(" at ", 1)[1].split()[0]
+
+    def stop(self) -> tuple[int, str]:
+        if self.p.stderr.closed:
+            return self.p.returncode, ""
+        if self.p.poll() is None:
+            self.p.send_signal(signal.SIGINT)
+        try:
+            self.p.wait(20)
+        except subprocess.TimeoutExpired:
+            self.p.kill()
+            self.p.wait()
+        err = self.p.stderr.read()
+        self.p.stdout.close()
+        self.p.stderr.close()
+        return self.p.returncode, err
+
+
+@pytest.fixture
+def serve():
+    started: list[Serve] = []
+
+    def start(*args: str) -> Serve:
+        started.append(Serve(*args))
+        return started[-1]
+    yield start
+    for s in started:
+        if s.p.poll() is None:
+            os.kill(s.p.pid, signal.SIGCONT)
+        s.stop()
+
+
+def timeless(d):
+    if isinstance(d, dict):
+        return {k: timeless(v) for k, v in d.items() if k not in TIMES}
+    if isinstance(d, list):
+        return [timeless(x) for x in d]
+    return d
+
+
+def episodes(store: Path) -> list[tuple]:
+    """The stored episodes, their variables numbered by first appearance."""
+    def canonical(term: str) -> str:
+        names: dict[str, str] = {}
+        return re.sub(r"\b_\d+", lambda m: names.setdefault(m.group(0), f"_V{len(names)}"), term)
+    with sqlite3.connect(store) as c:
+        rows = c.execute("SELECT fop_name, fdg_name, term FROM episodes ORDER BY id").fetchall()
+    return [(f, d, canonical(t)) for f, d, t in rows]
+
+
+def test_a_supervised_product_over_opcua_gives_the_in_process_report(serve, tmp_path):
+    s = serve("--seed", "2", *FAULTS)
+    common = ("supervise", "--seed", "2", "--operator", "planner", "--json")
+    here = recall(*common, *FAULTS, "--store", str(tmp_path / "a.sqlite"))
+    there = recall(*common, "--cell", s.url, "--store", str(tmp_path / "b.sqlite"))
+    assert here.returncode == there.returncode == 0, there.stderr
+    a, b = json.loads(here.stdout), json.loads(there.stdout)
+    assert len(a["failures"]) == 2 and all(f["truth"] for f in a["failures"])   # the faults acted and were scored
+    assert timeless(a) == timeless(b)
+    assert episodes(tmp_path / "a.sqlite") == episodes(tmp_path / "b.sqlite") != []
+    again = recall(*common, "--cell", s.url, "--store", str(tmp_path / "c.sqlite"))   # Reset: the same cell again
+    assert timeless(json.loads(again.stdout)) == timeless(a)
+    code, err = s.stop()
+    assert code == 0 and "Traceback" not in err
+
+
+def test_a_campaign_over_opcua_has_the_in_process_learning_curve(serve):
+    s = serve()
+    common = ("campaign", "--products", "3", "--seed", "4", "--json")
+    here, there = recall(*common), recall(*common, "--cell", s.url)
+    assert here.returncode == there.returncode == 0, there.stderr
+    a, b = json.loads(here.stdout), json.loads(there.stdout)
+    assert b["crashes"] == 0 and b["completed"] == 3
+    assert timeless(a) == timeless(b)
+
+
+def wait_for_task(url: str, at_least: int, timeout: float = 60) -> None:
+    """Until the served cell's TaskIndex reaches `at_least` (a third party watching)."""
+    from asyncua import ua
+    from asyncua.sync import Client
+    with Client(url) as c:
+        idx = c.get_namespace_index("urn:recall:cell")
+        node = c.get_node(ua.NodeId("Cell.TaskIndex", idx))
+        end = time.monotonic() + timeout
+        while node.read_value() < at_least:
+            assert time.monotonic() < end, "the supervisor never got there"
+            time.sleep(0.01)
+
+
+@pytest.mark.parametrize("how", ["kill", "freeze"])
+def test_a_server_killed_or_frozen_mid_product_is_cell_lost(serve, tmp_path, how):
+    s = serve("--seed", "2", *FAULTS)
+    store = tmp_path / "store.sqlite"
+    sup = subprocess.Popen([sys.executable, "-m", "recall", "supervise", "--seed", "2", "--operator", "planner",
+                            "--json", "--cell", s.url, "--cell-timeout", "1", "--store", str(store)],
+                           stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    wait_for_task(s.url, 20)
+    t0 = time.monotonic()
+    os.kill(s.p.pid, signal.SIGKILL if how == "kill" else signal.SIGSTOP)
+    out, err = sup.communicate(timeout=60)
+    assert time.monotonic() - t0 < 8
+    assert sup.returncode == CELL_LOST, err
+    assert "Traceback" not in err and "cell lost: " + s.url in err
+    assert ("no answer within 1 s" if how == "freeze" else "the link failed") in err
+    report = json.loads(out)
+    assert report["completed"] is False and report["cell_lost"]["task_index"] >= 20
+    assert report["cell_lost"]["task_operation"] in err
+    with sqlite3.connect(store) as c:
+        assert c.execute("PRAGMA integrity_check").fetchone() == ("ok",)
+    # only complete episodes: each learned one is a whole episode/4 term
+    assert all(term.startswith("episode(") for _, _, term in episodes(store))
+
+
+def test_serve_json_names_the_url_first():
+    p = subprocess.Popen([sys.executable, "-m", "recall", "cell", "serve", "--port", "0", "--json", "--seed", "3",
+                          "--fault", "jam:feeder_sp"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    try:
+        first = json.loads(p.stdout.readline())
+    finally:
+        p.send_signal(signal.SIGINT)
+        p.communicate(timeout=20)
+    assert first["url"].startswith("opc.tcp://127.0.0.1:") and first["security"] == "none"
+    assert (first["problem"], first["faults"], first["seed"]) == ("cranfield", 1, 3) and p.returncode == 0
+
+
+def test_serve_on_a_port_in_use_is_exit_2_naming_the_port():
+    with socket.socket() as held:
+        held.bind(("127.0.0.1", 0))
+        held.listen()
+        port = held.getsockname()[1]
+        r = recall("cell", "serve", "--port", str(port), timeout=120)
+    assert r.returncode == 2 and f"port {port}" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_serving_beyond_loopback_needs_security_or_insecure():
+    r = recall("cell", "serve", "--host", "0.0.0.0", "--port", "0")
+    assert r.returncode == 2 and "refusing to serve 0.0.0.0 without security" in r.stderr
+    s = Serve("--host", "0.0.0.0", "--insecure")
+    code, err = s.stop()
+    assert code == 0 and "WITHOUT security (--insecure)" in err
+
+
+@pytest.mark.parametrize("args, says", [
+    (("--cell", "opc.tcp//nowhere"), "not an OPC UA URL"),
+    (("--cell", "opc.tcp://127.0.0.1:1"), "cannot connect"),
+    (("--cell", "opc.tcp://127.0.0.1:1", "--fault", "jam:feeder_sp"), "the faults are the cell's secret"),
+    (("--cell", "opc.tcp://127.0.0.1:1", "--render", "x.gif"), "needs the in-process cell's frames"),
+    (("--cell", "opc.tcp://127.0.0.1:1", "--cell-timeout", "0"), "must be above 0"),
+])
+def test_bad_cell_options_are_exit_2_with_a_message(args, says):
+    r = recall("supervise", "--operator", "none", *args)
+    assert r.returncode == 2 and says in r.stderr and "Traceback" not in r.stderr
+
+
+NO_ASYNCUA = "import sys; sys.modules['asyncua'] = None; from recall.repl.cli import main; sys.exit(main(sys.argv[1:]))"
+
+
+@pytest.mark.parametrize("args", [("supervise", "--cell", "opc.tcp://127.0.0.1:4840"),
+                                  ("sim", "--cell", "opc.tcp://127.0.0.1:4840"), ("cell", "serve")])
+def test_without_asyncua_the_message_says_what_to_install(args):
+    r = subprocess.run([sys.executable, "-c", NO_ASYNCUA, *args], capture_output=True, text=True, timeout=120)
+    assert r.returncode == 2 and "pip install 'recall[opcua]'" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_the_in_process_commands_do_not_need_asyncua():
+    r = subprocess.run([sys.executable, "-c", NO_ASYNCUA, "sim", "--json"], capture_output=True, text=True,
+                       timeout=120)
+    assert r.returncode == 0, r.stderr
+
+
+def test_a_server_that_is_not_a_recall_cell_is_exit_2():
+    from asyncua.sync import Server
+    s = Server()
+    with socket.socket() as probe:
+        probe.bind(("127.0.0.1", 0))
+        port = probe.getsockname()[1]
+    s.set_endpoint(f"opc.tcp://127.0.0.1:{port}/")
+    s.start()
+    try:
+        r = recall("sim", "--cell", f"opc.tcp://127.0.0.1:{port}")
+    finally:
+        s.stop()
+    assert r.returncode == 2 and "not a recall cell" in r.stderr and "Traceback" not in r.stderr
+
+
+def test_every_new_command_has_help():
+    for args in (("cell", "--help"), ("cell", "serve", "--help")):
+        r = recall(*args)
+        assert r.returncode == 0 and "OPC UA" in r.stdout
+    r = recall("cell", "serve", "--help")
+    assert all(w in r.stdout for w in ("--host", "--port", "--certificate", "--private-key", "--insecure",
+                                        "--trust", "exit codes:"))
