@@ -100,9 +100,9 @@ def _reading(args: argparse.Namespace, missing_ok: bool) -> Any:
 
 
 def _summary(engine: Any, stored: Any) -> dict[str, Any]:
-    from recall.kb.episodes.episode_frames import slots, texts, utc
-    fop, fdg = texts(stored)
-    values = dict(slots(engine, stored))
+    from recall.kb.episodes import frame_slots, key_texts, utc
+    fop, fdg = key_texts(stored)
+    values = dict(frame_slots(engine, stored))
     cls = values.get("diagnosis_class")
     return {"id": stored.id, "failed_operation": fop, "diagnosis": fdg,
             "diagnosis_class": cls.name if cls is not None else None,
@@ -157,14 +157,13 @@ def run_show(args: argparse.Namespace) -> int:
     stored = _one(args)
     engine = _engine(args.kb)
     if args.json:
-        from recall.kb.episodes import episode_from_stored, skeleton_json
-        from recall.kb.episodes.episode_frames import variable_names
+        from recall.kb.episodes import episode_from_stored, names_of, skeleton_json
         out = _summary(engine, stored)
         out["skeleton"] = skeleton_json(episode_from_stored(stored.fop, stored.fdg, stored.skeleton, stored.details),
-                                        variable_names(stored))
+                                        names_of(stored))
         print(json.dumps(out, indent=2))
     else:
-        from recall.kb.episodes.episode_frames import frame_text
+        from recall.kb.episodes import frame_text
         print(frame_text(engine, stored))
     return exitcodes.OK
 
@@ -185,7 +184,7 @@ def run_forget(args: argparse.Namespace) -> int:
 
 
 def run_export(args: argparse.Namespace) -> int:
-    from recall.kb.episodes.exchange import export_text, write_file
+    from recall.kb.episodes import export_text, write_export
     if args.file == "-" and args.json:
         raise _Refused("--json with FILE '-': the export itself is standard output")
     store = _reading(args, missing_ok=False)
@@ -198,7 +197,7 @@ def run_export(args: argparse.Namespace) -> int:
     if args.file == "-":
         sys.stdout.write(text)
         return exitcodes.OK
-    write_file(args.file, text)
+    write_export(args.file, text)
     if args.json:
         print(json.dumps({"file": args.file, "episodes": len(episodes), "store": origin}))
     else:
@@ -207,8 +206,7 @@ def run_export(args: argparse.Namespace) -> int:
 
 
 def run_import(args: argparse.Namespace) -> int:
-    from recall.kb.episodes import EpisodeStore, episode_engine, store_path
-    from recall.kb.episodes.exchange import read_export
+    from recall.kb.episodes import EpisodeStore, episode_engine, read_export, store_path
     from recall.kb.planning import domain_for
     from recall.kb.supervision import supervisor_engine
     path = store_path(args.store)

@@ -107,8 +107,7 @@ def use_store(engine: Any, store: str | None) -> int:
     exist yet); a store that cannot be read raises StoreError."""
     if store is None and not os.environ.get("RECALL_STORE"):
         return 0
-    from recall.kb.episodes import EpisodeStore, store_path
-    from recall.kb.episodes.episode_frames import add_frames
+    from recall.kb.episodes import EpisodeStore, add_frames, store_path
     path = store_path(store)
     _STORES[engine] = path
     if not path.exists():

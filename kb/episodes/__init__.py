@@ -7,8 +7,12 @@ skeleton.
   learning        a demonstration -> a generalized, abstracted, clustered episode
   generalize      explanation-based generalization (section 3.2)
   clustering      logarithmic clustering of repeated patterns (section 3.4)
-  store           the persistent episode store (SQLite)
+  store           the persistent episode store (SQLite), its records, merging and retirement
+  memory          how two episodes relate: the same up to renaming, one subsumes the other
   store_faults    why a store file cannot be used, in words
+  failure_classes the failure taxonomy (kb/failure_taxonomy.kb) as retrieval reads it
+  episode_frames  stored episodes as the frames episode_ID
+  exchange        episodes exported as .kb facts and imported back as data
   demonstrations  scripted recovery demonstrations (kb data)
   recovery        the skeleton-guided search and the complete search (section 4)
   from_run        a situation from a supervised run, to learn from
@@ -22,6 +26,9 @@ from recall.kb import wing_door
 
 if TYPE_CHECKING:
     from recall.kb.episodes.demonstrations import DemonstrationBook, DemonstrationFileError, shipped_files
+    from recall.kb.episodes.episode_frames import add_frames, frame_slots, frame_text, key_texts, names_of, utc
+    from recall.kb.episodes.exchange import EpisodeImportError, export_text, read_export, write_export
+    from recall.kb.episodes.failure_classes import taxonomy_candidates
     from recall.kb.episodes.generalize import DemonstrationError
     from recall.kb.episodes.learning import (
         EPISODE_KB,
@@ -37,6 +44,7 @@ if TYPE_CHECKING:
         NoEpisode,
         episode_engine,
         learn_and_store,
+        learn_into,
         recover_situation,
         retrieve,
         situation_from_file,
@@ -82,6 +90,18 @@ _ENTRIES = {
     "plan_recovery": "recovery",
     "DEFAULT_ORDER": "recovery",
     "ORDERS": "recovery",
+    "add_frames": "episode_frames",
+    "frame_slots": "episode_frames",
+    "frame_text": "episode_frames",
+    "key_texts": "episode_frames",
+    "names_of": "episode_frames",
+    "utc": "episode_frames",
+    "EpisodeImportError": "exchange",
+    "export_text": "exchange",
+    "read_export": "exchange",
+    "write_export": "exchange",
+    "taxonomy_candidates": "failure_classes",
+    "learn_into": "service",
     "NoEpisode": "service",
     "episode_engine": "service",
     "learn_and_store": "service",
@@ -92,6 +112,18 @@ _ENTRIES = {
     "stored_episodes": "service",
 }
 __all__ = [
+    "EpisodeImportError",
+    "add_frames",
+    "export_text",
+    "frame_slots",
+    "frame_text",
+    "key_texts",
+    "learn_into",
+    "names_of",
+    "read_export",
+    "taxonomy_candidates",
+    "utc",
+    "write_export",
     "DEFAULT_ORDER",
     "ORDERS",
     "DemonstrationBook",

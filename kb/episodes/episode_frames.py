@@ -38,7 +38,7 @@ def frame_name(eid: int) -> str:
     return f"episode_{eid}"
 
 
-def variable_names(stored: StoredEpisode) -> dict[int, str]:
+def names_of(stored: StoredEpisode) -> dict[int, str]:
     """id(variable) -> A, B, ..., Z, A1, ... in order of first appearance."""
     whole = Struct("e", (stored.fop, stored.fdg, stored.skeleton, stored.details))
     names: dict[int, str] = {}
@@ -52,7 +52,7 @@ def utc(t: float | None) -> str:
     return "never" if t is None else time.strftime("%Y-%m-%dT%H:%M:%SZ", time.gmtime(t))
 
 
-def slots(engine: Engine | None, stored: StoredEpisode) -> list[tuple[str, Any]]:
+def frame_slots(engine: Engine | None, stored: StoredEpisode) -> list[tuple[str, Any]]:
     """The slots of the episode's frame, in the order shown."""
     r = stored.record
     leaf = taxonomy(engine).leaf(stored.fdg) if engine is not None else None
@@ -75,11 +75,11 @@ def add_frame(engine: Engine, stored: StoredEpisode) -> str:
     fs = frame_store(engine)
     name = frame_name(stored.id)
     fs.delete_frame(name)
-    by_id = variable_names(stored)
+    by_id = names_of(stored)
     whole = Struct("e", (stored.fop, stored.fdg, stored.skeleton, stored.details))
     names: dict[str, Var] = {by_id[id(v)]: v for v in variables_of(whole)}
     fs.new_frame(name)
-    for slot, value in slots(engine, stored):
+    for slot, value in frame_slots(engine, stored):
         fs.new_slot(name, slot, value, names)
     return name
 
@@ -98,7 +98,7 @@ def frame_text(engine: Engine, stored: StoredEpisode) -> str:
     return frame_store(engine).show(add_frame(engine, stored))
 
 
-def texts(stored: StoredEpisode) -> tuple[str, str]:
+def key_texts(stored: StoredEpisode) -> tuple[str, str]:
     """The failed operation and the diagnosis as text, named as in the frame."""
-    w = Writer(True, var_names=variable_names(stored))
+    w = Writer(True, var_names=names_of(stored))
     return w.text(stored.fop), w.text(stored.fdg)

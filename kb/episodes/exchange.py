@@ -28,7 +28,7 @@ from pathlib import Path
 from typing import Any
 
 from recall.kb.episodes.clustering import skeleton_from_term
-from recall.kb.episodes.episode_frames import variable_names
+from recall.kb.episodes.episode_frames import names_of
 from recall.kb.episodes.learning import episode_from_stored
 from recall.kb.episodes.recovery import unknown_classes
 from recall.kb.episodes.store import Record, StoredEpisode
@@ -63,7 +63,7 @@ def export_fact(stored: StoredEpisode) -> str:
     fact = Struct("stored_episode", (stored.id, Struct("failure_recovery_episode",
                                                        (stored.fop, stored.fdg, stored.skeleton)),
                                      stored.details, record))
-    return Writer(True, var_names=variable_names(stored)).text(fact) + "."
+    return Writer(True, var_names=names_of(stored)).text(fact) + "."
 
 
 def export_text(episodes: list[StoredEpisode], origin: str) -> str:
@@ -73,7 +73,7 @@ def export_text(episodes: list[StoredEpisode], origin: str) -> str:
     return "\n".join(lines) + "\n"
 
 
-def write_file(path: str, text: str) -> None:
+def write_export(path: str, text: str) -> None:
     """Write `text` to `path` whole or not at all (a temporary file renamed)."""
     target = Path(path)
     fd, tmp = tempfile.mkstemp(prefix=f".{target.name}.", dir=target.parent if str(target.parent) else ".")

@@ -12,8 +12,7 @@ import pytest
 from hypothesis import HealthCheck, given, settings
 from hypothesis import strategies as st
 
-from recall.kb.episodes import memory
-from recall.kb.episodes.exchange import EpisodeImportError, export_text, read_export
+from recall.kb.episodes import EpisodeImportError, export_text, memory, read_export
 from recall.kb.episodes.store import EpisodeStore, Record
 from recall.lang import read_term
 
