@@ -1,0 +1,56 @@
+"""A secured served cell (Basic256Sha256 Sign&Encrypt): a client with its
+certificate trusted and the server's pinned drives it; no security, a
+server presenting another certificate, an untrusted client are refused."""
+from __future__ import annotations
+
+import datetime
+from pathlib import Path
+
+import pytest
+
+pytest.importorskip("asyncua")
+
+from cryptography import x509
+from cryptography.hazmat.primitives import hashes, serialization
+from cryptography.hazmat.primitives.asymmetric import rsa
+from cryptography.x509.oid import NameOID
+from opcua_support import served
+
+from recall.sim.opcua.client import ClientSecurity, OpcUaCell
+from recall.sim.opcua.errors import CellUnavailable
+from recall.sim.opcua.server import Security
+
+
+def self_signed(d: Path, name: str, uri: str) -> tuple[Path, Path]:
+    key = rsa.generate_private_key(public_exponent=65537, key_size=2048)
+    subject = x509.Name([x509.NameAttribute(NameOID.COMMON_NAME, name)])
+    now = datetime.datetime.now(datetime.UTC)
+    usage = x509.KeyUsage(digital_signature=True, content_commitment=True, key_encipherment=True,
+                          data_encipherment=True, key_agreement=False, key_cert_sign=False, crl_sign=False,
+                          encipher_only=False, decipher_only=False)
+    cert = (x509.CertificateBuilder().subject_name(subject).issuer_name(subject).public_key(key.public_key())
+            .serial_number(x509.random_serial_number()).not_valid_before(now - datetime.timedelta(days=1))
+            .not_valid_after(now + datetime.timedelta(days=30))
+            .add_extension(x509.SubjectAlternativeName([x509.UniformResourceIdentifier(uri),
+                                                        x509.DNSName("localhost")]), False)
+            .add_extension(x509.BasicConstraints(ca=False, path_length=None), True)
+            .add_extension(usage, True)
+            .sign(key, hashes.SHA256()))
+    (d / f"{name}.der").write_bytes(cert.public_bytes(serialization.Encoding.DER))
+    (d / f"{name}.pem").write_bytes(key.private_bytes(serialization.Encoding.PEM,
+                                                      serialization.PrivateFormat.TraditionalOpenSSL,
+                                                      serialization.NoEncryption()))
+    return d / f"{name}.der", d / f"{name}.pem"
+
+
+def test_a_secured_cell_admits_only_the_trusted_client_of_the_pinned_server(layout, tmp_path):
+    server_cert, server_key = self_signed(tmp_path, "server", "urn:recall:cell:server")
+    client_cert, client_key = self_signed(tmp_path, "client", "urn:freeopcua:client")
+    other_cert, other_key = self_signed(tmp_path, "other", "urn:other")
+    with served(layout, security=Security(server_cert, server_key, [client_cert])) as s:
+        with OpcUaCell(s.url, 5, ClientSecurity(client_cert, client_key, server_cert)) as c:
+            assert c.home().execute(("ascend",)).op == ("ascend",)
+        for security in (None, ClientSecurity(client_cert, client_key, other_cert),
+                         ClientSecurity(other_cert, other_key, server_cert)):
+            with pytest.raises(CellUnavailable, match="cannot connect"):
+                OpcUaCell(s.url, 3, security).close()
