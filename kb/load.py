@@ -40,6 +40,7 @@ DEFAULT_KB = (
     "expansions.kb",    # task operation -> elementary operations
     "operators.kb",     # the 14 task-level operators, fluent/1, static/1
     "op_taxonomy.kb",   # Fig. 6
+    "operation_frames.kb",  # task operations and beliefs as frames, their demon
     "failure_taxonomy.kb",  # the diagnoses as a hierarchy of failure classes (frames)
     "planning.kb",      # cost_estimate/3, equivalent_states/2
     "problems.kb",      # initial_state/2, goal_state/2

@@ -164,8 +164,9 @@ def load_operators(engine: Engine) -> list[Operator]:
     ops: list[Operator] = []
     seen: dict[tuple[str, int], str] = {}
     for name in store.names():
-        if name == OPERATOR_CLASS or OPERATOR_CLASS not in _isa_chain(store, name):
-            continue
+        if name == OPERATOR_CLASS or "instance_of" in store.frames[name].slots or \
+                OPERATOR_CLASS not in _isa_chain(store, name):
+            continue                 # an operation frame (op_1, ...) is an instance, not an operator
         f = store.frames[name]
         for slot in f.slots:
             if slot not in KNOWN_SLOTS:

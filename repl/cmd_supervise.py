@@ -17,9 +17,10 @@ expectation, diagnosis, diagnosis_class, confidence, truth, depth,
 recovered_by (episode | operator | planner | search | none), episode, recovery_plan,
 recovery_seconds, planning_seconds, learned_episode, belief_matches_sensors, message,
 task_index, demonstrated, warnings, store_error, given_up), belief_matches_sensors, wall_seconds,
-physics_seconds, sim_seconds, stopped, replans, episode_stored (false when
-a recovery to be learned could not be stored: exit 6 instead of 0),
-store_error.
+physics_seconds, sim_seconds, stopped, replans, demon_errors (each error a
+demon raised: the run went on; printed once per demon on stderr),
+episode_stored (false when a recovery to be learned could not be stored:
+exit 6 instead of 0), store_error.
 """
 from __future__ import annotations
 
@@ -172,6 +173,7 @@ def _run(args: argparse.Namespace, remote: list[Any]) -> int:
     elif not quiet:
         summary(view, result, args.render)
     warn_unstored("recall supervise", lost)
+    warn_demons("recall supervise", result.demon_errors)
     code = exit_code(result)
     return exitcodes.NOT_STORED if lost and code == exitcodes.OK else code
 
@@ -226,3 +228,15 @@ def summary(view: Any, result: Any, render: str | None) -> None:
         view.print(f"stopped: {result.stopped}")
     if render:
         view.print(f"run rendered to {render}")
+
+
+def warn_demons(command: str, errors: list[str]) -> None:
+    """Each demon that raised, once on stderr, with how often (the run went on)."""
+    seen: dict[str, tuple[str, int]] = {}
+    for msg in errors:
+        key = msg.split(" raised an error")[0].split(", frame ")[0]
+        first, n = seen.get(key, (msg, 0))
+        seen[key] = (first, n + 1)
+    for first, n in seen.values():
+        more = f" (and {n - 1} more times)" if n > 1 else ""
+        print(f"{command}: warning: {first}{more}", file=sys.stderr)

@@ -2,7 +2,7 @@
 and to `recall query`: the episode store, planning and recovery.
 
   failure_recovery_episode(FOp, FDg, Skeleton)   stored episodes, by unification
-  plan(Problem)            print the nominal plan of a problem (A*)
+  plan(Problem)            print the nominal plan of a problem (A*); its operations become frames op_1 ...
   show_episode(Id)         print a stored episode in the layout of Fig. 7
   recover(SituationFile)   plan a recovery with the stored episodes and print it
 
@@ -59,6 +59,10 @@ def install(engine: Any, toplevel: Any = None) -> None:
             e.out.write(f"{i:3d}  {op}\n")
         e.out.write(f"% {result.length} operations, cost {result.cost}, optimal: {result.optimal}; "
                     f"{result.expanded} expanded, {result.seconds:.2f} s\n")
+        if result.solved and result.steps:
+            from recall.kb.supervision import OperationFrames, operator_frames
+            OperationFrames(e, operator_frames(domain)).plan([s.op for s in result.steps])
+            e.out.write(f"% each operation is a frame: op_1 ... op_{len(result.steps)} (show_frame(op_1))\n")
         return result.solved
 
     @engine.det("show_episode", 1)

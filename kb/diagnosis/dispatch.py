@@ -1,7 +1,9 @@
 """Dispatching task operations to the cell, monitored.
 
 A task operation is expanded by the method its operator frame names in
-`get_op_expansion` (kb/expansions.kb), called with the ground operation; each
+`get_op_expansion` (kb/expansions.kb): under the supervisor, through the
+operation's frame, `send(op_K, get_op_expansion, E)` (operation frames,
+kb/operation_frames.kb); elsewhere called with the ground operation; each
 elementary operation goes to the cell, and its reading to the monitor. After
 the last one the believed state is advanced by the operation's effects and
 compared with the presence sensors (belief_sensor/2 of monitoring.kb): a
@@ -52,7 +54,7 @@ class Dispatcher:
     domain: Domain
     monitor: Monitor
     cell: Any
-    state: State
+    initial: State                                 # the believed state to start from
     index: int = 0
     ops_executed: int = 0
     cell_seconds: float = 0.0                      # wall time inside cell.execute
@@ -62,10 +64,26 @@ class Dispatcher:
     # called with (task op, the reading's elementary op, the load, the reading) for each reading
     on_reading: Callable[[Any, tuple, str, Any], None] | None = None
     check_belief: bool = True                      # belief against the presence sensors after each op
+    # the supervisor's: operations as frames (expanded through send/3) and the believed state as frames
+    frames: Any = None                             # kb.supervision.operation_frames.OperationFrames
+    beliefs: Any = None                            # kb.supervision.belief_frames.BeliefFrames
+    failed_frame: str | None = None                # the frame of the operation that failed last
 
     def __post_init__(self) -> None:
         if not self.presence:
             self.presence = self.cell.presence()
+        self._state = self.initial
+
+    @property
+    def state(self) -> State:
+        """The believed state (its frames, when kept, follow every change)."""
+        return self._state
+
+    @state.setter
+    def state(self, state: State) -> None:
+        self._state = state
+        if self.beliefs is not None:
+            self.beliefs.sync(state.facts)
 
     def expansion(self, op: Any) -> list[tuple]:
         """The elementary operations of `op`, from its operator frame's
@@ -90,11 +108,27 @@ class Dispatcher:
         hit = self.expansions[op] = [e if isinstance(e, tuple) else (e,) for e in out]
         return hit
 
-    def run(self, step: Step) -> Dispatched:
+    def framed_expansion(self, frame: str, op: Any) -> list[tuple]:
+        """The elementary operations of an operation frame, by
+        send(Frame, get_op_expansion, E): the method its operator frame names."""
+        found = self.frames.expansion(frame)
+        if found is None:
+            raise DispatchError(f"{writeq(op)}: send({frame}, get_op_expansion, E) gives no expansion")
+        out = [as_tuple(to_python(e)) for e in found]
+        return [e if isinstance(e, tuple) else (e,) for e in out]
+
+    def run(self, step: Step, frame: str | None = None) -> Dispatched:
         """Dispatch one applicable task operation (a Step checked against the
-        believed state) and monitor it."""
+        believed state) and monitor it. With operation frames, `frame` is the
+        plan's frame of it (op_K); without one, a recovery's frame is made."""
         op = step.op
-        elementary = self.expansion(op)
+        if self.frames is None:
+            frame = None
+        elif frame is None:
+            frame = self.frames.recovery(op, self.failed_frame)
+        else:
+            self.frames.bind(frame, op)
+        elementary = self.expansion(op) if frame is None else self.framed_expansion(frame, op)
         self.index += 1
         self.ops_executed += 1
         label = writeq(op)
@@ -102,7 +136,14 @@ class Dispatcher:
         before = self.state
         prev = self.presence
         t_sim = self.cell.t
-        load = self.monitor.load(op, before)
+        load = None
+        if frame is not None:
+            with self.domain.engine.overlay(before):
+                self.frames.set_status(frame, "running")       # the demon of operation_frames.kb sets `load`
+            got = self.frames.value(frame, "load")
+            load = writeq(got) if got is not None else None
+        if load is None:
+            load = self.monitor.load(op, before)
         readings: list[Any] = []
         physics = 0.0
         event = None
@@ -127,6 +168,10 @@ class Dispatcher:
                 event = FailureEvent(op, ("belief",), readings[-1], self.presence, devs, readings)
             else:
                 self.state = after
+        if frame is not None:
+            self.frames.set_status(frame, "failed" if event is not None else "done")
+            if event is not None:
+                self.failed_frame = frame
         return Dispatched(op, self.index, readings, event, self.state, self.cell.t - t_sim, physics)
 
     def belief_matches(self) -> bool:

@@ -5,6 +5,7 @@ and the campaigns of many supervised products.
   supervisor     the loop over one product
   campaign       many faulted products on one store: the learning curve
   demonstrators  who shows a recovery the supervisor cannot find itself
+  operation_frames, belief_frames  the plan's operations and the believed state as frames
 """
 from __future__ import annotations
 
@@ -21,6 +22,7 @@ if TYPE_CHECKING:
         PlannerDemonstrator,
         ScriptedDemonstrator,
     )
+    from recall.kb.supervision.operation_frames import OperationFrames, operator_frames
     from recall.kb.supervision.supervisor import (
         SupervisionResult,
         Supervisor,
@@ -43,18 +45,22 @@ _ENTRIES = {
     "NoDemonstrator": "demonstrators",
     "PlannerDemonstrator": "demonstrators",
     "ScriptedDemonstrator": "demonstrators",
+    "OperationFrames": "operation_frames",
+    "operator_frames": "operation_frames",
 }
 __all__ = [
     "CampaignError",
     "Demonstration",
     "DemonstrationRequest",
     "NoDemonstrator",
+    "OperationFrames",
     "PlannerDemonstrator",
     "ScriptedDemonstrator",
     "SupervisedCampaign",
     "SupervisionResult",
     "Supervisor",
     "SupervisorError",
+    "operator_frames",
     "parse_kinds",
     "relevant_facts",
     "supervisor_engine",

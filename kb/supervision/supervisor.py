@@ -37,6 +37,7 @@ from recall.kb.planning.estimates import fluent_for
 from recall.kb.planning.grounding import FRESH_PREFIX, next_fresh
 from recall.kb.planning.planner import Domain, Step, default_problem, domain_for, parse_op, plan_search, problem_of
 from recall.kb.state import State
+from recall.kb.supervision.belief_frames import BeliefFrames
 from recall.kb.supervision.demonstrators import (
     Demonstration,
     DemonstrationRequest,
@@ -44,6 +45,7 @@ from recall.kb.supervision.demonstrators import (
     NoDemonstrator,
     StepOutcome,
 )
+from recall.kb.supervision.operation_frames import OperationFrames, operator_frames
 from recall.lang import Engine, RecallError, writeq
 from recall.lang.terms import Atom, Struct, Var, deref, resolve, to_list
 
@@ -120,6 +122,7 @@ class SupervisionResult:
     stopped: str | None = None       # why the run stopped short, if it did
     no_recovery: bool = False        # stopped because no recovery exists
     replans: int = 0
+    demon_errors: list[str] = field(default_factory=list)   # demons that raised (the run went on)
 
     @property
     def overhead(self) -> float:
@@ -136,7 +139,8 @@ class SupervisionResult:
                 "failures": [f.to_json() for f in self.failures],
                 "belief_matches_sensors": self.belief_matches_sensors,
                 "wall_seconds": round(self.wall_seconds, 4), "physics_seconds": round(self.physics_seconds, 4),
-                "sim_seconds": round(self.sim_seconds, 4), "stopped": self.stopped, "replans": self.replans}
+                "sim_seconds": round(self.sim_seconds, 4), "stopped": self.stopped, "replans": self.replans,
+                "demon_errors": self.demon_errors}
 
 
 MAINTENANCE_FILE = "maintenance.kb"
@@ -179,7 +183,13 @@ class Supervisor:
         self.vocab = GoalVocabulary.of(self.engine)
         self.first_classes = {writeq(c) for (c,) in facts_of(self.engine, "recovery_runs_first", None)}
         self.init, self.goal = problem_of(self.engine, self.domain, self.problem)
-        self.dispatch = Dispatcher(self.domain, self.monitor, cell, self.init)
+        self.demon_errors: list[str] = []
+        # operations and beliefs as frames (kb/operation_frames.kb): the
+        # dispatcher expands through send/3, demons see every change
+        self.frames = OperationFrames(self.engine, operator_frames(self.domain), self._demon_error)
+        self.dispatch = Dispatcher(self.domain, self.monitor, cell, self.init, frames=self.frames,
+                                   beliefs=BeliefFrames(self.engine, self._demon_error))
+        self.dispatch.state = self.init
         self.failures: list[FailureRecord] = []
         self.belief_ok = True
         self.replans = 0
@@ -295,6 +305,7 @@ class Supervisor:
         sim0 = self.cell.t
         ops = plan if self._prepared is not None and plan is self._prepared[0] else self.nominal_plan(plan)
         ops = list(ops)
+        self.frames.plan(ops)
         self._emit("plan", ops=[writeq(o) for o in ops])
         i = 0
         renames = 0
@@ -317,15 +328,24 @@ class Supervisor:
                                     if why else "no plan from the believed state to the goal")
                     break
                 ops = ops[:i] + rest
+                self.frames.plan(ops, done=i)
                 self._emit("plan", ops=[writeq(o) for o in ops], replanned_at=i)
                 continue
             self._emit("op", index=i + 1, of=len(ops), op=writeq(op), depth=0)
             before = self.dispatch.state
-            done = self.dispatch.run(step)
+            frame = f"op_{i + 1}"
+            done = self.dispatch.run(step, frame)
             if done.event is not None:
                 expected = self.domain.apply(before, step)
-                if not self.recover(done.event, op, done.index, before, expected, 0):
+                recovered = self.recover(done.event, op, done.index, before, expected, 0)
+                rec = next((x for x in self.failures if x.task_index == done.index), None)
+                if rec is not None:
+                    self.frames.note(frame, "failure", Atom(rec.diagnosis))
+                if not recovered:
                     break
+                self.frames.set_status(frame, "recovered")
+                if rec is not None:
+                    self.frames.note(frame, "recovery", Atom(rec.recovered_by))
             i += 1
         mates = self.cell.presence().get("mates", {})
         completed = bool(mates) and all(mates.values()) and self.stopped is None
@@ -333,7 +353,7 @@ class Supervisor:
         wall = time.perf_counter() - t0
         result = SupervisionResult(self.problem, completed, self.dispatch.ops_executed, self.failures,
                                    self.belief_ok, wall, self.dispatch.cell_seconds, self.cell.t - sim0,
-                                   self.stopped, self.no_recovery, self.replans)
+                                   self.stopped, self.no_recovery, self.replans, list(self.demon_errors))
         self._emit("end", completed=completed)
         return result
 
@@ -694,6 +714,10 @@ class Supervisor:
             message = f"episode {eid} retired: its plans failed {RETIRE_AFTER} times in a row"
             rec.warnings.append(message)
             self._emit("warning", record=rec, message=message)
+
+    def _demon_error(self, message: str) -> None:
+        self.demon_errors.append(message)
+        self._emit("demon_error", message=message)
 
     def _emit(self, event: str, **info: Any) -> None:
         if self.progress is not None:
