@@ -26,16 +26,25 @@ class UsageError(RecallError):
     """Bad arguments, found before anything runs."""
 
 
-def store_location(arg: str | None) -> Path:
-    """The episode store's path (--store, $RECALL_STORE, the per-user one),
-    checked before anything is opened: not empty, not a device, FIFO or
-    socket, not the command's own stdout; an existing file must be a store,
-    a new one must be creatable."""
-    from recall.kb.episodes import StoreError, not_a_store_file, store_path
+def store_location(arg: str | None) -> Any:
+    """The episode store's location (--store, $RECALL_STORE, the per-user
+    one), checked before anything is opened. A path: not empty, not a
+    device, FIFO or socket, not the command's own stdout; an existing file
+    must be a store, a new one must be creatable. A postgresql:// URL
+    (kb.episodes.StoreURL, printed without its password): well formed, and
+    psycopg installed (`recall[fleet]`); the server is asked when the store
+    is opened."""
+    from recall.kb.episodes import StoreError, not_a_store_file, require_psycopg, store_path
     try:
         p = store_path(arg)
     except StoreError as e:
         raise UsageError(str(e)) from None
+    if not isinstance(p, Path):
+        try:
+            require_psycopg()
+        except ImportError as e:
+            raise UsageError(f"--store {p}: {e}") from None
+        return p
     unusable = not_a_store_file(p)
     if unusable:
         raise UsageError(f"--store {p}: {unusable}")

@@ -1,4 +1,4 @@
-"""`recall episodes list|show ID|forget ID|export FILE|import FILE`: the episode memory.
+"""`recall episodes list|show ID|forget ID|export FILE|import FILE|migrate|copy SRC DST`: the episode memory.
 
   list         every stored episode, one line each: its id, failed operation
                and diagnosis (name/arity), the diagnosis' class in the
@@ -18,8 +18,19 @@
                file:line and the store unchanged; an episode equivalent to a
                stored one is merged (kept once), so importing a store's own
                export changes nothing
+  migrate      bring the store to this recall's schema version (its forward
+               migrations, in one transaction); says from which version.
+               A PostgreSQL store of an older version is written only after
+               this; a store of a newer version is refused
+  copy SRC DST copy every episode of store SRC, with its record, into store
+               DST (made if new), merged as import merges, in one
+               transaction; SRC and DST are each a path or a
+               postgresql:// URL
 
-The store is --store, else $RECALL_STORE, else the per-user one. Learning
+The store is --store, else $RECALL_STORE, else the per-user one: a path
+(SQLite) or postgresql://user@host:port/db (PostgreSQL; libpq's PGPASSWORD,
+PGPASSFILE and sslmode apply; pip install 'recall[fleet]'). A URL is
+printed with its password as ***. Learning
 merges equivalent episodes and retires one whose plan failed three times in
 a row (docs/cli.md says the rules).
 """
@@ -35,9 +46,10 @@ from . import exitcodes, options
 EXIT_CODES = exitcodes.ExitCodes(
     (exitcodes.OK, "done"),
     (exitcodes.USAGE, "bad input: an unknown episode id, an export file that cannot be imported (file:line; "
-                      "nothing stored), no store to show or export from, a bad store"),
+                      "nothing stored), no store to show or export from, a bad store (not a store, a newer "
+                      "schema, a server unreachable or refusing the password: nothing changed)"),
 )
-ACTIONS = ("list", "show", "forget", "export", "import")
+ACTIONS = ("list", "show", "forget", "export", "import", "migrate", "copy")
 
 
 def register(sub: argparse._SubParsersAction) -> None:
@@ -46,14 +58,20 @@ def register(sub: argparse._SubParsersAction) -> None:
     actions = p.add_subparsers(dest="action", metavar="|".join(ACTIONS), required=True)
     helps = {"list": "list the stored episodes and their records", "show": "show one episode as a frame",
              "forget": "delete one episode", "export": "write the episodes as .kb facts",
-             "import": "add the episodes of an export file"}
+             "import": "add the episodes of an export file",
+             "migrate": "bring the store to this recall's schema version",
+             "copy": "copy the episodes of one store into another"}
     for action in ACTIONS:
         a = actions.add_parser(action, help=helps[action], description=helps[action])
         if action in ("show", "forget"):
             a.add_argument("id", metavar="ID", type=int, help="the episode's id (as `list` shows it)")
         if action in ("export", "import"):
             a.add_argument("file", metavar="FILE", help="the export file ('-': standard output, for export)")
-        options.add_store(a)
+        if action == "copy":
+            a.add_argument("source", metavar="SRC", help="the store copied from (a path or a postgresql:// URL)")
+            a.add_argument("destination", metavar="DST", help="the store copied into (made if new)")
+        else:
+            options.add_store(a)
         options.add_kb(a)
         options.add_json(a)
         a.set_defaults(func=run)
@@ -69,7 +87,7 @@ def run(args: argparse.Namespace) -> int:
     except _Refused as exc:
         print(f"{name}: {exc}", file=sys.stderr)
         return exitcodes.USAGE
-    except (StoreError, RecallError, OSError) as exc:
+    except (StoreError, RecallError, OSError, ImportError) as exc:
         print(f"{name}: {exc}", file=sys.stderr)
         return exitcodes.USAGE
 
@@ -227,4 +245,38 @@ def run_import(args: argparse.Namespace) -> int:
     return exitcodes.OK
 
 
-ACTION_RUNS = {"list": run_list, "show": run_show, "forget": run_forget, "export": run_export, "import": run_import}
+def run_migrate(args: argparse.Namespace) -> int:
+    from recall.kb.episodes import EpisodeStore, is_url, store_path
+    path = store_path(args.store)
+    if not is_url(path) and not path.exists():
+        raise _Refused(f"{path}: no episode store there (nothing to migrate)")
+    # a server store is opened as it is, then migrated; a SQLite one is
+    # migrated by its writing open (one transaction)
+    with EpisodeStore(path, readonly=is_url(path)) as store:
+        before, after = store.migrate()
+        where = store.location()
+    if args.json:
+        print(json.dumps({"store": where, "from": before, "to": after, "migrated": before != after}))
+    elif before == after:
+        print(f"{where}: the episode store is at schema version {after} already; nothing to migrate",
+              file=sys.stderr)
+    else:
+        print(f"{where}: the episode store was migrated from schema version {before} to {after}", file=sys.stderr)
+    return exitcodes.OK
+
+
+def run_copy(args: argparse.Namespace) -> int:
+    from recall.kb.episodes import copy_store, is_url, store_path
+    source, destination = store_path(args.source), store_path(args.destination)
+    if not is_url(source) and not source.exists():
+        raise _Refused(f"{source}: no episode store there to copy from")
+    report = copy_store(source, destination)
+    if args.json:
+        print(json.dumps(report.to_json()))
+    else:
+        print(f"copied {report.read} episode(s) of {report.source} into {report.destination}: {report.new} new, "
+              f"{report.merged} merged with stored ones", file=sys.stderr)
+    return exitcodes.OK
+
+
+ACTION_RUNS = {"migrate": run_migrate, "copy": run_copy, "list": run_list, "show": run_show, "forget": run_forget, "export": run_export, "import": run_import}

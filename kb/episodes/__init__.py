@@ -8,6 +8,10 @@ skeleton.
   generalize      explanation-based generalization (section 3.2)
   clustering      logarithmic clustering of repeated patterns (section 3.4)
   store           the persistent episode store (SQLite), its records, merging and retirement
+  store_postgres  the same store on a PostgreSQL server: locks, NOTIFY, reconnection
+  store_url       a store's location: a path or a postgresql:// URL, printed redacted
+  store_copy      episodes copied from one store into another (any two backends)
+  store_check     every episode exactly once: counts, canonical texts, integrity
   memory          how two episodes relate: the same up to renaming, one subsumes the other
   store_faults    why a store file cannot be used, in words
   failure_classes the failure taxonomy (kb/failure_taxonomy.kb) as retrieval reads it
@@ -60,7 +64,10 @@ if TYPE_CHECKING:
         make_situation,
     )
     from recall.kb.episodes.store import EpisodeStore, StoreError, default_store_path
+    from recall.kb.episodes.store_check import check_store
+    from recall.kb.episodes.store_copy import copy_store
     from recall.kb.episodes.store_faults import not_a_store_file
+    from recall.kb.episodes.store_url import FLEET_EXTRA, StoreURL, is_url, redact, require_psycopg
 
 _ENTRIES = {
     "RecoveryGoal": "situations",
@@ -82,6 +89,13 @@ _ENTRIES = {
     "StoreError": "store",
     "default_store_path": "store",
     "not_a_store_file": "store_faults",
+    "copy_store": "store_copy",
+    "check_store": "store_check",
+    "FLEET_EXTRA": "store_url",
+    "StoreURL": "store_url",
+    "is_url": "store_url",
+    "redact": "store_url",
+    "require_psycopg": "store_url",
     "DemonstrationBook": "demonstrations",
     "DemonstrationFileError": "demonstrations",
     "shipped_files": "demonstrations",
@@ -112,6 +126,13 @@ _ENTRIES = {
     "stored_episodes": "service",
 }
 __all__ = [
+    "FLEET_EXTRA",
+    "StoreURL",
+    "copy_store",
+    "check_store",
+    "is_url",
+    "redact",
+    "require_psycopg",
     "EpisodeImportError",
     "add_frames",
     "export_text",

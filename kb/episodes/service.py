@@ -11,6 +11,7 @@ from recall.kb.episodes.learning import EPISODE_KB, Episode, episode_from_stored
 from recall.kb.episodes.recovery import DEFAULT_BUDGET, DEFAULT_ORDER, RecoveryResult, no_recovery, plan_recovery
 from recall.kb.episodes.situations import Situation, build_situation, goal_of
 from recall.kb.episodes.store import EpisodeStore, StoreError, default_store_path
+from recall.kb.episodes.store_url import StoreURL, StoreURLError, is_url
 from recall.kb.load import SITUATION_FACTS, load_engine, load_situation
 from recall.kb.planning.planner import Domain, domain_for
 from recall.lang import Engine, RecallError, writeq
@@ -20,16 +21,26 @@ class NoEpisode(RecallError):
     """No stored episode matches the failure: a demonstration is needed."""
 
 
-def store_path(arg: str | None) -> Path:
-    """--store, else $RECALL_STORE, else the per-user data directory. An
-    empty --store is refused (StoreError), not taken for the default; an
-    empty $RECALL_STORE is taken as unset."""
+def store_path(arg: str | None) -> Path | StoreURL:
+    """--store, else $RECALL_STORE, else the per-user data directory: a
+    path (SQLite), or a postgresql:// URL (store_url.StoreURL, printed
+    without its password). An empty --store is refused (StoreError), not
+    taken for the default; an empty $RECALL_STORE is taken as unset."""
     if arg is not None:
         if arg == "":
             raise StoreError("--store '': an empty path names no episode store")
-        return Path(arg)
+        return _location(arg)
     env = os.environ.get("RECALL_STORE")
-    return Path(env) if env else default_store_path()
+    return _location(env) if env else default_store_path()
+
+
+def _location(text: str) -> Path | StoreURL:
+    if not is_url(text):
+        return Path(text)
+    try:
+        return StoreURL(text)
+    except StoreURLError as exc:
+        raise StoreError(str(exc)) from None
 
 
 def episode_engine(extra: list[str] = ()) -> Engine:

@@ -1,4 +1,8 @@
-"""The episode store: learned failure-recovery episodes in SQLite.
+"""The episode store: learned failure-recovery episodes in SQLite (the
+default), or on a PostgreSQL server when the location is a postgresql://
+URL (`EpisodeStore(url)` is then a kb.episodes.store_postgres store). What
+every backend does -- records, merging, retrieval -- is kb.episodes.store_base;
+this module is the SQLite file's side of it.
 
 An episode is stored as one term, `episode(FOp, FDg, Skeleton, Details)`, in
 writeq text, so the variables it shares between its key and its skeleton
@@ -59,15 +63,32 @@ import os
 import sqlite3
 import time
 from collections.abc import Callable, Iterator
-from dataclasses import dataclass
 from pathlib import Path
 from typing import Any, TypeVar
 from urllib.parse import quote
 
-from recall.kb.episodes import memory, store_faults
-from recall.lang import Engine, RecallError, read_term
-from recall.lang.terms import Struct, Var, deref, functor_key
-from recall.lang.writer import Writer
+from recall.kb.episodes import store_faults, store_url
+from recall.kb.episodes.store_base import (
+    COLUMNS,
+    DEFAULT_TIMEOUT,
+    RECORD_COLUMNS,
+    RECORD_DEFAULTS,
+    RETIRE_AFTER,
+    SCHEMA_VERSION,
+    NotAStore,
+    Record,
+    StoredEpisode,
+    StoreError,
+    StoreLogic,
+    default_timeout,
+    specificity,
+)
+
+# the names a store's users import from here, whichever backend serves them
+__all__ = ["COLUMNS", "DEFAULT_TIMEOUT", "RECORD_COLUMNS", "RECORD_DEFAULTS", "RETIRE_AFTER", "SCHEMA_VERSION",
+           "EpisodeStore", "NotAStore", "Record", "StoreError", "StoredEpisode", "default_store_path",
+           "default_timeout", "specificity"]
+T = TypeVar("T")
 
 log = logging.getLogger(__name__)
 
@@ -95,60 +116,11 @@ ALTER TABLE episodes ADD COLUMN failed_in_row INTEGER NOT NULL DEFAULT 0;
 ALTER TABLE episodes ADD COLUMN last_used REAL;
 ALTER TABLE episodes ADD COLUMN retired REAL
 """
-SCHEMA_VERSION = 2         # PRAGMA user_version of the stores this recall makes and reads
-COLUMNS = {"id", "fop_name", "fop_arity", "fdg_name", "fdg_arity", "specificity", "term", "source", "created"}
-RECORD_COLUMNS = ("learned", "retrieved", "worked", "failed_in_row", "last_used", "retired")
-RECORD_DEFAULTS = "1, 0, 0, 0, NULL, NULL"   # the record of an episode of a version-1 store read as it is
-RETIRE_AFTER = 3           # failures in a row that retire an episode
-
-DEFAULT_TIMEOUT = 10.0      # seconds to wait for a store another process has locked
 _POLL = 0.05                # SQLite's own busy wait per attempt; the loop here bounds the total
 # an episode's columns, its texts as bytes: one damaged text is then one
 # unreadable episode (skipped), not a failed query; then its record
 _FIELDS = "id, CAST(term AS BLOB), CAST(source AS BLOB)"
 _TELL_AFTER = 0.5           # a wait longer than this is said on stderr (who holds the lock)
-
-T = TypeVar("T")
-
-
-class StoreError(RecallError):
-    """The store cannot be opened, read or written (the message says which file and why)."""
-
-
-class NotAStore(StoreError):
-    """The file is a database, but not an episode store this recall can use
-    (another schema, or a newer version of this one)."""
-
-
-@dataclass(frozen=True)
-class Record:
-    """What the store knows of an episode's use (see the module's docstring)."""
-
-    learned: int = 1
-    retrieved: int = 0
-    worked: int = 0
-    failed_in_row: int = 0
-    last_used: float | None = None
-    retired: float | None = None
-
-    def to_json(self) -> dict[str, Any]:
-        return {"learned": self.learned, "uses": self.retrieved, "successes": self.worked,
-                "failed_in_row": self.failed_in_row, "last_used": self.last_used, "retired": self.retired}
-
-
-@dataclass
-class StoredEpisode:
-    id: int
-    fop: Any
-    fdg: Any
-    skeleton: Any
-    details: Any
-    source: str | None
-    record: Record = Record()
-
-    @property
-    def key(self) -> tuple[Any, Any]:
-        return self.fop, self.fdg
 
 
 def default_store_path() -> Path:
@@ -157,40 +129,24 @@ def default_store_path() -> Path:
     return Path(base) / "recall" / "episodes.sqlite"
 
 
-def default_timeout() -> float:
-    """$RECALL_STORE_TIMEOUT (seconds) or DEFAULT_TIMEOUT."""
-    try:
-        value = float(os.environ.get("RECALL_STORE_TIMEOUT", DEFAULT_TIMEOUT))
-    except ValueError:
-        return DEFAULT_TIMEOUT
-    return value if value >= 0 and value == value else DEFAULT_TIMEOUT
-
-
-def specificity(t: Any) -> int:
-    """How constrained a key is: its non-variable subterms."""
-    count = 0
-    stack = [t]
-    while stack:
-        x = deref(stack.pop())
-        if type(x) is Var:
-            continue
-        count += 1
-        if type(x) is Struct:
-            stack.extend(x.args)
-    return count
-
-
-
-
 def _busy(exc: sqlite3.Error) -> bool:
     return getattr(exc, "sqlite_errorcode", None) in (sqlite3.SQLITE_BUSY, sqlite3.SQLITE_LOCKED) \
         or "locked" in str(exc)
 
 
-class EpisodeStore:
+class EpisodeStore(StoreLogic):
     """One episode store file. `readonly=True` never writes (nor creates) it;
     otherwise a store that turns out not to be writable is opened for reading
     and a write says why it cannot be done."""
+
+    fields_sql = _FIELDS
+
+    def __new__(cls, path: Any = None, **kwargs: Any) -> EpisodeStore:
+        # a postgresql:// location is the server backend (kb.episodes.store_postgres)
+        if cls is EpisodeStore and store_url.is_url(path):
+            from recall.kb.episodes.store_postgres import PostgresEpisodeStore
+            return PostgresEpisodeStore(path, **kwargs)
+        return super().__new__(cls)
 
     def __init__(self, path: str | os.PathLike | None = None, *, readonly: bool = False,
                  timeout: float | None = None) -> None:
@@ -290,8 +246,10 @@ class EpisodeStore:
         self._check_schema(allow_empty=True)        # again: the file may have been made meanwhile
         self.conn.execute("PRAGMA journal_mode=WAL")
         self.conn.execute("PRAGMA synchronous=NORMAL")
-        if self._version() == SCHEMA_VERSION:
+        version = self._version()
+        if version == SCHEMA_VERSION:
             return
+        self.migrated_from = version or (1 if self._has_table() else None)    # None: a new store
         # a new store, or an older one (its table and columns checked above):
         # made the current version in place, in one transaction
         with self._immediate() as cur:
@@ -309,6 +267,25 @@ class EpisodeStore:
     def _version(self) -> int:
         assert self.conn is not None
         return self.conn.execute("PRAGMA user_version").fetchone()[0]
+
+    def _has_table(self) -> bool:
+        assert self.conn is not None
+        return bool(self.conn.execute("SELECT 1 FROM sqlite_master WHERE type='table' AND name='episodes'")
+                    .fetchall())
+
+    def schema_version(self) -> int:
+        """The store's schema version as it is now (a version-0 store with
+        recall's table is version 1)."""
+        version = self._guarded(self._version)
+        return version if version else int(self._guarded(self._has_table))
+
+    def migrate(self) -> tuple[int, int]:
+        """(from, to): a SQLite store is migrated forward by its writing
+        open, in one transaction (this says from which version); a server
+        store's `migrate` runs its migrations (store_postgres)."""
+        if self.readonly:
+            raise StoreError(f"{self.cannot_write}; not migrated")
+        return (SCHEMA_VERSION if self.migrated_from is None else self.migrated_from), SCHEMA_VERSION
 
     def _open_for_reading(self) -> None:
         """Read-only: through SQLite's shared memory where it can be made,
@@ -362,12 +339,6 @@ class EpisodeStore:
                 pass
             self.conn = None
 
-    def __enter__(self) -> EpisodeStore:
-        return self
-
-    def __exit__(self, *exc: Any) -> None:
-        self.close()
-
     # -- errors and waiting -----------------------------------------------------
     def _error(self, exc: BaseException) -> StoreError:
         return StoreError(f"{self.path}: {store_faults.diagnose(self.path, exc)}")
@@ -406,128 +377,6 @@ class EpisodeStore:
         assert self.conn is not None
         return self._guarded(lambda: self.conn.execute(sql, params).fetchall())
 
-    # -- writing ----------------------------------------------------------------
-    def add(self, fop: Any, fdg: Any, skeleton: Any, details: Any, source: str | None = None) -> int:
-        """Store one episode in one transaction; returns its id."""
-        return self.add_many([(fop, fdg, skeleton, details, source)])[0]
-
-    def add_many(self, episodes: list[tuple[Any, Any, Any, Any, str | None]]) -> list[int]:
-        """Store the episodes in one transaction (all or none), as they are
-        (no merging: `learn` merges); returns their ids."""
-        rows = [self._row(fop, fdg, skeleton, details, source) for fop, fdg, skeleton, details, source in episodes]
-        return self._write(lambda cur: [self._insert(cur, row) for row in rows])
-
-    def learn(self, fop: Any, fdg: Any, skeleton: Any, details: Any, source: str | None = None) -> tuple[int, str | None]:
-        """Store a learned episode, merged with an equivalent stored one (see
-        the module's docstring), in one transaction. Returns its id and how
-        it was merged: None (stored anew), "same", "general" (the stored
-        one was kept: it covers the new one) or "specific" (the new one
-        replaced the stored ones it covers)."""
-        row = self._row(fop, fdg, skeleton, details, source)
-        return self._write(lambda cur: self._merge(cur, row, (fop, fdg, skeleton, details), learned=True))
-
-    def import_episodes(self, episodes: list[tuple[Any, Any, Any, Any, str | None, Record]]) -> list[tuple[int, str | None]]:
-        """Add exported episodes in one transaction (all or none), each with
-        its record, merged as learning merges but without counting a
-        demonstration: one a stored episode covers is left out (the stored
-        one and its record stay as they are), so importing a store's own
-        export changes nothing. Returns (id, how) for each, as `learn`."""
-        def write(cur: sqlite3.Cursor) -> list[tuple[int, str | None]]:
-            return [self._merge(cur, self._row(fop, fdg, sk, det, src), (fop, fdg, sk, det), learned=False,
-                                record=rec) for fop, fdg, sk, det, src, rec in episodes]
-        return self._write(write)
-
-    def record_uses(self, tried: list[int], worked: int | None, now: float | None = None) -> list[int]:
-        """One supervised use, in one small transaction: each episode of
-        `tried` (their skeletons tried, in order) was retrieved once; `worked`
-        (one of them, or None) led to a plan the cell completed, the others
-        failed. Returns the ids this retired (RETIRE_AFTER failures in a row)."""
-        if not tried or self.readonly or not self._has_record:
-            return []
-        now = time.time() if now is None else now
-
-        def write(cur: sqlite3.Cursor) -> list[int]:
-            retired = []
-            for eid in dict.fromkeys(tried):
-                ok = eid == worked
-                cur.execute("UPDATE episodes SET retrieved = retrieved + 1, worked = worked + ?, "
-                            "failed_in_row = CASE WHEN ? THEN 0 ELSE failed_in_row + 1 END, last_used = ? "
-                            "WHERE id = ?", (int(ok), int(ok), now, eid))
-                cur.execute("UPDATE episodes SET retired = ? WHERE id = ? AND retired IS NULL AND "
-                            "failed_in_row >= ?", (now, eid, RETIRE_AFTER))
-                if cur.rowcount:
-                    retired.append(eid)
-            return retired
-        return self._write(write)
-
-    def forget(self, id_: int) -> bool:
-        """Delete the episode `id_`; False when there is none."""
-        return self._write(lambda cur: cur.execute("DELETE FROM episodes WHERE id = ?", (id_,)).rowcount > 0)
-
-    def _row(self, fop: Any, fdg: Any, skeleton: Any, details: Any, source: str | None) -> tuple:
-        term = Struct("episode", (fop, fdg, skeleton, details))
-        text = Writer(True).text(term)
-        fop_name, fop_arity = functor_key(fop)
-        fdg_name, fdg_arity = functor_key(fdg)
-        return (fop_name, fop_arity, fdg_name, fdg_arity, specificity(fop) + specificity(fdg), text, source,
-                time.time())
-
-    def _write(self, operation: Callable[[sqlite3.Cursor], T]) -> T:
-        """`operation(cursor)` in one write transaction; a failure stores nothing."""
-        if self.readonly:
-            raise StoreError(f"{self.cannot_write}; nothing was stored")
-
-        def run() -> T:
-            with self._immediate() as cur:
-                return operation(cur)
-        try:
-            return self._guarded(run)
-        except StoreError as exc:
-            raise StoreError(f"{exc}; nothing was stored" if "nothing was stored" not in str(exc)
-                             else str(exc)) from None
-
-    def _insert(self, cur: sqlite3.Cursor, row: tuple, record: Record | None = None) -> int:
-        cur.execute("INSERT INTO episodes (fop_name, fop_arity, fdg_name, fdg_arity, specificity,"
-                    " term, source, created) VALUES (?,?,?,?,?,?,?,?)", row)
-        eid = cur.lastrowid
-        if record is not None and self._has_record:
-            cur.execute(f"UPDATE episodes SET {', '.join(c + ' = ?' for c in RECORD_COLUMNS)} WHERE id = ?",
-                        (record.learned, record.retrieved, record.worked, record.failed_in_row,
-                         record.last_used, record.retired, eid))
-        return eid
-
-    def _merge(self, cur: sqlite3.Cursor, row: tuple, episode: tuple, learned: bool,
-               record: Record | None = None) -> tuple[int, str | None]:
-        """Insert `row`, or merge it with the stored episodes of its functors
-        that it is equivalent to (memory.relation), inside the caller's transaction."""
-        new = memory.comparable(*episode)
-        found = cur.execute(f"SELECT {self._fields()} FROM episodes WHERE fop_name=? AND fop_arity=? "
-                            "AND fdg_name=? AND fdg_arity=? ORDER BY id", row[:4]).fetchall()
-        covered: list[StoredEpisode] = []          # stored episodes the new one strictly subsumes
-        for stored in self._readable(found):
-            how = memory.relation(memory.comparable(stored.fop, stored.fdg, stored.skeleton, stored.details), new)
-            if how in ("same", "general"):
-                if learned:     # a new demonstration of it: counted, and it is in use again
-                    cur.execute("UPDATE episodes SET learned = learned + 1, failed_in_row = 0, retired = NULL "
-                                "WHERE id = ?", (stored.id,))
-                return stored.id, how
-            if how == "specific":
-                covered.append(stored)
-        if not covered:
-            return self._insert(cur, row, record), None
-        keep, rest = covered[0], covered[1:]
-        r = [keep.record, *(c.record for c in rest)]
-        cur.execute("UPDATE episodes SET specificity = ?, term = ?, source = ?, learned = ?, retrieved = ?, "
-                    "worked = ?, failed_in_row = ?, last_used = ?, retired = ? WHERE id = ?",
-                    (row[4], row[5], row[6], sum(x.learned for x in r) + int(learned),
-                     sum(x.retrieved for x in r), sum(x.worked for x in r),
-                     0 if learned else min(x.failed_in_row for x in r),
-                     max((x.last_used for x in r if x.last_used is not None), default=None),
-                     None if learned or any(x.retired is None for x in r) else keep.record.retired, keep.id))
-        for c in rest:
-            cur.execute("DELETE FROM episodes WHERE id = ?", (c.id,))
-        return keep.id, "specific"
-
     @contextlib.contextmanager
     def _immediate(self) -> Iterator[sqlite3.Cursor]:
         """One write transaction, taken at once (BEGIN IMMEDIATE: a second
@@ -548,118 +397,3 @@ class EpisodeStore:
             raise
 
     # -- reading ----------------------------------------------------------------
-    def count(self) -> int:
-        return self._rows("SELECT COUNT(*) FROM episodes")[0][0]
-
-    def _fields(self) -> str:
-        return f"{_FIELDS}, " + (", ".join(RECORD_COLUMNS) if self._has_record else RECORD_DEFAULTS)
-
-    def _active(self) -> str:
-        """The condition of the episodes retrieval may return (not retired)."""
-        return " AND retired IS NULL" if self._has_record else ""
-
-    def all(self, active: bool = False) -> Iterator[StoredEpisode]:
-        """Every readable episode (only those not retired, if `active`),
-        oldest first (an unreadable one is skipped with a warning)."""
-        where = f"WHERE 1{self._active()} " if active else ""
-        yield from self._readable(self._rows(f"SELECT {self._fields()} FROM episodes {where}ORDER BY id"))
-
-    def get(self, id_: int) -> StoredEpisode | None:
-        """The episode with this id, or None (StoreError when it is unreadable)."""
-        rows = self._rows(f"SELECT {self._fields()} FROM episodes WHERE id=?", (id_,))
-        return self._decode(*rows[0]) if rows else None
-
-    def _readable(self, rows: list[tuple]) -> Iterator[StoredEpisode]:
-        """The episodes of `rows`; one that cannot be read (a damaged or
-        foreign row) is skipped with a warning, once per store and episode,
-        so that one bad row does not cost the others."""
-        for row in rows:
-            try:
-                yield self._decode(*row)
-            except StoreError as exc:
-                if row[0] not in self._skipped:
-                    self._skipped.add(row[0])
-                    log.warning("%s; skipped", exc)
-
-    def candidates(self, fop: Any, fdg: Any) -> Iterator[StoredEpisode]:
-        """Episodes whose key has the functors of (fop, fdg), most specific first."""
-        fop_name, fop_arity = functor_key(fop)
-        fdg_name, fdg_arity = functor_key(fdg)
-        rows = self._rows(
-            f"SELECT {self._fields()} FROM episodes WHERE fop_name=? AND fop_arity=? AND fdg_name=?"
-            f" AND fdg_arity=?{self._active()} ORDER BY specificity DESC, id DESC",
-            (fop_name, fop_arity, fdg_name, fdg_arity))
-        yield from self._readable(rows)
-
-    def of_failed_op(self, engine: Engine, fop: Any, diagnoses: set[tuple[str, int]],
-                     limit: int | None = None) -> list[StoredEpisode]:
-        """The episodes not retired whose failed operation unifies with `fop`
-        and whose diagnosis has one of the functors `diagnoses` (name,
-        arity), most specific and newest first: the candidates of a class of
-        the failure taxonomy (kb.episodes.failure_classes)."""
-        if not diagnoses or type(deref(fop)) is not Struct:
-            return []
-        fop_name, fop_arity = functor_key(fop)
-        rows = self._rows(f"SELECT {self._fields()}, fdg_name, fdg_arity FROM episodes WHERE fop_name=? AND "
-                          f"fop_arity=?{self._active()} ORDER BY specificity DESC, id DESC", (fop_name, fop_arity))
-        rows = [r[:-2] for r in rows if (r[-2], r[-1]) in diagnoses]
-        out: list[StoredEpisode] = []
-        for episode in self._readable(rows):
-            mark = len(engine.trail)
-            try:
-                if engine.unify(episode.fop, fop):
-                    out.append(episode)
-            finally:
-                engine.undo_to(mark)
-            if limit is not None and len(out) >= limit:
-                break
-        return out
-
-    def matching(self, engine: Engine, fop: Any, fdg: Any, limit: int | None = None) -> list[StoredEpisode]:
-        """The stored episodes whose key unifies with (fop, fdg), most specific
-        and newest first (at most `limit`). The unification is only a test:
-        its bindings are undone, so each episode comes back as stored. A
-        failed operation or diagnosis that is not compound (a variable, a
-        query's open key) is matched against every episode."""
-        fop, fdg = deref(fop), deref(fdg)
-        keyed = type(fop) is Struct and type(fdg) is Struct
-        out: list[StoredEpisode] = []
-        for episode in (self.candidates(fop, fdg) if keyed else self.all(active=True)):
-            mark = len(engine.trail)
-            try:
-                if engine.unify(episode.fop, fop) and engine.unify(episode.fdg, fdg):
-                    out.append(episode)
-            finally:
-                engine.undo_to(mark)
-            if limit is not None and len(out) >= limit:
-                break
-        return out
-
-    def retrieve(self, engine: Engine, fop: Any, fdg: Any) -> StoredEpisode | None:
-        """The best match (`matching`), its key unified with (fop, fdg): the
-        bindings live on the engine's trail, and the caller owns them."""
-        found = self.matching(engine, fop, fdg, limit=1)
-        if not found:
-            return None
-        engine.unify(found[0].fop, fop) and engine.unify(found[0].fdg, fdg)
-        return found[0]
-
-    def _decode(self, id_: int, text: Any, source: Any, *record: Any) -> StoredEpisode:
-        where = f"{self.path}: the episode store is corrupt: episode {id_} is unreadable"
-        try:
-            text = text.decode("utf-8") if isinstance(text, bytes) else text
-            source = source.decode("utf-8") if isinstance(source, bytes) else source
-        except UnicodeDecodeError:
-            raise StoreError(f"{where}: its text is not UTF-8") from None
-        if not isinstance(text, str):
-            raise StoreError(f"{where}: its term is not text")
-        try:
-            term, _ = read_term(text, source=f"{self.path}#episode{id_}", cache=True)
-        except RecallError as exc:
-            raise StoreError(f"{where}: {str(exc).splitlines()[0]}") from None
-        term = deref(term)
-        if not (type(term) is Struct and term.name == "episode" and len(term.args) == 4):
-            raise StoreError(f"{where}: not an episode/4 term")
-        fop, fdg, skeleton, details = term.args
-        return StoredEpisode(id_, fop, fdg, skeleton, details, source if isinstance(source, str) else None,
-                             Record(*record) if record else Record())
