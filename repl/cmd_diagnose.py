@@ -10,7 +10,14 @@
          a failure removes the temporary files and changes nothing (exit 2).
   eval   runs a fresh held-out campaign (seeds and fault placements disjoint
          from training) and prints the confusion matrix, the localization
-         accuracy and the time per diagnosis.
+         accuracy and the time per diagnosis; then each diagnosis's state
+         update (delete and add lists) learned from the presence sensors at
+         its failures, beside diagnoses.kb's, and whether they agree
+         ("within": what the sensors tell, the hand-written lists say too).
+         --json adds state_updates: per class, failures, learned and
+         handwritten ({delete, add}, lifted over the failed operation's
+         arguments Op1, Op2, ...; null when not the same on every failure),
+         consistent, agrees, confirms, unexplained.
 """
 from __future__ import annotations
 
@@ -214,7 +221,7 @@ def _mode_for(target: Path) -> int:
 
 
 def evaluate(args: argparse.Namespace) -> int:
-    from recall.kb.diagnosis import Diagnoser, load_model
+    from recall.kb.diagnosis import Diagnoser, learn_updates, load_model
     from recall.kb.diagnosis import evaluate as score
 
     if args.examples < 1:
@@ -225,11 +232,34 @@ def evaluate(args: argparse.Namespace) -> int:
     with _progress(args, "held-out campaign") as p:
         examples = campaign.examples(args.examples, args.seed, "heldout", monitor, progress=p)
     s = score(diagnoser, examples).to_json()
+    s["state_updates"] = [u.to_json() for u in learn_updates(monitor, examples)]
     if args.json:
         print(json.dumps(s))
         return exitcodes.OK
     print_scores(s)
+    print_updates(s["state_updates"])
     return exitcodes.OK
+
+
+def print_updates(updates: list[dict[str, Any]]) -> None:
+    """The learned state updates beside the hand-written ones (diagnoses.kb)."""
+    from rich.markup import escape
+    from rich.table import Table
+
+    from .progress import stdout_console
+
+    def lists(u: dict[str, list[str]] | None) -> str:
+        if u is None:
+            return "(not the same on every failure)"
+        return escape(f"del [{', '.join(u['delete'])}] add [{', '.join(u['add'])}]")
+
+    t = Table(title="state updates: learned from the sensors at the failures, beside diagnoses.kb's")
+    for col in ("class", "failures", "learned", "hand-written", "agree"):
+        t.add_column(col)
+    for u in updates:
+        verdict = "yes" if u["agrees"] else "within" if u["confirms"] else "no"
+        t.add_row(u["class"], str(u["failures"]), lists(u["learned"]), lists(u["handwritten"]), verdict)
+    stdout_console().print(t)
 
 
 def print_scores(s: dict[str, Any]) -> None:

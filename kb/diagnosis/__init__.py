@@ -7,6 +7,7 @@ campaigns it is induced from and scored on.
   dispatch    task operations -> elementary operations on the cell, monitored
   diagnoser   the learned decision tree and the localization of a failure
   campaign    fault-injection campaigns: training examples, envelopes, scores
+  state_updates  each diagnosis's delete/add lists learned from the sensors at the failures
 """
 from __future__ import annotations
 
@@ -36,6 +37,7 @@ if TYPE_CHECKING:
         load_envelope,
         op_text,
     )
+    from recall.kb.diagnosis.state_updates import ClassUpdate, learn_updates
 
 _ENTRIES = {
     "ENVELOPE_FILE": "monitoring",
@@ -56,11 +58,14 @@ _ENTRIES = {
     "evaluate": "diagnoser",
     "induce": "diagnoser",
     "load_model": "diagnoser",
+    "ClassUpdate": "state_updates",
+    "learn_updates": "state_updates",
     "Campaign": "campaign",
     "envelope_kb": "campaign",
 }
 __all__ = [
     "Campaign",
+    "ClassUpdate",
     "Diagnoser",
     "DiagnosisError",
     "DispatchError",
@@ -77,6 +82,7 @@ __all__ = [
     "evaluate",
     "induce",
     "knowledge_engine",
+    "learn_updates",
     "load_envelope",
     "load_model",
     "op_text",
