@@ -102,11 +102,16 @@ main :- numlist(1, {repeat}, Ks),
 
 
 def run_clingo(edges, repeat: int) -> tuple[float, int] | None:
+    text = facts(edges) + "path(X, Y) :- edge(X, Y).\npath(X, Y) :- path(X, Z), edge(Z, Y).\n#show path/2.\n"
+    return clingo_best(text, repeat)
+
+
+def clingo_best(text: str, repeat: int) -> tuple[float, int] | None:
+    """clingo's best ground+solve time of a program and how many atoms it shows; None without clingo."""
     try:
         import clingo
     except ImportError:
         return None
-    text = facts(edges) + "path(X, Y) :- edge(X, Y).\npath(X, Y) :- path(X, Z), edge(Z, Y).\n#show path/2.\n"
     best, count = float("inf"), 0
     for _ in range(repeat):
         t0 = time.perf_counter()
@@ -240,22 +245,7 @@ def _open_call(text: str, pred: str) -> str:
 
 
 def _clingo_reach(text: str, ops: list[str], repeat: int) -> tuple[float, int] | None:
-    try:
-        import clingo
-    except ImportError:
-        return None
-    best, count = float("inf"), 0
-    shows = "".join(f"#show {op}/{_arity(text, op)}.\n" for op in ops)
-    for _ in range(repeat):
-        t0 = time.perf_counter()
-        ctl = clingo.Control(["--warn=none"])
-        ctl.add("base", [], text + shows)
-        ctl.ground([("base", [])])
-        shown: list[int] = []
-        ctl.solve(on_model=lambda m: shown.append(len(m.symbols(shown=True))))
-        best = min(best, time.perf_counter() - t0)
-        count = shown[0] if shown else 0
-    return best, count
+    return clingo_best(text + "".join(f"#show {op}/{_arity(text, op)}.\n" for op in ops), repeat)
 
 
 def _arity(text: str, pred: str) -> int:
