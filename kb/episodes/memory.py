@@ -20,7 +20,7 @@ from __future__ import annotations
 
 from typing import Any
 
-from recall.lang.terms import NIL, Struct, Var, deref
+from recall.lang.terms import NIL, Struct, Var, deref, term_equal
 
 
 def comparable(fop: Any, fdg: Any, skeleton: Any, details: Any) -> Any:
@@ -42,7 +42,7 @@ def subsumes(general: Any, specific: Any) -> bool:
             bound = binding.get(id(g))
             if bound is None:
                 binding[id(g)] = s
-            elif not _identical(bound, s):
+            elif not term_equal(bound, s):
                 return False
             continue
         if type(g) is not type(s):
@@ -67,22 +67,3 @@ def relation(a: Any, b: Any) -> str | None:
         return "specific"
     return None
 
-
-def _identical(a: Any, b: Any) -> bool:
-    stack = [(a, b)]
-    while stack:
-        x, y = stack.pop()
-        x, y = deref(x), deref(y)
-        if type(x) is Var or type(y) is Var:
-            if x is not y:
-                return False
-            continue
-        if type(x) is not type(y):
-            return False
-        if type(x) is Struct:
-            if x.name != y.name or len(x.args) != len(y.args):
-                return False
-            stack.extend(zip(x.args, y.args))
-        elif x != y:
-            return False
-    return True

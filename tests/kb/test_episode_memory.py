@@ -7,7 +7,7 @@ import sqlite3
 from pathlib import Path
 
 import pytest
-from hypothesis import HealthCheck, given, settings
+from hypothesis import HealthCheck, example, given, settings
 from hypothesis import strategies as st
 
 from recall.kb.episodes import memory
@@ -122,6 +122,9 @@ def test_an_episode_is_the_same_as_its_renaming_and_as_general_as_its_instances(
 
 @settings(max_examples=25, deadline=None, suppress_health_check=[HealthCheck.function_scoped_fixture])
 @given(st.lists(episodes(), min_size=1, max_size=6))
+@example(["e(op(a), dg(a), [[pick(f(f(a))), []]], details([], [], []))",       # two absorbed by the third
+          "e(op(a), dg(a), [[pick(a), []]], details([], [], []))",
+          "e(op(a), dg(a), [[pick(X), []]], details([], [], []))"])
 def test_learning_again_what_was_learned_changes_no_episode(tmp_path_factory, texts):
     with EpisodeStore(tmp_path_factory.mktemp("m") / "s.sqlite") as s:
         ids = [s.learn(*parts(t))[0] for t in texts]
@@ -134,7 +137,10 @@ def test_learning_again_what_was_learned_changes_no_episode(tmp_path_factory, te
         after = {e.id: memory.comparable(e.fop, e.fdg, e.skeleton, e.details) for e in s.all()}
         assert after.keys() == stored.keys()
         assert all(memory.relation(after[k], stored[k]) == "same" for k in after)
-        assert set(ids) <= set(stored) | {i for i, _ in again} and len(stored) == s.count()
+        # an id a first learning returned may since have been absorbed by a
+        # more general episode learned after it (pick(a), then pick(X)): the
+        # ids that stand are the stored ones, and learning again returns them
+        assert set(ids) >= set(stored) and {i for i, _ in again} <= set(stored) and len(stored) == s.count()
 
 
 # -- the record and retirement -----------------------------------------------------------------
