@@ -49,6 +49,7 @@ COMMANDS: list[str] = [
     "recall.repl.cmd_sim",
     "recall.repl.cmd_supervise",
     "recall.repl.cmd_campaign",
+    "recall.repl.cmd_fleet",
     "recall.repl.cmd_cell",
     "recall.repl.cmd_repl",
 ]

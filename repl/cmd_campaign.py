@@ -48,19 +48,11 @@ EXIT_CODES = exitcodes.ExitCodes(
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("campaign", help="many faulted products in a row: the learning curve",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--products", type=int, required=True, metavar="N", help="how many products")
+    options.add_product_runs(p)
     options.add_problem(p)
     options.add_seed(p, 0)
-    p.add_argument("--faults", metavar="KINDS", default="defective,slip,collision",
-                   help="comma-separated fault kinds to draw from (defective, slip, collision, obstacle, "
-                        "toolbreak, jam, empty, or all; default defective,slip,collision)")
-    p.add_argument("--faults-per-product", type=int, default=1, metavar="K",
-                   help="faults injected into each product (default 1): the first drawn as for one; with K >= 2 "
-                        "the second a collision timed for the recovery of the first (its second operation), the "
-                        "others drawn across the kinds")
     p.add_argument("--operator", metavar="MODE", default="planner", help=OPERATOR_HELP + "; default planner")
     options.add_store(p, temporary=True)
-    p.add_argument("--plot", metavar="FILE.png", help="draw the learning curve")
     options.add_kb(p)
     options.add_order(p)
     options.add_heuristic(p)

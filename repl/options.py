@@ -48,7 +48,17 @@ MEMORY_HELP = "memory budget, e.g. 512M or 4G (default {}: a quarter of the mach
 
 # Each shared option and the help texts it may have (--store two: the
 # commands that keep what they learn, and those that start afresh).
+# the product runs of campaign and fleet
+PRODUCTS_HELP = "how many products (a fleet's over all its cells)"
+FAULT_KINDS_HELP = ("comma-separated fault kinds to draw from (defective, slip, collision, obstacle, "
+                    "toolbreak, jam, empty, or all; default defective,slip,collision)")
+FAULTS_PER_PRODUCT_HELP = ("faults injected into each product (default 1): the first drawn as for one; with K >= 2 "
+                           "the second a collision timed for the recovery of the first (its second operation), the "
+                           "others drawn across the kinds")
+PLOT_HELP = "draw the learning curve (a fleet's beside one cell's alone)"
 SHARED_HELP: dict[str, tuple[str, ...]] = {
+    "--products": (PRODUCTS_HELP,), "--faults": (FAULT_KINDS_HELP,),
+    "--faults-per-product": (FAULTS_PER_PRODUCT_HELP,), "--plot": (PLOT_HELP,),
     "--kb": (KB_HELP,), "--no-kb": (NO_KB_HELP,), "--problem": (PROBLEM_HELP,),
     "--store": (STORE_HELP, TEMPORARY_STORE_HELP), "--seed": (SEED_HELP,), "--fault": (FAULT_HELP,),
     "situation": (SITUATION_HELP,), "--id": (SITUATION_ID_HELP,), "--json": (JSON_HELP,),
@@ -56,6 +66,14 @@ SHARED_HELP: dict[str, tuple[str, ...]] = {
     "--cell": (CELL_HELP,), "--cell-timeout": (CELL_TIMEOUT_HELP,), "--cell-certificate": (CELL_CERTIFICATE_HELP,),
     "--cell-private-key": (CELL_PRIVATE_KEY_HELP,), "--cell-server-certificate": (CELL_SERVER_CERTIFICATE_HELP,),
 }
+
+
+def add_product_runs(p: argparse.ArgumentParser) -> None:
+    """--products, --faults, --faults-per-product and --plot of campaign and fleet."""
+    p.add_argument("--products", type=int, required=True, metavar="N", help=PRODUCTS_HELP)
+    p.add_argument("--faults", metavar="KINDS", default="defective,slip,collision", help=FAULT_KINDS_HELP)
+    p.add_argument("--faults-per-product", type=int, default=1, metavar="K", help=FAULTS_PER_PRODUCT_HELP)
+    p.add_argument("--plot", metavar="FILE.png", help=PLOT_HELP)
 
 
 def add_kb(p: argparse.ArgumentParser) -> None:

@@ -1,0 +1,174 @@
+"""`recall fleet`: N supervisors as N processes, each with its own
+simulated cell, sharing one episode store -- a failure family demonstrated
+on one cell is recovered from its episode on every other.
+
+The M products are those `recall campaign --products M --seed S` runs (the
+same plans, faults and cell seeds), dealt round robin to the cells (cell 1
+runs products 1, N+1, ...). Each cell is a process of its own, with its own
+connection to the store: SQLite (a path) or PostgreSQL (a postgresql://
+URL, printed with its password as ***). Every episode is written in one
+transaction; two cells learning one family at once end with one episode
+whose record counts both (docs/cli.md: the store's concurrency rule).
+--operator defaults to planner (recall's complete planner as the expert);
+ask is refused (a fleet runs unattended).
+
+--json keys: cells, products, completed, crashes, failures, families
+(distinct failed-operation class x diagnosis class met), interventions
+(operator or planner-as-expert demonstrations), interventions_by_cell,
+recovered_by ({episode, operator, planner, search, none}), episodes_stored
+(learns that stored a new episode), merged (learns merged into a stored
+one), wall_seconds, products_per_hour (completed per hour of wall time).
+
+--plot FILE.png: the interventions (cumulative) against the products ended,
+over the whole fleet, beside those of one cell alone running the same
+products on a private temporary store (run after the fleet, for the plot).
+"""
+from __future__ import annotations
+
+import argparse
+import json
+import sys
+import tempfile
+from pathlib import Path
+from typing import Any
+
+from . import exitcodes, options
+from .cell_wiring import OPERATOR_HELP, UsageError
+
+EXIT_CODES = exitcodes.ExitCodes(
+    (exitcodes.OK, "every product completed"),
+    (exitcodes.FAILED, "some product was not completed, or a cell stopped (its store lost past "
+                       "RECALL_STORE_TIMEOUT: the message says so; the store holds every episode written whole)"),
+    (exitcodes.USAGE, "bad input, nothing run: an option, the store (unreachable, a wrong password, not a store, "
+                      "a newer schema, psycopg missing), the plot's path"),
+    (exitcodes.NOT_STORED, "every product completed, but a learned episode could not be stored"),
+)
+
+
+def register(sub: argparse._SubParsersAction) -> None:
+    p = sub.add_parser("fleet", help="N supervised cells as N processes sharing one episode store",
+                       description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    p.add_argument("--cells", type=options.at_least(1), required=True, metavar="N", help="how many cells")
+    options.add_product_runs(p)
+    options.add_problem(p)
+    options.add_seed(p, 0)
+    p.add_argument("--operator", metavar="MODE", default="planner", help=OPERATOR_HELP + "; default planner")
+    options.add_store(p)
+    options.add_kb(p)
+    options.add_json(p)
+    p.set_defaults(func=run)
+
+
+def run(args: argparse.Namespace) -> int:
+    from recall.kb.episodes import EpisodeStore, StoreError
+    from recall.kb.supervision import CampaignError, parse_kinds
+    from recall.lang import RecallError
+
+    from .cell_wiring import CellWiring, demonstrator_for, store_location
+    from .fleet_run import FleetConfig, run_fleet
+    from .output_paths import writable
+
+    try:
+        if args.products < 1:
+            raise UsageError("--products must be at least 1")
+        if args.faults_per_product < 1:
+            raise UsageError(f"--faults-per-product must be at least 1, not {args.faults_per_product}")
+        kinds = parse_kinds(args.faults)
+        if args.plot:
+            writable(args.plot, "--plot", (".png",))
+        if args.operator == "ask":
+            raise UsageError("--operator ask: a fleet runs unattended; give planner, none, scripted or a "
+                             "demonstration file")
+        location = store_location(args.store)
+        demonstrator_for(args.operator, False)           # checked here, made again in each cell
+        wiring = CellWiring(args.kb)
+        problem = wiring.problem(args.problem)
+        with EpisodeStore(location) as store:            # reachable, a store, writable: before any cell runs
+            before = store.count()
+            where = store.location()
+    except (UsageError, CampaignError, StoreError, RecallError, OSError) as e:
+        print(f"recall fleet: {options.error_text(e)}", file=sys.stderr)
+        return exitcodes.USAGE
+
+    config = FleetConfig(args.cells, args.products, args.seed, kinds, args.operator, location,
+                         args.faults_per_product, problem, list(args.kb or []))
+    quiet = getattr(args, "quiet", False) or args.json
+    shown = None if quiet else (lambda n, p: print(
+        f"product {p['product']} (cell {p['cell'] + 1}): {'ok' if p['completed'] else 'NOT completed'}, "
+        f"{p['interventions']} intervention(s) [{n}/{args.products}]", file=sys.stderr))
+    result = run_fleet(config, wiring, problem, shown)
+    data = result.to_json()
+    stopped = [c for c in result.cells if c["error"]]
+    for c in stopped:
+        print(f"recall fleet: cell {c['cell'] + 1} stopped: {c['error']}", file=sys.stderr)
+    unstored = [f["store_error"] for p in result.products for f in p["failures"] if f["store_error"]]
+    for error in unstored:
+        print(f"recall fleet: warning: a learned episode could not be stored: {error}", file=sys.stderr)
+    check = _check(location)
+    if args.plot:
+        lone = run_fleet(FleetConfig(1, args.products, args.seed, kinds, args.operator,
+                                     Path(tempfile.mkdtemp(prefix="recall-fleet-lone-")) / "episodes.sqlite",
+                                     args.faults_per_product, problem, list(args.kb or [])), wiring, problem)
+        plot(result, lone, args.plot)
+    if args.json:
+        print(json.dumps(data))
+    else:
+        print_report(data, where, before, check, args.plot)
+    if data["completed"] != data["products"] or stopped:
+        return exitcodes.FAILED
+    return exitcodes.NOT_STORED if unstored else exitcodes.OK
+
+
+def _check(location: Any) -> dict[str, Any] | None:
+    """The store's integrity after the run (None when it cannot be read now)."""
+    from recall.kb.episodes import EpisodeStore, StoreError, check_store
+    try:
+        with EpisodeStore(location, readonly=True) as store:
+            return check_store(store)
+    except StoreError as e:
+        print(f"recall fleet: the store could not be checked after the run: {e}", file=sys.stderr)
+        return None
+
+
+def print_report(data: dict[str, Any], where: str, before: int, check: dict[str, Any] | None,
+                 plot_file: str | None) -> None:
+    rb = data["recovered_by"]
+    print(f"fleet of {data['cells']} cells: {data['completed']}/{data['products']} products completed, "
+          f"crashes: {data['crashes']}")
+    print(f"failures: {data['failures']} in {data['families']} families; interventions: {data['interventions']} "
+          f"(by cell: {' '.join(map(str, data['interventions_by_cell']))})")
+    print(f"recovered by episode {rb['episode']}, operator {rb['operator']}, planner {rb['planner']}, "
+          f"search {rb['search']}; not recovered {rb['none']}")
+    print(f"episodes stored: {data['episodes_stored']}, merged into stored ones: {data['merged']}")
+    if check is not None:
+        print(f"store {where}: {before} episodes before, {check['episodes']} after; "
+              f"{'each exactly once' if check['unique'] else 'NOT unique: ' + json.dumps(check)}")
+    print(f"wall {data['wall_seconds']:.1f} s; {data['products_per_hour']:.0f} products per hour"
+          + (f"; plotted to {plot_file}" if plot_file else ""))
+
+
+def plot(fleet: Any, lone: Any, path: str) -> None:
+    """Interventions (cumulative) against products ended: the fleet, and one cell alone."""
+    import matplotlib
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+    from matplotlib.ticker import MaxNLocator
+
+    from recall.sim.output import write_replacing
+    fig, ax = plt.subplots(figsize=(7, 4))
+    xs, ys = fleet.curve()
+    ax.step(xs, ys, where="post", label=f"fleet of {fleet.config.cells} cells, one store")
+    xs, ys = lone.curve()
+    ax.step(xs, ys, where="post", linestyle="--", label="one cell alone, the same products")
+    ax.set_xlabel("products ended")
+    ax.set_ylabel("interventions (cumulative)")
+    ax.set_title(f"{fleet.config.products} products, {len(fleet.families())} failure families")
+    ax.legend(loc="upper left", fontsize=8)
+    ax.grid(alpha=0.3)
+    ax.xaxis.set_major_locator(MaxNLocator(integer=True))
+    ax.yaxis.set_major_locator(MaxNLocator(integer=True))
+    fig.tight_layout()
+    try:
+        write_replacing(path, lambda tmp: fig.savefig(tmp, dpi=100))
+    finally:
+        plt.close(fig)
