@@ -32,7 +32,7 @@ from ..protocol import UnknownOperation, normalize_op
 from ..readings import Reading, op_text
 from . import wire
 from .errors import CellLost, CellUnavailable
-from .link import LoopThread
+from .link import CallerLoop
 from .server import quiet_asyncua
 from .space import NAMESPACE
 
@@ -77,7 +77,8 @@ class OpcUaCell:
         self._lost: CellLost | None = None
         self.simulated = False
         quiet_asyncua()
-        self._thread = LoopThread()
+        self._nodes: dict[str, ua.NodeId] = {}
+        self._thread = CallerLoop()
         self._client = Client(url, timeout=timeout)
         try:
             self._thread.run(self._connect(security), timeout + 5)
@@ -129,7 +130,11 @@ class OpcUaCell:
         return {p for p, r in zip(paths, results) if r.StatusCode.is_good()}
 
     def node(self, path: str) -> ua.NodeId:
-        return ua.NodeId(path, self.idx)
+        """The node id of a path (made once: hundreds of calls name the same few)."""
+        nid = self._nodes.get(path)
+        if nid is None:
+            nid = self._nodes[path] = ua.NodeId(path, self.idx)
+        return nid
 
     def home(self) -> OpcUaCell:
         """A fresh start: Clear, Stop, Reset, Start in one request (those

@@ -17,6 +17,7 @@ saying why is in the variable `Cell.LastError`.
 """
 from __future__ import annotations
 
+import asyncio
 import json
 import logging
 from collections.abc import Awaitable, Callable
@@ -35,6 +36,7 @@ from .space import NAMESPACE, Variables, argument, node_id
 CellFactory = Callable[[list[str], int], Any]     # (fault specs, seed) -> a fresh cell; ValueError if bad
 MissingInput = Callable[[Any, tuple, Reading], bool]
 V = ua.VariantType
+SENSOR_PERIOD = 0.02          # s between an operation and the write of the sensor variables (`_sensors_changed`)
 LOOPBACK = ("127.0.0.1", "localhost", "::1")
 
 
@@ -103,6 +105,8 @@ class CellServer:
         self.server: Server | None = None
         self.vars: Variables | None = None
         self._pending_state: list[str] = []
+        self._sensors: tuple[Reading, list[str]] | None = None     # to be written (`_sensors_changed`)
+        self._publishing: asyncio.Task[None] | None = None
 
     @property
     def url(self) -> str:
@@ -142,6 +146,9 @@ class CellServer:
                               permission_ruleset=SimpleRoleRuleset())
 
     async def stop(self) -> None:
+        if self._publishing is not None:
+            self._publishing.cancel()
+            self._publishing = None
         if self.server is not None:
             await self.server.stop()
             self.server = None
@@ -221,25 +228,45 @@ class CellServer:
             r = self.cell.execute(op)
         except UnknownOperation as e:
             raise BadCall(ua.StatusCodes.BadInvalidArgument, str(e)) from None
-        assembled = list(self.cell.assembled())
         mates = r.presence.get("mates", {})
         self.packml.operation_ran(r.completed, not r.completed and self.missing_input(self.cell, op, r),
                                   bool(mates) and all(mates.values()))
-        await self._publish(r, assembled)
+        await self._flush_state()
+        self._sensors_changed(r, [c for c, on in mates.items() if on])
         return [ua.Variant(r.completed, V.Boolean), ua.Variant(wire.encode_reading(r), V.String)]
 
+    def _sensors_changed(self, r: Reading, assembled: list[str]) -> None:
+        """The sensor variables (ForceTorque, Clock, Assembled, Presence)
+        are written SENSOR_PERIOD after an operation, with the values of the
+        last operation by then: the answer goes out first, and a supervisor
+        sending an operation every few milliseconds does not pay for
+        variables it never reads. (The PackML state, which a line controller
+        acts on, is written at once.) A subscriber sees the same: OPC UA
+        samples and queues a value per publishing interval."""
+        self._sensors = (r, assembled)
+        if self._publishing is None or self._publishing.done():
+            self._publishing = asyncio.get_running_loop().create_task(self._publish_soon())
+
+    async def _publish_soon(self) -> None:
+        await asyncio.sleep(SENSOR_PERIOD)
+        pending, self._sensors = self._sensors, None
+        if pending is not None:
+            await self._publish(*pending)
+
     async def _publish(self, r: Reading, assembled: list[str]) -> None:
+        """The sensor variables after an operation (`assembled` is what the
+        mates report, as Sensors.assembled: the sensors are not read again)."""
         v = self.vars
         assert v is not None
         await v.set("Cell.ForceTorque", ua.Variant([float(x) for x in r.ft[-1]], V.Double))
         await v.set("Cell.Assembled", ua.Variant(assembled, V.String))
         await v.set("Cell.Clock", ua.Variant(float(r.sim_time), V.Double))
-        await v.set_presence("Cell.Presence", r.presence)
-        await self._flush_state()
+        await v.set_presence(r.presence)
 
     async def sensors(self) -> list[ua.Variant]:
-        text = wire.encode_sensors(self.cell.t, self.cell.presence(), list(self.cell.assembled()))
-        return [ua.Variant(text, V.String)]
+        presence = self.cell.presence()
+        assembled = [c for c, on in presence.get("mates", {}).items() if on]      # what assembled() is
+        return [ua.Variant(wire.encode_sensors(self.cell.t, presence, assembled), V.String)]
 
     async def snapshot(self) -> list[ua.Variant]:
         return [ua.Variant(json.dumps(self.cell.snapshot(), allow_nan=False), V.String)]
@@ -289,9 +316,11 @@ class CellServer:
             await self._publish_cell()
 
     async def _publish_cell(self) -> None:
+        """The new cell's sensors, at once (a write pending from the old one is dropped)."""
+        self._sensors = None
         v = self.vars
         assert v is not None
         await v.set("Cell.Assembled", ua.Variant(list(self.cell.assembled()), V.String))
         await v.set("Cell.Clock", ua.Variant(float(self.cell.t), V.Double))
         await v.set("Cell.ForceTorque", ua.Variant([0.0] * 6, V.Double))
-        await v.set_presence("Cell.Presence", self.cell.presence())
+        await v.set_presence(self.cell.presence())

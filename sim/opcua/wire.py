@@ -34,6 +34,11 @@ def _refuse_constant(name: str) -> float:
     raise ValueError(f"{name} is not a number JSON allows")
 
 
+# made once (json.dumps and json.loads with an option build one per call)
+_ENCODER = json.JSONEncoder(allow_nan=False)
+_DECODER = json.JSONDecoder(parse_constant=_refuse_constant)
+
+
 def loads(text: Any, what: str) -> Any:
     """Strict JSON of a text that came over the wire (WireError otherwise)."""
     if not isinstance(text, str):
@@ -41,7 +46,7 @@ def loads(text: Any, what: str) -> Any:
     if len(text) > MAX_TEXT:
         raise WireError(f"{what} is {len(text)} characters long (at most {MAX_TEXT})")
     try:
-        return json.loads(text, parse_constant=_refuse_constant)
+        return _DECODER.decode(text)
     except (ValueError, RecursionError) as e:
         raise WireError(f"{what} is not valid JSON: {str(e)[:200]}") from None
 
@@ -55,7 +60,7 @@ def encode_op(op: Any) -> str:
     UnknownOperation for one that is malformed or not plain data."""
     t = normalize_op(op)
     try:
-        return json.dumps(_plain_op(t), allow_nan=False)
+        return _ENCODER.encode(_plain_op(t))
     except (TypeError, ValueError) as e:
         raise UnknownOperation(f"not an elementary operation: {op!r} ({e})") from None
 
@@ -76,15 +81,29 @@ def decode_op(text: Any) -> tuple:
 
 
 def encode_reading(r: Reading) -> str:
-    return json.dumps({"op": _plain_op(r.op), "completed": r.completed, "sim_time": r.sim_time,
-                       "duration": r.duration, "ft": [list(s) for s in r.ft], "presence": r.presence,
-                       "note": r.note}, allow_nan=False)
+    return _ENCODER.encode({"op": _plain_op(r.op), "completed": r.completed, "sim_time": r.sim_time,
+                            "duration": r.duration, "ft": [list(s) for s in r.ft], "presence": r.presence,
+                            "note": r.note})
 
 
 def _number(value: Any, what: str) -> float:
     if isinstance(value, bool) or not isinstance(value, (int, float)) or not math.isfinite(value):
         raise WireError(f"{what} is {value!r}, not a finite number")
     return value
+
+
+def _samples(ft: Any) -> tuple[tuple[float, ...], ...]:
+    """The F/T trace, checked: 15 samples of 6 finite numbers. (All floats,
+    as a cell sends them, are checked at once; anything else value by value,
+    to name the bad one.)"""
+    if not isinstance(ft, list) or len(ft) != N_SAMPLES or \
+            not all(isinstance(s, list) and len(s) == N_CHANNELS for s in ft):
+        raise WireError(f"the reading's ft is not {N_SAMPLES} samples of {N_CHANNELS} numbers")
+    flat = [v for s in ft for v in s]
+    if not (all(type(v) is float for v in flat) and all(map(math.isfinite, flat))):
+        for v in flat:
+            _number(v, "an ft value")
+    return tuple(map(tuple, ft))
 
 
 def check_presence(value: Any, what: str) -> dict[str, Any]:
@@ -113,17 +132,13 @@ def decode_reading(text: Any, sent: tuple) -> Reading:
         raise WireError(f"the reading's note is {value['note']!r}, not a string")
     sim_time = _number(value["sim_time"], "the reading's sim_time")
     duration = _number(value["duration"], "the reading's duration")
-    ft = value["ft"]
-    if not isinstance(ft, list) or len(ft) != N_SAMPLES or \
-            not all(isinstance(s, list) and len(s) == N_CHANNELS for s in ft):
-        raise WireError(f"the reading's ft is not {N_SAMPLES} samples of {N_CHANNELS} numbers")
-    samples = tuple(tuple(_number(v, "an ft value") for v in s) for s in ft)
+    samples = _samples(value["ft"])
     presence = check_presence(value["presence"], "the reading's presence")
     return Reading(_as_op(op), value["completed"], sim_time, duration, samples, presence, value["note"])
 
 
 def encode_sensors(clock: float, presence: dict[str, Any], assembled: list[str]) -> str:
-    return json.dumps({"clock": clock, "presence": presence, "assembled": assembled}, allow_nan=False)
+    return _ENCODER.encode({"clock": clock, "presence": presence, "assembled": assembled})
 
 
 def decode_sensors(text: Any) -> tuple[float, dict[str, Any], list[str]]:
