@@ -20,8 +20,10 @@ ROOT = Path(__file__).resolve().parents[2]
 # them: demo runs the whole story (~15 s); diagnose trains on campaigns of
 # hundreds of runs and writes the shipped model by default; campaign runs
 # as many products as --products says (the value pool reaches billions);
-# supervise runs a whole product, recoveries included.
-NOT_FUZZED = {"demo", "diagnose", "campaign", "supervise"}
+# supervise runs a whole product, recoveries included; cell serves until
+# it is stopped (`cell serve`, a server: tests/repl/test_cell_cli.py); fleet
+# runs as many products on as many processes as it is told.
+NOT_FUZZED = {"demo", "diagnose", "campaign", "supervise", "cell", "fleet"}
 FUZZED = [cli.command_name(m) for m in cli.COMMANDS if cli.command_name(m) not in NOT_FUZZED]
 
 
