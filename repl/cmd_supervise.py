@@ -16,7 +16,8 @@ applies. The injected faults are the cell's secret: they appear only as
 expectation, diagnosis, diagnosis_class, confidence, truth, depth,
 recovered_by (episode | operator | planner | search | none), episode, recovery_plan,
 recovery_seconds, planning_seconds, learned_episode, belief_matches_sensors, message,
-task_index, demonstrated, warnings, store_error, given_up), belief_matches_sensors, wall_seconds,
+task_index, demonstrated, warnings, store_error, given_up, retrieved_by, learned_elsewhere,
+diagnosis_classes), belief_matches_sensors, wall_seconds,
 physics_seconds, sim_seconds, stopped, replans, demon_errors (each error a
 demon raised: the run went on; printed once per demon on stderr),
 episode_stored (false when a recovery to be learned could not be stored:

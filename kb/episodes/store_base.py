@@ -267,6 +267,16 @@ class StoreLogic:
     def count(self) -> int:
         return self._rows("SELECT COUNT(*) FROM episodes")[0][0]
 
+    def generation(self) -> tuple[int, int]:
+        """Changes whenever an episode is stored or learned again, by any
+        supervisor on the store: (episodes, learnings). A supervisor reads it
+        before and after its retrieval to know that another one learned
+        meanwhile (a fleet on one store)."""
+        if not self._has_record:
+            return self.count(), 0
+        n, learned = self._rows("SELECT COUNT(*), COALESCE(SUM(learned), 0) FROM episodes")[0]
+        return int(n), int(learned)
+
     def _fields(self) -> str:
         return f"{self.fields_sql}, " + (", ".join(RECORD_COLUMNS) if self._has_record else RECORD_DEFAULTS)
 

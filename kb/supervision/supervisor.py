@@ -93,6 +93,7 @@ class FailureRecord:
     store_error: str | None = None   # the recovery was to be learned, but the store refused the episode
     given_up: list[str] = field(default_factory=list)   # objects the recovery gave up (given_up_when_unrecovered/2)
     retrieved_by: str | None = None  # the episode was found by its "key" or by the failure "taxonomy"
+    learned_elsewhere: bool = False  # its episode was stored by another supervisor while this one looked
     diagnosis_classes: list[str] = field(default_factory=list)   # the diagnosis' leaf and classes (failure taxonomy)
     tried: list[int] = field(default_factory=list)     # the stored episodes whose skeletons were tried (until recorded)
 
@@ -106,6 +107,7 @@ class FailureRecord:
                 "belief_matches_sensors": self.belief_matches_sensors, "message": self.message,
                 "task_index": self.task_index, "demonstrated": self.demonstrated, "warnings": self.warnings,
                 "store_error": self.store_error, "given_up": self.given_up, "retrieved_by": self.retrieved_by,
+                "learned_elsewhere": self.learned_elsewhere,
                 "diagnosis_classes": self.diagnosis_classes}
 
 
@@ -417,9 +419,19 @@ class Supervisor:
         elif remedy:
             steps, rec.recovered_by = remedy, "planner"
         elif not d.unknown and self.store is not None:
+            seen = self._generation()
             steps = self._from_episode(rec, op, d, failure, expected, replaced)
             if steps is None and self.no_recovery:
                 return self._unrecovered(rec, t0)
+            if steps is None and seen is not None and self._generation() not in (None, seen):
+                # another supervisor on this store learned while this one
+                # looked (a fleet): its episode is retrieved before anyone is asked
+                steps = self._from_episode(rec, op, d, failure, expected, replaced)
+                if steps is not None:
+                    rec.learned_elsewhere = True
+                    self._emit("learned_elsewhere", record=rec)
+                elif self.no_recovery:
+                    return self._unrecovered(rec, t0)
         if steps is None:
             request = self._request(op, d, failure, expected, replaced, depth, goal)
             demo = self.demonstrator.demonstrate(request)
@@ -528,6 +540,13 @@ class Supervisor:
         self.stopped = self.stopped or f"unrecovered failure of {rec.op}: {rec.message}"
         self._emit("unrecovered", record=rec)
         return False
+
+    def _generation(self) -> tuple[int, int] | None:
+        """The store's generation (EpisodeStore.generation), None when it cannot be read."""
+        try:
+            return self.store.generation()
+        except (StoreError, AttributeError):
+            return None
 
     def _from_episode(self, rec: FailureRecord, op: Any, d: Diagnosis, failure: State, expected: State,
                       replaced: set[Any]) -> list[Any] | None:
