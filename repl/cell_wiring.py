@@ -193,14 +193,21 @@ def remote_cell(args: Any) -> Any:
     files = (args.cell_certificate, args.cell_private_key, args.cell_server_certificate)
     if any(files) and not all(files):
         raise UsageError("--cell-certificate, --cell-private-key and --cell-server-certificate go together")
+    from recall.sim.opcua.auth import CredentialError, client_password, split_user  # (no asyncua needed)
     try:
         require_asyncua()
         from recall.sim.opcua.client import ClientSecurity, OpcUaCell, check_url
         check_url(url)
+        user, _ = split_user(url)
+        password_file = getattr(args, "cell_password_file", None)
+        if password_file and user is None:
+            raise UsageError(f"--cell-password-file with --cell {url}: the URL names no user "
+                             f"(opc.tcp://USER@HOST:PORT)")
+        password = client_password(password_file) if user is not None else None
         if all(files):
             security = ClientSecurity(*(Path(f) for f in files))
-        cell = OpcUaCell(url, args.cell_timeout, security)
-    except CellUnavailable as e:
+        cell = OpcUaCell(url, args.cell_timeout, security, password)
+    except (CellUnavailable, CredentialError) as e:
         raise UsageError(str(e)) from None
     except CellLost as e:
         raise UsageError(e.message()) from None

@@ -10,10 +10,14 @@ the same cell. It serves until Ctrl-C or SIGTERM (exit 0).
 
 Security: the server binds to the loopback address unless --host says
 otherwise. On any other address it refuses to start (exit 2) without
---certificate and --private-key (Basic256Sha256 Sign&Encrypt; --trust limits
-the clients to those certificates), unless --insecure is given, which
-prints a warning. --port 0 takes a free port; the first line printed names
-the URL (--json: {url, problem, security, faults, seed}).
+--certificate and --private-key (Basic256Sha256 Sign&Encrypt) and a way to
+tell its clients -- --trust (only clients presenting those certificates)
+or --user NAME --password-file FILE (a client connects as
+opc.tcp://NAME@HOST:PORT with the password) -- unless --insecure is given,
+which prints a warning. The password is read from FILE's first line, never
+from the command line, and FILE must be readable by its owner only
+(chmod 600). --port 0 takes a free port; the first line printed names the
+URL (--json: {url, problem, security, authentication, faults, seed}).
 """
 from __future__ import annotations
 
@@ -30,7 +34,7 @@ from .cell_wiring import UsageError
 EXIT_CODES = exitcodes.ExitCodes(
     (exitcodes.OK, "the server was stopped (Ctrl-C or SIGTERM)"),
     (exitcodes.USAGE, "bad input: a fault, the port in use, a non-loopback address without security, a "
-                      "certificate; or asyncua missing"),
+                      "certificate, a user name or password file; or asyncua missing"),
 )
 
 
@@ -54,6 +58,10 @@ def register(sub: argparse._SubParsersAction) -> None:
     s.add_argument("--private-key", metavar="FILE", help="the server's private key (PEM), with --certificate")
     s.add_argument("--trust", metavar="FILE", action="append", default=[],
                    help="with --certificate: accept only clients presenting this certificate (repeatable)")
+    s.add_argument("--user", metavar="NAME", help="admit only clients that give this user name and the password "
+                                                  "of --password-file")
+    s.add_argument("--password-file", metavar="FILE", help="with --user: the file whose first line is the "
+                                                           "password (readable by its owner only: chmod 600)")
     s.add_argument("--insecure", action="store_true",
                    help="serve a non-loopback address without security (a warning is printed)")
     options.add_json(s)
@@ -81,19 +89,45 @@ def security_of(args: argparse.Namespace) -> Any:
     if args.trust and not args.certificate:
         raise UsageError("--trust needs --certificate and --private-key (the clients' certificates are checked "
                          "on a secured channel)")
+    off_loopback = args.host not in LOOPBACK
     if args.certificate:
         for option, path in (("--certificate", args.certificate), ("--private-key", args.private_key),
                              *(("--trust", t) for t in args.trust)):
             if not Path(path).is_file():
                 raise UsageError(f"{option} {path}: no such file")
+        if off_loopback and not (args.trust or args.user) and not args.insecure:
+            raise UsageError(f"refusing to serve {args.host} to any client: give --trust CLIENT-CERTIFICATE or "
+                             f"--user NAME --password-file FILE, or --insecure")
         return Security(Path(args.certificate), Path(args.private_key), [Path(t) for t in args.trust])
-    if args.host not in LOOPBACK:
+    if off_loopback:
         if not args.insecure:
             raise UsageError(f"refusing to serve {args.host} without security: give --certificate and "
-                             f"--private-key (Basic256Sha256 Sign&Encrypt), or --insecure")
+                             f"--private-key (Basic256Sha256 Sign&Encrypt) with --trust or --user, or --insecure")
         print(f"recall cell serve: warning: serving {args.host} WITHOUT security (--insecure): anyone who can "
-              f"reach it can drive the cell", file=sys.stderr)
+              f"reach it can drive the cell" + (" and read the password as it crosses the network" if args.user
+                                                 else ""), file=sys.stderr)
     return None
+
+
+def credentials_of(args: argparse.Namespace) -> Any:
+    """The user and password clients must give (None: none asked)."""
+    from recall.sim.opcua.auth import CredentialError, Credentials, check_user, read_password_file
+    if bool(args.user) != bool(args.password_file):
+        raise UsageError("--user and --password-file go together (the password is read from the file, never "
+                         "given on the command line)")
+    if not args.user:
+        return None
+    try:
+        return Credentials(check_user(args.user, "--user"), read_password_file(args.password_file,
+                                                                               "--password-file"))
+    except CredentialError as e:
+        raise UsageError(str(e)) from None
+
+
+def authentication(security: Any, credentials: Any) -> str:
+    """How the clients are told apart, as --json and the first line say it."""
+    ways = (["user/password"] if credentials else []) + (["certificate"] if security and security.trusted else [])
+    return " and ".join(ways) or "none"
 
 
 def run(args: argparse.Namespace) -> int:
@@ -103,13 +137,14 @@ def run(args: argparse.Namespace) -> int:
     try:
         require_asyncua()
         security = security_of(args)
+        credentials = credentials_of(args)
         wiring = CellWiring(args.kb)
         problem = wiring.problem(args.problem)
         wiring.cell(wiring.faults(args.fault, problem), args.seed)          # checked before serving
     except (UsageError, CellUnavailable) as e:
         print(f"recall cell serve: {e}", file=sys.stderr)
         return exitcodes.USAGE
-    return serve(wiring, problem, args, security)
+    return serve(wiring, problem, args, security, credentials)
 
 
 def cell_factory(wiring: Any, problem: str) -> Any:
@@ -127,11 +162,11 @@ def cell_factory(wiring: Any, problem: str) -> Any:
     return make
 
 
-def serve(wiring: Any, problem: str, args: argparse.Namespace, security: Any) -> int:
+def serve(wiring: Any, problem: str, args: argparse.Namespace, security: Any, credentials: Any = None) -> int:
     from recall.sim.opcua.link import LoopThread
     from recall.sim.opcua.server import CellServer
     server = CellServer(cell_factory(wiring, problem), args.fault, args.seed, host=args.host, port=args.port,
-                        security=security)
+                        security=security, credentials=credentials)
     thread = LoopThread("recall-cell-server")
     try:
         try:
@@ -144,14 +179,16 @@ def serve(wiring: Any, problem: str, args: argparse.Namespace, security: Any) ->
             print(f"recall cell serve: cannot start the server: {type(e).__name__}: {e}", file=sys.stderr)
             return exitcodes.USAGE
         policy = "Basic256Sha256 Sign&Encrypt" if security else "none"
+        auth = authentication(security, credentials)
         try:                            # (a signal that comes as the line is printed stops the server too)
             if args.json:
                 print(json.dumps({"url": server.url, "problem": problem, "security": policy,
-                                  "faults": len(args.fault), "seed": args.seed}), flush=True)
+                                  "authentication": auth, "faults": len(args.fault), "seed": args.seed}),
+                      flush=True)
             else:
                 print(f"recall cell serve: serving the {problem} cell at {server.url} (security: {policy}; "
-                      f"{len(args.fault)} fault{'s' * (len(args.fault) != 1)}, seed {args.seed}); Ctrl-C stops",
-                      flush=True)
+                      f"authentication: {auth}; {len(args.fault)} fault{'s' * (len(args.fault) != 1)}, seed "
+                      f"{args.seed}); Ctrl-C stops", flush=True)
             threading.Event().wait()
         except KeyboardInterrupt:       # Ctrl-C or SIGTERM: the way a server is stopped
             print("recall cell serve: stopped", file=sys.stderr)

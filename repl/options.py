@@ -36,7 +36,8 @@ HEURISTIC_HELP = ("the searches' estimate: kb (the kb's admissible estimate, the
                   "cost, optimal)")
 HEURISTICS = ("kb", "ff", "add", "blind")      # kb.planning.heuristics.HEURISTICS (the test checks they agree)
 MODEL_HELP = "the diagnosis model file (default: the shipped one), read as data: its facts and node frames only"
-CELL_HELP = ("drive a remote cell over OPC UA instead of the in-process one, e.g. opc.tcp://127.0.0.1:4840 "
+CELL_HELP = ("drive a remote cell over OPC UA instead of the in-process one, e.g. opc.tcp://127.0.0.1:4840, "
+             "or opc.tcp://USER@HOST:PORT for a cell that asks for a user name and password "
              "(`recall cell serve`, or a controller serving docs/cell.md's address space; needs "
              "pip install 'recall[opcua]'); its faults and seed are the server's")
 CELL_TIMEOUT_HELP = "seconds to wait for the remote cell's answer to one call before the cell is lost (default 10)"
@@ -44,6 +45,8 @@ CELL_CERTIFICATE_HELP = "with --cell: this client's certificate (PEM or DER), fo
 CELL_PRIVATE_KEY_HELP = "with --cell: this client's private key (PEM), for Basic256Sha256 Sign&Encrypt"
 CELL_SERVER_CERTIFICATE_HELP = ("with --cell: the certificate the server must present (pinned: any other is "
                                 "refused); needed with --cell-certificate")
+CELL_PASSWORD_FILE_HELP = ("with --cell opc.tcp://USER@HOST:PORT: the file whose first line is USER's password "
+                           "(readable by its owner only; default: $RECALL_CELL_PASSWORD)")
 MEMORY_HELP = "memory budget, e.g. 512M or 4G (default {}: a quarter of the machine, at most 1.5 GiB; 0 = none)"
 
 # Each shared option and the help texts it may have (--store two: the
@@ -65,6 +68,7 @@ SHARED_HELP: dict[str, tuple[str, ...]] = {
     "--order": (ORDER_HELP,), "--heuristic": (HEURISTIC_HELP,), "--model": (MODEL_HELP,),
     "--cell": (CELL_HELP,), "--cell-timeout": (CELL_TIMEOUT_HELP,), "--cell-certificate": (CELL_CERTIFICATE_HELP,),
     "--cell-private-key": (CELL_PRIVATE_KEY_HELP,), "--cell-server-certificate": (CELL_SERVER_CERTIFICATE_HELP,),
+    "--cell-password-file": (CELL_PASSWORD_FILE_HELP,),
 }
 
 
@@ -164,6 +168,7 @@ def add_cell(p: argparse.ArgumentParser) -> None:
     p.add_argument("--cell-certificate", metavar="FILE", help=CELL_CERTIFICATE_HELP)
     p.add_argument("--cell-private-key", metavar="FILE", help=CELL_PRIVATE_KEY_HELP)
     p.add_argument("--cell-server-certificate", metavar="FILE", help=CELL_SERVER_CERTIFICATE_HELP)
+    p.add_argument("--cell-password-file", metavar="FILE", help=CELL_PASSWORD_FILE_HELP)
 
 
 def positive_seconds(text: str) -> float:

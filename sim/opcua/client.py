@@ -30,14 +30,15 @@ from asyncua import Client, ua
 
 from ..protocol import UnknownOperation, normalize_op
 from ..readings import Reading, op_text
-from . import wire
+from . import handshake, wire
+from .auth import PASSWORD_ENV, CredentialError, hide_in_logs, redact, split_user
 from .errors import CellLost, CellUnavailable
 from .link import CallerLoop
 from .server import quiet_asyncua
 from .space import NAMESPACE
 
 DEFAULT_TIMEOUT = 10.0
-URL = re.compile(r"opc\.tcp://(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9.-]+):(\d{1,5})(/[^\s]*)?")
+URL = re.compile(r"opc\.tcp://(?:[A-Za-z0-9._-]{1,64}@)?(\[[0-9A-Fa-f:.]+\]|[A-Za-z0-9.-]+):(\d{1,5})(/[^\s]*)?")
 CELL_NODES = ("Cell", "Cell.PackMLState", "Cell.LastError", "Cell.Assembled", "Cell.ForceTorque", "Cell.BeginTask",
               "Cell.Execute", "Cell.Sensors", "Cell.Snapshot", "Cell.Stop", "Cell.Clear", "Cell.Reset", "Cell.Start",
               "Cell.Unhold", "Cell.Unsuspend")
@@ -46,11 +47,16 @@ RESUME = {"Held": "Unhold", "Suspended": "Unsuspend"}
 
 
 def check_url(url: str) -> str:
-    """The URL, if it is opc.tcp://HOST:PORT[/PATH] (CellUnavailable otherwise)."""
+    """The URL, if it is opc.tcp://[USER@]HOST:PORT[/PATH] (CellUnavailable
+    otherwise: a password in it too, and the message shows it redacted)."""
+    try:
+        split_user(url)
+    except CredentialError as e:
+        raise CellUnavailable(str(e)) from None
     m = URL.fullmatch(url)
     if not m or not 0 < int(m.group(2)) < 65536:
-        raise CellUnavailable(f"--cell {url!r}: not an OPC UA URL (expected opc.tcp://HOST:PORT, e.g. "
-                              f"opc.tcp://127.0.0.1:4840)")
+        raise CellUnavailable(f"--cell {redact(url)!r}: not an OPC UA URL (expected opc.tcp://[USER@]HOST:PORT, "
+                              f"e.g. opc.tcp://127.0.0.1:4840)")
     return url
 
 
@@ -65,10 +71,19 @@ class ClientSecurity:
 
 
 class OpcUaCell:
-    """A remote cell, driven through its OPC UA methods."""
+    """A remote cell, driven through its OPC UA methods. With a user in the
+    URL (opc.tcp://USER@HOST:PORT), `password` is sent for it."""
 
-    def __init__(self, url: str, timeout: float = DEFAULT_TIMEOUT, security: ClientSecurity | None = None) -> None:
+    def __init__(self, url: str, timeout: float = DEFAULT_TIMEOUT, security: ClientSecurity | None = None,
+                 password: str | None = None) -> None:
         self.url = check_url(url)
+        self.user, bare = split_user(url)
+        if self.user is None and password is not None:
+            raise CellUnavailable(f"{self.url}: a password but no user name: give it in the URL, "
+                                  f"opc.tcp://USER@HOST:PORT")
+        if self.user is not None and not password:
+            raise CellUnavailable(f"{self.url}: no password for user {self.user}: give --cell-password-file FILE "
+                                  f"or set ${PASSWORD_ENV}")
         self.timeout = timeout
         self._t = 0.0
         self._state = "Idle"
@@ -79,7 +94,12 @@ class OpcUaCell:
         quiet_asyncua()
         self._nodes: dict[str, ua.NodeId] = {}
         self._thread = CallerLoop()
-        self._client = Client(url, timeout=timeout)
+        self._bare = bare                                 # the URL asyncua is given: no user in it
+        self._client = Client(bare, timeout=timeout)
+        if self.user is not None and password is not None:
+            hide_in_logs(password)
+            self._client.set_user(self.user)
+            self._client.set_password(password)
         try:
             self._thread.run(self._connect(security), timeout + 5)
         except BaseException:
@@ -102,7 +122,8 @@ class OpcUaCell:
         except CellUnavailable:
             raise
         except Exception as e:
-            raise CellUnavailable(f"{self.url}: cannot connect: {_why(e)}") from None
+            why = handshake.refusal(e, self.user, security is not None)
+            raise CellUnavailable(f"{self.url}: {why or 'cannot connect: ' + _why(e)}") from None
         try:
             namespaces = await c.get_namespace_array()
         except Exception as e:

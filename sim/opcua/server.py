@@ -30,6 +30,7 @@ from asyncua import Server, ua
 from ..protocol import UnknownOperation
 from ..readings import Reading
 from . import wire
+from .auth import Admission, Credentials, hide_in_logs
 from .packml import COMMANDS, PackML, StateError
 from .space import NAMESPACE, Variables, argument, node_id
 
@@ -58,7 +59,7 @@ def sim_missing_input(cell: Any, op: tuple, reading: Reading) -> bool:
 @dataclass
 class Security:
     """Basic256Sha256 Sign&Encrypt with this certificate and key; clients
-    authenticate with a certificate in `trusted` (None: any that can sign)."""
+    authenticate with a certificate in `trusted` (empty: any that can sign)."""
 
     certificate: Path
     private_key: Path
@@ -92,6 +93,7 @@ class CellServer:
 
     def __init__(self, factory: CellFactory, faults: list[str] | None = None, seed: int = 0, *,
                  host: str = "127.0.0.1", port: int = 4840, security: Security | None = None,
+                 credentials: Credentials | None = None,
                  missing_input: MissingInput = sim_missing_input) -> None:
         self.factory = factory
         self.faults = list(faults or [])
@@ -99,6 +101,7 @@ class CellServer:
         self.host = host
         self.port = port
         self.security = security
+        self.credentials = credentials
         self.missing_input = missing_input
         self.cell = factory(self.faults, seed)
         self.packml = PackML(on_enter=self._entered, on_reset=self._rebuild)
@@ -124,26 +127,29 @@ class CellServer:
         s.set_endpoint(f"{self.url}/")
         if self.security is None:
             s.set_security_policy([ua.SecurityPolicyType.NoSecurity])
+            trusted: list[bytes] = []
         else:
-            await self._secure(s, self.security)
+            trusted = await self._secure(s, self.security)
+        if self.credentials is not None:
+            hide_in_logs(self.credentials.password)
+            s.set_identity_tokens([ua.UserNameIdentityToken])       # no anonymous session
+        if self.credentials is not None or trusted:
+            s.iserver.set_user_manager(Admission(self.credentials, trusted))
         idx = await s.register_namespace(NAMESPACE)
         await self._build(s, idx)
         await s.start()
         if self.port == 0 and s.bserver is not None:
             self.port = s.bserver.port
 
-    async def _secure(self, s: Server, sec: Security) -> None:
+    async def _secure(self, s: Server, sec: Security) -> list[bytes]:
+        """Sign&Encrypt only; the trusted clients' certificates (DER)."""
+        from asyncua.crypto import uacrypto
         from asyncua.crypto.permission_rules import SimpleRoleRuleset
-        from asyncua.server.user_managers import CertificateUserManager
         await s.load_certificate(str(sec.certificate))
         await s.load_private_key(str(sec.private_key))
-        if sec.trusted:
-            users = CertificateUserManager()
-            for i, cert in enumerate(sec.trusted):
-                await users.add_admin(str(cert), name=f"client{i}")
-            s.iserver.set_user_manager(users)
         s.set_security_policy([ua.SecurityPolicyType.Basic256Sha256_SignAndEncrypt],
                               permission_ruleset=SimpleRoleRuleset())
+        return [uacrypto.der_from_x509(await uacrypto.load_certificate(str(c))) for c in sec.trusted]
 
     async def stop(self) -> None:
         if self._publishing is not None:

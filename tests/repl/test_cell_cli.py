@@ -232,3 +232,90 @@ def test_every_new_command_has_help():
     r = recall("cell", "serve", "--help")
     assert all(w in r.stdout for w in ("--host", "--port", "--certificate", "--private-key", "--insecure",
                                         "--trust", "exit codes:"))
+
+
+# -- user/password authentication ----------------------------------------------------
+
+SECRET = "s3cret horse"
+
+
+def secret_file(tmp_path: Path, name: str = "pw", text: str = SECRET + "\n", mode: int = 0o600) -> Path:
+    p = tmp_path / name
+    p.write_text(text)
+    p.chmod(mode)
+    return p
+
+
+def with_user(url: str, user: str) -> str:
+    return url.replace("opc.tcp://", f"opc.tcp://{user}@")
+
+
+def test_a_cell_with_a_user_admits_the_right_password_only(serve, tmp_path):
+    s = serve("--user", "op", "--password-file", str(secret_file(tmp_path)))
+    url = with_user(s.url, "op")
+    good = recall("sim", "--json", "--cell", url, "--cell-password-file", str(secret_file(tmp_path, "mine")))
+    assert good.returncode == 0, good.stderr
+    env = dict(os.environ, NO_COLOR="1", RECALL_CELL_PASSWORD=SECRET)
+    by_env = subprocess.run([sys.executable, "-m", "recall", "sim", "--json", "--cell", url], capture_output=True,
+                            text=True, env=env, timeout=600)
+    assert by_env.returncode == 0, by_env.stderr
+    refused = {
+        ("--cell", url, "--cell-password-file", str(secret_file(tmp_path, "bad", "wrong\n"))):
+            "the cell refused user op: wrong user name or password",
+        ("--cell", url): "no password for user op: give --cell-password-file FILE or set $RECALL_CELL_PASSWORD",
+        ("--cell", s.url): "the cell requires a user name and password",
+        ("--cell", s.url, "--cell-password-file", str(secret_file(tmp_path, "x"))): "the URL names no user",
+    }
+    for args, says in refused.items():
+        r = recall("supervise", "--operator", "none", "--json", *args)
+        assert r.returncode == 2 and says in r.stderr and "Traceback" not in r.stderr, (args, r.stderr)
+        assert SECRET not in r.stdout + r.stderr
+    code, err = s.stop()
+    assert code == 0 and SECRET not in err
+
+
+def test_serve_says_how_clients_are_told_apart(tmp_path):
+    p = subprocess.Popen([sys.executable, "-m", "recall", "cell", "serve", "--port", "0", "--json", "--user", "op",
+                          "--password-file", str(secret_file(tmp_path))], stdout=subprocess.PIPE,
+                         stderr=subprocess.PIPE, text=True)
+    try:
+        first = p.stdout.readline()
+    finally:
+        p.send_signal(signal.SIGINT)
+        out, err = p.communicate(timeout=20)
+    assert json.loads(first)["authentication"] == "user/password"
+    assert SECRET not in first + out + err
+
+
+@pytest.mark.parametrize("args, says", [
+    (("--user", "op"), "--user and --password-file go together"),
+    (("--password-file", "PW"), "--user and --password-file go together"),
+    (("--user", "op", "--password-file", "OPEN"), "lets the group or others in; a password file must be the "
+                                                  "owner's only (chmod 600"),
+    (("--user", "op", "--password-file", "MISSING"), "no such file"),
+    (("--user", "o p", "--password-file", "PW"), "--user 'o p': a user name is 1 to 64 letters"),
+    (("--host", "0.0.0.0", "--certificate", "CERT", "--private-key", "CERT"),
+     "refusing to serve 0.0.0.0 to any client: give --trust CLIENT-CERTIFICATE or --user NAME --password-file"),
+])
+def test_bad_credentials_for_serve_are_exit_2(tmp_path, args, says):
+    files = {"PW": secret_file(tmp_path), "OPEN": secret_file(tmp_path, "open", mode=0o644),
+             "MISSING": tmp_path / "missing", "CERT": secret_file(tmp_path, "cert", "not read\n")}
+    r = recall("cell", "serve", "--port", "0", *(str(files.get(a, a)) for a in args), timeout=120)
+    assert r.returncode == 2 and says in r.stderr and "Traceback" not in r.stderr, r.stderr
+    assert SECRET not in r.stderr
+
+
+def test_a_password_in_the_url_is_refused_and_not_shown():
+    r = recall("sim", "--cell", f"opc.tcp://op:{SECRET}@127.0.0.1:4840")
+    assert r.returncode == 2 and "Traceback" not in r.stderr
+    assert "opc.tcp://op:***@127.0.0.1:4840: a password does not go in the URL" in r.stderr
+    assert SECRET not in r.stdout + r.stderr
+
+
+def test_the_debug_log_does_not_show_the_password(serve, tmp_path):
+    s = serve("--user", "op", "--password-file", str(secret_file(tmp_path)))
+    r = recall("-vv", "sim", "--json", "--cell", with_user(s.url, "op"), "--cell-password-file",
+               str(secret_file(tmp_path, "mine")))
+    assert r.returncode == 0, r.stderr[-2000:]
+    assert "ActivateSessionRequest" in r.stderr            # asyncua's log is there, the password is not
+    assert SECRET not in r.stdout + r.stderr

@@ -1,6 +1,7 @@
 """A secured served cell (Basic256Sha256 Sign&Encrypt): a client with its
 certificate trusted and the server's pinned drives it; no security, a
-server presenting another certificate, an untrusted client are refused."""
+server presenting another certificate, an untrusted client are refused;
+with --trust and --user both, a client needs both."""
 from __future__ import annotations
 
 import datetime
@@ -16,6 +17,7 @@ from cryptography.hazmat.primitives.asymmetric import rsa
 from cryptography.x509.oid import NameOID
 from opcua_support import served
 
+from recall.sim.opcua.auth import Credentials
 from recall.sim.opcua.client import ClientSecurity, OpcUaCell
 from recall.sim.opcua.errors import CellUnavailable
 from recall.sim.opcua.server import Security
@@ -50,7 +52,25 @@ def test_a_secured_cell_admits_only_the_trusted_client_of_the_pinned_server(layo
     with served(layout, security=Security(server_cert, server_key, [client_cert])) as s:
         with OpcUaCell(s.url, 5, ClientSecurity(client_cert, client_key, server_cert)) as c:
             assert c.home().execute(("ascend",)).op == ("ascend",)
-        for security in (None, ClientSecurity(client_cert, client_key, other_cert),
-                         ClientSecurity(other_cert, other_key, server_cert)):
+        for security in (None, ClientSecurity(client_cert, client_key, other_cert)):
             with pytest.raises(CellUnavailable, match="cannot connect"):
                 OpcUaCell(s.url, 3, security).close()
+        with pytest.raises(CellUnavailable, match=r"the cell refused this client: its certificate "
+                                                  r"\(--cell-certificate\) is not one the cell trusts"):
+            OpcUaCell(s.url, 3, ClientSecurity(other_cert, other_key, server_cert)).close()
+
+
+def test_trusted_certificate_and_password_are_both_required_when_both_are_set(layout, tmp_path):
+    server_cert, server_key = self_signed(tmp_path, "server", "urn:recall:cell:server")
+    client_cert, client_key = self_signed(tmp_path, "client", "urn:freeopcua:client")
+    other_cert, other_key = self_signed(tmp_path, "other", "urn:other")
+    with served(layout, security=Security(server_cert, server_key, [client_cert]),
+                credentials=Credentials("op", "pw-1")) as s:
+        url = s.url.replace("opc.tcp://", "opc.tcp://op@")
+        with OpcUaCell(url, 5, ClientSecurity(client_cert, client_key, server_cert), "pw-1") as c:
+            assert c.home().execute(("ascend",)).op == ("ascend",)
+        for security, password in ((ClientSecurity(other_cert, other_key, server_cert), "pw-1"),
+                                   (ClientSecurity(client_cert, client_key, server_cert), "pw-2")):
+            with pytest.raises(CellUnavailable, match="the cell refused user op: wrong user name or password, or "
+                                                      "a client certificate it does not trust"):
+                OpcUaCell(url, 3, security, password).close()
