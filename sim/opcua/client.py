@@ -101,7 +101,10 @@ class OpcUaCell:
             self._client.set_user(self.user)
             self._client.set_password(password)
         try:
-            self._thread.run(self._connect(security), timeout + 5)
+            self._thread.run(self._connect(security), 2 * timeout + 5)
+        except TimeoutError:
+            self.close()
+            raise CellUnavailable(f"{self.url}: cannot connect: no answer within {2 * timeout + 5:g} s") from None
         except BaseException:
             self.close()
             raise
@@ -116,6 +119,9 @@ class OpcUaCell:
                                    ("server certificate", security.server_certificate)):
                     if not Path(path).is_file():
                         raise CellUnavailable(f"--cell-{what.replace(' ', '-')} {path}: no such file")
+                why = await handshake.pinned_mismatch(self._bare, Path(security.server_certificate), self.timeout)
+                if why:
+                    raise CellUnavailable(f"{self.url}: {why}")
                 await c.set_security(SecurityPolicyBasic256Sha256, str(security.certificate),
                                      str(security.private_key), server_certificate=str(security.server_certificate))
             await c.connect()
@@ -123,6 +129,8 @@ class OpcUaCell:
             raise
         except Exception as e:
             why = handshake.refusal(e, self.user, security is not None)
+            if not why and security is None and not isinstance(e, TimeoutError):
+                why = await handshake.unsecured_refused(self._bare, min(self.timeout, 2.0))
             raise CellUnavailable(f"{self.url}: {why or 'cannot connect: ' + _why(e)}") from None
         try:
             namespaces = await c.get_namespace_array()

@@ -1,10 +1,14 @@
 """A secured served cell (Basic256Sha256 Sign&Encrypt): a client with its
 certificate trusted and the server's pinned drives it; no security, a
-server presenting another certificate, an untrusted client are refused;
-with --trust and --user both, a client needs both."""
+server presenting another certificate, an untrusted client are refused at
+once, each with a message saying which (the pinned certificate is checked
+against the endpoints the server offers before the secured connection is
+tried); with --trust and --user both, a client needs both."""
 from __future__ import annotations
 
 import datetime
+import hashlib
+import time
 from pathlib import Path
 
 import pytest
@@ -52,12 +56,33 @@ def test_a_secured_cell_admits_only_the_trusted_client_of_the_pinned_server(layo
     with served(layout, security=Security(server_cert, server_key, [client_cert])) as s:
         with OpcUaCell(s.url, 5, ClientSecurity(client_cert, client_key, server_cert)) as c:
             assert c.home().execute(("ascend",)).op == ("ascend",)
-        for security in (None, ClientSecurity(client_cert, client_key, other_cert)):
-            with pytest.raises(CellUnavailable, match="cannot connect"):
+        refused = {
+            None: "the cell serves only Basic256Sha256 Sign&Encrypt: give --cell-certificate",
+            ClientSecurity(client_cert, client_key, other_cert):
+                rf"the cell presents another certificate than --cell-server-certificate {other_cert} \(SHA-256 "
+                rf"{fingerprint_of(server_cert)}, not the pinned {fingerprint_of(other_cert)}\)",
+            ClientSecurity(other_cert, other_key, server_cert):
+                r"the cell refused this client: its certificate \(--cell-certificate\) is not one the cell trusts",
+        }
+        for security, says in refused.items():
+            t0 = time.monotonic()
+            with pytest.raises(CellUnavailable, match=says):
                 OpcUaCell(s.url, 3, security).close()
-        with pytest.raises(CellUnavailable, match=r"the cell refused this client: its certificate "
-                                                  r"\(--cell-certificate\) is not one the cell trusts"):
-            OpcUaCell(s.url, 3, ClientSecurity(other_cert, other_key, server_cert)).close()
+            assert time.monotonic() - t0 < 2.5          # said at once, not after the timeout
+
+
+def fingerprint_of(der_file: Path) -> str:
+    digest = hashlib.sha256(der_file.read_bytes()).hexdigest().upper()
+    return ":".join(digest[i:i + 2] for i in range(0, 64, 2))
+
+
+def test_a_pinned_certificate_for_a_cell_without_security_is_refused(layout, tmp_path):
+    server_cert, _ = self_signed(tmp_path, "server", "urn:recall:cell:server")
+    client_cert, client_key = self_signed(tmp_path, "client", "urn:freeopcua:client")
+    with served(layout) as s:
+        with pytest.raises(CellUnavailable, match="the cell offers no Basic256Sha256 Sign&Encrypt endpoint: it "
+                                                  "serves without security"):
+            OpcUaCell(s.url, 3, ClientSecurity(client_cert, client_key, server_cert)).close()
 
 
 def test_trusted_certificate_and_password_are_both_required_when_both_are_set(layout, tmp_path):
@@ -74,3 +99,15 @@ def test_trusted_certificate_and_password_are_both_required_when_both_are_set(la
             with pytest.raises(CellUnavailable, match="the cell refused user op: wrong user name or password, or "
                                                       "a client certificate it does not trust"):
                 OpcUaCell(url, 3, security, password).close()
+
+
+def test_a_listener_that_never_answers_is_unavailable_within_the_timeout():
+    """No endpoints to explain it with: the timeout, said at once after it."""
+    import socket
+    with socket.socket() as mute:
+        mute.bind(("127.0.0.1", 0))
+        mute.listen()
+        t0 = time.monotonic()
+        with pytest.raises(CellUnavailable, match="cannot connect"):
+            OpcUaCell(f"opc.tcp://127.0.0.1:{mute.getsockname()[1]}", 1).close()
+        assert time.monotonic() - t0 < 4
