@@ -66,6 +66,22 @@ def store_location(arg: str | None) -> Any:
     return p
 
 
+def product_runs(args: Any) -> list[str]:
+    """The fault kinds of a run of many products (campaign, fleet), its
+    numbers and its plot path checked first."""
+    from recall.kb.supervision import parse_kinds
+
+    from .output_paths import writable
+    if args.products < 1:
+        raise UsageError("--products must be at least 1")
+    if args.faults_per_product < 1:
+        raise UsageError(f"--faults-per-product must be at least 1, not {args.faults_per_product}")
+    kinds = parse_kinds(args.faults)
+    if args.plot:
+        writable(args.plot, "--plot", (".png",))
+    return kinds
+
+
 class CellWiring:
     """The supervisor's engine, the cell layout from kb data, and cells."""
 

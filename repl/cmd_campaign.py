@@ -74,7 +74,7 @@ def run(args: argparse.Namespace) -> int:
 
 def _run_campaign(args: argparse.Namespace, remote: list[Any]) -> int:
     from recall.kb.episodes import EpisodeStore, StoreError
-    from recall.kb.supervision import CampaignError, SupervisedCampaign, parse_kinds
+    from recall.kb.supervision import CampaignError, SupervisedCampaign
     from recall.lang import RecallError, writeq
     from recall.lang.memory import out_of_memory
     from recall.sim.opcua.errors import CellLost
@@ -85,24 +85,18 @@ def _run_campaign(args: argparse.Namespace, remote: list[Any]) -> int:
         demonstrator_for,
         fired,
         plan_names,
+        product_runs,
         remote_cell,
         store_location,
         unstored,
         warn_unstored,
     )
-    from .output_paths import writable
 
     quiet = getattr(args, "quiet", False)
     if not options.apply_memory(args):
         return exitcodes.USAGE
     try:
-        if args.products < 1:
-            raise UsageError("--products must be at least 1")
-        if args.faults_per_product < 1:
-            raise UsageError(f"--faults-per-product must be at least 1, not {args.faults_per_product}")
-        kinds = parse_kinds(args.faults)
-        if args.plot:
-            writable(args.plot, "--plot", (".png",))
+        kinds = product_runs(args)
         if args.operator == "ask":
             raise UsageError("--operator ask is for one product (recall supervise); a campaign needs "
                              "planner, none, scripted or a demonstration file")

@@ -61,21 +61,14 @@ def register(sub: argparse._SubParsersAction) -> None:
 
 def run(args: argparse.Namespace) -> int:
     from recall.kb.episodes import EpisodeStore, StoreError
-    from recall.kb.supervision import CampaignError, parse_kinds
+    from recall.kb.supervision import CampaignError
     from recall.lang import RecallError
 
-    from .cell_wiring import CellWiring, demonstrator_for, store_location
+    from .cell_wiring import CellWiring, demonstrator_for, product_runs, store_location
     from .fleet_run import FleetConfig, run_fleet
-    from .output_paths import writable
 
     try:
-        if args.products < 1:
-            raise UsageError("--products must be at least 1")
-        if args.faults_per_product < 1:
-            raise UsageError(f"--faults-per-product must be at least 1, not {args.faults_per_product}")
-        kinds = parse_kinds(args.faults)
-        if args.plot:
-            writable(args.plot, "--plot", (".png",))
+        kinds = product_runs(args)
         if args.operator == "ask":
             raise UsageError("--operator ask: a fleet runs unattended; give planner, none, scripted or a "
                              "demonstration file")
