@@ -68,9 +68,8 @@ class ReachabilityProgram:
     operators: list[OperatorRule]
     constants: Constants
     plans: list[tuple[Any, list[Any], list[Cond]]]   # Grounder._plan of each operator
-    fluents: dict[str, tuple[str, int]]              # reached_ name -> fluent key
+    fluents: dict[tuple[str, int], tuple[str, int]]  # reached_ predicate -> fluent key
     edb: dict[tuple[str, int], str]                  # fluent key -> its init_ or const_ table
-    changed: set[tuple[str, int]]
 
     def facts(self, init: list[Any], pool: list[Any]) -> str:
         """A state's facts: its fluents as init_ and const_ tables, the pool's order."""
@@ -133,16 +132,16 @@ class _Writer:
         self.clauses: dict[str, list[str]] = {}       # predicate -> its clauses (kept together)
         self.tabled: set[tuple[str, int]] = set()
         self.edb: set[tuple[str, int]] = set()
-        self.fluents: dict[str, tuple[str, int]] = {}
+        self.fluents: dict[tuple[str, int], tuple[str, int]] = {}
         self.const_keys: dict[tuple[str, int], str] = {}   # constant fluent -> its const_ table
-        self.facts = 0
 
     def reached(self, key: tuple[str, int]) -> str:
         name = _pred("reached", key[0])
-        if name not in self.fluents:
-            if name in self.fluents.values():
-                raise NotDatalog(f"{name}: two fluents would share it")
-            self.fluents[name] = key
+        known = self.fluents.get((name, key[1]))
+        if known is not None and known != key:       # '$new'/1 and a fluent new/1
+            raise NotDatalog(f"{name}/{key[1]}: two fluents would share it")
+        if known is None:
+            self.fluents[(name, key[1])] = key
             self.tabled.add((name, key[1]))
             init = _pred("init", key[0])
             self.edb.add((init, key[1]))
@@ -154,7 +153,6 @@ class _Writer:
         self.edb.add((pred, arity))
         for row in rows:
             self.add(pred, self.constants.goal(pred, row, {}) + ".")
-            self.facts += 1
 
     def add(self, pred: str, clause: str) -> None:
         self.clauses.setdefault(pred, []).append(clause)
@@ -264,8 +262,7 @@ def program(grounder: Grounder) -> ReachabilityProgram:
     header = [f":- table {name}/{n} as bottom_up." for name, n in sorted(w.tabled)]
     header += [f":- dynamic {name}/{n}." for name, n in sorted(w.edb)]
     lines = [c for cs in w.clauses.values() for c in cs]
-    return ReachabilityProgram("\n".join(header + lines) + "\n", rules, w.constants, plans, w.fluents, edb,
-                               set(g.changed))
+    return ReachabilityProgram("\n".join(header + lines) + "\n", rules, w.constants, plans, w.fluents, edb)
 
 
 class Reachability:
@@ -293,8 +290,8 @@ class Reachability:
             return got
 
         facts: list[Any] = []
-        for name, (fluent, n) in prog.fluents.items():
-            for row in rows((name, n)):
+        for pred, (fluent, n) in prog.fluents.items():
+            for row in rows(pred):
                 facts.append(Struct(fluent, tuple(value(a) for a in row)) if n else Atom(fluent))
         return facts, {r.index: [tuple(value(a) for a in row) for row in rows((r.head, len(r.variables)))]
                        for r in prog.operators}
@@ -311,21 +308,14 @@ class Reachability:
             # an instance proved by several bindings (a static with alternative
             # proofs) takes the least one, so that the task does not depend on
             # the order of a set
-            least: dict[Any, tuple[str, Any, dict[int, Any]]] = {}
+            least: dict[Any, tuple[tuple, Any, dict[int, Any]]] = {}
             for row in rows[r.index]:
                 b = {id(v): x for v, x in zip(r.variables, row)}
                 inst = _inst(op.template, b)
                 key = _fk(inst)
                 seen = least.get(key)
-                if seen is None:
-                    least[key] = ("", inst, b)
-                else:
-                    text = _text(Struct("b", row))
-                    if not seen[0]:
-                        seen = least[key] = (_text(Struct("b", tuple(seen[2][id(v)] for v in r.variables))),
-                                             seen[1], seen[2])
-                    if text < seen[0]:
-                        least[key] = (text, inst, b)
+                if seen is None or _text(Struct("b", row)) < _text(Struct("b", seen[0])):
+                    least[key] = (row, inst, b)
             for key, (_, inst, b) in least.items():
                 instances[key] = (r.index, b)
                 order.append(inst)

@@ -96,8 +96,8 @@ def test_the_program_is_datalog_the_engine_evaluates_bottom_up(cranfield_domain)
     assert "\\+ const_defective(" in text and "pool_next(obj_1, obj_2)." in text
     e = Engine()
     e.consult_text(text, "reachability.pl")
-    for name, (_, arity) in prog.fluents.items():
-        assert relation(e, (name, arity)) is not None
+    for pred in prog.fluents:
+        assert relation(e, pred) is not None
     assert all(v is not None for v in tables(e).bottom_up.values())
 
 
@@ -129,3 +129,16 @@ op_functionality: [
   [] ]
 }
 """
+
+
+def test_two_fluents_that_would_share_a_table_are_not_datalog():
+    """'$new'/1 and a fluent new/1 would both be reached_new/1: refused
+    (the planner then grounds by the Python fixpoint), where one name at two
+    arities is two tables."""
+    from recall.kb.planning.task import NEW
+    w = reachability._Writer(None)
+    assert w.reached(("at", 1)) == w.reached(("at", 2)) == "reached_at"
+    assert set(w.fluents) == {("reached_at", 1), ("reached_at", 2)}
+    w.reached((NEW, 1))
+    with pytest.raises(reachability.NotDatalog, match="reached_new/1"):
+        w.reached(("new", 1))
