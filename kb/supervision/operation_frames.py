@@ -31,18 +31,26 @@ def operator_frames(domain: Any) -> Callable[[tuple[str, int]], str | None]:
     return of
 
 
+def _arguments(op: Any) -> Any:
+    """An operation's arguments, as a list term."""
+    op = deref(op)
+    return mklist(list(op.args) if type(op) is Struct else [])
+
+
 class OperationFrames:
     """The operation frames of one engine (a new plan replaces the last)."""
 
-    def __init__(self, engine: Any, operator_of: Any, on_error: Callable[[str], None] | None = None) -> None:
+    def __init__(self, engine: Any, operator_of: Callable[[tuple[str, int]], str | None], on_error: Callable[[str], None] | None = None) -> None:
         self.engine = engine
         self.store = frame_store(engine)
         self.operator_of = operator_of        # (name, arity) -> the operator frame's name, or None
         self.on_error = on_error              # a demon's error, reported; the supervisor goes on
         self.recoveries = 0
 
-    def _clear(self, prefix: str) -> None:
-        for name in [n for n in self.store.frames if n.startswith(prefix) and n[len(prefix):].isdigit()]:
+    def _clear(self, prefix: str, after: int = 0) -> None:
+        """Delete the frames prefix_K, K > after."""
+        for name in [n for n in self.store.frames if n.startswith(prefix) and n[len(prefix):].isdigit()
+                     and int(n[len(prefix):]) > after]:
             self.store.delete_frame(name)
 
     def _make(self, name: str, op: Any, index: int, status: str) -> str:
@@ -50,9 +58,8 @@ class OperationFrames:
         s.delete_frame(name)
         s.new_frame(name)
         operator = self.operator_of(functor_key(op))
-        args = deref(op).args if type(deref(op)) is Struct else ()
         slots = ([("instance_of", Atom(operator))] if operator is not None else []) + [
-            ("operation", op), ("arguments", mklist(list(args))), ("index", index), ("status", Atom(status))]
+            ("operation", op), ("arguments", _arguments(op)), ("index", index), ("status", Atom(status))]
         for slot, value in slots:
             guarded(s, self.on_error, name, slot, "if_added", lambda: s.new_value(name, slot, value))
         return name
@@ -64,9 +71,7 @@ class OperationFrames:
         if done == 0:
             self._clear(RECOVERY_PREFIX)
             self.recoveries = 0
-        for name in [n for n in self.store.frames if n.startswith(PLAN_PREFIX) and n[len(PLAN_PREFIX):].isdigit()
-                     and int(n[len(PLAN_PREFIX):]) > done]:
-            self.store.delete_frame(name)
+        self._clear(PLAN_PREFIX, done)
         return [f"{PLAN_PREFIX}{k}" if k <= done and f"{PLAN_PREFIX}{k}" in self.store.frames
                 else self._make(f"{PLAN_PREFIX}{k}", op, k, "done" if k <= done else "planned")
                 for k, op in enumerate(ops, 1)]
@@ -76,7 +81,7 @@ class OperationFrames:
         self.recoveries += 1
         name = self._make(f"{RECOVERY_PREFIX}{self.recoveries}", op, self.recoveries, "planned")
         if of is not None:
-            self.store.new_value(name, "recovery_of", Atom(of))
+            self.note(name, "recovery_of", Atom(of))
         return name
 
     def bind(self, name: str, op: Any) -> None:
@@ -88,8 +93,7 @@ class OperationFrames:
         old = self.value(name, "operation")
         if old is not None and writeq(old) == writeq(op):
             return
-        args = deref(op).args if type(deref(op)) is Struct else ()
-        for slot, value in (("operation", op), ("arguments", mklist(list(args)))):
+        for slot, value in (("operation", op), ("arguments", _arguments(op))):
             self.note(name, slot, value)
 
     def status(self, name: str) -> str | None:
