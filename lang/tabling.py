@@ -152,10 +152,15 @@ def _caller(key: tuple[str, int]) -> Any:
     return tabled_call
 
 
+def _follow_changes(reg: Tables) -> None:
+    """Drop the tables when a clause changed since they were made (not while one is being evaluated)."""
+    if not reg.stack and reg.generation != database.CHANGES[0]:
+        reg.clear()
+
+
 def call(e: Machine, name: str, hidden: str, args: tuple) -> Iterator[bool]:
     reg = tables(e)
-    if not reg.stack and reg.generation != database.CHANGES[0]:
-        reg.clear()                       # a clause changed since the tables were made
+    _follow_changes(reg)
     rels = _bottom_up(e, reg, (name, len(args)))
     if rels is not None:
         yield from _from_relation(e, rels[(name, len(args))], args)
@@ -187,8 +192,7 @@ def relation(e: Machine, key: tuple[str, int]) -> set[tuple] | None:
     reg = tables(e)
     if key not in reg.tabled:
         return None
-    if not reg.stack and reg.generation != database.CHANGES[0]:
-        reg.clear()
+    _follow_changes(reg)
     rels = _bottom_up(e, reg, key)
     return None if rels is None else rels[key].rows
 

@@ -26,11 +26,12 @@ from __future__ import annotations
 
 from collections.abc import Iterable
 from dataclasses import dataclass, field
+from itertools import product
 from typing import Any
 
 from recall.kb.state import State
 from recall.lang import writeq
-from recall.lang.terms import Atom, Struct, Var, deref, resolve, to_list, variables_of
+from recall.lang.terms import Atom, Struct, Var, deref, resolve, substitute, to_list, variables_of
 
 
 @dataclass
@@ -99,11 +100,10 @@ def learn_update(monitor: Any, state: State, op: Any, presence: dict[str, Any]) 
     constants = _constants(dels + [op])
     types = _types(monitor.engine, facts)
     for dev in base:
+        now = len(monitor.check_belief(State(list(kept.facts) + adds), presence))
         for cand in _candidates(monitor.engine, dev, constants, types):
             trial = State(list(kept.facts) + adds + [cand])
-            if len(monitor.check_belief(trial, presence)) <= len(monitor.check_belief(State(list(kept.facts) + adds),
-                                                                                       presence)) \
-                    and _sensor_reads(monitor, trial, dev, presence):
+            if len(monitor.check_belief(trial, presence)) <= now and _sensor_reads(monitor, trial, dev, presence):
                 adds.append(cand)
                 break
     final = State(list(kept.facts) + adds)
@@ -163,25 +163,10 @@ def _candidates(engine: Any, dev: Any, constants: list[Any], types: dict[str, se
         free = variables_of(b)
         sig = signatures.get((b.name, len(b.args)), ())
         wanted = {id(deref(a)): ty for a, ty in zip(b.args, sig) if type(deref(a)) is Var}
-        for values in _assignments(len(free), constants):
+        for values in product(constants, repeat=len(free)):
             if all(wanted.get(id(v)) in types.get(writeq(x), ()) for v, x in zip(free, values) if id(v) in wanted):
-                out.append(_bind(b, {id(v): x for v, x in zip(free, values)}))
+                out.append(substitute(b, {id(v): x for v, x in zip(free, values)}))
     return out
-
-
-def _assignments(n: int, constants: list[Any]) -> list[tuple]:
-    if n == 0:
-        return [()]
-    return [(c,) + rest for c in constants for rest in _assignments(n - 1, constants)]
-
-
-def _bind(t: Any, mapping: dict[int, Any]) -> Any:
-    t = deref(t)
-    if type(t) is Var:
-        return mapping.get(id(t), t)
-    if type(t) is Struct:
-        return Struct(t.name, tuple(_bind(a, mapping) for a in t.args))
-    return t
 
 
 def handwritten(engine: Any, label: str, op: Any) -> tuple[tuple[str, ...], tuple[str, ...]] | None:
@@ -189,7 +174,7 @@ def handwritten(engine: Any, label: str, op: Any) -> tuple[tuple[str, ...], tupl
     d, dl, al = Var(), Var(), Var()
     for _ in engine.run(Struct("failure_diagnosis", (d, op, dl, al))):
         dv = deref(d)
-        if type(dv) is Struct and dv.name == label or type(dv) is Atom and dv.name == label:
+        if type(dv) in (Struct, Atom) and dv.name == label:
             return lift(to_list(resolve(dl)) or [], op), lift(to_list(resolve(al)) or [], op)
     return None
 
