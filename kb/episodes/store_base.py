@@ -14,7 +14,7 @@ from __future__ import annotations
 import logging
 import os
 import time
-from collections.abc import Callable, Iterator
+from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from typing import Any, TypeVar
 
@@ -329,17 +329,7 @@ class StoreLogic:
         rows = self._rows(f"SELECT {self._fields()}, fdg_name, fdg_arity FROM episodes WHERE fop_name=? AND "
                           f"fop_arity=?{self._active()} ORDER BY specificity DESC, id DESC", (fop_name, fop_arity))
         rows = [r[:-2] for r in rows if (r[-2], r[-1]) in diagnoses]
-        out: list[StoredEpisode] = []
-        for episode in self._readable(rows):
-            mark = len(engine.trail)
-            try:
-                if engine.unify(episode.fop, fop):
-                    out.append(episode)
-            finally:
-                engine.undo_to(mark)
-            if limit is not None and len(out) >= limit:
-                break
-        return out
+        return _unifying(engine, self._readable(rows), lambda e: ((e.fop, fop),), limit)
 
     def matching(self, engine: Engine, fop: Any, fdg: Any, limit: int | None = None) -> list[StoredEpisode]:
         """The stored episodes whose key unifies with (fop, fdg), most specific
@@ -349,17 +339,8 @@ class StoreLogic:
         query's open key) is matched against every episode."""
         fop, fdg = deref(fop), deref(fdg)
         keyed = type(fop) is Struct and type(fdg) is Struct
-        out: list[StoredEpisode] = []
-        for episode in (self.candidates(fop, fdg) if keyed else self.all(active=True)):
-            mark = len(engine.trail)
-            try:
-                if engine.unify(episode.fop, fop) and engine.unify(episode.fdg, fdg):
-                    out.append(episode)
-            finally:
-                engine.undo_to(mark)
-            if limit is not None and len(out) >= limit:
-                break
-        return out
+        return _unifying(engine, self.candidates(fop, fdg) if keyed else self.all(active=True),
+                         lambda e: ((e.fop, fop), (e.fdg, fdg)), limit)
 
     def retrieve(self, engine: Engine, fop: Any, fdg: Any) -> StoredEpisode | None:
         """The best match (`matching`), its key unified with (fop, fdg): the
@@ -389,3 +370,21 @@ class StoreLogic:
         fop, fdg, skeleton, details = term.args
         return StoredEpisode(id_, fop, fdg, skeleton, details, source if isinstance(source, str) else None,
                              Record(*record) if record else Record())
+
+
+def _unifying(engine: Engine, episodes: Iterable[StoredEpisode],
+              pairs: Callable[[StoredEpisode], tuple[tuple[Any, Any], ...]],
+              limit: int | None) -> list[StoredEpisode]:
+    """The episodes (at most `limit`, in order) each of whose pairs unify; the
+    unification is only a test, undone, so each comes back as stored."""
+    out: list[StoredEpisode] = []
+    for episode in episodes:
+        mark = len(engine.trail)
+        try:
+            if all(engine.unify(a, b) for a, b in pairs(episode)):
+                out.append(episode)
+        finally:
+            engine.undo_to(mark)
+        if limit is not None and len(out) >= limit:
+            break
+    return out
