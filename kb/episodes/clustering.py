@@ -29,6 +29,7 @@ from recall.lang.terms import Struct, Var, copy_term, deref, mklist, substitute,
 class Step:
     op: Any                         # abstract operation, e.g. assemble(O, C)
     features: list[Any] = field(default_factory=list)
+    optional: bool = False          # may be skipped: a composed skeleton's (kb.episodes.composition), never stored
 
     def to_term(self) -> Any:
         return mklist([self.op, mklist(self.features)])

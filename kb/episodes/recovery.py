@@ -56,6 +56,7 @@ from typing import Any
 
 from recall.kb.conditions import parse, positive_keys
 from recall.kb.episodes.clustering import Cluster, skeleton_from_term
+from recall.kb.episodes.composition import co_diagnoses, compose, orders
 from recall.kb.episodes.learning import Episode, ReadRecorder, abstraction, class_of
 from recall.kb.episodes.lookup import SkeletonLookup, lookup_budget
 from recall.kb.episodes.situations import GoalVocabulary, RecoveryGoal, Situation, goal_of
@@ -146,12 +147,14 @@ class _Entry:
     features: tuple = ()
     cluster: int = -1          # index into the clusters (cluster)
     repeat: bool = False       # a step of a repetition, or a cluster kept for more repetitions
+    optional: bool = False     # a step that may be skipped (kb.episodes.composition)
 
     def weight(self, clusters: list) -> int:
         """Its share of the rest's length: the abstract operations still to
         traverse. A cluster counts its operations until it has been done once;
-        further repetitions are optional, so they count nothing."""
-        if self.repeat:
+        further repetitions are optional, so they count nothing, and neither
+        does an optional step."""
+        if self.repeat or self.optional:
             return 0
         return len(clusters[self.cluster].ops) if self.kind == "cluster" else 1
 
@@ -251,7 +254,8 @@ class SkeletonSearch:
                 self.clusters.append(item)
                 entries.append(_Entry("cluster", cluster=len(self.clusters) - 1))
             else:
-                entries.append(_Entry("step", resolve(item.op), tuple(resolve(f) for f in item.features)))
+                entries.append(_Entry("step", resolve(item.op), tuple(resolve(f) for f in item.features),
+                                      optional=item.optional))
         self.start = tuple(entries)
         self._abstract: dict[int, Any] = {}
         self._successors: dict[int, tuple] = {}
@@ -311,8 +315,9 @@ class SkeletonSearch:
 
     def heads(self, rest: tuple, subst: dict) -> list[tuple[_Entry, tuple]]:
         """(abstract step, rest after it) for each position that skipping the
-        leading clusters reaches: a cluster's first operation (the cluster
-        expanded, and kept after its operations), or the first plain step."""
+        leading clusters and optional steps reaches: a cluster's first
+        operation (the cluster expanded, and kept after its operations), or
+        the first plain step."""
         out = []
         for k, entry in enumerate(rest):
             if entry.kind == "cluster":
@@ -320,7 +325,8 @@ class SkeletonSearch:
                 out.append((ops[0], self._after(ops, entry.cluster, rest, k)))
                 continue
             out.append((entry, self._after((), -1, rest, k)))
-            break
+            if not entry.optional:
+                break
         return out
 
     def _after(self, ops: tuple, cluster: int, rest: tuple, k: int) -> tuple:
@@ -921,22 +927,26 @@ def plan_recovery(domain: Domain, failure: State | Iterable[Any], failed_op: Any
         t_search = time.perf_counter()
         warnings: list[str] = []
         tried: list[int] = []
-        for cid, candidate in candidates:
-            bound = instantiate(domain.engine, candidate, failed_op, None if by_taxonomy else diagnosis)
-            if bound is None:
-                continue
-            unknown = unknown_classes(domain, bound)
-            if unknown:
-                warnings.append(f"episode {cid if cid is not None else '(given)'}: its skeleton names "
-                                f"{', '.join(unknown)}, which no operator of the kb abstracts to (a store from "
-                                f"an older kb?): skipped")
-                continue
-            if cid is not None:
+        others = [] if by_taxonomy else co_diagnoses(domain.engine, failure_state, failed_op, diagnosis)
+        for cid, variants in _bound_candidates(domain.engine, candidates, failed_op,
+                                               None if by_taxonomy else diagnosis, others):
+            walkers = []
+            for bound in variants:
+                unknown = unknown_classes(domain, bound)
+                if unknown:
+                    warning = (f"episode {cid if cid is not None else '(given)'}: its skeleton names "
+                               f"{', '.join(unknown)}, which no operator of the kb abstracts to (a store from "
+                               f"an older kb?): skipped")
+                    if warning not in warnings:
+                        warnings.append(warning)
+                    continue
+                length = skeleton_length(bound)
+                share = guided_share(order, size, length, budget)
+                walkers.append((length, share, SkeletonSearch(problem, bound, failure_state, share, order=order)))
+            if walkers and cid is not None:
                 tried.append(cid)
-            length = skeleton_length(bound)
-            share = guided_share(order, size, length, budget)
-            walker = SkeletonSearch(problem, bound, failure_state, share, order=order)
-            if lookup:
+            # the lookups first (a few states each), then the guided searches
+            for length, share, walker in walkers if lookup else ():
                 # the lookup may spend at most the guided search's share: where
                 # the skeleton does not fit, the two together cost at most twice it
                 found, n = SkeletonLookup(walker, lookup_budget(length), limit=share).run()
@@ -944,11 +954,14 @@ def plan_recovery(domain: Domain, failure: State | Iterable[Any], failed_op: Any
                 if found is not None:
                     path, solved_by, eid, reuse = found, "skeleton", cid, "lookup"
                     break
-            found, n, m = walker.run(progress)
-            expanded += n
-            generated += m
-            if found is not None:
-                path, solved_by, eid, reuse = found, "skeleton", cid, "search"
+            for _, _, walker in walkers if path is None else ():
+                found, n, m = walker.run(progress)
+                expanded += n
+                generated += m
+                if found is not None:
+                    path, solved_by, eid, reuse = found, "skeleton", cid, "search"
+                    break
+            if path is not None:
                 break
         if by_taxonomy and path is not None:
             matched = len(candidates)       # a sibling's skeleton led to the plan
@@ -998,6 +1011,21 @@ def plan_recovery(domain: Domain, failure: State | Iterable[Any], failed_op: Any
                           initial_estimate=h0, search_seconds=searching, optimal=optimal, cost=cost, matched=matched,
                           heuristic=heuristic, reuse=reuse, tried=tried,
                           retrieved_by=("taxonomy" if by_taxonomy else "key") if solved_by == "skeleton" else None)
+
+
+def _bound_candidates(engine: Engine, candidates: list[tuple[int | None, Episode]], failed_op: Any,
+                      diagnosis: Any, others: list[Any]) -> Iterable[tuple[int | None, list[Episode]]]:
+    """Each candidate's skeleton bound to this failure: the skeleton alone,
+    then, where other faults of the diagnosis' kind hold too
+    (kb.episodes.composition), the skeleton composed over all of them, in
+    each order tried."""
+    for cid, candidate in candidates:
+        bound = instantiate(engine, candidate, failed_op, diagnosis)
+        if bound is None:
+            continue
+        extra = [b for b in (instantiate(engine, candidate, failed_op, d) for d in others) if b is not None]
+        composed = [compose(faults) for faults in orders([bound, *extra])] if extra else []
+        yield cid, [bound, *(c for c in composed if c is not None)]
 
 
 def unknown_classes(domain: Domain, episode: Episode) -> list[str]:

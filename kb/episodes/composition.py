@@ -1,0 +1,107 @@
+"""Several faults found at once: the retrieved skeleton composed over them.
+
+The inspection that found one defective component may have found others
+(failure_observation/3 of a situation; the supervisor's belief check). The
+episode retrieved for the diagnosis knows how to recover from one fault of
+its kind; the kb's co_diagnosis/3 (diagnoses.kb) names the other faults of
+the same kind that hold in the failure state, from failure_diagnosis/4 and
+diagnosis_condition/2 alone. The composed skeleton keeps the steps about the
+failed operation once -- the ground steps every instance shares at its
+start and at its end (put down what the gripper holds; pick it and assemble
+it again) -- and between them one copy of the steps about each fault, each
+copy with variables of its own. A later copy's steps that name no variable
+(take this component off, put it down) are optional: the earlier faults'
+steps may have done them already, the component taken off among the
+other's contacts. The faults' order matters, so each order is a candidate
+of its own, the diagnosed fault first, at most ORDERS of them; the planner
+tries them after the skeleton alone (kb.episodes.recovery).
+"""
+from __future__ import annotations
+
+from typing import Any
+
+from recall.kb.episodes.clustering import Cluster, Item, Step, skeleton_from_term
+from recall.kb.episodes.learning import Episode
+from recall.kb.state import State
+from recall.lang import Engine, writeq
+from recall.lang.terms import Struct, Var, copy_term, mklist, resolve, variables_of
+
+MAX_FAULTS = 4      # faults composed at most (the diagnosed one and three more)
+ORDERS = 2          # orders of the faults tried: the diagnosed first, then the reverse
+
+
+def co_diagnoses(engine: Engine, failure: State, failed_op: Any, diagnosis: Any) -> list[Any]:
+    """The other faults of the diagnosis' kind that hold in the failure
+    state, in a fixed order; [] when the kb has no co_diagnosis/3."""
+    if ("co_diagnosis", 3) not in engine.preds or diagnosis is None:
+        return []
+    other = Var()
+    found: dict[str, Any] = {}
+    with engine.overlay(failure):
+        solutions = engine.run(Struct("co_diagnosis", (diagnosis, failed_op, other)))
+        try:
+            for _ in solutions:
+                term = resolve(other)
+                if not variables_of(term):
+                    found.setdefault(writeq(term), term)
+                if len(found) >= MAX_FAULTS - 1:
+                    break
+        finally:
+            solutions.close()       # its bindings undone inside the overlay
+    return [found[k] for k in sorted(found)]
+
+
+def compose(instances: list[Episode]) -> Episode | None:
+    """One skeleton over the instances of one episode bound to several
+    faults; None when they share no step about the failed operation (then
+    nothing says where one fault's steps end and the next one's begin)."""
+    shapes = [[_item_shape(item) for item in inst.skeleton] for inst in instances]
+    n = min(len(s) for s in shapes)
+    first = instances[0].skeleton
+    head = 0
+    while head < n and _fixed(first[head]) and all(s[head] == shapes[0][head] for s in shapes):
+        head += 1
+    tail = 0
+    while (tail < n - head and _fixed(first[-1 - tail])
+           and all(s[-1 - tail] == shapes[0][-1 - tail] for s in shapes)):
+        tail += 1
+    if head + tail == 0:
+        return None
+    middle: list[Item] = []
+    for n, inst in enumerate(instances):
+        copy = _fresh(inst.skeleton[head:len(inst.skeleton) - tail])
+        for item in copy if n else ():
+            # a later fault's own steps (all bound) may have been done by an
+            # earlier fault's: its component taken off among the other's contacts
+            if _fixed(item):
+                item.optional = True
+        middle.extend(copy)
+    skeleton = list(first[:head]) + middle + list(first[len(first) - tail:])
+    return Episode(instances[0].fop, instances[0].fdg, skeleton, None, [], {})
+
+
+def orders(instances: list[Episode]) -> list[list[Episode]]:
+    """The orders of the faults to try: as given (the diagnosed fault
+    first), then the reverse."""
+    return [instances, instances[::-1]][:ORDERS] if len(instances) > 1 else [instances]
+
+
+def _fixed(item: Item) -> bool:
+    """A step that names no variable: about the failed operation alone."""
+    return isinstance(item, Step) and not variables_of(Struct("s", (item.op, mklist(item.features))))
+
+
+def _item_shape(item: Item) -> Any:
+    if isinstance(item, Cluster):
+        return ("c", writeq(mklist(item.ops)), writeq(mklist(item.features)))
+    return ("s", writeq(item.op), writeq(mklist(item.features)))
+
+
+def _fresh(items: list[Item]) -> list[Item]:
+    """The items with variables of their own, shared among them as before."""
+    copied = copy_term(mklist([item.to_term() for item in items]))
+    out = skeleton_from_term(copied)
+    for new, old in zip(out, items):
+        if isinstance(old, Cluster) and isinstance(new, Cluster):
+            new.repetitions = old.repetitions
+    return out

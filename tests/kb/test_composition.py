@@ -1,0 +1,102 @@
+"""Several faults found at once: the retrieved skeleton composed over them
+(kb/episodes/composition.py, co_diagnosis/3 in diagnoses.kb)."""
+from pathlib import Path
+
+import pytest
+
+from recall.kb.episodes import recovery
+from recall.kb.episodes.clustering import Cluster, Step
+from recall.kb.episodes.composition import co_diagnoses, compose, orders
+from recall.kb.episodes.recovery import instantiate
+from recall.kb.episodes.service import recover_situation, situation_from_file
+from recall.kb.episodes.situations import RecoveryGoal
+from recall.lang import writeq
+from recall.lang.terms import Struct, mklist, variables_of
+
+SITUATIONS = Path(__file__).parents[2] / "kb" / "situations"
+DEEP = Path(__file__).parents[1] / "data" / "plate_and_shaft_defective.kb"
+# the lever's assembly fails on a defective side plate, and the inspection
+# finds the shaft defective too (a deep defect: the shaft stands on the plate)
+SECOND_FAULT = "failure_observation(shaft_lever, [], [defective(sft_o1)]).\n"
+
+
+@pytest.fixture(scope="module")
+def two_faults(tmp_path_factory):
+    path = tmp_path_factory.mktemp("faults") / "two_faults.kb"
+    path.write_text((SITUATIONS / "shaft_lever.kb").read_text() + "\n" + SECOND_FAULT)
+    return path
+
+
+def loaded(path):
+    return situation_from_file(str(path))
+
+
+def valid(domain, situation, result) -> bool:
+    run = domain.replay(situation.failure, [s.op for s in result.steps])
+    return result.solved and run.ok and RecoveryGoal.of(domain, situation).reached(run.state)
+
+
+def test_the_other_fault_is_found_from_the_kb(two_faults):
+    _, domain, s = loaded(two_faults)
+    found = co_diagnoses(domain.engine, s.failure, s.failed_op, s.diagnosis)
+    assert [writeq(d) for d in found] == ["defective_assembly(sft_o1,sft1,cranfield,fix_1)"]
+
+
+def test_a_single_fault_has_no_other(two_faults):
+    _, domain, s = loaded(SITUATIONS / "shaft_lever.kb")
+    assert co_diagnoses(domain.engine, s.failure, s.failed_op, s.diagnosis) == []
+
+
+def test_the_composed_skeleton_keeps_the_failed_operation_once(two_faults, training_store):
+    _, domain, s = loaded(two_faults)
+    (_, stored), = recovery.candidate_episodes(domain, training_store, s.failed_op, s.diagnosis, None)[:1]
+    other, = co_diagnoses(domain.engine, s.failure, s.failed_op, s.diagnosis)
+    first = instantiate(domain.engine, stored, s.failed_op, s.diagnosis)
+    second = instantiate(domain.engine, stored, s.failed_op, other)
+    composed = compose([first, second])
+    texts = [writeq(i.op) for i in composed.skeleton if isinstance(i, Step)]
+    # the steps about the lever (put it down, pick it, assemble it) once each
+    assert texts.count("place(lv_o1)") == 1 and texts.count("assemble(lv_o1,lv1)") == 1
+    assert texts[0] == "place(lv_o1)" and texts[-1] == "assemble(lv_o1,lv1)"
+    # each fault's own steps, the second's all-bound ones optional
+    assert "disassemble('obj_#1',sp1)" in texts and "disassemble(sft_o1,sft1)" in texts
+    steps = {writeq(i.op): i for i in composed.skeleton if isinstance(i, Step)}
+    assert steps["disassemble(sft_o1,sft1)"].optional and not steps["disassemble('obj_#1',sp1)"].optional
+    # the copies do not share a variable
+    middle = len(first.skeleton) - 3
+    one, two = composed.skeleton[1:1 + middle], composed.skeleton[1 + middle:1 + 2 * middle]
+    def vars_of(items):
+        return {id(v) for i in items for v in variables_of(Struct("i", (mklist(i.ops if isinstance(i, Cluster)
+                                                                              else [i.op]), mklist(i.features))))}
+    assert vars_of(one) and vars_of(two) and not vars_of(one) & vars_of(two)
+    assert len(orders([first, second])) == 2 and orders([first]) == [[first]]
+
+
+def test_with_no_heuristic_the_composed_skeleton_recovers(training_store):
+    """The skeleton alone does not lead there (its lookup runs out, and so do
+    the guided and the blind search); composed over both faults it does, by
+    lookup."""
+    engine, domain, s = loaded(DEEP)
+    r, _ = recover_situation(engine, domain, s, training_store, heuristic="blind", order="paper")
+    assert r.solved_by == "skeleton" and r.reuse == "lookup" and valid(domain, s, r)
+
+
+def test_without_the_composition_the_blind_search_runs_out(training_store, monkeypatch):
+    monkeypatch.setattr(recovery, "co_diagnoses", lambda *a: [])
+    engine, domain, s = loaded(DEEP)
+    r, _ = recover_situation(engine, domain, s, training_store, heuristic="blind", order="paper")
+    assert not r.solved
+
+
+def test_two_faults_and_a_plan_either_way(two_faults, training_store):
+    engine, domain, s = loaded(two_faults)
+    r, _ = recover_situation(engine, domain, s, training_store, heuristic="blind", order="paper", budget=5000)
+    assert r.solved_by == "skeleton" and valid(domain, s, r)
+
+
+def test_the_kb_plan_is_no_longer_than_the_search(two_faults, training_store):
+    engine, domain, s = loaded(two_faults)
+    r, _ = recover_situation(engine, domain, s, training_store)
+    engine, domain, s = loaded(two_faults)
+    u, _ = recover_situation(engine, domain, s, training_store, guided=False)
+    assert valid(domain, s, r) and r.length <= u.length
