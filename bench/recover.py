@@ -320,7 +320,11 @@ def main() -> int:
     ap.add_argument("--mixed", type=int, default=0, metavar="N",
                     help="with --campaign: N more nominal plans, recall's reordered at random")
     ap.add_argument("--seed", type=int, default=0, help="the seed of the --mixed reorderings")
+    ap.add_argument("--generate-only", action="store_true",
+                    help="with --campaign --keep DIR: write the situations (for bench/learning.py DIR) and stop")
     args = ap.parse_args()
+    if args.generate_only and not (args.campaign and args.keep):
+        ap.error("--generate-only needs --campaign and --keep DIR")
     found = fd_script()
     fd = Path(found) if found else None
     work = Path(args.keep) if args.keep else Path(tempfile.mkdtemp(prefix="recall_campaign_"))
@@ -336,6 +340,9 @@ def main() -> int:
         plans = nominal_plans(engine, fd, args.fd_timeout, args.mixed, args.seed)
         print("nominal plans: " + ", ".join(f"{n} ({len(p)} operations)" for n, p in plans))
         cases = generate(engine, work, plans)
+        if args.generate_only:
+            print(f"{len(cases)} situations written to {work}")
+            return 0
     else:
         cases = [("given", p) for p in sorted(SITUATIONS.glob("*.kb"))]
     if args.only:

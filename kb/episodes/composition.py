@@ -14,7 +14,9 @@ copy with variables of its own. A later copy's steps that name no variable
 steps may have done them already, the component taken off among the
 other's contacts. The faults' order matters, so each order is a candidate
 of its own, the diagnosed fault first, at most ORDERS of them; the planner
-tries them after the skeleton alone (kb.episodes.recovery).
+tries them after the skeleton alone (kb.episodes.recovery), and only with an
+estimate that knows nothing of assemblies: the kb's leads the complete
+search to the shortest recovery, which one fault after the other is not.
 """
 from __future__ import annotations
 

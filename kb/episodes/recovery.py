@@ -927,7 +927,12 @@ def plan_recovery(domain: Domain, failure: State | Iterable[Any], failed_op: Any
         t_search = time.perf_counter()
         warnings: list[str] = []
         tried: list[int] = []
-        others = [] if by_taxonomy else co_diagnoses(domain.engine, failure_state, failed_op, diagnosis)
+        # several faults at once: the skeleton composed over them where the
+        # estimate knows nothing of assemblies; the kb's estimate leads the
+        # complete search to the shortest recovery, which a composed
+        # skeleton's plan (one fault after the other) need not be
+        others = ([] if by_taxonomy or heuristic == "kb"
+                  else co_diagnoses(domain.engine, failure_state, failed_op, diagnosis))
         for cid, variants in _bound_candidates(domain.engine, candidates, failed_op,
                                                None if by_taxonomy else diagnosis, others):
             walkers = []
@@ -945,16 +950,18 @@ def plan_recovery(domain: Domain, failure: State | Iterable[Any], failed_op: Any
                 walkers.append((length, share, SkeletonSearch(problem, bound, failure_state, share, order=order)))
             if walkers and cid is not None:
                 tried.append(cid)
-            # the lookups first (a few states each), then the guided searches
-            for length, share, walker in walkers if lookup else ():
-                # the lookup may spend at most the guided search's share: where
-                # the skeleton does not fit, the two together cost at most twice it
-                found, n = SkeletonLookup(walker, lookup_budget(length), limit=share).run()
-                expanded += n
-                if found is not None:
-                    path, solved_by, eid, reuse = found, "skeleton", cid, "lookup"
-                    break
-            for _, _, walker in walkers if path is None else ():
+            # the skeleton alone first, its lookup and then its guided search
+            # (with an informed estimate the search finds the shortest plan a
+            # composed skeleton's lookup may not), then each composed one
+            for length, share, walker in walkers:
+                if lookup:
+                    # the lookup may spend at most the guided search's share: where
+                    # the skeleton does not fit, the two together cost at most twice it
+                    found, n = SkeletonLookup(walker, lookup_budget(length), limit=share).run()
+                    expanded += n
+                    if found is not None:
+                        path, solved_by, eid, reuse = found, "skeleton", cid, "lookup"
+                        break
                 found, n, m = walker.run(progress)
                 expanded += n
                 generated += m

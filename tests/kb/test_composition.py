@@ -94,9 +94,12 @@ def test_two_faults_and_a_plan_either_way(two_faults, training_store):
     assert r.solved_by == "skeleton" and valid(domain, s, r)
 
 
-def test_the_kb_plan_is_no_longer_than_the_search(two_faults, training_store):
-    engine, domain, s = loaded(two_faults)
+def test_with_the_kb_estimate_the_search_keeps_the_shortest_plan(training_store):
+    """The kb's estimate leads the complete search to the shortest recovery;
+    a composed skeleton's plan (one fault after the other) would be longer,
+    so with it the skeleton is not composed."""
+    engine, domain, s = loaded(DEEP)
     r, _ = recover_situation(engine, domain, s, training_store)
-    engine, domain, s = loaded(two_faults)
+    engine, domain, s = loaded(DEEP)
     u, _ = recover_situation(engine, domain, s, training_store, guided=False)
-    assert valid(domain, s, r) and r.length <= u.length
+    assert valid(domain, s, r) and r.length == u.length
