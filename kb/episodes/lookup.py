@@ -36,7 +36,7 @@ from typing import Any
 
 from recall.kb.episodes.learning import class_of
 from recall.kb.planning.grounding import match_ground as match
-from recall.lang.terms import Struct, Var, deref, substitute
+from recall.lang.terms import Struct, Var, deref, functor_key, substitute
 
 BRIDGE_DEPTH = 3          # logistics operations before a step (get/store a tool, put down, and one more)
 LOOKUP_NODES = (100, 10)  # the walk's states: 100 + 10 x the skeleton's length
@@ -68,6 +68,17 @@ class SkeletonLookup:
         for fact in goal.expected.facts:
             if type(fact) is Struct and fact.name != goal.vocab.typed and any(a in objects for a in fact.args):
                 self.expected |= self.task.fact_bit(fact)
+        # the facts naming no object that the expected state does not hold,
+        # of the fluents it holds such facts of (assembled/3, say): a step
+        # that adds one goes past the expected state, as one that undoes a
+        # fact of it falls short
+        kinds = {functor_key(f) for f in goal.required}
+        required = set(goal.required)
+        self.beyond = 0
+        for i, fact in enumerate(self.task.facts):
+            if functor_key(fact) in kinds and fact not in required and not (
+                    type(fact) is Struct and any(a in objects for a in fact.args)):
+                self.beyond |= 1 << i
         self._reserved: dict[int, tuple[tuple, frozenset]] = {}
         # what the logistics may add anywhere, and per class what its operations add
         self._nil_adds = 0
@@ -202,7 +213,8 @@ class SkeletonLookup:
                     similarity = 1.0
                 if self.problem.required & ~child & ~self.addable(after, s2):
                     continue            # a fact the goal requires that nothing left can add
-                undone = (bits & self.expected & ~child).bit_count()
+                undone = ((bits & self.expected & ~child).bit_count()
+                          + (self.task.ops[k].add & self.beyond & ~bits).bit_count())
                 taken = self._takes_reserved(first, subst, s2, after)
                 out.append([taken, undone, -similarity, -1.0 if choice else -1.5, first.repeat, h, depth, len(out),
                             bridge, child, k, after, s2])

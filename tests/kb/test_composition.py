@@ -103,3 +103,21 @@ def test_with_the_kb_estimate_the_search_keeps_the_shortest_plan(training_store)
     engine, domain, s = loaded(DEEP)
     u, _ = recover_situation(engine, domain, s, training_store, guided=False)
     assert valid(domain, s, r) and r.length == u.length
+
+
+def test_a_step_past_the_expected_state_ranks_last(training_store):
+    """The lookup ranks a binding that assembles what the expected state
+    does not hold (a component assembled before its time) as it ranks one
+    that undoes what it holds: on this reordered plan the composed skeleton
+    is then a lookup, not a search."""
+    from recall.kb.episodes.lookup import SkeletonLookup
+    engine, domain, s = loaded(Path(__file__).parents[1] / "data" / "plate_and_shaft_reordered.kb")
+    r, _ = recover_situation(engine, domain, s, training_store, heuristic="blind", order="paper")
+    assert r.solved_by == "skeleton" and r.reuse == "lookup" and valid(domain, s, r)
+    problem = recovery.RecoveryProblem(domain, s.failure, s.expected, RecoveryGoal.of(domain, s).types)
+    (_, stored), = recovery.candidate_episodes(domain, training_store, s.failed_op, s.diagnosis, None)[:1]
+    bound = instantiate(domain.engine, stored, s.failed_op, s.diagnosis)
+    walker = recovery.SkeletonSearch(problem, bound, s.failure, 100)
+    beyond = {writeq(f) for i, f in enumerate(problem.task.facts) if SkeletonLookup(walker, 10).beyond >> i & 1}
+    assert "assembled(sp2,cranfield,fix_1)" in beyond
+    assert not any(writeq(f) in beyond for f in s.expected.facts)
