@@ -927,13 +927,14 @@ def plan_recovery(domain: Domain, failure: State | Iterable[Any], failed_op: Any
         t_search = time.perf_counter()
         warnings: list[str] = []
         tried: list[int] = []
-        # several faults at once: the skeleton composed over them where the
-        # estimate knows nothing of assemblies; the kb's estimate leads the
-        # complete search to the shortest recovery, which a composed
-        # skeleton's plan (one fault after the other) need not be
-        others = ([] if by_taxonomy or heuristic == "kb"
-                  else co_diagnoses(domain.engine, failure_state, failed_op, diagnosis))
-        for cid, variants in _bound_candidates(domain.engine, candidates, failed_op,
+        # several faults at once, more than a skeleton is about: where the
+        # estimate knows nothing of assemblies, the skeleton composed over
+        # them; the kb's estimate leads the complete search to the shortest
+        # recovery at once, which neither the skeleton alone nor one composed
+        # over the faults (one after the other) need find
+        others = [] if by_taxonomy else co_diagnoses(domain.engine, failure_state, failed_op, diagnosis)
+        to_try = [] if others and heuristic == "kb" else candidates
+        for cid, variants in _bound_candidates(domain.engine, to_try, failed_op,
                                                None if by_taxonomy else diagnosis, others):
             walkers = []
             for bound in variants:

@@ -94,15 +94,18 @@ def test_two_faults_and_a_plan_either_way(two_faults, training_store):
     assert r.solved_by == "skeleton" and valid(domain, s, r)
 
 
-def test_with_the_kb_estimate_the_search_keeps_the_shortest_plan(training_store):
-    """The kb's estimate leads the complete search to the shortest recovery;
-    a composed skeleton's plan (one fault after the other) would be longer,
-    so with it the skeleton is not composed."""
-    engine, domain, s = loaded(DEEP)
+@pytest.mark.parametrize("path", [DEEP, "two_faults"])
+def test_with_the_kb_estimate_several_faults_go_to_the_complete_search(path, two_faults, training_store):
+    """More faults than the skeleton is about, and the kb's estimate: the
+    complete search plans at once, the shortest recovery (a skeleton's plan,
+    one fault after the other, need not be), and says the episodes matched."""
+    path = two_faults if path == "two_faults" else path
+    engine, domain, s = loaded(path)
     r, _ = recover_situation(engine, domain, s, training_store)
-    engine, domain, s = loaded(DEEP)
+    engine, domain, s = loaded(path)
     u, _ = recover_situation(engine, domain, s, training_store, guided=False)
-    assert valid(domain, s, r) and r.length == u.length
+    assert valid(domain, s, r) and r.length == u.length and r.expanded == u.expanded
+    assert r.solved_by == "fallback" and r.matched == 1 and r.tried == []
 
 
 def test_a_step_past_the_expected_state_ranks_last(training_store):
