@@ -11,6 +11,7 @@ says the rules.
 """
 from __future__ import annotations
 
+import contextlib
 import logging
 import os
 import time
@@ -32,6 +33,7 @@ RECORD_DEFAULTS = "1, 0, 0, 0, NULL, NULL"   # the record of an episode of a ver
 RETIRE_AFTER = 3           # failures in a row that retire an episode
 
 DEFAULT_TIMEOUT = 10.0      # seconds to wait for a store another process has locked
+POLL_SECONDS = 0.5          # how often a polled store is read while a supervisor waits for another's episode
 
 T = TypeVar("T")
 
@@ -103,6 +105,7 @@ class StoreLogic:
     """The backend-independent part of an episode store (see the module's docstring)."""
 
     path: Any
+    timeout: float
     readonly: bool
     cannot_write: str
     _skipped: set[int]
@@ -269,13 +272,59 @@ class StoreLogic:
 
     def generation(self) -> tuple[int, int]:
         """Changes whenever an episode is stored or learned again, by any
-        supervisor on the store: (episodes, learnings). A supervisor reads it
-        before and after its retrieval to know that another one learned
-        meanwhile (a fleet on one store)."""
+        supervisor on the store: (episodes, learnings). The whole store's;
+        `family_mark` is one family's (what a waiting supervisor reads)."""
         if not self._has_record:
             return self.count(), 0
         n, learned = self._rows("SELECT COUNT(*), COALESCE(SUM(learned), 0) FROM episodes")[0]
         return int(n), int(learned)
+
+    # -- another cell's episode, while this one waits -----------------------------
+    def family_mark(self, fop: Any, fdg: Any) -> dict[int, int]:
+        """What the store holds of (fop, fdg)'s family now (the failed
+        operation's and the diagnosis' name/arity, the key retrieval reads):
+        each episode's id and how often it was learned, retired ones
+        included -- so that an episode stored, or learned again, after the
+        mark shows against it (`wait_for_family`)."""
+        fop_name, fop_arity = functor_key(fop)
+        fdg_name, fdg_arity = functor_key(fdg)
+        learned = "learned" if self._has_record else "1"
+        rows = self._rows(f"SELECT id, {learned} FROM episodes WHERE fop_name=? AND fop_arity=? AND fdg_name=? "
+                          "AND fdg_arity=?", (fop_name, fop_arity, fdg_name, fdg_arity))
+        return {int(i): int(n) for i, n in rows}
+
+    def listen(self) -> None:
+        """Be told of episodes others store from now on: nothing to do for a
+        store that is polled (SQLite); a server store subscribes."""
+
+    def wait_for_family(self, fop: Any, fdg: Any, timeout: float, since: dict[int, int] | None = None) -> int | None:
+        """The id of an episode of (fop, fdg)'s family stored or learned
+        again after `since` (a `family_mark`; None: after this call began),
+        waiting up to `timeout` seconds for one (0: only look); None when
+        none came. This backend reads the family's mark every POLL_SECONDS
+        (a server store is told instead: store_postgres)."""
+        since = self.family_mark(fop, fdg) if since is None else since
+        deadline = time.monotonic() + timeout
+        with self._no_waiting(timeout <= 0):
+            while True:
+                found = grown_since(self.family_mark(fop, fdg), since)
+                left = deadline - time.monotonic()
+                if found is not None or left <= 0:
+                    return found
+                time.sleep(min(POLL_SECONDS, left))
+
+    @contextlib.contextmanager
+    def _no_waiting(self, only_look: bool) -> Iterator[None]:
+        """While `only_look`, a locked or lost store is not waited for: the
+        first failure is the StoreError (a look from a prompt must not freeze it)."""
+        if not only_look:
+            yield
+            return
+        kept, self.timeout = self.timeout, 0.0
+        try:
+            yield
+        finally:
+            self.timeout = kept
 
     def _fields(self) -> str:
         return f"{self.fields_sql}, " + (", ".join(RECORD_COLUMNS) if self._has_record else RECORD_DEFAULTS)
@@ -370,6 +419,13 @@ class StoreLogic:
         fop, fdg, skeleton, details = term.args
         return StoredEpisode(id_, fop, fdg, skeleton, details, source if isinstance(source, str) else None,
                              Record(*record) if record else Record())
+
+
+def grown_since(now: dict[int, int], since: dict[int, int]) -> int | None:
+    """The newest episode of a family's mark `now` that is not in `since`
+    or was learned more often since then; None when there is none."""
+    grown = [eid for eid, learned in now.items() if learned > since.get(eid, 0)]
+    return max(grown) if grown else None
 
 
 def _unifying(engine: Engine, episodes: Iterable[StoredEpisode],

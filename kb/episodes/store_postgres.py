@@ -24,7 +24,8 @@ said here:
     counts both. Retrieval reads what others have committed.
   * live learning -- each learned episode is announced, at commit, by
     NOTIFY on the channel `recall_episodes` (payload: the family and the
-    episode's id); `wait_for_family` LISTENs for it.
+    episode's id); `wait_for_family` LISTENs for it, where a SQLite store
+    is polled (store_base), behind the same interface (kb.episodes.store_watch).
   * the server going away -- a statement that fails because the connection
     was lost (a restart) is retried whole, its transaction again, on a new
     connection, with back-off, for up to the store's timeout
@@ -50,6 +51,7 @@ from recall.kb.episodes.store_base import (
     StoreError,
     StoreLogic,
     default_timeout,
+    grown_since,
 )
 from recall.kb.episodes.store_url import StoreURL, StoreURLError, require_psycopg
 
@@ -292,7 +294,7 @@ class PostgresEpisodeStore(StoreLogic):
         pg = self.pg
         deadline = time.monotonic() + self.timeout
         delay = _BACKOFF_FIRST
-        told = False
+        told = self.timeout <= 0        # not waiting: the StoreError says it all
         while True:
             try:
                 if self.conn is None or self.conn.closed:
@@ -342,27 +344,39 @@ class PostgresEpisodeStore(StoreLogic):
         return eid, how
 
     def listen(self) -> None:
-        """Be told of episodes others learn from now on (wait_for_family)."""
+        """Be told of episodes others learn from now on (wait_for_family):
+        LISTEN once per connection (again after a reconnection); what was
+        announced before is dropped, so the connection keeps no backlog."""
         if not self._listening:
             self._guarded(lambda: self.conn.execute(f"LISTEN {CHANNEL}"))
             self._listening = True
+        else:
+            self._guarded(lambda: list(self.conn.notifies(timeout=0)))
 
-    def wait_for_family(self, fop: Any, fdg: Any, timeout: float) -> int | None:
-        """The id of an episode of (fop, fdg)'s family that another
-        connection learned after `listen()`, waiting up to `timeout` seconds
-        for one; None when none came."""
+    def wait_for_family(self, fop: Any, fdg: Any, timeout: float, since: dict[int, int] | None = None) -> int | None:
+        """The id of an episode of (fop, fdg)'s family learned after
+        `listen()`, waiting up to `timeout` seconds for its NOTIFY (0: only
+        look, and a lost connection is not waited for); None when none came.
+        With `since` (a family_mark), an announcement of the family is
+        checked against the mark, so that one the mark already counts (made
+        before it, or by this connection's own learning before) is not taken."""
         from recall.lang.terms import functor_key
         wanted = family_text((*functor_key(fop), *functor_key(fdg)))
-        self.listen()
+        if not self._listening:
+            self.listen()
         deadline = time.monotonic() + timeout
-        while True:
-            left = deadline - time.monotonic()
-            if left <= 0:
-                return None
-            for note in self._guarded(lambda left=left: list(self.conn.notifies(timeout=left, stop_after=1))):
-                fam, _, eid = note.payload.rpartition(" ")
-                if fam == wanted:
-                    return int(eid)
+        with self._no_waiting(timeout <= 0):
+            while True:
+                left = max(0.0, deadline - time.monotonic())
+                for note in self._guarded(lambda left=left: list(self.conn.notifies(timeout=left, stop_after=1))):
+                    fam, _, eid = note.payload.rpartition(" ")
+                    if fam != wanted:
+                        continue
+                    found = int(eid) if since is None else grown_since(self.family_mark(fop, fdg), since)
+                    if found is not None:
+                        return found
+                if time.monotonic() >= deadline:
+                    return None
 
 
 def family_text(row: tuple) -> str:

@@ -265,3 +265,40 @@ def test_sqlite_writers_in_processes_lose_nothing(tmp_path):
         p.join(timeout=60)
     with EpisodeStore(location, readonly=True) as s:
         assert s.count() == 12 and check_store(s)["unique"]
+
+
+def test_both_backends_tell_a_waiting_supervisor_of_its_familys_new_episode(location):
+    """One interface (issue 26): wait_for_family since a family_mark, polled
+    on SQLite, told by NOTIFY on PostgreSQL; 0 only looks."""
+    fop, fdg, _, _ = parts(EPISODE)
+    with EpisodeStore(location) as waiting, EpisodeStore(location) as other:
+        before, _ = other.learn(*parts(EPISODE))         # stored before the mark: not news
+        waiting.listen()
+        mark = waiting.family_mark(fop, fdg)
+        assert mark == {before: 1}
+        assert waiting.wait_for_family(fop, fdg, 0, since=mark) is None
+        other.learn(*parts("e(g(X), d(X), [], details([], [], []))"))          # another family
+        assert waiting.wait_for_family(fop, fdg, 0.2, since=mark) is None
+        eid, how = other.learn(*parts(OTHER))
+        assert how is None and waiting.wait_for_family(fop, fdg, 30, since=mark) == eid
+        mark = waiting.family_mark(fop, fdg)
+        assert other.learn(*parts(RENAMED)) == (before, "same")             # learned again: news too
+        assert waiting.wait_for_family(fop, fdg, 30, since=mark) == before
+
+
+def test_a_family_watch_tells_each_arrival_once_and_a_lost_store_only_quiets_it(location):
+    from recall.kb.episodes.store_watch import FamilyWatch
+    fop, fdg, _, _ = parts(EPISODE)
+    with EpisodeStore(location) as waiting, EpisodeStore(location) as other:
+        watch = FamilyWatch(waiting, fop, fdg)
+        assert watch.arrived() is None
+        eid, _ = other.learn(*parts(EPISODE))
+        assert watch.arrived(30) == eid and watch.arrived() is None
+        calls = []
+
+        def lost(*a, **k):
+            calls.append(1)
+            raise StoreError("gone")
+        waiting.wait_for_family = lost
+        assert watch.arrived() is None and watch.arrived() is None       # no error, and not asked again at once
+        assert len(calls) == 1
