@@ -10,9 +10,19 @@ recovered like any other). `done.` ends the demonstration once the cell is
 where the nominal plan expected it; Ctrl-C (or end of input) abandons it.
 `help` (or `?`) lists what can be typed: these, and the task operations of
 the kb, each with its arguments.
+
+While the prompt waits, and until a step is dispatched, it looks every
+LOOK_SECONDS (from prompt-toolkit's own event loop: no thread) whether
+another cell on the same store learned the failure's family
+(`request.arrived`, kb.episodes.store_watch). When one did, the prompt is
+ended between keystrokes and the supervisor retrieves the episode; if it
+recovers the failure, one line says so and the demonstration is not needed
+(the line half typed is dropped); if it does not fit, the prompt comes back
+with the half-typed line as it was.
 """
 from __future__ import annotations
 
+import asyncio
 import tempfile
 from collections.abc import Callable
 from pathlib import Path
@@ -20,6 +30,11 @@ from typing import Any
 
 from recall.kb.supervision import Demonstration, DemonstrationRequest
 from recall.lang import Interrupted
+
+LOOK_SECONDS = 0.5          # how often the prompt looks for another cell's episode of the family
+ARRIVED = object()          # what a prompt ended by such an episode gives instead of a line
+USED = "another cell stored an episode for this failure's family: it is used instead of a demonstration"
+NOT_FIT = "  another cell stored an episode for this failure's family, but it does not recover it: go on"
 
 HELP = ("type task operations one per line, e.g. putdown_object(scara, gp_2, obj_1).  "
         "'done.' when the cell is where the plan expected it, 'help' (or '?') for what can be typed, "
@@ -51,6 +66,7 @@ class AskDemonstrator:
         self.say = say or print
         self.picture_dir = Path(picture_dir) if picture_dir else None
         self.pictures: list[Path] = []
+        self.unfinished = ""        # the line half typed when another cell's episode ended the prompt
 
     def picture(self, request: DemonstrationRequest) -> Path | None:
         if request.snapshot is None:
@@ -78,14 +94,24 @@ class AskDemonstrator:
             self.say("  believed: " + ", ".join(facts[:12]) + (" ..." if len(facts) > 12 else ""))
         self.say("  " + HELP)
         session: PromptSession = PromptSession(input=self.input, output=self.output)
+        kept = ""
         while True:
             try:
-                line = session.prompt("recovery> ")
+                line = self._prompt(session, request, kept)
             except Interrupted:         # SIGTERM (the command line's handler): stops the command
                 raise
             except (KeyboardInterrupt, EOFError):   # Ctrl-C typed at the prompt abandons the demonstration
                 self.say("demonstration abandoned")
                 return None
+            kept = ""
+            if line is ARRIVED:
+                assert request.use_arrived is not None
+                if request.use_arrived():
+                    self.say(USED)
+                    return None
+                self.say(NOT_FIT)
+                kept = self.unfinished
+                continue
             text = line.strip()
             if text.endswith("."):
                 text = text[:-1].strip()
@@ -108,6 +134,28 @@ class AskDemonstrator:
                 self.say(f"  refused, nothing moved: {out.message}")
             else:
                 self.say(f"  {'ok' if out.ok else 'failed'}: {out.message}")
+
+
+    def _prompt(self, session: Any, request: DemonstrationRequest, default: str) -> Any:
+        """One line typed at recovery>, or ARRIVED when another cell's
+        episode of the family came while it was being typed."""
+        if request.arrived is None:
+            return session.prompt("recovery> ", default=default)
+
+        def look() -> None:
+            session.app.create_background_task(self._look(session.app, request))
+        return session.prompt("recovery> ", default=default, pre_run=look)
+
+    async def _look(self, app: Any, request: DemonstrationRequest) -> None:
+        """Every LOOK_SECONDS, between keystrokes: end the prompt with ARRIVED
+        once an episode came (the task is cancelled when the prompt ends)."""
+        assert request.arrived is not None
+        while True:
+            await asyncio.sleep(LOOK_SECONDS)
+            if request.arrived(0.0) is not None and not app.is_done:
+                self.unfinished = app.current_buffer.text
+                app.exit(result=ARRIVED)
+                return
 
 
 def _text(t: Any) -> str:

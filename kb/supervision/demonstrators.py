@@ -12,6 +12,17 @@ operations of a recovery -- or None:
 An interactive operator (the `ask` mode of `recall supervise`, in repl/)
 dispatches each step itself through `request.try_step` as the person types
 it, and answers with `executed=True`.
+
+Another cell on the same store may learn the failure's family while the
+demonstration is awaited (a fleet; kb.episodes.store_watch). A demonstrator
+that waits long -- a person -- looks with `request.arrived(0)` while it
+waits; when an episode came, it calls `request.use_arrived()`, and when
+that is True (the supervisor retrieved it and has a recovery) it returns
+None at once: the supervisor recovers with that episode. `arrived` says
+nothing once a step was dispatched (the cell is no longer in the failure
+state the episode would be adapted to): the demonstration goes on. The
+file and planner demonstrators do not look while they work; the supervisor
+looks before it asks them and after one that gave nothing.
 """
 from __future__ import annotations
 
@@ -53,6 +64,11 @@ class DemonstrationRequest:
     warnings: list[str] = field(default_factory=list)        # demonstrations skipped (a condition out of memory)
     no_recovery: str | None = None  # set by a demonstrator that proved no recovery exists: why
     executed: list[Any] = field(default_factory=list)         # the steps dispatched through try_step
+    # another cell's episode of the failure's family since the request was
+    # made: its id (waiting up to the seconds given; 0 only looks), None
+    # when none came; None itself when there is no store to watch
+    arrived: Callable[[float], int | None] | None = None
+    use_arrived: Callable[[], bool] | None = None    # retrieve it: True when the supervisor now has a recovery
 
 
 @dataclass

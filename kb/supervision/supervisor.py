@@ -32,6 +32,7 @@ from recall.kb.episodes.from_run import learn_recovery, situation_of
 from recall.kb.episodes.recovery import DEFAULT_BUDGET, DEFAULT_ORDER, operator_classes, plan_recovery
 from recall.kb.episodes.situations import GoalVocabulary, RecoveryGoal
 from recall.kb.episodes.store import RETIRE_AFTER, StoreError
+from recall.kb.episodes.store_watch import FamilyWatch
 from recall.kb.operators import facts_of
 from recall.kb.planning.estimates import fluent_for
 from recall.kb.planning.grounding import FRESH_PREFIX, next_fresh
@@ -125,6 +126,7 @@ class SupervisionResult:
     no_recovery: bool = False        # stopped because no recovery exists
     replans: int = 0
     demon_errors: list[str] = field(default_factory=list)   # demons that raised (the run went on)
+    store_lost: str | None = None    # stopped because the episode store could not be read for a retrieval
 
     @property
     def overhead(self) -> float:
@@ -142,7 +144,7 @@ class SupervisionResult:
                 "belief_matches_sensors": self.belief_matches_sensors,
                 "wall_seconds": round(self.wall_seconds, 4), "physics_seconds": round(self.physics_seconds, 4),
                 "sim_seconds": round(self.sim_seconds, 4), "stopped": self.stopped, "replans": self.replans,
-                "demon_errors": self.demon_errors}
+                "demon_errors": self.demon_errors, "store_lost": self.store_lost}
 
 
 MAINTENANCE_FILE = "maintenance.kb"
@@ -197,6 +199,7 @@ class Supervisor:
         self.replans = 0
         self.stopped: str | None = None
         self.no_recovery = False
+        self.store_lost: str | None = None    # the store could not be read for a retrieval: why
         self._current: tuple[FailureRecord, Diagnosis] | None = None   # the failure being recovered
         self._prepared: tuple[list[Any], dict[int, tuple[frozenset, Step]]] | None = None
         # the part types the recoveries nested in the running one replaced
@@ -355,7 +358,8 @@ class Supervisor:
         wall = time.perf_counter() - t0
         result = SupervisionResult(self.problem, completed, self.dispatch.ops_executed, self.failures,
                                    self.belief_ok, wall, self.dispatch.cell_seconds, self.cell.t - sim0,
-                                   self.stopped, self.no_recovery, self.replans, list(self.demon_errors))
+                                   self.stopped, self.no_recovery, self.replans, list(self.demon_errors),
+                                   self.store_lost)
         self._emit("end", completed=completed)
         return result
 
@@ -398,6 +402,7 @@ class Supervisor:
         t_plan = time.perf_counter()
         demo: Demonstration | None = None
         steps: list[Any] | None = None
+        watch: FamilyWatch | None = None
         moved = None
         if parent is not None and self.remedied_before(rec, parent[0]):
             moved = self.move_suspects(d, failure, op)
@@ -419,36 +424,45 @@ class Supervisor:
         elif remedy:
             steps, rec.recovered_by = remedy, "planner"
         elif not d.unknown and self.store is not None:
-            seen = self._generation()
-            steps = self._from_episode(rec, op, d, failure, expected, replaced)
+            watch = self._watch(op, d)       # before retrieving: what another cell stores from now on shows
+            try:
+                steps = self._from_episode(rec, op, d, failure, expected, replaced)
+                if steps is None and not self.no_recovery and watch is not None and watch.arrived() is not None:
+                    # another supervisor on this store learned the family while
+                    # this one looked (a fleet): retrieved before anyone is asked
+                    steps = self._from_elsewhere(rec, op, d, failure, expected, replaced)
+            except StoreError as e:
+                return self._store_lost(rec, e, t0)
             if steps is None and self.no_recovery:
                 return self._unrecovered(rec, t0)
-            if steps is None and seen is not None and self._generation() not in (None, seen):
-                # another supervisor on this store learned while this one
-                # looked (a fleet): its episode is retrieved before anyone is asked
-                steps = self._from_episode(rec, op, d, failure, expected, replaced)
-                if steps is not None:
-                    rec.learned_elsewhere = True
-                    self._emit("learned_elsewhere", record=rec)
-                elif self.no_recovery:
-                    return self._unrecovered(rec, t0)
         if steps is None:
             request = self._request(op, d, failure, expected, replaced, depth, goal)
+            elsewhere: list[list[Any]] = []
+            if watch is not None:
+                self._offer_arrivals(request, watch, elsewhere, rec, op, d, failure, expected, replaced)
             demo = self.demonstrator.demonstrate(request)
+            if demo is None and not elsewhere and request.use_arrived is not None and request.arrived is not None \
+                    and request.arrived(0.0) is not None:
+                request.use_arrived()      # after a demonstrator that does not look while it works
             for warning in request.warnings:
                 rec.warnings.append(warning)
                 self._emit("warning", record=rec, message=warning)
-            if demo is None and request.no_recovery is not None:
+            if demo is None and elsewhere:
+                steps = elsewhere[0]
+            elif demo is None and self.no_recovery and not request.executed:
+                return self._unrecovered(rec, t0)        # the episode that came proved it
+            elif demo is None and request.no_recovery is not None:
                 rec.message = f"no recovery exists: {request.no_recovery}"
                 self.no_recovery = True
                 return self._unrecovered(rec, t0)
-            if demo is None:
+            elif demo is None:
                 rec.message = "; ".join(request.notes) or (
                     "no episode fits and no operator to ask" if isinstance(self.demonstrator, NoDemonstrator)
                     else "the operator gave no recovery")
                 return self._unrecovered(rec, t0)
-            rec.recovered_by, rec.demonstrated = demo.by, True
-            steps = [parse_op(s, self.engine) if isinstance(s, str) else s for s in demo.steps]
+            else:
+                rec.recovered_by, rec.demonstrated = demo.by, True
+                steps = [parse_op(s, self.engine) if isinstance(s, str) else s for s in demo.steps]
         rec.planning_seconds = time.perf_counter() - t_plan
         if demo is not None and demo.executed:
             ok = self.widened(goal, expected).reached(self.dispatch.state)
@@ -541,12 +555,58 @@ class Supervisor:
         self._emit("unrecovered", record=rec)
         return False
 
-    def _generation(self) -> tuple[int, int] | None:
-        """The store's generation (EpisodeStore.generation), None when it cannot be read."""
+    def _store_lost(self, rec: FailureRecord, e: StoreError, t0: float) -> bool:
+        """The store could not be read for the retrieval (a server away past
+        RECALL_STORE_TIMEOUT, a file locked as long): the run stops here,
+        `store_lost` saying why (`recall supervise` exit 8; a fleet's
+        product stopped, not crashed)."""
+        rec.message = f"the episode store was lost during the retrieval: {e}"
+        self.store_lost = str(e)
+        self.stopped = self.stopped or rec.message
+        return self._unrecovered(rec, t0)
+
+    def _watch(self, op: Any, d: Diagnosis) -> FamilyWatch | None:
+        """A watch of the failure's family on the store (kb.episodes.store_watch),
+        None when the store cannot be watched (not readable now, or no such store)."""
         try:
-            return self.store.generation()
+            return FamilyWatch(self.store, op, d.term)
         except (StoreError, AttributeError):
             return None
+
+    def _from_elsewhere(self, rec: FailureRecord, op: Any, d: Diagnosis, failure: State, expected: State,
+                        replaced: set[Any]) -> list[Any] | None:
+        """The retrieval again, once another cell stored an episode of the
+        family (`_from_episode`); the episodes tried by both are recorded."""
+        tried = rec.tried
+        steps = self._from_episode(rec, op, d, failure, expected, replaced)
+        rec.tried = tried + [t for t in rec.tried if t not in tried]
+        if steps is not None:
+            rec.learned_elsewhere = True
+            self._emit("learned_elsewhere", record=rec)
+        return steps
+
+    def _offer_arrivals(self, request: DemonstrationRequest, watch: FamilyWatch, elsewhere: list[list[Any]],
+                        rec: FailureRecord, op: Any, d: Diagnosis, failure: State, expected: State,
+                        replaced: set[Any]) -> None:
+        """Give the request `arrived` and `use_arrived` (kb.supervision.demonstrators):
+        an episode another cell stores meanwhile, its recovery put in `elsewhere`."""
+        def arrived(timeout: float = 0.0) -> int | None:
+            # once a step was dispatched the cell has left the failure state
+            return None if request.executed else watch.arrived(timeout)
+
+        def use_arrived() -> bool:
+            if request.executed or elsewhere:
+                return bool(elsewhere)
+            try:
+                steps = self._from_elsewhere(rec, op, d, failure, expected, replaced)
+            except StoreError as e:      # the demonstration goes on; retrieval said why
+                rec.warnings.append(f"another cell's episode could not be read: {e}")
+                return False
+            if steps is not None:
+                elsewhere.append(steps)
+            return steps is not None or self.no_recovery
+
+        request.arrived, request.use_arrived = arrived, use_arrived
 
     def _from_episode(self, rec: FailureRecord, op: Any, d: Diagnosis, failure: State, expected: State,
                       replaced: set[Any]) -> list[Any] | None:

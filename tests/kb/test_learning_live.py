@@ -1,0 +1,108 @@
+"""Learning from each other, live (issue 26, item 3): a supervisor waiting
+for a demonstration -- the ask prompt, or any demonstrator that looks -- is
+told when another cell on the same store (SQLite or PostgreSQL) stores an
+episode of the failure's family, and recovers with it instead."""
+from __future__ import annotations
+
+import threading
+
+import pytest
+from pg_server import pg_url_or_skip
+from prompt_toolkit.input import create_pipe_input
+from prompt_toolkit.output import DummyOutput
+from supervisor_support import cell, wiring
+
+from recall.kb.episodes import copy_store
+from recall.kb.episodes.store import EpisodeStore
+from recall.kb.supervision.demonstrators import PlannerDemonstrator
+from recall.kb.supervision.supervisor import Supervisor
+from recall.repl.ask_demonstrator import HELP, USED, AskDemonstrator
+from recall.repl.cell_wiring import CellWiring
+
+FAULT = "jam:feeder_sp"
+GENEROUS = 120          # seconds: only a test that is failing waits this long
+
+
+@pytest.fixture(params=["sqlite", "postgresql"])
+def location(request, tmp_path):
+    return str(tmp_path / "fleet.sqlite") if request.param == "sqlite" else pg_url_or_skip()
+
+
+@pytest.fixture(scope="module")
+def others_episode(tmp_path_factory):
+    """A store holding the episode the other cell learns of FAULT's family."""
+    path = tmp_path_factory.mktemp("other") / "other.sqlite"
+    other = CellWiring()
+    with EpisodeStore(path) as store:
+        sup = Supervisor(other.cell(other.faults([FAULT], "cranfield", None), 2), engine=other.engine,
+                         store=store, demonstrator=PlannerDemonstrator())
+        assert sup.run().completed and store.count() == 1
+    return path
+
+
+def _other_cell(others_episode, location) -> threading.Thread:
+    """The other cell storing its episode, on connections of its own."""
+    return threading.Thread(target=copy_store, args=(others_episode, location))
+
+
+def test_the_ask_prompt_nobody_answers_is_ended_by_another_cells_episode(location, others_episode, tmp_path):
+    said: list[str] = []
+    done = threading.Event()
+    other = _other_cell(others_episode, location)
+
+    def say(line: str) -> None:
+        said.append(line)
+        if line == "  " + HELP:         # the prompt comes next: the other cell learns meanwhile
+            other.start()
+
+    with create_pipe_input() as inp:
+        # without the watch the prompt would wait for ever: it is abandoned
+        # (Ctrl-C) after a generous time instead, and the test fails
+        guard = threading.Thread(target=lambda: done.wait(GENEROUS) or inp.send_text("\x03"))
+        guard.start()
+        ask = AskDemonstrator(input=inp, output=DummyOutput(), say=say, picture_dir=tmp_path)
+        try:
+            with EpisodeStore(location) as store:
+                result = Supervisor(cell([FAULT]), engine=wiring().engine, store=store, demonstrator=ask).run()
+        finally:
+            done.set()
+            guard.join()
+            other.join()
+    (f,) = result.failures
+    assert f.recovered_by == "episode" and f.learned_elsewhere and not f.demonstrated
+    assert said.count(USED) == 1 and "demonstration abandoned" not in said
+    assert result.completed and f.learned_episode is None
+
+
+class Waiting:
+    """A demonstrator that blocks until another cell's episode comes."""
+
+    name = "waiting"
+
+    def __init__(self) -> None:
+        self.asked = threading.Event()
+        self.arrived: int | None = None
+
+    def demonstrate(self, request):
+        self.asked.set()
+        self.arrived = request.arrived(GENEROUS)
+        assert self.arrived is not None and request.use_arrived()
+        return None
+
+
+def test_a_demonstrator_that_blocks_is_given_another_cells_episode(location, others_episode):
+    waiting = Waiting()
+    other = _other_cell(others_episode, location)
+    starter = threading.Thread(target=lambda: waiting.asked.wait(GENEROUS) and other.start())
+    starter.start()
+    try:
+        with EpisodeStore(location) as store:
+            result = Supervisor(cell([FAULT]), engine=wiring().engine, store=store, demonstrator=waiting).run()
+    finally:
+        waiting.asked.set()
+        starter.join()
+        if other.is_alive() or other.ident is not None:
+            other.join()
+    (f,) = result.failures
+    assert f.recovered_by == "episode" and f.learned_elsewhere and f.episode == waiting.arrived
+    assert result.completed
