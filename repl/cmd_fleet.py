@@ -10,9 +10,13 @@ URL, printed with its password as ***). Every episode is written in one
 transaction; two cells learning one family at once end with one episode
 whose record counts both (docs/cli.md: the store's concurrency rule).
 --operator defaults to planner (recall's complete planner as the expert);
-ask is refused (a fleet runs unattended).
+ask is refused (a fleet runs unattended: N processes, no terminal for any
+of them; a person demonstrating beside a fleet runs `recall supervise
+--operator ask` on the same store, and is told there when a cell of the
+fleet learns the family first).
 
---json keys: cells, products, completed, crashes, failures, families
+--json keys: cells, products, completed, crashes, store_lost (products
+stopped because a retrieval could not read the store: exit 8), failures, families
 (distinct failed-operation class x diagnosis class met), interventions
 (operator or planner-as-expert demonstrations), interventions_by_cell,
 recovered_by ({episode, operator, planner, search, none}), episodes_stored
@@ -37,11 +41,13 @@ from .cell_wiring import OPERATOR_HELP, UsageError
 
 EXIT_CODES = exitcodes.ExitCodes(
     (exitcodes.OK, "every product completed"),
-    (exitcodes.FAILED, "some product was not completed, or a cell stopped (its store lost past "
-                       "RECALL_STORE_TIMEOUT: the message says so; the store holds every episode written whole)"),
+    (exitcodes.FAILED, "some product was not completed, or a cell stopped (the message says why)"),
     (exitcodes.USAGE, "bad input, nothing run: an option, the store (unreachable, a wrong password, not a store, "
                       "a newer schema, psycopg missing), the plot's path"),
     (exitcodes.NOT_STORED, "every product completed, but a learned episode could not be stored"),
+    (exitcodes.STORE_LOST, "the episode store could not be read during the run (past RECALL_STORE_TIMEOUT): "
+                           "products or cells stopped there, each named on stderr; the store holds every "
+                           "episode written whole"),
 )
 
 
@@ -94,6 +100,10 @@ def run(args: argparse.Namespace) -> int:
     stopped = [c for c in result.cells if c["error"]]
     for c in stopped:
         print(f"recall fleet: cell {c['cell'] + 1} stopped: {c['error']}", file=sys.stderr)
+    lost = [p for p in result.products if p["store_lost"]]
+    for p in lost:
+        print(f"recall fleet: product {p['product']} (cell {p['cell'] + 1}) stopped: the episode store was lost "
+              f"during a retrieval: {p['store_lost']}", file=sys.stderr)
     unstored = [f["store_error"] for p in result.products for f in p["failures"] if f["store_error"]]
     for error in unstored:
         print(f"recall fleet: warning: a learned episode could not be stored: {error}", file=sys.stderr)
@@ -107,6 +117,8 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(data))
     else:
         print_report(data, where, before, check, args.plot)
+    if lost or any(c["store_lost"] for c in stopped):
+        return exitcodes.STORE_LOST
     if data["completed"] != data["products"] or stopped:
         return exitcodes.FAILED
     return exitcodes.NOT_STORED if unstored else exitcodes.OK
@@ -127,7 +139,8 @@ def print_report(data: dict[str, Any], where: str, before: int, check: dict[str,
                  plot_file: str | None) -> None:
     rb = data["recovered_by"]
     print(f"fleet of {data['cells']} cells: {data['completed']}/{data['products']} products completed, "
-          f"crashes: {data['crashes']}")
+          f"crashes: {data['crashes']}" + (f", stopped by the store lost: {data['store_lost']}"
+                                           if data["store_lost"] else ""))
     print(f"failures: {data['failures']} in {data['families']} families; interventions: {data['interventions']} "
           f"(by cell: {' '.join(map(str, data['interventions_by_cell']))})")
     print(f"recovered by episode {rb['episode']}, operator {rb['operator']}, planner {rb['planner']}, "

@@ -20,6 +20,7 @@ task_index, demonstrated, warnings, store_error, given_up, retrieved_by, learned
 diagnosis_classes), belief_matches_sensors, wall_seconds,
 physics_seconds, sim_seconds, stopped, replans, demon_errors (each error a
 demon raised: the run went on; printed once per demon on stderr),
+store_lost (null, or why the store could not be read for a retrieval: exit 8),
 episode_stored (false when a recovery to be learned could not be stored:
 exit 6 instead of 0), store_error.
 """
@@ -42,6 +43,8 @@ EXIT_CODES = exitcodes.ExitCodes(
     (exitcodes.NO_RECOVERY, "no recovery exists (a part or resource it needs is missing)"),
     (exitcodes.NOT_STORED, "the product completed, but a learned episode could not be stored"),
     (exitcodes.CELL_LOST, "the remote cell (--cell) was lost during the run: the product stopped there"),
+    (exitcodes.STORE_LOST, "the episode store could not be read for a retrieval during the run (a server away, "
+                           "a file locked, past RECALL_STORE_TIMEOUT): the product stopped there"),
 )
 
 
@@ -147,7 +150,12 @@ def _run(args: argparse.Namespace, remote: list[Any]) -> int:
     except CellLost as e:                    # the remote cell went away while the supervisor set up
         return cell_lost("recall supervise", e)
     try:
-        with EpisodeStore(store_path) as store:
+        store = EpisodeStore(store_path)
+    except StoreError as e:                  # before the run: bad input, nothing run
+        print(f"recall supervise: {e}", file=sys.stderr)
+        return exitcodes.USAGE
+    try:
+        with store:
             sup.store = store
             view.start()
             try:
@@ -161,9 +169,9 @@ def _run(args: argparse.Namespace, remote: list[Any]) -> int:
                 save_gif(cell.frames + [cell.snapshot()], args.render)
             else:
                 save_png(cell.snapshot(), args.render)
-    except StoreError as e:
-        print(f"recall supervise: {e}", file=sys.stderr)
-        return exitcodes.USAGE
+    except StoreError as e:                  # during the run, outside a retrieval (which stops the run itself)
+        print(f"recall supervise: the episode store was lost during the run: {e}", file=sys.stderr)
+        return exitcodes.STORE_LOST
     except CellLost as e:
         if args.json:
             print(json.dumps(lost_report(sup, e)))
@@ -175,6 +183,8 @@ def _run(args: argparse.Namespace, remote: list[Any]) -> int:
         summary(view, result, args.render)
     warn_unstored("recall supervise", lost)
     warn_demons("recall supervise", result.demon_errors)
+    if result.store_lost:
+        print(f"recall supervise: the episode store was lost during the run: {result.store_lost}", file=sys.stderr)
     code = exit_code(result)
     return exitcodes.NOT_STORED if lost and code == exitcodes.OK else code
 
@@ -207,6 +217,8 @@ def diagnosis_for(engine: Any, model: str | None, envelope: str | None) -> tuple
 def exit_code(result: Any) -> int:
     if result.completed:
         return exitcodes.OK
+    if result.store_lost:
+        return exitcodes.STORE_LOST
     if result.no_recovery:
         return exitcodes.NO_RECOVERY
     if result.stopped:

@@ -18,6 +18,7 @@ UNRECOVERABLE = 4    # a failure could not be recovered (no episode, no operator
 NO_RECOVERY = 5      # provably no recovery exists (a resource is missing)
 NOT_STORED = 6       # the run completed, but a recovery it learned could not be stored
 CELL_LOST = 7        # the link to a remote cell (--cell) failed during the run: the product stopped
+STORE_LOST = 8       # the episode store could not be read during the run (past RECALL_STORE_TIMEOUT): stopped
 INTERNAL = 70        # an internal error (EX_SOFTWARE): a bug in recall, please report it
 INTERRUPTED = 130    # Ctrl-C (128 + SIGINT)
 TERMINATED = 143     # SIGTERM (128 + SIGTERM): stopped as by Ctrl-C
@@ -32,6 +33,7 @@ TABLE = [
     (NO_RECOVERY, "no recovery exists"),
     (NOT_STORED, "completed, but a learned episode could not be stored (stderr says why)"),
     (CELL_LOST, "cell lost: the remote cell (--cell) stopped answering, or answered garbage, during the run"),
+    (STORE_LOST, "store lost: the episode store could not be read during the run (RECALL_STORE_TIMEOUT)"),
     (INTERNAL, "internal error (a bug; the traceback is shown with --debug)"),
     (INTERRUPTED, "interrupted (Ctrl-C)"),
     (TERMINATED, "terminated (SIGTERM), stopped as by Ctrl-C"),

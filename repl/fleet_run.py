@@ -8,7 +8,12 @@ products do not depend on N, and one cell alone on the same seed runs
 exactly the same products (the lone-cell curve of --plot).
 
 Each cell process opens its own connection to the store; what one learns
-is there for every other at its next retrieval. A cell reports each
+is there for every other at its next retrieval, and a cell waiting for a
+demonstration is told of it (kb.episodes.store_watch: the planner as
+expert is looked past before and after it plans, not while). A product
+whose retrieval could not read the store (past RECALL_STORE_TIMEOUT) is
+stopped, `store_lost` saying why -- not a crash; the cell goes on with its
+next product, the store perhaps back. A cell reports each
 product as it ends (a queue); the parent gathers them in the order they
 ended. The store each cell uses is timed (writes: learn, record_uses;
 retrievals: matching, of_failed_op), and each learn says whether it stored
@@ -95,6 +100,7 @@ class FleetResult:
         completed = sum(p["completed"] for p in ps)
         return {"cells": n, "products": self.config.products, "completed": completed,
                 "crashes": sum(p["crashed"] is not None for p in ps),
+                "store_lost": sum(p["store_lost"] is not None for p in ps),
                 "failures": sum(len(p["failures"]) for p in ps), "families": len(self.families()),
                 "interventions": sum(by_cell), "interventions_by_cell": by_cell, "recovered_by": recovered,
                 "episodes_stored": sum(how is None for how in learned),
@@ -118,6 +124,7 @@ class FleetResult:
 def _product_json(cell: int, run: Any, ended: float) -> dict[str, Any]:
     failures = run.result.failures if run.result else []
     return {"cell": cell, "product": run.index, "completed": run.completed, "crashed": run.crashed,
+            "store_lost": run.result.store_lost if run.result else None,
             "interventions": run.interventions, "ended": ended,
             "failures": [{"op": f.op, "diagnosis_class": f.diagnosis_class, "recovered_by": f.recovered_by,
                           "store_error": getattr(f, "store_error", None)} for f in failures]}
@@ -127,6 +134,7 @@ def _cell(cell: int, config: FleetConfig, wiring: Any, problem: str, queue: Any)
     """One cell's supervisor: its share of the products, on its own store connection."""
     timed = None
     error = None
+    store_lost = False
     try:
         from recall.kb.episodes import EpisodeStore
         from recall.kb.supervision import SupervisedCampaign
@@ -155,10 +163,12 @@ def _cell(cell: int, config: FleetConfig, wiring: Any, problem: str, queue: Any)
                 run = camp.product(k, plan, specs, config.seed * 100_003 + k)
                 queue.put(("product", _product_json(cell, run, time.time())))
     except BaseException as exc:       # said to the parent, which reports the cell as stopped
+        from recall.kb.episodes import StoreError
         error = f"{type(exc).__name__}: {exc}"
-        if not isinstance(exc, (KeyboardInterrupt, SystemExit)) and "StoreError" not in error:
+        store_lost = isinstance(exc, StoreError)
+        if not isinstance(exc, (KeyboardInterrupt, SystemExit)) and not store_lost:
             error += "\n" + traceback.format_exc(limit=4)
-    queue.put(("cell", {"cell": cell, "error": error,
+    queue.put(("cell", {"cell": cell, "error": error, "store_lost": store_lost,
                         "seconds": timed.seconds if timed else {"write": [], "read": []},
                         "learned": timed.learned if timed else []}))
 
@@ -183,7 +193,7 @@ def run_fleet(config: FleetConfig, wiring: Any, problem: str, progress: Any = No
                 for c, p in enumerate(procs):
                     if c not in cells and not p.is_alive() and p.exitcode not in (0, None):
                         cells[c] = {"cell": c, "error": f"the cell's process ended with exit code {p.exitcode}",
-                                    "seconds": {"write": [], "read": []}, "learned": []}
+                                    "store_lost": False, "seconds": {"write": [], "read": []}, "learned": []}
                 continue
             if kind == "product":
                 products.append(data)

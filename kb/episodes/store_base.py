@@ -305,7 +305,7 @@ class StoreLogic:
         (a server store is told instead: store_postgres)."""
         since = self.family_mark(fop, fdg) if since is None else since
         deadline = time.monotonic() + timeout
-        with self._no_waiting(timeout <= 0):
+        with self.looking(timeout <= 0):
             while True:
                 found = grown_since(self.family_mark(fop, fdg), since)
                 left = deadline - time.monotonic()
@@ -314,7 +314,7 @@ class StoreLogic:
                 time.sleep(min(POLL_SECONDS, left))
 
     @contextlib.contextmanager
-    def _no_waiting(self, only_look: bool) -> Iterator[None]:
+    def looking(self, only_look: bool = True) -> Iterator[None]:
         """While `only_look`, a locked or lost store is not waited for: the
         first failure is the StoreError (a look from a prompt must not freeze it)."""
         if not only_look:

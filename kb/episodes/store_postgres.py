@@ -365,7 +365,7 @@ class PostgresEpisodeStore(StoreLogic):
         if not self._listening:
             self.listen()
         deadline = time.monotonic() + timeout
-        with self._no_waiting(timeout <= 0):
+        with self.looking(timeout <= 0):
             while True:
                 left = max(0.0, deadline - time.monotonic())
                 for note in self._guarded(lambda left=left: list(self.conn.notifies(timeout=left, stop_after=1))):

@@ -36,8 +36,9 @@ class FamilyWatch:
 
     def __init__(self, store: Any, fop: Any, fdg: Any) -> None:
         self.store, self.fop, self.fdg = store, fop, fdg
-        store.listen()
-        self.mark: dict[int, int] = store.family_mark(fop, fdg)
+        with store.looking():           # a store away is the retrieval's to wait for and report
+            store.listen()
+            self.mark: dict[int, int] = store.family_mark(fop, fdg)
         self._quiet_until = 0.0
         self._backoff = BACKOFF_FIRST
 

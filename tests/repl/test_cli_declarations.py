@@ -184,11 +184,11 @@ def test_a_wrong_declaration_is_caught(monkeypatch, docs):
     monkeypatch.setattr(importlib.import_module("recall.repl.cmd_supervise"), "EXIT_CODES", wrong)
     help_text = parsers()["supervise"][1].format_help()
     assert code_drift("supervise", wrong, help_text, docs) == [
-        "docs/cli.md lists ['0', '1', '2', '4', '5', '6', '7'] for supervise, its EXIT_CODES ['0', '1', '2', '5', '6', "
-        "'7']"]
+        "docs/cli.md lists ['0', '1', '2', '4', '5', '6', '7', '8'] for supervise, its EXIT_CODES ['0', '1', '2', "
+        "'5', '6', '7', '8']"]
     assert code_drift("supervise", real, help_text, docs) == [
-        "supervise --help lists ['0', '1', '130', '141', '143', '2', '5', '6', '7', '70'], "
-        "its EXIT_CODES ['0', '1', '130', '141', '143', '2', '4', '5', '6', '7', '70']"]
+        "supervise --help lists ['0', '1', '130', '141', '143', '2', '5', '6', '7', '70', '8'], "
+        "its EXIT_CODES ['0', '1', '130', '141', '143', '2', '4', '5', '6', '7', '70', '8']"]
     no_usage = exitcodes.ExitCodes((exitcodes.OK, "done"))
     assert "every command can end with 0 and (argparse) 2" in code_drift("supervise", no_usage, help_text, docs)[-1]
     with pytest.raises(ValueError):

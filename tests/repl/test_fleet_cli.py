@@ -131,7 +131,7 @@ def test_without_psycopg_a_url_is_exit_2_naming_the_extra(tmp_path):
 
 # -- the fleet ---------------------------------------------------------------------------------
 
-EXPECTED_KEYS = {"cells", "products", "completed", "crashes", "failures", "families", "interventions",
+EXPECTED_KEYS = {"cells", "products", "completed", "crashes", "store_lost", "failures", "families", "interventions",
                  "interventions_by_cell", "recovered_by", "episodes_stored", "merged", "wall_seconds",
                  "products_per_hour"}
 
@@ -189,3 +189,19 @@ def test_bad_fleet_options_are_exit_2(tmp_path, args, said):
     store = tmp_path / "f.sqlite"
     r = recall("fleet", *args, "--store", str(store))
     assert r.returncode == 2 and said in r.stderr and not store.exists()
+
+
+def test_a_store_lost_during_a_retrieval_stops_the_product_exit_8_not_a_crash(tmp_path, monkeypatch, capsys):
+    from recall.kb.episodes.store_base import StoreError, StoreLogic
+    from recall.repl.cli import main
+
+    def lost(self, *a, **k):
+        raise StoreError(f"{self.path}: the connection was lost and not regained in 1 s (RECALL_STORE_TIMEOUT)")
+    monkeypatch.setattr(StoreLogic, "matching", lost)      # the cells are forked: they inherit it
+    rc = main(["fleet", "--cells", "1", "--products", "2", "--seed", "1", "--store", str(tmp_path / "s.sqlite"),
+               "--json"])
+    captured = capsys.readouterr()
+    data = json.loads(captured.out)
+    assert rc == 8, captured.err
+    assert data["crashes"] == 0 and data["store_lost"] >= 1 and data["completed"] < data["products"]
+    assert "stopped: the episode store was lost during a retrieval" in captured.err

@@ -400,3 +400,18 @@ def test_a_foreign_database_and_a_newer_store_are_exit_2_and_left_byte_for_byte(
         assert r.returncode == 2 and says in r.stderr and r.stdout == "", r.stderr
         assert store.read_bytes() == before
     assert sorted(os.listdir(tmp_path)) == ["foreign.sqlite", "newer.sqlite"]
+
+
+def test_the_store_lost_during_the_run_is_exit_8_not_a_usage_error(tmp_path, monkeypatch, capsys):
+    from recall.kb.episodes.store_base import StoreError, StoreLogic
+
+    def lost(self, *a, **k):
+        raise StoreError(f"{self.path}: the connection was lost and not regained in 1 s (RECALL_STORE_TIMEOUT)")
+    store = tmp_path / "s.sqlite"
+    monkeypatch.setattr(StoreLogic, "matching", lost)
+    rc = main(["supervise", "--store", str(store), "--operator", "planner", "--fault", "jam:feeder_sp", "--json"])
+    captured = capsys.readouterr()
+    assert rc == 8, captured.err
+    report = json.loads(captured.out)
+    assert "not regained" in report["store_lost"] and not report["completed"]
+    assert "the episode store was lost during the run" in captured.err and "Traceback" not in captured.err
