@@ -106,3 +106,69 @@ def test_a_demonstrator_that_blocks_is_given_another_cells_episode(location, oth
     (f,) = result.failures
     assert f.recovered_by == "episode" and f.learned_elsewhere and f.episode == waiting.arrived
     assert result.completed
+
+
+class Dispatched(Waiting):
+    """A demonstrator that has dispatched a step when the other cell learns."""
+
+    def __init__(self, others_episode, location) -> None:
+        super().__init__()
+        self.others_episode, self.location = others_episode, location
+        self.after_a_step: int | None = -1
+
+    def demonstrate(self, request):
+        request.executed.append("a step")                  # the cell has left the failure state
+        copy_store(self.others_episode, self.location)
+        self.after_a_step = request.arrived(0.0)
+        request.executed.clear()
+        self.arrived = request.arrived(GENEROUS)            # it had come: only not taken
+        return None
+
+
+def test_once_a_step_was_dispatched_another_cells_episode_is_not_taken(tmp_path, others_episode):
+    location = str(tmp_path / "fleet.sqlite")
+    demonstrator = Dispatched(others_episode, location)
+    with EpisodeStore(location) as store:
+        Supervisor(cell([FAULT]), engine=wiring().engine, store=store, demonstrator=demonstrator).run()
+    assert demonstrator.after_a_step is None and demonstrator.arrived is not None
+
+
+def test_an_episode_that_does_not_fit_gives_the_prompt_back_with_the_half_typed_line(tmp_path):
+    from prompt_toolkit.application.current import get_app
+
+    from recall.kb.supervision.demonstrators import DemonstrationRequest, StepOutcome
+    from recall.repl.ask_demonstrator import NOT_FIT
+
+    told, typed = [], []
+    done = threading.Event()
+
+    def arrived(timeout: float) -> int | None:
+        # came once the person had typed half a line
+        if not told and get_app().current_buffer.text == "putdown":
+            told.append(1)
+            return 7
+        return None
+
+    def try_step(text: str) -> StepOutcome:
+        typed.append(text)
+        return StepOutcome(False, "does not apply")
+
+    sup = Supervisor(cell([]), engine=wiring().engine)
+    d = type("D", (), {"text": "d", "confidence": 1.0, "message": "", "term": None})()
+    with create_pipe_input() as inp:
+        def say(line: str) -> None:
+            if line == NOT_FIT:
+                inp.send_text("_object.\r")     # the line goes on where it was
+            elif line.startswith("  refused"):
+                inp.send_text("\x03")
+        request = DemonstrationRequest(sup.domain, "op", d, sup.init, sup.init, set(), 0, try_step=try_step,
+                                       arrived=arrived, use_arrived=lambda: False)
+        guard = threading.Thread(target=lambda: done.wait(GENEROUS) or inp.send_text("\x03"))
+        guard.start()
+        inp.send_text("putdown")
+        try:
+            assert AskDemonstrator(input=inp, output=DummyOutput(), say=say).demonstrate(request) is None
+        finally:
+            done.set()
+            guard.join()
+    assert told and typed == ["putdown_object"]
