@@ -659,7 +659,7 @@ class Supervisor:
                     stopped = self.stopped
                     if not self.recover(done.event, op, done.index, before, self.domain.apply(before, step),
                                         depth + 1, (failure_rec, d)):
-                        given_up = None if self.no_recovery or gave_up else self.give_up(op, goal, expected, failure_rec)
+                        given_up = None if self.no_recovery or self.store_lost or gave_up else self.give_up(op, goal, expected, failure_rec)
                         if given_up is None:
                             return False, executed
                         goal, gave_up, self.stopped = given_up, True, stopped
