@@ -12,6 +12,12 @@ an episode. Then the nominal plan goes on, replanned where it no longer
 applies. The injected faults are the cell's secret: they appear only as
 `truth` in the report, for scoring.
 
+On a store other supervisors share (a fleet), an episode another cell
+stores for the failure's family while the operator is asked is used
+instead: the recovery> prompt (--operator ask) ends and says so in one
+line; the planner as expert and demonstration files are looked past
+before and after (docs/cli.md, "Learning from another cell, live").
+
 --json keys: problem, completed, ops_executed, failures (op, elementary,
 expectation, diagnosis, diagnosis_class, confidence, truth, depth,
 recovered_by (episode | operator | planner | search | none), episode, recovery_plan,

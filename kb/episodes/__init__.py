@@ -12,6 +12,7 @@ skeleton.
   store_url       a store's location: a path or a postgresql:// URL, printed redacted
   store_copy      episodes copied from one store into another (any two backends)
   store_check     every episode exactly once: counts, canonical texts, integrity
+  store_watch     one failure family watched while a supervisor waits: another cell's new episode
   memory          how two episodes relate: the same up to renaming, one subsumes the other
   store_faults    why a store file cannot be used, in words
   failure_classes the failure taxonomy (kb/failure_taxonomy.kb) as retrieval reads it

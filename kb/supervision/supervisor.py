@@ -5,7 +5,9 @@
          -> monitor every elementary op; belief vs presence sensors after each task op
          -> on a deviation: diagnose from the readings -> failure state
          -> retrieve an episode by (failed op, diagnosis) -> guided recovery search
-         -> none, or no plan: ask the operator (a demonstration, or the planner as expert)
+         -> none, or no plan: ask the operator (a demonstration, or the planner as expert);
+            an episode of the family another cell stores meanwhile ends the wait
+            (kb.episodes.store_watch; the request's arrived/use_arrived)
          -> execute the recovery on the cell, monitored (a failure during it is
             handled the same way, nested up to `max_depth`)
          -> learn the demonstrated recovery as an episode
