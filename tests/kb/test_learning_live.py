@@ -48,6 +48,7 @@ def _other_cell(others_episode, location) -> threading.Thread:
 def test_the_ask_prompt_nobody_answers_is_ended_by_another_cells_episode(location, others_episode, tmp_path):
     said: list[str] = []
     done = threading.Event()
+    before = set(threading.enumerate())
     other = _other_cell(others_episode, location)
 
     def say(line: str) -> None:
@@ -72,6 +73,7 @@ def test_the_ask_prompt_nobody_answers_is_ended_by_another_cells_episode(locatio
     assert f.recovered_by == "episode" and f.learned_elsewhere and not f.demonstrated
     assert said.count(USED) == 1 and "demonstration abandoned" not in said
     assert result.completed and f.learned_episode is None
+    assert set(threading.enumerate()) == before              # the prompt looked without a thread of its own
 
 
 class Waiting:
