@@ -77,7 +77,8 @@ def run(args: argparse.Namespace) -> int:
         kinds = product_runs(args)
         if args.operator == "ask":
             raise UsageError("--operator ask: a fleet runs unattended; give planner, none, scripted or a "
-                             "demonstration file")
+                             "demonstration file (a person demonstrates beside the fleet with `recall supervise "
+                             "--operator ask --store` on its store, told there when a cell learns the family first)")
         location = store_location(args.store)
         demonstrator_for(args.operator, False)           # checked here, made again in each cell
         wiring = CellWiring(args.kb)

@@ -182,7 +182,7 @@ def test_a_fleet_on_sqlite_plots_the_fleet_beside_one_cell_alone(tmp_path):
 
 @pytest.mark.parametrize("args, said", [
     (["--cells", "0", "--products", "2"], "must be at least 1"),
-    (["--cells", "2", "--products", "2", "--operator", "ask"], "unattended"),
+    (["--cells", "2", "--products", "2", "--operator", "ask"], "`recall supervise --operator ask --store`"),
     (["--cells", "2", "--products", "2", "--faults", "nonsense"], "unknown fault kind"),
 ])
 def test_bad_fleet_options_are_exit_2(tmp_path, args, said):
