@@ -248,8 +248,8 @@ class SkeletonLookup:
         after this one, with no bridge, taking nothing a later step names (0
         when it cannot follow at once; 1 when the rest begins with a cluster
         or ends): a pick is judged by the assembly it allows -- a part that
-        fits only a slot the skeleton keeps for later is not the one to pick
-        now."""
+        fits only a slot the skeleton keeps for later, or only one the
+        expected state leaves empty, is not the one to pick now."""
         if not rest or rest[0].kind != "step":
             return 1.0
         nxt = rest[0]
@@ -259,6 +259,8 @@ class SkeletonLookup:
         for k, _child in by_class.get(class_of(nxt.op), ()):
             s3 = match(nxt.op, walker.abstract(k), subst)
             if s3 is None or self._takes_reserved(nxt, subst, s3, rest[1:]):
+                continue
+            if self.task.ops[k].add & self.beyond & ~bits:
                 continue
             v, t = walker.score(0, 0, nxt, s3, bits)
             best = max(best, v / t if t else 1.0)

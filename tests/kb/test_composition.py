@@ -124,3 +124,13 @@ def test_a_step_past_the_expected_state_ranks_last(training_store):
     beyond = {writeq(f) for i, f in enumerate(problem.task.facts) if SkeletonLookup(walker, 10).beyond >> i & 1}
     assert "assembled(sp2,cranfield,fix_1)" in beyond
     assert not any(writeq(f) in beyond for f in s.expected.facts)
+
+
+def test_a_pick_whose_only_assembly_goes_past_the_expected_state_waits(training_store):
+    """The look-ahead judges a pick by the assemblies it allows: a lock pin
+    whose only free seat now is one the expected state leaves empty is not
+    picked yet (its own seat comes once the pegs are back): the skeleton
+    alone is then a lookup, where it ran out before."""
+    engine, domain, s = loaded(Path(__file__).parents[1] / "data" / "plate_defective_pin_first.kb")
+    r, _ = recover_situation(engine, domain, s, training_store, heuristic="blind", order="paper")
+    assert r.solved_by == "skeleton" and r.reuse == "lookup" and valid(domain, s, r)
