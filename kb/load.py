@@ -20,7 +20,6 @@ from __future__ import annotations
 from collections.abc import Callable, Iterable, Sequence
 from typing import Any
 
-from recall.kb.product_check import check as check_products
 from recall.kb.sources import (  # noqa: F401  (re-exported)
     DATA_FACTS,
     ENVELOPE_FACTS,
@@ -56,25 +55,95 @@ def default_kb_files() -> list[str]:
 
 def load_engine(files: Iterable[str] = (), *, shipped: bool = True, knowledge: Sequence[str] = (),
                 base: Sequence[str] | None = None, inference_limit: int | None = None,
-                prepare: Callable[[Engine], None] | None = None) -> Engine:
+                prepare: Callable[[Engine], None] | None = None, shipped_model: bool = False) -> Engine:
     """An engine with the shipped kb (unless `shipped` is false, or `base`
     names other files to load in its place), the `knowledge` files of kb/,
     then `files`. `prepare(engine)` runs before the first file is consulted
-    (builtins a caller adds). Raises a RecallError on the first bad file,
-    and ProductError when the shipped kb holds a product the cell cannot make."""
-    engine = Engine()
-    if shipped or base is not None or knowledge:
-        install(engine)         # declare_fluent/1, which the kb's files call
-    if prepare is not None:
-        prepare(engine)
+    (builtins a caller adds); `shipped_model`: then the shipped diagnosis
+    model, as data (add_shipped_model). Raises a RecallError on the first
+    bad file, and ProductError when the shipped kb holds a product the cell
+    cannot make.
+
+    The shipped kb alone (no `files`, no `base`) is restored from its
+    snapshot when one was kept (lang.snapshot; keyed by kb.snapshot_key),
+    and kept after it is consulted."""
+    files = list(files)
     first = list(base) if base is not None else (default_kb_files() if shipped else [])
-    for path in first + [str(KB_DIR / name) for name in knowledge] + list(files):
-        engine.consult_file(path)
-    if shipped or base is not None:
-        check_products(engine)
+    consulted = first + [str(KB_DIR / name) for name in knowledge] + files
+    kept = snapshot_key(consulted, prepare, shipped_model) if shipped and base is None and not files else None
+    engine = _restored(kept, prepare) if kept is not None else None
+    if engine is None:
+        engine = Engine()
+        if shipped or base is not None or knowledge:
+            install(engine)         # declare_fluent/1, which the kb's files call
+        if prepare is not None:
+            prepare(engine)
+        for path in consulted:
+            engine.consult_file(path)
+        if shipped or base is not None:
+            from recall.kb.product_check import check as check_products
+            check_products(engine)
+        if shipped_model:
+            add_shipped_model(engine)
+        if kept is not None:
+            from recall.lang import snapshot
+            snapshot.save(engine, _bare(prepare), *kept)
     if inference_limit is not None:
         engine.inference_limit = inference_limit
     return engine
+
+
+def _bare(prepare: Callable[[Engine], None] | None) -> Engine:
+    """An engine as load_engine makes it before the first file, without the
+    library (a snapshot holds it too)."""
+    from recall.lang import consult
+    engine = Engine(load_library=False)
+    consult.install(engine)
+    install(engine)
+    if prepare is not None:
+        prepare(engine)
+    return engine
+
+
+def _restored(kept: tuple[str, str], prepare: Callable[[Engine], None] | None) -> Engine | None:
+    from recall.lang import snapshot
+    engine = _bare(prepare)
+    return engine if snapshot.restore(engine, *kept) else None
+
+
+def snapshot_key(paths: list[str], prepare: Callable[[Engine], None] | None,
+                 shipped_model: bool) -> tuple[str, str] | None:
+    """(the name of the snapshot of these files, its key): the name from the
+    files' paths, `prepare` and `shipped_model`; the key from the content of
+    each file and of recall's code that reads them (lang/, this module,
+    kb.sources, kb.product_check, the module of `prepare`). None when the
+    cache is off or `prepare` is not a module's function (a closure cannot
+    be told from another)."""
+    import sys
+
+    from recall.lang import snapshot
+    from recall.lang.cache_dir import location
+    if location() is None:
+        return None
+    code = snapshot.code_files(snapshot.LANG_DIR) + [str(KB_DIR / n) for n in ("load.py", "sources.py",
+                                                                                "product_check.py")]
+    ident = "-"
+    if prepare is not None:
+        module = sys.modules.get(getattr(prepare, "__module__", ""), None)
+        where = getattr(module, "__file__", None)
+        if where is None or "<" in getattr(prepare, "__qualname__", "<"):
+            return None
+        ident = f"{prepare.__module__}.{prepare.__qualname__}"
+        code.append(where)
+    model = KB_DIR / "diagnosis_model.kb"
+    data = [str(model)] if shipped_model and model.exists() else []
+    config = "\0".join(paths + [ident, str(shipped_model), sys.implementation.cache_tag or ""]).encode()
+    try:
+        key = snapshot.file_digest(paths + data + code, config)
+    except OSError:
+        return None
+    import hashlib
+    return hashlib.sha256(config).hexdigest()[:16], key
 
 
 def install(engine) -> None:

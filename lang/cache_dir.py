@@ -34,7 +34,6 @@ import hmac
 import os
 import stat
 import sys
-import tempfile
 from collections.abc import Callable
 from pathlib import Path
 from typing import Any
@@ -142,6 +141,7 @@ def _make_key(where: Path, path: Path) -> None:
     """Create the key file whole or not at all: written to a temporary file
     (mkstemp: O_EXCL, mode 0600), then linked to its name (which fails if
     another run made it first)."""
+    import tempfile
     try:
         fd, tmp = tempfile.mkstemp(dir=where, prefix=".key-")
     except OSError:
@@ -215,16 +215,39 @@ def verify(blob: bytes | None, fmt: bytes, path: Path) -> bytes | None:
 
 
 def read_entry(path: Path, fmt: bytes) -> tuple[bool, bytes | None]:
-    """(whether a file is there, its authenticated payload or None)."""
+    """(whether a file is there, its authenticated payload or None). A
+    symlink, a FIFO or anything else planted at the path is there (and never
+    read): its reader says so and writes the entry anew."""
     blob = read_blob(path)
-    return blob is not None, verify(blob, fmt, path)
+    return blob is not None or _planted(path), verify(blob, fmt, path)
 
 
-def load_pickle(path: Path, fmt: bytes) -> tuple[bool, Any]:
+def _planted(path: Path) -> bool:
+    try:
+        os.lstat(path)
+    except (OSError, ValueError):
+        return False
+    return True
+
+
+def load_pickle(path: Path, fmt: bytes, allowed: dict[tuple[str, str], Any] | None = None) -> tuple[bool, Any]:
     """(whether a file is there, the object pickled in it or None): unpickled
-    only once its HMAC is verified."""
+    only once its HMAC is verified; with `allowed`, the pickle may name only
+    those classes and functions ((module, name) -> the object), any other
+    makes it unreadable (None)."""
     import pickle
-    return _load_verified(path, fmt, pickle.loads)
+    if allowed is None:
+        return _load_verified(path, fmt, pickle.loads)
+
+    class Restricted(pickle.Unpickler):
+        def find_class(self, module: str, name: str) -> Any:
+            found = allowed.get((module, name))
+            if found is None:
+                raise pickle.UnpicklingError(f"{module}.{name} is not allowed here")
+            return found
+
+    import io
+    return _load_verified(path, fmt, lambda payload: Restricted(io.BytesIO(payload)).load())
 
 
 def load_marshal(path: Path, fmt: bytes) -> tuple[bool, Any]:
@@ -244,17 +267,20 @@ def _load_verified(path: Path, fmt: bytes, loads: Callable[[bytes], Any]) -> tup
         return there, None
 
 
-def write_entry(path: Path, fmt: bytes, payload: bytes) -> None:
+def write_entry(path: Path, fmt: bytes, payload: bytes) -> str | None:
     """Write a cache file (format line, HMAC, payload) atomically in its
-    checked directory; an unusable cache is not an error."""
+    checked directory; an unusable cache is not an error. Returns why the
+    file could not be written (its directory or key unusable, a failed
+    write), or None when it was."""
     found = _key_for(path)
     if found is None:
-        return
+        return "no usable cache directory or key"
     where, key = found
+    import tempfile
     try:
         fd, tmp = tempfile.mkstemp(dir=where, prefix=".tmp-", suffix=".part")
-    except OSError:
-        return
+    except OSError as e:
+        return e.strerror or str(e)
     try:
         with os.fdopen(fd, "wb") as f:
             f.write(fmt + _mac(key, fmt, payload) + payload)
@@ -266,3 +292,5 @@ def write_entry(path: Path, fmt: bytes, payload: bytes) -> None:
             pass
         if not isinstance(exc, OSError):
             raise
+        return exc.strerror or str(exc)
+    return None

@@ -158,17 +158,21 @@ class _Gen:
         self.emit(indent, f"if not unify({c}, {x}): return False")
 
 
-def deferred(clause: Clause, engine: Any = None) -> Callable | None:
+def deferred(clause: Clause, engine: Any = None, key: str | None = None) -> Callable | None:
     """The clause's function, generated on its first call (most consulted
     clauses are never called in one run: loading the kb need not pay for
-    them); None when the clause keeps the generic path."""
+    them); None when the clause keeps the generic path. `key`: the text its
+    code is kept with (default: the one being consulted; lang.snapshot
+    passes the one a restored clause was consulted from)."""
     if not eligible(clause):
         return None
-    key = current_text_key()
+    if key is None:
+        key = current_text_key()
 
     def first_call(args: tuple, trail: list, unify: Callable, nxt: Any, height: int) -> Any:
         fn = clause.fn = generate(clause, engine, key)
         return fn(args, trail, unify, nxt, height)
+    first_call.text_key = key           # type: ignore[attr-defined]
     return first_call
 
 
@@ -200,4 +204,5 @@ def generate(clause: Clause, engine: Any = None, key: str | None = None) -> Call
     exec(compile_source(source, f"<clause {clause.source}:{clause.line}>", key), namespace)
     fn = namespace["clause_fn"]
     fn.source = source
+    fn.text_key = key
     return fn

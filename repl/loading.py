@@ -16,9 +16,11 @@ def load_engine(files: Iterable[str], shipped_kb: bool = False,
     """Consult `files` (after the shipped kb, checked, if asked). Raises a
     RecallError (syntax error with file:line:col, missing file, a product
     the cell cannot make) on the first bad file."""
-    engine = load_kb_engine(list(files), shipped=shipped_kb, inference_limit=inference_limit,
-                            prepare=install if shipped_kb else None)
-    if shipped_kb:
+    files = list(files)
+    # the diagnosis model is part of the snapshot when the shipped kb is alone
+    engine = load_kb_engine(files, shipped=shipped_kb, inference_limit=inference_limit,
+                            prepare=install if shipped_kb else None, shipped_model=shipped_kb and not files)
+    if shipped_kb and files:
         add_diagnosis_model(engine)
     return engine
 
