@@ -5,7 +5,6 @@ exponents, and float overflow or division by zero as evaluation errors."""
 from __future__ import annotations
 
 import math
-import random as _random
 import time
 from collections.abc import Callable
 from typing import Any
@@ -213,11 +212,17 @@ def _float(x: Any) -> float:
         raise evaluation_error("float_overflow") from None
 
 
+def _random_float() -> float:
+    import random  # here, not at every start
+    return random.random()
+
+
 def _random_int(n: Any) -> int:
     n = _need_int(n, "random")
     if n < 1:
         raise domain_error("not_less_than_one", n)
-    return _random.randrange(n)
+    import random  # here, not at every start
+    return random.randrange(n)
 
 
 def _msb(x: Any) -> int:
@@ -284,7 +289,7 @@ CONSTANTS: dict[str, Callable[[], Any]] = {
     "pi": lambda: math.pi, "e": lambda: math.e, "inf": lambda: math.inf,
     "infinite": lambda: math.inf, "nan": lambda: math.nan, "epsilon": lambda: 2.220446049250313e-16,
     "max_tagged_integer": lambda: (1 << 60) - 1, "min_tagged_integer": lambda: -(1 << 60),
-    "random": lambda: _random.random(), "random_float": lambda: _random.random(),
+    "random": lambda: _random_float(), "random_float": lambda: _random_float(),
     "cputime": lambda: time.process_time(), "realtime": lambda: int(time.time()),
     "max_integer": lambda: 9223372036854775807, "min_integer": lambda: -9223372036854775808,
 }

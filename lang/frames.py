@@ -22,11 +22,11 @@ their variables for printing) and handed out as fresh copies.
 from __future__ import annotations
 
 from collections.abc import Iterator
-from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any
 
 from .iso_errors import PrologThrow, existence_error, instantiation_error, type_error
 from .reader import FrameText
+from .record import Record
 from .streams import output
 from .terms import Atom, PString, Struct, Var, copy_term, count_variables, deref, resolve, to_list, variables_of
 from .writer import Writer
@@ -37,25 +37,32 @@ if TYPE_CHECKING:
 DEMON_KINDS = ("if_needed", "if_added", "if_removed", "if_changed")
 
 
-@dataclass
-class Value:
-    term: Any                   # detached term; its variables are never bound
-    names: dict[int, str]       # id(var) -> source name, for printing
+class Value(Record):
+    FIELDS = ("term", "names")
+
+    def __init__(self, term: Any, names: dict[int, str]) -> None:
+        self.term = term                # detached term; its variables are never bound
+        self.names = names              # id(var) -> source name, for printing
 
 
-@dataclass
-class Relation:
-    name: str
-    transitive: bool = True
-    inheritance: str = "exclusive"      # "exclusive", "inclusive" or "none"
+class Relation(Record):
+    FIELDS = ("name", "transitive", "inheritance")
+
+    def __init__(self, name: str, transitive: bool = True, inheritance: str = "exclusive") -> None:
+        self.name = name
+        self.transitive = transitive
+        self.inheritance = inheritance  # "exclusive", "inclusive" or "none"
 
 
-@dataclass
-class Frame:
-    name: str
-    slots: dict[str, list[Value]] = field(default_factory=dict)
-    demons: dict[tuple[str, str], str] = field(default_factory=dict)   # (slot, kind) -> predicate
-    source: str | None = None
+class Frame(Record):
+    FIELDS = ("name", "slots", "demons", "source")
+
+    def __init__(self, name: str, slots: dict[str, list[Value]] | None = None,
+                 demons: dict[tuple[str, str], str] | None = None, source: str | None = None) -> None:
+        self.name = name
+        self.slots: dict[str, list[Value]] = {} if slots is None else slots
+        self.demons: dict[tuple[str, str], str] = {} if demons is None else demons   # (slot, kind) -> predicate
+        self.source = source
 
 
 def detach(term: Any, names: dict[str, Var] | None = None) -> Value:

@@ -8,8 +8,13 @@ as CPython 3.12's _pylong does; by halves of the text when reading, with
 Karatsuba products), so either takes seconds."""
 from __future__ import annotations
 
-import decimal
-from decimal import Decimal
+from typing import TYPE_CHECKING
+
+if TYPE_CHECKING:
+    from decimal import Decimal
+
+# decimal is imported by the writing of a huge integer only: every start
+# imports this module, few print 18,000 digits.
 
 _SMALL_DIGITS = 3000        # below this, int(str) is fast enough
 _SMALL_INT_BITS = 60_000    # below this (about 18,000 digits), str(int) is
@@ -21,6 +26,7 @@ def format_int(value: int) -> str:
     _pylong.int_to_decimal_string, for 3.11)."""
     if value.bit_length() < _SMALL_INT_BITS:
         return str(value)
+    import decimal
     with decimal.localcontext() as ctx:
         ctx.prec = decimal.MAX_PREC
         ctx.Emax = decimal.MAX_EMAX
@@ -34,6 +40,7 @@ def _power_of_two(w: int, memo: dict[int, Decimal]) -> Decimal:
     hit = memo.get(w)
     if hit is None:
         if w <= _SMALL_BITS:
+            from decimal import Decimal
             hit = Decimal(2) ** w
         elif w - 1 in memo:
             hit = memo[w - 1] + memo[w - 1]
@@ -47,6 +54,7 @@ def _power_of_two(w: int, memo: dict[int, Decimal]) -> Decimal:
 def _to_decimal(n: int, bits: int, memo: dict[int, Decimal]) -> Decimal:
     """n (< 2**bits) exactly; the recursion is log2(bits) deep."""
     if bits <= _SMALL_BITS:
+        from decimal import Decimal
         return Decimal(n)
     half = bits >> 1
     hi = n >> half

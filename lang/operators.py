@@ -1,7 +1,7 @@
 """The operator table: SWI-Prolog 9's defaults, extensible with op/3."""
 from __future__ import annotations
 
-from dataclasses import dataclass, field
+from .record import Record
 
 PREFIX_TYPES = ("fx", "fy")
 INFIX_TYPES = ("xfx", "xfy", "yfx")
@@ -31,11 +31,17 @@ _DEFAULTS: list[tuple[int, str, list[str]]] = [
 ]
 
 
-@dataclass
-class OpTable:
-    prefix: dict[str, tuple[int, str]] = field(default_factory=dict)
-    infix: dict[str, tuple[int, str]] = field(default_factory=dict)
-    postfix: dict[str, tuple[int, str]] = field(default_factory=dict)
+class OpTable(Record):
+    """name -> (priority, type) for each kind of operator (lang.record: not a dataclass)."""
+
+    FIELDS = ("prefix", "infix", "postfix")
+
+    def __init__(self, prefix: dict[str, tuple[int, str]] | None = None,
+                 infix: dict[str, tuple[int, str]] | None = None,
+                 postfix: dict[str, tuple[int, str]] | None = None) -> None:
+        self.prefix = {} if prefix is None else prefix
+        self.infix = {} if infix is None else infix
+        self.postfix = {} if postfix is None else postfix
 
     @classmethod
     def standard(cls) -> OpTable:

@@ -10,7 +10,6 @@ import functools
 import hashlib
 import threading
 from collections.abc import Iterator
-from dataclasses import dataclass, field
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
@@ -18,6 +17,7 @@ from .errors import PrologSyntaxError
 from .fact_reader import next_end, read_fact, skip_layout
 from .memory import gc_paused, poll_memory
 from .operators import STANDARD, OpTable
+from .record import Record
 from .terms import DOT, NIL, Atom, Struct, Var, mklist
 from .token_text import float_value, int_value, string_term, unescape
 
@@ -29,26 +29,32 @@ if TYPE_CHECKING:
 # run whose texts all come from the parse cache never needs it.
 
 
-@dataclass
-class Clause:
-    term: Any
-    varnames: dict[str, Var]
-    line: int
+class Clause(Record):
+    FIELDS = ("term", "varnames", "line")
+
+    def __init__(self, term: Any, varnames: dict[str, Var], line: int) -> None:
+        self.term = term
+        self.varnames = varnames
+        self.line = line
 
 
-@dataclass
-class FrameText:
-    name: str
-    slots: list[tuple[Any, Any, dict[str, Var]]]   # (key, value, varnames of that value)
-    line: int
+class FrameText(Record):
+    FIELDS = ("name", "slots", "line")
+
+    def __init__(self, name: str, slots: list[tuple[Any, Any, dict[str, Var]]], line: int) -> None:
+        self.name = name
+        self.slots = slots              # (key, value, varnames of that value)
+        self.line = line
 
 
-@dataclass
-class ReadContext:
-    source: str
-    text: str
-    ops: OpTable
-    flags: dict[str, Any] = field(default_factory=dict)
+class ReadContext(Record):
+    FIELDS = ("source", "text", "ops", "flags")
+
+    def __init__(self, source: str, text: str, ops: OpTable, flags: dict[str, Any] | None = None) -> None:
+        self.source = source
+        self.text = text
+        self.ops = ops
+        self.flags = {} if flags is None else flags
 
 
 # ---------------------------------------------------------------------------
@@ -171,16 +177,19 @@ def _no_token() -> Token:
     return Token("X", "", line=1, column=1)
 
 
-@dataclass
 class _Item:
-    kind: str          # "term" or "name"
-    value: Any         # a term, or the operator/atom name
-    tok: Token
-    quoted: bool = False
-    number: bool = False
-    # A compound `op(...)` may be `X op (...)`: what its brackets hold read as
-    # one expression (or the syntax error that reading it gives).
-    functor_group: Any = None
+    __slots__ = ("kind", "value", "tok", "quoted", "number", "functor_group")
+
+    def __init__(self, kind: str, value: Any, tok: Token, quoted: bool = False, number: bool = False,
+                 functor_group: Any = None) -> None:
+        self.kind = kind            # "term" or "name"
+        self.value = value          # a term, or the operator/atom name
+        self.tok = tok
+        self.quoted = quoted
+        self.number = number
+        # A compound `op(...)` may be `X op (...)`: what its brackets hold read
+        # as one expression (or the syntax error that reading it gives).
+        self.functor_group = functor_group
 
 
 class _Builder:

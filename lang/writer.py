@@ -9,7 +9,6 @@ from __future__ import annotations
 import math
 import re
 from collections.abc import Iterator
-from decimal import Decimal
 from typing import Any
 
 from .integers import format_int
@@ -79,6 +78,7 @@ def format_float(value: float) -> str:
         return "1.0Inf" if value > 0 else "-1.0Inf"
     if math.isnan(value):
         return "1.5NaN"
+    from decimal import Decimal  # here, not at every start: most runs print no float
     dec = Decimal(repr(value))
     sign, digits, exponent = dec.as_tuple()
     exp10 = len(digits) + exponent - 1

@@ -24,12 +24,11 @@ from __future__ import annotations
 import argparse
 import codecs
 import contextlib
+import gc
 import importlib
-import logging
 import os
 import signal
 import sys
-import traceback
 from collections.abc import Iterator
 from typing import Any
 
@@ -147,9 +146,50 @@ def _document_exit_codes(p: argparse.ArgumentParser, codes: exitcodes.ExitCodes)
                 _document_exit_codes(nested, codes)
 
 
+LOG_FORMAT = "recall: %(levelname)s: %(message)s"
+
+
 def _configure_logging(args: argparse.Namespace) -> None:
-    level = logging.ERROR if args.quiet else (logging.WARNING, logging.INFO, logging.DEBUG)[min(args.verbose, 2)]
-    logging.basicConfig(level=level, format="recall: %(levelname)s: %(message)s", stream=sys.stderr)
+    """The log level of -v/-q, set when logging is first imported: most
+    commands never log, and importing logging (with traceback, threading,
+    string) is a tenth of a short command's start-up."""
+    level = 40 if args.quiet else (30, 20, 10)[min(args.verbose, 2)]     # ERROR; WARNING, INFO, DEBUG
+    if "logging" in sys.modules:
+        sys.modules["logging"].basicConfig(level=level, format=LOG_FORMAT, stream=sys.stderr)
+    elif not any(isinstance(f, _ConfigureLogging) for f in sys.meta_path):
+        sys.meta_path.insert(0, _ConfigureLogging(level))
+
+
+class _ConfigureLogging:
+    """An import hook that configures logging right after it is imported
+    (then leaves sys.meta_path): whoever imports it first gets it configured."""
+
+    def __init__(self, level: int) -> None:
+        self.level = level
+
+    def find_spec(self, name: str, path: Any = None, target: Any = None) -> Any:
+        if name != "logging":
+            return None
+        sys.meta_path.remove(self)
+        import importlib.util
+        spec = importlib.util.find_spec(name)
+        if spec is not None and spec.loader is not None:
+            spec.loader = _Configured(spec.loader, self.level)
+        return spec
+
+
+class _Configured:
+    """A loader that runs the real one, then logging.basicConfig."""
+
+    def __init__(self, loader: Any, level: int) -> None:
+        self.loader, self.level = loader, level
+
+    def create_module(self, spec: Any) -> Any:
+        return self.loader.create_module(spec)
+
+    def exec_module(self, module: Any) -> None:
+        self.loader.exec_module(module)
+        module.basicConfig(level=self.level, format=LOG_FORMAT, stream=sys.stderr)
 
 
 def reopen_closed_std_streams() -> None:
@@ -244,9 +284,22 @@ def terminate_as_interrupt() -> Iterator[None]:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """The command line (`argv`, default sys.argv): its exit code. Called
+    for the process (no `argv`), it ends by freezing the collector: the
+    interpreter's last collection would only trace every object (the kb's
+    clauses, a search's states) that the exit frees anyway -- a tenth of a
+    short command's wall time."""
+    if argv is not None:
+        return _main(list(argv))
+    try:
+        return _main(sys.argv[1:])
+    finally:
+        gc.freeze()
+
+
+def _main(argv: list[str]) -> int:
     reopen_closed_std_streams()
     tolerant_output()
-    argv = sys.argv[1:] if argv is None else list(argv)
     debug = "--debug" in argv              # until the line is parsed
     label = "recall"
     try:
@@ -295,6 +348,7 @@ def _failure(label: str, exc: Exception, debug: bool) -> int:
         return exitcodes.USAGE
     if debug:
         try:
+            import traceback
             traceback.print_exc()
         except OSError:
             pass

@@ -3,7 +3,6 @@
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 from typing import Any
 
@@ -99,6 +98,7 @@ def run(args: argparse.Namespace) -> int:
         data = result.to_json()
         if args.render:
             data["render"] = args.render if result.solved else None
+        import json  # only when --json asks for it
         print(json.dumps(data))
     else:
         _print(result)

@@ -11,7 +11,6 @@ for `recall run`.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 
 from recall.lang import InferenceLimitExceeded, PrologError, RecallError, read_term
@@ -73,6 +72,7 @@ def run(args: argparse.Namespace) -> int:
         print(f"ERROR: {_error_text(exc)}", file=sys.stderr)
         return 2
     if args.json:
+        import json  # only when --json asks for it
         print(json.dumps(solutions, indent=None))
     elif not solutions:
         print("false.")
@@ -86,5 +86,3 @@ def _error_text(exc: BaseException) -> str:
         return (f"inference limit of {exc.limit:,} exceeded; raise it with --inferences N "
                 f"(0 = none, or set_inference_limit/1)")
     return describe_error(exc)
-
-

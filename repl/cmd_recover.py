@@ -26,7 +26,6 @@ generated, seconds (grounding and search), search_seconds, valid, heuristic.
 from __future__ import annotations
 
 import argparse
-import json
 import sys
 
 from . import exitcodes, options
@@ -104,6 +103,7 @@ def run(args: argparse.Namespace) -> int:
     for warning in result.warnings:
         print(f"recall recover: warning: {warning}", file=sys.stderr)
     if args.json:
+        import json  # only when --json asks for it
         print(json.dumps({"episode": eid, "plan": result.plan, "length": result.length,
                           "solved_by": result.solved_by, "reuse": result.reuse, "optimal": result.optimal,
                           "cost": result.cost,
