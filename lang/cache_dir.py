@@ -223,11 +223,13 @@ def read_entry(path: Path, fmt: bytes) -> tuple[bool, bytes | None]:
 
 
 def _planted(path: Path) -> bool:
+    """Whether something other than a regular file is at `path` (a regular
+    file there now was renamed into place by a concurrent run after the read
+    found none: not planted)."""
     try:
-        os.lstat(path)
+        return not stat.S_ISREG(os.lstat(path).st_mode)
     except (OSError, ValueError):
         return False
-    return True
 
 
 def load_pickle(path: Path, fmt: bytes, allowed: dict[tuple[str, str], Any] | None = None) -> tuple[bool, Any]:

@@ -240,7 +240,7 @@ def test_concurrent_cold_runs_agree_and_leave_one_good_snapshot(tmp_path):
              for _ in range(4)]
     outs = [p.communicate(timeout=300) for p in procs]
     assert all(p.returncode == 0 for p in procs)
-    assert len({o for o, _ in outs}) == 1 and all(e == "" for _, e in outs), outs
+    assert len({o for o, _ in outs}) == 1 and all(e == "" for _, e in outs), [e for _, e in outs]
     assert len(snapshots(where)) == 1
     warm = run(where, "query", "findall(N, fluent(N), L), length(L, K)")
     assert warm.stdout == outs[0][0] and warm.stderr == ""
