@@ -8,8 +8,11 @@ same run (the machine is shared: only the ratios mean much). Peers:
 (the interpreter's own floor). Also printed, per command: the total import
 time (`python -X importtime`, top-level imports summed) and whether it
 loaded any of the modules a command without a terminal UI must not need
-(prompt_toolkit, rich, pymunk, recall.sim, matplotlib). Target (issue 10):
-`recall query true` <= 0.15 s warm.
+(prompt_toolkit, rich, pymunk, recall.sim, matplotlib). Every command runs
+warm: the first, unmeasured, run keeps the caches (the engine snapshot, the
+parse and code caches, the ground tasks) that the measured runs read.
+Targets (issue 22): `recall query true` <= 0.08 s, `recall recover` of a
+situation of <= 16 operations <= 0.20 s.
 """
 from __future__ import annotations
 
@@ -19,15 +22,21 @@ import shutil
 import statistics
 import subprocess
 import sys
+import tempfile
 import time
 
 RECALL = [sys.executable, "-m", "recall"]
+SITUATION = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "kb", "situations", "shaft_lever.kb")
+STORE = os.path.join(tempfile.gettempdir(), f"recall-startup-bench-{os.getuid()}.sqlite")
 COMMANDS = {
     "recall query true": RECALL + ["query", "true"],
     "recall query --no-kb true": RECALL + ["query", "--no-kb", "true"],
     "recall run /dev/null -g true": RECALL + ["run", "/dev/null", "-g", "true"],
+    "recall recover shaft_lever": RECALL + ["recover", SITUATION, "--store", STORE],
+    "recall plan": RECALL + ["plan"],
     "recall --help": RECALL + ["--help"],
 }
+TARGETS = {"recall query true": 0.08, "recall recover shaft_lever": 0.20}
 HEAVY = ("prompt_toolkit", "rich", "pymunk", "recall.sim", "matplotlib")
 
 
@@ -61,7 +70,7 @@ def imports(argv: list[str]) -> tuple[float, list[str]]:
 
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
-    ap.add_argument("--repeat", type=int, default=7)
+    ap.add_argument("--repeat", type=int, default=15)
     args = ap.parse_args()
     peers = {"python -c pass": [sys.executable, "-c", "pass"]}
     if shutil.which("swipl"):
@@ -81,9 +90,10 @@ def main() -> None:
         ratio_swipl = f"{median[name] / swipl:8.1f}" if swipl else "       -"
         print(f"{name:34} {median[name]:9.3f} {median[name] / median['python -c pass']:9.1f} {ratio_swipl} "
               f"{total:10.3f}  {', '.join(heavy) or '-'}")
-    target = median["recall query true"]
-    print(f"\nrecall query true: {target:.3f} s (target 0.15 s warm: {'met' if target <= 0.15 else 'not met'}); "
-          f"machine shared, {args.repeat} interleaved runs each")
+    for name, target in TARGETS.items():
+        got = median[name]
+        print(f"\n{name}: {got:.3f} s (target {target:.2f} s warm: {'met' if got <= target else 'not met'})", end="")
+    print(f"\nmachine shared, {args.repeat} interleaved runs each; python -c pass {median['python -c pass']:.3f} s")
 
 
 if __name__ == "__main__":

@@ -291,13 +291,19 @@ def main(argv: list[str] | None = None) -> int:
     short command's wall time."""
     if argv is not None:
         return _main(list(argv))
+    gc.disable()            # until the command runs: see _main
     try:
-        return _main(sys.argv[1:])
+        return _main(sys.argv[1:], paused=True)
     finally:
         gc.freeze()
 
 
-def _main(argv: list[str]) -> int:
+def _main(argv: list[str], paused: bool = False) -> int:
+    """The command line, run. A process starts with the collector off
+    (main, `paused`): importing the command's modules and parsing the line
+    make only objects that last, and the collections they would set off (a
+    tenth of `recall query true`) free nothing; it is on again when the
+    command runs."""
     reopen_closed_std_streams()
     tolerant_output()
     debug = "--debug" in argv              # until the line is parsed
@@ -307,6 +313,8 @@ def _main(argv: list[str]) -> int:
         _configure_logging(args)
         debug = bool(args.debug or args.verbose)
         label = f"recall {args.command}" if getattr(args, "command", None) else "recall"
+        if paused:
+            gc.enable()
         if not getattr(args, "func", None):
             # `recall` alone opens the top level, as `swipl` does (its module
             # found through the table, as every command's is: cmd_repl's

@@ -39,16 +39,21 @@ def register(subparsers: Any) -> None:
 
 
 def _load(args: argparse.Namespace) -> Any:
-    from recall.kb import OperatorError, load_engine
-    from recall.kb.planning import PlanningError, domain_for
-    from recall.lang import RecallError
+    """The engine and its domain. Their modules and objects last the run:
+    made with the collector paused, which would trace them for nothing."""
+    from recall.lang.memory import gc_paused
 
-    try:
-        engine = load_engine(args.kb)
-        domain = domain_for(engine)
-        domain.disk_cache = True          # an engine of files only: its ground tasks may be kept
-    except (RecallError, OperatorError, PlanningError, OSError, MemoryError) as e:
-        raise _Usage(options.error_text(e)) from None
+    with gc_paused():
+        from recall.kb import OperatorError, load_engine
+        from recall.kb.planning import PlanningError, domain_for
+        from recall.lang import RecallError
+
+        try:
+            engine = load_engine(args.kb)
+            domain = domain_for(engine)
+            domain.disk_cache = True          # an engine of files only: its ground tasks may be kept
+        except (RecallError, OperatorError, PlanningError, OSError, MemoryError) as e:
+            raise _Usage(options.error_text(e)) from None
     return engine, domain
 
 
@@ -57,8 +62,11 @@ class _Usage(Exception):
 
 
 def run(args: argparse.Namespace) -> int:
-    from recall.kb.planning import PlanningError, default_problem, plan_search, problem_of
-    from recall.lang import RecallError
+    from recall.lang.memory import gc_paused
+
+    with gc_paused():                     # modules, which last the run (see _load)
+        from recall.kb.planning import PlanningError, default_problem, plan_search, problem_of
+        from recall.lang import RecallError
 
     from .output_paths import writable
 

@@ -65,17 +65,22 @@ def _render(info: dict) -> str:
 
 
 def run(args: argparse.Namespace) -> int:
-    from recall.kb.episodes import (
-        EpisodeStore,
-        NoEpisode,
-        StoreError,
-        recover_situation,
-        situation_from_file,
-        store_path,
-    )
-    from recall.lang import RecallError
+    from recall.lang.memory import gc_paused
 
-    from .progress import status, wanted
+    # The set-up (the modules, the kb, the situation, the ground task) makes
+    # objects that last: the collector, paused, would trace them for nothing.
+    with gc_paused():
+        from recall.kb.episodes import (
+            EpisodeStore,
+            NoEpisode,
+            StoreError,
+            recover_situation,
+            situation_from_file,
+            store_path,
+        )
+        from recall.lang import RecallError
+
+        from .progress import status, wanted
 
     if not options.apply_memory(args):
         return exitcodes.USAGE
@@ -83,7 +88,8 @@ def run(args: argparse.Namespace) -> int:
         print("recall recover: --budget must be at least 1", file=sys.stderr)
         return exitcodes.USAGE
     try:
-        engine, domain, situation = situation_from_file(args.situation, args.id, args.kb)
+        with gc_paused():
+            engine, domain, situation = situation_from_file(args.situation, args.id, args.kb)
     except (RecallError, OSError, MemoryError) as exc:
         print(f"recall recover: {options.error_text(exc)}", file=sys.stderr)
         return exitcodes.USAGE
