@@ -6,9 +6,9 @@ how a file with an error loads nothing.
 """
 from __future__ import annotations
 
+import _thread
 import functools
 import hashlib
-import threading
 from collections.abc import Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
@@ -524,7 +524,7 @@ class _Callbacks:
 
 
 _CALLBACKS = _Callbacks()
-_LOCK = threading.RLock()
+_LOCK = _thread.RLock()      # threading's own RLock, without importing threading at every start
 
 
 # ---------------------------------------------------------------------------

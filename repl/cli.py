@@ -107,13 +107,13 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
         description="Plan, simulate and supervise the Cranfield assembly cell, "
         "and learn failure-recovery episodes.",
         epilog=exitcodes.help_text() + "\n\n" + ENVIRONMENT_HELP,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
+        formatter_class=sized(argparse.RawDescriptionHelpFormatter),
     )
     parser.add_argument("--version", action=_Version, nargs=0, help="show the version and exit")
     parser.add_argument("-v", "--verbose", action="count", default=0, help="log more (-vv: debug)")
     parser.add_argument("-q", "--quiet", action="store_true", help="log errors only; no progress display")
     parser.add_argument("--debug", action="store_true", help="show the traceback of an internal error")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", action=_SizedSubParsers)
     for module in COMMANDS:
         name = command_name(module)
         if only is not None and name != only:
@@ -123,6 +123,49 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
         command.register(sub)
         _document_exit_codes(sub.choices[name], _declared(command))
     return parser
+
+
+def _columns() -> int:
+    """The terminal's width as shutil.get_terminal_size gives it ($COLUMNS,
+    else stdout's terminal, else 80), without importing shutil (with bz2
+    and lzma) at every start: argparse asks for a formatter, and so for the
+    width, at every add_argument."""
+    try:
+        columns = int(os.environ.get("COLUMNS", 0))
+    except ValueError:
+        columns = 0
+    if columns <= 0:
+        try:
+            columns = os.get_terminal_size(sys.__stdout__.fileno()).columns
+        except (AttributeError, ValueError, OSError):
+            columns = 0
+    return columns if columns > 0 else 80
+
+
+_SIZED: dict[type, type] = {}
+
+
+def sized(formatter: type) -> type:
+    """`formatter` (an argparse HelpFormatter class) given the width argparse
+    would compute (the columns less 2) when none is given."""
+    made = _SIZED.get(formatter)
+    if made is None:
+        class Sized(formatter):  # type: ignore[valid-type,misc]
+            def __init__(self, prog: str, indent_increment: int = 2, max_help_position: int = 24,
+                         width: int | None = None) -> None:
+                super().__init__(prog, indent_increment, max_help_position,
+                                 _columns() - 2 if width is None else width)
+        Sized.__name__ = Sized.__qualname__ = formatter.__name__
+        made = _SIZED[formatter] = Sized
+    return made
+
+
+class _SizedSubParsers(argparse._SubParsersAction):
+    """Subcommand parsers whose formatter is sized (see _columns)."""
+
+    def add_parser(self, name: str, **kwargs: Any) -> argparse.ArgumentParser:
+        kwargs["formatter_class"] = sized(kwargs.get("formatter_class", argparse.HelpFormatter))
+        return super().add_parser(name, **kwargs)
 
 
 class _Version(argparse.Action):
@@ -137,7 +180,7 @@ class _Version(argparse.Action):
 def _document_exit_codes(p: argparse.ArgumentParser, codes: exitcodes.ExitCodes) -> None:
     """Append the command's declared exit codes to its --help, and to its
     subcommands' (`recall diagnose train --help`)."""
-    p.formatter_class = argparse.RawDescriptionHelpFormatter
+    p.formatter_class = sized(argparse.RawDescriptionHelpFormatter)
     text = codes.help_text()
     p.epilog = (p.epilog.rstrip("\n") + "\n\n" + text) if p.epilog else text
     for action in p._actions:

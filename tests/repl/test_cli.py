@@ -4,6 +4,7 @@ distinct code for every failure, pipes and closed streams as Unix tools
 treat them."""
 from __future__ import annotations
 
+import argparse
 import json
 import os
 import subprocess
@@ -97,7 +98,7 @@ def test_the_command_is_found_without_importing_any(argv, command):
 
 def _full_parser():
     parser = cli.build_parser()
-    sub = next(a for a in parser._actions if a.__class__.__name__ == "_SubParsersAction")
+    sub = next(a for a in parser._actions if isinstance(a, argparse._SubParsersAction))
     return parser, sub
 
 
@@ -115,7 +116,7 @@ def test_each_command_help_is_complete_and_lists_its_exit_codes():
     _parser, sub = _full_parser()
     for name, p in sub.choices.items():
         lazily = cli.build_parser(only=name)
-        lazy_sub = next(a for a in lazily._actions if a.__class__.__name__ == "_SubParsersAction")
+        lazy_sub = next(a for a in lazily._actions if isinstance(a, argparse._SubParsersAction))
         assert lazy_sub.choices[name].format_help() == p.format_help()   # the same with lazy loading
         text = p.format_help()
         assert "exit codes:" in text, name
@@ -125,7 +126,7 @@ def test_each_command_help_is_complete_and_lists_its_exit_codes():
 
 def _json_flag(parser):
     """--json on the command, or on every one of its own subcommands."""
-    nested = [a for a in parser._actions if a.__class__.__name__ == "_SubParsersAction"]
+    nested = [a for a in parser._actions if isinstance(a, argparse._SubParsersAction)]
     if nested:
         return all(_json_flag(p) for a in nested for p in a.choices.values())
     return any("--json" in a.option_strings for a in parser._actions)

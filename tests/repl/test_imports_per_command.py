@@ -35,7 +35,7 @@ def test_the_probe_sees_a_heavy_import(tmp_path):
 
 # What `recall query true` needs none of: each was imported at every start
 # and cost a few milliseconds of the 0.08 s the issue allows (issue 22).
-LIGHT = ("dataclasses", "inspect", "logging", "traceback", "json", "decimal", "random")
+LIGHT = ("dataclasses", "inspect", "logging", "traceback", "json", "decimal", "random", "shutil", "threading")
 
 
 def test_a_query_loads_none_of_the_modules_it_does_not_run(tmp_path):
@@ -64,3 +64,19 @@ def test_the_process_ends_with_the_collector_frozen_and_a_call_does_not():
             "sys.argv = ['recall', 'query', '--no-kb', 'true']\nsys.exit(main())\n")
     r = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, timeout=300)
     assert r.returncode == 0 and r.stderr == "frozen True\n", r.stderr
+
+
+def test_the_sized_help_is_argparses_own(monkeypatch):
+    """The formatter that finds the width without shutil formats as
+    argparse's does with the width shutil gives."""
+    import argparse
+
+    from recall.repl import cli
+    for columns in ("50", "132"):
+        monkeypatch.setenv("COLUMNS", columns)
+        texts = []
+        for formatter in (argparse.RawDescriptionHelpFormatter, cli.sized(argparse.RawDescriptionHelpFormatter)):
+            p = argparse.ArgumentParser(prog="x", description="a " * 80, formatter_class=formatter)
+            p.add_argument("--flag", metavar="N", help="the help of a flag " * 6)
+            texts.append(p.format_help())
+        assert texts[0] == texts[1]
