@@ -24,12 +24,11 @@ from __future__ import annotations
 import argparse
 import codecs
 import contextlib
+import gc
 import importlib
-import logging
 import os
 import signal
 import sys
-import traceback
 from collections.abc import Iterator
 from typing import Any
 
@@ -108,13 +107,13 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
         description="Plan, simulate and supervise the Cranfield assembly cell, "
         "and learn failure-recovery episodes.",
         epilog=exitcodes.help_text() + "\n\n" + ENVIRONMENT_HELP,
-        formatter_class=argparse.RawDescriptionHelpFormatter,
+        formatter_class=sized(argparse.RawDescriptionHelpFormatter),
     )
     parser.add_argument("--version", action=_Version, nargs=0, help="show the version and exit")
     parser.add_argument("-v", "--verbose", action="count", default=0, help="log more (-vv: debug)")
     parser.add_argument("-q", "--quiet", action="store_true", help="log errors only; no progress display")
     parser.add_argument("--debug", action="store_true", help="show the traceback of an internal error")
-    sub = parser.add_subparsers(dest="command", metavar="COMMAND")
+    sub = parser.add_subparsers(dest="command", metavar="COMMAND", action=_SizedSubParsers)
     for module in COMMANDS:
         name = command_name(module)
         if only is not None and name != only:
@@ -124,6 +123,49 @@ def build_parser(only: str | None = None) -> argparse.ArgumentParser:
         command.register(sub)
         _document_exit_codes(sub.choices[name], _declared(command))
     return parser
+
+
+def _columns() -> int:
+    """The terminal's width as shutil.get_terminal_size gives it ($COLUMNS,
+    else stdout's terminal, else 80), without importing shutil (with bz2
+    and lzma) at every start: argparse asks for a formatter, and so for the
+    width, at every add_argument."""
+    try:
+        columns = int(os.environ.get("COLUMNS", 0))
+    except ValueError:
+        columns = 0
+    if columns <= 0:
+        try:
+            columns = os.get_terminal_size(sys.__stdout__.fileno()).columns
+        except (AttributeError, ValueError, OSError):
+            columns = 0
+    return columns if columns > 0 else 80
+
+
+_SIZED: dict[type, type] = {}
+
+
+def sized(formatter: type) -> type:
+    """`formatter` (an argparse HelpFormatter class) given the width argparse
+    would compute (the columns less 2) when none is given."""
+    made = _SIZED.get(formatter)
+    if made is None:
+        class Sized(formatter):  # type: ignore[valid-type,misc]
+            def __init__(self, prog: str, indent_increment: int = 2, max_help_position: int = 24,
+                         width: int | None = None) -> None:
+                super().__init__(prog, indent_increment, max_help_position,
+                                 _columns() - 2 if width is None else width)
+        Sized.__name__ = Sized.__qualname__ = formatter.__name__
+        made = _SIZED[formatter] = Sized
+    return made
+
+
+class _SizedSubParsers(argparse._SubParsersAction):
+    """Subcommand parsers whose formatter is sized (see _columns)."""
+
+    def add_parser(self, name: str, **kwargs: Any) -> argparse.ArgumentParser:
+        kwargs["formatter_class"] = sized(kwargs.get("formatter_class", argparse.HelpFormatter))
+        return super().add_parser(name, **kwargs)
 
 
 class _Version(argparse.Action):
@@ -138,7 +180,7 @@ class _Version(argparse.Action):
 def _document_exit_codes(p: argparse.ArgumentParser, codes: exitcodes.ExitCodes) -> None:
     """Append the command's declared exit codes to its --help, and to its
     subcommands' (`recall diagnose train --help`)."""
-    p.formatter_class = argparse.RawDescriptionHelpFormatter
+    p.formatter_class = sized(argparse.RawDescriptionHelpFormatter)
     text = codes.help_text()
     p.epilog = (p.epilog.rstrip("\n") + "\n\n" + text) if p.epilog else text
     for action in p._actions:
@@ -147,9 +189,50 @@ def _document_exit_codes(p: argparse.ArgumentParser, codes: exitcodes.ExitCodes)
                 _document_exit_codes(nested, codes)
 
 
+LOG_FORMAT = "recall: %(levelname)s: %(message)s"
+
+
 def _configure_logging(args: argparse.Namespace) -> None:
-    level = logging.ERROR if args.quiet else (logging.WARNING, logging.INFO, logging.DEBUG)[min(args.verbose, 2)]
-    logging.basicConfig(level=level, format="recall: %(levelname)s: %(message)s", stream=sys.stderr)
+    """The log level of -v/-q, set when logging is first imported: most
+    commands never log, and importing logging (with traceback, threading,
+    string) is a tenth of a short command's start-up."""
+    level = 40 if args.quiet else (30, 20, 10)[min(args.verbose, 2)]     # ERROR; WARNING, INFO, DEBUG
+    if "logging" in sys.modules:
+        sys.modules["logging"].basicConfig(level=level, format=LOG_FORMAT, stream=sys.stderr)
+    elif not any(isinstance(f, _ConfigureLogging) for f in sys.meta_path):
+        sys.meta_path.insert(0, _ConfigureLogging(level))
+
+
+class _ConfigureLogging:
+    """An import hook that configures logging right after it is imported
+    (then leaves sys.meta_path): whoever imports it first gets it configured."""
+
+    def __init__(self, level: int) -> None:
+        self.level = level
+
+    def find_spec(self, name: str, path: Any = None, target: Any = None) -> Any:
+        if name != "logging":
+            return None
+        sys.meta_path.remove(self)
+        import importlib.util
+        spec = importlib.util.find_spec(name)
+        if spec is not None and spec.loader is not None:
+            spec.loader = _Configured(spec.loader, self.level)
+        return spec
+
+
+class _Configured:
+    """A loader that runs the real one, then logging.basicConfig."""
+
+    def __init__(self, loader: Any, level: int) -> None:
+        self.loader, self.level = loader, level
+
+    def create_module(self, spec: Any) -> Any:
+        return self.loader.create_module(spec)
+
+    def exec_module(self, module: Any) -> None:
+        self.loader.exec_module(module)
+        module.basicConfig(level=self.level, format=LOG_FORMAT, stream=sys.stderr)
 
 
 def reopen_closed_std_streams() -> None:
@@ -244,9 +327,28 @@ def terminate_as_interrupt() -> Iterator[None]:
 
 
 def main(argv: list[str] | None = None) -> int:
+    """The command line (`argv`, default sys.argv): its exit code. Called
+    for the process (no `argv`), it ends by freezing the collector: the
+    interpreter's last collection would only trace every object (the kb's
+    clauses, a search's states) that the exit frees anyway -- a tenth of a
+    short command's wall time."""
+    if argv is not None:
+        return _main(list(argv))
+    gc.disable()            # until the command runs: see _main
+    try:
+        return _main(sys.argv[1:], paused=True)
+    finally:
+        gc.freeze()
+
+
+def _main(argv: list[str], paused: bool = False) -> int:
+    """The command line, run. A process starts with the collector off
+    (main, `paused`): importing the command's modules and parsing the line
+    make only objects that last, and the collections they would set off (a
+    tenth of `recall query true`) free nothing; it is on again when the
+    command runs."""
     reopen_closed_std_streams()
     tolerant_output()
-    argv = sys.argv[1:] if argv is None else list(argv)
     debug = "--debug" in argv              # until the line is parsed
     label = "recall"
     try:
@@ -254,6 +356,8 @@ def main(argv: list[str] | None = None) -> int:
         _configure_logging(args)
         debug = bool(args.debug or args.verbose)
         label = f"recall {args.command}" if getattr(args, "command", None) else "recall"
+        if paused:
+            gc.enable()
         if not getattr(args, "func", None):
             # `recall` alone opens the top level, as `swipl` does (its module
             # found through the table, as every command's is: cmd_repl's
@@ -295,6 +399,7 @@ def _failure(label: str, exc: Exception, debug: bool) -> int:
         return exitcodes.USAGE
     if debug:
         try:
+            import traceback
             traceback.print_exc()
         except OSError:
             pass
