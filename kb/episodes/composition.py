@@ -57,22 +57,20 @@ def compose(instances: list[Episode]) -> Episode | None:
     """One skeleton over the instances of one episode bound to several
     faults; None when they share no step about the failed operation (then
     nothing says where one fault's steps end and the next one's begin)."""
-    shapes = [[_item_shape(item) for item in inst.skeleton] for inst in instances]
-    n = min(len(s) for s in shapes)
+    n = min(len(inst.skeleton) for inst in instances)
     first = instances[0].skeleton
     head = 0
-    while head < n and _fixed(first[head]) and all(s[head] == shapes[0][head] for s in shapes):
+    while head < n and _shared(instances, head):
         head += 1
     tail = 0
-    while (tail < n - head and _fixed(first[-1 - tail])
-           and all(s[-1 - tail] == shapes[0][-1 - tail] for s in shapes)):
+    while tail < n - head and _shared(instances, -1 - tail):
         tail += 1
     if head + tail == 0:
         return None
     middle: list[Item] = []
-    for n, inst in enumerate(instances):
+    for k, inst in enumerate(instances):
         copy = _fresh(inst.skeleton[head:len(inst.skeleton) - tail])
-        for item in copy if n else ():
+        for item in copy if k else ():
             # a later fault's own steps (all bound) may have been done by an
             # earlier fault's: its component taken off among the other's contacts
             if _fixed(item):
@@ -93,10 +91,15 @@ def _fixed(item: Item) -> bool:
     return isinstance(item, Step) and not variables_of(Struct("s", (item.op, mklist(item.features))))
 
 
-def _item_shape(item: Item) -> Any:
-    if isinstance(item, Cluster):
-        return ("c", writeq(mklist(item.ops)), writeq(mklist(item.features)))
-    return ("s", writeq(item.op), writeq(mklist(item.features)))
+def _shared(instances: list[Episode], i: int) -> bool:
+    """Whether item i of every instance is the same step naming no variable
+    (about the failed operation alone, whichever fault the instance is of)."""
+    step = instances[0].skeleton[i]
+    if not _fixed(step):
+        return False
+    text = writeq(step.to_term())
+    return all(isinstance(inst.skeleton[i], Step) and writeq(inst.skeleton[i].to_term()) == text
+               for inst in instances[1:])
 
 
 def _fresh(items: list[Item]) -> list[Item]:

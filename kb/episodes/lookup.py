@@ -73,10 +73,9 @@ class SkeletonLookup:
         # that adds one goes past the expected state, as one that undoes a
         # fact of it falls short
         kinds = {functor_key(f) for f in goal.required}
-        required = set(goal.required)
         self.beyond = 0
         for i, fact in enumerate(self.task.facts):
-            if functor_key(fact) in kinds and fact not in required and not (
+            if functor_key(fact) in kinds and fact not in goal.required and not (
                     type(fact) is Struct and any(a in objects for a in fact.args)):
                 self.beyond |= 1 << i
         self._reserved: dict[int, tuple[tuple, frozenset]] = {}

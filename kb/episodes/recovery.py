@@ -932,7 +932,8 @@ def plan_recovery(domain: Domain, failure: State | Iterable[Any], failed_op: Any
         # them; the kb's estimate leads the complete search to the shortest
         # recovery at once, which neither the skeleton alone nor one composed
         # over the faults (one after the other) need find
-        others = [] if by_taxonomy else co_diagnoses(domain.engine, failure_state, failed_op, diagnosis)
+        others = co_diagnoses(domain.engine, failure_state, failed_op, diagnosis) \
+            if candidates and not by_taxonomy else []
         to_try = [] if others and heuristic == "kb" else candidates
         for cid, variants in _bound_candidates(domain.engine, to_try, failed_op,
                                                None if by_taxonomy else diagnosis, others):

@@ -270,15 +270,6 @@ class StoreLogic:
     def count(self) -> int:
         return self._rows("SELECT COUNT(*) FROM episodes")[0][0]
 
-    def generation(self) -> tuple[int, int]:
-        """Changes whenever an episode is stored or learned again, by any
-        supervisor on the store: (episodes, learnings). The whole store's;
-        `family_mark` is one family's (what a waiting supervisor reads)."""
-        if not self._has_record:
-            return self.count(), 0
-        n, learned = self._rows("SELECT COUNT(*), COALESCE(SUM(learned), 0) FROM episodes")[0]
-        return int(n), int(learned)
-
     # -- another cell's episode, while this one waits -----------------------------
     def family_mark(self, fop: Any, fdg: Any) -> dict[int, int]:
         """What the store holds of (fop, fdg)'s family now (the failed
