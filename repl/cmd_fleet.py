@@ -15,10 +15,15 @@ of them; a person demonstrating beside a fleet runs `recall supervise
 --operator ask` on the same store, and is told there when a cell of the
 fleet learns the family first).
 
---json keys: cells, products, completed, crashes, store_lost (products
+--json keys: cells, products, completed, no_recovery (products stopped
+because no recovery exists), crashes, store_lost (products
 stopped because a retrieval could not read the store: exit 8), failures, families
 (distinct failed-operation class x diagnosis class met), interventions
 (operator or planner-as-expert demonstrations), interventions_by_cell,
+interventions_by_family (demonstrations per family met), waited_for_another_cell
+(failures that waited for another cell's demonstration of the family: a cell
+about to demonstrate claims the family on the store, one that meets it then
+waits for its episode instead of demonstrating too),
 recovered_by ({episode, operator, planner, search, none}), episodes_stored
 (learns that stored a new episode), merged (learns merged into a stored
 one), wall_seconds, products_per_hour (completed per hour of wall time).
@@ -140,10 +145,11 @@ def print_report(data: dict[str, Any], where: str, before: int, check: dict[str,
                  plot_file: str | None) -> None:
     rb = data["recovered_by"]
     print(f"fleet of {data['cells']} cells: {data['completed']}/{data['products']} products completed, "
-          f"crashes: {data['crashes']}" + (f", stopped by the store lost: {data['store_lost']}"
+          f"crashes: {data['crashes']}" + (f", no recovery exists: {data['no_recovery']}" if data["no_recovery"] else "") + (f", stopped by the store lost: {data['store_lost']}"
                                            if data["store_lost"] else ""))
     print(f"failures: {data['failures']} in {data['families']} families; interventions: {data['interventions']} "
-          f"(by cell: {' '.join(map(str, data['interventions_by_cell']))})")
+          f"(by cell: {' '.join(map(str, data['interventions_by_cell']))}); waited for another cell's "
+          f"demonstration: {data['waited_for_another_cell']}")
     print(f"recovered by episode {rb['episode']}, operator {rb['operator']}, planner {rb['planner']}, "
           f"search {rb['search']}; not recovered {rb['none']}")
     print(f"episodes stored: {data['episodes_stored']}, merged into stored ones: {data['merged']}")

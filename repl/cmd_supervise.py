@@ -17,13 +17,16 @@ stores for the failure's family while the operator is asked is used
 instead: the recovery> prompt (--operator ask) ends and says so in one
 line; the planner as expert and demonstration files are looked past
 before and after (docs/cli.md, "Learning from another cell, live").
+A supervisor about to ask claims the failure's family on the store; another
+meeting the family then waits for its episode (up to $RECALL_CLAIM_WAIT
+seconds, default 120) instead of asking too: one demonstration per family.
 
 --json keys: problem, completed, ops_executed, failures (op, elementary,
 expectation, diagnosis, diagnosis_class, confidence, truth, depth,
 recovered_by (episode | operator | planner | search | none), episode, recovery_plan,
 recovery_seconds, planning_seconds, learned_episode, belief_matches_sensors, message,
 task_index, demonstrated, warnings, store_error, given_up, retrieved_by, learned_elsewhere,
-diagnosis_classes), belief_matches_sensors, wall_seconds,
+waited_seconds, diagnosis_classes), belief_matches_sensors, wall_seconds,
 physics_seconds, sim_seconds, stopped, replans, demon_errors (each error a
 demon raised: the run went on; printed once per demon on stderr),
 store_lost (null, or why the store could not be read for a retrieval: exit 8),

@@ -99,14 +99,29 @@ class FleetResult:
         learned = [how for c in self.cells for how in c["learned"]]
         completed = sum(p["completed"] for p in ps)
         return {"cells": n, "products": self.config.products, "completed": completed,
+                "no_recovery": sum(bool(p.get("no_recovery")) for p in ps),
                 "crashes": sum(p["crashed"] is not None for p in ps),
                 "store_lost": sum(p["store_lost"] is not None for p in ps),
                 "failures": sum(len(p["failures"]) for p in ps), "families": len(self.families()),
-                "interventions": sum(by_cell), "interventions_by_cell": by_cell, "recovered_by": recovered,
+                "interventions": sum(by_cell), "interventions_by_cell": by_cell,
+                "interventions_by_family": self.interventions_by_family(),
+                "waited_for_another_cell": sum(f.get("waited_seconds", 0) > 0 for p in ps for f in p["failures"]),
+                "recovered_by": recovered,
                 "episodes_stored": sum(how is None for how in learned),
                 "merged": sum(how is not None for how in learned),
                 "wall_seconds": round(self.wall_seconds, 3),
                 "products_per_hour": round(3600 * completed / self.wall_seconds, 1) if self.wall_seconds else 0.0}
+
+    def interventions_by_family(self) -> dict[str, int]:
+        """Demonstrations per family met ("op_class diagnosis_class"), 0 for a
+        family recovered without one; "one demonstration per family per
+        fleet" is every value at most 1."""
+        counts: dict[str, int] = {}
+        for p in self.products:
+            for f in p["failures"]:
+                key = f"{f['op'].split('(', 1)[0]} {f['diagnosis_class']}"
+                counts[key] = counts.get(key, 0) + bool(f["demonstrated"])
+        return dict(sorted(counts.items()))
 
     def curve(self) -> tuple[list[int], list[int]]:
         """(products ended, cumulative interventions), in the order products ended."""
@@ -124,10 +139,12 @@ class FleetResult:
 def _product_json(cell: int, run: Any, ended: float) -> dict[str, Any]:
     failures = run.result.failures if run.result else []
     return {"cell": cell, "product": run.index, "completed": run.completed, "crashed": run.crashed,
+            "no_recovery": run.no_recovery,
             "store_lost": run.result.store_lost if run.result else None,
             "interventions": run.interventions, "ended": ended,
             "failures": [{"op": f.op, "diagnosis_class": f.diagnosis_class, "recovered_by": f.recovered_by,
-                          "store_error": getattr(f, "store_error", None)} for f in failures]}
+                          "store_error": getattr(f, "store_error", None),
+                          "demonstrated": f.demonstrated, "waited_seconds": f.waited_seconds} for f in failures]}
 
 
 def _cell(cell: int, config: FleetConfig, wiring: Any, problem: str, queue: Any) -> None:

@@ -110,6 +110,9 @@ class SuperviseView:
             r = info["record"]
             self.print(f"[red]failure[/red] of {r.op} at {r.elementary}: {r.expectation}; "
                        f"diagnosis {r.diagnosis}")
+        elif ev == "waiting":
+            self.print(f"another supervisor on the store is demonstrating this failure's family: waiting up to "
+                       f"{info['seconds']:g} s for its episode")
         elif ev == "warning":
             # on stderr whatever the output: --json and --quiet keep stdout clean, not the user uninformed
             print(f"warning: {info['message']}", file=sys.stderr)

@@ -83,6 +83,7 @@ from recall.kb.episodes.store_base import (
     default_timeout,
     specificity,
 )
+from recall.kb.episodes.store_claims import ClaimFiles
 
 # the names a store's users import from here, whichever backend serves them
 __all__ = ["COLUMNS", "DEFAULT_TIMEOUT", "RECORD_COLUMNS", "RECORD_DEFAULTS", "RETIRE_AFTER", "SCHEMA_VERSION",
@@ -332,12 +333,26 @@ class EpisodeStore(StoreLogic):
         self._has_record = set(RECORD_COLUMNS) <= columns
 
     def close(self) -> None:
+        if getattr(self, "_claim_files", None) is not None:
+            self._claim_files.close()
         if self.conn is not None:
             try:
                 self.conn.close()
             except sqlite3.Error:
                 pass
             self.conn = None
+
+    # -- claims on a family's demonstration (kb.episodes.store_claims) ----------
+    def _try_claim(self, family: str) -> bool:
+        if self.readonly:                  # learns nothing: nobody need wait for it
+            return True
+        if getattr(self, "_claim_files", None) is None:
+            self._claim_files = ClaimFiles(self.path)
+        return self._claim_files.try_claim(family)
+
+    def _unclaim(self, family: str) -> None:
+        if getattr(self, "_claim_files", None) is not None:
+            self._claim_files.unclaim(family)
 
     # -- errors and waiting -----------------------------------------------------
     def _error(self, exc: BaseException) -> StoreError:

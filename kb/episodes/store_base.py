@@ -20,6 +20,7 @@ from dataclasses import dataclass
 from typing import Any, TypeVar
 
 from recall.kb.episodes import memory
+from recall.kb.episodes.store_claims import Claims
 from recall.lang import Engine, RecallError, read_term
 from recall.lang.terms import Struct, Var, deref, functor_key
 from recall.lang.writer import Writer
@@ -101,8 +102,9 @@ def specificity(t: Any) -> int:
     return count
 
 
-class StoreLogic:
-    """The backend-independent part of an episode store (see the module's docstring)."""
+class StoreLogic(Claims):
+    """The backend-independent part of an episode store (see the module's
+    docstring); claims on a family's demonstration: kb.episodes.store_claims."""
 
     path: Any
     timeout: float

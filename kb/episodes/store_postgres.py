@@ -57,6 +57,7 @@ from recall.kb.episodes.store_url import StoreURL, StoreURLError, require_psycop
 
 log = logging.getLogger(__name__)
 T = TypeVar("T")
+CLAIM_CLASS = 0x7265   # the first key of the advisory locks that claim a demonstration (store_claims)
 
 KIND = "recall episode store"
 CHANNEL = "recall_episodes"
@@ -342,6 +343,22 @@ class PostgresEpisodeStore(StoreLogic):
         eid, how = super()._merge(cur, row, episode, learned, record)
         cur.execute("SELECT pg_notify(?, ?)", (CHANNEL, f"{family_text(row)} {eid}"))
         return eid, how
+
+    def _try_claim(self, family: str) -> bool:
+        """The session-level advisory lock of the family's claim (kb.episodes.store_claims)."""
+        if self.readonly:
+            return True
+        try:
+            with self.looking():
+                return bool(self._rows("SELECT pg_try_advisory_lock(?, hashtext(?))", (CLAIM_CLASS, family))[0][0])
+        except StoreError as exc:          # the retrieval will say the store is away
+            log.debug("the claim on %s could not be asked for: %s", family, exc)
+            return True
+
+    def _unclaim(self, family: str) -> None:
+        if not self.readonly and self.conn is not None and not self.conn.closed:
+            with self.looking():
+                self._rows("SELECT pg_advisory_unlock(?, hashtext(?))", (CLAIM_CLASS, family))
 
     def listen(self) -> None:
         """Be told of episodes others learn from now on (wait_for_family):

@@ -34,6 +34,7 @@ from recall.kb.episodes.from_run import learn_recovery, situation_of
 from recall.kb.episodes.recovery import DEFAULT_BUDGET, DEFAULT_ORDER, operator_classes, plan_recovery
 from recall.kb.episodes.situations import GoalVocabulary, RecoveryGoal
 from recall.kb.episodes.store import RETIRE_AFTER, StoreError
+from recall.kb.episodes.store_claims import default_claim_wait
 from recall.kb.episodes.store_watch import FamilyWatch
 from recall.kb.operators import facts_of
 from recall.kb.planning.estimates import fluent_for
@@ -97,6 +98,7 @@ class FailureRecord:
     given_up: list[str] = field(default_factory=list)   # objects the recovery gave up (given_up_when_unrecovered/2)
     retrieved_by: str | None = None  # the episode was found by its "key" or by the failure "taxonomy"
     learned_elsewhere: bool = False  # its episode was stored by another supervisor while this one looked
+    waited_seconds: float = 0.0      # waited for another supervisor's demonstration of the family (claimed there)
     diagnosis_classes: list[str] = field(default_factory=list)   # the diagnosis' leaf and classes (failure taxonomy)
     tried: list[int] = field(default_factory=list)     # the stored episodes whose skeletons were tried (until recorded)
 
@@ -110,7 +112,7 @@ class FailureRecord:
                 "belief_matches_sensors": self.belief_matches_sensors, "message": self.message,
                 "task_index": self.task_index, "demonstrated": self.demonstrated, "warnings": self.warnings,
                 "store_error": self.store_error, "given_up": self.given_up, "retrieved_by": self.retrieved_by,
-                "learned_elsewhere": self.learned_elsewhere,
+                "learned_elsewhere": self.learned_elsewhere, "waited_seconds": round(self.waited_seconds, 3),
                 "diagnosis_classes": self.diagnosis_classes}
 
 
@@ -172,7 +174,7 @@ class Supervisor:
                  demonstrator: Demonstrator | None = None, problem: str | None = None, max_depth: int = MAX_DEPTH,
                  budget: int = DEFAULT_BUDGET, progress: Progress | None = None,
                  monitor: Monitor | None = None, diagnoser: Diagnoser | None = None,
-                 order: str = DEFAULT_ORDER, heuristic: str = "kb") -> None:
+                 order: str = DEFAULT_ORDER, heuristic: str = "kb", claim_wait: float | None = None) -> None:
         self.engine = supervisor_engine(engine)
         self.domain: Domain = domain_for(self.engine)
         self.monitor = monitor or Monitor(self.engine)
@@ -209,6 +211,8 @@ class Supervisor:
         # running one's goal no longer wants that stock back
         self._nested_types: set[Any] = set()
         self._moved: set[Any] = set()     # loose parts moved as suspects of an obstruction (move_suspects)
+        self.claim_wait = default_claim_wait() if claim_wait is None else claim_wait
+        self._claimed: list[tuple[Any, Any]] = []   # the families whose demonstration this one claimed, in order
 
     # -- the nominal plan -------------------------------------------------------------
     def nominal_plan(self, plan: list[Any] | None = None) -> list[Any]:
@@ -387,10 +391,12 @@ class Supervisor:
         replaced = RecoveryGoal.replaced_types(failure, self.vocab, expected)
         goal = RecoveryGoal(self.domain, expected, replaced)
         outer_nested, self._nested_types = self._nested_types, set()
+        claims = len(self._claimed)
         try:
             ok = self._recover(rec, d, op, before, expected, depth, parent, t0, failure, replaced, goal)
         finally:
             done, self._nested_types = self._nested_types, outer_nested
+            self._release_claims(claims)    # after the learning: whoever waits finds the episode
         if ok:
             # what this recovery replaced, and what those nested in it did, the
             # recovery this one is nested in has replaced too
@@ -433,6 +439,13 @@ class Supervisor:
                     # another supervisor on this store learned the family while
                     # this one looked (a fleet): retrieved before anyone is asked
                     steps = self._from_elsewhere(rec, op, d, failure, expected, replaced)
+            except StoreError as e:
+                return self._store_lost(rec, e, t0)
+            if steps is None and self.no_recovery:
+                return self._unrecovered(rec, t0)
+        if steps is None and watch is not None and not isinstance(self.demonstrator, NoDemonstrator):
+            try:
+                steps = self._claim_or_wait(rec, op, d, watch, depth, failure, expected, replaced)
             except StoreError as e:
                 return self._store_lost(rec, e, t0)
             if steps is None and self.no_recovery:
@@ -574,6 +587,47 @@ class Supervisor:
             return FamilyWatch(self.store, op, d.term)
         except (StoreError, AttributeError):
             return None
+
+    def _claim_or_wait(self, rec: FailureRecord, op: Any, d: Diagnosis, watch: FamilyWatch, depth: int,
+                       failure: State, expected: State, replaced: set[Any]) -> list[Any] | None:
+        """Claim the demonstration of the failure's family (kb.episodes.store_claims);
+        when another supervisor on the store holds the claim -- it is being
+        demonstrated there now -- wait up to `claim_wait` seconds for its
+        episode and take the recovery it leads to. None: this supervisor asks
+        (holding the claim, unless the wait ran out). A recovery's own failure
+        (depth > 0) never waits: a supervisor that waits then holds no claim,
+        so no two wait for each other."""
+        if self._claim(op, d) or depth > 0 or self.claim_wait <= 0:
+            return None
+        self._emit("waiting", record=rec, seconds=self.claim_wait)
+        t0 = time.monotonic()
+        deadline = t0 + self.claim_wait
+        try:
+            while time.monotonic() < deadline:
+                if watch.arrived(min(1.0, max(0.0, deadline - time.monotonic()))) is not None:
+                    steps = self._from_elsewhere(rec, op, d, failure, expected, replaced)
+                    if steps is not None or self.no_recovery:
+                        return steps
+                if self._claim(op, d):       # the claimant is done, or gone
+                    if watch.arrived(0.0) is not None:
+                        return self._from_elsewhere(rec, op, d, failure, expected, replaced)
+                    return None
+            rec.warnings.append(f"waited {self.claim_wait:g} s for another supervisor's demonstration of "
+                                f"this failure's family (RECALL_CLAIM_WAIT); asking here")
+            return None
+        finally:
+            rec.waited_seconds = time.monotonic() - t0
+
+    def _claim(self, op: Any, d: Diagnosis) -> bool:
+        """Claim the failure's family on the store; True when this supervisor holds it."""
+        if not self.store.claim(op, d.term):
+            return False
+        self._claimed.append((op, d.term))
+        return True
+
+    def _release_claims(self, keep: int) -> None:
+        while len(self._claimed) > keep:
+            self.store.release(*self._claimed.pop())
 
     def _from_elsewhere(self, rec: FailureRecord, op: Any, d: Diagnosis, failure: State, expected: State,
                         replaced: set[Any]) -> list[Any] | None:

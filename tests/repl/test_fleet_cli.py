@@ -131,9 +131,9 @@ def test_without_psycopg_a_url_is_exit_2_naming_the_extra(tmp_path):
 
 # -- the fleet ---------------------------------------------------------------------------------
 
-EXPECTED_KEYS = {"cells", "products", "completed", "crashes", "store_lost", "failures", "families", "interventions",
-                 "interventions_by_cell", "recovered_by", "episodes_stored", "merged", "wall_seconds",
-                 "products_per_hour"}
+EXPECTED_KEYS = {"cells", "products", "completed", "no_recovery", "crashes", "store_lost", "failures", "families",
+                 "interventions", "interventions_by_cell", "interventions_by_family", "waited_for_another_cell",
+                 "recovered_by", "episodes_stored", "merged", "wall_seconds", "products_per_hour"}
 
 
 @pytest.fixture(scope="module")
@@ -151,6 +151,8 @@ def test_a_fleet_on_postgresql_completes_shares_its_episodes_and_stores_each_onc
     assert (data["cells"], data["products"], data["completed"], data["crashes"]) == (3, 9, 9, 0)
     assert len(data["interventions_by_cell"]) == 3 and sum(data["interventions_by_cell"]) == data["interventions"]
     assert data["interventions"] <= data["families"] + 2          # at most one early meeting per other cell
+    assert sum(data["interventions_by_family"].values()) == data["interventions"]
+    assert len(data["interventions_by_family"]) == data["families"] and data["no_recovery"] == 0
     assert data["recovered_by"]["episode"] >= 1                   # a cell recovered from what another learned
     assert secret_of(url) not in r.stdout + r.stderr
     with EpisodeStore(url, readonly=True) as s:
