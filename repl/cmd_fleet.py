@@ -28,6 +28,11 @@ recovered_by ({episode, operator, planner, search, none}), episodes_stored
 (learns that stored a new episode), merged (learns merged into a stored
 one), wall_seconds, products_per_hour (completed per hour of wall time).
 
+--cell URL, repeated: one remote simulated cell per URL (`recall cell
+serve`), each driven over OPC UA by a process of its own, given each
+product's faults and seed as `recall campaign --cell` gives them; a cell
+lost stops its process (exit 7), the others run on.
+
 --plot FILE.png: the interventions (cumulative) against the products ended,
 over the whole fleet, beside those of one cell alone running the same
 products on a private temporary store (run after the fleet, for the plot).
@@ -50,6 +55,8 @@ EXIT_CODES = exitcodes.ExitCodes(
     (exitcodes.USAGE, "bad input, nothing run: an option, the store (unreachable, a wrong password, not a store, "
                       "a newer schema, psycopg missing), the plot's path"),
     (exitcodes.NOT_STORED, "every product completed, but a learned episode could not be stored"),
+    (exitcodes.CELL_LOST, "a remote cell (--cell) was lost during the run: its cell stopped there (named on "
+                          "stderr, with the task operation that was running); the other cells ran on"),
     (exitcodes.STORE_LOST, "the episode store could not be read during the run (past RECALL_STORE_TIMEOUT): "
                            "products or cells stopped there, each named on stderr; the store holds every "
                            "episode written whole"),
@@ -59,13 +66,15 @@ EXIT_CODES = exitcodes.ExitCodes(
 def register(sub: argparse._SubParsersAction) -> None:
     p = sub.add_parser("fleet", help="N supervised cells as N processes sharing one episode store",
                        description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
-    p.add_argument("--cells", type=options.at_least(1), required=True, metavar="N", help="how many cells")
+    p.add_argument("--cells", type=options.at_least(1), metavar="N",
+                   help="how many cells (with --cell: as many as URLs, which it may repeat)")
     options.add_product_runs(p)
     options.add_problem(p)
     options.add_seed(p, 0)
     p.add_argument("--operator", metavar="MODE", default="planner", help=OPERATOR_HELP + "; default planner")
     options.add_store(p)
     options.add_kb(p)
+    options.add_cell(p, many=True)
     options.add_json(p)
     p.set_defaults(func=run)
 
@@ -79,6 +88,7 @@ def run(args: argparse.Namespace) -> int:
     from .fleet_run import FleetConfig, run_fleet
 
     try:
+        args.cells = fleet_size(args)
         kinds = product_runs(args)
         if args.operator == "ask":
             raise UsageError("--operator ask: a fleet runs unattended; give planner, none, scripted or a "
@@ -88,6 +98,7 @@ def run(args: argparse.Namespace) -> int:
         demonstrator_for(args.operator, False)           # checked here, made again in each cell
         wiring = CellWiring(args.kb)
         problem = wiring.problem(args.problem)
+        check_remote_cells(args)
         with EpisodeStore(location) as store:            # reachable, a store, writable: before any cell runs
             before = store.count()
             where = store.location()
@@ -96,7 +107,8 @@ def run(args: argparse.Namespace) -> int:
         return exitcodes.USAGE
 
     config = FleetConfig(args.cells, args.products, args.seed, kinds, args.operator, location,
-                         args.faults_per_product, problem, list(args.kb or []))
+                         args.faults_per_product, problem, list(args.kb or []),
+                         remote=[remote_cell_options(args, url) for url in args.cell or []])
     quiet = getattr(args, "quiet", False) or args.json
     shown = None if quiet else (lambda n, p: print(
         f"product {p['product']} (cell {p['cell'] + 1}): {'ok' if p['completed'] else 'NOT completed'}, "
@@ -106,6 +118,7 @@ def run(args: argparse.Namespace) -> int:
     stopped = [c for c in result.cells if c["error"]]
     for c in stopped:
         print(f"recall fleet: cell {c['cell'] + 1} stopped: {c['error']}", file=sys.stderr)
+    cells_lost = [c for c in stopped if c.get("cell_lost")]
     lost = [p for p in result.products if p["store_lost"]]
     for p in lost:
         print(f"recall fleet: product {p['product']} (cell {p['cell'] + 1}) stopped: the episode store was lost "
@@ -125,9 +138,46 @@ def run(args: argparse.Namespace) -> int:
         print_report(data, where, before, check, args.plot)
     if lost or any(c["store_lost"] for c in stopped):
         return exitcodes.STORE_LOST
+    if cells_lost:
+        return exitcodes.CELL_LOST
     if data["completed"] != data["products"] or stopped:
         return exitcodes.FAILED
     return exitcodes.NOT_STORED if unstored else exitcodes.OK
+
+
+def fleet_size(args: argparse.Namespace) -> int:
+    """The number of cells: --cells, or one per --cell URL (both: they agree)."""
+    urls = args.cell or []
+    if not urls and args.cells is None:
+        raise UsageError("give --cells N (simulated cells, one per process) or --cell URL once per remote cell")
+    if urls and args.cells is not None and args.cells != len(urls):
+        raise UsageError(f"--cells {args.cells} with {len(urls)} --cell URL(s): one URL per cell")
+    if len(set(urls)) != len(urls):
+        raise UsageError("--cell: each URL once (two supervisors cannot drive one cell)")
+    return len(urls) or args.cells
+
+
+def remote_cell_options(args: argparse.Namespace, url: str) -> argparse.Namespace:
+    """What `remote_cell` reads, for one cell of the fleet (each cell's process connects anew)."""
+    return argparse.Namespace(cell=url, cell_timeout=args.cell_timeout, cell_certificate=args.cell_certificate,
+                              cell_private_key=args.cell_private_key,
+                              cell_server_certificate=args.cell_server_certificate,
+                              cell_password_file=args.cell_password_file, fault=None, render=None)
+
+
+def check_remote_cells(args: argparse.Namespace) -> None:
+    """Every --cell answers, is a recall cell and can be given each product's
+    faults (a simulated one: `recall cell serve`): checked before any cell
+    runs, the connection closed again (a forked process keeps no link of the parent's)."""
+    from .cell_wiring import close_cell, remote_cell
+    for url in args.cell or []:
+        cell = remote_cell(remote_cell_options(args, url))
+        try:
+            if not cell.simulated:
+                raise UsageError(f"--cell {url}: the cell has no Simulation object, so it cannot be given each "
+                                 f"product's faults: a fleet needs simulated cells (recall cell serve)")
+        finally:
+            close_cell(cell)
 
 
 def _check(location: Any) -> dict[str, Any] | None:

@@ -19,6 +19,11 @@ ended. The store each cell uses is timed (writes: learn, record_uses;
 retrievals: matching, of_failed_op), and each learn says whether it stored
 a new episode or merged into one (EpisodeStore.learn's "how").
 
+With --cell URL (one per cell), each cell's process connects to its own
+remote simulated cell over OPC UA (kb/sim's OpcUaCell) and gives it each
+product's faults and seed, as `recall campaign --cell` does; a cell lost
+stops that cell's process (`cell_lost`), the others run on.
+
 Processes are forked where the platform can (the parent's loaded kb is
 shared, not loaded again per cell); the parent holds no store connection
 when it forks.
@@ -73,6 +78,7 @@ class FleetConfig:
     problem: str | None = None
     kb: list[str] = field(default_factory=list)
     timeout: float | None = None  # the store's (RECALL_STORE_TIMEOUT by default)
+    remote: list[Any] = field(default_factory=list)   # per cell, remote_cell's options (--cell URL); [] simulated here
 
 
 @dataclass
@@ -151,16 +157,26 @@ def _cell(cell: int, config: FleetConfig, wiring: Any, problem: str, queue: Any)
     """One cell's supervisor: its share of the products, on its own store connection."""
     timed = None
     error = None
-    store_lost = False
+    store_lost = cell_lost = False
+    remote = None
     try:
         from recall.kb.episodes import EpisodeStore
         from recall.kb.supervision import SupervisedCampaign
         from recall.lang import writeq
 
-        from .cell_wiring import demonstrator_for, fired, plan_names
+        from .cell_wiring import UsageError, demonstrator_for, fired, plan_names, remote_cell
+
+        if config.remote:
+            try:
+                remote = remote_cell(config.remote[cell])
+            except UsageError:           # it answered the parent's check, not this process
+                cell_lost = True
+                raise
 
         def make_cell(specs: list[str], seed: int, plan: list[Any]) -> Any:
             faults = wiring.faults(specs, problem, plan_names([writeq(op) for op in plan]))
+            if remote is not None:      # checked here against the plan, then given to the cell for its next Reset
+                return remote.configure(specs, seed)
             return wiring.cell(faults, seed)
 
         with EpisodeStore(config.location, timeout=config.timeout) as store:
@@ -181,11 +197,16 @@ def _cell(cell: int, config: FleetConfig, wiring: Any, problem: str, queue: Any)
                 queue.put(("product", _product_json(cell, run, time.time())))
     except BaseException as exc:       # said to the parent, which reports the cell as stopped
         from recall.kb.episodes import StoreError
-        error = f"{type(exc).__name__}: {exc}"
+        from recall.sim.opcua.errors import CellLost
+        error = exc.message() if isinstance(exc, CellLost) else f"{type(exc).__name__}: {exc}"
         store_lost = isinstance(exc, StoreError)
-        if not isinstance(exc, (KeyboardInterrupt, SystemExit)) and not store_lost:
+        cell_lost = cell_lost or isinstance(exc, CellLost)
+        if not isinstance(exc, (KeyboardInterrupt, SystemExit, CellLost)) and not store_lost and not cell_lost:
             error += "\n" + traceback.format_exc(limit=4)
-    queue.put(("cell", {"cell": cell, "error": error, "store_lost": store_lost,
+    finally:
+        if remote is not None:
+            remote.close()
+    queue.put(("cell", {"cell": cell, "error": error, "store_lost": store_lost, "cell_lost": cell_lost,
                         "seconds": timed.seconds if timed else {"write": [], "read": []},
                         "learned": timed.learned if timed else []}))
 
@@ -210,7 +231,8 @@ def run_fleet(config: FleetConfig, wiring: Any, problem: str, progress: Any = No
                 for c, p in enumerate(procs):
                     if c not in cells and not p.is_alive() and p.exitcode not in (0, None):
                         cells[c] = {"cell": c, "error": f"the cell's process ended with exit code {p.exitcode}",
-                                    "store_lost": False, "seconds": {"write": [], "read": []}, "learned": []}
+                                    "store_lost": False, "cell_lost": False, "seconds": {"write": [], "read": []},
+                                    "learned": []}
                 continue
             if kind == "product":
                 products.append(data)

@@ -161,9 +161,13 @@ def add_model(p: argparse.ArgumentParser) -> None:
     p.add_argument("--model", metavar="FILE.kb", help=MODEL_HELP)
 
 
-def add_cell(p: argparse.ArgumentParser) -> None:
-    """A remote cell (repl/cell_wiring.remote_cell connects to it)."""
-    p.add_argument("--cell", metavar="URL", help=CELL_HELP)
+def add_cell(p: argparse.ArgumentParser, many: bool = False) -> None:
+    """A remote cell (repl/cell_wiring.remote_cell connects to it); `many`:
+    --cell repeated, one URL per cell (recall fleet)."""
+    if many:
+        p.add_argument("--cell", metavar="URL", action="append", help=CELL_HELP + "; repeated: one cell each")
+    else:
+        p.add_argument("--cell", metavar="URL", help=CELL_HELP)
     p.add_argument("--cell-timeout", metavar="SECONDS", type=positive_seconds, default=10.0, help=CELL_TIMEOUT_HELP)
     p.add_argument("--cell-certificate", metavar="FILE", help=CELL_CERTIFICATE_HELP)
     p.add_argument("--cell-private-key", metavar="FILE", help=CELL_PRIVATE_KEY_HELP)

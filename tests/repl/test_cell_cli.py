@@ -153,6 +153,52 @@ def test_a_server_killed_or_frozen_mid_product_is_cell_lost(serve, tmp_path, how
     assert all(term.startswith("episode(") for _, _, term in episodes(store))
 
 
+# -- a fleet of remote cells (issue 26: recall fleet --cell URL, repeated) -------------------------
+
+FLEET = ("fleet", "--products", "4", "--seed", "1", "--json")
+SAME = ("completed", "no_recovery", "crashes", "failures", "families", "products")
+
+
+def test_a_fleet_of_remote_cells_runs_the_products_of_the_fleet_in_process(serve, tmp_path):
+    a, b = serve(), serve()
+    there = recall(*FLEET, "--cell", a.url, "--cell", b.url, "--store", str(tmp_path / "remote.sqlite"))
+    here = recall(*FLEET, "--cells", "2", "--store", str(tmp_path / "here.sqlite"))
+    assert there.returncode == here.returncode == 0, there.stderr
+    remote, local = json.loads(there.stdout), json.loads(here.stdout)
+    assert remote["cells"] == 2 and {k: remote[k] for k in SAME} == {k: local[k] for k in SAME}
+    assert remote["completed"] == 4 and len(episodes(tmp_path / "remote.sqlite")) == remote["episodes_stored"] > 0
+
+
+def test_a_remote_cell_of_a_fleet_lost_stops_that_cell_only_exit_7(serve, tmp_path):
+    a, b = serve(), serve()
+    store = tmp_path / "store.sqlite"
+    fleet = subprocess.Popen([sys.executable, "-m", "recall", *FLEET[:2], "6", *FLEET[3:], "--cell", a.url,
+                              "--cell", b.url, "--cell-timeout", "1", "--store", str(store)],
+                             stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    wait_for_task(b.url, 20)
+    os.kill(b.p.pid, signal.SIGKILL)
+    out, err = fleet.communicate(timeout=300)
+    assert fleet.returncode == CELL_LOST, err
+    assert "Traceback" not in err and "cell 2 stopped: cell lost: " + b.url in err and "during task operation" in err
+    report = json.loads(out)
+    assert report["completed"] == 3 and report["crashes"] == 0      # cell 1 ran its three products on
+    with sqlite3.connect(store) as c:
+        assert c.execute("PRAGMA integrity_check").fetchone() == ("ok",)
+
+
+@pytest.mark.parametrize("args, says", [
+    (["--cells", "3", "--cell", "opc.tcp://127.0.0.1:1"], "--cells 3 with 1 --cell URL(s)"),
+    (["--cell", "opc.tcp://127.0.0.1:1", "--cell", "opc.tcp://127.0.0.1:1"], "each URL once"),
+    (["--cell", "opc.tcp://127.0.0.1:1"], "cannot connect"),
+    ([], "give --cells N"),
+])
+def test_bad_fleet_cells_are_exit_2(tmp_path, args, says):
+    store = tmp_path / "store.sqlite"
+    r = recall("fleet", "--products", "2", *args, "--store", str(store))
+    assert r.returncode == 2 and says in r.stderr and "Traceback" not in r.stderr
+    assert not store.exists()
+
+
 def test_serve_json_names_the_url_first():
     p = subprocess.Popen([sys.executable, "-m", "recall", "cell", "serve", "--port", "0", "--json", "--seed", "3",
                           "--fault", "jam:feeder_sp"], stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
