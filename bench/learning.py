@@ -96,7 +96,7 @@ def main(argv: list[str] | None = None) -> int:
     print(f"{len(paths)} situations, store {store_path}, budget {args.budget} nodes\n")
     rows: dict[str, list[tuple]] = {h: [] for h in args.heuristics}
     print(f"{'':<37}" + "   ".join(f"{label:<26}" for label, *_ in chosen))
-    with EpisodeStore(store_path) as store:
+    with EpisodeStore(store_path, readonly=True) as store:     # read only: a committed store stays as it is
         for path in paths:
             for h in args.heuristics:
                 runs = [run_one(path, store, h, order, guided, lookup, args.budget)

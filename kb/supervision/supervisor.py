@@ -582,10 +582,10 @@ class Supervisor:
 
     def _watch(self, op: Any, d: Diagnosis) -> FamilyWatch | None:
         """A watch of the failure's family on the store (kb.episodes.store_watch),
-        None when the store cannot be watched (not readable now, or no such store)."""
+        None when the store cannot be read now."""
         try:
             return FamilyWatch(self.store, op, d.term)
-        except (StoreError, AttributeError):
+        except StoreError:
             return None
 
     def _claim_or_wait(self, rec: FailureRecord, op: Any, d: Diagnosis, watch: FamilyWatch, depth: int,
