@@ -94,7 +94,8 @@ def wanted_command(argv: list[str]) -> str | None:
 # Every variable recall reads, for `recall --help` (tests/repl/test_cli.py
 # checks that each RECALL_* the code reads is named here).
 ENVIRONMENT_HELP = ("environment: NO_COLOR (plain output), RECALL_STORE (episode store), RECALL_STORE_TIMEOUT "
-                    "(seconds to wait for a locked store), RECALL_CACHE_DIR (the cache of parsed files and "
+                    "(seconds to wait for a locked store), RECALL_CLAIM_WAIT (seconds to wait for another supervisor's "
+                    "demonstration of a failure's family; default 120), RECALL_CACHE_DIR (the cache of parsed files and "
                     "ground tasks; default $XDG_CACHE_HOME/recall/parsed), RECALL_NO_CACHE=1 (no cache), "
                     "RECALL_DEBUG=1 (the top level shows an internal error's traceback)")
 

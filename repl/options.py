@@ -165,7 +165,7 @@ def add_cell(p: argparse.ArgumentParser, many: bool = False) -> None:
     """A remote cell (repl/cell_wiring.remote_cell connects to it); `many`:
     --cell repeated, one URL per cell (recall fleet)."""
     if many:
-        p.add_argument("--cell", metavar="URL", action="append", help=CELL_HELP + "; repeated: one cell each")
+        p.add_argument("--cell", metavar="URL", action="append", help=CELL_HELP)
     else:
         p.add_argument("--cell", metavar="URL", help=CELL_HELP)
     p.add_argument("--cell-timeout", metavar="SECONDS", type=positive_seconds, default=10.0, help=CELL_TIMEOUT_HELP)
