@@ -118,10 +118,18 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(data))
     else:
         print_report(data, where, before, check, args.plot)
-    if lost or any(c["store_lost"] for c in stopped):
+    return exit_code(result)
+
+
+def exit_code(result: Any) -> int:
+    """The exit code of a fleet's run (a FleetResult), as EXIT_CODES says:
+    the store lost before a product not completed, before an episode not stored."""
+    stopped = [c for c in result.cells if c["error"]]
+    if any(p["store_lost"] for p in result.products) or any(c["store_lost"] for c in stopped):
         return exitcodes.STORE_LOST
-    if data["completed"] != data["products"] or stopped:
+    if sum(p["completed"] for p in result.products) != result.config.products or stopped:
         return exitcodes.FAILED
+    unstored = any(f["store_error"] for p in result.products for f in p["failures"])
     return exitcodes.NOT_STORED if unstored else exitcodes.OK
 
 

@@ -38,12 +38,15 @@ READS = ("matching", "of_failed_op")
 
 class TimedStore:
     """An episode store whose writes and retrievals are timed, and whose
-    learns are counted by how they merged."""
+    learns are counted by how they merged. The id each learn returned is
+    kept too (`stored`): the episodes this cell was told are in the store,
+    which a check after the run (bench/fleet_restart.py) looks for there."""
 
     def __init__(self, store: Any) -> None:
         self.store = store
         self.seconds: dict[str, list[float]] = {"write": [], "read": []}
         self.learned: list[str | None] = []
+        self.stored: list[tuple[int, str]] = []        # (id, the episode's text) of each learn
 
     def __getattr__(self, name: str) -> Any:
         attr = getattr(self.store, name)
@@ -56,9 +59,17 @@ class TimedStore:
             out = attr(*args, **kwargs)
             self.seconds[kind].append(time.perf_counter() - t0)
             if name == "learn":
+                self.stored.append((out[0], _episode_text(*args[:4])))
                 self.learned.append(out[1])
             return out
         return timed
+
+
+def _episode_text(fop: Any, fdg: Any, skeleton: Any, details: Any) -> str:
+    """A learned episode as the store writes it (store_check.check_learned reads it back)."""
+    from recall.lang.terms import Struct
+    from recall.lang.writer import Writer
+    return Writer(True).text(Struct("episode", (fop, fdg, skeleton, details)))
 
 
 @dataclass
@@ -79,7 +90,7 @@ class FleetConfig:
 class FleetResult:
     config: FleetConfig
     products: list[dict[str, Any]]     # one per product run, in the order they ended
-    cells: list[dict[str, Any]]        # one per cell: its store timings, learns, error
+    cells: list[dict[str, Any]]        # one per cell: its store timings, learns (how, id), error
     wall_seconds: float
 
     def families(self) -> set[tuple[str, str]]:
@@ -170,7 +181,8 @@ def _cell(cell: int, config: FleetConfig, wiring: Any, problem: str, queue: Any)
             error += "\n" + traceback.format_exc(limit=4)
     queue.put(("cell", {"cell": cell, "error": error, "store_lost": store_lost,
                         "seconds": timed.seconds if timed else {"write": [], "read": []},
-                        "learned": timed.learned if timed else []}))
+                        "learned": timed.learned if timed else [], "stored": timed.stored if timed else [],
+                        "connections_lost": getattr(timed.store, "connections_lost", 0) if timed else 0}))
 
 
 def run_fleet(config: FleetConfig, wiring: Any, problem: str, progress: Any = None) -> FleetResult:
@@ -193,7 +205,8 @@ def run_fleet(config: FleetConfig, wiring: Any, problem: str, progress: Any = No
                 for c, p in enumerate(procs):
                     if c not in cells and not p.is_alive() and p.exitcode not in (0, None):
                         cells[c] = {"cell": c, "error": f"the cell's process ended with exit code {p.exitcode}",
-                                    "store_lost": False, "seconds": {"write": [], "read": []}, "learned": []}
+                                    "store_lost": False, "seconds": {"write": [], "read": []}, "learned": [],
+                                "stored": [], "connections_lost": 0}
                 continue
             if kind == "product":
                 products.append(data)

@@ -147,6 +147,7 @@ class PostgresEpisodeStore(StoreLogic):
         self._has_record = False
         self._version_found = 0
         self._listening = False
+        self.connections_lost = 0       # statements that found the connection gone (a restart): how often
         try:
             self.pg = require_psycopg()
         except ImportError as exc:
@@ -314,6 +315,7 @@ class PostgresEpisodeStore(StoreLogic):
                 if not self._lost(exc):
                     raise StoreError(f"{self.path}: {self._describe(exc)}") from None
                 last = f"{self.path}: {self._describe(exc)}"
+                self.connections_lost += 1
                 self.close()
             if not told:
                 log.warning("the episode store %s went away; reconnecting for up to %g s", self.path, self.timeout)
