@@ -20,7 +20,10 @@ ends with (and a test of concurrent learning).
                  is or merged into one that covers it (a later learn of its
                  family may replace it by a more general episode); every
                  stored episode reads back whole; the learns each episode's
-                 record counts add up to the learns that returned
+                 record counts add up to the learns that returned; and, for
+                 a store empty before the run, no stored episode is one no
+                 cell was told of (a COMMIT lost in flight whose retry gave
+                 up: stored, though the cell was told nothing was)
 """
 from __future__ import annotations
 
@@ -101,7 +104,9 @@ def check_learned(store: Any, learned: list[tuple[int, str]]) -> dict[str, Any]:
         else:
             lost.append(eid)
     counted = sum(e.record.learned for e in episodes)
+    told = {eid for eid, _ in learned}
     return {"told_stored": len(learned), "present": as_is, "covered": covered, "lost": lost,
+            "untold": sorted(e.id for e in episodes if e.id not in told),
             "episodes": rows, "unreadable": rows - len(episodes), "not_whole": broken,
             "learned_counted": counted, "doubled": counted - len(learned),
             "ok": not lost and not broken and rows == len(episodes)}

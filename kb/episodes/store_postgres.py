@@ -28,10 +28,12 @@ said here:
     is polled (store_base), behind the same interface (kb.episodes.store_watch).
   * the server going away -- a statement that fails because the connection
     was lost (a restart) is retried whole, its transaction again, on a new
-    connection, with back-off, for up to the store's timeout
-    ($RECALL_STORE_TIMEOUT); then StoreError. A transaction the server did
-    not commit left nothing; one whose COMMIT was lost in flight and is
-    retried merges with itself (the same episode, learned once more).
+    connection: at once the first time (also when only looking, with no
+    time to wait: the server may be back already), then with back-off, for
+    up to the store's timeout ($RECALL_STORE_TIMEOUT); then StoreError. A
+    transaction the server did not commit left nothing; one whose COMMIT
+    was lost in flight and is retried merges with itself (the same episode,
+    learned once more).
   * credentials -- the URL goes to libpq as it is (PGPASSWORD, PGPASSFILE,
     sslmode ...); every message names the store by its redacted URL and has
     any password text scrubbed out.
@@ -291,14 +293,22 @@ class PostgresEpisodeStore(StoreLogic):
     def _guarded(self, operation: Callable[[], T]) -> T:
         """Run `operation`; when the connection is lost, run it again on a new
         one with back-off until the timeout; a deadlock or serialization
-        failure is retried too; anything else is a StoreError."""
+        failure is retried too; anything else is a StoreError.
+
+        The first loss is retried at once, on a new connection, even when
+        not waiting (timeout 0, `looking`): a server restarted since the
+        last statement is back already, and the look that found its old
+        connection gone (a watch made before a retrieval) should see it,
+        not give up on a connection nobody has tried yet."""
         pg = self.pg
         deadline = time.monotonic() + self.timeout
         delay = _BACKOFF_FIRST
         told = self.timeout <= 0        # not waiting: the StoreError says it all
+        fresh = False                   # a new connection was tried for this operation
         while True:
             try:
                 if self.conn is None or self.conn.closed:
+                    fresh = True
                     self._connect()
                 return operation()
             except StoreError as exc:
@@ -317,6 +327,8 @@ class PostgresEpisodeStore(StoreLogic):
                 last = f"{self.path}: {self._describe(exc)}"
                 self.connections_lost += 1
                 self.close()
+                if not fresh:               # lost since the last statement: a new connection at once
+                    continue
             if not told:
                 log.warning("the episode store %s went away; reconnecting for up to %g s", self.path, self.timeout)
                 told = True
