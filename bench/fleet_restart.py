@@ -13,7 +13,10 @@ the baseline's wall time has passed (`pg_ctl restart -m fast`; with --down
 D, stopped fast, left down D seconds, then started). Every run starts from
 an empty database. The bench makes its own throw-away cluster (initdb in a
 temporary directory, tests/kb/pg_server.py): it must own the server to
-restart it, so it takes no --pg of a server someone else runs. --timeout
+restart it, so it takes no --pg of a server someone else runs (which is
+also why it is not an option of bench/fleet.py: that bench measures
+throughput on a server it may only create databases on, this one the
+store's behaviour under a fault, against a baseline of its own). --timeout
 is the cells' RECALL_STORE_TIMEOUT (default the store's, 10 s): a --down
 longer than it should stop products with store_lost, not crash them.
 
