@@ -242,6 +242,24 @@ def test_a_restarted_server_is_reconnected_to_and_nothing_is_lost_or_doubled(own
         assert s.count() == 2                            # the write that could not be made left nothing
 
 
+def test_a_look_after_a_restart_is_made_on_a_new_connection_at_once_and_a_server_away_is_not_waited_for(own_cluster):
+    """A look (timeout 0: the family watch made before a retrieval) that
+    finds its connection gone tries a new one at once rather than give up."""
+    import time
+    cluster, admin = own_cluster
+    with EpisodeStore(admin, timeout=30) as s:
+        s.learn(*parts(EPISODE))
+        cluster.restart()
+        with s.looking():
+            assert s.count() == 1
+        assert s.connections_lost == 1
+        cluster.pg_ctl("stop", "-m", "fast", "-w")
+        t0 = time.monotonic()
+        with s.looking(), pytest.raises(StoreError, match="unreachable"):
+            s.count()
+        assert time.monotonic() - t0 < 5
+
+
 def test_without_psycopg_a_server_store_says_which_extra_to_install(monkeypatch, tmp_path):
     import sys
     monkeypatch.setitem(sys.modules, "psycopg", None)
