@@ -26,6 +26,9 @@ said here:
     NOTIFY on the channel `recall_episodes` (payload: the family and the
     episode's id); `wait_for_family` LISTENs for it, where a SQLite store
     is polled (store_base), behind the same interface (kb.episodes.store_watch).
+    An announcement made while the listening connection was lost is heard
+    by nobody: `connections_made` counts the connections, and a watch that
+    sees a new one reads its family's mark instead.
   * the server going away -- a statement that fails because the connection
     was lost (a restart) is retried whole, its transaction again, on a new
     connection: at once the first time (also when only looking, with no
@@ -150,6 +153,7 @@ class PostgresEpisodeStore(StoreLogic):
         self._version_found = 0
         self._listening = False
         self.connections_lost = 0       # statements that found the connection gone (a restart): how often
+        self.connections_made = 0       # a new one: what was announced before it was not heard (store_watch)
         try:
             self.pg = require_psycopg()
         except ImportError as exc:
@@ -168,6 +172,7 @@ class PostgresEpisodeStore(StoreLogic):
                                         connect_timeout=max(2, min(CONNECT_TIMEOUT, int(self.timeout) or 2)))
         except self.pg.Error as exc:
             raise StoreError(f"{self.path}: {self._describe(exc)}") from None
+        self.connections_made += 1
         if self._listening:
             self.conn.execute(f"LISTEN {CHANNEL}")
 

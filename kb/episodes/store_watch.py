@@ -15,7 +15,10 @@ demonstrator that blocks with `arrived(timeout)`. A store that cannot be
 read while it is watched is not waited for (a prompt must not freeze): the
 look says nothing, and the next looks are spaced out, BACKOFF_FIRST
 doubling to BACKOFF_MOST seconds; retrieval, not the watch, reports a lost
-store.
+store. A PostgreSQL store whose connection was made again (a server
+restarted) did not hear what was announced before it: a look that finds
+a new connection (the store's `connections_made`) reads the family's mark
+as well, so an episode stored meanwhile is still told.
 """
 from __future__ import annotations
 
@@ -23,7 +26,7 @@ import logging
 import time
 from typing import Any
 
-from recall.kb.episodes.store_base import StoreError
+from recall.kb.episodes.store_base import StoreError, grown_since
 
 log = logging.getLogger(__name__)
 
@@ -39,6 +42,7 @@ class FamilyWatch:
         with store.looking():           # a store away is the retrieval's to wait for and report
             store.listen()
             self.mark: dict[int, int] = store.family_mark(fop, fdg)
+        self._connection = self._connections()
         self._quiet_until = 0.0
         self._backoff = BACKOFF_FIRST
 
@@ -51,6 +55,10 @@ class FamilyWatch:
             return None
         try:
             found = self.store.wait_for_family(self.fop, self.fdg, timeout, since=self.mark)
+            if found is None and self._connections() != self._connection:   # announced unheard, maybe
+                with self.store.looking():
+                    found = grown_since(self.store.family_mark(self.fop, self.fdg), self.mark)
+            self._connection = self._connections()
         except StoreError as exc:
             log.debug("the watch of a failure family looked away: %s", exc)
             self._quiet_until = time.monotonic() + self._backoff
@@ -63,3 +71,7 @@ class FamilyWatch:
             except StoreError:
                 self.mark = {**self.mark, found: TOLD}
         return found
+
+    def _connections(self) -> int:
+        """The connections the store has made (0 for one that is polled)."""
+        return getattr(self.store, "connections_made", 0)

@@ -260,6 +260,24 @@ def test_a_look_after_a_restart_is_made_on_a_new_connection_at_once_and_a_server
         assert time.monotonic() - t0 < 5
 
 
+def test_a_watch_is_told_of_an_episode_stored_while_its_connection_was_away(own_cluster):
+    """The server restarted: what another cell stores before the watching
+    connection is made again was announced to nobody listening; the watch
+    reads its family's mark after the new connection instead. (The first
+    look may not see the old connection gone yet: psycopg reads the
+    server's farewell there; the next look does.)"""
+    from recall.kb.episodes.store_watch import FamilyWatch
+    cluster, admin = own_cluster
+    fop, fdg, _, _ = parts(EPISODE)
+    with EpisodeStore(admin, timeout=30) as waiting, EpisodeStore(admin, timeout=30) as other:
+        watch = FamilyWatch(waiting, fop, fdg)
+        assert watch.arrived() is None
+        cluster.restart()
+        eid, _ = other.learn(*parts(EPISODE))          # other's connection made again first
+        looks = [watch.arrived() for _ in range(3)]
+        assert looks.count(eid) == 1 and set(looks) <= {eid, None}, looks
+
+
 def test_without_psycopg_a_server_store_says_which_extra_to_install(monkeypatch, tmp_path):
     import sys
     monkeypatch.setitem(sys.modules, "psycopg", None)
