@@ -19,11 +19,13 @@ ends with (and a test of concurrent learning).
                  returned, and the episode's text) is in the store, as it
                  is or merged into one that covers it (a later learn of its
                  family may replace it by a more general episode); every
-                 stored episode reads back whole; the learns each episode's
-                 record counts add up to the learns that returned; and, for
-                 a store empty before the run, no stored episode is one no
-                 cell was told of (a COMMIT lost in flight whose retry gave
-                 up: stored, though the cell was told nothing was)
+                 stored episode reads back whole; and, for a store empty
+                 before the run, the learns the records count add up to
+                 the learns that returned ("doubled": those beyond, a
+                 COMMIT lost in flight and retried counts its learn twice)
+                 and no stored episode is one no cell was told of
+                 ("untold": a COMMIT lost in flight whose retry gave up --
+                 stored, though the cell was told nothing was)
 """
 from __future__ import annotations
 
