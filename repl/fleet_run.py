@@ -17,7 +17,9 @@ next product, the store perhaps back. A cell reports each
 product as it ends (a queue); the parent gathers them in the order they
 ended. The store each cell uses is timed (writes: learn, record_uses;
 retrievals: matching, of_failed_op), and each learn says whether it stored
-a new episode or merged into one (EpisodeStore.learn's "how").
+a new episode or merged into one (EpisodeStore.learn's "how") and which
+episode it was told is stored; a cell on PostgreSQL reports too how often
+its store found its connection gone (a server restarted reached it).
 
 Processes are forked where the platform can (the parent's loaded kb is
 shared, not loaded again per cell); the parent holds no store connection
@@ -90,7 +92,7 @@ class FleetConfig:
 class FleetResult:
     config: FleetConfig
     products: list[dict[str, Any]]     # one per product run, in the order they ended
-    cells: list[dict[str, Any]]        # one per cell: its store timings, learns (how, id), error
+    cells: list[dict[str, Any]]        # one per cell: store timings, learns (how; id, text), error
     wall_seconds: float
 
     def families(self) -> set[tuple[str, str]]:
@@ -206,7 +208,7 @@ def run_fleet(config: FleetConfig, wiring: Any, problem: str, progress: Any = No
                     if c not in cells and not p.is_alive() and p.exitcode not in (0, None):
                         cells[c] = {"cell": c, "error": f"the cell's process ended with exit code {p.exitcode}",
                                     "store_lost": False, "seconds": {"write": [], "read": []}, "learned": [],
-                                "stored": [], "connections_lost": 0}
+                                    "stored": [], "connections_lost": 0}
                 continue
             if kind == "product":
                 products.append(data)

@@ -302,7 +302,7 @@ class PostgresEpisodeStore(StoreLogic):
 
         The first loss is retried at once, on a new connection, even when
         not waiting (timeout 0, `looking`): a server restarted since the
-        last statement is back already, and the look that found its old
+        last statement may be back already, and the look that found its old
         connection gone (a watch made before a retrieval) should see it,
         not give up on a connection nobody has tried yet."""
         pg = self.pg
