@@ -118,7 +118,6 @@ def run(args: argparse.Namespace) -> int:
     stopped = [c for c in result.cells if c["error"]]
     for c in stopped:
         print(f"recall fleet: cell {c['cell'] + 1} stopped: {c['error']}", file=sys.stderr)
-    cells_lost = [c for c in stopped if c.get("cell_lost")]
     lost = [p for p in result.products if p["store_lost"]]
     for p in lost:
         print(f"recall fleet: product {p['product']} (cell {p['cell'] + 1}) stopped: the episode store was lost "
@@ -136,12 +135,21 @@ def run(args: argparse.Namespace) -> int:
         print(json.dumps(data))
     else:
         print_report(data, where, before, check, args.plot)
-    if lost or any(c["store_lost"] for c in stopped):
+    return exit_code(result)
+
+
+def exit_code(result: Any) -> int:
+    """The exit code of a fleet's run (a FleetResult), as EXIT_CODES says:
+    the store lost before a cell lost, before a product not completed, before
+    an episode not stored."""
+    stopped = [c for c in result.cells if c["error"]]
+    if any(p["store_lost"] for p in result.products) or any(c["store_lost"] for c in stopped):
         return exitcodes.STORE_LOST
-    if cells_lost:
+    if any(c.get("cell_lost") for c in stopped):
         return exitcodes.CELL_LOST
-    if data["completed"] != data["products"] or stopped:
+    if sum(p["completed"] for p in result.products) != result.config.products or stopped:
         return exitcodes.FAILED
+    unstored = any(f["store_error"] for p in result.products for f in p["failures"])
     return exitcodes.NOT_STORED if unstored else exitcodes.OK
 
 

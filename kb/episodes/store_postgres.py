@@ -26,12 +26,17 @@ said here:
     NOTIFY on the channel `recall_episodes` (payload: the family and the
     episode's id); `wait_for_family` LISTENs for it, where a SQLite store
     is polled (store_base), behind the same interface (kb.episodes.store_watch).
+    An announcement made while the listening connection was lost is heard
+    by nobody: `connections_made` counts the connections, and a watch that
+    sees a new one reads its family's mark instead.
   * the server going away -- a statement that fails because the connection
     was lost (a restart) is retried whole, its transaction again, on a new
-    connection, with back-off, for up to the store's timeout
-    ($RECALL_STORE_TIMEOUT); then StoreError. A transaction the server did
-    not commit left nothing; one whose COMMIT was lost in flight and is
-    retried merges with itself (the same episode, learned once more).
+    connection: at once the first time (also when only looking, with no
+    time to wait: the server may be back already), then with back-off, for
+    up to the store's timeout ($RECALL_STORE_TIMEOUT); then StoreError. A
+    transaction the server did not commit left nothing; one whose COMMIT
+    was lost in flight and is retried merges with itself (the same episode,
+    learned once more).
   * credentials -- the URL goes to libpq as it is (PGPASSWORD, PGPASSFILE,
     sslmode ...); every message names the store by its redacted URL and has
     any password text scrubbed out.
@@ -148,6 +153,8 @@ class PostgresEpisodeStore(StoreLogic):
         self._has_record = False
         self._version_found = 0
         self._listening = False
+        self.connections_lost = 0       # statements that found the connection gone (a restart): how often
+        self.connections_made = 0       # a new one: what was announced before it was not heard (store_watch)
         try:
             self.pg = require_psycopg()
         except ImportError as exc:
@@ -166,6 +173,7 @@ class PostgresEpisodeStore(StoreLogic):
                                         connect_timeout=max(2, min(CONNECT_TIMEOUT, int(self.timeout) or 2)))
         except self.pg.Error as exc:
             raise StoreError(f"{self.path}: {self._describe(exc)}") from None
+        self.connections_made += 1
         if self._listening:
             self.conn.execute(f"LISTEN {CHANNEL}")
 
@@ -291,14 +299,22 @@ class PostgresEpisodeStore(StoreLogic):
     def _guarded(self, operation: Callable[[], T]) -> T:
         """Run `operation`; when the connection is lost, run it again on a new
         one with back-off until the timeout; a deadlock or serialization
-        failure is retried too; anything else is a StoreError."""
+        failure is retried too; anything else is a StoreError.
+
+        The first loss is retried at once, on a new connection, even when
+        not waiting (timeout 0, `looking`): a server restarted since the
+        last statement may be back already, and the look that found its old
+        connection gone (a watch made before a retrieval) should see it,
+        not give up on a connection nobody has tried yet."""
         pg = self.pg
         deadline = time.monotonic() + self.timeout
         delay = _BACKOFF_FIRST
         told = self.timeout <= 0        # not waiting: the StoreError says it all
+        fresh = False                   # a new connection was tried for this operation
         while True:
             try:
                 if self.conn is None or self.conn.closed:
+                    fresh = True
                     self._connect()
                 return operation()
             except StoreError as exc:
@@ -315,7 +331,10 @@ class PostgresEpisodeStore(StoreLogic):
                 if not self._lost(exc):
                     raise StoreError(f"{self.path}: {self._describe(exc)}") from None
                 last = f"{self.path}: {self._describe(exc)}"
+                self.connections_lost += 1
                 self.close()
+                if not fresh:               # lost since the last statement: a new connection at once
+                    continue
             if not told:
                 log.warning("the episode store %s went away; reconnecting for up to %g s", self.path, self.timeout)
                 told = True
