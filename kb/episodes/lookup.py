@@ -9,6 +9,11 @@ gripper holds). The lookup walks the skeleton depth first:
     itself, or after the fewest logistics operations that make one possible
     (a breadth-first bridge over the nil-class operators relevant to the
     step, at most BRIDGE_DEPTH of them);
+  * it drops a candidate from which the rest of the skeleton, as bound,
+    cannot lead to the goal by what its steps and the logistics may add and
+    delete at all (`dead`: a required fact nothing left adds, a fact past
+    the expected state nothing left takes away, a step left that no
+    operation can take);
   * it commits to the binding the features single out -- the candidates
     ranked by the share of the step's features that hold, then by not
     skipping what the skeleton says, then by the shorter bridge -- and backs
@@ -80,15 +85,16 @@ class SkeletonLookup:
                 self.beyond |= 1 << i
         self._reserved: dict[int, tuple[tuple, frozenset]] = {}
         # what the logistics may add anywhere, and per class what its operations add
-        self._nil_adds = 0
+        self._nil_adds = self._nil_dels = 0
         self._by_class: dict[str, list[int]] = {}
         for k, op in enumerate(self.task.ops):
             c = walker.op_class(k)
             if c == "nil":
                 self._nil_adds |= op.add
+                self._nil_dels |= op.delete
             else:
                 self._by_class.setdefault(c, []).append(k)
-        self._addable: dict[tuple, int] = {}
+        self._reach: dict[tuple, tuple[int, int, int, int] | None] = {}     # _rest_reach's, by rest
         # per class, (argument position, value) of the operations' abstractions -> those operations
         self._by_arg: dict[str, dict[tuple[int, Any], list[int]]] = {}
         for c, ks in self._by_class.items():
@@ -97,7 +103,7 @@ class SkeletonLookup:
                 a = deref(walker.abstract(k))
                 for i, arg in enumerate(a.args if type(a) is Struct else ()):
                     index.setdefault((i, deref(arg)), []).append(k)
-        self._step_adds: dict[tuple, int] = {}
+        self._steps: dict[tuple, tuple[int, int, int, int] | None] = {}
 
     def run(self) -> tuple[list[int] | None, int]:
         """The plan (operation indices) or None, and the states visited."""
@@ -210,8 +216,8 @@ class SkeletonLookup:
                     similarity = v / t if t else 1.0
                 else:
                     similarity = 1.0
-                if self.problem.required & ~child & ~self.addable(after, s2):
-                    continue            # a fact the goal requires that nothing left can add
+                if self.dead(child, after, s2):
+                    continue            # the rest cannot lead to the goal from the child
                 undone = ((bits & self.expected & ~child).bit_count()
                           + (self.task.ops[k].add & self.beyond & ~bits).bit_count())
                 taken = self._takes_reserved(first, subst, s2, after)
@@ -267,43 +273,79 @@ class SkeletonLookup:
                 break
         return best
 
-    def addable(self, rest: tuple, subst: dict) -> int:
-        """The facts the rest's steps (as bound) and the logistics can add:
-        a fact the goal requires, missing and not among them, can never be
-        reached by following the rest."""
-        key = self.walker.rest_key(rest, subst)
-        hit = self._addable.get(key)
-        if hit is None:
-            hit = self._nil_adds
-            for entry in rest:
-                if entry.kind == "cluster":
-                    for op in self.walker.clusters[entry.cluster].ops:
-                        hit |= self._step_add(op, {})
-                else:
-                    hit |= self._step_add(entry.op, subst)
-            self._addable[key] = hit
+    def dead(self, bits: int, rest: tuple, subst: dict) -> bool:
+        """Whether following the rest (as bound) cannot reach the goal from
+        the state, by what the rest's steps and the logistics may add and
+        delete at all (deletes and orders ignored, so never a state that
+        could): a fact the goal requires is missing that nothing left adds;
+        a fact past the expected state holds that nothing left deletes (a
+        component put on that no step left takes off); a step the rest
+        requires cannot be taken -- no operation of the task is of its
+        shape as bound (an object picked that no slot the next step names
+        takes), or every one needs a fact that is missing and nothing left
+        adds, or one that holds and nothing left deletes (a slot a later
+        step names already filled)."""
+        reach = self._rest_reach(rest, subst)
+        if reach is None:
+            return True
+        adds, dels, needs, forbids = reach
+        return bool(self.problem.required & ~bits & ~adds or self.beyond & bits & ~dels
+                    or needs & ~bits & ~adds or forbids & bits & ~dels)
+
+    def _rest_reach(self, rest: tuple, subst: dict) -> tuple[int, int, int, int] | None:
+        """(what the rest's steps and the logistics may add, and delete; what
+        a step it requires needs, and needs absent, whichever operation takes
+        it), or None when a step it requires matches no operation."""
+        # a rest's key is its steps' shapes: the same step optional or not differs here
+        key = (self.walker.rest_key(rest, subst), tuple(e.optional for e in rest))
+        if key in self._reach:
+            return self._reach[key]
+        adds, dels, needs, forbids = self._nil_adds, self._nil_dels, 0, 0
+        hit: tuple[int, int, int, int] | None = None
+        for entry in rest:
+            if entry.kind == "cluster":
+                for op in self.walker.clusters[entry.cluster].ops:
+                    step = self._step(op, {})
+                    if step is not None:
+                        adds, dels = adds | step[0], dels | step[1]
+                continue
+            step = self._step(entry.op, subst)
+            if step is None:
+                if not entry.optional:
+                    break
+                continue
+            adds, dels = adds | step[0], dels | step[1]
+            if not entry.optional:
+                needs, forbids = needs | step[2], forbids | step[3]
+        else:
+            hit = (adds, dels, needs, forbids)
+        self._reach[key] = hit
         return hit
 
-    def _step_add(self, op: Any, subst: dict) -> int:
-        """What the ground operations one abstract step may stand for add."""
+    def _step(self, op: Any, subst: dict) -> tuple[int, int, int, int] | None:
+        """What the ground operations one abstract step may stand for (as
+        bound) add and delete (any of them), need and need absent (all of
+        them); None when none is of its shape."""
         key = (class_of(op), self.walker._op_shape(op, subst))
-        hit = self._step_adds.get(key)
-        if hit is None:
-            hit = 0
-            walker = self.walker
-            ks = self._by_class.get(key[0], ())
-            term = deref(substitute(op, subst))
-            index = self._by_arg.get(key[0], {})
-            for i, arg in enumerate(term.args if type(term) is Struct else ()):
-                arg = deref(arg)
-                if type(arg) is not Var:
-                    narrower = index.get((i, arg), ())
-                    if len(narrower) < len(ks):
-                        ks = narrower
-            for k in ks:
-                if match(op, walker.abstract(k), subst) is not None:
-                    hit |= self.task.ops[k].add
-            self._step_adds[key] = hit
+        if key in self._steps:
+            return self._steps[key]
+        walker = self.walker
+        ks = self._by_class.get(key[0], ())
+        term = deref(substitute(op, subst))
+        index = self._by_arg.get(key[0], {})
+        for i, arg in enumerate(term.args if type(term) is Struct else ()):
+            arg = deref(arg)
+            if type(arg) is not Var:
+                narrower = index.get((i, arg), ())
+                if len(narrower) < len(ks):
+                    ks = narrower
+        hit = None
+        for k in ks:
+            if match(op, walker.abstract(k), subst) is not None:
+                g = self.task.ops[k]
+                hit = (g.add, g.delete, g.pre, g.neg) if hit is None else (
+                    hit[0] | g.add, hit[1] | g.delete, hit[2] & g.pre, hit[3] & g.neg)
+        self._steps[key] = hit
         return hit
 
     def _next_level(self, level: list[tuple[int, list[int]]], relevant: set[str] | None,

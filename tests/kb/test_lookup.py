@@ -9,6 +9,7 @@ from recall.kb.episodes.learning import Episode
 from recall.kb.episodes.lookup import SkeletonLookup, lookup_budget
 from recall.kb.episodes.service import recover_situation, situation_from_file
 from recall.kb.episodes.situations import RecoveryGoal, goal_of
+from recall.lang import writeq
 from recall.lang.terms import Atom, Struct, Var
 
 SITUATIONS = Path(__file__).parents[2] / "kb" / "situations"
@@ -115,3 +116,76 @@ def test_action_elimination_drops_a_detour_and_keeps_the_plan_valid(store):
     longer = detours[:1] + path
     shorter = eliminate_actions(problem.task, problem.start, longer, problem.reached)
     assert len(shorter) <= len(path) and problem.reached(run(shorter))
+
+
+DATA = Path(__file__).parents[1] / "data"
+
+
+def _walker(path, store):
+    """The lookup of the retrieved skeleton alone over the situation at `path`."""
+    engine, domain, s = situation_from_file(str(path))
+    problem = recovery.RecoveryProblem(domain, s.failure, s.expected, goal_of(s, domain), "blind")
+    (_, stored), = recovery.candidate_episodes(domain, store, s.failed_op, s.diagnosis, None)[:1]
+    bound = recovery.instantiate(engine, stored, s.failed_op, s.diagnosis)
+    walker = recovery.SkeletonSearch(problem, bound, s.failure, 100, order="paper")
+    return problem, walker, SkeletonLookup(walker, 100)
+
+
+def _fact(problem, text):
+    return next(problem.task.fact_bit(f) for f in problem.task.facts if writeq(f) == text)
+
+
+def test_a_rest_no_operation_can_take_is_dead(store):
+    """A step bound so that no operation of the task has its shape (a peg
+    assembled as the cross bar) can never be taken: the rest is dead."""
+    problem, walker, lookup = _walker(DATA / "peg_and_pin_defective.kb", store)
+    wrong = Struct("assemble", (Atom("peg_o2"), Atom("cb1")))
+    last = recovery._Entry("step", Struct("assemble", (Var(), Atom("cb1"))))
+    assert not lookup.dead(problem.start, (last,), {})
+    assert lookup.dead(problem.start, (recovery._Entry("step", wrong), last), {})
+    # an optional step may be skipped
+    assert not lookup.dead(problem.start, (recovery._Entry("step", wrong, optional=True), last), {})
+
+
+def test_a_fact_past_the_expected_state_that_nothing_left_deletes_is_dead(store):
+    """A component on that the expected state does not hold, and no step
+    left to take it off (the logistics never do): the rest is dead; with a
+    disassembly left, it is not."""
+    problem, walker, lookup = _walker(DATA / "peg_and_pin_defective.kb", store)
+    past = lookup.beyond & -lookup.beyond          # one fact past the expected state
+    assert past and not problem.start & past
+    last = recovery._Entry("step", Struct("assemble", (Var(), Atom("cb1"))))
+    assert not lookup.dead(problem.start, (last,), {})
+    assert lookup.dead(problem.start | past, (last,), {})
+    off = recovery._Entry("step", Struct("disassemble", (Var(), Var())))
+    assert not lookup.dead(problem.start | past, (off, last), {})
+
+
+def test_a_step_whose_slot_is_taken_for_good_is_dead(store):
+    """The failed operation's assembly left for the end, its slot filled by
+    another object and nothing left to take it off: the rest is dead."""
+    problem, walker, lookup = _walker(DATA / "peg_and_pin_defective.kb", store)
+    last = walker.start[:1] + walker.start[-2:]     # put the cross bar down, pick it, assemble it
+    assert [e.kind for e in last] == ["step"] * 3 and not lookup.dead(problem.start, last, {})
+    filled = _fact(problem, "assembled(cb1,cranfield,fix_1)")
+    assert lookup.dead(problem.start | filled, last, {})
+
+
+def test_the_lookup_does_not_follow_a_dead_rest(store):
+    """Two faults, the defective peg and a lock pin assembled before it: the
+    skeleton composed over both is a lookup, which it is not when the lookup
+    follows rests that cannot reach the goal (it runs out, and so does the
+    guided search)."""
+    engine, domain, s = situation_from_file(str(DATA / "peg_and_pin_defective.kb"))
+    r, _ = recover_situation(engine, domain, s, store, heuristic="blind", order="paper")
+    assert r.solved_by == "skeleton" and r.reuse == "lookup" and valid(domain, s, r)
+
+
+def test_without_the_dead_rests_the_lookup_runs_out(store, monkeypatch):
+    def required_only(self, bits, rest, subst):
+        reach = self._rest_reach(rest, subst)
+        return reach is not None and bool(self.problem.required & ~bits & ~reach[0])
+    monkeypatch.setattr(SkeletonLookup, "dead", required_only)
+    engine, domain, s = situation_from_file(str(DATA / "peg_and_pin_defective.kb"))
+    r, _ = recover_situation(engine, domain, s, store, heuristic="blind", order="paper")
+    assert r.reuse != "lookup"
