@@ -13,7 +13,10 @@ copy with variables of its own. A later copy's steps that name no variable
 (take this component off, put it down) are optional: the earlier faults'
 steps may have done them already, the component taken off among the
 other's contacts. The faults' order matters, so each order is a candidate
-of its own, the diagnosed fault first, at most ORDERS of them; the planner
+of its own, at most ORDERS of them: the diagnosed fault first, then the
+order the kb's co_diagnosis_first/2 gives (a fault whose recovery takes
+another's component off comes before it: its steps put that one back too),
+or where that is the same, the reverse; the planner
 tries them after the skeleton alone (kb.episodes.recovery), and only with an
 estimate that knows nothing of assemblies: the kb's leads the complete
 search to the shortest recovery, which one fault after the other is not.
@@ -80,10 +83,37 @@ def compose(instances: list[Episode]) -> Episode | None:
     return Episode(instances[0].fop, instances[0].fdg, skeleton, None, [], {})
 
 
-def orders(instances: list[Episode]) -> list[list[Episode]]:
+def first_order(engine: Engine, failure: State, faults: list[Any]) -> list[int]:
+    """The faults' positions in the order the kb's co_diagnosis_first/2
+    gives, proved in the failure state: each fault after those the kb puts
+    before it, in the order given otherwise (and where the kb's order has a
+    cycle); the order given when the kb has no co_diagnosis_first/2."""
+    left = list(range(len(faults)))
+    if ("co_diagnosis_first", 2) not in engine.preds or len(faults) < 2:
+        return left
+    before: dict[int, set[int]] = {j: set() for j in left}
+    with engine.overlay(failure):
+        for i in left:
+            for j in left:
+                if i != j and engine.once(Struct("co_diagnosis_first", (faults[i], faults[j]))):
+                    before[j].add(i)
+    out = []
+    while left:
+        free = next((j for j in left if not before[j] & set(left)), left[0])
+        out.append(free)
+        left.remove(free)
+    return out
+
+
+def orders(instances: list[Episode], first: list[int] | None = None) -> list[list[Episode]]:
     """The orders of the faults to try: as given (the diagnosed fault
-    first), then the reverse."""
-    return [instances, instances[::-1]][:ORDERS] if len(instances) > 1 else [instances]
+    first), then `first` (positions: first_order's) where it differs,
+    else the reverse."""
+    if len(instances) < 2:
+        return [instances]
+    if first is not None and first != list(range(len(instances))):
+        return [instances, [instances[i] for i in first]][:ORDERS]
+    return [instances, instances[::-1]][:ORDERS]
 
 
 def _fixed(item: Item) -> bool:

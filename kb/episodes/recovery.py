@@ -56,7 +56,7 @@ from typing import Any
 
 from recall.kb.conditions import parse, positive_keys
 from recall.kb.episodes.clustering import Cluster, skeleton_from_term
-from recall.kb.episodes.composition import co_diagnoses, compose, orders
+from recall.kb.episodes.composition import co_diagnoses, compose, first_order, orders
 from recall.kb.episodes.learning import Episode, ReadRecorder, abstraction, class_of
 from recall.kb.episodes.lookup import SkeletonLookup, lookup_budget
 from recall.kb.episodes.situations import GoalVocabulary, RecoveryGoal, Situation, goal_of
@@ -935,8 +935,9 @@ def plan_recovery(domain: Domain, failure: State | Iterable[Any], failed_op: Any
         others = co_diagnoses(domain.engine, failure_state, failed_op, diagnosis) \
             if candidates and not by_taxonomy else []
         to_try = [] if others and heuristic == "kb" else candidates
+        first = first_order(domain.engine, failure_state, [diagnosis, *others]) if others and to_try else None
         for cid, variants in _bound_candidates(domain.engine, to_try, failed_op,
-                                               None if by_taxonomy else diagnosis, others):
+                                               None if by_taxonomy else diagnosis, others, first):
             walkers = []
             for bound in variants:
                 unknown = unknown_classes(domain, bound)
@@ -1023,17 +1024,22 @@ def plan_recovery(domain: Domain, failure: State | Iterable[Any], failed_op: Any
 
 
 def _bound_candidates(engine: Engine, candidates: list[tuple[int | None, Episode]], failed_op: Any,
-                      diagnosis: Any, others: list[Any]) -> Iterable[tuple[int | None, list[Episode]]]:
+                      diagnosis: Any, others: list[Any],
+                      first: list[int] | None = None) -> Iterable[tuple[int | None, list[Episode]]]:
     """Each candidate's skeleton bound to this failure: the skeleton alone,
     then, where other faults of the diagnosis' kind hold too
     (kb.episodes.composition), the skeleton composed over all of them, in
-    each order tried."""
+    each order tried (`first`: the kb's order of the diagnosis and the
+    others, by position)."""
     for cid, candidate in candidates:
         bound = instantiate(engine, candidate, failed_op, diagnosis)
         if bound is None:
             continue
-        extra = [b for b in (instantiate(engine, candidate, failed_op, d) for d in others) if b is not None]
-        composed = [compose(faults) for faults in orders([bound, *extra])] if extra else []
+        extra = [(i, b) for i, b in enumerate((instantiate(engine, candidate, failed_op, d) for d in others), 1)
+                 if b is not None]
+        kept = [0, *(i for i, _ in extra)]
+        order = [kept.index(i) for i in first or () if i in kept] or None
+        composed = [compose(faults) for faults in orders([bound, *(b for _, b in extra)], order)] if extra else []
         yield cid, [bound, *(c for c in composed if c is not None)]
 
 

@@ -134,3 +134,55 @@ def test_a_pick_whose_only_assembly_goes_past_the_expected_state_waits(training_
     engine, domain, s = loaded(Path(__file__).parents[1] / "data" / "plate_defective_pin_first.kb")
     r, _ = recover_situation(engine, domain, s, training_store, heuristic="blind", order="paper")
     assert r.solved_by == "skeleton" and r.reuse == "lookup" and valid(domain, s, r)
+
+
+THREE = Path(__file__).parents[1] / "data" / "two_pegs_and_plate_defective.kb"
+
+
+@pytest.fixture(scope="module")
+def campaign_store(tmp_path_factory):
+    """The store a campaign learned (k3, seed 3), copied: its defective_assembly episode."""
+    import shutil
+
+    from recall.kb.episodes.store import EpisodeStore
+    path = tmp_path_factory.mktemp("campaign") / "episodes.sqlite"
+    shutil.copy(Path(__file__).parents[1] / "data" / "episodes_campaign_k3_seed3.sqlite", path)
+    with EpisodeStore(path) as store:
+        yield store
+
+
+def test_the_kb_puts_the_fault_under_the_others_first():
+    """co_diagnosis_first/2: the side plate, which both pegs stand on, before
+    them; the two pegs, neither under the other, in the order given."""
+    from recall.kb.episodes.composition import first_order
+    _, domain, s = loaded(THREE)
+    others = co_diagnoses(domain.engine, s.failure, s.failed_op, s.diagnosis)
+    faults = [s.diagnosis, *others]
+    components = [writeq(d.args[1]) for d in faults]
+    assert components[0] == "peg2" and sorted(components[1:]) == ["peg1", "sp1"]
+    order = [components[i] for i in first_order(domain.engine, s.failure, faults)]
+    assert order == ["sp1", *(c for c in components if c != "sp1")]
+
+
+def test_the_kb_order_is_tried_after_the_diagnosed_fault_first():
+    a, b, c = object(), object(), object()
+    assert orders([a, b, c], [2, 0, 1]) == [[a, b, c], [c, a, b]]
+    assert orders([a, b, c], [0, 1, 2]) == [[a, b, c], [c, b, a]]     # the same: the reverse
+    assert orders([a, b], [1, 0]) == orders([a, b]) == [[a, b], [b, a]]
+
+
+def test_three_faults_the_base_first_are_a_lookup(campaign_store):
+    """Two pegs and the side plate under them defective: neither the
+    diagnosed fault first nor the reverse leads there (the plate's steps
+    take the pegs off and put them back, after or between the pegs' own);
+    the kb's order, the plate first, is a lookup."""
+    engine, domain, s = loaded(THREE)
+    r, _ = recover_situation(engine, domain, s, campaign_store, heuristic="blind", order="paper")
+    assert r.solved_by == "skeleton" and r.reuse == "lookup" and valid(domain, s, r)
+
+
+def test_without_the_kb_order_three_faults_run_out(campaign_store, monkeypatch):
+    monkeypatch.setattr(recovery, "first_order", lambda engine, failure, faults: list(range(len(faults))))
+    engine, domain, s = loaded(THREE)
+    r, _ = recover_situation(engine, domain, s, campaign_store, heuristic="blind", order="paper")
+    assert not r.solved
