@@ -956,12 +956,18 @@ def plan_recovery(domain: Domain, failure: State | Iterable[Any], failed_op: Any
             # the skeleton alone first, its lookup and then its guided search
             # (with an informed estimate the search finds the shortest plan a
             # composed skeleton's lookup may not), then each composed one
-            for length, share, walker in walkers:
+            for i, (length, share, walker) in enumerate(walkers):
                 if lookup:
                     # the lookup may spend at most the guided search's share: where
                     # the skeleton does not fit, the two together cost at most twice it
                     found, n = SkeletonLookup(walker, lookup_budget(length), limit=share).run()
                     expanded += n
+                    if found is not None and i > 0:
+                        # a composed skeleton's: the lookups of the other orders
+                        # too (milliseconds each), the cheapest plan kept -- one
+                        # fault's recovery first may redo what the other's undid
+                        found, n = _cheapest_lookup(problem, found, walkers[i + 1:])
+                        expanded += n
                     if found is not None:
                         path, solved_by, eid, reuse = found, "skeleton", cid, "lookup"
                         break
@@ -1021,6 +1027,21 @@ def plan_recovery(domain: Domain, failure: State | Iterable[Any], failed_op: Any
                           initial_estimate=h0, search_seconds=searching, optimal=optimal, cost=cost, matched=matched,
                           heuristic=heuristic, reuse=reuse, tried=tried,
                           retrieved_by=("taxonomy" if by_taxonomy else "key") if solved_by == "skeleton" else None)
+
+
+def _cheapest_lookup(problem: RecoveryProblem, found: list[int],
+                     walkers: list[tuple[int, int, SkeletonSearch]]) -> tuple[list[int], int]:
+    """The cheapest of `found` and the plans the lookups of `walkers` find,
+    and the states those lookups visited."""
+    def cost(path: list[int]) -> int:
+        return sum(problem.task.ops[k].cost for k in path)
+    visited = 0
+    for length, share, walker in walkers:
+        other, n = SkeletonLookup(walker, lookup_budget(length), limit=share).run()
+        visited += n
+        if other is not None and cost(other) < cost(found):
+            found = other
+    return found, visited
 
 
 def _bound_candidates(engine: Engine, candidates: list[tuple[int | None, Episode]], failed_op: Any,

@@ -186,3 +186,19 @@ def test_without_the_kb_order_three_faults_run_out(campaign_store, monkeypatch):
     engine, domain, s = loaded(THREE)
     r, _ = recover_situation(engine, domain, s, campaign_store, heuristic="blind", order="paper")
     assert not r.solved
+
+
+PEG_AND_SHAFT = Path(__file__).parents[1] / "data" / "peg_and_shaft_defective.kb"
+
+
+def test_of_the_composed_orders_lookups_the_cheapest_plan_is_kept(campaign_store, monkeypatch):
+    """A peg and the shaft defective: both composed orders are lookups, and
+    the first found (the diagnosed fault first) takes the shaft off and puts
+    parts back twice; the other order's is the recovery kept."""
+    engine, domain, s = loaded(PEG_AND_SHAFT)
+    r, _ = recover_situation(engine, domain, s, campaign_store, heuristic="blind", order="paper")
+    assert r.solved_by == "skeleton" and r.reuse == "lookup" and valid(domain, s, r)
+    monkeypatch.setattr(recovery, "_cheapest_lookup", lambda problem, found, walkers: (found, 0))
+    first, _ = recover_situation(engine, domain, s, campaign_store, heuristic="blind", order="paper")
+    assert first.reuse == "lookup" and valid(domain, s, first)
+    assert len(r.steps) < len(first.steps)
