@@ -612,8 +612,10 @@ class Supervisor:
                     if watch.arrived(0.0) is not None:
                         return self._from_elsewhere(rec, op, d, failure, expected, replaced)
                     return None
-            rec.warnings.append(f"waited {self.claim_wait:g} s for another supervisor's demonstration of "
-                                f"this failure's family (RECALL_CLAIM_WAIT); asking here")
+            warning = (f"waited {self.claim_wait:g} s for another supervisor's demonstration of this failure's "
+                       f"family (RECALL_CLAIM_WAIT); asking here")
+            rec.warnings.append(warning)
+            self._emit("warning", record=rec, message=warning)
             return None
         finally:
             rec.waited_seconds = time.monotonic() - t0

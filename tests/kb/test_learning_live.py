@@ -258,10 +258,10 @@ def test_a_wait_that_runs_out_asks_here_and_says_so(tmp_path, others_episode):
     holder, told, worker = _claimed_elsewhere(location, others_episode, lambda holder: None)
     asked = Asked()
     try:
-        result, _ = _supervise(location, asked, told, claim_wait=1.0)
+        result, events = _supervise(location, asked, told, claim_wait=1.0)
     finally:
         worker.join()
         holder.close()
     (f,) = result.failures
     assert asked.times == 1 and f.recovered_by == "planner" and f.waited_seconds >= 1.0
-    assert any("RECALL_CLAIM_WAIT" in w for w in f.warnings)
+    assert any("RECALL_CLAIM_WAIT" in w for w in f.warnings) and events.count("warning") >= 1
