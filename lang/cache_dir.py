@@ -180,8 +180,10 @@ def _key_for(path: Path) -> tuple[Path, bytes] | None:
     return None if key is None else (where, key)
 
 
-def _mac(key: bytes, fmt: bytes, payload: bytes) -> bytes:
-    return hmac.new(key, fmt + payload, hashlib.sha256).digest()
+def _mac(key: bytes, fmt: bytes, payload: bytes | memoryview) -> bytes:
+    mac = hmac.new(key, fmt, hashlib.sha256)
+    mac.update(payload)
+    return mac.digest()
 
 
 def read_blob(path: Path) -> bytes | None:
@@ -204,13 +206,19 @@ def read_blob(path: Path) -> bytes | None:
 def verify(blob: bytes | None, fmt: bytes, path: Path) -> bytes | None:
     """The payload of a cache file's bytes, if it has the format `fmt` and its
     HMAC under the user's key (the directories checked); else None."""
+    payload = _verified(blob, fmt, path)
+    return None if payload is None else bytes(payload)
+
+
+def _verified(blob: bytes | None, fmt: bytes, path: Path) -> memoryview | None:
+    """verify() without copying the payload (tens of MB for a fact file's parse)."""
     if blob is None or not blob.startswith(fmt) or len(blob) < len(fmt) + _MAC:
         return None
     found = _key_for(path)
     if found is None:
         return None
     key = found[1]
-    mac, payload = blob[len(fmt):len(fmt) + _MAC], blob[len(fmt) + _MAC:]
+    mac, payload = blob[len(fmt):len(fmt) + _MAC], memoryview(blob)[len(fmt) + _MAC:]
     return payload if hmac.compare_digest(mac, _mac(key, fmt, payload)) else None
 
 
@@ -260,7 +268,8 @@ def load_marshal(path: Path, fmt: bytes) -> tuple[bool, Any]:
 
 
 def _load_verified(path: Path, fmt: bytes, loads: Callable[[bytes], Any]) -> tuple[bool, Any]:
-    there, payload = read_entry(path, fmt)
+    blob = read_blob(path)
+    there, payload = blob is not None or _planted(path), _verified(blob, fmt, path)
     if payload is None:
         return there, None
     try:

@@ -16,7 +16,7 @@ from .errors_text import describe
 from .iso_errors import PrologThrow
 from .memory import gc_paused, gc_resumed
 from .parse_cache import cached_read, consult_key, save_codes
-from .reader import Clause, FrameText, ReadContext, read_items
+from .reader import Clause, FactRun, FrameText, ReadContext, read_items
 from .terms import Atom, Struct, deref, to_list
 
 if TYPE_CHECKING:
@@ -63,7 +63,8 @@ def _consult_text(engine: Machine, text: str, source: str, library: bool, paused
     flags = dict(engine.flags)
     items = cached_read(read_items, text, source, ops, flags, _apply_op_directive())
     text_key = consult_key()
-    kept = clause_cache.load(text_key, len(items), source)
+    # A FactRun stands for its clauses: `at` counts clauses as read_items gives them.
+    kept = clause_cache.load(text_key, sum(len(i.terms) if type(i) is FactRun else 1 for i in items), source)
     fresh: list[Any] | None = [] if kept is None and text_key is not None else None
     # Parsed without error: from here on the text is loaded.
     engine.ops = ops
@@ -76,7 +77,27 @@ def _consult_text(engine: Machine, text: str, source: str, library: bool, paused
             p.source = None
     defined: list[tuple[str, int]] = []
     seen: set[tuple[str, int]] = set()
-    for index, item in enumerate(items):
+    index = at = 0
+    while index < len(items):
+        item = items[index]
+        if type(item) is FactRun:
+            if not _add_run(engine, (item.name, item.arity), item.terms, item.lines, source, library, seen,
+                            defined):
+                items[index:index + 1] = item.clauses()     # refused: clause by clause, each with its message
+                continue
+            n = len(item.terms)
+        elif type(item) is Clause and item.ground:
+            n = _fact_run(engine, items, index, source, library, seen, defined) - index
+        else:
+            n = 0
+        if n:
+            if fresh is not None:
+                fresh.extend([clause_cache.GROUND] * n)
+            index += 1 if type(item) is FactRun else n
+            at += n
+            continue
+        index += 1
+        at += 1
         if isinstance(item, FrameText):
             from .frames import frame_store
             frame_store(engine).load_text_frame(item, source)
@@ -93,20 +114,8 @@ def _consult_text(engine: Machine, text: str, source: str, library: bool, paused
         key = _clause_key(term)
         if key is None:
             raise _load_error(engine, source, item.line, f"not a valid clause head: {term!r}")
-        if key not in seen:
-            seen.add(key)
-            p = engine.preds.get(key)
-            if not library and key in engine.library_keys:
-                # A user definition replaces the library's, as in SWI-Prolog.
-                engine.library_keys.discard(key)
-                if p is not None:
-                    p.clear()
-            elif p is not None and p.source not in (None, source) and not p.dynamic and not p.multifile:
-                engine.warn(f"Warning: {source}:{item.line}:\nWarning:    Redefined {key[0]}/{key[1]} "
-                            f"(was defined in {p.source})")
-                p.clear()
-            defined.append(key)
-        compiled = kept[index] if kept is not None else None
+        _define(engine, key, source, item.line, library, seen, defined)
+        compiled = kept[at - 1] if kept is not None else None
         try:
             if type(compiled) is tuple:
                 ckey, head, body, nvars = compiled
@@ -125,6 +134,67 @@ def _consult_text(engine: Machine, text: str, source: str, library: bool, paused
     if fresh is not None:
         clause_cache.keep(text_key, fresh)
     save_codes()
+
+
+def _define(engine: Machine, key: tuple[str, int], source: str, line: int, library: bool,
+            seen: set[tuple[str, int]], defined: list[tuple[str, int]]) -> None:
+    """The first clause of `key` in this text: a definition elsewhere is replaced."""
+    if key in seen:
+        return
+    seen.add(key)
+    p = engine.preds.get(key)
+    if not library and key in engine.library_keys:
+        # A user definition replaces the library's, as in SWI-Prolog.
+        engine.library_keys.discard(key)
+        if p is not None:
+            p.clear()
+    elif p is not None and p.source not in (None, source) and not p.dynamic and not p.multifile:
+        engine.warn(f"Warning: {source}:{line}:\nWarning:    Redefined {key[0]}/{key[1]} "
+                    f"(was defined in {p.source})")
+        p.clear()
+    defined.append(key)
+
+
+def _fact_run(engine: Machine, items: list, start: int, source: str, library: bool,
+              seen: set[tuple[str, int]], defined: list[tuple[str, int]]) -> int:
+    """Add the run of ground facts of one predicate that starts at items[start]
+    (each read by the fast path, so known ground: it compiles to itself) in
+    one pass, as the clause-by-clause loop would add them; return where the
+    run ends -- `start` when it is not one (a directive, a predicate that
+    cannot take clauses: the loop gives those their messages)."""
+    first = items[start].term
+    if type(first) is not Struct or first.name in (":-", "?-"):
+        return start
+    name, arity = first.name, len(first.args)
+    end, n = start, len(items)
+    while end < n:
+        item = items[end]
+        if type(item) is not Clause or not item.ground:
+            break
+        term = item.term
+        if type(term) is not Struct or term.name != name or len(term.args) != arity:
+            break
+        end += 1
+    run = items[start:end]
+    if not _add_run(engine, (name, arity), [c.term for c in run], [c.line for c in run], source, library,
+                    seen, defined):
+        return start
+    return end
+
+
+def _add_run(engine: Machine, key: tuple[str, int], terms: list[Any], lines: list[int], source: str,
+             library: bool, seen: set[tuple[str, int]], defined: list[tuple[str, int]]) -> bool:
+    """Add ground facts of `key` (not a directive) as the loop would; False,
+    and nothing added, when `key` cannot take clauses (a builtin)."""
+    try:
+        engine.pred(key)
+    except PrologThrow:
+        return False
+    _define(engine, key, source, lines[0], library, seen, defined)
+    engine.add_facts(key, [Compiled(term, (), 0, source, line) for term, line in zip(terms, lines)])
+    if library:
+        engine.library_keys.add(key)
+    return True
 
 
 def _clause_key(term: Any) -> tuple[str, int] | None:

@@ -15,8 +15,8 @@ from __future__ import annotations
 
 from typing import Any
 
-from .compile import Clause, clause_first_key, head_args, index_key
-from .terms import deref
+from .compile import Clause, CStruct, clause_first_key, head_args, index_key
+from .terms import Struct, deref
 
 CHANGES = [0]      # clauses added or removed, ever: what invalidates tables (lang.tabling)
 
@@ -110,6 +110,33 @@ class Pred:
         else:
             bucket = self.index.get(key)
             self.index[key] = [clause] + (bucket if bucket is not None else self.var_clauses)
+
+    def extend(self, clauses: list[Clause]) -> None:
+        """add(clause) for each of `clauses`, in order, in one pass."""
+        if not clauses:
+            return
+        self.defined = True
+        CHANGES[0] += 1
+        for j, ix in self.arg_indexes.items():
+            if type(ix) is not int:
+                for clause in clauses:
+                    args = head_args(clause)
+                    _file(ix, clause, index_key(args[j]) if j < len(args) else None)
+        self.clauses.extend(clauses)
+        index = (self.index, self.var_clauses)
+        if not self.arity:
+            self.var_clauses.extend(clauses)
+            return
+        keyed = self.index
+        get = keyed.get
+        for clause in clauses:
+            head = clause.head
+            key = index_key(head.args[0]) if type(head) in (Struct, CStruct) else None
+            bucket = get(key) if key is not None else None
+            if bucket is None:
+                _file(index, clause, key)
+            else:
+                bucket.append(clause)
 
     def remove(self, clause: Clause) -> None:
         clause.erased = True

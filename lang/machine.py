@@ -231,6 +231,19 @@ class Machine:
             p.source = source
         p.add(clause, at_end)
 
+    def add_facts(self, key: tuple[str, int], facts: list[Clause]) -> None:
+        """Add ground facts, compiled already, at the end of `key`'s clauses,
+        as add_compiled(generate=True) one by one would: a fact file's runs."""
+        p = self.pred(key)
+        first = 0
+        while first < len(facts) and len(p.clauses) < CODEGEN_FACTS:
+            self.add_compiled(key, facts[first], True, generate=True)
+            first += 1
+        if first < len(facts):
+            if p.source is None:
+                p.source = facts[first].source
+            p.extend(facts[first:] if first else facts)
+
     # -- unification ----------------------------------------------------------
     def bind(self, v: Var, value: Any) -> None:
         v.ref = value

@@ -206,7 +206,17 @@ def gc_paused() -> Iterator[bool]:
     containers, over everything made so far as the heap grows -- a third of
     the time of reading, loading or unpickling a big fact file, and 7/8 of
     unpickling one. Reference counting still frees what is dropped. Yields
-    whether it paused the collector (not if it was off already)."""
+    whether it paused the collector (not if it was off already).
+
+    When the pause made more than FREEZE_AFTER objects (a big fact file),
+    everything alive is frozen (gc.freeze) before the collector runs again:
+    otherwise its next collections walk all of them again, young, then
+    middle-aged, then old (0.33 s of a 0.86 s warm consult of 10^5 facts,
+    bench/consult.py), to find no cycle -- terms are trees. The price: a
+    cycle among the objects alive now that becomes garbage later (a
+    retracted clause's generated code) is freed only by reference counting,
+    which a cycle defeats; that is a few small objects per predicate, where
+    a big file's facts are hundreds of thousands."""
     if not gc.isenabled():
         yield False
         return
@@ -214,7 +224,12 @@ def gc_paused() -> Iterator[bool]:
     try:
         yield True
     finally:
+        if gc.get_count()[0] > FREEZE_AFTER:
+            gc.freeze()
         gc.enable()
+
+
+FREEZE_AFTER = 200_000    # objects made during a gc_paused(), past which they are frozen
 
 
 @contextmanager

@@ -9,6 +9,9 @@ directives -- is kept on disk keyed by a SHA-256 of those inputs.
   * Where: $XDG_CACHE_HOME/recall/parsed (default ~/.cache/recall/parsed);
     RECALL_CACHE_DIR names another directory; RECALL_NO_CACHE=1 turns the
     cache off.
+  * Versions: the key also covers the modules whose classes an entry holds
+    (reader.py, record.py, terms.py), so another version of them
+    reads and writes other entries.
   * Concurrent runs: an entry is written to a temporary file in the same
     directory and renamed into place (atomic), so a reader sees a whole
     entry or none.
@@ -27,6 +30,7 @@ directives -- is kept on disk keyed by a SHA-256 of those inputs.
 """
 from __future__ import annotations
 
+import functools
 import hashlib
 import pickle
 import sys
@@ -37,6 +41,8 @@ from . import cache_dir as cache_dir_module
 from .cache_dir import load_marshal, load_pickle
 from .memory import gc_paused
 from .operators import OpTable
+from .reader import Clause, FactRun
+from .terms import Struct
 
 FORMAT = b"recall-parse-cache-2\n"     # -2: HMAC-authenticated (lang.cache_dir)
 MAX_TEXT = 16_000_000
@@ -47,8 +53,19 @@ def cache_dir() -> Path | None:
     return cache_dir_module.cache_dir()
 
 
-def _key(text: str, ops: OpTable, flags: dict[str, Any]) -> str:
+@functools.lru_cache(maxsize=1)
+def _classes_digest() -> bytes:
+    """A digest of the modules whose classes an entry pickles: two versions
+    of recall that share a cache directory keep their entries apart instead
+    of overwriting each other's with one the other cannot read."""
     h = hashlib.sha256(FORMAT)
+    for name in ("reader.py", "record.py", "terms.py"):
+        h.update(Path(__file__).with_name(name).read_bytes())
+    return h.digest()
+
+
+def _key(text: str, ops: OpTable, flags: dict[str, Any]) -> str:
+    h = hashlib.sha256(_classes_digest())
     h.update(text.encode("utf-8", "surrogatepass"))
     h.update(repr((sorted(ops.prefix.items()), sorted(ops.infix.items()), sorted(ops.postfix.items()),
                    sorted((k, repr(v)) for k, v in flags.items()))).encode())
@@ -60,7 +77,8 @@ def cached_read(read: Any, text: str, source: str, ops: OpTable, flags: dict[str
     """`read(text, source, ops, flags, on_clause=...)` through the cache: on a
     hit the items are loaded and `ops` and `flags` are updated as the parse
     would have updated them. `consulting`: the text's clauses are loaded
-    next (their code is kept with the text)."""
+    next (their code is kept with the text), and a hit may hold FactRuns
+    where read_items gives their clauses one by one."""
     where = cache_dir() if len(text) <= MAX_TEXT else None
     if where is None:
         if consulting:
@@ -78,12 +96,57 @@ def cached_read(read: Any, text: str, source: str, ops: OpTable, flags: dict[str
             ops.prefix, ops.infix, ops.postfix = prefix, infix, postfix
             flags.clear()
             flags.update(new_flags)
-            return items
+            return items if consulting else _expanded(items)
         print(f"recall: the parse cache entry for {source} ({path}) is corrupt or stale; parsing again",
               file=sys.stderr)
     items = read(text, source, ops, flags, on_clause=on_clause)
-    _store(where, path, (items, ops.prefix, ops.infix, ops.postfix, dict(flags)))
+    _store(where, path, (_runs(items), ops.prefix, ops.infix, ops.postfix, dict(flags)))
     return items
+
+
+MIN_RUN = 8        # ground facts of one predicate in a row, kept as one FactRun
+
+
+def _runs(items: list) -> list:
+    """`items` with each run of MIN_RUN or more ground facts of one predicate
+    (read by the fast path) as one FactRun: a tenth less to unpickle, and
+    the consult adds the run without looking at its clauses one by one."""
+    out: list = []
+    i, n = 0, len(items)
+    while i < n:
+        key = _fact_key(items[i])
+        j = i + 1
+        if key is not None:
+            while j < n and _fact_key(items[j]) == key:
+                j += 1
+        if j - i >= MIN_RUN:
+            out.append(FactRun(key[0], key[1], [c.term for c in items[i:j]], [c.line for c in items[i:j]]))
+        else:
+            out.extend(items[i:j])
+        i = j
+    return out
+
+
+def _fact_key(item: Any) -> tuple[str, int] | None:
+    if type(item) is not Clause or not item.ground:
+        return None
+    term = item.term
+    if type(term) is not Struct or term.name in (":-", "?-"):
+        return None
+    return (term.name, len(term.args))
+
+
+def _expanded(items: list) -> list:
+    """The items as read_items gives them: each FactRun as its clauses."""
+    if not any(type(item) is FactRun for item in items):
+        return items
+    out: list = []
+    for item in items:
+        if type(item) is FactRun:
+            out.extend(item.clauses())
+        else:
+            out.append(item)
+    return out
 
 
 def read_entry(path: Path, fmt: bytes) -> bytes | None:

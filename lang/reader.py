@@ -15,6 +15,7 @@ from typing import TYPE_CHECKING, Any
 
 from .errors import PrologSyntaxError
 from .fact_reader import next_end, read_fact, skip_layout
+from .fact_shapes import Shapes
 from .memory import gc_paused, poll_memory
 from .operators import STANDARD, OpTable
 from .record import Record
@@ -31,11 +32,59 @@ if TYPE_CHECKING:
 
 class Clause(Record):
     FIELDS = ("term", "varnames", "line")
+    # Slots: a fact file's clauses are 10^5-10^6 of these (made, then freed).
+    # `ground`: True for a clause the fast path read -- a ground fact, which
+    # the consult adds without walking it again (lang.consult). Not a field:
+    # the same clause read by Lark is equal to it.
+    __slots__ = ("term", "varnames", "line", "ground")
 
     def __init__(self, term: Any, varnames: dict[str, Var], line: int) -> None:
         self.term = term
         self.varnames = varnames
         self.line = line
+        self.ground = False
+
+    def __reduce__(self) -> tuple:
+        # A call per clause for the unpickler, not a state dict (the parse cache).
+        if self.ground:
+            return (ground_fact, (self.term, self.line))
+        return (Clause, (self.term, self.varnames, self.line))
+
+
+def ground_fact(term: Any, line: int) -> Clause:
+    """A clause the fast path read (Clause.ground). Made without __init__:
+    one call per fact read or unpickled, not two."""
+    clause = _new_clause(Clause)
+    clause.term = term
+    clause.varnames = {}
+    clause.line = line
+    clause.ground = True
+    return clause
+
+
+_new_clause = object.__new__
+
+
+class FactRun(Record):
+    """Consecutive ground facts of one predicate, as the parse cache keeps
+    them for a consult (lang.parse_cache): one record for the run, not one
+    clause each, and the consult adds it in one pass. read_items never
+    returns one."""
+
+    FIELDS = ("name", "arity", "terms", "lines")
+    __slots__ = FIELDS
+
+    def __init__(self, name: str, arity: int, terms: list[Any], lines: list[int]) -> None:
+        self.name = name
+        self.arity = arity
+        self.terms = terms
+        self.lines = lines
+
+    def __reduce__(self) -> tuple:
+        return (FactRun, (self.name, self.arity, self.terms, self.lines))
+
+    def clauses(self) -> list[Clause]:
+        return [ground_fact(term, line) for term, line in zip(self.terms, self.lines)]
 
 
 class FrameText(Record):
@@ -621,13 +670,19 @@ def _read_all(ctx: ReadContext, on_clause: Any) -> list[Clause | FrameText]:
     pos = skip_layout(text, 0)
     line, counted = 1 + text.count("\n", 0, pos), pos        # the line of `counted`
     fact_flags = ctx.flags
+    shapes = Shapes()
     while pos < n:
-        got = read_fact(text, pos, fact_flags.get("double_quotes", "string"))
+        double_quotes = fact_flags.get("double_quotes", "string")
+        got = shapes.read(text, pos, double_quotes)
+        if got is None:
+            got = read_fact(text, pos, double_quotes)
+            if got is not None:
+                shapes.learn(got[0])
         if got is not None:
             line += text.count("\n", counted, pos)
             counted = pos
             term, end = got
-            clause = Clause(term, {}, line)
+            clause = ground_fact(term, line)
             poll_memory()
             if on_clause is not None:
                 on_clause(clause, ctx)

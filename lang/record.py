@@ -10,6 +10,7 @@ from __future__ import annotations
 
 
 class Record:
+    __slots__ = ()          # a subclass without __slots__ of its own has a __dict__
     __hash__ = None         # type: ignore[assignment]   # mutable, compared by value
     FIELDS: tuple[str, ...] = ()
 

@@ -68,6 +68,13 @@ class Struct:
         self.name = name
         self.args = args
 
+    def __reduce__(self) -> tuple:
+        # A call to Struct from the unpickler instead of object.__new__ and a
+        # slot-state dict per term: a warm consult of 10^5 facts unpickles
+        # 3 * 10^5 of them (0.39 s -> 0.23 s). A Goal pickles as the
+        # ordinary compound it is outside a continuation.
+        return (Struct, (self.name, self.args))
+
     @property
     def arity(self) -> int:
         return len(self.args)

@@ -58,9 +58,10 @@ def test_a_warm_consult_takes_the_kept_clauses_and_answers_the_same(where, monke
     monkeypatch.setattr(machine, "compile_clause", lambda *a: calls.append(a) or real(*a))
     warm, warm_warned = consult()
     assert answers(warm) == answers(cold) == (["b", "c", "d"], [3])
-    # Only the ground facts and the clause that does not compile are compiled again.
+    # Only the clause that does not compile is compiled again: the ground
+    # facts the fast path read are their own compiled heads (lang.consult._fact_run).
     compiled_again = sorted(writeq(a[0]) for a in calls if a[1] == "t.pl")
-    assert compiled_again == ["bad:-1", "edge(a,b)", "edge(b,c)", "edge(c,d)"]
+    assert compiled_again == ["bad:-1"]
     assert len(cold_warned) == len(warm_warned) == 1 and "callable" in warm_warned[0]
     assert warm.preds[("path", 2)].clauses[0].line == 3 and warm.preds[("path", 2)].source == "t.pl"
 
