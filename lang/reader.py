@@ -14,8 +14,6 @@ from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
 from .errors import PrologSyntaxError
-from .fact_reader import next_end, read_fact, skip_layout
-from .fact_shapes import Shapes
 from .memory import gc_paused, poll_memory
 from .operators import STANDARD, OpTable
 from .record import Record
@@ -664,6 +662,10 @@ def _read_all(ctx: ReadContext, on_clause: Any) -> list[Clause | FrameText]:
     parser is made (importing Lark and loading its tables: 0.1 s of a start)
     only when a run needs it, so a text of facts alone -- a ground query such
     as `true` -- never waits for it."""
+    # Imported here: their regexes are compiled on import, and a warm start
+    # (everything from the caches) reads no text at all.
+    from .fact_reader import read_fact, skip_layout
+    from .fact_shapes import Shapes
     text = ctx.text
     n = len(text)
     items: list[Clause | FrameText] = []
@@ -701,6 +703,7 @@ def _read_all(ctx: ReadContext, on_clause: Any) -> list[Clause | FrameText]:
 def _slow_run_end(text: str, pos: int) -> int:
     """Where the run of clauses the fast path declines, from `pos`, may end:
     after a '.' that the fast path can read a fact after, or the end of text."""
+    from .fact_reader import next_end, read_fact, skip_layout
     end = next_end(text, pos)
     while end is not None:
         after = skip_layout(text, end + 1)

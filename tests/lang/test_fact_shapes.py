@@ -10,7 +10,7 @@ from collections.abc import Iterator
 from hypothesis import given
 from hypothesis import strategies as st
 
-from recall.lang import reader
+from recall.lang import fact_shapes
 from recall.lang.fact_reader import read_fact
 from recall.lang.fact_shapes import Shape, Shapes, template
 from recall.lang.operators import STANDARD
@@ -92,7 +92,7 @@ def test_a_run_is_read_by_its_shape(monkeypatch):
     monkeypatch.setattr(Shape, "read", counting)
     with_shapes = read_items(text, "t.pl", STANDARD.copy(), {})
     assert sum(read) >= 47                      # all but the first two (and the try that fails)
-    monkeypatch.setattr(reader, "Shapes", _NoShapes)
+    monkeypatch.setattr(fact_shapes, "Shapes", _NoShapes)
     without = read_items(text, "t.pl", STANDARD.copy(), {})
     assert [item_shape(i) for i in with_shapes] == [item_shape(i) for i in without]
 
