@@ -3,10 +3,10 @@
 The facts of a fact file come in runs of one structure --
 `edge(A, B, W, [L], 'T').` a hundred thousand times with other leaves.
 lang/fact_reader.py reads each with a dozen regex matches and a loop over
-tokens (~15 us); once a structure has been read twice, a *shape* -- the
-functors and brackets of that structure as literal text, a capture group at
-each leaf -- reads the next fact of it with one match, and the term is put
-together from the groups (~4 us).
+tokens (~15 us); once it has read two facts of one structure in a row, a
+*shape* -- the functors and brackets of that structure as literal text, a
+capture group at each leaf -- reads the next facts of it with one match
+each, the term put together from the groups (~4 us).
 
 It reads a text exactly as the fact reader does, and declines (None) where
 it might not, so lang/reader.py tries it first and falls back to the fact
@@ -16,18 +16,18 @@ reader:
     functor token); list brackets are `[` and `]`;
   * a leaf is one token the fact reader reads as one atomic argument: a
     name, a float `1.5` or `-1.5e3` or an integer `-12` in plain decimal, a
-    quoted atom or a string (escapes unescaped as the reader's tokens do),
-    `[]` or `{}`; inside an atomic group, so it is the token the reader's
-    patterns (the same ones, in the same order) find there, never a
-    shorter one;
+    quoted atom or a string without backslashes (a doubled quote is one),
+    `[]` or `{}`: the whole token the reader reads there, never a shorter
+    one, since layout and a delimiter must follow;
   * after a leaf or a closing bracket, layout and then the `,`, `)` or `]`
     the structure wants: what the reader requires after an argument;
   * a list of plain leaves (no escapes) of any length is one span, read as
     the reader reads a run of simple arguments (fact_reader._ARG), without
     a trailing comma;
-  * anything else -- a float with Inf or NaN, 0x12, 1_000, an exponent
-    without a point, a name before '(' -- does not match: the fact reader
-    reads it, or declines it as before.
+  * a token that is none of these -- a float with Inf or NaN, 0x12, 1_000,
+    an exponent without a point, a quoted atom with a backslash, a name
+    before '(' -- fails the match or the check: the fact reader reads the
+    fact, or declines it as before.
 
 tests/lang/test_fact_reader.py checks shapes against the fact reader and
 Lark over generated facts.
@@ -38,19 +38,29 @@ import re
 from typing import Any
 
 from . import fact_reader
-from .fact_reader import _ARG, _ATOMS, _BIG, _EMPTY_CURLY, _XINT, END, LAYOUT, NAME, QATOM_BODY, STRING_BODY, _number
+from .fact_reader import _ARG, _ATOMS, _BIG, _EMPTY_CURLY, _XINT, END, LAYOUT, NAME, _number
 from .terms import DOT, NIL, Atom, Struct
-from .token_text import string_term, unescape
+from .token_text import string_term
 
-_LEAF = (r"(?>[a-z][A-Za-z0-9_]*|-?\d+\.\d+(?:[eE][+\-]?\d+)?|-?\d+"
-         rf"|'(?:{QATOM_BODY})'|\"(?:{STRING_BODY})\"|\[[ \t]*\]|\{{[ \t]*\}})")
+# A leaf's token, wide enough to hold each leaf the reader takes there and
+# cheap to compile (a shape has one per leaf: Python compiles a regex at
+# ~4 us a character); what it matches is checked token by token (_leaf).
+# Quoted text is taken without backslashes (escapes: the fact reader), so
+# its extent is the reader's; a name or a number is followed by layout and
+# a delimiter, so it is the whole token the reader reads there.
+_LEAF = (r"(?>[a-z][A-Za-z0-9_]*|-?\d[\w.+\-]*|'(?:[^'\\\n]|'')*'|\"(?:[^\"\\\n]|\"\")*\""
+         r"|\[[ \t]*\]|\{[ \t]*\})")
+_NUMBER = re.compile(r"-?\d+\.\d+(?:[eE][+\-]?\d+)?|-?\d+")      # the reader's plain decimal numbers
 # The items of a list of simple arguments, as the reader's run of them
 # (fact_reader._RUN, _ARG, their groups made non-capturing), without the
 # trailing comma the reader would then decline.
 _SIMPLE = re.sub(r"\((?!\?)", "(?:", fact_reader._SIMPLE)
-_SPAN = rf"((?:{LAYOUT}(?:{_SIMPLE}){LAYOUT},)*{LAYOUT}(?:{_SIMPLE}){LAYOUT})"
+_SPAN = rf"((?:{LAYOUT}(?:{_SIMPLE}){LAYOUT}(?:,(?!{LAYOUT}\])|(?=\])))+)"
 _NAME = re.compile(NAME)
-MAX_SHAPES = 256          # shapes kept per read; past it a new structure is read by the fact reader
+MAX_SHAPES = 64           # shapes compiled per read; past it a new structure is read by the fact reader
+PROBATION = 128           # facts the fact reader reads before shapes that do not pay are turned off
+FREE_SHAPES = 4           # shapes compiled whatever the hits so far
+PAYBACK = 600             # hits per shape compiled past those
 MAX_LEAVES = 90           # regex groups are limited (100 in older Pythons); bigger facts go the usual way
 
 LEAF, SPAN = 0, 1         # template nodes: (LEAF,), (SPAN,), (name, children) or (None, children): a list
@@ -158,25 +168,15 @@ def _leaf(token: str, double_quotes: str) -> Any:
     if "a" <= c <= "z":
         return _ATOMS.get(token) or Atom(token)
     if c == "'":
-        body = token[1:-1]
-        if "\\" in body or "''" in body:
-            try:
-                body = unescape(body, "'")
-            except ValueError:
-                raise _Decline() from None
-        return Atom(body)
+        return Atom(token[1:-1].replace("''", "'"))
     if c == '"':
-        body = token[1:-1]
-        if "\\" in body or '""' in body:
-            try:
-                body = unescape(body, '"')
-            except ValueError:
-                raise _Decline() from None
-        return string_term(body, double_quotes)
+        return string_term(token[1:-1].replace('""', '"'), double_quotes)
     if c == "[":
         return NIL
     if c == "{":
         return _EMPTY_CURLY
+    if not _NUMBER.fullmatch(token):
+        raise _Decline()                # 0x1F, 1.0Inf, 1e5, 1_000: the fact reader's
     if "." in token:
         return float(token)
     return int(token) if len(token) < _BIG else _number(token, _XINT)
@@ -206,32 +206,53 @@ def _span(body: str, double_quotes: str) -> Any:
 
 
 class Shapes:
-    """The shapes of one read: the last one used is tried first; a structure
-    gets its shape the second time the fact reader reads it."""
+    """The shapes of one read. The last one used is tried first; a structure
+    gets its shape when the fact reader reads two facts of it in a row (a
+    run is coming, and the regex is worth compiling). Where shapes do not
+    pay -- the structures vary from fact to fact, so most facts go to the
+    fact reader anyway, after a failed match and a template -- they are
+    turned off for the rest of the read: the text costs what it did
+    without them (bench/consult.py --varied)."""
 
-    __slots__ = ("last", "kept", "seen")
+    __slots__ = ("last", "kept", "previous", "hits", "misses", "off")
 
     def __init__(self) -> None:
         self.last: Shape | None = None
         self.kept: dict[tuple, Shape] = {}
-        self.seen: set[tuple] = set()
+        self.previous: tuple | None = None    # the template of the fact the fact reader read last
+        self.hits = 0
+        self.misses = 0                       # facts the fact reader read while shapes were on
+        self.off = False
 
     def read(self, text: str, pos: int, double_quotes: str) -> tuple[Any, int] | None:
         last = self.last
-        return last.read(text, pos, double_quotes) if last is not None else None
+        if last is None:
+            return None
+        got = last.read(text, pos, double_quotes)
+        if got is not None:
+            self.hits += 1
+        return got
 
     def learn(self, term: Any) -> None:
-        """The fact reader read `term`: the next fact may well have its structure."""
+        """The fact reader read `term` (the last shape, if any, did not)."""
+        if self.off:
+            return
+        self.misses += 1
+        if self.misses >= PROBATION and self.misses > self.hits:
+            self.off = True
+            self.last = None
+            return
         node = template(term)
-        if node is None:
+        if node is None or node != self.previous:
+            self.previous = node
             return
         shape = self.kept.get(node)
         if shape is None:
-            if node not in self.seen:
-                if len(self.seen) < 4 * MAX_SHAPES:
-                    self.seen.add(node)
-                return
-            if len(self.kept) >= MAX_SHAPES:
+            # Compiling a shape's regex takes ~5 ms (Python's re), the time of
+            # ~600 facts' gain: past the first few, a new one must be paid for
+            # by the hits so far.
+            n = len(self.kept)
+            if n >= MAX_SHAPES or n >= FREE_SHAPES and self.hits < PAYBACK * (n - FREE_SHAPES + 1):
                 return
             shape = self.kept[node] = Shape(node)
         self.last = shape

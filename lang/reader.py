@@ -675,7 +675,7 @@ def _read_all(ctx: ReadContext, on_clause: Any) -> list[Clause | FrameText]:
     shapes = Shapes()
     while pos < n:
         double_quotes = fact_flags.get("double_quotes", "string")
-        got = shapes.read(text, pos, double_quotes)
+        got = shapes.read(text, pos, double_quotes) if shapes.last is not None else None
         if got is None:
             got = read_fact(text, pos, double_quotes)
             if got is not None:
