@@ -16,16 +16,18 @@ reader:
     functor token); list brackets are `[` and `]`;
   * a leaf is one token the fact reader reads as one atomic argument: a
     name, a float `1.5` or `-1.5e3` or an integer `-12` in plain decimal, a
-    quoted atom or a string without backslashes (a doubled quote is one),
-    `[]` or `{}`: the whole token the reader reads there, never a shorter
-    one, since layout and a delimiter must follow;
+    quoted atom or a string (without backslashes, a doubled quote being one
+    quote, unless the structure's text had a backslash: then as the
+    reader's tokens take quoted text), `[]` or `{}`: the whole token the
+    reader reads there, never a shorter one, since layout and a delimiter
+    must follow;
   * after a leaf or a closing bracket, layout and then the `,`, `)` or `]`
     the structure wants: what the reader requires after an argument;
   * a list of plain leaves (no escapes) of any length is one span, read as
     the reader reads a run of simple arguments (fact_reader._ARG), without
     a trailing comma;
   * a token that is none of these -- a float with Inf or NaN, 0x12, 1_000,
-    an exponent without a point, a quoted atom with a backslash, a name
+    an exponent without a point, an escape the reader rejects, a name
     before '(' -- fails the match or the check: the fact reader reads the
     fact, or declines it as before.
 
@@ -38,9 +40,9 @@ import re
 from typing import Any
 
 from . import fact_reader
-from .fact_reader import _ARG, _ATOMS, _BIG, _EMPTY_CURLY, _XINT, END, LAYOUT, NAME, _number
+from .fact_reader import _ARG, _ATOMS, _BIG, _EMPTY_CURLY, _XINT, END, LAYOUT, NAME, QATOM_BODY, STRING_BODY, _number
 from .terms import DOT, NIL, Atom, Struct
-from .token_text import string_term
+from .token_text import string_term, unescape
 
 # A leaf's token, wide enough to hold each leaf the reader takes there and
 # cheap to compile (a shape has one per leaf: Python compiles a regex at
@@ -50,6 +52,12 @@ from .token_text import string_term
 # a delimiter, so it is the whole token the reader reads there.
 _LEAF = (r"(?>[a-z][A-Za-z0-9_]*|-?\d[\w.+\-]*|'(?:[^'\\\n]|'')*'|\"(?:[^\"\\\n]|\"\")*\""
          r"|\[[ \t]*\]|\{[ \t]*\})")
+# The same where the facts have escapes: quoted text as the reader's tokens
+# take it (QATOM_BODY, STRING_BODY; their first match, inside the atomic
+# group), unescaped as they are. Only for a structure whose text had a
+# backslash: these take several times as long to compile.
+_LEAF_ESCAPES = (rf"(?>[a-z][A-Za-z0-9_]*|-?\d[\w.+\-]*|'(?:{QATOM_BODY})'|\"(?:{STRING_BODY})\""
+                 r"|\[[ \t]*\]|\{[ \t]*\})")
 _NUMBER = re.compile(r"-?\d+\.\d+(?:[eE][+\-]?\d+)?|-?\d+")      # the reader's plain decimal numbers
 # The items of a list of simple arguments, as the reader's run of them
 # (fact_reader._RUN, _ARG, their groups made non-capturing), without the
@@ -64,6 +72,7 @@ PAYBACK = 600             # hits per shape compiled past those
 MAX_LEAVES = 90           # regex groups are limited (100 in older Pythons); bigger facts go the usual way
 
 LEAF, SPAN = 0, 1         # template nodes: (LEAF,), (SPAN,), (name, children) or (None, children): a list
+ESCAPES = 2               # (ESCAPES, node): a structure whose text had a backslash
 
 
 def template(term: Any) -> tuple | None:
@@ -100,13 +109,13 @@ def template(term: Any) -> tuple | None:
     return shape
 
 
-def _pattern(node: tuple) -> str:
+def _pattern(node: tuple, leaf: str) -> str:
     kind = node[0]
     if kind == LEAF:
-        return rf"{LAYOUT}({_LEAF}){LAYOUT}"
+        return rf"{LAYOUT}({leaf}){LAYOUT}"
     if kind == SPAN:
         return rf"{LAYOUT}\[{_SPAN}\]{LAYOUT}"
-    inner = ",".join(_pattern(child) for child in node[1])
+    inner = ",".join(_pattern(child, leaf) for child in node[1])
     if kind is None:
         return rf"{LAYOUT}\[{inner}\]{LAYOUT}"
     return rf"{LAYOUT}{re.escape(kind)}\({inner}\){LAYOUT}"
@@ -117,9 +126,9 @@ class Shape:
 
     __slots__ = ("match", "decoders", "build")
 
-    def __init__(self, node: tuple) -> None:
+    def __init__(self, node: tuple, escapes: bool = False) -> None:
         # The clause starts at pos (layout is skipped before it): no leading layout.
-        self.match = re.compile(_pattern(node)[len(LAYOUT):] + END).match
+        self.match = re.compile(_pattern(node, _LEAF_ESCAPES if escapes else _LEAF)[len(LAYOUT):] + END).match
         self.decoders: list[Any] = []
         self.build = _builder(node, self.decoders)
 
@@ -167,10 +176,16 @@ def _leaf(token: str, double_quotes: str) -> Any:
     c = token[0]
     if "a" <= c <= "z":
         return _ATOMS.get(token) or Atom(token)
-    if c == "'":
-        return Atom(token[1:-1].replace("''", "'"))
-    if c == '"':
-        return string_term(token[1:-1].replace('""', '"'), double_quotes)
+    if c == "'" or c == '"':
+        body = token[1:-1]
+        if "\\" in body:
+            try:
+                body = unescape(body, c)
+            except ValueError:
+                raise _Decline() from None      # an escape the reader rejects: it declines the fact
+        else:
+            body = body.replace(c + c, c)
+        return Atom(body) if c == "'" else string_term(body, double_quotes)
     if c == "[":
         return NIL
     if c == "{":
@@ -233,8 +248,9 @@ class Shapes:
             self.hits += 1
         return got
 
-    def learn(self, term: Any) -> None:
-        """The fact reader read `term` (the last shape, if any, did not)."""
+    def learn(self, term: Any, text: str, start: int, end: int) -> None:
+        """The fact reader read `term` from text[start:end] (the last shape,
+        if any, did not)."""
         if self.off:
             return
         self.misses += 1
@@ -243,6 +259,8 @@ class Shapes:
             self.last = None
             return
         node = template(term)
+        if node is not None and text.find("\\", start, end) >= 0:
+            node = (ESCAPES, node)
         if node is None or node != self.previous:
             self.previous = node
             return
@@ -254,5 +272,5 @@ class Shapes:
             n = len(self.kept)
             if n >= MAX_SHAPES or n >= FREE_SHAPES and self.hits < PAYBACK * (n - FREE_SHAPES + 1):
                 return
-            shape = self.kept[node] = Shape(node)
+            shape = self.kept[node] = Shape(node[1], True) if node[0] == ESCAPES else Shape(node)
         self.last = shape

@@ -679,7 +679,7 @@ def _read_all(ctx: ReadContext, on_clause: Any) -> list[Clause | FrameText]:
         if got is None:
             got = read_fact(text, pos, double_quotes)
             if got is not None:
-                shapes.learn(got[0])
+                shapes.learn(got[0], text, pos, got[1])
         if got is not None:
             line += text.count("\n", counted, pos)
             counted = pos

@@ -7,6 +7,7 @@ from __future__ import annotations
 import itertools
 from collections.abc import Iterator
 
+import pytest
 from hypothesis import given
 from hypothesis import strategies as st
 
@@ -67,9 +68,10 @@ def test_a_shape_reads_what_the_fact_reader_reads_and_nothing_else(facts):
     if node is None:
         return
     for text in facts[1:]:
-        got = Shape(node).read(text, 0, "string")
-        if got is not None:
-            assert (shape(got[0], {}), got[1]) == fast_only(text), text
+        for escapes in (False, True):
+            got = Shape(node, escapes).read(text, 0, "string")
+            if got is not None:
+                assert (shape(got[0], {}), got[1]) == fast_only(text), (text, escapes)
 
 
 @FUZZ
@@ -80,8 +82,9 @@ def test_a_run_of_one_structure_reads_as_lark_reads_it(facts, gaps):
     assert fast == lark
 
 
-def test_a_run_is_read_by_its_shape(monkeypatch):
-    text = "".join(f"edge(n{i}, 'n {i}', {i}.5, [w{i}, x], \"s\", f([], -{i})).\n" for i in range(50))
+@pytest.mark.parametrize("quoted", ["'n {i}'", "'it''s {i}'", "'l\\n{i}'", "'\\x41\\{i}'"])
+def test_a_run_is_read_by_its_shape(monkeypatch, quoted):
+    text = "".join(f"edge(n{i}, {quoted.format(i=i)}, {i}.5, [w{i}, x], \"s\", f([], -{i})).\n" for i in range(50))
     read = []
     original = Shape.read
 
@@ -108,6 +111,7 @@ def test_what_a_shape_declines():
                  "f(a, [b, c], 1e5).", "f(a (b), [c], 1).", "f(a, [b, 'c''d'], 1).", "f('\\q', [b], 1).",
                  "f(a, [b], 1_000).", "f(A, [b], 1).", "f(a, [b], 1) :- true.", "f(a, [b], 1)"]:
         assert Shape(node).read(text, 0, "string") is None, text
+        assert Shape(node, True).read(text, 0, "string") is None or "''" in text, text
 
 
 def test_no_shape_for_what_it_cannot_spell():
