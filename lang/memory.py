@@ -213,10 +213,10 @@ def gc_paused() -> Iterator[bool]:
     otherwise its next collections walk all of them again, young, then
     middle-aged, then old (0.33 s of a 0.86 s warm consult of 10^5 facts,
     bench/consult.py), to find no cycle -- terms are trees. The price: a
-    cycle among the objects alive now that becomes garbage later (a
-    retracted clause's generated code) is freed only by reference counting,
-    which a cycle defeats; that is a few small objects per predicate, where
-    a big file's facts are hundreds of thousands."""
+    cycle among the objects alive now that becomes garbage later (the
+    generated code of a clause retracted or reconsulted) is never freed,
+    the collector no longer looking at it; that is a few small objects per
+    predicate, where a big file's facts are hundreds of thousands."""
     if not gc.isenabled():
         yield False
         return

@@ -229,3 +229,28 @@ def test_a_fifo_planted_at_an_entry_or_the_key_does_not_hang(tmp_path):
         os.mkfifo(p)
     r = greet(tmp_path)                     # subprocess timeout: 300 s; a blocked open would hang
     assert r.returncode == 0 and r.stdout == "hello_world\n", r.stderr
+
+
+def test_two_versions_sharing_a_cache_keep_their_parse_entries_apart(tmp_path, monkeypatch, capsys):
+    """Another version of the modules whose classes an entry pickles reads
+    and writes entries of its own: neither finds the other's "corrupt"."""
+    from recall.lang import parse_cache
+    from recall.lang.operators import STANDARD
+    from recall.lang.reader import read_items
+    monkeypatch.setenv("RECALL_CACHE_DIR", str(tmp_path / "c"))
+    monkeypatch.delenv("RECALL_NO_CACHE", raising=False)
+    text = "".join(f"f({i}).\n" for i in range(20))
+
+    def read() -> list:
+        return parse_cache.cached_read(read_items, text, "t.pl", STANDARD.copy(), {}, None, consulting=False)
+    read()
+    ours = set(files(tmp_path / "c"))
+    monkeypatch.setattr(parse_cache, "_classes_digest", lambda: b"another version")
+    read()
+    theirs = set(files(tmp_path / "c")) - ours
+    assert len(theirs) == 1
+    monkeypatch.undo()
+    monkeypatch.setenv("RECALL_CACHE_DIR", str(tmp_path / "c"))
+    monkeypatch.delenv("RECALL_NO_CACHE", raising=False)
+    assert [c.term for c in read()] == [c.term for c in read_items(text)]
+    assert "corrupt" not in capsys.readouterr().err
