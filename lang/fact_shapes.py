@@ -31,7 +31,7 @@ reader:
     before '(' -- fails the match or the check: the fact reader reads the
     fact, or declines it as before.
 
-tests/lang/test_fact_reader.py checks shapes against the fact reader and
+tests/lang/test_fact_shapes.py checks shapes against the fact reader and
 Lark over generated facts.
 """
 from __future__ import annotations
