@@ -40,8 +40,8 @@ from typing import Any
 from . import cache_dir as cache_dir_module
 from .cache_dir import load_marshal, load_pickle
 from .memory import gc_paused
-from .operators import OpTable
-from .reader import Clause, FactRun
+from .operators import STANDARD, OpTable
+from .reader import Clause, FactRun, read_items
 from .terms import Struct
 
 FORMAT = b"recall-parse-cache-2\n"     # -2: HMAC-authenticated (lang.cache_dir)
@@ -102,6 +102,13 @@ def cached_read(read: Any, text: str, source: str, ops: OpTable, flags: dict[str
     items = read(text, source, ops, flags, on_clause=on_clause)
     _store(where, path, (_runs(items), ops.prefix, ops.infix, ops.postfix, dict(flags)))
     return items
+
+
+def read_cached(text: str, source: str, ops: OpTable | None = None, flags: dict[str, Any] | None = None) -> list:
+    """read_items(text, source, ops, flags) through the cache, for a reader
+    that does not consult (reader.read_term's `read`)."""
+    return cached_read(read_items, text, source, (ops or STANDARD).copy(), dict(flags or {}), None,
+                       consulting=False)
 
 
 MIN_RUN = 8        # ground facts of one predicate in a row, kept as one FactRun

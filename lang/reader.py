@@ -760,19 +760,15 @@ def _parse_slice(parser: Lark, text: str, start: int, end: int, line: int) -> li
 
 
 def read_term(text: str, source: str = "<query>", ops: OpTable | None = None,
-              flags: dict[str, Any] | None = None, cache: bool = False) -> tuple[Any, dict[str, Var]]:
-    """One term from text, with or without its final '.'. With `cache`, the
-    parse goes through the parse cache (lang.parse_cache): for texts read
-    again run after run, such as stored episodes."""
+              flags: dict[str, Any] | None = None, read: Any = None) -> tuple[Any, dict[str, Var]]:
+    """One term from text, with or without its final '.'. `read(text, source,
+    ops, flags)` reads the items (default read_items): for texts read again
+    run after run, such as stored episodes, lang.parse_cache.read_cached
+    reads them through the parse cache."""
     stripped = text.rstrip()
     if not stripped.endswith(".") or stripped.endswith(("..", "=..")) and not stripped.endswith(" ."):
         text = stripped + " ."
-    if cache:
-        from .parse_cache import cached_read
-        items = cached_read(read_items, text, source, (ops or STANDARD).copy(), dict(flags or {}), None,
-                            consulting=False)
-    else:
-        items = read_items(text, source, ops, flags)
+    items = (read or read_items)(text, source, ops, flags)
     clauses = [i for i in items if isinstance(i, Clause)]
     if len(clauses) != 1 or len(items) != 1:
         raise PrologSyntaxError("expected exactly one term", source, 1, 1, text.splitlines()[0] if text else "")

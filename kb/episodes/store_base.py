@@ -22,6 +22,7 @@ from typing import Any, TypeVar
 from recall.kb.episodes import memory
 from recall.kb.episodes.store_claims import Claims
 from recall.lang import Engine, RecallError, read_term
+from recall.lang.parse_cache import read_cached
 from recall.lang.terms import Struct, Var, deref, functor_key
 from recall.lang.writer import Writer
 
@@ -403,7 +404,7 @@ class StoreLogic(Claims):
         if not isinstance(text, str):
             raise StoreError(f"{where}: its term is not text")
         try:
-            term, _ = read_term(text, source=f"{self.path}#episode{id_}", cache=True)
+            term, _ = read_term(text, source=f"{self.path}#episode{id_}", read=read_cached)
         except RecallError as exc:
             raise StoreError(f"{where}: {str(exc).splitlines()[0]}") from None
         term = deref(term)
