@@ -196,44 +196,40 @@ def _family(others_episode):
     return e.fop, e.fdg
 
 
-def _claimed_elsewhere(location, others_episode, then):
-    """Another supervisor holding the claim on FAULT's family, and doing
-    `then(holder)` once this one says it waits (or at once when it asks)."""
+def _supervised_while_claimed(location, others_episode, then, **kwargs):
+    """Supervise FAULT while another supervisor holds the claim on its
+    family and does `then(holder)` once this one says it waits (or at once
+    when it asks): (result, progress events, the demonstrator asked)."""
     holder = EpisodeStore(location)
     assert holder.claim(*_family(others_episode))
     told = threading.Event()
     worker = threading.Thread(target=lambda: told.wait(GENEROUS) and then(holder))
     worker.start()
-    return holder, told, worker
-
-
-def _supervise(location, demonstrator, told, **kwargs):
+    asked = Asked()
     events: list[str] = []
 
     def progress(info):
         events.append(info["event"])
         if info["event"] == "waiting":
             told.set()
-    with EpisodeStore(location) as store:
-        try:
-            result = Supervisor(cell([FAULT]), engine=wiring().engine, store=store, demonstrator=demonstrator,
-                                progress=progress, **kwargs).run()
-        finally:
-            told.set()
-    return result, events
+    try:
+        with EpisodeStore(location) as store:
+            try:
+                result = Supervisor(cell([FAULT]), engine=wiring().engine, store=store, demonstrator=asked,
+                                    progress=progress, **kwargs).run()
+            finally:
+                told.set()
+    finally:
+        worker.join()
+        holder.close()
+    return result, events, asked
 
 
 def test_a_family_another_supervisor_is_demonstrating_is_waited_for_not_asked_again(location, others_episode):
     def demonstrated_there(holder):
         copy_store(others_episode, location)        # the claimant's recovery learned ...
         holder.release(*_family(others_episode))    # ... and its claim given back
-    holder, told, worker = _claimed_elsewhere(location, others_episode, demonstrated_there)
-    asked = Asked()
-    try:
-        result, events = _supervise(location, asked, told)
-    finally:
-        worker.join()
-        holder.close()
+    result, events, asked = _supervised_while_claimed(location, others_episode, demonstrated_there)
     (f,) = result.failures
     assert asked.times == 0 and "waiting" in events
     assert f.recovered_by == "episode" and f.learned_elsewhere and not f.demonstrated and f.waited_seconds > 0
@@ -241,27 +237,16 @@ def test_a_family_another_supervisor_is_demonstrating_is_waited_for_not_asked_ag
 
 
 def test_a_claimant_that_gives_up_leaves_the_family_to_the_one_that_waited(location, others_episode):
-    holder, told, worker = _claimed_elsewhere(location, others_episode,
-                                              lambda holder: holder.release(*_family(others_episode)))
-    asked = Asked()
-    try:
-        result, _ = _supervise(location, asked, told)
-    finally:
-        worker.join()
-        holder.close()
+    result, _, asked = _supervised_while_claimed(location, others_episode,
+                                                 lambda holder: holder.release(*_family(others_episode)))
     (f,) = result.failures
     assert asked.times == 1 and f.recovered_by == "planner" and f.waited_seconds > 0 and result.completed
 
 
 def test_a_wait_that_runs_out_asks_here_and_says_so(tmp_path, others_episode):
     location = str(tmp_path / "fleet.sqlite")
-    holder, told, worker = _claimed_elsewhere(location, others_episode, lambda holder: None)
-    asked = Asked()
-    try:
-        result, events = _supervise(location, asked, told, claim_wait=1.0)
-    finally:
-        worker.join()
-        holder.close()
+    result, events, asked = _supervised_while_claimed(location, others_episode, lambda holder: None,
+                                                      claim_wait=1.0)
     (f,) = result.failures
     assert asked.times == 1 and f.recovered_by == "planner" and f.waited_seconds >= 1.0
     assert any("RECALL_CLAIM_WAIT" in w for w in f.warnings) and events.count("warning") >= 1
