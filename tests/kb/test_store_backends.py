@@ -9,7 +9,7 @@ import multiprocessing
 import sqlite3
 
 import pytest
-from pg_server import Cluster, binaries, pg_url_or_skip, with_database
+from pg_server import pg_url_or_skip, with_database
 
 from recall.kb.episodes import check_store, copy_store, redact
 from recall.kb.episodes.store import RETIRE_AFTER, EpisodeStore, NotAStore, StoreError
@@ -208,18 +208,6 @@ def test_the_server_store_learns_live_of_another_cells_episode(pg_url):
         other.learn(*parts("e(g(X), d(X), [], details([], [], []))"))          # another family: not told
         eid, _ = other.learn(*parts(EPISODE))
         assert waiting.wait_for_family(fop, fdg, timeout=10) == eid
-
-
-@pytest.fixture
-def own_cluster():
-    """A cluster this test may restart (not the shared one)."""
-    bindir = binaries()
-    if bindir is None:
-        pytest.skip("no PostgreSQL server binary (initdb, pg_ctl) on this machine")
-    cluster = Cluster(bindir)
-    url = cluster.start()
-    yield cluster, url
-    cluster.stop()
 
 
 def test_a_restarted_server_is_reconnected_to_and_nothing_is_lost_or_doubled(own_cluster):

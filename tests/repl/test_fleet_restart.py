@@ -24,21 +24,9 @@ from recall.repl import exitcodes
 from recall.repl.cell_wiring import CellWiring
 from recall.repl.cmd_fleet import exit_code
 from recall.repl.fleet_run import FleetConfig, run_fleet
-from tests.kb.pg_server import Cluster, binaries, with_database
+from tests.kb.pg_server import Cluster, with_database
 
 CELLS, PRODUCTS, SEED = 2, 6, 1
-
-
-@pytest.fixture
-def own_cluster():
-    """A cluster this test may restart (not the shared one)."""
-    bindir = binaries()
-    if bindir is None:
-        pytest.skip("no PostgreSQL server binary (initdb, pg_ctl) on this machine")
-    cluster = Cluster(bindir)
-    url = cluster.start()
-    yield cluster, url
-    cluster.stop()
 
 
 @pytest.fixture(scope="module")
