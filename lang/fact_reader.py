@@ -130,6 +130,27 @@ def _quoted(m: re.Match, kind: int) -> str | None:
         return None
 
 
+def simple_values(found: list[tuple[str, ...]], double_quotes: str, out: list[Any]) -> None:
+    """Append to `out` the terms of the simple arguments `_ARG.findall` found
+    (one group set each: name, float, integer, quoted, string, [], {})."""
+    atoms, append = _ATOMS, out.append
+    for word, real, integer, quoted, string, nil, curly in found:
+        if word:
+            append(atoms.get(word) or Atom(word))
+        elif integer:
+            append(int(integer) if len(integer) < _BIG else _number(integer, _XINT))
+        elif real:
+            append(float(real))
+        elif quoted:
+            append(Atom(quoted[1:-1]))
+        elif string:
+            append(string_term(string[1:-1], double_quotes))
+        elif nil:
+            append(NIL)
+        else:
+            append(_EMPTY_CURLY)
+
+
 def read_fact(text: str, pos: int, double_quotes: str) -> tuple[Any, int] | None:
     """The fact that starts at `pos` and the position after its '.', or None
     if it is not a clause this path is sure of (then nothing was consumed)."""
@@ -166,21 +187,7 @@ def read_fact(text: str, pos: int, double_quotes: str) -> tuple[Any, int] | None
         r = run(text, pos)
         if r is not None:
             end = r.end()
-            for word, real, integer, quoted, string, nil, curly in simple(text, pos, end):
-                if word:
-                    args.append(atoms.get(word) or Atom(word))
-                elif integer:
-                    args.append(int(integer) if len(integer) < _BIG else _number(integer, _XINT))
-                elif real:
-                    args.append(float(real))
-                elif quoted:
-                    args.append(Atom(quoted[1:-1]))
-                elif string:
-                    args.append(string_term(string[1:-1], double_quotes))
-                elif nil:
-                    args.append(NIL)
-                else:
-                    args.append(_EMPTY_CURLY)
+            simple_values(simple(text, pos, end), double_quotes, args)
             pos = end
             if text[end - 1] == ",":
                 continue

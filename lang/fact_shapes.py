@@ -40,7 +40,20 @@ import re
 from typing import Any
 
 from . import fact_reader
-from .fact_reader import _ARG, _ATOMS, _BIG, _EMPTY_CURLY, _XINT, END, LAYOUT, NAME, QATOM_BODY, STRING_BODY, _number
+from .fact_reader import (
+    _ARG,
+    _ATOMS,
+    _BIG,
+    _EMPTY_CURLY,
+    _XINT,
+    END,
+    LAYOUT,
+    NAME,
+    QATOM_BODY,
+    STRING_BODY,
+    _number,
+    simple_values,
+)
 from .terms import DOT, NIL, Atom, Struct
 from .token_text import string_term, unescape
 
@@ -199,21 +212,7 @@ def _leaf(token: str, double_quotes: str) -> Any:
 
 def _span(body: str, double_quotes: str) -> Any:
     items: list[Any] = []
-    for word, real, integer, quoted, string, nil, curly in _ARG.findall(body):
-        if word:
-            items.append(_ATOMS.get(word) or Atom(word))
-        elif integer:
-            items.append(int(integer) if len(integer) < _BIG else _number(integer, _XINT))
-        elif real:
-            items.append(float(real))
-        elif quoted:
-            items.append(Atom(quoted[1:-1]))
-        elif string:
-            items.append(string_term(string[1:-1], double_quotes))
-        elif nil:
-            items.append(NIL)
-        else:
-            items.append(_EMPTY_CURLY)
+    simple_values(_ARG.findall(body), double_quotes, items)
     value = NIL
     for item in reversed(items):
         value = Struct(DOT, (item, value))
