@@ -13,13 +13,13 @@ from __future__ import annotations
 
 import contextlib
 import logging
-import os
 import time
 from collections.abc import Callable, Iterable, Iterator
 from dataclasses import dataclass
 from typing import Any, TypeVar
 
 from recall.kb.episodes import memory
+from recall.kb.episodes.settings import seconds_from_env
 from recall.kb.episodes.store_claims import Claims
 from recall.lang import Engine, RecallError, read_term
 from recall.lang.parse_cache import read_cached
@@ -82,11 +82,7 @@ class StoredEpisode:
 
 def default_timeout() -> float:
     """$RECALL_STORE_TIMEOUT (seconds) or DEFAULT_TIMEOUT."""
-    try:
-        value = float(os.environ.get("RECALL_STORE_TIMEOUT", DEFAULT_TIMEOUT))
-    except ValueError:
-        return DEFAULT_TIMEOUT
-    return value if value >= 0 and value == value else DEFAULT_TIMEOUT
+    return seconds_from_env("RECALL_STORE_TIMEOUT", DEFAULT_TIMEOUT)
 
 
 def specificity(t: Any) -> int:

@@ -33,6 +33,7 @@ import zlib
 from pathlib import Path
 from typing import Any
 
+from recall.kb.episodes.settings import seconds_from_env
 from recall.lang.terms import functor_key
 
 log = logging.getLogger(__name__)
@@ -42,11 +43,7 @@ DEFAULT_CLAIM_WAIT = 120.0   # seconds a supervisor waits for another's demonstr
 
 def default_claim_wait() -> float:
     """$RECALL_CLAIM_WAIT (seconds; 0: never wait) or DEFAULT_CLAIM_WAIT."""
-    try:
-        value = float(os.environ.get("RECALL_CLAIM_WAIT", DEFAULT_CLAIM_WAIT))
-    except ValueError:
-        return DEFAULT_CLAIM_WAIT
-    return value if value >= 0 and value == value else DEFAULT_CLAIM_WAIT
+    return seconds_from_env("RECALL_CLAIM_WAIT", DEFAULT_CLAIM_WAIT)
 
 
 def family_of(fop: Any, fdg: Any) -> str:
