@@ -16,7 +16,7 @@ from .errors_text import describe
 from .iso_errors import PrologThrow
 from .memory import gc_paused, gc_resumed
 from .parse_cache import cached_read, consult_key, save_codes
-from .reader import Clause, FactRun, FrameText, ReadContext, read_items
+from .reader import Clause, FactRun, FrameText, ReadContext, fact_key, read_items
 from .terms import Atom, Struct, deref, to_list
 
 if TYPE_CHECKING:
@@ -162,21 +162,14 @@ def _fact_run(engine: Machine, items: list, start: int, source: str, library: bo
     one pass, as the clause-by-clause loop would add them; return where the
     run ends -- `start` when it is not one (a directive, a predicate that
     cannot take clauses: the loop gives those their messages)."""
-    first = items[start].term
-    if type(first) is not Struct or first.name in (":-", "?-"):
+    key = fact_key(items[start])
+    if key is None:
         return start
-    name, arity = first.name, len(first.args)
-    end, n = start, len(items)
-    while end < n:
-        item = items[end]
-        if type(item) is not Clause or not item.ground:
-            break
-        term = item.term
-        if type(term) is not Struct or term.name != name or len(term.args) != arity:
-            break
+    end, n = start + 1, len(items)
+    while end < n and fact_key(items[end]) == key:
         end += 1
     run = items[start:end]
-    if not _add_run(engine, (name, arity), [c.term for c in run], [c.line for c in run], source, library,
+    if not _add_run(engine, key, [c.term for c in run], [c.line for c in run], source, library,
                     seen, defined):
         return start
     return end

@@ -41,8 +41,7 @@ from . import cache_dir as cache_dir_module
 from .cache_dir import load_marshal, load_pickle
 from .memory import gc_paused
 from .operators import STANDARD, OpTable
-from .reader import Clause, FactRun, read_items
-from .terms import Struct
+from .reader import FactRun, fact_key, read_items
 
 FORMAT = b"recall-parse-cache-2\n"     # -2: HMAC-authenticated (lang.cache_dir)
 MAX_TEXT = 16_000_000
@@ -121,10 +120,10 @@ def _runs(items: list) -> list:
     out: list = []
     i, n = 0, len(items)
     while i < n:
-        key = _fact_key(items[i])
+        key = fact_key(items[i])
         j = i + 1
         if key is not None:
-            while j < n and _fact_key(items[j]) == key:
+            while j < n and fact_key(items[j]) == key:
                 j += 1
         if j - i >= MIN_RUN:
             out.append(FactRun(key[0], key[1], [c.term for c in items[i:j]], [c.line for c in items[i:j]]))
@@ -132,15 +131,6 @@ def _runs(items: list) -> list:
             out.extend(items[i:j])
         i = j
     return out
-
-
-def _fact_key(item: Any) -> tuple[str, int] | None:
-    if type(item) is not Clause or not item.ground:
-        return None
-    term = item.term
-    if type(term) is not Struct or term.name in (":-", "?-"):
-        return None
-    return (term.name, len(term.args))
 
 
 def _expanded(items: list) -> list:

@@ -63,6 +63,18 @@ def ground_fact(term: Any, line: int) -> Clause:
 _new_clause = object.__new__
 
 
+def fact_key(item: Any) -> tuple[str, int] | None:
+    """The predicate of a ground fact the fast path read (not a directive
+    such as `':-'(op(...))`), which a consult may add with others of a run;
+    None for any other item."""
+    if type(item) is not Clause or not item.ground:
+        return None
+    term = item.term
+    if type(term) is not Struct or term.name in (":-", "?-"):
+        return None
+    return (term.name, len(term.args))
+
+
 class FactRun(Record):
     """Consecutive ground facts of one predicate, as the parse cache keeps
     them for a consult (lang.parse_cache): one record for the run, not one
