@@ -306,10 +306,21 @@ class GroundTask:
 _BYTE_BITS = [tuple(j for j in range(8) if b >> j & 1) for b in range(256)]
 
 
+SPARSE = 10          # set bits up to which `ones` takes a bit at a time (measured: 3x faster for 1, even at 12)
+
+
 def ones(x: int) -> list[int]:
-    """The positions of the set bits of x (a byte at a time: states are sparse)."""
+    """The positions of the set bits of x, lowest first: a set bit at a time
+    when there are few (an operation's conditions), else a byte at a time
+    (states: a few dozen facts of a few hundred)."""
     out: list[int] = []
     if not x:
+        return out
+    if x.bit_count() <= SPARSE:
+        while x:
+            low = x & -x
+            out.append(low.bit_length() - 1)
+            x ^= low
         return out
     base = 0
     table = _BYTE_BITS

@@ -85,7 +85,7 @@ def specialize(task: GroundTask, initial: Iterable[Any], interchangeable: dict) 
     absent = task.deferred & ~true              # deferred facts this state does not hold: never true
     ops = []
     for op in task.ops:
-        if op.pre & absent or op.neg & true or any(ng & ~true == 0 for ng in op.nogoods):
+        if op.pre & absent or op.neg & true or op.nogoods and any(ng & ~true == 0 for ng in op.nogoods):
             continue
         ops.append(op)
     reached = start
@@ -104,13 +104,8 @@ def specialize(task: GroundTask, initial: Iterable[Any], interchangeable: dict) 
     false = ((1 << len(task.facts)) - 1) & ~reached     # the absent deferred facts among them
     facts = sorted((task.facts[i] for i in ones(reached)), key=_text)
     where = {_fk(f): i for i, f in enumerate(facts)}
-    move = {i: where[_fk(task.facts[i])] for i in ones(reached)}
-
-    def bits(mask: int) -> int:
-        out = 0
-        for i in ones(mask & reached):
-            out |= 1 << move[i]
-        return out
+    bits = _Renumbering({i: where[_fk(task.facts[i])] for i in ones(reached)}, len(task.facts))
+    move = bits.move
 
     out = []
     for op in ops:
@@ -140,6 +135,31 @@ def specialize(task: GroundTask, initial: Iterable[Any], interchangeable: dict) 
         out.append(GroundOp(op.op, op.operator, bits(op.pre & ~true), bits(neg), tuple(nogoods), tuple(other),
                             bits(op.delete), bits(op.add), op.cost, op.delete_facts, op.add_facts))
     return GroundTask(facts, out, bits(start), bits(task.hidden), task.pool, interchangeable)
+
+
+class _Renumbering:
+    """A fact mask of the family task as a mask of the specialized one
+    (`move`: old index -> new; facts not in it dropped). Called some 1,300
+    times a specialization, on masks of a few facts each, two thirds of
+    them met before (the operations of one task share conditions and
+    effects): each mask renumbered once, a set bit at a time."""
+
+    def __init__(self, move: dict[int, int], size: int) -> None:
+        self.move = move
+        self._bit = [0] * size
+        for old, new in move.items():
+            self._bit[old] = 1 << new
+        self._done: dict[int, int] = {0: 0}
+
+    def __call__(self, mask: int) -> int:
+        hit = self._done.get(mask)
+        if hit is None:
+            hit = 0
+            bit = self._bit
+            for i in ones(mask):
+                hit |= bit[i]
+            self._done[mask] = hit
+        return hit
 
 
 def _restricted(f: Any, true: int, false: int, move: dict[int, int]) -> Any:
