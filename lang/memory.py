@@ -232,6 +232,19 @@ def gc_paused() -> Iterator[bool]:
 FREEZE_AFTER = 200_000    # objects made during a gc_paused(), past which they are frozen
 
 
+def settle_heap() -> None:
+    """For a process whose big structures, once built, live as long as it
+    does (a server's address space): one full collection now, over
+    everything (what an earlier call froze too, so no cycle that died since
+    is kept), and what survives frozen. Left to the collector, every full
+    collection walks them again -- 50-100 ms each for the half million
+    nodes of an OPC UA server's standard address space, on the path of
+    whichever call is running then."""
+    gc.unfreeze()
+    gc.collect()
+    gc.freeze()
+
+
 @contextmanager
 def gc_resumed(paused: bool) -> Iterator[None]:
     """Inside gc_paused(): the collector running again, for code that may make

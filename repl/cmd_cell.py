@@ -178,6 +178,11 @@ def serve(wiring: Any, problem: str, args: argparse.Namespace, security: Any, cr
         except Exception as e:         # a certificate or key asyncua cannot load
             print(f"recall cell serve: cannot start the server: {type(e).__name__}: {e}", file=sys.stderr)
             return exitcodes.USAGE
+        # the address space (half a million objects: the standard nodes) lives
+        # as long as the server: frozen, a full collection set off by the
+        # physics of an Execute no longer walks it (50-100 ms each, a few a product)
+        from recall.lang.memory import settle_heap
+        settle_heap()
         policy = "Basic256Sha256 Sign&Encrypt" if security else "none"
         auth = authentication(security, credentials)
         try:                            # (a signal that comes as the line is printed stops the server too)
