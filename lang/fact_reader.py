@@ -83,8 +83,20 @@ _TOKEN = re.compile(
 # (layout, then ',', ')' or ']') rules out every longer reading.
 _SIMPLE = (r"((?>[a-z][A-Za-z0-9_]*))|((?>-?\d+\.\d+(?:[eE][+\-]?\d+)?))|((?>-?\d+))"
            r"""|('[^'\\\n]*')|("[^"\\\n]*")|(\[[ \t]*\])|(\{[ \t]*\})""")
-_RUN = re.compile(rf"(?:{LAYOUT}(?:{_SIMPLE}){LAYOUT}(?:,|(?=[)\]])))+")
-_ARG = re.compile(rf"{LAYOUT}(?:{_SIMPLE}){LAYOUT},?")
+_RUNS: tuple[re.Pattern[str], re.Pattern[str]] | None = None
+
+
+def simple_runs() -> tuple[re.Pattern[str], re.Pattern[str]]:
+    """(the run of simple arguments, one of them), compiled the first time a
+    compound is read: 1.5 ms of a start that reads atoms only (`recall
+    query true`)."""
+    global _RUNS
+    if _RUNS is None:
+        _RUNS = (re.compile(rf"(?:{LAYOUT}(?:{_SIMPLE}){LAYOUT}(?:,|(?=[)\]])))+"),
+                 re.compile(rf"{LAYOUT}(?:{_SIMPLE}){LAYOUT},?"))
+    return _RUNS
+
+
 _ATOMS = Atom._table        # the interned atoms: Atom(name) is _ATOMS.get(name) when there
 _BIG = 3000                 # int() is quadratic above this many digits (lang/integers.py)
 
@@ -131,7 +143,7 @@ def _quoted(m: re.Match, kind: int) -> str | None:
 
 
 def simple_values(found: list[tuple[str, ...]], double_quotes: str, out: list[Any]) -> None:
-    """Append to `out` the terms of the simple arguments `_ARG.findall` found
+    """Append to `out` the terms of the simple arguments found (simple_runs()[1].findall)
     (one group set each: name, float, integer, quoted, string, [], {})."""
     atoms, append = _ATOMS, out.append
     for word, real, integer, quoted, string, nil, curly in found:
@@ -181,8 +193,8 @@ def read_fact(text: str, pos: int, double_quotes: str) -> tuple[Any, int] | None
     # `stack` holds the ones around it.
     args: list[Any] = []
     stack: list[tuple[str | None, list[Any]]] = []
-    run = _RUN.match
-    simple = _ARG.findall
+    runs, one = _RUNS or simple_runs()
+    run, simple = runs.match, one.findall
     while True:
         r = run(text, pos)
         if r is not None:

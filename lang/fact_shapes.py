@@ -24,7 +24,7 @@ reader:
   * after a leaf or a closing bracket, layout and then the `,`, `)` or `]`
     the structure wants: what the reader requires after an argument;
   * a list of plain leaves (no escapes) of any length is one span, read as
-    the reader reads a run of simple arguments (fact_reader._ARG), without
+    the reader reads a run of simple arguments (fact_reader.simple_runs), without
     a trailing comma;
   * a token that is none of these -- a float with Inf or NaN, 0x12, 1_000,
     an exponent without a point, an escape the reader rejects, a name
@@ -41,7 +41,6 @@ from typing import Any
 
 from . import fact_reader
 from .fact_reader import (
-    _ARG,
     _ATOMS,
     _BIG,
     _EMPTY_CURLY,
@@ -52,6 +51,7 @@ from .fact_reader import (
     QATOM_BODY,
     STRING_BODY,
     _number,
+    simple_runs,
     simple_values,
 )
 from .terms import DOT, NIL, Atom, Struct
@@ -73,7 +73,7 @@ _LEAF_ESCAPES = (rf"(?>[a-z][A-Za-z0-9_]*|-?\d[\w.+\-]*|'(?:{QATOM_BODY})'|\"(?:
                  r"|\[[ \t]*\]|\{[ \t]*\})")
 _NUMBER = re.compile(r"-?\d+\.\d+(?:[eE][+\-]?\d+)?|-?\d+")      # the reader's plain decimal numbers
 # The items of a list of simple arguments, as the reader's run of them
-# (fact_reader._RUN, _ARG, their groups made non-capturing), without the
+# (fact_reader.simple_runs, their groups made non-capturing), without the
 # trailing comma the reader would then decline.
 _SIMPLE = re.sub(r"\((?!\?)", "(?:", fact_reader._SIMPLE)
 _SPAN = rf"((?:{LAYOUT}(?:{_SIMPLE}){LAYOUT}(?:,(?!{LAYOUT}\])|(?=\])))+)"
@@ -212,7 +212,7 @@ def _leaf(token: str, double_quotes: str) -> Any:
 
 def _span(body: str, double_quotes: str) -> Any:
     items: list[Any] = []
-    simple_values(_ARG.findall(body), double_quotes, items)
+    simple_values(simple_runs()[1].findall(body), double_quotes, items)
     value = NIL
     for item in reversed(items):
         value = Struct(DOT, (item, value))
