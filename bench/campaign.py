@@ -13,7 +13,10 @@ Prints, per seed and over all seeds, against the targets of the supervisor:
     share of the supervised wall time (the peer measured in the same run is
     the simulator itself)                                 target <= 20 %
   * detection and diagnosis against the injected truth, recoveries by
-    episode / operator / planner, recovery times.
+    episode / operator / planner, recovery times;
+  * the median time to a recovery plan (diagnosis to steps) and to the cell
+    recovered, by who recovered, and episode / planner   target <= 0.2
+    (issue 21; the time to the cell recovered includes the same motions).
 
     python bench/campaign.py                         # 100 products, seeds 1 and 2, all kinds
     python bench/campaign.py --products 30 --seeds 3 4 5 --faults defective,slip
@@ -89,6 +92,17 @@ def summary(rows: list[dict]) -> dict:
     rs = [x for r in rows for x in r["recovery_seconds"]]
     tot["recovery_seconds_median"] = round(statistics.median(rs), 3) if rs else None
     tot["recovery_seconds_max"] = round(max(rs), 3) if rs else None
+    # the time to a recovery plan (diagnosis to steps) and to the cell
+    # recovered, by who recovered: an episode against the planner (issue 21)
+    times: dict[str, dict[str, list[float]]] = {}
+    for r in rows:
+        for run in r["runs"]:
+            for f in run["failures"]:
+                by = times.setdefault(f["recovered_by"] or "none", {"planning": [], "recovery": []})
+                by["planning"].append(f["planning_seconds"])
+                by["recovery"].append(f["recovery_seconds"])
+    tot["seconds_by"] = {by: {k: (len(v), round(statistics.median(v), 4)) for k, v in t.items() if v}
+                         for by, t in times.items()}
     return tot
 
 
@@ -181,6 +195,14 @@ def print_total(args: argparse.Namespace, t: dict, k: int, problem: str = "cranf
           f"{t['faults_acted']} diagnosed correctly")
     print(f"  recovered by            {t['recovered_by']}")
     print(f"  recovery time           median {t['recovery_seconds_median']} s, max {t['recovery_seconds_max']} s")
+    by = t["seconds_by"]
+    for what, label in (("planning", "to a recovery plan"), ("recovery", "to the cell recovered")):
+        medians = ", ".join(f"{who} {by[who][what][1]:.4f} s (of {by[who][what][0]})" for who in sorted(by)
+                            if what in by[who])
+        print(f"  median time {label:<21} {medians}")
+        if "episode" in by and "planner" in by and by["planner"][what][1]:
+            ratio = by["episode"][what][1] / by["planner"][what][1]
+            print(f"    episode / planner     {ratio:.2f}" + ("   (target <= 0.2)" if what == "planning" else ""))
 
 
 if __name__ == "__main__":
