@@ -16,7 +16,7 @@ from .errors_text import describe
 from .iso_errors import PrologThrow
 from .memory import gc_paused, gc_resumed
 from .parse_cache import cached_read, consult_key, save_codes
-from .reader import Clause, FactRun, FrameText, ReadContext, fact_key, read_items
+from .reader import Clause, FactRun, FrameText, ReadContext, fact_run, read_items
 from .terms import Atom, Struct, deref, to_list
 
 if TYPE_CHECKING:
@@ -162,12 +162,9 @@ def _fact_run(engine: Machine, items: list, start: int, source: str, library: bo
     one pass, as the clause-by-clause loop would add them; return where the
     run ends -- `start` when it is not one (a directive, a predicate that
     cannot take clauses: the loop gives those their messages)."""
-    key = fact_key(items[start])
+    key, end = fact_run(items, start)
     if key is None:
         return start
-    end, n = start + 1, len(items)
-    while end < n and fact_key(items[end]) == key:
-        end += 1
     run = items[start:end]
     if not _add_run(engine, key, [c.term for c in run], [c.line for c in run], source, library,
                     seen, defined):

@@ -41,7 +41,7 @@ from . import cache_dir as cache_dir_module
 from .cache_dir import load_marshal, load_pickle
 from .memory import gc_paused
 from .operators import STANDARD, OpTable
-from .reader import FactRun, fact_key, read_items
+from .reader import FactRun, fact_run, read_items
 
 FORMAT = b"recall-parse-cache-2\n"     # -2: HMAC-authenticated (lang.cache_dir)
 MAX_TEXT = 16_000_000
@@ -120,12 +120,8 @@ def _runs(items: list) -> list:
     out: list = []
     i, n = 0, len(items)
     while i < n:
-        key = fact_key(items[i])
-        j = i + 1
-        if key is not None:
-            while j < n and fact_key(items[j]) == key:
-                j += 1
-        if j - i >= MIN_RUN:
+        key, j = fact_run(items, i)
+        if key is not None and j - i >= MIN_RUN:
             out.append(FactRun(key[0], key[1], [c.term for c in items[i:j]], [c.line for c in items[i:j]]))
         else:
             out.extend(items[i:j])

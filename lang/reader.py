@@ -75,6 +75,18 @@ def fact_key(item: Any) -> tuple[str, int] | None:
     return (term.name, len(term.args))
 
 
+def fact_run(items: list, start: int) -> tuple[tuple[str, int] | None, int]:
+    """The predicate of the run of ground facts (fact_key) that starts at
+    items[start], and where the run ends; (None, start + 1) when the item
+    is not such a fact."""
+    key = fact_key(items[start])
+    end = start + 1
+    if key is not None:
+        while end < len(items) and fact_key(items[end]) == key:
+            end += 1
+    return key, end
+
+
 class FactRun(Record):
     """Consecutive ground facts of one predicate, as the parse cache keeps
     them for a consult (lang.parse_cache): one record for the run, not one
