@@ -104,8 +104,8 @@ def specialize(task: GroundTask, initial: Iterable[Any], interchangeable: dict) 
     false = ((1 << len(task.facts)) - 1) & ~reached     # the absent deferred facts among them
     facts = sorted((task.facts[i] for i in ones(reached)), key=_text)
     where = {_fk(f): i for i, f in enumerate(facts)}
-    bits = _Renumbering({i: where[_fk(task.facts[i])] for i in ones(reached)}, len(task.facts))
-    move = bits.move
+    move = {i: where[_fk(task.facts[i])] for i in ones(reached)}
+    bits = _Renumbering(move, len(task.facts))
 
     out = []
     for op in ops:
@@ -145,7 +145,6 @@ class _Renumbering:
     effects): each mask renumbered once, a set bit at a time."""
 
     def __init__(self, move: dict[int, int], size: int) -> None:
-        self.move = move
         self._bit = [0] * size
         for old, new in move.items():
             self._bit[old] = 1 << new
