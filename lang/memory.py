@@ -215,8 +215,9 @@ def gc_paused() -> Iterator[bool]:
     bench/consult.py), to find no cycle -- terms are trees. The price: a
     cycle among the objects alive now that becomes garbage later (the
     generated code of a clause retracted or reconsulted) is never freed,
-    the collector no longer looking at it; that is a few small objects per
-    predicate, where a big file's facts are hundreds of thousands."""
+    the collector no longer looking at it (unless settle_heap runs: it
+    unfreezes first); that is a few small objects per predicate, where a
+    big file's facts are hundreds of thousands."""
     if not gc.isenabled():
         yield False
         return
