@@ -142,8 +142,8 @@ def snapshot_key(paths: list[str], prepare: Callable[[Engine], None] | None,
         key = snapshot.file_digest(paths + data + code, config)
     except OSError:
         return None
-    import hashlib
-    return hashlib.sha256(config).hexdigest()[:16], key
+    from recall.lang.digest import content_hash
+    return content_hash(config).hexdigest()[:16], key
 
 
 def install(engine) -> None:

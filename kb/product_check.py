@@ -18,7 +18,7 @@ from recall.lang.compile import decompile
 from recall.lang.terms import Struct, Var, deref, resolve, variables_of
 
 CHECK_PREDICATE = ("product_problem", 2)
-CHECK_FORMAT = b"recall-product-check-2\n"     # -2: HMAC-authenticated (lang.cache_dir)
+CHECK_FORMAT = b"recall-product-check-2\n"     # -2: MAC-authenticated (lang.cache_dir)
 
 
 class ProductError(RecallError):

@@ -7,9 +7,10 @@ which no operator reads) does not change what the kb is, so it is left out.
 """
 from __future__ import annotations
 
-import hashlib
 from pathlib import Path
 from typing import Any
+
+from recall.lang.digest import content_hash
 
 KB_DIR = Path(__file__).resolve().parent
 
@@ -37,7 +38,7 @@ _CODE = [KB_DIR, KB_DIR.parent / "lang"]
 
 def _code_digest() -> bytes:
     """Size and time of the modules that read the kb (a changed reader invalidates what was kept)."""
-    h = hashlib.sha256()
+    h = content_hash()
     for folder in _CODE:
         for p in sorted(folder.rglob("*.py")):
             st = p.stat()
@@ -46,14 +47,14 @@ def _code_digest() -> bytes:
 
 
 def kb_digest(engine: Any, salt: bytes, inert: frozenset = frozenset()) -> Any:
-    """A SHA-256 (a hashlib object, salted) of what the engine's clauses came
+    """A digest (a hash object, salted: lang.digest) of what the engine's clauses came
     from -- the library and every consulted file -- and of the code that
     reads them, or None when a clause did not come from a file. A file of
     facts of `inert` predicates only (no rule, no directive: a situation's
     facts, say) is left out."""
     from recall.lang.library import _library_text
 
-    h = hashlib.sha256(salt)
+    h = content_hash(salt)
     h.update(_code_digest())
     for source in engine.loaded_files:
         if source == "library":
@@ -65,7 +66,7 @@ def kb_digest(engine: Any, salt: bytes, inert: frozenset = frozenset()) -> Any:
             return None
         if inert and b":-" not in data and set(engine.loaded_files[source]) <= inert:
             continue
-        h.update(source.encode("utf-8", "surrogatepass") + b"\0" + hashlib.sha256(data).digest())
+        h.update(source.encode("utf-8", "surrogatepass") + b"\0" + content_hash(data).digest())
     return h
 
 

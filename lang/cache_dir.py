@@ -15,12 +15,12 @@ module, the only one that turns cache bytes back into objects
     one note on stderr. A directory that cannot be made or used (a file, a
     path under a file, too long a name, a read-only $HOME) is simply not
     used: no note, no error.
-  * Authenticated: each file carries an HMAC-SHA256 of its format line and
-    payload under a per-user secret key (the file `key` in the directory,
+  * Authenticated: each file carries a MAC (keyed BLAKE2b, lang/digest.py)
+    of its format line and payload under a per-user secret key (the file `key` in the directory,
     32 random bytes, created with mode 0600 and O_EXCL, also for the
     subdirectories `tasks` and `checked`; refused unless it is
     a regular file of the user's with no group or other permission). The
-    HMAC is checked before any payload is unpickled or unmarshalled: a file
+    MAC is checked before any payload is unpickled or unmarshalled: a file
     whoever else wrote (a changed payload, a recomputed digest) is not
     trusted, it is rebuilt.
   * Written atomically: a temporary file in the same (checked) directory,
@@ -29,8 +29,6 @@ module, the only one that turns cache bytes back into objects
 """
 from __future__ import annotations
 
-import hashlib
-import hmac
 import os
 import stat
 import sys
@@ -38,9 +36,11 @@ from collections.abc import Callable
 from pathlib import Path
 from typing import Any
 
+from .digest import SIZE, mac, same_digest
+
 KEY_NAME = "key"
 _KEY_BYTES = 32
-_MAC = 32
+_MAC = SIZE
 _NOFOLLOW = getattr(os, "O_NOFOLLOW", 0) | getattr(os, "O_NONBLOCK", 0)     # no link, no wait on a FIFO
 _noted: set[str] = set()
 _keys: dict[tuple[str, int, int, int, int], bytes] = {}
@@ -181,9 +181,7 @@ def _key_for(path: Path) -> tuple[Path, bytes] | None:
 
 
 def _mac(key: bytes, fmt: bytes, payload: bytes | memoryview) -> bytes:
-    mac = hmac.new(key, fmt, hashlib.sha256)
-    mac.update(payload)
-    return mac.digest()
+    return mac(key, fmt, payload)
 
 
 def read_blob(path: Path) -> bytes | None:
@@ -205,7 +203,7 @@ def read_blob(path: Path) -> bytes | None:
 
 def verify(blob: bytes | None, fmt: bytes, path: Path) -> bytes | None:
     """The payload of a cache file's bytes, if it has the format `fmt` and its
-    HMAC under the user's key (the directories checked); else None."""
+    MAC under the user's key (the directories checked); else None."""
     payload = _verified(blob, fmt, path)
     return None if payload is None else bytes(payload)
 
@@ -218,8 +216,8 @@ def _verified(blob: bytes | None, fmt: bytes, path: Path) -> memoryview | None:
     if found is None:
         return None
     key = found[1]
-    mac, payload = blob[len(fmt):len(fmt) + _MAC], memoryview(blob)[len(fmt) + _MAC:]
-    return payload if hmac.compare_digest(mac, _mac(key, fmt, payload)) else None
+    found_mac, payload = blob[len(fmt):len(fmt) + _MAC], memoryview(blob)[len(fmt) + _MAC:]
+    return payload if same_digest(found_mac, _mac(key, fmt, payload)) else None
 
 
 def read_entry(path: Path, fmt: bytes) -> tuple[bool, bytes | None]:
@@ -242,7 +240,7 @@ def _planted(path: Path) -> bool:
 
 def load_pickle(path: Path, fmt: bytes, allowed: dict[tuple[str, str], Any] | None = None) -> tuple[bool, Any]:
     """(whether a file is there, the object pickled in it or None): unpickled
-    only once its HMAC is verified; with `allowed`, the pickle may name only
+    only once its MAC is verified; with `allowed`, the pickle may name only
     those classes and functions ((module, name) -> the object), any other
     makes it unreadable (None)."""
     import pickle
@@ -262,7 +260,7 @@ def load_pickle(path: Path, fmt: bytes, allowed: dict[tuple[str, str], Any] | No
 
 def load_marshal(path: Path, fmt: bytes) -> tuple[bool, Any]:
     """(whether a file is there, the marshalled object or None): unmarshalled
-    only once its HMAC is verified."""
+    only once its MAC is verified."""
     import marshal
     return _load_verified(path, fmt, marshal.loads)
 
@@ -279,7 +277,7 @@ def _load_verified(path: Path, fmt: bytes, loads: Callable[[bytes], Any]) -> tup
 
 
 def write_entry(path: Path, fmt: bytes, payload: bytes) -> str | None:
-    """Write a cache file (format line, HMAC, payload) atomically in its
+    """Write a cache file (format line, MAC, payload) atomically in its
     checked directory; an unusable cache is not an error. Returns why the
     file could not be written (its directory or key unusable, a failed
     write), or None when it was."""

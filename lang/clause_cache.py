@@ -9,7 +9,7 @@ takes them instead of compiling again.
   * Keyed by the text's parse key (its text, operator table and flags) and
     a digest of the modules whose classes the entry holds (compile.py,
     terms.py): an entry from another version of them is another file.
-  * Trusted as the parse cache is (lang.cache_dir): the HMAC is verified
+  * Trusted as the parse cache is (lang.cache_dir): the MAC is verified
     before anything is unpickled; then the entry's shape is checked against
     the items it belongs to, and an entry that does not fit is not used --
     the clauses are compiled again, the entry rewritten, one note on stderr.
@@ -19,7 +19,6 @@ takes them instead of compiling again.
 from __future__ import annotations
 
 import functools
-import hashlib
 import pickle
 import sys
 from pathlib import Path
@@ -27,6 +26,7 @@ from typing import Any
 
 from . import cache_dir as cache
 from .compile import Clause, CStruct
+from .digest import content_hash
 from .memory import gc_paused
 from .terms import Atom, Struct
 
@@ -36,7 +36,7 @@ GROUND = 0          # in an entry: a ground fact, compiled from its term
 
 @functools.lru_cache(maxsize=1)
 def _classes_digest() -> str:
-    h = hashlib.sha256(FORMAT)
+    h = content_hash(FORMAT)
     for name in ("compile.py", "terms.py"):
         h.update(Path(__file__).with_name(name).read_bytes())
     return h.hexdigest()[:16]

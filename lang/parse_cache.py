@@ -16,7 +16,7 @@ directives -- is kept on disk keyed by a SHA-256 of those inputs.
     directory and renamed into place (atomic), so a reader sees a whole
     entry or none.
   * Trust: the directory is checked (owned by the user, not group- or
-    world-writable) and every entry carries an HMAC under a per-user key,
+    world-writable) and every entry carries a MAC under a per-user key,
     verified before anything is unpickled (lang/cache_dir.py); a bad,
     forged or stale entry is never used -- the text is parsed again, the
     entry rewritten, and a note goes to stderr.
@@ -31,7 +31,6 @@ directives -- is kept on disk keyed by a SHA-256 of those inputs.
 from __future__ import annotations
 
 import functools
-import hashlib
 import pickle
 import sys
 from pathlib import Path
@@ -39,11 +38,12 @@ from typing import Any
 
 from . import cache_dir as cache_dir_module
 from .cache_dir import load_marshal, load_pickle
+from .digest import content_hash
 from .memory import gc_paused
 from .operators import STANDARD, OpTable
 from .reader import FactRun, fact_run, read_items
 
-FORMAT = b"recall-parse-cache-2\n"     # -2: HMAC-authenticated (lang.cache_dir)
+FORMAT = b"recall-parse-cache-2\n"     # -2: MAC-authenticated (lang.cache_dir)
 MAX_TEXT = 16_000_000
 
 
@@ -57,14 +57,14 @@ def _classes_digest() -> bytes:
     """A digest of the modules whose classes an entry pickles: two versions
     of recall that share a cache directory keep their entries apart instead
     of overwriting each other's with one the other cannot read."""
-    h = hashlib.sha256(FORMAT)
+    h = content_hash(FORMAT)
     for name in ("reader.py", "record.py", "terms.py"):
         h.update(Path(__file__).with_name(name).read_bytes())
     return h.digest()
 
 
 def _key(text: str, ops: OpTable, flags: dict[str, Any]) -> str:
-    h = hashlib.sha256(_classes_digest())
+    h = content_hash(_classes_digest())
     h.update(text.encode("utf-8", "surrogatepass"))
     h.update(repr((sorted(ops.prefix.items()), sorted(ops.infix.items()), sorted(ops.postfix.items()),
                    sorted((k, repr(v)) for k, v in flags.items()))).encode())
@@ -148,7 +148,7 @@ def read_entry(path: Path, fmt: bytes) -> bytes | None:
 
 
 def write_entry(path: Path, fmt: bytes, payload: bytes) -> None:
-    """Write a cache file (format line, HMAC, payload) atomically."""
+    """Write a cache file (format line, MAC, payload) atomically."""
     cache_dir_module.write_entry(path, fmt, payload)
 
 

@@ -8,11 +8,11 @@ from __future__ import annotations
 
 import _thread
 import functools
-import hashlib
 from collections.abc import Iterator
 from pathlib import Path
 from typing import TYPE_CHECKING, Any
 
+from .digest import content_hash
 from .errors import PrologSyntaxError
 from .memory import gc_paused, poll_memory
 from .operators import STANDARD, OpTable
@@ -186,7 +186,7 @@ def _parser() -> Lark:
     to 0.25 s here (loading them 0.01 s), so they are kept in the cache directory -- not
     by Lark's own cache= (which unpickles its file before any check and
     writes it through symlinks) but as an authenticated entry of
-    lang.cache_dir, read back only once its HMAC is verified."""
+    lang.cache_dir, read back only once its MAC is verified."""
     grammar = Path(__file__).with_name("grammar.lark").read_text(encoding="utf-8")
     from lark import Lark
 
@@ -198,7 +198,7 @@ def _parser() -> Lark:
     path = None
     if where is not None:
         import lark
-        h = hashlib.sha256(GRAMMAR_FORMAT + grammar.encode() + repr(sorted(options.items())).encode()
+        h = content_hash(GRAMMAR_FORMAT + grammar.encode() + repr(sorted(options.items())).encode()
                            + lark.__version__.encode())
         path = where / f"grammar-{h.hexdigest()[:32]}.lark"
         there, kept = cache.load_pickle(path, GRAMMAR_FORMAT)

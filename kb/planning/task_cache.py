@@ -6,7 +6,7 @@ size of the pool of new objects, so it is kept keyed by a SHA-256 of those
 recall.kb and recall.lang). Entries live beside the parse cache
 (lang/cache_dir.py: $XDG_CACHE_HOME/recall/parsed/tasks, RECALL_CACHE_DIR,
 RECALL_NO_CACHE=1), in a directory checked to be the user's own, written
-atomically and authenticated by an HMAC under the user's key before they
+atomically and authenticated by a MAC under the user's key before they
 are unpickled: a corrupt, forged or unreadable entry is rebuilt, with a
 note on stderr, never trusted.
 
@@ -36,7 +36,7 @@ from recall.kb.planning.task import GroundingError, GroundOp, GroundTask, _and, 
 from recall.kb.sources import kb_digest
 from recall.lang.cache_dir import load_pickle, subdir, write_entry
 
-FORMAT = b"recall-task-cache-2\n"          # -2: HMAC-authenticated (lang.cache_dir)
+FORMAT = b"recall-task-cache-2\n"          # -2: MAC-authenticated (lang.cache_dir)
 FAMILY_FORMAT = b"recall-task-family-2\n"
 def task_key(engine: Any, initial: Iterable[Any], pool_size: int, inert: frozenset = frozenset()) -> str | None:
     """The key of a ground task, or None when the engine's clauses do not all

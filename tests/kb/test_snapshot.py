@@ -139,7 +139,7 @@ class Plant:
 
 
 def test_an_authentic_snapshot_naming_another_callable_is_never_run(where, tmp_path, capsys):
-    """Even with the right HMAC (recall's own key), the unpickler resolves
+    """Even with the right MAC (recall's own key), the unpickler resolves
     only the snapshot's own classes: `open` is refused, nothing runs."""
     engine()
     path = snapshots(where)[0]

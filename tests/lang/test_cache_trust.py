@@ -1,6 +1,6 @@
 """The caches cannot be turned into code (issue 28): the cache directory is
 checked (the user's own, not group- or world-writable), every file is
-authenticated by an HMAC under a per-user key before it is unpickled or
+authenticated by a MAC under a per-user key before it is unpickled or
 unmarshalled, and every write is a temporary file renamed into place --
 never through a symlink."""
 import hashlib
@@ -70,7 +70,7 @@ def test_a_tampered_entry_is_ignored_and_rebuilt(tmp_path, monkeypatch):
     where = tmp_path / "cache"
     before = {p: p.read_bytes() for p in files(where)}
     assert all(_valid(monkeypatch, where, p) for p in before)
-    for p, data in before.items():          # change the payload, keep the HMAC
+    for p, data in before.items():          # change the payload, keep the MAC
         b = bytearray(data)
         b[-3] ^= 0x55
         p.write_bytes(bytes(b))
@@ -178,7 +178,7 @@ def test_results_are_the_same_cold_warm_and_without_a_cache(tmp_path):
 
 # Where bytes become objects or code: only the module that verifies first.
 ALLOWED = {
-    "lang/cache_dir.py": {"pickle.loads", "marshal.loads"},      # after the HMAC check
+    "lang/cache_dir.py": {"pickle.loads", "marshal.loads"},      # after the MAC check
     "lang/codegen.py": {"exec("},       # runs code from parse_cache.compile_source (compiled, or verified)
 }
 PATTERN = re.compile(r"\b(pickle\.loads?|marshal\.loads?|exec\(|eval\(|Lark\.load\b|_load_from_dict)")

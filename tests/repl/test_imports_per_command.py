@@ -35,7 +35,9 @@ def test_the_probe_sees_a_heavy_import(tmp_path):
 
 # What `recall query true` needs none of: each was imported at every start
 # and cost a few milliseconds of the 0.08 s the issue allows (issue 22).
-LIGHT = ("dataclasses", "inspect", "logging", "traceback", "json", "decimal", "random", "shutil", "threading")
+# hashlib and hmac load OpenSSL (3.6 ms): the caches' digests are BLAKE2b's own module (lang.digest).
+LIGHT = ("dataclasses", "inspect", "logging", "traceback", "json", "decimal", "random", "shutil", "threading",
+         "hashlib", "hmac")
 
 
 def test_a_query_loads_none_of_the_modules_it_does_not_run(tmp_path):
