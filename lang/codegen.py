@@ -166,6 +166,12 @@ def deferred(clause: Clause, engine: Any = None, key: str | None = None) -> Call
     passes the one a restored clause was consulted from)."""
     if not eligible(clause):
         return None
+    return on_first_call(clause, engine, key)
+
+
+def on_first_call(clause: Clause, engine: Any = None, key: str | None = None) -> Callable:
+    """deferred() for a clause known to be eligible (lang.snapshot's: it was
+    when the snapshot was written, by this same code)."""
     if key is None:
         key = current_text_key()
 

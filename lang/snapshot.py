@@ -15,7 +15,7 @@ restoring one pickle of the finished state costs a few.
     stream, a tabled predicate or anything else found in the engine makes
     it refuse to snapshot (the engine is consulted every time, as before).
     The writer refuses any object of a type not in ALLOWED; the reader is
-    lang.cache_dir's: the HMAC under the user's key is checked before a
+    lang.cache_dir's: the MAC under the user's key is checked before a
     byte is unpickled, and the unpickler resolves only the classes and
     constructors in ALLOWED -- no other callable can be named.
   * Generated clause code is not kept (it is code): a restored clause is
@@ -28,7 +28,6 @@ restoring one pickle of the finished state costs a few.
 """
 from __future__ import annotations
 
-import hashlib
 import io
 import os
 import pickle
@@ -38,8 +37,9 @@ from typing import Any
 
 from . import cache_dir as cache
 from . import codegen
-from .compile import Clause, CStruct, Local
+from .compile import Clause, CStruct, Local, local_slot
 from .database import Pred
+from .digest import content_hash
 from .dispatch import K_FLUENT, K_USER
 from .frames import Frame, FrameStore, Relation, Value
 from .memory import gc_paused
@@ -76,25 +76,9 @@ def _value(term: Any, names: list[tuple[Var, str]]) -> Value:
     return Value(term, {id(v): n for v, n in names})
 
 
-def _struct(name: str, args: tuple) -> Struct:
-    return Struct(name, args)
-
-
-def _cstruct(name: str, args: tuple, depth: int) -> CStruct:
-    return CStruct(name, args, depth)
-
-
-def _local(i: int) -> Local:
-    return Local(i)
-
-
-def _pstring(value: str) -> PString:
-    return PString(value)
-
-
 # What a snapshot may hold, and all the unpickler may resolve.
 ALLOWED: dict[tuple[str, str], Any] = {(f.__module__, f.__qualname__): f for f in (
-    Atom, _nil, Var, _struct, _cstruct, _local, _pstring, _clause, _pred, _value, Frame, Relation)}
+    Atom, _nil, Var, Struct, CStruct, local_slot, PString, _clause, _pred, _value, Frame, Relation)}
 _NAMED = tuple(ALLOWED.values())
 
 
@@ -115,13 +99,13 @@ class _Writer(pickle.Pickler):
         if t is Atom:
             return (_nil, ()) if obj is NIL else (Atom, (obj.name,))
         if t is Struct:
-            return (_struct, (obj.name, obj.args))
+            return (Struct, (obj.name, obj.args))
         if t is CStruct:
-            return (_cstruct, (obj.name, obj.args, obj.depth))
+            return (CStruct, (obj.name, obj.args, obj.depth))
         if t is Local:
-            return (_local, (obj.i,))
+            return (local_slot, (obj.i,))
         if t is PString:
-            return (_pstring, (obj.value,))
+            return (PString, (obj.value,))
         if t is Clause:
             if obj.erased:
                 raise pickle.PicklingError("an erased clause")
@@ -232,12 +216,12 @@ def restore(fresh: Any, name: str, key: str) -> bool:
         return False
     with gc_paused():
         there, state = cache.load_pickle(path, FORMAT, allowed=ALLOWED)
-    if not there:
-        return False
-    if not _fits(state, key, fresh):
-        _note(path, "is corrupt, foreign or stale; consulting the kb and writing it again")
-        return False
-    _apply(fresh, state)
+        if not there:
+            return False
+        if not _fits(state, key, fresh):
+            _note(path, "is corrupt, foreign or stale; consulting the kb and writing it again")
+            return False
+        _apply(fresh, state)
     return True
 
 
@@ -261,7 +245,7 @@ def _apply(engine: Any, state: dict[str, Any]) -> None:
     for p in preds.values():
         for c in p.clauses:
             if type(c.fn) is tuple:
-                c.fn = codegen.deferred(c, engine, c.fn[1])
+                c.fn = codegen.on_first_call(c, engine, c.fn[1])
     engine.table, engine.preds = table, preds
     engine.ops = OpTable(*state["ops"])
     engine.flags, engine.globals = state["flags"], state["globals"]
@@ -284,14 +268,14 @@ def _note(path: Path, why: str) -> None:
 
 
 def file_digest(paths: list[str], *parts: bytes) -> str:
-    """A SHA-256 of the files at `paths` (name and content, in order) and
+    """A digest of the files at `paths` (name and content, in order) and
     `parts`: a snapshot's key."""
-    h = hashlib.sha256(FORMAT)
+    h = content_hash(FORMAT)
     for part in parts:
-        h.update(hashlib.sha256(part).digest())
+        h.update(content_hash(part).digest())
     for p in paths:
         with open(p, "rb") as f:
-            h.update(p.encode("utf-8", "surrogatepass") + b"\0" + hashlib.sha256(f.read()).digest())
+            h.update(p.encode("utf-8", "surrogatepass") + b"\0" + content_hash(f.read()).digest())
     return h.hexdigest()
 
 
