@@ -22,6 +22,9 @@ class Local:
     def __repr__(self) -> str:
         return f"Local({self.i})"
 
+    def __reduce__(self) -> tuple:
+        return (local_slot, (self.i,))      # read back shared, as compiled (the clause cache)
+
 
 SHARED_SLOTS = 256
 _SLOTS = [Local(i) for i in range(SHARED_SLOTS)]

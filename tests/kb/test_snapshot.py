@@ -264,3 +264,28 @@ def test_plan_and_recover_answer_the_same_from_the_snapshot_and_without_a_cache(
         assert _plan(cold) == _plan(warm) == _plan(off)
         assert warm.stderr == cold.stderr == ""
     assert len(snapshots(where)) == 2              # the plain kb and the episode kb
+
+
+def _slots(e) -> list:
+    from recall.lang.compile import CStruct, Local
+    found, stack = [], [c.head for p in e.preds.values() for c in p.clauses]
+    stack += [g for p in e.preds.values() for c in p.clauses for g in c.body]
+    while stack:
+        x = stack.pop()
+        if type(x) is Local:
+            found.append(x)
+        elif type(x) is CStruct:
+            stack.extend(x.args)
+    return found
+
+
+def test_a_restored_kb_holds_one_slot_object_per_number(where):
+    """Slots are shared (compile.local_slot), consulted and restored alike:
+    a restore unpickles a few hundred of them, not one per occurrence."""
+    from recall.lang.compile import local_slot
+    engine()
+    for e in (engine(), load.load_engine([], shipped=True)):
+        slots = _slots(e)
+        assert len(slots) > 1000
+        assert all(s is local_slot(s.i) for s in slots)
+        assert len({id(s) for s in slots}) == len({s.i for s in slots})
