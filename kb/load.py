@@ -115,8 +115,9 @@ def snapshot_key(paths: list[str], prepare: Callable[[Engine], None] | None,
                  shipped_model: bool) -> tuple[str, str] | None:
     """(the name of the snapshot of these files, its key): the name from the
     files' paths, `prepare` and `shipped_model`; the key from the content of
-    each file and of recall's code that reads them (lang/, this module,
-    kb.sources, kb.product_check, the module of `prepare`). None when the
+    each file and from recall's code that reads them (lang/, this module,
+    kb.sources, kb.product_check, the module of `prepare`), by size and
+    time (snapshot.file_digest). None when the
     cache is off or `prepare` is not a module's function (a closure cannot
     be told from another)."""
     import sys
@@ -139,7 +140,7 @@ def snapshot_key(paths: list[str], prepare: Callable[[Engine], None] | None,
     data = [str(model)] if shipped_model and model.exists() else []
     config = "\0".join(paths + [ident, str(shipped_model), sys.implementation.cache_tag or ""]).encode()
     try:
-        key = snapshot.file_digest(paths + data + code, config)
+        key = snapshot.file_digest(paths + data, config, code=code)
     except OSError:
         return None
     from recall.lang.digest import content_hash

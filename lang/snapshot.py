@@ -32,6 +32,7 @@ import io
 import os
 import pickle
 import sys
+from collections.abc import Iterable
 from pathlib import Path
 from typing import Any
 
@@ -267,15 +268,20 @@ def _note(path: Path, why: str) -> None:
         print(f"recall: the engine snapshot {path} {why}", file=sys.stderr)
 
 
-def file_digest(paths: list[str], *parts: bytes) -> str:
-    """A digest of the files at `paths` (name and content, in order) and
-    `parts`: a snapshot's key."""
+def file_digest(paths: list[str], *parts: bytes, code: Iterable[str] = ()) -> str:
+    """A digest of the files at `paths` (name and content, in order), of
+    `parts`, and of the `code` files by name, size and modification time --
+    as the interpreter checks a module's source against its bytecode: reading
+    recall's 50 modules would be 1.3 ms of every start. A snapshot's key."""
     h = content_hash(FORMAT)
     for part in parts:
         h.update(content_hash(part).digest())
     for p in paths:
         with open(p, "rb") as f:
             h.update(p.encode("utf-8", "surrogatepass") + b"\0" + content_hash(f.read()).digest())
+    for p in code:
+        st = os.stat(p)
+        h.update(f"{p}\0{st.st_size}\0{st.st_mtime_ns}\0".encode("utf-8", "surrogatepass"))
     return h.hexdigest()
 
 

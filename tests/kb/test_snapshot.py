@@ -289,3 +289,19 @@ def test_a_restored_kb_holds_one_slot_object_per_number(where):
         assert len(slots) > 1000
         assert all(s is local_slot(s.i) for s in slots)
         assert len({id(s) for s in slots}) == len({s.i for s in slots})
+
+
+def test_the_key_follows_the_files_content_and_the_codes_size_and_time(tmp_path):
+    kb, mod = tmp_path / "a.kb", tmp_path / "m.py"
+    kb.write_text("p(1).\n")
+    mod.write_text("x = 1\n")
+    key = snapshot.file_digest([str(kb)], b"config", code=[str(mod)])
+    assert key == snapshot.file_digest([str(kb)], b"config", code=[str(mod)])
+    kb.write_text("p(2).\n")                                  # same size, other content
+    assert snapshot.file_digest([str(kb)], b"config", code=[str(mod)]) != key
+    kb.write_text("p(1).\n")
+    st = mod.stat()
+    os.utime(mod, ns=(st.st_atime_ns, st.st_mtime_ns + 1_000_000))
+    assert snapshot.file_digest([str(kb)], b"config", code=[str(mod)]) != key
+    assert snapshot.file_digest([str(kb)], b"other", code=[str(mod)]) != snapshot.file_digest(
+        [str(kb)], b"config", code=[str(mod)])
