@@ -16,11 +16,11 @@ module, the only one that turns cache bytes back into objects
     path under a file, too long a name, a read-only $HOME) is simply not
     used: no note, no error.
   * Authenticated: each file carries a MAC (keyed BLAKE2b, lang/digest.py)
-    of its format line and payload under a per-user secret key (the file `key` in the directory,
-    32 random bytes, created with mode 0600 and O_EXCL, also for the
-    subdirectories `tasks` and `checked`; refused unless it is
-    a regular file of the user's with no group or other permission). The
-    MAC is checked before any payload is unpickled or unmarshalled: a file
+    of its format line and payload under a per-user secret key (the file
+    `key` in the directory, 32 random bytes, created with mode 0600 and
+    O_EXCL, also for the subdirectories `tasks` and `checked`; refused
+    unless it is a regular file of the user's with no group or other
+    permission). The MAC is checked before any payload is unpickled or unmarshalled: a file
     whoever else wrote (a changed payload, a recomputed digest) is not
     trusted, it is rebuilt.
   * Written atomically: a temporary file in the same (checked) directory,

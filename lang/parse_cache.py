@@ -4,7 +4,8 @@ Consulting a file parses it whole (Lark) before anything is added; the
 parse depends only on the text and on the operator table and flags it
 starts with, so its result -- the clauses and frames, and the operator
 table and flags after the text's own op/3 and set_prolog_flag/2
-directives -- is kept on disk keyed by a SHA-256 of those inputs.
+directives -- is kept on disk keyed by a digest (BLAKE2b, lang.digest)
+of those inputs.
 
   * Where: $XDG_CACHE_HOME/recall/parsed (default ~/.cache/recall/parsed);
     RECALL_CACHE_DIR names another directory; RECALL_NO_CACHE=1 turns the

@@ -1,8 +1,8 @@
 """Ground tasks kept on disk, so that a warm run skips the grounding.
 
 A ground task depends only on the kb (its files), the initial state and the
-size of the pool of new objects, so it is kept keyed by a SHA-256 of those
-(and of the code that builds it: the size and time of the modules of
+size of the pool of new objects, so it is kept keyed by a digest
+(lang.digest) of those (and of the code that builds it: the size and time of the modules of
 recall.kb and recall.lang). Entries live beside the parse cache
 (lang/cache_dir.py: $XDG_CACHE_HOME/recall/parsed/tasks, RECALL_CACHE_DIR,
 RECALL_NO_CACHE=1), in a directory checked to be the user's own, written
