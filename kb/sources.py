@@ -48,10 +48,10 @@ def _code_digest() -> bytes:
 
 def kb_digest(engine: Any, salt: bytes, inert: frozenset = frozenset()) -> Any:
     """A digest (a hash object of lang.digest, salted) of what the engine's
-    clauses came from -- the library and every consulted file -- and of the code that
-    reads them, or None when a clause did not come from a file. A file of
-    facts of `inert` predicates only (no rule, no directive: a situation's
-    facts, say) is left out."""
+    clauses came from -- the library and every consulted file -- and of the
+    code that reads them, or None when a clause did not come from a file. A
+    file of facts of `inert` predicates only (no rule, no directive: a
+    situation's facts, say) is left out."""
     from recall.lang.library import _library_text
 
     h = content_hash(salt)
