@@ -26,6 +26,9 @@ module, the only one that turns cache bytes back into objects
   * Written atomically: a temporary file in the same (checked) directory,
     renamed into place; the rename replaces a symlink planted at the path,
     it never writes through it, and a file is read with O_NOFOLLOW.
+  * Kept within a budget: the first write of a process into a directory
+    removes its oldest entries when they hold more than RECALL_CACHE_MAX_MB
+    (default 1024 MB; lang/cache_trim.py).
 """
 from __future__ import annotations
 
@@ -302,4 +305,6 @@ def write_entry(path: Path, fmt: bytes, payload: bytes) -> str | None:
         if not isinstance(exc, OSError):
             raise
         return exc.strerror or str(exc)
+    from .cache_trim import trim_once
+    trim_once(where, path, KEY_NAME)
     return None

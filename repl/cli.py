@@ -97,6 +97,7 @@ ENVIRONMENT_HELP = ("environment: NO_COLOR (plain output), RECALL_STORE (episode
                     "(seconds to wait for a locked store), RECALL_CLAIM_WAIT (seconds to wait for another supervisor's "
                     "demonstration of a failure's family; default 120), RECALL_CACHE_DIR (the cache of parsed files and "
                     "ground tasks; default $XDG_CACHE_HOME/recall/parsed), RECALL_NO_CACHE=1 (no cache), "
+                    "RECALL_CACHE_MAX_MB (each cache directory's budget; default 1024, 0: none), "
                     "RECALL_DEBUG=1 (the top level shows an internal error's traceback)")
 
 
