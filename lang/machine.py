@@ -70,10 +70,12 @@ from .memory import POLL_INFERENCES, check_memory
 from .operators import STANDARD, OpTable
 from .terms import NIL, SAFE_STEPS, Atom, CyclicTermError, Goal, Struct, Var, copy_term, deref, resolve
 
-# Choicepoint kinds.
 # a call with this many candidates by its first argument is narrowed by
 # another bound argument (Pred.by_argument)
 JIT_INDEX_MIN = 8
+UNDO_BY_SLICE = 6      # undo_to: more entries than this are cut off the trail in one slice
+
+# Choicepoint kinds.
 CP_CLAUSES = 0   # (kind, trail_len, goal_args, clauses, index, n, next, cut_parent, pred)
 CP_GEN = 1       # (kind, trail_len, generator, next)
 CP_ALT = 2       # (kind, trail_len, alternative_continuation)
@@ -302,6 +304,18 @@ class Machine:
 
     def undo_to(self, mark: int) -> None:
         trail = self.trail
+        if len(trail) - mark > UNDO_BY_SLICE:
+            # a long trail (a deterministic run leaves one entry per binding:
+            # 10^6 for naive reverse 2000 times) is cut off in one slice and
+            # undone from its end (900,000 entries: 0.06 s, a pop each 0.33 s)
+            undone = trail[mark:]
+            del trail[mark:]
+            for v in reversed(undone):
+                if type(v) is Var:
+                    v.ref = None
+                else:
+                    v()
+            return
         while len(trail) > mark:
             v = trail.pop()
             if type(v) is Var:
