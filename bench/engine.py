@@ -4,8 +4,8 @@ Run: python bench/engine.py [--nrev N] [--repeat K]
 
 Both systems run bench/programs/engine_bench.pl in this same run; each times
 its own goals (cpu and wall), so start-up is excluded on both sides. Naive
-reverse of a 30-element list is 496 logical inferences per call. Target
-(DESIGN.md §7): recall's LIPS at least 1/50 of SWI-Prolog's.
+reverse of a 30-element list is 496 logical inferences per call. Targets:
+recall's LIPS at least 1/30 of SWI-Prolog's (issue 22; DESIGN.md §7 says 1/50).
 """
 from __future__ import annotations
 
@@ -85,7 +85,7 @@ def main() -> int:
     if swi:
         swi_lips = NREV_INFERENCES * args.nrev / swi["nrev30"]
         print(f"swipl  naive reverse: {swi_lips:,.0f} LIPS")
-        print(f"ratio recall/swipl: 1/{swi_lips / lips:.1f}  (target: 1/50 or better)")
+        print(f"ratio recall/swipl: 1/{swi_lips / lips:.1f}  (target: 1/30 or better, issue 22; DESIGN.md §7: 1/50)")
     else:
         print("swipl not found: install swi-prolog-nox to compare")
     return 0

@@ -54,6 +54,8 @@ class _Gen:
         self.consts: dict[str, Any] = {"Var": Var, "Struct": Struct, "Goal": Goal, "new": object.__new__}
         self.seen: set[int] = set()
         self.tmp = 0
+        self.failure = "return False"       # what a head that does not match does (codegen_loop's differs)
+        self.push = "trail.append"          # how a binding is trailed (codegen_loop's: a local)
 
     def const(self, value: Any) -> str:
         name = f"K{len(self.consts)}"
@@ -113,7 +115,7 @@ class _Gen:
         tp = type(p)
         if tp is Local:
             if p.i in self.seen:
-                self.emit(indent, f"if not unify(v{p.i}, {x}): return False")
+                self.emit(indent, f"if not unify(v{p.i}, {x}): {self.failure}")
             else:
                 self.seen.add(p.i)
                 self.emit(indent, f"v{p.i} = {x}")
@@ -123,7 +125,7 @@ class _Gen:
             self.emit(indent, f"if type({x}) is Var:")
             self.declare_fresh(indent + 1, p)
             self.emit(indent + 1, f"{x}.ref = {self.build(indent + 1, p)}")
-            self.emit(indent + 1, f"trail.append({x})")
+            self.emit(indent + 1, f"{self.push}({x})")
             after_build = self.seen
             self.seen = saved
             n = len(p.args)
@@ -139,23 +141,23 @@ class _Gen:
                 self.emit(indent + 1, f"{y} = {xa}[{k}]")
                 self.deref(indent + 1, y)
                 self.unify_code(indent + 1, arg, y)
-            self.emit(indent, "else: return False")
+            self.emit(indent, f"else: {self.failure}")
             assert self.seen == after_build
             return
         c = self.const(p)
         if tp is Atom:
             self.emit(indent, f"if {x} is not {c}:")
             self.emit(indent + 1, f"if type({x}) is Var:")
-            self.emit(indent + 2, f"{x}.ref = {c}; trail.append({x})")
-            self.emit(indent + 1, "else: return False")
+            self.emit(indent + 2, f"{x}.ref = {c}; {self.push}({x})")
+            self.emit(indent + 1, f"else: {self.failure}")
             return
         if tp is int or tp is float:
             self.emit(indent, f"if type({x}) is Var:")
-            self.emit(indent + 1, f"{x}.ref = {c}; trail.append({x})")
-            self.emit(indent, f"elif type({x}) is not {tp.__name__} or {x} != {c}: return False")
+            self.emit(indent + 1, f"{x}.ref = {c}; {self.push}({x})")
+            self.emit(indent, f"elif type({x}) is not {tp.__name__} or {x} != {c}: {self.failure}")
             return
         # Ground compound terms, strings: general unification.
-        self.emit(indent, f"if not unify({c}, {x}): return False")
+        self.emit(indent, f"if not unify({c}, {x}): {self.failure}")
 
 
 def deferred(clause: Clause, engine: Any = None, key: str | None = None) -> Callable | None:
@@ -205,10 +207,18 @@ def generate(clause: Clause, engine: Any = None, key: str | None = None) -> Call
     for goal in reversed(goals):
         cont = f"({goal}, height, {cont})"
     g.emit(1, f"return {cont}")
+    fn = define(g, "clause_fn", f"<clause {clause.source}:{clause.line}>", key)
+    fn.text_key = key
+    return fn
+
+
+def define(g: _Gen, name: str, filename: str, key: str | None) -> Callable:
+    """The function `name` that `g`'s lines define, its code kept with the
+    text `key` (parse_cache.compile_source: compiled here, or read back
+    verified)."""
     source = "\n".join(g.lines)
     namespace = dict(g.consts)
-    exec(compile_source(source, f"<clause {clause.source}:{clause.line}>", key), namespace)
-    fn = namespace["clause_fn"]
+    exec(compile_source(source, filename, key), namespace)
+    fn = namespace[name]
     fn.source = source
-    fn.text_key = key
     return fn

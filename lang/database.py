@@ -19,11 +19,12 @@ from .compile import Clause, CStruct, clause_first_key, head_args, index_key
 from .terms import Struct, deref
 
 CHANGES = [0]      # clauses added or removed, ever: what invalidates tables (lang.tabling)
+UNBUILT = object()  # a Pred's loop before its first call (lang.codegen_loop)
 
 
 class Pred:
     __slots__ = ("name", "arity", "clauses", "index", "var_clauses", "dynamic",
-                 "defined", "source", "discontiguous", "multifile", "arg_indexes")
+                 "defined", "source", "discontiguous", "multifile", "arg_indexes", "loop")
 
     def __init__(self, name: str, arity: int) -> None:
         self.name = name
@@ -42,6 +43,9 @@ class Pred:
         # built by the first call that needs it, kept up to date by assertz,
         # dropped by asserta and retract
         self.arg_indexes: dict[int, tuple[dict[Any, list[Clause]], list[Clause]] | int] = {}
+        # its clauses as a loop (lang.codegen_loop), None when they are not
+        # of that shape; made by the first call, dropped by every change
+        self.loop: Any = UNBUILT
 
     @property
     def indicator(self) -> str:
@@ -90,6 +94,7 @@ class Pred:
     def add(self, clause: Clause, at_end: bool = True) -> None:
         self.defined = True
         CHANGES[0] += 1
+        self.loop = UNBUILT
         if self.arg_indexes:
             if at_end:
                 args = head_args(clause)
@@ -117,6 +122,7 @@ class Pred:
             return
         self.defined = True
         CHANGES[0] += 1
+        self.loop = UNBUILT
         for j, ix in self.arg_indexes.items():
             if type(ix) is not int:
                 for clause in clauses:
@@ -141,6 +147,7 @@ class Pred:
     def remove(self, clause: Clause) -> None:
         clause.erased = True
         CHANGES[0] += 1
+        self.loop = UNBUILT
         if self.arg_indexes:
             self.arg_indexes = {}
         self.clauses = [c for c in self.clauses if c is not clause]
@@ -155,6 +162,7 @@ class Pred:
 
     def clear(self) -> None:
         CHANGES[0] += 1
+        self.loop = UNBUILT
         for c in self.clauses:
             c.erased = True
         self.clauses = []

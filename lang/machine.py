@@ -25,9 +25,9 @@ from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from typing import Any, Self
 
-from . import codegen
+from . import codegen, codegen_loop
 from .compile import DEEP, Clause, CStruct, Local, build, compile_clause
-from .database import Pred
+from .database import UNBUILT, Pred
 from .dispatch import (
     BODY_CONTROL,
     C_CALL,
@@ -158,6 +158,8 @@ class Machine:
         rules that call it were consulted) reaches them too."""
         cell = self.table.get(key)
         if type(cell) is list:
+            if cell[0] == K_USER and type(cell[1]) is Pred:
+                cell[1].loop = UNBUILT      # its loop calls itself through this cell: made again
             cell[0] = kind
             cell[1] = obj
         else:
@@ -464,6 +466,25 @@ class Machine:
                                 continue
                         kind, obj = entry
                         if kind == K_USER:
+                            loop = obj.loop
+                            if loop is not None:
+                                # -- deterministic self-recursion run as a loop (lang.codegen_loop)
+                                if loop is UNBUILT:
+                                    loop = obj.loop = codegen_loop.loop_function(obj, self)
+                                if loop is not None:
+                                    tl = len(trail)
+                                    found, extra = loop(args, trail, unify, nxt, len(cps), stop - inferences)
+                                    if found is not None:
+                                        inferences += extra
+                                        if found is False:
+                                            while len(trail) > tl:
+                                                trail.pop().ref = None
+                                            cont = self._backtrack(cps)
+                                            if cont is EXHAUSTED:
+                                                return
+                                        else:
+                                            cont = found
+                                        continue
                             # -- user predicate: try candidate clauses in order
                             index = obj.index
                             if index:
