@@ -110,6 +110,20 @@ class _Gen:
             return t
         return self.build(indent, p)
 
+    def unify_value(self, indent: int, p: Any, value: str, name: str | None = None) -> None:
+        """Code that unifies pattern `p` with the term `value` (an argument of
+        the call or of a compound): a variable's first occurrence just names
+        it; anything else is dereferenced into `name` (default a fresh
+        temporary) and unified."""
+        if type(p) is Local and p.i not in self.seen:
+            self.seen.add(p.i)
+            self.emit(indent, f"v{p.i} = {value}")
+            return
+        x = name or self.fresh()
+        self.emit(indent, f"{x} = {value}")
+        self.deref(indent, x)
+        self.unify_code(indent, p, x)
+
     def unify_code(self, indent: int, p: Any, x: str) -> None:
         """Code that unifies pattern `p` with the dereferenced value in `x`."""
         tp = type(p)
@@ -133,14 +147,7 @@ class _Gen:
             xa = self.fresh()
             self.emit(indent + 1, f"{xa} = {x}.args")
             for k, arg in enumerate(p.args):
-                if type(arg) is Local and arg.i not in self.seen:
-                    self.seen.add(arg.i)                 # first occurrence: just name it
-                    self.emit(indent + 1, f"v{arg.i} = {xa}[{k}]")
-                    continue
-                y = self.fresh()
-                self.emit(indent + 1, f"{y} = {xa}[{k}]")
-                self.deref(indent + 1, y)
-                self.unify_code(indent + 1, arg, y)
+                self.unify_value(indent + 1, arg, f"{xa}[{k}]")
             self.emit(indent, f"else: {self.failure}")
             assert self.seen == after_build
             return
@@ -192,14 +199,7 @@ def generate(clause: Clause, engine: Any = None, key: str | None = None) -> Call
     head = clause.head
     if type(head) in (CStruct, Struct):
         for k, p in enumerate(head.args):
-            if type(p) is Local and p.i not in g.seen:
-                g.seen.add(p.i)
-                g.emit(1, f"v{p.i} = args[{k}]")
-                continue
-            x = f"a{k}"
-            g.emit(1, f"{x} = args[{k}]")
-            g.deref(1, x)
-            g.unify_code(1, p, x)
+            g.unify_value(1, p, f"args[{k}]", f"a{k}")
     cont = "nxt"
     for goal in clause.body:
         g.declare_fresh(1, goal)

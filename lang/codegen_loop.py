@@ -32,18 +32,21 @@ from collections.abc import Callable
 from typing import Any
 
 from .codegen import _Gen, define, eligible
-from .compile import CStruct, Local
+from .compile import CStruct, head_args
 from .dispatch import K_USER
 from .terms import Atom, Struct
 
 MAX_CLAUSES = 4
 
 
-def _first_key(head: Any) -> tuple[str, int] | Atom | None:
-    """What the first head argument selects on: an atom, or (functor, arity)."""
-    if type(head) not in (CStruct, Struct) or not head.args:
+def _first_key(clause: Any) -> tuple[str, int] | Atom | None:
+    """What the clause's first head argument selects on: an atom, or
+    (functor, arity) -- not compile.index_key's, which keys a compound by
+    its name alone (the loop's test must be exact)."""
+    args = head_args(clause)
+    if not args:
         return None
-    a = head.args[0]
+    a = args[0]
     if type(a) is Atom:
         return a
     if type(a) in (CStruct, Struct):
@@ -75,7 +78,7 @@ def qualifies(pred: Any, engine: Any) -> bool:
     for c in clauses:
         if c.erased or c.fn is None or not eligible(c):
             return False
-        key = _first_key(c.head)
+        key = _first_key(c)
         if key is None or key in keys:
             return False
         keys.add(key)
@@ -96,14 +99,7 @@ def _first_arg(g: _Gen, p: Any) -> None:
     xa = g.fresh()
     g.emit(3, f"{xa} = a0.args")
     for k, arg in enumerate(p.args):
-        if type(arg) is Local and arg.i not in g.seen:
-            g.seen.add(arg.i)
-            g.emit(3, f"v{arg.i} = {xa}[{k}]")
-            continue
-        y = g.fresh()
-        g.emit(3, f"{y} = {xa}[{k}]")
-        g.deref(3, y)
-        g.unify_code(3, arg, y)
+        g.unify_value(3, arg, f"{xa}[{k}]")
 
 
 def loop_function(pred: Any, engine: Any) -> Callable | None:
@@ -125,7 +121,7 @@ def loop_function(pred: Any, engine: Any) -> Callable | None:
     # the recursive clauses first: their keys are the ones a long run meets
     # (the keys are disjoint: the order of the tests changes nothing else)
     for n, clause in enumerate(sorted(pred.clauses, key=lambda c: not c.body)):
-        key = _first_key(clause.head)
+        key = _first_key(clause)
         test = (f"a0 is {g.const(key)}" if type(key) is Atom else
                 f"type(a0) is Struct and a0.name == {key[0]!r} and len(a0.args) == {key[1]}")
         g.emit(2, f"{'if' if n == 0 else 'elif'} {test}:")
@@ -134,15 +130,8 @@ def loop_function(pred: Any, engine: Any) -> Callable | None:
         for k, p in enumerate(clause.head.args):
             if k == 0:
                 _first_arg(g, p)
-                continue
-            if type(p) is Local and p.i not in g.seen:
-                g.seen.add(p.i)
-                g.emit(3, f"v{p.i} = x{k}")
-                continue
-            x = f"a{k}"
-            g.emit(3, f"{x} = x{k}")
-            g.deref(3, x)
-            g.unify_code(3, p, x)
+            else:
+                g.unify_value(3, p, f"x{k}", f"a{k}")
         if not clause.body:
             g.emit(3, "return nxt, extra")
             continue
