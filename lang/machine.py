@@ -19,13 +19,12 @@ Special continuation goals are Python tuples (never Prolog terms):
 """
 from __future__ import annotations
 
-import gc
 import sys
 from collections.abc import Callable, Iterator
 from contextlib import contextmanager
 from typing import Any, Self
 
-from . import codegen, codegen_loop
+from . import codegen, codegen_loop, memory
 from .compile import DEEP, Clause, CStruct, Local, build, compile_clause
 from .database import UNBUILT, Pred
 from .dispatch import (
@@ -66,7 +65,7 @@ from .iso_errors import (
     representation_error,
     type_error,
 )
-from .memory import POLL_INFERENCES, check_memory
+from .memory import POLL_INFERENCES, lend_collector, poll_query_memory, resume_after_query, take_back_collector
 from .operators import STANDARD, OpTable
 from .terms import NIL, SAFE_STEPS, Atom, CyclicTermError, Goal, Struct, Var, copy_term, deref, resolve
 
@@ -376,10 +375,16 @@ class Machine:
         """The machine. Yields once per solution with the bindings in place."""
         mark = len(self.trail)
         self.redo_mark = self.redos
-        old_gc = gc.get_threshold()
-        gc.set_threshold(200_000, 50, 50)
+        lent = False
         try:
-            yield from self._machine(goal)
+            for _ in self._machine(goal):
+                if memory.query_paused:    # the query's poll paused it (lang.memory)
+                    lend_collector()
+                    lent = True
+                yield
+                if lent:
+                    take_back_collector()
+                    lent = False
         except KeyboardInterrupt as exc:
             raise (exc if isinstance(exc, Interrupted) else Interrupted()) from None
         except RecursionError:
@@ -389,7 +394,10 @@ class Machine:
             raise PrologError(memory_error_term()) from None
         finally:
             self.undo_to(mark)
-            gc.set_threshold(*old_gc)
+            if lent:
+                take_back_collector()
+            if memory.query_paused:
+                resume_after_query()
 
     def _machine(self, goal: Any) -> Iterator[None]:
         trail = self.trail
@@ -456,7 +464,7 @@ class Machine:
                             if inferences > limit_stop:
                                 raise InferenceLimitExceeded(limit)
                             stop = min(limit_stop, inferences + POLL_INFERENCES)
-                            check_memory()
+                            poll_query_memory()
                         if entry is None:
                             entry = self._unknown((goal.name, len(args)), goal)
                             if entry is None:
@@ -665,7 +673,7 @@ class Machine:
         # for the memory poll and the limit: `between(1, inf, X), fail` stops.
         self.redos += 1
         if not self.redos & (POLL_INFERENCES - 1):
-            check_memory()
+            poll_query_memory()
             if self.inference_limit and self.redos - self.redo_mark > self.inference_limit:
                 raise InferenceLimitExceeded(self.inference_limit)
         try:

@@ -12,6 +12,9 @@ where memory is taken:
 - a builtin that is about to allocate a known amount at once (a list of N
   cells, a long atom, a huge integer) asks `reserve(nbytes)` first.
 
+The engine's poll also pauses Python's cyclic collector for the rest of a
+long query (see "the cyclic collector during a query" below).
+
 Going over raises `MemoryError`, which the engine turns into the catchable
 `resource_error(memory)`, exactly as it does a `MemoryError` from Python
 itself (what `recall run` and `recall query` make sure of with an address
@@ -113,6 +116,81 @@ def poll_memory() -> None:
     if _polls >= POLL_CLAUSES:
         _polls = 0
         check_memory()
+
+
+# -- the cyclic collector during a query ---------------------------------------
+#
+# Terms are trees: a query makes no cyclic garbage (none in 10^5 rounds of
+# catch/throw, findall, assert/retract or naive reverse, measured), so what
+# reference counting leaves for the collector is nothing, and its young
+# collections only walk the terms a long query keeps -- each once, 15 % of
+# naive reverse. So the engine's first memory poll in a query (after
+# POLL_INFERENCES inferences: a short query pays nothing) pauses the
+# collector, and the query turns it back on when it hands an answer to its
+# caller (whose code is not the query's) and when it ends, however it ends.
+# While it is paused, the poll collects when the process has grown by
+# QUERY_COLLECT_STEP since the pause or the last collection (a builtin's
+# Python code can make cycles), and before it reports the budget exceeded.
+
+QUERY_COLLECT_STEP = 256 << 20
+query_paused = False     # the collector is off because a query's poll turned it off
+_collect_at = 0          # RSS past which the poll collects
+
+
+def resume_after_query() -> None:
+    """The collector back on, where a query's poll paused it."""
+    global query_paused
+    query_paused = False
+    gc.enable()
+
+
+def lend_collector() -> None:
+    """Before a paused query hands an answer to its caller: the collector on,
+    with the young generation's threshold moved past what the query made, so
+    that the caller's first allocation does not walk the query's live terms
+    (they die when its bindings are undone). The thresholds come back when
+    the last query that lent them takes them back (take_back_collector):
+    queries nest, and may run in threads."""
+    global _lent, _lent_from
+    if not _lent:
+        _lent_from = gc.get_threshold()
+    _lent += 1
+    young, middle, old = _lent_from
+    gc.set_threshold(gc.get_count()[0] + young, middle, old)
+    resume_after_query()
+
+
+def take_back_collector() -> None:
+    global _lent
+    _lent -= 1
+    if not _lent:
+        gc.set_threshold(*_lent_from)
+
+
+_lent = 0                                   # queries whose callers hold an answer
+_lent_from: tuple[int, int, int] = (700, 10, 10)   # the thresholds before the first of them
+
+
+def poll_query_memory() -> None:
+    """The engine's poll, every POLL_INFERENCES inferences: the budget, and
+    the collector (paused at the first poll, collecting past the mark)."""
+    global query_paused, _collect_at
+    used = rss()
+    if query_paused:
+        if used > _collect_at:
+            gc.collect(0)
+            used = rss()
+            _collect_at = used + QUERY_COLLECT_STEP
+    elif gc.isenabled():                  # off already: a search's, a consult's, the user's
+        gc.disable()
+        query_paused = True
+        _collect_at = used + QUERY_COLLECT_STEP
+    if _limit and used > _limit:
+        if query_paused:
+            gc.collect()
+            used = rss()
+        if used > _limit:
+            raise MemoryError(budget_message())
 
 
 def budget_message() -> str:
