@@ -135,14 +135,20 @@ class Pred:
             return
         keyed = self.index
         get = keyed.get
+        unkeyed = self.var_clauses
         for clause in clauses:
             head = clause.head
             key = index_key(head.args[0]) if type(head) in (Struct, CStruct) else None
-            bucket = get(key) if key is not None else None
-            if bucket is None:
+            if key is None:
                 _file(index, clause, key)
-            else:
+                continue
+            bucket = get(key)
+            if bucket is not None:
                 bucket.append(clause)
+            elif unkeyed:
+                keyed[key] = [*unkeyed, clause]
+            else:                   # a fact file: most keys new, no variable clauses before them
+                keyed[key] = [clause]
 
     def remove(self, clause: Clause) -> None:
         clause.erased = True
