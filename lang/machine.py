@@ -65,7 +65,15 @@ from .iso_errors import (
     representation_error,
     type_error,
 )
-from .memory import POLL_INFERENCES, lend_collector, poll_query_memory, resume_after_query, take_back_collector
+from .memory import (
+    POLL_INFERENCES,
+    enter_query,
+    leave_query,
+    lend_collector,
+    poll_query_memory,
+    resume_after_query,
+    take_back_collector,
+)
 from .operators import STANDARD, OpTable
 from .terms import NIL, SAFE_STEPS, Atom, CyclicTermError, Goal, Struct, Var, copy_term, deref, resolve
 
@@ -376,6 +384,7 @@ class Machine:
         mark = len(self.trail)
         self.redo_mark = self.redos
         lent = False
+        enter_query()
         try:
             for _ in self._machine(goal):
                 if memory.query_paused:    # the query's poll paused it (lang.memory)
@@ -398,6 +407,7 @@ class Machine:
                 take_back_collector()
             if memory.query_paused:
                 resume_after_query()
+            leave_query()
 
     def _machine(self, goal: Any) -> Iterator[None]:
         trail = self.trail

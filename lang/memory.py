@@ -124,7 +124,8 @@ def poll_memory() -> None:
 # catch/throw, findall, assert/retract or naive reverse, measured), so what
 # reference counting leaves for the collector is nothing, and its young
 # collections only walk the terms a long query keeps -- each once, 15 % of
-# naive reverse. So the engine's first memory poll in a query (after
+# naive reverse. So while queries run the young generation is large
+# (QUERY_THRESHOLDS), and the engine's first memory poll in a query (after
 # POLL_INFERENCES inferences: a short query pays nothing) pauses the
 # collector, and the query turns it back on when it hands an answer to its
 # caller (whose code is not the query's) and when it ends, however it ends.
@@ -133,8 +134,29 @@ def poll_memory() -> None:
 # Python code can make cycles), and before it reports the budget exceeded.
 
 QUERY_COLLECT_STEP = 256 << 20
+QUERY_THRESHOLDS = (200_000, 50, 50)   # the collector's, while queries run and before a pause
 query_paused = False     # the collector is off because a query's poll turned it off
 _collect_at = 0          # RSS past which the poll collects
+_queries = 0             # queries begun and not ended (they nest, and may be held open by callers)
+_thresholds_before: tuple[int, int, int] = (700, 10, 10)
+
+
+def enter_query() -> None:
+    """A query begins: the collector's young generation at QUERY_THRESHOLDS
+    (a short query, which never polls, makes a few thousand objects: none
+    walked), until the last query open ends (leave_query)."""
+    global _queries, _thresholds_before
+    if not _queries:
+        _thresholds_before = gc.get_threshold()
+        gc.set_threshold(*QUERY_THRESHOLDS)
+    _queries += 1
+
+
+def leave_query() -> None:
+    global _queries
+    _queries -= 1
+    if not _queries:
+        gc.set_threshold(*_thresholds_before)
 
 
 def resume_after_query() -> None:

@@ -51,14 +51,32 @@ def test_a_short_query_leaves_it_alone(engine):
     assert engine.seen == [True, True]
 
 
+def test_queries_run_with_a_large_young_generation(engine):
+    """The thresholds while any query is open; back when the last ends."""
+    before = gc.get_threshold()
+    seen = []
+
+    @engine.det("thresholds", 0)
+    def _thresholds(eng, args):
+        seen.append(gc.get_threshold())
+        return True
+
+    outer = engine.solve_text("between(1, 2, _), thresholds")
+    next(outer)
+    engine.once_text("thresholds")
+    outer.close()
+    assert seen == [memory.QUERY_THRESHOLDS] * 2
+    assert gc.get_threshold() == before
+
+
 def test_on_while_the_caller_holds_an_answer(engine):
     threshold = gc.get_threshold()
     answers = engine.solve_text(f"between(1, 3, _), {LONG}, seen")
     for _ in answers:
         assert gc.isenabled()
         # the young generation's threshold is past what the query made
-        assert gc.get_threshold()[0] >= threshold[0]
-        assert gc.get_threshold()[1:] == threshold[1:]
+        assert gc.get_threshold()[0] >= memory.QUERY_THRESHOLDS[0]
+        assert gc.get_threshold()[1:] == memory.QUERY_THRESHOLDS[1:]
     assert engine.seen == [False, False, False]
     assert gc.get_threshold() == threshold
 
