@@ -203,7 +203,7 @@ def poll_query_memory() -> None:
             gc.collect(0)
             used = rss()
             _collect_at = used + QUERY_COLLECT_STEP
-    elif gc.isenabled():                  # off already: a search's, a consult's, the user's
+    elif gc.isenabled():          # (when off already -- a search's, a consult's, the user's -- left so)
         gc.disable()
         query_paused = True
         _collect_at = used + QUERY_COLLECT_STEP
