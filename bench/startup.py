@@ -1,11 +1,14 @@
-"""Start-up: whole-process wall time of short commands, recall beside SWI-Prolog.
+"""Start-up: whole-process wall time of short commands, recall beside SWI-Prolog and Fast Downward.
 
 Run: python bench/startup.py [--repeat K]
 
 For each command the runs of recall and of the peers are interleaved in this
 same run (the machine is shared: only the ratios mean much). Peers:
-`swipl -g true -t halt` (a Prolog system's start-up) and `python -c pass`
-(the interpreter's own floor). Also printed, per command: the total import
+`swipl -g true -t halt` (a Prolog system's start-up), `python -c pass`
+(the interpreter's own floor) and, if up-fast-downward is installed, Fast
+Downward lama-first's whole process (translate + search) on the same
+problems as `recall recover shaft_lever` and `recall plan`, exported once
+by `recall pddl` (issue 22: recall <= 1.0x lama-first on both). Also printed, per command: the total import
 time (`python -X importtime`, top-level imports summed) and whether it
 loaded any of the modules a command without a terminal UI must not need
 (prompt_toolkit, rich, pymunk, recall.sim, matplotlib). Every command runs
@@ -17,6 +20,7 @@ situation of <= 16 operations <= 0.20 s.
 from __future__ import annotations
 
 import argparse
+import glob
 import os
 import shutil
 import statistics
@@ -68,18 +72,55 @@ def imports(argv: list[str]) -> tuple[float, list[str]]:
     return total, sorted(heavy)
 
 
+def fd_script() -> str | None:
+    for base in sys.path:
+        for p in glob.glob(os.path.join(base, "up_fast_downward", "downward", "fast-downward.py")):
+            return p
+    return None
+
+
+def lama_peers(tmp: str) -> dict[str, list[str]]:
+    """lama-first on recall's own PDDL export of the same two problems, each
+    checked to find a plan once (a peer that fails fast would look fast);
+    none when Fast Downward is not installed."""
+    script = fd_script()
+    if script is None:
+        return {}
+    peers = {}
+    for name, extra in (("lama-first shaft_lever", ["--situation", SITUATION]), ("lama-first cranfield", [])):
+        out = os.path.join(tmp, name.split()[-1])
+        plan = os.path.join(out, "sas_plan")
+        argv = [sys.executable, script, "--plan-file", plan, "--sas-file", os.path.join(out, "output.sas"),
+                "--alias", "lama-first", os.path.join(out, "domain.pddl"), os.path.join(out, "problem.pddl")]
+        exported = subprocess.run(RECALL + ["pddl", out, *extra], capture_output=True, env=ENV).returncode == 0
+        if exported and subprocess.run(argv, capture_output=True, env=ENV, cwd=out).returncode == 0 \
+                and os.path.exists(plan):
+            peers[name] = argv
+        else:
+            print(f"{name}: no plan from Fast Downward; left out", file=sys.stderr)
+    return peers
+
+
+LAMA_OF = {"recall recover shaft_lever": "lama-first shaft_lever", "recall plan": "lama-first cranfield"}
+
+
 def main() -> None:
     ap = argparse.ArgumentParser(description=__doc__.split("\n")[0])
     ap.add_argument("--repeat", type=int, default=15)
     args = ap.parse_args()
+    with tempfile.TemporaryDirectory(prefix="recall-startup-") as tmp:
+        report(args.repeat, lama_peers(tmp))
+
+
+def report(repeat: int, lama: dict[str, list[str]]) -> None:
     peers = {"python -c pass": [sys.executable, "-c", "pass"]}
     if shutil.which("swipl"):
         peers["swipl -g true -t halt"] = ["swipl", "-g", "true", "-t", "halt"]
-    runs = {**COMMANDS, **peers}
+    runs = {**COMMANDS, **peers, **lama}
     for argv in runs.values():                       # warm the caches
         wall(argv)
     times: dict[str, list[float]] = {name: [] for name in runs}
-    for _ in range(args.repeat):
+    for _ in range(repeat):
         for name, argv in runs.items():
             times[name].append(wall(argv))
     median = {name: statistics.median(t) for name, t in times.items()}
@@ -93,7 +134,13 @@ def main() -> None:
     for name, target in TARGETS.items():
         got = median[name]
         print(f"\n{name}: {got:.3f} s (target {target:.2f} s warm: {'met' if got <= target else 'not met'})", end="")
-    print(f"\nmachine shared, {args.repeat} interleaved runs each; python -c pass {median['python -c pass']:.3f} s")
+    for name, peer in LAMA_OF.items():
+        if peer in median:
+            ratio = median[name] / median[peer]
+            print(f"\n{name} / {peer}: {ratio:.2f} (target <= 1.0: {'met' if ratio <= 1.0 else 'not met'})", end="")
+    if not lama:
+        print("\nlama-first: not installed (pip install up-fast-downward)", end="")
+    print(f"\nmachine shared, {repeat} interleaved runs each; python -c pass {median['python -c pass']:.3f} s")
 
 
 if __name__ == "__main__":
