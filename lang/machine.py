@@ -70,6 +70,7 @@ from .memory import (
     enter_query,
     leave_query,
     lend_collector,
+    paused_here,
     poll_query_memory,
     resume_after_query,
     take_back_collector,
@@ -372,11 +373,16 @@ class Machine:
         """Prove `goal` once and keep the bindings of that proof on the trail
         (the caller undoes them with undo_to(mark)); False if it has none.
         Explanation-based generalization needs the first proof's bindings."""
+        enter_query()
         try:
             for _ in self._machine(goal):
                 return True
         except KeyboardInterrupt as exc:
             raise (exc if isinstance(exc, Interrupted) else Interrupted()) from None
+        finally:
+            if memory.query_paused and paused_here():
+                resume_after_query()
+            leave_query()
         return False
 
     def run(self, goal: Any) -> Iterator[None]:
@@ -387,7 +393,7 @@ class Machine:
         enter_query()
         try:
             for _ in self._machine(goal):
-                if memory.query_paused:    # the query's poll paused it (lang.memory)
+                if memory.query_paused and paused_here():    # its poll paused it (lang.memory)
                     lend_collector()
                     lent = True
                 yield
@@ -405,7 +411,7 @@ class Machine:
             self.undo_to(mark)
             if lent:
                 take_back_collector()
-            if memory.query_paused:
+            if memory.query_paused and paused_here():
                 resume_after_query()
             leave_query()
 

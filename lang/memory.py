@@ -136,6 +136,7 @@ def poll_memory() -> None:
 QUERY_COLLECT_STEP = 256 << 20
 QUERY_THRESHOLDS = (200_000, 50, 50)   # the collector's, while queries run and before a pause
 query_paused = False     # the collector is off because a query's poll turned it off
+paused_depth = 0         # how many queries were open when it did: the one that turns it back on
 _collect_at = 0          # RSS past which the poll collects
 _queries = 0             # queries begun and not ended (they nest, and may be held open by callers)
 _thresholds_before: tuple[int, int, int] = (700, 10, 10)
@@ -157,6 +158,13 @@ def leave_query() -> None:
     _queries -= 1
     if not _queries:
         gc.set_threshold(*_thresholds_before)
+
+
+def paused_here() -> bool:
+    """Whether the collector is off by the poll of the innermost open query
+    (a query a builtin of it runs leaves it off when it ends or answers:
+    the builtin's code is the paused query's)."""
+    return query_paused and paused_depth == _queries
 
 
 def resume_after_query() -> None:
@@ -196,7 +204,7 @@ _lent_from: tuple[int, int, int] = (700, 10, 10)   # the thresholds before the f
 def poll_query_memory() -> None:
     """The engine's poll, every POLL_INFERENCES inferences: the budget, and
     the collector (paused at the first poll, collecting past the mark)."""
-    global query_paused, _collect_at
+    global query_paused, paused_depth, _collect_at
     used = rss()
     if query_paused:
         if used > _collect_at:
@@ -206,6 +214,7 @@ def poll_query_memory() -> None:
     elif gc.isenabled():          # (when off already -- a search's, a consult's, the user's -- left so)
         gc.disable()
         query_paused = True
+        paused_depth = _queries
         _collect_at = used + QUERY_COLLECT_STEP
     if _limit and used > _limit:
         if query_paused:

@@ -121,6 +121,34 @@ def test_answers_held_by_two_callers_released_out_of_order(engine):
     assert gc.get_threshold() == threshold
 
 
+def test_a_query_a_builtin_runs_leaves_it_paused(engine):
+    """The builtin's code is the paused query's: the query it runs turns the
+    collector back on neither when it answers nor when it ends."""
+    inside: list[bool] = []
+
+    @engine.det("inner", 0)
+    def _inner(eng, args):
+        for _ in eng.solve_text("between(1, 2, _)"):
+            inside.append(gc.isenabled())
+        inside.append(gc.isenabled())
+        return True
+
+    engine.once_text(f"{LONG}, inner, seen")
+    assert inside == [False, False, False]
+    assert engine.seen == [False]
+    assert gc.isenabled()
+
+
+def test_a_long_proof_turns_it_back_on(engine):
+    """prove/1 (explanation-based generalization's) pauses it as a query does."""
+    from recall.lang.reader import read_term
+    goal, _ = read_term(LONG)
+    mark = len(engine.trail)
+    assert engine.prove(goal)
+    engine.undo_to(mark)
+    assert gc.isenabled()
+
+
 def test_left_alone_when_paused_already(engine):
     gc.disable()
     try:
