@@ -120,16 +120,18 @@ def poll_memory() -> None:
 
 # -- the cyclic collector during a query ---------------------------------------
 #
-# Terms are trees: a query makes no cyclic garbage (none in 10^5 rounds of
-# catch/throw, findall, assert/retract or naive reverse, measured), so what
-# reference counting leaves for the collector is nothing, and its young
-# collections only walk the terms a long query keeps -- each once, 15 % of
-# naive reverse. So while queries run the young generation is large
-# (QUERY_THRESHOLDS), and the engine's first memory poll in a query (after
-# POLL_INFERENCES inferences: a short query pays nothing) pauses the
-# collector, and the query turns it back on when it hands an answer to its
-# caller (whose code is not the query's) and when it ends, however it ends.
-# While it is paused, the poll collects when the process has grown by
+# Terms are trees: a query makes next to no cyclic garbage (a collection
+# after 20,000 rounds each of catch/throw, findall, assert/retract or \+
+# found 5 objects, after naive reverse none), so reference counting leaves
+# the collector next to nothing, and its young collections only walk the
+# terms a long query keeps -- each once, 15 % of naive reverse. So while
+# queries run the young generation is large (QUERY_THRESHOLDS), and the
+# engine's first memory poll in a query (after POLL_INFERENCES inferences:
+# a short query pays nothing) pauses the collector. The query whose poll
+# paused it turns it back on when it hands an answer to its caller (whose
+# code is not the query's) and when it ends, however it ends; a query a
+# builtin runs inside it leaves it paused (paused_here). While it is
+# paused, the poll collects when the process has grown by
 # QUERY_COLLECT_STEP since the pause or the last collection (a builtin's
 # Python code can make cycles), and before it reports the budget exceeded.
 
