@@ -20,7 +20,6 @@ situation of <= 16 operations <= 0.20 s.
 from __future__ import annotations
 
 import argparse
-import glob
 import os
 import shutil
 import statistics
@@ -28,6 +27,10 @@ import subprocess
 import sys
 import tempfile
 import time
+
+sys.path.insert(0, os.path.join(os.path.dirname(os.path.abspath(__file__)), ".."))
+
+from bench.plan import fd_script
 
 RECALL = [sys.executable, "-m", "recall"]
 SITUATION = os.path.join(os.path.dirname(os.path.abspath(__file__)), "..", "kb", "situations", "shaft_lever.kb")
@@ -70,13 +73,6 @@ def imports(argv: list[str]) -> tuple[float, list[str]]:
         if module.split(".")[0] in HEAVY or module.startswith("recall.sim"):
             heavy.add(module.split(".")[0] if not module.startswith("recall.sim") else "recall.sim")
     return total, sorted(heavy)
-
-
-def fd_script() -> str | None:
-    for base in sys.path:
-        for p in glob.glob(os.path.join(base, "up_fast_downward", "downward", "fast-downward.py")):
-            return p
-    return None
 
 
 def lama_peers(tmp: str) -> dict[str, list[str]]:

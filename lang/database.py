@@ -145,10 +145,8 @@ class Pred:
             bucket = get(key)
             if bucket is not None:
                 bucket.append(clause)
-            elif unkeyed:
+            else:                   # a new key (most, in a fact file): as _file files it, without the call
                 keyed[key] = [*unkeyed, clause]
-            else:                   # a fact file: most keys new, no variable clauses before them
-                keyed[key] = [clause]
 
     def remove(self, clause: Clause) -> None:
         clause.erased = True

@@ -70,9 +70,7 @@ from .memory import (
     enter_query,
     leave_query,
     lend_collector,
-    paused_here,
     poll_query_memory,
-    resume_after_query,
     take_back_collector,
 )
 from .operators import STANDARD, OpTable
@@ -380,8 +378,6 @@ class Machine:
         except KeyboardInterrupt as exc:
             raise (exc if isinstance(exc, Interrupted) else Interrupted()) from None
         finally:
-            if memory.query_paused and paused_here():
-                resume_after_query()
             leave_query()
         return False
 
@@ -393,9 +389,8 @@ class Machine:
         enter_query()
         try:
             for _ in self._machine(goal):
-                if memory.query_paused and paused_here():    # its poll paused it (lang.memory)
-                    lend_collector()
-                    lent = True
+                if memory.query_paused:        # by this query's poll? (lang.memory)
+                    lent = lend_collector()
                 yield
                 if lent:
                     take_back_collector()
@@ -411,8 +406,6 @@ class Machine:
             self.undo_to(mark)
             if lent:
                 take_back_collector()
-            if memory.query_paused and paused_here():
-                resume_after_query()
             leave_query()
 
     def _machine(self, goal: Any) -> Iterator[None]:

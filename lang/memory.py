@@ -142,6 +142,8 @@ paused_depth = 0         # how many queries were open when it did: the one that 
 _collect_at = 0          # RSS past which the poll collects
 _queries = 0             # queries begun and not ended (they nest, and may be held open by callers)
 _thresholds_before: tuple[int, int, int] = (700, 10, 10)
+_lent = 0                # queries whose callers hold an answer
+_lent_from: tuple[int, int, int] = (700, 10, 10)   # the thresholds before the first of them
 
 
 def enter_query() -> None:
@@ -156,7 +158,11 @@ def enter_query() -> None:
 
 
 def leave_query() -> None:
+    """A query ends, however it ends: the collector back on if its poll
+    paused it (paused_here), the thresholds back if it was the last open."""
     global _queries
+    if paused_here():
+        resume_after_query()
     _queries -= 1
     if not _queries:
         gc.set_threshold(*_thresholds_before)
@@ -176,20 +182,24 @@ def resume_after_query() -> None:
     gc.enable()
 
 
-def lend_collector() -> None:
-    """Before a paused query hands an answer to its caller: the collector on,
+def lend_collector() -> bool:
+    """Before a query hands an answer to its caller, if its poll paused the
+    collector (paused_here; else False, nothing done): the collector on,
     with the young generation's threshold moved past what the query made, so
     that the caller's first allocation does not walk the query's live terms
     (they die when its bindings are undone). The thresholds come back when
     the last query that lent them takes them back (take_back_collector):
     queries nest, and may run in threads."""
     global _lent, _lent_from
+    if not paused_here():
+        return False
     if not _lent:
         _lent_from = gc.get_threshold()
     _lent += 1
     young, middle, old = _lent_from
     gc.set_threshold(gc.get_count()[0] + young, middle, old)
     resume_after_query()
+    return True
 
 
 def take_back_collector() -> None:
@@ -197,10 +207,6 @@ def take_back_collector() -> None:
     _lent -= 1
     if not _lent:
         gc.set_threshold(*_lent_from)
-
-
-_lent = 0                                   # queries whose callers hold an answer
-_lent_from: tuple[int, int, int] = (700, 10, 10)   # the thresholds before the first of them
 
 
 def poll_query_memory() -> None:
